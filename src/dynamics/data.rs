@@ -1,0 +1,136 @@
+//! The workspace of the algorithms: every output and intermediate, preallocated.
+
+use nalgebra::{
+    DMatrix, DVector, Isometry3, Matrix3, Matrix6, Rotation3, Translation3, UnitQuaternion,
+    Vector3, Vector6,
+};
+
+use crate::model::{Inertia, RobotModel};
+
+/// Everything the algorithms compute for one [`RobotModel`], allocated once by [`Data::new`].
+///
+/// Index `i` of a per-body array is body `i` (0 = root, 1..=n the moving bodies).
+#[derive(Clone, Debug)]
+pub struct Data {
+    /// Number of degrees of freedom `n`.
+    pub nv: usize,
+    // --- model constants copied in matrix form for speed ---
+    pub(crate) joint_r0: Vec<Matrix3<f64>>,
+    pub(crate) joint_p0: Vec<Vector3<f64>>,
+    // --- forward kinematics ---
+    /// Rotation of body `i` in its parent (3×3), at the last `q`.
+    pub li_r: Vec<Matrix3<f64>>,
+    /// Origin of body `i` in its parent (3), at the last `q`.
+    pub li_p: Vec<Vector3<f64>>,
+    /// Rotation of body `i` in the root frame (3×3).
+    pub o_r: Vec<Matrix3<f64>>,
+    /// Origin of body `i` in the root frame (3).
+    pub o_p: Vec<Vector3<f64>>,
+    /// Rotation of each frame in the root frame (3×3), indexed like `model.frames`.
+    pub of_r: Vec<Matrix3<f64>>,
+    /// Origin of each frame in the root frame (3).
+    pub of_p: Vec<Vector3<f64>>,
+    // --- kinematic derivatives (root frame, q̈ = 0) ---
+    /// Angular velocity `ω_i` of body `i` (3).
+    pub ow: Vec<Vector3<f64>>,
+    /// Velocity of the origin of body `i` (3).
+    pub ov: Vec<Vector3<f64>>,
+    /// Angular bias acceleration `ω̇_i` at `q̈ = 0` (3).
+    pub odw: Vec<Vector3<f64>>,
+    /// Classical bias acceleration of the origin of body `i` at `q̈ = 0` (3).
+    pub odv: Vec<Vector3<f64>>,
+    // --- RNEA (body frames) ---
+    pub(crate) v_w: Vec<Vector3<f64>>,
+    pub(crate) v_v: Vec<Vector3<f64>>,
+    pub(crate) a_w: Vec<Vector3<f64>>,
+    pub(crate) a_v: Vec<Vector3<f64>>,
+    pub(crate) f_n: Vec<Vector3<f64>>,
+    pub(crate) f_f: Vec<Vector3<f64>>,
+    /// Joint torques of the last [`rnea`](super::rnea) (n).
+    pub tau: DVector<f64>,
+    /// `C(q, q̇) q̇ + g(q)` of the last [`nonlinear_effects`](super::nonlinear_effects) (n).
+    pub nle: DVector<f64>,
+    /// `g(q)` of the last [`gravity_torque`](super::gravity_torque) (n).
+    pub g: DVector<f64>,
+    // --- CRBA ---
+    pub(crate) ycrb: Vec<Inertia>,
+    /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled).
+    pub m: DMatrix<f64>,
+    /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
+    pub m_chol: DMatrix<f64>,
+    // --- Coriolis matrix ---
+    pub(crate) cs: Vec<Vector6<f64>>,
+    pub(crate) cds: Vec<Vector6<f64>>,
+    pub(crate) cv: Vec<Vector6<f64>>,
+    pub(crate) c_ic: Vec<Matrix6<f64>>,
+    pub(crate) c_bc: Vec<Matrix6<f64>>,
+    /// Coriolis matrix `C(q, q̇)` (n×n) in Christoffel form: `Ṁ − 2C` skew-symmetric.
+    pub c: DMatrix<f64>,
+}
+
+impl Data {
+    /// Allocates the workspace of `model`.
+    pub fn new(model: &RobotModel) -> Self {
+        let n = model.nv();
+        let nb = n + 1;
+        let nf = model.frames.len();
+        let z3 = vec![Vector3::zeros(); nb];
+        let mut joint_r0 = vec![Matrix3::identity(); nb];
+        let mut joint_p0 = vec![Vector3::zeros(); nb];
+        for (i, j) in model.joints.iter().enumerate() {
+            joint_r0[i + 1] = *j.placement.rotation.to_rotation_matrix().matrix();
+            joint_p0[i + 1] = j.placement.translation.vector;
+        }
+        Self {
+            nv: n,
+            joint_r0,
+            joint_p0,
+            li_r: vec![Matrix3::identity(); nb],
+            li_p: z3.clone(),
+            o_r: vec![Matrix3::identity(); nb],
+            o_p: z3.clone(),
+            of_r: vec![Matrix3::identity(); nf],
+            of_p: vec![Vector3::zeros(); nf],
+            ow: z3.clone(),
+            ov: z3.clone(),
+            odw: z3.clone(),
+            odv: z3.clone(),
+            v_w: z3.clone(),
+            v_v: z3.clone(),
+            a_w: z3.clone(),
+            a_v: z3.clone(),
+            f_n: z3.clone(),
+            f_f: z3,
+            tau: DVector::zeros(n),
+            nle: DVector::zeros(n),
+            g: DVector::zeros(n),
+            ycrb: vec![Inertia::zero(); nb],
+            m: DMatrix::zeros(n, n),
+            m_chol: DMatrix::zeros(n, n),
+            cs: vec![Vector6::zeros(); nb],
+            cds: vec![Vector6::zeros(); nb],
+            cv: vec![Vector6::zeros(); nb],
+            c_ic: vec![Matrix6::zeros(); nb + 1],
+            c_bc: vec![Matrix6::zeros(); nb + 1],
+            c: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// Placement of frame `f` in the root frame, after [`forward_kinematics`](super::forward_kinematics).
+    pub fn frame_pose(&self, f: usize) -> Isometry3<f64> {
+        let p = self.of_p[f];
+        Isometry3::from_parts(
+            Translation3::new(p.x, p.y, p.z),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(self.of_r[f])),
+        )
+    }
+
+    /// Placement of body `i` in the root frame, after [`forward_kinematics`](super::forward_kinematics).
+    pub fn body_pose(&self, i: usize) -> Isometry3<f64> {
+        let p = self.o_p[i];
+        Isometry3::from_parts(
+            Translation3::new(p.x, p.y, p.z),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(self.o_r[i])),
+        )
+    }
+}

@@ -1,0 +1,88 @@
+//! Forward kinematics: placements, velocities and bias accelerations of every body.
+
+use nalgebra::{DVector, Matrix3, Vector3};
+
+use super::Data;
+use crate::model::{JointKind, RobotModel};
+
+/// `[a]×`, the cross-product matrix.
+#[inline]
+pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
+/// Local placements `li_r`, `li_p` of every body in its parent at `q` (n).
+#[inline]
+pub(crate) fn update_local(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
+    for (k, joint) in model.joints.iter().enumerate() {
+        let i = k + 1;
+        let a = joint.axis.into_inner();
+        match joint.kind {
+            JointKind::Revolute => {
+                // Rodrigues: R(a, θ) = I + sin θ [a]× + (1 − cos θ) [a]×².
+                let (s, c) = q[k].sin_cos();
+                let ax = skew(&a);
+                let rot = Matrix3::identity() + ax * s + ax * ax * (1.0 - c);
+                data.li_r[i] = data.joint_r0[i] * rot;
+                data.li_p[i] = data.joint_p0[i];
+            }
+            JointKind::Prismatic => {
+                data.li_r[i] = data.joint_r0[i];
+                data.li_p[i] = data.joint_p0[i] + data.joint_r0[i] * (a * q[k]);
+            }
+        }
+    }
+}
+
+/// Forward kinematics at `q` (n): fills `li_r, li_p` (local), `o_r, o_p` (bodies in the root
+/// frame) and `of_r, of_p` (every frame in the root frame).
+pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
+    update_local(model, data, q);
+    for i in 1..=model.nv() {
+        data.o_r[i] = data.o_r[i - 1] * data.li_r[i];
+        data.o_p[i] = data.o_p[i - 1] + data.o_r[i - 1] * data.li_p[i];
+    }
+    for (f, frame) in model.frames.iter().enumerate() {
+        let b = frame.body;
+        data.of_r[f] = data.o_r[b] * frame.placement.rotation.to_rotation_matrix().matrix();
+        data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
+    }
+}
+
+/// Velocities and bias accelerations (those at `q̈ = 0`) of every body in the root frame,
+/// at the `q` of the last [`forward_kinematics`] and the given `q̇` (n): fills `ow`, `ov`
+/// (angular velocity, velocity of the body origin) and `odw`, `odv` (`ω̇`, classical
+/// acceleration of the body origin, both with `q̈ = 0`).
+pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &DVector<f64>) {
+    for (k, joint) in model.joints.iter().enumerate() {
+        let i = k + 1;
+        let (w0, v0, dw0, dv0) = (
+            data.ow[i - 1],
+            data.ov[i - 1],
+            data.odw[i - 1],
+            data.odv[i - 1],
+        );
+        // The joint axis is fixed in the parent: its world direction z, and r the lever arm
+        // from the parent origin to this body's origin.
+        let z = data.o_r[i] * joint.axis.into_inner();
+        let r = data.o_p[i] - data.o_p[i - 1];
+        let mut w = w0;
+        let mut v = v0 + w0.cross(&r);
+        let mut dw = dw0;
+        let mut dv = dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r));
+        match joint.kind {
+            JointKind::Revolute => {
+                w += z * qd[k];
+                dw += w0.cross(&z) * qd[k];
+            }
+            JointKind::Prismatic => {
+                v += z * qd[k];
+                dv += w0.cross(&z) * (2.0 * qd[k]);
+            }
+        }
+        data.ow[i] = w;
+        data.ov[i] = v;
+        data.odw[i] = dw;
+        data.odv[i] = dv;
+    }
+}

@@ -1,0 +1,40 @@
+//! Rigid-body algorithms over a ([`RobotModel`], [`Data`]) pair.
+//!
+//! [`Data`] is the preallocated workspace of one model: every algorithm writes its results
+//! into it and none allocates. Vectors of length `n` are joint-space (`q`, `q̇`, `τ`);
+//! spatial quantities are 6-vectors `(angular; linear)` internally, while Jacobians follow
+//! the robotics convention *linear rows first, then angular*.
+//!
+//! | algorithm | fills | needs first |
+//! |---|---|---|
+//! | [`forward_kinematics`] | body and frame placements | — |
+//! | [`forward_kinematics_derivatives`] | body velocities and bias accelerations (q̈ = 0) | `forward_kinematics` |
+//! | [`point_jacobian`], [`frame_jacobian`] | a 6×n geometric Jacobian | `forward_kinematics` |
+//! | [`point_bias_acceleration`], [`frame_bias_acceleration`] | `J̇ q̇` (6) | `forward_kinematics_derivatives` |
+//! | [`rnea`], [`nonlinear_effects`], [`gravity_torque`] | `tau`, `nle`, `g` | — |
+//! | [`crba`] | `m` (upper and lower triangle) | — |
+//! | [`factor_mass_matrix`], [`solve_mass_matrix`] | `m_chol` | `crba` |
+//! | [`coriolis_matrix`] | `c` | — |
+
+mod cholesky;
+mod coriolis;
+mod crba;
+mod data;
+mod energy;
+mod jacobian;
+mod kinematics;
+mod rnea;
+
+pub use cholesky::{
+    factor_mass_matrix, solve_mass_matrix, solve_mass_matrix_columns, NotPositiveDefinite,
+};
+pub use coriolis::coriolis_matrix;
+pub use crba::crba;
+pub use data::Data;
+pub use energy::{kinetic_energy, potential_energy};
+pub use jacobian::{
+    frame_bias_acceleration, frame_jacobian, point_bias_acceleration, point_jacobian,
+    point_position, point_velocity,
+};
+pub use kinematics::{forward_kinematics, forward_kinematics_derivatives};
+pub use rnea::{gravity_torque, nonlinear_effects, rnea};

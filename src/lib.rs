@@ -1,0 +1,6 @@
+//! `nullspace`: dynamic multi-priority control of redundant robots (Sadeghian, Villani,
+//! Keshmiri, Siciliano, *Robotica* 31(7), 2013) with an exact rigid-body model, simulated
+//! in Rapier and recorded to Rerun.
+
+pub mod dynamics;
+pub mod model;

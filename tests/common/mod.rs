@@ -1,0 +1,53 @@
+//! Shared helpers of the integration tests.
+#![allow(dead_code)]
+
+use nalgebra::DVector;
+use nullspace::model::RobotModel;
+
+/// Path of a file in the repository.
+pub fn repo(path: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// The LWR model to its tool point.
+pub fn lwr() -> RobotModel {
+    RobotModel::from_urdf_file(repo("robots/lwr4.urdf"), "tool").expect("LWR URDF loads")
+}
+
+/// The branched test arm to its tool.
+pub fn arm() -> RobotModel {
+    RobotModel::from_urdf_file(repo("tests/fixtures/arm_branch.urdf"), "tool")
+        .expect("fixture loads")
+}
+
+/// A small deterministic generator (SplitMix64), so that tests need no `rand`.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Uniform in `[lo, hi]`.
+    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.uniform()
+    }
+
+    /// A vector of `n` values uniform in `[-a, a]`.
+    pub fn vector(&mut self, n: usize, a: f64) -> DVector<f64> {
+        DVector::from_fn(n, |_, _| self.range(-a, a))
+    }
+
+    /// A configuration within the joint limits (continuous joints within ±π).
+    pub fn config(&mut self, model: &RobotModel) -> DVector<f64> {
+        DVector::from_fn(model.nv(), |i, _| {
+            let l = &model.joints[i].limits;
+            self.range(l.lower.max(-3.14), l.upper.min(3.14))
+        })
+    }
+}

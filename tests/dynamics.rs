@@ -1,0 +1,362 @@
+//! The rigid-body algorithms against independent identities, on the LWR and on a branched
+//! test arm with tilted axes, a prismatic joint and fixed joints.
+
+mod common;
+
+use common::{arm, lwr, Rng};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nullspace::dynamics::*;
+use nullspace::model::RobotModel;
+
+fn models() -> Vec<RobotModel> {
+    vec![lwr(), arm()]
+}
+
+fn max_abs(m: &DMatrix<f64>) -> f64 {
+    m.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+}
+
+#[test]
+fn mass_matrix_is_symmetric_positive_definite() {
+    let mut rng = Rng(1);
+    for model in models() {
+        let mut data = Data::new(&model);
+        for _ in 0..50 {
+            let q = rng.config(&model);
+            crba(&model, &mut data, &q);
+            let m = data.m.clone();
+            assert!(max_abs(&(&m - m.transpose())) < 1e-15);
+            let eig = m.symmetric_eigenvalues();
+            assert!(eig.min() > 0.0, "{}: eigenvalues {eig}", model.name);
+            factor_mass_matrix(&mut data).expect("positive definite");
+        }
+    }
+}
+
+#[test]
+fn crba_equals_mass_matrix_rebuilt_from_rnea_columns() {
+    let mut rng = Rng(2);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        for _ in 0..20 {
+            let q = rng.config(&model);
+            let zero = DVector::zeros(n);
+            let g = gravity_torque(&model, &mut data, &q).clone();
+            let mut m_rnea = DMatrix::zeros(n, n);
+            for k in 0..n {
+                let mut e = DVector::zeros(n);
+                e[k] = 1.0;
+                let col = rnea(&model, &mut data, &q, &zero, &e) - &g;
+                m_rnea.set_column(k, &col);
+            }
+            let m = crba(&model, &mut data, &q).clone();
+            let err = max_abs(&(&m - &m_rnea));
+            assert!(err < 1e-12, "{}: |M_crba − M_rnea| = {err:e}", model.name);
+        }
+    }
+}
+
+#[test]
+fn inverse_dynamics_splits_into_inertia_and_nonlinear_effects() {
+    let mut rng = Rng(3);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        for _ in 0..20 {
+            let (q, qd, qdd) = (rng.config(&model), rng.vector(n, 2.0), rng.vector(n, 5.0));
+            let tau = rnea(&model, &mut data, &q, &qd, &qdd).clone();
+            let h = nonlinear_effects(&model, &mut data, &q, &qd).clone();
+            let m = crba(&model, &mut data, &q).clone();
+            let err = (&tau - (&m * &qdd + &h)).amax();
+            assert!(err < 1e-11, "{}: τ − (M q̈ + h) = {err:e}", model.name);
+            // Cholesky solve recovers q̈ from τ − h.
+            factor_mass_matrix(&mut data).unwrap();
+            let mut x = &tau - &h;
+            solve_mass_matrix(&data, &mut x);
+            assert!((&x - &qdd).amax() < 1e-10);
+        }
+    }
+}
+
+#[test]
+fn coriolis_matrix_is_christoffel() {
+    let mut rng = Rng(4);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        for _ in 0..10 {
+            let (q, qd) = (rng.config(&model), rng.vector(n, 2.0));
+            // C q̇ = h − g
+            let h = nonlinear_effects(&model, &mut data, &q, &qd).clone();
+            let g = gravity_torque(&model, &mut data, &q).clone();
+            let c = coriolis_matrix(&model, &mut data, &q, &qd).clone();
+            let err = (&c * &qd - (&h - &g)).amax();
+            assert!(err < 1e-11, "{}: C q̇ − (h − g) = {err:e}", model.name);
+            // Ṁ − 2C skew-symmetric, Ṁ by central differences along q̇.
+            let eps = 1e-6;
+            let mp = crba(&model, &mut data, &(&q + &qd * eps)).clone();
+            let mm = crba(&model, &mut data, &(&q - &qd * eps)).clone();
+            let mdot = (mp - mm) / (2.0 * eps);
+            let s = &mdot - &c * 2.0;
+            let skew_err = max_abs(&(&s + s.transpose()));
+            assert!(
+                skew_err < 1e-7,
+                "{}: Ṁ − 2C not skew ({skew_err:e})",
+                model.name
+            );
+            // Symmetry of the Christoffel symbols: C(q, x) y = C(q, y) x.
+            let (x, y) = (rng.vector(n, 1.0), rng.vector(n, 1.0));
+            let cx = coriolis_matrix(&model, &mut data, &q, &x).clone();
+            let cy = coriolis_matrix(&model, &mut data, &q, &y).clone();
+            assert!((&cx * &y - &cy * &x).amax() < 1e-11);
+        }
+    }
+}
+
+/// Rotation vector of a small rotation `R_b R_aᵀ`, from its skew-symmetric part (accurate
+/// near the identity, where the trace-based angle is not).
+fn log_rotation(ra: &Matrix3<f64>, rb: &Matrix3<f64>) -> Vector3<f64> {
+    let a = rb * ra.transpose();
+    let s = (a - a.transpose()) * 0.5;
+    Vector3::new(s[(2, 1)], s[(0, 2)], s[(1, 0)])
+}
+
+#[test]
+fn jacobians_match_finite_differences_of_forward_kinematics() {
+    let mut rng = Rng(5);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let mut j = DMatrix::zeros(6, n);
+        for _ in 0..10 {
+            let q = rng.config(&model);
+            let offset = rng.vector(3, 0.1);
+            for f in 0..model.frames.len() {
+                let point = model.frame_point(f, Vector3::new(offset[0], offset[1], offset[2]));
+                forward_kinematics(&model, &mut data, &q);
+                point_jacobian(&model, &data, &point, &mut j);
+                for k in 0..n {
+                    let eps = 1e-6;
+                    let mut qp = q.clone();
+                    qp[k] += eps;
+                    let mut qm = q.clone();
+                    qm[k] -= eps;
+                    forward_kinematics(&model, &mut data, &qp);
+                    let (pp, rp) = (point_position(&data, &point), data.of_r[f]);
+                    forward_kinematics(&model, &mut data, &qm);
+                    let (pm, rm) = (point_position(&data, &point), data.of_r[f]);
+                    let dp = (pp - pm) / (2.0 * eps);
+                    let dw = log_rotation(&rm, &rp) / (2.0 * eps);
+                    for r in 0..3 {
+                        assert!(
+                            (j[(r, k)] - dp[r]).abs() < 1e-8,
+                            "{} frame {f} linear",
+                            model.name
+                        );
+                        assert!(
+                            (j[(r + 3, k)] - dw[r]).abs() < 1e-8,
+                            "{} frame {f} angular",
+                            model.name
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn bias_acceleration_matches_finite_difference_of_jacobian_times_velocity() {
+    let mut rng = Rng(6);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let mut j = DMatrix::zeros(6, n);
+        for _ in 0..10 {
+            let (q, qd) = (rng.config(&model), rng.vector(n, 1.5));
+            for f in 0..model.frames.len() {
+                let point = model.frame_point(f, Vector3::new(0.03, -0.02, 0.05));
+                forward_kinematics(&model, &mut data, &q);
+                forward_kinematics_derivatives(&model, &mut data, &qd);
+                let bias = point_bias_acceleration(&data, &point);
+                // the velocity of the point is J q̇
+                point_jacobian(&model, &data, &point, &mut j);
+                let v = point_velocity(&data, &point);
+                assert!((&j * &qd - DVector::from_column_slice(v.as_slice())).amax() < 1e-13);
+                let eps = 1e-6;
+                let mut jqd = [DVector::zeros(6), DVector::zeros(6)];
+                for (s, sign) in [1.0, -1.0].iter().enumerate() {
+                    forward_kinematics(&model, &mut data, &(&q + &qd * (eps * sign)));
+                    point_jacobian(&model, &data, &point, &mut j);
+                    jqd[s] = &j * &qd;
+                }
+                let fd = (&jqd[0] - &jqd[1]) / (2.0 * eps);
+                let err = (DVector::from_column_slice(bias.as_slice()) - fd).amax();
+                assert!(err < 1e-7, "{} frame {f}: J̇q̇ error {err:e}", model.name);
+            }
+        }
+    }
+}
+
+/// RK4 step of the passive model `q̈ = −M⁻¹ h`.
+fn passive_rk4(
+    model: &RobotModel,
+    data: &mut Data,
+    q: &mut DVector<f64>,
+    qd: &mut DVector<f64>,
+    dt: f64,
+) {
+    let mut acc = |q: &DVector<f64>, qd: &DVector<f64>| {
+        let mut a = -nonlinear_effects(model, data, q, qd).clone();
+        crba(model, data, q);
+        factor_mass_matrix(data).unwrap();
+        solve_mass_matrix(data, &mut a);
+        a
+    };
+    let k1v = qd.clone();
+    let k1a = acc(q, qd);
+    let k2v = &*qd + &k1a * (dt / 2.0);
+    let k2a = acc(&(&*q + &k1v * (dt / 2.0)), &k2v);
+    let k3v = &*qd + &k2a * (dt / 2.0);
+    let k3a = acc(&(&*q + &k2v * (dt / 2.0)), &k3v);
+    let k4v = &*qd + &k3a * dt;
+    let k4a = acc(&(&*q + &k3v * dt), &k4v);
+    *q += (k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
+    *qd += (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (dt / 6.0);
+}
+
+fn energy(model: &RobotModel, data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>) -> f64 {
+    crba(model, data, q);
+    forward_kinematics(model, data, q);
+    kinetic_energy(data, qd) + potential_energy(model, data)
+}
+
+#[test]
+fn gravity_torque_is_the_gradient_of_potential_energy() {
+    let mut rng = Rng(8);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        for _ in 0..10 {
+            let q = rng.config(&model);
+            let g = gravity_torque(&model, &mut data, &q).clone();
+            for k in 0..n {
+                let eps = 1e-6;
+                let mut u = [0.0; 2];
+                for (s, sign) in [1.0, -1.0].iter().enumerate() {
+                    let mut qe = q.clone();
+                    qe[k] += sign * eps;
+                    forward_kinematics(&model, &mut data, &qe);
+                    u[s] = potential_energy(&model, &data);
+                }
+                let du = (u[0] - u[1]) / (2.0 * eps);
+                assert!(
+                    (g[k] - du).abs() < 1e-7,
+                    "{} joint {k}: g = {} vs dU/dq = {du}",
+                    model.name,
+                    g[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn passive_motion_conserves_energy() {
+    let mut rng = Rng(7);
+    for model in models() {
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let mut q = rng.config(&model);
+        let mut qd = rng.vector(n, 1.0);
+        let e0 = energy(&model, &mut data, &q, &qd);
+        let mut drift = 0.0f64;
+        // The fixture's light wrist spins up to ~56 rad/s: it needs a finer step (the drift
+        // falls as dt⁴, confirming it is the integrator's and not the model's).
+        let dt: f64 = if model.name == "lwr4" { 1e-3 } else { 1e-4 };
+        for _ in 0..(2.0 / dt).round() as usize {
+            passive_rk4(&model, &mut data, &mut q, &mut qd, dt);
+            drift = drift.max((energy(&model, &mut data, &q, &qd) - e0).abs());
+        }
+        // 2 s of free swing: RK4 keeps the energy to better than a microjoule.
+        assert!(
+            drift < 1e-6,
+            "{}: energy drift {drift:e} J (E0 = {e0})",
+            model.name
+        );
+    }
+}
+
+#[test]
+fn energy_balance_holds_with_a_constant_torque() {
+    // d/dt E = q̇ᵀ τ: with τ constant the work done is ∫ q̇ᵀτ dt.
+    let model = lwr();
+    let n = model.nv();
+    let mut data = Data::new(&model);
+    let tau = DVector::from_fn(n, |i, _| 0.5 - 0.1 * i as f64);
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    q[1] = 0.3;
+    q[3] = -1.0;
+    let e0 = energy(&model, &mut data, &q, &qd);
+    let dt = 2.5e-4;
+    let mut work = 0.0;
+    let acc = |data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>| {
+        let mut a = &tau - nonlinear_effects(&model, data, q, qd);
+        crba(&model, data, q);
+        factor_mass_matrix(data).unwrap();
+        solve_mass_matrix(data, &mut a);
+        a
+    };
+    for _ in 0..4000 {
+        // RK4 on (q, q̇, W) with Ẇ = q̇ᵀ τ
+        let k1a = acc(&mut data, &q, &qd);
+        let k1v = qd.clone();
+        let k2v = &qd + &k1a * (dt / 2.0);
+        let k2a = acc(&mut data, &(&q + &k1v * (dt / 2.0)), &k2v);
+        let k3v = &qd + &k2a * (dt / 2.0);
+        let k3a = acc(&mut data, &(&q + &k2v * (dt / 2.0)), &k3v);
+        let k4v = &qd + &k3a * dt;
+        let k4a = acc(&mut data, &(&q + &k3v * dt), &k4v);
+        work +=
+            (k1v.dot(&tau) + 2.0 * k2v.dot(&tau) + 2.0 * k3v.dot(&tau) + k4v.dot(&tau)) * dt / 6.0;
+        q += (&k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
+        qd += (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (dt / 6.0);
+    }
+    let e1 = energy(&model, &mut data, &q, &qd);
+    assert!(
+        ((e1 - e0) - work).abs() < 1e-7,
+        "ΔE = {} vs W = {work}",
+        e1 - e0
+    );
+}
+
+#[test]
+fn lwr_case_study_geometry() {
+    // robot-facts.md: q0 puts the tool at x_i = [0, −0.39, 0.61] with orientation R_i.
+    let model = lwr();
+    let mut data = Data::new(&model);
+    let pi = std::f64::consts::PI;
+    let q0 = DVector::from_vec(vec![
+        pi / 2.0 - 0.4,
+        0.0,
+        0.4,
+        -pi / 2.0,
+        0.0,
+        pi / 2.0,
+        2.0 * pi / 3.0,
+    ]);
+    forward_kinematics(&model, &mut data, &q0);
+    let p = data.of_p[model.tip];
+    assert!(
+        (p - Vector3::new(0.0, -0.39, 0.61)).norm() < 1e-9,
+        "x_i = {p}"
+    );
+    let r = data.of_r[model.tip];
+    let ri = Matrix3::new(-0.866, -0.5, 0.0, 0.5, -0.866, 0.0, 0.0, 0.0, 1.0);
+    assert!((r - ri).amax() < 1e-3, "R_i = {r}");
+    // Stretched upright at q = 0: the tool is 0.102 + 0.2085 + 0.4 + 0.39 + 0.078 + 0.0225 high.
+    forward_kinematics(&model, &mut data, &DVector::zeros(7));
+    assert!((data.of_p[model.tip] - Vector3::new(0.0, 0.0, 1.201)).norm() < 1e-12);
+    assert!((model.moving_mass() - 12.41591).abs() < 1e-4);
+}
