@@ -3,6 +3,7 @@
 
 use nalgebra::DVector;
 use nullspace::model::RobotModel;
+use std::f64::consts::PI;
 
 /// Path of a file in the repository.
 pub fn repo(path: &str) -> std::path::PathBuf {
@@ -47,7 +48,7 @@ impl Rng {
     pub fn config(&mut self, model: &RobotModel) -> DVector<f64> {
         DVector::from_fn(model.nv(), |i, _| {
             let l = &model.joints[i].limits;
-            self.range(l.lower.max(-3.14), l.upper.min(3.14))
+            self.range(l.lower.max(-PI), l.upper.min(PI))
         })
     }
 }
