@@ -1,0 +1,8 @@
+//! What a run leaves behind: the columnar trace of every control step (CSV), 3-D snapshots
+//! and events (Rerun), and the summary.
+
+mod csv;
+mod trace;
+
+pub use csv::write_csv;
+pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

@@ -1,0 +1,197 @@
+//! The trace of a run: one row per control step with the columns of the CSV interface.
+
+use nalgebra::{DVector, Isometry3, Vector3};
+
+/// Status of one task at one step, as the controller reports it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TaskStatus {
+    /// Norm of the task error `‖x_d − x‖` (m, rad, or mixed for a pose).
+    pub err: f64,
+    /// Smallest singular value of the projected Jacobian `J̄_k`.
+    pub sigma: f64,
+    /// Damping `λ` used for its inverse (0 away from singularities), Eq. (31).
+    pub lambda: f64,
+}
+
+/// Everything one control step contributes to the trace (borrowed from the run loop).
+#[derive(Clone, Copy, Debug)]
+pub struct StepRecord<'a> {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Joint positions (n, rad).
+    pub q: &'a DVector<f64>,
+    /// Joint velocities (n, rad/s).
+    pub qd: &'a DVector<f64>,
+    /// Applied joint torques after clamping (n, N·m).
+    pub tau: &'a DVector<f64>,
+    /// True interaction torque (n, N·m), sign of Eq. (11).
+    pub tau_ext: &'a DVector<f64>,
+    /// What the controller used as `τ_msr` (n, N·m).
+    pub tau_msr: &'a DVector<f64>,
+    /// Actual tool position (m, base frame).
+    pub ee: Vector3<f64>,
+    /// Desired tool position (m).
+    pub ee_d: Vector3<f64>,
+    /// Unit-quaternion orientation error `(η, ε)` of the tool against its desired orientation.
+    pub ori_eta: f64,
+    /// Vector part `ε` of the orientation error.
+    pub ori_eps: Vector3<f64>,
+    /// One entry per task, in priority order.
+    pub tasks: &'a [TaskStatus],
+    /// Total contact force on the robot (N, base frame).
+    pub contact_force: Vector3<f64>,
+    /// Whether any contact is active.
+    pub contact_active: bool,
+}
+
+/// What happened, as a text log entry.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventKind {
+    /// A contact began.
+    ContactStart,
+    /// The last contact ended.
+    ContactEnd,
+    /// Task `k` (1-based) entered its singular region (`σ < ε`).
+    SingularEnter(usize),
+    /// Task `k` left its singular region.
+    SingularLeave(usize),
+    /// Joint torques were clamped to the effort limits on this step (joint numbers 1-based).
+    Saturation(Vec<usize>),
+    /// The run stopped early (divergence, interruption).
+    Stopped,
+}
+
+/// A timed event with its message.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Kind.
+    pub kind: EventKind,
+    /// One line for the user.
+    pub text: String,
+}
+
+/// A 3-D snapshot at the recording rate: body placements, obstacles, contacts.
+#[derive(Clone, Debug, Default)]
+pub struct Snapshot {
+    /// Simulated time (s).
+    pub t: f64,
+    /// Placement of every body of the model (n + 1, index as in `RobotModel::bodies`).
+    pub bodies: Vec<Isometry3<f64>>,
+    /// Placement of every obstacle body, in the order of the scene's obstacles.
+    pub obstacles: Vec<Isometry3<f64>>,
+    /// Contact points on the robot and the force the robot receives there (N).
+    pub contacts: Vec<(Vector3<f64>, Vector3<f64>)>,
+}
+
+/// The columnar trace of a run: `width()` values per step, names from [`Trace::columns`].
+#[derive(Clone, Debug)]
+pub struct Trace {
+    n: usize,
+    tasks: usize,
+    columns: Vec<String>,
+    values: Vec<f64>,
+    /// Events in time order.
+    pub events: Vec<Event>,
+}
+
+impl Trace {
+    /// An empty trace for `n` joints and `tasks` tasks, room for `steps` rows.
+    pub fn new(n: usize, tasks: usize, steps: usize) -> Self {
+        let mut columns = vec!["t".to_string()];
+        for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
+            columns.extend((1..=n).map(|i| format!("{group}{i}")));
+        }
+        for c in ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"] {
+            columns.push(c.into());
+        }
+        columns.push("ori_eta".into());
+        columns.extend((1..=3).map(|i| format!("ori_eps{i}")));
+        for what in ["err", "sigma", "lambda"] {
+            columns.extend((1..=tasks).map(|k| format!("task{k}_{what}")));
+        }
+        for c in ["contact_fx", "contact_fy", "contact_fz", "contact_active"] {
+            columns.push(c.into());
+        }
+        let width = columns.len();
+        Self {
+            n,
+            tasks,
+            columns,
+            values: Vec::with_capacity(width * steps),
+            events: Vec::new(),
+        }
+    }
+
+    /// Column names, in CSV order.
+    pub fn columns(&self) -> &[String] {
+        &self.columns
+    }
+
+    /// Values per row.
+    pub fn width(&self) -> usize {
+        self.columns.len()
+    }
+
+    /// Number of joints.
+    pub fn joints(&self) -> usize {
+        self.n
+    }
+
+    /// Number of tasks.
+    pub fn task_count(&self) -> usize {
+        self.tasks
+    }
+
+    /// Number of rows (control steps) recorded.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.width()
+    }
+
+    /// Whether no step was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Row `i`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        let w = self.width();
+        &self.values[i * w..(i + 1) * w]
+    }
+
+    /// Index of a column by name.
+    pub fn column_index(&self, name: &str) -> Option<usize> {
+        self.columns.iter().position(|c| c == name)
+    }
+
+    /// Every value of one column, copied out.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let c = self.column_index(name)?;
+        Some((0..self.len()).map(|i| self.row(i)[c]).collect())
+    }
+
+    /// Appends one step.
+    pub fn push(&mut self, s: &StepRecord<'_>) {
+        let v = &mut self.values;
+        v.push(s.t);
+        for x in [s.q, s.qd, s.tau, s.tau_ext, s.tau_msr] {
+            v.extend(x.iter().take(self.n));
+        }
+        v.extend(s.ee.iter());
+        v.extend(s.ee_d.iter());
+        v.push(s.ori_eta);
+        v.extend(s.ori_eps.iter());
+        for k in 0..self.tasks {
+            v.push(s.tasks.get(k).map_or(f64::NAN, |t| t.err));
+        }
+        for k in 0..self.tasks {
+            v.push(s.tasks.get(k).map_or(f64::NAN, |t| t.sigma));
+        }
+        for k in 0..self.tasks {
+            v.push(s.tasks.get(k).map_or(f64::NAN, |t| t.lambda));
+        }
+        v.extend(s.contact_force.iter());
+        v.push(if s.contact_active { 1.0 } else { 0.0 });
+    }
+}
