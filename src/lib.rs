@@ -5,3 +5,4 @@
 pub mod dynamics;
 pub mod model;
 pub mod record;
+pub mod scene;

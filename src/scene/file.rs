@@ -1,0 +1,175 @@
+//! Reading a scene file: TOML text, `--set key=value` overrides, and deserialisation that
+//! names the offending field.
+
+use std::path::{Path, PathBuf};
+
+use serde::de::DeserializeOwned;
+use toml::Value;
+
+/// Why a scene file cannot be used. Every message is one line naming the file and the field.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("{path}: cannot read scene: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{file}: malformed TOML: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: {field}: {message}")]
+    Field {
+        file: String,
+        field: String,
+        message: String,
+    },
+    #[error("--set {arg}: {message}")]
+    Override { arg: String, message: String },
+}
+
+impl SceneError {
+    /// An invalid value of `field` in `file`.
+    pub fn field(file: &str, field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self::Field {
+            file: file.to_string(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// Reads and parses a TOML file into a value tree.
+pub fn read_toml(path: &Path) -> Result<(String, Value), SceneError> {
+    let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let value = parse_toml(&text, &path.display().to_string())?;
+    Ok((text, value))
+}
+
+/// Parses TOML text; `file` names it in errors.
+pub fn parse_toml(text: &str, file: &str) -> Result<Value, SceneError> {
+    text.parse::<toml::Table>()
+        .map(Value::Table)
+        .map_err(|e| SceneError::Parse {
+            file: file.to_string(),
+            message: one_line(&e.to_string()),
+        })
+}
+
+/// Folds a multi-line message (TOML errors quote the source) into one line.
+fn one_line(message: &str) -> String {
+    let mut lines = message.lines().map(str::trim).filter(|l| !l.is_empty());
+    let head = lines.next().unwrap_or("").trim_end_matches(':').to_string();
+    // toml's messages end with the actual reason after the quoted source lines.
+    let reason = message
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('|') && !l.contains(" | "))
+        .unwrap_or("");
+    if reason.is_empty() || reason == head {
+        head
+    } else {
+        format!("{head}: {reason}")
+    }
+}
+
+/// Applies one `key=value` override, `key` a dotted path (`controller.kind`,
+/// `tasks.2.kp`: array elements by 0-based index), `value` TOML (`2.5`, `[1, 2]`,
+/// `"dls"`); a value that does not parse as TOML is taken as a string.
+pub fn apply_override(root: &mut Value, arg: &str) -> Result<(), SceneError> {
+    let err = |message: String| SceneError::Override {
+        arg: arg.to_string(),
+        message,
+    };
+    let (key, raw) = arg
+        .split_once('=')
+        .ok_or_else(|| err("expected key=value".into()))?;
+    let key = key.trim();
+    if key.is_empty() {
+        return Err(err("empty key".into()));
+    }
+    let value = match format!("v = {raw}").parse::<toml::Table>() {
+        Ok(mut t) => t.remove("v").unwrap_or(Value::String(raw.to_string())),
+        Err(_) => Value::String(raw.trim().to_string()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut node = root;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        node = match node {
+            Value::Table(t) => {
+                if last {
+                    t.insert(part.to_string(), value);
+                    return Ok(());
+                }
+                t.entry(part.to_string())
+                    .or_insert_with(|| Value::Table(toml::Table::new()))
+            }
+            Value::Array(a) => {
+                let idx: usize = part
+                    .parse()
+                    .map_err(|_| err(format!("'{part}' must be an index into an array")))?;
+                let len = a.len();
+                let slot = a
+                    .get_mut(idx)
+                    .ok_or_else(|| err(format!("index {idx} out of range (length {len})")))?;
+                if last {
+                    *slot = value;
+                    return Ok(());
+                }
+                slot
+            }
+            _ => return Err(err(format!("'{}' is not a table", parts[..i].join(".")))),
+        };
+    }
+    Ok(())
+}
+
+/// Deserialises a value tree, naming the field at fault (`tasks[1].kp`) in the error.
+pub fn deserialize<T: DeserializeOwned>(value: Value, file: &str) -> Result<T, SceneError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let field = if path == "." {
+            "(top level)".to_string()
+        } else {
+            path
+        };
+        SceneError::field(file, field, one_line(&e.into_inner().to_string()))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overrides_reach_nested_tables_and_arrays() {
+        let mut v = parse_toml(
+            "a = 1\n[b]\nc = \"x\"\n[[t]]\nk = 1.0\n[[t]]\nk = 2.0\n",
+            "f",
+        )
+        .unwrap();
+        apply_override(&mut v, "a=3").unwrap();
+        apply_override(&mut v, "b.c=dls").unwrap();
+        apply_override(&mut v, "t.1.k=[1, 2]").unwrap();
+        apply_override(&mut v, "new.deep=true").unwrap();
+        assert_eq!(v["a"].as_integer(), Some(3));
+        assert_eq!(v["b"]["c"].as_str(), Some("dls"));
+        assert_eq!(v["t"][1]["k"].as_array().unwrap().len(), 2);
+        assert_eq!(v["new"]["deep"].as_bool(), Some(true));
+        assert!(apply_override(&mut v, "t.5.k=1").is_err());
+        assert!(apply_override(&mut v, "a.b=1").is_err());
+        assert!(apply_override(&mut v, "novalue").is_err());
+    }
+
+    #[test]
+    fn parse_errors_are_one_line() {
+        let e = parse_toml("a = [1, 2\nb = 3\n", "s.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("s.toml: malformed TOML"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+}
