@@ -2,7 +2,9 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+mod summary;
 mod trace;
 
 pub use csv::write_csv;
+pub use summary::{summary_table, Summary};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

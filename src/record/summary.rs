@@ -1,0 +1,211 @@
+//! The summary of a run: the metrics users compare between scenes, as a table.
+
+use super::Trace;
+
+/// Metrics of one run, computed from its [`Trace`] and the run loop's counters.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// Scene name.
+    pub name: String,
+    /// Simulated time (s).
+    pub sim_time: f64,
+    /// Per task: maximum and RMS of the error norm over the run.
+    pub task_err_max: Vec<f64>,
+    /// RMS of the error norm per task.
+    pub task_err_rms: Vec<f64>,
+    /// Largest |τ_i| applied (N·m).
+    pub tau_max: f64,
+    /// Control steps on which at least one torque was clamped to its limit.
+    pub saturated_steps: usize,
+    /// Time with an active contact (s).
+    pub contact_time: f64,
+    /// Largest total contact force norm (N).
+    pub contact_peak: f64,
+    /// Largest |τ_ext,i| (N·m).
+    pub tau_ext_peak: f64,
+    /// Largest |τ_ext,i − τ_msr,i| (N·m).
+    pub tau_msr_err_peak: f64,
+    /// Largest tool position error ‖x_d − x‖ (m).
+    pub ee_err_max: f64,
+    /// Wall-clock time of the run (s).
+    pub wall_time: f64,
+}
+
+impl Summary {
+    /// Computes the metrics of `trace`; `dt` is the control period.
+    pub fn of(name: &str, trace: &Trace, dt: f64, saturated_steps: usize, wall_time: f64) -> Self {
+        let n = trace.joints();
+        let l = trace.task_count();
+        let col = |s: &str| trace.column_index(s);
+        let idx = |g: &str| {
+            (1..=n)
+                .filter_map(|i| col(&format!("{g}{i}")))
+                .collect::<Vec<_>>()
+        };
+        let (tau, ext, msr) = (idx("tau"), idx("tau_ext"), idx("tau_msr"));
+        let err: Vec<usize> = (1..=l)
+            .filter_map(|k| col(&format!("task{k}_err")))
+            .collect();
+        let mut s = Summary {
+            name: name.to_string(),
+            task_err_max: vec![0.0; l],
+            task_err_rms: vec![0.0; l],
+            saturated_steps,
+            wall_time,
+            ..Default::default()
+        };
+        let (fx, active) = (col("contact_fx"), col("contact_active"));
+        let (ee, eed) = (col("ee_x"), col("ee_xd"));
+        for i in 0..trace.len() {
+            let r = trace.row(i);
+            s.sim_time = r[0];
+            for (k, &c) in err.iter().enumerate() {
+                s.task_err_max[k] = s.task_err_max[k].max(r[c]);
+                s.task_err_rms[k] += r[c] * r[c];
+            }
+            for (j, &c) in tau.iter().enumerate() {
+                s.tau_max = s.tau_max.max(r[c].abs());
+                s.tau_ext_peak = s.tau_ext_peak.max(r[ext[j]].abs());
+                s.tau_msr_err_peak = s.tau_msr_err_peak.max((r[ext[j]] - r[msr[j]]).abs());
+            }
+            if let (Some(fx), Some(a)) = (fx, active) {
+                let f = (r[fx].powi(2) + r[fx + 1].powi(2) + r[fx + 2].powi(2)).sqrt();
+                s.contact_peak = s.contact_peak.max(f);
+                if r[a] > 0.5 {
+                    s.contact_time += dt;
+                }
+            }
+            if let (Some(a), Some(b)) = (ee, eed) {
+                let e = ((r[a] - r[b]).powi(2)
+                    + (r[a + 1] - r[b + 1]).powi(2)
+                    + (r[a + 2] - r[b + 2]).powi(2))
+                .sqrt();
+                s.ee_err_max = s.ee_err_max.max(e);
+            }
+        }
+        if !trace.is_empty() {
+            for v in &mut s.task_err_rms {
+                *v = (*v / trace.len() as f64).sqrt();
+            }
+        }
+        s
+    }
+
+    /// Simulated seconds per wall-clock second.
+    pub fn real_time_factor(&self) -> f64 {
+        if self.wall_time > 0.0 {
+            self.sim_time / self.wall_time
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    fn rows(&self) -> Vec<(String, String)> {
+        let mut rows = vec![(
+            "simulated time".to_string(),
+            format!("{:.3} s", self.sim_time),
+        )];
+        for k in 0..self.task_err_max.len() {
+            rows.push((
+                format!("task {} error max / RMS", k + 1),
+                format!(
+                    "{:.3e} / {:.3e}",
+                    self.task_err_max[k], self.task_err_rms[k]
+                ),
+            ));
+        }
+        rows.extend([
+            (
+                "tool position error max".into(),
+                format!("{:.3e} m", self.ee_err_max),
+            ),
+            ("max |τ|".into(), format!("{:.2} N·m", self.tau_max)),
+            (
+                "saturated steps".into(),
+                format!("{}", self.saturated_steps),
+            ),
+            (
+                "contact duration".into(),
+                format!("{:.3} s", self.contact_time),
+            ),
+            (
+                "peak contact force".into(),
+                format!("{:.2} N", self.contact_peak),
+            ),
+            (
+                "peak |τ_ext|".into(),
+                format!("{:.2} N·m", self.tau_ext_peak),
+            ),
+            (
+                "peak |τ_ext − τ_msr|".into(),
+                format!("{:.2} N·m", self.tau_msr_err_peak),
+            ),
+            ("wall time".into(), format!("{:.2} s", self.wall_time)),
+            (
+                "real-time factor".into(),
+                format!("{:.1}×", self.real_time_factor()),
+            ),
+        ]);
+        rows
+    }
+}
+
+/// The summaries side by side as a plain-text table, one column per run.
+pub fn summary_table(runs: &[Summary]) -> String {
+    let tables: Vec<Vec<(String, String)>> = runs.iter().map(Summary::rows).collect();
+    let mut labels: Vec<String> = Vec::new();
+    for t in &tables {
+        for (l, _) in t {
+            if !labels.contains(l) {
+                labels.push(l.clone());
+            }
+        }
+    }
+    let lw = labels
+        .iter()
+        .map(|l| l.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(6);
+    let cells: Vec<Vec<String>> = tables
+        .iter()
+        .map(|t| {
+            labels
+                .iter()
+                .map(|l| {
+                    t.iter()
+                        .find(|(k, _)| k == l)
+                        .map_or("—".into(), |(_, v)| v.clone())
+                })
+                .collect()
+        })
+        .collect();
+    let widths: Vec<usize> = runs
+        .iter()
+        .zip(&cells)
+        .map(|(r, c)| {
+            c.iter()
+                .map(|s| s.chars().count())
+                .chain([r.name.chars().count()])
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let pad = |s: &str, w: usize| format!("{s}{}", " ".repeat(w.saturating_sub(s.chars().count())));
+    let mut out = String::new();
+    out.push_str(&pad("", lw));
+    for (r, w) in runs.iter().zip(&widths) {
+        out.push_str("  ");
+        out.push_str(&pad(&r.name, *w));
+    }
+    out.push('\n');
+    for (i, l) in labels.iter().enumerate() {
+        out.push_str(&pad(l, lw));
+        for (c, w) in cells.iter().zip(&widths) {
+            out.push_str("  ");
+            out.push_str(&pad(&c[i], *w));
+        }
+        out.push('\n');
+    }
+    out
+}
