@@ -7,6 +7,7 @@
 
 mod error;
 mod inertia;
+pub mod synthetic;
 mod urdf;
 
 pub use error::ModelError;
