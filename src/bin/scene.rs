@@ -1,0 +1,340 @@
+//! `scene`: run the paper's scenes (and yours) and compare them.
+//!
+//! `scene` alone runs the default scene; `scene run FILE.toml`, `scene compare A.toml B.toml`,
+//! `scene list`. See the README for every flag.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use nullspace::record::{
+    plot_compare, plot_run, summary_table, write_csv, Event, Obstacle, ObstacleShape, RecordTarget,
+    Recorder, RunRecorder, RunSpec, Snapshot, Summary, Trace,
+};
+use nullspace::scene::{run, RunError, RunSink, Scene};
+
+/// The scene `scene` runs when given no arguments.
+const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
+
+#[derive(Parser, Debug)]
+#[command(name = "scene", version, about = "Run and compare multi-priority control scenes")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scene.
+    Run {
+        /// Scene file.
+        scene: PathBuf,
+        #[command(flatten)]
+        opts: Options,
+    },
+    /// Run several scenes into one recording (each under its own prefix) and compare them.
+    Compare {
+        /// Scene files (two or more).
+        #[arg(num_args = 2.., required = true)]
+        scenes: Vec<PathBuf>,
+        #[command(flatten)]
+        opts: Options,
+    },
+    /// List the scenes in `scenes/`.
+    List {
+        /// Folder to list.
+        #[arg(long, default_value = "scenes")]
+        dir: PathBuf,
+    },
+}
+
+#[derive(Args, Debug, Default, Clone)]
+struct Options {
+    /// Write the recording to this `.rrd` file (default `recordings/<scene>.rrd`).
+    #[arg(long, value_name = "FILE.rrd")]
+    save: Option<PathBuf>,
+    /// Start a Rerun viewer (bound to 127.0.0.1) and stream to it.
+    #[arg(long, conflicts_with_all = ["connect", "save", "no_record"])]
+    spawn: bool,
+    /// Stream to a running viewer (default 127.0.0.1:9876).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:9876", conflicts_with_all = ["save", "no_record"])]
+    connect: Option<String>,
+    /// Record nothing.
+    #[arg(long, conflicts_with = "save")]
+    no_record: bool,
+    /// Write the trace as CSV (for `compare`: a folder, one `<scene>.csv` per run).
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// Write PNG figures into this folder.
+    #[arg(long, value_name = "DIR")]
+    plot: Option<PathBuf>,
+    /// Simulate this many seconds instead of the scene's duration.
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Override a scene field, e.g. `--set controller.kind=torque_level`, `--set tasks.0.kp=50`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+}
+
+/// Feeds the recorder and the progress bar while a run goes.
+struct Sink {
+    rec: Option<RunRecorder>,
+    bar: Option<ProgressBar>,
+    error: Option<String>,
+}
+
+impl RunSink for Sink {
+    fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.snapshot(snapshot, trace) {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+    fn event(&mut self, event: &Event) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.event(event) {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+    fn progress(&mut self, t: f64) {
+        if let Some(bar) = &self.bar {
+            bar.set_position((t * 1000.0) as u64);
+        }
+    }
+}
+
+fn target(opts: &Options, default_name: &str) -> RecordTarget {
+    if opts.no_record {
+        RecordTarget::None
+    } else if opts.spawn {
+        RecordTarget::Spawn
+    } else if let Some(addr) = &opts.connect {
+        RecordTarget::Connect(addr.clone())
+    } else {
+        RecordTarget::File(
+            opts.save
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("recordings/{default_name}.rrd"))),
+        )
+    }
+}
+
+fn obstacles(scene: &Scene) -> Vec<Obstacle> {
+    use nullspace::scene::ObstacleBody;
+    scene
+        .file
+        .obstacles
+        .iter()
+        .map(|o| Obstacle {
+            name: o.name.clone(),
+            shape: match o.body {
+                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleShape::Capsule {
+                    radius: 0.04,
+                    half_height: 0.11,
+                },
+                ObstacleBody::Torso => ObstacleShape::Capsule {
+                    radius: 0.15,
+                    half_height: 0.2,
+                },
+            },
+            color: [230, 180, 150, 200],
+        })
+        .collect()
+}
+
+/// Runs one scene into `recorder` under `prefix`; returns its outcome and whether recording failed.
+fn run_one(
+    scene: &Scene,
+    opts: &Options,
+    recorder: &Recorder,
+    prefix: &str,
+    stop: &AtomicBool,
+) -> Result<(Trace, Summary, Option<RunError>)> {
+    let duration = opts.duration.unwrap_or(scene.file.duration);
+    let dt = scene.file.engine.dt;
+    let obstacles = obstacles(scene);
+    let spec = RunSpec {
+        prefix,
+        model: &scene.model,
+        urdf: &scene.urdf,
+        scene_text: &scene.text,
+        obstacles: &obstacles,
+        tasks: scene.controller.tasks.len(),
+        snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
+    };
+    let rec = recorder
+        .run(&spec)
+        .with_context(|| format!("{}: recording", scene.path.display()))?;
+    let bar = std::io::stdout().is_terminal().then(|| {
+        let bar = ProgressBar::new((duration * 1000.0) as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ms ({eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        bar.set_message(scene.name.clone());
+        bar
+    });
+    let mut sink = Sink {
+        rec: Some(rec),
+        bar,
+        error: None,
+    };
+    let outcome = run(scene, opts.duration, &mut sink, stop)?;
+    let _ = dt;
+    if let Some(bar) = &sink.bar {
+        bar.finish_and_clear();
+    }
+    if let Some(rec) = sink.rec.take() {
+        if sink.error.is_none() {
+            if let Err(e) = rec.finish(&outcome.trace) {
+                sink.error = Some(e.to_string());
+            }
+        }
+    }
+    if let Some(e) = sink.error {
+        eprintln!("warning: {}: recording incomplete: {e}", scene.path.display());
+    }
+    Ok((outcome.trace, outcome.summary, outcome.stopped))
+}
+
+fn write_trace_csv(trace: &Trace, path: &Path) -> Result<()> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    }
+    let file = std::fs::File::create(path).with_context(|| format!("{}: cannot create", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    write_csv(trace, &mut out).with_context(|| format!("{}: write failed", path.display()))?;
+    std::io::Write::flush(&mut out).with_context(|| format!("{}: write failed", path.display()))?;
+    Ok(())
+}
+
+/// Loads, runs, records and reports; returns the exit code.
+fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<ExitCode> {
+    let scenes = paths
+        .iter()
+        .map(|p| Scene::load(p, &opts.set))
+        .collect::<Result<Vec<_>, _>>()?;
+    for s in &scenes {
+        for w in &s.model.warnings {
+            eprintln!("warning: {}: {w}", s.urdf.display());
+        }
+    }
+    let compare = scenes.len() > 1;
+    let name = if compare {
+        scenes.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join("_vs_")
+    } else {
+        scenes[0].name.clone()
+    };
+    let recorder = Recorder::new(target(opts, &name), &format!("nullspace/{name}"))?;
+    let mut results = Vec::new();
+    let mut failure: Option<RunError> = None;
+    for s in &scenes {
+        let prefix = if compare { s.name.as_str() } else { "" };
+        let (trace, summary, stopped) = run_one(s, opts, &recorder, prefix, stop)?;
+        if let Some(csv) = &opts.csv {
+            let path = if compare { csv.join(format!("{}.csv", s.name)) } else { csv.clone() };
+            write_trace_csv(&trace, &path)?;
+        }
+        let interrupted = matches!(stopped, Some(RunError::Interrupted { .. }));
+        results.push((s.name.clone(), trace, summary));
+        if let Some(e) = stopped {
+            failure = Some(e);
+            if interrupted {
+                break;
+            }
+        }
+    }
+    recorder.flush()?;
+    if let Some(dir) = &opts.plot {
+        if compare {
+            let runs: Vec<(&str, &Trace)> = results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
+            plot_compare(&runs, dir)?;
+        } else {
+            plot_run(&results[0].1, &results[0].0, dir)?;
+        }
+        println!("figures written to {}", dir.display());
+    }
+    let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
+    print!("{}", summary_table(&summaries));
+    if let Some(cmd) = recorder.open_command() {
+        println!("recording: {cmd}");
+    }
+    match failure {
+        None => Ok(ExitCode::SUCCESS),
+        Some(e @ RunError::Interrupted { .. }) => {
+            eprintln!("{e}; what was recorded so far is written");
+            Ok(ExitCode::from(130))
+        }
+        Some(e) => {
+            eprintln!("error: {e}; what was recorded so far is written");
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
+fn list(dir: &Path) -> Result<()> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    entries.sort();
+    if entries.is_empty() {
+        bail!("{}: no scene files", dir.display());
+    }
+    let width = entries
+        .iter()
+        .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().chars().count()))
+        .max()
+        .unwrap_or(0);
+    for p in entries {
+        let description = nullspace::scene::read_toml(&p)
+            .ok()
+            .and_then(|(_, v)| v.get("description").and_then(|d| d.as_str()).map(str::to_string))
+            .unwrap_or_else(|| "(unreadable)".into());
+        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        println!("{name:width$}  {description}");
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || {
+            if stop.swap(true, Ordering::SeqCst) {
+                // A second Ctrl-C: leave at once.
+                std::process::exit(130);
+            }
+        });
+    }
+    let result = match cli.command {
+        None => run_scenes(&[PathBuf::from(DEFAULT_SCENE)], &Options::default(), &stop),
+        Some(Command::Run { scene, opts }) => run_scenes(&[scene], &opts, &stop),
+        Some(Command::Compare { scenes, opts }) => run_scenes(&scenes, &opts, &stop),
+        Some(Command::List { dir }) => list(&dir).map(|()| ExitCode::SUCCESS),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

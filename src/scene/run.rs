@@ -1,0 +1,504 @@
+//! The run loop: engine, controller, contact model, τ_msr source and recording, one control
+//! step at a time.
+//!
+//! Step `k` at `t_k = k·dt`: read `q_k, q̇_k` from the engine; update the observer with the
+//! torque of step `k−1`; move the obstacle drivers; evaluate the references at `t_k`; the
+//! controller computes `τ_k` from `q_k, q̇_k, τ_msr` (τ_msr of the ideal sensor is the true
+//! `τ_ext` of step `k−1`); the engine applies `τ_k` (clamped) and steps; the contact forces of
+//! that step give the true `τ_ext`; the row of step `k` is recorded.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
+
+use super::scene::{ReferenceConfig, Scene};
+use super::schema::{ContactModel, MsrSource, ObstacleBody};
+use crate::control::{Controller, SingularTreatment, TaskKind, ControllerKind};
+use crate::estimation::{MomentumObserver, ObserverConfig};
+use crate::record::{Event, EventKind, Snapshot, StepRecord, Summary, TaskStatus, Trace};
+use crate::sim::{
+    Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld,
+};
+use crate::trajectory::{
+    quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
+};
+
+/// Why a run could not start or did not finish.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("{scene}: {message}")]
+    Setup { scene: String, message: String },
+    #[error("{scene}: diverged at t = {t:.4} s: {what}")]
+    Diverged { scene: String, t: f64, what: String },
+    #[error("{scene}: interrupted at t = {t:.4} s")]
+    Interrupted { scene: String, t: f64 },
+    #[error("{scene}: failed at t = {t:.4} s: {message}")]
+    Step { scene: String, t: f64, message: String },
+}
+
+/// What a run reports while it goes: the recorder and the progress bar.
+pub trait RunSink {
+    /// A 3-D snapshot at the recording rate, with the trace so far.
+    fn snapshot(&mut self, _snapshot: &Snapshot, _trace: &Trace) {}
+    /// An event.
+    fn event(&mut self, _event: &Event) {}
+    /// Every control step (for live time series; decimate inside).
+    fn step(&mut self, _step: &StepRecord<'_>) {}
+    /// Progress: simulated time reached.
+    fn progress(&mut self, _t: f64) {}
+}
+
+/// A sink that ignores everything.
+pub struct NoSink;
+impl RunSink for NoSink {}
+
+/// The result of a run: its trace (complete, or up to where it stopped) and summary.
+#[derive(Debug)]
+pub struct RunOutcome {
+    /// Every control step recorded.
+    pub trace: Trace,
+    /// The metrics.
+    pub summary: Summary,
+    /// Why the run stopped early, if it did.
+    pub stopped: Option<RunError>,
+}
+
+/// A joint is "running away" above this multiple of its URDF velocity limit.
+pub const RUNAWAY_FACTOR: f64 = 10.0;
+
+/// Runs `scene` for `duration` seconds (the scene's own when `None`). Set `stop` to end the
+/// run at the next step (Ctrl-C).
+pub fn run(
+    scene: &Scene,
+    duration: Option<f64>,
+    sink: &mut dyn RunSink,
+    stop: &AtomicBool,
+) -> Result<RunOutcome, RunError> {
+    let wall = Instant::now();
+    let name = scene.name.clone();
+    let setup = |message: String| RunError::Setup { scene: name.clone(), message };
+    let model = &scene.model;
+    let n = model.nv();
+    let file = &scene.file;
+    let dt = file.engine.dt;
+    let duration = duration.unwrap_or(file.duration);
+    if !(duration > 0.0) {
+        return Err(setup(format!("--duration must be > 0, got {duration}")));
+    }
+    let steps = (duration / dt).round() as usize;
+
+    // The engine and the obstacles.
+    let config = EngineConfig {
+        dt,
+        substeps: file.engine.substeps,
+        gravity: model.gravity,
+        obstacle_friction: file.engine.obstacle_friction,
+    };
+    let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
+    let mode = match file.contact.model {
+        ContactModel::Engine => ObstacleMode::Coupled(Coupling {
+            stiffness: file.contact.stiffness,
+            damping_ratio: file.contact.damping_ratio,
+            gravity: false,
+        }),
+        ContactModel::Ideal | ContactModel::None => ObstacleMode::Virtual,
+    };
+    for (o, path) in file.obstacles.iter().zip(&scene.paths) {
+        let pose = path.at(0.0).0;
+        let mut spec = match o.body {
+            ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleSpec::forearm_and_hand(pose, mode),
+            ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
+        };
+        if o.body == ObstacleBody::Forearm {
+            spec.parts.truncate(1);
+        }
+        spec.name = o.name.clone();
+        sim.add_obstacle(spec).map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
+    }
+    if file.contact.model == ContactModel::Ideal {
+        let obstacle = match &file.contact.obstacle {
+            Some(o) => file.obstacles.iter().position(|x| &x.name == o).unwrap_or(0),
+            None => 0,
+        };
+        let frame = model
+            .frame_id(&file.contact.point.frame)
+            .ok_or_else(|| setup("contact.point.frame: unknown frame".into()))?;
+        let point = model.frame_point(frame, Vector3::from(file.contact.point.offset));
+        sim.set_ideal_contact(Some(IdealContact {
+            obstacle,
+            point,
+            stiffness: file.contact.stiffness,
+        }))
+        .map_err(|e| setup(format!("contact: {e}")))?;
+    }
+    sim.set_state(&scene.q0, &scene.qd0).map_err(|e| setup(e.to_string()))?;
+
+    // The controller and the references.
+    let mut controller = Controller::new(model, scene.controller.clone()).map_err(|e| setup(format!("controller: {e}")))?;
+    let mut data0 = crate::dynamics::Data::new(model);
+    crate::dynamics::forward_kinematics(model, &mut data0, &scene.q0);
+    let tool_frame = scene
+        .controller
+        .tasks
+        .iter()
+        .find_map(|t| match &t.kind {
+            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => model.frame_id(frame),
+            _ => None,
+        })
+        .unwrap_or(model.tip);
+    let mut refs = Vec::with_capacity(scene.references.len());
+    for (k, (r, t)) in scene.references.iter().zip(&scene.controller.tasks).enumerate() {
+        let field = format!("tasks[{k}].reference");
+        let frame = match &t.kind {
+            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } | TaskKind::Orientation { frame, .. } => {
+                model.frame_id(frame).unwrap_or(model.tip)
+            }
+            _ => model.tip,
+        };
+        let offset = match &t.kind {
+            TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => Vector3::from(*offset),
+            _ => Vector3::zeros(),
+        };
+        let start_p = crate::dynamics::point_position(&data0, &model.frame_point(frame, offset));
+        let start_r = Rotation3::from_matrix_unchecked(data0.of_r[frame]);
+        let built = match r {
+            ReferenceConfig::Point(c) => Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?),
+            ReferenceConfig::Orientation(c) => {
+                Reference::Orientation(c.build(&field, start_r).map_err(|e| setup(e.to_string()))?)
+            }
+            ReferenceConfig::Pose(p, o) => Reference::Pose(
+                p.build(&format!("{field}.position"), start_p).map_err(|e| setup(e.to_string()))?,
+                o.build(&format!("{field}.orientation"), start_r).map_err(|e| setup(e.to_string()))?,
+            ),
+            ReferenceConfig::Joints(v) => {
+                let joints = match &t.kind {
+                    TaskKind::Joints { joints, .. } => joints.clone(),
+                    _ => Vec::new(),
+                };
+                let q = match v {
+                    Some(v) => v.clone(),
+                    None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
+                };
+                let zero = vec![0.0; q.len()];
+                Reference::Joints(q, zero)
+            }
+            ReferenceConfig::Joint(c) => {
+                Reference::Joint(Box::new(c.build(&field, model, &scene.q0, 0.0).map_err(|e| setup(e.to_string()))?))
+            }
+            ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
+        };
+        refs.push(built);
+    }
+    // The tool's desired orientation for the (η, ε) columns: the first orientation or pose
+    // task, else the orientation a CLIK joint trajectory follows, else the start orientation.
+    let ori_ref: OrientationTrajectory = refs
+        .iter()
+        .find_map(|r| match r {
+            Reference::Orientation(o) | Reference::Pose(_, o) => Some(*o),
+            _ => None,
+        })
+        .or_else(|| {
+            refs.iter().find_map(|r| match r {
+                Reference::Joint(j) => j.clik_orientation(),
+                _ => None,
+            })
+        })
+        .unwrap_or(OrientationTrajectory::Constant(Rotation3::from_matrix_unchecked(data0.of_r[tool_frame])));
+
+    // τ_msr.
+    let mut observer: Option<MomentumObserver> = match file.tau_msr.source {
+        MsrSource::Observer => {
+            let cfg: ObserverConfig = file
+                .tau_msr
+                .observer_gain
+                .clone()
+                .try_into()
+                .map(|gain| ObserverConfig { gain })
+                .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
+            Some(cfg.build("tau_msr", model, &scene.q0, &scene.qd0).map_err(|e| setup(e.to_string()))?)
+        }
+        _ => None,
+    };
+    // Events of the singular region of the treated task.
+    let singular = match &scene.controller.controller {
+        ControllerKind::Priority { singular, .. } => match singular {
+            SingularTreatment::Dls { task, epsilon, .. } | SingularTreatment::Damped { task, epsilon, .. } => {
+                Some((*task, *epsilon))
+            }
+            SingularTreatment::None => None,
+        },
+        ControllerKind::TorqueLevel => None,
+    };
+
+    let l = controller.task_count();
+    let mut trace = Trace::new(n, l, steps);
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    let mut tau_ext = DVector::zeros(n);
+    let mut tau_ext_prev = DVector::zeros(n);
+    let mut tau_msr = DVector::zeros(n);
+    let mut tau_prev = DVector::zeros(n);
+    let mut statuses = vec![TaskStatus::default(); l];
+    let snapshot_every = ((1.0 / (file.recording.rate_3d * dt)).round() as usize).max(1);
+    let mut snapshot = Snapshot {
+        t: 0.0,
+        bodies: Vec::with_capacity(n + 1),
+        obstacles: Vec::with_capacity(file.obstacles.len()),
+        contacts: Vec::with_capacity(64),
+    };
+    let (mut was_contact, mut was_singular, mut was_saturated) = (false, false, false);
+    let mut saturated_steps = 0usize;
+    let mut stopped = None;
+    let scene_name = scene.name.clone();
+
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        if stop.load(Ordering::Relaxed) {
+            stopped = Some(RunError::Interrupted { scene: scene_name.clone(), t });
+            break;
+        }
+        let fail = |message: String| RunError::Step { scene: scene_name.clone(), t, message };
+        if let Err(e) = sim.read_state(&mut q, &mut qd) {
+            stopped = Some(fail(e.to_string()));
+            break;
+        }
+        if let Some(what) = runaway(model, &q, &qd) {
+            stopped = Some(RunError::Diverged { scene: scene_name.clone(), t, what });
+            break;
+        }
+        // τ_msr for this step.
+        match file.tau_msr.source {
+            MsrSource::None => tau_msr.fill(0.0),
+            MsrSource::Ideal => tau_msr.copy_from(&tau_ext_prev),
+            MsrSource::Observer => {
+                if let Some(obs) = observer.as_mut() {
+                    if k > 0 {
+                        if let Err(e) = obs.update(model, &q, &qd, &tau_prev, dt) {
+                            stopped = Some(fail(e.to_string()));
+                            break;
+                        }
+                    }
+                    tau_msr.copy_from(obs.residual());
+                }
+            }
+        }
+        // Obstacles and references at t.
+        for (i, path) in scene.paths.iter().enumerate() {
+            if let Err(e) = sim.set_obstacle_driver(i, &path.at(t).0) {
+                stopped = Some(fail(e.to_string()));
+                break;
+            }
+        }
+        let mut ee_d = None;
+        for (i, r) in refs.iter_mut().enumerate() {
+            if let Err(e) = r.apply(i, t, model, &mut controller, &mut ee_d) {
+                stopped = Some(fail(e));
+                break;
+            }
+        }
+        if stopped.is_some() {
+            break;
+        }
+        // Control.
+        let out = match controller.step(model, &q, &qd, &tau_msr) {
+            Ok(o) => o,
+            Err(e) => {
+                stopped = Some(fail(format!("controller: {e}")));
+                break;
+            }
+        };
+        for (s, r) in statuses.iter_mut().zip(&out.reports) {
+            *s = TaskStatus { err: r.error_norm, sigma: r.sigma, lambda: r.lambda };
+        }
+        let saturated = match sim.apply_joint_torques(&out.tau) {
+            Ok(s) => s,
+            Err(e) => {
+                stopped = Some(fail(e.to_string()));
+                break;
+            }
+        };
+        if let Err(e) = sim.step() {
+            stopped = Some(fail(e.to_string()));
+            break;
+        }
+        // The true interaction of the step just taken.
+        let (contact_force, contact_active) = match file.contact.model {
+            ContactModel::Ideal => {
+                let _ = sim.ideal_joint_torque(&mut tau_ext);
+                let f = sim.ideal_contact().map_or(Vector3::zeros(), |c| c.force);
+                (f, f.norm() > 0.0)
+            }
+            ContactModel::Engine => {
+                let _ = sim.contact_joint_torque(&mut tau_ext);
+                (sim.total_contact_force(), !sim.contacts().is_empty())
+            }
+            ContactModel::None => {
+                tau_ext.fill(0.0);
+                (Vector3::zeros(), false)
+            }
+        };
+        tau_ext_prev.copy_from(&tau_ext);
+        tau_prev.copy_from(sim.applied_torques());
+        // The row.
+        let data = controller.data();
+        let ee_point = model.frame_point(tool_frame, Vector3::zeros());
+        let ee = crate::dynamics::point_position(data, &ee_point);
+        let r_d = ori_ref.eval(t).r;
+        let (eta, eps) = quaternion_error(&r_d, &Rotation3::from_matrix_unchecked(data.of_r[tool_frame]));
+        let record = StepRecord {
+            t,
+            q: &q,
+            qd: &qd,
+            tau: sim.applied_torques(),
+            tau_ext: &tau_ext,
+            tau_msr: &tau_msr,
+            ee,
+            ee_d: ee_d.unwrap_or(ee),
+            ori_eta: eta,
+            ori_eps: eps,
+            tasks: &statuses,
+            contact_force,
+            contact_active,
+        };
+        trace.push(&record);
+        sink.step(&record);
+        // Events.
+        let mut event = |kind: EventKind, text: String| {
+            let e = Event { t, kind, text };
+            sink.event(&e);
+            trace.events.push(e);
+        };
+        if contact_active != was_contact {
+            if contact_active {
+                event(EventKind::ContactStart, format!("contact starts ({:.1} N)", contact_force.norm()));
+            } else {
+                event(EventKind::ContactEnd, "contact ends".into());
+            }
+            was_contact = contact_active;
+        }
+        if let Some((task, epsilon)) = singular {
+            let sigma = statuses.get(task).map_or(f64::INFINITY, |s| s.sigma);
+            let inside = sigma < epsilon;
+            if inside != was_singular {
+                if inside {
+                    event(EventKind::SingularEnter(task + 1), format!("task {} enters its singular region (σ = {sigma:.2e} < ε = {epsilon})", task + 1));
+                } else {
+                    event(EventKind::SingularLeave(task + 1), format!("task {} leaves its singular region (σ = {sigma:.2e})", task + 1));
+                }
+                was_singular = inside;
+            }
+        }
+        if saturated > 0 {
+            saturated_steps += 1;
+        }
+        if (saturated > 0) != was_saturated {
+            if saturated > 0 {
+                let joints: Vec<usize> = (0..n)
+                    .filter(|&i| (sim.applied_torques()[i] - out.tau[i]).abs() > 1e-12)
+                    .map(|i| i + 1)
+                    .collect();
+                let list = joints.iter().map(|j| j.to_string()).collect::<Vec<_>>().join(", ");
+                event(EventKind::Saturation(joints), format!("torque saturated at joint(s) {list}"));
+            }
+            was_saturated = saturated > 0;
+        }
+        // 3-D at the recording rate.
+        if k % snapshot_every == 0 {
+            snapshot.t = t;
+            snapshot.bodies.clear();
+            snapshot.bodies.extend((0..=n).map(|i| data.body_pose(i)));
+            snapshot.obstacles.clear();
+            snapshot.obstacles.extend((0..file.obstacles.len()).filter_map(|i| sim.obstacle_pose(i).ok()));
+            snapshot.contacts.clear();
+            match file.contact.model {
+                ContactModel::Ideal => snapshot.contacts.extend(sim.ideal_contact().filter(|c| c.force.norm() > 0.0).map(|c| (c.point, c.force))),
+                ContactModel::Engine => snapshot.contacts.extend(sim.contacts().iter().map(|c| (c.point, c.force))),
+                ContactModel::None => {}
+            }
+            sink.snapshot(&snapshot, &trace);
+            sink.progress(t);
+        }
+    }
+    if let Some(e) = &stopped {
+        let ev = Event { t: trace.len() as f64 * dt, kind: EventKind::Stopped, text: e.to_string() };
+        sink.event(&ev);
+        trace.events.push(ev);
+    }
+    let summary = Summary::of(&scene.name, &trace, dt, saturated_steps, wall.elapsed().as_secs_f64());
+    Ok(RunOutcome { trace, summary, stopped })
+}
+
+/// A non-finite or runaway state: the first offending joint, as a message.
+fn runaway(model: &crate::model::RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> Option<String> {
+    for (i, j) in model.joints.iter().enumerate() {
+        if !q[i].is_finite() || !qd[i].is_finite() {
+            return Some(format!("joint {} state is not finite (q = {}, q̇ = {})", i + 1, q[i], qd[i]));
+        }
+        let limit = if j.limits.velocity.is_finite() { RUNAWAY_FACTOR * j.limits.velocity } else { 100.0 };
+        if qd[i].abs() > limit {
+            return Some(format!(
+                "joint {} speed {:.1} rad/s exceeds {RUNAWAY_FACTOR}× its limit {:.2} rad/s",
+                i + 1,
+                qd[i],
+                j.limits.velocity
+            ));
+        }
+    }
+    None
+}
+
+/// A built reference, evaluated each step.
+enum Reference {
+    Point(PointTrajectory),
+    Orientation(OrientationTrajectory),
+    Pose(PointTrajectory, OrientationTrajectory),
+    Joints(Vec<f64>, Vec<f64>),
+    Joint(Box<JointTrajectory>),
+    Zero(Vec<f64>),
+}
+
+fn wxyz(r: &Rotation3<f64>) -> [f64; 4] {
+    let q = UnitQuaternion::from_rotation_matrix(r);
+    [q.w, q.i, q.j, q.k]
+}
+
+impl Reference {
+    /// Sets task `k`'s reference at `t`; the first point reference gives the desired tool
+    /// position `ee_d`.
+    fn apply(
+        &mut self,
+        k: usize,
+        t: f64,
+        model: &crate::model::RobotModel,
+        controller: &mut Controller,
+        ee_d: &mut Option<Vector3<f64>>,
+    ) -> Result<(), String> {
+        let set = |c: &mut Controller, x: &[f64], v: &[f64], a: &[f64]| c.set_reference(k, x, v, a).map_err(|e| e.to_string());
+        match self {
+            Reference::Point(p) => {
+                let s = p.eval(t);
+                ee_d.get_or_insert(s.x);
+                set(controller, s.x.as_slice(), s.dx.as_slice(), s.ddx.as_slice())
+            }
+            Reference::Orientation(o) => {
+                let s = o.eval(t);
+                set(controller, &wxyz(&s.r), s.w.as_slice(), s.dw.as_slice())
+            }
+            Reference::Pose(p, o) => {
+                let (a, b) = (p.eval(t), o.eval(t));
+                ee_d.get_or_insert(a.x);
+                let q = wxyz(&b.r);
+                let x = [a.x[0], a.x[1], a.x[2], q[0], q[1], q[2], q[3]];
+                let v = [a.dx[0], a.dx[1], a.dx[2], b.w[0], b.w[1], b.w[2]];
+                let acc = [a.ddx[0], a.ddx[1], a.ddx[2], b.dw[0], b.dw[1], b.dw[2]];
+                set(controller, &x, &v, &acc)
+            }
+            Reference::Joints(q, zero) => set(controller, q, zero, zero),
+            Reference::Joint(j) => {
+                j.advance_to(model, t).map_err(|e| e.to_string())?;
+                set(controller, j.q().as_slice(), j.qd().as_slice(), j.qdd().as_slice())
+            }
+            Reference::Zero(zero) => set(controller, zero, zero, zero),
+        }
+    }
+}

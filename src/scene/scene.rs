@@ -1,0 +1,288 @@
+//! A scene loaded and checked: the model, the controller's configuration, the references,
+//! the obstacles. Everything a run needs, validated before the first step.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DVector;
+use toml::Value;
+
+use super::file::{apply_override, deserialize, read_toml};
+use super::schema::{ContactModel, SceneFile};
+use super::{KeyframePath, SceneError};
+use crate::control::{ControllerConfig, ControllerKind, TaskConfig, TaskKind};
+use crate::model::RobotModel;
+use crate::trajectory::{JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig};
+
+/// The reference of one task, by task kind.
+#[derive(Clone, Debug)]
+pub enum ReferenceConfig {
+    /// Position task: a point trajectory (default: hold the start position).
+    Point(PointTrajectoryConfig),
+    /// Orientation task (default: hold the start orientation).
+    Orientation(OrientationTrajectoryConfig),
+    /// Pose task: position and orientation.
+    Pose(PointTrajectoryConfig, OrientationTrajectoryConfig),
+    /// Joint-subset task: constant values, one per joint of the task (default: start values).
+    Joints(Option<Vec<f64>>),
+    /// Configuration or null-space impedance task: a joint trajectory (constant or CLIK).
+    Joint(JointTrajectoryConfig),
+    /// Null-space velocity task: `ξ = 0`.
+    Zero,
+}
+
+/// A scene ready to run.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Name (the file stem).
+    pub name: String,
+    /// The scene file.
+    pub path: PathBuf,
+    /// The file's text, with the `--set` overrides appended as comments.
+    pub text: String,
+    /// The parsed file (overrides applied).
+    pub file: SceneFile,
+    /// The URDF, resolved against the scene file's folder.
+    pub urdf: PathBuf,
+    /// The robot model.
+    pub model: RobotModel,
+    /// Initial state (n).
+    pub q0: DVector<f64>,
+    /// Initial velocity (n).
+    pub qd0: DVector<f64>,
+    /// The controller's configuration.
+    pub controller: ControllerConfig,
+    /// One reference per task.
+    pub references: Vec<ReferenceConfig>,
+    /// One driver path per obstacle.
+    pub paths: Vec<KeyframePath>,
+}
+
+/// Keys of gain fields: finite and ≥ 0.
+const GAINS: [&str; 9] = ["kp", "kd", "k", "b", "bd", "md", "stiffness", "lambda_max", "epsilon"];
+
+/// Rejects NaN and infinite numbers anywhere, and negative gains, naming the field.
+fn check_numbers(v: &Value, path: &str, key: &str, file: &str) -> Result<(), SceneError> {
+    match v {
+        Value::Float(x) if !x.is_finite() => Err(SceneError::field(file, path, format!("must be finite, got {x}"))),
+        Value::Float(x) if *x < 0.0 && GAINS.contains(&key) => {
+            Err(SceneError::field(file, path, format!("must not be negative, got {x}")))
+        }
+        Value::Integer(x) if *x < 0 && GAINS.contains(&key) => {
+            Err(SceneError::field(file, path, format!("must not be negative, got {x}")))
+        }
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, x)| check_numbers(x, &format!("{path}[{i}]"), key, file)),
+        Value::Table(t) => t.iter().try_for_each(|(k, x)| {
+            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            check_numbers(x, &p, k, file)
+        }),
+        _ => Ok(()),
+    }
+}
+
+fn vector(file: &str, field: &str, v: &[f64], n: usize) -> Result<DVector<f64>, SceneError> {
+    if v.len() != n {
+        return Err(SceneError::field(
+            file,
+            field,
+            format!("expected {n} values (one per joint), got {}", v.len()),
+        ));
+    }
+    Ok(DVector::from_column_slice(v))
+}
+
+/// Deserialises `table` as `T`, errors prefixed with `field`.
+fn sub<T: serde::de::DeserializeOwned>(table: Value, file: &str, field: &str) -> Result<T, SceneError> {
+    deserialize::<T>(table, file).map_err(|e| match e {
+        SceneError::Field { file, field: f, message } => SceneError::Field {
+            file,
+            field: if f == "(top level)" { field.to_string() } else { format!("{field}.{f}") },
+            message,
+        },
+        other => other,
+    })
+}
+
+impl Scene {
+    /// Reads `path`, applies `overrides` (`key=value`), and checks everything.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SceneError> {
+        let (mut text, mut value) = read_toml(path)?;
+        let file = path.display().to_string();
+        for o in overrides {
+            apply_override(&mut value, o)?;
+            text.push_str(&format!("\n# --set {o}"));
+        }
+        check_numbers(&value, "", "", &file)?;
+        let scene: SceneFile = deserialize(value, &file)?;
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "scene".into());
+        if !(scene.duration > 0.0) {
+            return Err(SceneError::field(&file, "duration", format!("must be > 0, got {}", scene.duration)));
+        }
+        if !(scene.engine.dt > 0.0) {
+            return Err(SceneError::field(&file, "engine.dt", format!("must be > 0, got {}", scene.engine.dt)));
+        }
+        if scene.engine.substeps == 0 {
+            return Err(SceneError::field(&file, "engine.substeps", "must be ≥ 1"));
+        }
+        if !(scene.recording.rate_3d > 0.0) {
+            return Err(SceneError::field(&file, "recording.rate_3d", "must be > 0"));
+        }
+        // The robot.
+        let urdf = path.parent().unwrap_or(Path::new(".")).join(&scene.robot.urdf);
+        let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
+            .map_err(|e| SceneError::field(&file, "robot", e.to_string()))?;
+        let n = model.nv();
+        let q0 = vector(&file, "robot.q0", &scene.robot.q0, n)?;
+        for (i, j) in model.joints.iter().enumerate() {
+            let l = &j.limits;
+            if q0[i] < l.lower || q0[i] > l.upper {
+                return Err(SceneError::field(
+                    &file,
+                    format!("robot.q0[{i}]"),
+                    format!("{} rad is outside the limits [{}, {}] of {}", q0[i], l.lower, l.upper, j.name),
+                ));
+            }
+        }
+        let qd0 = match &scene.robot.qd0 {
+            Some(v) => vector(&file, "robot.qd0", v, n)?,
+            None => DVector::zeros(n),
+        };
+        // Tasks and their references.
+        if scene.tasks.is_empty() {
+            return Err(SceneError::field(&file, "tasks", "needs at least one task"));
+        }
+        let mut tasks = Vec::with_capacity(scene.tasks.len());
+        let mut references = Vec::with_capacity(scene.tasks.len());
+        for (k, table) in scene.tasks.iter().enumerate() {
+            let field = format!("tasks[{k}]");
+            let mut table = table.clone();
+            let reference = table.remove("reference");
+            let task: TaskConfig = sub(Value::Table(table), &file, &field)?;
+            let rf = format!("{field}.reference");
+            let frame_ok = |f: &str| model.frame_id(f).is_some();
+            let r = match (&task.kind, reference) {
+                (TaskKind::Position { frame, .. }, r) | (TaskKind::Pose { frame, .. }, r)
+                    if !frame_ok(frame) =>
+                {
+                    let _ = r;
+                    return Err(SceneError::field(&file, format!("{field}.frame"), format!("no frame (link) named '{frame}' in {}", urdf.display())));
+                }
+                (TaskKind::Orientation { frame, .. }, _) if !frame_ok(frame) => {
+                    return Err(SceneError::field(&file, format!("{field}.frame"), format!("no frame (link) named '{frame}' in {}", urdf.display())));
+                }
+                (TaskKind::Position { .. }, r) => ReferenceConfig::Point(match r {
+                    Some(v) => sub(v, &file, &rf)?,
+                    None => PointTrajectoryConfig::Constant { position: None },
+                }),
+                (TaskKind::Orientation { .. }, r) => ReferenceConfig::Orientation(match r {
+                    Some(v) => sub(v, &file, &rf)?,
+                    None => OrientationTrajectoryConfig::Constant { rotation: None },
+                }),
+                (TaskKind::Pose { .. }, r) => {
+                    #[derive(serde::Deserialize)]
+                    #[serde(deny_unknown_fields)]
+                    struct PoseRef {
+                        position: PointTrajectoryConfig,
+                        orientation: OrientationTrajectoryConfig,
+                    }
+                    match r {
+                        Some(v) => {
+                            let p: PoseRef = sub(v, &file, &rf)?;
+                            ReferenceConfig::Pose(p.position, p.orientation)
+                        }
+                        None => ReferenceConfig::Pose(
+                            PointTrajectoryConfig::Constant { position: None },
+                            OrientationTrajectoryConfig::Constant { rotation: None },
+                        ),
+                    }
+                }
+                (TaskKind::Joints { joints, .. }, r) => {
+                    if let Some(&j) = joints.iter().find(|&&j| j == 0 || j > n) {
+                        return Err(SceneError::field(&file, format!("{field}.joints"), format!("joint {j} does not exist (joints are numbered 1..={n})")));
+                    }
+                    #[derive(serde::Deserialize)]
+                    #[serde(deny_unknown_fields)]
+                    struct JointsRef {
+                        q: Vec<f64>,
+                    }
+                    match r {
+                        Some(v) => {
+                            let j: JointsRef = sub(v, &file, &rf)?;
+                            if j.q.len() != joints.len() {
+                                return Err(SceneError::field(&file, format!("{rf}.q"), format!("expected {} values (one per task joint), got {}", joints.len(), j.q.len())));
+                            }
+                            ReferenceConfig::Joints(Some(j.q))
+                        }
+                        None => ReferenceConfig::Joints(None),
+                    }
+                }
+                (TaskKind::Configuration { .. }, r) | (TaskKind::NullSpaceImpedance { .. }, r) => {
+                    ReferenceConfig::Joint(match r {
+                        Some(v) => sub(v, &file, &rf)?,
+                        None => JointTrajectoryConfig::Constant { q: None },
+                    })
+                }
+                (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
+                (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
+                    return Err(SceneError::field(&file, rf, "a null-space velocity task takes no reference (ξ = 0)"));
+                }
+            };
+            tasks.push(task);
+            references.push(r);
+        }
+        // The controller section: its own options, then the kind.
+        let mut ctl = scene.controller.clone();
+        let rank_tolerance = match ctl.remove("rank_tolerance") {
+            Some(v) => sub::<f64>(v, &file, "controller.rank_tolerance")?,
+            None => 1e-9,
+        };
+        let implicit = match ctl.remove("implicit_damping") {
+            Some(v) => sub::<bool>(v, &file, "controller.implicit_damping")?,
+            None => false,
+        };
+        let kind: ControllerKind = sub(Value::Table(ctl), &file, "controller")?;
+        let controller = ControllerConfig {
+            tasks,
+            controller: kind,
+            rank_tolerance,
+            compensate_tau_msr: true,
+            implicit_damping_dt: implicit.then_some(scene.engine.dt),
+        };
+        // Obstacles.
+        let mut paths = Vec::with_capacity(scene.obstacles.len());
+        for (i, o) in scene.obstacles.iter().enumerate() {
+            paths.push(KeyframePath::new(&o.path, &file, &format!("obstacles[{i}].path"))?);
+        }
+        if scene.contact.model == ContactModel::Ideal {
+            if scene.obstacles.is_empty() {
+                return Err(SceneError::field(&file, "contact.model", "the ideal contact needs an obstacle"));
+            }
+            if model.frame_id(&scene.contact.point.frame).is_none() {
+                return Err(SceneError::field(&file, "contact.point.frame", format!("no frame (link) named '{}'", scene.contact.point.frame)));
+            }
+            if let Some(o) = &scene.contact.obstacle {
+                if !scene.obstacles.iter().any(|x| &x.name == o) {
+                    return Err(SceneError::field(&file, "contact.obstacle", format!("no obstacle named '{o}'")));
+                }
+            }
+        }
+        Ok(Scene {
+            name,
+            path: path.to_path_buf(),
+            text,
+            file: scene,
+            urdf,
+            model,
+            q0,
+            qd0,
+            controller,
+            references,
+            paths,
+        })
+    }
+}

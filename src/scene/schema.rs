@@ -1,0 +1,244 @@
+//! The scene file: every section and field, with its default.
+//!
+//! Tasks and the controller section are passed on to the controller's own configuration
+//! types ([`crate::control`]); references to the trajectory types ([`crate::trajectory`]).
+
+use serde::Deserialize;
+
+use super::Keyframe;
+
+/// The top level of a scene file. Unknown fields are rejected everywhere.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// One line for `scene list`.
+    pub description: String,
+    /// Simulated time (s), > 0.
+    pub duration: f64,
+    /// The robot and its initial state.
+    pub robot: RobotSection,
+    /// Engine parameters.
+    #[serde(default)]
+    pub engine: EngineSection,
+    /// Controller kind and options: `kind = "priority"` (with `inverse`, `singular`) or
+    /// `"torque_level"`, plus `rank_tolerance` and `implicit_damping`.
+    pub controller: toml::Table,
+    /// Tasks in priority order: the controller's task fields plus a `reference` table.
+    pub tasks: Vec<toml::Table>,
+    /// Where `τ_msr` comes from.
+    #[serde(default)]
+    pub tau_msr: MsrSection,
+    /// How obstacles meet the robot.
+    #[serde(default)]
+    pub contact: ContactSection,
+    /// Human-like obstacles and their paths.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSection>,
+    /// Recording options.
+    #[serde(default)]
+    pub recording: RecordingSection,
+}
+
+/// `[robot]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSection {
+    /// URDF file, relative to the scene file's folder.
+    pub urdf: String,
+    /// Tip link: the chain runs from the URDF root to it.
+    pub tip: String,
+    /// Initial joint positions (n, rad), within the joint limits.
+    pub q0: Vec<f64>,
+    /// Initial joint velocities (n, rad/s); zero if omitted.
+    #[serde(default)]
+    pub qd0: Option<Vec<f64>>,
+}
+
+/// `[engine]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EngineSection {
+    /// Control and engine step (s); default 0.001.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Solver substeps per step; default 4.
+    #[serde(default = "default_substeps")]
+    pub substeps: usize,
+    /// Coulomb friction of the obstacle colliders; default 0.5.
+    #[serde(default = "default_friction")]
+    pub obstacle_friction: f64,
+}
+
+impl Default for EngineSection {
+    fn default() -> Self {
+        Self {
+            dt: default_dt(),
+            substeps: default_substeps(),
+            obstacle_friction: default_friction(),
+        }
+    }
+}
+
+fn default_dt() -> f64 {
+    1e-3
+}
+fn default_substeps() -> usize {
+    4
+}
+fn default_friction() -> f64 {
+    0.5
+}
+
+/// Source of the interaction torque the controller is given.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MsrSource {
+    /// No information: `τ_msr = 0`.
+    #[default]
+    None,
+    /// A perfect joint-torque sensor: the true `τ_ext` of the previous step.
+    Ideal,
+    /// The generalized-momentum observer, from q, q̇, τ and the model only.
+    Observer,
+}
+
+/// `[tau_msr]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MsrSection {
+    /// `none` (default), `ideal` or `observer`.
+    #[serde(default)]
+    pub source: MsrSource,
+    /// Observer gain `K_O` (1/s), one number or one per joint; default 50.
+    #[serde(default = "default_observer_gain")]
+    pub observer_gain: toml::Value,
+}
+
+impl Default for MsrSection {
+    fn default() -> Self {
+        Self {
+            source: MsrSource::None,
+            observer_gain: default_observer_gain(),
+        }
+    }
+}
+
+fn default_observer_gain() -> toml::Value {
+    toml::Value::Float(50.0)
+}
+
+/// How obstacles and the robot interact.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactModel {
+    /// Obstacles are shown but touch nothing.
+    #[default]
+    None,
+    /// The paper's elastic contact: `F = k · penetration` of one robot point into an obstacle.
+    Ideal,
+    /// Rapier resolves the contacts of obstacle bodies, coupled to their drivers by a spring
+    /// of the same stiffness, with every link collider.
+    Engine,
+}
+
+/// A point on a robot link: a frame and an offset in its axes.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointSpec {
+    /// Frame (link) name.
+    pub frame: String,
+    /// Offset (m) in the frame's axes; default zero.
+    #[serde(default)]
+    pub offset: [f64; 3],
+}
+
+/// `[contact]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    /// `none` (default), `ideal` or `engine`.
+    #[serde(default)]
+    pub model: ContactModel,
+    /// Stiffness (N/m) of the ideal contact and of the engine model's coupling; default 1000.
+    #[serde(default = "default_stiffness")]
+    pub stiffness: f64,
+    /// Damping ratio of the engine model's coupling; default 1 (critical).
+    #[serde(default = "default_damping_ratio")]
+    pub damping_ratio: f64,
+    /// The robot point of the ideal model; default the origin of `link_4` (joint 4).
+    #[serde(default = "default_point")]
+    pub point: PointSpec,
+    /// The obstacle of the ideal model (by name); default the first.
+    #[serde(default)]
+    pub obstacle: Option<String>,
+}
+
+impl Default for ContactSection {
+    fn default() -> Self {
+        Self {
+            model: ContactModel::None,
+            stiffness: default_stiffness(),
+            damping_ratio: default_damping_ratio(),
+            point: default_point(),
+            obstacle: None,
+        }
+    }
+}
+
+fn default_stiffness() -> f64 {
+    1000.0
+}
+fn default_damping_ratio() -> f64 {
+    1.0
+}
+fn default_point() -> PointSpec {
+    PointSpec {
+        frame: "link_4".into(),
+        offset: [0.0; 3],
+    }
+}
+
+/// The body of an obstacle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstacleBody {
+    /// A forearm: capsule of radius 4 cm, 26 cm long, ending at the obstacle frame (the wrist).
+    Forearm,
+    /// The forearm with a 9 × 2.5 × 9 cm hand beyond the wrist.
+    ForearmAndHand,
+    /// A torso: capsule of radius 15 cm, 40 cm cylinder.
+    Torso,
+}
+
+/// `[[obstacles]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSection {
+    /// Name, for recording and `contact.obstacle`.
+    pub name: String,
+    /// The body.
+    pub body: ObstacleBody,
+    /// Keyframes of the driver (the obstacle frame's desired pose).
+    pub path: Vec<Keyframe>,
+}
+
+/// `[recording]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RecordingSection {
+    /// Rate of the 3-D snapshots and of the live time series (Hz); default 100.
+    #[serde(default = "default_rate")]
+    pub rate_3d: f64,
+}
+
+impl Default for RecordingSection {
+    fn default() -> Self {
+        Self {
+            rate_3d: default_rate(),
+        }
+    }
+}
+
+fn default_rate() -> f64 {
+    100.0
+}
