@@ -3,4 +3,6 @@
 //! in Rapier and recorded to Rerun.
 
 pub mod dynamics;
+pub mod estimation;
 pub mod model;
+pub mod trajectory;

@@ -1,0 +1,582 @@
+//! Second-order closed-loop inverse kinematics (CLIK): a joint trajectory `q_d(t)` that
+//! tracks a tool task and, in the task's null space, a constant configuration `q_c`
+//! (the null-space reference of the paper's Case II, Section 7).
+//!
+//! With the task Jacobian `J` (`m×n`, `m` = 3 for orientation, 6 for the pose; rows linear
+//! then angular, base frame) and `J̇ q̇_d` evaluated at `(q_d, q̇_d)`:
+//!
+//! ```text
+//! q̈_d = J† (ẍ_d − J̇ q̇_d + K_D (ẋ_d − J q̇_d) + K_P e) + N (K_N (q_c − q_d) − D_N q̇_d)
+//! N   = I − J† J
+//! ```
+//!
+//! `e = (x_d − p; ε)`: the position error and the vector part `ε` of the unit quaternion of
+//! `R_d R(q_d)ᵀ` ([`quaternion_error`], `η ≥ 0`); for orientation `ẋ_d − J q̇_d = ω_d − ω`.
+//! `J† = Jᵀ (J Jᵀ + μ² I)⁻¹` with a tiny `μ` (default 1e-6, so `J†` differs from the exact
+//! pseudo-inverse by a relative `μ²/σ_min²`), solved with a fixed-size 6×6 Cholesky: the
+//! rows a task does not use are zero in `J` and get 1 on the diagonal, so one code path serves
+//! both tasks. With `z = K_N (q_c − q_d) − D_N q̇_d` the law is evaluated as
+//! `q̈_d = z + Jᵀ (J Jᵀ + μ² I)⁻¹ (ẍ_d − J̇ q̇_d + K_D ė + K_P e − J z)`: one solve, no `J†`.
+//!
+//! The state `(q_d, q̇_d)` is integrated once per control step by RK4 (default) or
+//! semi-implicit Euler; `q̈_d` is the law at the new state.
+
+use nalgebra::{Cholesky, DMatrix, DVector, Matrix6, Rotation3, Vector3, Vector6};
+use serde::Deserialize;
+
+use super::error::{finite_list, non_negative, ClikError, ConfigError};
+use super::gain::{Gain, GainSign};
+use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
+use super::point::{PointTrajectory, PointTrajectoryConfig};
+use crate::dynamics::{
+    forward_kinematics, forward_kinematics_derivatives, frame_jacobian, point_bias_acceleration,
+    point_velocity, Data,
+};
+use crate::model::{FrameId, LinkPoint, RobotModel};
+
+/// The task the CLIK tracks with the tool frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ClikTask {
+    /// Orientation only (`m = 3`, the angular rows).
+    Orientation(OrientationTrajectory),
+    /// Position and orientation (`m = 6`).
+    Pose {
+        position: PointTrajectory,
+        orientation: OrientationTrajectory,
+    },
+}
+
+/// How the CLIK state is integrated over one step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Classical Runge–Kutta 4 on `(q_d, q̇_d)`: 4 evaluations per step (+1 for `q̈_d`).
+    #[default]
+    Rk4,
+    /// `q̇_d += dt q̈_d; q_d += dt q̇_d`: 1 evaluation per step.
+    SemiImplicitEuler,
+}
+
+/// Gains of the CLIK law, all diagonal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClikGains {
+    /// `K_P` on the 6 task rows (linear then angular; unused rows ignored), 1/s².
+    pub kp: Vector6<f64>,
+    /// `K_D` on the 6 task rows, 1/s.
+    pub kd: Vector6<f64>,
+    /// `K_N` (n), 1/s².
+    pub kn: DVector<f64>,
+    /// `D_N` (n), 1/s.
+    pub dn: DVector<f64>,
+}
+
+/// Configuration of the CLIK generator.
+///
+/// ```toml
+/// posture = [0.0, 0.5, 0.0, -1.2, 0.0, 0.8, 0.0]   # q_c
+/// kp = 100.0          # K_P, scalar or one per task row (3 or 6)
+/// kd = 20.0           # K_D
+/// kn = 16.0           # K_N, scalar or one per joint
+/// dn = 8.0            # D_N
+/// mu = 1e-6           # damping of J† (tiny)
+/// integrator = "rk4"  # or "semi_implicit_euler"
+/// frame = "tool"      # default: the model's tip
+/// [task]
+/// kind = "orientation"
+/// orientation = { kind = "constant" }   # constant R_d = the start orientation
+/// ```
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClikConfig {
+    /// The task of the tool frame.
+    pub task: ClikTaskConfig,
+    /// `q_c`, the constant desired configuration of the null-space term (n values, rad).
+    pub posture: Vec<f64>,
+    /// `K_P` (default 100).
+    #[serde(default = "default_kp")]
+    pub kp: Gain,
+    /// `K_D` (default 20).
+    #[serde(default = "default_kd")]
+    pub kd: Gain,
+    /// `K_N` (default 16).
+    #[serde(default = "default_kn")]
+    pub kn: Gain,
+    /// `D_N` (default 8).
+    #[serde(default = "default_dn")]
+    pub dn: Gain,
+    /// `μ` of `J† = Jᵀ(JJᵀ + μ²I)⁻¹` (default 1e-6), ≥ 0.
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    /// Integrator (default `rk4`).
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Name of the tool frame (a URDF link); default the model's tip.
+    #[serde(default)]
+    pub frame: Option<String>,
+}
+
+fn default_kp() -> Gain {
+    Gain::Scalar(100.0)
+}
+fn default_kd() -> Gain {
+    Gain::Scalar(20.0)
+}
+fn default_kn() -> Gain {
+    Gain::Scalar(16.0)
+}
+fn default_dn() -> Gain {
+    Gain::Scalar(8.0)
+}
+fn default_mu() -> f64 {
+    1e-6
+}
+
+/// The CLIK task in a config file, `kind = "orientation" | "pose"`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "snake_case")]
+pub enum ClikTaskConfig {
+    /// `{ kind = "orientation", orientation = { kind = "constant", rotation = [..] } }`.
+    Orientation {
+        orientation: OrientationTrajectoryConfig,
+    },
+    /// `{ kind = "pose", position = { kind = "line", .. }, orientation = {..} }`.
+    Pose {
+        position: PointTrajectoryConfig,
+        orientation: OrientationTrajectoryConfig,
+    },
+}
+
+impl ClikTask {
+    /// Number of task rows `m`.
+    pub fn dim(&self) -> usize {
+        match self {
+            ClikTask::Orientation(_) => 3,
+            ClikTask::Pose { .. } => 6,
+        }
+    }
+
+    /// Whether task row `i` (0..6: linear x y z, angular x y z) is used.
+    fn row_used(&self, i: usize) -> bool {
+        match self {
+            ClikTask::Orientation(_) => i >= 3,
+            ClikTask::Pose { .. } => true,
+        }
+    }
+}
+
+/// Preallocated buffers of one evaluation of the law.
+#[derive(Clone, Debug)]
+struct LawWorkspace {
+    data: Data,
+    /// Tool Jacobian (6×n), unused rows zeroed.
+    j: DMatrix<f64>,
+    /// `z = K_N (q_c − q) − D_N q̇` (n).
+    z: DVector<f64>,
+}
+
+/// RK4 stage buffers (n each).
+#[derive(Clone, Debug)]
+struct Stages {
+    q: DVector<f64>,
+    v: DVector<f64>,
+    k1: DVector<f64>,
+    k2: DVector<f64>,
+    k3: DVector<f64>,
+    k4: DVector<f64>,
+    v2: DVector<f64>,
+    v3: DVector<f64>,
+    v4: DVector<f64>,
+}
+
+/// Constant parameters of the law.
+#[derive(Clone, Debug)]
+struct Law {
+    task: ClikTask,
+    frame: FrameId,
+    point: LinkPoint,
+    posture: DVector<f64>,
+    gains: ClikGains,
+    mu2: f64,
+}
+
+/// The task error of the CLIK state: position error `x_d − p` (m, zero for an orientation
+/// task) and the quaternion error `(η, ε)` of `R_d R(q_d)ᵀ`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseError {
+    pub position: Vector3<f64>,
+    pub eta: f64,
+    pub epsilon: Vector3<f64>,
+}
+
+impl PoseError {
+    /// `max(‖x_d − p‖, ‖ε‖)` over the rows the task uses.
+    pub fn norm(&self) -> f64 {
+        self.position.norm().max(self.epsilon.norm())
+    }
+}
+
+/// The second-order CLIK generator: state `(t, q_d, q̇_d)` and `q̈_d` at that state.
+#[derive(Clone, Debug)]
+pub struct Clik {
+    law: Law,
+    integrator: Integrator,
+    t: f64,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    qdd: DVector<f64>,
+    error: PoseError,
+    ws: LawWorkspace,
+    st: Stages,
+}
+
+impl ClikConfig {
+    /// Validates and builds a generator starting at `(t0, q0, q̇_d = 0)`. A trajectory field
+    /// left out (`from`, `position`, `rotation`) takes the tool pose at `q0`.
+    pub fn build(
+        &self,
+        field: &str,
+        model: &RobotModel,
+        q0: &DVector<f64>,
+        t0: f64,
+    ) -> Result<Clik, ConfigError> {
+        let n = model.nv();
+        finite_list(&format!("{field}.q0"), q0.as_slice(), n)?;
+        finite_list(&format!("{field}.posture"), &self.posture, n)?;
+        let frame = match &self.frame {
+            None => model.tip,
+            Some(name) => model.frame_id(name).ok_or_else(|| ConfigError::Invalid {
+                field: format!("{field}.frame"),
+                reason: format!("no link named '{name}' in the model"),
+            })?,
+        };
+        // Tool pose at q0, for the fields left out.
+        let mut data = Data::new(model);
+        forward_kinematics(model, &mut data, q0);
+        let p0 = data.of_p[frame];
+        let r0 = Rotation3::from_matrix_unchecked(data.of_r[frame]);
+        let task = match &self.task {
+            ClikTaskConfig::Orientation { orientation } => {
+                ClikTask::Orientation(orientation.build(&format!("{field}.task.orientation"), r0)?)
+            }
+            ClikTaskConfig::Pose {
+                position,
+                orientation,
+            } => ClikTask::Pose {
+                position: position.build(&format!("{field}.task.position"), p0)?,
+                orientation: orientation.build(&format!("{field}.task.orientation"), r0)?,
+            },
+        };
+        let m = task.dim();
+        let task_gain = |name: &str, g: &Gain| -> Result<Vector6<f64>, ConfigError> {
+            let d = g.diagonal(&format!("{field}.{name}"), m, GainSign::NonNegative)?;
+            let mut v = Vector6::zeros();
+            v.rows_mut(6 - m, m).copy_from(&d);
+            Ok(v)
+        };
+        let gains = ClikGains {
+            kp: task_gain("kp", &self.kp)?,
+            kd: task_gain("kd", &self.kd)?,
+            kn: self
+                .kn
+                .diagonal(&format!("{field}.kn"), n, GainSign::NonNegative)?,
+            dn: self
+                .dn
+                .diagonal(&format!("{field}.dn"), n, GainSign::NonNegative)?,
+        };
+        let mu = non_negative(&format!("{field}.mu"), self.mu)?;
+        let posture = DVector::from_column_slice(&self.posture);
+        Clik::new(
+            model,
+            task,
+            frame,
+            posture,
+            gains,
+            mu,
+            self.integrator,
+            q0,
+            t0,
+        )
+        .map_err(|e| ConfigError::Invalid {
+            field: field.to_string(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+impl Clik {
+    /// A generator for `task` of frame `frame`, null-space target `posture` (`q_c`, n),
+    /// starting at `(t0, q0, q̇_d = 0)`. `gains.kp/kd` are on the 6 rows (linear, angular).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        model: &RobotModel,
+        task: ClikTask,
+        frame: FrameId,
+        posture: DVector<f64>,
+        gains: ClikGains,
+        mu: f64,
+        integrator: Integrator,
+        q0: &DVector<f64>,
+        t0: f64,
+    ) -> Result<Self, ClikError> {
+        let n = model.nv();
+        for (what, got) in [
+            ("q0", q0.len()),
+            ("posture", posture.len()),
+            ("kn", gains.kn.len()),
+            ("dn", gains.dn.len()),
+        ] {
+            if got != n {
+                return Err(ClikError::Length {
+                    what,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        let z = DVector::zeros(n);
+        let mut clik = Self {
+            law: Law {
+                task,
+                frame,
+                point: model.frame_point(frame, Vector3::zeros()),
+                posture,
+                gains,
+                mu2: mu * mu,
+            },
+            integrator,
+            t: t0,
+            q: q0.clone(),
+            qd: z.clone(),
+            qdd: z.clone(),
+            error: PoseError {
+                position: Vector3::zeros(),
+                eta: 1.0,
+                epsilon: Vector3::zeros(),
+            },
+            ws: LawWorkspace {
+                data: Data::new(model),
+                j: DMatrix::zeros(6, n),
+                z: z.clone(),
+            },
+            st: Stages {
+                q: z.clone(),
+                v: z.clone(),
+                k1: z.clone(),
+                k2: z.clone(),
+                k3: z.clone(),
+                k4: z.clone(),
+                v2: z.clone(),
+                v3: z.clone(),
+                v4: z,
+            },
+        };
+        clik.error = acceleration(
+            &clik.law,
+            &mut clik.ws,
+            model,
+            t0,
+            &clik.q,
+            &clik.qd,
+            &mut clik.qdd,
+        )?;
+        Ok(clik)
+    }
+
+    /// Time of the state (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// `q_d` (n, rad).
+    pub fn q(&self) -> &DVector<f64> {
+        &self.q
+    }
+    /// `q̇_d` (n, rad/s).
+    pub fn qd(&self) -> &DVector<f64> {
+        &self.qd
+    }
+    /// `q̈_d` (n, rad/s²), the law at the current state.
+    pub fn qdd(&self) -> &DVector<f64> {
+        &self.qdd
+    }
+    /// The task error of `q_d` at the current time.
+    pub fn error(&self) -> PoseError {
+        self.error
+    }
+    /// The task.
+    pub fn task(&self) -> &ClikTask {
+        &self.law.task
+    }
+    /// `q_c`.
+    pub fn posture(&self) -> &DVector<f64> {
+        &self.law.posture
+    }
+
+    /// Integrates to `t` in one step (`t > time()`; `t == time()` does nothing).
+    pub fn advance_to(&mut self, model: &RobotModel, t: f64) -> Result<(), ClikError> {
+        if t == self.t {
+            return Ok(());
+        }
+        if t < self.t || t.is_nan() {
+            return Err(ClikError::Backwards {
+                now: self.t,
+                asked: t,
+            });
+        }
+        self.step(model, t - self.t)
+    }
+
+    /// Integrates the state over one step `dt > 0`, then evaluates `q̈_d` at the new state.
+    /// Allocation-free.
+    pub fn step(&mut self, model: &RobotModel, dt: f64) -> Result<(), ClikError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(ClikError::BadStep { dt });
+        }
+        let (law, ws, st) = (&self.law, &mut self.ws, &mut self.st);
+        let t = self.t;
+        match self.integrator {
+            Integrator::SemiImplicitEuler => {
+                self.qd.axpy(dt, &self.qdd, 1.0);
+                self.q.axpy(dt, &self.qd, 1.0);
+            }
+            Integrator::Rk4 => {
+                let h = 0.5 * dt;
+                // k1 = a(t, q, v)
+                st.k1.copy_from(&self.qdd);
+                // stage 2 at t + dt/2: q + h v, v2 = v + h k1
+                st.q.copy_from(&self.q);
+                st.q.axpy(h, &self.qd, 1.0);
+                st.v2.copy_from(&self.qd);
+                st.v2.axpy(h, &st.k1, 1.0);
+                acceleration(law, ws, model, t + h, &st.q, &st.v2, &mut st.k2)?;
+                // stage 3 at t + dt/2: q + h v2, v3 = v + h k2
+                st.q.copy_from(&self.q);
+                st.q.axpy(h, &st.v2, 1.0);
+                st.v3.copy_from(&self.qd);
+                st.v3.axpy(h, &st.k2, 1.0);
+                acceleration(law, ws, model, t + h, &st.q, &st.v3, &mut st.k3)?;
+                // stage 4 at t + dt: q + dt v3, v4 = v + dt k3
+                st.q.copy_from(&self.q);
+                st.q.axpy(dt, &st.v3, 1.0);
+                st.v4.copy_from(&self.qd);
+                st.v4.axpy(dt, &st.k3, 1.0);
+                acceleration(law, ws, model, t + dt, &st.q, &st.v4, &mut st.k4)?;
+                // q += dt/6 (v + 2 v2 + 2 v3 + v4), v += dt/6 (k1 + 2 k2 + 2 k3 + k4)
+                let c = dt / 6.0;
+                st.v.copy_from(&self.qd);
+                self.q.axpy(c, &st.v, 1.0);
+                self.q.axpy(2.0 * c, &st.v2, 1.0);
+                self.q.axpy(2.0 * c, &st.v3, 1.0);
+                self.q.axpy(c, &st.v4, 1.0);
+                self.qd.axpy(c, &st.k1, 1.0);
+                self.qd.axpy(2.0 * c, &st.k2, 1.0);
+                self.qd.axpy(2.0 * c, &st.k3, 1.0);
+                self.qd.axpy(c, &st.k4, 1.0);
+            }
+        }
+        self.t = t + dt;
+        if !(self.q.iter().all(|x| x.is_finite()) && self.qd.iter().all(|x| x.is_finite())) {
+            return Err(ClikError::NotFinite { t: self.t });
+        }
+        self.error = acceleration(
+            &self.law,
+            &mut self.ws,
+            model,
+            self.t,
+            &self.q,
+            &self.qd,
+            &mut self.qdd,
+        )?;
+        Ok(())
+    }
+}
+
+/// The CLIK law at `(t, q, v)` into `out` (n); returns the task error at `(t, q)`.
+fn acceleration(
+    law: &Law,
+    ws: &mut LawWorkspace,
+    model: &RobotModel,
+    t: f64,
+    q: &DVector<f64>,
+    v: &DVector<f64>,
+    out: &mut DVector<f64>,
+) -> Result<PoseError, ClikError> {
+    let n = q.len();
+    let data = &mut ws.data;
+    forward_kinematics(model, data, q);
+    forward_kinematics_derivatives(model, data, v);
+    frame_jacobian(model, data, law.frame, &mut ws.j);
+    let bias = point_bias_acceleration(data, &law.point); // J̇ q̇ (lin; ang)
+    let vel = point_velocity(data, &law.point); // J q̇ (lin; ang)
+    let p = data.of_p[law.frame];
+    let r = Rotation3::from_matrix_unchecked(data.of_r[law.frame]);
+
+    // Desired acceleration, velocity error and error on the 6 rows.
+    let mut acc_d = Vector6::zeros();
+    let mut vel_err = Vector6::zeros();
+    let mut err = Vector6::zeros();
+    let orientation = match &law.task {
+        ClikTask::Orientation(o) => o,
+        ClikTask::Pose {
+            position,
+            orientation,
+        } => {
+            let s = position.eval(t);
+            acc_d.fixed_rows_mut::<3>(0).copy_from(&s.ddx);
+            vel_err
+                .fixed_rows_mut::<3>(0)
+                .copy_from(&(s.dx - vel.fixed_rows::<3>(0)));
+            err.fixed_rows_mut::<3>(0).copy_from(&(s.x - p));
+            orientation
+        }
+    };
+    let o = orientation.eval(t);
+    let (eta, eps) = quaternion_error(&o.r, &r);
+    acc_d.fixed_rows_mut::<3>(3).copy_from(&o.dw);
+    vel_err
+        .fixed_rows_mut::<3>(3)
+        .copy_from(&(o.w - vel.fixed_rows::<3>(3)));
+    err.fixed_rows_mut::<3>(3).copy_from(&eps);
+
+    // z = K_N (q_c − q) − D_N q̇
+    let g = &law.gains;
+    for k in 0..n {
+        ws.z[k] = g.kn[k] * (law.posture[k] - q[k]) - g.dn[k] * v[k];
+    }
+    // Zero the unused rows of J; A = J Jᵀ + μ² I (+1 on unused rows); rhs.
+    let mut a = Matrix6::zeros();
+    let mut jz = Vector6::zeros();
+    for i in 0..6 {
+        if !law.task.row_used(i) {
+            ws.j.row_mut(i).fill(0.0);
+        }
+    }
+    for k in 0..n {
+        let col: Vector6<f64> = ws.j.fixed_view::<6, 1>(0, k).into_owned();
+        a += col * col.transpose();
+        jz += col * ws.z[k];
+    }
+    let mut rhs = Vector6::zeros();
+    for i in 0..6 {
+        if law.task.row_used(i) {
+            a[(i, i)] += law.mu2;
+            rhs[i] = acc_d[i] - bias[i] + g.kd[i] * vel_err[i] + g.kp[i] * err[i] - jz[i];
+        } else {
+            a[(i, i)] += 1.0;
+        }
+    }
+    let chol = Cholesky::new(a).ok_or(ClikError::Singular { t })?;
+    let y = chol.solve(&rhs);
+    // q̈ = z + Jᵀ y
+    for k in 0..n {
+        out[k] = ws.z[k] + ws.j.fixed_view::<6, 1>(0, k).dot(&y);
+    }
+    let position = match law.task {
+        ClikTask::Orientation(_) => Vector3::zeros(),
+        ClikTask::Pose { .. } => err.fixed_rows::<3>(0).into_owned(),
+    };
+    Ok(PoseError {
+        position,
+        eta,
+        epsilon: eps,
+    })
+}

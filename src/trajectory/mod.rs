@@ -1,0 +1,29 @@
+//! Desired values with their derivatives, evaluated at a time `t` and allocation-free:
+//!
+//! - [`TimeLaw`]: `s(t) ∈ [0, 1]`, `ṡ`, `s̈` (linear, cosine, quintic; delay and hold);
+//! - [`PointTrajectory`]: `x_d, ẋ_d, ẍ_d` of a point (constant, straight line);
+//! - [`OrientationTrajectory`]: `R_d, ω_d, ω̇_d` (constant, slerp) and [`quaternion_error`];
+//! - [`JointTrajectory`]: `q_d, q̇_d, q̈_d` (constant, or the second-order [`Clik`] of the
+//!   paper's Case II, integrated once per control step).
+//!
+//! Every kind has a serde config (`...Config`, `deny_unknown_fields`) whose `build` validates
+//! it and names the offending field in a [`ConfigError`].
+
+mod clik;
+pub(crate) mod error;
+mod gain;
+mod joint;
+mod orientation;
+mod point;
+mod time_law;
+
+pub use clik::{Clik, ClikConfig, ClikGains, ClikTask, ClikTaskConfig, Integrator, PoseError};
+pub use error::{ClikError, ConfigError};
+pub use gain::{Gain, GainSign};
+pub use joint::{JointTrajectory, JointTrajectoryConfig};
+pub use orientation::{
+    quaternion_error, rotation_from_rows, OrientationSample, OrientationTrajectory,
+    OrientationTrajectoryConfig, ROTATION_TOLERANCE,
+};
+pub use point::{PointSample, PointTrajectory, PointTrajectoryConfig};
+pub use time_law::{TimeLaw, TimeLawConfig, TimeLawSample, TimeLawShape};
