@@ -155,6 +155,13 @@ impl ClikTask {
         }
     }
 
+    /// The orientation trajectory of the task.
+    pub fn orientation(&self) -> OrientationTrajectory {
+        match self {
+            ClikTask::Orientation(o) | ClikTask::Pose { orientation: o, .. } => *o,
+        }
+    }
+
     /// Whether task row `i` (0..6: linear x y z, angular x y z) is used.
     fn row_used(&self, i: usize) -> bool {
         match self {

@@ -6,6 +6,7 @@ use serde::Deserialize;
 
 use super::clik::{Clik, ClikConfig};
 use super::error::{finite_list, ClikError, ConfigError};
+use super::orientation::OrientationTrajectory;
 use crate::model::RobotModel;
 
 /// A joint trajectory, advanced once per control step with [`JointTrajectory::advance_to`].
@@ -30,6 +31,15 @@ impl JointTrajectory {
         match self {
             JointTrajectory::Constant { .. } => Ok(()),
             JointTrajectory::Clik(c) => c.advance_to(model, t),
+        }
+    }
+
+    /// The orientation trajectory a CLIK generator makes the tool follow (`None` for a
+    /// constant `q_d`): for plotting the orientation error of a null-space reference.
+    pub fn clik_orientation(&self) -> Option<OrientationTrajectory> {
+        match self {
+            JointTrajectory::Constant { .. } => None,
+            JointTrajectory::Clik(c) => Some(c.task().orientation()),
         }
     }
 
@@ -65,7 +75,7 @@ pub enum JointTrajectoryConfig {
     /// `{ kind = "constant", q = [..] }`; without `q`, the start configuration.
     Constant { q: Option<Vec<f64>> },
     /// `{ kind = "clik", posture = [..], task = {..}, .. }`, see [`ClikConfig`].
-    Clik(ClikConfig),
+    Clik(Box<ClikConfig>),
 }
 
 impl JointTrajectoryConfig {

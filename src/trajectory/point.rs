@@ -19,8 +19,8 @@ pub struct PointSample {
 pub enum PointTrajectory {
     /// `x_d = x`, `ẋ_d = ẍ_d = 0`.
     Constant(Vector3<f64>),
-    /// The straight line `x_d = x_i + s(t)(x_f − x_i)`, `ẋ_d = ṡ(x_f − x_i)`,
-    /// `ẍ_d = s̈(x_f − x_i)`.
+    /// The straight line `x_d = (1 − s(t)) x_i + s(t) x_f` (exactly `x_i`, `x_f` at the ends),
+    /// `ẋ_d = ṡ(x_f − x_i)`, `ẍ_d = s̈(x_f − x_i)`.
     Line {
         from: Vector3<f64>,
         to: Vector3<f64>,
@@ -41,7 +41,7 @@ impl PointTrajectory {
                 let s = law.eval(t);
                 let d = to - from;
                 PointSample {
-                    x: from + d * s.s,
+                    x: from * (1.0 - s.s) + to * s.s,
                     dx: d * s.ds,
                     ddx: d * s.dds,
                 }
