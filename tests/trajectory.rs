@@ -735,3 +735,56 @@ fn evaluation_and_clik_steps_allocate_nothing() {
     });
     assert_eq!(n, 0, "trajectory evaluation allocated {n} times");
 }
+
+/// An orientation-only CLIK following a slerp (a 1.2 rad turn over 3 s) from `R(q0)`, RK4 at
+/// 1 ms. Quintic law: the feedforward `ω_d`, `ω̇_d` keeps ‖ε‖ < 1e-10 (measured 3.6e-13; a
+/// wrong `ω̇_d` would leave ~|ω̇_d|/K_P ≈ 1e-2). Cosine law: the jump of `s̈` at both ends
+/// costs RK4 its order, ‖ε‖ of order dt²·Δω̇ (measured 2.2e-6, asserted < 1e-5). Linear
+/// law: `ω_d` itself jumps by 0.4 rad/s, which no second-order CLIK can follow: a transient
+/// (measured 8.2e-3, asserted < 1e-2).
+#[test]
+fn clik_follows_a_slerp_with_its_feedforward() {
+    let model = common::lwr();
+    let (_, r0) = tool_pose(&model, &q0());
+    let to = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.0, 0.6).normalize() * 1.2) * r0;
+    for (shape, tol) in [
+        (TimeLawShape::Quintic, 1e-10),
+        (TimeLawShape::Cosine, 1e-5),
+        (TimeLawShape::Linear, 1e-2),
+    ] {
+        let slerp = OrientationTrajectory::slerp(r0, to, TimeLaw::new(shape, 3.0, 0.5).unwrap());
+        let mut clik = Clik::new(
+            &model,
+            ClikTask::Orientation(slerp),
+            model.tip,
+            q0(),
+            paper_gains(7),
+            1e-6,
+            Integrator::Rk4,
+            &q0(),
+            0.0,
+        )
+        .unwrap();
+        let mut worst: f64 = 0.0;
+        for k in 1..=8000 {
+            clik.advance_to(&model, k as f64 * 1e-3).unwrap();
+            let (_, r) = tool_pose(&model, clik.q());
+            let (_, eps) = quaternion_error(&slerp.eval(clik.time()).r, &r);
+            worst = worst.max(eps.norm());
+        }
+        let (_, r) = tool_pose(&model, clik.q());
+        let (_, end) = quaternion_error(&to, &r);
+        println!(
+            "slerp CLIK, {shape:?}: max ‖ε‖ = {worst:.2e}, at 8 s {:.2e}",
+            end.norm()
+        );
+        assert!(worst < tol, "{shape:?}: {worst:e}");
+        // The linear law's transient decays with the slow orientation pole (−2.93 /s).
+        let end_tol = if shape == TimeLawShape::Linear {
+            1e-6
+        } else {
+            1e-9
+        };
+        assert!(end.norm() < end_tol, "{shape:?}: {:e}", end.norm());
+    }
+}
