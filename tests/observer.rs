@@ -64,16 +64,16 @@ impl Plant {
         a
     }
 
-    /// One RK4 step of length `DT` with `τ` held and `τ_ext(t)` evaluated at the stages.
+    /// One RK4 step of length `h` with `τ` held and `τ_ext(t)` evaluated at the stages.
     fn step(
         &mut self,
         model: &RobotModel,
         t: f64,
+        h: f64,
         tau: &DVector<f64>,
         tau_ext: &dyn Fn(f64) -> DVector<f64>,
     ) {
         let (q, v) = (self.q.clone(), self.qd.clone());
-        let h = DT;
         let a1 = self.accel(model, &q, &v, tau, &tau_ext(t));
         let (q2, v2) = (&q + &v * (h / 2.0), &v + &a1 * (h / 2.0));
         let a2 = self.accel(model, &q2, &v2, tau, &tau_ext(t + h / 2.0));
@@ -114,12 +114,13 @@ fn applied_torque(
     g + tau_ext + m * ((reference - &plant.q) * 30.0 - &plant.qd * 10.0)
 }
 
-/// Runs the plant and the observer for `duration`; calls `probe(t, r, τ_ext(t), plant)` after
+/// Runs the plant and the observer for `duration` with steps `dt`; calls `probe(t, r, τ_ext(t), plant)` after
 /// every step.
-fn run(
+fn run_dt(
     model: &RobotModel,
     observer: &mut MomentumObserver,
     duration: f64,
+    dt: f64,
     tau_ext: &dyn Fn(f64) -> DVector<f64>,
     mut probe: impl FnMut(f64, &DVector<f64>, &DVector<f64>, &Plant),
 ) {
@@ -131,17 +132,28 @@ fn run(
     };
     let mut data = Data::new(model);
     observer.reset(model, &plant.q, &plant.qd).unwrap();
-    let steps = (duration / DT).round() as usize;
+    let steps = (duration / dt).round() as usize;
     for k in 0..steps {
-        let t = k as f64 * DT;
+        let t = k as f64 * dt;
         let tau = applied_torque(model, &mut data, t, &plant, &tau_ext(t));
-        plant.step(model, t, &tau, tau_ext);
+        plant.step(model, t, dt, &tau, tau_ext);
         let r = observer
-            .update(model, &plant.q, &plant.qd, &tau, DT)
+            .update(model, &plant.q, &plant.qd, &tau, dt)
             .unwrap()
             .clone();
-        probe(t + DT, &r, &tau_ext(t + DT), &plant);
+        probe(t + dt, &r, &tau_ext(t + dt), &plant);
     }
+}
+
+/// [`run_dt`] at the 1 ms control step.
+fn run(
+    model: &RobotModel,
+    observer: &mut MomentumObserver,
+    duration: f64,
+    tau_ext: &dyn Fn(f64) -> DVector<f64>,
+    probe: impl FnMut(f64, &DVector<f64>, &DVector<f64>, &Plant),
+) {
+    run_dt(model, observer, duration, DT, tau_ext, probe);
 }
 
 fn observer(model: &RobotModel, gain: Gain) -> MomentumObserver {
@@ -172,6 +184,39 @@ fn no_external_torque_gives_a_zero_estimate() {
     println!("τ_ext = 0: max |r| = {worst:.2e} N·m (max |q̇| = {fastest:.2} rad/s)");
     assert!(fastest > 0.5, "the arm should move");
     assert!(worst < 1e-4, "max |r| = {worst:e}");
+}
+
+/// The zero-contact estimate is the discretisation error of the update (trapezoid on
+/// `Cᵀq̇ − g`, O(dt²)): halving dt divides max |r| by about 4 (asserted between 3 and 5).
+#[test]
+fn estimate_error_without_contact_is_second_order_in_dt() {
+    let model = common::lwr();
+    let zero = DVector::zeros(7);
+    let worst = |dt: f64| {
+        let mut obs = observer(&model, Gain::Scalar(50.0));
+        let mut w: f64 = 0.0;
+        run_dt(
+            &model,
+            &mut obs,
+            2.0,
+            dt,
+            &|_| zero.clone(),
+            |_, r, _, _| {
+                w = w.max(r.amax());
+            },
+        );
+        w
+    };
+    let (coarse, fine) = (worst(1e-3), worst(5e-4));
+    println!(
+        "max |r| without contact: {coarse:.2e} (1 ms), {fine:.2e} (0.5 ms), ratio {:.2}",
+        coarse / fine
+    );
+    assert!(
+        (3.0..5.0).contains(&(coarse / fine)),
+        "ratio {}",
+        coarse / fine
+    );
 }
 
 /// A constant `τ_ext` from t = 0 (up to 5 N·m), gains K_O = 50 and 200 /s at dt = 1 ms:
