@@ -350,6 +350,10 @@ fn bad_input_is_an_error() {
         obs.update(&model, &q, &qd, &DVector::zeros(3), DT),
         Err(ObserverError::Length { what: "tau", .. })
     ));
+    assert!(matches!(
+        obs.update(&common::arm(), &q, &qd, &tau, DT),
+        Err(ObserverError::Length { .. })
+    ));
     let mut bad = qd.clone();
     bad[2] = f64::NAN;
     assert!(matches!(

@@ -660,6 +660,11 @@ fn clik_rejects_bad_steps() {
     ));
     clik.advance_to(&model, 1.0).unwrap();
     assert_eq!(clik.time(), 1.0);
+    // Another model (the branched test arm, fewer joints): an error, not a panic.
+    assert!(matches!(
+        clik.step(&common::arm(), 1e-3),
+        Err(ClikError::Length { .. })
+    ));
     let short = DVector::zeros(3);
     assert!(matches!(
         Clik::new(

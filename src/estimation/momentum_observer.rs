@@ -144,7 +144,7 @@ impl MomentumObserver {
         let n = model.nv();
         check("q", q0, n)?;
         check("qd", qd0, n)?;
-        if self.gain.len() != n {
+        if self.gain.len() != n || self.data.nv != n {
             return Err(ObserverError::Length {
                 what: "gain",
                 expected: n,
@@ -170,6 +170,13 @@ impl MomentumObserver {
         dt: f64,
     ) -> Result<&DVector<f64>, ObserverError> {
         let n = model.nv();
+        if self.gain.len() != n || self.data.nv != n {
+            return Err(ObserverError::Length {
+                what: "the observer's state (built for another model)",
+                expected: n,
+                got: self.gain.len(),
+            });
+        }
         check("q", q, n)?;
         check("qd", qd, n)?;
         check("tau", tau, n)?;

@@ -438,6 +438,13 @@ impl Clik {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(ClikError::BadStep { dt });
         }
+        if model.nv() != self.q.len() || self.ws.data.nv != self.q.len() {
+            return Err(ClikError::Length {
+                what: "the generator's state (built for another model)",
+                expected: model.nv(),
+                got: self.q.len(),
+            });
+        }
         let (law, ws, st) = (&self.law, &mut self.ws, &mut self.st);
         let t = self.t;
         match self.integrator {
