@@ -3,6 +3,8 @@
 //! in Rapier and recorded to Rerun.
 
 pub mod dynamics;
+pub mod estimation;
 pub mod model;
 pub mod record;
 pub mod scene;
+pub mod trajectory;
