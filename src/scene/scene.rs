@@ -245,6 +245,21 @@ impl Scene {
             Some(v) => sub::<bool>(v, &file, "controller.implicit_damping")?,
             None => false,
         };
+        // The scene numbers tasks from 1, as the paper does; the controller from 0.
+        if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
+            if let Some(task) = singular.get_mut("task") {
+                match task.as_integer() {
+                    Some(k) if k >= 1 && (k as usize) <= tasks.len() => *task = Value::Integer(k - 1),
+                    _ => {
+                        return Err(SceneError::field(
+                            &file,
+                            "controller.singular.task",
+                            format!("must be a task number 1..={}", tasks.len()),
+                        ))
+                    }
+                }
+            }
+        }
         let kind: ControllerKind = sub(Value::Table(ctl), &file, "controller")?;
         let controller = ControllerConfig {
             tasks,
