@@ -4,3 +4,4 @@
 
 pub mod dynamics;
 pub mod model;
+pub mod sim;

@@ -1,0 +1,543 @@
+//! The Rapier world of one robot: a multibody with a fixed base built from the
+//! [`RobotModel`], its joint-torque interface and its per-step bookkeeping.
+
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
+use rapier3d_f64::prelude::{
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, Group, InteractionGroups,
+    InteractionTestMode, JointAxesMask, MassProperties, MultibodyJointHandle, PhysicsWorld,
+    RigidBodyBuilder, RigidBodyHandle,
+};
+
+use super::contacts::LinkContact;
+use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
+use super::obstacle::{IdealContact, IdealContactState, Obstacle};
+use super::{EngineConfig, SimError};
+use crate::dynamics::Data;
+use crate::model::{Geometry, JointKind, RobotModel};
+
+/// Collision group of the robot's link colliders.
+pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
+/// Collision group of the obstacles that collide with the robot.
+pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
+
+/// Largest number of link contacts kept per step; more are counted in
+/// [`SimWorld::dropped_contacts`] and left out, so that the read-back never allocates.
+pub const MAX_CONTACTS: usize = 128;
+
+/// A Rapier world holding one robot (a multibody with a fixed base, built from a
+/// [`RobotModel`]) and the obstacles around it.
+///
+/// Conventions: body `i` of the model is multibody link `i`, its Rapier rigid body is placed
+/// at the body frame (= the frame of joint `i`); joint-space vectors are in the model's joint
+/// order and sign convention (`q_i` is the rotation about, or translation along,
+/// `model.joints[i-1].axis`). One [`SimWorld::step`] advances time by `config.dt` with the
+/// torque of the last [`SimWorld::apply_joint_torques`] held constant over the step.
+pub struct SimWorld {
+    pub(crate) world: PhysicsWorld,
+    pub(crate) config: EngineConfig,
+    pub(crate) model: RobotModel,
+    /// Workspace of our own dynamics, for τ_ext and ideal-contact Jacobians.
+    pub(crate) data: Data,
+    /// 6×n Jacobian buffer.
+    pub(crate) jac: DMatrix<f64>,
+    /// Rigid body of every model body (`n + 1`, 0 = fixed root).
+    pub(crate) bodies: Vec<RigidBodyHandle>,
+    /// Collider and body index of every robot collider.
+    pub(crate) robot_colliders: Vec<(ColliderHandle, usize)>,
+    /// A handle to reach the multibody (the joint of body 1).
+    mb_handle: MultibodyJointHandle,
+    /// Multibody link id of every body (`n + 1`).
+    link_ids: Vec<usize>,
+    /// Generalized-coordinate index of every joint (`n`).
+    dof: Vec<usize>,
+    /// Displacement buffer for `apply_displacements` (n).
+    disp: Vec<f64>,
+    /// Joint state buffers (n).
+    pub(crate) q: DVector<f64>,
+    pub(crate) qd: DVector<f64>,
+    /// The clamped torque applied at the next step (n).
+    tau: DVector<f64>,
+    /// Which joints were saturated by the last `apply_joint_torques` (n).
+    saturated: Vec<bool>,
+    /// Steps in which each joint's torque was clamped (n).
+    saturated_steps_joint: Vec<u64>,
+    /// Steps in which any joint's torque was clamped.
+    saturated_steps: u64,
+    /// External force accumulated on each body for the next step (world frame, n + 1).
+    ext_force: Vec<Vector3<f64>>,
+    /// External moment about the world origin accumulated on each body (n + 1).
+    ext_moment: Vec<Vector3<f64>>,
+    /// Contacts on robot links after the last step (capacity [`MAX_CONTACTS`]).
+    pub(crate) contacts: Vec<LinkContact>,
+    pub(crate) dropped_contacts: usize,
+    pub(crate) obstacles: Vec<Obstacle>,
+    pub(crate) ideal: Option<IdealContact>,
+    pub(crate) ideal_state: Option<IdealContactState>,
+    /// `τ_ext` of the ideal contact force of the last step (n).
+    pub(crate) ideal_tau: DVector<f64>,
+    time: f64,
+    steps: u64,
+    /// What the engine could not represent (mesh collision geometry, ...).
+    warnings: Vec<String>,
+}
+
+/// Rotation taking the x axis onto `a` (Rapier's revolute and prismatic multibody joints
+/// move about / along their frame's x axis).
+fn x_to_axis(a: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), a).unwrap_or_else(|| {
+        // a = −x: half a turn about z.
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+/// Rapier mass properties of a body from its URDF inertial: mass, centre of mass and the
+/// principal axes of the inertia at the centre of mass (right-handed eigenvector frame).
+pub(crate) fn mass_properties(
+    mass: f64,
+    com: &Vector3<f64>,
+    i_c: &Matrix3<f64>,
+) -> Result<MassProperties, SimError> {
+    let eig = SymmetricEigen::new(*i_c);
+    let mut v = eig.eigenvectors;
+    if v.determinant() < 0.0 {
+        v.column_mut(2).neg_mut();
+    }
+    let rot = UnitQuaternion::from_matrix(&v);
+    let l = eig.eigenvalues;
+    if l.iter().any(|x| !x.is_finite()) || !mass.is_finite() {
+        return Err(SimError::NotFinite("inertia"));
+    }
+    Ok(MassProperties::with_principal_inertia_frame(
+        to_glam(com),
+        mass,
+        to_glam(&Vector3::new(l[0].max(0.0), l[1].max(0.0), l[2].max(0.0))),
+        quat_to_glam(&rot),
+    ))
+}
+
+/// A Rapier collider builder for a URDF geometry, `None` for a mesh.
+pub(crate) fn collider_for(geometry: &Geometry) -> Option<ColliderBuilder> {
+    // Rapier's cylinders are along y, URDF's along z: turn y onto z.
+    let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
+    match geometry {
+        Geometry::Box { size } => Some(ColliderBuilder::cuboid(
+            0.5 * size.x,
+            0.5 * size.y,
+            0.5 * size.z,
+        )),
+        Geometry::Sphere { radius } => Some(ColliderBuilder::ball(*radius)),
+        Geometry::Capsule { radius, length } => {
+            Some(ColliderBuilder::capsule_z(0.5 * length, *radius))
+        }
+        Geometry::Cylinder { radius, length } => {
+            Some(ColliderBuilder::cylinder(0.5 * length, *radius).position(pose_to_glam(&y_to_z)))
+        }
+        Geometry::Mesh { .. } => None,
+    }
+}
+
+impl SimWorld {
+    /// Builds the world: one rigid body per moving link with the URDF mass properties set
+    /// exactly (colliders have zero density), collision shapes from the URDF collision
+    /// geometry (meshes are skipped with a warning), multibody joints with zero damping,
+    /// self-contacts and sleeping disabled.
+    pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
+        config.validate()?;
+        let n = model.nv();
+        if n == 0 {
+            return Err(SimError::Model("the robot has no moving joint".into()));
+        }
+        let mut world = PhysicsWorld::new();
+        world.gravity = to_glam(&config.gravity);
+        world.integration_parameters.dt = config.dt;
+        world.integration_parameters.num_solver_iterations = config.substeps;
+
+        // Bodies at their q = 0 placement.
+        let mut data = Data::new(model);
+        crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
+        let mut bodies = Vec::with_capacity(n + 1);
+        for i in 0..=n {
+            let pose = pose_to_glam(&data.body_pose(i));
+            let builder = if i == 0 {
+                RigidBodyBuilder::fixed().pose(pose)
+            } else {
+                let inr = &model.bodies[i].inertia;
+                let mp = mass_properties(inr.mass, &inr.com(), &inr.inertia_at_com())?;
+                RigidBodyBuilder::dynamic()
+                    .pose(pose)
+                    .additional_mass_properties(mp)
+                    .can_sleep(false)
+            };
+            bodies.push(world.bodies.insert(builder));
+        }
+
+        let mut warnings = Vec::new();
+        let mut robot_colliders = Vec::new();
+        let groups = InteractionGroups::new(ROBOT_GROUP, OBSTACLE_GROUP, InteractionTestMode::And);
+        for shape in &model.collisions {
+            let Some(builder) = collider_for(&shape.geometry) else {
+                warnings.push(format!(
+                    "collision mesh of link {} not loaded by the engine",
+                    shape.link
+                ));
+                continue;
+            };
+            let local = pose_to_glam(&shape.placement) * builder.position;
+            let collider = builder
+                .position(local)
+                .density(0.0)
+                .collision_groups(groups)
+                .build();
+            let h =
+                world
+                    .colliders
+                    .insert_with_parent(collider, bodies[shape.body], &mut world.bodies);
+            robot_colliders.push((h, shape.body));
+        }
+        for h in &bodies[1..] {
+            world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
+        }
+
+        // Multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
+        // the child, R_a taking x onto the joint axis, so the child sits at
+        // placement · R(axis, q) exactly as in our model.
+        let mut mb_handle = None;
+        for (k, joint) in model.joints.iter().enumerate() {
+            let ra = x_to_axis(&joint.axis);
+            let frame2 = Isometry3::from_parts(Default::default(), ra);
+            let frame1 = joint.placement * frame2;
+            let mask = match joint.kind {
+                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+            };
+            let gj = GenericJointBuilder::new(mask)
+                .local_frame1(pose_to_glam(&frame1))
+                .local_frame2(pose_to_glam(&frame2))
+                .contacts_enabled(false)
+                .build();
+            let h = world
+                .multibody_joints
+                .insert(bodies[k], bodies[k + 1], gj, true)
+                .ok_or_else(|| SimError::Model(format!("joint {} not accepted", joint.name)))?;
+            if k == 0 {
+                mb_handle = Some(h);
+            }
+        }
+        let mb_handle = mb_handle.ok_or_else(|| SimError::Model("no joint".into()))?;
+        let mut link_ids = Vec::with_capacity(n + 1);
+        for h in &bodies {
+            let link = world
+                .multibody_joints
+                .rigid_body_link(*h)
+                .ok_or_else(|| SimError::Model("link missing from the multibody".into()))?;
+            link_ids.push(link.id);
+        }
+        let dof = {
+            let (mb, _) = world
+                .multibody_joints
+                .get_mut(mb_handle)
+                .ok_or_else(|| SimError::Model("multibody missing".into()))?;
+            mb.set_self_contacts_enabled(false);
+            // The first forward kinematics turns the root into a fixed joint (its 6 DoFs go).
+            mb.forward_kinematics(&world.bodies, true);
+            mb.update_rigid_bodies(&mut world.bodies, true);
+            if mb.ndofs() != n {
+                return Err(SimError::Model(format!(
+                    "the multibody has {} DoFs, the model {n}",
+                    mb.ndofs()
+                )));
+            }
+            mb.damping_mut().fill(0.0);
+            mb.armature_mut().fill(0.0);
+            let mut dof = Vec::with_capacity(n);
+            for id in &link_ids[1..] {
+                let link = mb
+                    .link(*id)
+                    .ok_or_else(|| SimError::Model("multibody link missing".into()))?;
+                dof.push(link.assembly_id());
+            }
+            dof
+        };
+
+        let nb = n + 1;
+        Ok(Self {
+            world,
+            config: config.clone(),
+            model: model.clone(),
+            data,
+            jac: DMatrix::zeros(6, n),
+            bodies,
+            robot_colliders,
+            mb_handle,
+            link_ids,
+            dof,
+            disp: vec![0.0; n],
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            tau: DVector::zeros(n),
+            saturated: vec![false; n],
+            saturated_steps_joint: vec![0; n],
+            saturated_steps: 0,
+            ext_force: vec![Vector3::zeros(); nb],
+            ext_moment: vec![Vector3::zeros(); nb],
+            contacts: Vec::with_capacity(MAX_CONTACTS),
+            dropped_contacts: 0,
+            obstacles: Vec::new(),
+            ideal: None,
+            ideal_state: None,
+            ideal_tau: DVector::zeros(n),
+            time: 0.0,
+            steps: 0,
+            warnings,
+        })
+    }
+
+    /// Number of joints `n`.
+    pub fn nv(&self) -> usize {
+        self.dof.len()
+    }
+
+    /// The engine parameters.
+    pub fn config(&self) -> &EngineConfig {
+        &self.config
+    }
+
+    /// The model the world was built from.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// Simulated time (s): `steps() · dt`.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// What the engine could not represent from the model (e.g. mesh collisions).
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+
+    /// Direct access to the Rapier state, for what this type does not wrap (read-only).
+    pub fn physics(&self) -> &PhysicsWorld {
+        &self.world
+    }
+
+    /// The rigid-body handle of model body `body` (0 = fixed root).
+    pub fn body_handle(&self, body: usize) -> Result<RigidBodyHandle, SimError> {
+        self.bodies.get(body).copied().ok_or(SimError::NoSuchBody {
+            body,
+            last: self.nv(),
+        })
+    }
+
+    fn check_len(&self, what: &'static str, v: &DVector<f64>) -> Result<(), SimError> {
+        if v.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what,
+                got: v.len(),
+                expected: self.nv(),
+            });
+        }
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite(what));
+        }
+        Ok(())
+    }
+
+    /// Sets the joint positions `q` (n) and velocities `q̇` (n), and moves the link bodies
+    /// there (forward kinematics).
+    pub fn set_state(&mut self, q: &DVector<f64>, qd: &DVector<f64>) -> Result<(), SimError> {
+        self.check_len("q", q)?;
+        self.check_len("qd", qd)?;
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(self.mb_handle)
+            .ok_or(SimError::Model("multibody missing".into()))?;
+        for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
+            let Some(link) = mb.link(*id) else {
+                return Err(SimError::Model("multibody link missing".into()));
+            };
+            let c = link.joint().coords();
+            let now = match self.model.joints[k].kind {
+                JointKind::Revolute => c[3],
+                JointKind::Prismatic => c[0],
+            };
+            self.disp[*dof] = q[k] - now;
+        }
+        mb.apply_displacements(&self.disp);
+        {
+            let mut v = mb.generalized_velocity_mut();
+            for (k, dof) in self.dof.iter().enumerate() {
+                v[*dof] = qd[k];
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, false);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        Ok(())
+    }
+
+    /// Reads `q` (n) and `q̇` (n) in the model's joint order and sign convention.
+    pub fn read_state(&self, q: &mut DVector<f64>, qd: &mut DVector<f64>) -> Result<(), SimError> {
+        if q.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "q",
+                got: q.len(),
+                expected: self.nv(),
+            });
+        }
+        if qd.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "qd",
+                got: qd.len(),
+                expected: self.nv(),
+            });
+        }
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get(self.mb_handle)
+            .ok_or(SimError::Model("multibody missing".into()))?;
+        let v = mb.generalized_velocity();
+        for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
+            let Some(link) = mb.link(*id) else {
+                return Err(SimError::Model("multibody link missing".into()));
+            };
+            let c = link.joint().coords();
+            q[k] = match self.model.joints[k].kind {
+                JointKind::Revolute => c[3],
+                JointKind::Prismatic => c[0],
+            };
+            qd[k] = v[*dof];
+        }
+        Ok(())
+    }
+
+    /// Sets the joint torques `τ` (n) of the next step, clamped to the URDF effort limits
+    /// (`|τ_i| ≤ effort_i`); returns how many joints were clamped. The clamped torque is
+    /// what [`SimWorld::applied_torques`] returns and what the step applies.
+    pub fn apply_joint_torques(&mut self, tau: &DVector<f64>) -> Result<usize, SimError> {
+        self.check_len("tau", tau)?;
+        let mut count = 0;
+        for (k, joint) in self.model.joints.iter().enumerate() {
+            let lim = joint.limits.effort;
+            let t = tau[k].clamp(-lim, lim);
+            self.saturated[k] = t != tau[k];
+            count += usize::from(self.saturated[k]);
+            self.tau[k] = t;
+        }
+        Ok(count)
+    }
+
+    /// The clamped torque applied at the next (or last) step (n).
+    pub fn applied_torques(&self) -> &DVector<f64> {
+        &self.tau
+    }
+
+    /// Steps in which at least one joint torque was clamped.
+    pub fn saturated_steps(&self) -> u64 {
+        self.saturated_steps
+    }
+
+    /// Steps in which each joint's torque was clamped (n).
+    pub fn saturated_steps_per_joint(&self) -> &[u64] {
+        &self.saturated_steps_joint
+    }
+
+    /// Adds an external force `force` (N, world frame) at the world point `point` (m) of
+    /// body `body` for the next step only (forces accumulate until the step).
+    pub fn add_link_force(
+        &mut self,
+        body: usize,
+        point: &Vector3<f64>,
+        force: &Vector3<f64>,
+    ) -> Result<(), SimError> {
+        if body >= self.bodies.len() {
+            return Err(SimError::NoSuchBody {
+                body,
+                last: self.nv(),
+            });
+        }
+        if point.iter().chain(force.iter()).any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite("link force"));
+        }
+        self.ext_force[body] += force;
+        self.ext_moment[body] += point.cross(force);
+        Ok(())
+    }
+
+    /// Pose of model body `body` in the world (= robot base) frame: its body frame.
+    pub fn link_pose(&self, body: usize) -> Result<Isometry3<f64>, SimError> {
+        let h = self.body_handle(body)?;
+        Ok(pose_to_na(self.world.bodies[h].position()))
+    }
+
+    /// Advances the world by `dt`: applies the clamped joint torques (`+τ·axis` on the
+    /// child link, `−τ·axis` on the parent), the accumulated link forces, the obstacle
+    /// couplings and the ideal contact force; steps Rapier; clears the forces; reads the
+    /// contacts back.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        if self.saturated.iter().any(|s| *s) {
+            self.saturated_steps += 1;
+        }
+        for (k, s) in self.saturated.iter().enumerate() {
+            if *s {
+                self.saturated_steps_joint[k] += 1;
+            }
+        }
+        self.apply_ideal_contact()?;
+        self.apply_obstacle_couplings();
+        // Joint torques.
+        for (k, joint) in self.model.joints.iter().enumerate() {
+            let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
+            let pose = *self.world.bodies[child].position();
+            let axis = pose.rotation * to_glam(&joint.axis.into_inner());
+            let t = self.tau[k];
+            match joint.kind {
+                JointKind::Revolute => {
+                    self.world.bodies[child].add_torque(axis * t, false);
+                    self.world.bodies[parent].add_torque(axis * (-t), false);
+                }
+                JointKind::Prismatic => {
+                    // Equal and opposite forces at one point: a pure joint force.
+                    let p = pose.translation;
+                    self.world.bodies[child].add_force_at_point(axis * t, p, false);
+                    self.world.bodies[parent].add_force_at_point(axis * (-t), p, false);
+                }
+            }
+        }
+        // External link forces: the force at the body's centre of mass plus the moment
+        // that makes the total moment about the origin right.
+        for (b, h) in self.bodies.iter().enumerate() {
+            let f = self.ext_force[b];
+            if f == Vector3::zeros() && self.ext_moment[b] == Vector3::zeros() {
+                continue;
+            }
+            let rb = &mut self.world.bodies[*h];
+            let c = to_na(rb.center_of_mass());
+            let m = self.ext_moment[b] - c.cross(&f);
+            rb.add_force(to_glam(&f), false);
+            rb.add_torque(to_glam(&m), false);
+            self.ext_force[b] = Vector3::zeros();
+            self.ext_moment[b] = Vector3::zeros();
+        }
+
+        self.world.step();
+
+        for h in &self.bodies {
+            let rb = &mut self.world.bodies[*h];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+        self.reset_obstacle_forces();
+        self.collect_contacts();
+        self.time += self.config.dt;
+        self.steps += 1;
+        Ok(())
+    }
+}
