@@ -151,3 +151,203 @@ fn engine_acceleration_matches_model() {
         "not first order: {e3:e} {e4:e} {e5:e}"
     );
 }
+
+/// The case-study start configuration.
+fn q_case() -> DVector<f64> {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    DVector::from_vec(vec![
+        FRAC_PI_2 - 0.4,
+        0.0,
+        0.4,
+        -FRAC_PI_2,
+        0.0,
+        FRAC_PI_2,
+        2.0 * PI / 3.0,
+    ])
+}
+
+/// (b) Gravity compensation `τ = g(q)` holds the arm still: the engine's gravity torque is
+/// our model's to rounding, and the unstable equilibrium amplifies that by e^{λt} only.
+#[test]
+fn gravity_compensation_holds_still() {
+    let model = common::lwr();
+    let mut sim = world(&model, 1e-3, 4);
+    let mut data = Data::new(&model);
+    let q0 = q_case();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+    let mut worst: f64 = 0.0;
+    for _ in 0..2000 {
+        gravity_torque(&model, &mut data, &q);
+        sim.apply_joint_torques(&data.g).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        worst = worst.max((&q - &q0).amax());
+    }
+    eprintln!("gravity hold: max |q − q0| over 2 s = {worst:.2e} rad");
+    assert!(worst < 1e-8, "drift {worst:e}");
+}
+
+/// (c) Computed-torque tracking of a smooth joint trajectory with K_P = 100, K_D = 20: the
+/// closed loop sees only the integrator's O(dt) acceleration error, divided by K_P.
+fn tracking_error(q0: &DVector<f64>, dt: f64, substeps: usize) -> f64 {
+    let model = common::lwr();
+    let mut sim = world(&model, dt, substeps);
+    let mut data = Data::new(&model);
+    let amp = [0.3, 0.25, 0.3, 0.2, 0.4, 0.3, 0.5];
+    let om = [1.0, 1.3, 0.8, 1.5, 1.1, 1.7, 2.0];
+    let desired = |t: f64| {
+        let mut q = q0.clone();
+        let mut qd = DVector::zeros(7);
+        let mut qdd = DVector::zeros(7);
+        for i in 0..7 {
+            let (s, c) = (om[i] * t).sin_cos();
+            q[i] += amp[i] * s;
+            qd[i] = amp[i] * om[i] * c;
+            qdd[i] = -amp[i] * om[i] * om[i] * s;
+        }
+        (q, qd, qdd)
+    };
+    let (qd0_q, qd0_v, _) = desired(0.0);
+    sim.set_state(&qd0_q, &qd0_v).unwrap();
+    let (mut q, mut qd) = (qd0_q.clone(), qd0_v.clone());
+    let mut worst: f64 = 0.0;
+    let steps = (5.0 / dt).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * dt;
+        let (q_d, v_d, a_d) = desired(t);
+        worst = worst.max((&q - &q_d).amax());
+        let cmd = a_d + (&v_d - &qd) * 20.0 + (&q_d - &q) * 100.0;
+        crba(&model, &mut data, &q);
+        nonlinear_effects(&model, &mut data, &q, &qd);
+        let tau = &data.m * cmd + &data.nle;
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+    }
+    assert_eq!(sim.saturated_steps(), 0);
+    worst
+}
+
+/// (c) Computed torque with K_P = 100, K_D = 20 on a smooth trajectory (every joint a
+/// sinusoid, amplitudes 0.2–0.5 rad, 0.8–2 rad/s, about a posture away from the
+/// joint-1/joint-3 alignment). The torque is held over each control step (zero-order hold);
+/// the error is that hold's and the integrator's O(dt) acceleration error over K_P.
+/// Measured: 1.04e-4 rad at dt = 1 ms (4 substeps), 1.94e-4 (1 ms, 1 substep),
+/// 1.94e-5 (0.1 ms, 1 substep). About the case-study q0 (q2 = 0, joints 1 and 3 aligned)
+/// the hold error of the light link-1/2 mode reaches 6.8e-4 rad at 1 ms, 4 substeps.
+#[test]
+fn computed_torque_tracks_a_trajectory() {
+    use std::f64::consts::FRAC_PI_4;
+    let posture = DVector::from_vec(vec![FRAC_PI_4, -FRAC_PI_4, 0.0, 1.3, 0.0, 1.3, 0.0]);
+    let e_default = tracking_error(&posture, 1e-3, 4);
+    let e_fast = tracking_error(&posture, 2.5e-4, 4);
+    eprintln!("computed torque: max error over 5 s {e_default:.2e} rad (1 ms), {e_fast:.2e} rad (0.25 ms)");
+    assert!(e_default < 2e-4, "1 ms: {e_default:e}");
+    assert!(
+        e_fast < 1e-4 && e_fast < 0.5 * e_default,
+        "0.25 ms: {e_fast:e}"
+    );
+}
+
+/// (d) A force F at a point of link 4 changes the engine's acceleration by
+/// `−M⁻¹ τ_ext = M⁻¹ J_cᵀ F` (Eq. 11 with `τ_ext = −J_cᵀ F`).
+fn force_response_error(dt: f64) -> f64 {
+    let model = common::lwr();
+    let mut data = Data::new(&model);
+    let mut rng = Rng(5);
+    let mut jac = DMatrix::zeros(6, 7);
+    let (mut q1, mut qd1, mut q2, mut qd2) = (
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+    );
+    let mut worst: f64 = 0.0;
+    for _ in 0..10 {
+        let q = rng.config(&model);
+        let qd = rng.vector(7, 0.5);
+        let tau = rng.vector(7, 5.0);
+        let f = Vector3::new(
+            rng.range(-20.0, 20.0),
+            rng.range(-20.0, 20.0),
+            rng.range(-20.0, 20.0),
+        );
+        let point = LinkPoint {
+            body: 4,
+            offset: Vector3::new(0.03, -0.05, 0.1),
+        };
+        forward_kinematics(&model, &mut data, &q);
+        let p = point_position(&data, &point);
+        point_jacobian(&model, &data, &point, &mut jac);
+        let tau_ext = -(jac.rows(0, 3).transpose() * f);
+        crba(&model, &mut data, &q);
+        factor_mass_matrix(&mut data).unwrap();
+        let mut expect = -tau_ext;
+        solve_mass_matrix(&data, &mut expect);
+
+        let mut a = world(&model, dt, 1);
+        let mut b = world(&model, dt, 1);
+        for (s, push) in [(&mut a, false), (&mut b, true)] {
+            s.set_state(&q, &qd).unwrap();
+            s.apply_joint_torques(&tau).unwrap();
+            if push {
+                s.add_link_force(4, &p, &f).unwrap();
+            }
+            s.step().unwrap();
+        }
+        a.read_state(&mut q1, &mut qd1).unwrap();
+        b.read_state(&mut q2, &mut qd2).unwrap();
+        let response = (&qd2 - &qd1) / dt;
+        worst = worst.max((&response - &expect).norm() / expect.norm());
+    }
+    worst
+}
+
+#[test]
+fn external_force_response_matches_eq_11() {
+    let e4 = force_response_error(1e-4);
+    let e5 = force_response_error(1e-5);
+    eprintln!("external force response: relative error {e4:.2e} (dt 0.1 ms), {e5:.2e} (10 µs)");
+    // Measured 1.2e-4 and 1.2e-5: the semi-implicit Coriolis term, O(dt).
+    assert!(e4 < 5e-4 && e5 < 5e-5, "{e4:e} {e5:e}");
+}
+
+/// Forces last one step only.
+#[test]
+fn link_forces_are_cleared_after_the_step() {
+    let model = common::lwr();
+    let mut a = world(&model, 1e-3, 1);
+    let mut b = world(&model, 1e-3, 1);
+    let q = q_case();
+    for s in [&mut a, &mut b] {
+        s.set_state(&q, &DVector::zeros(7)).unwrap();
+    }
+    let p = b.link_pose(4).unwrap().translation.vector;
+    b.add_link_force(4, &p, &Vector3::new(30.0, 0.0, 0.0))
+        .unwrap();
+    a.step().unwrap();
+    b.step().unwrap();
+    // Same state after step 1 differs; the accelerations of step 2 must then agree to
+    // first order, i.e. no force left on b.
+    let (mut q1, mut v1, mut q2, mut v2) = (
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+    );
+    a.read_state(&mut q1, &mut v1).unwrap();
+    b.read_state(&mut q2, &mut v2).unwrap();
+    let (v1s, v2s) = (v1.clone(), v2.clone());
+    a.step().unwrap();
+    b.step().unwrap();
+    a.read_state(&mut q1, &mut v1).unwrap();
+    b.read_state(&mut q2, &mut v2).unwrap();
+    let acc_diff = ((&v2 - &v2s) - (&v1 - &v1s)).norm() / 1e-3;
+    let first = (&v2s - &v1s).norm() / 1e-3;
+    assert!(first > 1.0, "the force had no effect: {first}");
+    assert!(
+        acc_diff < 1e-2 * first,
+        "force persisted: {acc_diff} vs {first}"
+    );
+}
