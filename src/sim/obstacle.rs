@@ -33,9 +33,10 @@ pub struct ObstaclePart {
     pub placement: Isometry3<f64>,
 }
 
-/// The compliant coupling between an obstacle and its driver pose: a spring-damper on the
-/// obstacle frame's origin and a rotational one on its orientation, applied as an explicit
-/// force each step.
+/// The compliant coupling between an obstacle and its driver pose: a spring-damper pulling
+/// the obstacle's centre of mass to where the driver pose puts it, and a rotational one of
+/// the same natural frequency (`k_r = k · I_max / m`) on its orientation, applied as an
+/// explicit force each step (stable while `√(k/m) · dt ≪ 1`: 0.03 for the forearm at 1 ms).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Coupling {
     /// Translational stiffness `k` (N/m); default 1000 (the paper's contact stiffness).
@@ -334,7 +335,7 @@ impl SimWorld {
     }
 
     /// The coupling force (N) and torque (N·m) applied to obstacle `i` at the last step
-    /// (world frame, force at the obstacle frame's origin).
+    /// (world frame, force at its centre of mass).
     pub fn obstacle_coupling(&self, i: usize) -> Result<(Vector3<f64>, Vector3<f64>), SimError> {
         let o = self.obstacle(i)?;
         Ok((o.force, o.torque))
@@ -461,17 +462,19 @@ impl SimWorld {
             }
             let rb = &mut self.world.bodies[o.body];
             let pose = pose_to_na(rb.position());
-            let (v_o, w) = (to_na(rb.linvel()), to_na(rb.angvel()));
-            let origin = pose.translation.vector;
-            // Velocity of the obstacle frame's origin (Rapier's linvel is the COM's).
+            let (v, w) = (to_na(rb.linvel()), to_na(rb.angvel()));
+            // The spring acts at the centre of mass, between where it is and where the
+            // driver puts it.
+            let c_local: nalgebra::Point3<f64> =
+                to_na(rb.mass_properties().local_mprops.local_com).into();
             let com = to_na(rb.center_of_mass());
-            let v = v_o + w.cross(&(origin - com));
-            let vd = (o.driver.translation.vector - o.driver_prev.translation.vector) / dt;
+            let target = (o.driver * c_local).coords;
+            let vd = (target - (o.driver_prev * c_local).coords) / dt;
             let wd = (o.driver.rotation * o.driver_prev.rotation.inverse()).scaled_axis() / dt;
-            let f = (o.driver.translation.vector - origin) * o.k + (vd - v) * o.c;
+            let f = (target - com) * o.k + (vd - v) * o.c;
             let rot_err = (o.driver.rotation * pose.rotation.inverse()).scaled_axis();
             let t = rot_err * o.k_rot + (wd - w) * o.c_rot;
-            rb.add_force_at_point(to_glam(&f), to_glam(&origin), false);
+            rb.add_force(to_glam(&f), false);
             rb.add_torque(to_glam(&t), false);
             o.force = f;
             o.torque = t;

@@ -1,0 +1,331 @@
+//! Contacts between the robot and obstacles: engine-resolved forces read back, the
+//! compliant coupling of the human-like obstacles, and the ideal spring contact.
+
+mod common;
+
+use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
+use nullspace::dynamics::*;
+use nullspace::model::{LinkPoint, RobotModel};
+use nullspace::sim::*;
+
+/// Arm stretched horizontally along −x from the shoulder (q2 = π/2 about −y).
+fn q_horizontal() -> DVector<f64> {
+    DVector::from_vec(vec![
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ])
+}
+
+/// Holds `q0` with computed torque `τ = M(K_P e − K_D q̇) + C q̇ + g` (K_P = 400, K_D = 40).
+fn hold(
+    model: &RobotModel,
+    data: &mut Data,
+    q0: &DVector<f64>,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> DVector<f64> {
+    crba(model, data, q);
+    nonlinear_effects(model, data, q, qd);
+    &data.m * ((q0 - q) * 400.0 - qd * 40.0) + &data.nle
+}
+
+/// Top of link 4's capsule (radius 0.065, centre 0.095 along the link's z) at `q`.
+fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f64> {
+    forward_kinematics(model, data, q);
+    let c = point_position(
+        data,
+        &LinkPoint {
+            body: 4,
+            offset: Vector3::new(0.0, 0.0, 0.095),
+        },
+    );
+    c + Vector3::new(0.0, 0.0, 0.065)
+}
+
+/// (e) A box resting on link 4: the engine's contact force on the robot is the box's
+/// weight, its centre of pressure lies under the box's centre of mass, and the joint torque
+/// the contacts cause, `τ_ext = −Σ J_cᵀ F`, is what the holding controller spends beyond
+/// `C q̇ + g` (Eq. 11 at rest).
+#[test]
+fn resting_box_weighs_on_the_link() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let mut data = Data::new(&model);
+    let q0 = q_horizontal();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let top = link4_top(&model, &mut data, &q0);
+    let half = Vector3::new(0.04, 0.04, 0.02);
+    let spec = ObstacleSpec {
+        name: "box".into(),
+        parts: vec![ObstaclePart {
+            shape: ObstacleShape::Box { half_extents: half },
+            placement: Isometry3::identity(),
+        }],
+        density: 1000.0,
+        pose: Isometry3::translation(top.x, top.y, top.z + half.z + 1e-3),
+        mode: ObstacleMode::Free,
+    };
+    let b = sim.add_obstacle(spec).unwrap();
+    let m = sim.obstacle_mass(b).unwrap();
+    assert!(
+        (m - 1000.0 * 8.0 * half.x * half.y * half.z).abs() < 1e-9,
+        "mass {m}"
+    );
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+    for _ in 0..2000 {
+        let tau = hold(&model, &mut data, &q0, &q, &qd);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+    }
+    // Average over the last 200 steps.
+    let (mut f_sum, mut cop, mut tau_diff, mut tau_ext_sum) = (
+        Vector3::zeros(),
+        Vector3::zeros(),
+        DVector::zeros(7),
+        DVector::zeros(7),
+    );
+    let mut tau_ext = DVector::zeros(7);
+    let steps = 200;
+    for _ in 0..steps {
+        let tau = hold(&model, &mut data, &q0, &q, &qd);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        assert!(!sim.contacts().is_empty());
+        assert!(sim.contacts().iter().all(|c| c.obstacle == Some(b)));
+        let f = sim.total_contact_force();
+        f_sum += f;
+        let fz: f64 = sim.contacts().iter().map(|c| c.force.z).sum();
+        cop += sim
+            .contacts()
+            .iter()
+            .map(|c| c.point * (c.force.z / fz))
+            .sum::<Vector3<f64>>();
+        sim.contact_joint_torque(&mut tau_ext).unwrap();
+        tau_ext_sum += &tau_ext;
+        // Eq. (11) at rest: τ_ext = τ − M q̈ − C q̇ − g, with q̈ ≈ 0.
+        nonlinear_effects(&model, &mut data, &q, &qd);
+        tau_diff += sim.applied_torques() - &data.nle;
+    }
+    let n = steps as f64;
+    let (f, cop, tau_diff, tau_ext) = (f_sum / n, cop / n, tau_diff / n, tau_ext_sum / n);
+    let w = m * 9.81;
+    let com = sim.obstacle_pose(b).unwrap().translation.vector;
+    eprintln!("box weight {w:.4} N, contact force on the robot {f:?}");
+    eprintln!("centre of pressure {cop:?}, box centre {com:?}");
+    eprintln!("tau_ext from contacts {:?}", tau_ext.as_slice());
+    eprintln!("tau - C qd - g        {:?}", tau_diff.as_slice());
+    assert!((f.z + w).abs() < 1e-3 * w, "vertical force {} vs −{w}", f.z);
+    assert!(f.xy().norm() < 1e-3 * w, "horizontal force {f:?}");
+    assert!(
+        (cop.xy() - com.xy()).norm() < 1e-3,
+        "centre of pressure {cop:?} vs {com:?}"
+    );
+    let err = (&tau_ext - &tau_diff).norm() / tau_ext.norm();
+    eprintln!("relative error of tau_ext: {err:.2e}");
+    assert!(err < 1e-2, "τ_ext {tau_ext} vs τ − h {tau_diff}");
+}
+
+/// A forearm driven 1 cm into link 4 by its 1000 N/m coupling: at equilibrium the engine's
+/// contact force on the robot equals the coupling force on the forearm (Newton's third law
+/// through the read-back), the forearm sinks by the link's yield plus a sub-millimetre
+/// contact penetration, and the force is k · (δ − sink).
+#[test]
+fn coupled_forearm_presses_with_its_spring() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let mut data = Data::new(&model);
+    let q0 = q_horizontal();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let top = link4_top(&model, &mut data, &q0);
+    // Forearm capsule across the link (its axis along y), lying on the link's top.
+    let rot =
+        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let touching = Isometry3::from_parts(
+        nalgebra::Translation3::new(top.x, top.y - 0.15, top.z + 0.04),
+        rot,
+    );
+    let spec = ObstacleSpec::forearm_and_hand(touching, ObstacleMode::Coupled(Coupling::default()));
+    let o = sim.add_obstacle(spec).unwrap();
+    let delta = 0.01;
+    let pressed = Isometry3::from_parts(
+        touching.translation * nalgebra::Translation3::new(0.0, 0.0, -delta),
+        rot,
+    );
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+    let steps = 2500;
+    let mut tau_ext = DVector::zeros(7);
+    for k in 0..steps {
+        // Ramp the driver down over the first second, then hold.
+        let s = (k as f64 / 1000.0).min(1.0);
+        let pose = touching.lerp_slerp(&pressed, s);
+        sim.set_obstacle_driver(o, &pose).unwrap();
+        let tau = hold(&model, &mut data, &q0, &q, &qd);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+    }
+    let f_robot = sim.total_contact_force();
+    let (f_spring, _) = sim.obstacle_coupling(o).unwrap();
+    sim.contact_joint_torque(&mut tau_ext).unwrap();
+    // Sink of the forearm's axis point above the contact.
+    let axis_point = nalgebra::Point3::new(0.0, 0.0, -0.15);
+    let pose = sim.obstacle_pose(o).unwrap();
+    let sink = (touching * axis_point).z - (pose * axis_point).z;
+    eprintln!("contact force on robot {f_robot:?}, coupling force on forearm {f_spring:?}");
+    eprintln!(
+        "forearm sank {sink:.4} m of the driver's {delta} m; tau_ext {:?}",
+        tau_ext.as_slice()
+    );
+    let link_drop = top.z - link4_top(&model, &mut data, &q).z;
+    eprintln!("link 4 top dropped {link_drop:.4} m");
+    assert!(f_robot.z < 0.0);
+    assert!(
+        (f_robot - f_spring).norm() < 1e-3 * f_robot.norm(),
+        "no balance"
+    );
+    let penetration = sink - link_drop;
+    assert!(
+        penetration.abs() < 1e-3,
+        "contact penetration {penetration}"
+    );
+    let expect = 1000.0 * (delta - sink);
+    // The spring acts at the centre of mass (2 cm from the contact along the forearm), whose
+    // sink differs a little from the contact point's: 10 %.
+    assert!(
+        (f_robot.norm() - expect).abs() < 0.1 * expect,
+        "force {} vs {expect}",
+        f_robot.norm()
+    );
+    // Eq. (11): the holding controller spends τ_ext beyond C q̇ + g at rest.
+    nonlinear_effects(&model, &mut data, &q, &qd);
+    let tau_diff = sim.applied_torques() - &data.nle;
+    let err = (&tau_ext - &tau_diff).norm() / tau_ext.norm();
+    eprintln!("relative error of tau_ext: {err:.2e}");
+    assert!(err < 2e-2, "τ_ext {tau_ext} vs τ − h {tau_diff}");
+}
+
+/// The ideal contact: a virtual sphere whose surface passes 1 cm beyond the joint-4 origin
+/// pushes it with k · 1 cm along the sphere's normal, through no engine contact; its τ_ext
+/// is `−J_cᵀ F` and vanishes on joints 3–7 (their axes pass through the point or lie beyond).
+#[test]
+fn ideal_contact_is_a_spring_at_the_point() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let mut data = Data::new(&model);
+    let q0 = q_horizontal();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    forward_kinematics(&model, &mut data, &q0);
+    let point = LinkPoint {
+        body: 4,
+        offset: Vector3::zeros(),
+    };
+    let p = point_position(&data, &point);
+    let r = 0.1;
+    let dir = Vector3::new(0.3, -0.4, 1.0).normalize();
+    let centre = p + dir * (r - 0.01);
+    let spec = ObstacleSpec {
+        name: "virtual".into(),
+        parts: vec![ObstaclePart {
+            shape: ObstacleShape::Sphere { radius: r },
+            placement: Isometry3::identity(),
+        }],
+        density: 1000.0,
+        pose: Isometry3::translation(centre.x, centre.y, centre.z),
+        mode: ObstacleMode::Virtual,
+    };
+    let o = sim.add_obstacle(spec).unwrap();
+    sim.set_ideal_contact(Some(IdealContact {
+        obstacle: o,
+        point,
+        stiffness: 1000.0,
+    }))
+    .unwrap();
+    let mut tau = DVector::zeros(7);
+    gravity_torque(&model, &mut data, &q0);
+    sim.apply_joint_torques(&data.g).unwrap();
+    sim.step().unwrap();
+    let st = sim.ideal_contact().unwrap();
+    assert!((st.penetration - 0.01).abs() < 1e-12);
+    assert!(
+        (st.force + dir * 10.0).norm() < 1e-9,
+        "force {:?}",
+        st.force
+    );
+    assert!(sim.contacts().is_empty(), "the virtual obstacle collided");
+    sim.ideal_joint_torque(&mut tau).unwrap();
+    let mut jac = DMatrix::zeros(6, 7);
+    point_jacobian(&model, &data, &point, &mut jac);
+    let expect = -(jac.rows(0, 3).transpose() * st.force);
+    assert!((&tau - &expect).amax() < 1e-12, "{tau} vs {expect}");
+    assert!(tau.rows(2, 5).amax() < 1e-12, "joints 3–7 loaded: {tau}");
+    assert!(tau.rows(0, 2).amax() > 1.0);
+    // The engine felt it: compare with a world without the contact.
+    let mut free = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    free.set_state(&q0, &DVector::zeros(7)).unwrap();
+    free.apply_joint_torques(&data.g).unwrap();
+    free.step().unwrap();
+    let (mut q1, mut v1, mut q2, mut v2) = (
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+        DVector::zeros(7),
+    );
+    sim.read_state(&mut q1, &mut v1).unwrap();
+    free.read_state(&mut q2, &mut v2).unwrap();
+    crba(&model, &mut data, &q0);
+    factor_mass_matrix(&mut data).unwrap();
+    let mut response = -&expect;
+    solve_mass_matrix(&data, &mut response);
+    let got = (&v1 - &v2) / 1e-3;
+    let rel = (&got - &response).norm() / response.norm();
+    eprintln!("ideal contact response relative error {rel:.2e}");
+    assert!(rel < 1e-3, "{got} vs {response}");
+    // Moving the virtual obstacle away ends the contact.
+    sim.set_obstacle_driver(
+        o,
+        &Isometry3::translation(centre.x, centre.y, centre.z + 0.1),
+    )
+    .unwrap();
+    sim.step().unwrap();
+    assert_eq!(sim.ideal_contact().unwrap().force, Vector3::zeros());
+    let moved = sim.obstacle_pose(o).unwrap().translation.vector;
+    assert!(
+        (moved.z - centre.z - 0.1).abs() < 1e-12,
+        "virtual obstacle at {moved:?}"
+    );
+}
+
+/// Wrong obstacle input is an error.
+#[test]
+fn obstacle_input_is_checked() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    assert!(sim.set_obstacle_driver(0, &Isometry3::identity()).is_err());
+    assert!(sim.obstacle_pose(3).is_err());
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(
+            Isometry3::translation(1.0, 0.0, 0.0),
+            ObstacleMode::Virtual,
+        ))
+        .unwrap();
+    // The hand is a box: not usable by the ideal model.
+    let ideal = IdealContact {
+        obstacle: o,
+        point: LinkPoint {
+            body: 4,
+            offset: Vector3::zeros(),
+        },
+        stiffness: 1000.0,
+    };
+    assert!(sim.set_ideal_contact(Some(ideal)).is_err());
+    let mut empty = ObstacleSpec::torso(Isometry3::identity(), ObstacleMode::Free);
+    empty.parts.clear();
+    assert!(sim.add_obstacle(empty).is_err());
+}
