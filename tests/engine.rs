@@ -3,7 +3,7 @@
 mod common;
 
 use common::Rng;
-use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
 use nullspace::sim::*;

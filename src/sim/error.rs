@@ -33,6 +33,9 @@ pub enum SimError {
     /// The URDF model cannot be represented in the engine.
     #[error("model not supported by the engine: {0}")]
     Model(String),
+    /// The Rapier state is not what this world built (an internal error).
+    #[error("engine state inconsistent: {0}")]
+    Engine(&'static str),
     /// A parameter of an obstacle is out of range.
     #[error("invalid obstacle: {0}")]
     Obstacle(String),

@@ -358,10 +358,10 @@ impl SimWorld {
             .world
             .multibody_joints
             .get_mut(self.mb_handle)
-            .ok_or(SimError::Model("multibody missing".into()))?;
+            .ok_or(SimError::Engine("multibody missing"))?;
         for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
             let Some(link) = mb.link(*id) else {
-                return Err(SimError::Model("multibody link missing".into()));
+                return Err(SimError::Engine("multibody link missing"));
             };
             let c = link.joint().coords();
             let now = match self.model.joints[k].kind {
@@ -402,11 +402,11 @@ impl SimWorld {
             .world
             .multibody_joints
             .get(self.mb_handle)
-            .ok_or(SimError::Model("multibody missing".into()))?;
+            .ok_or(SimError::Engine("multibody missing"))?;
         let v = mb.generalized_velocity();
         for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
             let Some(link) = mb.link(*id) else {
-                return Err(SimError::Model("multibody link missing".into()));
+                return Err(SimError::Engine("multibody link missing"));
             };
             let c = link.joint().coords();
             q[k] = match self.model.joints[k].kind {

@@ -1,0 +1,108 @@
+//! Measurements for choosing the engine defaults (run with `--ignored --nocapture`):
+//! energy drift of a passive swing against substeps, and the cost of one engine step.
+
+mod common;
+
+use std::time::Instant;
+
+use nalgebra::{DVector, Isometry3};
+use nullspace::dynamics::*;
+use nullspace::sim::*;
+
+fn energy(
+    model: &nullspace::model::RobotModel,
+    data: &mut Data,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> f64 {
+    forward_kinematics(model, data, q);
+    crba(model, data, q);
+    kinetic_energy(data, qd) + potential_energy(model, data)
+}
+
+#[test]
+#[ignore]
+fn energy_drift_of_a_passive_swing() {
+    let model = common::lwr();
+    let mut data = Data::new(&model);
+    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    for dt in [1e-3, 5e-4] {
+        for substeps in [1, 2, 4, 8] {
+            let cfg = EngineConfig {
+                dt,
+                substeps,
+                ..EngineConfig::default()
+            };
+            let mut sim = SimWorld::new(&model, &cfg).unwrap();
+            sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+            let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+            let e0 = energy(&model, &mut data, &q, &qd);
+            let (mut worst, mut emin): (f64, f64) = (0.0, e0);
+            let steps = (5.0 / dt).round() as usize;
+            for _ in 0..steps {
+                sim.apply_joint_torques(&DVector::zeros(7)).unwrap();
+                sim.step().unwrap();
+                sim.read_state(&mut q, &mut qd).unwrap();
+                forward_kinematics(&model, &mut data, &q);
+                let v = potential_energy(&model, &data);
+                emin = emin.min(v);
+                worst = worst.max((energy(&model, &mut data, &q, &qd) - e0).abs());
+            }
+            let e5 = energy(&model, &mut data, &q, &qd) - e0;
+            println!(
+                "dt {dt:e} substeps {substeps}: E(5 s) − E0 = {e5:+.4e} J, max |ΔE| = {worst:.4e} J \
+                 (swing energy E0 − V_min = {:.3} J)",
+                e0 - emin
+            );
+        }
+    }
+}
+
+#[test]
+#[ignore]
+fn engine_step_time() {
+    let model = common::lwr();
+    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    for substeps in [1, 4] {
+        for obstacles in [false, true] {
+            let cfg = EngineConfig {
+                substeps,
+                ..EngineConfig::default()
+            };
+            let mut sim = SimWorld::new(&model, &cfg).unwrap();
+            if obstacles {
+                let coupled = ObstacleMode::Coupled(Coupling::default());
+                sim.add_obstacle(ObstacleSpec::forearm_and_hand(
+                    Isometry3::translation(0.6, 0.6, 0.5),
+                    coupled,
+                ))
+                .unwrap();
+                sim.add_obstacle(ObstacleSpec::torso(
+                    Isometry3::translation(-0.8, 0.8, 0.5),
+                    coupled,
+                ))
+                .unwrap();
+            }
+            sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+            let mut data = Data::new(&model);
+            let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+            let n = 3000;
+            let mut t_step = 0.0;
+            let start = Instant::now();
+            for _ in 0..n {
+                gravity_torque(&model, &mut data, &q);
+                sim.apply_joint_torques(&data.g).unwrap();
+                let s = Instant::now();
+                sim.step().unwrap();
+                t_step += s.elapsed().as_secs_f64();
+                sim.read_state(&mut q, &mut qd).unwrap();
+            }
+            let total = start.elapsed().as_secs_f64();
+            println!(
+                "substeps {substeps}, obstacles {obstacles}: step {:.1} µs, loop {:.1} µs",
+                t_step / n as f64 * 1e6,
+                total / n as f64 * 1e6
+            );
+        }
+    }
+}
