@@ -37,7 +37,7 @@ fn energy_drift_of_a_passive_swing() {
             sim.set_state(&q0, &DVector::zeros(7)).unwrap();
             let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
             let e0 = energy(&model, &mut data, &q, &qd);
-            let (mut worst, mut emin): (f64, f64) = (0.0, e0);
+            let (mut worst, mut emin, mut gain): (f64, f64, f64) = (0.0, e0, 0.0);
             let steps = (5.0 / dt).round() as usize;
             for _ in 0..steps {
                 sim.apply_joint_torques(&DVector::zeros(7)).unwrap();
@@ -46,11 +46,13 @@ fn energy_drift_of_a_passive_swing() {
                 forward_kinematics(&model, &mut data, &q);
                 let v = potential_energy(&model, &data);
                 emin = emin.min(v);
-                worst = worst.max((energy(&model, &mut data, &q, &qd) - e0).abs());
+                let de = energy(&model, &mut data, &q, &qd) - e0;
+                worst = worst.max(de.abs());
+                gain = gain.max(de);
             }
             let e5 = energy(&model, &mut data, &q, &qd) - e0;
             println!(
-                "dt {dt:e} substeps {substeps}: E(5 s) − E0 = {e5:+.4e} J, max |ΔE| = {worst:.4e} J \
+                "dt {dt:e} substeps {substeps}: E(5 s) − E0 = {e5:+.4e} J, max |ΔE| = {worst:.4e} J, max gain {gain:.2e} J \
                  (swing energy E0 − V_min = {:.3} J)",
                 e0 - emin
             );
