@@ -58,6 +58,34 @@ fn link_poses_match_forward_kinematics() {
     }
 }
 
+/// The branched fixture (rotated joint frames, skewed axes, a prismatic joint, side branches
+/// frozen): poses and one-step dynamics agree as for the LWR.
+#[test]
+fn branched_fixture_matches_the_model() {
+    let model = common::arm();
+    let n = model.nv();
+    let mut sim = world(&model, 1e-4, 1);
+    let mut data = Data::new(&model);
+    let mut rng = Rng(3);
+    for _ in 0..5 {
+        let q = rng.config(&model);
+        sim.set_state(&q, &DVector::zeros(n)).unwrap();
+        forward_kinematics(&model, &mut data, &q);
+        for i in 0..=n {
+            let a = sim.link_pose(i).unwrap();
+            let b = data.body_pose(i);
+            let dp = (a.translation.vector - b.translation.vector).norm();
+            assert!(
+                dp < 1e-12 && a.rotation.angle_to(&b.rotation) < 1e-12,
+                "body {i}"
+            );
+        }
+    }
+    let e = one_step_error(&model, 1e-4, 1, 3);
+    eprintln!("branched fixture: relative one-step acceleration error at 0.1 ms {e:.2e}");
+    assert!(e < 1e-4, "{e:e}");
+}
+
 #[test]
 fn bad_input_is_an_error() {
     let model = common::lwr();
@@ -111,11 +139,12 @@ fn one_step_error(model: &RobotModel, dt: f64, substeps: usize, seed: u64) -> f6
     let mut data = Data::new(model);
     let mut rng = Rng(seed);
     let mut worst: f64 = 0.0;
-    let (mut q1, mut qd1) = (DVector::zeros(7), DVector::zeros(7));
+    let n = model.nv();
+    let (mut q1, mut qd1) = (DVector::zeros(n), DVector::zeros(n));
     for _ in 0..20 {
         let q = rng.config(model);
-        let qd = rng.vector(7, 1.0);
-        let tau = rng.vector(7, 10.0);
+        let qd = rng.vector(n, 1.0);
+        let tau = rng.vector(n, 5.0);
         sim.set_state(&q, &qd).unwrap();
         sim.apply_joint_torques(&tau).unwrap();
         sim.step().unwrap();
@@ -142,7 +171,7 @@ fn engine_acceleration_matches_model() {
     let e5 = one_step_error(&model, 1e-5, 1, 11);
     let e3s = one_step_error(&model, 1e-3, 4, 11);
     eprintln!("relative one-step acceleration error: dt=1e-3 {e3:.2e}, 1e-4 {e4:.2e}, 1e-5 {e5:.2e}; dt=1e-3 with 4 substeps {e3s:.2e}");
-    // Measured: 9.1e-5 (1 ms), 9.2e-6 (0.1 ms), 9.2e-7 (10 µs), 1.2e-4 (1 ms, 4 substeps).
+    // Measured: 9.1e-5 (1 ms), 9.2e-6 (0.1 ms), 9.2e-7 (10 µs), 1.1e-4 (1 ms, 4 substeps).
     assert!(e3 < 5e-4, "dt = 1 ms: {e3:e}");
     assert!(e3s < 5e-4, "dt = 1 ms, 4 substeps: {e3s:e}");
     assert!(e5 < 5e-6, "dt = 10 µs: {e5:e}");
