@@ -53,8 +53,18 @@ fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f
 /// `C q̇ + g` (Eq. 11 at rest).
 #[test]
 fn resting_box_weighs_on_the_link() {
+    for substeps in [4, 1] {
+        resting_box(substeps);
+    }
+}
+
+fn resting_box(substeps: usize) {
     let model = common::lwr();
-    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let cfg = EngineConfig {
+        substeps,
+        ..EngineConfig::default()
+    };
+    let mut sim = SimWorld::new(&model, &cfg).unwrap();
     let mut data = Data::new(&model);
     let q0 = q_horizontal();
     sim.set_state(&q0, &DVector::zeros(7)).unwrap();
@@ -117,7 +127,7 @@ fn resting_box_weighs_on_the_link() {
     let (f, cop, tau_diff, tau_ext) = (f_sum / n, cop / n, tau_diff / n, tau_ext_sum / n);
     let w = m * 9.81;
     let com = sim.obstacle_pose(b).unwrap().translation.vector;
-    eprintln!("box weight {w:.4} N, contact force on the robot {f:?}");
+    eprintln!("substeps {substeps}: box weight {w:.4} N, contact force on the robot {f:?}");
     eprintln!("centre of pressure {cop:?}, box centre {com:?}");
     eprintln!("tau_ext from contacts {:?}", tau_ext.as_slice());
     eprintln!("tau - C qd - g        {:?}", tau_diff.as_slice());
@@ -328,4 +338,39 @@ fn obstacle_input_is_checked() {
     let mut empty = ObstacleSpec::torso(Isometry3::identity(), ObstacleMode::Free);
     empty.parts.clear();
     assert!(sim.add_obstacle(empty).is_err());
+}
+
+/// In free space a coupled forearm follows its driver: along a 0.1 m/s line with a lag of a
+/// fraction of a millimetre, and onto a held pose (position and orientation) within 0.01 mm.
+#[test]
+fn coupled_obstacle_follows_its_driver() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let start = Isometry3::translation(0.8, 0.8, 0.5);
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(
+            start,
+            ObstacleMode::Coupled(Coupling::default()),
+        ))
+        .unwrap();
+    let turn = nalgebra::UnitQuaternion::from_euler_angles(0.3, -0.2, 0.5);
+    let end = Isometry3::from_parts(nalgebra::Translation3::new(0.8, 0.7, 0.5), turn);
+    let mut lag: f64 = 0.0;
+    for k in 0..3000 {
+        let s = (k as f64 / 1000.0).min(1.0);
+        let driver = start.lerp_slerp(&end, s);
+        sim.set_obstacle_driver(o, &driver).unwrap();
+        sim.step().unwrap();
+        if (200..1000).contains(&k) {
+            let p = sim.obstacle_pose(o).unwrap();
+            lag = lag.max((p.translation.vector - driver.translation.vector).norm());
+        }
+    }
+    let p = sim.obstacle_pose(o).unwrap();
+    let dp = (p.translation.vector - end.translation.vector).norm();
+    let dr = p.rotation.angle_to(&end.rotation);
+    eprintln!("following: lag while moving {lag:.2e} m; final error {dp:.2e} m, {dr:.2e} rad");
+    assert!(lag < 1e-3, "lag {lag}");
+    assert!(dp < 1e-5 && dr < 1e-4, "{dp} {dr}");
+    assert!(sim.contacts().is_empty());
 }
