@@ -1,0 +1,100 @@
+//! One engine step of the LWR: `sim/engine_step_arm_1substep`, `sim/engine_step_arm_4substeps`
+//! (the arm alone, gravity-compensated), and `sim/engine_step_case2` (default settings, a
+//! coupled forearm pressing on link 4 with engine-resolved contact, contacts and τ_ext read
+//! back: the Case II engine scene's per-step engine work).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use nullspace::dynamics::*;
+use nullspace::model::{LinkPoint, RobotModel};
+use nullspace::sim::*;
+
+fn lwr() -> RobotModel {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+    RobotModel::from_urdf_file(path, "tool").expect("LWR URDF loads")
+}
+
+fn arm_world(model: &RobotModel, substeps: usize, q0: &DVector<f64>) -> SimWorld {
+    let cfg = EngineConfig {
+        substeps,
+        ..EngineConfig::default()
+    };
+    let mut sim = SimWorld::new(model, &cfg).expect("world");
+    sim.set_state(q0, &DVector::zeros(7)).expect("state");
+    sim
+}
+
+fn bench(c: &mut Criterion) {
+    let model = lwr();
+    let mut data = Data::new(&model);
+    let q0 = DVector::from_vec(vec![
+        0.0,
+        std::f64::consts::FRAC_PI_2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    ]);
+    gravity_torque(&model, &mut data, &q0);
+    let g = data.g.clone();
+    let mut g_group = c.benchmark_group("sim");
+    for (name, substeps) in [
+        ("engine_step_arm_1substep", 1),
+        ("engine_step_arm_4substeps", 4),
+    ] {
+        let mut sim = arm_world(&model, substeps, &q0);
+        g_group.bench_function(name, |b| {
+            b.iter(|| {
+                sim.apply_joint_torques(&g).expect("tau");
+                sim.step().expect("step");
+            })
+        });
+    }
+
+    // Case II, engine contact: the forearm lies across link 4 and its driver is 1 cm lower.
+    let mut sim = arm_world(&model, EngineConfig::default().substeps, &q0);
+    forward_kinematics(&model, &mut data, &q0);
+    let top = point_position(
+        &data,
+        &LinkPoint {
+            body: 4,
+            offset: Vector3::new(0.0, 0.0, 0.095),
+        },
+    ) + Vector3::new(0.0, 0.0, 0.065);
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let touching = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.04), rot);
+    let pressed = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.03), rot);
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(
+            touching,
+            ObstacleMode::Coupled(Coupling::default()),
+        ))
+        .expect("obstacle");
+    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
+    let mut cycle =
+        |sim: &mut SimWorld, data: &mut Data, q: &mut DVector<f64>, qd: &mut DVector<f64>| {
+            sim.read_state(q, qd).expect("read");
+            crba(&model, data, q);
+            nonlinear_effects(&model, data, q, qd);
+            let tau = &data.m * ((&q0 - &*q) * 400.0 - &*qd * 40.0) + &data.nle;
+            sim.set_obstacle_driver(o, &pressed).expect("driver");
+            sim.apply_joint_torques(&tau).expect("tau");
+            sim.step().expect("step");
+            sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
+        };
+    for _ in 0..1000 {
+        cycle(&mut sim, &mut data, &mut q, &mut qd);
+    }
+    assert!(
+        !sim.contacts().is_empty(),
+        "the forearm does not touch link 4"
+    );
+    g_group.bench_function("engine_step_case2", |b| {
+        b.iter(|| cycle(&mut sim, &mut data, &mut q, &mut qd))
+    });
+    g_group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
