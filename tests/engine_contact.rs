@@ -54,11 +54,19 @@ fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f
 #[test]
 fn resting_box_weighs_on_the_link() {
     for substeps in [4, 1] {
-        resting_box(substeps);
+        resting_box(substeps, 0.0);
     }
 }
 
-fn resting_box(substeps: usize) {
+/// On link 4 tilted by 0.2 rad the box is held by friction (μ = 0.5 > tan 0.2): the total
+/// force is still its weight, vertical, so the friction read-back (whose basis Rapier does not
+/// keep) is right.
+#[test]
+fn friction_holds_a_box_on_a_tilted_link() {
+    resting_box(4, 0.2);
+}
+
+fn resting_box(substeps: usize, tilt: f64) {
     let model = common::lwr();
     let cfg = EngineConfig {
         substeps,
@@ -66,9 +74,22 @@ fn resting_box(substeps: usize) {
     };
     let mut sim = SimWorld::new(&model, &cfg).unwrap();
     let mut data = Data::new(&model);
-    let q0 = q_horizontal();
+    let mut q0 = q_horizontal();
+    q0[1] -= tilt;
     sim.set_state(&q0, &DVector::zeros(7)).unwrap();
-    let top = link4_top(&model, &mut data, &q0);
+    forward_kinematics(&model, &mut data, &q0);
+    let axis = data.o_r[4] * Vector3::z();
+    let centre = point_position(
+        &data,
+        &LinkPoint {
+            body: 4,
+            offset: Vector3::new(0.0, 0.0, 0.095),
+        },
+    );
+    // Surface normal at the top of the tilted capsule.
+    let up = (Vector3::z() - axis * axis.z).normalize();
+    let top = centre + up * 0.065;
+    let box_rot = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &up).unwrap();
     let half = Vector3::new(0.04, 0.04, 0.02);
     let spec = ObstacleSpec {
         name: "box".into(),
@@ -77,7 +98,7 @@ fn resting_box(substeps: usize) {
             placement: Isometry3::identity(),
         }],
         density: 1000.0,
-        pose: Isometry3::translation(top.x, top.y, top.z + half.z + 1e-3),
+        pose: Isometry3::from_parts((top + up * (half.z + 1e-3)).into(), box_rot),
         mode: ObstacleMode::Free,
     };
     let b = sim.add_obstacle(spec).unwrap();
@@ -137,6 +158,13 @@ fn resting_box(substeps: usize) {
         (cop.xy() - com.xy()).norm() < 1e-3,
         "centre of pressure {cop:?} vs {com:?}"
     );
+    // The part of the force along the surface is friction: w sin(tilt).
+    let tangential = (f - up * f.dot(&up)).norm();
+    eprintln!(
+        "friction part {tangential:.4} N, w sin(tilt) = {:.4} N",
+        w * tilt.sin()
+    );
+    assert!((tangential - w * tilt.sin()).abs() < 1e-2 * w);
     let err = (&tau_ext - &tau_diff).norm() / tau_ext.norm();
     eprintln!("relative error of tau_ext: {err:.2e}");
     assert!(err < 1e-2, "τ_ext {tau_ext} vs τ − h {tau_diff}");
