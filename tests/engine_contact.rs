@@ -402,3 +402,57 @@ fn coupled_obstacle_follows_its_driver() {
     assert!(dp < 1e-5 && dr < 1e-4, "{dp} {dr}");
     assert!(sim.contacts().is_empty());
 }
+
+/// A forearm pressing on link 4 slides 4 cm along it: the contact point moves with the
+/// forearm (within the 5 mm contact recycling distance), not left where it started.
+#[test]
+fn contact_point_follows_a_sliding_forearm() {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let mut data = Data::new(&model);
+    let q0 = q_horizontal();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let top = link4_top(&model, &mut data, &q0);
+    let rot =
+        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let at = |dx: f64, dz: f64| {
+        Isometry3::from_parts(
+            nalgebra::Translation3::new(top.x + dx, top.y - 0.15, top.z + 0.04 - dz),
+            rot,
+        )
+    };
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(
+            at(0.0, 0.0),
+            ObstacleMode::Coupled(Coupling::default()),
+        ))
+        .unwrap();
+    let axis_point = nalgebra::Point3::new(0.0, 0.0, -0.15);
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+    let mut worst: f64 = 0.0;
+    for k in 0..3000 {
+        let press = (k as f64 / 500.0).min(1.0) * 0.01;
+        let slide = ((k as f64 - 1000.0) / 1000.0).clamp(0.0, 1.0) * 0.04;
+        sim.set_obstacle_driver(o, &at(slide, press)).unwrap();
+        let tau = hold(&model, &mut data, &q0, &q, &qd);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        if k > 800 && !sim.contacts().is_empty() {
+            let fz: f64 = sim.contacts().iter().map(|c| c.force.z).sum();
+            let x: f64 = sim
+                .contacts()
+                .iter()
+                .map(|c| c.point.x * c.force.z / fz)
+                .sum();
+            let forearm_x = (sim.obstacle_pose(o).unwrap() * axis_point).x;
+            worst = worst.max((x - forearm_x).abs());
+        }
+    }
+    let moved = (sim.obstacle_pose(o).unwrap() * axis_point).x - (at(0.0, 0.0) * axis_point).x;
+    eprintln!(
+        "forearm slid {moved:.4} m; contact point off the forearm axis by at most {worst:.2e} m"
+    );
+    assert!(moved > 0.03, "the forearm did not slide: {moved}");
+    assert!(worst < 6e-3, "contact point lagged by {worst}");
+}

@@ -27,4 +27,4 @@ pub use obstacle::{
     Coupling, IdealContact, IdealContactState, ObstacleMode, ObstaclePart, ObstacleShape,
     ObstacleSpec,
 };
-pub use world::{SimWorld, MAX_CONTACTS};
+pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE, MAX_CONTACTS};

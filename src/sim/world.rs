@@ -20,6 +20,13 @@ pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
 /// Collision group of the obstacles that collide with the robot.
 pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
 
+/// Relative motion (m) of a collider pair below which Rapier keeps its contact points
+/// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
+/// obstacle sliding along a link press at points up to 5 cm stale; without recycling a box
+/// resting on a link rocks with growing amplitude (Rapier's frozen lever arms are what keeps
+/// resting contacts stable). 5 mm keeps both right (`tests/engine_contact.rs`).
+pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
+
 /// Largest number of link contacts kept per step; more are counted in
 /// [`SimWorld::dropped_contacts`] and left out, so that the read-back never allocates.
 pub const MAX_CONTACTS: usize = 128;
@@ -140,7 +147,8 @@ impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
     /// geometry (meshes are skipped with a warning), multibody joints with zero damping,
-    /// self-contacts and sleeping disabled.
+    /// self-contacts and sleeping disabled, contact points recomputed after 5 mm of
+    /// relative motion ([`CONTACT_RECYCLE_DISTANCE`]).
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
         let n = model.nv();
@@ -151,6 +159,9 @@ impl SimWorld {
         world.gravity = to_glam(&config.gravity);
         world.integration_parameters.dt = config.dt;
         world.integration_parameters.num_solver_iterations = config.substeps;
+        world
+            .integration_parameters
+            .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
 
         // Bodies at their q = 0 placement.
         let mut data = Data::new(model);
