@@ -87,9 +87,10 @@ pub struct ObstacleSpec {
 }
 
 impl ObstacleSpec {
-    /// A human forearm and hand: the forearm a capsule of radius 4 cm along z from
-    /// `z = −0.26` to `z = 0` (the wrist, the obstacle frame's origin), the hand a 9 × 2.5 ×
-    /// 9 cm box beyond the wrist; density 1000 kg/m³ (forearm ≈ 1.4 kg, hand ≈ 0.2 kg).
+    /// A human forearm and hand: the forearm a capsule of radius 4 cm along z, its segment
+    /// from `z = −0.26` to `z = −0.04` so that its surface ends at the wrist `z = 0` (the
+    /// obstacle frame's origin; 30 cm with the caps), the hand a 9 × 2.5 × 9 cm box beyond the
+    /// wrist; density 1000 kg/m³ (forearm 1.37 kg, hand 0.20 kg).
     pub fn forearm_and_hand(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
         let forearm = ObstaclePart {
             shape: ObstacleShape::Capsule {
