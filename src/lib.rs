@@ -7,4 +7,5 @@ pub mod estimation;
 pub mod model;
 pub mod record;
 pub mod scene;
+pub mod sim;
 pub mod trajectory;
