@@ -2,5 +2,6 @@
 //! Keshmiri, Siciliano, *Robotica* 31(7), 2013) with an exact rigid-body model, simulated
 //! in Rapier and recorded to Rerun.
 
+pub mod control;
 pub mod dynamics;
 pub mod model;

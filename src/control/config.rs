@@ -1,0 +1,228 @@
+//! Plain configuration types of the controller (serde-friendly: a scene file lists the tasks
+//! in priority order, then the controller kind).
+
+use serde::Deserialize;
+
+use super::inverse::InverseKind;
+
+/// A gain matrix given as `g·I` (one number) or `diag(g_1 … g_m)` (a list).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Gain {
+    /// `g·I`.
+    Scalar(f64),
+    /// `diag(g)`.
+    Diagonal(Vec<f64>),
+}
+
+impl Gain {
+    /// The diagonal of length `m`, or an error naming `what`.
+    pub fn diagonal(&self, m: usize, what: &str) -> Result<Vec<f64>, super::ControlError> {
+        let d = match self {
+            Gain::Scalar(g) => vec![*g; m],
+            Gain::Diagonal(v) if v.len() == m => v.clone(),
+            Gain::Diagonal(v) => {
+                return Err(super::ControlError::BadLength {
+                    what: what.to_string(),
+                    expected: m,
+                    got: v.len(),
+                })
+            }
+        };
+        if d.iter().any(|g| !g.is_finite() || *g < 0.0) {
+            return Err(super::ControlError::BadParameter(format!(
+                "{what} must be finite and non-negative"
+            )));
+        }
+        Ok(d)
+    }
+}
+
+/// The desired inertia `M_d` of a null-space impedance.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DesiredInertia {
+    /// `M_d = M(q)`, the robot's own inertia (Eq. 36 with `J#`, Eq. 39).
+    Model,
+    /// A constant diagonal `M_d` (n).
+    Diagonal(Gain),
+}
+
+/// Which null-space impedance law (Section 6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ImpedanceVariant {
+    /// Eq. (32): `N [q̈_d + M_d⁻¹(B_d q̃̇ + K_d q̃ − τ_msr)]`, with `τ_msr` (torque per Eq. 18).
+    Eq32,
+    /// Eq. (36): `N [q̈_d + M_d⁻¹(B_d q̃̇ + K_d q̃)]`, no torque information.
+    Eq36,
+    /// Eq. (39): Eq. (36) with the dynamically consistent `N_#` and `M_d = M`.
+    Eq39,
+    /// Eq. (41): minimal null-space coordinates `v = Z# q̇`.
+    Eq41,
+}
+
+/// The kind of a task and its command law.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum TaskKind {
+    /// Position of a point (m = 3); reference `x_d` (3), `ẋ_d`, `ẍ_d` (3).
+    Position {
+        /// Frame name.
+        frame: String,
+        /// Offset of the point in the frame's axes (m).
+        #[serde(default)]
+        offset: [f64; 3],
+        /// `K_P`, `K_D` of Eq. (21).
+        kp: Gain,
+        kd: Gain,
+    },
+    /// Orientation of a frame (m = 3, angular velocity rows), unit-quaternion error;
+    /// reference: quaternion `(w, x, y, z)` (4), `ω_d` (3), `ω̇_d` (3), base frame.
+    Orientation { frame: String, kp: Gain, kd: Gain },
+    /// Position and orientation (m = 6, linear rows then angular); reference
+    /// `(p, w, x, y, z)` (7), `(ṗ, ω)` (6), `(p̈, ω̇)` (6).
+    Pose {
+        /// Frame name.
+        frame: String,
+        /// Offset of the point in the frame's axes (m).
+        #[serde(default)]
+        offset: [f64; 3],
+        /// `K_P`, `K_D` of Eq. (21).
+        kp: Gain,
+        kd: Gain,
+    },
+    /// A subset of joints, numbered from 1 as in the paper (m = its length).
+    Joints {
+        joints: Vec<usize>,
+        kp: Gain,
+        kd: Gain,
+    },
+    /// The whole configuration `x = q` (m = n), PD command.
+    Configuration { kp: Gain, kd: Gain },
+    /// Null-space velocity `x = N q̇` of the tasks above (Eq. 23), m = n; reference `ξ` (n)
+    /// and `ξ̇` (n) (acceleration slot unused); command `ẋ_d + K (x_d − x)`.
+    NullSpaceVelocity {
+        /// `K` (n), positive definite.
+        k: Gain,
+    },
+    /// Null-space impedance below all other tasks (Eq. 32, 36, 39, 41); reference
+    /// `q_d`, `q̇_d`, `q̈_d` (n).
+    NullSpaceImpedance {
+        variant: ImpedanceVariant,
+        /// `M_d` (ignored by Eq. 39 and 41, which use `M`).
+        #[serde(default = "default_inertia")]
+        md: DesiredInertia,
+        /// `B_d`: n values, or n − r for Eq. (41) (r = rows above).
+        bd: Gain,
+        /// `K_d` (n).
+        kd: Gain,
+        /// Eq. (41) only: the r joints (from 1) whose Jacobian columns form the invertible
+        /// block of `Z = [−J_m⁻¹ J_r; I]`; chosen by column pivoting at the first step if absent.
+        #[serde(default)]
+        pivot: Option<Vec<usize>>,
+    },
+}
+
+fn default_inertia() -> DesiredInertia {
+    DesiredInertia::Model
+}
+
+/// One task of the stack (priority = position in [`ControllerConfig::tasks`]).
+///
+/// Every PD task (position, orientation, pose, joints, configuration) commands Eq. (21):
+/// `ẍ_c = ẍ_d + K_D (ẋ_d − ẋ) + K_P e`, `e` its error.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct TaskConfig {
+    /// Name for reports (optional).
+    #[serde(default)]
+    pub name: String,
+    /// Kind, point and gains.
+    #[serde(flatten)]
+    pub kind: TaskKind,
+}
+
+/// Treatment of an algorithmically singular task (Eq. 30–31).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum SingularTreatment {
+    /// No damping: rank-thresholded inverses only.
+    None,
+    /// Eq. (30) without its last term: damped least squares with λ of Eq. (31) for `task`.
+    Dls {
+        /// Task index (0 = highest priority).
+        task: usize,
+        /// `ε`, size of the singular region in `σ`.
+        epsilon: f64,
+        /// `λ_M`, the largest damping.
+        lambda_max: f64,
+    },
+    /// Eq. (30) in full: DLS plus `k λ N_{k−1} [−B q̇ + K (q_ds − q)]` at the task's priority.
+    Damped {
+        task: usize,
+        epsilon: f64,
+        lambda_max: f64,
+        /// `B` (n).
+        b: Gain,
+        /// The gain `k` of `k·λ`.
+        k: f64,
+        /// `K` (n); zero for damping only.
+        #[serde(default = "zero_gain")]
+        stiffness: Gain,
+        /// `q_ds` (n), only used when `K ≠ 0`.
+        #[serde(default)]
+        q_ds: Option<Vec<f64>>,
+    },
+}
+
+fn zero_gain() -> Gain {
+    Gain::Scalar(0.0)
+}
+
+/// The controller kind.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
+pub enum ControllerKind {
+    /// Acceleration-level priority resolution, Eq. (14)–(17), torque by Eq. (18)/(35).
+    Priority {
+        inverse: InverseKind,
+        #[serde(default = "no_treatment")]
+        singular: SingularTreatment,
+    },
+    /// Torque-level hierarchy of Sentis–Khatib, Eq. (47).
+    TorqueLevel,
+}
+
+fn no_treatment() -> SingularTreatment {
+    SingularTreatment::None
+}
+
+/// Everything [`Controller::new`](super::Controller::new) needs besides the model.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerConfig {
+    /// Tasks in priority order (first = highest).
+    pub tasks: Vec<TaskConfig>,
+    /// Priority (with its inverse and singular treatment) or torque level.
+    pub controller: ControllerKind,
+    /// Singular values at or below this count as zero in every inverse (default 1e-9).
+    #[serde(default = "default_tolerance")]
+    pub rank_tolerance: f64,
+    /// Add `τ_msr` to the torque, Eq. (18) (true), or not, Eq. (35) (false). Default true;
+    /// pass zeros as `τ_msr` when there is no measurement.
+    #[serde(default = "yes")]
+    pub compensate_tau_msr: bool,
+    /// Control period `dt` (s) for implicit null-space damping: the damping of a null-space
+    /// impedance is evaluated at the predicted velocity `q̇ + dt q̈_c`,
+    /// `q̈_c = (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c,explicit` (see `docs/readme-control.md`).
+    #[serde(default)]
+    pub implicit_damping_dt: Option<f64>,
+}
+
+fn default_tolerance() -> f64 {
+    1e-9
+}
+
+fn yes() -> bool {
+    true
+}

@@ -1,0 +1,58 @@
+//! Errors of the controller: bad configuration (at [`Controller::new`](super::Controller::new))
+//! or a numerical failure in a step.
+
+/// What went wrong building or stepping a controller.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ControlError {
+    /// The configuration lists no task.
+    #[error("the controller has no task")]
+    NoTasks,
+    /// A task names a frame the model does not have.
+    #[error("task {task}: unknown frame `{frame}`")]
+    UnknownFrame { task: usize, frame: String },
+    /// A joint index outside 1..=n (joints are numbered from 1 as in the paper).
+    #[error("task {task}: joint {joint} is not in 1..={n}")]
+    BadJoint { task: usize, joint: usize, n: usize },
+    /// A gain, inertia or reference vector has the wrong length.
+    #[error("{what}: expected {expected} values, got {got}")]
+    BadLength {
+        what: String,
+        expected: usize,
+        got: usize,
+    },
+    /// A gain or parameter is negative, not finite or otherwise invalid.
+    #[error("invalid parameter: {0}")]
+    BadParameter(String),
+    /// A task kind that must come last (null-space velocity, null-space impedance) is not last,
+    /// or has no task above it.
+    #[error("task {task}: {reason}")]
+    BadTaskOrder { task: usize, reason: String },
+    /// The chosen controller kind cannot run this task list.
+    #[error("unsupported combination: {0}")]
+    Unsupported(String),
+    /// No task with this index (tasks are numbered from 0 in the API, 1 in reports).
+    #[error("no task {0}")]
+    NoSuchTask(usize),
+    /// An input vector has the wrong length.
+    #[error("{what}: expected length {expected}, got {got}")]
+    Dimension {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// An input or intermediate was NaN or infinite.
+    #[error("non-finite value in {0}")]
+    NonFinite(&'static str),
+    /// Jacobi SVD did not converge.
+    #[error("SVD did not converge")]
+    SvdNoConvergence,
+    /// A matrix that must be positive definite was not.
+    #[error("{0} is not positive definite")]
+    NotPositiveDefinite(&'static str),
+    /// A matrix that must be invertible was singular.
+    #[error("{0} is singular")]
+    Singular(&'static str),
+    /// The mass matrix failed its Cholesky factorisation.
+    #[error(transparent)]
+    MassMatrix(#[from] crate::dynamics::NotPositiveDefinite),
+}

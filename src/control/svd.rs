@@ -1,0 +1,271 @@
+//! Allocation-free singular value decomposition by one-sided (Hestenes) Jacobi rotations.
+//!
+//! nalgebra's SVD allocates for dynamic matrices; this one works on buffers sized once for
+//! an `m×n` matrix. One-sided Jacobi orthogonalises columns directly (it never forms `AᵀA`),
+//! so small singular values keep an absolute accuracy of about `ε‖A‖` and the condition
+//! number is not squared: `σ_min` stays meaningful near rank loss.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::ControlError;
+
+/// Sweeps before giving up; Jacobi converges quadratically, a 7×7 needs 6–10.
+const MAX_SWEEPS: usize = 60;
+
+/// Thin SVD `A = U Σ Vᵀ` of an `m×n` matrix, `k = min(m, n)` singular values, unsorted.
+///
+/// Internally `B = Aᵀ` (when `m ≤ n`) or `B = A` is rotated, `B W = Ũ`, until the `k`
+/// columns of `Ũ` are orthogonal; then `σ_j = ‖ũ_j‖`.
+#[derive(Clone, Debug)]
+pub struct Svd {
+    m: usize,
+    n: usize,
+    /// `B W` (max(m,n) × k): orthogonal columns `σ_j u_j` after [`Svd::compute`].
+    b: DMatrix<f64>,
+    /// Accumulated rotations `W` (k×k).
+    w: DMatrix<f64>,
+    /// Singular values (k), in column order of `b`.
+    pub sigma: DVector<f64>,
+    /// Scratch: the singular values sorted, largest first (k).
+    sorted: DVector<f64>,
+}
+
+impl Svd {
+    /// Buffers for `m×n` matrices.
+    pub fn new(m: usize, n: usize) -> Self {
+        let (r, k) = (m.max(n), m.min(n));
+        Self {
+            m,
+            n,
+            b: DMatrix::zeros(r, k),
+            w: DMatrix::zeros(k, k),
+            sigma: DVector::zeros(k),
+            sorted: DVector::zeros(k),
+        }
+    }
+
+    /// Rows `m` of the matrices this workspace takes.
+    pub fn rows(&self) -> usize {
+        self.m
+    }
+
+    /// Decomposes `a` (m×n). Errors if `a` is not finite or Jacobi does not converge.
+    pub fn compute(&mut self, a: &DMatrix<f64>) -> Result<(), ControlError> {
+        debug_assert_eq!(a.shape(), (self.m, self.n));
+        if a.iter().any(|x| !x.is_finite()) {
+            return Err(ControlError::NonFinite("matrix given to the SVD"));
+        }
+        if self.m <= self.n {
+            self.b.tr_copy_from(a);
+        } else {
+            self.b.copy_from(a);
+        }
+        self.w.fill_with_identity();
+        let (r, k) = self.b.shape();
+        let mut converged = false;
+        for _ in 0..MAX_SWEEPS {
+            let mut rotated = false;
+            for p in 0..k {
+                for q in (p + 1)..k {
+                    let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                    for i in 0..r {
+                        let (bp, bq) = (self.b[(i, p)], self.b[(i, q)]);
+                        alpha += bp * bp;
+                        beta += bq * bq;
+                        gamma += bp * bq;
+                    }
+                    if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                        continue;
+                    }
+                    rotated = true;
+                    let zeta = (beta - alpha) / (2.0 * gamma);
+                    let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                    let c = 1.0 / (1.0 + t * t).sqrt();
+                    let s = c * t;
+                    rotate(&mut self.b, p, q, c, s);
+                    rotate(&mut self.w, p, q, c, s);
+                }
+            }
+            if !rotated {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return Err(ControlError::SvdNoConvergence);
+        }
+        for j in 0..k {
+            self.sigma[j] = self.b.column(j).norm();
+        }
+        Ok(())
+    }
+
+    /// Smallest singular value (0 for an empty matrix).
+    pub fn sigma_min(&self) -> f64 {
+        if self.sigma.is_empty() {
+            0.0
+        } else {
+            self.sigma.min()
+        }
+    }
+
+    /// Largest singular value (0 for an empty matrix).
+    pub fn sigma_max(&self) -> f64 {
+        if self.sigma.is_empty() {
+            0.0
+        } else {
+            self.sigma.max()
+        }
+    }
+
+    /// Smallest singular value above `tol` (0 when there is none).
+    pub fn sigma_min_above(&self, tol: f64) -> f64 {
+        let s = self
+            .sigma
+            .iter()
+            .copied()
+            .filter(|&s| s > tol)
+            .fold(f64::INFINITY, f64::min);
+        if s.is_finite() {
+            s
+        } else {
+            0.0
+        }
+    }
+
+    /// The threshold that keeps the `r` largest singular values: values `≥` it are kept
+    /// (`+∞` for `r = 0`). Needs [`Svd::compute`].
+    pub fn threshold_for_rank(&mut self, r: usize) -> f64 {
+        if r == 0 || self.sigma.is_empty() {
+            return f64::INFINITY;
+        }
+        self.sorted.copy_from(&self.sigma);
+        self.sorted
+            .as_mut_slice()
+            .sort_unstable_by(|a, b| b.total_cmp(a));
+        self.sorted[r.min(self.sorted.len()) - 1]
+    }
+
+    /// Number of singular values above `tol`.
+    pub fn rank(&self, tol: f64) -> usize {
+        self.sigma.iter().filter(|&&s| s > tol).count()
+    }
+
+    /// `X = V diag(f(σ)) Uᵀ` (n×m) into `out`: with `f(σ) = 1/σ` the pseudo-inverse, with
+    /// `f(σ) = σ/(σ² + λ²)` the damped least-squares inverse. Needs [`Svd::compute`].
+    pub fn filtered_inverse(&self, out: &mut DMatrix<f64>, f: impl Fn(f64) -> f64) {
+        debug_assert_eq!(out.shape(), (self.n, self.m));
+        out.fill(0.0);
+        let k = self.sigma.len();
+        for j in 0..k {
+            let s = self.sigma[j];
+            if s <= 0.0 {
+                continue;
+            }
+            // b_j = σ_j u_j (unit column of the rotated side): scale f(σ)/σ.
+            let g = f(s) / s;
+            if g == 0.0 {
+                continue;
+            }
+            if self.m <= self.n {
+                // A = W Σ U_Bᵀ: X = U_B f(Σ) Wᵀ, U_B columns = b_j / σ_j.
+                for c in 0..self.m {
+                    let wcj = self.w[(c, j)] * g;
+                    if wcj == 0.0 {
+                        continue;
+                    }
+                    for r in 0..self.n {
+                        out[(r, c)] += self.b[(r, j)] * wcj;
+                    }
+                }
+            } else {
+                // A = U_B Σ Wᵀ: X = W f(Σ) U_Bᵀ.
+                for c in 0..self.m {
+                    let bcj = self.b[(c, j)] * g;
+                    if bcj == 0.0 {
+                        continue;
+                    }
+                    for r in 0..self.n {
+                        out[(r, c)] += self.w[(r, j)] * bcj;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Columns `p, q` of `a` ← `(c a_p − s a_q, s a_p + c a_q)`.
+#[inline]
+fn rotate(a: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
+    for i in 0..a.nrows() {
+        let (x, y) = (a[(i, p)], a[(i, q)]);
+        a[(i, p)] = c * x - s * y;
+        a[(i, q)] = s * x + c * y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sorted(v: &DVector<f64>) -> Vec<f64> {
+        let mut s: Vec<f64> = v.iter().copied().collect();
+        s.sort_by(|a, b| b.total_cmp(a));
+        s
+    }
+
+    #[test]
+    fn matches_nalgebra_and_builds_the_pseudo_inverse() {
+        let mut seed = 1u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for &(m, n) in &[(3, 7), (6, 7), (7, 7), (7, 3), (1, 5), (6, 6)] {
+            let a = DMatrix::from_fn(m, n, |_, _| next());
+            let mut svd = Svd::new(m, n);
+            svd.compute(&a).unwrap();
+            let ours = sorted(&svd.sigma);
+            let theirs = sorted(&a.clone().svd(false, false).singular_values);
+            for (x, y) in ours.iter().zip(&theirs) {
+                assert!((x - y).abs() < 1e-13, "{m}x{n}: {x} vs {y}");
+            }
+            let mut x = DMatrix::zeros(n, m);
+            svd.filtered_inverse(&mut x, |s| 1.0 / s);
+            let reference = a.clone().pseudo_inverse(1e-12).unwrap();
+            assert!((&x - &reference).amax() < 1e-11, "{m}x{n} pinv");
+        }
+    }
+
+    #[test]
+    fn small_singular_value_is_accurate_near_rank_loss() {
+        // A = U diag(1, 1e-9, 1e-13) Vᵀ with known orthogonal factors (Householder).
+        let u = DMatrix::<f64>::identity(3, 3)
+            - DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+                * (2.0 / 3.0);
+        let vv = nalgebra::DVector::from_column_slice(&[1.0, 2.0, 0.0, -1.0, 0.5]);
+        let v: DMatrix<f64> =
+            DMatrix::<f64>::identity(5, 5) - &vv * vv.transpose() * (2.0 / vv.norm_squared());
+        for &small in &[1e-6, 1e-9, 1e-12] {
+            let s = DMatrix::from_fn(3, 5, |i, j| if i == j { [1.0, 0.5, small][i] } else { 0.0 });
+            let a = &u * s * v.transpose();
+            let mut svd = Svd::new(3, 5);
+            svd.compute(&a).unwrap();
+            // Absolute error ~ ε‖A‖: a squared condition number would lose it entirely.
+            assert!(
+                (svd.sigma_min() - small).abs() < 1e-15,
+                "{} vs {small}",
+                svd.sigma_min()
+            );
+        }
+    }
+
+    #[test]
+    fn rejects_non_finite_input() {
+        let mut svd = Svd::new(2, 3);
+        let a = DMatrix::from_element(2, 3, f64::NAN);
+        assert!(svd.compute(&a).is_err());
+    }
+}
