@@ -129,3 +129,63 @@ pub fn gauss_solve<C: Dim, S: StorageMut<f64, Dyn, C>>(
     }
     Ok(())
 }
+
+/// `C ← α A B + β C` (A: r×k, B: k×c, C: r×c) by plain loops. nalgebra's `gemm` hands
+/// dynamic matrices larger than 5×5 to `matrixmultiply`, which allocates packing buffers.
+pub fn gemm(alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64, c: &mut DMatrix<f64>) {
+    debug_assert_eq!(a.ncols(), b.nrows());
+    debug_assert_eq!(c.shape(), (a.nrows(), b.ncols()));
+    let (r, k) = a.shape();
+    for j in 0..b.ncols() {
+        if beta == 0.0 {
+            c.column_mut(j).fill(0.0);
+        } else if beta != 1.0 {
+            c.column_mut(j).scale_mut(beta);
+        }
+        for p in 0..k {
+            let s = alpha * b[(p, j)];
+            if s == 0.0 {
+                continue;
+            }
+            for i in 0..r {
+                c[(i, j)] += a[(i, p)] * s;
+            }
+        }
+    }
+}
+
+/// `C ← α Aᵀ B + β C` (A: k×r, B: k×c, C: r×c) by plain loops (see [`gemm`]).
+pub fn gemm_tr(alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64, c: &mut DMatrix<f64>) {
+    debug_assert_eq!(a.nrows(), b.nrows());
+    debug_assert_eq!(c.shape(), (a.ncols(), b.ncols()));
+    for j in 0..b.ncols() {
+        for i in 0..a.ncols() {
+            let d = a.column(i).dot(&b.column(j));
+            c[(i, j)] = if beta == 0.0 {
+                alpha * d
+            } else {
+                alpha * d + beta * c[(i, j)]
+            };
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plain_gemm_matches_nalgebra() {
+        let a = DMatrix::from_fn(7, 6, |i, j| (i as f64 * 0.3 - j as f64 * 0.7).sin());
+        let b = DMatrix::from_fn(6, 8, |i, j| (i as f64 * 1.1 + j as f64 * 0.2).cos());
+        let mut c = DMatrix::from_element(7, 8, 0.5);
+        let expected = &a * &b * 2.0 + &c * 0.25;
+        gemm(2.0, &a, &b, 0.25, &mut c);
+        assert!((c - expected).amax() < 1e-14);
+        let at = a.transpose();
+        let mut d = DMatrix::from_element(7, 8, 1.0);
+        let expected = &a * &b * -1.0 + &d;
+        gemm_tr(-1.0, &at, &b, 1.0, &mut d);
+        assert!((d - expected).amax() < 1e-14);
+    }
+}

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::inverse::{GeneralizedInverse, InverseKind};
-use super::linalg::{cholesky_in_place, cholesky_solve, gauss_solve};
+use super::linalg::{cholesky_in_place, cholesky_solve, gauss_solve, gemm, gemm_tr};
 use super::task::TaskState;
 use super::ControlError;
 
@@ -66,10 +66,10 @@ impl StackAbove {
             .compute(InverseKind::Pseudo, &self.ja, &self.dummy_chol, tol, None)?;
         let pinv = &self.inv.inv_proj;
         self.na.fill_with_identity();
-        self.na.gemm(-1.0, pinv, &self.ja, 1.0);
+        gemm(-1.0, pinv, &self.ja, 1.0, &mut self.na);
         // t1 = J† J̇ (n×n), t2 = t1 N.
-        self.t1.gemm(1.0, pinv, &self.jadot, 0.0);
-        self.t2.gemm(1.0, &self.t1, &self.na, 0.0);
+        gemm(1.0, pinv, &self.jadot, 0.0, &mut self.t1);
+        gemm(1.0, &self.t1, &self.na, 0.0, &mut self.t2);
         self.na_dot.tr_copy_from(&self.t2);
         self.na_dot += &self.t2;
         self.na_dot.neg_mut();
@@ -166,7 +166,7 @@ impl ImplicitDamping {
             None => crate::dynamics::solve_mass_matrix_columns(data, &mut self.w),
         }
         self.a.fill_with_identity();
-        self.a.gemm(dt, n_proj, &self.w, 1.0);
+        gemm(dt, n_proj, &self.w, 1.0, &mut self.a);
         gauss_solve(
             &mut self.a,
             qdd,
@@ -405,8 +405,8 @@ impl MinimalBasis {
         for (k, &j) in self.rest.iter().enumerate() {
             self.z[(j, k)] = 1.0;
         }
-        self.mz.gemm(1.0, &data.m, &self.z, 0.0);
-        self.lam.gemm_tr(1.0, &self.z, &self.mz, 0.0);
+        gemm(1.0, &data.m, &self.z, 0.0, &mut self.mz);
+        gemm_tr(1.0, &self.z, &self.mz, 0.0, &mut self.lam);
         cholesky_in_place(&mut self.lam)?;
         self.mdot.copy_from(&data.c);
         self.mdot.tr_copy_from(&data.c);

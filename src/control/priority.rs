@@ -6,6 +6,7 @@ use nalgebra::DVector;
 use super::config::ImpedanceVariant;
 use super::controller::Controller;
 use super::inverse::InverseKind;
+use super::linalg::gemm;
 use super::nullspace::impedance_command;
 use super::task::Spec;
 use super::ControlError;
@@ -90,7 +91,7 @@ pub(crate) fn resolve(
             continue;
         }
         // J̄_k = J_k N_{k−1}; rhs = ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic.
-        work.jbar.gemm(1.0, &task.j, &ws.nproj, 0.0);
+        gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
         work.rhs.copy_from(&task.command);
         work.rhs -= &task.bias;
         work.rhs.gemv(-1.0, &task.j, &ws.qdd, 1.0);
@@ -111,7 +112,7 @@ pub(crate) fn resolve(
             }
         }
         ws.qdd += &task.qdd;
-        ws.nproj.gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0);
+        gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut ws.nproj);
         task.projector.copy_from(&ws.nproj);
         task.sigma = if task.m >= ctrl.n {
             rep.sigma_min_nonzero

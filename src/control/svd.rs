@@ -62,6 +62,12 @@ impl Svd {
         }
         self.w.fill_with_identity();
         let (r, k) = self.b.shape();
+        // Columns below ε‖A‖_F are numerically zero: rotating them only stirs rounding
+        // noise (and may never settle), so they are left alone; the result keeps its
+        // absolute accuracy of about ε‖A‖.
+        let frob2 = self.b.norm_squared();
+        let negligible = f64::EPSILON * f64::EPSILON * frob2;
+        let orth_tol = (r as f64).sqrt() * f64::EPSILON;
         let mut converged = false;
         for _ in 0..MAX_SWEEPS {
             let mut rotated = false;
@@ -74,7 +80,11 @@ impl Svd {
                         beta += bq * bq;
                         gamma += bp * bq;
                     }
-                    if gamma == 0.0 || gamma.abs() <= f64::EPSILON * (alpha * beta).sqrt() {
+                    if gamma == 0.0
+                        || alpha <= negligible
+                        || beta <= negligible
+                        || gamma.abs() <= orth_tol * alpha.sqrt() * beta.sqrt()
+                    {
                         continue;
                     }
                     rotated = true;
@@ -260,6 +270,25 @@ mod tests {
                 svd.sigma_min()
             );
         }
+    }
+
+    #[test]
+    fn converges_on_rounding_noise_columns() {
+        // A projected Jacobian below a full stack: a projector of rank ≤ 1 plus noise at ε.
+        let v = DVector::from_fn(7, |i, _| (i as f64 + 0.5).sin());
+        let vn = &v / v.norm();
+        for scale in [1.0, 0.0] {
+            let a = DMatrix::from_fn(7, 7, |i, j| {
+                scale * vn[i] * vn[j] + 1e-17 * ((i * 7 + j) as f64).sin()
+            });
+            let mut svd = Svd::new(7, 7);
+            svd.compute(&a).unwrap();
+            assert_eq!(svd.rank(1e-9), if scale == 1.0 { 1 } else { 0 });
+            assert!((svd.sigma_max() - scale).abs() < 1e-14);
+        }
+        let tiny = DMatrix::from_fn(3, 7, |i, j| 1e-300 * ((i + j) as f64).cos());
+        let mut svd = Svd::new(3, 7);
+        svd.compute(&tiny).unwrap();
     }
 
     #[test]

@@ -6,6 +6,7 @@
 //! checked numerically.
 
 use super::controller::Controller;
+use super::linalg::gemm;
 use super::ControlError;
 use crate::dynamics::{solve_mass_matrix, solve_mass_matrix_columns};
 
@@ -16,13 +17,13 @@ pub(crate) fn resolve(ctrl: &mut Controller) -> Result<(), ControlError> {
     ws.nproj.fill_with_identity();
     ws.tau_sum.fill(0.0);
     for (task, work) in ctrl.tasks.iter_mut().zip(ws.work.iter_mut()) {
-        work.jbar.gemm(1.0, &task.j, &ws.nproj, 0.0);
+        gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
         // σ of J̄_k for the report.
         work.inv.svd.compute(&work.jbar)?;
         // M⁻¹ J̄ᵀ (n×m) and Φ = J̄ M⁻¹ J̄ᵀ (m×m); Λ = Φ⁻¹ (pseudo-inverse if rank-deficient).
         work.mj.tr_copy_from(&work.jbar);
         solve_mass_matrix_columns(&ws.data, &mut work.mj);
-        work.phi.gemm(1.0, &work.jbar, &work.mj, 0.0);
+        gemm(1.0, &work.jbar, &work.mj, 0.0, &mut work.phi);
         // Φ has the rank r of J̄ (M⁻¹ is positive definite): keep its r largest values.
         let rank = work.inv.svd.rank(tol);
         work.phi_inv.svd.compute(&work.phi)?;
@@ -50,8 +51,8 @@ pub(crate) fn resolve(ctrl: &mut Controller) -> Result<(), ControlError> {
         task.qdd.copy_from(&work.tau);
         solve_mass_matrix(&ws.data, &mut task.qdd);
         // N_#k = N_#{k−1} − (M⁻¹ J̄ᵀ Λ) J̄: reuse inv.inv as the n×m J̄#.
-        work.inv.inv.gemm(1.0, &work.mj, lambda, 0.0);
-        ws.nproj.gemm(-1.0, &work.inv.inv, &work.jbar, 1.0);
+        gemm(1.0, &work.mj, lambda, 0.0, &mut work.inv.inv);
+        gemm(-1.0, &work.inv.inv, &work.jbar, 1.0, &mut ws.nproj);
         task.projector.copy_from(&ws.nproj);
         task.sigma = if task.m >= ctrl.n {
             work.inv.svd.sigma_min_above(tol)

@@ -1,0 +1,180 @@
+//! One controller step allocates nothing, for every task kind and controller kind: counted by
+//! a global allocator (its own test binary).
+
+#[allow(clippy::approx_constant)] // tests/common/mod.rs writes ±3.14 (not our file)
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use nalgebra::DVector;
+use nullspace::control::*;
+
+struct Counting;
+
+thread_local! {
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        COUNT.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = COUNT.with(|c| c.get());
+    f();
+    COUNT.with(|c| c.get()) - before
+}
+
+fn pd(kind: &str) -> TaskConfig {
+    let (kp, kd) = (Gain::Scalar(100.0), Gain::Scalar(20.0));
+    let kind = match kind {
+        "position" => TaskKind::Position {
+            frame: "tool".into(),
+            offset: [0.0; 3],
+            kp,
+            kd,
+        },
+        "orientation" => TaskKind::Orientation {
+            frame: "tool".into(),
+            kp,
+            kd,
+        },
+        "pose" => TaskKind::Pose {
+            frame: "link_5".into(),
+            offset: [0.0, 0.0, 0.1],
+            kp,
+            kd,
+        },
+        "joint3" => TaskKind::Joints {
+            joints: vec![3],
+            kp,
+            kd,
+        },
+        "configuration" => TaskKind::Configuration { kp, kd },
+        "nsv" => TaskKind::NullSpaceVelocity {
+            k: Gain::Scalar(5.0),
+        },
+        other => {
+            let variant = match other {
+                "eq32" => ImpedanceVariant::Eq32,
+                "eq36" => ImpedanceVariant::Eq36,
+                "eq39" => ImpedanceVariant::Eq39,
+                _ => ImpedanceVariant::Eq41,
+            };
+            TaskKind::NullSpaceImpedance {
+                variant,
+                md: DesiredInertia::Diagonal(Gain::Scalar(3.0)),
+                bd: Gain::Scalar(8.0),
+                kd: Gain::Scalar(4.0),
+                pivot: None,
+            }
+        }
+    };
+    TaskConfig {
+        name: String::new(),
+        kind,
+    }
+}
+
+#[test]
+fn controller_step_allocates_nothing() {
+    let model = common::lwr();
+    let damped = SingularTreatment::Damped {
+        task: 2,
+        epsilon: 0.01,
+        lambda_max: 0.2,
+        b: Gain::Scalar(2.0),
+        k: 10.0,
+        stiffness: Gain::Scalar(2.0),
+        q_ds: Some(vec![0.5; 7]),
+    };
+    let pseudo = ControllerKind::Priority {
+        inverse: InverseKind::Pseudo,
+        singular: damped.clone(),
+    };
+    let dc = ControllerKind::Priority {
+        inverse: InverseKind::DynamicallyConsistent,
+        singular: damped,
+    };
+    let plain = |inverse| ControllerKind::Priority {
+        inverse,
+        singular: SingularTreatment::None,
+    };
+    let cases: Vec<(Vec<&str>, ControllerKind, Option<f64>)> = vec![
+        (
+            vec!["position", "orientation", "joint3"],
+            pseudo.clone(),
+            None,
+        ),
+        (
+            vec!["position", "orientation", "joint3", "configuration"],
+            dc.clone(),
+            None,
+        ),
+        (
+            vec!["position", "orientation", "joint3", "configuration"],
+            pseudo.clone(),
+            None,
+        ),
+        (vec!["position", "orientation", "joint3"], dc.clone(), None),
+        (vec!["pose", "joint3"], ControllerKind::TorqueLevel, None),
+        (
+            vec!["position", "orientation", "joint3", "configuration"],
+            ControllerKind::TorqueLevel,
+            None,
+        ),
+        (vec!["position", "nsv"], plain(InverseKind::Pseudo), None),
+        (
+            vec!["position", "eq32"],
+            plain(InverseKind::Pseudo),
+            Some(1e-3),
+        ),
+        (
+            vec!["position", "eq36"],
+            plain(InverseKind::DynamicallyConsistent),
+            None,
+        ),
+        (
+            vec!["position", "eq39"],
+            plain(InverseKind::DynamicallyConsistent),
+            Some(1e-3),
+        ),
+        (
+            vec!["position", "eq41"],
+            plain(InverseKind::DynamicallyConsistent),
+            None,
+        ),
+    ];
+    let q = DVector::from_column_slice(&[1.17, 0.1, 0.4, -1.57, 0.05, 1.57, 2.09]);
+    let qd = DVector::from_element(7, 0.2);
+    let tau_msr = DVector::from_element(7, 0.5);
+    for (tasks, kind, dt) in cases {
+        let cfg = ControllerConfig {
+            tasks: tasks.iter().map(|t| pd(t)).collect(),
+            controller: kind,
+            rank_tolerance: 1e-9,
+            compensate_tau_msr: true,
+            implicit_damping_dt: dt,
+        };
+        let mut c = Controller::new(&model, cfg).unwrap();
+        // The first step chooses the pivot of Eq. (41); count from the second.
+        c.step(&model, &q, &qd, &tau_msr).unwrap();
+        let n = allocations(|| {
+            for _ in 0..3 {
+                let out = c.step(&model, &q, &qd, &tau_msr).unwrap();
+                std::hint::black_box(out);
+            }
+        });
+        assert_eq!(n, 0, "{tasks:?}: {n} allocations");
+    }
+}
