@@ -920,3 +920,194 @@ fn configuration_reads_from_toml() {
     let _ = UnitQuaternion::<f64>::identity();
     let _ = Rotation3::<f64>::identity();
 }
+
+fn case1_controller(model: &RobotModel, singular: SingularTreatment) -> Controller {
+    Controller::new(
+        model,
+        config(
+            vec![position(100.0, 20.0), orientation(), joint3()],
+            InverseKind::Pseudo,
+            singular,
+        ),
+    )
+    .unwrap()
+}
+
+fn ri() -> UnitQuaternion<f64> {
+    let r = Matrix3::new(-0.866, -0.5, 0.0, 0.5, -0.866, 0.0, 0.0, 0.0, 1.0);
+    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&r))
+}
+
+/// Eq. (19)–(22) in closed loop on our model (RK4, controller at every stage): tasks 1 and 3
+/// of Case I follow the linear error dynamics `ë + K_D ė + K_P e = 0` exactly (critically
+/// damped here); the unit-quaternion orientation error decays with stiffness `K_P/2` (its
+/// sign convention and scale: `e_o` is the vector part `sin(θ/2)·axis`).
+#[test]
+fn case1_tasks_converge_with_their_pd_dynamics() {
+    let model = lwr();
+    let mut plant = Data::new(&model);
+    let mut c = case1_controller(&model, SingularTreatment::None);
+    let (mut q, mut qd) = (q0(), DVector::zeros(7));
+    let p0 = Vector3::new(0.0, -0.39, 0.61);
+    let e0 = Vector3::new(0.02, -0.01, 0.015);
+    c.set_reference(0, (p0 + e0).as_slice(), &[0.0; 3], &[0.0; 3])
+        .unwrap();
+    let tilt = UnitQuaternion::from_scaled_axis(Vector3::new(0.05, -0.08, 0.1));
+    let qdes = tilt * ri();
+    c.set_reference(1, &[qdes.w, qdes.i, qdes.j, qdes.k], &[0.0; 3], &[0.0; 3])
+        .unwrap();
+    c.set_reference(2, &[0.45], &[0.0], &[0.0]).unwrap();
+    let z = DVector::zeros(7);
+    c.step(&model, &q, &qd, &z).unwrap();
+    let (ep0, eo0, ej0) = (
+        c.task(0).unwrap().error.clone(),
+        c.task(1).unwrap().error.norm(),
+        c.task(2).unwrap().error[0],
+    );
+    let dt = 1e-3;
+    let mut worst: f64 = 0.0;
+    for step in 1..=1000 {
+        closed_loop_rk4(&model, &mut plant, &mut c, &mut q, &mut qd, dt);
+        c.step(&model, &q, &qd, &z).unwrap();
+        let t = step as f64 * dt;
+        // e(t) = e0 (1 + ω t) e^{−ω t}, ω = 10 (K_P = 100, K_D = 20) and ω = 9 (81, 18).
+        let exp_p = &ep0 * ((1.0 + 10.0 * t) * (-10.0 * t).exp());
+        let exp_j = ej0 * (1.0 + 9.0 * t) * (-9.0 * t).exp();
+        worst = worst.max((&c.task(0).unwrap().error - exp_p).amax() / ep0.amax());
+        worst = worst.max((c.task(2).unwrap().error[0] - exp_j).abs() / ej0.abs());
+    }
+    assert!(worst < 1e-6, "PD error dynamics: {worst:e}");
+    // e_o = ε = sin(θ/2)·axis, so near the goal θ̈ + K_D θ̇ + (K_P/2) θ = 0: roots
+    // −10 ± √50; from rest θ(t)/θ0 = (r2 e^{r1 t} − r1 e^{r2 t}) / (r2 − r1). 2 % allows for
+    // the nonlinearity at θ0 ≈ 0.14 rad.
+    let (r1, r2) = (-10.0 + 50f64.sqrt(), -10.0 - 50f64.sqrt());
+    let predicted = (r2 * r1.exp() - r1 * r2.exp()) / (r2 - r1);
+    let ratio = c.task(1).unwrap().error.norm() / eo0;
+    assert!(
+        (ratio / predicted - 1.0).abs() < 0.02,
+        "orientation decay {ratio} vs {predicted}"
+    );
+    assert!(c.task(1).unwrap().quaternion_error[0] > 0.999);
+}
+
+struct Case1Run {
+    sigma_min: f64,
+    lambda_max: f64,
+    qd_max: f64,
+    /// max |q̇| over the last second (the arm should be at rest at the end of the path).
+    late_qd_max: f64,
+    final_errors: Vec<f64>,
+}
+
+/// Case I along the paper's line (cosine time law over 6 s, then hold until 9 s), zero-order
+/// hold at 1 kHz on the RK4 plant.
+fn run_case1(singular: SingularTreatment) -> Case1Run {
+    let model = lwr();
+    let mut plant = Data::new(&model);
+    let mut c = case1_controller(&model, singular);
+    let (mut q, mut qd) = (q0(), DVector::zeros(7));
+    let (xi, xf) = (
+        Vector3::new(0.0, -0.39, 0.61),
+        Vector3::new(0.085, -0.085, 0.597),
+    );
+    let qi = ri();
+    c.set_reference(1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
+        .unwrap();
+    c.set_reference(2, &[0.4], &[0.0], &[0.0]).unwrap();
+    let (dt, tl, steps) = (1e-3, 6.0, 9000);
+    let mut run = Case1Run {
+        sigma_min: f64::INFINITY,
+        lambda_max: 0.0,
+        qd_max: 0.0,
+        late_qd_max: 0.0,
+        final_errors: vec![],
+    };
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        // s(t) = (1 − cos(π t / T)) / 2 on [0, T].
+        let (s, sd, sdd) = if t < tl {
+            let w = PI / tl;
+            (
+                (1.0 - (w * t).cos()) / 2.0,
+                w * (w * t).sin() / 2.0,
+                w * w * (w * t).cos() / 2.0,
+            )
+        } else {
+            (1.0, 0.0, 0.0)
+        };
+        let d = xf - xi;
+        c.set_reference(
+            0,
+            (xi + d * s).as_slice(),
+            (d * sd).as_slice(),
+            (d * sdd).as_slice(),
+        )
+        .unwrap();
+        let out = c.step(&model, &q, &qd, &DVector::zeros(7)).unwrap();
+        assert!(out.tau.iter().all(|x| x.is_finite()));
+        run.sigma_min = run.sigma_min.min(out.reports[2].sigma);
+        run.lambda_max = run.lambda_max.max(out.reports[2].lambda);
+        let tau = out.tau.clone();
+        let f = |q: &DVector<f64>, qd: &DVector<f64>, plant: &mut Data| {
+            let mut a = &tau - nonlinear_effects(&model, plant, q, qd);
+            crba(&model, plant, q);
+            factor_mass_matrix(plant).unwrap();
+            solve_mass_matrix(plant, &mut a);
+            a
+        };
+        let k1 = f(&q, &qd, &mut plant);
+        let k2 = f(
+            &(&q + &qd * (dt / 2.0)),
+            &(&qd + &k1 * (dt / 2.0)),
+            &mut plant,
+        );
+        let k3 = f(
+            &(&q + (&qd + &k1 * (dt / 2.0)) * (dt / 2.0)),
+            &(&qd + &k2 * (dt / 2.0)),
+            &mut plant,
+        );
+        let k4 = f(
+            &(&q + (&qd + &k2 * (dt / 2.0)) * dt),
+            &(&qd + &k3 * dt),
+            &mut plant,
+        );
+        q += (&qd * 6.0 + (&k1 + &k2 + &k3) * dt) * (dt / 6.0);
+        qd += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        run.qd_max = run.qd_max.max(qd.amax());
+        if step >= steps - 1000 {
+            run.late_qd_max = run.late_qd_max.max(qd.amax());
+        }
+    }
+    let out = c.step(&model, &q, &qd, &DVector::zeros(7)).unwrap();
+    run.final_errors = out.reports.iter().map(|r| r.error_norm).collect();
+    run
+}
+
+/// Case I crosses the singularity of task 3 (near 91.8 % of the path): with plain DLS
+/// (Eq. 30 without its last term) and with the damped treatment (30)+(31), every output
+/// stays finite, λ becomes positive there, tasks 1–2 end on target; DLS keeps the joints
+/// moving (the oscillation of Fig. 1), the damped variant brings them to rest (Fig. 2).
+#[test]
+fn case1_crosses_the_singularity() {
+    let dls = run_case1(SingularTreatment::Dls {
+        task: 2,
+        epsilon: 0.01,
+        lambda_max: 0.2,
+    });
+    let dmp = run_case1(damped(2, 0.0));
+    for (name, r) in [("DLS", &dls), ("damped", &dmp)] {
+        eprintln!(
+            "Case I {name}: σ_3 min {:e}, λ max {}, |q̇| max {}, |q̇| max in the last second {:e}, final errors {:?}",
+            r.sigma_min, r.lambda_max, r.qd_max, r.late_qd_max, r.final_errors
+        );
+        assert!(
+            r.sigma_min < 0.01,
+            "{name}: the path enters the singular region of task 3"
+        );
+        assert!(r.lambda_max > 0.0);
+        assert!(
+            r.final_errors[0] < 1e-3 && r.final_errors[1] < 1e-3,
+            "{name}: tasks 1–2"
+        );
+    }
+}

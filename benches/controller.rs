@@ -1,0 +1,145 @@
+//! One controller step including the dynamics update (FK, derivatives, CRBA, Cholesky,
+//! `C q̇ + g`), for the two cases of Section 7 on the LWR.
+//!
+//! - `controller/case1_step`: position, orientation, joint 3, damped treatment of Eq. (30)
+//!   with the posture term on task 3 (pseudo-inverse).
+//! - `controller/case2_step`: position + null-space impedance with `τ_msr`, Eq. (32).
+
+use std::f64::consts::PI;
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::DVector;
+use nullspace::control::*;
+use nullspace::model::RobotModel;
+
+fn lwr() -> RobotModel {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/lwr4.urdf");
+    RobotModel::from_urdf_file(path, "tool").expect("LWR URDF loads")
+}
+
+fn q0() -> DVector<f64> {
+    DVector::from_column_slice(&[
+        PI / 2.0 - 0.4,
+        0.0,
+        0.4,
+        -PI / 2.0,
+        0.0,
+        PI / 2.0,
+        2.0 * PI / 3.0,
+    ])
+}
+
+fn task(kind: TaskKind) -> TaskConfig {
+    TaskConfig {
+        name: String::new(),
+        kind,
+    }
+}
+
+fn case1() -> ControllerConfig {
+    ControllerConfig {
+        tasks: vec![
+            task(TaskKind::Position {
+                frame: "tool".into(),
+                offset: [0.0; 3],
+                kp: Gain::Scalar(100.0),
+                kd: Gain::Scalar(20.0),
+            }),
+            task(TaskKind::Orientation {
+                frame: "tool".into(),
+                kp: Gain::Scalar(100.0),
+                kd: Gain::Scalar(20.0),
+            }),
+            task(TaskKind::Joints {
+                joints: vec![3],
+                kp: Gain::Scalar(81.0),
+                kd: Gain::Scalar(18.0),
+            }),
+        ],
+        controller: ControllerKind::Priority {
+            inverse: InverseKind::Pseudo,
+            singular: SingularTreatment::Damped {
+                task: 2,
+                epsilon: 0.01,
+                lambda_max: 0.2,
+                b: Gain::Scalar(2.0),
+                k: 10.0,
+                stiffness: Gain::Scalar(2.0),
+                q_ds: Some(vec![PI / 4.0, -PI / 4.0, 0.0, PI / 2.0, 0.0, PI / 2.0, 0.0]),
+            },
+        },
+        rank_tolerance: 1e-9,
+        compensate_tau_msr: true,
+        implicit_damping_dt: None,
+    }
+}
+
+fn case2() -> ControllerConfig {
+    ControllerConfig {
+        tasks: vec![
+            task(TaskKind::Position {
+                frame: "tool".into(),
+                offset: [0.0; 3],
+                kp: Gain::Scalar(100.0),
+                kd: Gain::Scalar(20.0),
+            }),
+            task(TaskKind::NullSpaceImpedance {
+                variant: ImpedanceVariant::Eq32,
+                md: DesiredInertia::Diagonal(Gain::Scalar(3.0)),
+                bd: Gain::Scalar(8.0),
+                kd: Gain::Scalar(4.0),
+                pivot: None,
+            }),
+        ],
+        controller: ControllerKind::Priority {
+            inverse: InverseKind::Pseudo,
+            singular: SingularTreatment::None,
+        },
+        rank_tolerance: 1e-9,
+        compensate_tau_msr: true,
+        implicit_damping_dt: None,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let model = lwr();
+    let q = q0();
+    let qd = DVector::from_column_slice(&[0.1, -0.2, 0.05, 0.3, -0.1, 0.2, 0.1]);
+    let tau_msr = DVector::from_element(7, 0.3);
+    let mut group = c.benchmark_group("controller");
+    let mut c1 = Controller::new(&model, case1()).expect("case I config");
+    c1.set_reference(0, &[0.0, -0.39, 0.61], &[0.01, 0.0, 0.0], &[0.0; 3])
+        .expect("ref");
+    let qi = nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(
+        -0.866, -0.5, 0.0, 0.5, -0.866, 0.0, 0.0, 0.0, 1.0,
+    ));
+    c1.set_reference(1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
+        .expect("ref");
+    c1.set_reference(2, &[0.4], &[0.0], &[0.0]).expect("ref");
+    group.bench_function("case1_step", |b| {
+        b.iter(|| {
+            let out = c1
+                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+    let mut c2 = Controller::new(&model, case2()).expect("case II config");
+    c2.set_reference(0, &[0.0, -0.39, 0.61], &[0.0; 3], &[0.0; 3])
+        .expect("ref");
+    c2.set_reference(1, q.as_slice(), &[0.0; 7], &[0.0; 7])
+        .expect("ref");
+    group.bench_function("case2_step", |b| {
+        b.iter(|| {
+            let out = c2
+                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
