@@ -1111,3 +1111,92 @@ fn case1_crosses_the_singularity() {
         );
     }
 }
+
+/// A pose task equals position + orientation stacked as two priorities when they do not
+/// conflict: both give the minimum-norm solution of the stacked equations (Eq. 17).
+#[test]
+fn pose_task_equals_position_over_orientation() {
+    let model = lwr();
+    let mut rng = Rng(31);
+    let offset = [0.01, 0.02, -0.03];
+    let (kp, kd) = (
+        Gain::Diagonal(vec![100.0, 90.0, 80.0, 70.0, 60.0, 50.0]),
+        Gain::Scalar(20.0),
+    );
+    let pose = TaskConfig {
+        name: String::new(),
+        kind: TaskKind::Pose {
+            frame: "link_6".into(),
+            offset,
+            kp: kp.clone(),
+            kd: kd.clone(),
+        },
+    };
+    let pos = TaskConfig {
+        name: String::new(),
+        kind: TaskKind::Position {
+            frame: "link_6".into(),
+            offset,
+            kp: Gain::Diagonal(vec![100.0, 90.0, 80.0]),
+            kd: kd.clone(),
+        },
+    };
+    let ori = TaskConfig {
+        name: String::new(),
+        kind: TaskKind::Orientation {
+            frame: "link_6".into(),
+            kp: Gain::Diagonal(vec![70.0, 60.0, 50.0]),
+            kd,
+        },
+    };
+    let mut a = Controller::new(
+        &model,
+        config(vec![pose], InverseKind::Pseudo, SingularTreatment::None),
+    )
+    .unwrap();
+    let mut b = Controller::new(
+        &model,
+        config(vec![pos, ori], InverseKind::Pseudo, SingularTreatment::None),
+    )
+    .unwrap();
+    for _ in 0..20 {
+        let q = rng.config(&model);
+        let qd = rng.vector(7, 1.0);
+        let p = rng.vector(3, 0.5);
+        let quat = UnitQuaternion::from_scaled_axis(Vector3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+        ));
+        let (v, acc) = (rng.vector(6, 1.0), rng.vector(6, 1.0));
+        let x7 = [p[0], p[1], p[2], quat.w, quat.i, quat.j, quat.k];
+        a.set_reference(0, &x7, v.as_slice(), acc.as_slice())
+            .unwrap();
+        b.set_reference(0, p.as_slice(), &v.as_slice()[..3], &acc.as_slice()[..3])
+            .unwrap();
+        b.set_reference(1, &x7[3..], &v.as_slice()[3..], &acc.as_slice()[3..])
+            .unwrap();
+        let qa = a
+            .step(&model, &q, &qd, &DVector::zeros(7))
+            .unwrap()
+            .qdd
+            .clone();
+        let qb = b
+            .step(&model, &q, &qd, &DVector::zeros(7))
+            .unwrap()
+            .qdd
+            .clone();
+        if a.output().reports[0].sigma < 1e-3 {
+            continue; // near a singular pose the two rank thresholds may differ
+        }
+        assert!(
+            rel(&qa, &qb) < 1e-9,
+            "pose vs position+orientation: {:e}",
+            rel(&qa, &qb)
+        );
+        assert_eq!(
+            a.task(0).unwrap().quaternion_error,
+            b.task(1).unwrap().quaternion_error
+        );
+    }
+}
