@@ -607,6 +607,24 @@ fn null_space_impedance_closed_loops_hold() {
             "Eq. (39): {}",
             lhs.amax()
         );
+        // Eq. (39)–(40) on the plant of Eq. (11) with a force on the end effector only,
+        // τ_ext = −J_1ᵀ F (unknown to the controller): the null space does not feel it.
+        let f = rng.vector(3, 20.0);
+        let tau_ext = -(t1.j.transpose() * &f);
+        let tau = c39.output().tau.clone();
+        let minv = m.clone().try_inverse().unwrap();
+        let plant_qdd = &minv * (&tau - &c39.data().nle - &tau_ext);
+        let resid = &m * (&r.a - &plant_qdd) + (&r.v - &qd) * 7.0 + (&r.x - &q) * 9.0;
+        let lhs = t1.projector.transpose() * resid;
+        assert!(
+            lhs.amax() < 1e-8,
+            "Eq. (39)+(40) with an end-effector force: {}",
+            lhs.amax()
+        );
+        // Eq. (37): the main task does feel it, ẍ_1c − ẍ_1 = J_1 M⁻¹ τ_ext.
+        let x1 = &t1.j * &plant_qdd + &t1.bias;
+        let expected = &t1.j * &minv * &tau_ext;
+        assert!(rel(&(&t1.command - x1), &expected) < 1e-9, "Eq. (37)");
     }
 }
 
@@ -900,6 +918,13 @@ fn configuration_reads_from_toml() {
         kd = 9.0
     "#;
     let cfg: ControllerConfig = toml::from_str(text).unwrap();
+    let md: TaskConfig = toml::from_str(
+        "kind = \"null_space_impedance\"\nvariant = \"eq32\"\nmd = { diagonal = 3.0 }\nbd = 8.0\nkd = 4.0",
+    )
+    .unwrap();
+    assert!(
+        matches!(md.kind, TaskKind::NullSpaceImpedance { md: DesiredInertia::Diagonal(Gain::Scalar(x)), .. } if x == 3.0)
+    );
     assert_eq!(cfg.tasks.len(), 3);
     assert!(matches!(
         cfg.tasks[2].kind,
@@ -1199,4 +1224,15 @@ fn pose_task_equals_position_over_orientation() {
             b.task(1).unwrap().quaternion_error
         );
     }
+}
+
+/// The TOML example in docs/readme-control.md parses and builds Case I.
+#[test]
+fn documented_configuration_example_builds() {
+    let doc = std::fs::read_to_string(common::repo("docs/readme-control.md")).unwrap();
+    let start = doc.find("```toml\n").unwrap() + 8;
+    let end = start + doc[start..].find("```").unwrap();
+    let cfg: ControllerConfig = toml::from_str(&doc[start..end]).unwrap();
+    let c = Controller::new(&lwr(), cfg).unwrap();
+    assert_eq!(c.task_count(), 3);
 }
