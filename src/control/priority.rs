@@ -66,7 +66,12 @@ pub(crate) fn resolve(
                 task.qdd.gemv(1.0, &ws.nproj, &task.command, 0.0);
                 ws.qdd += &task.qdd;
                 if let (Some(dt), Some(imp)) = (ctrl.implicit_dt, ws.implicit.as_mut()) {
+                    // The correction lies in the null space: book it to this task.
+                    ws.tmp_n.copy_from(&ws.qdd);
+                    ws.tmp_n -= &task.qdd;
                     imp.apply(dt, &ws.nproj, md.as_ref(), bd, &ws.data, &mut ws.qdd)?;
+                    task.qdd.copy_from(&ws.qdd);
+                    task.qdd -= &ws.tmp_n;
                 }
                 task.sigma = f64::NAN;
                 Ok(true)
