@@ -2,7 +2,11 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+pub mod rerun;
 mod trace;
 
+pub use self::rerun::{
+    Obstacle, ObstacleShape, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec,
+};
 pub use csv::write_csv;
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

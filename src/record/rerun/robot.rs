@@ -1,0 +1,210 @@
+//! The robot in a recording: link geometry from Rerun's URDF importer, animated by one
+//! `Transform3D` per URDF joint (parent link frame → child link frame) computed from the body
+//! placements of our model.
+
+use std::path::Path;
+
+use ::rerun::external::re_importer::UrdfTree;
+use ::rerun::log::TimeColumn;
+use ::rerun::{EntityPath, RecordingStream, TimePoint};
+use nalgebra::Isometry3;
+
+use super::{entity, iso_parts, RecordError, TIMELINE};
+use crate::model::RobotModel;
+
+/// One animated transform: `parent` frame → `child` frame.
+#[derive(Clone, Debug)]
+struct Link {
+    /// URDF joint name (`base` for the root link in the world).
+    name: String,
+    /// Entity that carries the transform.
+    path: String,
+    /// Named parent frame.
+    parent: String,
+    /// Named child frame.
+    child: String,
+    /// Body and placement in it of the parent link frame (`None`: the world).
+    parent_on: Option<(usize, Isometry3<f64>)>,
+    /// Body and placement in it of the child link frame.
+    child_on: (usize, Isometry3<f64>),
+}
+
+/// How our model's bodies map onto the named transform frames of the imported URDF.
+pub struct RobotFrames {
+    tree: UrdfTree,
+    root_path: String,
+    links: Vec<Link>,
+}
+
+impl RobotFrames {
+    /// Reads `urdf` and matches its links to the frames of `model`. The transform frames are
+    /// named `prefix/link` (just `link` without a prefix).
+    pub fn new(model: &RobotModel, urdf: &Path, prefix: &str) -> Result<Self, RecordError> {
+        let urdf_err = |message: String| RecordError::Urdf {
+            path: urdf.to_path_buf(),
+            message,
+        };
+        let robot_path = entity(prefix, "world/robot");
+        let frame_prefix = if prefix.is_empty() {
+            String::new()
+        } else {
+            format!("{prefix}/")
+        };
+        let tree = UrdfTree::from_file_path(urdf, Some(EntityPath::from(robot_path.as_str())))
+            .map_err(|e| urdf_err(format!("{e:#}")))?
+            .with_frame_prefix(frame_prefix.clone())
+            .with_static_transform_entity(EntityPath::from(entity(
+                prefix,
+                "world/robot/tf_static",
+            )));
+        let frame_of = |name: &str| {
+            model
+                .frames
+                .iter()
+                .find(|f| f.name == name)
+                .map(|f| (f.body, f.placement))
+        };
+        let root = tree.root().name.clone();
+        let root_on = frame_of(&root)
+            .ok_or_else(|| urdf_err(format!("root link {root} not in the model")))?;
+        let world = format!("tf#/{}", entity(prefix, "world"));
+        let mut links = vec![Link {
+            name: "base".into(),
+            path: entity(prefix, "world/robot/joints/base"),
+            parent: world,
+            child: tree.apply_frame_prefix(&root),
+            parent_on: None,
+            child_on: root_on,
+        }];
+        for j in tree.joints() {
+            if j.joint_type == urdf_rs::JointType::Fixed {
+                continue; // The importer's static transform is exact.
+            }
+            let (Some(p), Some(c)) = (frame_of(&j.parent.link), frame_of(&j.child.link)) else {
+                continue; // A link the model dropped: left at the URDF's rest pose.
+            };
+            links.push(Link {
+                name: j.name.clone(),
+                path: entity(prefix, &format!("world/robot/joints/{}", j.name)),
+                parent: tree.apply_frame_prefix(&j.parent.link),
+                child: tree.apply_frame_prefix(&j.child.link),
+                parent_on: Some(p),
+                child_on: c,
+            });
+        }
+        let root_path = entity(prefix, "world/robot");
+        Ok(Self {
+            tree,
+            root_path,
+            links,
+        })
+    }
+
+    /// Number of animated transforms per snapshot (the base and every moving joint).
+    pub fn len(&self) -> usize {
+        self.links.len()
+    }
+
+    /// The animated joints in the order of [`RobotFrames::joint_transforms`]: `base` (the
+    /// root link in the world), then the URDF's moving joints.
+    pub fn joint_names(&self) -> impl Iterator<Item = &str> {
+        self.links.iter().map(|l| l.name.as_str())
+    }
+
+    /// Whether there is nothing to animate (never: the base is always there).
+    pub fn is_empty(&self) -> bool {
+        self.links.is_empty()
+    }
+
+    /// Logs the visual link geometry and the URDF's rest transforms (static).
+    pub fn log_static(
+        &self,
+        stream: &RecordingStream,
+        _robot_path: &str,
+    ) -> Result<(), RecordError> {
+        let mut chunks = Vec::new();
+        self.tree
+            .emit(&mut |c| chunks.push(c), &TimePoint::default(), true)
+            .map_err(|e| RecordError::Urdf {
+                path: self.root_path.clone().into(),
+                message: format!("{e:#}"),
+            })?;
+        // The collision shapes duplicate the visuals (and clutter meshes): visuals only.
+        chunks.retain(|c| {
+            !c.entity_path()
+                .iter()
+                .any(|part| part.unescaped_str() == "collision_geometries")
+        });
+        stream.send_chunks(chunks);
+        Ok(())
+    }
+
+    /// The transforms of one snapshot, appended to `out` (translation, quaternion xyzw), from
+    /// the body placements (`n + 1`, world frame).
+    pub fn joint_transforms(
+        &self,
+        bodies: &[Isometry3<f64>],
+        out: &mut Vec<([f32; 3], [f32; 4])>,
+    ) -> Result<(), String> {
+        let place = |(b, x): (usize, Isometry3<f64>)| bodies.get(b).map(|xb| xb * x);
+        for l in &self.links {
+            let child = place(l.child_on);
+            let parent = match l.parent_on {
+                None => Some(Isometry3::identity()),
+                Some(p) => place(p),
+            };
+            let (Some(c), Some(p)) = (child, parent) else {
+                return Err(format!(
+                    "{} body placements, model needs more",
+                    bodies.len()
+                ));
+            };
+            out.push(iso_parts(&(p.inverse() * c)));
+        }
+        Ok(())
+    }
+
+    /// Logs one snapshot's transforms (live), at the stream's current time.
+    pub fn log_joint_transforms(
+        &self,
+        stream: &RecordingStream,
+        transforms: &[([f32; 3], [f32; 4])],
+    ) -> Result<(), RecordError> {
+        for (l, (t, q)) in self.links.iter().zip(transforms) {
+            stream.log(
+                l.path.as_str(),
+                &::rerun::Transform3D::from_translation_rotation(
+                    *t,
+                    ::rerun::Quaternion::from_xyzw(*q),
+                )
+                .with_parent_frame(l.parent.as_str())
+                .with_child_frame(l.child.as_str()),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Sends every snapshot's transforms (file), one column per joint; `transforms` holds
+    /// `len()` entries per time in `t`.
+    pub fn send_joint_columns(
+        &self,
+        stream: &RecordingStream,
+        t: &[f64],
+        transforms: &[([f32; 3], [f32; 4])],
+    ) -> Result<(), RecordError> {
+        let n = self.links.len();
+        for (k, l) in self.links.iter().enumerate() {
+            let (tr, q): (Vec<_>, Vec<_>) = transforms.iter().skip(k).step_by(n).copied().unzip();
+            let rows = tr.len();
+            let cols = ::rerun::Transform3D::update_fields()
+                .with_many_translation(tr)
+                .with_many_quaternion(q.into_iter().map(::rerun::Quaternion::from_xyzw))
+                .with_many_parent_frame(std::iter::repeat_n(l.parent.as_str(), rows))
+                .with_many_child_frame(std::iter::repeat_n(l.child.as_str(), rows))
+                .columns_of_unit_batches()?;
+            let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            stream.send_columns(l.path.as_str(), [time], cols)?;
+        }
+        Ok(())
+    }
+}

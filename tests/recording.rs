@@ -1,0 +1,490 @@
+//! Rerun recordings of a run and of a comparison, read back with Rerun's own reader
+//! (`tests/read_rrd.py`, Python `rerun-sdk` 0.36.3 from `.ci/requirements.txt`).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use nullspace::dynamics::{forward_kinematics, Data};
+use nullspace::model::RobotModel;
+use nullspace::record::rerun::{series_path, RobotFrames};
+use nullspace::record::{
+    Event, EventKind, Obstacle, ObstacleShape, RecordTarget, Recorder, RunSpec, Snapshot,
+    StepRecord, TaskStatus, Trace,
+};
+use rerun::external::re_importer::{urdf_joint_transform, UrdfTree};
+use serde_json::Value;
+
+const TASKS: usize = 2;
+
+/// What a synthetic run produced, to compare with the recording.
+struct Run {
+    steps: usize,
+    snapshots: usize,
+    contact_snapshots: usize,
+    events: usize,
+}
+
+fn scene_text() -> &'static str {
+    "name = \"synthetic\"\n[controller]\nkind = \"dynamic\"\n"
+}
+
+fn obstacles() -> Vec<Obstacle> {
+    vec![
+        Obstacle {
+            name: "human".into(),
+            shape: ObstacleShape::Capsule {
+                radius: 0.1,
+                half_height: 0.3,
+            },
+            color: [200, 160, 140, 255],
+        },
+        Obstacle {
+            name: "table".into(),
+            shape: ObstacleShape::Box {
+                half_extents: Vector3::new(0.4, 0.3, 0.02),
+            },
+            color: [120, 90, 60, 255],
+        },
+    ]
+}
+
+/// A run of `steps` control steps at 1 kHz with a 3-D snapshot every `every` steps: a smooth
+/// joint motion, a contact between 0.5 s and 1.0 s, and a few events.
+fn synthetic_run(
+    rec: &Recorder,
+    prefix: &str,
+    model: &RobotModel,
+    steps: usize,
+    every: usize,
+) -> Run {
+    let n = model.nv();
+    let obstacles = obstacles();
+    let mut rr = rec
+        .run(&RunSpec {
+            prefix,
+            model,
+            urdf: &common::repo("robots/lwr4.urdf"),
+            scene_text: scene_text(),
+            obstacles: &obstacles,
+            tasks: TASKS,
+            snapshots: steps / every + 1,
+        })
+        .expect("run recording starts");
+    let mut trace = Trace::new(n, TASKS, steps);
+    let mut data = Data::new(model);
+    let (mut q, mut qd, tau, tau_ext, tau_msr) = (
+        DVector::zeros(n),
+        DVector::zeros(n),
+        DVector::from_element(n, 1.0),
+        DVector::zeros(n),
+        DVector::zeros(n),
+    );
+    let mut snapshot = Snapshot::default();
+    let (mut snapshots, mut contact_snapshots, mut events) = (0, 0, 0);
+    let mut was_active = false;
+    for k in 0..steps {
+        let t = k as f64 * 1e-3;
+        for i in 0..n {
+            q[i] = 0.5 * (t + i as f64).sin();
+            qd[i] = 0.5 * (t + i as f64).cos();
+        }
+        forward_kinematics(model, &mut data, &q);
+        let ee = data.frame_pose(model.tip).translation.vector;
+        let active = (0.5..1.0).contains(&t);
+        let force = if active {
+            Vector3::new(0.0, 10.0, 0.0)
+        } else {
+            Vector3::zeros()
+        };
+        let tasks = [
+            TaskStatus {
+                err: 0.01 * t,
+                sigma: 0.2,
+                lambda: 0.0,
+            },
+            TaskStatus {
+                err: 0.1,
+                sigma: 0.05 + t,
+                lambda: 0.01,
+            },
+        ];
+        trace.push(&StepRecord {
+            t,
+            q: &q,
+            qd: &qd,
+            tau: &tau,
+            tau_ext: &tau_ext,
+            tau_msr: &tau_msr,
+            ee,
+            ee_d: ee + Vector3::new(0.0, 0.0, 0.01),
+            ori_eta: 1.0,
+            ori_eps: Vector3::zeros(),
+            tasks: &tasks,
+            contact_force: force,
+            contact_active: active,
+        });
+        if active != was_active {
+            let (kind, text) = if active {
+                (EventKind::ContactStart, "contact starts")
+            } else {
+                (EventKind::ContactEnd, "contact ends")
+            };
+            rr.event(&Event {
+                t,
+                kind,
+                text: text.into(),
+            })
+            .expect("event");
+            events += 1;
+            was_active = active;
+        }
+        if k == 100 {
+            let e = Event {
+                t,
+                kind: EventKind::Saturation(vec![2, 4]),
+                text: "torque saturated at joints 2, 4".into(),
+            };
+            rr.event(&e).expect("event");
+            events += 1;
+        }
+        if k % every == 0 {
+            snapshot.t = t;
+            snapshot.bodies.clear();
+            snapshot.bodies.extend((0..=n).map(|i| data.body_pose(i)));
+            snapshot.obstacles.clear();
+            snapshot
+                .obstacles
+                .push(Isometry3::translation(0.6, 0.0, 0.3 + 0.1 * t));
+            snapshot
+                .obstacles
+                .push(Isometry3::translation(0.5, 0.0, 0.0));
+            snapshot.contacts.clear();
+            if active {
+                snapshot.contacts.push((ee, force));
+                contact_snapshots += 1;
+            }
+            rr.snapshot(&snapshot, &trace).expect("snapshot");
+            snapshots += 1;
+        }
+    }
+    rr.finish(&trace).expect("finish");
+    Run {
+        steps,
+        snapshots,
+        contact_snapshots,
+        events,
+    }
+}
+
+fn out_dir() -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recording");
+    std::fs::create_dir_all(&d).expect("test output directory");
+    d
+}
+
+/// The summary that `tests/read_rrd.py` prints for `file`.
+fn read_back(file: &Path) -> Value {
+    let out = Command::new("python3")
+        .arg(common::repo("tests/read_rrd.py"))
+        .arg(file)
+        .output()
+        .expect("python3 runs (pip install -r .ci/requirements.txt)");
+    assert!(
+        out.status.success(),
+        "read_rrd.py failed (is rerun-sdk 0.36.3 installed? pip install -r .ci/requirements.txt):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("read_rrd.py prints JSON")
+}
+
+fn entity<'a>(summary: &'a Value, path: &str) -> &'a Value {
+    let e = &summary["entities"][format!("/{path}")];
+    assert!(!e.is_null(), "entity /{path} missing from the recording");
+    e
+}
+
+fn rows(summary: &Value, path: &str) -> u64 {
+    entity(summary, path)["rows"].as_u64().unwrap_or(0)
+}
+
+fn static_rows(summary: &Value, path: &str) -> u64 {
+    entity(summary, path)["static_rows"].as_u64().unwrap_or(0)
+}
+
+fn has_component(summary: &Value, path: &str, needle: &str) -> bool {
+    entity(summary, path)["components"]
+        .as_array()
+        .is_some_and(|c| {
+            c.iter()
+                .any(|s| s.as_str().is_some_and(|s| s.contains(needle)))
+        })
+}
+
+/// Every entity a run under `prefix` must hold, with its row count.
+fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
+    let p = |rel: &str| {
+        if prefix.is_empty() {
+            rel.to_string()
+        } else {
+            format!("{prefix}/{rel}")
+        }
+    };
+    let steps = run.steps as u64;
+    let snaps = run.snapshots as u64;
+    // Time series: every control step, on every series of the trace.
+    for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
+        for i in 1..=model.nv() {
+            let e = p(&format!("plots/{group}/{i}"));
+            assert_eq!(rows(s, &e), steps, "{e}");
+            assert!(has_component(s, &e, "Scalars:scalars"), "{e} holds Scalars");
+        }
+    }
+    for what in ["task_err", "sigma", "lambda"] {
+        for k in 1..=TASKS {
+            assert_eq!(rows(s, &p(&format!("plots/{what}/{k}"))), steps);
+        }
+    }
+    for axis in ["x", "y", "z"] {
+        assert_eq!(rows(s, &p(&format!("plots/contact_force/{axis}"))), steps);
+        assert_eq!(rows(s, &p(&format!("plots/ee/{axis}"))), steps);
+        assert_eq!(rows(s, &p(&format!("plots/ee_d/{axis}"))), steps);
+    }
+    assert_eq!(rows(s, &p("plots/contact_active")), steps);
+    let t_max = entity(s, &p("plots/q/1"))["t_max"].as_f64().unwrap_or(-1.0);
+    let expected = (run.steps - 1) as f64 * 1e-3;
+    assert!(
+        (t_max - expected).abs() < 1e-9,
+        "last sim_time {t_max} s, expected {expected} s"
+    );
+
+    // 3-D: one transform per snapshot for the base and each of the 7 joints.
+    for j in ["base", "joint_1", "joint_4", "joint_7"] {
+        let e = p(&format!("world/robot/joints/{j}"));
+        assert_eq!(rows(s, &e), snaps, "{e}");
+        assert!(
+            has_component(s, &e, "Transform3D:child_frame"),
+            "{e} names its frames"
+        );
+    }
+    // Link geometry from the URDF importer: 9 visuals (link_0..link_7, tool), static.
+    let visuals = s["entities"]
+        .as_object()
+        .map(|m| {
+            m.keys()
+                .filter(|k| {
+                    k.starts_with(&format!("/{}", p("world/robot/")))
+                        && k.contains("/visual_geometries/")
+                })
+                .filter(|k| m[*k]["static_rows"].as_u64().unwrap_or(0) > 0)
+                .filter(|k| {
+                    m[*k]["components"].as_array().is_some_and(|c| {
+                        c.iter().any(|x| {
+                            x.as_str().is_some_and(|x| {
+                                x.contains("Capsules3D")
+                                    || x.contains("Cylinders3D")
+                                    || x.contains("Ellipsoids3D")
+                            })
+                        })
+                    })
+                })
+                .count()
+        })
+        .unwrap_or(0);
+    assert_eq!(visuals, 9, "visual geometries of the LWR");
+    for o in ["human", "table"] {
+        let e = p(&format!("world/obstacles/{o}"));
+        assert_eq!(rows(s, &e), snaps, "{e} placements");
+        assert!(static_rows(s, &e) > 0, "{e} geometry");
+    }
+    assert_eq!(rows(s, &p("world/contacts")), snaps);
+    assert_eq!(rows(s, &p("world/contacts/force")), snaps);
+    assert!(has_component(
+        s,
+        &p("world/contacts/force"),
+        "Arrows3D:vectors"
+    ));
+    assert_eq!(rows(s, &p("world/tool/actual")), snaps);
+    assert_eq!(rows(s, &p("world/tool/desired")), snaps);
+    assert!(static_rows(s, &p("world/tool_path/actual")) > 0);
+    assert!(static_rows(s, &p("world/tool_path/desired")) > 0);
+    assert_eq!(rows(s, &p("events")), run.events as u64);
+    assert!(has_component(s, &p("events"), "TextLog:text"));
+    assert!(static_rows(s, &p("scene")) > 0 && has_component(s, &p("scene"), "TextDocument:text"));
+    assert!(run.contact_snapshots > 0);
+}
+
+#[test]
+fn run_recording_reads_back_with_expected_entities_and_rows() {
+    let model = common::lwr();
+    let file = out_dir().join("run.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    assert_eq!(
+        rec.open_command(),
+        Some(format!("rerun {}", file.display()))
+    );
+    let run = synthetic_run(&rec, "", &model, 1500, 10);
+    rec.flush().expect("flush");
+    drop(rec);
+    let s = read_back(&file);
+    assert_eq!(s["recordings"].as_u64(), Some(1));
+    assert!(s["timelines"]
+        .as_array()
+        .is_some_and(|t| t.iter().any(|x| x == "sim_time")));
+    assert_eq!(run.snapshots, 150);
+    check_run(&s, "", &model, &run);
+}
+
+#[test]
+fn compare_recording_holds_each_run_under_its_prefix() {
+    let model = common::lwr();
+    let file = out_dir().join("compare.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    let a = synthetic_run(&rec, "ideal", &model, 1200, 10);
+    let b = synthetic_run(&rec, "engine", &model, 1100, 20);
+    rec.flush().expect("flush");
+    drop(rec);
+    let s = read_back(&file);
+    assert_eq!(
+        s["recordings"].as_u64(),
+        Some(1),
+        "one recording for both runs"
+    );
+    check_run(&s, "ideal", &model, &a);
+    check_run(&s, "engine", &model, &b);
+    // Nothing outside the two prefixes but the URDF importer's per-run static transforms.
+    let stray: Vec<&String> = s["entities"]
+        .as_object()
+        .map(|m| {
+            m.keys()
+                .filter(|k| !k.starts_with("/ideal/") && !k.starts_with("/engine/"))
+                .filter(|k| !k.starts_with("/__"))
+                .collect()
+        })
+        .unwrap_or_default();
+    assert!(
+        stray.is_empty(),
+        "entities outside the run prefixes: {stray:?}"
+    );
+}
+
+#[test]
+fn disabled_recorder_records_nothing_and_accepts_everything() {
+    let model = common::lwr();
+    let rec = Recorder::new(RecordTarget::None, "nullspace_test").expect("recorder");
+    assert_eq!(rec.open_command(), None);
+    let run = synthetic_run(&rec, "", &model, 50, 10);
+    assert_eq!(run.snapshots, 5);
+    rec.flush().expect("flush");
+}
+
+/// The joint transforms computed from our body placements equal the URDF importer's own
+/// `compute_joint_transform` at the same joint values. Tolerance 2e-6 (m and quaternion
+/// components): both are rounded to f32 (ε ≈ 6e-8 relative) after a few products of
+/// rotations near unit size.
+#[test]
+fn joint_transforms_from_body_placements_match_the_urdf_importer() {
+    let model = common::lwr();
+    let urdf = common::repo("robots/lwr4.urdf");
+    let frames = RobotFrames::new(&model, &urdf, "").expect("frames");
+    let tree = UrdfTree::from_file_path(&urdf, None).expect("importer reads the URDF");
+    let mut rng = common::Rng(7);
+    let mut data = Data::new(&model);
+    let base = Isometry3::from_parts(
+        Translation3::new(0.1, -0.2, 0.3),
+        UnitQuaternion::from_euler_angles(0.1, 0.2, 0.3),
+    );
+    let names: Vec<String> = frames.joint_names().map(String::from).collect();
+    assert_eq!(
+        names.len(),
+        model.nv() + 1,
+        "base + one transform per joint"
+    );
+    let mut worst: f64 = 0.0;
+    for _ in 0..20 {
+        let q = rng.config(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let bodies: Vec<_> = (0..=model.nv()).map(|i| base * data.body_pose(i)).collect();
+        let mut out = Vec::new();
+        frames
+            .joint_transforms(&bodies, &mut out)
+            .expect("transforms");
+        for (name, (t, r)) in names.iter().zip(&out) {
+            let (et, er) = if name == "base" {
+                let q = base.rotation.quaternion();
+                (
+                    [base.translation.x, base.translation.y, base.translation.z],
+                    [q.i, q.j, q.k, q.w],
+                )
+            } else {
+                let i = model.joint_id(name).expect("joint in model");
+                let j = tree.get_joint_by_name(name).expect("joint in URDF");
+                let r = urdf_joint_transform::internal::compute_joint_transform(j, q[i], false)
+                    .expect("revolute");
+                (
+                    [
+                        r.translation.x as f64,
+                        r.translation.y as f64,
+                        r.translation.z as f64,
+                    ],
+                    [
+                        r.quaternion.x as f64,
+                        r.quaternion.y as f64,
+                        r.quaternion.z as f64,
+                        r.quaternion.w as f64,
+                    ],
+                )
+            };
+            // q and −q are the same rotation.
+            let dot: f64 = (0..4).map(|k| r[k] as f64 * er[k]).sum();
+            let sign = if dot < 0.0 { -1.0 } else { 1.0 };
+            for k in 0..3 {
+                worst = worst.max((t[k] as f64 - et[k]).abs());
+            }
+            for k in 0..4 {
+                worst = worst.max((sign * r[k] as f64 - er[k]).abs());
+            }
+        }
+    }
+    assert!(worst < 2e-6, "largest difference {worst}");
+}
+
+#[test]
+fn series_paths_follow_the_design() {
+    let cases = [
+        ("t", None),
+        ("q3", Some("plots/q/3")),
+        ("qd7", Some("plots/qd/7")),
+        ("tau1", Some("plots/tau/1")),
+        ("tau_ext4", Some("plots/tau_ext/4")),
+        ("tau_msr2", Some("plots/tau_msr/2")),
+        ("ee_y", Some("plots/ee/y")),
+        ("ee_zd", Some("plots/ee_d/z")),
+        ("ori_eta", Some("plots/ori_err/eta")),
+        ("ori_eps2", Some("plots/ori_err/eps2")),
+        ("task2_err", Some("plots/task_err/2")),
+        ("task1_sigma", Some("plots/sigma/1")),
+        ("task3_lambda", Some("plots/lambda/3")),
+        ("contact_fz", Some("plots/contact_force/z")),
+        ("contact_active", Some("plots/contact_active")),
+    ];
+    for (col, want) in cases {
+        assert_eq!(series_path(col).as_deref(), want, "{col}");
+    }
+    // Every column of a trace maps to a distinct path.
+    let trace = Trace::new(7, 3, 0);
+    let mut paths: Vec<String> = trace
+        .columns()
+        .iter()
+        .filter_map(|c| series_path(c))
+        .collect();
+    let len = paths.len();
+    paths.sort();
+    paths.dedup();
+    assert_eq!(paths.len(), len);
+    assert_eq!(len, trace.width() - 1);
+}
