@@ -11,8 +11,8 @@ use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::RobotModel;
 use nullspace::record::rerun::{series_path, RobotFrames};
 use nullspace::record::{
-    Event, EventKind, Obstacle, ObstacleShape, RecordTarget, Recorder, RunSpec, Snapshot,
-    StepRecord, TaskStatus, Trace,
+    Event, EventKind, Obstacle, ObstacleShape, RecordTarget, Recorder, RunSpec, SeriesLayout,
+    Snapshot, StepRecord, TaskStatus, Trace,
 };
 use rerun::external::re_importer::{urdf_joint_transform, UrdfTree};
 use serde_json::Value;
@@ -25,6 +25,7 @@ struct Run {
     snapshots: usize,
     contact_snapshots: usize,
     events: usize,
+    series: SeriesLayout,
 }
 
 fn scene_text() -> &'static str {
@@ -59,6 +60,7 @@ fn synthetic_run(
     model: &RobotModel,
     steps: usize,
     every: usize,
+    series: SeriesLayout,
 ) -> Run {
     let n = model.nv();
     let obstacles = obstacles();
@@ -71,6 +73,7 @@ fn synthetic_run(
             obstacles: &obstacles,
             tasks: TASKS,
             snapshots: steps / every + 1,
+            series,
         })
         .expect("run recording starts");
     let mut trace = Trace::new(n, TASKS, steps);
@@ -176,6 +179,7 @@ fn synthetic_run(
         snapshots,
         contact_snapshots,
         events,
+        series,
     }
 }
 
@@ -235,25 +239,60 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     let steps = run.steps as u64;
     let snaps = run.snapshots as u64;
     // Time series: every control step, on every series of the trace.
-    for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
-        for i in 1..=model.nv() {
-            let e = p(&format!("plots/{group}/{i}"));
-            assert_eq!(rows(s, &e), steps, "{e}");
-            assert!(has_component(s, &e, "Scalars:scalars"), "{e} holds Scalars");
+    let first = match run.series {
+        SeriesLayout::PerColumn => {
+            for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
+                for i in 1..=model.nv() {
+                    let e = p(&format!("plots/{group}/{i}"));
+                    assert_eq!(rows(s, &e), steps, "{e}");
+                    assert!(has_component(s, &e, "Scalars:scalars"), "{e} holds Scalars");
+                }
+            }
+            for what in ["task_err", "sigma", "lambda"] {
+                for k in 1..=TASKS {
+                    assert_eq!(rows(s, &p(&format!("plots/{what}/{k}"))), steps);
+                }
+            }
+            for axis in ["x", "y", "z"] {
+                assert_eq!(rows(s, &p(&format!("plots/contact_force/{axis}"))), steps);
+                assert_eq!(rows(s, &p(&format!("plots/ee/{axis}"))), steps);
+                assert_eq!(rows(s, &p(&format!("plots/ee_d/{axis}"))), steps);
+            }
+            p("plots/q/1")
         }
-    }
-    for what in ["task_err", "sigma", "lambda"] {
-        for k in 1..=TASKS {
-            assert_eq!(rows(s, &p(&format!("plots/{what}/{k}"))), steps);
+        SeriesLayout::PerGroup => {
+            for group in [
+                "q",
+                "qd",
+                "tau",
+                "tau_ext",
+                "tau_msr",
+                "task_err",
+                "sigma",
+                "lambda",
+                "contact_force",
+                "ee",
+                "ee_d",
+                "ori_err",
+            ] {
+                let e = p(&format!("plots/{group}"));
+                assert_eq!(rows(s, &e), steps, "{e}");
+                assert!(
+                    has_component(s, &e, "SeriesLines:names"),
+                    "{e} names its series"
+                );
+            }
+            let stray = s["entities"].as_object().map_or(0, |m| {
+                m.keys()
+                    .filter(|k| k.starts_with(&format!("/{}", p("plots/q/"))))
+                    .count()
+            });
+            assert_eq!(stray, 0, "no per-column entities in the wide layout");
+            p("plots/q")
         }
-    }
-    for axis in ["x", "y", "z"] {
-        assert_eq!(rows(s, &p(&format!("plots/contact_force/{axis}"))), steps);
-        assert_eq!(rows(s, &p(&format!("plots/ee/{axis}"))), steps);
-        assert_eq!(rows(s, &p(&format!("plots/ee_d/{axis}"))), steps);
-    }
+    };
     assert_eq!(rows(s, &p("plots/contact_active")), steps);
-    let t_max = entity(s, &p("plots/q/1"))["t_max"].as_f64().unwrap_or(-1.0);
+    let t_max = entity(s, &first)["t_max"].as_f64().unwrap_or(-1.0);
     let expected = (run.steps - 1) as f64 * 1e-3;
     assert!(
         (t_max - expected).abs() < 1e-9,
@@ -326,7 +365,7 @@ fn run_recording_reads_back_with_expected_entities_and_rows() {
         rec.open_command(),
         Some(format!("rerun {}", file.display()))
     );
-    let run = synthetic_run(&rec, "", &model, 1500, 10);
+    let run = synthetic_run(&rec, "", &model, 1500, 10, SeriesLayout::default());
     rec.flush().expect("flush");
     drop(rec);
     let s = read_back(&file);
@@ -344,8 +383,8 @@ fn compare_recording_holds_each_run_under_its_prefix() {
     let file = out_dir().join("compare.rrd");
     let _ = std::fs::remove_file(&file);
     let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
-    let a = synthetic_run(&rec, "ideal", &model, 1200, 10);
-    let b = synthetic_run(&rec, "engine", &model, 1100, 20);
+    let a = synthetic_run(&rec, "ideal", &model, 1200, 10, SeriesLayout::default());
+    let b = synthetic_run(&rec, "engine", &model, 1100, 20, SeriesLayout::default());
     rec.flush().expect("flush");
     drop(rec);
     let s = read_back(&file);
@@ -373,11 +412,45 @@ fn compare_recording_holds_each_run_under_its_prefix() {
 }
 
 #[test]
+fn per_column_series_layout_holds_one_entity_per_trace_column() {
+    let model = common::lwr();
+    let file = out_dir().join("per_column.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    let run = synthetic_run(&rec, "narrow", &model, 700, 10, SeriesLayout::PerColumn);
+    rec.flush().expect("flush");
+    drop(rec);
+    check_run(&read_back(&file), "narrow", &model, &run);
+}
+
+#[test]
+fn two_runs_under_one_prefix_are_refused() {
+    let model = common::lwr();
+    let file = out_dir().join("duplicate.rrd");
+    let rec = Recorder::new(RecordTarget::File(file), "nullspace_test").expect("recorder");
+    let spec = RunSpec {
+        prefix: "a",
+        model: &model,
+        urdf: &common::repo("robots/lwr4.urdf"),
+        scene_text: "",
+        obstacles: &[],
+        tasks: 1,
+        snapshots: 0,
+        series: SeriesLayout::PerColumn,
+    };
+    assert!(rec.run(&spec).is_ok());
+    assert!(matches!(
+        rec.run(&spec),
+        Err(nullspace::record::RecordError::DuplicatePrefix(_))
+    ));
+}
+
+#[test]
 fn disabled_recorder_records_nothing_and_accepts_everything() {
     let model = common::lwr();
     let rec = Recorder::new(RecordTarget::None, "nullspace_test").expect("recorder");
     assert_eq!(rec.open_command(), None);
-    let run = synthetic_run(&rec, "", &model, 50, 10);
+    let run = synthetic_run(&rec, "", &model, 50, 10, SeriesLayout::PerColumn);
     assert_eq!(run.snapshots, 5);
     rec.flush().expect("flush");
 }
@@ -487,4 +560,53 @@ fn series_paths_follow_the_design() {
     paths.dedup();
     assert_eq!(paths.len(), len);
     assert_eq!(len, trace.width() - 1);
+}
+
+/// The cost of recording a 25-s run at 1 kHz (7 joints, 2 tasks, 3-D at 100 Hz): the same
+/// synthetic run without a recording, written to a file, and (if `RECORDING_COST_CONNECT`
+/// names a running viewer, e.g. `127.0.0.1:9877`) streamed live. Prints seconds; asserts
+/// nothing about time. Run with
+/// `cargo test --test recording recording_cost -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn recording_cost_of_a_25_s_run() {
+    let model = common::lwr();
+    // The machine is shared: the best of 3 runs.
+    let time = |target: RecordTarget, series: SeriesLayout| {
+        let mut best = (f64::INFINITY, f64::INFINITY);
+        for _ in 0..3 {
+            let start = std::time::Instant::now();
+            let rec = Recorder::new(target.clone(), "nullspace_cost").expect("recorder");
+            let run = synthetic_run(&rec, "", &model, 25_000, 10, series);
+            let logged = start.elapsed().as_secs_f64();
+            rec.flush().expect("flush");
+            drop(rec);
+            assert_eq!(run.snapshots, 2500);
+            let total = start.elapsed().as_secs_f64();
+            if total < best.1 {
+                best = (logged, total);
+            }
+        }
+        best
+    };
+    let (base, _) = time(RecordTarget::None, SeriesLayout::PerColumn);
+    println!("no recording: {base:.3} s (synthetic run: FK + trace per step)");
+    for series in [SeriesLayout::PerColumn, SeriesLayout::PerGroup] {
+        let file = out_dir().join(format!("cost_{series:?}.rrd"));
+        let (logged, total) = time(RecordTarget::File(file.clone()), series);
+        let size = std::fs::metadata(&file).map(|m| m.len()).unwrap_or(0);
+        println!(
+            "file, {series:?}: {total:.3} s ({:.3} s more; until finish {logged:.3} s, flush {:.3} s), {:.1} MB",
+            total - base,
+            total - logged,
+            size as f64 / 1e6
+        );
+        if let Ok(addr) = std::env::var("RECORDING_COST_CONNECT") {
+            let (logged, total) = time(RecordTarget::Connect(addr), series);
+            println!(
+                "live, {series:?}: {total:.3} s ({:.3} s more; until finish {logged:.3} s)",
+                total - base
+            );
+        }
+    }
 }

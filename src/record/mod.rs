@@ -7,6 +7,7 @@ mod trace;
 
 pub use self::rerun::{
     Obstacle, ObstacleShape, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec,
+    SeriesLayout,
 };
 pub use csv::write_csv;
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

@@ -11,12 +11,15 @@
 //! - `P/world/contacts` (points) and `P/world/contacts/force` (arrows, [`FORCE_ARROW_SCALE`]).
 //! - `P/world/tool/actual`, `P/world/tool/desired`: the tool point at each snapshot;
 //!   `P/world/tool_path/actual`, `P/world/tool_path/desired`: the whole paths (static).
-//! - `P/plots/<group>/<i>`: one `Scalars` per column of the [`Trace`] (see [`series_path`]).
+//! - `P/plots/<group>/<i>`: one `Scalars` per column of the [`Trace`] (see [`series_path`]), or
+//!   `P/plots/<group>` holding the group's columns as named series ([`SeriesLayout`]).
 //! - `P/events`: text log; `P/scene`: the scene file as a text document.
 //!
-//! Files are written cheaply: snapshots and events are buffered and every entity is sent with
-//! one `send_columns` at [`RunRecorder::finish`]. Live targets get every snapshot (and the
-//! latest trace row as time-series points) as it comes, and the full-rate series at the end.
+//! Writing is cheap: snapshots, trace rows and events are buffered and sent column-wise
+//! (`send_columns`, one chunk per entity): all at once at [`RunRecorder::finish`] for a
+//! file, every [`LIVE_PERIOD`] of wall time for a viewer (so it follows the run as it goes).
+//! Snapshots come at the rate the run loop calls [`RunRecorder::snapshot`] (the scene's 3-D
+//! recording rate); the time series always hold every control step.
 
 mod layout;
 mod robot;
@@ -24,6 +27,7 @@ mod series;
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use rerun::log::TimeColumn;
@@ -34,13 +38,16 @@ use crate::model::RobotModel;
 use crate::record::{Event, EventKind, Snapshot, Trace};
 
 pub use robot::RobotFrames;
-pub use series::series_path;
+pub use series::{series_path, SeriesLayout};
 
 /// Name of the one timeline of every recording.
 pub const TIMELINE: &str = "sim_time";
 
 /// Length of a contact-force arrow per newton (m/N).
 pub const FORCE_ARROW_SCALE: f32 = 0.01;
+
+/// How often a live recording sends what it buffered (wall time).
+pub const LIVE_PERIOD: Duration = Duration::from_millis(100);
 
 /// Default address of a viewer to connect to (`--connect` without an address).
 pub const DEFAULT_CONNECT: &str = "127.0.0.1:9876";
@@ -151,10 +158,12 @@ pub struct RunSpec<'a> {
     pub scene_text: &'a str,
     /// Obstacles, in the order of [`Snapshot::obstacles`].
     pub obstacles: &'a [Obstacle],
-    /// Number of joints' tasks in the trace (as in `Trace::new`).
+    /// Number of tasks in the trace (as in `Trace::new`).
     pub tasks: usize,
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
+    /// One `Scalars` entity per trace column (design paths) or per group.
+    pub series: SeriesLayout,
 }
 
 /// One recording stream, shareable by several runs.
@@ -321,6 +330,19 @@ struct SnapshotBuffer {
     tool: Vec<([f32; 3], [f32; 3])>,
 }
 
+impl SnapshotBuffer {
+    /// Empties the buffer, keeping its capacity.
+    fn clear(&mut self) {
+        self.t.clear();
+        self.joints.clear();
+        self.obstacles.clear();
+        self.contact_points.clear();
+        self.contact_arrows.clear();
+        self.contact_counts.clear();
+        self.tool.clear();
+    }
+}
+
 /// The recording of one run; feed it snapshots and events, then [`RunRecorder::finish`] it.
 pub struct RunRecorder {
     stream: Option<RecordingStream>,
@@ -328,10 +350,14 @@ pub struct RunRecorder {
     prefix: String,
     frames: Option<RobotFrames>,
     obstacle_paths: Vec<String>,
-    series: Vec<(usize, String)>,
+    series: Vec<series::Series>,
     ee_columns: Option<[usize; 6]>,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
+    /// Trace rows already sent.
+    rows_sent: usize,
+    /// When buffered data was last sent (live).
+    last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
     scratch: Vec<([f32; 3], [f32; 4])>,
 }
@@ -348,6 +374,8 @@ impl RunRecorder {
             ee_columns: None,
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
+            rows_sent: 0,
+            last_send: Instant::now(),
             scratch: Vec::new(),
         }
     }
@@ -369,8 +397,8 @@ impl RunRecorder {
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
         let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
-        let series = series::layout(&layout, &prefix);
-        series::log_styles(&stream, &series, &layout)?;
+        let series = series::layout(&layout, &prefix, spec.series);
+        series::log_styles(&stream, &series, &layout, &prefix)?;
         let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
             .map(|c| layout.column_index(c))
             .iter()
@@ -379,20 +407,17 @@ impl RunRecorder {
             .and_then(|v| <[usize; 6]>::try_from(v).ok());
         log_tool_styles(&stream, &prefix)?;
 
-        let n_snap = spec.snapshots;
+        // Live: room for the snapshots of one send period at a high rate (more is fine).
+        let n_snap = if live { 256 } else { spec.snapshots };
         let n_j = frames.len();
-        let buffer = if live {
-            SnapshotBuffer::default()
-        } else {
-            SnapshotBuffer {
-                t: Vec::with_capacity(n_snap),
-                joints: Vec::with_capacity(n_snap * n_j),
-                obstacles: Vec::with_capacity(n_snap * spec.obstacles.len()),
-                contact_points: Vec::with_capacity(n_snap),
-                contact_arrows: Vec::with_capacity(n_snap),
-                contact_counts: Vec::with_capacity(n_snap),
-                tool: Vec::with_capacity(n_snap),
-            }
+        let buffer = SnapshotBuffer {
+            t: Vec::with_capacity(n_snap),
+            joints: Vec::with_capacity(n_snap * n_j),
+            obstacles: Vec::with_capacity(n_snap * spec.obstacles.len()),
+            contact_points: Vec::with_capacity(n_snap),
+            contact_arrows: Vec::with_capacity(n_snap),
+            contact_counts: Vec::with_capacity(n_snap),
+            tool: Vec::with_capacity(n_snap),
         };
         Ok(Self {
             stream: Some(stream),
@@ -403,7 +428,9 @@ impl RunRecorder {
             series,
             ee_columns,
             buffer,
-            events: Vec::new(),
+            events: Vec::with_capacity(64),
+            rows_sent: 0,
+            last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
         })
     }
@@ -419,10 +446,11 @@ impl RunRecorder {
     }
 
     /// Records a 3-D snapshot; `trace` is the run's trace so far (its last row gives the tool
-    /// point and, when live, the time-series points). File: buffered (no allocation beyond
-    /// the reserved capacity). Live: logged now.
+    /// point). Buffered (no allocation within the reserved capacity: `RunSpec::snapshots` for
+    /// a file). Live, every [`LIVE_PERIOD`] of wall time, the snapshots and trace rows
+    /// buffered since the last send are sent, so the viewer follows the run at full rate.
     pub fn snapshot(&mut self, snap: &Snapshot, trace: &Trace) -> Result<(), RecordError> {
-        let (Some(stream), Some(frames)) = (&self.stream, &self.frames) else {
+        let (Some(_), Some(frames)) = (&self.stream, &self.frames) else {
             return Ok(());
         };
         if snap.obstacles.len() != self.obstacle_paths.len() {
@@ -450,87 +478,57 @@ impl RunRecorder {
             _ => None,
         };
 
-        if !self.live {
-            let b = &mut self.buffer;
-            b.t.push(snap.t);
-            b.joints.extend_from_slice(&self.scratch);
-            b.obstacles.extend(snap.obstacles.iter().map(iso_parts));
-            for (p, f) in &snap.contacts {
-                b.contact_points.push(v3(p));
-                b.contact_arrows.push(v3(&(f * FORCE_ARROW_SCALE as f64)));
-            }
-            b.contact_counts.push(snap.contacts.len());
-            b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
-            return Ok(());
+        let b = &mut self.buffer;
+        b.t.push(snap.t);
+        b.joints.extend_from_slice(&self.scratch);
+        b.obstacles.extend(snap.obstacles.iter().map(iso_parts));
+        for (p, f) in &snap.contacts {
+            b.contact_points.push(v3(p));
+            b.contact_arrows.push(v3(&(f * FORCE_ARROW_SCALE as f64)));
         }
-
-        stream.set_duration_secs(TIMELINE, snap.t);
-        frames.log_joint_transforms(stream, &self.scratch)?;
-        for (p, iso) in self.obstacle_paths.iter().zip(&snap.obstacles) {
-            let (t, q) = iso_parts(iso);
-            stream.log(
-                p.as_str(),
-                &rerun::Transform3D::from_translation_rotation(t, rerun::Quaternion::from_xyzw(q)),
-            )?;
-        }
-        let points: Vec<[f32; 3]> = snap.contacts.iter().map(|(p, _)| v3(p)).collect();
-        let arrows: Vec<[f32; 3]> = snap
-            .contacts
-            .iter()
-            .map(|(_, f)| v3(&(f * FORCE_ARROW_SCALE as f64)))
-            .collect();
-        stream.log(self.path("world/contacts"), &contact_points(points.clone()))?;
-        stream.log(
-            self.path("world/contacts/force"),
-            &contact_arrows(points, arrows),
-        )?;
-        if let Some((a, d)) = tool {
-            stream.log(self.path("world/tool/actual"), &rerun::Points3D::new([a]))?;
-            stream.log(self.path("world/tool/desired"), &rerun::Points3D::new([d]))?;
-        }
-        if let Some(last) = trace.len().checked_sub(1) {
-            let row = trace.row(last);
-            stream.set_duration_secs(TIMELINE, row[0]);
-            for (c, p) in &self.series {
-                stream.log(p.as_str(), &rerun::Scalars::single(row[*c]))?;
-            }
+        b.contact_counts.push(snap.contacts.len());
+        b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
+        if self.live && self.last_send.elapsed() >= LIVE_PERIOD {
+            self.send_pending(trace)?;
         }
         Ok(())
     }
 
-    /// Records an event (live: now; file: buffered until [`RunRecorder::finish`]).
-    pub fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+    /// Sends what was buffered since the last send: trace rows, snapshots, events.
+    fn send_pending(&mut self, trace: &Trace) -> Result<(), RecordError> {
         let Some(stream) = &self.stream else {
             return Ok(());
         };
-        let level = event_level(&e.kind);
-        if self.live {
-            stream.set_duration_secs(TIMELINE, e.t);
-            stream.log(
-                self.path("events"),
-                &rerun::TextLog::new(e.text.as_str()).with_level(level),
-            )?;
-        } else {
-            self.events.push(LoggedEvent {
-                t: e.t,
-                text: e.text.clone(),
-                level,
-            });
-        }
+        let from = self.rows_sent.min(trace.len());
+        series::send(stream, trace, from, &self.series)?;
+        self.rows_sent = trace.len();
+        self.send_snapshots(stream)?;
+        self.send_events(stream)?;
+        self.buffer.clear();
+        self.events.clear();
+        self.last_send = Instant::now();
         Ok(())
     }
 
-    /// Sends the time series of `trace` (every step, one `send_columns` per entity), the
-    /// desired and actual tool paths, and (file) the buffered snapshots and events.
-    pub fn finish(mut self, trace: &Trace) -> Result<(), RecordError> {
-        let Some(stream) = self.stream.take() else {
+    /// Records an event (sent with the next batch; events are rare).
+    pub fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+        if self.stream.is_none() {
             return Ok(());
-        };
-        series::send(&stream, trace, &self.series)?;
-        self.send_tool_paths(&stream, trace)?;
-        if !self.live {
-            self.send_snapshots(&stream)?;
-            self.send_events(&stream)?;
+        }
+        self.events.push(LoggedEvent {
+            t: e.t,
+            text: e.text.clone(),
+            level: event_level(&e.kind),
+        });
+        Ok(())
+    }
+
+    /// Sends what is still buffered (the time series of `trace`, every step, one
+    /// `send_columns` per entity; snapshots; events) and the desired and actual tool paths.
+    pub fn finish(mut self, trace: &Trace) -> Result<(), RecordError> {
+        self.send_pending(trace)?;
+        if let Some(stream) = &self.stream {
+            self.send_tool_paths(stream, trace)?;
         }
         Ok(())
     }

@@ -164,27 +164,7 @@ impl RobotFrames {
         Ok(())
     }
 
-    /// Logs one snapshot's transforms (live), at the stream's current time.
-    pub fn log_joint_transforms(
-        &self,
-        stream: &RecordingStream,
-        transforms: &[([f32; 3], [f32; 4])],
-    ) -> Result<(), RecordError> {
-        for (l, (t, q)) in self.links.iter().zip(transforms) {
-            stream.log(
-                l.path.as_str(),
-                &::rerun::Transform3D::from_translation_rotation(
-                    *t,
-                    ::rerun::Quaternion::from_xyzw(*q),
-                )
-                .with_parent_frame(l.parent.as_str())
-                .with_child_frame(l.child.as_str()),
-            )?;
-        }
-        Ok(())
-    }
-
-    /// Sends every snapshot's transforms (file), one column per joint; `transforms` holds
+    /// Sends the buffered snapshots' transforms, one column per joint; `transforms` holds
     /// `len()` entries per time in `t`.
     pub fn send_joint_columns(
         &self,

@@ -50,56 +50,112 @@ pub fn series_path(column: &str) -> Option<String> {
     Some(format!("plots/{column}"))
 }
 
-/// `(column index, entity path)` of every series of a trace with this layout.
-pub(super) fn layout(trace: &Trace, prefix: &str) -> Vec<(usize, String)> {
-    trace
-        .columns()
-        .iter()
-        .enumerate()
-        .filter_map(|(c, name)| series_path(name).map(|p| (c, entity(prefix, &p))))
-        .collect()
+/// How trace columns map onto `Scalars` entities.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SeriesLayout {
+    /// One entity per column: `plots/q/1`, …, `plots/q/n`. About 8× slower to write than
+    /// [`SeriesLayout::PerGroup`] and 2.5× the file size (a time and a row-id column per
+    /// entity): 0.45 s for a 25-s run at 1 kHz.
+    PerColumn,
+    /// One wide entity per group, one named series per column: `plots/q` holding `q1..qn`,
+    /// `plots/task_err` holding `task1_err..taskL_err`, … (0.05 s for a 25-s run at 1 kHz).
+    #[default]
+    PerGroup,
 }
 
-/// Names each series after its CSV column (static).
+/// One `Scalars` entity and the trace columns it shows.
+#[derive(Clone, Debug)]
+pub(super) struct Series {
+    /// Entity path (with the run prefix).
+    pub path: String,
+    /// Trace column indices, one series each.
+    pub columns: Vec<usize>,
+}
+
+/// The group of a series path: `plots/q/3 → plots/q`; `plots/contact_active` is its own.
+fn group_of(path: &str) -> &str {
+    match path.rsplit_once('/') {
+        Some((group, _)) if group.contains('/') => group,
+        _ => path,
+    }
+}
+
+/// The `Scalars` entities of a trace with this layout of columns.
+pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Series> {
+    let mut out: Vec<Series> = Vec::new();
+    for (c, name) in trace.columns().iter().enumerate() {
+        let Some(p) = series_path(name) else {
+            continue;
+        };
+        let path = match kind {
+            SeriesLayout::PerColumn => entity(prefix, &p),
+            SeriesLayout::PerGroup => entity(prefix, group_of(&p)),
+        };
+        match out.iter_mut().find(|s| s.path == path) {
+            Some(s) => s.columns.push(c),
+            None => out.push(Series {
+                path,
+                columns: vec![c],
+            }),
+        }
+    }
+    out
+}
+
+/// Names each series after its CSV column, after `prefix: ` too in a comparison (static).
 pub(super) fn log_styles(
     stream: &RecordingStream,
-    series: &[(usize, String)],
+    series: &[Series],
     trace: &Trace,
+    prefix: &str,
 ) -> Result<(), RecordError> {
-    for (c, p) in series {
+    for s in series {
+        let names = s.columns.iter().map(|c| {
+            let col = &trace.columns()[*c];
+            if prefix.is_empty() {
+                col.clone()
+            } else {
+                format!("{prefix}: {col}")
+            }
+        });
         stream.log_static(
-            p.as_str(),
-            &::rerun::SeriesLines::new().with_names([trace.columns()[*c].as_str()]),
+            s.path.as_str(),
+            &::rerun::SeriesLines::new().with_names(names),
         )?;
     }
     Ok(())
 }
 
-/// Sends every row of `trace` (one `send_columns` per series).
+/// Sends the rows `from..` of `trace` (one `send_columns` per entity).
 pub(super) fn send(
     stream: &RecordingStream,
     trace: &Trace,
-    series: &[(usize, String)],
+    from: usize,
+    series: &[Series],
 ) -> Result<(), RecordError> {
-    if trace.is_empty() {
+    if from >= trace.len() {
         return Ok(());
     }
-    let n = trace.len();
+    let rows = from..trace.len();
+    let n = rows.len();
     let w = trace.width();
-    let t: Vec<f64> = (0..n).map(|i| trace.row(i)[0]).collect();
-    let mut values = Vec::with_capacity(n);
-    for (c, p) in series {
-        if *c >= w {
+    let t: Vec<f64> = rows.clone().map(|i| trace.row(i)[0]).collect();
+    let mut values = Vec::new();
+    for s in series {
+        if s.columns.iter().any(|c| *c >= w) {
             continue;
         }
+        let k = s.columns.len();
         values.clear();
-        values.extend((0..n).map(|i| trace.row(i)[*c]));
+        values.reserve(n * k);
+        for i in rows.clone() {
+            let r = trace.row(i);
+            values.extend(s.columns.iter().map(|c| r[*c]));
+        }
         let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-        stream.send_columns(
-            p.as_str(),
-            [time],
-            ::rerun::Scalars::new(values.iter().copied()).columns_of_unit_batches()?,
-        )?;
+        let cols =
+            ::rerun::Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(k, n))?;
+        stream.send_columns(s.path.as_str(), [time], cols)?;
     }
     Ok(())
 }
