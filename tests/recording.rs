@@ -523,6 +523,7 @@ fn joint_transforms_from_body_placements_match_the_urdf_importer() {
             }
         }
     }
+    println!("largest difference from the importer: {worst:e}");
     assert!(worst < 2e-6, "largest difference {worst}");
 }
 
@@ -609,4 +610,49 @@ fn recording_cost_of_a_25_s_run() {
             );
         }
     }
+}
+
+#[test]
+fn a_trace_of_another_layout_is_an_error_not_a_panic() {
+    let model = common::lwr();
+    let rec = Recorder::new(
+        RecordTarget::File(out_dir().join("mismatch.rrd")),
+        "nullspace_test",
+    )
+    .expect("recorder");
+    let mut rr = rec
+        .run(&RunSpec {
+            prefix: "",
+            model: &model,
+            urdf: &common::repo("robots/lwr4.urdf"),
+            scene_text: "",
+            obstacles: &[],
+            tasks: 2,
+            snapshots: 1,
+            series: SeriesLayout::default(),
+        })
+        .expect("run");
+    let snap = Snapshot {
+        t: 0.0,
+        bodies: vec![Isometry3::identity(); model.nv() + 1],
+        ..Snapshot::default()
+    };
+    let three_tasks = Trace::new(model.nv(), 3, 1);
+    assert!(rr.snapshot(&snap, &three_tasks).is_err());
+    let few_bodies = Snapshot {
+        bodies: vec![Isometry3::identity(); 3],
+        ..snap.clone()
+    };
+    assert!(rr
+        .snapshot(&few_bodies, &Trace::new(model.nv(), 2, 1))
+        .is_err());
+    let one_obstacle = Snapshot {
+        obstacles: vec![Isometry3::identity()],
+        ..snap.clone()
+    };
+    assert!(rr
+        .snapshot(&one_obstacle, &Trace::new(model.nv(), 2, 1))
+        .is_err());
+    assert!(rr.snapshot(&snap, &Trace::new(model.nv(), 2, 1)).is_ok());
+    assert!(rr.finish(&three_tasks).is_err());
 }

@@ -352,6 +352,8 @@ pub struct RunRecorder {
     obstacle_paths: Vec<String>,
     series: Vec<series::Series>,
     ee_columns: Option<[usize; 6]>,
+    /// Values per trace row this run expects (`Trace::width` for its joints and tasks).
+    width: usize,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent.
@@ -372,6 +374,7 @@ impl RunRecorder {
             obstacle_paths: Vec::new(),
             series: Vec::new(),
             ee_columns: None,
+            width: 0,
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -384,7 +387,7 @@ impl RunRecorder {
         let prefix = spec.prefix.trim_matches('/').to_string();
         let path = |rel: &str| entity(&prefix, rel);
         let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
-        frames.log_static(&stream, &path("world/robot"))?;
+        frames.log_static(&stream)?;
 
         let mut obstacle_paths = Vec::with_capacity(spec.obstacles.len());
         for o in spec.obstacles {
@@ -427,6 +430,7 @@ impl RunRecorder {
             obstacle_paths,
             series,
             ee_columns,
+            width: layout.width(),
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -463,6 +467,7 @@ impl RunRecorder {
                 ),
             });
         }
+        self.check_trace(snap.t, trace)?;
         self.scratch.clear();
         frames
             .joint_transforms(&snap.bodies, &mut self.scratch)
@@ -492,6 +497,21 @@ impl RunRecorder {
             self.send_pending(trace)?;
         }
         Ok(())
+    }
+
+    /// The trace must have the layout this run was started with.
+    fn check_trace(&self, t: f64, trace: &Trace) -> Result<(), RecordError> {
+        if trace.width() == self.width {
+            return Ok(());
+        }
+        Err(RecordError::Snapshot {
+            t,
+            message: format!(
+                "trace of {} joints and {} tasks, the run was started with another layout",
+                trace.joints(),
+                trace.task_count()
+            ),
+        })
     }
 
     /// Sends what was buffered since the last send: trace rows, snapshots, events.
@@ -526,6 +546,11 @@ impl RunRecorder {
     /// Sends what is still buffered (the time series of `trace`, every step, one
     /// `send_columns` per entity; snapshots; events) and the desired and actual tool paths.
     pub fn finish(mut self, trace: &Trace) -> Result<(), RecordError> {
+        if self.stream.is_none() {
+            return Ok(());
+        }
+        let t_end = trace.len().checked_sub(1).map_or(0.0, |i| trace.row(i)[0]);
+        self.check_trace(t_end, trace)?;
         self.send_pending(trace)?;
         if let Some(stream) = &self.stream {
             self.send_tool_paths(stream, trace)?;

@@ -1,9 +1,11 @@
 //! The viewer layout (Rerun blueprint): the 3-D scene with the event log and scene text
 //! beside it, and one time-series view per group of series, each overlaying every run.
 
+use ::rerun::blueprint::components::PanelState;
 use ::rerun::blueprint::{
-    Blueprint, BlueprintActivation, ContainerLike, Grid, Horizontal, Spatial3DView, Tabs,
-    TextDocumentView, TextLogView, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
+    SelectionPanel, Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView,
+    Vertical,
 };
 use ::rerun::RecordingStream;
 
@@ -69,6 +71,10 @@ pub(super) fn blueprint(prefixes: &[String]) -> Blueprint {
     let right = Tabs::new(tabs);
     Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([1.0, 1.0]))
         .with_auto_views(false)
+        // Room for the views; both side panels open with one click.
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_timeline(super::TIMELINE))
 }
 
 /// Sends the layout for `prefixes`, making it the active and default one.

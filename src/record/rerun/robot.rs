@@ -117,11 +117,7 @@ impl RobotFrames {
     }
 
     /// Logs the visual link geometry and the URDF's rest transforms (static).
-    pub fn log_static(
-        &self,
-        stream: &RecordingStream,
-        _robot_path: &str,
-    ) -> Result<(), RecordError> {
+    pub fn log_static(&self, stream: &RecordingStream) -> Result<(), RecordError> {
         let mut chunks = Vec::new();
         self.tree
             .emit(&mut |c| chunks.push(c), &TimePoint::default(), true)
