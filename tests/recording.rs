@@ -656,3 +656,23 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
     assert!(rr.snapshot(&snap, &Trace::new(model.nv(), 2, 1)).is_ok());
     assert!(rr.finish(&three_tasks).is_err());
 }
+
+/// The path a live recording takes (buffers sent every period while the run goes), written to
+/// a file with a zero period so that every snapshot triggers a send: the recording holds the
+/// same rows as one sent at the end, none lost and none doubled.
+#[test]
+fn sending_while_the_run_goes_loses_and_doubles_nothing() {
+    let model = common::lwr();
+    let file = out_dir().join("periodic.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test")
+        .expect("recorder")
+        .with_send_period(Some(std::time::Duration::ZERO));
+    let a = synthetic_run(&rec, "a", &model, 900, 10, SeriesLayout::PerGroup);
+    let b = synthetic_run(&rec, "b", &model, 700, 7, SeriesLayout::PerColumn);
+    rec.flush().expect("flush");
+    drop(rec);
+    let s = read_back(&file);
+    check_run(&s, "a", &model, &a);
+    check_run(&s, "b", &model, &b);
+}

@@ -172,6 +172,8 @@ pub struct Recorder {
     target: RecordTarget,
     /// Prefixes of the runs so far, and whether the viewer layout still has to be sent.
     runs: Mutex<(Vec<String>, bool)>,
+    /// How often runs send what they buffered; `None`: once, when they finish.
+    send_period: Option<Duration>,
 }
 
 impl Recorder {
@@ -205,11 +207,23 @@ impl Recorder {
             s.set_log_time_enabled(false);
             s.set_log_tick_enabled(false);
         }
+        let send_period = match target {
+            RecordTarget::Spawn | RecordTarget::Connect(_) => Some(LIVE_PERIOD),
+            RecordTarget::File(_) | RecordTarget::None => None,
+        };
         Ok(Self {
             stream,
             target,
             runs: Mutex::new((Vec::new(), false)),
+            send_period,
         })
+    }
+
+    /// Sets how often runs send what they buffered (wall time; `None`: once, when a run
+    /// finishes). Defaults: [`LIVE_PERIOD`] for a viewer, `None` for a file.
+    pub fn with_send_period(mut self, period: Option<Duration>) -> Self {
+        self.send_period = period;
+        self
     }
 
     /// Where this recording goes.
@@ -248,7 +262,7 @@ impl Recorder {
         if self.is_live() {
             self.send_layout()?;
         }
-        RunRecorder::start(stream, self.is_live(), spec)
+        RunRecorder::start(stream, self.send_period, spec)
     }
 
     /// Sends the viewer layout for the runs so far, if it changed.
@@ -346,7 +360,7 @@ impl SnapshotBuffer {
 /// The recording of one run; feed it snapshots and events, then [`RunRecorder::finish`] it.
 pub struct RunRecorder {
     stream: Option<RecordingStream>,
-    live: bool,
+    send_period: Option<Duration>,
     prefix: String,
     frames: Option<RobotFrames>,
     obstacle_paths: Vec<String>,
@@ -358,7 +372,7 @@ pub struct RunRecorder {
     events: Vec<LoggedEvent>,
     /// Trace rows already sent.
     rows_sent: usize,
-    /// When buffered data was last sent (live).
+    /// When buffered data was last sent.
     last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
     scratch: Vec<([f32; 3], [f32; 4])>,
@@ -368,7 +382,7 @@ impl RunRecorder {
     fn disabled() -> Self {
         Self {
             stream: None,
-            live: false,
+            send_period: None,
             prefix: String::new(),
             frames: None,
             obstacle_paths: Vec::new(),
@@ -383,7 +397,11 @@ impl RunRecorder {
         }
     }
 
-    fn start(stream: RecordingStream, live: bool, spec: &RunSpec<'_>) -> Result<Self, RecordError> {
+    fn start(
+        stream: RecordingStream,
+        send_period: Option<Duration>,
+        spec: &RunSpec<'_>,
+    ) -> Result<Self, RecordError> {
         let prefix = spec.prefix.trim_matches('/').to_string();
         let path = |rel: &str| entity(&prefix, rel);
         let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
@@ -410,8 +428,11 @@ impl RunRecorder {
             .and_then(|v| <[usize; 6]>::try_from(v).ok());
         log_tool_styles(&stream, &prefix)?;
 
-        // Live: room for the snapshots of one send period at a high rate (more is fine).
-        let n_snap = if live { 256 } else { spec.snapshots };
+        // Sending periodically: room for the snapshots of one period (more is fine).
+        let n_snap = match send_period {
+            Some(_) => spec.snapshots.min(256),
+            None => spec.snapshots,
+        };
         let n_j = frames.len();
         let buffer = SnapshotBuffer {
             t: Vec::with_capacity(n_snap),
@@ -424,7 +445,7 @@ impl RunRecorder {
         };
         Ok(Self {
             stream: Some(stream),
-            live,
+            send_period,
             prefix,
             frames: Some(frames),
             obstacle_paths,
@@ -451,7 +472,7 @@ impl RunRecorder {
 
     /// Records a 3-D snapshot; `trace` is the run's trace so far (its last row gives the tool
     /// point). Buffered (no allocation within the reserved capacity: `RunSpec::snapshots` for
-    /// a file). Live, every [`LIVE_PERIOD`] of wall time, the snapshots and trace rows
+    /// a file). Live (or with a send period), every [`LIVE_PERIOD`] of wall time the snapshots and trace rows
     /// buffered since the last send are sent, so the viewer follows the run at full rate.
     pub fn snapshot(&mut self, snap: &Snapshot, trace: &Trace) -> Result<(), RecordError> {
         let (Some(_), Some(frames)) = (&self.stream, &self.frames) else {
@@ -493,7 +514,10 @@ impl RunRecorder {
         }
         b.contact_counts.push(snap.contacts.len());
         b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
-        if self.live && self.last_send.elapsed() >= LIVE_PERIOD {
+        if self
+            .send_period
+            .is_some_and(|p| self.last_send.elapsed() >= p)
+        {
             self.send_pending(trace)?;
         }
         Ok(())
