@@ -569,6 +569,7 @@ impl RunRecorder {
 
     /// Sends what is still buffered (the time series of `trace`, every step, one
     /// `send_columns` per entity; snapshots; events) and the desired and actual tool paths.
+    /// Call it also when a run stops early, with the trace so far.
     pub fn finish(mut self, trace: &Trace) -> Result<(), RecordError> {
         if self.stream.is_none() {
             return Ok(());
@@ -576,8 +577,8 @@ impl RunRecorder {
         let t_end = trace.len().checked_sub(1).map_or(0.0, |i| trace.row(i)[0]);
         self.check_trace(t_end, trace)?;
         self.send_pending(trace)?;
-        if let Some(stream) = &self.stream {
-            self.send_tool_paths(stream, trace)?;
+        if let Some(stream) = self.stream.take() {
+            self.send_tool_paths(&stream, trace)?;
         }
         Ok(())
     }
@@ -668,6 +669,17 @@ impl RunRecorder {
             .columns_of_unit_batches()?;
         stream.send_columns(self.path("events"), [time], cols)?;
         Ok(())
+    }
+}
+
+impl Drop for RunRecorder {
+    /// A run dropped without [`RunRecorder::finish`] (an error in the run loop) still sends
+    /// its buffered snapshots and events, best effort; its time series need `finish`.
+    fn drop(&mut self) {
+        if let Some(stream) = self.stream.take() {
+            let _ = self.send_snapshots(&stream);
+            let _ = self.send_events(&stream);
+        }
     }
 }
 
