@@ -328,7 +328,7 @@ fn event_level(kind: &EventKind) -> &'static str {
     }
 }
 
-/// Buffered 3-D data of a file recording, one entry per snapshot.
+/// Buffered 3-D data since the last send, one entry per snapshot.
 #[derive(Default)]
 struct SnapshotBuffer {
     t: Vec<f64>,
