@@ -2,9 +2,14 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+pub mod rerun;
 mod summary;
 mod trace;
 
+pub use self::rerun::{
+    Obstacle, ObstacleShape, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec,
+    SeriesLayout,
+};
 pub use csv::write_csv;
 pub use summary::{summary_table, Summary};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};
