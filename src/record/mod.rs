@@ -2,9 +2,11 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+pub mod plot;
 mod summary;
 mod trace;
 
 pub use csv::write_csv;
+pub use plot::{plot_compare, plot_run, PlotError};
 pub use summary::{summary_table, Summary};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

@@ -1,0 +1,171 @@
+//! Figures overlaying several runs.
+
+use std::path::{Path, PathBuf};
+
+use super::figure::{color, Entry, Figure, Line, Panel};
+use super::run::sub;
+use super::{column, create_dir, time_range, union_range, PlotError};
+use crate::record::Trace;
+
+/// One run's time column and a reader of its other columns.
+struct Run<'a> {
+    label: &'a str,
+    trace: &'a Trace,
+    t: Vec<f64>,
+}
+
+impl Run<'_> {
+    fn col(&self, name: &str) -> Result<Vec<f64>, PlotError> {
+        column(self.trace, self.label, name)
+    }
+}
+
+/// Writes figures overlaying the labelled runs into `dir` (created if needed), one colour
+/// per run, and returns their paths:
+///
+/// - `compare_position_error.png`: `‖x_d − x‖` (mm);
+/// - `compare_orientation_error.png`: `η`, `ε_1`, `ε_2`, `ε_3` (small multiples);
+/// - `compare_external_torques.png`: `τ_ext` per joint (N·m, small multiples);
+/// - `compare_contact_force.png`: norm of the contact force (N);
+/// - `compare_joint_positions.png`: `q` per joint (rad, small multiples);
+/// - `compare_task_errors.png`: `‖e_k‖` per task, log scale (Case I: the third-task error
+///   of DLS against the proposed method, Figs. 1–2).
+///
+/// Runs may differ in their number of tasks; a task a run does not have is left out of it.
+pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    if traces.is_empty() {
+        return Err(PlotError::NoRuns);
+    }
+    let mut runs = Vec::with_capacity(traces.len());
+    for &(label, trace) in traces {
+        if trace.is_empty() {
+            return Err(PlotError::EmptyTrace(label.to_string()));
+        }
+        let t = column(trace, label, "t")?;
+        runs.push(Run { label, trace, t });
+    }
+    let range = union_range(runs.iter().map(|r| time_range(&r.t)));
+    let legend = || -> Vec<Entry> {
+        runs.iter()
+            .enumerate()
+            .map(|(j, r)| Entry::line(r.label, color(j)))
+            .collect()
+    };
+    let figure = |file: &str, what: &str| {
+        let mut f = Figure::new(file, what.to_string(), range);
+        f.legend = legend();
+        f
+    };
+    let joints = runs.iter().map(|r| r.trace.joints()).max().unwrap_or(0);
+    let tasks = runs.iter().map(|r| r.trace.task_count()).max().unwrap_or(0);
+    let mut figures = Vec::new();
+
+    // Position error norm.
+    let mut f = figure("compare_position_error.png", "position error ‖x_d − x‖");
+    let mut p = Panel::new("‖x_d − x‖ (mm)");
+    for (j, r) in runs.iter().enumerate() {
+        let mut e = vec![0.0; r.t.len()];
+        for axis in ["x", "y", "z"] {
+            let x = r.col(&format!("ee_{axis}"))?;
+            let xd = r.col(&format!("ee_{axis}d"))?;
+            for (ei, (d, a)) in e.iter_mut().zip(xd.iter().zip(&x)) {
+                *ei += (d - a) * (d - a);
+            }
+        }
+        e.iter_mut().for_each(|v| *v = 1e3 * v.sqrt());
+        p.lines.push(Line::new(&r.t, &e, color(j), false));
+    }
+    f.panels.push(p);
+    figures.push(f);
+
+    // Orientation error (η, ε).
+    let mut f = figure("compare_orientation_error.png", "orientation error (η, ε)");
+    for (name, what) in [
+        ("ori_eta", "η".to_string()),
+        ("ori_eps1", format!("ε{}", sub(1))),
+        ("ori_eps2", format!("ε{}", sub(2))),
+        ("ori_eps3", format!("ε{}", sub(3))),
+    ] {
+        let mut p = Panel::new(format!("{what} (–)"));
+        for (j, r) in runs.iter().enumerate() {
+            p.lines
+                .push(Line::new(&r.t, &r.col(name)?, color(j), false));
+        }
+        f.panels.push(p);
+    }
+    f.cols = 2;
+    figures.push(f);
+
+    // External torque per joint.
+    let mut f = figure("compare_external_torques.png", "external torques τ_ext");
+    for i in 1..=joints {
+        let mut p = Panel::new(format!("τ_ext{} (N·m)", sub(i))).caption(format!("joint {i}"));
+        for (j, r) in runs
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| i <= r.trace.joints())
+        {
+            let y = r.col(&format!("tau_ext{i}"))?;
+            p.lines.push(Line::new(&r.t, &y, color(j), false));
+        }
+        f.panels.push(p);
+    }
+    f.cols = 2;
+    figures.push(f);
+
+    // Contact force norm.
+    let mut f = figure("compare_contact_force.png", "contact force");
+    let mut p = Panel::new("‖f‖ (N)");
+    for (j, r) in runs.iter().enumerate() {
+        let (fx, fy, fz) = (
+            r.col("contact_fx")?,
+            r.col("contact_fy")?,
+            r.col("contact_fz")?,
+        );
+        let norm: Vec<f64> = (0..r.t.len())
+            .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
+            .collect();
+        p.lines.push(Line::new(&r.t, &norm, color(j), false));
+    }
+    f.panels.push(p);
+    figures.push(f);
+
+    // Joint positions per joint.
+    let mut f = figure("compare_joint_positions.png", "joint positions");
+    for i in 1..=joints {
+        let mut p = Panel::new(format!("q{} (rad)", sub(i))).caption(format!("joint {i}"));
+        for (j, r) in runs
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| i <= r.trace.joints())
+        {
+            p.lines
+                .push(Line::new(&r.t, &r.col(&format!("q{i}"))?, color(j), false));
+        }
+        f.panels.push(p);
+    }
+    f.cols = 2;
+    figures.push(f);
+
+    // Task errors per task.
+    let mut f = figure("compare_task_errors.png", "task errors (log scale)");
+    for k in 1..=tasks {
+        let mut p = Panel::new(format!("‖e_{k}‖"))
+            .caption(format!("task {k}"))
+            .log();
+        for (j, r) in runs
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| k <= r.trace.task_count())
+        {
+            let y = r.col(&format!("task{k}_err"))?;
+            p.lines.push(Line::new(&r.t, &y, color(j), false));
+        }
+        f.panels.push(p);
+    }
+    f.cols = if tasks > 3 { 2 } else { 1 };
+    figures.push(f);
+
+    create_dir(dir)?;
+    figures.iter().map(|f| f.write(dir)).collect()
+}

@@ -1,0 +1,337 @@
+//! PNG figures of a run and of a comparison: written, valid, of the declared size, not blank;
+//! decimation keeps spikes; bad input is an error, not a panic.
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use nalgebra::{DVector, Vector3};
+use nullspace::record::plot::{
+    decimate, plot_compare, plot_run, PlotError, FIGURE_SIZE, MAX_POINTS, SMALL_MULTIPLES_SIZE,
+};
+use nullspace::record::{StepRecord, TaskStatus, Trace};
+
+const N: usize = 7;
+/// The first seven colours of the palette (tab10), one per joint.
+const JOINT_COLORS: [[u8; 3]; 7] = [
+    [31, 119, 180],
+    [255, 127, 14],
+    [44, 160, 44],
+    [214, 39, 40],
+    [148, 103, 189],
+    [140, 86, 75],
+    [227, 119, 194],
+];
+
+/// A synthetic 20 s run at 1 kHz (20 001 rows) for 7 joints and `tasks` tasks: smooth joint
+/// motion with an oscillation after 5.5 s, a contact from 8 s to 12 s, exponentially
+/// decaying task errors that reach exactly 0, a singular dip of σ₃, one torque spike.
+fn synthetic(tasks: usize, scale: f64) -> Trace {
+    let steps = 20_001;
+    let mut trace = Trace::new(N, tasks, steps);
+    let mut q = DVector::zeros(N);
+    let mut qd = DVector::zeros(N);
+    let mut tau = DVector::zeros(N);
+    let mut tau_ext = DVector::zeros(N);
+    let mut tau_msr = DVector::zeros(N);
+    let mut status = vec![TaskStatus::default(); tasks];
+    for s in 0..steps {
+        let t = s as f64 * 1e-3;
+        let contact = (8.0..12.0).contains(&t);
+        let bump = if contact {
+            (std::f64::consts::PI * (t - 8.0) / 4.0).sin()
+        } else {
+            0.0
+        };
+        for i in 0..N {
+            let fi = i as f64;
+            let osc = if t > 5.5 {
+                0.1 * (2.0 * std::f64::consts::PI * 9.0 * t).sin()
+            } else {
+                0.0
+            };
+            q[i] = scale * (0.3 * fi - 0.8 + 0.5 * (0.2 * t + fi).sin()) + osc;
+            qd[i] = 0.1 * (0.2 * t + fi).cos();
+            tau[i] = scale * 10.0 * (0.5 * t + fi).sin();
+            tau_ext[i] = if i < 4 {
+                scale * 6.0 * bump / (1.0 + fi)
+            } else {
+                0.0
+            };
+            tau_msr[i] = 0.9 * tau_ext[i];
+        }
+        if s == 7000 {
+            tau[2] = 80.0; // one-sample spike
+        }
+        for (k, st) in status.iter_mut().enumerate() {
+            let e = 0.1 * scale * (-(1.0 + k as f64) * t).exp();
+            st.err = if e < 1e-9 { 0.0 } else { e };
+            st.sigma = if k == 2 {
+                0.005 + (t - 5.5).abs() * 0.1
+            } else {
+                0.5 + 0.1 * k as f64
+            };
+            st.lambda = if st.sigma < 0.01 { 0.2 } else { 0.0 };
+        }
+        let ee = Vector3::new(0.085 * t / 20.0, -0.39 + 0.3 * t / 20.0, 0.61);
+        let ee_d = ee + Vector3::new(0.003, -0.002, 0.001) * bump * scale;
+        let ang = 0.2 * bump;
+        trace.push(&StepRecord {
+            t,
+            q: &q,
+            qd: &qd,
+            tau: &tau,
+            tau_ext: &tau_ext,
+            tau_msr: &tau_msr,
+            ee,
+            ee_d,
+            ori_eta: (ang / 2.0).cos(),
+            ori_eps: Vector3::new(0.0, 0.6, 0.8) * (ang / 2.0).sin(),
+            tasks: &status,
+            contact_force: Vector3::new(1000.0 * 0.008 * bump, 0.0, 0.0),
+            contact_active: contact,
+        });
+    }
+    trace
+}
+
+fn out_dir(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("plot")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A decoded PNG: width, height, RGB pixels.
+struct Image {
+    w: u32,
+    h: u32,
+    rgb: Vec<[u8; 3]>,
+}
+
+/// Checks the PNG signature and IHDR by hand, then decodes the pixels with `png`.
+fn read_png(path: &Path) -> Image {
+    let mut head = [0u8; 24];
+    File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .expect("PNG header");
+    assert_eq!(&head[..8], b"\x89PNG\r\n\x1a\n", "{path:?}: signature");
+    assert_eq!(&head[12..16], b"IHDR", "{path:?}: first chunk");
+    let w = u32::from_be_bytes([head[16], head[17], head[18], head[19]]);
+    let h = u32::from_be_bytes([head[20], head[21], head[22], head[23]]);
+    let dec = png::Decoder::new(BufReader::new(File::open(path).expect("open")));
+    let mut reader = dec.read_info().expect("PNG info");
+    let mut buf = vec![0; reader.output_buffer_size().expect("buffer size")];
+    let info = reader.next_frame(&mut buf).expect("PNG decodes");
+    assert_eq!((info.width, info.height), (w, h));
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    assert_eq!(info.bit_depth, png::BitDepth::Eight);
+    let rgb = buf[..info.buffer_size()]
+        .chunks_exact(3)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect();
+    Image { w, h, rgb }
+}
+
+impl Image {
+    /// Fraction of pixels that are not white.
+    fn ink(&self) -> f64 {
+        let n = self.rgb.iter().filter(|p| **p != [255, 255, 255]).count();
+        n as f64 / self.rgb.len() as f64
+    }
+
+    /// Pixels exactly of colour `c` (line interiors keep the exact series colour).
+    fn count(&self, c: [u8; 3]) -> usize {
+        self.rgb.iter().filter(|p| **p == c).count()
+    }
+
+    /// Pixels that are clearly coloured (not grey, not white): data, not axes or text.
+    fn colored(&self) -> usize {
+        self.rgb
+            .iter()
+            .filter(|p| {
+                let (lo, hi) = (p.iter().min().unwrap_or(&0), p.iter().max().unwrap_or(&0));
+                hi - lo > 60
+            })
+            .count()
+    }
+}
+
+fn names(paths: &[PathBuf]) -> Vec<String> {
+    paths
+        .iter()
+        .map(|p| {
+            p.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned()
+        })
+        .collect()
+}
+
+#[test]
+fn run_figures_are_valid_non_blank_pngs_of_the_declared_size() {
+    let trace = synthetic(3, 1.0);
+    let dir = out_dir("run");
+    let paths = plot_run(&trace, "synthetic", &dir).expect("plots written");
+    assert_eq!(
+        names(&paths),
+        [
+            "joint_positions.png",
+            "task_errors.png",
+            "joint_torques.png",
+            "external_torques.png",
+            "position_error.png",
+            "orientation_error.png",
+            "contact_force.png",
+            "singular_values.png",
+        ]
+    );
+    for p in &paths {
+        assert!(p.starts_with(&dir) && p.is_file(), "{p:?} written in dir");
+        let img = read_png(p);
+        assert_eq!((img.w, img.h), FIGURE_SIZE, "{p:?} size");
+        // Axes, labels, and lines: a real figure has a few percent of ink, a blank one 0.
+        let ink = img.ink();
+        assert!(ink > 0.02 && ink < 0.6, "{p:?}: ink fraction {ink}");
+        assert!(
+            img.colored() > 2000,
+            "{p:?}: {} coloured pixels",
+            img.colored()
+        );
+        let kb = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0) / 1024;
+        eprintln!("{p:?}: ink {ink:.3}, {kb} KB");
+    }
+    // Every joint's line (and legend sample) is drawn in its own colour.
+    let joints = read_png(&paths[0]);
+    for c in JOINT_COLORS {
+        assert!(joints.count(c) > 200, "colour {c:?}: {}", joints.count(c));
+    }
+}
+
+#[test]
+fn compare_figures_overlay_runs_with_different_task_counts() {
+    let a = synthetic(3, 1.0);
+    let b = synthetic(2, 0.7);
+    let dir = out_dir("compare");
+    let paths = plot_compare(&[("case A", &a), ("case B", &b)], &dir).expect("plots written");
+    assert_eq!(
+        names(&paths),
+        [
+            "compare_position_error.png",
+            "compare_orientation_error.png",
+            "compare_external_torques.png",
+            "compare_contact_force.png",
+            "compare_joint_positions.png",
+            "compare_task_errors.png",
+        ]
+    );
+    let sizes = [
+        FIGURE_SIZE,
+        SMALL_MULTIPLES_SIZE,
+        SMALL_MULTIPLES_SIZE,
+        FIGURE_SIZE,
+        SMALL_MULTIPLES_SIZE,
+        SMALL_MULTIPLES_SIZE,
+    ];
+    for (p, size) in paths.iter().zip(sizes) {
+        let img = read_png(p);
+        assert_eq!((img.w, img.h), size, "{p:?} size");
+        let ink = img.ink();
+        assert!(ink > 0.02 && ink < 0.6, "{p:?}: ink fraction {ink}");
+        // Both runs drawn: colours 1 and 2 of the palette.
+        for c in &JOINT_COLORS[..2] {
+            assert!(img.count(*c) > 100, "{p:?}: colour {c:?} {}", img.count(*c));
+        }
+    }
+}
+
+#[test]
+fn decimation_bounds_points_and_keeps_spikes() {
+    let n = 20_001;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+    let mut y: Vec<f64> = t.iter().map(|t| (3.0 * t).sin()).collect();
+    y[7000] = 80.0;
+    y[12345] = -55.0;
+    let segs = decimate(&t, &y, MAX_POINTS);
+    assert_eq!(segs.len(), 1);
+    let pts = &segs[0];
+    assert!(pts.len() <= MAX_POINTS, "{} points", pts.len());
+    assert!(pts.len() >= MAX_POINTS - 2, "{} points", pts.len());
+    // Spikes kept exactly, with their times.
+    assert!(pts.contains(&(t[7000], 80.0)));
+    assert!(pts.contains(&(t[12345], -55.0)));
+    // Points are samples of the input, in time order.
+    assert!(pts.windows(2).all(|w| w[0].0 < w[1].0));
+    assert!(pts.iter().all(|&(ti, yi)| {
+        let i = (ti * 1e3).round() as usize;
+        t[i] == ti && y[i] == yi
+    }));
+    // Extremes of the whole series preserved.
+    let max = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+    let min = pts.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+    assert_eq!((max, min), (80.0, -55.0));
+
+    // Short series untouched; non-finite values split the line.
+    let y2 = [1.0, 2.0, f64::NAN, 3.0, f64::INFINITY, f64::NAN, 4.0, 5.0];
+    let t2: Vec<f64> = (0..y2.len()).map(|i| i as f64).collect();
+    let segs = decimate(&t2, &y2, MAX_POINTS);
+    assert_eq!(
+        segs,
+        vec![
+            vec![(0.0, 1.0), (1.0, 2.0)],
+            vec![(3.0, 3.0)],
+            vec![(6.0, 4.0), (7.0, 5.0)]
+        ]
+    );
+    assert!(decimate(&[], &[], MAX_POINTS).is_empty());
+}
+
+#[test]
+fn bad_input_is_an_error() {
+    let empty = Trace::new(N, 3, 0);
+    let dir = out_dir("errors");
+    assert!(matches!(
+        plot_run(&empty, "empty", &dir),
+        Err(PlotError::EmptyTrace(ref s)) if s == "empty"
+    ));
+    assert!(matches!(plot_compare(&[], &dir), Err(PlotError::NoRuns)));
+    let one = synthetic(1, 1.0);
+    assert!(matches!(
+        plot_compare(&[("full", &one), ("none", &empty)], &dir),
+        Err(PlotError::EmptyTrace(ref s)) if s == "none"
+    ));
+    // The output directory cannot be created: a file is in the way.
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("not_a_dir");
+    std::fs::write(&file, b"x").expect("file");
+    let err = plot_run(&one, "io", &file.join("sub")).expect_err("I/O error");
+    assert!(matches!(err, PlotError::Io { .. }), "{err}");
+}
+
+#[test]
+fn a_single_row_and_constant_columns_still_plot() {
+    let mut trace = Trace::new(N, 2, 1);
+    let z = DVector::zeros(N);
+    trace.push(&StepRecord {
+        t: 0.0,
+        q: &z,
+        qd: &z,
+        tau: &z,
+        tau_ext: &z,
+        tau_msr: &z,
+        ee: Vector3::zeros(),
+        ee_d: Vector3::zeros(),
+        ori_eta: 1.0,
+        ori_eps: Vector3::zeros(),
+        tasks: &[TaskStatus::default(); 2],
+        contact_force: Vector3::zeros(),
+        contact_active: true,
+    });
+    let dir = out_dir("single");
+    let paths = plot_run(&trace, "", &dir).expect("plots written");
+    for p in &paths {
+        assert_eq!(read_png(p).w, FIGURE_SIZE.0);
+    }
+}
