@@ -26,7 +26,8 @@ const JOINT_COLORS: [[u8; 3]; 7] = [
 /// A synthetic 20 s run at 1 kHz (20 001 rows) for 7 joints and `tasks` tasks: smooth joint
 /// motion with an oscillation after 5.5 s, a contact from 8 s to 12 s, exponentially
 /// decaying task errors that reach exactly 0, a singular dip of σ₃, one torque spike.
-fn synthetic(tasks: usize, scale: f64) -> Trace {
+/// Without `contact`, no contact and no external torque.
+fn synthetic(tasks: usize, scale: f64, contact: bool) -> Trace {
     let steps = 20_001;
     let mut trace = Trace::new(N, tasks, steps);
     let mut q = DVector::zeros(N);
@@ -37,7 +38,7 @@ fn synthetic(tasks: usize, scale: f64) -> Trace {
     let mut status = vec![TaskStatus::default(); tasks];
     for s in 0..steps {
         let t = s as f64 * 1e-3;
-        let contact = (8.0..12.0).contains(&t);
+        let contact = contact && (8.0..12.0).contains(&t);
         let bump = if contact {
             (std::f64::consts::PI * (t - 8.0) / 4.0).sin()
         } else {
@@ -158,6 +159,28 @@ impl Image {
     }
 }
 
+/// Shade of the contact intervals over white: (255, 170, 60) at alpha 0.22.
+const SHADE_ON_WHITE: [u8; 3] = [255, 236, 212];
+
+impl Image {
+    /// Pixels within ±2 of colour `c` per channel.
+    fn near(&self, c: [u8; 3]) -> usize {
+        self.rgb
+            .iter()
+            .filter(|p| p.iter().zip(c).all(|(a, b)| a.abs_diff(b) <= 2))
+            .count()
+    }
+
+    /// Dark pixels (text, axes) in rows `rows`.
+    fn dark_in_rows(&self, rows: std::ops::Range<u32>) -> usize {
+        let w = self.w as usize;
+        self.rgb[rows.start as usize * w..rows.end as usize * w]
+            .iter()
+            .filter(|p| p.iter().map(|&v| u32::from(v)).sum::<u32>() < 300)
+            .count()
+    }
+}
+
 fn names(paths: &[PathBuf]) -> Vec<String> {
     paths
         .iter()
@@ -172,9 +195,9 @@ fn names(paths: &[PathBuf]) -> Vec<String> {
 
 #[test]
 fn run_figures_are_valid_non_blank_pngs_of_the_declared_size() {
-    let trace = synthetic(3, 1.0);
+    let trace = synthetic(3, 1.0, true);
     let dir = out_dir("run");
-    let paths = plot_run(&trace, "synthetic", &dir).expect("plots written");
+    let paths = plot_run(&trace, "synthetic trace (test data)", &dir).expect("plots written");
     assert_eq!(
         names(&paths),
         [
@@ -200,8 +223,26 @@ fn run_figures_are_valid_non_blank_pngs_of_the_declared_size() {
             "{p:?}: {} coloured pixels",
             img.colored()
         );
+        // The title is drawn with the embedded font: dark glyph pixels in the top band.
+        assert!(
+            img.dark_in_rows(0..30) > 150,
+            "{p:?}: title pixels {}",
+            img.dark_in_rows(0..30)
+        );
+        // Contact from 8 s to 12 s of 20 s is shaded: a fifth of the plot width in the
+        // chart (about 150 px × 400 px), and a legend patch.
+        assert!(
+            img.near(SHADE_ON_WHITE) > 20_000,
+            "{p:?}: shaded {}",
+            img.near(SHADE_ON_WHITE)
+        );
         let kb = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0) / 1024;
-        eprintln!("{p:?}: ink {ink:.3}, {kb} KB");
+        eprintln!(
+            "{p:?}: ink {ink:.3}, coloured {}, title {}, shaded {}, {kb} KB",
+            img.colored(),
+            img.dark_in_rows(0..30),
+            img.near(SHADE_ON_WHITE)
+        );
     }
     // Every joint's line (and legend sample) is drawn in its own colour.
     let joints = read_png(&paths[0]);
@@ -211,9 +252,25 @@ fn run_figures_are_valid_non_blank_pngs_of_the_declared_size() {
 }
 
 #[test]
+fn no_contact_no_shading() {
+    let trace = synthetic(3, 1.0, false);
+    let dir = out_dir("no_contact");
+    let paths = plot_run(&trace, "no contact", &dir).expect("plots written");
+    for p in &paths {
+        let img = read_png(p);
+        assert_eq!(img.near(SHADE_ON_WHITE), 0, "{p:?}");
+        assert!(
+            img.colored() > 1000,
+            "{p:?}: {} coloured pixels",
+            img.colored()
+        );
+    }
+}
+
+#[test]
 fn compare_figures_overlay_runs_with_different_task_counts() {
-    let a = synthetic(3, 1.0);
-    let b = synthetic(2, 0.7);
+    let a = synthetic(3, 1.0, true);
+    let b = synthetic(2, 0.7, true);
     let dir = out_dir("compare");
     let paths = plot_compare(&[("case A", &a), ("case B", &b)], &dir).expect("plots written");
     assert_eq!(
@@ -297,7 +354,7 @@ fn bad_input_is_an_error() {
         Err(PlotError::EmptyTrace(ref s)) if s == "empty"
     ));
     assert!(matches!(plot_compare(&[], &dir), Err(PlotError::NoRuns)));
-    let one = synthetic(1, 1.0);
+    let one = synthetic(1, 1.0, true);
     assert!(matches!(
         plot_compare(&[("full", &one), ("none", &empty)], &dir),
         Err(PlotError::EmptyTrace(ref s)) if s == "none"
@@ -334,4 +391,53 @@ fn a_single_row_and_constant_columns_still_plot() {
     for p in &paths {
         assert_eq!(read_png(p).w, FIGURE_SIZE.0);
     }
+}
+
+#[test]
+fn extreme_values_do_not_panic() {
+    // A diverged run: huge, tiny, infinite and NaN values.
+    let mut trace = Trace::new(N, 3, 100);
+    for s in 0..100 {
+        let sign = if s % 2 == 0 { 1.0 } else { -1.0 };
+        let huge = DVector::from_element(N, sign * 1e308);
+        let tiny = DVector::from_element(N, 1e-300 * (1.0 + s as f64));
+        let nan = DVector::from_element(N, f64::NAN);
+        let inf = DVector::from_element(N, f64::INFINITY);
+        trace.push(&StepRecord {
+            t: s as f64 * 1e-3,
+            q: &tiny,
+            qd: &inf,
+            tau: &huge,
+            tau_ext: &nan,
+            tau_msr: &inf,
+            ee: Vector3::new(1e308, -1e308, 0.0),
+            ee_d: Vector3::new(-1e308, 1e308, f64::NAN),
+            ori_eta: f64::NAN,
+            ori_eps: Vector3::new(f64::INFINITY, 1e-310, 0.0),
+            tasks: &[
+                TaskStatus {
+                    err: f64::INFINITY,
+                    sigma: 0.0,
+                    lambda: f64::NAN,
+                },
+                TaskStatus {
+                    err: 1e-320,
+                    sigma: 1e300,
+                    lambda: -1.0,
+                },
+                TaskStatus {
+                    err: sign * 1e308,
+                    sigma: -1.0,
+                    lambda: 1e308,
+                },
+            ],
+            contact_force: Vector3::new(1e308, 1e308, 1e308),
+            contact_active: s % 3 == 0,
+        });
+    }
+    let dir = out_dir("extreme");
+    let paths = plot_run(&trace, "diverged", &dir).expect("plots written");
+    assert_eq!(paths.len(), 8);
+    let paths = plot_compare(&[("diverged", &trace)], &dir).expect("plots written");
+    assert_eq!(paths.len(), 6);
 }

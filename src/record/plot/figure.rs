@@ -242,8 +242,9 @@ impl Figure {
         }
         let mut chart = builder.build_cartesian_2d(x0..x1, axis.lo..axis.hi)?;
         let log = axis.log;
-        let y_fmt = move |v: &f64| if log { log_tick(*v) } else { tick(*v) };
-        let x_fmt = |v: &f64| tick(*v);
+        let (x_span, y_span) = (x1 - x0, axis.hi - axis.lo);
+        let y_fmt = move |v: &f64| if log { log_tick(*v) } else { tick(*v, y_span) };
+        let x_fmt = move |v: &f64| tick(*v, x_span);
         let mut mesh = chart.configure_mesh();
         mesh.x_desc("t (s)")
             .y_desc(p.y_desc.as_str())
@@ -288,6 +289,10 @@ impl Figure {
     }
 }
 
+/// Values beyond ±`LIMIT` (a diverged run) are drawn at ±`LIMIT`, keeping axis arithmetic
+/// finite.
+const LIMIT: f64 = 1e100;
+
 /// The y-axis of a panel: a padded linear range, or whole decades of `log10 y`.
 struct YAxis {
     lo: f64,
@@ -298,19 +303,22 @@ struct YAxis {
 impl YAxis {
     fn fit(p: &Panel) -> Self {
         let values = || {
-            p.lines
-                .iter()
-                .flat_map(|l| l.segments.iter().flatten().map(|&(_, v)| v))
+            p.lines.iter().flat_map(|l| {
+                l.segments
+                    .iter()
+                    .flatten()
+                    .map(|&(_, v)| v.clamp(-LIMIT, LIMIT))
+            })
         };
         if p.log_y {
             let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            for v in values().filter(|v| *v > 0.0 && v.is_finite()) {
+            for v in values().filter(|v| *v > 0.0) {
                 lo = lo.min(v);
                 hi = hi.max(v);
             }
             if hi.is_finite() {
                 // Values at or below the floor (zeros included) are drawn on the floor.
-                let lo = lo.max(hi * 1e-12);
+                let lo = lo.max(hi * 1e-12).max(1.0 / LIMIT);
                 let a = lo.log10().floor();
                 let b = hi.log10().ceil().max(a + 1.0);
                 return Self {
@@ -332,11 +340,13 @@ impl YAxis {
                 log: false,
             };
         }
+        // A constant (or nearly constant) series gets a range of ±5 % around it, at least
+        // ±1e-12, so that plotters always has a proper interval.
         let (span, scale) = (hi - lo, hi.abs().max(lo.abs()));
-        let pad = if span > 1e-9 * scale {
+        let pad = if span > (1e-9 * scale).max(1e-12) {
             0.05 * span
         } else if scale > 0.0 {
-            0.05 * scale
+            (0.05 * scale).max(1e-12)
         } else {
             1.0
         };
@@ -348,6 +358,7 @@ impl YAxis {
     }
 
     fn map(&self, v: f64) -> f64 {
+        let v = v.clamp(-LIMIT, LIMIT);
         if self.log {
             v.max(10f64.powf(self.lo)).log10()
         } else {
@@ -356,10 +367,11 @@ impl YAxis {
     }
 }
 
-/// A tick label: short, no trailing zeros, exponent form for very large or small values.
-pub(super) fn tick(v: f64) -> String {
+/// A tick label on an axis spanning `span`: short, no trailing zeros, exponent form for very
+/// large or small values, "0" for rounding noise around zero.
+fn tick(v: f64, span: f64) -> String {
     let a = v.abs();
-    if a < 1e-12 {
+    if a < 1e-9 * span || a < 1e-300 {
         return "0".into();
     }
     if !(1e-3..1e5).contains(&a) {
