@@ -2,6 +2,7 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+pub mod plot;
 pub mod rerun;
 mod summary;
 mod trace;
@@ -11,5 +12,6 @@ pub use self::rerun::{
     SeriesLayout,
 };
 pub use csv::write_csv;
+pub use plot::{plot_compare, plot_run, PlotError};
 pub use summary::{summary_table, Summary};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};
