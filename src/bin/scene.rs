@@ -14,7 +14,7 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
     plot_compare, plot_run, summary_table, write_csv, Event, Obstacle, ObstacleShape, RecordTarget,
-    Recorder, RunRecorder, RunSpec, Snapshot, Summary, Trace,
+    Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot, Summary, Trace,
 };
 use nullspace::scene::{run, RunError, RunSink, Scene};
 
@@ -168,6 +168,7 @@ fn run_one(
         obstacles: &obstacles,
         tasks: scene.controller.tasks.len(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
+        series: SeriesLayout::PerColumn,
     };
     let rec = recorder
         .run(&spec)

@@ -300,13 +300,11 @@ pub fn run(
             break;
         }
         // Control.
-        let out = match controller.step(model, &q, &qd, &tau_msr) {
-            Ok(o) => o,
-            Err(e) => {
-                stopped = Some(fail(format!("controller: {e}")));
-                break;
-            }
-        };
+        if let Err(e) = controller.step(model, &q, &qd, &tau_msr) {
+            stopped = Some(fail(format!("controller: {e}")));
+            break;
+        }
+        let out = controller.output();
         for (s, r) in statuses.iter_mut().zip(&out.reports) {
             *s = TaskStatus { err: r.error_norm, sigma: r.sigma, lambda: r.lambda };
         }

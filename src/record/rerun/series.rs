@@ -55,11 +55,12 @@ pub fn series_path(column: &str) -> Option<String> {
 pub enum SeriesLayout {
     /// One entity per column: `plots/q/1`, …, `plots/q/n`. About 8× slower to write than
     /// [`SeriesLayout::PerGroup`] and 2.5× the file size (a time and a row-id column per
-    /// entity): 0.45 s for a 25-s run at 1 kHz.
+    /// entity): 0.45 s for a 25-s run at 1 kHz. The default: these are the paths of the
+    /// recording interface (`docs`, design).
+    #[default]
     PerColumn,
     /// One wide entity per group, one named series per column: `plots/q` holding `q1..qn`,
     /// `plots/task_err` holding `task1_err..taskL_err`, … (0.05 s for a 25-s run at 1 kHz).
-    #[default]
     PerGroup,
 }
 
