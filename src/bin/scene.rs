@@ -22,7 +22,11 @@ use nullspace::scene::{run, RunError, RunSink, Scene};
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
 
 #[derive(Parser, Debug)]
-#[command(name = "scene", version, about = "Run and compare multi-priority control scenes")]
+#[command(
+    name = "scene",
+    version,
+    about = "Run and compare multi-priority control scenes"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -200,7 +204,10 @@ fn run_one(
         }
     }
     if let Some(e) = sink.error {
-        eprintln!("warning: {}: recording incomplete: {e}", scene.path.display());
+        eprintln!(
+            "warning: {}: recording incomplete: {e}",
+            scene.path.display()
+        );
     }
     Ok((outcome.trace, outcome.summary, outcome.stopped))
 }
@@ -209,7 +216,8 @@ fn write_trace_csv(trace: &Trace, path: &Path) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
-    let file = std::fs::File::create(path).with_context(|| format!("{}: cannot create", path.display()))?;
+    let file = std::fs::File::create(path)
+        .with_context(|| format!("{}: cannot create", path.display()))?;
     let mut out = std::io::BufWriter::new(file);
     write_csv(trace, &mut out).with_context(|| format!("{}: write failed", path.display()))?;
     std::io::Write::flush(&mut out).with_context(|| format!("{}: write failed", path.display()))?;
@@ -229,7 +237,11 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     }
     let compare = scenes.len() > 1;
     let name = if compare {
-        scenes.iter().map(|s| s.name.as_str()).collect::<Vec<_>>().join("_vs_")
+        scenes
+            .iter()
+            .map(|s| s.name.as_str())
+            .collect::<Vec<_>>()
+            .join("_vs_")
     } else {
         scenes[0].name.clone()
     };
@@ -240,7 +252,11 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         let prefix = if compare { s.name.as_str() } else { "" };
         let (trace, summary, stopped) = run_one(s, opts, &recorder, prefix, stop)?;
         if let Some(csv) = &opts.csv {
-            let path = if compare { csv.join(format!("{}.csv", s.name)) } else { csv.clone() };
+            let path = if compare {
+                csv.join(format!("{}.csv", s.name))
+            } else {
+                csv.clone()
+            };
             write_trace_csv(&trace, &path)?;
         }
         let interrupted = matches!(stopped, Some(RunError::Interrupted { .. }));
@@ -255,7 +271,8 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     recorder.flush()?;
     if let Some(dir) = &opts.plot {
         if compare {
-            let runs: Vec<(&str, &Trace)> = results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
+            let runs: Vec<(&str, &Trace)> =
+                results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
             plot_compare(&runs, dir)?;
         } else {
             plot_run(&results[0].1, &results[0].0, dir)?;
@@ -298,9 +315,16 @@ fn list(dir: &Path) -> Result<()> {
     for p in entries {
         let description = nullspace::scene::read_toml(&p)
             .ok()
-            .and_then(|(_, v)| v.get("description").and_then(|d| d.as_str()).map(str::to_string))
+            .and_then(|(_, v)| {
+                v.get("description")
+                    .and_then(|d| d.as_str())
+                    .map(str::to_string)
+            })
             .unwrap_or_else(|| "(unreadable)".into());
-        let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        let name = p
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
         println!("{name:width$}  {description}");
     }
     Ok(())

@@ -14,12 +14,10 @@ use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
 use super::scene::{ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource, ObstacleBody};
-use crate::control::{Controller, SingularTreatment, TaskKind, ControllerKind};
+use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{Event, EventKind, Snapshot, StepRecord, Summary, TaskStatus, Trace};
-use crate::sim::{
-    Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld,
-};
+use crate::sim::{Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld};
 use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
 };
@@ -34,7 +32,11 @@ pub enum RunError {
     #[error("{scene}: interrupted at t = {t:.4} s")]
     Interrupted { scene: String, t: f64 },
     #[error("{scene}: failed at t = {t:.4} s: {message}")]
-    Step { scene: String, t: f64, message: String },
+    Step {
+        scene: String,
+        t: f64,
+        message: String,
+    },
 }
 
 /// What a run reports while it goes: the recorder and the progress bar.
@@ -77,7 +79,10 @@ pub fn run(
 ) -> Result<RunOutcome, RunError> {
     let wall = Instant::now();
     let name = scene.name.clone();
-    let setup = |message: String| RunError::Setup { scene: name.clone(), message };
+    let setup = |message: String| RunError::Setup {
+        scene: name.clone(),
+        message,
+    };
     let model = &scene.model;
     let n = model.nv();
     let file = &scene.file;
@@ -107,18 +112,25 @@ pub fn run(
     for (o, path) in file.obstacles.iter().zip(&scene.paths) {
         let pose = path.at(0.0).0;
         let mut spec = match o.body {
-            ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleSpec::forearm_and_hand(pose, mode),
+            ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => {
+                ObstacleSpec::forearm_and_hand(pose, mode)
+            }
             ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
         };
         if o.body == ObstacleBody::Forearm {
             spec.parts.truncate(1);
         }
         spec.name = o.name.clone();
-        sim.add_obstacle(spec).map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
+        sim.add_obstacle(spec)
+            .map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
     }
     if file.contact.model == ContactModel::Ideal {
         let obstacle = match &file.contact.obstacle {
-            Some(o) => file.obstacles.iter().position(|x| &x.name == o).unwrap_or(0),
+            Some(o) => file
+                .obstacles
+                .iter()
+                .position(|x| &x.name == o)
+                .unwrap_or(0),
             None => 0,
         };
         let frame = model
@@ -132,10 +144,12 @@ pub fn run(
         }))
         .map_err(|e| setup(format!("contact: {e}")))?;
     }
-    sim.set_state(&scene.q0, &scene.qd0).map_err(|e| setup(e.to_string()))?;
+    sim.set_state(&scene.q0, &scene.qd0)
+        .map_err(|e| setup(e.to_string()))?;
 
     // The controller and the references.
-    let mut controller = Controller::new(model, scene.controller.clone()).map_err(|e| setup(format!("controller: {e}")))?;
+    let mut controller = Controller::new(model, scene.controller.clone())
+        .map_err(|e| setup(format!("controller: {e}")))?;
     let mut data0 = crate::dynamics::Data::new(model);
     crate::dynamics::forward_kinematics(model, &mut data0, &scene.q0);
     let tool_frame = scene
@@ -143,33 +157,46 @@ pub fn run(
         .tasks
         .iter()
         .find_map(|t| match &t.kind {
-            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => model.frame_id(frame),
+            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => {
+                model.frame_id(frame)
+            }
             _ => None,
         })
         .unwrap_or(model.tip);
     let mut refs = Vec::with_capacity(scene.references.len());
-    for (k, (r, t)) in scene.references.iter().zip(&scene.controller.tasks).enumerate() {
+    for (k, (r, t)) in scene
+        .references
+        .iter()
+        .zip(&scene.controller.tasks)
+        .enumerate()
+    {
         let field = format!("tasks[{k}].reference");
         let frame = match &t.kind {
-            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } | TaskKind::Orientation { frame, .. } => {
-                model.frame_id(frame).unwrap_or(model.tip)
-            }
+            TaskKind::Position { frame, .. }
+            | TaskKind::Pose { frame, .. }
+            | TaskKind::Orientation { frame, .. } => model.frame_id(frame).unwrap_or(model.tip),
             _ => model.tip,
         };
         let offset = match &t.kind {
-            TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => Vector3::from(*offset),
+            TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => {
+                Vector3::from(*offset)
+            }
             _ => Vector3::zeros(),
         };
         let start_p = crate::dynamics::point_position(&data0, &model.frame_point(frame, offset));
         let start_r = Rotation3::from_matrix_unchecked(data0.of_r[frame]);
         let built = match r {
-            ReferenceConfig::Point(c) => Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?),
+            ReferenceConfig::Point(c) => {
+                Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
+            }
             ReferenceConfig::Orientation(c) => {
                 Reference::Orientation(c.build(&field, start_r).map_err(|e| setup(e.to_string()))?)
             }
             ReferenceConfig::Pose(p, o) => Reference::Pose(
-                p.build(&format!("{field}.position"), start_p).map_err(|e| setup(e.to_string()))?,
-                o.build(&format!("{field}.orientation"), start_r).map_err(|e| setup(e.to_string()))?,
+                p.build(&format!("{field}.position"), start_p)
+                    .map_err(|e| setup(e.to_string()))?,
+                o.build(&format!("{field}.orientation"), start_r)
+                    .map_err(|e| setup(e.to_string()))?,
             ),
             ReferenceConfig::Joints(v) => {
                 let joints = match &t.kind {
@@ -183,9 +210,10 @@ pub fn run(
                 let zero = vec![0.0; q.len()];
                 Reference::Joints(q, zero)
             }
-            ReferenceConfig::Joint(c) => {
-                Reference::Joint(Box::new(c.build(&field, model, &scene.q0, 0.0).map_err(|e| setup(e.to_string()))?))
-            }
+            ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
+                c.build(&field, model, &scene.q0, 0.0)
+                    .map_err(|e| setup(e.to_string()))?,
+            )),
             ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
         };
         refs.push(built);
@@ -204,7 +232,9 @@ pub fn run(
                 _ => None,
             })
         })
-        .unwrap_or(OrientationTrajectory::Constant(Rotation3::from_matrix_unchecked(data0.of_r[tool_frame])));
+        .unwrap_or(OrientationTrajectory::Constant(
+            Rotation3::from_matrix_unchecked(data0.of_r[tool_frame]),
+        ));
 
     // τ_msr.
     let mut observer: Option<MomentumObserver> = match file.tau_msr.source {
@@ -216,16 +246,18 @@ pub fn run(
                 .try_into()
                 .map(|gain| ObserverConfig { gain })
                 .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
-            Some(cfg.build("tau_msr", model, &scene.q0, &scene.qd0).map_err(|e| setup(e.to_string()))?)
+            Some(
+                cfg.build("tau_msr", model, &scene.q0, &scene.qd0)
+                    .map_err(|e| setup(e.to_string()))?,
+            )
         }
         _ => None,
     };
     // Events of the singular region of the treated task.
     let singular = match &scene.controller.controller {
         ControllerKind::Priority { singular, .. } => match singular {
-            SingularTreatment::Dls { task, epsilon, .. } | SingularTreatment::Damped { task, epsilon, .. } => {
-                Some((*task, *epsilon))
-            }
+            SingularTreatment::Dls { task, epsilon, .. }
+            | SingularTreatment::Damped { task, epsilon, .. } => Some((*task, *epsilon)),
             SingularTreatment::None => None,
         },
         ControllerKind::TorqueLevel => None,
@@ -254,16 +286,27 @@ pub fn run(
     for k in 0..steps {
         let t = k as f64 * dt;
         if stop.load(Ordering::Relaxed) {
-            stopped = Some(RunError::Interrupted { scene: scene_name.clone(), t });
+            stopped = Some(RunError::Interrupted {
+                scene: scene_name.clone(),
+                t,
+            });
             break;
         }
-        let fail = |message: String| RunError::Step { scene: scene_name.clone(), t, message };
+        let fail = |message: String| RunError::Step {
+            scene: scene_name.clone(),
+            t,
+            message,
+        };
         if let Err(e) = sim.read_state(&mut q, &mut qd) {
             stopped = Some(fail(e.to_string()));
             break;
         }
         if let Some(what) = runaway(model, &q, &qd) {
-            stopped = Some(RunError::Diverged { scene: scene_name.clone(), t, what });
+            stopped = Some(RunError::Diverged {
+                scene: scene_name.clone(),
+                t,
+                what,
+            });
             break;
         }
         // τ_msr for this step.
@@ -306,7 +349,11 @@ pub fn run(
         }
         let out = controller.output();
         for (s, r) in statuses.iter_mut().zip(&out.reports) {
-            *s = TaskStatus { err: r.error_norm, sigma: r.sigma, lambda: r.lambda };
+            *s = TaskStatus {
+                err: r.error_norm,
+                sigma: r.sigma,
+                lambda: r.lambda,
+            };
         }
         let saturated = match sim.apply_joint_torques(&out.tau) {
             Ok(s) => s,
@@ -342,7 +389,10 @@ pub fn run(
         let ee_point = model.frame_point(tool_frame, Vector3::zeros());
         let ee = crate::dynamics::point_position(data, &ee_point);
         let r_d = ori_ref.eval(t).r;
-        let (eta, eps) = quaternion_error(&r_d, &Rotation3::from_matrix_unchecked(data.of_r[tool_frame]));
+        let (eta, eps) = quaternion_error(
+            &r_d,
+            &Rotation3::from_matrix_unchecked(data.of_r[tool_frame]),
+        );
         let record = StepRecord {
             t,
             q: &q,
@@ -368,7 +418,10 @@ pub fn run(
         };
         if contact_active != was_contact {
             if contact_active {
-                event(EventKind::ContactStart, format!("contact starts ({:.1} N)", contact_force.norm()));
+                event(
+                    EventKind::ContactStart,
+                    format!("contact starts ({:.1} N)", contact_force.norm()),
+                );
             } else {
                 event(EventKind::ContactEnd, "contact ends".into());
             }
@@ -379,9 +432,21 @@ pub fn run(
             let inside = sigma < epsilon;
             if inside != was_singular {
                 if inside {
-                    event(EventKind::SingularEnter(task + 1), format!("task {} enters its singular region (σ = {sigma:.2e} < ε = {epsilon})", task + 1));
+                    event(
+                        EventKind::SingularEnter(task + 1),
+                        format!(
+                            "task {} enters its singular region (σ = {sigma:.2e} < ε = {epsilon})",
+                            task + 1
+                        ),
+                    );
                 } else {
-                    event(EventKind::SingularLeave(task + 1), format!("task {} leaves its singular region (σ = {sigma:.2e})", task + 1));
+                    event(
+                        EventKind::SingularLeave(task + 1),
+                        format!(
+                            "task {} leaves its singular region (σ = {sigma:.2e})",
+                            task + 1
+                        ),
+                    );
                 }
                 was_singular = inside;
             }
@@ -395,8 +460,15 @@ pub fn run(
                     .filter(|&i| (sim.applied_torques()[i] - out.tau[i]).abs() > 1e-12)
                     .map(|i| i + 1)
                     .collect();
-                let list = joints.iter().map(|j| j.to_string()).collect::<Vec<_>>().join(", ");
-                event(EventKind::Saturation(joints), format!("torque saturated at joint(s) {list}"));
+                let list = joints
+                    .iter()
+                    .map(|j| j.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                event(
+                    EventKind::Saturation(joints),
+                    format!("torque saturated at joint(s) {list}"),
+                );
             }
             was_saturated = saturated > 0;
         }
@@ -406,11 +478,19 @@ pub fn run(
             snapshot.bodies.clear();
             snapshot.bodies.extend((0..=n).map(|i| data.body_pose(i)));
             snapshot.obstacles.clear();
-            snapshot.obstacles.extend((0..file.obstacles.len()).filter_map(|i| sim.obstacle_pose(i).ok()));
+            snapshot
+                .obstacles
+                .extend((0..file.obstacles.len()).filter_map(|i| sim.obstacle_pose(i).ok()));
             snapshot.contacts.clear();
             match file.contact.model {
-                ContactModel::Ideal => snapshot.contacts.extend(sim.ideal_contact().filter(|c| c.force.norm() > 0.0).map(|c| (c.point, c.force))),
-                ContactModel::Engine => snapshot.contacts.extend(sim.contacts().iter().map(|c| (c.point, c.force))),
+                ContactModel::Ideal => snapshot.contacts.extend(
+                    sim.ideal_contact()
+                        .filter(|c| c.force.norm() > 0.0)
+                        .map(|c| (c.point, c.force)),
+                ),
+                ContactModel::Engine => snapshot
+                    .contacts
+                    .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
                 ContactModel::None => {}
             }
             sink.snapshot(&snapshot, &trace);
@@ -418,21 +498,48 @@ pub fn run(
         }
     }
     if let Some(e) = &stopped {
-        let ev = Event { t: trace.len() as f64 * dt, kind: EventKind::Stopped, text: e.to_string() };
+        let ev = Event {
+            t: trace.len() as f64 * dt,
+            kind: EventKind::Stopped,
+            text: e.to_string(),
+        };
         sink.event(&ev);
         trace.events.push(ev);
     }
-    let summary = Summary::of(&scene.name, &trace, dt, saturated_steps, wall.elapsed().as_secs_f64());
-    Ok(RunOutcome { trace, summary, stopped })
+    let summary = Summary::of(
+        &scene.name,
+        &trace,
+        dt,
+        saturated_steps,
+        wall.elapsed().as_secs_f64(),
+    );
+    Ok(RunOutcome {
+        trace,
+        summary,
+        stopped,
+    })
 }
 
 /// A non-finite or runaway state: the first offending joint, as a message.
-fn runaway(model: &crate::model::RobotModel, q: &DVector<f64>, qd: &DVector<f64>) -> Option<String> {
+fn runaway(
+    model: &crate::model::RobotModel,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> Option<String> {
     for (i, j) in model.joints.iter().enumerate() {
         if !q[i].is_finite() || !qd[i].is_finite() {
-            return Some(format!("joint {} state is not finite (q = {}, q̇ = {})", i + 1, q[i], qd[i]));
+            return Some(format!(
+                "joint {} state is not finite (q = {}, q̇ = {})",
+                i + 1,
+                q[i],
+                qd[i]
+            ));
         }
-        let limit = if j.limits.velocity.is_finite() { RUNAWAY_FACTOR * j.limits.velocity } else { 100.0 };
+        let limit = if j.limits.velocity.is_finite() {
+            RUNAWAY_FACTOR * j.limits.velocity
+        } else {
+            100.0
+        };
         if qd[i].abs() > limit {
             return Some(format!(
                 "joint {} speed {:.1} rad/s exceeds {RUNAWAY_FACTOR}× its limit {:.2} rad/s",
@@ -471,12 +578,19 @@ impl Reference {
         controller: &mut Controller,
         ee_d: &mut Option<Vector3<f64>>,
     ) -> Result<(), String> {
-        let set = |c: &mut Controller, x: &[f64], v: &[f64], a: &[f64]| c.set_reference(k, x, v, a).map_err(|e| e.to_string());
+        let set = |c: &mut Controller, x: &[f64], v: &[f64], a: &[f64]| {
+            c.set_reference(k, x, v, a).map_err(|e| e.to_string())
+        };
         match self {
             Reference::Point(p) => {
                 let s = p.eval(t);
                 ee_d.get_or_insert(s.x);
-                set(controller, s.x.as_slice(), s.dx.as_slice(), s.ddx.as_slice())
+                set(
+                    controller,
+                    s.x.as_slice(),
+                    s.dx.as_slice(),
+                    s.ddx.as_slice(),
+                )
             }
             Reference::Orientation(o) => {
                 let s = o.eval(t);
@@ -494,7 +608,12 @@ impl Reference {
             Reference::Joints(q, zero) => set(controller, q, zero, zero),
             Reference::Joint(j) => {
                 j.advance_to(model, t).map_err(|e| e.to_string())?;
-                set(controller, j.q().as_slice(), j.qd().as_slice(), j.qdd().as_slice())
+                set(
+                    controller,
+                    j.q().as_slice(),
+                    j.qd().as_slice(),
+                    j.qdd().as_slice(),
+                )
             }
             Reference::Zero(zero) => set(controller, zero, zero, zero),
         }

@@ -11,7 +11,9 @@ use super::schema::{ContactModel, SceneFile};
 use super::{KeyframePath, SceneError};
 use crate::control::{ControllerConfig, ControllerKind, TaskConfig, TaskKind};
 use crate::model::RobotModel;
-use crate::trajectory::{JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig};
+use crate::trajectory::{
+    JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
+};
 
 /// The reference of one task, by task kind.
 #[derive(Clone, Debug)]
@@ -58,24 +60,46 @@ pub struct Scene {
 }
 
 /// Keys of gain fields: finite and ≥ 0.
-const GAINS: [&str; 9] = ["kp", "kd", "k", "b", "bd", "md", "stiffness", "lambda_max", "epsilon"];
+const GAINS: [&str; 9] = [
+    "kp",
+    "kd",
+    "k",
+    "b",
+    "bd",
+    "md",
+    "stiffness",
+    "lambda_max",
+    "epsilon",
+];
 
 /// Rejects NaN and infinite numbers anywhere, and negative gains, naming the field.
 fn check_numbers(v: &Value, path: &str, key: &str, file: &str) -> Result<(), SceneError> {
     match v {
-        Value::Float(x) if !x.is_finite() => Err(SceneError::field(file, path, format!("must be finite, got {x}"))),
-        Value::Float(x) if *x < 0.0 && GAINS.contains(&key) => {
-            Err(SceneError::field(file, path, format!("must not be negative, got {x}")))
-        }
-        Value::Integer(x) if *x < 0 && GAINS.contains(&key) => {
-            Err(SceneError::field(file, path, format!("must not be negative, got {x}")))
-        }
+        Value::Float(x) if !x.is_finite() => Err(SceneError::field(
+            file,
+            path,
+            format!("must be finite, got {x}"),
+        )),
+        Value::Float(x) if *x < 0.0 && GAINS.contains(&key) => Err(SceneError::field(
+            file,
+            path,
+            format!("must not be negative, got {x}"),
+        )),
+        Value::Integer(x) if *x < 0 && GAINS.contains(&key) => Err(SceneError::field(
+            file,
+            path,
+            format!("must not be negative, got {x}"),
+        )),
         Value::Array(a) => a
             .iter()
             .enumerate()
             .try_for_each(|(i, x)| check_numbers(x, &format!("{path}[{i}]"), key, file)),
         Value::Table(t) => t.iter().try_for_each(|(k, x)| {
-            let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+            let p = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
             check_numbers(x, &p, k, file)
         }),
         _ => Ok(()),
@@ -94,11 +118,23 @@ fn vector(file: &str, field: &str, v: &[f64], n: usize) -> Result<DVector<f64>, 
 }
 
 /// Deserialises `table` as `T`, errors prefixed with `field`.
-fn sub<T: serde::de::DeserializeOwned>(table: Value, file: &str, field: &str) -> Result<T, SceneError> {
+fn sub<T: serde::de::DeserializeOwned>(
+    table: Value,
+    file: &str,
+    field: &str,
+) -> Result<T, SceneError> {
     deserialize::<T>(table, file).map_err(|e| match e {
-        SceneError::Field { file, field: f, message } => SceneError::Field {
+        SceneError::Field {
             file,
-            field: if f == "(top level)" { field.to_string() } else { format!("{field}.{f}") },
+            field: f,
+            message,
+        } => SceneError::Field {
+            file,
+            field: if f == "(top level)" {
+                field.to_string()
+            } else {
+                format!("{field}.{f}")
+            },
             message,
         },
         other => other,
@@ -121,10 +157,18 @@ impl Scene {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
         if !(scene.duration > 0.0) {
-            return Err(SceneError::field(&file, "duration", format!("must be > 0, got {}", scene.duration)));
+            return Err(SceneError::field(
+                &file,
+                "duration",
+                format!("must be > 0, got {}", scene.duration),
+            ));
         }
         if !(scene.engine.dt > 0.0) {
-            return Err(SceneError::field(&file, "engine.dt", format!("must be > 0, got {}", scene.engine.dt)));
+            return Err(SceneError::field(
+                &file,
+                "engine.dt",
+                format!("must be > 0, got {}", scene.engine.dt),
+            ));
         }
         if scene.engine.substeps == 0 {
             return Err(SceneError::field(&file, "engine.substeps", "must be ≥ 1"));
@@ -133,7 +177,10 @@ impl Scene {
             return Err(SceneError::field(&file, "recording.rate_3d", "must be > 0"));
         }
         // The robot.
-        let urdf = path.parent().unwrap_or(Path::new(".")).join(&scene.robot.urdf);
+        let urdf = path
+            .parent()
+            .unwrap_or(Path::new("."))
+            .join(&scene.robot.urdf);
         let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
             .map_err(|e| SceneError::field(&file, "robot", e.to_string()))?;
         let n = model.nv();
@@ -144,7 +191,10 @@ impl Scene {
                 return Err(SceneError::field(
                     &file,
                     format!("robot.q0[{i}]"),
-                    format!("{} rad is outside the limits [{}, {}] of {}", q0[i], l.lower, l.upper, j.name),
+                    format!(
+                        "{} rad is outside the limits [{}, {}] of {}",
+                        q0[i], l.lower, l.upper, j.name
+                    ),
                 ));
             }
         }
@@ -170,10 +220,18 @@ impl Scene {
                     if !frame_ok(frame) =>
                 {
                     let _ = r;
-                    return Err(SceneError::field(&file, format!("{field}.frame"), format!("no frame (link) named '{frame}' in {}", urdf.display())));
+                    return Err(SceneError::field(
+                        &file,
+                        format!("{field}.frame"),
+                        format!("no frame (link) named '{frame}' in {}", urdf.display()),
+                    ));
                 }
                 (TaskKind::Orientation { frame, .. }, _) if !frame_ok(frame) => {
-                    return Err(SceneError::field(&file, format!("{field}.frame"), format!("no frame (link) named '{frame}' in {}", urdf.display())));
+                    return Err(SceneError::field(
+                        &file,
+                        format!("{field}.frame"),
+                        format!("no frame (link) named '{frame}' in {}", urdf.display()),
+                    ));
                 }
                 (TaskKind::Position { .. }, r) => ReferenceConfig::Point(match r {
                     Some(v) => sub(v, &file, &rf)?,
@@ -203,7 +261,11 @@ impl Scene {
                 }
                 (TaskKind::Joints { joints, .. }, r) => {
                     if let Some(&j) = joints.iter().find(|&&j| j == 0 || j > n) {
-                        return Err(SceneError::field(&file, format!("{field}.joints"), format!("joint {j} does not exist (joints are numbered 1..={n})")));
+                        return Err(SceneError::field(
+                            &file,
+                            format!("{field}.joints"),
+                            format!("joint {j} does not exist (joints are numbered 1..={n})"),
+                        ));
                     }
                     #[derive(serde::Deserialize)]
                     #[serde(deny_unknown_fields)]
@@ -214,7 +276,15 @@ impl Scene {
                         Some(v) => {
                             let j: JointsRef = sub(v, &file, &rf)?;
                             if j.q.len() != joints.len() {
-                                return Err(SceneError::field(&file, format!("{rf}.q"), format!("expected {} values (one per task joint), got {}", joints.len(), j.q.len())));
+                                return Err(SceneError::field(
+                                    &file,
+                                    format!("{rf}.q"),
+                                    format!(
+                                        "expected {} values (one per task joint), got {}",
+                                        joints.len(),
+                                        j.q.len()
+                                    ),
+                                ));
                             }
                             ReferenceConfig::Joints(Some(j.q))
                         }
@@ -229,7 +299,11 @@ impl Scene {
                 }
                 (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
                 (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
-                    return Err(SceneError::field(&file, rf, "a null-space velocity task takes no reference (ξ = 0)"));
+                    return Err(SceneError::field(
+                        &file,
+                        rf,
+                        "a null-space velocity task takes no reference (ξ = 0)",
+                    ));
                 }
             };
             tasks.push(task);
@@ -249,7 +323,9 @@ impl Scene {
         if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
             if let Some(task) = singular.get_mut("task") {
                 match task.as_integer() {
-                    Some(k) if k >= 1 && (k as usize) <= tasks.len() => *task = Value::Integer(k - 1),
+                    Some(k) if k >= 1 && (k as usize) <= tasks.len() => {
+                        *task = Value::Integer(k - 1)
+                    }
                     _ => {
                         return Err(SceneError::field(
                             &file,
@@ -271,18 +347,34 @@ impl Scene {
         // Obstacles.
         let mut paths = Vec::with_capacity(scene.obstacles.len());
         for (i, o) in scene.obstacles.iter().enumerate() {
-            paths.push(KeyframePath::new(&o.path, &file, &format!("obstacles[{i}].path"))?);
+            paths.push(KeyframePath::new(
+                &o.path,
+                &file,
+                &format!("obstacles[{i}].path"),
+            )?);
         }
         if scene.contact.model == ContactModel::Ideal {
             if scene.obstacles.is_empty() {
-                return Err(SceneError::field(&file, "contact.model", "the ideal contact needs an obstacle"));
+                return Err(SceneError::field(
+                    &file,
+                    "contact.model",
+                    "the ideal contact needs an obstacle",
+                ));
             }
             if model.frame_id(&scene.contact.point.frame).is_none() {
-                return Err(SceneError::field(&file, "contact.point.frame", format!("no frame (link) named '{}'", scene.contact.point.frame)));
+                return Err(SceneError::field(
+                    &file,
+                    "contact.point.frame",
+                    format!("no frame (link) named '{}'", scene.contact.point.frame),
+                ));
             }
             if let Some(o) = &scene.contact.obstacle {
                 if !scene.obstacles.iter().any(|x| &x.name == o) {
-                    return Err(SceneError::field(&file, "contact.obstacle", format!("no obstacle named '{o}'")));
+                    return Err(SceneError::field(
+                        &file,
+                        "contact.obstacle",
+                        format!("no obstacle named '{o}'"),
+                    ));
                 }
             }
         }
