@@ -21,7 +21,9 @@ fn simulate(s: &Scene, duration: Option<f64>) -> Trace {
 }
 
 fn col(trace: &Trace, name: &str) -> Vec<f64> {
-    trace.column(name).unwrap_or_else(|| panic!("no column {name}"))
+    trace
+        .column(name)
+        .unwrap_or_else(|| panic!("no column {name}"))
 }
 
 fn ee_error(trace: &Trace) -> Vec<f64> {
@@ -30,7 +32,12 @@ fn ee_error(trace: &Trace) -> Vec<f64> {
         .map(|n| col(trace, n))
         .collect();
     (0..trace.len())
-        .map(|i| ((c[0][i] - c[3][i]).powi(2) + (c[1][i] - c[4][i]).powi(2) + (c[2][i] - c[5][i]).powi(2)).sqrt())
+        .map(|i| {
+            ((c[0][i] - c[3][i]).powi(2)
+                + (c[1][i] - c[4][i]).powi(2)
+                + (c[2][i] - c[5][i]).powi(2))
+            .sqrt()
+        })
         .collect()
 }
 
@@ -52,12 +59,19 @@ fn every_scene_runs_and_stays_finite() {
         // σ of a null-space impedance task is undefined (its "Jacobian" is the projector
         // itself): the controller reports NaN there, and only there.
         let undefined: Vec<usize> = (1..=trace.task_count())
-            .filter(|k| s.file.tasks[k - 1].get("kind").and_then(|v| v.as_str()) == Some("null_space_impedance"))
+            .filter(|k| {
+                s.file.tasks[k - 1].get("kind").and_then(|v| v.as_str())
+                    == Some("null_space_impedance")
+            })
             .filter_map(|k| trace.column_index(&format!("task{k}_sigma")))
             .collect();
         for i in 0..trace.len() {
             for (c, x) in trace.row(i).iter().enumerate() {
-                assert!(x.is_finite() || undefined.contains(&c), "{name}: row {i}, {} = {x}", trace.columns()[c]);
+                assert!(
+                    x.is_finite() || undefined.contains(&c),
+                    "{name}: row {i}, {} = {x}",
+                    trace.columns()[c]
+                );
             }
         }
     }
@@ -67,7 +81,10 @@ fn every_scene_runs_and_stays_finite() {
 fn case2_ideal_with_tau_msr_keeps_the_main_task() {
     let trace = simulate(&scene("case2_ideal_msr", &[]), None);
     let active = col(&trace, "contact_active");
-    assert!(active.iter().filter(|&&a| a > 0.5).count() > 3000, "contact for over 3 s");
+    assert!(
+        active.iter().filter(|&&a| a > 0.5).count() > 3000,
+        "contact for over 3 s"
+    );
     let max = ee_error(&trace).into_iter().fold(0.0f64, f64::max);
     assert!(max < 1e-4, "position error {max:e} m");
 }
@@ -77,9 +94,22 @@ fn case2_ideal_without_tau_msr_yields_by_millimetres_and_recovers() {
     let trace = simulate(&scene("case2_ideal_nomsr", &[]), None);
     let e = ee_error(&trace);
     let t = col(&trace, "t");
-    let during = e.iter().zip(&t).filter(|(_, &t)| (13.0..16.0).contains(&t)).map(|(e, _)| *e).fold(0.0f64, f64::max);
-    let after = e.iter().zip(&t).filter(|(_, &t)| t > 20.0).map(|(e, _)| *e).fold(0.0f64, f64::max);
-    assert!((1e-3..2e-2).contains(&during), "error during contact {during:e} m");
+    let during = e
+        .iter()
+        .zip(&t)
+        .filter(|(_, &t)| (13.0..16.0).contains(&t))
+        .map(|(e, _)| *e)
+        .fold(0.0f64, f64::max);
+    let after = e
+        .iter()
+        .zip(&t)
+        .filter(|(_, &t)| t > 20.0)
+        .map(|(e, _)| *e)
+        .fold(0.0f64, f64::max);
+    assert!(
+        (1e-3..2e-2).contains(&during),
+        "error during contact {during:e} m"
+    );
     assert!(after < 1e-4, "error after contact {after:e} m");
 }
 
@@ -90,17 +120,31 @@ fn engine_contact_loads_joints_one_to_four() {
         let t = col(&trace, "t");
         for j in 1..=4 {
             let tau = col(&trace, &format!("tau_ext{j}"));
-            let peak = tau.iter().zip(&t).filter(|(_, &t)| t > 12.5).map(|(x, _)| x.abs()).fold(0.0f64, f64::max);
-            assert!(peak > 1e-3, "{name}: τ_ext{j} peak {peak:e} N·m during the press");
+            let peak = tau
+                .iter()
+                .zip(&t)
+                .filter(|(_, &t)| t > 12.5)
+                .map(|(x, _)| x.abs())
+                .fold(0.0f64, f64::max);
+            assert!(
+                peak > 1e-3,
+                "{name}: τ_ext{j} peak {peak:e} N·m during the press"
+            );
         }
-        assert!(col(&trace, "contact_active").iter().any(|&a| a > 0.5), "{name}: no contact");
+        assert!(
+            col(&trace, "contact_active").iter().any(|&a| a > 0.5),
+            "{name}: no contact"
+        );
     }
 }
 
 #[test]
 fn the_momentum_observer_converges_to_the_true_external_torque() {
     // The engine scene with the observer (K_O = 50 /s) instead of the perfect sensor.
-    let trace = simulate(&scene("case2_engine_msr", &["tau_msr.source=\"observer\""]), Some(16.0));
+    let trace = simulate(
+        &scene("case2_engine_msr", &["tau_msr.source=\"observer\""]),
+        Some(16.0),
+    );
     let t = col(&trace, "t");
     let mut worst = 0.0f64;
     let mut peak = 0.0f64;
@@ -116,7 +160,10 @@ fn the_momentum_observer_converges_to_the_true_external_torque() {
     }
     // Steady push: the residual equals τ_ext to within 2 % of its size.
     assert!(peak > 0.5, "push too weak: {peak}");
-    assert!(worst < 0.02 * peak, "observer error {worst:e} N·m against τ_ext {peak}");
+    assert!(
+        worst < 0.02 * peak,
+        "observer error {worst:e} N·m against τ_ext {peak}"
+    );
 }
 
 fn load_err(text: &str) -> String {
@@ -124,7 +171,9 @@ fn load_err(text: &str) -> String {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bad.toml");
     std::fs::write(&path, text).unwrap();
-    let e = Scene::load(&path, &[]).expect_err("must be rejected").to_string();
+    let e = Scene::load(&path, &[])
+        .expect_err("must be rejected")
+        .to_string();
     assert!(e.contains("bad.toml"), "names the file: {e}");
     assert!(!e.contains('\n'), "one line: {e}");
     e
@@ -134,24 +183,46 @@ fn case1_with(replace: &str, with: &str) -> String {
     let text = std::fs::read_to_string(common::repo("scenes/case1_dls.toml")).unwrap();
     assert!(text.contains(replace), "{replace}");
     let robots = common::repo("robots/lwr4.urdf");
-    text.replace(replace, with)
-        .replace("urdf = \"../robots/lwr4.urdf\"", &format!("urdf = {:?}", robots.display().to_string()))
+    text.replace(replace, with).replace(
+        "urdf = \"../robots/lwr4.urdf\"",
+        &format!("urdf = {:?}", robots.display().to_string()),
+    )
 }
 
 #[test]
 fn bad_scene_files_name_the_field() {
     let cases = [
-        ("duration = 20.0", "duration = 20.0\ncolour = \"red\"", "colour"),
+        (
+            "duration = 20.0",
+            "duration = 20.0\ncolour = \"red\"",
+            "colour",
+        ),
         ("duration = 20.0", "duration = -1.0", "duration"),
         ("dt = 0.001", "dt = 0.0", "engine.dt"),
-        ("q0 = [1.1707963267948966, 0.0, 0.4,", "q0 = [0.4,", "robot.q0"),
-        ("q0 = [1.1707963267948966, 0.0, 0.4,", "q0 = [1.1707963267948966, 2.5, 0.4,", "robot.q0[1]"),
+        (
+            "q0 = [1.1707963267948966, 0.0, 0.4,",
+            "q0 = [0.4,",
+            "robot.q0",
+        ),
+        (
+            "q0 = [1.1707963267948966, 0.0, 0.4,",
+            "q0 = [1.1707963267948966, 2.5, 0.4,",
+            "robot.q0[1]",
+        ),
         ("kp = 81.0", "kp = nan", "tasks[2].kp"),
         ("kp = 81.0", "kp = -81.0", "tasks[2].kp"),
-        ("frame = \"tool\"\nkp = 100.0\nkd = 20.0\n# Eq.", "frame = \"hand\"\nkp = 100.0\nkd = 20.0\n# Eq.", "tasks[0].frame"),
+        (
+            "frame = \"tool\"\nkp = 100.0\nkd = 20.0\n# Eq.",
+            "frame = \"hand\"\nkp = 100.0\nkd = 20.0\n# Eq.",
+            "tasks[0].frame",
+        ),
         ("task = 3 ", "task = 9 ", "controller.singular.task"),
         ("tip = \"tool\"", "tip = \"hand\"", "robot"),
-        ("epsilon = 0.01", "epsilon = 0.01\nlambda_maxx = 1", "controller"),
+        (
+            "epsilon = 0.01",
+            "epsilon = 0.01\nlambda_maxx = 1",
+            "controller",
+        ),
     ];
     for (a, b, field) in cases {
         let e = load_err(&case1_with(a, b));
@@ -163,8 +234,21 @@ fn bad_scene_files_name_the_field() {
 
 #[test]
 fn overrides_reach_every_field() {
-    let s = scene("case1_dls", &["duration=1.5", "tasks.2.kp=64.0", "controller.singular.kind=\"damped\"", "controller.singular.b=2.0", "controller.singular.k=10.0"]);
+    let s = scene(
+        "case1_dls",
+        &[
+            "duration=1.5",
+            "tasks.2.kp=64.0",
+            "controller.singular.kind=\"damped\"",
+            "controller.singular.b=2.0",
+            "controller.singular.k=10.0",
+        ],
+    );
     assert_eq!(s.file.duration, 1.5);
-    let e = Scene::load(&common::repo("scenes/case1_dls.toml"), &["tasks.7.kp=1".to_string()]).unwrap_err();
+    let e = Scene::load(
+        &common::repo("scenes/case1_dls.toml"),
+        &["tasks.7.kp=1".to_string()],
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("--set tasks.7.kp=1"), "{e}");
 }

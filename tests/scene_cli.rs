@@ -1,0 +1,183 @@
+//! The `scene` command as a user runs it: list, run (CSV, recording read back with Rerun's
+//! own reader), compare, and one-line errors with a non-zero exit code.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn scene(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_scene"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("scene binary runs")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("nullspace-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn read_back(file: &Path) -> serde_json::Value {
+    let out = Command::new("python3")
+        .arg(common::repo("tests/read_rrd.py"))
+        .arg(file)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        out.status.success(),
+        "read_rrd.py failed (pip install -r .ci/requirements.txt):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON")
+}
+
+fn rows(summary: &serde_json::Value, entity: &str) -> u64 {
+    summary["entities"][entity]["rows"].as_u64().unwrap_or(0)
+}
+
+#[test]
+fn list_shows_the_seven_scenes() {
+    let out = scene(&["list"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    for s in [
+        "case1_dls",
+        "case1_damped",
+        "case1_posture",
+        "case2_ideal_msr",
+        "case2_ideal_nomsr",
+        "case2_engine_msr",
+        "case2_engine_nomsr",
+    ] {
+        assert!(text.contains(&format!("{s}.toml")), "{s} missing:\n{text}");
+    }
+}
+
+#[test]
+fn run_writes_csv_recording_and_summary() {
+    let (csv, rrd) = (tmp("run.csv"), tmp("run.rrd"));
+    let out = scene(&[
+        "run",
+        "scenes/case1_dls.toml",
+        "--duration",
+        "0.5",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("task 3 error max / RMS") && stdout.contains("real-time factor"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains(&format!("rerun {}", rrd.display())),
+        "{stdout}"
+    );
+    // CSV: the interface's columns, one row per control step.
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let mut expect = vec!["t".to_string()];
+    for g in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
+        expect.extend((1..=7).map(|i| format!("{g}{i}")));
+    }
+    expect.extend(
+        [
+            "ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd", "ori_eta", "ori_eps1", "ori_eps2",
+            "ori_eps3",
+        ]
+        .map(String::from),
+    );
+    for w in ["err", "sigma", "lambda"] {
+        expect.extend((1..=3).map(|k| format!("task{k}_{w}")));
+    }
+    expect.extend(["contact_fx", "contact_fy", "contact_fz", "contact_active"].map(String::from));
+    assert_eq!(header, expect);
+    assert_eq!(lines.count(), 500);
+    // The recording, read back.
+    let s = read_back(&rrd);
+    assert_eq!(rows(&s, "/plots/q/3"), 500, "{s}");
+    assert_eq!(rows(&s, "/plots/task_err/3"), 500);
+    assert!(
+        rows(&s, "/world/contacts") > 0
+            || s["entities"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .any(|k| k.starts_with("/world/robot"))
+    );
+    assert!(
+        s["entities"].as_object().unwrap().contains_key("/scene"),
+        "scene document: {s}"
+    );
+}
+
+#[test]
+fn compare_writes_one_recording_with_a_prefix_per_run() {
+    let rrd = tmp("compare.rrd");
+    let out = scene(&[
+        "compare",
+        "scenes/case2_ideal_msr.toml",
+        "scenes/case2_engine_msr.toml",
+        "--duration",
+        "0.3",
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("case2_ideal_msr") && stdout.contains("case2_engine_msr"),
+        "{stdout}"
+    );
+    let s = read_back(&rrd);
+    for p in ["case2_ideal_msr", "case2_engine_msr"] {
+        assert_eq!(rows(&s, &format!("/{p}/plots/q/1")), 300, "{p}: {s}");
+        assert!(
+            s["entities"]
+                .as_object()
+                .unwrap()
+                .keys()
+                .any(|k| k.starts_with(&format!("/{p}/world/obstacles"))),
+            "{p} obstacles"
+        );
+    }
+}
+
+#[test]
+fn bad_input_is_one_line_and_a_non_zero_exit() {
+    let out = scene(&["run", "scenes/nope.toml", "--no-record"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("scenes/nope.toml: cannot read scene") && err.trim().lines().count() == 1,
+        "{err}"
+    );
+    let out = scene(&[
+        "run",
+        "scenes/case1_dls.toml",
+        "--no-record",
+        "--set",
+        "tasks.0.kp=-1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("tasks[0].kp") && !err.contains("panicked"),
+        "{err}"
+    );
+}
