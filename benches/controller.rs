@@ -4,6 +4,7 @@
 //! - `controller/case1_step`: position, orientation, joint 3, damped treatment of Eq. (30)
 //!   with the posture term on task 3 (pseudo-inverse).
 //! - `controller/case2_step`: position + null-space impedance with `τ_msr`, Eq. (32).
+//! - `controller/dynamics_update`: the dynamics update alone (for reference).
 
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -136,6 +137,19 @@ fn bench(c: &mut Criterion) {
                 .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
                 .expect("step");
             black_box(out.tau[0]);
+        })
+    });
+    // Reference: the dynamics update alone that every step performs first.
+    let mut data = nullspace::dynamics::Data::new(&model);
+    group.bench_function("dynamics_update", |b| {
+        b.iter(|| {
+            use nullspace::dynamics::*;
+            forward_kinematics(&model, &mut data, black_box(&q));
+            forward_kinematics_derivatives(&model, &mut data, black_box(&qd));
+            crba(&model, &mut data, &q);
+            factor_mass_matrix(&mut data).expect("M positive definite");
+            nonlinear_effects(&model, &mut data, &q, &qd);
+            black_box(data.nle[0]);
         })
     });
     group.finish();

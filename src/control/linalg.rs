@@ -136,19 +136,30 @@ pub fn gemm(alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64, c: &mut D
     debug_assert_eq!(a.ncols(), b.nrows());
     debug_assert_eq!(c.shape(), (a.nrows(), b.ncols()));
     let (r, k) = a.shape();
-    for j in 0..b.ncols() {
-        if beta == 0.0 {
-            c.column_mut(j).fill(0.0);
-        } else if beta != 1.0 {
-            c.column_mut(j).scale_mut(beta);
+    if r == 0 || k == 0 {
+        if beta != 1.0 {
+            c.scale_mut(beta);
         }
-        for p in 0..k {
-            let s = alpha * b[(p, j)];
+        return;
+    }
+    let (asl, bsl) = (a.as_slice(), b.as_slice());
+    for (cj, bj) in c
+        .as_mut_slice()
+        .chunks_exact_mut(r)
+        .zip(bsl.chunks_exact(k))
+    {
+        if beta == 0.0 {
+            cj.fill(0.0);
+        } else if beta != 1.0 {
+            cj.iter_mut().for_each(|x| *x *= beta);
+        }
+        for (ap, &bp) in asl.chunks_exact(r).zip(bj) {
+            let s = alpha * bp;
             if s == 0.0 {
                 continue;
             }
-            for i in 0..r {
-                c[(i, j)] += a[(i, p)] * s;
+            for (x, y) in cj.iter_mut().zip(ap) {
+                *x += y * s;
             }
         }
     }

@@ -96,10 +96,15 @@ pub(crate) fn resolve(
             continue;
         }
         // J̄_k = J_k N_{k−1}; rhs = ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic.
-        gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
         work.rhs.copy_from(&task.command);
         work.rhs -= &task.bias;
-        work.rhs.gemv(-1.0, &task.j, &ws.qdd, 1.0);
+        if k == 0 {
+            // N_0 = I and nothing above.
+            work.jbar.copy_from(&task.j);
+        } else {
+            gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
+            work.rhs.gemv(-1.0, &task.j, &ws.qdd, 1.0);
+        }
         let treat = ctrl.singular.as_ref().filter(|s| s.task == k);
         let damping = treat.map(|s| (s.epsilon, s.lambda_max));
         let rep = work
@@ -117,8 +122,11 @@ pub(crate) fn resolve(
             }
         }
         ws.qdd += &task.qdd;
-        gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut ws.nproj);
-        task.projector.copy_from(&ws.nproj);
+        if k + 1 < l {
+            // Nothing reads N_L: skipped for the last task.
+            gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut ws.nproj);
+            task.projector.copy_from(&ws.nproj);
+        }
         task.sigma = if task.m >= ctrl.n {
             rep.sigma_min_nonzero
         } else {

@@ -28,6 +28,8 @@ pub struct Svd {
     pub sigma: DVector<f64>,
     /// Scratch: the singular values sorted, largest first (k).
     sorted: DVector<f64>,
+    /// Jacobi sweeps used by the last [`Svd::compute`].
+    pub sweeps: usize,
 }
 
 impl Svd {
@@ -41,6 +43,7 @@ impl Svd {
             w: DMatrix::zeros(k, k),
             sigma: DVector::zeros(k),
             sorted: DVector::zeros(k),
+            sweeps: 0,
         }
     }
 
@@ -69,21 +72,24 @@ impl Svd {
         let negligible = f64::EPSILON * f64::EPSILON * frob2;
         let orth_tol = (r as f64).sqrt() * f64::EPSILON;
         let mut converged = false;
-        for _ in 0..MAX_SWEEPS {
+        let bs = self.b.as_mut_slice();
+        let ws = self.w.as_mut_slice();
+        for sweep in 0..MAX_SWEEPS {
+            self.sweeps = sweep + 1;
             let mut rotated = false;
             for p in 0..k {
                 for q in (p + 1)..k {
+                    let (cp, cq) = two_columns(bs, r, p, q);
                     let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                    for i in 0..r {
-                        let (bp, bq) = (self.b[(i, p)], self.b[(i, q)]);
-                        alpha += bp * bp;
-                        beta += bq * bq;
-                        gamma += bp * bq;
+                    for (x, y) in cp.iter().zip(cq.iter()) {
+                        alpha += x * x;
+                        beta += y * y;
+                        gamma += x * y;
                     }
                     if gamma == 0.0
                         || alpha <= negligible
                         || beta <= negligible
-                        || gamma.abs() <= orth_tol * alpha.sqrt() * beta.sqrt()
+                        || gamma.abs() <= orth_tol * (alpha * beta).sqrt()
                     {
                         continue;
                     }
@@ -92,8 +98,9 @@ impl Svd {
                     let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
                     let c = 1.0 / (1.0 + t * t).sqrt();
                     let s = c * t;
-                    rotate(&mut self.b, p, q, c, s);
-                    rotate(&mut self.w, p, q, c, s);
+                    rotate(cp, cq, c, s);
+                    let (wp, wq) = two_columns(ws, k, p, q);
+                    rotate(wp, wq, c, s);
                 }
             }
             if !rotated {
@@ -167,6 +174,13 @@ impl Svd {
         debug_assert_eq!(out.shape(), (self.n, self.m));
         out.fill(0.0);
         let k = self.sigma.len();
+        let (n, m) = (self.n, self.m);
+        if n == 0 || m == 0 {
+            return;
+        }
+        let rows_b = self.b.nrows();
+        let (bs, ws) = (self.b.as_slice(), self.w.as_slice());
+        let os = out.as_mut_slice();
         for j in 0..k {
             let s = self.sigma[j];
             if s <= 0.0 {
@@ -177,40 +191,41 @@ impl Svd {
             if g == 0.0 {
                 continue;
             }
-            if self.m <= self.n {
-                // A = W Σ U_Bᵀ: X = U_B f(Σ) Wᵀ, U_B columns = b_j / σ_j.
-                for c in 0..self.m {
-                    let wcj = self.w[(c, j)] * g;
-                    if wcj == 0.0 {
-                        continue;
-                    }
-                    for r in 0..self.n {
-                        out[(r, c)] += self.b[(r, j)] * wcj;
-                    }
+            let bj = &bs[j * rows_b..(j + 1) * rows_b];
+            let wj = &ws[j * k..(j + 1) * k];
+            for (c, oc) in os.chunks_exact_mut(n).enumerate() {
+                // m ≤ n: A = W Σ U_Bᵀ, X = U_B f(Σ) Wᵀ (U_B columns = b_j / σ_j);
+                // m > n: A = U_B Σ Wᵀ, X = W f(Σ) U_Bᵀ.
+                let (col, coef) = if m <= n {
+                    (bj, wj[c] * g)
+                } else {
+                    (wj, bj[c] * g)
+                };
+                if coef == 0.0 {
+                    continue;
                 }
-            } else {
-                // A = U_B Σ Wᵀ: X = W f(Σ) U_Bᵀ.
-                for c in 0..self.m {
-                    let bcj = self.b[(c, j)] * g;
-                    if bcj == 0.0 {
-                        continue;
-                    }
-                    for r in 0..self.n {
-                        out[(r, c)] += self.w[(r, j)] * bcj;
-                    }
+                for (o, x) in oc.iter_mut().zip(col) {
+                    *o += x * coef;
                 }
             }
         }
     }
 }
 
-/// Columns `p, q` of `a` ← `(c a_p − s a_q, s a_p + c a_q)`.
+/// Columns `p < q` (length `r`) of a column-major buffer, both mutable.
 #[inline]
-fn rotate(a: &mut DMatrix<f64>, p: usize, q: usize, c: f64, s: f64) {
-    for i in 0..a.nrows() {
-        let (x, y) = (a[(i, p)], a[(i, q)]);
-        a[(i, p)] = c * x - s * y;
-        a[(i, q)] = s * x + c * y;
+fn two_columns(data: &mut [f64], r: usize, p: usize, q: usize) -> (&mut [f64], &mut [f64]) {
+    let (left, right) = data.split_at_mut(q * r);
+    (&mut left[p * r..(p + 1) * r], &mut right[..r])
+}
+
+/// `(x, y) ← (c x − s y, s x + c y)`.
+#[inline]
+fn rotate(x: &mut [f64], y: &mut [f64], c: f64, s: f64) {
+    for (a, b) in x.iter_mut().zip(y.iter_mut()) {
+        let (u, v) = (*a, *b);
+        *a = c * u - s * v;
+        *b = s * u + c * v;
     }
 }
 
@@ -237,6 +252,7 @@ mod tests {
             let a = DMatrix::from_fn(m, n, |_, _| next());
             let mut svd = Svd::new(m, n);
             svd.compute(&a).unwrap();
+            assert!(svd.sweeps <= 8, "{m}x{n}: {} sweeps", svd.sweeps);
             let ours = sorted(&svd.sigma);
             let theirs = sorted(&a.clone().svd(false, false).singular_values);
             for (x, y) in ours.iter().zip(&theirs) {

@@ -90,6 +90,7 @@ pub struct TaskState {
     /// Unit-quaternion error `(η, ε)` of an orientation or pose task (`Q_d Q⁻¹`, η ≥ 0).
     pub quaternion_error: [f64; 4],
     /// Null-space projector `N_k` after this task (n×n): `N_k` or `N_#k` (Eq. 16, 52).
+    /// Not computed for the last task of an acceleration-level stack (nothing reads it).
     pub projector: DMatrix<f64>,
     /// Smallest singular value of the projected Jacobian `J̄_k` of the last step.
     pub sigma: f64,
