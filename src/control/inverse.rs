@@ -189,6 +189,36 @@ mod tests {
     }
 
     #[test]
+    fn weighted_damped_inverse_matches_its_definition() {
+        let (m, n) = (3, 6);
+        let mut a = DMatrix::from_fn(m, n, |i, j| ((i + 1) as f64 * (j + 2) as f64 * 0.4).cos());
+        // Make it nearly rank-deficient so that Eq. (31) damps.
+        let mix = a.row(0) * 0.5 + a.row(1) * 0.25;
+        a.row_mut(2).copy_from(&mix);
+        a[(2, 0)] += 1e-4;
+        let mm = spd(n);
+        let l = mm.clone().cholesky().unwrap().l();
+        let minv = mm.clone().try_inverse().unwrap();
+        let mut gi = GeneralizedInverse::new(m, n);
+        let r = gi
+            .compute(
+                InverseKind::DynamicallyConsistent,
+                &a,
+                &l,
+                1e-12,
+                Some((0.01, 0.2)),
+            )
+            .unwrap();
+        assert!(r.lambda > 0.0);
+        let expected = &minv
+            * a.transpose()
+            * (&a * &minv * a.transpose() + DMatrix::identity(m, m) * r.lambda.powi(2))
+                .try_inverse()
+                .unwrap();
+        assert!((&gi.inv - &expected).amax() < 1e-9 * expected.amax());
+    }
+
+    #[test]
     fn variable_damping_is_continuous_and_bounded() {
         let (eps, lm) = (0.01, 0.2);
         assert_eq!(variable_damping(0.0, eps, lm), lm);
