@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
-use super::scene::{ReferenceConfig, Scene};
+use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource, ObstacleBody};
 use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
 use crate::estimation::{MomentumObserver, ObserverConfig};
@@ -88,7 +88,7 @@ pub fn run(
     let file = &scene.file;
     let dt = file.engine.dt;
     let duration = duration.unwrap_or(file.duration);
-    if !(duration > 0.0) {
+    if !positive(duration) {
         return Err(setup(format!("--duration must be > 0, got {duration}")));
     }
     let steps = (duration / dt).round() as usize;

@@ -59,6 +59,11 @@ pub struct Scene {
     pub paths: Vec<KeyframePath>,
 }
 
+/// `x > 0` and finite (false for NaN).
+pub(crate) fn positive(x: f64) -> bool {
+    x > 0.0 && x.is_finite()
+}
+
 /// Keys of gain fields: finite and ≥ 0.
 const GAINS: [&str; 9] = [
     "kp",
@@ -156,14 +161,14 @@ impl Scene {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
-        if !(scene.duration > 0.0) {
+        if !positive(scene.duration) {
             return Err(SceneError::field(
                 &file,
                 "duration",
                 format!("must be > 0, got {}", scene.duration),
             ));
         }
-        if !(scene.engine.dt > 0.0) {
+        if !positive(scene.engine.dt) {
             return Err(SceneError::field(
                 &file,
                 "engine.dt",
@@ -173,7 +178,7 @@ impl Scene {
         if scene.engine.substeps == 0 {
             return Err(SceneError::field(&file, "engine.substeps", "must be ≥ 1"));
         }
-        if !(scene.recording.rate_3d > 0.0) {
+        if !positive(scene.recording.rate_3d) {
             return Err(SceneError::field(&file, "recording.rate_3d", "must be > 0"));
         }
         // The robot.
