@@ -1226,10 +1226,10 @@ fn pose_task_equals_position_over_orientation() {
     }
 }
 
-/// The TOML example in docs/readme-control.md parses and builds Case I.
+/// The TOML example in docs/controller.md parses and builds Case I.
 #[test]
 fn documented_configuration_example_builds() {
-    let doc = std::fs::read_to_string(common::repo("docs/readme-control.md")).unwrap();
+    let doc = std::fs::read_to_string(common::repo("docs/controller.md")).unwrap();
     let start = doc.find("```toml\n").unwrap() + 8;
     let end = start + doc[start..].find("```").unwrap();
     let cfg: ControllerConfig = toml::from_str(&doc[start..end]).unwrap();

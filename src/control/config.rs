@@ -214,7 +214,7 @@ pub struct ControllerConfig {
     pub compensate_tau_msr: bool,
     /// Control period `dt` (s) for implicit null-space damping: the damping of a null-space
     /// impedance is evaluated at the predicted velocity `q̇ + dt q̈_c`,
-    /// `q̈_c = (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c,explicit` (see `docs/readme-control.md`).
+    /// `q̈_c = (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c,explicit` (see `docs/controller.md`).
     #[serde(default)]
     pub implicit_damping_dt: Option<f64>,
 }

@@ -6,7 +6,7 @@ use super::SimError;
 
 /// Parameters of the Rapier world.
 ///
-/// The defaults were chosen by measurement on the LWR (see `docs/readme-sim.md`):
+/// The defaults were chosen by measurement on the LWR (see `docs/engine.md`):
 /// `dt = 1 ms` (the control rate of the paper's study) and `substeps = 4`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EngineConfig {
