@@ -1,6 +1,8 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+pub mod alloc;
+
 use nalgebra::DVector;
 use nullspace::model::RobotModel;
 use std::f64::consts::PI;
