@@ -4,7 +4,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::dynamics::{forward_kinematics, Data};
@@ -184,24 +183,11 @@ fn synthetic_run(
 }
 
 fn out_dir() -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("recording");
-    std::fs::create_dir_all(&d).expect("test output directory");
-    d
+    common::scratch("recording")
 }
 
-/// The summary that `tests/read_rrd.py` prints for `file`.
 fn read_back(file: &Path) -> Value {
-    let out = Command::new("python3")
-        .arg(common::repo("tests/read_rrd.py"))
-        .arg(file)
-        .output()
-        .expect("python3 runs (pip install -r .ci/requirements.txt)");
-    assert!(
-        out.status.success(),
-        "read_rrd.py failed (is rerun-sdk 0.36.3 installed? pip install -r .ci/requirements.txt):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("read_rrd.py prints JSON")
+    common::read_rrd(file)
 }
 
 fn entity<'a>(summary: &'a Value, path: &str) -> &'a Value {

@@ -7,9 +7,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("nullspace-robust-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    common::scratch("robustness").join(name)
 }
 
 fn csv_rows(path: &std::path::Path) -> usize {
@@ -20,18 +18,9 @@ fn csv_rows(path: &std::path::Path) -> usize {
 }
 
 fn rrd_plot_rows(path: &std::path::Path) -> u64 {
-    let out = Command::new("python3")
-        .arg(common::repo("tests/read_rrd.py"))
-        .arg(path)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    v["entities"]["/plots/q/1"]["rows"].as_u64().unwrap_or(0)
+    common::read_rrd(path)["entities"]["/plots/q/1"]["rows"]
+        .as_u64()
+        .unwrap_or(0)
 }
 
 #[test]

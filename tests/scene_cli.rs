@@ -15,23 +15,11 @@ fn scene(args: &[&str]) -> Output {
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("nullspace-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    common::scratch("scene_cli").join(name)
 }
 
 fn read_back(file: &Path) -> serde_json::Value {
-    let out = Command::new("python3")
-        .arg(common::repo("tests/read_rrd.py"))
-        .arg(file)
-        .output()
-        .expect("python3 runs");
-    assert!(
-        out.status.success(),
-        "read_rrd.py failed (pip install -r .ci/requirements.txt):\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("JSON")
+    common::read_rrd(file)
 }
 
 fn rows(summary: &serde_json::Value, entity: &str) -> u64 {

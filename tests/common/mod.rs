@@ -54,3 +54,26 @@ impl Rng {
         })
     }
 }
+
+/// A scratch directory for one test binary's outputs (`tag` keeps binaries apart).
+pub fn scratch(tag: &str) -> std::path::PathBuf {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(tag);
+    std::fs::create_dir_all(&d).expect("test output directory");
+    d
+}
+
+/// The summary `tests/read_rrd.py` prints for a recording: entities with their row counts,
+/// read back with Rerun's own reader (rerun-sdk 0.36.3, `.ci/requirements.txt`).
+pub fn read_rrd(file: &std::path::Path) -> serde_json::Value {
+    let out = std::process::Command::new("python3")
+        .arg(repo("tests/read_rrd.py"))
+        .arg(file)
+        .output()
+        .expect("python3 runs (pip install -r .ci/requirements.txt)");
+    assert!(
+        out.status.success(),
+        "read_rrd.py failed (is rerun-sdk 0.36.3 installed? pip install -r .ci/requirements.txt):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("read_rrd.py prints JSON")
+}
