@@ -32,52 +32,16 @@ pub fn solve_lower_transpose(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
     }
 }
 
-/// Cholesky `A = L Lᵀ` in place (lower triangle of `a` becomes `L`, upper zeroed).
+/// Cholesky `A = L Lᵀ` in place (lower triangle of `a` becomes `L`, upper zeroed): the
+/// dynamics' [`crate::dynamics::cholesky_in_place`], with this module's error.
 pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), ControlError> {
-    let n = a.nrows();
-    for j in 0..n {
-        let mut d = a[(j, j)];
-        for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
-        }
-        if d <= 0.0 || !d.is_finite() {
-            return Err(ControlError::NotPositiveDefinite(
-                "reduced null-space inertia Zᵀ M Z",
-            ));
-        }
-        let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
-        }
-        for i in 0..j {
-            a[(i, j)] = 0.0;
-        }
-    }
-    Ok(())
+    crate::dynamics::cholesky_in_place(a)
+        .map_err(|_| ControlError::NotPositiveDefinite("reduced null-space inertia Zᵀ M Z"))
 }
 
 /// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
 pub fn cholesky_solve(l: &DMatrix<f64>, x: &mut DVector<f64>) {
-    let n = l.nrows();
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[(i, k)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in (i + 1)..n {
-            s -= l[(k, i)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
+    crate::dynamics::cholesky_solve_in_place(l, x.as_mut_slice());
 }
 
 /// Solves `A X = B` in place by Gaussian elimination with partial pivoting; `x` holds `B`

@@ -16,27 +16,33 @@ pub struct NotPositiveDefinite {
 
 /// Factors `data.m` (from [`crba`](super::crba)) into `data.m_chol = L`, lower triangular.
 pub fn factor_mass_matrix(data: &mut Data) -> Result<(), NotPositiveDefinite> {
-    let n = data.nv;
-    let (m, l) = (&data.m, &mut data.m_chol);
+    data.m_chol.copy_from(&data.m);
+    cholesky_in_place(&mut data.m_chol)
+}
+
+/// Cholesky `A = L Lᵀ` of a symmetric positive definite `a` (n×n) in place: its lower
+/// triangle becomes `L`, the upper triangle is zeroed.
+pub fn cholesky_in_place(a: &mut DMatrix<f64>) -> Result<(), NotPositiveDefinite> {
+    let n = a.nrows();
     for j in 0..n {
-        let mut d = m[(j, j)];
+        let mut d = a[(j, j)];
         for k in 0..j {
-            d -= l[(j, k)] * l[(j, k)];
+            d -= a[(j, k)] * a[(j, k)];
         }
         if d <= 0.0 || !d.is_finite() {
             return Err(NotPositiveDefinite { index: j, pivot: d });
         }
         let d = d.sqrt();
-        l[(j, j)] = d;
+        a[(j, j)] = d;
         for i in (j + 1)..n {
-            let mut s = m[(i, j)];
+            let mut s = a[(i, j)];
             for k in 0..j {
-                s -= l[(i, k)] * l[(j, k)];
+                s -= a[(i, k)] * a[(j, k)];
             }
-            l[(i, j)] = s / d;
+            a[(i, j)] = s / d;
         }
         for i in 0..j {
-            l[(i, j)] = 0.0;
+            a[(i, j)] = 0.0;
         }
     }
     Ok(())
@@ -45,17 +51,18 @@ pub fn factor_mass_matrix(data: &mut Data) -> Result<(), NotPositiveDefinite> {
 /// Solves `M x = b` in place (`x` holds `b` on entry), with the factor of
 /// [`factor_mass_matrix`].
 pub fn solve_mass_matrix(data: &Data, x: &mut DVector<f64>) {
-    solve_column(&data.m_chol, x.as_mut_slice());
+    cholesky_solve_in_place(&data.m_chol, x.as_mut_slice());
 }
 
 /// Solves `M X = B` in place for every column of `x` (n×k).
 pub fn solve_mass_matrix_columns(data: &Data, x: &mut DMatrix<f64>) {
     for mut col in x.column_iter_mut() {
-        solve_column(&data.m_chol, col.as_mut_slice());
+        cholesky_solve_in_place(&data.m_chol, col.as_mut_slice());
     }
 }
 
-fn solve_column(l: &DMatrix<f64>, x: &mut [f64]) {
+/// Solves `L Lᵀ x = b` in place (`x` holds `b` on entry), `l` from [`cholesky_in_place`].
+pub fn cholesky_solve_in_place(l: &DMatrix<f64>, x: &mut [f64]) {
     let n = x.len();
     // L y = b
     for i in 0..n {

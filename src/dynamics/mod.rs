@@ -26,7 +26,8 @@ mod kinematics;
 mod rnea;
 
 pub use cholesky::{
-    factor_mass_matrix, solve_mass_matrix, solve_mass_matrix_columns, NotPositiveDefinite,
+    cholesky_in_place, cholesky_solve_in_place, factor_mass_matrix, solve_mass_matrix,
+    solve_mass_matrix_columns, NotPositiveDefinite,
 };
 pub use coriolis::coriolis_matrix;
 pub use crba::crba;
