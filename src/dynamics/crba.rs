@@ -1,57 +1,67 @@
 //! Composite rigid-body algorithm: the joint-space inertia matrix `M(q)`.
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
+use super::axis::{rotate, transform_inertia};
 use super::kinematics::update_local;
 use super::Data;
 use crate::model::{JointKind, RobotModel};
 
+/// `S_jᵀ F` of joint `j` for a force `F = (n, f)` in its body's frame.
+#[inline]
+fn project(kind: JointKind, axis: &Vector3<f64>, n: &Vector3<f64>, f: &Vector3<f64>) -> f64 {
+    match kind {
+        JointKind::Revolute => axis.dot(n),
+        JointKind::Prismatic => axis.dot(f),
+    }
+}
+
 /// `M(q)` (n×n, both triangles) into `data.m`.
 ///
 /// Composite inertias `I^c_i = I_i + X_{i+1}ᵀ I^c_{i+1} X_{i+1}` are accumulated tip to root;
-/// `M_ii = S_iᵀ I^c_i S_i` and `M_ji = S_jᵀ (X ... I^c_i S_i)` for `j < i`.
-pub fn crba<'a>(
-    model: &RobotModel,
-    data: &'a mut Data,
-    q: &DVector<f64>,
-) -> &'a nalgebra::DMatrix<f64> {
+/// `M_ii = S_iᵀ I^c_i S_i` and `M_ji = S_jᵀ (X ... I^c_i S_i)` for `j < i`, the force
+/// `I^c_i S_i` carried from frame to frame as a rotation and a moment shift (never a 6×6
+/// transform; a plane rotation for a joint about a coordinate axis). The upper triangle is
+/// computed, the lower one copied.
+pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a DMatrix<f64> {
     let n = model.nv();
     update_local(model, data, q);
-    for i in 1..=n {
-        data.ycrb[i] = model.bodies[i].inertia;
-    }
+    let Data {
+        li_r,
+        li_p,
+        li_cs,
+        local_axis,
+        m,
+        ..
+    } = data;
+    // I^c_i of the serial chain, carried from the tip.
+    let mut ic = model.bodies[n].inertia;
     for i in (1..=n).rev() {
         let joint = &model.joints[i - 1];
         let a = joint.axis.into_inner();
-        let ic = data.ycrb[i];
-        // F = I^c_i S_i, a force in body i's frame.
+        // F = I^c_i S_i = (I_O a, a × h) (revolute) or (h × a, m a) (prismatic), in body i's
+        // frame.
         let (mut fnn, mut ff) = match joint.kind {
-            JointKind::Revolute => ic.apply(&a, &Vector3::zeros()),
-            JointKind::Prismatic => ic.apply(&Vector3::zeros(), &a),
+            JointKind::Revolute => (ic.i_o * a, a.cross(&ic.h)),
+            JointKind::Prismatic => (ic.h.cross(&a), a * ic.mass),
         };
-        let project = |kind: JointKind,
-                       axis: &Vector3<f64>,
-                       fnn: &Vector3<f64>,
-                       ff: &Vector3<f64>| match kind {
-            JointKind::Revolute => axis.dot(fnn),
-            JointKind::Prismatic => axis.dot(ff),
-        };
-        data.m[(i - 1, i - 1)] = project(joint.kind, &a, &fnn, &ff);
-        for j in (1..i).rev() {
-            // Carry F from body j+1's frame into body j's.
-            let r = data.li_r[j + 1];
-            let p = data.li_p[j + 1];
-            ff = r * ff;
-            fnn = r * fnn + p.cross(&ff);
-            let jj = &model.joints[j - 1];
-            let mji = project(jj.kind, &jj.axis.into_inner(), &fnn, &ff);
-            data.m[(j - 1, i - 1)] = mji;
-            data.m[(i - 1, j - 1)] = mji;
+        let col = &mut m.as_mut_slice()[(i - 1) * n..i * n];
+        col[i - 1] = project(joint.kind, &a, &fnn, &ff);
+        // j = i−1 down to 1: carry F from body j+1's frame into body j's, then project.
+        // (Equal-length slices: index j is joint j+1 and the body j+2 it carries from.)
+        let (r, p) = (&li_r[2..=i], &li_p[2..=i]);
+        let (cs, ax) = (&li_cs[2..=i], &local_axis[2..=i]);
+        let (joints, col) = (&model.joints[..i - 1], &mut col[..i - 1]);
+        for j in (0..i - 1).rev() {
+            ff = rotate(ax[j], &r[j], cs[j], &ff);
+            fnn = rotate(ax[j], &r[j], cs[j], &fnn) + p[j].cross(&ff);
+            col[j] = project(joints[j].kind, &joints[j].axis, &fnn, &ff);
         }
         if i > 1 {
-            let carried = ic.transformed_by(&data.li_r[i], &data.li_p[i]);
-            data.ycrb[i - 1].add(&carried);
+            ic = transform_inertia(&ic, local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
+            ic.add(&model.bodies[i - 1].inertia);
         }
     }
+    m.fill_lower_triangle_with_upper_triangle();
     &data.m
 }

@@ -5,7 +5,8 @@ use nalgebra::{
     Vector3, Vector6,
 };
 
-use crate::model::{Inertia, RobotModel};
+use super::axis::LocalAxis;
+use crate::model::RobotModel;
 
 /// Everything the algorithms compute for one [`RobotModel`], allocated once by [`Data::new`].
 ///
@@ -17,11 +18,20 @@ pub struct Data {
     // --- model constants copied in matrix form for speed ---
     pub(crate) joint_r0: Vec<Matrix3<f64>>,
     pub(crate) joint_p0: Vec<Vector3<f64>>,
+    /// `R₀ [a]×` and `R₀ [a]×²` of each joint: Rodrigues' `R₀ R(a, θ)` is then
+    /// `R₀ + sin θ · R₀[a]× + (1 − cos θ) · R₀[a]×²`, no matrix product at run time.
+    pub(crate) joint_r0_a: Vec<Matrix3<f64>>,
+    pub(crate) joint_r0_aa: Vec<Matrix3<f64>>,
+    /// Which joints rotate about a coordinate axis (closed-form products), and their signs.
+    pub(crate) local_axis: Vec<LocalAxis>,
+    pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
     /// Rotation of body `i` in its parent (3×3), at the last `q`.
     pub li_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in its parent (3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
+    /// `(cos θ, ±sin θ)` of each [`LocalAxis::Aligned`] joint (the sign of its axis).
+    pub(crate) li_cs: Vec<(f64, f64)>,
     /// Rotation of body `i` in the root frame (3×3).
     pub o_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in the root frame (3).
@@ -53,7 +63,6 @@ pub struct Data {
     /// `g(q)` of the last [`gravity_torque`](super::gravity_torque) (n).
     pub g: DVector<f64>,
     // --- CRBA ---
-    pub(crate) ycrb: Vec<Inertia>,
     /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled).
     pub m: DMatrix<f64>,
     /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
@@ -77,16 +86,30 @@ impl Data {
         let z3 = vec![Vector3::zeros(); nb];
         let mut joint_r0 = vec![Matrix3::identity(); nb];
         let mut joint_p0 = vec![Vector3::zeros(); nb];
+        let mut joint_r0_a = vec![Matrix3::zeros(); nb];
+        let mut joint_r0_aa = vec![Matrix3::zeros(); nb];
+        let mut local_axis = vec![LocalAxis::General; nb];
+        let mut axis_sign = vec![1.0; nb];
         for (i, j) in model.joints.iter().enumerate() {
-            joint_r0[i + 1] = *j.placement.rotation.to_rotation_matrix().matrix();
+            let r0 = *j.placement.rotation.to_rotation_matrix().matrix();
+            let ax = super::kinematics::skew(&j.axis.into_inner());
+            joint_r0[i + 1] = r0;
             joint_p0[i + 1] = j.placement.translation.vector;
+            joint_r0_a[i + 1] = r0 * ax;
+            joint_r0_aa[i + 1] = r0 * ax * ax;
+            (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
         }
         Self {
             nv: n,
             joint_r0,
             joint_p0,
+            joint_r0_a,
+            joint_r0_aa,
+            local_axis,
+            axis_sign,
             li_r: vec![Matrix3::identity(); nb],
             li_p: z3.clone(),
+            li_cs: vec![(1.0, 0.0); nb],
             o_r: vec![Matrix3::identity(); nb],
             o_p: z3.clone(),
             of_r: vec![Matrix3::identity(); nf],
@@ -104,7 +127,6 @@ impl Data {
             tau: DVector::zeros(n),
             nle: DVector::zeros(n),
             g: DVector::zeros(n),
-            ycrb: vec![Inertia::zero(); nb],
             m: DMatrix::zeros(n, n),
             m_chol: DMatrix::zeros(n, n),
             cs: vec![Vector6::zeros(); nb],

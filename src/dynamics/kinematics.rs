@@ -2,6 +2,7 @@
 
 use nalgebra::{DVector, Matrix3, Vector3};
 
+use super::axis::{LocalAxis, PLANE};
 use super::Data;
 use crate::model::{JointKind, RobotModel};
 
@@ -19,11 +20,25 @@ pub(crate) fn update_local(model: &RobotModel, data: &mut Data, q: &DVector<f64>
         let a = joint.axis.into_inner();
         match joint.kind {
             JointKind::Revolute => {
-                // Rodrigues: R(a, θ) = I + sin θ [a]× + (1 − cos θ) [a]×².
                 let (s, c) = q[k].sin_cos();
-                let ax = skew(&a);
-                let rot = Matrix3::identity() + ax * s + ax * ax * (1.0 - c);
-                data.li_r[i] = data.joint_r0[i] * rot;
+                data.li_r[i] = match data.local_axis[i] {
+                    LocalAxis::Aligned(a) => {
+                        // A plane rotation by ±θ in (e_{a+1}, e_{a+2}).
+                        let s = s * data.axis_sign[i];
+                        data.li_cs[i] = (c, s);
+                        let (u, v) = PLANE[a];
+                        let mut r = Matrix3::identity();
+                        r[(u, u)] = c;
+                        r[(v, v)] = c;
+                        r[(v, u)] = s;
+                        r[(u, v)] = -s;
+                        r
+                    }
+                    // Rodrigues: R₀ R(a, θ) = R₀ + sin θ R₀[a]× + (1 − cos θ) R₀[a]×².
+                    LocalAxis::General => {
+                        data.joint_r0[i] + data.joint_r0_a[i] * s + data.joint_r0_aa[i] * (1.0 - c)
+                    }
+                };
                 data.li_p[i] = data.joint_p0[i];
             }
             JointKind::Prismatic => {

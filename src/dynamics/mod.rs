@@ -16,6 +16,7 @@
 //! | [`factor_mass_matrix`], [`solve_mass_matrix`] | `m_chol` | `crba` |
 //! | [`coriolis_matrix`] | `c` | — |
 
+mod axis;
 mod cholesky;
 mod coriolis;
 mod crba;

@@ -73,16 +73,40 @@ impl Inertia {
     /// and origin `p` (3).
     #[inline]
     pub fn transformed_by(&self, r: &Matrix3<f64>, p: &Vector3<f64>) -> Self {
-        let rh = r * self.h;
+        let t = r * self.i_o;
+        let rt = |a: usize, b: usize| {
+            t[(a, 0)] * r[(b, 0)] + t[(a, 1)] * r[(b, 1)] + t[(a, 2)] * r[(b, 2)]
+        };
+        let (xx, yy, zz) = (rt(0, 0), rt(1, 1), rt(2, 2));
+        let (xy, xz, yz) = (rt(0, 1), rt(0, 2), rt(1, 2));
+        Self {
+            mass: self.mass,
+            h: r * self.h,
+            i_o: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
+        }
+        .translated_by(p)
+    }
+
+    /// This inertia (already in the parent's orientation) expressed about the parent's
+    /// origin, this body's origin being at `p`: `h' = h + m p`,
+    /// `I'_O = I_O + 2(u·p) 1 − (u pᵀ + p uᵀ)` with `u = h + m p / 2` (symmetric by
+    /// construction: the six distinct entries only).
+    #[inline]
+    pub fn translated_by(&self, p: &Vector3<f64>) -> Self {
         let m = self.mass;
-        let shift = Matrix3::identity() * (2.0 * rh.dot(p) + m * p.norm_squared())
-            - rh * p.transpose()
-            - p * rh.transpose()
-            - p * p.transpose() * m;
+        let u = self.h + p * (0.5 * m);
+        let d = 2.0 * u.dot(p);
+        let i = &self.i_o;
+        let xx = i[(0, 0)] + d - 2.0 * u.x * p.x;
+        let yy = i[(1, 1)] + d - 2.0 * u.y * p.y;
+        let zz = i[(2, 2)] + d - 2.0 * u.z * p.z;
+        let xy = i[(0, 1)] - (u.x * p.y + p.x * u.y);
+        let xz = i[(0, 2)] - (u.x * p.z + p.x * u.z);
+        let yz = i[(1, 2)] - (u.y * p.z + p.y * u.z);
         Self {
             mass: m,
-            h: rh + p * m,
-            i_o: r * self.i_o * r.transpose() + shift,
+            h: self.h + p * m,
+            i_o: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
     }
 
