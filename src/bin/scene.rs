@@ -13,10 +13,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
-    plot_compare, plot_run, summary_table, write_csv, Event, Obstacle, ObstacleShape, RecordTarget,
-    Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot, Summary, Trace,
+    plot_compare, plot_run, summary_table, write_csv, Event, RecordTarget, Recorder, RunSpec,
+    SeriesLayout, Snapshot, Summary, Trace,
 };
-use nullspace::scene::{run, RunError, RunSink, Scene};
+use nullspace::scene::{recorded_obstacles, run, RecordSink, RunError, RunSink, Scene};
 
 /// The scene `scene` runs when given no arguments.
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
@@ -87,25 +87,16 @@ struct Options {
 
 /// Feeds the recorder and the progress bar while a run goes.
 struct Sink {
-    rec: Option<RunRecorder>,
+    rec: RecordSink,
     bar: Option<ProgressBar>,
-    error: Option<String>,
 }
 
 impl RunSink for Sink {
     fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
-        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
-            if let Err(e) = rec.snapshot(snapshot, trace) {
-                self.error = Some(e.to_string());
-            }
-        }
+        self.rec.snapshot(snapshot, trace);
     }
     fn event(&mut self, event: &Event) {
-        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
-            if let Err(e) = rec.event(event) {
-                self.error = Some(e.to_string());
-            }
-        }
+        self.rec.event(event);
     }
     fn progress(&mut self, t: f64) {
         if let Some(bar) = &self.bar {
@@ -130,29 +121,6 @@ fn target(opts: &Options, default_name: &str) -> RecordTarget {
     }
 }
 
-fn obstacles(scene: &Scene) -> Vec<Obstacle> {
-    use nullspace::scene::ObstacleBody;
-    scene
-        .file
-        .obstacles
-        .iter()
-        .map(|o| Obstacle {
-            name: o.name.clone(),
-            shape: match o.body {
-                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleShape::Capsule {
-                    radius: 0.04,
-                    half_height: 0.11,
-                },
-                ObstacleBody::Torso => ObstacleShape::Capsule {
-                    radius: 0.15,
-                    half_height: 0.2,
-                },
-            },
-            color: [230, 180, 150, 200],
-        })
-        .collect()
-}
-
 /// Runs one scene into `recorder` under `prefix`; returns its outcome and whether recording failed.
 fn run_one(
     scene: &Scene,
@@ -162,8 +130,7 @@ fn run_one(
     stop: &AtomicBool,
 ) -> Result<(Trace, Summary, Option<RunError>)> {
     let duration = opts.duration.unwrap_or(scene.file.duration);
-    let dt = scene.file.engine.dt;
-    let obstacles = obstacles(scene);
+    let obstacles = recorded_obstacles(scene);
     let spec = RunSpec {
         prefix,
         model: &scene.model,
@@ -187,23 +154,14 @@ fn run_one(
         bar
     });
     let mut sink = Sink {
-        rec: Some(rec),
+        rec: RecordSink::new(rec),
         bar,
-        error: None,
     };
     let outcome = run(scene, opts.duration, &mut sink, stop)?;
-    let _ = dt;
     if let Some(bar) = &sink.bar {
         bar.finish_and_clear();
     }
-    if let Some(rec) = sink.rec.take() {
-        if sink.error.is_none() {
-            if let Err(e) = rec.finish(&outcome.trace) {
-                sink.error = Some(e.to_string());
-            }
-        }
-    }
-    if let Some(e) = sink.error {
+    if let Some(e) = sink.rec.finish(&outcome.trace) {
         eprintln!(
             "warning: {}: recording incomplete: {e}",
             scene.path.display()

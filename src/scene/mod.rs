@@ -2,7 +2,8 @@
 //!
 //! A scene file (TOML) names the robot, the engine settings, the tasks in priority order with
 //! their references, the controller, the source of `τ_msr`, the contact model and the
-//! obstacles; [`Scene::load`] checks all of it before a run, and [`run`] steps it.
+//! obstacles; [`Scene::load`] checks all of it before a run, and [`run`] steps it (a
+//! [`Runner`] one step at a time).
 
 mod file;
 mod path;
@@ -10,12 +11,14 @@ mod run;
 #[allow(clippy::module_inception)]
 mod scene;
 mod schema;
+mod sink;
 
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
 pub use path::{Keyframe, KeyframePath};
-pub use run::{run, NoSink, RunError, RunOutcome, RunSink, RUNAWAY_FACTOR};
+pub use run::{run, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR};
 pub use scene::{ReferenceConfig, Scene};
 pub use schema::{
     ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,
     ObstacleSection, PointSpec, RecordingSection, RobotSection, SceneFile,
 };
+pub use sink::{recorded_obstacles, RecordSink};

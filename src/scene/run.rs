@@ -77,304 +77,399 @@ pub fn run(
     sink: &mut dyn RunSink,
     stop: &AtomicBool,
 ) -> Result<RunOutcome, RunError> {
-    let wall = Instant::now();
-    let name = scene.name.clone();
-    let setup = |message: String| RunError::Setup {
-        scene: name.clone(),
-        message,
-    };
-    let model = &scene.model;
-    let n = model.nv();
-    let file = &scene.file;
-    let dt = file.engine.dt;
-    let duration = duration.unwrap_or(file.duration);
-    if !positive(duration) {
-        return Err(setup(format!("--duration must be > 0, got {duration}")));
-    }
-    let steps = (duration / dt).round() as usize;
-
-    // The engine and the obstacles.
-    let config = EngineConfig {
-        dt,
-        substeps: file.engine.substeps,
-        gravity: model.gravity,
-        obstacle_friction: file.engine.obstacle_friction,
-    };
-    let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
-    let mode = match file.contact.model {
-        ContactModel::Engine => ObstacleMode::Coupled(Coupling {
-            stiffness: file.contact.stiffness,
-            damping_ratio: file.contact.damping_ratio,
-            gravity: false,
-        }),
-        ContactModel::Ideal | ContactModel::None => ObstacleMode::Virtual,
-    };
-    for (o, path) in file.obstacles.iter().zip(&scene.paths) {
-        let pose = path.at(0.0).0;
-        let mut spec = match o.body {
-            ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => {
-                ObstacleSpec::forearm_and_hand(pose, mode)
-            }
-            ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
-        };
-        if o.body == ObstacleBody::Forearm {
-            spec.parts.truncate(1);
-        }
-        spec.name = o.name.clone();
-        sim.add_obstacle(spec)
-            .map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
-    }
-    if file.contact.model == ContactModel::Ideal {
-        let obstacle = match &file.contact.obstacle {
-            Some(o) => file
-                .obstacles
-                .iter()
-                .position(|x| &x.name == o)
-                .unwrap_or(0),
-            None => 0,
-        };
-        let frame = model
-            .frame_id(&file.contact.point.frame)
-            .ok_or_else(|| setup("contact.point.frame: unknown frame".into()))?;
-        let point = model.frame_point(frame, Vector3::from(file.contact.point.offset));
-        sim.set_ideal_contact(Some(IdealContact {
-            obstacle,
-            point,
-            stiffness: file.contact.stiffness,
-        }))
-        .map_err(|e| setup(format!("contact: {e}")))?;
-    }
-    sim.set_state(&scene.q0, &scene.qd0)
-        .map_err(|e| setup(e.to_string()))?;
-
-    // The controller and the references.
-    let mut controller = Controller::new(model, scene.controller.clone())
-        .map_err(|e| setup(format!("controller: {e}")))?;
-    let mut data0 = crate::dynamics::Data::new(model);
-    crate::dynamics::forward_kinematics(model, &mut data0, &scene.q0);
-    let tool_frame = scene
-        .controller
-        .tasks
-        .iter()
-        .find_map(|t| match &t.kind {
-            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => {
-                model.frame_id(frame)
-            }
-            _ => None,
-        })
-        .unwrap_or(model.tip);
-    let mut refs = Vec::with_capacity(scene.references.len());
-    for (k, (r, t)) in scene
-        .references
-        .iter()
-        .zip(&scene.controller.tasks)
-        .enumerate()
-    {
-        let field = format!("tasks[{k}].reference");
-        let frame = match &t.kind {
-            TaskKind::Position { frame, .. }
-            | TaskKind::Pose { frame, .. }
-            | TaskKind::Orientation { frame, .. } => model.frame_id(frame).unwrap_or(model.tip),
-            _ => model.tip,
-        };
-        let offset = match &t.kind {
-            TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => {
-                Vector3::from(*offset)
-            }
-            _ => Vector3::zeros(),
-        };
-        let start_p = crate::dynamics::point_position(&data0, &model.frame_point(frame, offset));
-        let start_r = Rotation3::from_matrix_unchecked(data0.of_r[frame]);
-        let built = match r {
-            ReferenceConfig::Point(c) => {
-                Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
-            }
-            ReferenceConfig::Orientation(c) => {
-                Reference::Orientation(c.build(&field, start_r).map_err(|e| setup(e.to_string()))?)
-            }
-            ReferenceConfig::Pose(p, o) => Reference::Pose(
-                p.build(&format!("{field}.position"), start_p)
-                    .map_err(|e| setup(e.to_string()))?,
-                o.build(&format!("{field}.orientation"), start_r)
-                    .map_err(|e| setup(e.to_string()))?,
-            ),
-            ReferenceConfig::Joints(v) => {
-                let joints = match &t.kind {
-                    TaskKind::Joints { joints, .. } => joints.clone(),
-                    _ => Vec::new(),
-                };
-                let q = match v {
-                    Some(v) => v.clone(),
-                    None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
-                };
-                let zero = vec![0.0; q.len()];
-                Reference::Joints(q, zero)
-            }
-            ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
-                c.build(&field, model, &scene.q0, 0.0)
-                    .map_err(|e| setup(e.to_string()))?,
-            )),
-            ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
-        };
-        refs.push(built);
-    }
-    // The tool's desired orientation for the (η, ε) columns: the first orientation or pose
-    // task, else the orientation a CLIK joint trajectory follows, else the start orientation.
-    let ori_ref: OrientationTrajectory = refs
-        .iter()
-        .find_map(|r| match r {
-            Reference::Orientation(o) | Reference::Pose(_, o) => Some(*o),
-            _ => None,
-        })
-        .or_else(|| {
-            refs.iter().find_map(|r| match r {
-                Reference::Joint(j) => j.clik_orientation(),
-                _ => None,
-            })
-        })
-        .unwrap_or(OrientationTrajectory::Constant(
-            Rotation3::from_matrix_unchecked(data0.of_r[tool_frame]),
-        ));
-
-    // τ_msr.
-    let mut observer: Option<MomentumObserver> = match file.tau_msr.source {
-        MsrSource::Observer => {
-            let cfg: ObserverConfig = file
-                .tau_msr
-                .observer_gain
-                .clone()
-                .try_into()
-                .map(|gain| ObserverConfig { gain })
-                .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
-            Some(
-                cfg.build("tau_msr", model, &scene.q0, &scene.qd0)
-                    .map_err(|e| setup(e.to_string()))?,
-            )
-        }
-        _ => None,
-    };
-    // Events of the singular region of the treated task.
-    let singular = match &scene.controller.controller {
-        ControllerKind::Priority { singular, .. } => match singular {
-            SingularTreatment::Dls { task, epsilon, .. }
-            | SingularTreatment::Damped { task, epsilon, .. } => Some((*task, *epsilon)),
-            SingularTreatment::None => None,
-        },
-        ControllerKind::TorqueLevel => None,
-    };
-
-    let l = controller.task_count();
-    let mut trace = Trace::new(n, l, steps);
-    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
-    let mut tau_ext = DVector::zeros(n);
-    let mut tau_ext_prev = DVector::zeros(n);
-    let mut tau_msr = DVector::zeros(n);
-    let mut tau_prev = DVector::zeros(n);
-    let mut statuses = vec![TaskStatus::default(); l];
-    let snapshot_every = ((1.0 / (file.recording.rate_3d * dt)).round() as usize).max(1);
-    let mut snapshot = Snapshot {
-        t: 0.0,
-        bodies: Vec::with_capacity(n + 1),
-        obstacles: Vec::with_capacity(file.obstacles.len()),
-        contacts: Vec::with_capacity(64),
-    };
-    let (mut was_contact, mut was_singular, mut was_saturated) = (false, false, false);
-    let mut saturated_steps = 0usize;
+    let mut runner = Runner::new(scene, duration)?;
     let mut stopped = None;
-    let scene_name = scene.name.clone();
-
-    for k in 0..steps {
-        let t = k as f64 * dt;
+    while !runner.is_done() {
         if stop.load(Ordering::Relaxed) {
             stopped = Some(RunError::Interrupted {
-                scene: scene_name.clone(),
-                t,
+                scene: scene.name.clone(),
+                t: runner.time(),
             });
             break;
         }
+        if let Err(e) = runner.step(sink) {
+            stopped = Some(e);
+            break;
+        }
+    }
+    Ok(runner.finish(stopped, sink))
+}
+
+/// A run in progress: the engine, the controller, the references, `τ_msr` and the trace of
+/// one scene, advanced one control step at a time by [`Runner::step`] (what [`run`] loops
+/// over; the benchmark `sim/full_step_case2` times exactly this step).
+pub struct Runner<'s> {
+    scene: &'s Scene,
+    wall: Instant,
+    dt: f64,
+    steps: usize,
+    k: usize,
+    sim: SimWorld,
+    controller: Controller,
+    refs: Vec<Reference>,
+    ori_ref: OrientationTrajectory,
+    tool_frame: usize,
+    observer: Option<MomentumObserver>,
+    singular: Option<(usize, f64)>,
+    trace: Trace,
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    tau_ext: DVector<f64>,
+    tau_ext_prev: DVector<f64>,
+    tau_msr: DVector<f64>,
+    tau_prev: DVector<f64>,
+    statuses: Vec<TaskStatus>,
+    snapshot_every: usize,
+    snapshot: Snapshot,
+    was_contact: bool,
+    was_singular: bool,
+    was_saturated: bool,
+    saturated_steps: usize,
+}
+
+impl<'s> Runner<'s> {
+    /// Builds the engine, obstacles, controller, references and `τ_msr` source of `scene`
+    /// for a run of `duration` seconds (the scene's own when `None`), at `t = 0`.
+    pub fn new(scene: &'s Scene, duration: Option<f64>) -> Result<Self, RunError> {
+        let wall = Instant::now();
+        let name = scene.name.clone();
+        let setup = |message: String| RunError::Setup {
+            scene: name.clone(),
+            message,
+        };
+        let model = &scene.model;
+        let n = model.nv();
+        let file = &scene.file;
+        let dt = file.engine.dt;
+        let duration = duration.unwrap_or(file.duration);
+        if !positive(duration) {
+            return Err(setup(format!("--duration must be > 0, got {duration}")));
+        }
+        let steps = (duration / dt).round() as usize;
+
+        // The engine and the obstacles.
+        let config = EngineConfig {
+            dt,
+            substeps: file.engine.substeps,
+            gravity: model.gravity,
+            obstacle_friction: file.engine.obstacle_friction,
+        };
+        let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
+        let mode = match file.contact.model {
+            ContactModel::Engine => ObstacleMode::Coupled(Coupling {
+                stiffness: file.contact.stiffness,
+                damping_ratio: file.contact.damping_ratio,
+                gravity: false,
+            }),
+            ContactModel::Ideal | ContactModel::None => ObstacleMode::Virtual,
+        };
+        for (o, path) in file.obstacles.iter().zip(&scene.paths) {
+            let pose = path.at(0.0).0;
+            let mut spec = match o.body {
+                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => {
+                    ObstacleSpec::forearm_and_hand(pose, mode)
+                }
+                ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
+            };
+            if o.body == ObstacleBody::Forearm {
+                spec.parts.truncate(1);
+            }
+            spec.name = o.name.clone();
+            sim.add_obstacle(spec)
+                .map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
+        }
+        if file.contact.model == ContactModel::Ideal {
+            let obstacle = match &file.contact.obstacle {
+                Some(o) => file
+                    .obstacles
+                    .iter()
+                    .position(|x| &x.name == o)
+                    .unwrap_or(0),
+                None => 0,
+            };
+            let frame = model
+                .frame_id(&file.contact.point.frame)
+                .ok_or_else(|| setup("contact.point.frame: unknown frame".into()))?;
+            let point = model.frame_point(frame, Vector3::from(file.contact.point.offset));
+            sim.set_ideal_contact(Some(IdealContact {
+                obstacle,
+                point,
+                stiffness: file.contact.stiffness,
+            }))
+            .map_err(|e| setup(format!("contact: {e}")))?;
+        }
+        sim.set_state(&scene.q0, &scene.qd0)
+            .map_err(|e| setup(e.to_string()))?;
+
+        // The controller and the references.
+        let controller = Controller::new(model, scene.controller.clone())
+            .map_err(|e| setup(format!("controller: {e}")))?;
+        let mut data0 = crate::dynamics::Data::new(model);
+        crate::dynamics::forward_kinematics(model, &mut data0, &scene.q0);
+        let tool_frame = scene
+            .controller
+            .tasks
+            .iter()
+            .find_map(|t| match &t.kind {
+                TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => {
+                    model.frame_id(frame)
+                }
+                _ => None,
+            })
+            .unwrap_or(model.tip);
+        let mut refs = Vec::with_capacity(scene.references.len());
+        for (k, (r, t)) in scene
+            .references
+            .iter()
+            .zip(&scene.controller.tasks)
+            .enumerate()
+        {
+            let field = format!("tasks[{k}].reference");
+            let frame = match &t.kind {
+                TaskKind::Position { frame, .. }
+                | TaskKind::Pose { frame, .. }
+                | TaskKind::Orientation { frame, .. } => model.frame_id(frame).unwrap_or(model.tip),
+                _ => model.tip,
+            };
+            let offset = match &t.kind {
+                TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => {
+                    Vector3::from(*offset)
+                }
+                _ => Vector3::zeros(),
+            };
+            let start_p =
+                crate::dynamics::point_position(&data0, &model.frame_point(frame, offset));
+            let start_r = Rotation3::from_matrix_unchecked(data0.of_r[frame]);
+            let built = match r {
+                ReferenceConfig::Point(c) => {
+                    Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
+                }
+                ReferenceConfig::Orientation(c) => Reference::Orientation(
+                    c.build(&field, start_r).map_err(|e| setup(e.to_string()))?,
+                ),
+                ReferenceConfig::Pose(p, o) => Reference::Pose(
+                    p.build(&format!("{field}.position"), start_p)
+                        .map_err(|e| setup(e.to_string()))?,
+                    o.build(&format!("{field}.orientation"), start_r)
+                        .map_err(|e| setup(e.to_string()))?,
+                ),
+                ReferenceConfig::Joints(v) => {
+                    let joints = match &t.kind {
+                        TaskKind::Joints { joints, .. } => joints.clone(),
+                        _ => Vec::new(),
+                    };
+                    let q = match v {
+                        Some(v) => v.clone(),
+                        None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
+                    };
+                    let zero = vec![0.0; q.len()];
+                    Reference::Joints(q, zero)
+                }
+                ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
+                    c.build(&field, model, &scene.q0, 0.0)
+                        .map_err(|e| setup(e.to_string()))?,
+                )),
+                ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
+            };
+            refs.push(built);
+        }
+        // The tool's desired orientation for the (η, ε) columns: the first orientation or pose
+        // task, else the orientation a CLIK joint trajectory follows, else the start orientation.
+        let ori_ref: OrientationTrajectory = refs
+            .iter()
+            .find_map(|r| match r {
+                Reference::Orientation(o) | Reference::Pose(_, o) => Some(*o),
+                _ => None,
+            })
+            .or_else(|| {
+                refs.iter().find_map(|r| match r {
+                    Reference::Joint(j) => j.clik_orientation(),
+                    _ => None,
+                })
+            })
+            .unwrap_or(OrientationTrajectory::Constant(
+                Rotation3::from_matrix_unchecked(data0.of_r[tool_frame]),
+            ));
+
+        // τ_msr.
+        let observer: Option<MomentumObserver> = match file.tau_msr.source {
+            MsrSource::Observer => {
+                let cfg: ObserverConfig = file
+                    .tau_msr
+                    .observer_gain
+                    .clone()
+                    .try_into()
+                    .map(|gain| ObserverConfig { gain })
+                    .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
+                Some(
+                    cfg.build("tau_msr", model, &scene.q0, &scene.qd0)
+                        .map_err(|e| setup(e.to_string()))?,
+                )
+            }
+            _ => None,
+        };
+        // Events of the singular region of the treated task.
+        let singular = match &scene.controller.controller {
+            ControllerKind::Priority { singular, .. } => match singular {
+                SingularTreatment::Dls { task, epsilon, .. }
+                | SingularTreatment::Damped { task, epsilon, .. } => Some((*task, *epsilon)),
+                SingularTreatment::None => None,
+            },
+            ControllerKind::TorqueLevel => None,
+        };
+
+        let l = controller.task_count();
+        let trace = Trace::new(n, l, steps);
+        let (q, qd) = (DVector::zeros(n), DVector::zeros(n));
+        let tau_ext = DVector::zeros(n);
+        let tau_ext_prev = DVector::zeros(n);
+        let tau_msr = DVector::zeros(n);
+        let tau_prev = DVector::zeros(n);
+        let statuses = vec![TaskStatus::default(); l];
+        let snapshot_every = ((1.0 / (file.recording.rate_3d * dt)).round() as usize).max(1);
+        let snapshot = Snapshot {
+            t: 0.0,
+            bodies: Vec::with_capacity(n + 1),
+            obstacles: Vec::with_capacity(file.obstacles.len()),
+            contacts: Vec::with_capacity(64),
+        };
+
+        Ok(Self {
+            scene,
+            wall,
+            dt,
+            steps,
+            k: 0,
+            sim,
+            controller,
+            refs,
+            ori_ref,
+            tool_frame,
+            observer,
+            singular,
+            trace,
+            q,
+            qd,
+            tau_ext,
+            tau_ext_prev,
+            tau_msr,
+            tau_prev,
+            statuses,
+            snapshot_every,
+            snapshot,
+            was_contact: false,
+            was_singular: false,
+            was_saturated: false,
+            saturated_steps: 0,
+        })
+    }
+
+    /// Control steps of the whole run.
+    pub fn total_steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Control steps taken.
+    pub fn steps_taken(&self) -> usize {
+        self.k
+    }
+
+    /// Whether every step of the run was taken.
+    pub fn is_done(&self) -> bool {
+        self.k >= self.steps
+    }
+
+    /// Simulated time of the next step, `t_k = k·dt` (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.dt
+    }
+
+    /// The trace so far.
+    pub fn trace(&self) -> &Trace {
+        &self.trace
+    }
+
+    /// The engine.
+    pub fn sim(&self) -> &SimWorld {
+        &self.sim
+    }
+
+    /// Step `k` (see the module doc): read the state, `τ_msr`, obstacles and references at
+    /// `t_k`, control, engine step, the true interaction, the trace row, events, and the 3-D
+    /// snapshot at the recording rate. An error is why the run stops at `t_k`; the step may be
+    /// called past the run's duration (the trace grows beyond its reserve).
+    pub fn step(&mut self, sink: &mut dyn RunSink) -> Result<(), RunError> {
+        let scene = self.scene;
+        let model = &scene.model;
+        let file = &scene.file;
+        let n = model.nv();
+        let k = self.k;
+        let t = k as f64 * self.dt;
         let fail = |message: String| RunError::Step {
-            scene: scene_name.clone(),
+            scene: scene.name.clone(),
             t,
             message,
         };
-        if let Err(e) = sim.read_state(&mut q, &mut qd) {
-            stopped = Some(fail(e.to_string()));
-            break;
-        }
-        if let Some(what) = runaway(model, &q, &qd) {
-            stopped = Some(RunError::Diverged {
-                scene: scene_name.clone(),
+        let sim = &mut self.sim;
+        let (q, qd) = (&mut self.q, &mut self.qd);
+        sim.read_state(q, qd).map_err(|e| fail(e.to_string()))?;
+        if let Some(what) = runaway(model, q, qd) {
+            return Err(RunError::Diverged {
+                scene: scene.name.clone(),
                 t,
                 what,
             });
-            break;
         }
         // τ_msr for this step.
         match file.tau_msr.source {
-            MsrSource::None => tau_msr.fill(0.0),
-            MsrSource::Ideal => tau_msr.copy_from(&tau_ext_prev),
+            MsrSource::None => self.tau_msr.fill(0.0),
+            MsrSource::Ideal => self.tau_msr.copy_from(&self.tau_ext_prev),
             MsrSource::Observer => {
-                if let Some(obs) = observer.as_mut() {
+                if let Some(obs) = self.observer.as_mut() {
                     if k > 0 {
-                        if let Err(e) = obs.update(model, &q, &qd, &tau_prev, dt) {
-                            stopped = Some(fail(e.to_string()));
-                            break;
-                        }
+                        obs.update(model, q, qd, &self.tau_prev, self.dt)
+                            .map_err(|e| fail(e.to_string()))?;
                     }
-                    tau_msr.copy_from(obs.residual());
+                    self.tau_msr.copy_from(obs.residual());
                 }
             }
         }
         // Obstacles and references at t.
         for (i, path) in scene.paths.iter().enumerate() {
-            if let Err(e) = sim.set_obstacle_driver(i, &path.at(t).0) {
-                stopped = Some(fail(e.to_string()));
-                break;
-            }
+            sim.set_obstacle_driver(i, &path.at(t).0)
+                .map_err(|e| fail(e.to_string()))?;
         }
+        let controller = &mut self.controller;
         let mut ee_d = None;
-        for (i, r) in refs.iter_mut().enumerate() {
-            if let Err(e) = r.apply(i, t, model, &mut controller, &mut ee_d) {
-                stopped = Some(fail(e));
-                break;
-            }
-        }
-        if stopped.is_some() {
-            break;
+        for (i, r) in self.refs.iter_mut().enumerate() {
+            r.apply(i, t, model, controller, &mut ee_d).map_err(fail)?;
         }
         // Control.
-        if let Err(e) = controller.step(model, &q, &qd, &tau_msr) {
-            stopped = Some(fail(format!("controller: {e}")));
-            break;
-        }
+        controller
+            .step(model, q, qd, &self.tau_msr)
+            .map_err(|e| fail(format!("controller: {e}")))?;
         let out = controller.output();
-        for (s, r) in statuses.iter_mut().zip(&out.reports) {
+        for (s, r) in self.statuses.iter_mut().zip(&out.reports) {
             *s = TaskStatus {
                 err: r.error_norm,
                 sigma: r.sigma,
                 lambda: r.lambda,
             };
         }
-        let saturated = match sim.apply_joint_torques(&out.tau) {
-            Ok(s) => s,
-            Err(e) => {
-                stopped = Some(fail(e.to_string()));
-                break;
-            }
-        };
-        if let Err(e) = sim.step() {
-            stopped = Some(fail(e.to_string()));
-            break;
-        }
+        let saturated = sim
+            .apply_joint_torques(&out.tau)
+            .map_err(|e| fail(e.to_string()))?;
+        sim.step().map_err(|e| fail(e.to_string()))?;
         // The true interaction of the step just taken.
+        let tau_ext = &mut self.tau_ext;
         let (contact_force, contact_active) = match file.contact.model {
             ContactModel::Ideal => {
-                let _ = sim.ideal_joint_torque(&mut tau_ext);
+                let _ = sim.ideal_joint_torque(tau_ext);
                 let f = sim.ideal_contact().map_or(Vector3::zeros(), |c| c.force);
                 (f, f.norm() > 0.0)
             }
             ContactModel::Engine => {
-                let _ = sim.contact_joint_torque(&mut tau_ext);
+                let _ = sim.contact_joint_torque(tau_ext);
                 (sim.total_contact_force(), !sim.contacts().is_empty())
             }
             ContactModel::None => {
@@ -382,32 +477,34 @@ pub fn run(
                 (Vector3::zeros(), false)
             }
         };
-        tau_ext_prev.copy_from(&tau_ext);
-        tau_prev.copy_from(sim.applied_torques());
+        self.tau_ext_prev.copy_from(tau_ext);
+        self.tau_prev.copy_from(sim.applied_torques());
         // The row.
         let data = controller.data();
+        let tool_frame = self.tool_frame;
         let ee_point = model.frame_point(tool_frame, Vector3::zeros());
         let ee = crate::dynamics::point_position(data, &ee_point);
-        let r_d = ori_ref.eval(t).r;
+        let r_d = self.ori_ref.eval(t).r;
         let (eta, eps) = quaternion_error(
             &r_d,
             &Rotation3::from_matrix_unchecked(data.of_r[tool_frame]),
         );
         let record = StepRecord {
             t,
-            q: &q,
-            qd: &qd,
+            q,
+            qd,
             tau: sim.applied_torques(),
-            tau_ext: &tau_ext,
-            tau_msr: &tau_msr,
+            tau_ext,
+            tau_msr: &self.tau_msr,
             ee,
             ee_d: ee_d.unwrap_or(ee),
             ori_eta: eta,
             ori_eps: eps,
-            tasks: &statuses,
+            tasks: &self.statuses,
             contact_force,
             contact_active,
         };
+        let trace = &mut self.trace;
         trace.push(&record);
         sink.step(&record);
         // Events.
@@ -416,7 +513,7 @@ pub fn run(
             sink.event(&e);
             trace.events.push(e);
         };
-        if contact_active != was_contact {
+        if contact_active != self.was_contact {
             if contact_active {
                 event(
                     EventKind::ContactStart,
@@ -425,12 +522,12 @@ pub fn run(
             } else {
                 event(EventKind::ContactEnd, "contact ends".into());
             }
-            was_contact = contact_active;
+            self.was_contact = contact_active;
         }
-        if let Some((task, epsilon)) = singular {
-            let sigma = statuses.get(task).map_or(f64::INFINITY, |s| s.sigma);
+        if let Some((task, epsilon)) = self.singular {
+            let sigma = self.statuses.get(task).map_or(f64::INFINITY, |s| s.sigma);
             let inside = sigma < epsilon;
-            if inside != was_singular {
+            if inside != self.was_singular {
                 if inside {
                     event(
                         EventKind::SingularEnter(task + 1),
@@ -448,13 +545,13 @@ pub fn run(
                         ),
                     );
                 }
-                was_singular = inside;
+                self.was_singular = inside;
             }
         }
         if saturated > 0 {
-            saturated_steps += 1;
+            self.saturated_steps += 1;
         }
-        if (saturated > 0) != was_saturated {
+        if (saturated > 0) != self.was_saturated {
             if saturated > 0 {
                 let joints: Vec<usize> = (0..n)
                     .filter(|&i| (sim.applied_torques()[i] - out.tau[i]).abs() > 1e-12)
@@ -470,10 +567,11 @@ pub fn run(
                     format!("torque saturated at joint(s) {list}"),
                 );
             }
-            was_saturated = saturated > 0;
+            self.was_saturated = saturated > 0;
         }
         // 3-D at the recording rate.
-        if k % snapshot_every == 0 {
+        if k % self.snapshot_every == 0 {
+            let snapshot = &mut self.snapshot;
             snapshot.t = t;
             snapshot.bodies.clear();
             snapshot.bodies.extend((0..=n).map(|i| data.body_pose(i)));
@@ -493,31 +591,39 @@ pub fn run(
                     .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
                 ContactModel::None => {}
             }
-            sink.snapshot(&snapshot, &trace);
+            sink.snapshot(snapshot, trace);
             sink.progress(t);
         }
+        self.k += 1;
+        Ok(())
     }
-    if let Some(e) = &stopped {
-        let ev = Event {
-            t: trace.len() as f64 * dt,
-            kind: EventKind::Stopped,
-            text: e.to_string(),
-        };
-        sink.event(&ev);
-        trace.events.push(ev);
+
+    /// Ends the run: records why it stopped early (if it did) as an event, and computes the
+    /// summary.
+    pub fn finish(mut self, stopped: Option<RunError>, sink: &mut dyn RunSink) -> RunOutcome {
+        let dt = self.dt;
+        if let Some(e) = &stopped {
+            let ev = Event {
+                t: self.trace.len() as f64 * dt,
+                kind: EventKind::Stopped,
+                text: e.to_string(),
+            };
+            sink.event(&ev);
+            self.trace.events.push(ev);
+        }
+        let summary = Summary::of(
+            &self.scene.name,
+            &self.trace,
+            dt,
+            self.saturated_steps,
+            self.wall.elapsed().as_secs_f64(),
+        );
+        RunOutcome {
+            trace: self.trace,
+            summary,
+            stopped,
+        }
     }
-    let summary = Summary::of(
-        &scene.name,
-        &trace,
-        dt,
-        saturated_steps,
-        wall.elapsed().as_secs_f64(),
-    );
-    Ok(RunOutcome {
-        trace,
-        summary,
-        stopped,
-    })
 }
 
 /// A non-finite or runaway state: the first offending joint, as a message.

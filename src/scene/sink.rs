@@ -1,0 +1,72 @@
+//! The sink of a recorded run: the run's snapshots and events into a [`RunRecorder`].
+
+use super::{ObstacleBody, RunSink, Scene};
+use crate::record::{Event, Obstacle, ObstacleShape, RunRecorder, Snapshot, Trace};
+
+/// The obstacles of `scene` as its recording shows them (in the order of the snapshots).
+pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
+    scene
+        .file
+        .obstacles
+        .iter()
+        .map(|o| Obstacle {
+            name: o.name.clone(),
+            shape: match o.body {
+                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleShape::Capsule {
+                    radius: 0.04,
+                    half_height: 0.11,
+                },
+                ObstacleBody::Torso => ObstacleShape::Capsule {
+                    radius: 0.15,
+                    half_height: 0.2,
+                },
+            },
+            color: [230, 180, 150, 200],
+        })
+        .collect()
+}
+
+/// Feeds a [`RunRecorder`] while a run goes (what `scene run --save` does); the first
+/// recording error stops the recording, not the run.
+pub struct RecordSink {
+    rec: Option<RunRecorder>,
+    error: Option<String>,
+}
+
+impl RecordSink {
+    /// Records into `rec`.
+    pub fn new(rec: RunRecorder) -> Self {
+        Self {
+            rec: Some(rec),
+            error: None,
+        }
+    }
+
+    /// Sends what the recorder still buffers, with the run's final `trace`; returns the
+    /// first recording error, if any.
+    pub fn finish(mut self, trace: &Trace) -> Option<String> {
+        if let (Some(rec), None) = (self.rec.take(), &self.error) {
+            if let Err(e) = rec.finish(trace) {
+                self.error = Some(e.to_string());
+            }
+        }
+        self.error
+    }
+}
+
+impl RunSink for RecordSink {
+    fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.snapshot(snapshot, trace) {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+    fn event(&mut self, event: &Event) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.event(event) {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+}
