@@ -2,12 +2,22 @@
 //! (the arm alone, gravity-compensated), and `sim/engine_step_case2` (default settings, a
 //! coupled forearm pressing on link 4 with engine-resolved contact, contacts and τ_ext read
 //! back: the Case II engine scene's per-step engine work).
+//!
+//! `sim/full_step_case2`: one step of the run loop ([`Runner::step`], what `scene run` loops
+//! over) on `scenes/case2_engine_msr.toml` while the forearm presses on link 4: references,
+//! controller, engine, contact read-back, trace row, events and the 3-D snapshot every 10th
+//! step into a Rerun file recording, as `scene run --save` does (the recording's file write
+//! happens once, at the end of a run, and is not part of a step).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
+use nullspace::record::{RecordTarget, Recorder, RunSpec, SeriesLayout};
+use nullspace::scene::{recorded_obstacles, KeyframePath, RecordSink, Runner, Scene};
 use nullspace::sim::*;
+use std::path::Path;
+use std::time::{Duration, Instant};
 
 fn lwr() -> RobotModel {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
@@ -96,5 +106,78 @@ fn bench(c: &mut Criterion) {
     g_group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Simulated length of the bench's run (s): the forearm stays pressed after 12.5 s.
+const FULL_DURATION: f64 = 120.0;
+/// Where the timed steps start (s): the forearm presses on link 4.
+const FULL_START: f64 = 13.0;
+
+/// The Case II engine scene, with the forearm held pressed from its key at 12.5 s on.
+fn case2_pressed() -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/case2_engine_msr.toml");
+    let mut scene = Scene::load(&path, &[]).expect("scene loads");
+    let keys: Vec<_> = scene.file.obstacles[0]
+        .path
+        .iter()
+        .take_while(|k| k.t <= 12.5)
+        .cloned()
+        .collect();
+    scene.paths[0] = KeyframePath::new(&keys, "bench", "path").expect("path");
+    scene
+}
+
+/// A run of `scene` recorded to a file, advanced to [`FULL_START`].
+fn pressed_run<'s>(
+    scene: &'s Scene,
+    recorder: &Recorder,
+    prefix: &str,
+) -> (Runner<'s>, RecordSink) {
+    let obstacles = recorded_obstacles(scene);
+    let spec = RunSpec {
+        prefix,
+        model: &scene.model,
+        urdf: &scene.urdf,
+        scene_text: &scene.text,
+        obstacles: &obstacles,
+        tasks: scene.controller.tasks.len(),
+        snapshots: (FULL_DURATION * scene.file.recording.rate_3d).ceil() as usize + 1,
+        series: SeriesLayout::PerColumn,
+    };
+    let mut sink = RecordSink::new(recorder.run(&spec).expect("recording"));
+    let mut runner = Runner::new(scene, Some(FULL_DURATION)).expect("runner");
+    while runner.time() < FULL_START {
+        runner.step(&mut sink).expect("step");
+    }
+    assert!(
+        !runner.sim().contacts().is_empty(),
+        "the forearm does not touch the arm at {FULL_START} s"
+    );
+    (runner, sink)
+}
+
+fn full_step(c: &mut Criterion) {
+    let scene = case2_pressed();
+    let rrd = Path::new(env!("CARGO_TARGET_TMPDIR")).join("full_step_case2.rrd");
+    let recorder = Recorder::new(RecordTarget::File(rrd), "nullspace/bench").expect("recorder");
+    let mut runs = 0;
+    let (mut runner, mut sink) = pressed_run(&scene, &recorder, "run0");
+    let mut g = c.benchmark_group("sim");
+    g.bench_function("full_step_case2", |b| {
+        b.iter_custom(|iters| {
+            // A fresh run (untimed) when this one would run out of steps.
+            if (runner.total_steps() - runner.steps_taken()) < iters as usize {
+                runs += 1;
+                (runner, sink) = pressed_run(&scene, &recorder, &format!("run{runs}"));
+            }
+            let t0 = Instant::now();
+            for _ in 0..iters {
+                runner.step(&mut sink).expect("step");
+            }
+            let dt: Duration = t0.elapsed();
+            dt
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, bench, full_step);
 criterion_main!(benches);

@@ -1,12 +1,111 @@
-//! How the cost of the rigid-body algorithms grows with the number of joints:
-//! `scaling/rnea/{n}`, `scaling/crba/{n}`, `scaling/full_cycle/{n}` for synthetic serial
-//! chains of 7, 14, 28 and 56 joints.
+//! How the cost of the rigid-body algorithms and of the controller grows with the number of
+//! joints `n` and of tasks `L`: `scaling/rnea/{n}`, `scaling/crba/{n}`,
+//! `scaling/full_cycle/{n}`, and one controller step (dynamics update included) with two
+//! tasks, `scaling/controller_2tasks/{n}` (tool pose + null-space impedance, Eq. 32), and with
+//! four, `scaling/controller_4tasks/{n}` (tool position, tool orientation, joint 3, the whole
+//! posture), for synthetic serial chains of 7, 14, 28 and 56 joints.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use nalgebra::{DMatrix, DVector, Vector3};
+use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use nullspace::control::*;
 use nullspace::dynamics::*;
 use nullspace::model::{synthetic::serial_chain_urdf, RobotModel};
 use std::hint::black_box;
+
+fn task(kind: TaskKind) -> TaskConfig {
+    TaskConfig {
+        name: String::new(),
+        kind,
+    }
+}
+
+fn priority(tasks: Vec<TaskConfig>) -> ControllerConfig {
+    ControllerConfig {
+        tasks,
+        controller: ControllerKind::Priority {
+            inverse: InverseKind::Pseudo,
+            singular: SingularTreatment::None,
+        },
+        rank_tolerance: 1e-9,
+        compensate_tau_msr: true,
+        implicit_damping_dt: None,
+    }
+}
+
+/// Tool pose + null-space impedance (Eq. 32), references at the current pose and `q`.
+fn two_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
+    let n = model.nv();
+    let cfg = priority(vec![
+        task(TaskKind::Pose {
+            frame: "tool".into(),
+            offset: [0.0; 3],
+            kp: Gain::Scalar(100.0),
+            kd: Gain::Scalar(20.0),
+        }),
+        task(TaskKind::NullSpaceImpedance {
+            variant: ImpedanceVariant::Eq32,
+            md: DesiredInertia::Diagonal(Gain::Scalar(3.0)),
+            bd: Gain::Scalar(8.0),
+            kd: Gain::Scalar(4.0),
+            pivot: None,
+        }),
+    ]);
+    let mut c = Controller::new(model, cfg).expect("2-task controller");
+    let (p, r) = tool_pose(model, q);
+    let x = [p[0] + 0.01, p[1], p[2], r.w, r.i, r.j, r.k];
+    c.set_reference(0, &x, &[0.0; 6], &[0.0; 6]).expect("ref");
+    let zero = vec![0.0; n];
+    c.set_reference(1, q.as_slice(), &zero, &zero).expect("ref");
+    c
+}
+
+/// Tool position, tool orientation, joint 3 and the whole posture.
+fn four_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
+    let n = model.nv();
+    let pd = |kp: f64, kd: f64| (Gain::Scalar(kp), Gain::Scalar(kd));
+    let (kp, kd) = pd(100.0, 20.0);
+    let cfg = priority(vec![
+        task(TaskKind::Position {
+            frame: "tool".into(),
+            offset: [0.0; 3],
+            kp: kp.clone(),
+            kd: kd.clone(),
+        }),
+        task(TaskKind::Orientation {
+            frame: "tool".into(),
+            kp,
+            kd,
+        }),
+        task(TaskKind::Joints {
+            joints: vec![3],
+            kp: Gain::Scalar(81.0),
+            kd: Gain::Scalar(18.0),
+        }),
+        task(TaskKind::Configuration {
+            kp: Gain::Scalar(16.0),
+            kd: Gain::Scalar(8.0),
+        }),
+    ]);
+    let mut c = Controller::new(model, cfg).expect("4-task controller");
+    let (p, r) = tool_pose(model, q);
+    c.set_reference(0, &[p[0] + 0.01, p[1], p[2]], &[0.0; 3], &[0.0; 3])
+        .expect("ref");
+    c.set_reference(1, &[r.w, r.i, r.j, r.k], &[0.0; 3], &[0.0; 3])
+        .expect("ref");
+    c.set_reference(2, &[q[2] + 0.1], &[0.0], &[0.0])
+        .expect("ref");
+    let zero = vec![0.0; n];
+    c.set_reference(3, q.as_slice(), &zero, &zero).expect("ref");
+    c
+}
+
+/// The tool's position and orientation at `q`.
+fn tool_pose(model: &RobotModel, q: &DVector<f64>) -> (Vector3<f64>, UnitQuaternion<f64>) {
+    let mut data = Data::new(model);
+    forward_kinematics(model, &mut data, q);
+    let pose = data.frame_pose(model.tip);
+    (pose.translation.vector, pose.rotation)
+}
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("scaling");
@@ -45,6 +144,20 @@ fn bench(c: &mut Criterion) {
                 nonlinear_effects(&model, &mut data, &q, &qd);
             })
         });
+        let tau_msr = DVector::from_element(n, 0.1);
+        for (id, mut ctrl) in [
+            ("controller_2tasks", two_tasks(&model, &q)),
+            ("controller_4tasks", four_tasks(&model, &q)),
+        ] {
+            g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
+                b.iter(|| {
+                    let out = ctrl
+                        .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                        .expect("step");
+                    black_box(out.tau[0]);
+                })
+            });
+        }
     }
     g.finish();
 }
