@@ -36,6 +36,22 @@ impl LocalAxis {
     }
 }
 
+/// `a · b`, written out (nalgebra's generic `dot` is a loop).
+#[inline(always)]
+pub(crate) fn dot3(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    a.x * b.x + a.y * b.y + a.z * b.z
+}
+
+/// `M v`, written out (nalgebra's generic product is a loop over columns).
+#[inline(always)]
+pub(crate) fn mul3(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
+    Vector3::new(
+        m[(0, 0)] * v.x + m[(0, 1)] * v.y + m[(0, 2)] * v.z,
+        m[(1, 0)] * v.x + m[(1, 1)] * v.y + m[(1, 2)] * v.z,
+        m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z,
+    )
+}
+
 /// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.
 pub(crate) const PLANE: [(usize, usize); 3] = [(1, 2), (2, 0), (0, 1)];
 
@@ -88,7 +104,7 @@ pub(crate) fn rotate(
         LocalAxis::Aligned(0) => rotate_k::<0>(c, s, v),
         LocalAxis::Aligned(1) => rotate_k::<1>(c, s, v),
         LocalAxis::Aligned(_) => rotate_k::<2>(c, s, v),
-        LocalAxis::General => r * v,
+        LocalAxis::General => mul3(r, v),
     }
 }
 

@@ -2,7 +2,7 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::axis::{rotate, transform_inertia};
+use super::axis::{dot3, mul3, rotate, transform_inertia};
 use super::kinematics::update_local;
 use super::Data;
 use crate::model::{JointKind, RobotModel};
@@ -11,8 +11,8 @@ use crate::model::{JointKind, RobotModel};
 #[inline]
 fn project(kind: JointKind, axis: &Vector3<f64>, n: &Vector3<f64>, f: &Vector3<f64>) -> f64 {
     match kind {
-        JointKind::Revolute => axis.dot(n),
-        JointKind::Prismatic => axis.dot(f),
+        JointKind::Revolute => dot3(axis, n),
+        JointKind::Prismatic => dot3(axis, f),
     }
 }
 
@@ -21,8 +21,7 @@ fn project(kind: JointKind, axis: &Vector3<f64>, n: &Vector3<f64>, f: &Vector3<f
 /// Composite inertias `I^c_i = I_i + X_{i+1}ᵀ I^c_{i+1} X_{i+1}` are accumulated tip to root;
 /// `M_ii = S_iᵀ I^c_i S_i` and `M_ji = S_jᵀ (X ... I^c_i S_i)` for `j < i`, the force
 /// `I^c_i S_i` carried from frame to frame as a rotation and a moment shift (never a 6×6
-/// transform; a plane rotation for a joint about a coordinate axis). The upper triangle is
-/// computed, the lower one copied.
+/// transform; a plane rotation for a joint about a coordinate axis).
 pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a DMatrix<f64> {
     let n = model.nv();
     update_local(model, data, q);
@@ -34,34 +33,36 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         m,
         ..
     } = data;
+    let m = m.as_mut_slice();
     // I^c_i of the serial chain, carried from the tip.
     let mut ic = model.bodies[n].inertia;
-    for i in (1..=n).rev() {
+    for i in (1..n + 1).rev() {
         let joint = &model.joints[i - 1];
         let a = joint.axis.into_inner();
         // F = I^c_i S_i = (I_O a, a × h) (revolute) or (h × a, m a) (prismatic), in body i's
         // frame.
         let (mut fnn, mut ff) = match joint.kind {
-            JointKind::Revolute => (ic.i_o * a, a.cross(&ic.h)),
+            JointKind::Revolute => (mul3(&ic.i_o, &a), a.cross(&ic.h)),
             JointKind::Prismatic => (ic.h.cross(&a), a * ic.mass),
         };
-        let col = &mut m.as_mut_slice()[(i - 1) * n..i * n];
-        col[i - 1] = project(joint.kind, &a, &fnn, &ff);
+        let c = i - 1;
+        m[c * n + c] = project(joint.kind, &a, &fnn, &ff);
         // j = i−1 down to 1: carry F from body j+1's frame into body j's, then project.
         // (Equal-length slices: index j is joint j+1 and the body j+2 it carries from.)
         let (r, p) = (&li_r[2..=i], &li_p[2..=i]);
         let (cs, ax) = (&li_cs[2..=i], &local_axis[2..=i]);
-        let (joints, col) = (&model.joints[..i - 1], &mut col[..i - 1]);
-        for j in (0..i - 1).rev() {
+        let joints = &model.joints[..c];
+        for j in (0..c).rev() {
             ff = rotate(ax[j], &r[j], cs[j], &ff);
             fnn = rotate(ax[j], &r[j], cs[j], &fnn) + p[j].cross(&ff);
-            col[j] = project(joints[j].kind, &joints[j].axis, &fnn, &ff);
+            let mji = project(joints[j].kind, &joints[j].axis, &fnn, &ff);
+            m[c * n + j] = mji;
+            m[j * n + c] = mji;
         }
         if i > 1 {
             ic = transform_inertia(&ic, local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
             ic.add(&model.bodies[i - 1].inertia);
         }
     }
-    m.fill_lower_triangle_with_upper_triangle();
     &data.m
 }

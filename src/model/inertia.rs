@@ -95,7 +95,7 @@ impl Inertia {
     pub fn translated_by(&self, p: &Vector3<f64>) -> Self {
         let m = self.mass;
         let u = self.h + p * (0.5 * m);
-        let d = 2.0 * u.dot(p);
+        let d = 2.0 * (u.x * p.x + u.y * p.y + u.z * p.z);
         let i = &self.i_o;
         let xx = i[(0, 0)] + d - 2.0 * u.x * p.x;
         let yy = i[(1, 1)] + d - 2.0 * u.y * p.y;
