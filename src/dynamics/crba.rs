@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::axis::{dot3, mul3, rotate, transform_inertia};
-use super::kinematics::update_local;
+use super::kinematics::update_local_with;
 use super::Data;
 use crate::model::{JointKind, RobotModel};
 
@@ -24,7 +24,8 @@ fn project(kind: JointKind, axis: &Vector3<f64>, n: &Vector3<f64>, f: &Vector3<f
 /// transform; a plane rotation for a joint about a coordinate axis).
 pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a DMatrix<f64> {
     let n = model.nv();
-    update_local(model, data, q);
+    // li_r of the aligned joints is not needed: their rotations go by li_cs.
+    update_local_with::<false>(model, data, q);
     let Data {
         li_r,
         li_p,

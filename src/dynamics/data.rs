@@ -26,7 +26,8 @@ pub struct Data {
     pub(crate) local_axis: Vec<LocalAxis>,
     pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
-    /// Rotation of body `i` in its parent (3×3), at the last `q`.
+    /// Rotation of body `i` in its parent (3×3), at the `q` of the last forward kinematics
+    /// or RNEA (CRBA updates only those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in its parent (3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
@@ -99,6 +100,7 @@ impl Data {
             joint_r0_aa[i + 1] = r0 * ax * ax;
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
         }
+        let li_p0 = joint_p0.clone();
         Self {
             nv: n,
             joint_r0,
@@ -107,8 +109,9 @@ impl Data {
             joint_r0_aa,
             local_axis,
             axis_sign,
+            // The entries of an aligned joint's li_r off its plane are those of the identity.
             li_r: vec![Matrix3::identity(); nb],
-            li_p: z3.clone(),
+            li_p: li_p0,
             li_cs: vec![(1.0, 0.0); nb],
             o_r: vec![Matrix3::identity(); nb],
             o_p: z3.clone(),

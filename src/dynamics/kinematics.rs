@@ -12,36 +12,51 @@ pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
-/// Local placements `li_r`, `li_p` of every body in its parent at `q` (n).
+/// Local placements `li_r`, `li_p` of every body in its parent at `q` (n), and `li_cs` of the
+/// [`LocalAxis::Aligned`] joints. (The origin of a body on a revolute joint is constant:
+/// `li_p` holds it from [`Data::new`] on.)
 #[inline]
 pub(crate) fn update_local(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
+    update_local_with::<true>(model, data, q);
+}
+
+/// [`update_local`], leaving `li_r` of the [`LocalAxis::Aligned`] joints untouched when
+/// `ALIGNED_R` is false (for algorithms that rotate by `li_cs` alone).
+#[inline]
+pub(crate) fn update_local_with<const ALIGNED_R: bool>(
+    model: &RobotModel,
+    data: &mut Data,
+    q: &DVector<f64>,
+) {
     for (k, joint) in model.joints.iter().enumerate() {
         let i = k + 1;
-        let a = joint.axis.into_inner();
         match joint.kind {
             JointKind::Revolute => {
                 let (s, c) = q[k].sin_cos();
-                data.li_r[i] = match data.local_axis[i] {
+                match data.local_axis[i] {
                     LocalAxis::Aligned(a) => {
                         // A plane rotation by ±θ in (e_{a+1}, e_{a+2}).
                         let s = s * data.axis_sign[i];
                         data.li_cs[i] = (c, s);
-                        let (u, v) = PLANE[a];
-                        let mut r = Matrix3::identity();
-                        r[(u, u)] = c;
-                        r[(v, v)] = c;
-                        r[(v, u)] = s;
-                        r[(u, v)] = -s;
-                        r
+                        if ALIGNED_R {
+                            let (u, v) = PLANE[a];
+                            let r = &mut data.li_r[i];
+                            r[(u, u)] = c;
+                            r[(v, v)] = c;
+                            r[(v, u)] = s;
+                            r[(u, v)] = -s;
+                        }
                     }
                     // Rodrigues: R₀ R(a, θ) = R₀ + sin θ R₀[a]× + (1 − cos θ) R₀[a]×².
                     LocalAxis::General => {
-                        data.joint_r0[i] + data.joint_r0_a[i] * s + data.joint_r0_aa[i] * (1.0 - c)
+                        data.li_r[i] = data.joint_r0[i]
+                            + data.joint_r0_a[i] * s
+                            + data.joint_r0_aa[i] * (1.0 - c);
                     }
-                };
-                data.li_p[i] = data.joint_p0[i];
+                }
             }
             JointKind::Prismatic => {
+                let a = joint.axis.into_inner();
                 data.li_r[i] = data.joint_r0[i];
                 data.li_p[i] = data.joint_p0[i] + data.joint_r0[i] * (a * q[k]);
             }
