@@ -1,5 +1,5 @@
-//! Every scene runs; the Case II claims hold; the observer converges; bad scene files give
-//! one-line errors naming the file and the field.
+//! Every scene runs; engine contact loads joints 1–4; bad scene files give one-line errors
+//! naming the file and the field. The paper's results are in `tests/reproduction.rs`.
 
 mod common;
 
@@ -26,21 +26,6 @@ fn col(trace: &Trace, name: &str) -> Vec<f64> {
         .unwrap_or_else(|| panic!("no column {name}"))
 }
 
-fn ee_error(trace: &Trace) -> Vec<f64> {
-    let c: Vec<Vec<f64>> = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
-        .iter()
-        .map(|n| col(trace, n))
-        .collect();
-    (0..trace.len())
-        .map(|i| {
-            ((c[0][i] - c[3][i]).powi(2)
-                + (c[1][i] - c[4][i]).powi(2)
-                + (c[2][i] - c[5][i]).powi(2))
-            .sqrt()
-        })
-        .collect()
-}
-
 #[test]
 fn every_scene_runs_and_stays_finite() {
     let dir = common::repo("scenes");
@@ -51,7 +36,7 @@ fn every_scene_runs_and_stays_finite() {
         .map(|e| e.path().file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 7, "{names:?}");
+    assert_eq!(names.len(), 9, "{names:?}");
     for name in names {
         let s = scene(&name, &[]);
         let trace = simulate(&s, Some(0.5));
@@ -78,42 +63,6 @@ fn every_scene_runs_and_stays_finite() {
 }
 
 #[test]
-fn case2_ideal_with_tau_msr_keeps_the_main_task() {
-    let trace = simulate(&scene("case2_ideal_msr", &[]), None);
-    let active = col(&trace, "contact_active");
-    assert!(
-        active.iter().filter(|&&a| a > 0.5).count() > 3000,
-        "contact for over 3 s"
-    );
-    let max = ee_error(&trace).into_iter().fold(0.0f64, f64::max);
-    assert!(max < 1e-4, "position error {max:e} m");
-}
-
-#[test]
-fn case2_ideal_without_tau_msr_yields_by_millimetres_and_recovers() {
-    let trace = simulate(&scene("case2_ideal_nomsr", &[]), None);
-    let e = ee_error(&trace);
-    let t = col(&trace, "t");
-    let during = e
-        .iter()
-        .zip(&t)
-        .filter(|(_, &t)| (13.0..16.0).contains(&t))
-        .map(|(e, _)| *e)
-        .fold(0.0f64, f64::max);
-    let after = e
-        .iter()
-        .zip(&t)
-        .filter(|(_, &t)| t > 20.0)
-        .map(|(e, _)| *e)
-        .fold(0.0f64, f64::max);
-    assert!(
-        (1e-3..2e-2).contains(&during),
-        "error during contact {during:e} m"
-    );
-    assert!(after < 1e-4, "error after contact {after:e} m");
-}
-
-#[test]
 fn engine_contact_loads_joints_one_to_four() {
     for name in ["case2_engine_msr", "case2_engine_nomsr"] {
         let trace = simulate(&scene(name, &[]), Some(14.0));
@@ -136,34 +85,6 @@ fn engine_contact_loads_joints_one_to_four() {
             "{name}: no contact"
         );
     }
-}
-
-#[test]
-fn the_momentum_observer_converges_to_the_true_external_torque() {
-    // The engine scene with the observer (K_O = 50 /s) instead of the perfect sensor.
-    let trace = simulate(
-        &scene("case2_engine_msr", &["tau_msr.source=\"observer\""]),
-        Some(16.0),
-    );
-    let t = col(&trace, "t");
-    let mut worst = 0.0f64;
-    let mut peak = 0.0f64;
-    for j in 1..=7 {
-        let ext = col(&trace, &format!("tau_ext{j}"));
-        let msr = col(&trace, &format!("tau_msr{j}"));
-        for i in 0..t.len() {
-            if (14.0..16.0).contains(&t[i]) {
-                worst = worst.max((ext[i] - msr[i]).abs());
-                peak = peak.max(ext[i].abs());
-            }
-        }
-    }
-    // Steady push: the residual equals τ_ext to within 2 % of its size.
-    assert!(peak > 0.5, "push too weak: {peak}");
-    assert!(
-        worst < 0.02 * peak,
-        "observer error {worst:e} N·m against τ_ext {peak}"
-    );
 }
 
 fn load_err(text: &str) -> String {

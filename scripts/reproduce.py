@@ -1,0 +1,198 @@
+#!/usr/bin/env python3
+"""Runs the paper's simulation study (Section 7) and prints the numbers of
+docs/reproduction.md and docs/contact.md.
+
+    cargo build --release --bin scene
+    python3 scripts/reproduce.py                 # runs every scene, writes out/reproduction/
+    python3 scripts/reproduce.py --no-run        # only re-reads the CSVs already there
+
+Each scene is run with `scene run SCENE --no-record --csv OUT/NAME.csv --plot OUT/NAME/`;
+the measures below are computed from those CSVs (the columns of the CSV interface). Python's
+standard library only.
+"""
+
+import argparse
+import csv
+import math
+import os
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+CASE1 = ["case1_dls", "case1_damped", "case1_posture"]
+CASE2 = [
+    "case2_ideal_msr",
+    "case2_ideal_observer",
+    "case2_ideal_nomsr",
+    "case2_engine_msr",
+    "case2_engine_observer",
+    "case2_engine_nomsr",
+]
+EPSILON = 0.01  # ε of Eq. (31) in the Case I scenes
+N = 7
+
+
+def load(path):
+    with open(path, newline="") as f:
+        rows = csv.reader(f)
+        header = next(rows)
+        cols = {h: [] for h in header}
+        for r in rows:
+            for h, v in zip(header, r):
+                cols[h].append(float(v))
+    return cols
+
+
+def window(d, t0, t1):
+    return [i for i, t in enumerate(d["t"]) if t0 <= t < t1]
+
+
+def rms_joint_speed(d, idx):
+    s = sum(sum(d[f"qd{j}"][i] ** 2 for j in range(1, N + 1)) for i in idx)
+    return math.sqrt(s / len(idx))
+
+
+def peak_to_peak(d, idx):
+    return max(max(d[f"q{j}"][i] for i in idx) - min(d[f"q{j}"][i] for i in idx) for j in range(1, N + 1))
+
+
+def zero_crossings(d, idx, j):
+    """Sign changes of q̇_j: twice the oscillation frequency times the window."""
+    x = [d[f"qd{j}"][i] for i in idx]
+    return sum(1 for a, b in zip(x, x[1:]) if a * b < 0)
+
+
+def max_abs(d, col, idx):
+    return max(abs(d[col][i]) for i in idx)
+
+
+def pos_err(d, i):
+    return math.sqrt(sum((d[f"ee_{a}d"][i] - d[f"ee_{a}"][i]) ** 2 for a in "xyz"))
+
+
+def ori_angle(d, i):
+    """Rotation angle of the orientation error, 2 acos|η| (rad)."""
+    return 2.0 * math.acos(min(1.0, abs(d["ori_eta"][i])))
+
+
+def case1(out):
+    print("## Case I (Figs. 1-2)\n")
+    print("| measure | " + " | ".join(CASE1) + " |")
+    print("|---|" + "---|" * len(CASE1))
+    rows = {}
+    for name in CASE1:
+        d = load(os.path.join(out, name + ".csv"))
+        t = d["t"]
+        sigma = d["task3_sigma"]
+        first = next(i for i, s in enumerate(sigma) if s < EPSILON)
+        late = window(d, 10.0, 20.0)
+        tail = window(d, 15.0, 20.0)
+        settle = window(d, 7.0, 20.0)
+        after = window(d, 7.0, 1e9)
+        moving = [i for i in after if math.sqrt(sum(d[f"qd{j}"][i] ** 2 for j in range(1, N + 1))) > 1e-2]
+        tau_all = max(max_abs(d, f"tau{j}", range(len(t))) for j in range(1, N + 1))
+        tau_before = max(max_abs(d, f"tau{j}", window(d, 0, 5.0)) for j in range(1, N + 1))
+        tau_after = max(max_abs(d, f"tau{j}", after) for j in range(1, N + 1))
+        rows[name] = {
+            "σ₃ < ε first at (s)": f"{t[first]:.3f}",
+            "task-3 error just before (rad)": f"{d['task3_err'][first - 1]:.2e}",
+            "task-3 error at 20 s (rad)": f"{d['task3_err'][-1]:.5f}",
+            "mean task-3 error 10–20 s (rad)": f"{sum(d['task3_err'][i] for i in late) / len(late):.5f}",
+            "σ₃ at 20 s": f"{sigma[-1]:.2e}",
+            "RMS ‖q̇‖ 10–20 s (rad/s)": f"{rms_joint_speed(d, late):.2e}",
+            "peak-to-peak q 15–20 s (rad)": f"{peak_to_peak(d, tail):.2e}",
+            "sign changes of q̇₁ 10–20 s": f"{zero_crossings(d, late, 1)}",
+            "last ‖q̇‖ > 0.01 rad/s at (s)": f"{t[moving[-1]]:.2f}" if moving else "—",
+            "task-1 error max after 7 s (m)": f"{max(d['task1_err'][i] for i in after):.1e}",
+            "task-2 error max after 7 s": f"{max(d['task2_err'][i] for i in after):.1e}",
+            "max ‖τ‖∞ 0–5 s (N·m)": f"{tau_before:.2f}",
+            "max ‖τ‖∞ whole run (N·m)": f"{tau_all:.1f}",
+            "max ‖τ‖∞ after 7 s (N·m)": f"{tau_after:.1f}",
+        }
+    for key in rows[CASE1[0]]:
+        print(f"| {key} | " + " | ".join(rows[n][key] for n in CASE1) + " |")
+    dls = float(rows["case1_dls"]["RMS ‖q̇‖ 10–20 s (rad/s)"])
+    for other in CASE1[1:]:
+        r = dls / float(rows[other]["RMS ‖q̇‖ 10–20 s (rad/s)"])
+        print(f"\nRMS ‖q̇‖ ratio, 10–20 s, DLS / {other.split('_')[1]}: {r:.3g}")
+    print()
+
+
+def contact_interval(d):
+    on = [i for i, c in enumerate(d["contact_active"]) if c > 0.5]
+    return (on[0], on[-1]) if on else (None, None)
+
+
+def case2(out):
+    print("## Case II (Figs. 3-4) and the contact models\n")
+    names = [n for n in CASE2 if os.path.exists(os.path.join(out, n + ".csv"))]
+    print("| measure | " + " | ".join(n.replace("case2_", "") for n in names) + " |")
+    print("|---|" + "---|" * len(names))
+    rows = {}
+    for name in names:
+        d = load(os.path.join(out, name + ".csv"))
+        t = d["t"]
+        i0, i1 = contact_interval(d)
+        before = window(d, 0.0, t[i0])
+        during = list(range(i0, i1 + 1))
+        hold = window(d, 12.5, 16.0)
+        post = window(d, t[i1] + 2.0, 1e9)
+        e = [pos_err(d, i) for i in range(len(t))]
+        back = next((i for i in range(i1, len(t)) if all(x < 1e-4 for x in e[i:])), None)
+        ang = [ori_angle(d, i) for i in range(len(t))]
+        ns = d["task2_err"]
+        ns_peak = max(ns[i] for i in during)
+        ns_rest = max(ns[i] for i in window(d, 10.0, t[i0]))
+        rec = next((i for i in range(i1, len(t)) if all(x < ns_rest + 0.1 * (ns_peak - ns_rest) for x in ns[i:])), None)
+        fmag = [math.sqrt(d["contact_fx"][i] ** 2 + d["contact_fy"][i] ** 2 + d["contact_fz"][i] ** 2) for i in range(len(t))]
+        fhold = [fmag[i] for i in hold]
+        ext = [[d[f"tau_ext{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
+        msr = [[d[f"tau_msr{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
+        peak_ext = max(max(abs(x) for x in ext[i]) for i in range(len(t)))
+        dev_hold = max(max(abs(a - b) for a, b in zip(ext[i], msr[i])) for i in hold)
+        ext_hold = max(max(abs(x) for x in ext[i]) for i in hold)
+        tau_lo = min(min(d[f"tau{j}"]) for j in range(1, N + 1))
+        tau_hi = max(max(d[f"tau{j}"]) for j in range(1, N + 1))
+        per_joint = " / ".join(f"{max_abs(d, f'tau_ext{j}', range(len(t))):.1f}" for j in range(1, N + 1))
+        rows[name] = {
+            "contact (s)": f"{t[i0]:.2f}–{t[i1]:.2f}",
+            "main-task error max before contact (m)": f"{max(e[i] for i in before):.1e}",
+            "main-task error max during contact (m)": f"{max(e[i] for i in during):.1e}",
+            "main-task error max from contact end + 2 s (m)": f"{max(e[i] for i in post):.1e}",
+            "main-task error < 1e-4 m for good from (s)": f"{t[back]:.2f}" if back is not None else "never",
+            "orientation error max during contact (°)": f"{math.degrees(max(ang[i] for i in during)):.2f}",
+            "orientation error at 25 s (°)": f"{math.degrees(ang[-1]):.3f}",
+            "null-space deflection ‖q_d − q‖ max (rad)": f"{ns_peak:.3f}",
+            "‖q_d − q‖ back within 10 % from (s)": f"{t[rec]:.2f}" if rec is not None else "never",
+            "‖q_d − q‖ at 25 s (rad)": f"{ns[-1]:.1e}",
+            "contact force peak (N)": f"{max(fmag):.1f}",
+            "contact force mean, hold 12.5–16 s (N)": f"{sum(fhold) / len(fhold):.1f}",
+            "peak ‖τ_ext‖∞ (N·m)": f"{peak_ext:.2f}",
+            "peak |τ_ext,j| j = 1…7 (N·m)": per_joint,
+            "max ‖τ_ext − τ_msr‖∞ / max ‖τ_ext‖∞, hold": f"{dev_hold:.2f} / {ext_hold:.2f}",
+            "joint torque range (N·m)": f"{tau_lo:.1f} … {tau_hi:.1f}",
+        }
+    for key in rows[names[0]]:
+        print(f"| {key} | " + " | ".join(rows[n][key] for n in names) + " |")
+    print()
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scene", default=os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")), "release", "scene"))
+    p.add_argument("--out", default=os.path.join(ROOT, "out", "reproduction"))
+    p.add_argument("--no-run", action="store_true", help="only read the CSVs already in --out")
+    a = p.parse_args()
+    os.makedirs(a.out, exist_ok=True)
+    if not a.no_run:
+        for name in CASE1 + CASE2:
+            cmd = [a.scene, "run", os.path.join(ROOT, "scenes", name + ".toml"), "--no-record",
+                   "--csv", os.path.join(a.out, name + ".csv"), "--plot", os.path.join(a.out, name)]
+            print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    case1(a.out)
+    case2(a.out)
+
+
+if __name__ == "__main__":
+    main()
