@@ -6,8 +6,9 @@ docs/reproduction.md and docs/contact.md.
     python3 scripts/reproduce.py                 # runs every scene, writes out/reproduction/
     python3 scripts/reproduce.py --no-run        # only re-reads the CSVs already there
 
-Each scene is run with `scene run SCENE --no-record --csv OUT/NAME.csv --plot OUT/NAME/`;
-the measures below are computed from those CSVs (the columns of the CSV interface). Python's
+Each scene is run with `scene run SCENE --no-record --csv OUT/NAME.csv --plot OUT/NAME/`,
+the overlays with `scene compare A B ... --no-record --plot OUT/compare_*/`; the measures
+are computed from the CSVs (the columns of the CSV interface). Python's
 standard library only.
 """
 
@@ -28,6 +29,13 @@ CASE2 = [
     "case2_engine_observer",
     "case2_engine_nomsr",
 ]
+# `scene compare` runs whose overlays docs/reproduction.md and docs/contact.md show.
+COMPARE = {
+    "compare_case1": ["case1_dls", "case1_damped", "case1_posture"],
+    "compare_contact_models": ["case2_ideal_msr", "case2_engine_msr", "case2_ideal_nomsr", "case2_engine_nomsr"],
+    "compare_tau_msr_ideal": ["case2_ideal_msr", "case2_ideal_observer", "case2_ideal_nomsr"],
+    "compare_tau_msr_engine": ["case2_engine_msr", "case2_engine_observer", "case2_engine_nomsr"],
+}
 EPSILON = 0.01  # ε of Eq. (31) in the Case I scenes
 N = 7
 
@@ -149,6 +157,9 @@ def case2(out):
         ext = [[d[f"tau_ext{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
         msr = [[d[f"tau_msr{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
         peak_ext = max(max(abs(x) for x in ext[i]) for i in range(len(t)))
+        settled = [i for i in during if t[i] >= t[i0] + 0.05]  # past the first 50 ms of contact
+        peak_ext_settled = max(max(abs(x) for x in ext[i]) for i in settled)
+        onset = sum(1 for i in during if fmag[i] > 1.5 * max(fmag[k] for k in settled))
         dev_hold = max(max(abs(a - b) for a, b in zip(ext[i], msr[i])) for i in hold)
         ext_hold = max(max(abs(x) for x in ext[i]) for i in hold)
         tau_lo = min(min(d[f"tau{j}"]) for j in range(1, N + 1))
@@ -166,14 +177,41 @@ def case2(out):
             "‖q_d − q‖ back within 10 % from (s)": f"{t[rec]:.2f}" if rec is not None else "never",
             "‖q_d − q‖ at 25 s (rad)": f"{ns[-1]:.1e}",
             "contact force peak (N)": f"{max(fmag):.1f}",
+            "contact force peak after the first 50 ms (N)": f"{max(fmag[i] for i in settled):.1f}",
+            "steps above 1.5× that peak (impact)": f"{onset}",
             "contact force mean, hold 12.5–16 s (N)": f"{sum(fhold) / len(fhold):.1f}",
             "peak ‖τ_ext‖∞ (N·m)": f"{peak_ext:.2f}",
+            "peak ‖τ_ext‖∞ after the first 50 ms (N·m)": f"{peak_ext_settled:.2f}",
             "peak |τ_ext,j| j = 1…7 (N·m)": per_joint,
-            "max ‖τ_ext − τ_msr‖∞ / max ‖τ_ext‖∞, hold": f"{dev_hold:.2f} / {ext_hold:.2f}",
+            "max ‖τ_ext − τ_msr‖∞ / max ‖τ_ext‖∞, hold": f"{dev_hold:.2g} / {ext_hold:.2f}",
             "joint torque range (N·m)": f"{tau_lo:.1f} … {tau_hi:.1f}",
         }
     for key in rows[names[0]]:
         print(f"| {key} | " + " | ".join(rows[n][key] for n in names) + " |")
+    print()
+
+
+OBSERVER_GAINS = [20.0, 50.0, 200.0, 500.0]
+
+
+def observer_csv(out, model, gain):
+    return os.path.join(out, f"observer_{model}_K{gain:g}.csv")
+
+
+def observer_sweep(out):
+    print("## Observer gain (case2_*_observer with --set tau_msr.observer_gain=K)\n")
+    print("| K_O (1/s) | max error during contact, ideal (mm) | engine (mm) | max |τ_ext − τ_msr|, 14–16 s, ideal (N·m) | engine (N·m) |")
+    print("|---|---|---|---|---|")
+    for gain in OBSERVER_GAINS:
+        cells = []
+        devs = []
+        for model in ["ideal", "engine"]:
+            d = load(observer_csv(out, model, gain))
+            i0, i1 = contact_interval(d)
+            cells.append(f"{1e3 * max(pos_err(d, i) for i in range(i0, i1 + 1)):.3g}")
+            hold = window(d, 14.0, 16.0)
+            devs.append(f"{max(abs(d[f'tau_ext{j}'][i] - d[f'tau_msr{j}'][i]) for i in hold for j in range(1, N + 1)):.3f}")
+        print(f"| {gain:g} | " + " | ".join(cells + devs) + " |")
     print()
 
 
@@ -190,8 +228,20 @@ def main():
                    "--csv", os.path.join(a.out, name + ".csv"), "--plot", os.path.join(a.out, name)]
             print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        for model in ["ideal", "engine"]:
+            for gain in OBSERVER_GAINS:
+                cmd = [a.scene, "run", os.path.join(ROOT, "scenes", f"case2_{model}_observer.toml"), "--no-record",
+                       "--set", f"tau_msr.observer_gain={gain}", "--csv", observer_csv(a.out, model, gain)]
+                print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+                subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        for folder, names in COMPARE.items():
+            cmd = [a.scene, "compare", *(os.path.join(ROOT, "scenes", n + ".toml") for n in names),
+                   "--no-record", "--plot", os.path.join(a.out, folder)]
+            print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     case1(a.out)
     case2(a.out)
+    observer_sweep(a.out)
 
 
 if __name__ == "__main__":
