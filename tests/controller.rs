@@ -6,6 +6,7 @@ mod common;
 
 use std::f64::consts::PI;
 
+use common::plant::rk4_step;
 use common::{lwr, Rng};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, UnitQuaternion, Vector3};
 use nullspace::control::*;
@@ -349,8 +350,8 @@ fn hsu_form_equals_null_space_velocity_task() {
     }
 }
 
-/// RK4 step of `q̈ = M⁻¹(τ(q, q̇) − h)` with the controller evaluated at every stage (the
-/// continuous closed loop, not a zero-order hold).
+/// RK4 step of the closed loop with the controller evaluated at every stage (the continuous
+/// closed loop, not a zero-order hold).
 fn closed_loop_rk4(
     model: &RobotModel,
     plant: &mut Data,
@@ -360,24 +361,9 @@ fn closed_loop_rk4(
     dt: f64,
 ) {
     let zero = DVector::zeros(q.len());
-    let mut acc = |q: &DVector<f64>, qd: &DVector<f64>| {
-        let tau = c.step(model, q, qd, &zero).unwrap().tau.clone();
-        let mut a = tau - nonlinear_effects(model, plant, q, qd);
-        crba(model, plant, q);
-        factor_mass_matrix(plant).unwrap();
-        solve_mass_matrix(plant, &mut a);
-        a
-    };
-    let k1v = qd.clone();
-    let k1a = acc(q, qd);
-    let k2v = &*qd + &k1a * (dt / 2.0);
-    let k2a = acc(&(&*q + &k1v * (dt / 2.0)), &k2v);
-    let k3v = &*qd + &k2a * (dt / 2.0);
-    let k3a = acc(&(&*q + &k2v * (dt / 2.0)), &k3v);
-    let k4v = &*qd + &k3a * dt;
-    let k4a = acc(&(&*q + &k3v * dt), &k4v);
-    *q += (k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
-    *qd += (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (dt / 6.0);
+    rk4_step(model, plant, q, qd, dt, |q, qd| {
+        c.step(model, q, qd, &zero).unwrap().tau.clone()
+    });
 }
 
 /// Eq. (24)–(27): with our model as the plant, `V = ½ e_Nᵀ e_N` obeys `V̇ = −e_Nᵀ K e_N`;
@@ -695,31 +681,7 @@ fn implicit_damping_keeps_main_task_and_stabilises_eq39() {
                 return f64::INFINITY;
             };
             let tau = out.tau.clone();
-            let f = |q: &DVector<f64>, qd: &DVector<f64>, plant: &mut Data| {
-                let mut a = &tau - nonlinear_effects(&model, plant, q, qd);
-                crba(&model, plant, q);
-                factor_mass_matrix(plant).unwrap();
-                solve_mass_matrix(plant, &mut a);
-                a
-            };
-            let k1 = f(&q, &qd, &mut plant);
-            let k2 = f(
-                &(&q + &qd * (dt / 2.0)),
-                &(&qd + &k1 * (dt / 2.0)),
-                &mut plant,
-            );
-            let k3 = f(
-                &(&q + (&qd + &k1 * (dt / 2.0)) * (dt / 2.0)),
-                &(&qd + &k2 * (dt / 2.0)),
-                &mut plant,
-            );
-            let k4 = f(
-                &(&q + (&qd + &k2 * (dt / 2.0)) * dt),
-                &(&qd + &k3 * dt),
-                &mut plant,
-            );
-            q += (&qd * 6.0 + (&k1 + &k2 + &k3) * dt) * (dt / 6.0);
-            qd += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+            rk4_step(&model, &mut plant, &mut q, &mut qd, dt, |_, _| tau.clone());
             worst = worst.max(qd.amax());
             if !worst.is_finite() || worst > 1e3 {
                 return f64::INFINITY;
@@ -1073,31 +1035,7 @@ fn run_case1(singular: SingularTreatment) -> Case1Run {
         run.sigma_min = run.sigma_min.min(out.reports[2].sigma);
         run.lambda_max = run.lambda_max.max(out.reports[2].lambda);
         let tau = out.tau.clone();
-        let f = |q: &DVector<f64>, qd: &DVector<f64>, plant: &mut Data| {
-            let mut a = &tau - nonlinear_effects(&model, plant, q, qd);
-            crba(&model, plant, q);
-            factor_mass_matrix(plant).unwrap();
-            solve_mass_matrix(plant, &mut a);
-            a
-        };
-        let k1 = f(&q, &qd, &mut plant);
-        let k2 = f(
-            &(&q + &qd * (dt / 2.0)),
-            &(&qd + &k1 * (dt / 2.0)),
-            &mut plant,
-        );
-        let k3 = f(
-            &(&q + (&qd + &k1 * (dt / 2.0)) * (dt / 2.0)),
-            &(&qd + &k2 * (dt / 2.0)),
-            &mut plant,
-        );
-        let k4 = f(
-            &(&q + (&qd + &k2 * (dt / 2.0)) * dt),
-            &(&qd + &k3 * dt),
-            &mut plant,
-        );
-        q += (&qd * 6.0 + (&k1 + &k2 + &k3) * dt) * (dt / 6.0);
-        qd += (k1 + k2 * 2.0 + k3 * 2.0 + k4) * (dt / 6.0);
+        rk4_step(&model, &mut plant, &mut q, &mut qd, dt, |_, _| tau.clone());
         run.qd_max = run.qd_max.max(qd.amax());
         if step >= steps - 1000 {
             run.late_qd_max = run.late_qd_max.max(qd.amax());

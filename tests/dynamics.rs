@@ -3,6 +3,7 @@
 
 mod common;
 
+use common::plant::rk4_step;
 use common::{arm, lwr, Rng};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use nullspace::dynamics::*;
@@ -199,33 +200,6 @@ fn bias_acceleration_matches_finite_difference_of_jacobian_times_velocity() {
     }
 }
 
-/// RK4 step of the passive model `q̈ = −M⁻¹ h`.
-fn passive_rk4(
-    model: &RobotModel,
-    data: &mut Data,
-    q: &mut DVector<f64>,
-    qd: &mut DVector<f64>,
-    dt: f64,
-) {
-    let mut acc = |q: &DVector<f64>, qd: &DVector<f64>| {
-        let mut a = -nonlinear_effects(model, data, q, qd).clone();
-        crba(model, data, q);
-        factor_mass_matrix(data).unwrap();
-        solve_mass_matrix(data, &mut a);
-        a
-    };
-    let k1v = qd.clone();
-    let k1a = acc(q, qd);
-    let k2v = &*qd + &k1a * (dt / 2.0);
-    let k2a = acc(&(&*q + &k1v * (dt / 2.0)), &k2v);
-    let k3v = &*qd + &k2a * (dt / 2.0);
-    let k3a = acc(&(&*q + &k2v * (dt / 2.0)), &k3v);
-    let k4v = &*qd + &k3a * dt;
-    let k4a = acc(&(&*q + &k3v * dt), &k4v);
-    *q += (k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
-    *qd += (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (dt / 6.0);
-}
-
 fn energy(model: &RobotModel, data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>) -> f64 {
     crba(model, data, q);
     forward_kinematics(model, data, q);
@@ -276,7 +250,9 @@ fn passive_motion_conserves_energy() {
         // falls as dt⁴, confirming it is the integrator's and not the model's).
         let dt: f64 = if model.name == "lwr4" { 1e-3 } else { 1e-4 };
         for _ in 0..(2.0 / dt).round() as usize {
-            passive_rk4(&model, &mut data, &mut q, &mut qd, dt);
+            rk4_step(&model, &mut data, &mut q, &mut qd, dt, |q, _| {
+                DVector::zeros(q.len())
+            });
             drift = drift.max((energy(&model, &mut data, &q, &qd) - e0).abs());
         }
         // 2 s of free swing: RK4 keeps the energy to better than a microjoule.
@@ -301,27 +277,11 @@ fn energy_balance_holds_with_a_constant_torque() {
     let e0 = energy(&model, &mut data, &q, &qd);
     let dt = 2.5e-4;
     let mut work = 0.0;
-    let acc = |data: &mut Data, q: &DVector<f64>, qd: &DVector<f64>| {
-        let mut a = &tau - nonlinear_effects(&model, data, q, qd);
-        crba(&model, data, q);
-        factor_mass_matrix(data).unwrap();
-        solve_mass_matrix(data, &mut a);
-        a
-    };
     for _ in 0..4000 {
-        // RK4 on (q, q̇, W) with Ẇ = q̇ᵀ τ
-        let k1a = acc(&mut data, &q, &qd);
-        let k1v = qd.clone();
-        let k2v = &qd + &k1a * (dt / 2.0);
-        let k2a = acc(&mut data, &(&q + &k1v * (dt / 2.0)), &k2v);
-        let k3v = &qd + &k2a * (dt / 2.0);
-        let k3a = acc(&mut data, &(&q + &k2v * (dt / 2.0)), &k3v);
-        let k4v = &qd + &k3a * dt;
-        let k4a = acc(&mut data, &(&q + &k3v * dt), &k4v);
-        work +=
-            (k1v.dot(&tau) + 2.0 * k2v.dot(&tau) + 2.0 * k3v.dot(&tau) + k4v.dot(&tau)) * dt / 6.0;
-        q += (&k1v + &k2v * 2.0 + &k3v * 2.0 + &k4v) * (dt / 6.0);
-        qd += (k1a + k2a * 2.0 + k3a * 2.0 + k4a) * (dt / 6.0);
+        // With τ constant, RK4's ∫ q̇ᵀτ dt is exactly (q_{k+1} − q_k)ᵀ τ.
+        let q_before = q.clone();
+        rk4_step(&model, &mut data, &mut q, &mut qd, dt, |_, _| tau.clone());
+        work += (&q - &q_before).dot(&tau);
     }
     let e1 = energy(&model, &mut data, &q, &qd);
     assert!(

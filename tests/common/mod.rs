@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod alloc;
+pub mod plant;
 
 use nalgebra::DVector;
 use nullspace::model::RobotModel;
