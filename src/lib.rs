@@ -5,6 +5,7 @@
 pub mod control;
 pub mod dynamics;
 pub mod estimation;
+pub mod gain;
 pub mod model;
 pub mod record;
 pub mod scene;

@@ -241,7 +241,7 @@ fn constant_external_torque_is_estimated_with_first_order_dynamics() {
 fn per_joint_gains_set_per_joint_time_constants() {
     let model = common::lwr();
     let gains = [5.0, 10.0, 20.0, 40.0, 50.0, 100.0, 200.0];
-    let mut obs = observer(&model, Gain::PerAxis(gains.to_vec()));
+    let mut obs = observer(&model, Gain::Diagonal(gains.to_vec()));
     let ext = paper_like_tau_ext();
     let mut fraction = [f64::NAN; 7];
     run(&model, &mut obs, 0.25, &|_| ext.clone(), |t, r, e, _| {
@@ -300,7 +300,7 @@ fn bad_input_is_an_error() {
     .to_string();
     assert!(e.contains("observer.gain") && e.contains("positive"), "{e}");
     let e = ObserverConfig {
-        gain: Gain::PerAxis(vec![1.0; 6]),
+        gain: Gain::Diagonal(vec![1.0; 6]),
     }
     .build("observer", &model, &q, &qd)
     .unwrap_err()

@@ -5,37 +5,24 @@ use serde::Deserialize;
 
 use super::inverse::InverseKind;
 
-/// A gain matrix given as `g·I` (one number) or `diag(g_1 … g_m)` (a list).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
-pub enum Gain {
-    /// `g·I`.
-    Scalar(f64),
-    /// `diag(g)`.
-    Diagonal(Vec<f64>),
-}
+pub use crate::gain::Gain;
+use crate::gain::{GainError, GainSign};
 
-impl Gain {
-    /// The diagonal of length `m`, or an error naming `what`.
-    pub fn diagonal(&self, m: usize, what: &str) -> Result<Vec<f64>, super::ControlError> {
-        let d = match self {
-            Gain::Scalar(g) => vec![*g; m],
-            Gain::Diagonal(v) if v.len() == m => v.clone(),
-            Gain::Diagonal(v) => {
-                return Err(super::ControlError::BadLength {
-                    what: what.to_string(),
-                    expected: m,
-                    got: v.len(),
-                })
-            }
-        };
-        if d.iter().any(|g| !g.is_finite() || *g < 0.0) {
-            return Err(super::ControlError::BadParameter(format!(
-                "{what} must be finite and non-negative"
-            )));
-        }
-        Ok(d)
-    }
+/// The diagonal of `g` as `m` entries, each finite and `sign`; errors name `what`.
+pub(crate) fn gain_diagonal(
+    g: &Gain,
+    m: usize,
+    what: &str,
+    sign: GainSign,
+) -> Result<nalgebra::DVector<f64>, super::ControlError> {
+    g.diagonal(m, sign).map_err(|e| match e {
+        GainError::Length { expected, got } => super::ControlError::BadLength {
+            what: what.to_string(),
+            expected,
+            got,
+        },
+        e => super::ControlError::BadParameter(format!("{what}: {e}")),
+    })
 }
 
 /// The desired inertia `M_d` of a null-space impedance.

@@ -107,7 +107,7 @@ pub struct Controller {
 }
 
 fn diag(g: &super::Gain, n: usize, what: &str) -> Result<DVector<f64>, ControlError> {
-    Ok(DVector::from_vec(g.diagonal(n, what)?))
+    super::config::gain_diagonal(g, n, what, crate::gain::GainSign::NonNegative)
 }
 
 impl Controller {

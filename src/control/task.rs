@@ -4,11 +4,12 @@
 
 use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3, Vector6};
 
-use super::config::{DesiredInertia, Gain, ImpedanceVariant, TaskConfig, TaskKind};
+use super::config::{gain_diagonal, DesiredInertia, Gain, ImpedanceVariant, TaskConfig, TaskKind};
 use super::ControlError;
 use crate::dynamics::{
     point_bias_acceleration, point_jacobian, point_position, point_velocity, Data,
 };
+use crate::gain::GainSign;
 use crate::model::{FrameId, JointKind, LinkPoint, RobotModel};
 
 /// The desired values of a task, set by the caller before each step.
@@ -184,25 +185,21 @@ impl TaskState {
                     (ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41, _)
                     | (_, DesiredInertia::Model) => None,
                     (_, DesiredInertia::Diagonal(g)) => {
-                        let d = g.diagonal(n, &label("M_d"))?;
-                        if d.iter().any(|&x| x <= 0.0) {
-                            return Err(ControlError::BadParameter(label("M_d must be positive")));
-                        }
-                        Some(DVector::from_vec(d))
+                        Some(gain_diagonal(g, n, &label("M_d"), GainSign::Positive)?)
                     }
                 };
                 // B_d of Eq. (41) is sized at the first step (n − r); keep the raw gain here.
                 let bd = match (variant, bd) {
                     (ImpedanceVariant::Eq41, Gain::Diagonal(v)) => DVector::from_vec(v.clone()),
                     (ImpedanceVariant::Eq41, Gain::Scalar(s)) => DVector::from_element(1, *s),
-                    (_, g) => DVector::from_vec(g.diagonal(n, &label("B_d"))?),
+                    (_, g) => gain_diagonal(g, n, &label("B_d"), GainSign::NonNegative)?,
                 };
                 if bd.iter().any(|b| !b.is_finite() || *b < 0.0) {
                     return Err(ControlError::BadParameter(label(
                         "B_d must be non-negative",
                     )));
                 }
-                let kdv = DVector::from_vec(stiff.diagonal(n, &label("K_d"))?);
+                let kdv = gain_diagonal(stiff, n, &label("K_d"), GainSign::NonNegative)?;
                 let pivot = match pivot {
                     None => None,
                     Some(p) => {
@@ -242,8 +239,8 @@ impl TaskState {
                 ));
             }
         }
-        let kp = DVector::from_vec(kp.diagonal(m, &label("K_P"))?);
-        let kd = DVector::from_vec(kd.diagonal(m, &label("K_D"))?);
+        let kp = gain_diagonal(kp, m, &label("K_P"), GainSign::NonNegative)?;
+        let kd = gain_diagonal(kd, m, &label("K_D"), GainSign::NonNegative)?;
         Ok(Self::with(cfg, spec, m, rdim, n, &kp, &kd))
     }
 

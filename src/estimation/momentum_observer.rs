@@ -30,9 +30,10 @@ use nalgebra::DVector;
 use serde::Deserialize;
 
 use crate::dynamics::{coriolis_matrix, crba, gravity_torque, Data};
+use crate::gain::{Gain, GainSign};
 use crate::model::RobotModel;
 use crate::trajectory::error::{finite_list, ConfigError};
-use crate::trajectory::{Gain, GainSign};
+use crate::trajectory::gain_diagonal as diagonal;
 
 /// Configuration: `[observer] gain = 50.0` (or one per joint), in 1/s.
 #[derive(Clone, Debug, Deserialize)]
@@ -87,9 +88,7 @@ impl ObserverConfig {
         qd0: &DVector<f64>,
     ) -> Result<MomentumObserver, ConfigError> {
         let n = model.nv();
-        let gain = self
-            .gain
-            .diagonal(&format!("{field}.gain"), n, GainSign::Positive)?;
+        let gain = diagonal(&self.gain, &format!("{field}.gain"), n, GainSign::Positive)?;
         finite_list(&format!("{field}.q0"), q0.as_slice(), n)?;
         finite_list(&format!("{field}.qd0"), qd0.as_slice(), n)?;
         let mut obs = MomentumObserver::new(model, gain);

@@ -25,7 +25,7 @@ use nalgebra::{Cholesky, DMatrix, DVector, Matrix6, Rotation3, Vector3, Vector6}
 use serde::Deserialize;
 
 use super::error::{finite_list, non_negative, ClikError, ConfigError};
-use super::gain::{Gain, GainSign};
+use super::gain::{diagonal, Gain, GainSign};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
 use crate::dynamics::{
@@ -275,7 +275,7 @@ impl ClikConfig {
         };
         let m = task.dim();
         let task_gain = |name: &str, g: &Gain| -> Result<Vector6<f64>, ConfigError> {
-            let d = g.diagonal(&format!("{field}.{name}"), m, GainSign::NonNegative)?;
+            let d = diagonal(g, &format!("{field}.{name}"), m, GainSign::NonNegative)?;
             let mut v = Vector6::zeros();
             v.rows_mut(6 - m, m).copy_from(&d);
             Ok(v)
@@ -283,12 +283,8 @@ impl ClikConfig {
         let gains = ClikGains {
             kp: task_gain("kp", &self.kp)?,
             kd: task_gain("kd", &self.kd)?,
-            kn: self
-                .kn
-                .diagonal(&format!("{field}.kn"), n, GainSign::NonNegative)?,
-            dn: self
-                .dn
-                .diagonal(&format!("{field}.dn"), n, GainSign::NonNegative)?,
+            kn: diagonal(&self.kn, &format!("{field}.kn"), n, GainSign::NonNegative)?,
+            dn: diagonal(&self.dn, &format!("{field}.dn"), n, GainSign::NonNegative)?,
         };
         let mu = non_negative(&format!("{field}.mu"), self.mu)?;
         let posture = DVector::from_column_slice(&self.posture);

@@ -19,6 +19,7 @@ mod time_law;
 
 pub use clik::{Clik, ClikConfig, ClikGains, ClikTask, ClikTaskConfig, Integrator, PoseError};
 pub use error::{ClikError, ConfigError};
+pub(crate) use gain::diagonal as gain_diagonal;
 pub use gain::{Gain, GainSign};
 pub use joint::{JointTrajectory, JointTrajectoryConfig};
 pub use orientation::{

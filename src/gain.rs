@@ -1,0 +1,121 @@
+//! A diagonal gain matrix as a config file gives it: `g·I` (one number) or `diag(g₁ … gₘ)`
+//! (a list). One type for the controller's `K_P`, `K_D`, `M_d`, `B_d`, `K_d`, the CLIK gains
+//! and the observer's `K_O`.
+
+use nalgebra::DVector;
+use serde::Deserialize;
+
+/// `kp = 100` (every axis) or `kp = [100, 100, 50]` (per axis).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Gain {
+    /// `g·I`.
+    Scalar(f64),
+    /// `diag(g)`.
+    Diagonal(Vec<f64>),
+}
+
+/// What every entry of a gain must satisfy.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GainSign {
+    /// `> 0`.
+    Positive,
+    /// `≥ 0`.
+    NonNegative,
+}
+
+/// Why a gain was refused; `index` is the entry of a list (`None` for one number).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GainError {
+    #[error("expected {expected} values, got {got}")]
+    Length { expected: usize, got: usize },
+    #[error("must be finite, got {value}")]
+    NotFinite { index: Option<usize>, value: f64 },
+    #[error("must be positive, got {value}")]
+    NotPositive { index: Option<usize>, value: f64 },
+    #[error("must not be negative, got {value}")]
+    Negative { index: Option<usize>, value: f64 },
+}
+
+impl GainError {
+    /// The entry the error is about, if the gain is a list.
+    pub fn index(&self) -> Option<usize> {
+        match self {
+            GainError::Length { .. } => None,
+            GainError::NotFinite { index, .. }
+            | GainError::NotPositive { index, .. }
+            | GainError::Negative { index, .. } => *index,
+        }
+    }
+}
+
+impl Gain {
+    /// The diagonal as `n` validated entries.
+    pub fn diagonal(&self, n: usize, sign: GainSign) -> Result<DVector<f64>, GainError> {
+        let check = |index: Option<usize>, value: f64| {
+            if !value.is_finite() {
+                Err(GainError::NotFinite { index, value })
+            } else if sign == GainSign::Positive && value <= 0.0 {
+                Err(GainError::NotPositive { index, value })
+            } else if value < 0.0 {
+                Err(GainError::Negative { index, value })
+            } else {
+                Ok(value)
+            }
+        };
+        match self {
+            Gain::Scalar(v) => Ok(DVector::from_element(n, check(None, *v)?)),
+            Gain::Diagonal(values) if values.len() != n => Err(GainError::Length {
+                expected: n,
+                got: values.len(),
+            }),
+            Gain::Diagonal(values) => {
+                let mut d = DVector::zeros(n);
+                for (i, v) in values.iter().enumerate() {
+                    d[i] = check(Some(i), *v)?;
+                }
+                Ok(d)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_and_list_validate_every_entry() {
+        let n = GainSign::NonNegative;
+        assert_eq!(
+            Gain::Scalar(2.0).diagonal(3, n).unwrap().as_slice(),
+            &[2.0; 3]
+        );
+        assert_eq!(
+            Gain::Diagonal(vec![1.0, 0.0])
+                .diagonal(2, n)
+                .unwrap()
+                .as_slice(),
+            &[1.0, 0.0]
+        );
+        assert_eq!(
+            Gain::Diagonal(vec![1.0]).diagonal(2, n),
+            Err(GainError::Length {
+                expected: 2,
+                got: 1
+            })
+        );
+        let e = Gain::Diagonal(vec![1.0, 0.0])
+            .diagonal(2, GainSign::Positive)
+            .unwrap_err();
+        assert_eq!(e.index(), Some(1));
+        assert!(matches!(
+            Gain::Scalar(-1.0).diagonal(1, n),
+            Err(GainError::Negative { .. })
+        ));
+        assert!(matches!(
+            Gain::Scalar(f64::NAN).diagonal(1, n),
+            Err(GainError::NotFinite { .. })
+        ));
+    }
+}
