@@ -21,9 +21,15 @@ pub struct Keyframe {
 
 /// A path through keyframes with a cosine blend between consecutive keys (zero velocity at
 /// every key), held at the first key before it and at the last key after it.
+///
+/// With a period `P` ([`KeyframePath::with_period`]) the keys repeat: from the first key's
+/// time `t₀` on, the driver at `t` is where the keys put it at `t₀ + ((t − t₀) mod P)`; between
+/// the last key and `t₀ + P` it holds at the last key, which must equal the first (so the
+/// driver never jumps).
 #[derive(Clone, Debug, PartialEq)]
 pub struct KeyframePath {
     keys: Vec<(f64, Vector3<f64>, UnitQuaternion<f64>)>,
+    period: Option<f64>,
 }
 
 impl KeyframePath {
@@ -60,7 +66,46 @@ impl KeyframePath {
                 UnitQuaternion::from_euler_angles(k.rpy[0], k.rpy[1], k.rpy[2]),
             ));
         }
-        Ok(Self { keys: out })
+        Ok(Self {
+            keys: out,
+            period: None,
+        })
+    }
+
+    /// Repeats the keys every `period` seconds; `keys` are the keyframes `new` was given and
+    /// `field` names the period in errors. The period must be finite, cover the keys
+    /// (`period ≥ t_last − t₀`, > 0), and the last keyframe must equal the first.
+    pub fn with_period(
+        mut self,
+        period: f64,
+        keys: &[Keyframe],
+        file: &str,
+        field: &str,
+    ) -> Result<Self, SceneError> {
+        let span = self.end_time() - self.keys[0].0;
+        if !period.is_finite() || period <= 0.0 || period < span {
+            return Err(SceneError::field(
+                file,
+                field,
+                format!("must be > 0 and at least the keyframes' span of {span} s, got {period}"),
+            ));
+        }
+        if let (Some(first), Some(last)) = (keys.first(), keys.last()) {
+            if first.position != last.position || first.rpy != last.rpy {
+                return Err(SceneError::field(
+                    file,
+                    field,
+                    "a repeating path needs its last keyframe equal to its first (position and rpy), else the driver jumps at every repeat",
+                ));
+            }
+        }
+        self.period = Some(period);
+        Ok(self)
+    }
+
+    /// The repetition period (s), if any.
+    pub fn period(&self) -> Option<f64> {
+        self.period
     }
 
     /// Placement and linear velocity (m/s) at time `t`.
@@ -72,6 +117,10 @@ impl KeyframePath {
         if t <= first.0 {
             return (pose(first.1, first.2), Vector3::zeros());
         }
+        let t = match self.period {
+            Some(p) => first.0 + (t - first.0).rem_euclid(p),
+            None => t,
+        };
         for w in self.keys.windows(2) {
             let (a, b) = (w[0], w[1]);
             if t < b.0 {
@@ -89,7 +138,7 @@ impl KeyframePath {
         (pose(last.1, last.2), Vector3::zeros())
     }
 
-    /// Time of the last keyframe (s).
+    /// Time of the last keyframe (s), of the first repetition for a periodic path.
     pub fn end_time(&self) -> f64 {
         self.keys[self.keys.len() - 1].0
     }
@@ -119,6 +168,62 @@ mod tests {
         let v = (p.at(1.7 + h).0.translation.x - p.at(1.7 - h).0.translation.x) / (2.0 * h);
         assert!((v - p.at(1.7).1.x).abs() < 1e-6);
         assert!(p.at(1.0).1.norm() < 1e-12 && p.at(3.0).1.norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_periodic_path_repeats_and_holds_between_repeats() {
+        let keys = [key(1.0, 0.0), key(2.0, 1.0), key(3.0, 0.0)];
+        let p = KeyframePath::new(&keys, "f", "path")
+            .unwrap()
+            .with_period(5.0, &keys, "f", "obstacles[0].period")
+            .unwrap();
+        assert_eq!(p.period(), Some(5.0));
+        assert_eq!(p.at(0.0).0.translation.x, 0.0);
+        for k in 0..4 {
+            let t0 = 1.0 + 5.0 * k as f64;
+            assert!(
+                (p.at(t0 + 1.0).0.translation.x - 1.0).abs() < 1e-9,
+                "repeat {k}"
+            );
+            assert!(
+                (p.at(t0 + 0.5).0.translation.x - 0.5).abs() < 1e-9,
+                "repeat {k}"
+            );
+            assert!((p.at(t0 + 0.5).1.x - p.at(1.5).1.x).abs() < 1e-9);
+            // held at the last (= first) key between repeats
+            assert!(p.at(t0 + 3.5).0.translation.x.abs() < 1e-12);
+            assert!(p.at(t0 + 3.5).1.norm() < 1e-12);
+        }
+        // continuous across the wrap
+        let (a, b) = (p.at(6.0 - 1e-9).0, p.at(6.0 + 1e-9).0);
+        assert!((a.translation.vector - b.translation.vector).norm() < 1e-6);
+    }
+
+    #[test]
+    fn a_period_must_cover_the_keys_and_close_the_loop() {
+        let keys = [key(1.0, 0.0), key(2.0, 1.0), key(3.0, 0.0)];
+        let p = KeyframePath::new(&keys, "f", "path").unwrap();
+        for bad in [0.0, -1.0, 1.5, f64::NAN, f64::INFINITY] {
+            let e = p
+                .clone()
+                .with_period(bad, &keys, "f", "obstacles[0].period")
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("obstacles[0].period") && e.contains("span"),
+                "{e}"
+            );
+        }
+        let open = [key(1.0, 0.0), key(2.0, 1.0)];
+        let e = KeyframePath::new(&open, "f", "path")
+            .unwrap()
+            .with_period(5.0, &open, "f", "obstacles[0].period")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("obstacles[0].period") && e.contains("equal to its first"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -352,11 +352,13 @@ impl Scene {
         // Obstacles.
         let mut paths = Vec::with_capacity(scene.obstacles.len());
         for (i, o) in scene.obstacles.iter().enumerate() {
-            paths.push(KeyframePath::new(
-                &o.path,
-                &file,
-                &format!("obstacles[{i}].path"),
-            )?);
+            let path = KeyframePath::new(&o.path, &file, &format!("obstacles[{i}].path"))?;
+            paths.push(match o.period {
+                Some(p) => {
+                    path.with_period(p, &o.path, &file, &format!("obstacles[{i}].period"))?
+                }
+                None => path,
+            });
         }
         if scene.contact.model == ContactModel::Ideal {
             if scene.obstacles.is_empty() {

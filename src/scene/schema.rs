@@ -220,6 +220,10 @@ pub struct ObstacleSection {
     pub body: ObstacleBody,
     /// Keyframes of the driver (the obstacle frame's desired pose).
     pub path: Vec<Keyframe>,
+    /// Repeat the keyframes every `period` seconds (s), from the first key's time on; the
+    /// last keyframe must equal the first. Default: none (hold at the last key).
+    #[serde(default)]
+    pub period: Option<f64>,
 }
 
 /// `[recording]`.
