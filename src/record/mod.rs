@@ -11,7 +11,7 @@ pub use self::rerun::{
     Obstacle, ObstacleShape, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec,
     SeriesLayout,
 };
-pub use csv::write_csv;
+pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, PlotError};
-pub use summary::{summary_table, Summary};
+pub use summary::{summary_table, Summary, SummaryBuilder};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

@@ -1,8 +1,134 @@
 //! The summary of a run: the metrics users compare between scenes, as a table.
 
-use super::Trace;
+use super::{StepRecord, Trace};
 
-/// Metrics of one run, computed from its [`Trace`] and the run loop's counters.
+/// The summary accumulated online, one step at a time, in constant memory: the run loop feeds
+/// it every step instead of keeping the trace. Gives exactly the numbers of [`Summary::of`]
+/// on the whole trace (the same operations in the same order).
+#[derive(Clone, Debug)]
+pub struct SummaryBuilder {
+    /// One row of scratch in the trace's layout.
+    row: Trace,
+    acc: Accumulator,
+}
+
+/// Column indices of the trace layout and the running values.
+#[derive(Clone, Debug)]
+struct Accumulator {
+    dt: f64,
+    err: Vec<usize>,
+    tau: Vec<usize>,
+    ext: Vec<usize>,
+    msr: Vec<usize>,
+    contact: Option<(usize, usize)>,
+    ee: Option<(usize, usize)>,
+    rows: usize,
+    s: Summary,
+}
+
+impl SummaryBuilder {
+    /// An empty summary of a run of `joints` joints and `tasks` tasks with control period
+    /// `dt` (s).
+    pub fn new(joints: usize, tasks: usize, dt: f64) -> Self {
+        let row = Trace::new(joints, tasks, 1);
+        let col = |s: &str| row.column_index(s);
+        let idx = |g: &str| {
+            (1..=joints)
+                .filter_map(|i| col(&format!("{g}{i}")))
+                .collect::<Vec<_>>()
+        };
+        let acc = Accumulator {
+            dt,
+            err: (1..=tasks)
+                .filter_map(|k| col(&format!("task{k}_err")))
+                .collect(),
+            tau: idx("tau"),
+            ext: idx("tau_ext"),
+            msr: idx("tau_msr"),
+            contact: col("contact_fx").zip(col("contact_active")),
+            ee: col("ee_x").zip(col("ee_xd")),
+            rows: 0,
+            s: Summary {
+                task_err_max: vec![0.0; tasks],
+                task_err_rms: vec![0.0; tasks],
+                ..Default::default()
+            },
+        };
+        Self { row, acc }
+    }
+
+    /// Adds one step. No allocation.
+    pub fn push(&mut self, s: &StepRecord<'_>) {
+        self.row.clear();
+        self.row.push(s);
+        self.acc.push_row(self.row.row(0));
+    }
+
+    /// Adds one row in the layout of `Trace::new(joints, tasks, _)`.
+    pub fn push_row(&mut self, r: &[f64]) {
+        self.acc.push_row(r);
+    }
+
+    /// Steps added so far.
+    pub fn len(&self) -> usize {
+        self.acc.rows
+    }
+
+    /// Whether no step was added.
+    pub fn is_empty(&self) -> bool {
+        self.acc.rows == 0
+    }
+
+    /// The summary.
+    pub fn finish(self, name: &str, saturated_steps: usize, wall_time: f64) -> Summary {
+        let mut s = self.acc.s;
+        s.name = name.to_string();
+        s.saturated_steps = saturated_steps;
+        s.wall_time = wall_time;
+        if self.acc.rows > 0 {
+            for v in &mut s.task_err_rms {
+                *v = (*v / self.acc.rows as f64).sqrt();
+            }
+        }
+        s
+    }
+}
+
+impl Accumulator {
+    fn push_row(&mut self, r: &[f64]) {
+        let s = &mut self.s;
+        s.sim_time = r[0];
+        for (k, &c) in self.err.iter().enumerate() {
+            s.task_err_max[k] = s.task_err_max[k].max(r[c]);
+            s.task_err_rms[k] += r[c] * r[c];
+        }
+        for (j, &c) in self.tau.iter().enumerate() {
+            s.tau_max = s.tau_max.max(r[c].abs());
+            s.tau_ext_peak = s.tau_ext_peak.max(r[self.ext[j]].abs());
+            s.tau_msr_err_peak = s
+                .tau_msr_err_peak
+                .max((r[self.ext[j]] - r[self.msr[j]]).abs());
+        }
+        if let Some((fx, a)) = self.contact {
+            let f = (r[fx].powi(2) + r[fx + 1].powi(2) + r[fx + 2].powi(2)).sqrt();
+            s.contact_peak = s.contact_peak.max(f);
+            if r[a] > 0.5 {
+                s.contact_time += self.dt;
+            }
+        }
+        if let Some((a, b)) = self.ee {
+            let e = ((r[a] - r[b]).powi(2)
+                + (r[a + 1] - r[b + 1]).powi(2)
+                + (r[a + 2] - r[b + 2]).powi(2))
+            .sqrt();
+            s.ee_err_max = s.ee_err_max.max(e);
+        }
+        self.rows += 1;
+    }
+}
+
+/// Metrics of one run, computed from its [`Trace`] (or step by step, [`SummaryBuilder`]) and
+/// the run loop's counters.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Summary {
     /// Scene name.
@@ -32,63 +158,14 @@ pub struct Summary {
 }
 
 impl Summary {
-    /// Computes the metrics of `trace`; `dt` is the control period.
+    /// Computes the metrics of `trace`; `dt` is the control period. The same numbers as a
+    /// [`SummaryBuilder`] fed the run step by step.
     pub fn of(name: &str, trace: &Trace, dt: f64, saturated_steps: usize, wall_time: f64) -> Self {
-        let n = trace.joints();
-        let l = trace.task_count();
-        let col = |s: &str| trace.column_index(s);
-        let idx = |g: &str| {
-            (1..=n)
-                .filter_map(|i| col(&format!("{g}{i}")))
-                .collect::<Vec<_>>()
-        };
-        let (tau, ext, msr) = (idx("tau"), idx("tau_ext"), idx("tau_msr"));
-        let err: Vec<usize> = (1..=l)
-            .filter_map(|k| col(&format!("task{k}_err")))
-            .collect();
-        let mut s = Summary {
-            name: name.to_string(),
-            task_err_max: vec![0.0; l],
-            task_err_rms: vec![0.0; l],
-            saturated_steps,
-            wall_time,
-            ..Default::default()
-        };
-        let (fx, active) = (col("contact_fx"), col("contact_active"));
-        let (ee, eed) = (col("ee_x"), col("ee_xd"));
+        let mut b = SummaryBuilder::new(trace.joints(), trace.task_count(), dt);
         for i in 0..trace.len() {
-            let r = trace.row(i);
-            s.sim_time = r[0];
-            for (k, &c) in err.iter().enumerate() {
-                s.task_err_max[k] = s.task_err_max[k].max(r[c]);
-                s.task_err_rms[k] += r[c] * r[c];
-            }
-            for (j, &c) in tau.iter().enumerate() {
-                s.tau_max = s.tau_max.max(r[c].abs());
-                s.tau_ext_peak = s.tau_ext_peak.max(r[ext[j]].abs());
-                s.tau_msr_err_peak = s.tau_msr_err_peak.max((r[ext[j]] - r[msr[j]]).abs());
-            }
-            if let (Some(fx), Some(a)) = (fx, active) {
-                let f = (r[fx].powi(2) + r[fx + 1].powi(2) + r[fx + 2].powi(2)).sqrt();
-                s.contact_peak = s.contact_peak.max(f);
-                if r[a] > 0.5 {
-                    s.contact_time += dt;
-                }
-            }
-            if let (Some(a), Some(b)) = (ee, eed) {
-                let e = ((r[a] - r[b]).powi(2)
-                    + (r[a + 1] - r[b + 1]).powi(2)
-                    + (r[a + 2] - r[b + 2]).powi(2))
-                .sqrt();
-                s.ee_err_max = s.ee_err_max.max(e);
-            }
+            b.push_row(trace.row(i));
         }
-        if !trace.is_empty() {
-            for v in &mut s.task_err_rms {
-                *v = (*v / trace.len() as f64).sqrt();
-            }
-        }
-        s
+        b.finish(name, saturated_steps, wall_time)
     }
 
     /// Simulated seconds per wall-clock second.

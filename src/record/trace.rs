@@ -171,6 +171,17 @@ impl Trace {
         Some((0..self.len()).map(|i| self.row(i)[c]).collect())
     }
 
+    /// Removes every row and event, keeping the capacity (a chunk reused while streaming).
+    pub fn clear(&mut self) {
+        self.values.clear();
+        self.events.clear();
+    }
+
+    /// Room for this many rows in all (allocated once; `push` within it does not allocate).
+    pub fn capacity(&self) -> usize {
+        self.values.capacity() / self.width()
+    }
+
     /// Appends one step.
     pub fn push(&mut self, s: &StepRecord<'_>) {
         let v = &mut self.values;
