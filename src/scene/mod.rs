@@ -5,6 +5,7 @@
 //! obstacles; [`Scene::load`] checks all of it before a run, and [`run`] steps it.
 
 mod file;
+mod options;
 mod path;
 mod run;
 #[allow(clippy::module_inception)]
@@ -12,8 +13,9 @@ mod scene;
 mod schema;
 
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
+pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
-pub use run::{run, NoSink, RunError, RunOutcome, RunSink, RUNAWAY_FACTOR};
+pub use run::{run, run_with, NoSink, RunError, RunOutcome, RunSink, RUNAWAY_FACTOR};
 pub use scene::{ReferenceConfig, Scene};
 pub use schema::{
     ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,

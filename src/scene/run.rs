@@ -12,11 +12,14 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
+use super::options::RunOptions;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource, ObstacleBody};
 use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
 use crate::estimation::{MomentumObserver, ObserverConfig};
-use crate::record::{Event, EventKind, Snapshot, StepRecord, Summary, TaskStatus, Trace};
+use crate::record::{
+    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+};
 use crate::sim::{Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld};
 use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
@@ -41,7 +44,8 @@ pub enum RunError {
 
 /// What a run reports while it goes: the recorder and the progress bar.
 pub trait RunSink {
-    /// A 3-D snapshot at the recording rate, with the trace so far.
+    /// A 3-D snapshot at the recording rate, with the trace so far (empty when the run does
+    /// not keep it, [`RunOptions::keep_trace`]: take the rows from [`RunSink::step`]).
     fn snapshot(&mut self, _snapshot: &Snapshot, _trace: &Trace) {}
     /// An event.
     fn event(&mut self, _event: &Event) {}
@@ -58,7 +62,8 @@ impl RunSink for NoSink {}
 /// The result of a run: its trace (complete, or up to where it stopped) and summary.
 #[derive(Debug)]
 pub struct RunOutcome {
-    /// Every control step recorded.
+    /// Every control step recorded and the events; empty (no rows, no events) when the run
+    /// was told not to keep it ([`RunOptions::keep_trace`]).
     pub trace: Trace,
     /// The metrics.
     pub summary: Summary,
@@ -69,13 +74,25 @@ pub struct RunOutcome {
 /// A joint is "running away" above this multiple of its URDF velocity limit.
 pub const RUNAWAY_FACTOR: f64 = 10.0;
 
-/// Runs `scene` for `duration` seconds (the scene's own when `None`). Set `stop` to end the
-/// run at the next step (Ctrl-C).
+/// Runs `scene` for `duration` seconds (the scene's own when `None`), keeping the whole
+/// trace ([`RunOptions::default`]). Set `stop` to end the run at the next step (Ctrl-C).
 pub fn run(
     scene: &Scene,
     duration: Option<f64>,
     sink: &mut dyn RunSink,
     stop: &AtomicBool,
+) -> Result<RunOutcome, RunError> {
+    run_with(scene, duration, sink, stop, RunOptions::default())
+}
+
+/// [`run`] with options: `keep_trace: false` streams every step to `sink` and keeps none,
+/// so memory stays flat however long the run.
+pub fn run_with(
+    scene: &Scene,
+    duration: Option<f64>,
+    sink: &mut dyn RunSink,
+    stop: &AtomicBool,
+    options: RunOptions,
 ) -> Result<RunOutcome, RunError> {
     let wall = Instant::now();
     let name = scene.name.clone();
@@ -264,7 +281,9 @@ pub fn run(
     };
 
     let l = controller.task_count();
-    let mut trace = Trace::new(n, l, steps);
+    let keep = options.keep_trace;
+    let mut trace = Trace::new(n, l, if keep { steps } else { 0 });
+    let mut summary = SummaryBuilder::new(n, l, dt);
     let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
     let mut tau_ext = DVector::zeros(n);
     let mut tau_ext_prev = DVector::zeros(n);
@@ -408,13 +427,18 @@ pub fn run(
             contact_force,
             contact_active,
         };
-        trace.push(&record);
+        if keep {
+            trace.push(&record);
+        }
+        summary.push(&record);
         sink.step(&record);
         // Events.
         let mut event = |kind: EventKind, text: String| {
             let e = Event { t, kind, text };
             sink.event(&e);
-            trace.events.push(e);
+            if keep {
+                trace.events.push(e);
+            }
         };
         if contact_active != was_contact {
             if contact_active {
@@ -499,20 +523,16 @@ pub fn run(
     }
     if let Some(e) = &stopped {
         let ev = Event {
-            t: trace.len() as f64 * dt,
+            t: summary.len() as f64 * dt,
             kind: EventKind::Stopped,
             text: e.to_string(),
         };
         sink.event(&ev);
-        trace.events.push(ev);
+        if keep {
+            trace.events.push(ev);
+        }
     }
-    let summary = Summary::of(
-        &scene.name,
-        &trace,
-        dt,
-        saturated_steps,
-        wall.elapsed().as_secs_f64(),
-    );
+    let summary = summary.finish(&scene.name, saturated_steps, wall.elapsed().as_secs_f64());
     Ok(RunOutcome {
         trace,
         summary,
