@@ -16,10 +16,22 @@
 //! - `P/events`: text log; `P/scene`: the scene file as a text document.
 //!
 //! Writing is cheap: snapshots, trace rows and events are buffered and sent column-wise
-//! (`send_columns`, one chunk per entity): all at once at [`RunRecorder::finish`] for a
-//! file, every [`LIVE_PERIOD`] of wall time for a viewer (so it follows the run as it goes).
-//! Snapshots come at the rate the run loop calls [`RunRecorder::snapshot`] (the scene's 3-D
-//! recording rate); the time series always hold every control step.
+//! (`send_columns`, one chunk per entity): every [`CHUNK_ROWS`] control steps for a file
+//! ([`RunRecorder::with_chunk_rows`]),
+//! and every [`LIVE_PERIOD`] of wall time for a viewer (so it follows the run as it goes);
+//! the rest at [`RunRecorder::finish`]. Snapshots come at the rate the run loop calls
+//! [`RunRecorder::snapshot`] (the scene's 3-D recording rate); the time series always hold
+//! every control step.
+//!
+//! The rows come either from the run's whole [`Trace`] (given to `snapshot` and `finish`),
+//! or one by one, [`RunRecorder::step`] after [`RunRecorder::streaming`]: then the recorder
+//! holds at most [`CHUNK_ROWS`] rows and about [`TOOL_PATH_VERTICES`] tool-path vertices, so
+//! its memory does not grow with the run. Both give the same entities and rows. (The Rerun
+//! SDK itself keeps an index entry per chunk written to a file, for the `.rrd` footer, until
+//! the file closes: about 2 kB per chunk, one chunk per entity per send — see
+//! [`CHUNK_ROWS`].) A file is written by the SDK on its own thread; before each send the
+//! recorder waits until the previous one is written, so sends cannot pile up in memory when
+//! the writer is slower than the run.
 
 mod layout;
 mod robot;
@@ -35,7 +47,7 @@ use rerun::{RecordingStream, RecordingStreamBuilder};
 use thiserror::Error;
 
 use crate::model::RobotModel;
-use crate::record::{Event, EventKind, Snapshot, Trace};
+use crate::record::{Event, EventKind, Snapshot, StepRecord, Trace};
 
 pub use robot::RobotFrames;
 pub use series::{series_path, SeriesLayout};
@@ -48,6 +60,17 @@ pub const FORCE_ARROW_SCALE: f32 = 0.01;
 
 /// How often a live recording sends what it buffered (wall time).
 pub const LIVE_PERIOD: Duration = Duration::from_millis(100);
+
+/// Control steps buffered at most before they are sent to a file, with the snapshots and
+/// events of the same interval: 16.4 s at 1 kHz, 7.7 MB for 7 joints and 3 tasks. Each send
+/// is one chunk per entity (about 75 for the LWR), and the SDK keeps about 2 kB of footer
+/// index per chunk until the file closes (150 kB per send, 5.5 MB for 10 minutes at 1 kHz):
+/// larger chunks hold more rows, smaller ones grow the index faster.
+pub const CHUNK_ROWS: usize = 16_384;
+
+/// Vertices of the static tool paths (`world/tool_path/*`), about: every `⌈N/5000⌉`-th of
+/// the `N` control steps, and the last.
+pub const TOOL_PATH_VERTICES: usize = 5000;
 
 /// Default address of a viewer to connect to (`--connect` without an address).
 pub const DEFAULT_CONNECT: &str = "127.0.0.1:9876";
@@ -368,10 +391,18 @@ pub struct RunRecorder {
     ee_columns: Option<[usize; 6]>,
     /// Values per trace row this run expects (`Trace::width` for its joints and tasks).
     width: usize,
+    /// Joints and tasks of this run.
+    layout: (usize, usize),
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
-    /// Trace rows already sent.
+    /// Trace rows already sent (rows from a trace).
     rows_sent: usize,
+    /// Rows given one by one ([`RunRecorder::step`]) instead of from a trace.
+    streamed: Option<Box<Streamed>>,
+    /// Rows per send to a file.
+    chunk_rows: usize,
+    /// Sends so far.
+    sends: usize,
     /// When buffered data was last sent.
     last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
@@ -389,9 +420,13 @@ impl RunRecorder {
             series: Vec::new(),
             ee_columns: None,
             width: 0,
+            layout: (0, 0),
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
+            streamed: None,
+            chunk_rows: CHUNK_ROWS,
+            sends: 0,
             last_send: Instant::now(),
             scratch: Vec::new(),
         }
@@ -428,11 +463,8 @@ impl RunRecorder {
             .and_then(|v| <[usize; 6]>::try_from(v).ok());
         log_tool_styles(&stream, &prefix)?;
 
-        // Sending periodically: room for the snapshots of one period (more is fine).
-        let n_snap = match send_period {
-            Some(_) => spec.snapshots.min(256),
-            None => spec.snapshots,
-        };
+        // Room for the snapshots of one send (more is fine).
+        let n_snap = spec.snapshots.min(1024);
         let n_j = frames.len();
         let buffer = SnapshotBuffer {
             t: Vec::with_capacity(n_snap),
@@ -452,9 +484,13 @@ impl RunRecorder {
             series,
             ee_columns,
             width: layout.width(),
+            layout: (spec.model.nv(), spec.tasks),
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
+            streamed: None,
+            chunk_rows: CHUNK_ROWS,
+            sends: 0,
             last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
         })
@@ -471,9 +507,10 @@ impl RunRecorder {
     }
 
     /// Records a 3-D snapshot; `trace` is the run's trace so far (its last row gives the tool
-    /// point). Buffered (no allocation within the reserved capacity: `RunSpec::snapshots` for
-    /// a file). Live (or with a send period), every [`LIVE_PERIOD`] of wall time the snapshots and trace rows
-    /// buffered since the last send are sent, so the viewer follows the run at full rate.
+    /// point; streaming: the last step does). Buffered (no allocation within the reserved
+    /// capacity). The snapshots and rows buffered since the last send are sent when
+    /// [`CHUNK_ROWS`] rows (or snapshots) are waiting, and live (or with a send period) every
+    /// [`LIVE_PERIOD`] of wall time, so the viewer follows the run at full rate.
     pub fn snapshot(&mut self, snap: &Snapshot, trace: &Trace) -> Result<(), RecordError> {
         let (Some(_), Some(frames)) = (&self.stream, &self.frames) else {
             return Ok(());
@@ -493,14 +530,9 @@ impl RunRecorder {
         frames
             .joint_transforms(&snap.bodies, &mut self.scratch)
             .map_err(|message| RecordError::Snapshot { t: snap.t, message })?;
-        let tool = match (self.ee_columns, trace.len().checked_sub(1)) {
-            (Some(c), Some(last)) => {
-                let r = trace.row(last);
-                Some((
-                    [r[c[0]] as f32, r[c[1]] as f32, r[c[2]] as f32],
-                    [r[c[3]] as f32, r[c[4]] as f32, r[c[5]] as f32],
-                ))
-            }
+        let tool = match (&self.streamed, self.ee_columns, trace.len().checked_sub(1)) {
+            (Some(st), _, _) => st.last_tool,
+            (None, Some(c), Some(last)) => Some(tool_points(trace.row(last), c)),
             _ => None,
         };
 
@@ -514,11 +546,73 @@ impl RunRecorder {
         }
         b.contact_counts.push(snap.contacts.len());
         b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
-        if self
-            .send_period
-            .is_some_and(|p| self.last_send.elapsed() >= p)
+        let unsent = match &self.streamed {
+            Some(s) => s.pending.len(),
+            None => trace.len().saturating_sub(self.rows_sent),
+        };
+        if unsent >= self.chunk_rows
+            || b.t.len() >= self.chunk_rows
+            || self
+                .send_period
+                .is_some_and(|p| self.last_send.elapsed() >= p)
         {
-            self.send_pending(trace)?;
+            self.send_pending(Some(trace))?;
+        }
+        Ok(())
+    }
+
+    /// Takes the rows one by one from now on ([`RunRecorder::step`]), not from the trace
+    /// given to `snapshot` and `finish` (which may then be empty; its layout is still
+    /// checked). `expected_steps` sizes the tool-path decimation as for a trace of that many
+    /// rows (0 if unknown: the decimation then adapts, keeping at most twice
+    /// [`TOOL_PATH_VERTICES`]). Memory stays bounded however many steps come.
+    pub fn streaming(mut self, expected_steps: usize) -> Self {
+        if self.stream.is_some() && self.streamed.is_none() {
+            let (n, l) = self.layout;
+            let rows = self.chunk_rows;
+            self.streamed = Some(Box::new(Streamed::new(n, l, rows, expected_steps)));
+        }
+        self
+    }
+
+    /// Sends to a file every `rows` control steps (≥ 1) instead of [`CHUNK_ROWS`].
+    pub fn with_chunk_rows(mut self, rows: usize) -> Self {
+        self.chunk_rows = rows.max(1);
+        if let Some(st) = self.streamed.as_deref_mut() {
+            if st.pending.is_empty() {
+                let (n, l) = self.layout;
+                st.pending = Trace::new(n, l, self.chunk_rows);
+            }
+        }
+        self
+    }
+
+    /// One control step, streamed (see [`RunRecorder::streaming`], which this switches on,
+    /// with an unknown number of steps, if it was not). Buffered; every [`CHUNK_ROWS`]
+    /// steps ([`RunRecorder::with_chunk_rows`]) the buffer is sent. No allocation between sends.
+    pub fn step(&mut self, s: &StepRecord<'_>) -> Result<(), RecordError> {
+        if self.stream.is_none() {
+            return Ok(());
+        }
+        let (n, l) = self.layout;
+        let lengths = [s.q, s.qd, s.tau, s.tau_ext, s.tau_msr].map(|v| v.len());
+        if lengths.iter().any(|&k| k != n) || s.tasks.len() != l {
+            return Err(RecordError::Snapshot {
+                t: s.t,
+                message: format!(
+                    "a step of {} joints and {} tasks, the run was started with {n} and {l}",
+                    s.q.len(),
+                    s.tasks.len()
+                ),
+            });
+        }
+        let rows = self.chunk_rows;
+        let st = self
+            .streamed
+            .get_or_insert_with(|| Box::new(Streamed::new(n, l, rows, 0)));
+        st.push(s, self.ee_columns);
+        if st.pending.len() >= rows {
+            self.send_pending(None)?;
         }
         Ok(())
     }
@@ -538,14 +632,33 @@ impl RunRecorder {
         })
     }
 
-    /// Sends what was buffered since the last send: trace rows, snapshots, events.
-    fn send_pending(&mut self, trace: &Trace) -> Result<(), RecordError> {
+    /// Sends what was buffered since the last send: rows (streamed, or of `trace` since the
+    /// last send), snapshots, events.
+    fn send_pending(&mut self, trace: Option<&Trace>) -> Result<(), RecordError> {
         let Some(stream) = &self.stream else {
             return Ok(());
         };
-        let from = self.rows_sent.min(trace.len());
-        series::send(stream, trace, from, &self.series)?;
-        self.rows_sent = trace.len();
+        if self.send_period.is_none() && self.sends > 0 {
+            // Back-pressure for a file: the SDK writes on its own thread from an unbounded
+            // queue; wait until the previous send is written (it usually is: it left one
+            // chunk of steps ago) so that a slow disk or a busy machine cannot pile up sends.
+            stream
+                .flush_blocking()
+                .map_err(|e| RecordError::Flush(e.to_string()))?;
+        }
+        self.sends += 1;
+        match (self.streamed.as_deref_mut(), trace) {
+            (Some(st), _) => {
+                series::send(stream, &st.pending, 0, &self.series)?;
+                st.pending.clear();
+            }
+            (None, Some(trace)) => {
+                let from = self.rows_sent.min(trace.len());
+                series::send(stream, trace, from, &self.series)?;
+                self.rows_sent = trace.len();
+            }
+            (None, None) => {}
+        }
         self.send_snapshots(stream)?;
         self.send_events(stream)?;
         self.buffer.clear();
@@ -567,38 +680,38 @@ impl RunRecorder {
         Ok(())
     }
 
-    /// Sends what is still buffered (the time series of `trace`, every step, one
-    /// `send_columns` per entity; snapshots; events) and the desired and actual tool paths.
-    /// Call it also when a run stops early, with the trace so far.
+    /// Sends what is still buffered (the time series — of `trace`, or the streamed steps —
+    /// one `send_columns` per entity; snapshots; events) and the desired and actual tool
+    /// paths. Call it also when a run stops early, with the trace so far (streaming: any
+    /// trace of the run's layout, an empty one is fine).
     pub fn finish(mut self, trace: &Trace) -> Result<(), RecordError> {
         if self.stream.is_none() {
             return Ok(());
         }
         let t_end = trace.len().checked_sub(1).map_or(0.0, |i| trace.row(i)[0]);
         self.check_trace(t_end, trace)?;
-        self.send_pending(trace)?;
+        self.send_pending(Some(trace))?;
+        let (actual, desired) = match self.streamed.take() {
+            Some(st) => st.path.finish(),
+            None => match self.ee_columns {
+                Some(c) => trace_tool_paths(trace, c),
+                None => (Vec::new(), Vec::new()),
+            },
+        };
         if let Some(stream) = self.stream.take() {
-            self.send_tool_paths(&stream, trace)?;
+            self.send_tool_paths(&stream, actual, desired)?;
         }
         Ok(())
     }
 
-    fn send_tool_paths(&self, stream: &RecordingStream, trace: &Trace) -> Result<(), RecordError> {
-        let Some(c) = self.ee_columns else {
+    fn send_tool_paths(
+        &self,
+        stream: &RecordingStream,
+        actual: Vec<[f32; 3]>,
+        desired: Vec<[f32; 3]>,
+    ) -> Result<(), RecordError> {
+        if self.ee_columns.is_none() || actual.is_empty() {
             return Ok(());
-        };
-        if trace.is_empty() {
-            return Ok(());
-        }
-        // At most ~5000 vertices per path: enough to look smooth, small to draw.
-        let step = trace.len().div_ceil(5000).max(1);
-        let rows = (0..trace.len()).step_by(step).chain([trace.len() - 1]);
-        let mut actual = Vec::new();
-        let mut desired = Vec::new();
-        for i in rows {
-            let r = trace.row(i);
-            actual.push([r[c[0]] as f32, r[c[1]] as f32, r[c[2]] as f32]);
-            desired.push([r[c[3]] as f32, r[c[4]] as f32, r[c[5]] as f32]);
         }
         stream.log_static(
             self.path("world/tool_path/actual"),
@@ -674,11 +787,119 @@ impl RunRecorder {
 
 impl Drop for RunRecorder {
     /// A run dropped without [`RunRecorder::finish`] (an error in the run loop) still sends
-    /// its buffered snapshots and events, best effort; its time series need `finish`.
+    /// its buffered snapshots and events, and its streamed steps, best effort; the time
+    /// series of a trace need `finish`.
     fn drop(&mut self) {
         if let Some(stream) = self.stream.take() {
+            if let Some(st) = &self.streamed {
+                let _ = series::send(&stream, &st.pending, 0, &self.series);
+            }
             let _ = self.send_snapshots(&stream);
             let _ = self.send_events(&stream);
+        }
+    }
+}
+
+/// The tool paths of a whole trace: every `⌈N/TOOL_PATH_VERTICES⌉`-th row and the last.
+fn trace_tool_paths(trace: &Trace, c: [usize; 6]) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+    let mut path = ToolPath::new(trace.len());
+    for i in 0..trace.len() {
+        let r = trace.row(i);
+        path.push(tool_points(r, c));
+    }
+    path.finish()
+}
+
+/// The actual and desired tool points of a trace row.
+fn tool_points(r: &[f64], c: [usize; 6]) -> ([f32; 3], [f32; 3]) {
+    (
+        [r[c[0]] as f32, r[c[1]] as f32, r[c[2]] as f32],
+        [r[c[3]] as f32, r[c[4]] as f32, r[c[5]] as f32],
+    )
+}
+
+/// The decimated tool paths, built step by step: rows `0, s, 2s, …` and the last, with
+/// `s = ⌈expected/TOOL_PATH_VERTICES⌉` (so `expected` rows give exactly the vertices of the
+/// whole trace). More rows than expected double `s` whenever the vertices reach twice
+/// [`TOOL_PATH_VERTICES`], dropping every other vertex: bounded memory.
+struct ToolPath {
+    stride: usize,
+    rows: usize,
+    actual: Vec<[f32; 3]>,
+    desired: Vec<[f32; 3]>,
+    last: Option<([f32; 3], [f32; 3])>,
+}
+
+impl ToolPath {
+    fn new(expected: usize) -> Self {
+        let stride = expected.div_ceil(TOOL_PATH_VERTICES).max(1);
+        let cap = expected.div_ceil(stride).min(2 * TOOL_PATH_VERTICES) + 1;
+        Self {
+            stride,
+            rows: 0,
+            actual: Vec::with_capacity(cap),
+            desired: Vec::with_capacity(cap),
+            last: None,
+        }
+    }
+
+    fn push(&mut self, (a, d): ([f32; 3], [f32; 3])) {
+        if self.rows % self.stride == 0 {
+            if self.actual.len() >= 2 * TOOL_PATH_VERTICES {
+                // Keep rows 0, 2s, 4s, …: the path of stride 2s.
+                let keep = |v: &mut Vec<[f32; 3]>| {
+                    let mut i = 0;
+                    v.retain(|_| {
+                        i += 1;
+                        (i - 1) % 2 == 0
+                    });
+                };
+                keep(&mut self.actual);
+                keep(&mut self.desired);
+                self.stride *= 2;
+            }
+            if self.rows % self.stride == 0 {
+                self.actual.push(a);
+                self.desired.push(d);
+            }
+        }
+        self.rows += 1;
+        self.last = Some((a, d));
+    }
+
+    fn finish(mut self) -> (Vec<[f32; 3]>, Vec<[f32; 3]>) {
+        if let Some((a, d)) = self.last {
+            self.actual.push(a);
+            self.desired.push(d);
+        }
+        (self.actual, self.desired)
+    }
+}
+
+/// The state of a run whose rows come one by one.
+struct Streamed {
+    /// Rows not sent yet (at most the chunk size).
+    pending: Trace,
+    path: ToolPath,
+    /// The tool points of the last step (for the next snapshot).
+    last_tool: Option<([f32; 3], [f32; 3])>,
+}
+
+impl Streamed {
+    fn new(joints: usize, tasks: usize, chunk_rows: usize, expected: usize) -> Self {
+        Self {
+            pending: Trace::new(joints, tasks, chunk_rows),
+            path: ToolPath::new(expected),
+            last_tool: None,
+        }
+    }
+
+    fn push(&mut self, s: &StepRecord<'_>, ee_columns: Option<[usize; 6]>) {
+        self.pending.push(s);
+        if let (Some(c), Some(i)) = (ee_columns, self.pending.len().checked_sub(1)) {
+            let p = tool_points(self.pending.row(i), c);
+            self.path.push(p);
+            self.last_tool = Some(p);
         }
     }
 }
@@ -772,4 +993,54 @@ fn iso_parts(iso: &nalgebra::Isometry3<f64>) -> ([f32; 3], [f32; 4]) {
         v3(&iso.translation.vector),
         [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(i: usize) -> ([f32; 3], [f32; 3]) {
+        let x = i as f32;
+        ([x, 0.0, 0.0], [x, 1.0, 0.0])
+    }
+
+    /// The rows the whole-trace decimation keeps: every `⌈N/5000⌉`-th and the last.
+    fn whole(len: usize) -> Vec<f32> {
+        let step = len.div_ceil(TOOL_PATH_VERTICES).max(1);
+        (0..len)
+            .step_by(step)
+            .chain([len - 1])
+            .map(|i| i as f32)
+            .collect()
+    }
+
+    #[test]
+    fn the_streamed_tool_path_is_the_whole_traces_when_the_length_is_known() {
+        for len in [1, 2, 4999, 5000, 5001, 12_345, 600_000] {
+            let mut p = ToolPath::new(len);
+            (0..len).for_each(|i| p.push(point(i)));
+            let (a, d) = p.finish();
+            let xs: Vec<f32> = a.iter().map(|v| v[0]).collect();
+            assert_eq!(xs, whole(len), "{len} rows");
+            assert!(d.iter().all(|v| v[1] == 1.0));
+        }
+    }
+
+    #[test]
+    fn the_streamed_tool_path_stays_bounded_when_the_length_is_unknown() {
+        for (expected, len) in [(0, 600_000), (1000, 100_000), (0, 3)] {
+            let mut p = ToolPath::new(expected);
+            (0..len).for_each(|i| p.push(point(i)));
+            let (a, _) = p.finish();
+            assert!(a.len() <= 2 * TOOL_PATH_VERTICES + 1, "{}", a.len());
+            // Evenly spaced from row 0, and the last row.
+            let xs: Vec<f32> = a.iter().map(|v| v[0]).collect();
+            assert_eq!(xs[0], 0.0);
+            assert_eq!(*xs.last().unwrap(), (len - 1) as f32);
+            if xs.len() > 3 {
+                let s = xs[1] - xs[0];
+                assert!(xs[..xs.len() - 1].windows(2).all(|w| w[1] - w[0] == s));
+            }
+        }
+    }
 }
