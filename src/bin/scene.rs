@@ -13,10 +13,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
-    plot_compare, plot_run, summary_table, write_csv, Event, Obstacle, ObstacleShape, RecordTarget,
-    Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot, Summary, Trace,
+    plot_compare, plot_run, summary_table, CsvWriter, Event, Obstacle, ObstacleShape, RecordTarget,
+    Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Summary, Trace,
 };
-use nullspace::scene::{run, RunError, RunSink, Scene};
+use nullspace::scene::{run_with, RunError, RunOptions, RunSink, Scene};
 
 /// The scene `scene` runs when given no arguments.
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
@@ -85,11 +85,17 @@ struct Options {
     set: Vec<String>,
 }
 
-/// Feeds the recorder and the progress bar while a run goes.
+/// The CSV file of a run, written step by step.
+type CsvFile = CsvWriter<std::io::BufWriter<std::fs::File>>;
+
+/// Feeds the recorder, the CSV file and the progress bar while a run goes: every step is
+/// written as it comes, nothing is kept.
 struct Sink {
     rec: Option<RunRecorder>,
     bar: Option<ProgressBar>,
     error: Option<String>,
+    csv: Option<CsvFile>,
+    csv_error: Option<std::io::Error>,
 }
 
 impl RunSink for Sink {
@@ -104,6 +110,18 @@ impl RunSink for Sink {
         if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
             if let Err(e) = rec.event(event) {
                 self.error = Some(e.to_string());
+            }
+        }
+    }
+    fn step(&mut self, step: &StepRecord<'_>) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.step(step) {
+                self.error = Some(e.to_string());
+            }
+        }
+        if let (Some(csv), None) = (self.csv.as_mut(), &self.csv_error) {
+            if let Err(e) = csv.push(step) {
+                self.csv_error = Some(e);
             }
         }
     }
@@ -153,16 +171,23 @@ fn obstacles(scene: &Scene) -> Vec<Obstacle> {
         .collect()
 }
 
-/// Runs one scene into `recorder` under `prefix`; returns its outcome and whether recording failed.
+/// Runs one scene into `recorder` under `prefix`, streaming its CSV to `csv`; returns its
+/// outcome (the trace only when `keep_trace`, for the figures).
 fn run_one(
     scene: &Scene,
     opts: &Options,
     recorder: &Recorder,
     prefix: &str,
+    csv: Option<&Path>,
     stop: &AtomicBool,
 ) -> Result<(Trace, Summary, Option<RunError>)> {
     let duration = opts.duration.unwrap_or(scene.file.duration);
     let dt = scene.file.engine.dt;
+    let steps = if duration.is_finite() && duration > 0.0 {
+        (duration / dt).round() as usize
+    } else {
+        0
+    };
     let obstacles = obstacles(scene);
     let spec = RunSpec {
         prefix,
@@ -176,7 +201,12 @@ fn run_one(
     };
     let rec = recorder
         .run(&spec)
-        .with_context(|| format!("{}: recording", scene.path.display()))?;
+        .with_context(|| format!("{}: recording", scene.path.display()))?
+        .streaming(steps);
+    let csv_file = match csv {
+        Some(path) => Some(create_csv(scene, path)?),
+        None => None,
+    };
     let bar = std::io::stdout().is_terminal().then(|| {
         let bar = ProgressBar::new((duration * 1000.0) as u64);
         bar.set_style(
@@ -190,9 +220,23 @@ fn run_one(
         rec: Some(rec),
         bar,
         error: None,
+        csv: csv_file,
+        csv_error: None,
     };
-    let outcome = run(scene, opts.duration, &mut sink, stop)?;
-    let _ = dt;
+    let options = RunOptions {
+        keep_trace: opts.plot.is_some(),
+    };
+    let outcome = match run_with(scene, opts.duration, &mut sink, stop, options) {
+        Ok(o) => o,
+        Err(e) => {
+            // Nothing ran: no CSV file, as before a run.
+            if let (Some(path), Some(file)) = (csv, sink.csv.take()) {
+                drop(file);
+                let _ = std::fs::remove_file(path);
+            }
+            return Err(e.into());
+        }
+    };
     if let Some(bar) = &sink.bar {
         bar.finish_and_clear();
     }
@@ -209,19 +253,29 @@ fn run_one(
             scene.path.display()
         );
     }
+    if let (Some(path), Some(file)) = (csv, sink.csv.take()) {
+        let written = match sink.csv_error.take() {
+            Some(e) => Err(e),
+            None => file.finish().map(drop),
+        };
+        written.with_context(|| format!("{}: write failed", path.display()))?;
+    }
     Ok((outcome.trace, outcome.summary, outcome.stopped))
 }
 
-fn write_trace_csv(trace: &Trace, path: &Path) -> Result<()> {
+/// Creates the CSV file of `scene` at `path` (and its folder) and writes the header.
+fn create_csv(scene: &Scene, path: &Path) -> Result<CsvFile> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
     let file = std::fs::File::create(path)
         .with_context(|| format!("{}: cannot create", path.display()))?;
-    let mut out = std::io::BufWriter::new(file);
-    write_csv(trace, &mut out).with_context(|| format!("{}: write failed", path.display()))?;
-    std::io::Write::flush(&mut out).with_context(|| format!("{}: write failed", path.display()))?;
-    Ok(())
+    CsvWriter::new(
+        std::io::BufWriter::new(file),
+        scene.model.nv(),
+        scene.controller.tasks.len(),
+    )
+    .with_context(|| format!("{}: write failed", path.display()))
 }
 
 /// Loads, runs, records and reports; returns the exit code.
@@ -250,15 +304,14 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     let mut failure: Option<RunError> = None;
     for s in &scenes {
         let prefix = if compare { s.name.as_str() } else { "" };
-        let (trace, summary, stopped) = run_one(s, opts, &recorder, prefix, stop)?;
-        if let Some(csv) = &opts.csv {
-            let path = if compare {
+        let csv = opts.csv.as_ref().map(|csv| {
+            if compare {
                 csv.join(format!("{}.csv", s.name))
             } else {
                 csv.clone()
-            };
-            write_trace_csv(&trace, &path)?;
-        }
+            }
+        });
+        let (trace, summary, stopped) = run_one(s, opts, &recorder, prefix, csv.as_deref(), stop)?;
         let interrupted = matches!(stopped, Some(RunError::Interrupted { .. }));
         results.push((s.name.clone(), trace, summary));
         if let Some(e) = stopped {
