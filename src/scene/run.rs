@@ -95,7 +95,8 @@ pub fn run_with(
     options: RunOptions,
 ) -> Result<RunOutcome, RunError> {
     let wall = Instant::now();
-    let name = scene.name.clone();
+    // A setup error is bad input: it names the scene file (and the field).
+    let name = scene.path.display().to_string();
     let setup = |message: String| RunError::Setup {
         scene: name.clone(),
         message,
