@@ -215,6 +215,16 @@ fn every_scene_defect_is_one_line_naming_the_file_and_the_field() {
             "obstacles[0].path[1].position",
         ),
         ("nan_gain", &[("kp = 100.0", "kp = nan")], "tasks[0].kp"),
+        (
+            "gain_length",
+            &[("kp = 100.0", "kp = [100.0, 100.0]")],
+            "tasks[0].kp",
+        ),
+        (
+            "zero_desired_inertia",
+            &[("md = { diagonal = 3.0 }", "md = { diagonal = 0.0 }")],
+            "tasks[1].md",
+        ),
         ("negative_gain", &[("bd = 8.0", "bd = -8.0")], "tasks[1].bd"),
         (
             "negative_stiffness",

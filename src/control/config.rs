@@ -6,22 +6,22 @@ use serde::Deserialize;
 use super::inverse::InverseKind;
 
 pub use crate::gain::Gain;
-use crate::gain::{GainError, GainSign};
+use crate::gain::GainSign;
 
-/// The diagonal of `g` as `m` entries, each finite and `sign`; errors name `what`.
+/// The diagonal of `g` as `m` entries, each finite and `sign`; errors name `field`, the path
+/// of the gain in the configuration.
 pub(crate) fn gain_diagonal(
     g: &Gain,
     m: usize,
-    what: &str,
+    field: &str,
     sign: GainSign,
 ) -> Result<nalgebra::DVector<f64>, super::ControlError> {
-    g.diagonal(m, sign).map_err(|e| match e {
-        GainError::Length { expected, got } => super::ControlError::BadLength {
-            what: what.to_string(),
-            expected,
-            got,
+    g.diagonal(m, sign).map_err(|e| super::ControlError::Field {
+        field: match e.index() {
+            Some(i) => format!("{field}[{i}]"),
+            None => field.to_string(),
         },
-        e => super::ControlError::BadParameter(format!("{what}: {e}")),
+        message: e.to_string(),
     })
 }
 

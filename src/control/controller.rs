@@ -183,28 +183,29 @@ impl Controller {
                 stiffness,
                 q_ds,
             } => {
-                let bv = diag(b, n, "singular treatment B")?;
-                let kv = diag(stiffness, n, "singular treatment K")?;
+                let bv = diag(b, n, "singular.b")?;
+                let kv = diag(stiffness, n, "singular.stiffness")?;
                 let qds = match q_ds {
                     Some(v) if v.len() == n => DVector::from_column_slice(v),
                     Some(v) => {
-                        return Err(ControlError::BadLength {
-                            what: "singular treatment q_ds".into(),
-                            expected: n,
-                            got: v.len(),
+                        return Err(ControlError::Field {
+                            field: "singular.q_ds".into(),
+                            message: format!("expected {n} values, got {}", v.len()),
                         })
                     }
                     None if kv.iter().all(|&x| x == 0.0) => DVector::zeros(n),
                     None => {
-                        return Err(ControlError::BadParameter(
-                            "singular treatment with K ≠ 0 needs q_ds".into(),
-                        ))
+                        return Err(ControlError::Field {
+                            field: "singular.q_ds".into(),
+                            message: "needed when the stiffness K is not 0".into(),
+                        })
                     }
                 };
                 if !(k.is_finite() && *k >= 0.0) {
-                    return Err(ControlError::BadParameter(
-                        "singular treatment k must be ≥ 0".into(),
-                    ));
+                    return Err(ControlError::Field {
+                        field: "singular.k".into(),
+                        message: format!("must be finite and ≥ 0, got {k}"),
+                    });
                 }
                 Some(Singular {
                     task: *task,

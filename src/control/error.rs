@@ -23,6 +23,10 @@ pub enum ControlError {
     /// A gain or parameter is negative, not finite or otherwise invalid.
     #[error("invalid parameter: {0}")]
     BadParameter(String),
+    /// A field of the configuration is invalid; `field` is its path in the config as a file
+    /// gives it (`tasks[0].kp`, `singular.b`; tasks counted from 0).
+    #[error("{field}: {message}")]
+    Field { field: String, message: String },
     /// A task kind that must come last (null-space velocity, null-space impedance) is not last,
     /// or has no task above it.
     #[error("task {task}: {reason}")]

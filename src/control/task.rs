@@ -117,6 +117,7 @@ impl TaskState {
                 })
         };
         let label = |what: &str| format!("task {index} {what}");
+        let field = |name: &str| format!("tasks[{index}].{name}");
         let (spec, m, rdim, kp, kd): (Spec, usize, usize, &Gain, &Gain);
         let zero = Gain::Scalar(0.0);
         match &cfg.kind {
@@ -185,21 +186,22 @@ impl TaskState {
                     (ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41, _)
                     | (_, DesiredInertia::Model) => None,
                     (_, DesiredInertia::Diagonal(g)) => {
-                        Some(gain_diagonal(g, n, &label("M_d"), GainSign::Positive)?)
+                        Some(gain_diagonal(g, n, &field("md"), GainSign::Positive)?)
                     }
                 };
                 // B_d of Eq. (41) is sized at the first step (n − r); keep the raw gain here.
                 let bd = match (variant, bd) {
                     (ImpedanceVariant::Eq41, Gain::Diagonal(v)) => DVector::from_vec(v.clone()),
                     (ImpedanceVariant::Eq41, Gain::Scalar(s)) => DVector::from_element(1, *s),
-                    (_, g) => gain_diagonal(g, n, &label("B_d"), GainSign::NonNegative)?,
+                    (_, g) => gain_diagonal(g, n, &field("bd"), GainSign::NonNegative)?,
                 };
                 if bd.iter().any(|b| !b.is_finite() || *b < 0.0) {
-                    return Err(ControlError::BadParameter(label(
-                        "B_d must be non-negative",
-                    )));
+                    return Err(ControlError::Field {
+                        field: field("bd"),
+                        message: "must be finite and non-negative".into(),
+                    });
                 }
-                let kdv = gain_diagonal(stiff, n, &label("K_d"), GainSign::NonNegative)?;
+                let kdv = gain_diagonal(stiff, n, &field("kd"), GainSign::NonNegative)?;
                 let pivot = match pivot {
                     None => None,
                     Some(p) => {
@@ -239,8 +241,12 @@ impl TaskState {
                 ));
             }
         }
-        let kp = gain_diagonal(kp, m, &label("K_P"), GainSign::NonNegative)?;
-        let kd = gain_diagonal(kd, m, &label("K_D"), GainSign::NonNegative)?;
+        let kp_name = match cfg.kind {
+            TaskKind::NullSpaceVelocity { .. } => "k",
+            _ => "kp",
+        };
+        let kp = gain_diagonal(kp, m, &field(kp_name), GainSign::NonNegative)?;
+        let kd = gain_diagonal(kd, m, &field("kd"), GainSign::NonNegative)?;
         Ok(Self::with(cfg, spec, m, rdim, n, &kp, &kd))
     }
 

@@ -293,9 +293,18 @@ fn build(robot: &urdf_rs::Robot, tip: &str, file: &str) -> Result<RobotModel, Mo
     }
     // Frames in URDF link order make lookups predictable.
     model.frames.sort_by_key(|f| link_index[f.name.as_str()]);
-    model.tip = model
-        .frame_id(tip)
-        .expect("the tip link was given a frame above");
+    // Every link on the chain has a frame, the tip among them; a missing one is an error,
+    // never a panic.
+    model.tip = model.frame_id(tip).ok_or_else(|| ModelError::UnknownTip {
+        file: file_s(),
+        tip: tip.to_string(),
+        known: model
+            .frames
+            .iter()
+            .map(|f| f.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })?;
     if model.joints.is_empty() {
         return Err(ModelError::NoDof {
             file: file_s(),

@@ -9,7 +9,9 @@ use toml::Value;
 use super::file::{apply_override, deserialize, read_toml};
 use super::schema::{ContactModel, SceneFile};
 use super::{KeyframePath, SceneError};
-use crate::control::{ControllerConfig, ControllerKind, TaskConfig, TaskKind};
+use crate::control::{
+    ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
+};
 use crate::model::RobotModel;
 use crate::trajectory::{
     JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
@@ -123,6 +125,30 @@ fn vector(file: &str, field: &str, v: &[f64], n: usize) -> Result<DVector<f64>, 
 }
 
 /// Deserialises `table` as `T`, errors prefixed with `field`.
+/// A controller configuration error as a field of the scene file (tasks counted from 0, as
+/// in every other field path).
+fn controller_error(file: &str, e: ControlError) -> SceneError {
+    match e {
+        ControlError::Field { field, message } if field.starts_with("tasks[") => {
+            SceneError::field(file, field, message)
+        }
+        ControlError::Field { field, message } => {
+            SceneError::field(file, format!("controller.{field}"), message)
+        }
+        ControlError::UnknownFrame { task, frame } => SceneError::field(
+            file,
+            format!("tasks[{task}].frame"),
+            format!("no frame (link) named '{frame}'"),
+        ),
+        ControlError::BadJoint { task, joint, n } => SceneError::field(
+            file,
+            format!("tasks[{task}].joints"),
+            format!("joint {joint} is not in 1..={n}"),
+        ),
+        e => SceneError::field(file, "controller", e.to_string()),
+    }
+}
+
 fn sub<T: serde::de::DeserializeOwned>(
     table: Value,
     file: &str,
@@ -349,6 +375,9 @@ impl Scene {
             compensate_tau_msr: true,
             implicit_damping_dt: implicit.then_some(scene.engine.dt),
         };
+        // Build the controller once, so that every gain and task is checked here and an error
+        // names its field in the file.
+        Controller::new(&model, controller.clone()).map_err(|e| controller_error(&file, e))?;
         // Obstacles.
         let mut paths = Vec::with_capacity(scene.obstacles.len());
         for (i, o) in scene.obstacles.iter().enumerate() {
