@@ -13,10 +13,12 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
-    plot_compare, plot_run, summary_table, CsvWriter, Event, Obstacle, ObstacleShape, RecordTarget,
-    Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Summary, Trace,
+    plot_compare, plot_run, summary_table, CsvWriter, Event, RecordTarget, Recorder, RunSpec,
+    SeriesLayout, Snapshot, StepRecord, Summary, Trace,
 };
-use nullspace::scene::{run_with, RunError, RunOptions, RunSink, Scene};
+use nullspace::scene::{
+    recorded_obstacles, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
+};
 
 /// The scene `scene` runs when given no arguments.
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
@@ -91,34 +93,21 @@ type CsvFile = CsvWriter<std::io::BufWriter<std::fs::File>>;
 /// Feeds the recorder, the CSV file and the progress bar while a run goes: every step is
 /// written as it comes, nothing is kept.
 struct Sink {
-    rec: Option<RunRecorder>,
+    rec: RecordSink,
     bar: Option<ProgressBar>,
-    error: Option<String>,
     csv: Option<CsvFile>,
     csv_error: Option<std::io::Error>,
 }
 
 impl RunSink for Sink {
     fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
-        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
-            if let Err(e) = rec.snapshot(snapshot, trace) {
-                self.error = Some(e.to_string());
-            }
-        }
+        self.rec.snapshot(snapshot, trace);
     }
     fn event(&mut self, event: &Event) {
-        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
-            if let Err(e) = rec.event(event) {
-                self.error = Some(e.to_string());
-            }
-        }
+        self.rec.event(event);
     }
     fn step(&mut self, step: &StepRecord<'_>) {
-        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
-            if let Err(e) = rec.step(step) {
-                self.error = Some(e.to_string());
-            }
-        }
+        self.rec.step(step);
         if let (Some(csv), None) = (self.csv.as_mut(), &self.csv_error) {
             if let Err(e) = csv.push(step) {
                 self.csv_error = Some(e);
@@ -148,29 +137,6 @@ fn target(opts: &Options, default_name: &str) -> RecordTarget {
     }
 }
 
-fn obstacles(scene: &Scene) -> Vec<Obstacle> {
-    use nullspace::scene::ObstacleBody;
-    scene
-        .file
-        .obstacles
-        .iter()
-        .map(|o| Obstacle {
-            name: o.name.clone(),
-            shape: match o.body {
-                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleShape::Capsule {
-                    radius: 0.04,
-                    half_height: 0.11,
-                },
-                ObstacleBody::Torso => ObstacleShape::Capsule {
-                    radius: 0.15,
-                    half_height: 0.2,
-                },
-            },
-            color: [230, 180, 150, 200],
-        })
-        .collect()
-}
-
 /// Runs one scene into `recorder` under `prefix`, streaming its CSV to `csv`; returns its
 /// outcome (the trace only when `keep_trace`, for the figures).
 fn run_one(
@@ -188,7 +154,7 @@ fn run_one(
     } else {
         0
     };
-    let obstacles = obstacles(scene);
+    let obstacles = recorded_obstacles(scene);
     let spec = RunSpec {
         prefix,
         model: &scene.model,
@@ -217,9 +183,8 @@ fn run_one(
         bar
     });
     let mut sink = Sink {
-        rec: Some(rec),
+        rec: RecordSink::new(rec),
         bar,
-        error: None,
         csv: csv_file,
         csv_error: None,
     };
@@ -240,14 +205,7 @@ fn run_one(
     if let Some(bar) = &sink.bar {
         bar.finish_and_clear();
     }
-    if let Some(rec) = sink.rec.take() {
-        if sink.error.is_none() {
-            if let Err(e) = rec.finish(&outcome.trace) {
-                sink.error = Some(e.to_string());
-            }
-        }
-    }
-    if let Some(e) = sink.error {
+    if let Some(e) = sink.rec.finish(&outcome.trace) {
         eprintln!(
             "warning: {}: recording incomplete: {e}",
             scene.path.display()
