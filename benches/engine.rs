@@ -14,7 +14,7 @@ use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
 use nullspace::record::{RecordTarget, Recorder, RunSpec, SeriesLayout};
-use nullspace::scene::{recorded_obstacles, KeyframePath, RecordSink, Runner, Scene};
+use nullspace::scene::{recorded_obstacles, KeyframePath, RecordSink, RunOptions, Runner, Scene};
 use nullspace::sim::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -142,8 +142,11 @@ fn pressed_run<'s>(
         snapshots: (FULL_DURATION * scene.file.recording.rate_3d).ceil() as usize + 1,
         series: SeriesLayout::PerColumn,
     };
-    let mut sink = RecordSink::new(recorder.run(&spec).expect("recording"));
-    let mut runner = Runner::new(scene, Some(FULL_DURATION)).expect("runner");
+    // As `scene run --save` does: the rows streamed to the recording, no trace kept.
+    let steps = (FULL_DURATION / scene.file.engine.dt).round() as usize;
+    let mut sink = RecordSink::new(recorder.run(&spec).expect("recording").streaming(steps));
+    let options = RunOptions { keep_trace: false };
+    let mut runner = Runner::with_options(scene, Some(FULL_DURATION), options).expect("runner");
     while runner.time() < FULL_START {
         runner.step(&mut sink).expect("step");
     }

@@ -6,6 +6,7 @@
 //! [`Runner`] one step at a time).
 
 mod file;
+mod options;
 mod path;
 mod run;
 #[allow(clippy::module_inception)]
@@ -14,8 +15,9 @@ mod schema;
 mod sink;
 
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
+pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
-pub use run::{run, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR};
+pub use run::{run, run_with, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR};
 pub use scene::{ReferenceConfig, Scene};
 pub use schema::{
     ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,

@@ -12,11 +12,14 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
+use super::options::RunOptions;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource, ObstacleBody};
 use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
 use crate::estimation::{MomentumObserver, ObserverConfig};
-use crate::record::{Event, EventKind, Snapshot, StepRecord, Summary, TaskStatus, Trace};
+use crate::record::{
+    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+};
 use crate::sim::{Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld};
 use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
@@ -41,7 +44,8 @@ pub enum RunError {
 
 /// What a run reports while it goes: the recorder and the progress bar.
 pub trait RunSink {
-    /// A 3-D snapshot at the recording rate, with the trace so far.
+    /// A 3-D snapshot at the recording rate, with the trace so far (empty when the run does
+    /// not keep it, [`RunOptions::keep_trace`]: take the rows from [`RunSink::step`]).
     fn snapshot(&mut self, _snapshot: &Snapshot, _trace: &Trace) {}
     /// An event.
     fn event(&mut self, _event: &Event) {}
@@ -58,7 +62,8 @@ impl RunSink for NoSink {}
 /// The result of a run: its trace (complete, or up to where it stopped) and summary.
 #[derive(Debug)]
 pub struct RunOutcome {
-    /// Every control step recorded.
+    /// Every control step recorded and the events; empty (no rows, no events) when the run
+    /// was told not to keep it ([`RunOptions::keep_trace`]).
     pub trace: Trace,
     /// The metrics.
     pub summary: Summary,
@@ -69,15 +74,27 @@ pub struct RunOutcome {
 /// A joint is "running away" above this multiple of its URDF velocity limit.
 pub const RUNAWAY_FACTOR: f64 = 10.0;
 
-/// Runs `scene` for `duration` seconds (the scene's own when `None`). Set `stop` to end the
-/// run at the next step (Ctrl-C).
+/// Runs `scene` for `duration` seconds (the scene's own when `None`), keeping the whole
+/// trace ([`RunOptions::default`]). Set `stop` to end the run at the next step (Ctrl-C).
 pub fn run(
     scene: &Scene,
     duration: Option<f64>,
     sink: &mut dyn RunSink,
     stop: &AtomicBool,
 ) -> Result<RunOutcome, RunError> {
-    let mut runner = Runner::new(scene, duration)?;
+    run_with(scene, duration, sink, stop, RunOptions::default())
+}
+
+/// [`run`] with options: `keep_trace: false` streams every step to `sink` and keeps none,
+/// so memory stays flat however long the run.
+pub fn run_with(
+    scene: &Scene,
+    duration: Option<f64>,
+    sink: &mut dyn RunSink,
+    stop: &AtomicBool,
+    options: RunOptions,
+) -> Result<RunOutcome, RunError> {
+    let mut runner = Runner::with_options(scene, duration, options)?;
     let mut stopped = None;
     while !runner.is_done() {
         if stop.load(Ordering::Relaxed) {
@@ -111,7 +128,9 @@ pub struct Runner<'s> {
     tool_frame: usize,
     observer: Option<MomentumObserver>,
     singular: Option<(usize, f64)>,
+    keep: bool,
     trace: Trace,
+    summary: SummaryBuilder,
     q: DVector<f64>,
     qd: DVector<f64>,
     tau_ext: DVector<f64>,
@@ -131,8 +150,19 @@ impl<'s> Runner<'s> {
     /// Builds the engine, obstacles, controller, references and `τ_msr` source of `scene`
     /// for a run of `duration` seconds (the scene's own when `None`), at `t = 0`.
     pub fn new(scene: &'s Scene, duration: Option<f64>) -> Result<Self, RunError> {
+        Self::with_options(scene, duration, RunOptions::default())
+    }
+
+    /// [`Runner::new`] with options: `keep_trace: false` keeps no trace (the steps go only to
+    /// the sink and the summary).
+    pub fn with_options(
+        scene: &'s Scene,
+        duration: Option<f64>,
+        options: RunOptions,
+    ) -> Result<Self, RunError> {
         let wall = Instant::now();
-        let name = scene.name.clone();
+        // A setup error is bad input: it names the scene file (and the field).
+        let name = scene.path.display().to_string();
         let setup = |message: String| RunError::Setup {
             scene: name.clone(),
             message,
@@ -319,7 +349,9 @@ impl<'s> Runner<'s> {
         };
 
         let l = controller.task_count();
-        let trace = Trace::new(n, l, steps);
+        let keep = options.keep_trace;
+        let trace = Trace::new(n, l, if keep { steps } else { 0 });
+        let summary = SummaryBuilder::new(n, l, dt);
         let (q, qd) = (DVector::zeros(n), DVector::zeros(n));
         let tau_ext = DVector::zeros(n);
         let tau_ext_prev = DVector::zeros(n);
@@ -347,7 +379,9 @@ impl<'s> Runner<'s> {
             tool_frame,
             observer,
             singular,
+            keep,
             trace,
+            summary,
             q,
             qd,
             tau_ext,
@@ -384,7 +418,7 @@ impl<'s> Runner<'s> {
         self.k as f64 * self.dt
     }
 
-    /// The trace so far.
+    /// The trace so far (empty when the run keeps none).
     pub fn trace(&self) -> &Trace {
         &self.trace
     }
@@ -504,14 +538,19 @@ impl<'s> Runner<'s> {
             contact_force,
             contact_active,
         };
-        let trace = &mut self.trace;
-        trace.push(&record);
+        let (trace, keep) = (&mut self.trace, self.keep);
+        if keep {
+            trace.push(&record);
+        }
+        self.summary.push(&record);
         sink.step(&record);
         // Events.
         let mut event = |kind: EventKind, text: String| {
             let e = Event { t, kind, text };
             sink.event(&e);
-            trace.events.push(e);
+            if keep {
+                trace.events.push(e);
+            }
         };
         if contact_active != self.was_contact {
             if contact_active {
@@ -604,17 +643,17 @@ impl<'s> Runner<'s> {
         let dt = self.dt;
         if let Some(e) = &stopped {
             let ev = Event {
-                t: self.trace.len() as f64 * dt,
+                t: self.summary.len() as f64 * dt,
                 kind: EventKind::Stopped,
                 text: e.to_string(),
             };
             sink.event(&ev);
-            self.trace.events.push(ev);
+            if self.keep {
+                self.trace.events.push(ev);
+            }
         }
-        let summary = Summary::of(
+        let summary = self.summary.finish(
             &self.scene.name,
-            &self.trace,
-            dt,
             self.saturated_steps,
             self.wall.elapsed().as_secs_f64(),
         );

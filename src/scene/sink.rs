@@ -1,7 +1,7 @@
 //! The sink of a recorded run: the run's snapshots and events into a [`RunRecorder`].
 
 use super::{ObstacleBody, RunSink, Scene};
-use crate::record::{Event, Obstacle, ObstacleShape, RunRecorder, Snapshot, Trace};
+use crate::record::{Event, Obstacle, ObstacleShape, RunRecorder, Snapshot, StepRecord, Trace};
 
 /// The obstacles of `scene` as its recording shows them (in the order of the snapshots).
 pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
@@ -65,6 +65,14 @@ impl RunSink for RecordSink {
     fn event(&mut self, event: &Event) {
         if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
             if let Err(e) = rec.event(event) {
+                self.error = Some(e.to_string());
+            }
+        }
+    }
+    /// The step's row: the recorder sends the time series as they come ([`RunRecorder::step`]).
+    fn step(&mut self, step: &StepRecord<'_>) {
+        if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
+            if let Err(e) = rec.step(step) {
                 self.error = Some(e.to_string());
             }
         }
