@@ -13,8 +13,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
-use nullspace::record::{RecordTarget, Recorder, RunSpec, SeriesLayout};
-use nullspace::scene::{recorded_obstacles, KeyframePath, RecordSink, RunOptions, Runner, Scene};
+use nullspace::record::{RecordTarget, Recorder};
+use nullspace::scene::{
+    recorded_obstacles, run_spec, KeyframePath, RecordSink, RunOptions, Runner, Scene,
+};
 use nullspace::sim::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -132,16 +134,7 @@ fn pressed_run<'s>(
     prefix: &str,
 ) -> (Runner<'s>, RecordSink) {
     let obstacles = recorded_obstacles(scene);
-    let spec = RunSpec {
-        prefix,
-        model: &scene.model,
-        urdf: &scene.urdf,
-        scene_text: &scene.text,
-        obstacles: &obstacles,
-        tasks: scene.controller.tasks.len(),
-        snapshots: (FULL_DURATION * scene.file.recording.rate_3d).ceil() as usize + 1,
-        series: SeriesLayout::PerColumn,
-    };
+    let spec = run_spec(scene, prefix, &obstacles, FULL_DURATION);
     // As `scene run --save` does: the rows streamed to the recording, no trace kept.
     let steps = (FULL_DURATION / scene.file.engine.dt).round() as usize;
     let mut sink = RecordSink::new(recorder.run(&spec).expect("recording").streaming(steps));

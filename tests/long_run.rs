@@ -11,8 +11,8 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 
 use nullspace::record::{
-    CsvWriter, Event, Obstacle, ObstacleShape, RecordTarget, Recorder, RunRecorder, RunSpec,
-    SeriesLayout, Snapshot, StepRecord, Trace,
+    CsvWriter, Event, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot,
+    StepRecord, Trace,
 };
 use nullspace::scene::{run_with, RunOptions, RunSink, Scene};
 
@@ -145,19 +145,7 @@ fn a_long_run_keeps_its_errors_bounded_and_its_memory_flat() {
     let steps = (duration / scene.file.engine.dt).round() as usize;
     let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("long_run");
     std::fs::create_dir_all(&dir).unwrap();
-    let obstacles: Vec<Obstacle> = scene
-        .file
-        .obstacles
-        .iter()
-        .map(|o| Obstacle {
-            name: o.name.clone(),
-            shape: ObstacleShape::Capsule {
-                radius: 0.04,
-                half_height: 0.11,
-            },
-            color: [230, 180, 150, 200],
-        })
-        .collect();
+    let obstacles = nullspace::scene::recorded_obstacles(&scene);
     let recorder = Recorder::new(
         RecordTarget::File(dir.join("long_contacts.rrd")),
         "nullspace_test",

@@ -10,25 +10,13 @@ use common::alloc::allocations;
 use nalgebra::{DVector, Vector3};
 use nullspace::record::rerun::CHUNK_ROWS;
 use nullspace::record::{
-    write_csv, CsvWriter, Event, Obstacle, ObstacleShape, RecordTarget, Recorder, RunRecorder,
-    RunSpec, SeriesLayout, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+    write_csv, CsvWriter, Event, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout,
+    Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
 };
 use nullspace::scene::{run_with, RunOptions, RunSink, Scene};
 
-fn obstacles(scene: &Scene) -> Vec<Obstacle> {
-    scene
-        .file
-        .obstacles
-        .iter()
-        .map(|o| Obstacle {
-            name: o.name.clone(),
-            shape: ObstacleShape::Capsule {
-                radius: 0.04,
-                half_height: 0.11,
-            },
-            color: [230, 180, 150, 200],
-        })
-        .collect()
+fn obstacles(scene: &Scene) -> Vec<nullspace::record::Obstacle> {
+    nullspace::scene::recorded_obstacles(scene)
 }
 
 /// Feeds a streaming recorder and a trace-mode recorder, a CSV writer and a summary.

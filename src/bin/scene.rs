@@ -13,11 +13,11 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
-    plot_compare, plot_run, summary_table, CsvWriter, Event, RecordTarget, Recorder, RunSpec,
-    SeriesLayout, Snapshot, StepRecord, Summary, Trace,
+    plot_compare, plot_run, summary_table, CsvWriter, Event, RecordTarget, Recorder, Snapshot,
+    StepRecord, Summary, Trace,
 };
 use nullspace::scene::{
-    recorded_obstacles, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
+    recorded_obstacles, run_spec, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
 };
 
 /// The scene `scene` runs when given no arguments.
@@ -155,16 +155,7 @@ fn run_one(
         0
     };
     let obstacles = recorded_obstacles(scene);
-    let spec = RunSpec {
-        prefix,
-        model: &scene.model,
-        urdf: &scene.urdf,
-        scene_text: &scene.text,
-        obstacles: &obstacles,
-        tasks: scene.controller.tasks.len(),
-        snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
-        series: SeriesLayout::PerColumn,
-    };
+    let spec = run_spec(scene, prefix, &obstacles, duration);
     let rec = recorder
         .run(&spec)
         .with_context(|| format!("{}: recording", scene.path.display()))?

@@ -23,4 +23,4 @@ pub use schema::{
     ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,
     ObstacleSection, PointSpec, RecordingSection, RobotSection, SceneFile,
 };
-pub use sink::{recorded_obstacles, RecordSink};
+pub use sink::{recorded_obstacles, run_spec, RecordSink};

@@ -1,7 +1,9 @@
 //! The sink of a recorded run: the run's snapshots and events into a [`RunRecorder`].
 
 use super::{ObstacleBody, RunSink, Scene};
-use crate::record::{Event, Obstacle, ObstacleShape, RunRecorder, Snapshot, StepRecord, Trace};
+use crate::record::{
+    Event, Obstacle, ObstacleShape, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
+};
 
 /// The obstacles of `scene` as its recording shows them (in the order of the snapshots).
 pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
@@ -24,6 +26,27 @@ pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
             color: [230, 180, 150, 200],
         })
         .collect()
+}
+
+/// What the recording of a `duration`-second run of `scene` under `prefix` holds: its
+/// robot, scene text, `obstacles` (from [`recorded_obstacles`]), tasks and the time series of
+/// the interface's per-column entity paths.
+pub fn run_spec<'a>(
+    scene: &'a Scene,
+    prefix: &'a str,
+    obstacles: &'a [Obstacle],
+    duration: f64,
+) -> RunSpec<'a> {
+    RunSpec {
+        prefix,
+        model: &scene.model,
+        urdf: &scene.urdf,
+        scene_text: &scene.text,
+        obstacles,
+        tasks: scene.controller.tasks.len(),
+        snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
+        series: SeriesLayout::PerColumn,
+    }
 }
 
 /// Feeds a [`RunRecorder`] while a run goes (what `scene run --save` does); the first
