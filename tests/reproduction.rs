@@ -157,8 +157,8 @@ fn case1_task3_turns_singular_near_5_5_s_and_tasks_1_2_are_kept() {
 }
 
 /// Fig. 1 against Fig. 2: RMS ‖q̇‖ over 10–20 s, long after the crossing. Measured: DLS
-/// 2.35 rad/s (a ~9 Hz oscillation to the end), damped (K = 0) 4.0e-5, posture 2.5e-3 rad/s;
-/// ratios 5.9e4 and 940.
+/// 2.25 rad/s (a ~8.4 Hz oscillation to the end), damped (K = 0) 5.5e-5, posture 2.5e-3 rad/s;
+/// ratios 4.1e4 and 900.
 #[test]
 fn case1_dls_oscillates_clearly_more_than_the_damped_variants() {
     let late = |n| rms_joint_speed(case1_trace(n), &rows(case1_trace(n), 10.0, 20.0));
