@@ -38,6 +38,15 @@ pub enum GainError {
 }
 
 impl GainError {
+    /// The path of the offending value below the gain's own `field`: `field[i]` for an entry
+    /// of a list, `field` otherwise.
+    pub fn field(&self, field: &str) -> String {
+        match self.index() {
+            Some(i) => format!("{field}[{i}]"),
+            None => field.to_string(),
+        }
+    }
+
     /// The entry the error is about, if the gain is a list.
     pub fn index(&self) -> Option<usize> {
         match self {
@@ -109,6 +118,7 @@ mod tests {
             .diagonal(2, GainSign::Positive)
             .unwrap_err();
         assert_eq!(e.index(), Some(1));
+        assert_eq!(e.field("kp"), "kp[1]");
         assert!(matches!(
             Gain::Scalar(-1.0).diagonal(1, n),
             Err(GainError::Negative { .. })

@@ -11,8 +11,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 
 use nullspace::record::{
-    CsvWriter, Event, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout, Snapshot,
-    StepRecord, Trace,
+    CsvWriter, Event, RecordTarget, Recorder, RunRecorder, Snapshot, StepRecord, Trace,
 };
 use nullspace::scene::{run_with, RunOptions, RunSink, Scene};
 
@@ -152,16 +151,9 @@ fn a_long_run_keeps_its_errors_bounded_and_its_memory_flat() {
     )
     .expect("recorder");
     let rec = recorder
-        .run(&RunSpec {
-            prefix: "",
-            model: &scene.model,
-            urdf: &scene.urdf,
-            scene_text: &scene.text,
-            obstacles: &obstacles,
-            tasks: scene.controller.tasks.len(),
-            snapshots: (duration * scene.file.recording.rate_3d) as usize + 1,
-            series: SeriesLayout::PerColumn,
-        })
+        .run(&nullspace::scene::run_spec(
+            &scene, "", &obstacles, duration,
+        ))
         .expect("run recording")
         .streaming(steps);
     let csv = CsvWriter::new(

@@ -13,11 +13,7 @@ use nullspace::record::{
     write_csv, CsvWriter, Event, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout,
     Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
 };
-use nullspace::scene::{run_with, RunOptions, RunSink, Scene};
-
-fn obstacles(scene: &Scene) -> Vec<nullspace::record::Obstacle> {
-    nullspace::scene::recorded_obstacles(scene)
-}
+use nullspace::scene::{recorded_obstacles, run_spec, run_with, RunOptions, RunSink, Scene};
 
 /// Feeds a streaming recorder and a trace-mode recorder, a CSV writer and a summary.
 struct Both {
@@ -62,7 +58,7 @@ fn streaming_gives_the_csv_summary_and_recording_of_the_whole_trace() {
     let duration = 9.0;
     let steps = (duration / scene.file.engine.dt).round() as usize;
     let (n, l) = (scene.model.nv(), scene.controller.tasks.len());
-    let obstacles = obstacles(&scene);
+    let obstacles = recorded_obstacles(&scene);
     let dir = common::scratch("streaming");
     let open = |name: &str| {
         let file = dir.join(name);
@@ -73,16 +69,7 @@ fn streaming_gives_the_csv_summary_and_recording_of_the_whole_trace() {
         )
     };
     let ((rec_a, file_a), (rec_b, file_b)) = (open("streamed.rrd"), open("whole.rrd"));
-    let spec = RunSpec {
-        prefix: "",
-        model: &scene.model,
-        urdf: &scene.urdf,
-        scene_text: &scene.text,
-        obstacles: &obstacles,
-        tasks: l,
-        snapshots: (duration * scene.file.recording.rate_3d) as usize + 1,
-        series: SeriesLayout::PerColumn,
-    };
+    let spec = run_spec(&scene, "", &obstacles, duration);
     let mut sink = Both {
         streamed: Some(
             rec_a

@@ -17,10 +17,7 @@ pub(crate) fn gain_diagonal(
     sign: GainSign,
 ) -> Result<nalgebra::DVector<f64>, super::ControlError> {
     g.diagonal(m, sign).map_err(|e| super::ControlError::Field {
-        field: match e.index() {
-            Some(i) => format!("{field}[{i}]"),
-            None => field.to_string(),
-        },
+        field: e.field(field),
         message: e.to_string(),
     })
 }

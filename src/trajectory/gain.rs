@@ -15,10 +15,7 @@ pub(crate) fn diagonal(
     sign: GainSign,
 ) -> Result<DVector<f64>, ConfigError> {
     g.diagonal(n, sign).map_err(|e| {
-        let field = match e.index() {
-            Some(i) => format!("{field}[{i}]"),
-            None => field.to_string(),
-        };
+        let field = e.field(field);
         match e {
             GainError::Length { expected, got } => ConfigError::Length {
                 field,
