@@ -1,5 +1,6 @@
-//! Rerun recordings of a run and of a comparison, read back with Rerun's own reader
-//! (`tests/read_rrd.py`, Python `rerun-sdk` 0.36.3 from `.ci/requirements.txt`).
+//! Rerun recordings of a run and of a comparison, read back with Rerun's own decoder in Rust
+//! (`tests/common/rrd.rs`), and cross-checked with Rerun's Python reader (`tests/read_rrd.py`)
+//! where `rerun-sdk` is installed (`.ci/run` installs it; elsewhere the check prints a notice).
 
 mod common;
 
@@ -661,4 +662,70 @@ fn sending_while_the_run_goes_loses_and_doubles_nothing() {
     let s = read_back(&file);
     check_run(&s, "a", &model, &a);
     check_run(&s, "b", &model, &b);
+}
+
+/// The values the recording holds are the values the run logged: the wide `q` series at
+/// every step (`q_i = 0.5 sin(t + i)`, rounded only by the f64 → f64 path), in time order,
+/// none lost or doubled.
+#[test]
+fn recorded_series_hold_the_logged_values() {
+    let model = common::lwr();
+    let file = out_dir().join("values.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    let run = synthetic_run(&rec, "", &model, 400, 10, SeriesLayout::PerGroup);
+    rec.flush().expect("flush");
+    drop(rec);
+    let rows = common::rrd::scalar_series(&file, "/plots/q");
+    assert_eq!(rows.len(), run.steps, "one row per step");
+    for (k, (t, v)) in rows.iter().enumerate() {
+        let t_k = k as f64 * 1e-3;
+        assert!((t - t_k).abs() < 1e-9, "row {k} at t = {t}, expected {t_k}");
+        assert_eq!(v.len(), model.nv(), "row {k}");
+        for (i, x) in v.iter().enumerate() {
+            let expected = 0.5 * (t_k + i as f64).sin();
+            assert!(
+                (x - expected).abs() < 1e-12,
+                "q{} at row {k}: {x} vs {expected}",
+                i + 1
+            );
+        }
+    }
+}
+
+/// Rerun's Python reader and our Rust reader give the same summary of a comparison
+/// recording: the same entities, row counts, components and time ranges.
+#[test]
+fn rust_and_python_readers_agree() {
+    let model = common::lwr();
+    let file = out_dir().join("cross_check.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    synthetic_run(&rec, "a", &model, 300, 10, SeriesLayout::PerGroup);
+    synthetic_run(&rec, "b", &model, 200, 20, SeriesLayout::PerColumn);
+    rec.flush().expect("flush");
+    drop(rec);
+    let Some(py) = common::read_rrd_python(&file) else {
+        return;
+    };
+    let rs = common::read_rrd(&file);
+    assert_eq!(rs["recordings"], py["recordings"]);
+    let (re, pe) = (
+        rs["entities"].as_object().expect("entities"),
+        py["entities"].as_object().expect("entities"),
+    );
+    let keys = |m: &serde_json::Map<String, Value>| m.keys().cloned().collect::<Vec<_>>();
+    assert_eq!(keys(re), keys(pe), "the same entities");
+    for (path, p) in pe {
+        let r = &re[path];
+        for field in ["rows", "static_rows", "components"] {
+            assert_eq!(r[field], p[field], "{path}: {field}");
+        }
+        for field in ["t_min", "t_max"] {
+            match (r[field].as_f64(), p[field].as_f64()) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-9, "{path}: {field}"),
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{path}: {field}"),
+            }
+        }
+    }
 }

@@ -3,6 +3,7 @@
 
 pub mod alloc;
 pub mod plant;
+pub mod rrd;
 
 use nalgebra::DVector;
 use nullspace::model::RobotModel;
@@ -63,18 +64,40 @@ pub fn scratch(tag: &str) -> std::path::PathBuf {
     d
 }
 
-/// The summary `tests/read_rrd.py` prints for a recording: entities with their row counts,
-/// read back with Rerun's own reader (rerun-sdk 0.36.3, `.ci/requirements.txt`).
+/// The summary of a recording, read back in Rust with Rerun's own decoder ([`rrd::read_rrd`]):
+/// entities with their row counts, components and time ranges.
 pub fn read_rrd(file: &std::path::Path) -> serde_json::Value {
+    rrd::read_rrd(file)
+}
+
+/// The same summary from Rerun's Python SDK (`tests/read_rrd.py`, rerun-sdk 0.36.3 from
+/// `.ci/requirements.txt`), as a cross-check of the Rust reader; `None`, with a printed
+/// notice, when the Python packages are not installed (a fresh machine has only Rust).
+pub fn read_rrd_python(file: &std::path::Path) -> Option<serde_json::Value> {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", "import pyarrow, rerun"])
+        .output();
+    if !probe.is_ok_and(|o| o.status.success()) {
+        // Written to the process's stderr, not through `eprintln!`, so that the test
+        // harness's output capture does not hide the notice of a passing test.
+        use std::io::Write as _;
+        let _ = writeln!(
+            std::io::stderr(),
+            "NOTICE: Python cross-check of {} skipped: python3 with rerun-sdk 0.36.3 and pyarrow \
+             is not installed (pip install -r .ci/requirements.txt; .ci/run installs them)",
+            file.display()
+        );
+        return None;
+    }
     let out = std::process::Command::new("python3")
         .arg(repo("tests/read_rrd.py"))
         .arg(file)
         .output()
-        .expect("python3 runs (pip install -r .ci/requirements.txt)");
+        .expect("python3 runs");
     assert!(
         out.status.success(),
-        "read_rrd.py failed (is rerun-sdk 0.36.3 installed? pip install -r .ci/requirements.txt):\n{}",
+        "read_rrd.py failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    serde_json::from_slice(&out.stdout).expect("read_rrd.py prints JSON")
+    Some(serde_json::from_slice(&out.stdout).expect("read_rrd.py prints JSON"))
 }

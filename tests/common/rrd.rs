@@ -1,0 +1,164 @@
+//! Reading a Rerun recording (`.rrd`) back in Rust, with Rerun's own decoder
+//! (`re_log_encoding`, re-exported by the `rerun` crate): no Python, no network.
+//!
+//! [`read_rrd`] summarises a file as the JSON object `tests/read_rrd.py` prints (the Python
+//! reader is kept as a cross-check in `.ci/run`), so both readers can be compared key by key:
+//!
+//! ```text
+//! {"recordings": N, "blueprints": N, "timelines": [...],
+//!  "entities": {path: {"rows": temporal rows, "static_rows": static rows,
+//!                      "components": [component identifiers], "t_min": s, "t_max": s}}}
+//! ```
+//!
+//! Rows are summed over every chunk of the entity, only the recording stores count (the
+//! blueprint's entities are under `"blueprint_entities"`). [`scalar_series`] returns the
+//! values of one `Scalars` entity in time order, to check recorded values against the run.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::BufReader;
+use std::path::Path;
+
+use rerun::external::re_log_encoding::DecoderApp;
+use rerun::log::{Chunk, LogMsg};
+use serde_json::{json, Value};
+
+/// The name of the simulated-time timeline the recorder writes.
+const SIM_TIME: &str = "sim_time";
+
+/// Every chunk of a recording, decoded, with whether its store is a blueprint.
+pub fn chunks(file: &Path) -> Vec<(bool, Chunk)> {
+    let f = std::fs::File::open(file)
+        .unwrap_or_else(|e| panic!("{}: cannot open the recording: {e}", file.display()));
+    let messages = DecoderApp::decode_eager(BufReader::new(f))
+        .unwrap_or_else(|e| panic!("{}: not a Rerun recording: {e}", file.display()));
+    let mut out = Vec::new();
+    for msg in messages {
+        let msg = msg.unwrap_or_else(|e| panic!("{}: decoding failed: {e}", file.display()));
+        if let LogMsg::ArrowMsg(store, arrow) = msg {
+            let chunk = Chunk::from_arrow_msg(&arrow)
+                .unwrap_or_else(|e| panic!("{}: bad chunk: {e}", file.display()));
+            out.push((store.is_blueprint(), chunk));
+        }
+    }
+    out
+}
+
+/// The store ids of a recording: (recordings, blueprints), each counted once.
+fn stores(file: &Path) -> (usize, usize) {
+    let f = std::fs::File::open(file).expect("recording opens");
+    let mut rec = BTreeSet::new();
+    let mut bp = BTreeSet::new();
+    for msg in DecoderApp::decode_eager(BufReader::new(f)).expect("a Rerun recording") {
+        let msg = msg.expect("decodes");
+        let id = msg.store_id();
+        let key = format!("{id:?}");
+        if id.is_blueprint() {
+            bp.insert(key);
+        } else {
+            rec.insert(key);
+        }
+    }
+    (rec.len(), bp.len())
+}
+
+#[derive(Default)]
+struct EntitySummary {
+    rows: u64,
+    static_rows: u64,
+    components: BTreeSet<String>,
+    t_min: Option<f64>,
+    t_max: Option<f64>,
+}
+
+impl EntitySummary {
+    fn add(&mut self, chunk: &Chunk, timelines: &mut BTreeSet<String>) {
+        let n = chunk.num_rows() as u64;
+        if chunk.is_static() {
+            self.static_rows += n;
+        } else {
+            self.rows += n;
+        }
+        for c in chunk.components_identifiers() {
+            self.components.insert(c.as_str().to_string());
+        }
+        for (name, col) in chunk.timelines() {
+            timelines.insert(name.as_str().to_string());
+            if name.as_str() != SIM_TIME || n == 0 {
+                continue;
+            }
+            let times = col.times_raw();
+            let lo = times.iter().copied().min().unwrap_or(0) as f64 / 1e9;
+            let hi = times.iter().copied().max().unwrap_or(0) as f64 / 1e9;
+            self.t_min = Some(self.t_min.map_or(lo, |t| t.min(lo)));
+            self.t_max = Some(self.t_max.map_or(hi, |t| t.max(hi)));
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "rows": self.rows,
+            "static_rows": self.static_rows,
+            "components": self.components.iter().collect::<Vec<_>>(),
+            "t_min": self.t_min,
+            "t_max": self.t_max,
+        })
+    }
+}
+
+/// The summary of a recording (see the module documentation for its shape).
+pub fn read_rrd(file: &Path) -> Value {
+    let (recordings, blueprints) = stores(file);
+    let mut entities: BTreeMap<String, EntitySummary> = BTreeMap::new();
+    let mut bp_entities: BTreeMap<String, EntitySummary> = BTreeMap::new();
+    let mut timelines = BTreeSet::new();
+    let mut bp_timelines = BTreeSet::new();
+    for (blueprint, chunk) in chunks(file) {
+        let path = chunk.entity_path().to_string();
+        if blueprint {
+            bp_entities
+                .entry(path)
+                .or_default()
+                .add(&chunk, &mut bp_timelines);
+        } else {
+            entities
+                .entry(path)
+                .or_default()
+                .add(&chunk, &mut timelines);
+        }
+    }
+    let map = |m: &BTreeMap<String, EntitySummary>| -> serde_json::Map<String, Value> {
+        m.iter().map(|(k, v)| (k.clone(), v.to_json())).collect()
+    };
+    json!({
+        "recordings": recordings,
+        "blueprints": blueprints,
+        "timelines": timelines.iter().collect::<Vec<_>>(),
+        "entities": map(&entities),
+        "blueprint_entities": map(&bp_entities),
+    })
+}
+
+/// The values of the `Scalars` entity `path` (e.g. `/plots/q`), as `(sim_time s, values)`
+/// rows in time order, gathered over every chunk of the recording.
+pub fn scalar_series(file: &Path, path: &str) -> Vec<(f64, Vec<f64>)> {
+    let mut rows = Vec::new();
+    for (blueprint, chunk) in chunks(file) {
+        if blueprint || chunk.entity_path().to_string() != path || chunk.is_static() {
+            continue;
+        }
+        let Some(times) = chunk
+            .timelines()
+            .iter()
+            .find(|(name, _)| name.as_str() == SIM_TIME)
+            .map(|(_, col)| col.times_raw().to_vec())
+        else {
+            continue;
+        };
+        let values = chunk.iter_slices::<f64>("Scalars:scalars".into());
+        for (t, v) in times.iter().zip(values) {
+            rows.push((*t as f64 / 1e9, v.to_vec()));
+        }
+    }
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rows
+}
