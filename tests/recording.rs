@@ -554,7 +554,7 @@ fn series_paths_follow_the_design() {
 /// synthetic run without a recording, written to a file, and (if `RECORDING_COST_CONNECT`
 /// names a running viewer, e.g. `127.0.0.1:9877`) streamed live. Prints seconds; asserts
 /// nothing about time. Run with
-/// `cargo test --test recording recording_cost -- --ignored --nocapture`.
+/// `cargo test --release --test recording recording_cost -- --ignored --nocapture`.
 #[test]
 #[ignore]
 fn recording_cost_of_a_25_s_run() {
