@@ -12,6 +12,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
+use nullspace::record::rerun::{CompareView, COMPARISON};
 use nullspace::record::{
     plot_compare, plot_run, summary_table, CsvWriter, Event, RecordTarget, Recorder, Snapshot,
     StepRecord, Summary, Trace,
@@ -85,6 +86,49 @@ struct Options {
     /// Override a scene field, e.g. `--set controller.kind=torque_level`, `--set tasks.0.kp=50`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
+    /// `compare`: the runs side by side in the 3-D view, or overlaid (each in its colour).
+    #[arg(long, value_enum, default_value_t = Layout::SideBySide)]
+    layout: Layout,
+    /// `compare --layout side-by-side`: the axis along which each run's world is offset.
+    #[arg(long, value_enum, default_value_t = Axis::Y)]
+    offset_axis: Axis,
+    /// `compare --layout side-by-side`: distance between two runs (m).
+    #[arg(long, value_name = "M", default_value_t = 1.5)]
+    spacing: f64,
+}
+
+/// How `compare` shows its runs in the 3-D view.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum Layout {
+    /// Each run's world offset along `--offset-axis`, labelled with its scene name.
+    #[default]
+    SideBySide,
+    /// All runs in the same place, robot and tool path in the run's colour.
+    Overlay,
+}
+
+/// A base-frame axis.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum Axis {
+    X,
+    #[default]
+    Y,
+    Z,
+}
+
+/// The 3-D placement of a comparison's runs from the command line.
+fn compare_view(opts: &Options) -> CompareView {
+    match opts.layout {
+        Layout::Overlay => CompareView::Overlay,
+        Layout::SideBySide => CompareView::SideBySide {
+            axis: match opts.offset_axis {
+                Axis::X => [1.0, 0.0, 0.0],
+                Axis::Y => [0.0, 1.0, 0.0],
+                Axis::Z => [0.0, 0.0, 1.0],
+            },
+            spacing: opts.spacing,
+        },
+    }
 }
 
 /// The CSV file of a run, written step by step.
@@ -135,6 +179,22 @@ fn target(opts: &Options, default_name: &str) -> RecordTarget {
                 .unwrap_or_else(|| PathBuf::from(format!("recordings/{default_name}.rrd"))),
         )
     }
+}
+
+/// Tells `recorder` which runs a comparison of `scenes` holds, so that the viewer layout
+/// goes ahead of their data.
+fn announce(recorder: &Recorder, scenes: &[Scene], opts: &Options) -> Result<()> {
+    let obstacles: Vec<_> = scenes.iter().map(recorded_obstacles).collect();
+    let specs: Vec<_> = scenes
+        .iter()
+        .zip(&obstacles)
+        .map(|(s, o)| {
+            let duration = opts.duration.unwrap_or(s.file.duration);
+            run_spec(s, &s.name, o, duration)
+        })
+        .collect();
+    recorder.announce(&specs).context("recording")?;
+    Ok(())
 }
 
 /// Runs one scene into `recorder` under `prefix`, streaming its CSV to `csv`; returns its
@@ -248,7 +308,14 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     } else {
         scenes[0].name.clone()
     };
-    let recorder = Recorder::new(target(opts, &name), &format!("nullspace/{name}"))?;
+    if !(opts.spacing.is_finite() && opts.spacing >= 0.0) {
+        bail!("--spacing: expected a distance ≥ 0 m, got {}", opts.spacing);
+    }
+    let recorder = Recorder::new(target(opts, &name), &format!("nullspace/{name}"))?
+        .with_compare_view(compare_view(opts));
+    if compare {
+        announce(&recorder, &scenes, opts)?;
+    }
     let mut results = Vec::new();
     let mut failure: Option<RunError> = None;
     for s in &scenes {
@@ -270,6 +337,11 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
             }
         }
     }
+    let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
+    let table = summary_table(&summaries);
+    if compare {
+        recorder.document(COMPARISON, &format!("```text\n{table}```\n"))?;
+    }
     recorder.flush()?;
     if let Some(dir) = &opts.plot {
         if compare {
@@ -281,8 +353,7 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         }
         println!("figures written to {}", dir.display());
     }
-    let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
-    print!("{}", summary_table(&summaries));
+    print!("{table}");
     if let Some(cmd) = recorder.open_command() {
         println!("recording: {cmd}");
     }

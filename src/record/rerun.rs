@@ -49,6 +49,7 @@ use thiserror::Error;
 use crate::model::RobotModel;
 use crate::record::{Event, EventKind, Snapshot, StepRecord, Trace};
 
+pub use layout::{blueprint, run_color, CompareView, RunView, COMPARISON};
 pub use robot::RobotFrames;
 pub use series::{series_path, SeriesLayout};
 
@@ -193,10 +194,47 @@ pub struct RunSpec<'a> {
 pub struct Recorder {
     stream: Option<RecordingStream>,
     target: RecordTarget,
-    /// Prefixes of the runs so far, and whether the viewer layout still has to be sent.
-    runs: Mutex<(Vec<String>, bool)>,
+    /// The runs announced or started, in order (the order gives each its colour and place).
+    runs: Mutex<Runs>,
     /// How often runs send what they buffered; `None`: once, when they finish.
     send_period: Option<Duration>,
+    /// How a comparison places its runs in the 3-D view.
+    view: CompareView,
+}
+
+/// The runs of a recording, as the layout needs them.
+#[derive(Default)]
+struct Runs {
+    /// Every run announced or started, in order.
+    views: Vec<RunView>,
+    /// Whether each of them has started (a prefix records one run).
+    started: Vec<bool>,
+    /// Whether the layout changed since it was last sent.
+    changed: bool,
+}
+
+impl Runs {
+    /// Registers `view` (if new); returns its index.
+    fn register(&mut self, view: RunView) -> usize {
+        match self.views.iter().position(|v| v.prefix == view.prefix) {
+            Some(i) => i,
+            None => {
+                self.views.push(view);
+                self.started.push(false);
+                self.changed = true;
+                self.views.len() - 1
+            }
+        }
+    }
+}
+
+/// What a run of a comparison looks like: its colour in every view and its place in 3-D.
+#[derive(Clone, Debug)]
+struct RunStyle {
+    color: [u8; 4],
+    offset: [f64; 3],
+    /// Height of the name label above the base (m), staggered when runs overlap.
+    label_height: f64,
 }
 
 impl Recorder {
@@ -237,9 +275,16 @@ impl Recorder {
         Ok(Self {
             stream,
             target,
-            runs: Mutex::new((Vec::new(), false)),
+            runs: Mutex::new(Runs::default()),
             send_period,
+            view: CompareView::default(),
         })
+    }
+
+    /// Places the runs of a comparison side by side or overlaid (default: side by side).
+    pub fn with_compare_view(mut self, view: CompareView) -> Self {
+        self.view = view;
+        self
     }
 
     /// Sets how often runs send what they buffered (wall time; `None`: once, when a run
@@ -267,25 +312,58 @@ impl Recorder {
         }
     }
 
+    /// Announces the runs this recording will hold, before any of them starts, and sends the
+    /// viewer layout for all of them now, ahead of their data: a viewer opening the file then
+    /// finds the layout before the data (one that meets the data first builds an automatic
+    /// layout of its own). Runs started without being announced are added to the layout
+    /// when they start.
+    pub fn announce(&self, specs: &[RunSpec<'_>]) -> Result<(), RecordError> {
+        {
+            let mut runs = self.runs.lock().map_err(|_| RecordError::Poisoned)?;
+            for spec in specs {
+                runs.register(run_view(spec));
+            }
+        }
+        self.send_layout()
+    }
+
     /// Starts recording one run: logs the robot geometry, the obstacles and the scene text.
-    /// Each run of a recording needs its own prefix (an error otherwise).
+    /// Each run of a recording needs its own prefix (an error otherwise). A run with a prefix
+    /// is one of a comparison: it gets its colour in every view and its place in the 3-D
+    /// view (its index among the runs, [`Recorder::with_compare_view`]).
     pub fn run(&self, spec: &RunSpec<'_>) -> Result<RunRecorder, RecordError> {
         let Some(stream) = self.stream.clone() else {
             return Ok(RunRecorder::disabled());
         };
-        let prefix = spec.prefix.trim_matches('/').to_string();
-        {
+        let view = run_view(spec);
+        let index = {
             let mut runs = self.runs.lock().map_err(|_| RecordError::Poisoned)?;
-            if runs.0.contains(&prefix) {
-                return Err(RecordError::DuplicatePrefix(prefix));
+            let i = runs.register(view.clone());
+            if runs.started[i] {
+                return Err(RecordError::DuplicatePrefix(view.prefix));
             }
-            runs.0.push(prefix);
-            runs.1 = true;
+            runs.started[i] = true;
+            i
+        };
+        self.send_layout()?;
+        let style = (!view.prefix.is_empty()).then(|| RunStyle {
+            color: layout::run_color(index),
+            offset: self.view.offset(index),
+            label_height: match self.view {
+                CompareView::Overlay => 1.3 + 0.08 * index as f64,
+                CompareView::SideBySide { .. } => 1.3,
+            },
+        });
+        RunRecorder::start(stream, self.send_period, spec, style)
+    }
+
+    /// Logs a document at the root of the recording (e.g. a comparison's summary table,
+    /// [`COMPARISON`]), as Markdown.
+    pub fn document(&self, rel: &str, markdown: &str) -> Result<(), RecordError> {
+        if let Some(stream) = &self.stream {
+            stream.log_static(rel, &rerun::TextDocument::from_markdown(markdown))?;
         }
-        if self.is_live() {
-            self.send_layout()?;
-        }
-        RunRecorder::start(stream, self.send_period, spec)
+        Ok(())
     }
 
     /// Sends the viewer layout for the runs so far, if it changed.
@@ -294,9 +372,9 @@ impl Recorder {
             return Ok(());
         };
         let mut runs = self.runs.lock().map_err(|_| RecordError::Poisoned)?;
-        if runs.1 {
-            layout::send(stream, &runs.0)?;
-            runs.1 = false;
+        if runs.changed {
+            layout::send(stream, &runs.views)?;
+            runs.changed = false;
         }
         Ok(())
     }
@@ -318,6 +396,16 @@ impl Drop for Recorder {
     fn drop(&mut self) {
         // Best effort: an explicit `flush` reports errors.
         let _ = self.flush();
+    }
+}
+
+/// What the layout needs of a run.
+fn run_view(spec: &RunSpec<'_>) -> RunView {
+    RunView {
+        prefix: spec.prefix.trim_matches('/').to_string(),
+        joints: spec.model.nv(),
+        tasks: spec.tasks,
+        series: spec.series,
     }
 }
 
@@ -407,6 +495,11 @@ pub struct RunRecorder {
     last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
     scratch: Vec<([f32; 3], [f32; 4])>,
+    /// Colour of the actual tool point and path (the run's colour in a comparison).
+    tool_color: [u8; 4],
+    /// Put before each event's text: `[prefix] ` in a comparison, so the shared events log
+    /// names the run of each entry.
+    event_prefix: String,
 }
 
 impl RunRecorder {
@@ -429,6 +522,8 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::new(),
+            tool_color: TOOL_ACTUAL,
+            event_prefix: String::new(),
         }
     }
 
@@ -436,11 +531,16 @@ impl RunRecorder {
         stream: RecordingStream,
         send_period: Option<Duration>,
         spec: &RunSpec<'_>,
+        style: Option<RunStyle>,
     ) -> Result<Self, RecordError> {
         let prefix = spec.prefix.trim_matches('/').to_string();
         let path = |rel: &str| entity(&prefix, rel);
+        let color = style.as_ref().map(|s| s.color);
         let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
-        frames.log_static(&stream)?;
+        frames.log_static(&stream, color)?;
+        if let Some(style) = &style {
+            log_run_place(&stream, &prefix, style)?;
+        }
 
         let mut obstacle_paths = Vec::with_capacity(spec.obstacles.len());
         for o in spec.obstacles {
@@ -454,14 +554,15 @@ impl RunRecorder {
 
         let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
         let series = series::layout(&layout, &prefix, spec.series);
-        series::log_styles(&stream, &series, &layout, &prefix)?;
+        series::log_styles(&stream, &series, &layout, &prefix, color)?;
         let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
             .map(|c| layout.column_index(c))
             .iter()
             .copied()
             .collect::<Option<Vec<_>>>()
             .and_then(|v| <[usize; 6]>::try_from(v).ok());
-        log_tool_styles(&stream, &prefix)?;
+        let tool_color = color.unwrap_or(TOOL_ACTUAL);
+        log_tool_styles(&stream, &prefix, tool_color)?;
 
         // Room for the snapshots of one send (more is fine).
         let n_snap = spec.snapshots.min(1024);
@@ -478,7 +579,6 @@ impl RunRecorder {
         Ok(Self {
             stream: Some(stream),
             send_period,
-            prefix,
             frames: Some(frames),
             obstacle_paths,
             series,
@@ -493,6 +593,13 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
+            tool_color,
+            event_prefix: if prefix.is_empty() {
+                String::new()
+            } else {
+                format!("[{prefix}] ")
+            },
+            prefix,
         })
     }
 
@@ -550,7 +657,11 @@ impl RunRecorder {
             Some(s) => s.pending.len(),
             None => trace.len().saturating_sub(self.rows_sent),
         };
-        if unsent >= self.chunk_rows
+        // The first snapshot goes out at once: the robot's link frames are then connected
+        // to the world from the start of the file, so a viewer still loading the rest shows
+        // the robot instead of an error for frames without a path to the view's origin.
+        if self.sends == 0
+            || unsent >= self.chunk_rows
             || b.t.len() >= self.chunk_rows
             || self
                 .send_period
@@ -674,7 +785,7 @@ impl RunRecorder {
         }
         self.events.push(LoggedEvent {
             t: e.t,
-            text: e.text.clone(),
+            text: format!("{}{}", self.event_prefix, e.text),
             level: event_level(&e.kind),
         });
         Ok(())
@@ -716,7 +827,7 @@ impl RunRecorder {
         stream.log_static(
             self.path("world/tool_path/actual"),
             &rerun::LineStrips3D::new([actual])
-                .with_colors([TOOL_ACTUAL])
+                .with_colors([self.tool_color])
                 .with_radii([0.002]),
         )?;
         stream.log_static(
@@ -911,9 +1022,14 @@ const TOOL_DESIRED: [u8; 4] = [40, 200, 80, 255];
 /// Colour of contact points and force arrows.
 const CONTACT: [u8; 4] = [230, 30, 30, 255];
 
-fn log_tool_styles(stream: &RecordingStream, prefix: &str) -> Result<(), RecordError> {
+/// The tool points' colours: `actual` (the run's colour in a comparison) and the desired one.
+fn log_tool_styles(
+    stream: &RecordingStream,
+    prefix: &str,
+    actual: [u8; 4],
+) -> Result<(), RecordError> {
     for (rel, color) in [
-        ("world/tool/actual", TOOL_ACTUAL),
+        ("world/tool/actual", actual),
         ("world/tool/desired", TOOL_DESIRED),
     ] {
         stream.log_static(
@@ -923,6 +1039,30 @@ fn log_tool_styles(stream: &RecordingStream, prefix: &str) -> Result<(), RecordE
                 .with_radii([0.01]),
         )?;
     }
+    Ok(())
+}
+
+/// A comparison run's place in the 3-D view: its world offset (a static transform of
+/// `P/world`, which moves the robot, obstacles, contacts and tool paths together) and its
+/// name as a label above its base, in its colour.
+fn log_run_place(
+    stream: &RecordingStream,
+    prefix: &str,
+    style: &RunStyle,
+) -> Result<(), RecordError> {
+    let [x, y, z] = style.offset.map(|v| v as f32);
+    stream.log_static(
+        entity(prefix, "world"),
+        &rerun::Transform3D::from_translation([x, y, z]),
+    )?;
+    stream.log_static(
+        entity(prefix, "world/label"),
+        &rerun::Points3D::new([[0.0, 0.0, style.label_height as f32]])
+            .with_labels([prefix])
+            .with_colors([style.color])
+            .with_radii([0.015])
+            .with_show_labels(true),
+    )?;
     Ok(())
 }
 

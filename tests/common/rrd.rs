@@ -162,3 +162,49 @@ pub fn scalar_series(file: &Path, path: &str) -> Vec<(f64, Vec<f64>)> {
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     rows
 }
+
+/// The strings of `component` in every row of a chunk, flattened.
+pub fn chunk_strings(chunk: &Chunk, component: &str) -> Vec<String> {
+    chunk
+        .iter_slices::<String>(component.to_string().try_into().expect("component name"))
+        .flat_map(|row| row.into_iter().map(|s| s.to_string()))
+        .collect()
+}
+
+/// The value of the static `u32` component (e.g. a colour, `Points3D:colors`) of entity
+/// `path` that a viewer shows: the last static write of it in the file.
+pub fn static_u32(file: &Path, path: &str, component: &str) -> Option<Vec<u32>> {
+    chunks(file)
+        .into_iter()
+        .filter(|(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
+        .filter_map(|(_, c)| {
+            c.iter_slices::<u32>(component.to_string().try_into().expect("component name"))
+                .last()
+                .map(|v| v.to_vec())
+        })
+        .last()
+}
+
+/// The views of a recording's blueprint: `(display name, contents queries)`, in no
+/// particular order.
+pub fn blueprint_views(file: &Path) -> Vec<(String, Vec<String>)> {
+    let all = chunks(file);
+    let bp: Vec<&Chunk> = all.iter().filter(|(b, _)| *b).map(|(_, c)| c).collect();
+    let mut views = Vec::new();
+    for c in &bp {
+        let path = c.entity_path().to_string();
+        let names = chunk_strings(c, "ViewBlueprint:display_name");
+        let Some(name) = names.last() else {
+            continue;
+        };
+        let contents = format!("{path}/ViewContents");
+        let queries = bp
+            .iter()
+            .filter(|q| q.entity_path().to_string() == contents)
+            .flat_map(|q| chunk_strings(q, "ViewContents:query"))
+            .flat_map(|q| q.lines().map(str::to_string).collect::<Vec<_>>())
+            .collect();
+        views.push((name.clone(), queries));
+    }
+    views
+}

@@ -1,7 +1,18 @@
-//! The viewer layout (Rerun blueprint): the 3-D scene with the event log and scene text
-//! beside it, and one time-series view per group of series, each overlaying every run.
+//! The viewer layouts (Rerun blueprints).
+//!
+//! - One run ([`blueprint`] with one [`RunView`]): the 3-D scene with the event log and scene
+//!   text beside it, and one time-series view per group of series.
+//! - Several runs (a comparison): the 3-D scene with every run (offset side by side or
+//!   overlaid, [`CompareView`]), one events log for all runs, the comparison table and each
+//!   run's scene text; plot tabs in which every plot overlays one quantity from all runs — tool
+//!   position and orientation error, each task's error, τ and τ_ext per joint, contact
+//!   force — each run in its own colour ([`run_color`]) in every view.
+//!
+//! The layout is sent before the runs' data (see `Recorder::announce`): a viewer that loads a
+//! file and meets its data before any blueprint builds an automatic layout of its own, and a
+//! large comparison file is still loading when that happens.
 
-use ::rerun::blueprint::components::PanelState;
+use ::rerun::blueprint::components::{PanelState, PlayState};
 use ::rerun::blueprint::{
     Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
     SelectionPanel, Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView,
@@ -9,9 +20,12 @@ use ::rerun::blueprint::{
 };
 use ::rerun::RecordingStream;
 
-use super::{entity, RecordError};
+use super::{entity, RecordError, SeriesLayout};
 
-/// `(title, group under plots/)` of the time-series views on the first tab.
+/// Entity (root level) of the comparison table of a multi-run recording.
+pub const COMPARISON: &str = "comparison";
+
+/// `(title, group under plots/)` of the time-series views on the first tab of one run.
 const MAIN: [(&str, &str); 6] = [
     ("q (rad)", "q"),
     ("τ (N·m)", "tau"),
@@ -21,7 +35,7 @@ const MAIN: [(&str, &str); 6] = [
     ("contact force (N)", "contact_force"),
 ];
 
-/// `(title, group)` of the other time-series views, one tab each.
+/// `(title, group)` of the other time-series views of one run, one tab each.
 const MORE: [(&str, &str); 7] = [
     ("q̇ (rad/s)", "qd"),
     ("τ_msr (N·m)", "tau_msr"),
@@ -32,53 +46,272 @@ const MORE: [(&str, &str); 7] = [
     ("contact active", "contact_active"),
 ];
 
+/// Colours of the runs of a comparison, in run order (then repeating): Tableau 10.
+const RUN_COLORS: [[u8; 4]; 10] = [
+    [31, 119, 180, 255],
+    [255, 127, 14, 255],
+    [44, 160, 44, 255],
+    [214, 39, 40, 255],
+    [148, 103, 189, 255],
+    [140, 86, 75, 255],
+    [227, 119, 194, 255],
+    [127, 127, 127, 255],
+    [188, 189, 34, 255],
+    [23, 190, 207, 255],
+];
+
+/// The colour of the `i`-th run of a comparison (0-based), the same in every view.
+pub fn run_color(i: usize) -> [u8; 4] {
+    RUN_COLORS[i % RUN_COLORS.len()]
+}
+
+/// How a comparison shows its runs in the 3-D view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CompareView {
+    /// Each run's world offset by `i × spacing` along `axis` (unit vector), labelled with its
+    /// name.
+    SideBySide {
+        /// Direction of the offset (base frame).
+        axis: [f64; 3],
+        /// Distance between two runs (m).
+        spacing: f64,
+    },
+    /// Every run in the same place; robot and tool path in the run's colour.
+    Overlay,
+}
+
+impl Default for CompareView {
+    /// Side by side along y, 1.5 m apart (the LWR reaches about 1.1 m).
+    fn default() -> Self {
+        Self::SideBySide {
+            axis: [0.0, 1.0, 0.0],
+            spacing: 1.5,
+        }
+    }
+}
+
+impl CompareView {
+    /// Where the world of the `i`-th run is placed.
+    pub fn offset(&self, i: usize) -> [f64; 3] {
+        match *self {
+            Self::SideBySide { axis, spacing } => axis.map(|a| a * spacing * i as f64),
+            Self::Overlay => [0.0; 3],
+        }
+    }
+}
+
+/// What the layout needs of one run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunView {
+    /// Entity prefix (`""` for a single run).
+    pub prefix: String,
+    /// Joints.
+    pub joints: usize,
+    /// Tasks.
+    pub tasks: usize,
+    /// How its series are laid out.
+    pub series: SeriesLayout,
+}
+
 /// One query per run: `+ /P/<rel>/**`.
-fn contents(prefixes: &[String], rel: &str) -> Vec<String> {
-    prefixes
-        .iter()
-        .map(|p| format!("+ /{}/**", entity(p, rel)))
+fn contents(runs: &[RunView], rel: &str) -> Vec<String> {
+    runs.iter()
+        .map(|r| format!("+ /{}/**", entity(&r.prefix, rel)))
         .collect()
 }
 
-fn series_view(prefixes: &[String], title: &str, group: &str) -> ContainerLike {
+fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
     TimeSeriesView::new(title)
-        .with_contents(contents(prefixes, &format!("plots/{group}")))
+        .with_contents(contents(runs, &format!("plots/{group}")))
         .into()
 }
 
-/// The layout for runs under `prefixes` (`""` for a single run without prefix).
-pub(super) fn blueprint(prefixes: &[String]) -> Blueprint {
-    let world = Spatial3DView::new("3-D").with_origin("/").with_contents(
-        prefixes
-            .iter()
-            .map(|p| format!("+ /{}/**", entity(p, "world")))
-            .collect::<Vec<_>>(),
-    );
-    let side = Tabs::new([
-        TextLogView::new("events")
-            .with_contents(contents(prefixes, "events"))
-            .into(),
-        TextDocumentView::new("scene")
-            .with_contents(contents(prefixes, "scene"))
-            .into(),
-    ]);
-    let left = Vertical::new([world.into(), side.into()]).with_row_shares([3.0, 1.0]);
-    let main = Grid::new(MAIN.map(|(t, g)| series_view(prefixes, t, g)))
-        .with_name("plots")
-        .with_grid_columns(2);
-    let mut tabs: Vec<ContainerLike> = vec![main.into()];
-    tabs.extend(MORE.map(|(t, g)| series_view(prefixes, t, g)));
-    let right = Tabs::new(tabs);
-    Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([1.0, 1.0]))
+/// The 3-D view of every run's world.
+fn world_view(runs: &[RunView]) -> ContainerLike {
+    Spatial3DView::new("3-D")
+        .with_origin("/")
+        .with_contents(contents(runs, "world"))
+        .into()
+}
+
+/// The layout for `runs` (one run: the single-run layout; more: the comparison layout).
+pub fn blueprint(runs: &[RunView]) -> Blueprint {
+    let root = if runs.len() > 1 {
+        compare_root(runs)
+    } else {
+        single_root(runs)
+    };
+    let time = TimePanel::new().with_timeline(super::TIMELINE);
+    // A comparison opens at the end of its runs, so every 3-D trace is drawn; play replays it.
+    let time = if runs.len() > 1 {
+        time.with_play_state(PlayState::Following)
+    } else {
+        time
+    };
+    Blueprint::new(root)
         .with_auto_views(false)
         // Room for the views; both side panels open with one click.
         .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
         .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-        .with_time_panel(TimePanel::new().with_timeline(super::TIMELINE))
+        .with_time_panel(time)
 }
 
-/// Sends the layout for `prefixes`, making it the active and default one.
-pub(super) fn send(stream: &RecordingStream, prefixes: &[String]) -> Result<(), RecordError> {
-    blueprint(prefixes).send(stream, BlueprintActivation::default())?;
+/// One run: 3-D with events and scene text; a grid of the main plots and a tab per group.
+fn single_root(runs: &[RunView]) -> ContainerLike {
+    let side = Tabs::new([
+        TextLogView::new("events")
+            .with_contents(contents(runs, "events"))
+            .into(),
+        TextDocumentView::new("scene")
+            .with_contents(contents(runs, "scene"))
+            .into(),
+    ]);
+    let left = Vertical::new([world_view(runs), side.into()]).with_row_shares([3.0, 1.0]);
+    let main = Grid::new(MAIN.map(|(t, g)| series_view(runs, t, g)))
+        .with_name("plots")
+        .with_grid_columns(2);
+    let mut tabs: Vec<ContainerLike> = vec![main.into()];
+    tabs.extend(MORE.map(|(t, g)| series_view(runs, t, g)));
+    Horizontal::new([left.into(), Tabs::new(tabs).into()])
+        .with_column_shares([1.0, 1.0])
+        .into()
+}
+
+/// Several runs: 3-D of all runs with one events log, the comparison table and the scene
+/// texts; tabs of plots overlaying one quantity from every run each.
+fn compare_root(runs: &[RunView]) -> ContainerLike {
+    let mut side: Vec<ContainerLike> = vec![
+        TextLogView::new("events")
+            .with_contents(contents(runs, "events"))
+            .into(),
+        TextDocumentView::new("comparison")
+            .with_contents([format!("+ /{COMPARISON}")])
+            .into(),
+    ];
+    side.extend(runs.iter().map(|r| {
+        TextDocumentView::new(format!("scene: {}", r.prefix))
+            .with_contents([format!("+ /{}", entity(&r.prefix, "scene"))])
+            .into()
+    }));
+    let left =
+        Vertical::new([world_view(runs), Tabs::new(side).into()]).with_row_shares([3.0, 1.0]);
+    let tabs = vec![
+        errors_tab(runs),
+        per_joint_tab(runs, "τ (N·m)", "tau"),
+        per_joint_tab(runs, "τ_ext (N·m)", "tau_ext"),
+        contact_tab(runs),
+        per_joint_tab(runs, "q (rad)", "q"),
+        per_task_tab(runs, "σ of J̄_k", "sigma"),
+        per_task_tab(runs, "λ", "lambda"),
+    ];
+    Horizontal::new([left.into(), Tabs::new(tabs).into()])
+        .with_column_shares([1.0, 1.0])
+        .into()
+}
+
+/// A time-series view of the entity `rel` of every run (one series per run).
+fn overlay(runs: &[RunView], title: &str, rel: &str) -> ContainerLike {
+    TimeSeriesView::new(title)
+        .with_contents(
+            runs.iter()
+                .map(|r| format!("+ /{}", entity(&r.prefix, rel)))
+                .collect::<Vec<_>>(),
+        )
+        .into()
+}
+
+/// The entity of series `i` of `group` (1-based as the CSV), or the group's one entity.
+fn indexed(run: &RunView, group: &str, i: &str) -> String {
+    match run.series {
+        SeriesLayout::PerColumn => format!("plots/{group}/{i}"),
+        SeriesLayout::PerGroup => format!("plots/{group}"),
+    }
+}
+
+/// A grid of `titles.len()` overlays, the `k`-th showing `rel(k)` of every run.
+fn overlay_grid(
+    runs: &[RunView],
+    name: &str,
+    views: impl IntoIterator<Item = (String, String)>,
+) -> ContainerLike {
+    let views: Vec<ContainerLike> = views
+        .into_iter()
+        .map(|(title, rel)| overlay(runs, &title, &rel))
+        .collect();
+    let columns = if views.len() > 4 { 3 } else { 2 };
+    Grid::new(views)
+        .with_name(name)
+        .with_grid_columns(columns)
+        .into()
+}
+
+/// Tool position error, orientation error and each task's error.
+fn errors_tab(runs: &[RunView]) -> ContainerLike {
+    let tasks = runs.iter().map(|r| r.tasks).max().unwrap_or(0);
+    let mut views = vec![
+        (
+            "tool position error (m)".to_string(),
+            "plots/tool_err".to_string(),
+        ),
+        (
+            "orientation error (rad)".to_string(),
+            "plots/ori_angle".to_string(),
+        ),
+    ];
+    views.extend((1..=tasks).map(|k| {
+        let rel = match runs.first().map(|r| r.series) {
+            Some(SeriesLayout::PerGroup) => "plots/task_err".to_string(),
+            _ => format!("plots/task_err/{k}"),
+        };
+        (format!("task {k} error"), rel)
+    }));
+    overlay_grid(runs, "errors", views)
+}
+
+/// One overlay per joint of `group` (`q`, `tau`, `tau_ext`).
+fn per_joint_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
+    let joints = runs.iter().map(|r| r.joints).max().unwrap_or(0);
+    let first = runs.first();
+    overlay_grid(
+        runs,
+        name,
+        (1..=joints).map(|i| {
+            let rel = first.map_or_else(String::new, |r| indexed(r, group, &i.to_string()));
+            (format!("{group} {i}"), rel)
+        }),
+    )
+}
+
+/// One overlay per task of `group` (`sigma`, `lambda`).
+fn per_task_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
+    let tasks = runs.iter().map(|r| r.tasks).max().unwrap_or(0);
+    let first = runs.first();
+    overlay_grid(
+        runs,
+        name,
+        (1..=tasks).map(|k| {
+            let rel = first.map_or_else(String::new, |r| indexed(r, group, &k.to_string()));
+            (format!("{group} {k}"), rel)
+        }),
+    )
+}
+
+/// The contact force along x, y and z, and whether a contact is active.
+fn contact_tab(runs: &[RunView]) -> ContainerLike {
+    let first = runs.first();
+    let mut views: Vec<(String, String)> = ["x", "y", "z"]
+        .iter()
+        .map(|a| {
+            let rel = first.map_or_else(String::new, |r| indexed(r, "contact_force", a));
+            (format!("contact force {a} (N)"), rel)
+        })
+        .collect();
+    views.push(("contact active".into(), "plots/contact_active".into()));
+    overlay_grid(runs, "contact force", views)
+}
+
+/// Sends the layout for `runs`, making it the active and default one.
+pub(super) fn send(stream: &RecordingStream, runs: &[RunView]) -> Result<(), RecordError> {
+    blueprint(runs).send(stream, BlueprintActivation::default())?;
     Ok(())
 }

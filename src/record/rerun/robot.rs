@@ -116,8 +116,13 @@ impl RobotFrames {
         self.links.is_empty()
     }
 
-    /// Logs the visual link geometry and the URDF's rest transforms (static).
-    pub fn log_static(&self, stream: &RecordingStream) -> Result<(), RecordError> {
+    /// Logs the visual link geometry and the URDF's rest transforms (static); `tint`: every
+    /// visual in that colour (a run of a comparison), instead of the URDF's materials.
+    pub fn log_static(
+        &self,
+        stream: &RecordingStream,
+        tint: Option<[u8; 4]>,
+    ) -> Result<(), RecordError> {
         let mut chunks = Vec::new();
         self.tree
             .emit(&mut |c| chunks.push(c), &TimePoint::default(), true)
@@ -131,7 +136,27 @@ impl RobotFrames {
                 .iter()
                 .any(|part| part.unescaped_str() == "collision_geometries")
         });
+        let tinted: Vec<(EntityPath, Vec<String>)> = match tint {
+            None => Vec::new(),
+            Some(_) => chunks
+                .iter()
+                .filter(|c| {
+                    c.entity_path()
+                        .iter()
+                        .any(|part| part.unescaped_str() == "visual_geometries")
+                })
+                .map(|c| {
+                    let comps = c.components_identifiers().map(|i| i.to_string()).collect();
+                    (c.entity_path().clone(), comps)
+                })
+                .collect(),
+        };
         stream.send_chunks(chunks);
+        if let Some(color) = tint {
+            for (path, comps) in &tinted {
+                tint_visual(stream, path, comps, color)?;
+            }
+        }
         Ok(())
     }
 
@@ -183,4 +208,51 @@ impl RobotFrames {
         }
         Ok(())
     }
+}
+
+/// Logs `color` over the colour (or albedo) of the visual at `path`, whose archetype is read
+/// from its component names (`Capsules3D:…`, `Mesh3D:…`, …).
+fn tint_visual(
+    stream: &RecordingStream,
+    path: &EntityPath,
+    components: &[String],
+    color: [u8; 4],
+) -> Result<(), RecordError> {
+    let has = |archetype: &str| {
+        components
+            .iter()
+            .any(|c| c.starts_with(&format!("{archetype}:")))
+    };
+    if has("Capsules3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Capsules3D::update_fields().with_colors([color]),
+        )?;
+    } else if has("Cylinders3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Cylinders3D::update_fields().with_colors([color]),
+        )?;
+    } else if has("Ellipsoids3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Ellipsoids3D::update_fields().with_colors([color]),
+        )?;
+    } else if has("Boxes3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Boxes3D::update_fields().with_colors([color]),
+        )?;
+    } else if has("Mesh3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Mesh3D::update_fields().with_albedo_factor(color),
+        )?;
+    } else if has("Asset3D") {
+        stream.log_static(
+            path.clone(),
+            &::rerun::Asset3D::update_fields().with_albedo_factor(color),
+        )?;
+    }
+    Ok(())
 }

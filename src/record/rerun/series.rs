@@ -1,4 +1,5 @@
-//! Time series under `plots/`: one `Scalars` entity per trace column.
+//! Time series under `plots/`: one `Scalars` entity per trace column (or per group), and
+//! the derived tool position and orientation errors (`plots/tool_err`, `plots/ori_angle`).
 
 use ::rerun::log::TimeColumn;
 use ::rerun::RecordingStream;
@@ -69,8 +70,52 @@ pub enum SeriesLayout {
 pub(super) struct Series {
     /// Entity path (with the run prefix).
     pub path: String,
-    /// Trace column indices, one series each.
+    /// Trace column indices, one series each (for a [`Derived`] series: its inputs).
     pub columns: Vec<usize>,
+    /// `Some`: one value computed from `columns` instead of the columns themselves.
+    pub derived: Option<Derived>,
+}
+
+/// A series computed from trace columns, recorded beside them (not a CSV column).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Derived {
+    /// `plots/tool_err`: tool position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
+    ToolError,
+    /// `plots/ori_angle`: rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
+    /// from `ori_eta, ori_eps1..3`.
+    OrientationAngle,
+}
+
+impl Derived {
+    /// Entity path (without the run prefix), name and input columns.
+    fn spec(self) -> (&'static str, &'static str, &'static [&'static str]) {
+        match self {
+            Self::ToolError => (
+                "plots/tool_err",
+                "tool_err",
+                &["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"],
+            ),
+            Self::OrientationAngle => (
+                "plots/ori_angle",
+                "ori_angle",
+                &["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"],
+            ),
+        }
+    }
+
+    /// The value of a trace row `r`, with `c` the input columns of [`Derived::spec`].
+    fn value(self, r: &[f64], c: &[usize]) -> f64 {
+        match self {
+            Self::ToolError => (0..3)
+                .map(|i| (r[c[i]] - r[c[i + 3]]).powi(2))
+                .sum::<f64>()
+                .sqrt(),
+            Self::OrientationAngle => {
+                let eps = (1..4).map(|i| r[c[i]].powi(2)).sum::<f64>().sqrt();
+                2.0 * eps.atan2(r[c[0]].abs())
+            }
+        }
+    }
 }
 
 /// The group of a series path: `plots/q/3 → plots/q`; `plots/contact_active` is its own.
@@ -97,32 +142,54 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
             None => out.push(Series {
                 path,
                 columns: vec![c],
+                derived: None,
             }),
+        }
+    }
+    for d in [Derived::ToolError, Derived::OrientationAngle] {
+        let (rel, _, inputs) = d.spec();
+        let columns: Option<Vec<usize>> = inputs.iter().map(|c| trace.column_index(c)).collect();
+        if let Some(columns) = columns {
+            out.push(Series {
+                path: entity(prefix, rel),
+                columns,
+                derived: Some(d),
+            });
         }
     }
     out
 }
 
-/// Names each series after its CSV column, after `prefix: ` too in a comparison (static).
+/// Names each series after its CSV column (or derived name), after `prefix: ` too in a
+/// comparison (static); `color`: every series of a one-series entity in the run's colour.
 pub(super) fn log_styles(
     stream: &RecordingStream,
     series: &[Series],
     trace: &Trace,
     prefix: &str,
+    color: Option<[u8; 4]>,
 ) -> Result<(), RecordError> {
     for s in series {
-        let names = s.columns.iter().map(|c| {
-            let col = &trace.columns()[*c];
+        let columns: Vec<&str> = match s.derived {
+            Some(d) => vec![d.spec().1],
+            None => s
+                .columns
+                .iter()
+                .map(|c| trace.columns()[*c].as_str())
+                .collect(),
+        };
+        let names = columns.iter().map(|col| {
             if prefix.is_empty() {
-                col.clone()
+                col.to_string()
             } else {
                 format!("{prefix}: {col}")
             }
         });
-        stream.log_static(
-            s.path.as_str(),
-            &::rerun::SeriesLines::new().with_names(names),
-        )?;
+        let mut style = ::rerun::SeriesLines::new().with_names(names);
+        if let (Some(c), 1) = (color, columns.len()) {
+            style = style.with_colors([c]);
+        }
+        stream.log_static(s.path.as_str(), &style)?;
     }
     Ok(())
 }
@@ -146,12 +213,19 @@ pub(super) fn send(
         if s.columns.iter().any(|c| *c >= w) {
             continue;
         }
-        let k = s.columns.len();
+        let k = if s.derived.is_some() {
+            1
+        } else {
+            s.columns.len()
+        };
         values.clear();
         values.reserve(n * k);
         for i in rows.clone() {
             let r = trace.row(i);
-            values.extend(s.columns.iter().map(|c| r[*c]));
+            match s.derived {
+                Some(d) => values.push(d.value(r, &s.columns)),
+                None => values.extend(s.columns.iter().map(|c| r[*c])),
+            }
         }
         let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
         let cols =
