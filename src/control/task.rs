@@ -10,7 +10,7 @@ use crate::dynamics::{
     point_bias_acceleration, point_jacobian, point_position, point_velocity, Data,
 };
 use crate::gain::GainSign;
-use crate::model::{FrameId, JointKind, LinkPoint, RobotModel};
+use crate::model::{FrameId, LinkPoint, RobotModel};
 
 /// The desired values of a task, set by the caller before each step.
 ///
@@ -438,13 +438,8 @@ pub fn point_jacobian_derivative(
         let i = k + 1;
         let z = data.o_r[i] * joint.axis.into_inner();
         let zdot = data.ow[i].cross(&z);
-        let (lin, ang) = match joint.kind {
-            JointKind::Revolute => (
-                zdot.cross(&(p - data.o_p[i])) + z.cross(&(pdot - data.ov[i])),
-                zdot,
-            ),
-            JointKind::Prismatic => (zdot, Vector3::zeros()),
-        };
+        let (lin, ang) =
+            joint.point_motion_rate((&z, &zdot), (&data.o_p[i], &data.ov[i]), (&p, &pdot));
         jdot.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
         jdot.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
     }

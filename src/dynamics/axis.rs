@@ -1,9 +1,11 @@
-//! Revolute joints about a coordinate axis with no fixed rotation: `R = R(±e_k, θ)`, whose
-//! products have closed forms (a plane rotation) instead of 3×3 matrix products.
+//! The kernels' compiled form of a joint's rotation ([`LocalAxis`], classified once in
+//! [`super::Data::new`]). Revolute joints about a coordinate axis with no fixed rotation,
+//! `R = R(±e_k, θ)`, have closed-form products (a plane rotation) instead of 3×3 matrix
+//! products.
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::model::{Inertia, Joint, JointKind};
+use crate::model::{mul3, Inertia, Joint, JointKind};
 
 /// The rotation of a body in its parent, as far as the algorithms can exploit it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -34,22 +36,6 @@ impl LocalAxis {
         }
         (Self::General, 1.0)
     }
-}
-
-/// `a · b`, written out (nalgebra's generic `dot` is a loop).
-#[inline(always)]
-pub(crate) fn dot3(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
-    a.x * b.x + a.y * b.y + a.z * b.z
-}
-
-/// `M v`, written out (nalgebra's generic product is a loop over columns).
-#[inline(always)]
-pub(crate) fn mul3(m: &Matrix3<f64>, v: &Vector3<f64>) -> Vector3<f64> {
-    Vector3::new(
-        m[(0, 0)] * v.x + m[(0, 1)] * v.y + m[(0, 2)] * v.z,
-        m[(1, 0)] * v.x + m[(1, 1)] * v.y + m[(1, 2)] * v.z,
-        m[(2, 0)] * v.x + m[(2, 1)] * v.y + m[(2, 2)] * v.z,
-    )
 }
 
 /// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.

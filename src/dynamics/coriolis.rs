@@ -13,7 +13,7 @@ use nalgebra::{DVector, Matrix3, Matrix6, Vector3, Vector6};
 
 use super::kinematics::{forward_kinematics, skew};
 use super::Data;
-use crate::model::{JointKind, RobotModel};
+use crate::model::RobotModel;
 
 #[inline]
 fn ang(v: &Vector6<f64>) -> Vector3<f64> {
@@ -62,10 +62,8 @@ pub fn coriolis_matrix<'a>(
     for i in 1..=n {
         let joint = &model.joints[i - 1];
         let z = data.o_r[i] * joint.axis.into_inner();
-        let s = match joint.kind {
-            JointKind::Revolute => six(z, data.o_p[i].cross(&z)),
-            JointKind::Prismatic => six(Vector3::zeros(), z),
-        };
+        let (s_w, s_v) = joint.spatial_axis(&z, &data.o_p[i]);
+        let s = six(s_w, s_v);
         v += s * qd[i - 1];
         data.cs[i] = s;
         data.cv[i] = v;

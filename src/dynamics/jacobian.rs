@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, Vector3, Vector6};
 
 use super::Data;
-use crate::model::{FrameId, JointKind, LinkPoint, RobotModel};
+use crate::model::{FrameId, LinkPoint, RobotModel};
 
 /// Position of `point` in the root frame (3), after `forward_kinematics`.
 #[inline]
@@ -20,10 +20,7 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     for (k, joint) in model.joints.iter().enumerate().take(point.body) {
         let i = k + 1;
         let z = data.o_r[i] * joint.axis.into_inner();
-        let (lin, ang) = match joint.kind {
-            JointKind::Revolute => (z.cross(&(p - data.o_p[i])), z),
-            JointKind::Prismatic => (z, Vector3::zeros()),
-        };
+        let (lin, ang) = joint.point_motion(&z, &data.o_p[i], &p);
         j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
         j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
     }

@@ -4,7 +4,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{LocalAxis, PLANE};
 use super::Data;
-use crate::model::{JointKind, RobotModel};
+use crate::model::{BodyRates, JointKind, RobotModel};
 
 /// `[a]×`, the cross-product matrix.
 #[inline]
@@ -30,6 +30,8 @@ pub(crate) fn update_local_with<const ALIGNED_R: bool>(
 ) {
     for (k, joint) in model.joints.iter().enumerate() {
         let i = k + 1;
+        // The joint transform `X_J(q)` from the precomputed forms in `data` (a three-way
+        // `LocalAxis` costs the CRBA 6 % more instructions than this two-level match).
         match joint.kind {
             JointKind::Revolute => {
                 let (s, c) = q[k].sin_cos();
@@ -96,23 +98,16 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
         // from the parent origin to this body's origin.
         let z = data.o_r[i] * joint.axis.into_inner();
         let r = data.o_p[i] - data.o_p[i - 1];
-        let mut w = w0;
-        let mut v = v0 + w0.cross(&r);
-        let mut dw = dw0;
-        let mut dv = dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r));
-        match joint.kind {
-            JointKind::Revolute => {
-                w += z * qd[k];
-                dw += w0.cross(&z) * qd[k];
-            }
-            JointKind::Prismatic => {
-                v += z * qd[k];
-                dv += w0.cross(&z) * (2.0 * qd[k]);
-            }
-        }
-        data.ow[i] = w;
-        data.ov[i] = v;
-        data.odw[i] = dw;
-        data.odv[i] = dv;
+        let mut rates = BodyRates {
+            w: w0,
+            v: v0 + w0.cross(&r),
+            dw: dw0,
+            dv: dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r)),
+        };
+        joint.add_rates(&z, &w0, qd[k], &mut rates);
+        data.ow[i] = rates.w;
+        data.ov[i] = rates.v;
+        data.odw[i] = rates.dw;
+        data.odv[i] = rates.dv;
     }
 }

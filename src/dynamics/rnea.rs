@@ -5,16 +5,7 @@ use nalgebra::{DVector, Vector3};
 
 use super::kinematics::update_local;
 use super::Data;
-use crate::model::{JointKind, RobotModel};
-
-/// Motion subspace `S = (S_ω, S_v)` of a joint in its own frame.
-#[inline]
-fn subspace(kind: JointKind, axis: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    match kind {
-        JointKind::Revolute => (axis, Vector3::zeros()),
-        JointKind::Prismatic => (Vector3::zeros(), axis),
-    }
-}
+use crate::model::RobotModel;
 
 /// The two passes of RNEA over body frames, writing the joint torques into `out`.
 /// `qd = None` and `qdd = None` mean zero.
@@ -37,7 +28,7 @@ fn passes(
     };
     for i in 1..=n {
         let joint = &model.joints[i - 1];
-        let (sw, sv) = subspace(joint.kind, joint.axis.into_inner());
+        let (sw, sv) = joint.motion_subspace();
         let qdi = qd.map_or(0.0, |v| v[i - 1]);
         let qddi = qdd.map_or(0.0, |v| v[i - 1]);
         let rt = data.li_r[i].transpose();
@@ -73,12 +64,7 @@ fn backward(model: &RobotModel, data: &mut Data) {
     let n = model.nv();
     for i in (1..=n).rev() {
         let joint = &model.joints[i - 1];
-        let a = joint.axis.into_inner();
-        let t = match joint.kind {
-            JointKind::Revolute => a.dot(&data.f_n[i]),
-            JointKind::Prismatic => a.dot(&data.f_f[i]),
-        };
-        data.tau[i - 1] = t;
+        data.tau[i - 1] = joint.project(&data.f_n[i], &data.f_f[i]);
         if i > 1 {
             let r = data.li_r[i];
             let ff = r * data.f_f[i];
@@ -89,7 +75,35 @@ fn backward(model: &RobotModel, data: &mut Data) {
     }
 }
 
-/// Inverse dynamics by RNEA: `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)` (n) into `data.tau`.
+/// Inverse dynamics by RNEA: `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)` (n) into `data.tau`
+/// (Eq. (11) with `τ_ext = 0`).
+///
+/// # Examples
+///
+/// At rest (`q̇ = q̈ = 0`) the torque is the gravity torque, and it splits as
+/// `τ = M q̈ + h`:
+///
+/// ```
+/// use nalgebra::DVector;
+/// use nullspace::dynamics::{crba, gravity_torque, nonlinear_effects, rnea, Data};
+/// use nullspace::model::RobotModel;
+///
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+/// let model = RobotModel::from_urdf_file(path, "tool")?;
+/// let mut data = Data::new(&model);
+/// let q = DVector::from_vec(vec![0.1, 0.5, -0.3, -1.2, 0.2, 0.8, 0.0]);
+/// let zero = DVector::zeros(7);
+/// let g = gravity_torque(&model, &mut data, &q).clone();
+/// assert!((rnea(&model, &mut data, &q, &zero, &zero) - &g).amax() < 1e-12);
+///
+/// let qd = DVector::from_element(7, 0.5);
+/// let qdd = DVector::from_element(7, -1.0);
+/// let tau = rnea(&model, &mut data, &q, &qd, &qdd).clone();
+/// let h = nonlinear_effects(&model, &mut data, &q, &qd).clone();
+/// let m = crba(&model, &mut data, &q);
+/// assert!((tau - (m * &qdd + h)).amax() < 1e-10);
+/// # Ok::<(), nullspace::model::ModelError>(())
+/// ```
 pub fn rnea<'a>(
     model: &RobotModel,
     data: &'a mut Data,

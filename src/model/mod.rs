@@ -7,51 +7,17 @@
 
 mod error;
 mod inertia;
+mod joint;
+mod small;
 pub mod synthetic;
 mod urdf;
 
 pub use error::ModelError;
 pub use inertia::{validate_inertial, Inertia, InertiaDefect};
+pub use joint::{BodyRates, Joint, JointKind, JointLimits};
+pub(crate) use small::mul3;
 
-use nalgebra::{Isometry3, Unit, Vector3};
-
-/// Kind of a moving joint.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum JointKind {
-    /// Rotation about `axis`, `q` in rad (URDF `revolute` and `continuous`).
-    Revolute,
-    /// Translation along `axis`, `q` in m.
-    Prismatic,
-}
-
-/// Limits of a joint, from the URDF `<limit>`; a continuous joint has infinite position limits.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JointLimits {
-    /// Lowest position (rad or m).
-    pub lower: f64,
-    /// Highest position (rad or m).
-    pub upper: f64,
-    /// Largest speed (rad/s or m/s); infinite when the URDF gives none.
-    pub velocity: f64,
-    /// Largest effort (N·m or N); infinite when the URDF gives none.
-    pub effort: f64,
-}
-
-/// A moving joint of the chain and the body it moves.
-#[derive(Clone, Debug)]
-pub struct Joint {
-    /// URDF joint name.
-    pub name: String,
-    /// Revolute or prismatic.
-    pub kind: JointKind,
-    /// Placement of the joint frame in the parent body's frame at `q = 0` (fixed joints
-    /// between them folded in).
-    pub placement: Isometry3<f64>,
-    /// Unit axis in the joint frame.
-    pub axis: Unit<Vector3<f64>>,
-    /// Position, velocity and effort limits.
-    pub limits: JointLimits,
-}
+use nalgebra::{Isometry3, Vector3};
 
 /// A rigid body of the chain: the URDF link that a joint moves, with every link fixed to it.
 #[derive(Clone, Debug)]
@@ -117,6 +83,34 @@ pub struct LinkPoint {
 }
 
 /// The immutable model of a serial chain from a root link to a tip link.
+///
+/// # Examples
+///
+/// Load the LWR and look up its parts by name:
+///
+/// ```
+/// use nullspace::model::{JointKind, RobotModel};
+///
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+/// let model = RobotModel::from_urdf_file(path, "tool")?;
+/// assert_eq!(model.nv(), 7);
+/// assert_eq!(model.bodies.len(), 8); // the fixed root and the 7 moving bodies
+/// assert_eq!(model.frames[model.tip].name, "tool");
+/// let elbow = model.joint_id("joint_4").expect("the LWR has a joint 4");
+/// assert_eq!(model.joints[elbow].kind, JointKind::Revolute);
+/// # Ok::<(), nullspace::model::ModelError>(())
+/// ```
+///
+/// Or build one from URDF text (here a synthetic 3-joint arm):
+///
+/// ```
+/// use nullspace::model::{synthetic::serial_chain_urdf, RobotModel};
+///
+/// let model = RobotModel::from_urdf_str(&serial_chain_urdf(3), "tool", "chain3.urdf")?;
+/// assert_eq!(model.nv(), 3);
+/// assert!(model.moving_mass() > 0.0);
+/// # Ok::<(), nullspace::model::ModelError>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct RobotModel {
     /// URDF robot name.
