@@ -2,6 +2,8 @@
 
 use std::path::PathBuf;
 
+use super::InertiaDefect;
+
 /// Everything that can be wrong with a robot description. Each message names the file,
 /// link or joint at fault.
 #[derive(Debug, thiserror::Error)]
@@ -50,11 +52,15 @@ pub enum ModelError {
         joint: String,
         message: String,
     },
-    #[error("{file}: link '{link}': {message}")]
+    /// An inertial (or a moving body, with the links lumped into it) is not physical:
+    /// `context` says which, `defect` how.
+    #[error("{file}: link '{link}': {context}")]
     BadInertia {
         file: String,
         link: String,
-        message: String,
+        context: &'static str,
+        #[source]
+        defect: InertiaDefect,
     },
     #[error("{file}: link '{link}': {field} has a non-finite number")]
     NotFinite {

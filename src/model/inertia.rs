@@ -140,6 +140,8 @@ pub enum InertiaDefect {
     TriangleInequality([f64; 3]),
 }
 
+impl std::error::Error for InertiaDefect {}
+
 impl std::fmt::Display for InertiaDefect {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

@@ -6,8 +6,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::{
-    validate_inertial, Body, Frame, Geometry, Inertia, Joint, JointKind, JointLimits, ModelError,
-    RobotModel, Shape,
+    validate_inertial, Body, Frame, Geometry, Inertia, InertiaDefect, Joint, JointKind,
+    JointLimits, ModelError, RobotModel, Shape,
 };
 
 /// URDF pose → isometry (`rpy` is roll about x, then pitch about y, then yaw about z, fixed axes).
@@ -78,147 +78,310 @@ impl RobotModel {
     }
 }
 
+/// The URDF → model pipeline, one named stage per call (MuJoCo's `mj_fwdPosition` style):
+/// check the link tree, find its root, check the inertials, mark the chain from the root to
+/// the tip, fold the tree into bodies (moving chain joints become joints, fixed joints are
+/// merged and side branches lumped into their body), then order the frames and check the
+/// moving bodies.
 fn build(robot: &urdf_rs::Robot, tip: &str, file: &str) -> Result<RobotModel, ModelError> {
-    let file_s = || file.to_string();
-    if robot.links.is_empty() {
-        return Err(ModelError::NoLinks { file: file_s() });
-    }
-    // Links by name, unique.
-    let mut link_index: HashMap<&str, usize> = HashMap::new();
-    for (i, l) in robot.links.iter().enumerate() {
-        if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(ModelError::DuplicateLink {
-                file: file_s(),
-                link: l.name.clone(),
-            });
+    let tree = Tree::parse(robot, file)?;
+    let root = tree.root()?;
+    tree.check_inertials()?;
+    let on_chain = tree.chain_to(tip)?;
+    let mut model = tree.fold(root, tip, &on_chain)?;
+    tree.order_frames(&mut model, tip)?;
+    tree.check_moving_bodies(&model, root, tip)?;
+    Ok(model)
+}
+
+/// The URDF's links and joints, indexed: what every stage of [`build`] reads.
+struct Tree<'a> {
+    /// The parsed URDF.
+    robot: &'a urdf_rs::Robot,
+    /// File name for error messages.
+    file: &'a str,
+    /// Link index by name (all names unique).
+    link_index: HashMap<&'a str, usize>,
+    /// The joint whose child is link `l`, per link (`None` for the root).
+    parent_joint: Vec<Option<usize>>,
+    /// The joints whose parent is link `l`, per link, in URDF order.
+    children: Vec<Vec<usize>>,
+}
+
+impl<'a> Tree<'a> {
+    /// Stage *parse*: links with unique names; joints with unique names, existing links,
+    /// one parent per link, finite origins and axes, limits without NaN.
+    fn parse(robot: &'a urdf_rs::Robot, file: &'a str) -> Result<Self, ModelError> {
+        if robot.links.is_empty() {
+            return Err(ModelError::NoLinks { file: file.into() });
         }
-    }
-    // Joints: unique names, existing links, one parent per link.
-    let mut joint_names: HashMap<&str, ()> = HashMap::new();
-    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
-    for (ji, j) in robot.joints.iter().enumerate() {
-        if joint_names.insert(j.name.as_str(), ()).is_some() {
-            return Err(ModelError::DuplicateJoint {
-                file: file_s(),
-                joint: j.name.clone(),
-            });
+        let mut link_index: HashMap<&str, usize> = HashMap::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), i).is_some() {
+                return Err(ModelError::DuplicateLink {
+                    file: file.into(),
+                    link: l.name.clone(),
+                });
+            }
         }
+        let n = robot.links.len();
+        let mut tree = Tree {
+            robot,
+            file,
+            link_index,
+            parent_joint: vec![None; n],
+            children: vec![Vec::new(); n],
+        };
+        let mut joint_names: HashMap<&str, ()> = HashMap::new();
+        for (ji, j) in robot.joints.iter().enumerate() {
+            if joint_names.insert(j.name.as_str(), ()).is_some() {
+                return Err(ModelError::DuplicateJoint {
+                    file: file.into(),
+                    joint: j.name.clone(),
+                });
+            }
+            tree.connect(ji)?;
+            check_joint_numbers(j, file)?;
+        }
+        Ok(tree)
+    }
+
+    /// Enters joint `ji` as the parent of its child link and a child of its parent link.
+    fn connect(&mut self, ji: usize) -> Result<(), ModelError> {
+        let j = &self.robot.joints[ji];
         let find = |name: &str| {
-            link_index
+            self.link_index
                 .get(name)
                 .copied()
                 .ok_or_else(|| ModelError::MissingLink {
-                    file: file_s(),
+                    file: self.file.into(),
                     joint: j.name.clone(),
                     link: name.to_string(),
                 })
         };
         let p = find(&j.parent.link)?;
         let c = find(&j.child.link)?;
-        if let Some(first) = parent_joint[c] {
+        if let Some(first) = self.parent_joint[c] {
             return Err(ModelError::Loop {
-                file: file_s(),
+                file: self.file.into(),
                 link: j.child.link.clone(),
-                first: robot.joints[first].name.clone(),
+                first: self.robot.joints[first].name.clone(),
                 second: j.name.clone(),
             });
         }
-        parent_joint[c] = Some(ji);
-        children[p].push(ji);
-        if !pose_finite(&j.origin) || j.axis.xyz.iter().any(|x| !x.is_finite()) {
-            return Err(ModelError::BadJoint {
-                file: file_s(),
-                joint: j.name.clone(),
-                message: "origin or axis has a non-finite number".into(),
-            });
-        }
-        let l = &j.limit;
-        if [l.lower, l.upper, l.effort, l.velocity]
-            .iter()
-            .any(|x| x.is_nan())
-        {
-            return Err(ModelError::BadJoint {
-                file: file_s(),
-                joint: j.name.clone(),
-                message: "limit has a NaN".into(),
-            });
-        }
-    }
-    let roots: Vec<usize> = (0..robot.links.len())
-        .filter(|&i| parent_joint[i].is_none())
-        .collect();
-    let root = match roots.as_slice() {
-        [] => return Err(ModelError::NoRoot { file: file_s() }),
-        [r] => *r,
-        many => {
-            return Err(ModelError::ManyRoots {
-                file: file_s(),
-                roots: many
-                    .iter()
-                    .map(|&i| format!("'{}'", robot.links[i].name))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
-        }
-    };
-    // Every link must hang from the root (a link on a cycle of its own has a parent but is
-    // never reached from the root).
-    let mut reached = vec![false; robot.links.len()];
-    let mut stack = vec![root];
-    while let Some(l) = stack.pop() {
-        reached[l] = true;
-        for &ji in &children[l] {
-            stack.push(link_index[robot.joints[ji].child.link.as_str()]);
-        }
-    }
-    if let Some(l) = reached.iter().position(|r| !r) {
-        return Err(ModelError::Unreachable {
-            file: file_s(),
-            link: robot.links[l].name.clone(),
-        });
-    }
-    // Inertials.
-    for l in &robot.links {
-        let inr = &l.inertial;
-        if !pose_finite(&inr.origin) {
-            return Err(ModelError::NotFinite {
-                file: file_s(),
-                link: l.name.clone(),
-                field: "inertial origin".into(),
-            });
-        }
-        let i_c = inertia_tensor(&inr.inertia);
-        validate_inertial(inr.mass.value, &i_c).map_err(|d| ModelError::BadInertia {
-            file: file_s(),
-            link: l.name.clone(),
-            message: d.to_string(),
-        })?;
-    }
-    // The path root → tip.
-    let tip_link = *link_index.get(tip).ok_or_else(|| ModelError::UnknownTip {
-        file: file_s(),
-        tip: tip.to_string(),
-        known: robot
-            .links
-            .iter()
-            .map(|l| l.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-    })?;
-    let mut on_path = vec![false; robot.links.len()];
-    let mut l = tip_link;
-    on_path[l] = true;
-    while let Some(j) = parent_joint[l] {
-        l = link_index[robot.joints[j].parent.link.as_str()];
-        on_path[l] = true;
+        self.parent_joint[c] = Some(ji);
+        self.children[p].push(ji);
+        Ok(())
     }
 
-    let mut model = RobotModel {
-        name: robot.name.clone(),
+    /// The child link of joint `ji`.
+    fn child(&self, ji: usize) -> usize {
+        self.link_index[self.robot.joints[ji].child.link.as_str()]
+    }
+
+    /// Stage *root*: the one link without a parent, from which every link hangs.
+    fn root(&self) -> Result<usize, ModelError> {
+        let links = &self.robot.links;
+        let roots: Vec<usize> = (0..links.len())
+            .filter(|&i| self.parent_joint[i].is_none())
+            .collect();
+        let root = match roots.as_slice() {
+            [] => {
+                return Err(ModelError::NoRoot {
+                    file: self.file.into(),
+                })
+            }
+            [r] => *r,
+            many => {
+                return Err(ModelError::ManyRoots {
+                    file: self.file.into(),
+                    roots: many
+                        .iter()
+                        .map(|&i| format!("'{}'", links[i].name))
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                })
+            }
+        };
+        // A link on a cycle of its own has a parent but is never reached from the root.
+        let mut reached = vec![false; links.len()];
+        let mut stack = vec![root];
+        while let Some(l) = stack.pop() {
+            reached[l] = true;
+            stack.extend(self.children[l].iter().map(|&ji| self.child(ji)));
+        }
+        match reached.iter().position(|r| !r) {
+            Some(l) => Err(ModelError::Unreachable {
+                file: self.file.into(),
+                link: links[l].name.clone(),
+            }),
+            None => Ok(root),
+        }
+    }
+
+    /// Stage *inertials*: every link's inertial is finite and physical.
+    fn check_inertials(&self) -> Result<(), ModelError> {
+        for l in &self.robot.links {
+            let inr = &l.inertial;
+            if !pose_finite(&inr.origin) {
+                return Err(ModelError::NotFinite {
+                    file: self.file.into(),
+                    link: l.name.clone(),
+                    field: "inertial origin".into(),
+                });
+            }
+            let i_c = inertia_tensor(&inr.inertia);
+            validate_inertial(inr.mass.value, &i_c).map_err(|defect| ModelError::BadInertia {
+                file: self.file.into(),
+                link: l.name.clone(),
+                context: "inertial",
+                defect,
+            })?;
+        }
+        Ok(())
+    }
+
+    /// Stage *chain*: which links lie on the path from the root to `tip`.
+    fn chain_to(&self, tip: &str) -> Result<Vec<bool>, ModelError> {
+        let tip_link = *self
+            .link_index
+            .get(tip)
+            .ok_or_else(|| ModelError::UnknownTip {
+                file: self.file.into(),
+                tip: tip.to_string(),
+                known: link_names(self.robot.links.iter().map(|l| l.name.as_str())),
+            })?;
+        let mut on_chain = vec![false; self.robot.links.len()];
+        let mut l = tip_link;
+        on_chain[l] = true;
+        while let Some(j) = self.parent_joint[l] {
+            l = self.link_index[self.robot.joints[j].parent.link.as_str()];
+            on_chain[l] = true;
+        }
+        Ok(on_chain)
+    }
+
+    /// Stage *fold*: depth-first from the root, each link becomes a frame on a body (its
+    /// inertia and shapes added to that body); a moving joint on the chain starts a new body
+    /// ([`path_joint`]: kind, axis, limits), any other joint folds its child into the
+    /// current body (*merge fixed joints*, *lump side branches*).
+    fn fold(&self, root: usize, tip: &str, on_chain: &[bool]) -> Result<RobotModel, ModelError> {
+        let mut model = empty_model(&self.robot.name, &self.robot.links[root].name);
+        // (link, body, placement of the link frame in the body frame)
+        let mut stack = vec![(root, 0usize, Isometry3::identity())];
+        while let Some((li, body, t)) = stack.pop() {
+            attach_link(&mut model, &self.robot.links[li], body, &t, self.file)?;
+            // Children in reverse so that the first child is visited first.
+            for &ji in self.children[li].iter().rev() {
+                let j = &self.robot.joints[ji];
+                let ci = self.child(ji);
+                let origin = t * pose(&j.origin);
+                let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
+                if moving && on_chain[ci] {
+                    let joint = path_joint(j, origin, self.file, &mut model.warnings)?;
+                    model.joints.push(joint);
+                    model.bodies.push(Body {
+                        name: j.child.link.clone(),
+                        inertia: Inertia::zero(),
+                    });
+                    stack.push((ci, model.bodies.len() - 1, Isometry3::identity()));
+                } else {
+                    if moving {
+                        let (root, body) = (&self.robot.links[root].name, &model.bodies[body].name);
+                        model.warnings.push(format!(
+                            "joint '{}' is off the chain from '{root}' to '{tip}': held fixed at zero, link '{}' lumped into '{body}'",
+                            j.name, j.child.link
+                        ));
+                    }
+                    stack.push((ci, body, origin));
+                }
+            }
+        }
+        Ok(model)
+    }
+
+    /// Stage *frames*: frames in URDF link order (predictable lookups), and the tip's frame.
+    fn order_frames(&self, model: &mut RobotModel, tip: &str) -> Result<(), ModelError> {
+        model
+            .frames
+            .sort_by_key(|f| self.link_index[f.name.as_str()]);
+        // Every link on the chain has a frame, the tip among them; a missing one is an
+        // error, never a panic.
+        model.tip = model.frame_id(tip).ok_or_else(|| ModelError::UnknownTip {
+            file: self.file.into(),
+            tip: tip.to_string(),
+            known: link_names(model.frames.iter().map(|f| f.name.as_str())),
+        })?;
+        Ok(())
+    }
+
+    /// Stage *bodies*: at least one moving joint, and every moving body (with the links
+    /// lumped into it) physical and with mass.
+    fn check_moving_bodies(
+        &self,
+        model: &RobotModel,
+        root: usize,
+        tip: &str,
+    ) -> Result<(), ModelError> {
+        if model.joints.is_empty() {
+            return Err(ModelError::NoDof {
+                file: self.file.into(),
+                root: self.robot.links[root].name.clone(),
+                tip: tip.to_string(),
+            });
+        }
+        for b in &model.bodies[1..] {
+            let bad = |context, defect| ModelError::BadInertia {
+                file: self.file.into(),
+                link: b.name.clone(),
+                context,
+                defect,
+            };
+            validate_inertial(b.inertia.mass, &b.inertia.inertia_at_com())
+                .map_err(|d| bad("moving body (with the links fixed to it)", d))?;
+            if b.inertia.mass <= 0.0 {
+                return Err(bad(
+                    "moving body has no mass",
+                    InertiaDefect::Mass(b.inertia.mass),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A joint's origin and axis are finite and its limits have no NaN.
+fn check_joint_numbers(j: &urdf_rs::Joint, file: &str) -> Result<(), ModelError> {
+    let bad = |message: &str| ModelError::BadJoint {
+        file: file.into(),
+        joint: j.name.clone(),
+        message: message.into(),
+    };
+    if !pose_finite(&j.origin) || j.axis.xyz.iter().any(|x| !x.is_finite()) {
+        return Err(bad("origin or axis has a non-finite number"));
+    }
+    let l = &j.limit;
+    if [l.lower, l.upper, l.effort, l.velocity]
+        .iter()
+        .any(|x| x.is_nan())
+    {
+        return Err(bad("limit has a NaN"));
+    }
+    Ok(())
+}
+
+/// Names for an error message: `a, b, c`.
+fn link_names<'n>(names: impl Iterator<Item = &'n str>) -> String {
+    names.collect::<Vec<_>>().join(", ")
+}
+
+/// A model with the fixed root body only, gravity `[0, 0, −9.81]`.
+fn empty_model(name: &str, root: &str) -> RobotModel {
+    RobotModel {
+        name: name.to_string(),
         joints: Vec::new(),
         bodies: vec![Body {
-            name: robot.links[root].name.clone(),
+            name: root.to_string(),
             inertia: Inertia::zero(),
         }],
         frames: Vec::new(),
@@ -227,108 +390,55 @@ fn build(robot: &urdf_rs::Robot, tip: &str, file: &str) -> Result<RobotModel, Mo
         tip: 0,
         gravity: Vector3::new(0.0, 0.0, -9.81),
         warnings: Vec::new(),
-    };
-    // Depth-first from the root: each link gets (body, placement in the body frame).
-    let mut stack = vec![(root, 0usize, Isometry3::identity())];
-    while let Some((li, body, t)) = stack.pop() {
-        let link = &robot.links[li];
-        model.frames.push(Frame {
-            name: link.name.clone(),
+    }
+}
+
+/// Fixes `link` on `body` at placement `t`: its frame, its inertia added to the body's, its
+/// collision and visual shapes.
+fn attach_link(
+    model: &mut RobotModel,
+    link: &urdf_rs::Link,
+    body: usize,
+    t: &Isometry3<f64>,
+    file: &str,
+) -> Result<(), ModelError> {
+    model.frames.push(Frame {
+        name: link.name.clone(),
+        body,
+        placement: *t,
+    });
+    let inr = &link.inertial;
+    let x_in = pose(&inr.origin);
+    let r = x_in.rotation.to_rotation_matrix();
+    let i_link = Inertia::from_com(
+        inr.mass.value,
+        x_in.translation.vector,
+        r.matrix() * inertia_tensor(&inr.inertia) * r.matrix().transpose(),
+    );
+    model.bodies[body].inertia.add(&i_link.transformed(t));
+    for c in &link.collision {
+        let placement = t * pose(&c.origin);
+        push_shape(
+            &mut model.collisions,
+            &link.name,
             body,
-            placement: t,
-        });
-        let inr = &link.inertial;
-        let x_in = pose(&inr.origin);
-        let r = x_in.rotation.to_rotation_matrix();
-        let i_link = Inertia::from_com(
-            inr.mass.value,
-            x_in.translation.vector,
-            r.matrix() * inertia_tensor(&inr.inertia) * r.matrix().transpose(),
-        );
-        model.bodies[body].inertia.add(&i_link.transformed(&t));
-        for c in &link.collision {
-            push_shape(
-                &mut model.collisions,
-                &link.name,
-                body,
-                t * pose(&c.origin),
-                &c.geometry,
-                file,
-            )?;
-        }
-        for v in &link.visual {
-            push_shape(
-                &mut model.visuals,
-                &link.name,
-                body,
-                t * pose(&v.origin),
-                &v.geometry,
-                file,
-            )?;
-        }
-        // Children in reverse so that the first child is visited first.
-        for &ji in children[li].iter().rev() {
-            let j = &robot.joints[ji];
-            let ci = link_index[j.child.link.as_str()];
-            let origin = t * pose(&j.origin);
-            let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
-            if moving && on_path[ci] {
-                let joint = path_joint(j, origin, file, &mut model.warnings)?;
-                model.joints.push(joint);
-                model.bodies.push(Body {
-                    name: j.child.link.clone(),
-                    inertia: Inertia::zero(),
-                });
-                stack.push((ci, model.bodies.len() - 1, Isometry3::identity()));
-            } else {
-                if moving {
-                    model.warnings.push(format!(
-                        "joint '{}' is off the chain from '{}' to '{}': held fixed at zero, link '{}' lumped into '{}'",
-                        j.name, robot.links[root].name, tip, j.child.link, model.bodies[body].name
-                    ));
-                }
-                stack.push((ci, body, origin));
-            }
-        }
+            placement,
+            &c.geometry,
+            file,
+        )?;
     }
-    // Frames in URDF link order make lookups predictable.
-    model.frames.sort_by_key(|f| link_index[f.name.as_str()]);
-    // Every link on the chain has a frame, the tip among them; a missing one is an error,
-    // never a panic.
-    model.tip = model.frame_id(tip).ok_or_else(|| ModelError::UnknownTip {
-        file: file_s(),
-        tip: tip.to_string(),
-        known: model
-            .frames
-            .iter()
-            .map(|f| f.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", "),
-    })?;
-    if model.joints.is_empty() {
-        return Err(ModelError::NoDof {
-            file: file_s(),
-            root: robot.links[root].name.clone(),
-            tip: tip.to_string(),
-        });
+    for v in &link.visual {
+        let placement = t * pose(&v.origin);
+        push_shape(
+            &mut model.visuals,
+            &link.name,
+            body,
+            placement,
+            &v.geometry,
+            file,
+        )?;
     }
-    for b in &model.bodies[1..] {
-        validate_inertial(b.inertia.mass, &b.inertia.inertia_at_com()).map_err(|d| {
-            ModelError::BadInertia {
-                file: file_s(),
-                link: b.name.clone(),
-                message: format!("moving body (with the links fixed to it): {d}"),
-            }
-        })?;
-        if b.inertia.mass <= 0.0 {
-            return Err(ModelError::BadInertia {
-                file: file_s(),
-                link: b.name.clone(),
-                message: "moving body has no mass (mass must be > 0)".into(),
-            });
-        }
-    }
-    Ok(model)
+    Ok(())
 }
 
 fn push_shape(
