@@ -8,54 +8,87 @@ use nalgebra::{
 use super::axis::LocalAxis;
 use crate::model::RobotModel;
 
-/// Everything the algorithms compute for one [`RobotModel`], allocated once by [`Data::new`].
+/// Everything the algorithms compute for one [`RobotModel`], allocated once by [`Data::new`]
+/// (Pinocchio's `Data`, documented like MuJoCo's `mjData`: each array with its meaning and
+/// size).
 ///
-/// Index `i` of a per-body array is body `i` (0 = root, 1..=n the moving bodies).
+/// Sizes: `n` = [`Data::nv`] degrees of freedom, `nb = n + 1` bodies (index `i` of a
+/// per-body array is body `i`: 0 = the fixed root, 1..=n the moving bodies, body `i` moved by
+/// joint `i`, stored at `model.joints[i - 1]`), `nf` = `model.frames.len()` frames. Entry 0
+/// of a per-joint constant is unused (identity or zero). The public arrays are outputs, to
+/// read after the algorithm named in their description; the rest is workspace.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::DVector;
+/// use nullspace::dynamics::{forward_kinematics, Data};
+/// use nullspace::model::RobotModel;
+///
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+/// let model = RobotModel::from_urdf_file(path, "tool").unwrap();
+/// let mut data = Data::new(&model);
+/// assert_eq!(data.nv(), 7);
+/// forward_kinematics(&model, &mut data, &DVector::zeros(7));
+/// // Stretched upright, the tool frame is straight above the base.
+/// let tool = data.frame_pose(model.tip).translation.vector;
+/// assert!(tool.x.abs() < 1e-12 && tool.y.abs() < 1e-12 && tool.z > 1.0);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Data {
-    /// Number of degrees of freedom `n`.
-    pub nv: usize,
-    // --- model constants copied in matrix form for speed ---
+    /// Number of degrees of freedom `n` (read it with [`Data::nv`]).
+    nv: usize,
+    // --- model constants copied in matrix form for speed (nb each) ---
+    /// Fixed rotation `R₀` of joint `i`'s frame in its parent at `q = 0` (3×3).
     pub(crate) joint_r0: Vec<Matrix3<f64>>,
+    /// Fixed origin `p₀` of joint `i`'s frame in its parent at `q = 0` (3).
     pub(crate) joint_p0: Vec<Vector3<f64>>,
-    /// `R₀ [a]×` and `R₀ [a]×²` of each joint: Rodrigues' `R₀ R(a, θ)` is then
+    /// `R₀ [a]×` of joint `i` (3×3): Rodrigues' `R₀ R(a, θ)` is then
     /// `R₀ + sin θ · R₀[a]× + (1 − cos θ) · R₀[a]×²`, no matrix product at run time.
     pub(crate) joint_r0_a: Vec<Matrix3<f64>>,
+    /// `R₀ [a]×²` of joint `i` (3×3), the other Rodrigues term.
     pub(crate) joint_r0_aa: Vec<Matrix3<f64>>,
-    /// Which joints rotate about a coordinate axis (closed-form products), and their signs.
+    /// Which joints rotate about a coordinate axis (closed-form products).
     pub(crate) local_axis: Vec<LocalAxis>,
+    /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
-    /// Rotation of body `i` in its parent (3×3), at the `q` of the last forward kinematics
-    /// or RNEA (CRBA updates only those of joints off the coordinate axes).
+    /// Rotation of body `i` in its parent (nb × 3×3), at the `q` of the last forward
+    /// kinematics or RNEA (CRBA updates only those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
-    /// Origin of body `i` in its parent (3), at the last `q`.
+    /// Origin of body `i` in its parent (nb × 3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
-    /// `(cos θ, ±sin θ)` of each [`LocalAxis::Aligned`] joint (the sign of its axis).
+    /// `(cos θ, ±sin θ)` of each [`LocalAxis::Aligned`] joint (nb; the sign of its axis).
     pub(crate) li_cs: Vec<(f64, f64)>,
-    /// Rotation of body `i` in the root frame (3×3).
+    /// Rotation of body `i` in the root frame (nb × 3×3).
     pub o_r: Vec<Matrix3<f64>>,
-    /// Origin of body `i` in the root frame (3).
+    /// Origin of body `i` in the root frame (nb × 3).
     pub o_p: Vec<Vector3<f64>>,
-    /// Rotation of each frame in the root frame (3×3), indexed like `model.frames`.
+    /// Rotation of each frame in the root frame (nf × 3×3), indexed like `model.frames`.
     pub of_r: Vec<Matrix3<f64>>,
-    /// Origin of each frame in the root frame (3).
+    /// Origin of each frame in the root frame (nf × 3).
     pub of_p: Vec<Vector3<f64>>,
-    // --- kinematic derivatives (root frame, q̈ = 0) ---
-    /// Angular velocity `ω_i` of body `i` (3).
+    // --- kinematic derivatives (root frame, q̈ = 0), after forward_kinematics_derivatives ---
+    /// Angular velocity `ω_i` of body `i` (nb × 3).
     pub ow: Vec<Vector3<f64>>,
-    /// Velocity of the origin of body `i` (3).
+    /// Velocity of the origin of body `i` (nb × 3).
     pub ov: Vec<Vector3<f64>>,
-    /// Angular bias acceleration `ω̇_i` at `q̈ = 0` (3).
+    /// Angular bias acceleration `ω̇_i` at `q̈ = 0` (nb × 3).
     pub odw: Vec<Vector3<f64>>,
-    /// Classical bias acceleration of the origin of body `i` at `q̈ = 0` (3).
+    /// Classical bias acceleration of the origin of body `i` at `q̈ = 0` (nb × 3).
     pub odv: Vec<Vector3<f64>>,
-    // --- RNEA (body frames) ---
+    // --- RNEA workspace (body frames, nb × 3 each) ---
+    /// Angular velocity of body `i` in its own frame.
     pub(crate) v_w: Vec<Vector3<f64>>,
+    /// Velocity of body `i`'s origin in its own frame.
     pub(crate) v_v: Vec<Vector3<f64>>,
+    /// Angular acceleration of body `i` (gravity as an upward root acceleration).
     pub(crate) a_w: Vec<Vector3<f64>>,
+    /// Spatial linear acceleration of body `i`.
     pub(crate) a_v: Vec<Vector3<f64>>,
+    /// Moment of the force transmitted through joint `i` (after the backward pass).
     pub(crate) f_n: Vec<Vector3<f64>>,
+    /// Force transmitted through joint `i` (after the backward pass).
     pub(crate) f_f: Vec<Vector3<f64>>,
     /// Joint torques of the last [`rnea`](super::rnea) (n).
     pub tau: DVector<f64>,
@@ -64,15 +97,20 @@ pub struct Data {
     /// `g(q)` of the last [`gravity_torque`](super::gravity_torque) (n).
     pub g: DVector<f64>,
     // --- CRBA ---
-    /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled).
+    /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled), Eq. (11).
     pub m: DMatrix<f64>,
     /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
     pub m_chol: DMatrix<f64>,
-    // --- Coriolis matrix ---
+    // --- Coriolis matrix workspace (root frame, spatial (angular; linear at the origin)) ---
+    /// Motion subspace `S_i` of joint `i` (nb × 6).
     pub(crate) cs: Vec<Vector6<f64>>,
+    /// Its rate `Ṡ_i = v_i × S_i` (nb × 6).
     pub(crate) cds: Vec<Vector6<f64>>,
+    /// Spatial velocity `v_i` of body `i` (nb × 6).
     pub(crate) cv: Vec<Vector6<f64>>,
+    /// Composite inertias `Σ_{k≥i} I_k` ((nb + 1) × 6×6; entry nb is zero).
     pub(crate) c_ic: Vec<Matrix6<f64>>,
+    /// Composite `Σ_{k≥i} B_k` ((nb + 1) × 6×6; entry nb is zero).
     pub(crate) c_bc: Vec<Matrix6<f64>>,
     /// Coriolis matrix `C(q, q̇)` (n×n) in Christoffel form: `Ṁ − 2C` skew-symmetric.
     pub c: DMatrix<f64>,
@@ -139,6 +177,11 @@ impl Data {
             c_bc: vec![Matrix6::zeros(); nb + 1],
             c: DMatrix::zeros(n, n),
         }
+    }
+
+    /// Number of degrees of freedom `n`: the length of every joint-space vector.
+    pub fn nv(&self) -> usize {
+        self.nv
     }
 
     /// Placement of frame `f` in the root frame, after [`forward_kinematics`](super::forward_kinematics).

@@ -143,7 +143,7 @@ impl MomentumObserver {
         let n = model.nv();
         check("q", q0, n)?;
         check("qd", qd0, n)?;
-        if self.gain.len() != n || self.data.nv != n {
+        if self.gain.len() != n || self.data.nv() != n {
             return Err(ObserverError::Length {
                 what: "gain",
                 expected: n,
@@ -169,7 +169,7 @@ impl MomentumObserver {
         dt: f64,
     ) -> Result<&DVector<f64>, ObserverError> {
         let n = model.nv();
-        if self.gain.len() != n || self.data.nv != n {
+        if self.gain.len() != n || self.data.nv() != n {
             return Err(ObserverError::Length {
                 what: "the observer's state (built for another model)",
                 expected: n,

@@ -434,7 +434,7 @@ impl Clik {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(ClikError::BadStep { dt });
         }
-        if model.nv() != self.q.len() || self.ws.data.nv != self.q.len() {
+        if model.nv() != self.q.len() || self.ws.data.nv() != self.q.len() {
             return Err(ClikError::Length {
                 what: "the generator's state (built for another model)",
                 expected: model.nv(),
