@@ -57,12 +57,7 @@ fn load(text: &str, tip: &str) -> Result<RobotModel, ModelError> {
 fn message(r: Result<RobotModel, ModelError>) -> String {
     let e = r.expect_err("the URDF must be rejected");
     // The message with its sources, as the binaries print it (`{:#}`).
-    let mut m = e.to_string();
-    let mut source = std::error::Error::source(&e);
-    while let Some(s) = source {
-        m = format!("{m}: {s}");
-        source = s.source();
-    }
+    let m = e.with_sources();
     assert!(
         m.starts_with("test.urdf: ") || m.contains("missing.urdf"),
         "{m}"

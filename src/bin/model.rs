@@ -64,7 +64,9 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
 }
 
 fn run(args: Args) -> Result<()> {
-    let model = RobotModel::from_urdf_file(&args.urdf, &args.tip)?;
+    // One line with the causes (`with_sources`), whatever the URDF error.
+    let model = RobotModel::from_urdf_file(&args.urdf, &args.tip)
+        .map_err(|e| anyhow::anyhow!(e.with_sources()))?;
     for w in &model.warnings {
         eprintln!("warning: {}: {w}", args.urdf.display());
     }

@@ -8,13 +8,20 @@ use super::InertiaDefect;
 /// link or joint at fault.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
-    #[error("{path}: cannot read URDF: {source}")]
+    /// The file cannot be read; the I/O error is the source.
+    #[error("{path}: cannot read URDF")]
     Io {
         path: PathBuf,
+        #[source]
         source: std::io::Error,
     },
-    #[error("{file}: malformed URDF: {message}")]
-    Parse { file: String, message: String },
+    /// The text is not a URDF `urdf_rs` can read; its error is the source.
+    #[error("{file}: malformed URDF")]
+    Parse {
+        file: String,
+        #[source]
+        source: urdf_rs::UrdfError,
+    },
     #[error("{file}: the URDF has no links")]
     NoLinks { file: String },
     #[error("{file}: no root link (every link is the child of a joint: the joints form a loop)")]
@@ -80,4 +87,36 @@ pub enum ModelError {
         root: String,
         tip: String,
     },
+}
+
+impl ModelError {
+    /// The message followed by its sources (the [`InertiaDefect`] of a bad inertial, the I/O
+    /// error of an unreadable file, the XML error of a malformed one), `": "`-separated, as
+    /// `anyhow`'s `{:#}` prints it but always on one line (the first line of each source):
+    /// for callers that keep an error as a string.
+    ///
+    /// ```
+    /// use nullspace::model::RobotModel;
+    ///
+    /// let urdf = r#"<robot name="r"><link name="a"/><link name="b">
+    ///   <inertial><mass value="-1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+    ///   <joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>"#;
+    /// let e = RobotModel::from_urdf_str(urdf, "b", "r.urdf").unwrap_err();
+    /// assert_eq!(e.to_string(), "r.urdf: link 'b': inertial");
+    /// assert_eq!(e.with_sources(), "r.urdf: link 'b': inertial: mass must be > 0, got -1");
+    /// ```
+    pub fn with_sources(&self) -> String {
+        let mut message = self.to_string();
+        let mut source = std::error::Error::source(self);
+        while let Some(s) = source {
+            let text = s.to_string();
+            let first = text.lines().next().unwrap_or("");
+            // A transparent wrapper repeats its inner error: say it once.
+            if !message.ends_with(first) {
+                message = format!("{message}: {first}");
+            }
+            source = s.source();
+        }
+        message
+    }
 }

@@ -70,9 +70,9 @@ impl RobotModel {
     /// Loads the chain from the URDF's root link to `tip` from URDF text; `file` names the
     /// source in error messages.
     pub fn from_urdf_str(text: &str, tip: &str, file: &str) -> Result<Self, ModelError> {
-        let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Parse {
+        let robot = urdf_rs::read_from_string(text).map_err(|source| ModelError::Parse {
             file: file.to_string(),
-            message: e.to_string().lines().next().unwrap_or("").to_string(),
+            source,
         })?;
         build(&robot, tip, file)
     }
@@ -416,27 +416,23 @@ fn attach_link(
         r.matrix() * inertia_tensor(&inr.inertia) * r.matrix().transpose(),
     );
     model.bodies[body].inertia.add(&i_link.transformed(t));
-    for c in &link.collision {
-        let placement = t * pose(&c.origin);
-        push_shape(
-            &mut model.collisions,
-            &link.name,
-            body,
-            placement,
-            &c.geometry,
-            file,
-        )?;
-    }
-    for v in &link.visual {
-        let placement = t * pose(&v.origin);
-        push_shape(
-            &mut model.visuals,
-            &link.name,
-            body,
-            placement,
-            &v.geometry,
-            file,
-        )?;
+    let collisions = link.collision.iter().map(|c| (&c.origin, &c.geometry));
+    push_shapes(&mut model.collisions, &link.name, body, t, collisions, file)?;
+    let visuals = link.visual.iter().map(|v| (&v.origin, &v.geometry));
+    push_shapes(&mut model.visuals, &link.name, body, t, visuals, file)
+}
+
+/// Appends the shapes `(origin, geometry)` of link `link` fixed on `body` at `t` to `out`.
+fn push_shapes<'g>(
+    out: &mut Vec<Shape>,
+    link: &str,
+    body: usize,
+    t: &Isometry3<f64>,
+    shapes: impl Iterator<Item = (&'g urdf_rs::Pose, &'g urdf_rs::Geometry)>,
+    file: &str,
+) -> Result<(), ModelError> {
+    for (origin, g) in shapes {
+        push_shape(out, link, body, t * pose(origin), g, file)?;
     }
     Ok(())
 }
@@ -474,6 +470,8 @@ fn inertia_tensor(i: &urdf_rs::Inertia) -> Matrix3<f64> {
     )
 }
 
+/// The joint of the chain from URDF joint `j`, placed at `placement` in its parent body:
+/// its kind, unit axis and limits.
 fn path_joint(
     j: &urdf_rs::Joint,
     placement: Isometry3<f64>,
@@ -498,6 +496,19 @@ fn path_joint(
     };
     let a = Vector3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
     let axis = Unit::try_new(a, 1e-9).ok_or_else(|| bad("axis has zero length".into()))?;
+    Ok(Joint {
+        name: j.name.clone(),
+        kind,
+        placement,
+        axis,
+        limits: joint_limits(j, warnings).map_err(bad)?,
+    })
+}
+
+/// Stage *limits*: a joint's position, velocity and effort limits. A continuous joint, or
+/// one with `lower = upper = 0`, has no position limits (the latter with a warning); a
+/// velocity or effort limit of 0 means none.
+fn joint_limits(j: &urdf_rs::Joint, warnings: &mut Vec<String>) -> Result<JointLimits, String> {
     let l = &j.limit;
     let continuous = matches!(j.joint_type, urdf_rs::JointType::Continuous);
     let (lower, upper) = if continuous || (l.lower == 0.0 && l.upper == 0.0) {
@@ -512,24 +523,16 @@ fn path_joint(
         (l.lower, l.upper)
     };
     if lower > upper {
-        return Err(bad(format!(
-            "lower limit {lower} is above upper limit {upper}"
-        )));
+        return Err(format!("lower limit {lower} is above upper limit {upper}"));
     }
     if l.velocity < 0.0 || l.effort < 0.0 {
-        return Err(bad("velocity and effort limits must be ≥ 0".into()));
+        return Err("velocity and effort limits must be ≥ 0".into());
     }
     let unlimited = |x: f64| if x > 0.0 { x } else { f64::INFINITY };
-    Ok(Joint {
-        name: j.name.clone(),
-        kind,
-        placement,
-        axis,
-        limits: JointLimits {
-            lower,
-            upper,
-            velocity: unlimited(l.velocity),
-            effort: unlimited(l.effort),
-        },
+    Ok(JointLimits {
+        lower,
+        upper,
+        velocity: unlimited(l.velocity),
+        effort: unlimited(l.effort),
     })
 }

@@ -213,7 +213,7 @@ impl Scene {
             .unwrap_or(Path::new("."))
             .join(&scene.robot.urdf);
         let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
-            .map_err(|e| SceneError::field(&file, "robot", e.to_string()))?;
+            .map_err(|e| SceneError::field(&file, "robot", e.with_sources()))?;
         let n = model.nv();
         let q0 = vector(&file, "robot.q0", &scene.robot.q0, n)?;
         for (i, j) in model.joints.iter().enumerate() {
