@@ -261,10 +261,11 @@ impl<'a> Tree<'a> {
         Ok(on_chain)
     }
 
-    /// Stage *fold*: depth-first from the root, each link becomes a frame on a body (its
-    /// inertia and shapes added to that body); a moving joint on the chain starts a new body
-    /// ([`path_joint`]: kind, axis, limits), any other joint folds its child into the
-    /// current body (*merge fixed joints*, *lump side branches*).
+    /// Stage *fold*: depth-first from the root, each link becomes a frame on a body
+    /// ([`attach_link`]: its inertia and shapes added to that body); the joint to each child
+    /// either starts a new body ([`start_body`], a moving joint on the chain, with
+    /// [`path_joint`]'s kind, axis and limits) or folds the child into the current body
+    /// ([`merge_fixed`], [`lump_side_branch`]).
     fn fold(&self, root: usize, tip: &str, on_chain: &[bool]) -> Result<RobotModel, ModelError> {
         let mut model = empty_model(&self.robot.name, &self.robot.links[root].name);
         // (link, body, placement of the link frame in the body frame)
@@ -277,24 +278,15 @@ impl<'a> Tree<'a> {
                 let ci = self.child(ji);
                 let origin = t * pose(&j.origin);
                 let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
-                if moving && on_chain[ci] {
-                    let joint = path_joint(j, origin, self.file, &mut model.warnings)?;
-                    model.joints.push(joint);
-                    model.bodies.push(Body {
-                        name: j.child.link.clone(),
-                        inertia: Inertia::zero(),
-                    });
-                    stack.push((ci, model.bodies.len() - 1, Isometry3::identity()));
+                let next = if moving && on_chain[ci] {
+                    start_body(&mut model, j, origin, self.file)?
+                } else if moving {
+                    let chain = (self.robot.links[root].name.as_str(), tip);
+                    lump_side_branch(&mut model, j, chain, body, origin)
                 } else {
-                    if moving {
-                        let (root, body) = (&self.robot.links[root].name, &model.bodies[body].name);
-                        model.warnings.push(format!(
-                            "joint '{}' is off the chain from '{root}' to '{tip}': held fixed at zero, link '{}' lumped into '{body}'",
-                            j.name, j.child.link
-                        ));
-                    }
-                    stack.push((ci, body, origin));
-                }
+                    merge_fixed(body, origin)
+                };
+                stack.push((ci, next.0, next.1));
             }
         }
         Ok(model)
@@ -348,6 +340,48 @@ impl<'a> Tree<'a> {
         }
         Ok(())
     }
+}
+
+/// Where a child link goes, as `(body, placement in the body frame)`.
+type Placement = (usize, Isometry3<f64>);
+
+/// A moving joint on the chain: a new joint (kind, axis, limits) and a new body, whose frame
+/// is the child link's.
+fn start_body(
+    model: &mut RobotModel,
+    j: &urdf_rs::Joint,
+    origin: Isometry3<f64>,
+    file: &str,
+) -> Result<Placement, ModelError> {
+    let joint = path_joint(j, origin, file, &mut model.warnings)?;
+    model.joints.push(joint);
+    model.bodies.push(Body {
+        name: j.child.link.clone(),
+        inertia: Inertia::zero(),
+    });
+    Ok((model.bodies.len() - 1, Isometry3::identity()))
+}
+
+/// Stage *merge fixed joints*: the child link is fixed on the current body at `origin`.
+fn merge_fixed(body: usize, origin: Isometry3<f64>) -> Placement {
+    (body, origin)
+}
+
+/// Stage *lump side branches*: a moving joint off the chain `(root, tip)` is held at zero and
+/// its child lumped into the current body, with a warning.
+fn lump_side_branch(
+    model: &mut RobotModel,
+    j: &urdf_rs::Joint,
+    (root, tip): (&str, &str),
+    body: usize,
+    origin: Isometry3<f64>,
+) -> Placement {
+    let into = &model.bodies[body].name;
+    model.warnings.push(format!(
+        "joint '{}' is off the chain from '{root}' to '{tip}': held fixed at zero, link '{}' lumped into '{into}'",
+        j.name, j.child.link
+    ));
+    (body, origin)
 }
 
 /// A joint's origin and axis are finite and its limits have no NaN.
