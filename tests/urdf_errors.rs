@@ -56,7 +56,8 @@ fn load(text: &str, tip: &str) -> Result<RobotModel, ModelError> {
 
 fn message(r: Result<RobotModel, ModelError>) -> String {
     let e = r.expect_err("the URDF must be rejected");
-    let m = e.to_string();
+    // The message with its sources, as the binaries print it (`{:#}`).
+    let m = e.with_sources();
     assert!(
         m.starts_with("test.urdf: ") || m.contains("missing.urdf"),
         "{m}"
