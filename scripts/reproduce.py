@@ -7,7 +7,9 @@ docs/reproduction.md and docs/contact.md.
     python3 scripts/reproduce.py --no-run        # only re-reads the CSVs already there
 
 Each scene is run with `scene run SCENE --no-record --csv OUT/NAME.csv --plot OUT/NAME/`,
-the overlays with `scene compare A B ... --no-record --plot OUT/compare_*/`; the measures
+the overlays with `scene compare A B ... --no-record --plot OUT/compare_*/`, the observer
+gains with `scene sweep case2_*_observer.toml --vary tau_msr.observer_gain=... --csv`
+(OUT/observer_*/runs/run_NNNN.csv, OUT/observer_*/summary.csv); the measures
 are computed from the CSVs (the columns of the CSV interface). Python's
 standard library only.
 """
@@ -194,12 +196,18 @@ def case2(out):
 OBSERVER_GAINS = [20.0, 50.0, 200.0, 500.0]
 
 
+def observer_dir(out, model):
+    return os.path.join(out, f"observer_{model}")
+
+
 def observer_csv(out, model, gain):
-    return os.path.join(out, f"observer_{model}_K{gain:g}.csv")
+    """The CSV of the observer sweep's run with gain `gain` (`scene sweep --csv`: runs
+    numbered in the order of --vary)."""
+    return os.path.join(observer_dir(out, model), "runs", f"run_{OBSERVER_GAINS.index(gain):04d}.csv")
 
 
 def observer_sweep(out):
-    print("## Observer gain (case2_*_observer with --set tau_msr.observer_gain=K)\n")
+    print("## Observer gain (scene sweep case2_*_observer --vary tau_msr.observer_gain=K,...)\n")
     print("| K_O (1/s) | max error during contact, ideal (mm) | engine (mm) | max |τ_ext − τ_msr|, 14–16 s, ideal (N·m) | engine (N·m) |")
     print("|---|---|---|---|---|")
     for gain in OBSERVER_GAINS:
@@ -229,11 +237,11 @@ def main():
             print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         for model in ["ideal", "engine"]:
-            for gain in OBSERVER_GAINS:
-                cmd = [a.scene, "run", os.path.join(ROOT, "scenes", f"case2_{model}_observer.toml"), "--no-record",
-                       "--set", f"tau_msr.observer_gain={gain}", "--csv", observer_csv(a.out, model, gain)]
-                print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
-                subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+            gains = ",".join(str(g) for g in OBSERVER_GAINS)
+            cmd = [a.scene, "sweep", os.path.join(ROOT, "scenes", f"case2_{model}_observer.toml"),
+                   "--vary", f"tau_msr.observer_gain={gains}", "--csv", "--out", observer_dir(a.out, model)]
+            print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         for folder, names in COMPARE.items():
             cmd = [a.scene, "compare", *(os.path.join(ROOT, "scenes", n + ".toml") for n in names),
                    "--no-record", "--plot", os.path.join(a.out, folder)]

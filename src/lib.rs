@@ -10,4 +10,5 @@ pub mod model;
 pub mod record;
 pub mod scene;
 pub mod sim;
+pub mod sweep;
 pub mod trajectory;

@@ -13,12 +13,13 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use nullspace::record::{
-    plot_compare, plot_run, summary_table, CsvWriter, Event, RecordTarget, Recorder, Snapshot,
-    StepRecord, Summary, Trace,
+    plot_compare, plot_run, summary_table, RecordTarget, Recorder, Summary, Trace,
 };
-use nullspace::scene::{
-    recorded_obstacles, run_spec, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
-};
+use nullspace::scene::{RunError, Scene};
+use nullspace::sweep::{expect, job::run_ms, parallel, run_job, Expectation, Job, Progress};
+
+#[path = "scene/sweep_cmd.rs"]
+mod sweep_cmd;
 
 /// The scene `scene` runs when given no arguments.
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
@@ -51,6 +52,11 @@ enum Command {
         #[command(flatten)]
         opts: Options,
     },
+    /// Run one scene many times with fields varied, on every core; one row per run in
+    /// `summary.csv`.
+    Sweep(sweep_cmd::SweepArgs),
+    /// Join the `summary.csv` files of the shards of one sweep.
+    SweepMerge(sweep_cmd::MergeArgs),
     /// List the scenes in `scenes/`.
     List {
         /// Folder to list.
@@ -85,40 +91,13 @@ struct Options {
     /// Override a scene field, e.g. `--set controller.kind=torque_level`, `--set tasks.0.kp=50`.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
-}
-
-/// The CSV file of a run, written step by step.
-type CsvFile = CsvWriter<std::io::BufWriter<std::fs::File>>;
-
-/// Feeds the recorder, the CSV file and the progress bar while a run goes: every step is
-/// written as it comes, nothing is kept.
-struct Sink {
-    rec: RecordSink,
-    bar: Option<ProgressBar>,
-    csv: Option<CsvFile>,
-    csv_error: Option<std::io::Error>,
-}
-
-impl RunSink for Sink {
-    fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
-        self.rec.snapshot(snapshot, trace);
-    }
-    fn event(&mut self, event: &Event) {
-        self.rec.event(event);
-    }
-    fn step(&mut self, step: &StepRecord<'_>) {
-        self.rec.step(step);
-        if let (Some(csv), None) = (self.csv.as_mut(), &self.csv_error) {
-            if let Err(e) = csv.push(step) {
-                self.csv_error = Some(e);
-            }
-        }
-    }
-    fn progress(&mut self, t: f64) {
-        if let Some(bar) = &self.bar {
-            bar.set_position((t * 1000.0) as u64);
-        }
-    }
+    /// Check the summary, e.g. `--expect "tool_err_max < 1e-4"` (repeatable; exit code 3 if
+    /// one fails). Figures: see docs/sweeps.md.
+    #[arg(long = "expect", value_name = "EXPR")]
+    expect: Vec<String>,
+    /// Runs at the same time for `compare` (default: the number of cores).
+    #[arg(long, value_name = "N")]
+    jobs: Option<usize>,
 }
 
 fn target(opts: &Options, default_name: &str) -> RecordTarget {
@@ -137,97 +116,52 @@ fn target(opts: &Options, default_name: &str) -> RecordTarget {
     }
 }
 
-/// Runs one scene into `recorder` under `prefix`, streaming its CSV to `csv`; returns its
-/// outcome (the trace only when `keep_trace`, for the figures).
-fn run_one(
-    scene: &Scene,
-    opts: &Options,
-    recorder: &Recorder,
-    prefix: &str,
-    csv: Option<&Path>,
-    stop: &AtomicBool,
-) -> Result<(Trace, Summary, Option<RunError>)> {
-    let duration = opts.duration.unwrap_or(scene.file.duration);
-    let dt = scene.file.engine.dt;
-    let steps = if duration.is_finite() && duration > 0.0 {
-        (duration / dt).round() as usize
-    } else {
-        0
-    };
-    let obstacles = recorded_obstacles(scene);
-    let spec = run_spec(scene, prefix, &obstacles, duration);
-    let rec = recorder
-        .run(&spec)
-        .with_context(|| format!("{}: recording", scene.path.display()))?
-        .streaming(steps);
-    let csv_file = match csv {
-        Some(path) => Some(create_csv(scene, path)?),
-        None => None,
-    };
-    let bar = std::io::stdout().is_terminal().then(|| {
-        let bar = ProgressBar::new((duration * 1000.0) as u64);
+/// The number of cores (the default of `--jobs`).
+pub(crate) fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// An overall progress bar of `total_ms` simulated milliseconds, when stdout is a terminal.
+pub(crate) fn progress_bar(total_ms: u64, message: String) -> Progress {
+    Progress::new(std::io::stdout().is_terminal().then(|| {
+        let bar = ProgressBar::new(total_ms);
         bar.set_style(
             ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ms ({eta})")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
         );
-        bar.set_message(scene.name.clone());
+        bar.set_message(message);
         bar
-    });
-    let mut sink = Sink {
-        rec: RecordSink::new(rec),
-        bar,
-        csv: csv_file,
-        csv_error: None,
-    };
-    let options = RunOptions {
-        keep_trace: opts.plot.is_some(),
-    };
-    let outcome = match run_with(scene, opts.duration, &mut sink, stop, options) {
-        Ok(o) => o,
-        Err(e) => {
-            // Nothing ran: no CSV file, as before a run.
-            if let (Some(path), Some(file)) = (csv, sink.csv.take()) {
-                drop(file);
-                let _ = std::fs::remove_file(path);
-            }
-            return Err(e.into());
-        }
-    };
-    if let Some(bar) = &sink.bar {
-        bar.finish_and_clear();
-    }
-    if let Some(e) = sink.rec.finish(&outcome.trace) {
-        eprintln!(
-            "warning: {}: recording incomplete: {e}",
-            scene.path.display()
-        );
-    }
-    if let (Some(path), Some(file)) = (csv, sink.csv.take()) {
-        let written = match sink.csv_error.take() {
-            Some(e) => Err(e),
-            None => file.finish().map(drop),
+    }))
+}
+
+/// Parses the `--expect` expressions and checks that every scene has their figures.
+pub(crate) fn expectations(texts: &[String], scenes: &[&Scene]) -> Result<Vec<Expectation>> {
+    let list = expect::parse_all(texts)?;
+    for s in scenes {
+        let probe = Summary {
+            task_err_max: vec![0.0; s.controller.tasks.len()],
+            task_err_rms: vec![0.0; s.controller.tasks.len()],
+            ..Default::default()
         };
-        written.with_context(|| format!("{}: write failed", path.display()))?;
+        for e in &list {
+            e.check(&probe)
+                .with_context(|| format!("{}", s.path.display()))?;
+        }
     }
-    Ok((outcome.trace, outcome.summary, outcome.stopped))
+    Ok(list)
 }
 
-/// Creates the CSV file of `scene` at `path` (and its folder) and writes the header.
-fn create_csv(scene: &Scene, path: &Path) -> Result<CsvFile> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+/// Prints the failed expectations (`lines`) and returns exit code 3 if there are any.
+pub(crate) fn expectation_code(lines: &[String]) -> Option<ExitCode> {
+    for l in lines {
+        eprintln!("expectation failed: {l}");
     }
-    let file = std::fs::File::create(path)
-        .with_context(|| format!("{}: cannot create", path.display()))?;
-    CsvWriter::new(
-        std::io::BufWriter::new(file),
-        scene.model.nv(),
-        scene.controller.tasks.len(),
-    )
-    .with_context(|| format!("{}: write failed", path.display()))
+    (!lines.is_empty()).then(|| ExitCode::from(3))
 }
 
-/// Loads, runs, records and reports; returns the exit code.
+/// Loads the scenes, runs them in parallel (each with its own engine, into one recording,
+/// each under its own prefix when several), writes their CSVs and figures, reports; returns
+/// the exit code.
 fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<ExitCode> {
     let scenes = paths
         .iter()
@@ -238,6 +172,7 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
             eprintln!("warning: {}: {w}", s.urdf.display());
         }
     }
+    let expectations = expectations(&opts.expect, &scenes.iter().collect::<Vec<_>>())?;
     let compare = scenes.len() > 1;
     let name = if compare {
         scenes
@@ -249,26 +184,48 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         scenes[0].name.clone()
     };
     let recorder = Recorder::new(target(opts, &name), &format!("nullspace/{name}"))?;
+    let jobs: Vec<Job> = scenes
+        .iter()
+        .map(|s| Job {
+            scene: s,
+            duration: opts.duration,
+            prefix: if compare {
+                s.name.clone()
+            } else {
+                String::new()
+            },
+            csv: opts.csv.as_ref().map(|csv| {
+                if compare {
+                    csv.join(format!("{}.csv", s.name))
+                } else {
+                    csv.clone()
+                }
+            }),
+            keep_trace: opts.plot.is_some(),
+        })
+        .collect();
+    let total = scenes.iter().map(|s| run_ms(s, opts.duration)).sum();
+    let progress = progress_bar(total, name.clone());
+    let threads = opts.jobs.unwrap_or_else(cores).min(jobs.len());
+    let outcomes = parallel(threads, &jobs, |j| run_job(j, &recorder, &progress, stop))?;
+    progress.finish();
     let mut results = Vec::new();
     let mut failure: Option<RunError> = None;
-    for s in &scenes {
-        let prefix = if compare { s.name.as_str() } else { "" };
-        let csv = opts.csv.as_ref().map(|csv| {
-            if compare {
-                csv.join(format!("{}.csv", s.name))
-            } else {
-                csv.clone()
-            }
-        });
-        let (trace, summary, stopped) = run_one(s, opts, &recorder, prefix, csv.as_deref(), stop)?;
-        let interrupted = matches!(stopped, Some(RunError::Interrupted { .. }));
-        results.push((s.name.clone(), trace, summary));
-        if let Some(e) = stopped {
-            failure = Some(e);
-            if interrupted {
-                break;
+    for (job, outcome) in jobs.iter().zip(outcomes) {
+        let out = outcome?;
+        if let Some(e) = &out.recording_warning {
+            eprintln!(
+                "warning: {}: recording incomplete: {e}",
+                job.scene.path.display()
+            );
+        }
+        if let Some(e) = out.stopped {
+            let interrupted = matches!(failure, Some(RunError::Interrupted { .. }));
+            if !interrupted {
+                failure = Some(e);
             }
         }
+        results.push((job.scene.name.clone(), out.trace, out.summary));
     }
     recorder.flush()?;
     if let Some(dir) = &opts.plot {
@@ -286,8 +243,12 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     if let Some(cmd) = recorder.open_command() {
         println!("recording: {cmd}");
     }
+    let mut failed = Vec::new();
+    for (n, _, s) in &results {
+        failed.extend(expect::failures(&expectations, n, s)?);
+    }
     match failure {
-        None => Ok(ExitCode::SUCCESS),
+        None => Ok(expectation_code(&failed).unwrap_or(ExitCode::SUCCESS)),
         Some(e @ RunError::Interrupted { .. }) => {
             eprintln!("{e}; what was recorded so far is written");
             Ok(ExitCode::from(130))
@@ -355,6 +316,8 @@ fn main() -> ExitCode {
         None => run_scenes(&[PathBuf::from(DEFAULT_SCENE)], &Options::default(), &stop),
         Some(Command::Run { scene, opts }) => run_scenes(&[scene], &opts, &stop),
         Some(Command::Compare { scenes, opts }) => run_scenes(&scenes, &opts, &stop),
+        Some(Command::Sweep(args)) => sweep_cmd::sweep(&args, &stop),
+        Some(Command::SweepMerge(args)) => sweep_cmd::merge(&args),
         Some(Command::List { dir }) => list(&dir).map(|()| ExitCode::SUCCESS),
     };
     match result {

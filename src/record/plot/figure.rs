@@ -20,7 +20,7 @@ pub const SMALL_MULTIPLES_SIZE: (u32, u32) = (1200, 900);
 pub const MAX_POINTS: usize = 2000;
 
 /// Family name handed to plotters (the canvas draws every text with DejaVu Sans).
-const FAMILY: &str = "sans-serif";
+pub(super) const FAMILY: &str = "sans-serif";
 
 /// Colours for joints, tasks or runs (the "tab10" palette).
 pub(super) const PALETTE: [RGBColor; 10] = [
@@ -369,7 +369,7 @@ impl YAxis {
 
 /// A tick label on an axis spanning `span`: short, no trailing zeros, exponent form for very
 /// large or small values, "0" for rounding noise around zero.
-fn tick(v: f64, span: f64) -> String {
+pub(super) fn tick(v: f64, span: f64) -> String {
     let a = v.abs();
     if a < 1e-9 * span || a < 1e-300 {
         return "0".into();
@@ -387,7 +387,7 @@ fn tick(v: f64, span: f64) -> String {
 }
 
 /// A tick label on a log10 axis: `10ᵏ` at whole decades, the value otherwise.
-fn log_tick(v: f64) -> String {
+pub(super) fn log_tick(v: f64) -> String {
     if (v - v.round()).abs() < 1e-6 {
         const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
         let k = v.round() as i64;
@@ -404,7 +404,7 @@ fn log_tick(v: f64) -> String {
     }
 }
 
-fn draw_legend(
+pub(super) fn draw_legend(
     area: &DrawingArea<Canvas<'_>, Shift>,
     entries: &[(&str, RGBAColor, Mark)],
 ) -> Result<(), Box<dyn Error>> {
@@ -441,7 +441,7 @@ fn draw_legend(
     Ok(())
 }
 
-fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
+pub(super) fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
     let io = |source| PlotError::Io {
         path: path.to_path_buf(),
         source,

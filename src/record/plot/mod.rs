@@ -12,6 +12,7 @@ mod compare;
 mod decimate;
 mod figure;
 mod run;
+mod sweep;
 
 use std::path::PathBuf;
 
@@ -19,6 +20,7 @@ pub use compare::plot_compare;
 pub use decimate::decimate;
 pub use figure::{FIGURE_SIZE, MAX_POINTS, SMALL_MULTIPLES_SIZE};
 pub use run::plot_run;
+pub use sweep::{plot_sweep, SweepPanel, SweepSeries};
 
 use super::Trace;
 

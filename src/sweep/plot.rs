@@ -1,0 +1,123 @@
+//! `scene sweep --plot FILE.png`: the sweep's figures (`--plot-y`, one panel each) against
+//! its first varied value, one line per combination of the other varied values.
+
+use std::path::Path;
+
+use super::figure::FIGURES;
+use super::table::{SummaryTable, ERROR};
+use super::SweepError;
+use crate::record::{plot_sweep, SweepPanel, SweepSeries};
+
+/// The y-axis description of figure `name`: its meaning and unit from [`FIGURES`].
+fn y_desc(name: &str) -> String {
+    let generic = name
+        .strip_prefix("task")
+        .and_then(|r| r.split_once('_'))
+        .map(|(_, rest)| format!("task<k>_{rest}"));
+    let doc = FIGURES
+        .iter()
+        .find(|f| f.name == name || Some(f.name) == generic.as_deref());
+    match doc {
+        Some(f) => format!("{name} ({})", f.unit),
+        None => name.to_string(),
+    }
+}
+
+/// The panels of figures `ys` against column `x_key` of `t`; the other `keys` label the
+/// lines. Runs with an error are left out. `x_key` must hold numbers.
+pub fn sweep_panels(
+    t: &SummaryTable,
+    keys: &[String],
+    x_key: &str,
+    ys: &[String],
+) -> Result<Vec<SweepPanel>, SweepError> {
+    let col = |name: &str| {
+        t.column(name).ok_or_else(|| {
+            SweepError::Plan(format!("--plot-y {name}: no such figure in the table"))
+        })
+    };
+    let xc = col(x_key)?;
+    let others: Vec<usize> = keys
+        .iter()
+        .filter(|k| *k != x_key)
+        .filter_map(|k| t.column(k))
+        .collect();
+    let err = t.column(ERROR);
+    let ok: Vec<&Vec<String>> = t
+        .rows
+        .iter()
+        .filter(|r| err.is_none_or(|e| r[e].is_empty()))
+        .collect();
+    let label = |r: &[String]| {
+        others
+            .iter()
+            .map(|&i| format!("{} = {}", t.header[i], r[i]))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut labels: Vec<String> = Vec::new();
+    for r in &ok {
+        let l = label(r);
+        if !labels.contains(&l) {
+            labels.push(l);
+        }
+    }
+    let mut panels = Vec::new();
+    for y in ys {
+        let yc = col(y)?;
+        let mut series = Vec::new();
+        for l in &labels {
+            let mut points = Vec::new();
+            for r in ok.iter().filter(|r| label(r) == *l) {
+                let x = r[xc].parse::<f64>().map_err(|_| {
+                    SweepError::Plan(format!("--plot: {x_key} = {} is not a number", r[xc]))
+                })?;
+                points.push((x, r[yc].parse::<f64>().unwrap_or(f64::NAN)));
+            }
+            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            series.push(SweepSeries {
+                label: l.clone(),
+                points,
+            });
+        }
+        panels.push(SweepPanel {
+            y_desc: y_desc(y),
+            log_y: false,
+            series,
+        });
+    }
+    Ok(panels)
+}
+
+/// Whether positive `values` span more than two decades (then a log axis reads better).
+pub fn spans_decades(values: impl Iterator<Item = f64>) -> bool {
+    let (lo, hi) = values
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    hi > 0.0 && hi / lo > 100.0
+}
+
+/// Draws the sweep figure of `t` to `path`: `ys` against `keys[0]`; axes logarithmic where
+/// positive values span more than two decades.
+pub fn write_plot(
+    path: &Path,
+    title: &str,
+    t: &SummaryTable,
+    keys: &[String],
+    ys: &[String],
+) -> Result<(), SweepError> {
+    let x_key = keys
+        .first()
+        .ok_or_else(|| SweepError::Plan("--plot: nothing varied".into()))?;
+    let mut panels = sweep_panels(t, keys, x_key, ys)?;
+    let pts = |p: &SweepPanel| -> Vec<(f64, f64)> {
+        p.series.iter().flat_map(|s| s.points.clone()).collect()
+    };
+    let log_x = panels
+        .first()
+        .is_some_and(|p| spans_decades(pts(p).into_iter().map(|q| q.0)));
+    for p in &mut panels {
+        p.log_y = spans_decades(pts(p).into_iter().map(|q| q.1));
+    }
+    Ok(plot_sweep(path, title, x_key, log_x, &panels)?)
+}

@@ -1,0 +1,316 @@
+//! `scene sweep`, `sweep-merge`, parallel `compare` and `--expect` as a user runs them: a
+//! sweep's runs are the single runs with the same `--set` (byte-identical CSVs), shards merge
+//! to the unsharded table, failed runs are rows, expectations pass and fail as written.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use nullspace::sweep::SummaryTable;
+
+fn scene(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_scene"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("scene binary runs")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = common::scratch("sweep").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("utf-8 path")
+}
+
+fn text(out: &Output) -> String {
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+const SCENE: &str = "scenes/case1_dls.toml";
+const SHORT: &str = "0.3";
+
+#[test]
+fn sweep_rows_are_the_single_runs_with_the_same_set() {
+    let dir = tmp("rows");
+    let out = scene(&[
+        "sweep",
+        SCENE,
+        "--vary",
+        "tasks.0.kp=[60,60,60],[100,100,100]",
+        "--vary",
+        "tasks.2.kp=40:81:2",
+        "--duration",
+        SHORT,
+        "--csv",
+        "--jobs",
+        "2",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(out.status.success(), "{}", text(&out));
+    let table = SummaryTable::read(&dir.join("summary.csv")).unwrap();
+    assert_eq!(table.rows.len(), 4);
+    let kp0 = table.column("tasks.0.kp").unwrap();
+    let kp2 = table.column("tasks.2.kp").unwrap();
+    for row in &table.rows {
+        let run = &row[0];
+        let single = dir.join(format!("single_{run}.csv"));
+        let o = scene(&[
+            "run",
+            SCENE,
+            "--no-record",
+            "--duration",
+            SHORT,
+            "--set",
+            &format!("tasks.0.kp={}", row[kp0]),
+            "--set",
+            &format!("tasks.2.kp={}", row[kp2]),
+            "--csv",
+            s(&single),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let swept =
+            std::fs::read(dir.join(format!("runs/run_{:04}.csv", run.parse::<usize>().unwrap())))
+                .unwrap();
+        assert!(
+            swept == std::fs::read(&single).unwrap(),
+            "run {run} differs from the single run"
+        );
+    }
+    // The grid varies the last axis fastest and the values are the ones given.
+    assert_eq!(table.rows[0][kp0], "[60,60,60]");
+    assert_eq!(table.rows[1][kp2], "81.0");
+}
+
+#[test]
+fn three_shards_merged_are_the_unsharded_table() {
+    let args = |out: &Path, shard: Option<&str>| {
+        let mut a = vec![
+            "sweep".to_string(),
+            SCENE.into(),
+            "--vary".into(),
+            "tasks.2.kp=log:20:200:5".into(),
+            "--duration".into(),
+            "0.2".into(),
+            "--out".into(),
+            s(out).into(),
+        ];
+        if let Some(sh) = shard {
+            a.extend(["--shard".into(), sh.into()]);
+        }
+        a
+    };
+    let run = |a: Vec<String>| {
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        let o = scene(&a);
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    let whole = tmp("whole");
+    run(args(&whole, None));
+    let mut dirs = Vec::new();
+    for i in 1..=3 {
+        let d = tmp(&format!("shard{i}"));
+        run(args(&d, Some(&format!("{i}/3"))));
+        dirs.push(d);
+    }
+    let merged = tmp("merged");
+    let mut a = vec!["sweep-merge".to_string()];
+    a.extend(dirs.iter().map(|d| s(d).to_string()));
+    a.extend(["--out".into(), s(&merged).into()]);
+    run(a);
+    let read = |d: &Path| {
+        SummaryTable::read(&d.join("summary.csv"))
+            .unwrap()
+            .without_wall_time()
+    };
+    let shard1 = read(&dirs[0]);
+    assert!(!shard1.rows.is_empty() && shard1.rows.len() < 5);
+    assert_eq!(read(&merged), read(&whole));
+    assert_eq!(read(&whole).rows.len(), 5);
+}
+
+#[test]
+fn a_failing_combination_is_a_row_with_its_error() {
+    let dir = tmp("failing");
+    let out = scene(&[
+        "sweep",
+        SCENE,
+        "--vary",
+        "controller.kind=priority,nonsense",
+        "--duration",
+        "0.1",
+        "--out",
+        s(&dir),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    let t = SummaryTable::read(&dir.join("summary.csv")).unwrap();
+    let e = t.column("error").unwrap();
+    let tool = t.column("tool_err_max").unwrap();
+    assert_eq!(t.rows.len(), 2);
+    assert!(t.rows[0][e].is_empty() && !t.rows[0][tool].is_empty());
+    assert!(t.rows[1][e].contains("controller.kind"), "{:?}", t.rows[1]);
+    assert!(text(&out).contains("1 of 2 runs failed"), "{}", text(&out));
+}
+
+#[test]
+fn expectations_pass_and_fail_as_written() {
+    let run = |expect: &str| {
+        scene(&[
+            "run",
+            SCENE,
+            "--no-record",
+            "--duration",
+            "0.1",
+            "--expect",
+            "sim_time > 0.05",
+            "--expect",
+            expect,
+        ])
+    };
+    let pass = run("saturated_steps == 0");
+    assert_eq!(pass.status.code(), Some(0), "{}", text(&pass));
+    let fail = run("tool_err_max < 0");
+    assert_eq!(fail.status.code(), Some(3), "{}", text(&fail));
+    let err = String::from_utf8_lossy(&fail.stderr);
+    assert!(
+        err.contains("expected tool_err_max < 0, measured tool_err_max = "),
+        "{err}"
+    );
+    assert!(!err.contains("sim_time"), "{err}");
+    for bad in [
+        "tool_error < 1e-4",
+        "tool_err_max << 1",
+        "task9_err_max < 1",
+    ] {
+        let o = run(bad);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(bad) && err.lines().count() == 1, "{err}");
+    }
+}
+
+#[test]
+fn sweep_and_compare_check_expectations_of_every_run() {
+    let dir = tmp("expect");
+    let out = scene(&[
+        "sweep",
+        SCENE,
+        "--vary",
+        "tasks.2.kp=40,81",
+        "--duration",
+        "0.1",
+        "--out",
+        s(&dir),
+        "--expect",
+        "tool_err_max < 0",
+    ]);
+    assert_eq!(out.status.code(), Some(3), "{}", text(&out));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("run_0000: expected") && err.contains("run_0001: expected"),
+        "{err}"
+    );
+    let cmp = scene(&[
+        "compare",
+        SCENE,
+        "scenes/case1_damped.toml",
+        "--no-record",
+        "--duration",
+        "0.1",
+        "--expect",
+        "tool_err_max >= 0",
+    ]);
+    assert_eq!(cmp.status.code(), Some(0), "{}", text(&cmp));
+}
+
+#[test]
+fn parallel_compare_writes_the_single_runs_csvs() {
+    let dir = tmp("compare");
+    let scenes = [
+        SCENE,
+        "scenes/case1_damped.toml",
+        "scenes/case1_posture.toml",
+    ];
+    let mut args = vec!["compare"];
+    args.extend(scenes);
+    args.extend([
+        "--no-record",
+        "--duration",
+        SHORT,
+        "--jobs",
+        "2",
+        "--csv",
+        s(&dir),
+    ]);
+    let out = scene(&args);
+    assert!(out.status.success(), "{}", text(&out));
+    let table = String::from_utf8_lossy(&out.stdout);
+    let header = table.lines().next().unwrap_or("");
+    let at = |n: &str| header.find(n).unwrap_or(usize::MAX);
+    assert!(at("case1_dls") < at("case1_damped") && at("case1_damped") < at("case1_posture"));
+    for sc in scenes {
+        let name = Path::new(sc).file_stem().unwrap().to_str().unwrap();
+        let single = dir.join(format!("single_{name}.csv"));
+        let o = scene(&[
+            "run",
+            sc,
+            "--no-record",
+            "--duration",
+            SHORT,
+            "--csv",
+            s(&single),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(
+            std::fs::read(dir.join(format!("{name}.csv"))).unwrap()
+                == std::fs::read(&single).unwrap(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn bad_sweep_arguments_are_one_line_errors() {
+    for (args, needle) in [
+        (vec!["--vary", "tasks.0.kp=[1,2"], "tasks.0.kp=[1,2"),
+        (vec!["--vary", "a=1,2", "--vary", "b=1", "--zip"], "--zip"),
+        (vec!["--vary", "a=1", "--shard", "4/3"], "--shard 4/3"),
+        (vec!["--vary", "a=1", "--sort", "speed"], "--sort speed"),
+        (
+            vec!["--vary", "a=1", "--record", "best:0"],
+            "--record best:0",
+        ),
+    ] {
+        let mut a = vec!["sweep", SCENE];
+        a.extend(args);
+        let o = scene(&a);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(needle) && err.lines().count() == 1, "{err}");
+    }
+}
+
+#[test]
+fn every_figure_is_documented_in_the_readme_and_docs_sweeps() {
+    for file in ["README.md", "docs/sweeps.md"] {
+        let text = std::fs::read_to_string(common::repo(file)).unwrap();
+        for f in nullspace::sweep::FIGURES {
+            assert!(
+                text.contains(&format!("| `{}` |", f.name)),
+                "{file} does not document {} ({})",
+                f.name,
+                f.meaning
+            );
+        }
+    }
+}
