@@ -4,15 +4,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn scene(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_scene"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("scene binary runs")
-}
+use common::scene;
 
 fn tmp(name: &str) -> std::path::PathBuf {
     common::scratch("scene_cli").join(name)

@@ -5,16 +5,17 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
+use common::scene;
 use nullspace::sweep::SummaryTable;
 
-fn scene(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_scene"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("scene binary runs")
+/// `scene sweep SCENE ARGS... --out DIR`, `args` separated by spaces.
+fn sweep(dir: &Path, args: &str) -> Output {
+    let mut a = vec!["sweep", SCENE];
+    a.extend(args.split_whitespace());
+    a.extend(["--out", s(dir)]);
+    scene(&a)
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -42,21 +43,10 @@ const SHORT: &str = "0.3";
 #[test]
 fn sweep_rows_are_the_single_runs_with_the_same_set() {
     let dir = tmp("rows");
-    let out = scene(&[
-        "sweep",
-        SCENE,
-        "--vary",
-        "tasks.0.kp=[60,60,60],[100,100,100]",
-        "--vary",
-        "tasks.2.kp=40:81:2",
-        "--duration",
-        SHORT,
-        "--csv",
-        "--jobs",
-        "2",
-        "--out",
-        s(&dir),
-    ]);
+    let out = sweep(
+        &dir,
+        "--vary tasks.0.kp=[60,60,60],[100,100,100] --vary tasks.2.kp=40:81:2 --duration 0.3 --csv --jobs 2",
+    );
     assert!(out.status.success(), "{}", text(&out));
     let table = SummaryTable::read(&dir.join("summary.csv")).unwrap();
     assert_eq!(table.rows.len(), 4);
@@ -94,40 +84,27 @@ fn sweep_rows_are_the_single_runs_with_the_same_set() {
 
 #[test]
 fn three_shards_merged_are_the_unsharded_table() {
-    let args = |out: &Path, shard: Option<&str>| {
-        let mut a = vec![
-            "sweep".to_string(),
-            SCENE.into(),
-            "--vary".into(),
-            "tasks.2.kp=log:20:200:5".into(),
-            "--duration".into(),
-            "0.2".into(),
-            "--out".into(),
-            s(out).into(),
-        ];
-        if let Some(sh) = shard {
-            a.extend(["--shard".into(), sh.into()]);
-        }
-        a
-    };
-    let run = |a: Vec<String>| {
-        let a: Vec<&str> = a.iter().map(String::as_str).collect();
-        let o = scene(&a);
+    let run = |out: &Path, shard: &str| {
+        let o = sweep(
+            out,
+            &format!("--vary tasks.2.kp=log:20:200:5 --duration 0.2 {shard}"),
+        );
         assert!(o.status.success(), "{}", text(&o));
     };
     let whole = tmp("whole");
-    run(args(&whole, None));
+    run(&whole, "");
     let mut dirs = Vec::new();
     for i in 1..=3 {
         let d = tmp(&format!("shard{i}"));
-        run(args(&d, Some(&format!("{i}/3"))));
+        run(&d, &format!("--shard {i}/3"));
         dirs.push(d);
     }
     let merged = tmp("merged");
-    let mut a = vec!["sweep-merge".to_string()];
-    a.extend(dirs.iter().map(|d| s(d).to_string()));
-    a.extend(["--out".into(), s(&merged).into()]);
-    run(a);
+    let mut a = vec!["sweep-merge"];
+    a.extend(dirs.iter().map(|d| s(d)));
+    a.extend(["--out", s(&merged)]);
+    let o = scene(&a);
+    assert!(o.status.success(), "{}", text(&o));
     let read = |d: &Path| {
         SummaryTable::read(&d.join("summary.csv"))
             .unwrap()
@@ -142,16 +119,10 @@ fn three_shards_merged_are_the_unsharded_table() {
 #[test]
 fn a_failing_combination_is_a_row_with_its_error() {
     let dir = tmp("failing");
-    let out = scene(&[
-        "sweep",
-        SCENE,
-        "--vary",
-        "controller.kind=priority,nonsense",
-        "--duration",
-        "0.1",
-        "--out",
-        s(&dir),
-    ]);
+    let out = sweep(
+        &dir,
+        "--vary controller.kind=priority,nonsense --duration 0.1",
+    );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     let t = SummaryTable::read(&dir.join("summary.csv")).unwrap();
     let e = t.column("error").unwrap();
@@ -202,18 +173,10 @@ fn expectations_pass_and_fail_as_written() {
 #[test]
 fn sweep_and_compare_check_expectations_of_every_run() {
     let dir = tmp("expect");
-    let out = scene(&[
-        "sweep",
-        SCENE,
-        "--vary",
-        "tasks.2.kp=40,81",
-        "--duration",
-        "0.1",
-        "--out",
-        s(&dir),
-        "--expect",
-        "tool_err_max < 0",
-    ]);
+    let out = sweep(
+        &dir,
+        "--vary tasks.2.kp=40,81 --duration 0.1 --expect tool_err_max<0",
+    );
     assert_eq!(out.status.code(), Some(3), "{}", text(&out));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -282,18 +245,13 @@ fn parallel_compare_writes_the_single_runs_csvs() {
 #[test]
 fn bad_sweep_arguments_are_one_line_errors() {
     for (args, needle) in [
-        (vec!["--vary", "tasks.0.kp=[1,2"], "tasks.0.kp=[1,2"),
-        (vec!["--vary", "a=1,2", "--vary", "b=1", "--zip"], "--zip"),
-        (vec!["--vary", "a=1", "--shard", "4/3"], "--shard 4/3"),
-        (vec!["--vary", "a=1", "--sort", "speed"], "--sort speed"),
-        (
-            vec!["--vary", "a=1", "--record", "best:0"],
-            "--record best:0",
-        ),
+        ("--vary tasks.0.kp=[1,2", "tasks.0.kp=[1,2"),
+        ("--vary a=1,2 --vary b=1 --zip", "--zip"),
+        ("--vary a=1 --shard 4/3", "--shard 4/3"),
+        ("--vary a=1 --sort speed", "--sort speed"),
+        ("--vary a=1 --record best:0", "--record best:0"),
     ] {
-        let mut a = vec!["sweep", SCENE];
-        a.extend(args);
-        let o = scene(&a);
+        let o = sweep(&tmp("bad"), args);
         assert_eq!(o.status.code(), Some(1), "{}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(needle) && err.lines().count() == 1, "{err}");

@@ -85,19 +85,27 @@ struct Options {
     /// Write PNG figures into this folder.
     #[arg(long, value_name = "DIR")]
     plot: Option<PathBuf>,
-    /// Simulate this many seconds instead of the scene's duration.
-    #[arg(long, value_name = "S")]
-    duration: Option<f64>,
-    /// Override a scene field, e.g. `--set controller.kind=torque_level`, `--set tasks.0.kp=50`.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Check the summary, e.g. `--expect "tool_err_max < 1e-4"` (repeatable; exit code 3 if
-    /// one fails). Figures: see docs/sweeps.md.
-    #[arg(long = "expect", value_name = "EXPR")]
-    expect: Vec<String>,
+    #[command(flatten)]
+    run: RunArgs,
     /// Runs at the same time for `compare` (default: the number of cores).
     #[arg(long, value_name = "N")]
     jobs: Option<usize>,
+}
+
+/// What every run takes: `run`, `compare` and `sweep`.
+#[derive(Args, Debug, Default, Clone)]
+pub(crate) struct RunArgs {
+    /// Simulate this many seconds instead of the scene's duration.
+    #[arg(long, value_name = "S")]
+    duration: Option<f64>,
+    /// Override a scene field, e.g. `--set controller.kind=torque_level`, `--set tasks.0.kp=50`
+    /// (`sweep`: in every run, before the varied fields).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Check the summary of every run, e.g. `--expect "tool_err_max < 1e-4"` (repeatable;
+    /// exit code 3 if one fails). Figures: see docs/sweeps.md.
+    #[arg(long = "expect", value_name = "EXPR")]
+    expect: Vec<String>,
 }
 
 fn target(opts: &Options, default_name: &str) -> RecordTarget {
@@ -159,36 +167,54 @@ pub(crate) fn expectation_code(lines: &[String]) -> Option<ExitCode> {
     (!lines.is_empty()).then(|| ExitCode::from(3))
 }
 
+/// One finished run of `run` or `compare`: scene name, trace (for figures), summary.
+type Finished = (String, Trace, Summary);
+
 /// Loads the scenes, runs them in parallel (each with its own engine, into one recording,
 /// each under its own prefix when several), writes their CSVs and figures, reports; returns
 /// the exit code.
 fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<ExitCode> {
     let scenes = paths
         .iter()
-        .map(|p| Scene::load(p, &opts.set))
+        .map(|p| Scene::load(p, &opts.run.set))
         .collect::<Result<Vec<_>, _>>()?;
     for s in &scenes {
         for w in &s.model.warnings {
             eprintln!("warning: {}: {w}", s.urdf.display());
         }
     }
-    let expectations = expectations(&opts.expect, &scenes.iter().collect::<Vec<_>>())?;
-    let compare = scenes.len() > 1;
-    let name = if compare {
-        scenes
-            .iter()
-            .map(|s| s.name.as_str())
-            .collect::<Vec<_>>()
-            .join("_vs_")
-    } else {
-        scenes[0].name.clone()
-    };
+    let expectations = expectations(&opts.run.expect, &scenes.iter().collect::<Vec<_>>())?;
+    let name = scenes
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect::<Vec<_>>()
+        .join("_vs_");
     let recorder = Recorder::new(target(opts, &name), &format!("nullspace/{name}"))?;
-    let jobs: Vec<Job> = scenes
+    let jobs = jobs_of(&scenes, opts);
+    let (results, failure) = run_jobs(&jobs, opts, &recorder, &name, stop)?;
+    recorder.flush()?;
+    if let Some(dir) = &opts.plot {
+        if results.len() > 1 {
+            let runs: Vec<(&str, &Trace)> =
+                results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
+            plot_compare(&runs, dir)?;
+        } else {
+            plot_run(&results[0].1, &results[0].0, dir)?;
+        }
+        println!("figures written to {}", dir.display());
+    }
+    report(&results, &recorder, &expectations, failure)
+}
+
+/// The runs of `scenes`: under the scene's name as prefix and `<csv>/<scene>.csv` when
+/// several, at the root and `--csv` itself for one.
+fn jobs_of<'a>(scenes: &'a [Scene], opts: &Options) -> Vec<Job<'a>> {
+    let compare = scenes.len() > 1;
+    scenes
         .iter()
         .map(|s| Job {
             scene: s,
-            duration: opts.duration,
+            duration: opts.run.duration,
             prefix: if compare {
                 s.name.clone()
             } else {
@@ -203,11 +229,25 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
             }),
             keep_trace: opts.plot.is_some(),
         })
-        .collect();
-    let total = scenes.iter().map(|s| run_ms(s, opts.duration)).sum();
-    let progress = progress_bar(total, name.clone());
+        .collect()
+}
+
+/// Runs `jobs` on `--jobs` threads with one progress bar; the finished runs in order, and
+/// why one stopped early (an interruption before any other error).
+fn run_jobs(
+    jobs: &[Job<'_>],
+    opts: &Options,
+    recorder: &Recorder,
+    name: &str,
+    stop: &AtomicBool,
+) -> Result<(Vec<Finished>, Option<RunError>)> {
+    let total = jobs
+        .iter()
+        .map(|j| run_ms(j.scene, opts.run.duration))
+        .sum();
+    let progress = progress_bar(total, name.to_string());
     let threads = opts.jobs.unwrap_or_else(cores).min(jobs.len());
-    let outcomes = parallel(threads, &jobs, |j| run_job(j, &recorder, &progress, stop))?;
+    let outcomes = parallel(threads, jobs, |j| run_job(j, recorder, &progress, stop))?;
     progress.finish();
     let mut results = Vec::new();
     let mut failure: Option<RunError> = None;
@@ -220,32 +260,31 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
             );
         }
         if let Some(e) = out.stopped {
-            let interrupted = matches!(failure, Some(RunError::Interrupted { .. }));
-            if !interrupted {
+            if !matches!(failure, Some(RunError::Interrupted { .. })) {
                 failure = Some(e);
             }
         }
         results.push((job.scene.name.clone(), out.trace, out.summary));
     }
-    recorder.flush()?;
-    if let Some(dir) = &opts.plot {
-        if compare {
-            let runs: Vec<(&str, &Trace)> =
-                results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
-            plot_compare(&runs, dir)?;
-        } else {
-            plot_run(&results[0].1, &results[0].0, dir)?;
-        }
-        println!("figures written to {}", dir.display());
-    }
+    Ok((results, failure))
+}
+
+/// Prints the summary table, the recording's command and the failed expectations; the
+/// exit code: 130 interrupted, 1 a run failed, 3 an expectation failed, else 0.
+fn report(
+    results: &[Finished],
+    recorder: &Recorder,
+    expectations: &[Expectation],
+    failure: Option<RunError>,
+) -> Result<ExitCode> {
     let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
     print!("{}", summary_table(&summaries));
     if let Some(cmd) = recorder.open_command() {
         println!("recording: {cmd}");
     }
     let mut failed = Vec::new();
-    for (n, _, s) in &results {
-        failed.extend(expect::failures(&expectations, n, s)?);
+    for (n, _, s) in results {
+        failed.extend(expect::failures(expectations, n, s)?);
     }
     match failure {
         None => Ok(expectation_code(&failed).unwrap_or(ExitCode::SUCCESS)),

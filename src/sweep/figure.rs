@@ -15,31 +15,20 @@ pub struct FigureDoc {
 }
 
 /// Every figure of a summary, in the order of `summary.csv`.
+#[rustfmt::skip]
 pub const FIGURES: [FigureDoc; 12] = [
     doc("sim_time", "simulated time", "s"),
-    doc(
-        "task<k>_err_max",
-        "task k error max (norm of e_k)",
-        "task's unit",
-    ),
+    doc("task<k>_err_max", "task k error max (norm of e_k)", "task's unit"),
     doc("task<k>_err_rms", "task k error RMS", "task's unit"),
     doc("tool_err_max", "tool position error max ‖x_d − x‖", "m"),
     doc("tau_max", "max |τ_i| applied", "N·m"),
-    doc(
-        "saturated_steps",
-        "steps with a torque clamped at its limit",
-        "steps",
-    ),
+    doc("saturated_steps", "steps with a torque clamped at its limit", "steps"),
     doc("contact_time", "contact duration", "s"),
     doc("contact_peak", "peak contact force norm", "N"),
     doc("tau_ext_peak", "peak |τ_ext,i|", "N·m"),
     doc("tau_msr_err_peak", "peak |τ_ext,i − τ_msr,i|", "N·m"),
     doc("wall_time", "wall-clock time of the run", "s"),
-    doc(
-        "real_time_factor",
-        "simulated seconds per wall-clock second",
-        "×",
-    ),
+    doc("real_time_factor", "simulated seconds per wall-clock second", "×"),
 ];
 
 const fn doc(name: &'static str, meaning: &'static str, unit: &'static str) -> FigureDoc {

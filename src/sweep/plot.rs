@@ -8,16 +8,10 @@ use super::table::{SummaryTable, ERROR};
 use super::SweepError;
 use crate::record::{plot_sweep, SweepPanel, SweepSeries};
 
-/// The y-axis description of figure `name`: its meaning and unit from [`FIGURES`].
+/// The y-axis description of figure `name`: with its unit from [`FIGURES`] (the task
+/// figures have the task's unit: the name alone).
 fn y_desc(name: &str) -> String {
-    let generic = name
-        .strip_prefix("task")
-        .and_then(|r| r.split_once('_'))
-        .map(|(_, rest)| format!("task<k>_{rest}"));
-    let doc = FIGURES
-        .iter()
-        .find(|f| f.name == name || Some(f.name) == generic.as_deref());
-    match doc {
+    match FIGURES.iter().find(|f| f.name == name) {
         Some(f) => format!("{name} ({})", f.unit),
         None => name.to_string(),
     }
@@ -89,16 +83,15 @@ pub fn sweep_panels(
     Ok(panels)
 }
 
-/// Whether positive `values` span more than two decades (then a log axis reads better).
-pub fn spans_decades(values: impl Iterator<Item = f64>) -> bool {
-    let (lo, hi) = values
-        .filter(|v| *v > 0.0 && v.is_finite())
-        .fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
-    hi > 0.0 && hi / lo > 100.0
+/// Whether `values` are all positive and the largest is more than `ratio` times the
+/// smallest (then a log axis reads better).
+pub fn spans(values: impl Iterator<Item = f64>, ratio: f64) -> bool {
+    let (lo, hi) = values.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    lo > 0.0 && hi.is_finite() && hi > ratio * lo
 }
 
-/// Draws the sweep figure of `t` to `path`: `ys` against `keys[0]`; axes logarithmic where
-/// positive values span more than two decades.
+/// Draws the sweep figure of `t` to `path`: `ys` against `keys[0]`; the x-axis logarithmic
+/// when its values span more than a factor 20, a y-axis when more than 100.
 pub fn write_plot(
     path: &Path,
     title: &str,
@@ -115,9 +108,9 @@ pub fn write_plot(
     };
     let log_x = panels
         .first()
-        .is_some_and(|p| spans_decades(pts(p).into_iter().map(|q| q.0)));
+        .is_some_and(|p| spans(pts(p).into_iter().map(|q| q.0), 20.0));
     for p in &mut panels {
-        p.log_y = spans_decades(pts(p).into_iter().map(|q| q.1));
+        p.log_y = spans(pts(p).into_iter().map(|q| q.1), 100.0);
     }
     Ok(plot_sweep(path, title, x_key, log_x, &panels)?)
 }

@@ -95,10 +95,15 @@ fn status(t: &SummaryTable, row: &[String]) -> String {
     }
 }
 
-/// A number in 4 significant digits (whole numbers as they are); other text unchanged.
+/// A number in 4 significant digits (whole numbers as they are, exponent form outside
+/// 0.01…10⁵); other text unchanged.
 fn number(cell: &str) -> String {
     match cell.parse::<f64>() {
         Ok(v) if v.fract() == 0.0 && v.abs() < 1e6 => format!("{v}"),
+        Ok(v) if (1e-2..1e5).contains(&v.abs()) => {
+            let digits = 3 - v.abs().log10().floor() as i32;
+            format!("{v:.*}", digits.max(0) as usize)
+        }
         Ok(v) if v.is_finite() => format!("{v:.3e}"),
         _ => cell.to_string(),
     }
@@ -150,5 +155,14 @@ mod tests {
         let text = print_table(&t, Some("tool_err_max")).unwrap();
         assert!(text.lines().nth(1).unwrap().starts_with("2 "), "{text}");
         assert!(text.contains("error: diverged"));
+    }
+
+    #[test]
+    fn numbers_show_four_significant_digits() {
+        assert_eq!(number("31.99999999"), "32.00");
+        assert_eq!(number("0.0512345"), "0.05123");
+        assert_eq!(number("64.0"), "64");
+        assert_eq!(number("0.00004487"), "4.487e-5");
+        assert_eq!(number("[1,2]"), "[1,2]");
     }
 }

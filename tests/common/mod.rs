@@ -8,6 +8,15 @@ use nalgebra::DVector;
 use nullspace::model::RobotModel;
 use std::f64::consts::PI;
 
+/// Runs the `scene` binary with `args` from the repository root.
+pub fn scene(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_scene"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("scene binary runs")
+}
+
 /// Path of a file in the repository.
 pub fn repo(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)

@@ -10,11 +10,11 @@ use nullspace::record::{RecordTarget, Recorder};
 use nullspace::scene::Scene;
 use nullspace::sweep::{
     figure::is_figure_name, job::run_ms, merge as merge_tables, missing_runs, plot::write_plot,
-    print_table, report::sorted_rows, run_all, Axis, Combine, Plan, Point, Row, Shard,
+    print_table, report::sorted_rows, run_all, Axis, Combine, Expectation, Plan, Point, Row, Shard,
     SummaryTable, SweepRun,
 };
 
-use super::{cores, expectation_code, expectations, progress_bar};
+use super::{cores, expectation_code, expectations, progress_bar, RunArgs};
 
 /// `scene sweep`.
 #[derive(Args, Debug)]
@@ -60,16 +60,8 @@ pub struct SweepArgs {
     /// A figure for `--plot` (repeatable; default the sort figure).
     #[arg(long = "plot-y", value_name = "FIGURE")]
     plot_y: Vec<String>,
-    /// Simulate this many seconds instead of the scene's duration.
-    #[arg(long, value_name = "S")]
-    duration: Option<f64>,
-    /// Override a scene field in every run (before the varied ones).
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    set: Vec<String>,
-    /// Check every run's summary, e.g. `--expect "tool_err_max < 1e-4"` (repeatable; exit
-    /// code 3 if one fails).
-    #[arg(long = "expect", value_name = "EXPR")]
-    expect: Vec<String>,
+    #[command(flatten)]
+    run: RunArgs,
 }
 
 /// `scene sweep-merge`.
@@ -115,77 +107,109 @@ fn check_figure(flag: &str, name: &str) -> Result<()> {
     Ok(())
 }
 
+/// What a sweep's arguments resolve to, checked before anything runs.
+struct Setup {
+    plan: Plan,
+    sort: String,
+    record: Record,
+    shard: Option<Shard>,
+    base: Scene,
+    expectations: Vec<Expectation>,
+    out: PathBuf,
+    rrd: PathBuf,
+    app: String,
+}
+
+impl Setup {
+    /// Parses and checks every argument and loads the scene with the fixed `--set`.
+    fn new(a: &SweepArgs) -> Result<Self> {
+        let axes = a
+            .vary
+            .iter()
+            .map(|v| Axis::parse(v))
+            .collect::<Result<Vec<_>, _>>()?;
+        let plan = Plan::new(axes, if a.zip { Combine::Zip } else { Combine::Grid })?;
+        let sort = a.sort.clone().unwrap_or_else(|| "tool_err_max".into());
+        check_figure("--sort", &sort)?;
+        for y in &a.plot_y {
+            check_figure("--plot-y", y)?;
+        }
+        let record = parse_record(a.record.as_deref())?;
+        let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
+        let base = Scene::load(&a.scene, &a.run.set)?;
+        for w in &base.model.warnings {
+            eprintln!("warning: {}: {w}", base.urdf.display());
+        }
+        let expectations = expectations(&a.run.expect, &[&base])?;
+        let out = a.out.clone().unwrap_or_else(|| {
+            let dir = Path::new("sweep").join(&base.name);
+            match shard {
+                Some(s) => dir.join(format!("shard-{}-of-{}", s.index, s.count)),
+                None => dir,
+            }
+        });
+        let rrd = a
+            .save
+            .clone()
+            .unwrap_or_else(|| out.join(format!("{}.rrd", base.name)));
+        let app = format!("nullspace/{}_sweep", base.name);
+        Ok(Self {
+            plan,
+            sort,
+            record,
+            shard,
+            base,
+            expectations,
+            out,
+            rrd,
+            app,
+        })
+    }
+}
+
 /// Runs the sweep; returns the exit code (1 if a run failed, 3 if an expectation did, 130
 /// when interrupted).
 pub fn sweep(a: &SweepArgs, stop: &AtomicBool) -> Result<ExitCode> {
-    let axes = a
-        .vary
-        .iter()
-        .map(|v| Axis::parse(v))
-        .collect::<Result<Vec<_>, _>>()?;
-    let plan = Plan::new(axes, if a.zip { Combine::Zip } else { Combine::Grid })?;
-    let sort = a.sort.clone().unwrap_or_else(|| "tool_err_max".into());
-    check_figure("--sort", &sort)?;
-    for y in &a.plot_y {
-        check_figure("--plot-y", y)?;
-    }
-    let record = parse_record(a.record.as_deref())?;
-    let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
-    let base = Scene::load(&a.scene, &a.set)?;
-    for w in &base.model.warnings {
-        eprintln!("warning: {}: {w}", base.urdf.display());
-    }
-    let expectations = expectations(&a.expect, &[&base])?;
-    let out = a.out.clone().unwrap_or_else(|| {
-        let dir = Path::new("sweep").join(&base.name);
-        match shard {
-            Some(s) => dir.join(format!("shard-{}-of-{}", s.index, s.count)),
-            None => dir,
-        }
-    });
-    let points = shard.map_or(&plan.points[..], |s| s.select(&plan.points));
-    let rrd = a
-        .save
-        .clone()
-        .unwrap_or_else(|| out.join(format!("{}.rrd", base.name)));
-    let app = format!("nullspace/{}_sweep", base.name);
-    let target = match record {
-        Record::All => RecordTarget::File(rrd.clone()),
+    let s = Setup::new(a)?;
+    let points = s
+        .shard
+        .map_or(&s.plan.points[..], |sh| sh.select(&s.plan.points));
+    let target = match s.record {
+        Record::All => RecordTarget::File(s.rrd.clone()),
         _ => RecordTarget::None,
     };
-    let recorder = Recorder::new(target, &app)?;
+    let recorder = Recorder::new(target, &s.app)?;
     let run = SweepRun {
         scene: &a.scene,
-        sets: &a.set,
-        plan: &plan,
-        duration: a.duration,
-        csv_dir: a.csv.then(|| out.join("runs")),
-        record: record == Record::All,
-        expectations: &expectations,
-        run_ms: run_ms(&base, a.duration),
+        sets: &a.run.set,
+        plan: &s.plan,
+        duration: a.run.duration,
+        csv_dir: a.csv.then(|| s.out.join("runs")),
+        record: s.record == Record::All,
+        expectations: &s.expectations,
+        run_ms: run_ms(&s.base, a.run.duration),
     };
     let jobs = a.jobs.unwrap_or_else(cores);
-    let rows = run_rows(&run, points, jobs, &recorder, stop, &base.name)?;
+    let rows = run_rows(&run, points, jobs, &recorder, stop, &s.base.name)?;
     recorder.flush()?;
-    let keys: Vec<String> = plan.axes.iter().map(|x| x.key.clone()).collect();
+    let keys: Vec<String> = s.plan.axes.iter().map(|x| x.key.clone()).collect();
     let table = SummaryTable::of(&keys, &rows);
-    let summary = out.join("summary.csv");
+    let summary = s.out.join("summary.csv");
     table.write(&summary)?;
-    print!("{}", print_table(&table, Some(&sort))?);
+    print!("{}", print_table(&table, Some(&s.sort))?);
     println!("summary: {}", summary.display());
-    if let Record::Best(k) = record {
-        record_best(&run, &table, &sort, k, jobs, &rrd, &app, stop)?;
-    }
-    if record == Record::All {
-        println!("recording: rerun {}", rrd.display());
+    match s.record {
+        Record::Best(k) => record_best(&run, &table, &s, k, jobs, stop)?,
+        Record::All => println!("recording: rerun {}", s.rrd.display()),
+        Record::None => {}
     }
     if let Some(png) = &a.plot {
         let ys = if a.plot_y.is_empty() {
-            vec![sort.clone()]
+            vec![s.sort.clone()]
         } else {
             a.plot_y.clone()
         };
-        let title = format!("{}: sweep of {}", base.name, keys.join(", "));
+        let title = format!("{}: sweep of {}", s.base.name, keys.join(", "));
         write_plot(png, &title, &table, &keys, &ys)?;
         println!("figure: {}", png.display());
     }
@@ -208,20 +232,17 @@ fn run_rows(
     Ok(rows)
 }
 
-/// Re-runs the `k` best runs of `table` by `sort` into one recording `rrd`.
-#[allow(clippy::too_many_arguments)]
+/// Re-runs the `k` best runs of `table` by the sort figure into one recording.
 fn record_best(
     run: &SweepRun<'_>,
     table: &SummaryTable,
-    sort: &str,
+    s: &Setup,
     k: usize,
     jobs: usize,
-    rrd: &Path,
-    app: &str,
     stop: &AtomicBool,
 ) -> Result<()> {
     let err = table.column(nullspace::sweep::table::ERROR);
-    let best: Vec<Point> = sorted_rows(table, Some(sort))?
+    let best: Vec<Point> = sorted_rows(table, Some(&s.sort))?
         .into_iter()
         .filter(|&i| err.is_none_or(|e| table.rows[i][e].is_empty()))
         .take(k)
@@ -232,7 +253,7 @@ fn record_best(
         eprintln!("warning: no run finished: nothing to record");
         return Ok(());
     }
-    let recorder = Recorder::new(RecordTarget::File(rrd.to_path_buf()), app)?;
+    let recorder = Recorder::new(RecordTarget::File(s.rrd.clone()), &s.app)?;
     let again = SweepRun {
         csv_dir: None,
         record: true,
@@ -249,9 +270,10 @@ fn record_best(
         );
     }
     println!(
-        "recording of the {} best by {sort}: rerun {}",
+        "recording of the {} best by {}: rerun {}",
         best.len(),
-        rrd.display()
+        s.sort,
+        s.rrd.display()
     );
     Ok(())
 }

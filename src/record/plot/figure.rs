@@ -4,6 +4,8 @@
 use std::error::Error;
 use std::path::{Path, PathBuf};
 
+use plotters::chart::MeshStyle;
+use plotters::coord::ranged1d::Ranged;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -249,12 +251,8 @@ impl Figure {
         mesh.x_desc("t (s)")
             .y_desc(p.y_desc.as_str())
             .x_label_formatter(&x_fmt)
-            .y_label_formatter(&y_fmt)
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 15))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .light_line_style(RGBColor(242, 242, 242))
-            .max_light_lines(1);
+            .y_label_formatter(&y_fmt);
+        house_mesh(&mut mesh);
         // About one label per 45 px of height and 70 px of width.
         let (w, h) = area.dim_in_pixel();
         let y_labels = (h as usize / 45).clamp(3, 10);
@@ -287,6 +285,18 @@ impl Figure {
         }
         Ok(())
     }
+}
+
+/// The house style of a chart's grid: label and description fonts, grid colours, one light
+/// line between bold ones.
+pub(super) fn house_mesh<X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &mut MeshStyle<'_, '_, X, Y, DB>,
+) {
+    mesh.label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 15))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(RGBColor(242, 242, 242))
+        .max_light_lines(1);
 }
 
 /// Values beyond ±`LIMIT` (a diverged run) are drawn at ±`LIMIT`, keeping axis arithmetic

@@ -7,7 +7,9 @@ use std::path::Path;
 use plotters::prelude::*;
 
 use super::canvas::{font, Canvas};
-use super::figure::{color, draw_legend, log_tick, tick, write_png, Mark, FAMILY, FIGURE_SIZE};
+use super::figure::{
+    color, draw_legend, house_mesh, log_tick, tick, write_png, Mark, FAMILY, FIGURE_SIZE,
+};
 use super::PlotError;
 
 /// One line of a sweep panel: `(x, y)` points in x order, and its legend label.
@@ -166,18 +168,13 @@ fn draw_panel(
             tick(*v, y_span)
         }
     };
-    chart
-        .configure_mesh()
-        .x_desc(x_desc)
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(x_desc)
         .y_desc(p.y_desc.as_str())
         .x_label_formatter(&x_fmt)
-        .y_label_formatter(&y_fmt)
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 15))
-        .bold_line_style(RGBColor(215, 215, 215))
-        .light_line_style(RGBColor(242, 242, 242))
-        .max_light_lines(1)
-        .draw()?;
+        .y_label_formatter(&y_fmt);
+    house_mesh(&mut mesh);
+    mesh.draw()?;
     for (i, s) in p.series.iter().enumerate() {
         let c = color(i);
         let points = pts(s);
