@@ -91,7 +91,7 @@ pub fn spans(values: impl Iterator<Item = f64>, ratio: f64) -> bool {
 }
 
 /// Draws the sweep figure of `t` to `path`: `ys` against `keys[0]`; the x-axis logarithmic
-/// when its values span more than a factor 20, a y-axis when more than 100.
+/// and each y-axis when its values span more than a factor 20.
 pub fn write_plot(
     path: &Path,
     title: &str,
@@ -110,7 +110,7 @@ pub fn write_plot(
         .first()
         .is_some_and(|p| spans(pts(p).into_iter().map(|q| q.0), 20.0));
     for p in &mut panels {
-        p.log_y = spans(pts(p).into_iter().map(|q| q.1), 100.0);
+        p.log_y = spans(pts(p).into_iter().map(|q| q.1), 20.0);
     }
     Ok(plot_sweep(path, title, x_key, log_x, &panels)?)
 }

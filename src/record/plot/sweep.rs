@@ -62,6 +62,19 @@ fn map(v: f64, log: bool) -> Option<f64> {
     }
 }
 
+/// A tick label on a log10 axis by its value, `10^v`, in two significant digits (1.6, 25,
+/// 400): the varied values of a log range fall between whole decades.
+fn log_label(v: f64) -> String {
+    let x = 10f64.powf(v);
+    let digits = (1 - x.log10().floor() as i32).max(0) as usize;
+    let s = format!("{x:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 /// A padded range of `values`.
 fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -79,6 +92,18 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
         0.5 * hi.abs().max(1e-12)
     };
     (lo - pad, hi + pad)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn log_labels_have_two_significant_digits() {
+        let l = |x: f64| super::log_label(x.log10());
+        assert_eq!(
+            [l(1.585), l(15.85), l(1000.0), l(0.01585), l(2.0)],
+            ["1.6", "16", "1000", "0.016", "2"]
+        );
+    }
 }
 
 fn draw(
@@ -156,7 +181,7 @@ fn draw_panel(
     let (log_y, x_span, y_span) = (p.log_y, x1 - x0, y1 - y0);
     let x_fmt = move |v: &f64| {
         if log_x {
-            log_tick(*v)
+            log_label(*v)
         } else {
             tick(*v, x_span)
         }
