@@ -16,7 +16,9 @@ use nullspace::record::{
     plot_compare, plot_run, summary_table, RecordTarget, Recorder, Summary, Trace,
 };
 use nullspace::scene::{RunError, Scene};
-use nullspace::sweep::{expect, job::run_ms, parallel, run_job, Expectation, Job, Progress};
+use nullspace::sweep::{
+    expect, job::run_ms, parallel, run_recorded, start_recording, Expectation, Job, Progress,
+};
 
 #[path = "scene/sweep_cmd.rs"]
 mod sweep_cmd;
@@ -247,7 +249,15 @@ fn run_jobs(
         .sum();
     let progress = progress_bar(total, name.to_string());
     let threads = opts.jobs.unwrap_or_else(cores).min(jobs.len());
-    let outcomes = parallel(threads, jobs, |j| run_job(j, recorder, &progress, stop))?;
+    // The recordings start in scene order, so the layout lists the runs as given.
+    let recordings = jobs
+        .iter()
+        .map(|j| start_recording(j, recorder))
+        .collect::<Result<Vec<_>, _>>()?;
+    let items: Vec<_> = jobs.iter().zip(recordings).collect();
+    let outcomes = parallel(threads, items, |(j, rec)| {
+        run_recorded(j, rec, &progress, stop)
+    })?;
     progress.finish();
     let mut results = Vec::new();
     let mut failure: Option<RunError> = None;

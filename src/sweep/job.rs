@@ -8,7 +8,9 @@ use std::sync::atomic::AtomicBool;
 use indicatif::ProgressBar;
 
 use super::SweepError;
-use crate::record::{CsvWriter, Event, Recorder, Snapshot, StepRecord, Summary, Trace};
+use crate::record::{
+    CsvWriter, Event, Recorder, RunRecorder, Snapshot, StepRecord, Summary, Trace,
+};
 use crate::scene::{
     recorded_obstacles, run_spec, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
 };
@@ -109,15 +111,10 @@ pub fn run_ms(scene: &Scene, duration: Option<f64>) -> u64 {
     (duration.unwrap_or(scene.file.duration) * 1000.0) as u64
 }
 
-/// Runs `job` into `recorder`; its progress goes to `progress` (completed to the run's
-/// length when it ends early). An error when it could not start (no CSV file is left then)
-/// or its CSV could not be written.
-pub fn run_job(
-    job: &Job<'_>,
-    recorder: &Recorder,
-    progress: &Progress,
-    stop: &AtomicBool,
-) -> Result<JobOutcome, SweepError> {
+/// Starts the recording of `job` in `recorder`: logs the robot, the obstacles and the scene
+/// text, and registers the run's prefix (the viewer's layout lists the runs in the order they
+/// started).
+pub fn start_recording(job: &Job<'_>, recorder: &Recorder) -> Result<RunRecorder, SweepError> {
     let scene = job.scene;
     let duration = job.duration.unwrap_or(scene.file.duration);
     let dt = scene.file.engine.dt;
@@ -128,7 +125,29 @@ pub fn run_job(
     };
     let obstacles = recorded_obstacles(scene);
     let spec = run_spec(scene, &job.prefix, &obstacles, duration);
-    let rec = recorder.run(&spec)?.streaming(steps);
+    Ok(recorder.run(&spec)?.streaming(steps))
+}
+
+/// Runs `job` into `recorder` ([`start_recording`], then [`run_recorded`]).
+pub fn run_job(
+    job: &Job<'_>,
+    recorder: &Recorder,
+    progress: &Progress,
+    stop: &AtomicBool,
+) -> Result<JobOutcome, SweepError> {
+    run_recorded(job, start_recording(job, recorder)?, progress, stop)
+}
+
+/// Runs `job` into its started recording `rec`; its progress goes to `progress` (completed
+/// to the run's length when it ends early). An error when it could not start (no CSV file is
+/// left then) or its CSV could not be written.
+pub fn run_recorded(
+    job: &Job<'_>,
+    rec: RunRecorder,
+    progress: &Progress,
+    stop: &AtomicBool,
+) -> Result<JobOutcome, SweepError> {
+    let scene = job.scene;
     let csv = match &job.csv {
         Some(path) => Some(create_csv(scene, path)?),
         None => None,

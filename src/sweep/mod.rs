@@ -29,7 +29,7 @@ use std::path::PathBuf;
 
 pub use expect::{Expectation, Op};
 pub use figure::{figure, figures, FigureDoc, FIGURES, WALL_TIME_FIGURES};
-pub use job::{run_job, Job, JobOutcome, Progress};
+pub use job::{run_job, run_recorded, start_recording, Job, JobOutcome, Progress};
 pub use plan::{Combine, Plan, Point};
 pub use pool::{parallel, run_all, SweepRun};
 pub use report::print_table;

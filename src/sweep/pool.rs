@@ -14,17 +14,17 @@ use crate::scene::Scene;
 
 /// `f` applied to every item on a pool of `jobs` threads (at least one); results in the
 /// order of `items`.
-pub fn parallel<T: Sync, R: Send>(
+pub fn parallel<T: Send, R: Send>(
     jobs: usize,
-    items: &[T],
-    f: impl Fn(&T) -> R + Sync + Send,
+    items: Vec<T>,
+    f: impl Fn(T) -> R + Sync + Send,
 ) -> Result<Vec<R>, SweepError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.max(1))
         .thread_name(|i| format!("run-{i}"))
         .build()
         .map_err(|e| SweepError::Pool(e.to_string()))?;
-    Ok(pool.install(|| items.par_iter().map(f).collect()))
+    Ok(pool.install(|| items.into_par_iter().map(f).collect()))
 }
 
 /// A sweep to run: the scene file, its fixed overrides and the plan of varied ones.
@@ -63,6 +63,7 @@ pub fn run_all(
     progress: &Progress,
     stop: &AtomicBool,
 ) -> Result<Vec<Row>, SweepError> {
+    let points: Vec<&Point> = points.iter().collect();
     parallel(jobs, points, |p| {
         run_point(sweep, p, recorder, progress, stop)
     })
