@@ -159,10 +159,7 @@ mod tests {
         let l = Axis::parse("k=log:1:100:5").unwrap().values;
         assert_eq!(l.len(), 5);
         assert_eq!(l[2], "10.0");
-        assert_eq!(
-            (l[1].parse::<f64>().unwrap() - 10f64.sqrt()).abs() < 1e-12,
-            true
-        );
+        assert!((l[1].parse::<f64>().unwrap() - 10f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]

@@ -94,18 +94,6 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn log_labels_have_two_significant_digits() {
-        let l = |x: f64| super::log_label(x.log10());
-        assert_eq!(
-            [l(1.585), l(15.85), l(1000.0), l(0.01585), l(2.0)],
-            ["1.6", "16", "1000", "0.016", "2"]
-        );
-    }
-}
-
 fn draw(
     buf: &mut [u8],
     size: (u32, u32),
@@ -168,10 +156,7 @@ fn draw_panel(
             .filter_map(|&(x, y)| Some((map(x, log_x)?, map(y, p.log_y)?)))
             .collect()
     };
-    let (y0, y1) = range(
-        p.series.iter().flat_map(|s| pts(s)).map(|(_, y)| y),
-        p.log_y,
-    );
+    let (y0, y1) = range(p.series.iter().flat_map(&pts).map(|(_, y)| y), p.log_y);
     let mut chart = ChartBuilder::on(area)
         .margin(8)
         .margin_right(18)
@@ -207,4 +192,16 @@ fn draw_panel(
         chart.draw_series(points.iter().map(|&q| Circle::new(q, 4, c.filled())))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn log_labels_have_two_significant_digits() {
+        let l = |x: f64| super::log_label(x.log10());
+        assert_eq!(
+            [l(1.585), l(15.85), l(1000.0), l(0.01585), l(2.0)],
+            ["1.6", "16", "1000", "0.016", "2"]
+        );
+    }
 }
