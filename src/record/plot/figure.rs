@@ -4,6 +4,8 @@
 use std::error::Error;
 use std::path::{Path, PathBuf};
 
+use plotters::chart::MeshStyle;
+use plotters::coord::ranged1d::Ranged;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -20,7 +22,7 @@ pub const SMALL_MULTIPLES_SIZE: (u32, u32) = (1200, 900);
 pub const MAX_POINTS: usize = 2000;
 
 /// Family name handed to plotters (the canvas draws every text with DejaVu Sans).
-const FAMILY: &str = "sans-serif";
+pub(super) const FAMILY: &str = "sans-serif";
 
 /// Colours for joints, tasks or runs (the "tab10" palette).
 pub(super) const PALETTE: [RGBColor; 10] = [
@@ -249,12 +251,8 @@ impl Figure {
         mesh.x_desc("t (s)")
             .y_desc(p.y_desc.as_str())
             .x_label_formatter(&x_fmt)
-            .y_label_formatter(&y_fmt)
-            .label_style((FAMILY, 14))
-            .axis_desc_style((FAMILY, 15))
-            .bold_line_style(RGBColor(215, 215, 215))
-            .light_line_style(RGBColor(242, 242, 242))
-            .max_light_lines(1);
+            .y_label_formatter(&y_fmt);
+        house_mesh(&mut mesh);
         // About one label per 45 px of height and 70 px of width.
         let (w, h) = area.dim_in_pixel();
         let y_labels = (h as usize / 45).clamp(3, 10);
@@ -287,6 +285,18 @@ impl Figure {
         }
         Ok(())
     }
+}
+
+/// The house style of a chart's grid: label and description fonts, grid colours, one light
+/// line between bold ones.
+pub(super) fn house_mesh<X: Ranged, Y: Ranged, DB: DrawingBackend>(
+    mesh: &mut MeshStyle<'_, '_, X, Y, DB>,
+) {
+    mesh.label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 15))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(RGBColor(242, 242, 242))
+        .max_light_lines(1);
 }
 
 /// Values beyond ±`LIMIT` (a diverged run) are drawn at ±`LIMIT`, keeping axis arithmetic
@@ -369,7 +379,7 @@ impl YAxis {
 
 /// A tick label on an axis spanning `span`: short, no trailing zeros, exponent form for very
 /// large or small values, "0" for rounding noise around zero.
-fn tick(v: f64, span: f64) -> String {
+pub(super) fn tick(v: f64, span: f64) -> String {
     let a = v.abs();
     if a < 1e-9 * span || a < 1e-300 {
         return "0".into();
@@ -387,7 +397,7 @@ fn tick(v: f64, span: f64) -> String {
 }
 
 /// A tick label on a log10 axis: `10ᵏ` at whole decades, the value otherwise.
-fn log_tick(v: f64) -> String {
+pub(super) fn log_tick(v: f64) -> String {
     if (v - v.round()).abs() < 1e-6 {
         const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
         let k = v.round() as i64;
@@ -404,7 +414,7 @@ fn log_tick(v: f64) -> String {
     }
 }
 
-fn draw_legend(
+pub(super) fn draw_legend(
     area: &DrawingArea<Canvas<'_>, Shift>,
     entries: &[(&str, RGBAColor, Mark)],
 ) -> Result<(), Box<dyn Error>> {
@@ -441,7 +451,7 @@ fn draw_legend(
     Ok(())
 }
 
-fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
+pub(super) fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), PlotError> {
     let io = |source| PlotError::Io {
         path: path.to_path_buf(),
         source,
