@@ -17,16 +17,11 @@ fn per_step_methods_allocate_nothing() {
     let tau = DVector::from_element(7, 1.0);
     let (mut q1, mut qd1, mut tau_ext) = (DVector::zeros(7), DVector::zeros(7), DVector::zeros(7));
     let o = sim
-        .add_obstacle(ObstacleSpec {
-            name: "ball".into(),
-            parts: vec![ObstaclePart {
-                shape: ObstacleShape::Sphere { radius: 0.1 },
-                placement: Isometry3::identity(),
-            }],
-            density: 1000.0,
-            pose: Isometry3::translation(0.5, 0.0, 0.5),
-            mode: ObstacleMode::Virtual,
-        })
+        .add_obstacle(
+            ObstacleSpec::new("ball", ObstacleMode::Virtual)
+                .part(ObstaclePart::sphere("ball", 0.1))
+                .pose(Isometry3::translation(0.5, 0.0, 0.5)),
+        )
         .unwrap();
     sim.set_ideal_contact(Some(IdealContact {
         obstacle: o,

@@ -91,16 +91,15 @@ fn resting_box(substeps: usize, tilt: f64) {
     let top = centre + up * 0.065;
     let box_rot = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &up).unwrap();
     let half = Vector3::new(0.04, 0.04, 0.02);
-    let spec = ObstacleSpec {
-        name: "box".into(),
-        parts: vec![ObstaclePart {
-            shape: ObstacleShape::Box { half_extents: half },
-            placement: Isometry3::identity(),
-        }],
-        density: 1000.0,
-        pose: Isometry3::from_parts((top + up * (half.z + 1e-3)).into(), box_rot),
-        mode: ObstacleMode::Free,
-    };
+    let spec = ObstacleSpec::new("box", ObstacleMode::Free)
+        .part(ObstaclePart::new(
+            "box",
+            ObstacleShape::Box { half_extents: half },
+        ))
+        .pose(Isometry3::from_parts(
+            (top + up * (half.z + 1e-3)).into(),
+            box_rot,
+        ));
     let b = sim.add_obstacle(spec).unwrap();
     let m = sim.obstacle_mass(b).unwrap();
     assert!(
@@ -268,16 +267,9 @@ fn ideal_contact_is_a_spring_at_the_point() {
     let r = 0.1;
     let dir = Vector3::new(0.3, -0.4, 1.0).normalize();
     let centre = p + dir * (r - 0.01);
-    let spec = ObstacleSpec {
-        name: "virtual".into(),
-        parts: vec![ObstaclePart {
-            shape: ObstacleShape::Sphere { radius: r },
-            placement: Isometry3::identity(),
-        }],
-        density: 1000.0,
-        pose: Isometry3::translation(centre.x, centre.y, centre.z),
-        mode: ObstacleMode::Virtual,
-    };
+    let spec = ObstacleSpec::new("virtual", ObstacleMode::Virtual)
+        .part(ObstaclePart::sphere("ball", r))
+        .pose(Isometry3::translation(centre.x, centre.y, centre.z));
     let o = sim.add_obstacle(spec).unwrap();
     sim.set_ideal_contact(Some(IdealContact {
         obstacle: o,

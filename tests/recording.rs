@@ -11,9 +11,10 @@ use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::RobotModel;
 use nullspace::record::rerun::{series_path, RobotFrames};
 use nullspace::record::{
-    Event, EventKind, Obstacle, ObstacleShape, RecordTarget, Recorder, RunSpec, SeriesLayout,
-    Snapshot, StepRecord, TaskStatus, Trace,
+    Event, EventKind, Obstacle, RecordTarget, Recorder, RunSpec, SeriesLayout, Snapshot,
+    StepRecord, TaskStatus, Trace,
 };
+use nullspace::sim::ObstaclePart;
 use rerun::external::re_importer::{urdf_joint_transform, UrdfTree};
 use serde_json::Value;
 
@@ -36,17 +37,15 @@ fn obstacles() -> Vec<Obstacle> {
     vec![
         Obstacle {
             name: "human".into(),
-            shape: ObstacleShape::Capsule {
-                radius: 0.1,
-                half_height: 0.3,
-            },
+            parts: vec![ObstaclePart::capsule("arm", 0.1, 0.3)],
             color: [200, 160, 140, 255],
         },
         Obstacle {
             name: "table".into(),
-            shape: ObstacleShape::Box {
-                half_extents: Vector3::new(0.4, 0.3, 0.02),
-            },
+            parts: vec![
+                ObstaclePart::cuboid("top", 0.4, 0.3, 0.02),
+                ObstaclePart::sphere("knob", 0.05).at(Isometry3::translation(0.3, 0.2, 0.05)),
+            ],
             color: [120, 90, 60, 255],
         },
     ]
@@ -320,10 +319,18 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
         })
         .unwrap_or(0);
     assert_eq!(visuals, 9, "visual geometries of the LWR");
-    for o in ["human", "table"] {
+    for (o, parts) in [
+        ("human", &[("arm", "Capsules3D")][..]),
+        ("table", &[("top", "Boxes3D"), ("knob", "Ellipsoids3D")][..]),
+    ] {
         let e = p(&format!("world/obstacles/{o}"));
         assert_eq!(rows(s, &e), snaps, "{e} placements");
-        assert!(static_rows(s, &e) > 0, "{e} geometry");
+        for (part, archetype) in parts {
+            let e = p(&format!("world/obstacles/{o}/{part}"));
+            assert!(static_rows(s, &e) > 0, "{e} geometry");
+            assert!(has_component(s, &e, archetype), "{e} is a {archetype}");
+            assert!(has_component(s, &e, "Transform3D"), "{e} placement");
+        }
     }
     assert_eq!(rows(s, &p("world/contacts")), snaps);
     assert_eq!(rows(s, &p("world/contacts/force")), snaps);

@@ -8,8 +8,7 @@ mod summary;
 mod trace;
 
 pub use self::rerun::{
-    Obstacle, ObstacleShape, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec,
-    SeriesLayout,
+    Obstacle, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout,
 };
 pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, PlotError};

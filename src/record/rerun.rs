@@ -7,7 +7,9 @@
 //!   `P/<link>`; `P/world/robot/joints/<joint>`: one `Transform3D` per URDF joint per
 //!   snapshot (parent link frame → child link frame), computed from our body placements;
 //!   `P/world/robot/joints/base`: the root link in the world.
-//! - `P/world/obstacles/<name>`: obstacle geometry, placed by a `Transform3D` per snapshot.
+//! - `P/world/obstacles/<name>`: the obstacle's frame, a `Transform3D` per snapshot (the
+//!   engine's body pose); `P/world/obstacles/<name>/<part>`: each part of the engine's
+//!   obstacle spec, its static placement in that frame and its shape ([`Obstacle`]).
 //! - `P/world/contacts` (points) and `P/world/contacts/force` (arrows, [`FORCE_ARROW_SCALE`]).
 //! - `P/world/tool/actual`, `P/world/tool/desired`: the tool point at each snapshot;
 //!   `P/world/tool_path/actual`, `P/world/tool_path/desired`: the whole paths (static).
@@ -34,6 +36,7 @@
 //! the writer is slower than the run.
 
 mod layout;
+mod obstacles;
 mod robot;
 mod series;
 
@@ -49,6 +52,8 @@ use thiserror::Error;
 use crate::model::RobotModel;
 use crate::record::{Event, EventKind, Snapshot, StepRecord, Trace};
 
+use obstacles::log_obstacle_parts;
+pub use obstacles::Obstacle;
 pub use robot::RobotFrames;
 pub use series::{series_path, SeriesLayout};
 
@@ -133,39 +138,6 @@ pub enum RecordError {
     /// Flushing the stream before exit failed.
     #[error("flushing the recording: {0}")]
     Flush(String),
-}
-
-/// Geometry of an obstacle, centred on its body frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ObstacleShape {
-    /// Capsule along the local z axis: cylinder part from `−half_height` to `half_height`.
-    Capsule {
-        /// Radius (m).
-        radius: f64,
-        /// Half the length of the cylindrical part (m).
-        half_height: f64,
-    },
-    /// Sphere.
-    Sphere {
-        /// Radius (m).
-        radius: f64,
-    },
-    /// Box.
-    Box {
-        /// Half side lengths (m).
-        half_extents: Vector3<f64>,
-    },
-}
-
-/// An obstacle as the recording shows it.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Obstacle {
-    /// Entity name under `world/obstacles/`.
-    pub name: String,
-    /// Geometry.
-    pub shape: ObstacleShape,
-    /// RGBA colour.
-    pub color: [u8; 4],
 }
 
 /// The static content of one run.
@@ -444,8 +416,8 @@ impl RunRecorder {
 
         let mut obstacle_paths = Vec::with_capacity(spec.obstacles.len());
         for o in spec.obstacles {
-            let p = path(&format!("world/obstacles/{}", o.name));
-            log_obstacle_shape(&stream, &p, o)?;
+            let p = path(&o.entity());
+            log_obstacle_parts(&stream, &p, o)?;
             obstacle_paths.push(p);
         }
 
@@ -938,39 +910,6 @@ fn contact_arrows(origins: Vec<[f32; 3]>, vectors: Vec<[f32; 3]>) -> rerun::Arro
     rerun::Arrows3D::from_vectors(vectors)
         .with_origins(origins)
         .with_colors(std::iter::repeat_n(CONTACT, n))
-}
-
-fn log_obstacle_shape(
-    stream: &RecordingStream,
-    path: &str,
-    o: &Obstacle,
-) -> Result<(), RecordError> {
-    let fill = rerun::FillMode::Solid;
-    match o.shape {
-        ObstacleShape::Capsule {
-            radius,
-            half_height,
-        } => stream.log_static(
-            path,
-            &rerun::Capsules3D::from_lengths_and_radii([2.0 * half_height as f32], [radius as f32])
-                .with_translations([[0.0, 0.0, -half_height as f32]])
-                .with_colors([o.color])
-                .with_fill_mode(fill),
-        )?,
-        ObstacleShape::Sphere { radius } => stream.log_static(
-            path,
-            &rerun::Ellipsoids3D::from_radii([radius as f32])
-                .with_colors([o.color])
-                .with_fill_mode(fill),
-        )?,
-        ObstacleShape::Box { half_extents } => stream.log_static(
-            path,
-            &rerun::Boxes3D::from_half_sizes([v3(&half_extents)])
-                .with_colors([o.color])
-                .with_fill_mode(fill),
-        )?,
-    }
-    Ok(())
 }
 
 /// `prefix/rel`, or `rel` without a prefix.

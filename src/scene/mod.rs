@@ -6,6 +6,7 @@
 //! [`Runner`] one step at a time).
 
 mod file;
+mod obstacles;
 mod options;
 mod path;
 mod run;
@@ -15,12 +16,18 @@ mod schema;
 mod sink;
 
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
+pub use obstacles::{
+    obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
+};
 pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
-pub use run::{run, run_with, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR};
+pub use run::{
+    run, run_with, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
+    RUNAWAY_SPEED_UNLIMITED,
+};
 pub use scene::{ReferenceConfig, Scene};
 pub use schema::{
     ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,
     ObstacleSection, PointSpec, RecordingSection, RobotSection, SceneFile,
 };
-pub use sink::{recorded_obstacles, run_spec, RecordSink};
+pub use sink::{run_spec, RecordSink};

@@ -12,15 +12,16 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
 
+use super::obstacles::obstacle_specs;
 use super::options::RunOptions;
 use super::scene::{positive, ReferenceConfig, Scene};
-use super::schema::{ContactModel, MsrSource, ObstacleBody};
+use super::schema::{ContactModel, MsrSource};
 use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
     Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
 };
-use crate::sim::{Coupling, EngineConfig, IdealContact, ObstacleMode, ObstacleSpec, SimWorld};
+use crate::sim::{EngineConfig, IdealContact, SimWorld};
 use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
 };
@@ -161,211 +162,25 @@ impl<'s> Runner<'s> {
         options: RunOptions,
     ) -> Result<Self, RunError> {
         let wall = Instant::now();
-        // A setup error is bad input: it names the scene file (and the field).
-        let name = scene.path.display().to_string();
-        let setup = |message: String| RunError::Setup {
-            scene: name.clone(),
-            message,
-        };
-        let model = &scene.model;
-        let n = model.nv();
-        let file = &scene.file;
-        let dt = file.engine.dt;
-        let duration = duration.unwrap_or(file.duration);
+        let setup = |message: String| setup_error(scene, message);
+        let (n, dt) = (scene.model.nv(), scene.file.engine.dt);
+        let duration = duration.unwrap_or(scene.file.duration);
         if !positive(duration) {
             return Err(setup(format!("--duration must be > 0, got {duration}")));
         }
         let steps = (duration / dt).round() as usize;
-
-        // The engine and the obstacles.
-        let config = EngineConfig {
-            dt,
-            substeps: file.engine.substeps,
-            gravity: model.gravity,
-            obstacle_friction: file.engine.obstacle_friction,
-        };
-        let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
-        let mode = match file.contact.model {
-            ContactModel::Engine => ObstacleMode::Coupled(Coupling {
-                stiffness: file.contact.stiffness,
-                damping_ratio: file.contact.damping_ratio,
-                gravity: false,
-            }),
-            ContactModel::Ideal | ContactModel::None => ObstacleMode::Virtual,
-        };
-        for (o, path) in file.obstacles.iter().zip(&scene.paths) {
-            let pose = path.at(0.0).0;
-            let mut spec = match o.body {
-                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => {
-                    ObstacleSpec::forearm_and_hand(pose, mode)
-                }
-                ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
-            };
-            if o.body == ObstacleBody::Forearm {
-                spec.parts.truncate(1);
-            }
-            spec.name = o.name.clone();
-            sim.add_obstacle(spec)
-                .map_err(|e| setup(format!("obstacle '{}': {e}", o.name)))?;
-        }
-        if file.contact.model == ContactModel::Ideal {
-            let obstacle = match &file.contact.obstacle {
-                Some(o) => file
-                    .obstacles
-                    .iter()
-                    .position(|x| &x.name == o)
-                    .unwrap_or(0),
-                None => 0,
-            };
-            let frame = model
-                .frame_id(&file.contact.point.frame)
-                .ok_or_else(|| setup("contact.point.frame: unknown frame".into()))?;
-            let point = model.frame_point(frame, Vector3::from(file.contact.point.offset));
-            sim.set_ideal_contact(Some(IdealContact {
-                obstacle,
-                point,
-                stiffness: file.contact.stiffness,
-            }))
-            .map_err(|e| setup(format!("contact: {e}")))?;
-        }
-        sim.set_state(&scene.q0, &scene.qd0)
-            .map_err(|e| setup(e.to_string()))?;
-
-        // The controller and the references.
-        let controller = Controller::new(model, scene.controller.clone())
+        let sim = build_engine(scene)?;
+        let controller = Controller::new(&scene.model, scene.controller.clone())
             .map_err(|e| setup(format!("controller: {e}")))?;
-        let mut data0 = crate::dynamics::Data::new(model);
-        crate::dynamics::forward_kinematics(model, &mut data0, &scene.q0);
-        let tool_frame = scene
-            .controller
-            .tasks
-            .iter()
-            .find_map(|t| match &t.kind {
-                TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => {
-                    model.frame_id(frame)
-                }
-                _ => None,
-            })
-            .unwrap_or(model.tip);
-        let mut refs = Vec::with_capacity(scene.references.len());
-        for (k, (r, t)) in scene
-            .references
-            .iter()
-            .zip(&scene.controller.tasks)
-            .enumerate()
-        {
-            let field = format!("tasks[{k}].reference");
-            let frame = match &t.kind {
-                TaskKind::Position { frame, .. }
-                | TaskKind::Pose { frame, .. }
-                | TaskKind::Orientation { frame, .. } => model.frame_id(frame).unwrap_or(model.tip),
-                _ => model.tip,
-            };
-            let offset = match &t.kind {
-                TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => {
-                    Vector3::from(*offset)
-                }
-                _ => Vector3::zeros(),
-            };
-            let start_p =
-                crate::dynamics::point_position(&data0, &model.frame_point(frame, offset));
-            let start_r = Rotation3::from_matrix_unchecked(data0.of_r[frame]);
-            let built = match r {
-                ReferenceConfig::Point(c) => {
-                    Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
-                }
-                ReferenceConfig::Orientation(c) => Reference::Orientation(
-                    c.build(&field, start_r).map_err(|e| setup(e.to_string()))?,
-                ),
-                ReferenceConfig::Pose(p, o) => Reference::Pose(
-                    p.build(&format!("{field}.position"), start_p)
-                        .map_err(|e| setup(e.to_string()))?,
-                    o.build(&format!("{field}.orientation"), start_r)
-                        .map_err(|e| setup(e.to_string()))?,
-                ),
-                ReferenceConfig::Joints(v) => {
-                    let joints = match &t.kind {
-                        TaskKind::Joints { joints, .. } => joints.clone(),
-                        _ => Vec::new(),
-                    };
-                    let q = match v {
-                        Some(v) => v.clone(),
-                        None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
-                    };
-                    let zero = vec![0.0; q.len()];
-                    Reference::Joints(q, zero)
-                }
-                ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
-                    c.build(&field, model, &scene.q0, 0.0)
-                        .map_err(|e| setup(e.to_string()))?,
-                )),
-                ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
-            };
-            refs.push(built);
-        }
-        // The tool's desired orientation for the (η, ε) columns: the first orientation or pose
-        // task, else the orientation a CLIK joint trajectory follows, else the start orientation.
-        let ori_ref: OrientationTrajectory = refs
-            .iter()
-            .find_map(|r| match r {
-                Reference::Orientation(o) | Reference::Pose(_, o) => Some(*o),
-                _ => None,
-            })
-            .or_else(|| {
-                refs.iter().find_map(|r| match r {
-                    Reference::Joint(j) => j.clik_orientation(),
-                    _ => None,
-                })
-            })
-            .unwrap_or(OrientationTrajectory::Constant(
-                Rotation3::from_matrix_unchecked(data0.of_r[tool_frame]),
-            ));
-
-        // τ_msr.
-        let observer: Option<MomentumObserver> = match file.tau_msr.source {
-            MsrSource::Observer => {
-                let cfg: ObserverConfig = file
-                    .tau_msr
-                    .observer_gain
-                    .clone()
-                    .try_into()
-                    .map(|gain| ObserverConfig { gain })
-                    .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
-                Some(
-                    cfg.build("tau_msr", model, &scene.q0, &scene.qd0)
-                        .map_err(|e| setup(e.to_string()))?,
-                )
-            }
-            _ => None,
-        };
-        // Events of the singular region of the treated task.
-        let singular = match &scene.controller.controller {
-            ControllerKind::Priority { singular, .. } => match singular {
-                SingularTreatment::Dls { task, epsilon, .. }
-                | SingularTreatment::Damped { task, epsilon, .. } => Some((*task, *epsilon)),
-                SingularTreatment::None => None,
-            },
-            ControllerKind::TorqueLevel => None,
-        };
-
+        let mut data0 = crate::dynamics::Data::new(&scene.model);
+        crate::dynamics::forward_kinematics(&scene.model, &mut data0, &scene.q0);
+        let refs = build_references(scene, &data0)?;
+        let tool_frame = tool_frame(scene);
+        let ori_ref = orientation_reference(&refs, &data0, tool_frame);
+        let observer = build_observer(scene)?;
         let l = controller.task_count();
         let keep = options.keep_trace;
-        let trace = Trace::new(n, l, if keep { steps } else { 0 });
-        let summary = SummaryBuilder::new(n, l, dt);
-        let (q, qd) = (DVector::zeros(n), DVector::zeros(n));
-        let tau_ext = DVector::zeros(n);
-        let tau_ext_prev = DVector::zeros(n);
-        let tau_msr = DVector::zeros(n);
-        let tau_prev = DVector::zeros(n);
-        let statuses = vec![TaskStatus::default(); l];
-        let snapshot_every = ((1.0 / (file.recording.rate_3d * dt)).round() as usize).max(1);
-        let snapshot = Snapshot {
-            t: 0.0,
-            bodies: Vec::with_capacity(n + 1),
-            obstacles: Vec::with_capacity(file.obstacles.len()),
-            contacts: Vec::with_capacity(64),
-        };
-
+        let rate_3d = scene.file.recording.rate_3d;
         Ok(Self {
             scene,
             wall,
@@ -378,19 +193,24 @@ impl<'s> Runner<'s> {
             ori_ref,
             tool_frame,
             observer,
-            singular,
+            singular: singular_region(scene),
             keep,
-            trace,
-            summary,
-            q,
-            qd,
-            tau_ext,
-            tau_ext_prev,
-            tau_msr,
-            tau_prev,
-            statuses,
-            snapshot_every,
-            snapshot,
+            trace: Trace::new(n, l, if keep { steps } else { 0 }),
+            summary: SummaryBuilder::new(n, l, dt),
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+            tau_ext: DVector::zeros(n),
+            tau_ext_prev: DVector::zeros(n),
+            tau_msr: DVector::zeros(n),
+            tau_prev: DVector::zeros(n),
+            statuses: vec![TaskStatus::default(); l],
+            snapshot_every: ((1.0 / (rate_3d * dt)).round() as usize).max(1),
+            snapshot: Snapshot {
+                t: 0.0,
+                bodies: Vec::with_capacity(n + 1),
+                obstacles: Vec::with_capacity(scene.file.obstacles.len()),
+                contacts: Vec::with_capacity(64),
+            },
             was_contact: false,
             was_singular: false,
             was_saturated: false,
@@ -428,61 +248,101 @@ impl<'s> Runner<'s> {
         &self.sim
     }
 
-    /// Step `k` (see the module doc): read the state, `τ_msr`, obstacles and references at
-    /// `t_k`, control, engine step, the true interaction, the trace row, events, and the 3-D
-    /// snapshot at the recording rate. An error is why the run stops at `t_k`; the step may be
-    /// called past the run's duration (the trace grows beyond its reserve).
+    /// Step `k` (see the module doc), as a list of named stages: read the state, `τ_msr`,
+    /// obstacle drivers and references at `t_k`; control; engine step; the true
+    /// interaction; the trace row; events; the 3-D snapshot at the recording rate. An error
+    /// is why the run stops at `t_k`; the step may be called past the run's duration (the
+    /// trace grows beyond its reserve).
     pub fn step(&mut self, sink: &mut dyn RunSink) -> Result<(), RunError> {
-        let scene = self.scene;
-        let model = &scene.model;
-        let file = &scene.file;
-        let n = model.nv();
-        let k = self.k;
-        let t = k as f64 * self.dt;
-        let fail = |message: String| RunError::Step {
-            scene: scene.name.clone(),
-            t,
-            message,
-        };
-        let sim = &mut self.sim;
+        let t = self.time();
+        self.read_state(t)?;
+        self.measure_tau_msr(t)?;
+        self.drive_obstacles(t)?;
+        let ee_d = self.set_references(t)?;
+        self.control(t)?;
+        let saturated = self.engine_step(t)?;
+        let contact = self.true_interaction();
+        self.record_row(t, ee_d, &contact, sink);
+        self.contact_events(t, &contact, sink);
+        self.singular_events(t, sink);
+        self.saturation_events(t, saturated, sink);
+        if self.k % self.snapshot_every == 0 {
+            self.snapshot(t, sink);
+        }
+        self.k += 1;
+        Ok(())
+    }
+
+    /// Reads `q_k, q̇_k` from the engine; a non-finite or runaway state stops the run.
+    fn read_state(&mut self, t: f64) -> Result<(), RunError> {
         let (q, qd) = (&mut self.q, &mut self.qd);
-        sim.read_state(q, qd).map_err(|e| fail(e.to_string()))?;
-        if let Some(what) = runaway(model, q, qd) {
-            return Err(RunError::Diverged {
-                scene: scene.name.clone(),
+        if let Err(e) = self.sim.read_state(q, qd) {
+            return Err(step_error(self.scene, t, e.to_string()));
+        }
+        match runaway(&self.scene.model, &self.q, &self.qd) {
+            Some(what) => Err(RunError::Diverged {
+                scene: self.scene.name.clone(),
                 t,
                 what,
-            });
+            }),
+            None => Ok(()),
         }
-        // τ_msr for this step.
-        match file.tau_msr.source {
+    }
+
+    /// `τ_msr` of step `k`: zero, the true `τ_ext` of step `k−1` (ideal sensor), or the
+    /// observer's residual after its update with the torque of step `k−1`.
+    fn measure_tau_msr(&mut self, t: f64) -> Result<(), RunError> {
+        match self.scene.file.tau_msr.source {
             MsrSource::None => self.tau_msr.fill(0.0),
             MsrSource::Ideal => self.tau_msr.copy_from(&self.tau_ext_prev),
             MsrSource::Observer => {
                 if let Some(obs) = self.observer.as_mut() {
-                    if k > 0 {
-                        obs.update(model, q, qd, &self.tau_prev, self.dt)
-                            .map_err(|e| fail(e.to_string()))?;
+                    if self.k > 0 {
+                        let (model, dt) = (&self.scene.model, self.dt);
+                        if let Err(e) = obs.update(model, &self.q, &self.qd, &self.tau_prev, dt) {
+                            return Err(step_error(self.scene, t, e.to_string()));
+                        }
                     }
                     self.tau_msr.copy_from(obs.residual());
                 }
             }
         }
-        // Obstacles and references at t.
-        for (i, path) in scene.paths.iter().enumerate() {
-            sim.set_obstacle_driver(i, &path.at(t).0)
-                .map_err(|e| fail(e.to_string()))?;
+        Ok(())
+    }
+
+    /// Moves every obstacle's driver to its path's pose at `t`.
+    fn drive_obstacles(&mut self, t: f64) -> Result<(), RunError> {
+        for (i, path) in self.scene.paths.iter().enumerate() {
+            if let Err(e) = self.sim.set_obstacle_driver(i, &path.at(t).0) {
+                return Err(step_error(self.scene, t, e.to_string()));
+            }
         }
-        let controller = &mut self.controller;
+        Ok(())
+    }
+
+    /// Sets every task's reference at `t`; returns the desired tool position of the first
+    /// point reference.
+    fn set_references(&mut self, t: f64) -> Result<Option<Vector3<f64>>, RunError> {
         let mut ee_d = None;
         for (i, r) in self.refs.iter_mut().enumerate() {
-            r.apply(i, t, model, controller, &mut ee_d).map_err(fail)?;
+            let applied = r.apply(i, t, &self.scene.model, &mut self.controller, &mut ee_d);
+            if let Err(message) = applied {
+                return Err(step_error(self.scene, t, message));
+            }
         }
-        // Control.
-        controller
-            .step(model, q, qd, &self.tau_msr)
-            .map_err(|e| fail(format!("controller: {e}")))?;
-        let out = controller.output();
+        Ok(ee_d)
+    }
+
+    /// The controller's `τ_k` from `q_k, q̇_k, τ_msr`, and each task's status.
+    fn control(&mut self, t: f64) -> Result<(), RunError> {
+        let model = &self.scene.model;
+        if let Err(e) = self
+            .controller
+            .step(model, &self.q, &self.qd, &self.tau_msr)
+        {
+            return Err(step_error(self.scene, t, format!("controller: {e}")));
+        }
+        let out = self.controller.output();
         for (s, r) in self.statuses.iter_mut().zip(&out.reports) {
             *s = TaskStatus {
                 err: r.error_norm,
@@ -490,31 +350,61 @@ impl<'s> Runner<'s> {
                 lambda: r.lambda,
             };
         }
-        let saturated = sim
-            .apply_joint_torques(&out.tau)
-            .map_err(|e| fail(e.to_string()))?;
-        sim.step().map_err(|e| fail(e.to_string()))?;
-        // The true interaction of the step just taken.
-        let tau_ext = &mut self.tau_ext;
-        let (contact_force, contact_active) = match file.contact.model {
+        Ok(())
+    }
+
+    /// Applies `τ_k` (clamped) and steps the engine; returns the number of saturated joints.
+    fn engine_step(&mut self, t: f64) -> Result<usize, RunError> {
+        let stepped = self
+            .sim
+            .apply_joint_torques(&self.controller.output().tau)
+            .and_then(|saturated| self.sim.step().map(|()| saturated));
+        stepped.map_err(|e| step_error(self.scene, t, e.to_string()))
+    }
+
+    /// The true interaction of the step just taken: `τ_ext` (kept for the ideal sensor of
+    /// the next step, with the applied torque for the observer) and the contact force.
+    fn true_interaction(&mut self) -> Contact {
+        let (sim, tau_ext) = (&mut self.sim, &mut self.tau_ext);
+        let contact = match self.scene.file.contact.model {
             ContactModel::Ideal => {
                 let _ = sim.ideal_joint_torque(tau_ext);
                 let f = sim.ideal_contact().map_or(Vector3::zeros(), |c| c.force);
-                (f, f.norm() > 0.0)
+                Contact {
+                    force: f,
+                    active: f.norm() > 0.0,
+                }
             }
             ContactModel::Engine => {
                 let _ = sim.contact_joint_torque(tau_ext);
-                (sim.total_contact_force(), !sim.contacts().is_empty())
+                Contact {
+                    force: sim.total_contact_force(),
+                    active: !sim.contacts().is_empty(),
+                }
             }
             ContactModel::None => {
                 tau_ext.fill(0.0);
-                (Vector3::zeros(), false)
+                Contact {
+                    force: Vector3::zeros(),
+                    active: false,
+                }
             }
         };
         self.tau_ext_prev.copy_from(tau_ext);
         self.tau_prev.copy_from(sim.applied_torques());
-        // The row.
-        let data = controller.data();
+        contact
+    }
+
+    /// The trace row of step `k`, into the trace (when kept), the summary and the sink.
+    fn record_row(
+        &mut self,
+        t: f64,
+        ee_d: Option<Vector3<f64>>,
+        contact: &Contact,
+        sink: &mut dyn RunSink,
+    ) {
+        let model = &self.scene.model;
+        let data = self.controller.data();
         let tool_frame = self.tool_frame;
         let ee_point = model.frame_point(tool_frame, Vector3::zeros());
         let ee = crate::dynamics::point_position(data, &ee_point);
@@ -525,116 +415,123 @@ impl<'s> Runner<'s> {
         );
         let record = StepRecord {
             t,
-            q,
-            qd,
-            tau: sim.applied_torques(),
-            tau_ext,
+            q: &self.q,
+            qd: &self.qd,
+            tau: self.sim.applied_torques(),
+            tau_ext: &self.tau_ext,
             tau_msr: &self.tau_msr,
             ee,
             ee_d: ee_d.unwrap_or(ee),
             ori_eta: eta,
             ori_eps: eps,
             tasks: &self.statuses,
-            contact_force,
-            contact_active,
+            contact_force: contact.force,
+            contact_active: contact.active,
         };
-        let (trace, keep) = (&mut self.trace, self.keep);
-        if keep {
-            trace.push(&record);
+        if self.keep {
+            self.trace.push(&record);
         }
         self.summary.push(&record);
         sink.step(&record);
-        // Events.
-        let mut event = |kind: EventKind, text: String| {
-            let e = Event { t, kind, text };
-            sink.event(&e);
-            if keep {
-                trace.events.push(e);
-            }
+    }
+
+    /// An event at `t`, to the sink and (when kept) the trace.
+    fn event(&mut self, t: f64, kind: EventKind, text: String, sink: &mut dyn RunSink) {
+        let e = Event { t, kind, text };
+        sink.event(&e);
+        if self.keep {
+            self.trace.events.push(e);
+        }
+    }
+
+    /// Contact start / end events.
+    fn contact_events(&mut self, t: f64, contact: &Contact, sink: &mut dyn RunSink) {
+        if contact.active == self.was_contact {
+            return;
+        }
+        if contact.active {
+            let text = format!("contact starts ({:.1} N)", contact.force.norm());
+            self.event(t, EventKind::ContactStart, text, sink);
+        } else {
+            self.event(t, EventKind::ContactEnd, "contact ends".into(), sink);
+        }
+        self.was_contact = contact.active;
+    }
+
+    /// The treated task entering or leaving its singular region (`σ < ε`).
+    fn singular_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        let Some((task, epsilon)) = self.singular else {
+            return;
         };
-        if contact_active != self.was_contact {
-            if contact_active {
-                event(
-                    EventKind::ContactStart,
-                    format!("contact starts ({:.1} N)", contact_force.norm()),
-                );
-            } else {
-                event(EventKind::ContactEnd, "contact ends".into());
-            }
-            self.was_contact = contact_active;
+        let sigma = self.statuses.get(task).map_or(f64::INFINITY, |s| s.sigma);
+        let inside = sigma < epsilon;
+        if inside == self.was_singular {
+            return;
         }
-        if let Some((task, epsilon)) = self.singular {
-            let sigma = self.statuses.get(task).map_or(f64::INFINITY, |s| s.sigma);
-            let inside = sigma < epsilon;
-            if inside != self.was_singular {
-                if inside {
-                    event(
-                        EventKind::SingularEnter(task + 1),
-                        format!(
-                            "task {} enters its singular region (σ = {sigma:.2e} < ε = {epsilon})",
-                            task + 1
-                        ),
-                    );
-                } else {
-                    event(
-                        EventKind::SingularLeave(task + 1),
-                        format!(
-                            "task {} leaves its singular region (σ = {sigma:.2e})",
-                            task + 1
-                        ),
-                    );
-                }
-                self.was_singular = inside;
-            }
+        let k = task + 1;
+        if inside {
+            let text =
+                format!("task {k} enters its singular region (σ = {sigma:.2e} < ε = {epsilon})");
+            self.event(t, EventKind::SingularEnter(k), text, sink);
+        } else {
+            let text = format!("task {k} leaves its singular region (σ = {sigma:.2e})");
+            self.event(t, EventKind::SingularLeave(k), text, sink);
         }
+        self.was_singular = inside;
+    }
+
+    /// Counts saturated steps; an event when saturation starts, naming the clamped joints.
+    fn saturation_events(&mut self, t: f64, saturated: usize, sink: &mut dyn RunSink) {
         if saturated > 0 {
             self.saturated_steps += 1;
         }
-        if (saturated > 0) != self.was_saturated {
-            if saturated > 0 {
-                let joints: Vec<usize> = (0..n)
-                    .filter(|&i| (sim.applied_torques()[i] - out.tau[i]).abs() > 1e-12)
-                    .map(|i| i + 1)
-                    .collect();
-                let list = joints
-                    .iter()
-                    .map(|j| j.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ");
-                event(
-                    EventKind::Saturation(joints),
-                    format!("torque saturated at joint(s) {list}"),
-                );
-            }
-            self.was_saturated = saturated > 0;
+        if (saturated > 0) == self.was_saturated {
+            return;
         }
-        // 3-D at the recording rate.
-        if k % self.snapshot_every == 0 {
-            let snapshot = &mut self.snapshot;
-            snapshot.t = t;
-            snapshot.bodies.clear();
-            snapshot.bodies.extend((0..=n).map(|i| data.body_pose(i)));
-            snapshot.obstacles.clear();
-            snapshot
-                .obstacles
-                .extend((0..file.obstacles.len()).filter_map(|i| sim.obstacle_pose(i).ok()));
-            snapshot.contacts.clear();
-            match file.contact.model {
-                ContactModel::Ideal => snapshot.contacts.extend(
-                    sim.ideal_contact()
-                        .filter(|c| c.force.norm() > 0.0)
-                        .map(|c| (c.point, c.force)),
-                ),
-                ContactModel::Engine => snapshot
-                    .contacts
-                    .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
-                ContactModel::None => {}
-            }
-            sink.snapshot(snapshot, trace);
-            sink.progress(t);
+        if saturated > 0 {
+            let (applied, tau) = (self.sim.applied_torques(), &self.controller.output().tau);
+            let joints: Vec<usize> = (0..applied.len())
+                .filter(|&i| (applied[i] - tau[i]).abs() > 1e-12)
+                .map(|i| i + 1)
+                .collect();
+            let list = joints
+                .iter()
+                .map(|j| j.to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            let text = format!("torque saturated at joint(s) {list}");
+            self.event(t, EventKind::Saturation(joints), text, sink);
         }
-        self.k += 1;
-        Ok(())
+        self.was_saturated = saturated > 0;
+    }
+
+    /// The 3-D snapshot at `t`: body placements, obstacle frames and contacts, to the sink.
+    fn snapshot(&mut self, t: f64, sink: &mut dyn RunSink) {
+        let (sim, data) = (&self.sim, self.controller.data());
+        let snapshot = &mut self.snapshot;
+        snapshot.t = t;
+        snapshot.bodies.clear();
+        snapshot
+            .bodies
+            .extend((0..=self.scene.model.nv()).map(|i| data.body_pose(i)));
+        snapshot.obstacles.clear();
+        snapshot
+            .obstacles
+            .extend((0..sim.num_obstacles()).filter_map(|i| sim.obstacle_pose(i).ok()));
+        snapshot.contacts.clear();
+        match self.scene.file.contact.model {
+            ContactModel::Ideal => snapshot.contacts.extend(
+                sim.ideal_contact()
+                    .filter(|c| c.force.norm() > 0.0)
+                    .map(|c| (c.point, c.force)),
+            ),
+            ContactModel::Engine => snapshot
+                .contacts
+                .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
+            ContactModel::None => {}
+        }
+        sink.snapshot(snapshot, &self.trace);
+        sink.progress(t);
     }
 
     /// Ends the run: records why it stopped early (if it did) as an event, and computes the
@@ -665,7 +562,12 @@ impl<'s> Runner<'s> {
     }
 }
 
-/// A non-finite or runaway state: the first offending joint, as a message.
+/// The speed (rad/s or m/s) above which a joint with no velocity limit is running away.
+pub const RUNAWAY_SPEED_UNLIMITED: f64 = 100.0;
+
+/// A non-finite or runaway state: the first offending joint, as a message (joints counted
+/// from 1, as in the scene file). A joint runs away above [`RUNAWAY_FACTOR`] × its URDF
+/// velocity limit, or above [`RUNAWAY_SPEED_UNLIMITED`] when it has none.
 fn runaway(
     model: &crate::model::RobotModel,
     q: &DVector<f64>,
@@ -680,21 +582,255 @@ fn runaway(
                 qd[i]
             ));
         }
-        let limit = if j.limits.velocity.is_finite() {
-            RUNAWAY_FACTOR * j.limits.velocity
+        let v = j.limits.velocity;
+        let (limit, bound) = if v.is_finite() {
+            (
+                RUNAWAY_FACTOR * v,
+                format!("{RUNAWAY_FACTOR}× its limit {v:.2} rad/s"),
+            )
         } else {
-            100.0
+            (
+                RUNAWAY_SPEED_UNLIMITED,
+                format!("{RUNAWAY_SPEED_UNLIMITED} rad/s (it has no velocity limit)"),
+            )
         };
         if qd[i].abs() > limit {
             return Some(format!(
-                "joint {} speed {:.1} rad/s exceeds {RUNAWAY_FACTOR}× its limit {:.2} rad/s",
+                "joint {} speed {:.1} rad/s exceeds {bound}",
                 i + 1,
-                qd[i],
-                j.limits.velocity
+                qd[i]
             ));
         }
     }
     None
+}
+
+/// A setup error of `scene`: bad input, naming the scene file (and the field).
+fn setup_error(scene: &Scene, message: String) -> RunError {
+    RunError::Setup {
+        scene: scene.path.display().to_string(),
+        message,
+    }
+}
+
+/// The engine of `scene` at `t = 0`: the world, its obstacles ([`obstacle_specs`]), the
+/// ideal contact (when the scene's contact model is ideal) and the initial state.
+fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
+    let setup = |message: String| setup_error(scene, message);
+    let (model, file) = (&scene.model, &scene.file);
+    let config = EngineConfig {
+        dt: file.engine.dt,
+        substeps: file.engine.substeps,
+        gravity: model.gravity,
+        obstacle_friction: file.engine.obstacle_friction,
+    };
+    let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
+    for spec in obstacle_specs(scene) {
+        let name = spec.name.clone();
+        sim.add_obstacle(spec)
+            .map_err(|e| setup(format!("obstacle '{name}': {e}")))?;
+    }
+    if file.contact.model == ContactModel::Ideal {
+        sim.set_ideal_contact(Some(ideal_contact(scene)?))
+            .map_err(|e| setup(format!("contact: {e}")))?;
+    }
+    sim.set_state(&scene.q0, &scene.qd0)
+        .map_err(|e| setup(e.to_string()))?;
+    Ok(sim)
+}
+
+/// The ideal contact of `scene`: its `contact.obstacle` (the first when unnamed) against
+/// `contact.point`, at the contact stiffness.
+fn ideal_contact(scene: &Scene) -> Result<IdealContact, RunError> {
+    let (model, file) = (&scene.model, &scene.file);
+    let obstacle = match &file.contact.obstacle {
+        Some(o) => file
+            .obstacles
+            .iter()
+            .position(|x| &x.name == o)
+            .unwrap_or(0),
+        None => 0,
+    };
+    let frame = model
+        .frame_id(&file.contact.point.frame)
+        .ok_or_else(|| setup_error(scene, "contact.point.frame: unknown frame".into()))?;
+    Ok(IdealContact {
+        obstacle,
+        point: model.frame_point(frame, Vector3::from(file.contact.point.offset)),
+        stiffness: file.contact.stiffness,
+    })
+}
+
+/// The frame of the tool point of the trace's `ee_*` columns: the first position or pose
+/// task's frame, else the model's tip.
+fn tool_frame(scene: &Scene) -> usize {
+    let model = &scene.model;
+    scene
+        .controller
+        .tasks
+        .iter()
+        .find_map(|t| match &t.kind {
+            TaskKind::Position { frame, .. } | TaskKind::Pose { frame, .. } => {
+                model.frame_id(frame)
+            }
+            _ => None,
+        })
+        .unwrap_or(model.tip)
+}
+
+/// The built reference of every task, from where the robot starts (`data0`: the kinematics
+/// at `q0`).
+fn build_references(
+    scene: &Scene,
+    data0: &crate::dynamics::Data,
+) -> Result<Vec<Reference>, RunError> {
+    let mut refs = Vec::with_capacity(scene.references.len());
+    for (k, (r, t)) in scene
+        .references
+        .iter()
+        .zip(&scene.controller.tasks)
+        .enumerate()
+    {
+        refs.push(build_reference(scene, data0, k, r, &t.kind)?);
+    }
+    Ok(refs)
+}
+
+/// The tool's desired orientation for the (η, ε) columns: the first orientation or pose
+/// task's, else the orientation a CLIK joint trajectory follows, else the start orientation.
+fn orientation_reference(
+    refs: &[Reference],
+    data0: &crate::dynamics::Data,
+    tool_frame: usize,
+) -> OrientationTrajectory {
+    refs.iter()
+        .find_map(|r| match r {
+            Reference::Orientation(o) | Reference::Pose(_, o) => Some(*o),
+            _ => None,
+        })
+        .or_else(|| {
+            refs.iter().find_map(|r| match r {
+                Reference::Joint(j) => j.clik_orientation(),
+                _ => None,
+            })
+        })
+        .unwrap_or(OrientationTrajectory::Constant(
+            Rotation3::from_matrix_unchecked(data0.of_r[tool_frame]),
+        ))
+}
+
+/// The momentum observer of `scene`, when `τ_msr` comes from one.
+fn build_observer(scene: &Scene) -> Result<Option<MomentumObserver>, RunError> {
+    let setup = |message: String| setup_error(scene, message);
+    if scene.file.tau_msr.source != MsrSource::Observer {
+        return Ok(None);
+    }
+    let cfg: ObserverConfig = scene
+        .file
+        .tau_msr
+        .observer_gain
+        .clone()
+        .try_into()
+        .map(|gain| ObserverConfig { gain })
+        .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
+    let obs = cfg
+        .build("tau_msr", &scene.model, &scene.q0, &scene.qd0)
+        .map_err(|e| setup(e.to_string()))?;
+    Ok(Some(obs))
+}
+
+/// The treated task and `ε` of the singular region whose entering and leaving are events.
+fn singular_region(scene: &Scene) -> Option<(usize, f64)> {
+    match &scene.controller.controller {
+        ControllerKind::Priority { singular, .. } => match singular {
+            SingularTreatment::Dls { task, epsilon, .. }
+            | SingularTreatment::Damped { task, epsilon, .. } => Some((*task, *epsilon)),
+            SingularTreatment::None => None,
+        },
+        ControllerKind::TorqueLevel => None,
+    }
+}
+
+/// Where a task of `kind` starts (`data0`: the kinematics at `q0`): its point and its
+/// frame's orientation (the tip's for tasks without a frame).
+fn task_start(
+    model: &crate::model::RobotModel,
+    data0: &crate::dynamics::Data,
+    kind: &TaskKind,
+) -> (Vector3<f64>, Rotation3<f64>) {
+    let frame = match kind {
+        TaskKind::Position { frame, .. }
+        | TaskKind::Pose { frame, .. }
+        | TaskKind::Orientation { frame, .. } => model.frame_id(frame).unwrap_or(model.tip),
+        _ => model.tip,
+    };
+    let offset = match kind {
+        TaskKind::Position { offset, .. } | TaskKind::Pose { offset, .. } => Vector3::from(*offset),
+        _ => Vector3::zeros(),
+    };
+    let start_p = crate::dynamics::point_position(data0, &model.frame_point(frame, offset));
+    (start_p, Rotation3::from_matrix_unchecked(data0.of_r[frame]))
+}
+
+/// The built reference of task `k` (of `kind`) from its configuration `r`.
+fn build_reference(
+    scene: &Scene,
+    data0: &crate::dynamics::Data,
+    k: usize,
+    r: &ReferenceConfig,
+    kind: &TaskKind,
+) -> Result<Reference, RunError> {
+    let setup = |message: String| setup_error(scene, message);
+    let (model, n) = (&scene.model, scene.model.nv());
+    let field = format!("tasks[{k}].reference");
+    let (start_p, start_r) = task_start(model, data0, kind);
+    let built = match r {
+        ReferenceConfig::Point(c) => {
+            Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
+        }
+        ReferenceConfig::Orientation(c) => {
+            Reference::Orientation(c.build(&field, start_r).map_err(|e| setup(e.to_string()))?)
+        }
+        ReferenceConfig::Pose(p, o) => Reference::Pose(
+            p.build(&format!("{field}.position"), start_p)
+                .map_err(|e| setup(e.to_string()))?,
+            o.build(&format!("{field}.orientation"), start_r)
+                .map_err(|e| setup(e.to_string()))?,
+        ),
+        ReferenceConfig::Joints(v) => {
+            let joints = match kind {
+                TaskKind::Joints { joints, .. } => joints.clone(),
+                _ => Vec::new(),
+            };
+            let q = match v {
+                Some(v) => v.clone(),
+                None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
+            };
+            let zero = vec![0.0; q.len()];
+            Reference::Joints(q, zero)
+        }
+        ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
+            c.build(&field, model, &scene.q0, 0.0)
+                .map_err(|e| setup(e.to_string()))?,
+        )),
+        ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
+    };
+    Ok(built)
+}
+
+/// Why step `t` of `scene` failed.
+fn step_error(scene: &Scene, t: f64, message: String) -> RunError {
+    RunError::Step {
+        scene: scene.name.clone(),
+        t,
+        message,
+    }
+}
+
+/// The contact of one step: the total force on the robot (N, world) and whether any acts.
+struct Contact {
+    force: Vector3<f64>,
+    active: bool,
 }
 
 /// A built reference, evaluated each step.
@@ -762,5 +898,43 @@ impl Reference {
             }
             Reference::Zero(zero) => set(controller, zero, zero, zero),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotModel;
+
+    fn lwr() -> RobotModel {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+        RobotModel::from_urdf_file(urdf, "tool").expect("LWR URDF loads")
+    }
+
+    /// A runaway message names the joint's limit, or says it has none (never "limit inf").
+    #[test]
+    fn runaway_message_names_the_limit_or_its_absence() {
+        let mut model = lwr();
+        let (q, mut qd) = (DVector::zeros(7), DVector::zeros(7));
+        assert_eq!(runaway(&model, &q, &qd), None);
+        qd[2] = 30.0;
+        let msg = runaway(&model, &q, &qd).expect("22.3 rad/s exceeded");
+        assert_eq!(
+            msg,
+            "joint 3 speed 30.0 rad/s exceeds 10× its limit 2.23 rad/s"
+        );
+        model.joints[2].limits.velocity = f64::INFINITY;
+        assert_eq!(
+            runaway(&model, &q, &qd),
+            None,
+            "30 rad/s is fine without a limit"
+        );
+        qd[2] = -150.0;
+        let msg = runaway(&model, &q, &qd).expect("100 rad/s exceeded");
+        assert_eq!(
+            msg,
+            "joint 3 speed -150.0 rad/s exceeds 100 rad/s (it has no velocity limit)"
+        );
+        assert!(!msg.contains("inf"));
     }
 }

@@ -1,35 +1,12 @@
 //! The sink of a recorded run: the run's snapshots and events into a [`RunRecorder`].
 
-use super::{ObstacleBody, RunSink, Scene};
+use super::{RunSink, Scene};
 use crate::record::{
-    Event, Obstacle, ObstacleShape, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
+    Event, Obstacle, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
 };
 
-/// The obstacles of `scene` as its recording shows them (in the order of the snapshots).
-pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
-    scene
-        .file
-        .obstacles
-        .iter()
-        .map(|o| Obstacle {
-            name: o.name.clone(),
-            shape: match o.body {
-                ObstacleBody::Forearm | ObstacleBody::ForearmAndHand => ObstacleShape::Capsule {
-                    radius: 0.04,
-                    half_height: 0.11,
-                },
-                ObstacleBody::Torso => ObstacleShape::Capsule {
-                    radius: 0.15,
-                    half_height: 0.2,
-                },
-            },
-            color: [230, 180, 150, 200],
-        })
-        .collect()
-}
-
 /// What the recording of a `duration`-second run of `scene` under `prefix` holds: its
-/// robot, scene text, `obstacles` (from [`recorded_obstacles`]), tasks and the time series of
+/// robot, scene text, `obstacles` (from [`recorded_obstacles`](super::recorded_obstacles)), tasks and the time series of
 /// the interface's per-column entity paths.
 pub fn run_spec<'a>(
     scene: &'a Scene,

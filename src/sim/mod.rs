@@ -8,6 +8,7 @@
 //! | `config.rs` | [`EngineConfig`]: step, substeps, gravity |
 //! | `world.rs` | [`SimWorld`]: building, state, torques, external forces, the step |
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
+//! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
 //! | `obstacle.rs` | obstacles ([`ObstacleSpec`]) and the ideal contact ([`IdealContact`]) |
 //!
 //! Rapier's own step allocates internally (its multibody LU factors); the code here does
@@ -18,13 +19,12 @@ mod contacts;
 mod convert;
 mod error;
 mod obstacle;
+mod shape;
 mod world;
 
 pub use config::EngineConfig;
 pub use contacts::LinkContact;
 pub use error::SimError;
-pub use obstacle::{
-    Coupling, IdealContact, IdealContactState, ObstacleMode, ObstaclePart, ObstacleShape,
-    ObstacleSpec,
-};
+pub use obstacle::{Coupling, IdealContact, IdealContactState, ObstacleMode, ObstacleSpec};
+pub use shape::{ObstaclePart, ObstacleShape};
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE, MAX_CONTACTS};

@@ -3,35 +3,15 @@
 
 use nalgebra::{Isometry3, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, InteractionGroups, InteractionTestMode, RigidBodyBuilder,
-    RigidBodyHandle,
+    ColliderHandle, InteractionGroups, InteractionTestMode, RigidBodyBuilder, RigidBodyHandle,
 };
 
 use super::convert::{pose_to_glam, pose_to_na, to_glam, to_na};
+use super::shape::{ObstaclePart, ObstacleShape};
 use super::world::{SimWorld, OBSTACLE_GROUP, ROBOT_GROUP};
 use super::SimError;
 use crate::dynamics::{forward_kinematics, point_position};
 use crate::model::LinkPoint;
-
-/// Shape of one part of an obstacle, in the part's frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ObstacleShape {
-    /// Capsule along the local z axis: segment `z ∈ [−half_length, half_length]`, radius.
-    Capsule { radius: f64, half_length: f64 },
-    /// Sphere.
-    Sphere { radius: f64 },
-    /// Box with half side lengths.
-    Box { half_extents: Vector3<f64> },
-}
-
-/// A shape placed in the obstacle's frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ObstaclePart {
-    /// The shape.
-    pub shape: ObstacleShape,
-    /// Its placement in the obstacle frame.
-    pub placement: Isometry3<f64>,
-}
 
 /// The compliant coupling between an obstacle and its driver pose: a spring-damper pulling
 /// the obstacle's centre of mass to where the driver pose puts it, and a rotational one of
@@ -71,12 +51,27 @@ pub enum ObstacleMode {
     Virtual,
 }
 
-/// Everything needed to create an obstacle.
+/// Everything needed to create an obstacle: its named parts (the one definition of its
+/// geometry, drawn as is by the recording), density, initial pose and mode.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::Isometry3;
+/// use nullspace::sim::{ObstacleMode, ObstaclePart, ObstacleSpec};
+///
+/// let table = ObstacleSpec::new("table", ObstacleMode::Free)
+///     .part(ObstaclePart::cuboid("top", 0.4, 0.3, 0.02).at(Isometry3::translation(0.0, 0.0, 0.7)))
+///     .density(700.0)
+///     .pose(Isometry3::translation(0.8, 0.0, 0.0));
+/// assert_eq!(table.parts.len(), 1);
+/// assert_eq!(table.density, 700.0);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObstacleSpec {
-    /// Name, for recording.
+    /// Name, for recording (an entity path part: no `/`).
     pub name: String,
-    /// Its shapes in the obstacle frame.
+    /// Its named shapes in the obstacle frame.
     pub parts: Vec<ObstaclePart>,
     /// Density of every part (kg/m³); default for the human parts 1000 (water).
     pub density: f64,
@@ -87,48 +82,96 @@ pub struct ObstacleSpec {
 }
 
 impl ObstacleSpec {
-    /// A human forearm and hand: the forearm a capsule of radius 4 cm along z, its segment
-    /// from `z = −0.26` to `z = −0.04` so that its surface ends at the wrist `z = 0` (the
-    /// obstacle frame's origin; 30 cm with the caps), the hand a 9 × 2.5 × 9 cm box beyond the
-    /// wrist; density 1000 kg/m³ (forearm 1.37 kg, hand 0.20 kg).
-    pub fn forearm_and_hand(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
-        let forearm = ObstaclePart {
-            shape: ObstacleShape::Capsule {
-                radius: 0.04,
-                half_length: 0.11,
-            },
-            placement: Isometry3::translation(0.0, 0.0, -0.15),
-        };
-        let hand = ObstaclePart {
-            shape: ObstacleShape::Box {
-                half_extents: Vector3::new(0.045, 0.0125, 0.045),
-            },
-            placement: Isometry3::translation(0.0, 0.0, 0.045),
-        };
+    /// An obstacle `name` without parts, density 1000 kg/m³, at the world origin.
+    pub fn new(name: impl Into<String>, mode: ObstacleMode) -> Self {
         Self {
-            name: "forearm".into(),
-            parts: vec![forearm, hand],
+            name: name.into(),
+            parts: Vec::new(),
             density: 1000.0,
-            pose,
+            pose: Isometry3::identity(),
             mode,
         }
     }
 
-    /// A human torso: a capsule of radius 15 cm and cylinder length 40 cm along z.
+    /// Adds a part.
+    pub fn part(mut self, part: ObstaclePart) -> Self {
+        self.parts.push(part);
+        self
+    }
+
+    /// Sets the density of every part (kg/m³).
+    pub fn density(mut self, density: f64) -> Self {
+        self.density = density;
+        self
+    }
+
+    /// Sets the initial pose of the obstacle frame in the world.
+    pub fn pose(mut self, pose: Isometry3<f64>) -> Self {
+        self.pose = pose;
+        self
+    }
+
+    /// A human forearm, named `forearm`, with its one part `forearm`: a capsule of radius
+    /// 4 cm along z, its segment from `z = −0.26` to `z = −0.04` so that its surface ends at
+    /// the wrist `z = 0` (the obstacle frame's origin; 30 cm with the caps); density
+    /// 1000 kg/m³ (1.37 kg).
+    pub fn forearm(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
+        Self::new("forearm", mode)
+            .part(
+                ObstaclePart::capsule("forearm", 0.04, 0.11)
+                    .at(Isometry3::translation(0.0, 0.0, -0.15)),
+            )
+            .pose(pose)
+    }
+
+    /// [`ObstacleSpec::forearm`] with a hand, the part `hand`: a 9 × 2.5 × 9 cm box beyond
+    /// the wrist (0.20 kg).
+    pub fn forearm_and_hand(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
+        Self::forearm(pose, mode).part(
+            ObstaclePart::cuboid("hand", 0.045, 0.0125, 0.045)
+                .at(Isometry3::translation(0.0, 0.0, 0.045)),
+        )
+    }
+
+    /// A human torso, named `torso`, with its one part `torso`: a capsule of radius 15 cm
+    /// and cylinder length 40 cm along z, centred on the obstacle frame.
     pub fn torso(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
-        Self {
-            name: "torso".into(),
-            parts: vec![ObstaclePart {
-                shape: ObstacleShape::Capsule {
-                    radius: 0.15,
-                    half_length: 0.2,
-                },
-                placement: Isometry3::identity(),
-            }],
-            density: 1000.0,
-            pose,
-            mode,
+        Self::new("torso", mode)
+            .part(ObstaclePart::capsule("torso", 0.15, 0.2))
+            .pose(pose)
+    }
+
+    /// Checks the spec: at least one part, valid shapes, part names non-empty, without `/`
+    /// and unique, density > 0, coupling constants ≥ 0.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad = |what: String| Err(SimError::Obstacle(format!("{}: {what}", self.name)));
+        if self.parts.is_empty() {
+            return bad("has no part".into());
         }
+        for (i, p) in self.parts.iter().enumerate() {
+            if p.name.is_empty() || p.name.contains('/') {
+                return bad(format!(
+                    "parts[{i}].name {:?} must be non-empty, without '/'",
+                    p.name
+                ));
+            }
+            if self.parts[..i].iter().any(|q| q.name == p.name) {
+                return bad(format!("parts[{i}].name {:?} is used twice", p.name));
+            }
+            if !p.shape.is_valid() {
+                return bad(format!("parts[{i}] ({}): sizes must be > 0", p.name));
+            }
+        }
+        if !(self.density.is_finite() && self.density > 0.0) {
+            return bad("density must be > 0".into());
+        }
+        if let ObstacleMode::Coupled(c) = self.mode {
+            let ok = |x: f64| x.is_finite() && x >= 0.0;
+            if !(ok(c.stiffness) && ok(c.damping_ratio)) {
+                return bad("coupling stiffness and damping ratio must be >= 0".into());
+            }
+        }
+        Ok(())
     }
 }
 
@@ -175,6 +218,38 @@ pub struct IdealContactState {
     pub penetration: f64,
 }
 
+/// The rigid body of an obstacle at `spec.pose`: dynamic for a coupled (gravity as its
+/// coupling says) or free one, kinematic for a virtual one.
+fn obstacle_body(spec: &ObstacleSpec) -> RigidBodyBuilder {
+    let pose = pose_to_glam(&spec.pose);
+    match spec.mode {
+        ObstacleMode::Coupled(c) => RigidBodyBuilder::dynamic()
+            .pose(pose)
+            .can_sleep(false)
+            .gravity_scale(if c.gravity { 1.0 } else { 0.0 }),
+        ObstacleMode::Free => RigidBodyBuilder::dynamic().pose(pose).can_sleep(false),
+        ObstacleMode::Virtual => RigidBodyBuilder::kinematic_position_based().pose(pose),
+    }
+}
+
+/// The coupling's spring constants `(k, c, k_r, c_r)` for a body of mass `m` and largest
+/// principal inertia `i_max`: the rotational spring of the same natural frequency,
+/// `k_r = k · I_max / m`, both critically damped at `ζ = 1` (zeros when not coupled).
+fn coupling_constants(mode: &ObstacleMode, m: f64, i_max: f64) -> (f64, f64, f64, f64) {
+    match mode {
+        ObstacleMode::Coupled(cp) if m > 0.0 => {
+            let k_rot = cp.stiffness * i_max / m;
+            (
+                cp.stiffness,
+                2.0 * cp.damping_ratio * (cp.stiffness * m).sqrt(),
+                k_rot,
+                2.0 * cp.damping_ratio * (k_rot * i_max).sqrt(),
+            )
+        }
+        _ => (0.0, 0.0, 0.0, 0.0),
+    }
+}
+
 /// Signed penetration of `p` into a capsule (segment ±h along z of `pose`, radius r) and the
 /// outward normal at the closest surface point.
 fn capsule_penetration(
@@ -192,55 +267,20 @@ fn capsule_penetration(
 }
 
 impl SimWorld {
-    /// Adds an obstacle; returns its index.
+    /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
+    /// collider per part, placed relative to the body as the part is in the obstacle frame;
+    /// returns its index.
     pub fn add_obstacle(&mut self, spec: ObstacleSpec) -> Result<usize, SimError> {
-        if spec.parts.is_empty() {
-            return Err(SimError::Obstacle(format!("{} has no part", spec.name)));
-        }
-        if !(spec.density.is_finite() && spec.density > 0.0) {
-            return Err(SimError::Obstacle(format!(
-                "{}: density must be > 0",
-                spec.name
-            )));
-        }
-        let pose = pose_to_glam(&spec.pose);
-        let builder = match spec.mode {
-            ObstacleMode::Coupled(c) => {
-                if !(c.stiffness.is_finite()
-                    && c.stiffness >= 0.0
-                    && c.damping_ratio.is_finite()
-                    && c.damping_ratio >= 0.0)
-                {
-                    return Err(SimError::Obstacle(format!(
-                        "{}: coupling stiffness and damping ratio must be >= 0",
-                        spec.name
-                    )));
-                }
-                RigidBodyBuilder::dynamic()
-                    .pose(pose)
-                    .can_sleep(false)
-                    .gravity_scale(if c.gravity { 1.0 } else { 0.0 })
-            }
-            ObstacleMode::Free => RigidBodyBuilder::dynamic().pose(pose).can_sleep(false),
-            ObstacleMode::Virtual => RigidBodyBuilder::kinematic_position_based().pose(pose),
-        };
-        let body = self.world.bodies.insert(builder);
+        spec.validate()?;
+        let body = self.world.bodies.insert(obstacle_body(&spec));
         let groups = match spec.mode {
             ObstacleMode::Virtual => InteractionGroups::none(),
             _ => InteractionGroups::new(OBSTACLE_GROUP, ROBOT_GROUP, InteractionTestMode::And),
         };
         let mut colliders = Vec::with_capacity(spec.parts.len());
         for part in &spec.parts {
-            let b = match part.shape {
-                ObstacleShape::Capsule {
-                    radius,
-                    half_length,
-                } => ColliderBuilder::capsule_z(half_length, radius),
-                ObstacleShape::Sphere { radius } => ColliderBuilder::ball(radius),
-                ObstacleShape::Box { half_extents: e } => ColliderBuilder::cuboid(e.x, e.y, e.z),
-            };
-            let col = b
-                .position(pose_to_glam(&part.placement))
+            let col = part
+                .collider()
                 .density(spec.density)
                 .friction(self.config.obstacle_friction)
                 .collision_groups(groups)
@@ -259,19 +299,7 @@ impl SimWorld {
             .local_mprops
             .principal_inertia()
             .max_element();
-        let (k, c, k_rot, c_rot) = match spec.mode {
-            ObstacleMode::Coupled(cp) if m > 0.0 => {
-                // Same natural frequency for rotation as for translation.
-                let k_rot = cp.stiffness * i_max / m;
-                (
-                    cp.stiffness,
-                    2.0 * cp.damping_ratio * (cp.stiffness * m).sqrt(),
-                    k_rot,
-                    2.0 * cp.damping_ratio * (k_rot * i_max).sqrt(),
-                )
-            }
-            _ => (0.0, 0.0, 0.0, 0.0),
-        };
+        let (k, c, k_rot, c_rot) = coupling_constants(&spec.mode, m, i_max);
         let driver = spec.pose;
         self.obstacles.push(Obstacle {
             spec,
@@ -287,6 +315,12 @@ impl SimWorld {
             torque: Vector3::zeros(),
         });
         Ok(self.obstacles.len() - 1)
+    }
+
+    /// The Rapier colliders of obstacle `i`, one per part in the order of its spec's parts
+    /// (their shapes and poses, in [`SimWorld::physics`]'s collider set, are what collides).
+    pub fn obstacle_colliders(&self, i: usize) -> Result<&[ColliderHandle], SimError> {
+        Ok(&self.obstacle(i)?.colliders)
     }
 
     /// Number of obstacles.
