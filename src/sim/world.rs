@@ -39,6 +39,39 @@ pub const MAX_CONTACTS: usize = 128;
 /// order and sign convention (`q_i` is the rotation about, or translation along,
 /// `model.joints[i-1].axis`). One [`SimWorld::step`] advances time by `config.dt` with the
 /// torque of the last [`SimWorld::apply_joint_torques`] held constant over the step.
+///
+/// # Examples
+///
+/// The LWR holding itself up against gravity for 0.1 s next to a ball it does not touch:
+///
+/// ```
+/// use nalgebra::{DVector, Isometry3};
+/// use nullspace::dynamics::{gravity_torque, Data};
+/// use nullspace::model::RobotModel;
+/// use nullspace::sim::{EngineConfig, ObstacleMode, ObstaclePart, ObstacleSpec, SimWorld};
+///
+/// let model = RobotModel::from_urdf_file("robots/lwr4.urdf", "tool")?;
+/// let mut sim = SimWorld::new(&model, &EngineConfig::default())?;
+/// let ball = ObstacleSpec::new("ball", ObstacleMode::Free)
+///     .part(ObstaclePart::sphere("ball", 0.05))
+///     .pose(Isometry3::translation(0.6, 0.6, 0.05));
+/// let b = sim.add_obstacle(ball)?;
+/// let q0 = DVector::from_element(7, 0.2);
+/// sim.set_state(&q0, &DVector::zeros(7))?;
+/// let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+/// let mut data = Data::new(&model);
+/// for _ in 0..100 {
+///     gravity_torque(&model, &mut data, &q);
+///     sim.apply_joint_torques(&data.g)?;
+///     sim.step()?;
+///     sim.read_state(&mut q, &mut qd)?;
+/// }
+/// assert!((sim.time() - 0.1).abs() < 1e-12);
+/// assert!((&q - &q0).amax() < 1e-2, "gravity compensated");
+/// assert!(sim.contacts().is_empty());
+/// assert_eq!(sim.obstacle_colliders(b)?.len(), 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct SimWorld {
     pub(crate) world: PhysicsWorld,
     pub(crate) config: EngineConfig,
@@ -143,6 +176,154 @@ pub(crate) fn collider_for(geometry: &Geometry) -> Option<ColliderBuilder> {
     }
 }
 
+/// An empty Rapier world with the engine's gravity, step, solver iterations and contact
+/// recycling distance.
+fn physics_world(config: &EngineConfig) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = to_glam(&config.gravity);
+    world.integration_parameters.dt = config.dt;
+    world.integration_parameters.num_solver_iterations = config.substeps;
+    world
+        .integration_parameters
+        .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
+    world
+}
+
+/// One rigid body per model body (`n + 1`) at its `q = 0` placement (`data`): the root
+/// fixed, the links dynamic with their URDF mass properties, never sleeping.
+fn insert_link_bodies(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    data: &Data,
+) -> Result<Vec<RigidBodyHandle>, SimError> {
+    let n = model.nv();
+    let mut bodies = Vec::with_capacity(n + 1);
+    for i in 0..=n {
+        let pose = pose_to_glam(&data.body_pose(i));
+        let builder = if i == 0 {
+            RigidBodyBuilder::fixed().pose(pose)
+        } else {
+            let inr = &model.bodies[i].inertia;
+            let mp = mass_properties(inr.mass, &inr.com(), &inr.inertia_at_com())?;
+            RigidBodyBuilder::dynamic()
+                .pose(pose)
+                .additional_mass_properties(mp)
+                .can_sleep(false)
+        };
+        bodies.push(world.bodies.insert(builder));
+    }
+    Ok(bodies)
+}
+
+/// The URDF collision shapes as massless colliders of the robot's group on their bodies;
+/// returns each collider with its body index, and a warning per mesh left out.
+fn insert_link_colliders(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> (Vec<(ColliderHandle, usize)>, Vec<String>) {
+    let mut warnings = Vec::new();
+    let mut robot_colliders = Vec::new();
+    let groups = InteractionGroups::new(ROBOT_GROUP, OBSTACLE_GROUP, InteractionTestMode::And);
+    for shape in &model.collisions {
+        let Some(builder) = collider_for(&shape.geometry) else {
+            warnings.push(format!(
+                "collision mesh of link {} not loaded by the engine",
+                shape.link
+            ));
+            continue;
+        };
+        let local = pose_to_glam(&shape.placement) * builder.position;
+        let collider = builder
+            .position(local)
+            .density(0.0)
+            .collision_groups(groups)
+            .build();
+        let parent = bodies[shape.body];
+        let h = world
+            .colliders
+            .insert_with_parent(collider, parent, &mut world.bodies);
+        robot_colliders.push((h, shape.body));
+    }
+    for h in &bodies[1..] {
+        world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
+    }
+    (robot_colliders, warnings)
+}
+
+/// The multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
+/// the child, R_a taking x onto the joint axis, so the child sits at placement · R(axis, q)
+/// exactly as in our model. Returns the handle of joint 1 (to reach the multibody).
+fn insert_multibody_joints(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> Result<MultibodyJointHandle, SimError> {
+    let mut mb_handle = None;
+    for (k, joint) in model.joints.iter().enumerate() {
+        let ra = x_to_axis(&joint.axis);
+        let frame2 = Isometry3::from_parts(Default::default(), ra);
+        let frame1 = joint.placement * frame2;
+        let mask = match joint.kind {
+            JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+        };
+        let gj = GenericJointBuilder::new(mask)
+            .local_frame1(pose_to_glam(&frame1))
+            .local_frame2(pose_to_glam(&frame2))
+            .contacts_enabled(false)
+            .build();
+        let h = world
+            .multibody_joints
+            .insert(bodies[k], bodies[k + 1], gj, true)
+            .ok_or_else(|| SimError::Model(format!("joint {} not accepted", joint.name)))?;
+        mb_handle.get_or_insert(h);
+    }
+    mb_handle.ok_or_else(|| SimError::Model("no joint".into()))
+}
+
+/// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
+/// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
+/// joint) with self-contacts, joint damping and armature off.
+fn multibody_indices(
+    world: &mut PhysicsWorld,
+    mb_handle: MultibodyJointHandle,
+    bodies: &[RigidBodyHandle],
+    n: usize,
+) -> Result<(Vec<usize>, Vec<usize>), SimError> {
+    let mut link_ids = Vec::with_capacity(n + 1);
+    for h in bodies {
+        let link = world
+            .multibody_joints
+            .rigid_body_link(*h)
+            .ok_or_else(|| SimError::Model("link missing from the multibody".into()))?;
+        link_ids.push(link.id);
+    }
+    let (mb, _) = world
+        .multibody_joints
+        .get_mut(mb_handle)
+        .ok_or_else(|| SimError::Model("multibody missing".into()))?;
+    mb.set_self_contacts_enabled(false);
+    mb.forward_kinematics(&world.bodies, true);
+    mb.update_rigid_bodies(&mut world.bodies, true);
+    if mb.ndofs() != n {
+        return Err(SimError::Model(format!(
+            "the multibody has {} DoFs, the model {n}",
+            mb.ndofs()
+        )));
+    }
+    mb.damping_mut().fill(0.0);
+    mb.armature_mut().fill(0.0);
+    let mut dof = Vec::with_capacity(n);
+    for id in &link_ids[1..] {
+        let link = mb
+            .link(*id)
+            .ok_or_else(|| SimError::Model("multibody link missing".into()))?;
+        dof.push(link.assembly_id());
+    }
+    Ok((link_ids, dof))
+}
+
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
@@ -155,121 +336,13 @@ impl SimWorld {
         if n == 0 {
             return Err(SimError::Model("the robot has no moving joint".into()));
         }
-        let mut world = PhysicsWorld::new();
-        world.gravity = to_glam(&config.gravity);
-        world.integration_parameters.dt = config.dt;
-        world.integration_parameters.num_solver_iterations = config.substeps;
-        world
-            .integration_parameters
-            .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
-
-        // Bodies at their q = 0 placement.
+        let mut world = physics_world(config);
         let mut data = Data::new(model);
         crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
-        let mut bodies = Vec::with_capacity(n + 1);
-        for i in 0..=n {
-            let pose = pose_to_glam(&data.body_pose(i));
-            let builder = if i == 0 {
-                RigidBodyBuilder::fixed().pose(pose)
-            } else {
-                let inr = &model.bodies[i].inertia;
-                let mp = mass_properties(inr.mass, &inr.com(), &inr.inertia_at_com())?;
-                RigidBodyBuilder::dynamic()
-                    .pose(pose)
-                    .additional_mass_properties(mp)
-                    .can_sleep(false)
-            };
-            bodies.push(world.bodies.insert(builder));
-        }
-
-        let mut warnings = Vec::new();
-        let mut robot_colliders = Vec::new();
-        let groups = InteractionGroups::new(ROBOT_GROUP, OBSTACLE_GROUP, InteractionTestMode::And);
-        for shape in &model.collisions {
-            let Some(builder) = collider_for(&shape.geometry) else {
-                warnings.push(format!(
-                    "collision mesh of link {} not loaded by the engine",
-                    shape.link
-                ));
-                continue;
-            };
-            let local = pose_to_glam(&shape.placement) * builder.position;
-            let collider = builder
-                .position(local)
-                .density(0.0)
-                .collision_groups(groups)
-                .build();
-            let h =
-                world
-                    .colliders
-                    .insert_with_parent(collider, bodies[shape.body], &mut world.bodies);
-            robot_colliders.push((h, shape.body));
-        }
-        for h in &bodies[1..] {
-            world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
-        }
-
-        // Multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
-        // the child, R_a taking x onto the joint axis, so the child sits at
-        // placement · R(axis, q) exactly as in our model.
-        let mut mb_handle = None;
-        for (k, joint) in model.joints.iter().enumerate() {
-            let ra = x_to_axis(&joint.axis);
-            let frame2 = Isometry3::from_parts(Default::default(), ra);
-            let frame1 = joint.placement * frame2;
-            let mask = match joint.kind {
-                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
-                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
-            };
-            let gj = GenericJointBuilder::new(mask)
-                .local_frame1(pose_to_glam(&frame1))
-                .local_frame2(pose_to_glam(&frame2))
-                .contacts_enabled(false)
-                .build();
-            let h = world
-                .multibody_joints
-                .insert(bodies[k], bodies[k + 1], gj, true)
-                .ok_or_else(|| SimError::Model(format!("joint {} not accepted", joint.name)))?;
-            if k == 0 {
-                mb_handle = Some(h);
-            }
-        }
-        let mb_handle = mb_handle.ok_or_else(|| SimError::Model("no joint".into()))?;
-        let mut link_ids = Vec::with_capacity(n + 1);
-        for h in &bodies {
-            let link = world
-                .multibody_joints
-                .rigid_body_link(*h)
-                .ok_or_else(|| SimError::Model("link missing from the multibody".into()))?;
-            link_ids.push(link.id);
-        }
-        let dof = {
-            let (mb, _) = world
-                .multibody_joints
-                .get_mut(mb_handle)
-                .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-            mb.set_self_contacts_enabled(false);
-            // The first forward kinematics turns the root into a fixed joint (its 6 DoFs go).
-            mb.forward_kinematics(&world.bodies, true);
-            mb.update_rigid_bodies(&mut world.bodies, true);
-            if mb.ndofs() != n {
-                return Err(SimError::Model(format!(
-                    "the multibody has {} DoFs, the model {n}",
-                    mb.ndofs()
-                )));
-            }
-            mb.damping_mut().fill(0.0);
-            mb.armature_mut().fill(0.0);
-            let mut dof = Vec::with_capacity(n);
-            for id in &link_ids[1..] {
-                let link = mb
-                    .link(*id)
-                    .ok_or_else(|| SimError::Model("multibody link missing".into()))?;
-                dof.push(link.assembly_id());
-            }
-            dof
-        };
-
+        let bodies = insert_link_bodies(&mut world, model, &data)?;
+        let (robot_colliders, warnings) = insert_link_colliders(&mut world, model, &bodies);
+        let mb_handle = insert_multibody_joints(&mut world, model, &bodies)?;
+        let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n)?;
         let nb = n + 1;
         Ok(Self {
             world,
