@@ -33,139 +33,176 @@ impl Run<'_> {
 ///
 /// Runs may differ in their number of tasks; a task a run does not have is left out of it.
 pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    if traces.is_empty() {
-        return Err(PlotError::NoRuns);
-    }
-    let mut runs = Vec::with_capacity(traces.len());
-    for &(label, trace) in traces {
-        if trace.is_empty() {
-            return Err(PlotError::EmptyTrace(label.to_string()));
+    let runs = Runs::new(traces)?;
+    let figures = [
+        runs.position_error()?,
+        runs.orientation_error()?,
+        runs.external_torques()?,
+        runs.contact_force()?,
+        runs.joint_positions()?,
+        runs.task_errors()?,
+    ];
+    create_dir(dir)?;
+    figures.iter().map(|f| f.write(dir)).collect()
+}
+
+/// The runs of a comparison and the time range covering them all.
+struct Runs<'a> {
+    runs: Vec<Run<'a>>,
+    range: (f64, f64),
+}
+
+impl<'a> Runs<'a> {
+    fn new(traces: &[(&'a str, &'a Trace)]) -> Result<Self, PlotError> {
+        if traces.is_empty() {
+            return Err(PlotError::NoRuns);
         }
-        let t = column(trace, label, "t")?;
-        runs.push(Run { label, trace, t });
+        let mut runs = Vec::with_capacity(traces.len());
+        for &(label, trace) in traces {
+            if trace.is_empty() {
+                return Err(PlotError::EmptyTrace(label.to_string()));
+            }
+            let t = column(trace, label, "t")?;
+            runs.push(Run { label, trace, t });
+        }
+        let range = union_range(runs.iter().map(|r| time_range(&r.t)));
+        Ok(Self { runs, range })
     }
-    let range = union_range(runs.iter().map(|r| time_range(&r.t)));
-    let legend = || -> Vec<Entry> {
-        runs.iter()
+
+    /// An empty figure `file` headed `what`, with one legend entry (colour) per run.
+    fn figure(&self, file: &str, what: &str) -> Figure {
+        let mut f = Figure::new(file, what.to_string(), self.range);
+        f.legend = self
+            .runs
+            .iter()
             .enumerate()
             .map(|(j, r)| Entry::line(r.label, color(j)))
-            .collect()
-    };
-    let figure = |file: &str, what: &str| {
-        let mut f = Figure::new(file, what.to_string(), range);
-        f.legend = legend();
+            .collect();
         f
-    };
-    let joints = runs.iter().map(|r| r.trace.joints()).max().unwrap_or(0);
-    let tasks = runs.iter().map(|r| r.trace.task_count()).max().unwrap_or(0);
-    let mut figures = Vec::new();
-
-    // Position error norm.
-    let mut f = figure("compare_position_error.png", "position error ‖x_d − x‖");
-    let mut p = Panel::new("‖x_d − x‖ (mm)");
-    for (j, r) in runs.iter().enumerate() {
-        let mut e = vec![0.0; r.t.len()];
-        for axis in ["x", "y", "z"] {
-            let x = r.col(&format!("ee_{axis}"))?;
-            let xd = r.col(&format!("ee_{axis}d"))?;
-            for (ei, (d, a)) in e.iter_mut().zip(xd.iter().zip(&x)) {
-                *ei += (d - a) * (d - a);
-            }
-        }
-        e.iter_mut().for_each(|v| *v = 1e3 * v.sqrt());
-        p.lines.push(Line::new(&r.t, &e, color(j), false));
     }
-    f.panels.push(p);
-    figures.push(f);
 
-    // Orientation error (η, ε).
-    let mut f = figure("compare_orientation_error.png", "orientation error (η, ε)");
-    for (name, what) in [
-        ("ori_eta", "η".to_string()),
-        ("ori_eps1", format!("ε{}", sub(1))),
-        ("ori_eps2", format!("ε{}", sub(2))),
-        ("ori_eps3", format!("ε{}", sub(3))),
-    ] {
-        let mut p = Panel::new(format!("{what} (–)"));
-        for (j, r) in runs.iter().enumerate() {
+    /// Panel `p` with one line per run for which `has` holds: its column `name`.
+    fn overlay(
+        &self,
+        mut p: Panel,
+        name: &str,
+        has: impl Fn(&Run) -> bool,
+    ) -> Result<Panel, PlotError> {
+        for (j, r) in self.runs.iter().enumerate().filter(|(_, r)| has(r)) {
             p.lines
                 .push(Line::new(&r.t, &r.col(name)?, color(j), false));
         }
-        f.panels.push(p);
+        Ok(p)
     }
-    f.cols = 2;
-    figures.push(f);
 
-    // External torque per joint.
-    let mut f = figure("compare_external_torques.png", "external torques τ_ext");
-    for i in 1..=joints {
-        let mut p = Panel::new(format!("τ_ext{} (N·m)", sub(i))).caption(format!("joint {i}"));
-        for (j, r) in runs
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| i <= r.trace.joints())
-        {
-            let y = r.col(&format!("tau_ext{i}"))?;
-            p.lines.push(Line::new(&r.t, &y, color(j), false));
+    /// `‖x_d − x‖` (mm).
+    fn position_error(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("compare_position_error.png", "position error ‖x_d − x‖");
+        let mut p = Panel::new("‖x_d − x‖ (mm)");
+        for (j, r) in self.runs.iter().enumerate() {
+            let mut e = vec![0.0; r.t.len()];
+            for axis in ["x", "y", "z"] {
+                let x = r.col(&format!("ee_{axis}"))?;
+                let xd = r.col(&format!("ee_{axis}d"))?;
+                for (ei, (d, a)) in e.iter_mut().zip(xd.iter().zip(&x)) {
+                    *ei += (d - a) * (d - a);
+                }
+            }
+            e.iter_mut().for_each(|v| *v = 1e3 * v.sqrt());
+            p.lines.push(Line::new(&r.t, &e, color(j), false));
         }
         f.panels.push(p);
+        Ok(f)
     }
-    f.cols = 2;
-    figures.push(f);
 
-    // Contact force norm.
-    let mut f = figure("compare_contact_force.png", "contact force");
-    let mut p = Panel::new("‖f‖ (N)");
-    for (j, r) in runs.iter().enumerate() {
-        let (fx, fy, fz) = (
-            r.col("contact_fx")?,
-            r.col("contact_fy")?,
-            r.col("contact_fz")?,
-        );
-        let norm: Vec<f64> = (0..r.t.len())
-            .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
-            .collect();
-        p.lines.push(Line::new(&r.t, &norm, color(j), false));
+    /// `η`, `ε_1`, `ε_2`, `ε_3` (small multiples).
+    fn orientation_error(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("compare_orientation_error.png", "orientation error (η, ε)");
+        for (name, what) in [
+            ("ori_eta", "η".to_string()),
+            ("ori_eps1", format!("ε{}", sub(1))),
+            ("ori_eps2", format!("ε{}", sub(2))),
+            ("ori_eps3", format!("ε{}", sub(3))),
+        ] {
+            let p = Panel::new(format!("{what} (–)"));
+            f.panels.push(self.overlay(p, name, |_| true)?);
+        }
+        f.cols = 2;
+        Ok(f)
     }
-    f.panels.push(p);
-    figures.push(f);
 
-    // Joint positions per joint.
-    let mut f = figure("compare_joint_positions.png", "joint positions");
-    for i in 1..=joints {
-        let mut p = Panel::new(format!("q{} (rad)", sub(i))).caption(format!("joint {i}"));
-        for (j, r) in runs
+    /// The most joints of any run.
+    fn joints(&self) -> usize {
+        self.runs
             .iter()
-            .enumerate()
-            .filter(|(_, r)| i <= r.trace.joints())
-        {
-            p.lines
-                .push(Line::new(&r.t, &r.col(&format!("q{i}"))?, color(j), false));
+            .map(|r| r.trace.joints())
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// `τ_ext` per joint (N·m, small multiples).
+    fn external_torques(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("compare_external_torques.png", "external torques τ_ext");
+        for i in 1..=self.joints() {
+            let p = Panel::new(format!("τ_ext{} (N·m)", sub(i))).caption(format!("joint {i}"));
+            let name = format!("tau_ext{i}");
+            f.panels
+                .push(self.overlay(p, &name, |r| i <= r.trace.joints())?);
+        }
+        f.cols = 2;
+        Ok(f)
+    }
+
+    /// The norm of the contact force (N).
+    fn contact_force(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("compare_contact_force.png", "contact force");
+        let mut p = Panel::new("‖f‖ (N)");
+        for (j, r) in self.runs.iter().enumerate() {
+            let (fx, fy, fz) = (
+                r.col("contact_fx")?,
+                r.col("contact_fy")?,
+                r.col("contact_fz")?,
+            );
+            let norm: Vec<f64> = (0..r.t.len())
+                .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
+                .collect();
+            p.lines.push(Line::new(&r.t, &norm, color(j), false));
         }
         f.panels.push(p);
+        Ok(f)
     }
-    f.cols = 2;
-    figures.push(f);
 
-    // Task errors per task.
-    let mut f = figure("compare_task_errors.png", "task errors (log scale)");
-    for k in 1..=tasks {
-        let mut p = Panel::new(format!("‖e_{k}‖"))
-            .caption(format!("task {k}"))
-            .log();
-        for (j, r) in runs
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| k <= r.trace.task_count())
-        {
-            let y = r.col(&format!("task{k}_err"))?;
-            p.lines.push(Line::new(&r.t, &y, color(j), false));
+    /// `q` per joint (rad, small multiples).
+    fn joint_positions(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("compare_joint_positions.png", "joint positions");
+        for i in 1..=self.joints() {
+            let p = Panel::new(format!("q{} (rad)", sub(i))).caption(format!("joint {i}"));
+            let name = format!("q{i}");
+            f.panels
+                .push(self.overlay(p, &name, |r| i <= r.trace.joints())?);
         }
-        f.panels.push(p);
+        f.cols = 2;
+        Ok(f)
     }
-    f.cols = if tasks > 3 { 2 } else { 1 };
-    figures.push(f);
 
-    create_dir(dir)?;
-    figures.iter().map(|f| f.write(dir)).collect()
+    /// `‖e_k‖` per task, log scale; a task a run does not have is left out of it.
+    fn task_errors(&self) -> Result<Figure, PlotError> {
+        let tasks = self
+            .runs
+            .iter()
+            .map(|r| r.trace.task_count())
+            .max()
+            .unwrap_or(0);
+        let mut f = self.figure("compare_task_errors.png", "task errors (log scale)");
+        for k in 1..=tasks {
+            let p = Panel::new(format!("‖e_{k}‖"))
+                .caption(format!("task {k}"))
+                .log();
+            let name = format!("task{k}_err");
+            f.panels
+                .push(self.overlay(p, &name, |r| k <= r.trace.task_count())?);
+        }
+        f.cols = if tasks > 3 { 2 } else { 1 };
+        Ok(f)
+    }
 }

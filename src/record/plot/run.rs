@@ -27,146 +27,195 @@ pub fn plot_run(trace: &Trace, title: &str, dir: &Path) -> Result<Vec<PathBuf>, 
     if trace.is_empty() {
         return Err(PlotError::EmptyTrace(title.to_string()));
     }
-    let col = |name: &str| column(trace, title, name);
-    let n = trace.joints();
-    let t = col("t")?;
-    let range = time_range(&t);
-    let shade = contact_intervals(&t, &col("contact_active")?, range);
-    let figure = |file: &str, what: &str| {
-        let mut f = Figure::new(file, heading(title, what), range);
-        f.shade = shade.clone();
-        f.shade_label = "contact".into();
-        f
-    };
-    let mut figures = Vec::new();
-
-    // Joint positions (Figs. 1–4, top left).
-    let mut f = figure("joint_positions.png", "joint positions");
-    let mut p = Panel::new("q (rad)");
-    for i in 1..=n {
-        p.lines
-            .push(Line::new(&t, &col(&format!("q{i}"))?, color(i - 1), false));
-        f.legend
-            .push(Entry::line(format!("q{}", sub(i)), color(i - 1)));
-    }
-    f.panels.push(p);
-    figures.push(f);
-
-    // Task errors (Figs. 1–2 show task 3's).
-    let mut f = figure("task_errors.png", "task errors (log scale)");
-    let mut p = Panel::new("‖e_k‖ (m or rad)").log();
-    for k in 1..=trace.task_count() {
-        p.lines.push(Line::new(
-            &t,
-            &col(&format!("task{k}_err"))?,
-            color(k - 1),
-            false,
-        ));
-        f.legend
-            .push(Entry::line(format!("task {k}"), color(k - 1)));
-    }
-    f.panels.push(p);
-    figures.push(f);
-
-    // Joint torques (Figs. 3–4).
-    let mut f = figure("joint_torques.png", "joint torques");
-    let mut p = Panel::new("τ (N·m)");
-    for i in 1..=n {
-        p.lines.push(Line::new(
-            &t,
-            &col(&format!("tau{i}"))?,
-            color(i - 1),
-            false,
-        ));
-        f.legend
-            .push(Entry::line(format!("τ{}", sub(i)), color(i - 1)));
-    }
-    f.panels.push(p);
-    figures.push(f);
-
-    // External torques: true solid, what the controller used dashed (Figs. 3–4).
-    let mut f = figure("external_torques.png", "external torques");
-    let mut p = Panel::new("τ_ext, τ_msr (N·m)");
-    for i in 1..=n {
-        let c = color(i - 1);
-        p.lines
-            .push(Line::new(&t, &col(&format!("tau_ext{i}"))?, c, false));
-        p.lines
-            .push(Line::new(&t, &col(&format!("tau_msr{i}"))?, c, true));
-        f.legend.push(Entry::line(format!("joint {i}"), c));
-    }
-    f.legend.push(Entry::line("τ_ext", BLACK));
-    f.legend.push(Entry::dashed("τ_msr", BLACK));
-    f.panels.push(p);
-    figures.push(f);
-
-    // Position error x_d − x in mm (Figs. 3–4 in m).
-    let mut f = figure("position_error.png", "position error x_d − x");
-    let mut p = Panel::new("error (mm)");
-    for (k, axis) in ["x", "y", "z"].iter().enumerate() {
-        let x = col(&format!("ee_{axis}"))?;
-        let xd = col(&format!("ee_{axis}d"))?;
-        let e: Vec<f64> = xd.iter().zip(&x).map(|(d, a)| 1e3 * (d - a)).collect();
-        p.lines.push(Line::new(&t, &e, color(k), false));
-        f.legend.push(Entry::line(format!("e_{axis}"), color(k)));
-    }
-    f.panels.push(p);
-    figures.push(f);
-
-    // Orientation error as a unit quaternion (η, ε) (Figs. 3–4).
-    let mut f = figure("orientation_error.png", "orientation error (η, ε)");
-    let mut top = Panel::new("η (–)");
-    top.lines
-        .push(Line::new(&t, &col("ori_eta")?, color(0), false));
-    f.legend.push(Entry::line("η", color(0)));
-    let mut bottom = Panel::new("ε (–)");
-    for i in 1..=3 {
-        bottom.lines.push(Line::new(
-            &t,
-            &col(&format!("ori_eps{i}"))?,
-            color(i),
-            false,
-        ));
-        f.legend.push(Entry::line(format!("ε{}", sub(i)), color(i)));
-    }
-    f.panels.extend([top, bottom]);
-    f.heights = vec![1, 2];
-    figures.push(f);
-
-    // Contact force norm.
-    let mut f = figure("contact_force.png", "contact force");
-    let mut p = Panel::new("‖f‖ (N)");
-    let (fx, fy, fz) = (col("contact_fx")?, col("contact_fy")?, col("contact_fz")?);
-    let norm: Vec<f64> = (0..t.len())
-        .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
-        .collect();
-    p.lines.push(Line::new(&t, &norm, color(0), false));
-    f.legend.push(Entry::line("‖f‖", color(0)));
-    f.panels.push(p);
-    figures.push(f);
-
-    // Singular values and damping of the projected Jacobians, Eq. (31).
-    let mut f = figure(
-        "singular_values.png",
-        "smallest singular values and damping",
-    );
-    let mut sigma = Panel::new("σ_k (log)").log();
-    let mut lambda = Panel::new("λ_k");
-    for k in 1..=trace.task_count() {
-        let c = color(k - 1);
-        sigma
-            .lines
-            .push(Line::new(&t, &col(&format!("task{k}_sigma"))?, c, false));
-        lambda
-            .lines
-            .push(Line::new(&t, &col(&format!("task{k}_lambda"))?, c, false));
-        f.legend.push(Entry::line(format!("task {k}"), c));
-    }
-    f.panels.extend([sigma, lambda]);
-    figures.push(f);
-
+    let run = RunFigures::new(trace, title)?;
+    let figures = [
+        run.joint_positions()?,
+        run.task_errors()?,
+        run.joint_torques()?,
+        run.external_torques()?,
+        run.position_error()?,
+        run.orientation_error()?,
+        run.contact_force()?,
+        run.singular_values()?,
+    ];
     create_dir(dir)?;
     figures.iter().map(|f| f.write(dir)).collect()
+}
+
+/// What every figure of one run shares: its trace, title, time column and range, and the
+/// shaded contact intervals.
+struct RunFigures<'a> {
+    trace: &'a Trace,
+    title: &'a str,
+    t: Vec<f64>,
+    range: (f64, f64),
+    shade: Vec<(f64, f64)>,
+}
+
+impl<'a> RunFigures<'a> {
+    fn new(trace: &'a Trace, title: &'a str) -> Result<Self, PlotError> {
+        let t = column(trace, title, "t")?;
+        let range = time_range(&t);
+        let shade = contact_intervals(&t, &column(trace, title, "contact_active")?, range);
+        Ok(Self {
+            trace,
+            title,
+            t,
+            range,
+            shade,
+        })
+    }
+
+    /// The trace's column `name`.
+    fn col(&self, name: &str) -> Result<Vec<f64>, PlotError> {
+        column(self.trace, self.title, name)
+    }
+
+    /// An empty figure `file` headed `what`, with the contact intervals shaded.
+    fn figure(&self, file: &str, what: &str) -> Figure {
+        let mut f = Figure::new(file, heading(self.title, what), self.range);
+        f.shade = self.shade.clone();
+        f.shade_label = "contact".into();
+        f
+    }
+
+    /// Figure `file` of one panel `p` with a solid line per column `column(i)`,
+    /// `i = 1..=count`, in the legend as `legend(i)`.
+    fn indexed(
+        &self,
+        (file, what): (&str, &str),
+        mut p: Panel,
+        count: usize,
+        column: impl Fn(usize) -> String,
+        legend: impl Fn(usize) -> String,
+    ) -> Result<Figure, PlotError> {
+        let mut f = self.figure(file, what);
+        for i in 1..=count {
+            let y = self.col(&column(i))?;
+            p.lines.push(Line::new(&self.t, &y, color(i - 1), false));
+            f.legend.push(Entry::line(legend(i), color(i - 1)));
+        }
+        f.panels.push(p);
+        Ok(f)
+    }
+
+    /// `q_1..q_n` (rad), Figs. 1–4 top left.
+    fn joint_positions(&self) -> Result<Figure, PlotError> {
+        let n = self.trace.joints();
+        let name = |i| format!("q{i}");
+        let legend = |i| format!("q{}", sub(i));
+        let file = ("joint_positions.png", "joint positions");
+        self.indexed(file, Panel::new("q (rad)"), n, name, legend)
+    }
+
+    /// `‖e_k‖` of every task, log scale (Figs. 1–2 show task 3's).
+    fn task_errors(&self) -> Result<Figure, PlotError> {
+        let l = self.trace.task_count();
+        let name = |k| format!("task{k}_err");
+        let legend = |k| format!("task {k}");
+        let file = ("task_errors.png", "task errors (log scale)");
+        self.indexed(file, Panel::new("‖e_k‖ (m or rad)").log(), l, name, legend)
+    }
+
+    /// Applied `τ_1..τ_n` (N·m), Figs. 3–4.
+    fn joint_torques(&self) -> Result<Figure, PlotError> {
+        let n = self.trace.joints();
+        let name = |i| format!("tau{i}");
+        let legend = |i| format!("τ{}", sub(i));
+        let file = ("joint_torques.png", "joint torques");
+        self.indexed(file, Panel::new("τ (N·m)"), n, name, legend)
+    }
+
+    /// `τ_ext` solid and `τ_msr` (what the controller used) dashed per joint, Figs. 3–4.
+    fn external_torques(&self) -> Result<Figure, PlotError> {
+        let t = &self.t;
+        let mut f = self.figure("external_torques.png", "external torques");
+        let mut p = Panel::new("τ_ext, τ_msr (N·m)");
+        for i in 1..=self.trace.joints() {
+            let c = color(i - 1);
+            p.lines
+                .push(Line::new(t, &self.col(&format!("tau_ext{i}"))?, c, false));
+            p.lines
+                .push(Line::new(t, &self.col(&format!("tau_msr{i}"))?, c, true));
+            f.legend.push(Entry::line(format!("joint {i}"), c));
+        }
+        f.legend.push(Entry::line("τ_ext", BLACK));
+        f.legend.push(Entry::dashed("τ_msr", BLACK));
+        f.panels.push(p);
+        Ok(f)
+    }
+
+    /// Components of `x_d − x` in mm (Figs. 3–4 in m).
+    fn position_error(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("position_error.png", "position error x_d − x");
+        let mut p = Panel::new("error (mm)");
+        for (k, axis) in ["x", "y", "z"].iter().enumerate() {
+            let x = self.col(&format!("ee_{axis}"))?;
+            let xd = self.col(&format!("ee_{axis}d"))?;
+            let e: Vec<f64> = xd.iter().zip(&x).map(|(d, a)| 1e3 * (d - a)).collect();
+            p.lines.push(Line::new(&self.t, &e, color(k), false));
+            f.legend.push(Entry::line(format!("e_{axis}"), color(k)));
+        }
+        f.panels.push(p);
+        Ok(f)
+    }
+
+    /// The orientation error as a unit quaternion: `η` above, `ε_1..3` below (Figs. 3–4).
+    fn orientation_error(&self) -> Result<Figure, PlotError> {
+        let t = &self.t;
+        let mut f = self.figure("orientation_error.png", "orientation error (η, ε)");
+        let mut top = Panel::new("η (–)");
+        top.lines
+            .push(Line::new(t, &self.col("ori_eta")?, color(0), false));
+        f.legend.push(Entry::line("η", color(0)));
+        let mut bottom = Panel::new("ε (–)");
+        for i in 1..=3 {
+            let y = self.col(&format!("ori_eps{i}"))?;
+            bottom.lines.push(Line::new(t, &y, color(i), false));
+            f.legend.push(Entry::line(format!("ε{}", sub(i)), color(i)));
+        }
+        f.panels.extend([top, bottom]);
+        f.heights = vec![1, 2];
+        Ok(f)
+    }
+
+    /// The norm of the total contact force (N).
+    fn contact_force(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("contact_force.png", "contact force");
+        let mut p = Panel::new("‖f‖ (N)");
+        let (fx, fy, fz) = (
+            self.col("contact_fx")?,
+            self.col("contact_fy")?,
+            self.col("contact_fz")?,
+        );
+        let norm: Vec<f64> = (0..self.t.len())
+            .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
+            .collect();
+        p.lines.push(Line::new(&self.t, &norm, color(0), false));
+        f.legend.push(Entry::line("‖f‖", color(0)));
+        f.panels.push(p);
+        Ok(f)
+    }
+
+    /// The smallest singular value `σ_k` of each projected Jacobian (log scale) and the
+    /// damping `λ_k` used, Eq. (31).
+    fn singular_values(&self) -> Result<Figure, PlotError> {
+        let t = &self.t;
+        let what = "smallest singular values and damping";
+        let mut f = self.figure("singular_values.png", what);
+        let mut sigma = Panel::new("σ_k (log)").log();
+        let mut lambda = Panel::new("λ_k");
+        for k in 1..=self.trace.task_count() {
+            let c = color(k - 1);
+            let s = self.col(&format!("task{k}_sigma"))?;
+            sigma.lines.push(Line::new(t, &s, c, false));
+            let l = self.col(&format!("task{k}_lambda"))?;
+            lambda.lines.push(Line::new(t, &l, c, false));
+            f.legend.push(Entry::line(format!("task {k}"), c));
+        }
+        f.panels.extend([sigma, lambda]);
+        Ok(f)
+    }
 }
 
 /// Time intervals where `active > 0.5`, each closed at the next sample (the contact holds
