@@ -173,247 +173,32 @@ fn sub<T: serde::de::DeserializeOwned>(
 }
 
 impl Scene {
-    /// Reads `path`, applies `overrides` (`key=value`), and checks everything.
+    /// Reads `path`, applies `overrides` (`key=value`), and checks everything, stage by
+    /// stage: the numbers, the engine and recording settings, the robot and its start
+    /// state, the tasks and their references, the controller (built once), the obstacles'
+    /// paths and the contact model.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SceneError> {
-        let (mut text, mut value) = read_toml(path)?;
         let file = path.display().to_string();
-        for o in overrides {
-            apply_override(&mut value, o)?;
-            text.push_str(&format!("\n# --set {o}"));
-        }
-        check_numbers(&value, "", "", &file)?;
-        let scene: SceneFile = deserialize(value, &file)?;
+        let (text, scene) = read_scene(path, overrides, &file)?;
         let name = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
-        if !positive(scene.duration) {
-            return Err(SceneError::field(
-                &file,
-                "duration",
-                format!("must be > 0, got {}", scene.duration),
-            ));
-        }
-        if !positive(scene.engine.dt) {
-            return Err(SceneError::field(
-                &file,
-                "engine.dt",
-                format!("must be > 0, got {}", scene.engine.dt),
-            ));
-        }
-        if scene.engine.substeps == 0 {
-            return Err(SceneError::field(&file, "engine.substeps", "must be ≥ 1"));
-        }
-        if !positive(scene.recording.rate_3d) {
-            return Err(SceneError::field(&file, "recording.rate_3d", "must be > 0"));
-        }
-        // The robot.
+        check_settings(&scene, &file)?;
         let urdf = path
             .parent()
             .unwrap_or(Path::new("."))
             .join(&scene.robot.urdf);
         let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
             .map_err(|e| SceneError::field(&file, "robot", e.to_string()))?;
-        let n = model.nv();
-        let q0 = vector(&file, "robot.q0", &scene.robot.q0, n)?;
-        for (i, j) in model.joints.iter().enumerate() {
-            let l = &j.limits;
-            if q0[i] < l.lower || q0[i] > l.upper {
-                return Err(SceneError::field(
-                    &file,
-                    format!("robot.q0[{i}]"),
-                    format!(
-                        "{} rad is outside the limits [{}, {}] of {}",
-                        q0[i], l.lower, l.upper, j.name
-                    ),
-                ));
-            }
-        }
-        let qd0 = match &scene.robot.qd0 {
-            Some(v) => vector(&file, "robot.qd0", v, n)?,
-            None => DVector::zeros(n),
-        };
-        // Tasks and their references.
-        if scene.tasks.is_empty() {
-            return Err(SceneError::field(&file, "tasks", "needs at least one task"));
-        }
-        let mut tasks = Vec::with_capacity(scene.tasks.len());
-        let mut references = Vec::with_capacity(scene.tasks.len());
-        for (k, table) in scene.tasks.iter().enumerate() {
-            let field = format!("tasks[{k}]");
-            let mut table = table.clone();
-            let reference = table.remove("reference");
-            let task: TaskConfig = sub(Value::Table(table), &file, &field)?;
-            let rf = format!("{field}.reference");
-            let frame_ok = |f: &str| model.frame_id(f).is_some();
-            let r = match (&task.kind, reference) {
-                (TaskKind::Position { frame, .. }, r) | (TaskKind::Pose { frame, .. }, r)
-                    if !frame_ok(frame) =>
-                {
-                    let _ = r;
-                    return Err(SceneError::field(
-                        &file,
-                        format!("{field}.frame"),
-                        format!("no frame (link) named '{frame}' in {}", urdf.display()),
-                    ));
-                }
-                (TaskKind::Orientation { frame, .. }, _) if !frame_ok(frame) => {
-                    return Err(SceneError::field(
-                        &file,
-                        format!("{field}.frame"),
-                        format!("no frame (link) named '{frame}' in {}", urdf.display()),
-                    ));
-                }
-                (TaskKind::Position { .. }, r) => ReferenceConfig::Point(match r {
-                    Some(v) => sub(v, &file, &rf)?,
-                    None => PointTrajectoryConfig::Constant { position: None },
-                }),
-                (TaskKind::Orientation { .. }, r) => ReferenceConfig::Orientation(match r {
-                    Some(v) => sub(v, &file, &rf)?,
-                    None => OrientationTrajectoryConfig::Constant { rotation: None },
-                }),
-                (TaskKind::Pose { .. }, r) => {
-                    #[derive(serde::Deserialize)]
-                    #[serde(deny_unknown_fields)]
-                    struct PoseRef {
-                        position: PointTrajectoryConfig,
-                        orientation: OrientationTrajectoryConfig,
-                    }
-                    match r {
-                        Some(v) => {
-                            let p: PoseRef = sub(v, &file, &rf)?;
-                            ReferenceConfig::Pose(p.position, p.orientation)
-                        }
-                        None => ReferenceConfig::Pose(
-                            PointTrajectoryConfig::Constant { position: None },
-                            OrientationTrajectoryConfig::Constant { rotation: None },
-                        ),
-                    }
-                }
-                (TaskKind::Joints { joints, .. }, r) => {
-                    if let Some(&j) = joints.iter().find(|&&j| j == 0 || j > n) {
-                        return Err(SceneError::field(
-                            &file,
-                            format!("{field}.joints"),
-                            format!("joint {j} does not exist (joints are numbered 1..={n})"),
-                        ));
-                    }
-                    #[derive(serde::Deserialize)]
-                    #[serde(deny_unknown_fields)]
-                    struct JointsRef {
-                        q: Vec<f64>,
-                    }
-                    match r {
-                        Some(v) => {
-                            let j: JointsRef = sub(v, &file, &rf)?;
-                            if j.q.len() != joints.len() {
-                                return Err(SceneError::field(
-                                    &file,
-                                    format!("{rf}.q"),
-                                    format!(
-                                        "expected {} values (one per task joint), got {}",
-                                        joints.len(),
-                                        j.q.len()
-                                    ),
-                                ));
-                            }
-                            ReferenceConfig::Joints(Some(j.q))
-                        }
-                        None => ReferenceConfig::Joints(None),
-                    }
-                }
-                (TaskKind::Configuration { .. }, r) | (TaskKind::NullSpaceImpedance { .. }, r) => {
-                    ReferenceConfig::Joint(match r {
-                        Some(v) => sub(v, &file, &rf)?,
-                        None => JointTrajectoryConfig::Constant { q: None },
-                    })
-                }
-                (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
-                (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
-                    return Err(SceneError::field(
-                        &file,
-                        rf,
-                        "a null-space velocity task takes no reference (ξ = 0)",
-                    ));
-                }
-            };
-            tasks.push(task);
-            references.push(r);
-        }
-        // The controller section: its own options, then the kind.
-        let mut ctl = scene.controller.clone();
-        let rank_tolerance = match ctl.remove("rank_tolerance") {
-            Some(v) => sub::<f64>(v, &file, "controller.rank_tolerance")?,
-            None => 1e-9,
-        };
-        let implicit = match ctl.remove("implicit_damping") {
-            Some(v) => sub::<bool>(v, &file, "controller.implicit_damping")?,
-            None => false,
-        };
-        // The scene numbers tasks from 1, as the paper does; the controller from 0.
-        if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
-            if let Some(task) = singular.get_mut("task") {
-                match task.as_integer() {
-                    Some(k) if k >= 1 && (k as usize) <= tasks.len() => {
-                        *task = Value::Integer(k - 1)
-                    }
-                    _ => {
-                        return Err(SceneError::field(
-                            &file,
-                            "controller.singular.task",
-                            format!("must be a task number 1..={}", tasks.len()),
-                        ))
-                    }
-                }
-            }
-        }
-        let kind: ControllerKind = sub(Value::Table(ctl), &file, "controller")?;
-        let controller = ControllerConfig {
-            tasks,
-            controller: kind,
-            rank_tolerance,
-            compensate_tau_msr: true,
-            implicit_damping_dt: implicit.then_some(scene.engine.dt),
-        };
+        let (q0, qd0) = start_state(&scene, &model, &file)?;
+        let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
+        let controller = controller_config(&scene, tasks, &file)?;
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         Controller::new(&model, controller.clone()).map_err(|e| controller_error(&file, e))?;
-        // Obstacles.
-        let mut paths = Vec::with_capacity(scene.obstacles.len());
-        for (i, o) in scene.obstacles.iter().enumerate() {
-            let path = KeyframePath::new(&o.path, &file, &format!("obstacles[{i}].path"))?;
-            paths.push(match o.period {
-                Some(p) => {
-                    path.with_period(p, &o.path, &file, &format!("obstacles[{i}].period"))?
-                }
-                None => path,
-            });
-        }
-        if scene.contact.model == ContactModel::Ideal {
-            if scene.obstacles.is_empty() {
-                return Err(SceneError::field(
-                    &file,
-                    "contact.model",
-                    "the ideal contact needs an obstacle",
-                ));
-            }
-            if model.frame_id(&scene.contact.point.frame).is_none() {
-                return Err(SceneError::field(
-                    &file,
-                    "contact.point.frame",
-                    format!("no frame (link) named '{}'", scene.contact.point.frame),
-                ));
-            }
-            if let Some(o) = &scene.contact.obstacle {
-                if !scene.obstacles.iter().any(|x| &x.name == o) {
-                    return Err(SceneError::field(
-                        &file,
-                        "contact.obstacle",
-                        format!("no obstacle named '{o}'"),
-                    ));
-                }
-            }
-        }
+        let paths = obstacle_paths(&scene, &file)?;
+        check_contact(&scene, &model, &file)?;
         Ok(Scene {
             name,
             path: path.to_path_buf(),
@@ -428,4 +213,307 @@ impl Scene {
             paths,
         })
     }
+}
+
+/// The scene file's text (with the overrides appended as comments) and its parsed content
+/// (overrides applied, every number finite, every gain ≥ 0).
+fn read_scene(
+    path: &Path,
+    overrides: &[String],
+    file: &str,
+) -> Result<(String, SceneFile), SceneError> {
+    let (mut text, mut value) = read_toml(path)?;
+    for o in overrides {
+        apply_override(&mut value, o)?;
+        text.push_str(&format!("\n# --set {o}"));
+    }
+    check_numbers(&value, "", "", file)?;
+    Ok((text, deserialize(value, file)?))
+}
+
+/// `duration`, `engine.dt` and `recording.rate_3d` > 0, `engine.substeps` ≥ 1.
+fn check_settings(scene: &SceneFile, file: &str) -> Result<(), SceneError> {
+    if !positive(scene.duration) {
+        return Err(SceneError::field(
+            file,
+            "duration",
+            format!("must be > 0, got {}", scene.duration),
+        ));
+    }
+    if !positive(scene.engine.dt) {
+        return Err(SceneError::field(
+            file,
+            "engine.dt",
+            format!("must be > 0, got {}", scene.engine.dt),
+        ));
+    }
+    if scene.engine.substeps == 0 {
+        return Err(SceneError::field(file, "engine.substeps", "must be ≥ 1"));
+    }
+    if !positive(scene.recording.rate_3d) {
+        return Err(SceneError::field(file, "recording.rate_3d", "must be > 0"));
+    }
+    Ok(())
+}
+
+/// `robot.q0` (n, inside the joint limits) and `robot.qd0` (n, default zero).
+fn start_state(
+    scene: &SceneFile,
+    model: &RobotModel,
+    file: &str,
+) -> Result<(DVector<f64>, DVector<f64>), SceneError> {
+    let n = model.nv();
+    let q0 = vector(file, "robot.q0", &scene.robot.q0, n)?;
+    for (i, j) in model.joints.iter().enumerate() {
+        let l = &j.limits;
+        if q0[i] < l.lower || q0[i] > l.upper {
+            return Err(SceneError::field(
+                file,
+                format!("robot.q0[{i}]"),
+                format!(
+                    "{} rad is outside the limits [{}, {}] of {}",
+                    q0[i], l.lower, l.upper, j.name
+                ),
+            ));
+        }
+    }
+    let qd0 = match &scene.robot.qd0 {
+        Some(v) => vector(file, "robot.qd0", v, n)?,
+        None => DVector::zeros(n),
+    };
+    Ok((q0, qd0))
+}
+
+/// Every `[[tasks]]` entry: the task's configuration and its reference (its `reference`
+/// key, checked against the task's kind).
+fn task_configs(
+    scene: &SceneFile,
+    model: &RobotModel,
+    urdf: &Path,
+    file: &str,
+) -> Result<(Vec<TaskConfig>, Vec<ReferenceConfig>), SceneError> {
+    if scene.tasks.is_empty() {
+        return Err(SceneError::field(file, "tasks", "needs at least one task"));
+    }
+    let mut tasks = Vec::with_capacity(scene.tasks.len());
+    let mut references = Vec::with_capacity(scene.tasks.len());
+    for (k, table) in scene.tasks.iter().enumerate() {
+        let field = format!("tasks[{k}]");
+        let mut table = table.clone();
+        let reference = table.remove("reference");
+        let task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        check_task_frame(&task.kind, model, urdf, file, &field)?;
+        let r = task_reference(&task.kind, reference, model.nv(), file, &field)?;
+        tasks.push(task);
+        references.push(r);
+    }
+    Ok((tasks, references))
+}
+
+/// A position, pose or orientation task's frame must be a link of the URDF.
+fn check_task_frame(
+    kind: &TaskKind,
+    model: &RobotModel,
+    urdf: &Path,
+    file: &str,
+    field: &str,
+) -> Result<(), SceneError> {
+    match kind {
+        TaskKind::Position { frame, .. }
+        | TaskKind::Pose { frame, .. }
+        | TaskKind::Orientation { frame, .. }
+            if model.frame_id(frame).is_none() =>
+        {
+            Err(SceneError::field(
+                file,
+                format!("{field}.frame"),
+                format!("no frame (link) named '{frame}' in {}", urdf.display()),
+            ))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// The reference of a task of `kind` (of a robot with `n` joints) from its `reference`
+/// value, or the kind's default (hold where the robot starts) without one.
+fn task_reference(
+    kind: &TaskKind,
+    reference: Option<Value>,
+    n: usize,
+    file: &str,
+    field: &str,
+) -> Result<ReferenceConfig, SceneError> {
+    let rf = format!("{field}.reference");
+    Ok(match (kind, reference) {
+        (TaskKind::Position { .. }, r) => ReferenceConfig::Point(match r {
+            Some(v) => sub(v, file, &rf)?,
+            None => PointTrajectoryConfig::Constant { position: None },
+        }),
+        (TaskKind::Orientation { .. }, r) => ReferenceConfig::Orientation(match r {
+            Some(v) => sub(v, file, &rf)?,
+            None => OrientationTrajectoryConfig::Constant { rotation: None },
+        }),
+        (TaskKind::Pose { .. }, r) => pose_reference(r, file, &rf)?,
+        (TaskKind::Joints { joints, .. }, r) => joints_reference(joints, r, n, file, field)?,
+        (TaskKind::Configuration { .. }, r) | (TaskKind::NullSpaceImpedance { .. }, r) => {
+            ReferenceConfig::Joint(match r {
+                Some(v) => sub(v, file, &rf)?,
+                None => JointTrajectoryConfig::Constant { q: None },
+            })
+        }
+        (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
+        (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
+            return Err(SceneError::field(
+                file,
+                rf,
+                "a null-space velocity task takes no reference (ξ = 0)",
+            ));
+        }
+    })
+}
+
+/// A pose task's reference `{ position, orientation }` (default: hold both).
+fn pose_reference(r: Option<Value>, file: &str, rf: &str) -> Result<ReferenceConfig, SceneError> {
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct PoseRef {
+        position: PointTrajectoryConfig,
+        orientation: OrientationTrajectoryConfig,
+    }
+    Ok(match r {
+        Some(v) => {
+            let p: PoseRef = sub(v, file, rf)?;
+            ReferenceConfig::Pose(p.position, p.orientation)
+        }
+        None => ReferenceConfig::Pose(
+            PointTrajectoryConfig::Constant { position: None },
+            OrientationTrajectoryConfig::Constant { rotation: None },
+        ),
+    })
+}
+
+/// A joint-subset task's reference `{ q }`, one value per task joint (default: the start
+/// values); its joints (numbered 1..=n) must exist.
+fn joints_reference(
+    joints: &[usize],
+    r: Option<Value>,
+    n: usize,
+    file: &str,
+    field: &str,
+) -> Result<ReferenceConfig, SceneError> {
+    if let Some(&j) = joints.iter().find(|&&j| j == 0 || j > n) {
+        return Err(SceneError::field(
+            file,
+            format!("{field}.joints"),
+            format!("joint {j} does not exist (joints are numbered 1..={n})"),
+        ));
+    }
+    #[derive(serde::Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct JointsRef {
+        q: Vec<f64>,
+    }
+    let Some(v) = r else {
+        return Ok(ReferenceConfig::Joints(None));
+    };
+    let rf = format!("{field}.reference");
+    let j: JointsRef = sub(v, file, &rf)?;
+    if j.q.len() != joints.len() {
+        return Err(SceneError::field(
+            file,
+            format!("{rf}.q"),
+            format!(
+                "expected {} values (one per task joint), got {}",
+                joints.len(),
+                j.q.len()
+            ),
+        ));
+    }
+    Ok(ReferenceConfig::Joints(Some(j.q)))
+}
+
+/// The `[controller]` section: its own options (`rank_tolerance`, `implicit_damping`), then
+/// the kind, with the singular task converted from the scene's 1-based number (the paper's)
+/// to the controller's 0-based index.
+fn controller_config(
+    scene: &SceneFile,
+    tasks: Vec<TaskConfig>,
+    file: &str,
+) -> Result<ControllerConfig, SceneError> {
+    let mut ctl = scene.controller.clone();
+    let rank_tolerance = match ctl.remove("rank_tolerance") {
+        Some(v) => sub::<f64>(v, file, "controller.rank_tolerance")?,
+        None => 1e-9,
+    };
+    let implicit = match ctl.remove("implicit_damping") {
+        Some(v) => sub::<bool>(v, file, "controller.implicit_damping")?,
+        None => false,
+    };
+    if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
+        if let Some(task) = singular.get_mut("task") {
+            match task.as_integer() {
+                Some(k) if k >= 1 && (k as usize) <= tasks.len() => *task = Value::Integer(k - 1),
+                _ => {
+                    return Err(SceneError::field(
+                        file,
+                        "controller.singular.task",
+                        format!("must be a task number 1..={}", tasks.len()),
+                    ))
+                }
+            }
+        }
+    }
+    let kind: ControllerKind = sub(Value::Table(ctl), file, "controller")?;
+    Ok(ControllerConfig {
+        tasks,
+        controller: kind,
+        rank_tolerance,
+        compensate_tau_msr: true,
+        implicit_damping_dt: implicit.then_some(scene.engine.dt),
+    })
+}
+
+/// The driver path of every obstacle (periodic when it has a `period`).
+fn obstacle_paths(scene: &SceneFile, file: &str) -> Result<Vec<KeyframePath>, SceneError> {
+    let mut paths = Vec::with_capacity(scene.obstacles.len());
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        let path = KeyframePath::new(&o.path, file, &format!("obstacles[{i}].path"))?;
+        paths.push(match o.period {
+            Some(p) => path.with_period(p, &o.path, file, &format!("obstacles[{i}].period"))?,
+            None => path,
+        });
+    }
+    Ok(paths)
+}
+
+/// The ideal contact needs an obstacle (the named one must exist) and a robot point on a
+/// link of the URDF.
+fn check_contact(scene: &SceneFile, model: &RobotModel, file: &str) -> Result<(), SceneError> {
+    if scene.contact.model != ContactModel::Ideal {
+        return Ok(());
+    }
+    if scene.obstacles.is_empty() {
+        return Err(SceneError::field(
+            file,
+            "contact.model",
+            "the ideal contact needs an obstacle",
+        ));
+    }
+    if model.frame_id(&scene.contact.point.frame).is_none() {
+        return Err(SceneError::field(
+            file,
+            "contact.point.frame",
+            format!("no frame (link) named '{}'", scene.contact.point.frame),
+        ));
+    }
+    if let Some(o) = &scene.contact.obstacle {
+        if !scene.obstacles.iter().any(|x| &x.name == o) {
+            return Err(SceneError::field(
+                file,
+                "contact.obstacle",
+                format!("no obstacle named '{o}'"),
+            ));
+        }
+    }
+    Ok(())
 }
