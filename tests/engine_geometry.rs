@@ -159,6 +159,9 @@ fn ideal_contact_scene_draws_its_virtual_forearm() {
     }
 }
 
+/// A part's entity path with the shape and world pose of its engine collider.
+type Collided = (String, ObstacleShape, Isometry3<f64>);
+
 /// Records into a file and keeps the last snapshot.
 struct RecordAndKeep {
     rec: RecordSink,
@@ -304,7 +307,7 @@ fn the_rrd_draws_the_engine_colliders() {
         last: LastSnapshot::default(),
     };
     // The engine's colliders (shape, world pose) of every part at five snapshot times.
-    let mut engine: Vec<(f64, Vec<(String, ObstacleShape, Isometry3<f64>)>)> = Vec::new();
+    let mut engine: Vec<(f64, Vec<Collided>)> = Vec::new();
     let mut runner = Runner::new(&scene, Some(duration)).unwrap();
     while !runner.is_done() {
         let k = runner.steps_taken();

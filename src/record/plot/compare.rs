@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use super::figure::{color, Entry, Figure, Line, Panel};
 use super::run::sub;
-use super::{column, create_dir, time_range, union_range, PlotError};
+use super::{column, contact_force_norm, create_dir, time_range, union_range, PlotError};
 use crate::record::Trace;
 
 /// One run's time column and a reader of its other columns.
@@ -140,12 +140,18 @@ impl<'a> Runs<'a> {
             .unwrap_or(0)
     }
 
-    /// `τ_ext` per joint (N·m, small multiples).
-    fn external_torques(&self) -> Result<Figure, PlotError> {
-        let mut f = self.figure("compare_external_torques.png", "external torques τ_ext");
+    /// Small multiples, one panel per joint `i` (labelled `label(i)`) overlaying the runs'
+    /// column `{column}{i}`, in two columns.
+    fn per_joint(
+        &self,
+        (file, what): (&str, &str),
+        label: impl Fn(usize) -> String,
+        column: &str,
+    ) -> Result<Figure, PlotError> {
+        let mut f = self.figure(file, what);
         for i in 1..=self.joints() {
-            let p = Panel::new(format!("τ_ext{} (N·m)", sub(i))).caption(format!("joint {i}"));
-            let name = format!("tau_ext{i}");
+            let p = Panel::new(label(i)).caption(format!("joint {i}"));
+            let name = format!("{column}{i}");
             f.panels
                 .push(self.overlay(p, &name, |r| i <= r.trace.joints())?);
         }
@@ -153,19 +159,18 @@ impl<'a> Runs<'a> {
         Ok(f)
     }
 
+    /// `τ_ext` per joint (N·m, small multiples).
+    fn external_torques(&self) -> Result<Figure, PlotError> {
+        let file = ("compare_external_torques.png", "external torques τ_ext");
+        self.per_joint(file, |i| format!("τ_ext{} (N·m)", sub(i)), "tau_ext")
+    }
+
     /// The norm of the contact force (N).
     fn contact_force(&self) -> Result<Figure, PlotError> {
         let mut f = self.figure("compare_contact_force.png", "contact force");
         let mut p = Panel::new("‖f‖ (N)");
         for (j, r) in self.runs.iter().enumerate() {
-            let (fx, fy, fz) = (
-                r.col("contact_fx")?,
-                r.col("contact_fy")?,
-                r.col("contact_fz")?,
-            );
-            let norm: Vec<f64> = (0..r.t.len())
-                .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
-                .collect();
+            let norm = contact_force_norm(r.trace, r.label)?;
             p.lines.push(Line::new(&r.t, &norm, color(j), false));
         }
         f.panels.push(p);
@@ -174,15 +179,8 @@ impl<'a> Runs<'a> {
 
     /// `q` per joint (rad, small multiples).
     fn joint_positions(&self) -> Result<Figure, PlotError> {
-        let mut f = self.figure("compare_joint_positions.png", "joint positions");
-        for i in 1..=self.joints() {
-            let p = Panel::new(format!("q{} (rad)", sub(i))).caption(format!("joint {i}"));
-            let name = format!("q{i}");
-            f.panels
-                .push(self.overlay(p, &name, |r| i <= r.trace.joints())?);
-        }
-        f.cols = 2;
-        Ok(f)
+        let file = ("compare_joint_positions.png", "joint positions");
+        self.per_joint(file, |i| format!("q{} (rad)", sub(i)), "q")
     }
 
     /// `‖e_k‖` per task, log scale; a task a run does not have is left out of it.

@@ -109,3 +109,18 @@ fn heading(title: &str, what: &str) -> String {
         format!("{title}: {what}")
     }
 }
+
+/// The norm of the total contact force at every row of `trace` (N).
+pub(super) fn contact_force_norm(trace: &Trace, label: &str) -> Result<Vec<f64>, PlotError> {
+    let (fx, fy, fz) = (
+        column(trace, label, "contact_fx")?,
+        column(trace, label, "contact_fy")?,
+        column(trace, label, "contact_fz")?,
+    );
+    Ok(fx
+        .iter()
+        .zip(&fy)
+        .zip(&fz)
+        .map(|((x, y), z)| (x * x + y * y + z * z).sqrt())
+        .collect())
+}

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use plotters::style::BLACK;
 
 use super::figure::{color, Entry, Figure, Line, Panel};
-use super::{column, create_dir, heading, time_range, PlotError};
+use super::{column, contact_force_norm, create_dir, heading, time_range, PlotError};
 use crate::record::Trace;
 
 /// Writes the figures of one run into `dir` (created if needed) and returns their paths:
@@ -99,13 +99,24 @@ impl<'a> RunFigures<'a> {
         Ok(f)
     }
 
+    /// Figure `file` of one panel `label` with a line per joint `i`: the column
+    /// `{column}{i}`, in the legend as `{symbol}ᵢ`.
+    fn per_joint(
+        &self,
+        file: (&str, &str),
+        label: &str,
+        column: &str,
+        symbol: &str,
+    ) -> Result<Figure, PlotError> {
+        let name = |i| format!("{column}{i}");
+        let legend = |i| format!("{symbol}{}", sub(i));
+        self.indexed(file, Panel::new(label), self.trace.joints(), name, legend)
+    }
+
     /// `q_1..q_n` (rad), Figs. 1–4 top left.
     fn joint_positions(&self) -> Result<Figure, PlotError> {
-        let n = self.trace.joints();
-        let name = |i| format!("q{i}");
-        let legend = |i| format!("q{}", sub(i));
         let file = ("joint_positions.png", "joint positions");
-        self.indexed(file, Panel::new("q (rad)"), n, name, legend)
+        self.per_joint(file, "q (rad)", "q", "q")
     }
 
     /// `‖e_k‖` of every task, log scale (Figs. 1–2 show task 3's).
@@ -119,11 +130,8 @@ impl<'a> RunFigures<'a> {
 
     /// Applied `τ_1..τ_n` (N·m), Figs. 3–4.
     fn joint_torques(&self) -> Result<Figure, PlotError> {
-        let n = self.trace.joints();
-        let name = |i| format!("tau{i}");
-        let legend = |i| format!("τ{}", sub(i));
         let file = ("joint_torques.png", "joint torques");
-        self.indexed(file, Panel::new("τ (N·m)"), n, name, legend)
+        self.per_joint(file, "τ (N·m)", "tau", "τ")
     }
 
     /// `τ_ext` solid and `τ_msr` (what the controller used) dashed per joint, Figs. 3–4.
@@ -183,14 +191,7 @@ impl<'a> RunFigures<'a> {
     fn contact_force(&self) -> Result<Figure, PlotError> {
         let mut f = self.figure("contact_force.png", "contact force");
         let mut p = Panel::new("‖f‖ (N)");
-        let (fx, fy, fz) = (
-            self.col("contact_fx")?,
-            self.col("contact_fy")?,
-            self.col("contact_fz")?,
-        );
-        let norm: Vec<f64> = (0..self.t.len())
-            .map(|i| (fx[i] * fx[i] + fy[i] * fy[i] + fz[i] * fz[i]).sqrt())
-            .collect();
+        let norm = contact_force_norm(self.trace, self.title)?;
         p.lines.push(Line::new(&self.t, &norm, color(0), false));
         f.legend.push(Entry::line("‖f‖", color(0)));
         f.panels.push(p);
