@@ -1,14 +1,18 @@
 //! Contact forces on the robot's links, read back from Rapier's solver, and the joint
 //! torque they cause.
 
-use nalgebra::{DVector, Vector3};
-use rapier3d_f64::prelude::ColliderHandle;
+use nalgebra::{DMatrix, DVector, Vector3};
+use rapier3d_f64::prelude::{ColliderHandle, PhysicsWorld};
 
 use super::convert::to_na;
-use super::world::{SimWorld, MAX_CONTACTS};
-use super::SimError;
-use crate::dynamics::{forward_kinematics, point_jacobian};
-use crate::model::LinkPoint;
+use super::obstacles::Obstacles;
+use crate::dynamics::{point_jacobian, Data};
+use crate::model::{LinkPoint, RobotModel};
+
+/// Largest number of link contacts kept per step; more are counted in
+/// [`SimWorld::dropped_contacts`](super::SimWorld::dropped_contacts) and left out, so that
+/// the read-back never allocates.
+pub const MAX_CONTACTS: usize = 128;
 
 /// One contact point on a robot link after a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,7 +41,26 @@ fn rotate_in_plane(v: &Vector3<f64>, d: &Vector3<f64>, a: f64) -> Vector3<f64> {
     v * c + d.cross(v) * s
 }
 
-impl SimWorld {
+/// The contacts on the robot's links after a step (at most [`MAX_CONTACTS`]; the rest
+/// counted).
+#[derive(Clone, Debug)]
+pub(crate) struct LinkContacts {
+    /// The contacts kept (capacity [`MAX_CONTACTS`]).
+    pub(crate) list: Vec<LinkContact>,
+    /// How many more were found and left out.
+    pub(crate) dropped: usize,
+}
+
+impl Default for LinkContacts {
+    fn default() -> Self {
+        Self {
+            list: Vec::with_capacity(MAX_CONTACTS),
+            dropped: 0,
+        }
+    }
+}
+
+impl LinkContacts {
     /// Reads the contacts on the robot's colliders from the narrow phase after a step.
     ///
     /// Per solver contact: the accumulated normal impulse `λ_n` and friction impulse
@@ -46,22 +69,25 @@ impl SimWorld {
     /// collider 2, `t_2 = −n × t_1`); the friction basis `t_1` is not stored, so it is
     /// recovered from the warm-start impulse, which Rapier stores in both the basis and the
     /// world frame.
-    pub(crate) fn collect_contacts(&mut self) {
-        self.contacts.clear();
-        self.dropped_contacts = 0;
-        let inv_dt = 1.0 / self.config.dt;
-        for &(ch, body) in &self.robot_colliders {
-            for pair in self.world.narrow_phase.contact_pairs_with(ch) {
+    pub(crate) fn collect(
+        &mut self,
+        world: &PhysicsWorld,
+        robot_colliders: &[(ColliderHandle, usize)],
+        obstacles: &Obstacles,
+        dt: f64,
+    ) {
+        self.list.clear();
+        self.dropped = 0;
+        let inv_dt = 1.0 / dt;
+        for &(ch, body) in robot_colliders {
+            for pair in world.narrow_phase.contact_pairs_with(ch) {
                 let robot_is_1 = pair.collider1 == ch;
                 let other = if robot_is_1 {
                     pair.collider2
                 } else {
                     pair.collider1
                 };
-                let obstacle = self
-                    .obstacles
-                    .iter()
-                    .position(|o| o.colliders.contains(&other));
+                let obstacle = obstacles.of_collider(other);
                 for m in pair.solver_manifolds() {
                     let n = to_na(m.data.normal);
                     let d1 = -n; // force direction on body 1
@@ -88,13 +114,13 @@ impl SimWorld {
                         if force == Vector3::zeros() {
                             continue;
                         }
-                        if self.contacts.len() == MAX_CONTACTS {
-                            self.dropped_contacts += 1;
+                        if self.list.len() == MAX_CONTACTS {
+                            self.dropped += 1;
                             continue;
                         }
-                        let (p1, p2) = m.data.solver_contact_world_points(sc, &self.world.bodies);
+                        let (p1, p2) = m.data.solver_contact_world_points(sc, &world.bodies);
                         let point = 0.5 * (to_na(p1) + to_na(p2));
-                        self.contacts.push(LinkContact {
+                        self.list.push(LinkContact {
                             body,
                             point,
                             force,
@@ -108,67 +134,22 @@ impl SimWorld {
             }
         }
     }
+}
 
-    /// The contacts on robot links after the last step.
-    pub fn contacts(&self) -> &[LinkContact] {
-        &self.contacts
-    }
-
-    /// Contacts left out of [`SimWorld::contacts`] at the last step because more than
-    /// [`MAX_CONTACTS`] were found.
-    pub fn dropped_contacts(&self) -> usize {
-        self.dropped_contacts
-    }
-
-    /// Total contact force on the robot after the last step (N, world frame).
-    pub fn total_contact_force(&self) -> Vector3<f64> {
-        self.contacts.iter().map(|c| c.force).sum()
-    }
-
-    /// Joint torque of the last step's contacts, `τ_ext = −Σ_c J_c(p_c)ᵀ F_c` (n), Eq. (11)
-    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`. `J_c` is the linear part (3×n) of the point
-    /// Jacobian of contact point `p_c` on its link, at the engine's current `q`.
-    pub fn contact_joint_torque(&mut self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
-        if tau_ext.len() != self.nv() {
-            return Err(SimError::WrongLength {
-                what: "tau_ext",
-                got: tau_ext.len(),
-                expected: self.nv(),
-            });
-        }
-        // Borrow the state buffers out (an empty DVector does not allocate).
-        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        if r.is_ok() {
-            forward_kinematics(&self.model, &mut self.data, &q);
-        }
-        self.q = q;
-        self.qd = qd;
-        r?;
-        tau_ext.fill(0.0);
-        for i in 0..self.contacts.len() {
-            let c = self.contacts[i];
-            self.add_point_torque(c.body, &c.point, &c.force, tau_ext);
-        }
-        Ok(())
-    }
-
-    /// `τ −= J_c(p)ᵀ F` for a force `F` at world point `p` of body `body`; needs
-    /// `forward_kinematics` on `self.data` at the current `q`.
-    pub(crate) fn add_point_torque(
-        &mut self,
-        body: usize,
-        p: &Vector3<f64>,
-        f: &Vector3<f64>,
-        tau: &mut DVector<f64>,
-    ) {
-        let offset = self.data.o_r[body].transpose() * (p - self.data.o_p[body]);
-        let point = LinkPoint { body, offset };
-        point_jacobian(&self.model, &self.data, &point, &mut self.jac);
-        for k in 0..tau.len() {
-            let col = self.jac.fixed_view::<3, 1>(0, k);
-            tau[k] -= col.dot(f);
-        }
+/// `τ −= J_c(p)ᵀ F` for a force `F` at world point `p` of body `body`, with `jac` (6×n) as
+/// workspace; `data` holds the forward kinematics at the current `q`.
+pub(crate) fn add_point_torque(
+    (model, data, jac): (&RobotModel, &Data, &mut DMatrix<f64>),
+    body: usize,
+    p: &Vector3<f64>,
+    f: &Vector3<f64>,
+    tau: &mut DVector<f64>,
+) {
+    let offset = data.o_r[body].transpose() * (p - data.o_p[body]);
+    let point = LinkPoint { body, offset };
+    point_jacobian(model, data, &point, jac);
+    for k in 0..tau.len() {
+        let col = jac.fixed_view::<3, 1>(0, k);
+        tau[k] -= col.dot(f);
     }
 }

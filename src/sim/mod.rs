@@ -6,10 +6,16 @@
 //! | file | concept |
 //! |---|---|
 //! | `config.rs` | [`EngineConfig`]: step, substeps, gravity |
-//! | `world.rs` | [`SimWorld`]: building, state, torques, external forces, the step |
-//! | `contacts.rs` | [`LinkContact`]: contact forces on links, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
+//! | `world.rs` | [`SimWorld`]: building, state, torques, external forces, the step; the public API of the sets below |
+//! | `groups.rs` | collision groups: the robot's links meet obstacles only |
 //! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
-//! | `obstacle.rs` | obstacles ([`ObstacleSpec`]) and the ideal contact ([`IdealContact`]) |
+//! | `obstacle.rs` | [`ObstacleSpec`], [`ObstacleMode`], [`Coupling`]: what an obstacle is |
+//! | `obstacles.rs` | the world's obstacles: bodies, colliders, drivers, coupling springs |
+//! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
+//! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
+//!
+//! Each set owns its fields and its handles; `world.rs` passes them Rapier's body and
+//! collider sets, so no file of the module imports [`SimWorld`] but `world.rs`.
 //!
 //! Rapier's own step allocates internally (its multibody LU factors); the code here does
 //! not allocate per step.
@@ -18,13 +24,17 @@ mod config;
 mod contacts;
 mod convert;
 mod error;
+mod groups;
+mod ideal;
 mod obstacle;
+mod obstacles;
 mod shape;
 mod world;
 
 pub use config::EngineConfig;
-pub use contacts::LinkContact;
+pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
-pub use obstacle::{Coupling, IdealContact, IdealContactState, ObstacleMode, ObstacleSpec};
+pub use ideal::{IdealContact, IdealContactState};
+pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
 pub use shape::{ObstaclePart, ObstacleShape};
-pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE, MAX_CONTACTS};
+pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

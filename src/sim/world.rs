@@ -3,22 +3,20 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, GenericJointBuilder, Group, InteractionGroups,
-    InteractionTestMode, JointAxesMask, MassProperties, MultibodyJointHandle, PhysicsWorld,
-    RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, JointAxesMask, MassProperties,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
-use super::contacts::LinkContact;
+use super::contacts::{add_point_torque, LinkContact, LinkContacts};
 use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
-use super::obstacle::{IdealContact, IdealContactState, Obstacle};
+use super::groups::robot_groups;
+use super::ideal::{ideal_force, IdealContact, IdealContactModel, IdealContactState};
+use super::obstacle::ObstacleSpec;
+use super::obstacles::Obstacles;
+use super::shape::ObstacleShape;
 use super::{EngineConfig, SimError};
-use crate::dynamics::Data;
+use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, JointKind, RobotModel};
-
-/// Collision group of the robot's link colliders.
-pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
-/// Collision group of the obstacles that collide with the robot.
-pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
 
 /// Relative motion (m) of a collider pair below which Rapier keeps its contact points
 /// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
@@ -26,10 +24,6 @@ pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
 /// resting on a link rocks with growing amplitude (Rapier's frozen lever arms are what keeps
 /// resting contacts stable). 5 mm keeps both right (`tests/engine_contact.rs`).
 pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
-
-/// Largest number of link contacts kept per step; more are counted in
-/// [`SimWorld::dropped_contacts`] and left out, so that the read-back never allocates.
-pub const MAX_CONTACTS: usize = 128;
 
 /// A Rapier world holding one robot (a multibody with a fixed base, built from a
 /// [`RobotModel`]) and the obstacles around it.
@@ -73,17 +67,17 @@ pub const MAX_CONTACTS: usize = 128;
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct SimWorld {
-    pub(crate) world: PhysicsWorld,
-    pub(crate) config: EngineConfig,
-    pub(crate) model: RobotModel,
+    world: PhysicsWorld,
+    config: EngineConfig,
+    model: RobotModel,
     /// Workspace of our own dynamics, for τ_ext and ideal-contact Jacobians.
-    pub(crate) data: Data,
+    data: Data,
     /// 6×n Jacobian buffer.
-    pub(crate) jac: DMatrix<f64>,
+    jac: DMatrix<f64>,
     /// Rigid body of every model body (`n + 1`, 0 = fixed root).
-    pub(crate) bodies: Vec<RigidBodyHandle>,
+    bodies: Vec<RigidBodyHandle>,
     /// Collider and body index of every robot collider.
-    pub(crate) robot_colliders: Vec<(ColliderHandle, usize)>,
+    robot_colliders: Vec<(ColliderHandle, usize)>,
     /// A handle to reach the multibody (the joint of body 1).
     mb_handle: MultibodyJointHandle,
     /// Multibody link id of every body (`n + 1`).
@@ -93,8 +87,8 @@ pub struct SimWorld {
     /// Displacement buffer for `apply_displacements` (n).
     disp: Vec<f64>,
     /// Joint state buffers (n).
-    pub(crate) q: DVector<f64>,
-    pub(crate) qd: DVector<f64>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
@@ -107,14 +101,12 @@ pub struct SimWorld {
     ext_force: Vec<Vector3<f64>>,
     /// External moment about the world origin accumulated on each body (n + 1).
     ext_moment: Vec<Vector3<f64>>,
-    /// Contacts on robot links after the last step (capacity [`MAX_CONTACTS`]).
-    pub(crate) contacts: Vec<LinkContact>,
-    pub(crate) dropped_contacts: usize,
-    pub(crate) obstacles: Vec<Obstacle>,
-    pub(crate) ideal: Option<IdealContact>,
-    pub(crate) ideal_state: Option<IdealContactState>,
-    /// `τ_ext` of the ideal contact force of the last step (n).
-    pub(crate) ideal_tau: DVector<f64>,
+    /// Contacts on robot links after the last step.
+    contacts: LinkContacts,
+    /// The obstacles (their bodies and colliders are in `world`).
+    obstacles: Obstacles,
+    /// The ideal contact model.
+    ideal: IdealContactModel,
     time: f64,
     steps: u64,
     /// What the engine could not represent (mesh collision geometry, ...).
@@ -224,7 +216,7 @@ fn insert_link_colliders(
 ) -> (Vec<(ColliderHandle, usize)>, Vec<String>) {
     let mut warnings = Vec::new();
     let mut robot_colliders = Vec::new();
-    let groups = InteractionGroups::new(ROBOT_GROUP, OBSTACLE_GROUP, InteractionTestMode::And);
+    let groups = robot_groups();
     for shape in &model.collisions {
         let Some(builder) = collider_for(&shape.geometry) else {
             warnings.push(format!(
@@ -364,12 +356,9 @@ impl SimWorld {
             saturated_steps: 0,
             ext_force: vec![Vector3::zeros(); nb],
             ext_moment: vec![Vector3::zeros(); nb],
-            contacts: Vec::with_capacity(MAX_CONTACTS),
-            dropped_contacts: 0,
-            obstacles: Vec::new(),
-            ideal: None,
-            ideal_state: None,
-            ideal_tau: DVector::zeros(n),
+            contacts: LinkContacts::default(),
+            obstacles: Obstacles::default(),
+            ideal: IdealContactModel::new(n),
             time: 0.0,
             steps: 0,
             warnings,
@@ -575,7 +564,8 @@ impl SimWorld {
             }
         }
         self.apply_ideal_contact()?;
-        self.apply_obstacle_couplings();
+        self.obstacles
+            .apply_couplings(&mut self.world.bodies, self.config.dt);
         // Joint torques.
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
@@ -618,10 +608,210 @@ impl SimWorld {
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
-        self.reset_obstacle_forces();
-        self.collect_contacts();
+        self.obstacles.reset_forces(&mut self.world.bodies);
+        let (world, colliders) = (&self.world, &self.robot_colliders);
+        self.contacts
+            .collect(world, colliders, &self.obstacles, self.config.dt);
         self.time += self.config.dt;
         self.steps += 1;
+        Ok(())
+    }
+}
+
+/// Obstacles ([`Obstacles`](super::obstacles)): adding, driving, reading back.
+impl SimWorld {
+    /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
+    /// collider per part, placed relative to the body as the part is in the obstacle frame;
+    /// returns its index.
+    pub fn add_obstacle(&mut self, spec: ObstacleSpec) -> Result<usize, SimError> {
+        let friction = self.config.obstacle_friction;
+        let (bodies, colliders) = (&mut self.world.bodies, &mut self.world.colliders);
+        self.obstacles.add(spec, bodies, colliders, friction)
+    }
+
+    /// The Rapier colliders of obstacle `i`, one per part in the order of its spec's parts
+    /// (their shapes and poses, in [`SimWorld::physics`]'s collider set, are what collides).
+    pub fn obstacle_colliders(&self, i: usize) -> Result<&[ColliderHandle], SimError> {
+        Ok(&self.obstacles.get(i)?.colliders)
+    }
+
+    /// Number of obstacles.
+    pub fn num_obstacles(&self) -> usize {
+        self.obstacles.len()
+    }
+
+    /// The spec obstacle `i` was made from.
+    pub fn obstacle_spec(&self, i: usize) -> Result<&ObstacleSpec, SimError> {
+        Ok(&self.obstacles.get(i)?.spec)
+    }
+
+    /// Sets the driver pose of obstacle `i` for the next step (world frame). The driver's
+    /// velocity for the coupling's damping is the difference to the previous driver pose
+    /// over `dt`. A virtual obstacle moves there exactly during the step.
+    pub fn set_obstacle_driver(&mut self, i: usize, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        if pose.translation.vector.iter().any(|x| !x.is_finite())
+            || !pose.rotation.coords.iter().all(|x| x.is_finite())
+        {
+            return Err(SimError::NotFinite("driver pose"));
+        }
+        self.obstacles.set_driver(i, pose, &mut self.world.bodies)
+    }
+
+    /// The driver pose of obstacle `i`.
+    pub fn obstacle_driver_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
+        Ok(self.obstacles.get(i)?.driver)
+    }
+
+    /// The pose of obstacle `i`'s frame in the world.
+    pub fn obstacle_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(pose_to_na(self.world.bodies[o.body].position()))
+    }
+
+    /// The coupling force (N) and torque (N·m) applied to obstacle `i` at the last step
+    /// (world frame, force at its centre of mass).
+    pub fn obstacle_coupling(&self, i: usize) -> Result<(Vector3<f64>, Vector3<f64>), SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok((o.force, o.torque))
+    }
+
+    /// The mass of obstacle `i` (kg).
+    pub fn obstacle_mass(&self, i: usize) -> Result<f64, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(self.world.bodies[o.body].mass())
+    }
+}
+
+/// Contacts on the robot's links ([`LinkContacts`](super::contacts)) and the joint torque
+/// they cause.
+impl SimWorld {
+    /// The contacts on robot links after the last step.
+    pub fn contacts(&self) -> &[LinkContact] {
+        &self.contacts.list
+    }
+
+    /// Contacts left out of [`SimWorld::contacts`] at the last step because more than
+    /// [`MAX_CONTACTS`](super::MAX_CONTACTS) were found.
+    pub fn dropped_contacts(&self) -> usize {
+        self.contacts.dropped
+    }
+
+    /// Total contact force on the robot after the last step (N, world frame).
+    pub fn total_contact_force(&self) -> Vector3<f64> {
+        self.contacts.list.iter().map(|c| c.force).sum()
+    }
+
+    /// Joint torque of the last step's contacts, `τ_ext = −Σ_c J_c(p_c)ᵀ F_c` (n), Eq. (11)
+    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`. `J_c` is the linear part (3×n) of the point
+    /// Jacobian of contact point `p_c` on its link, at the engine's current `q`.
+    pub fn contact_joint_torque(&mut self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
+        if tau_ext.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "tau_ext",
+                got: tau_ext.len(),
+                expected: self.nv(),
+            });
+        }
+        self.kinematics_at_engine_state()?;
+        tau_ext.fill(0.0);
+        let ws = (&self.model, &self.data, &mut self.jac);
+        for c in &self.contacts.list {
+            add_point_torque(
+                (ws.0, ws.1, &mut *ws.2),
+                c.body,
+                &c.point,
+                &c.force,
+                tau_ext,
+            );
+        }
+        Ok(())
+    }
+
+    /// Our forward kinematics (`self.data`) at the engine's current `q`.
+    fn kinematics_at_engine_state(&mut self) -> Result<(), SimError> {
+        // Borrow the state buffers out (an empty DVector does not allocate).
+        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
+        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
+        let r = self.read_state(&mut q, &mut qd);
+        if r.is_ok() {
+            forward_kinematics(&self.model, &mut self.data, &q);
+        }
+        self.q = q;
+        self.qd = qd;
+        r
+    }
+}
+
+/// The ideal contact ([`IdealContactModel`](super::ideal)).
+impl SimWorld {
+    /// Sets (or with `None` removes) the ideal contact model. Its obstacle's parts must
+    /// be capsules or spheres.
+    pub fn set_ideal_contact(&mut self, ideal: Option<IdealContact>) -> Result<(), SimError> {
+        if let Some(ic) = &ideal {
+            let o = self.obstacles.get(ic.obstacle)?;
+            if o.spec
+                .parts
+                .iter()
+                .any(|p| matches!(p.shape, ObstacleShape::Box { .. }))
+            {
+                return Err(SimError::Obstacle(
+                    "the ideal contact needs capsule or sphere parts".into(),
+                ));
+            }
+            if ic.point.body > self.nv() || ic.point.body == 0 {
+                return Err(SimError::NoSuchBody {
+                    body: ic.point.body,
+                    last: self.nv(),
+                });
+            }
+            if !(ic.stiffness.is_finite() && ic.stiffness >= 0.0) {
+                return Err(SimError::Obstacle("stiffness must be >= 0".into()));
+            }
+        }
+        self.ideal.set(ideal);
+        Ok(())
+    }
+
+    /// The ideal contact force of the last step, if the model is set.
+    pub fn ideal_contact(&self) -> Option<IdealContactState> {
+        self.ideal.state
+    }
+
+    /// Joint torque of the last step's ideal contact force, `τ_ext = −J_c(p)ᵀ F` (n, Eq. 11
+    /// sign), at the engine's `q` before that step; zero without the ideal model.
+    pub fn ideal_joint_torque(&self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
+        if tau_ext.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "tau_ext",
+                got: tau_ext.len(),
+                expected: self.nv(),
+            });
+        }
+        if self.ideal.state.is_some() {
+            tau_ext.copy_from(&self.ideal.tau);
+        } else {
+            tau_ext.fill(0.0);
+        }
+        Ok(())
+    }
+
+    /// Computes the ideal contact force at the current state ([`ideal_force`]), its joint
+    /// torque, and adds it as a link force for the step.
+    fn apply_ideal_contact(&mut self) -> Result<(), SimError> {
+        let Some(ic) = self.ideal.contact else {
+            return Ok(());
+        };
+        self.kinematics_at_engine_state()?;
+        let p = point_position(&self.data, &ic.point);
+        let state = ideal_force(self.obstacles.get(ic.obstacle)?, &p, ic.stiffness);
+        self.ideal.state = Some(state);
+        self.ideal.tau.fill(0.0);
+        if state.penetration > 0.0 {
+            let ws = (&self.model, &self.data, &mut self.jac);
+            let tau = &mut self.ideal.tau;
+            add_point_torque(ws, ic.point.body, &p, &state.force, tau);
+            self.add_link_force(ic.point.body, &p, &state.force)?;
+        }
         Ok(())
     }
 }
