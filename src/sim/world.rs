@@ -3,22 +3,20 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, GenericJointBuilder, Group, InteractionGroups,
-    InteractionTestMode, JointAxesMask, MassProperties, MultibodyJointHandle, PhysicsWorld,
-    RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, JointAxesMask, MassProperties,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
-use super::contacts::LinkContact;
+use super::contacts::{add_point_torque, LinkContact, LinkContacts};
 use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
-use super::obstacle::{IdealContact, IdealContactState, Obstacle};
+use super::groups::robot_groups;
+use super::ideal::{ideal_force, IdealContact, IdealContactModel, IdealContactState};
+use super::obstacle::ObstacleSpec;
+use super::obstacles::Obstacles;
+use super::shape::ObstacleShape;
 use super::{EngineConfig, SimError};
-use crate::dynamics::Data;
+use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, JointKind, RobotModel};
-
-/// Collision group of the robot's link colliders.
-pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
-/// Collision group of the obstacles that collide with the robot.
-pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
 
 /// Relative motion (m) of a collider pair below which Rapier keeps its contact points
 /// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
@@ -26,10 +24,6 @@ pub(crate) const OBSTACLE_GROUP: Group = Group::GROUP_2;
 /// resting on a link rocks with growing amplitude (Rapier's frozen lever arms are what keeps
 /// resting contacts stable). 5 mm keeps both right (`tests/engine_contact.rs`).
 pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
-
-/// Largest number of link contacts kept per step; more are counted in
-/// [`SimWorld::dropped_contacts`] and left out, so that the read-back never allocates.
-pub const MAX_CONTACTS: usize = 128;
 
 /// A Rapier world holding one robot (a multibody with a fixed base, built from a
 /// [`RobotModel`]) and the obstacles around it.
@@ -39,18 +33,51 @@ pub const MAX_CONTACTS: usize = 128;
 /// order and sign convention (`q_i` is the rotation about, or translation along,
 /// `model.joints[i-1].axis`). One [`SimWorld::step`] advances time by `config.dt` with the
 /// torque of the last [`SimWorld::apply_joint_torques`] held constant over the step.
+///
+/// # Examples
+///
+/// The LWR holding itself up against gravity for 0.1 s next to a ball it does not touch:
+///
+/// ```
+/// use nalgebra::{DVector, Isometry3};
+/// use nullspace::dynamics::{gravity_torque, Data};
+/// use nullspace::model::RobotModel;
+/// use nullspace::sim::{EngineConfig, ObstacleMode, ObstaclePart, ObstacleSpec, SimWorld};
+///
+/// let model = RobotModel::from_urdf_file("robots/lwr4.urdf", "tool")?;
+/// let mut sim = SimWorld::new(&model, &EngineConfig::default())?;
+/// let ball = ObstacleSpec::new("ball", ObstacleMode::Free)
+///     .part(ObstaclePart::sphere("ball", 0.05))
+///     .pose(Isometry3::translation(0.6, 0.6, 0.05));
+/// let b = sim.add_obstacle(ball)?;
+/// let q0 = DVector::from_element(7, 0.2);
+/// sim.set_state(&q0, &DVector::zeros(7))?;
+/// let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+/// let mut data = Data::new(&model);
+/// for _ in 0..100 {
+///     gravity_torque(&model, &mut data, &q);
+///     sim.apply_joint_torques(&data.g)?;
+///     sim.step()?;
+///     sim.read_state(&mut q, &mut qd)?;
+/// }
+/// assert!((sim.time() - 0.1).abs() < 1e-12);
+/// assert!((&q - &q0).amax() < 1e-2, "gravity compensated");
+/// assert!(sim.contacts().is_empty());
+/// assert_eq!(sim.obstacle_colliders(b)?.len(), 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct SimWorld {
-    pub(crate) world: PhysicsWorld,
-    pub(crate) config: EngineConfig,
-    pub(crate) model: RobotModel,
+    world: PhysicsWorld,
+    config: EngineConfig,
+    model: RobotModel,
     /// Workspace of our own dynamics, for τ_ext and ideal-contact Jacobians.
-    pub(crate) data: Data,
+    data: Data,
     /// 6×n Jacobian buffer.
-    pub(crate) jac: DMatrix<f64>,
+    jac: DMatrix<f64>,
     /// Rigid body of every model body (`n + 1`, 0 = fixed root).
-    pub(crate) bodies: Vec<RigidBodyHandle>,
+    bodies: Vec<RigidBodyHandle>,
     /// Collider and body index of every robot collider.
-    pub(crate) robot_colliders: Vec<(ColliderHandle, usize)>,
+    robot_colliders: Vec<(ColliderHandle, usize)>,
     /// A handle to reach the multibody (the joint of body 1).
     mb_handle: MultibodyJointHandle,
     /// Multibody link id of every body (`n + 1`).
@@ -60,8 +87,8 @@ pub struct SimWorld {
     /// Displacement buffer for `apply_displacements` (n).
     disp: Vec<f64>,
     /// Joint state buffers (n).
-    pub(crate) q: DVector<f64>,
-    pub(crate) qd: DVector<f64>,
+    q: DVector<f64>,
+    qd: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
@@ -74,14 +101,12 @@ pub struct SimWorld {
     ext_force: Vec<Vector3<f64>>,
     /// External moment about the world origin accumulated on each body (n + 1).
     ext_moment: Vec<Vector3<f64>>,
-    /// Contacts on robot links after the last step (capacity [`MAX_CONTACTS`]).
-    pub(crate) contacts: Vec<LinkContact>,
-    pub(crate) dropped_contacts: usize,
-    pub(crate) obstacles: Vec<Obstacle>,
-    pub(crate) ideal: Option<IdealContact>,
-    pub(crate) ideal_state: Option<IdealContactState>,
-    /// `τ_ext` of the ideal contact force of the last step (n).
-    pub(crate) ideal_tau: DVector<f64>,
+    /// Contacts on robot links after the last step.
+    contacts: LinkContacts,
+    /// The obstacles (their bodies and colliders are in `world`).
+    obstacles: Obstacles,
+    /// The ideal contact model.
+    ideal: IdealContactModel,
     time: f64,
     steps: u64,
     /// What the engine could not represent (mesh collision geometry, ...).
@@ -143,6 +168,154 @@ pub(crate) fn collider_for(geometry: &Geometry) -> Option<ColliderBuilder> {
     }
 }
 
+/// An empty Rapier world with the engine's gravity, step, solver iterations and contact
+/// recycling distance.
+fn physics_world(config: &EngineConfig) -> PhysicsWorld {
+    let mut world = PhysicsWorld::new();
+    world.gravity = to_glam(&config.gravity);
+    world.integration_parameters.dt = config.dt;
+    world.integration_parameters.num_solver_iterations = config.substeps;
+    world
+        .integration_parameters
+        .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
+    world
+}
+
+/// One rigid body per model body (`n + 1`) at its `q = 0` placement (`data`): the root
+/// fixed, the links dynamic with their URDF mass properties, never sleeping.
+fn insert_link_bodies(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    data: &Data,
+) -> Result<Vec<RigidBodyHandle>, SimError> {
+    let n = model.nv();
+    let mut bodies = Vec::with_capacity(n + 1);
+    for i in 0..=n {
+        let pose = pose_to_glam(&data.body_pose(i));
+        let builder = if i == 0 {
+            RigidBodyBuilder::fixed().pose(pose)
+        } else {
+            let inr = &model.bodies[i].inertia;
+            let mp = mass_properties(inr.mass, &inr.com(), &inr.inertia_at_com())?;
+            RigidBodyBuilder::dynamic()
+                .pose(pose)
+                .additional_mass_properties(mp)
+                .can_sleep(false)
+        };
+        bodies.push(world.bodies.insert(builder));
+    }
+    Ok(bodies)
+}
+
+/// The URDF collision shapes as massless colliders of the robot's group on their bodies;
+/// returns each collider with its body index, and a warning per mesh left out.
+fn insert_link_colliders(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> (Vec<(ColliderHandle, usize)>, Vec<String>) {
+    let mut warnings = Vec::new();
+    let mut robot_colliders = Vec::new();
+    let groups = robot_groups();
+    for shape in &model.collisions {
+        let Some(builder) = collider_for(&shape.geometry) else {
+            warnings.push(format!(
+                "collision mesh of link {} not loaded by the engine",
+                shape.link
+            ));
+            continue;
+        };
+        let local = pose_to_glam(&shape.placement) * builder.position;
+        let collider = builder
+            .position(local)
+            .density(0.0)
+            .collision_groups(groups)
+            .build();
+        let parent = bodies[shape.body];
+        let h = world
+            .colliders
+            .insert_with_parent(collider, parent, &mut world.bodies);
+        robot_colliders.push((h, shape.body));
+    }
+    for h in &bodies[1..] {
+        world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
+    }
+    (robot_colliders, warnings)
+}
+
+/// The multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
+/// the child, R_a taking x onto the joint axis, so the child sits at placement · R(axis, q)
+/// exactly as in our model. Returns the handle of joint 1 (to reach the multibody).
+fn insert_multibody_joints(
+    world: &mut PhysicsWorld,
+    model: &RobotModel,
+    bodies: &[RigidBodyHandle],
+) -> Result<MultibodyJointHandle, SimError> {
+    let mut mb_handle = None;
+    for (k, joint) in model.joints.iter().enumerate() {
+        let ra = x_to_axis(&joint.axis);
+        let frame2 = Isometry3::from_parts(Default::default(), ra);
+        let frame1 = joint.placement * frame2;
+        let mask = match joint.kind {
+            JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
+            JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
+        };
+        let gj = GenericJointBuilder::new(mask)
+            .local_frame1(pose_to_glam(&frame1))
+            .local_frame2(pose_to_glam(&frame2))
+            .contacts_enabled(false)
+            .build();
+        let h = world
+            .multibody_joints
+            .insert(bodies[k], bodies[k + 1], gj, true)
+            .ok_or_else(|| SimError::Model(format!("joint {} not accepted", joint.name)))?;
+        mb_handle.get_or_insert(h);
+    }
+    mb_handle.ok_or_else(|| SimError::Model("no joint".into()))
+}
+
+/// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
+/// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
+/// joint) with self-contacts, joint damping and armature off.
+fn multibody_indices(
+    world: &mut PhysicsWorld,
+    mb_handle: MultibodyJointHandle,
+    bodies: &[RigidBodyHandle],
+    n: usize,
+) -> Result<(Vec<usize>, Vec<usize>), SimError> {
+    let mut link_ids = Vec::with_capacity(n + 1);
+    for h in bodies {
+        let link = world
+            .multibody_joints
+            .rigid_body_link(*h)
+            .ok_or_else(|| SimError::Model("link missing from the multibody".into()))?;
+        link_ids.push(link.id);
+    }
+    let (mb, _) = world
+        .multibody_joints
+        .get_mut(mb_handle)
+        .ok_or_else(|| SimError::Model("multibody missing".into()))?;
+    mb.set_self_contacts_enabled(false);
+    mb.forward_kinematics(&world.bodies, true);
+    mb.update_rigid_bodies(&mut world.bodies, true);
+    if mb.ndofs() != n {
+        return Err(SimError::Model(format!(
+            "the multibody has {} DoFs, the model {n}",
+            mb.ndofs()
+        )));
+    }
+    mb.damping_mut().fill(0.0);
+    mb.armature_mut().fill(0.0);
+    let mut dof = Vec::with_capacity(n);
+    for id in &link_ids[1..] {
+        let link = mb
+            .link(*id)
+            .ok_or_else(|| SimError::Model("multibody link missing".into()))?;
+        dof.push(link.assembly_id());
+    }
+    Ok((link_ids, dof))
+}
+
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
@@ -155,121 +328,13 @@ impl SimWorld {
         if n == 0 {
             return Err(SimError::Model("the robot has no moving joint".into()));
         }
-        let mut world = PhysicsWorld::new();
-        world.gravity = to_glam(&config.gravity);
-        world.integration_parameters.dt = config.dt;
-        world.integration_parameters.num_solver_iterations = config.substeps;
-        world
-            .integration_parameters
-            .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
-
-        // Bodies at their q = 0 placement.
+        let mut world = physics_world(config);
         let mut data = Data::new(model);
         crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
-        let mut bodies = Vec::with_capacity(n + 1);
-        for i in 0..=n {
-            let pose = pose_to_glam(&data.body_pose(i));
-            let builder = if i == 0 {
-                RigidBodyBuilder::fixed().pose(pose)
-            } else {
-                let inr = &model.bodies[i].inertia;
-                let mp = mass_properties(inr.mass, &inr.com(), &inr.inertia_at_com())?;
-                RigidBodyBuilder::dynamic()
-                    .pose(pose)
-                    .additional_mass_properties(mp)
-                    .can_sleep(false)
-            };
-            bodies.push(world.bodies.insert(builder));
-        }
-
-        let mut warnings = Vec::new();
-        let mut robot_colliders = Vec::new();
-        let groups = InteractionGroups::new(ROBOT_GROUP, OBSTACLE_GROUP, InteractionTestMode::And);
-        for shape in &model.collisions {
-            let Some(builder) = collider_for(&shape.geometry) else {
-                warnings.push(format!(
-                    "collision mesh of link {} not loaded by the engine",
-                    shape.link
-                ));
-                continue;
-            };
-            let local = pose_to_glam(&shape.placement) * builder.position;
-            let collider = builder
-                .position(local)
-                .density(0.0)
-                .collision_groups(groups)
-                .build();
-            let h =
-                world
-                    .colliders
-                    .insert_with_parent(collider, bodies[shape.body], &mut world.bodies);
-            robot_colliders.push((h, shape.body));
-        }
-        for h in &bodies[1..] {
-            world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
-        }
-
-        // Multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
-        // the child, R_a taking x onto the joint axis, so the child sits at
-        // placement · R(axis, q) exactly as in our model.
-        let mut mb_handle = None;
-        for (k, joint) in model.joints.iter().enumerate() {
-            let ra = x_to_axis(&joint.axis);
-            let frame2 = Isometry3::from_parts(Default::default(), ra);
-            let frame1 = joint.placement * frame2;
-            let mask = match joint.kind {
-                JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
-                JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
-            };
-            let gj = GenericJointBuilder::new(mask)
-                .local_frame1(pose_to_glam(&frame1))
-                .local_frame2(pose_to_glam(&frame2))
-                .contacts_enabled(false)
-                .build();
-            let h = world
-                .multibody_joints
-                .insert(bodies[k], bodies[k + 1], gj, true)
-                .ok_or_else(|| SimError::Model(format!("joint {} not accepted", joint.name)))?;
-            if k == 0 {
-                mb_handle = Some(h);
-            }
-        }
-        let mb_handle = mb_handle.ok_or_else(|| SimError::Model("no joint".into()))?;
-        let mut link_ids = Vec::with_capacity(n + 1);
-        for h in &bodies {
-            let link = world
-                .multibody_joints
-                .rigid_body_link(*h)
-                .ok_or_else(|| SimError::Model("link missing from the multibody".into()))?;
-            link_ids.push(link.id);
-        }
-        let dof = {
-            let (mb, _) = world
-                .multibody_joints
-                .get_mut(mb_handle)
-                .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-            mb.set_self_contacts_enabled(false);
-            // The first forward kinematics turns the root into a fixed joint (its 6 DoFs go).
-            mb.forward_kinematics(&world.bodies, true);
-            mb.update_rigid_bodies(&mut world.bodies, true);
-            if mb.ndofs() != n {
-                return Err(SimError::Model(format!(
-                    "the multibody has {} DoFs, the model {n}",
-                    mb.ndofs()
-                )));
-            }
-            mb.damping_mut().fill(0.0);
-            mb.armature_mut().fill(0.0);
-            let mut dof = Vec::with_capacity(n);
-            for id in &link_ids[1..] {
-                let link = mb
-                    .link(*id)
-                    .ok_or_else(|| SimError::Model("multibody link missing".into()))?;
-                dof.push(link.assembly_id());
-            }
-            dof
-        };
-
+        let bodies = insert_link_bodies(&mut world, model, &data)?;
+        let (robot_colliders, warnings) = insert_link_colliders(&mut world, model, &bodies);
+        let mb_handle = insert_multibody_joints(&mut world, model, &bodies)?;
+        let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n)?;
         let nb = n + 1;
         Ok(Self {
             world,
@@ -291,12 +356,9 @@ impl SimWorld {
             saturated_steps: 0,
             ext_force: vec![Vector3::zeros(); nb],
             ext_moment: vec![Vector3::zeros(); nb],
-            contacts: Vec::with_capacity(MAX_CONTACTS),
-            dropped_contacts: 0,
-            obstacles: Vec::new(),
-            ideal: None,
-            ideal_state: None,
-            ideal_tau: DVector::zeros(n),
+            contacts: LinkContacts::default(),
+            obstacles: Obstacles::default(),
+            ideal: IdealContactModel::new(n),
             time: 0.0,
             steps: 0,
             warnings,
@@ -502,7 +564,8 @@ impl SimWorld {
             }
         }
         self.apply_ideal_contact()?;
-        self.apply_obstacle_couplings();
+        self.obstacles
+            .apply_couplings(&mut self.world.bodies, self.config.dt);
         // Joint torques.
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
@@ -545,10 +608,210 @@ impl SimWorld {
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
-        self.reset_obstacle_forces();
-        self.collect_contacts();
+        self.obstacles.reset_forces(&mut self.world.bodies);
+        let (world, colliders) = (&self.world, &self.robot_colliders);
+        self.contacts
+            .collect(world, colliders, &self.obstacles, self.config.dt);
         self.time += self.config.dt;
         self.steps += 1;
+        Ok(())
+    }
+}
+
+/// Obstacles ([`Obstacles`](super::obstacles)): adding, driving, reading back.
+impl SimWorld {
+    /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
+    /// collider per part, placed relative to the body as the part is in the obstacle frame;
+    /// returns its index.
+    pub fn add_obstacle(&mut self, spec: ObstacleSpec) -> Result<usize, SimError> {
+        let friction = self.config.obstacle_friction;
+        let (bodies, colliders) = (&mut self.world.bodies, &mut self.world.colliders);
+        self.obstacles.add(spec, bodies, colliders, friction)
+    }
+
+    /// The Rapier colliders of obstacle `i`, one per part in the order of its spec's parts
+    /// (their shapes and poses, in [`SimWorld::physics`]'s collider set, are what collides).
+    pub fn obstacle_colliders(&self, i: usize) -> Result<&[ColliderHandle], SimError> {
+        Ok(&self.obstacles.get(i)?.colliders)
+    }
+
+    /// Number of obstacles.
+    pub fn num_obstacles(&self) -> usize {
+        self.obstacles.len()
+    }
+
+    /// The spec obstacle `i` was made from.
+    pub fn obstacle_spec(&self, i: usize) -> Result<&ObstacleSpec, SimError> {
+        Ok(&self.obstacles.get(i)?.spec)
+    }
+
+    /// Sets the driver pose of obstacle `i` for the next step (world frame). The driver's
+    /// velocity for the coupling's damping is the difference to the previous driver pose
+    /// over `dt`. A virtual obstacle moves there exactly during the step.
+    pub fn set_obstacle_driver(&mut self, i: usize, pose: &Isometry3<f64>) -> Result<(), SimError> {
+        if pose.translation.vector.iter().any(|x| !x.is_finite())
+            || !pose.rotation.coords.iter().all(|x| x.is_finite())
+        {
+            return Err(SimError::NotFinite("driver pose"));
+        }
+        self.obstacles.set_driver(i, pose, &mut self.world.bodies)
+    }
+
+    /// The driver pose of obstacle `i`.
+    pub fn obstacle_driver_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
+        Ok(self.obstacles.get(i)?.driver)
+    }
+
+    /// The pose of obstacle `i`'s frame in the world.
+    pub fn obstacle_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(pose_to_na(self.world.bodies[o.body].position()))
+    }
+
+    /// The coupling force (N) and torque (N·m) applied to obstacle `i` at the last step
+    /// (world frame, force at its centre of mass).
+    pub fn obstacle_coupling(&self, i: usize) -> Result<(Vector3<f64>, Vector3<f64>), SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok((o.force, o.torque))
+    }
+
+    /// The mass of obstacle `i` (kg).
+    pub fn obstacle_mass(&self, i: usize) -> Result<f64, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(self.world.bodies[o.body].mass())
+    }
+}
+
+/// Contacts on the robot's links ([`LinkContacts`](super::contacts)) and the joint torque
+/// they cause.
+impl SimWorld {
+    /// The contacts on robot links after the last step.
+    pub fn contacts(&self) -> &[LinkContact] {
+        &self.contacts.list
+    }
+
+    /// Contacts left out of [`SimWorld::contacts`] at the last step because more than
+    /// [`MAX_CONTACTS`](super::MAX_CONTACTS) were found.
+    pub fn dropped_contacts(&self) -> usize {
+        self.contacts.dropped
+    }
+
+    /// Total contact force on the robot after the last step (N, world frame).
+    pub fn total_contact_force(&self) -> Vector3<f64> {
+        self.contacts.list.iter().map(|c| c.force).sum()
+    }
+
+    /// Joint torque of the last step's contacts, `τ_ext = −Σ_c J_c(p_c)ᵀ F_c` (n), Eq. (11)
+    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`. `J_c` is the linear part (3×n) of the point
+    /// Jacobian of contact point `p_c` on its link, at the engine's current `q`.
+    pub fn contact_joint_torque(&mut self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
+        if tau_ext.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "tau_ext",
+                got: tau_ext.len(),
+                expected: self.nv(),
+            });
+        }
+        self.kinematics_at_engine_state()?;
+        tau_ext.fill(0.0);
+        let ws = (&self.model, &self.data, &mut self.jac);
+        for c in &self.contacts.list {
+            add_point_torque(
+                (ws.0, ws.1, &mut *ws.2),
+                c.body,
+                &c.point,
+                &c.force,
+                tau_ext,
+            );
+        }
+        Ok(())
+    }
+
+    /// Our forward kinematics (`self.data`) at the engine's current `q`.
+    fn kinematics_at_engine_state(&mut self) -> Result<(), SimError> {
+        // Borrow the state buffers out (an empty DVector does not allocate).
+        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
+        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
+        let r = self.read_state(&mut q, &mut qd);
+        if r.is_ok() {
+            forward_kinematics(&self.model, &mut self.data, &q);
+        }
+        self.q = q;
+        self.qd = qd;
+        r
+    }
+}
+
+/// The ideal contact ([`IdealContactModel`](super::ideal)).
+impl SimWorld {
+    /// Sets (or with `None` removes) the ideal contact model. Its obstacle's parts must
+    /// be capsules or spheres.
+    pub fn set_ideal_contact(&mut self, ideal: Option<IdealContact>) -> Result<(), SimError> {
+        if let Some(ic) = &ideal {
+            let o = self.obstacles.get(ic.obstacle)?;
+            if o.spec
+                .parts
+                .iter()
+                .any(|p| matches!(p.shape, ObstacleShape::Box { .. }))
+            {
+                return Err(SimError::Obstacle(
+                    "the ideal contact needs capsule or sphere parts".into(),
+                ));
+            }
+            if ic.point.body > self.nv() || ic.point.body == 0 {
+                return Err(SimError::NoSuchBody {
+                    body: ic.point.body,
+                    last: self.nv(),
+                });
+            }
+            if !(ic.stiffness.is_finite() && ic.stiffness >= 0.0) {
+                return Err(SimError::Obstacle("stiffness must be >= 0".into()));
+            }
+        }
+        self.ideal.set(ideal);
+        Ok(())
+    }
+
+    /// The ideal contact force of the last step, if the model is set.
+    pub fn ideal_contact(&self) -> Option<IdealContactState> {
+        self.ideal.state
+    }
+
+    /// Joint torque of the last step's ideal contact force, `τ_ext = −J_c(p)ᵀ F` (n, Eq. 11
+    /// sign), at the engine's `q` before that step; zero without the ideal model.
+    pub fn ideal_joint_torque(&self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
+        if tau_ext.len() != self.nv() {
+            return Err(SimError::WrongLength {
+                what: "tau_ext",
+                got: tau_ext.len(),
+                expected: self.nv(),
+            });
+        }
+        if self.ideal.state.is_some() {
+            tau_ext.copy_from(&self.ideal.tau);
+        } else {
+            tau_ext.fill(0.0);
+        }
+        Ok(())
+    }
+
+    /// Computes the ideal contact force at the current state ([`ideal_force`]), its joint
+    /// torque, and adds it as a link force for the step.
+    fn apply_ideal_contact(&mut self) -> Result<(), SimError> {
+        let Some(ic) = self.ideal.contact else {
+            return Ok(());
+        };
+        self.kinematics_at_engine_state()?;
+        let p = point_position(&self.data, &ic.point);
+        let state = ideal_force(self.obstacles.get(ic.obstacle)?, &p, ic.stiffness);
+        self.ideal.state = Some(state);
+        self.ideal.tau.fill(0.0);
+        if state.penetration > 0.0 {
+            let ws = (&self.model, &self.data, &mut self.jac);
+            let tau = &mut self.ideal.tau;
+            add_point_torque(ws, ic.point.body, &p, &state.force, tau);
+            self.add_link_force(ic.point.body, &p, &state.force)?;
+        }
         Ok(())
     }
 }
