@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use nalgebra::DVector;
+use nalgebra::{DVector, Vector3};
 use nullspace::control::*;
 use nullspace::model::RobotModel;
 
@@ -53,7 +53,7 @@ fn case1() -> ControllerConfig {
                 kd: Gain::Scalar(20.0),
             }),
             task(TaskKind::Joints {
-                joints: vec![3],
+                joints: vec![2],
                 kp: Gain::Scalar(81.0),
                 kd: Gain::Scalar(18.0),
             }),
@@ -110,14 +110,15 @@ fn bench(c: &mut Criterion) {
     let tau_msr = DVector::from_element(7, 0.3);
     let mut group = c.benchmark_group("controller");
     let mut c1 = Controller::new(&model, case1()).expect("case I config");
-    c1.set_reference(0, &[0.0, -0.39, 0.61], &[0.01, 0.0, 0.0], &[0.0; 3])
+    let p_d = Vector3::new(0.0, -0.39, 0.61);
+    let v_d = Vector3::new(0.01, 0.0, 0.0);
+    c1.set_reference(0, Reference::Position { p: p_d, v: v_d, a: Vector3::zeros() })
         .expect("ref");
     let qi = nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(
         -0.866, -0.5, 0.0, 0.5, -0.866, 0.0, 0.0, 0.0, 1.0,
     ));
-    c1.set_reference(1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
-        .expect("ref");
-    c1.set_reference(2, &[0.4], &[0.0], &[0.0]).expect("ref");
+    c1.set_reference(1, Reference::orientation(qi)).expect("ref");
+    c1.set_reference(2, Reference::joints(&[0.4])).expect("ref");
     group.bench_function("case1_step", |b| {
         b.iter(|| {
             let out = c1
@@ -127,9 +128,8 @@ fn bench(c: &mut Criterion) {
         })
     });
     let mut c2 = Controller::new(&model, case2()).expect("case II config");
-    c2.set_reference(0, &[0.0, -0.39, 0.61], &[0.0; 3], &[0.0; 3])
-        .expect("ref");
-    c2.set_reference(1, q.as_slice(), &[0.0; 7], &[0.0; 7])
+    c2.set_reference(0, Reference::position(p_d)).expect("ref");
+    c2.set_reference(1, Reference::joints(q.as_slice()))
         .expect("ref");
     group.bench_function("case2_step", |b| {
         b.iter(|| {

@@ -52,10 +52,10 @@ fn two_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
     ]);
     let mut c = Controller::new(model, cfg).expect("2-task controller");
     let (p, r) = tool_pose(model, q);
-    let x = [p[0] + 0.01, p[1], p[2], r.w, r.i, r.j, r.k];
-    c.set_reference(0, &x, &[0.0; 6], &[0.0; 6]).expect("ref");
-    let zero = vec![0.0; n];
-    c.set_reference(1, q.as_slice(), &zero, &zero).expect("ref");
+    let p_d = Vector3::new(p[0] + 0.01, p[1], p[2]);
+    c.set_reference(0, Reference::pose(p_d, r)).expect("ref");
+    c.set_reference(1, Reference::joints(q.as_slice()))
+        .expect("ref");
     c
 }
 
@@ -77,7 +77,7 @@ fn four_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
             kd,
         }),
         task(TaskKind::Joints {
-            joints: vec![3],
+            joints: vec![2],
             kp: Gain::Scalar(81.0),
             kd: Gain::Scalar(18.0),
         }),
@@ -88,14 +88,13 @@ fn four_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
     ]);
     let mut c = Controller::new(model, cfg).expect("4-task controller");
     let (p, r) = tool_pose(model, q);
-    c.set_reference(0, &[p[0] + 0.01, p[1], p[2]], &[0.0; 3], &[0.0; 3])
+    let p_d = Vector3::new(p[0] + 0.01, p[1], p[2]);
+    c.set_reference(0, Reference::position(p_d)).expect("ref");
+    c.set_reference(1, Reference::orientation(r)).expect("ref");
+    c.set_reference(2, Reference::joints(&[q[2] + 0.1]))
         .expect("ref");
-    c.set_reference(1, &[r.w, r.i, r.j, r.k], &[0.0; 3], &[0.0; 3])
+    c.set_reference(3, Reference::joints(q.as_slice()))
         .expect("ref");
-    c.set_reference(2, &[q[2] + 0.1], &[0.0], &[0.0])
-        .expect("ref");
-    let zero = vec![0.0; n];
-    c.set_reference(3, q.as_slice(), &zero, &zero).expect("ref");
     c
 }
 

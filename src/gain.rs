@@ -15,6 +15,24 @@ pub enum Gain {
     Diagonal(Vec<f64>),
 }
 
+impl From<f64> for Gain {
+    fn from(g: f64) -> Self {
+        Gain::Scalar(g)
+    }
+}
+
+impl From<Vec<f64>> for Gain {
+    fn from(g: Vec<f64>) -> Self {
+        Gain::Diagonal(g)
+    }
+}
+
+impl<const N: usize> From<[f64; N]> for Gain {
+    fn from(g: [f64; N]) -> Self {
+        Gain::Diagonal(g.to_vec())
+    }
+}
+
 /// What every entry of a gain must satisfy.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GainSign {

@@ -52,7 +52,7 @@ fn joint3() -> TaskConfig {
     TaskConfig {
         name: "joint3".into(),
         kind: TaskKind::Joints {
-            joints: vec![3],
+            joints: vec![2],
             kp: Gain::Scalar(81.0),
             kd: Gain::Scalar(18.0),
         },
@@ -99,7 +99,7 @@ fn damped(task: usize, stiffness: f64) -> SingularTreatment {
 fn randomize_references(c: &mut Controller, rng: &mut Rng) {
     for k in 0..c.task_count() {
         let t = c.task(k).unwrap();
-        let (nx, nv) = (t.reference.x.len(), t.reference.v.len());
+        let (nx, nv) = (t.reference().x.len(), t.reference().v.len());
         let mut x = rng.vector(nx, 1.0);
         if nx == 4 {
             x.normalize_mut();
@@ -110,9 +110,21 @@ fn randomize_references(c: &mut Controller, rng: &mut Rng) {
         }
         let v = rng.vector(nv, 1.0);
         let a = rng.vector(nv, 1.0);
-        c.set_reference(k, x.as_slice(), v.as_slice(), a.as_slice())
-            .unwrap();
+        set_raw(c, k, x.as_slice(), v.as_slice(), a.as_slice()).unwrap();
     }
+}
+
+/// Sets task `k`'s reference from the flat layout (see `TaskModel::reference_from_slices`).
+fn set_raw(
+    c: &mut Controller,
+    k: usize,
+    x: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<(), ControlError> {
+    let task = c.task_model(k).ok_or(ControlError::NoSuchTask(k))?;
+    let r = task.reference_from_slices(x, v, a)?;
+    c.set_reference(k, r)
 }
 
 fn rel(a: &DVector<f64>, b: &DVector<f64>) -> f64 {
@@ -341,7 +353,7 @@ fn hsu_form_equals_null_space_velocity_task() {
         let n1 = DMatrix::identity(7, 7) - &jp * &j;
         let t1 = c.task(0).unwrap();
         let t2 = c.task(1).unwrap();
-        let (xi, xid) = (&t2.reference.x, &t2.reference.v);
+        let (xi, xid) = (&t2.reference().x, &t2.reference().v);
         let x1c = &t1.command;
         let hsu = &jp * (x1c - &jd * &qd) + &n1 * (xid + &n1 * (xi - &qd) * 7.0)
             - (&jp * &jd * &jp + &jpd) * &j * (xi - &qd);
@@ -381,9 +393,9 @@ fn null_space_velocity_error_decays_with_the_lyapunov_rate() {
     let mut data = Data::new(&model);
     forward_kinematics(&model, &mut data, &q);
     let p0 = data.of_p[model.tip];
-    c.set_reference(0, p0.as_slice(), &[0.0; 3], &[0.0; 3])
+    set_raw(&mut c, 0, p0.as_slice(), &[0.0; 3], &[0.0; 3])
         .unwrap();
-    c.set_reference(1, &[0.0; 7], &[0.0; 7], &[0.0; 7]).unwrap();
+    set_raw(&mut c, 1, &[0.0; 7], &[0.0; 7], &[0.0; 7]).unwrap();
     let v = |c: &mut Controller, q: &DVector<f64>, qd: &DVector<f64>| {
         c.step(&model, q, qd, &DVector::zeros(7)).unwrap();
         0.5 * c.task(1).unwrap().error.norm_squared()
@@ -574,7 +586,7 @@ fn null_space_impedance_closed_loops_hold() {
         // Eq. (34): N_1 [q̃̈ + M_d⁻¹(B_d q̃̇ + K_d q̃) − M_d⁻¹ τ_msr] = 0.
         let qdd = c32.step(&model, &q, &qd, &tau_msr).unwrap().qdd.clone();
         let (t1, t2) = (c32.task(0).unwrap(), c32.task(1).unwrap());
-        let r = &t2.reference;
+        let r = t2.reference();
         let resid = (&r.a - &qdd) + ((&r.v - &qd) * 8.0 + (&r.x - &q) * 4.0 - &tau_msr) / 3.0;
         assert!((&t1.projector * resid).amax() < 1e-9);
         assert!(
@@ -585,7 +597,7 @@ fn null_space_impedance_closed_loops_hold() {
         let qdd = c39.step(&model, &q, &qd, &tau_msr).unwrap().qdd.clone();
         let m = c39.data().m.clone();
         let (t1, t2) = (c39.task(0).unwrap(), c39.task(1).unwrap());
-        let r = &t2.reference;
+        let r = t2.reference();
         let resid = &m * (&r.a - &qdd) + (&r.v - &qd) * 7.0 + (&r.x - &q) * 9.0;
         let lhs = t1.projector.transpose() * resid;
         assert!(
@@ -671,9 +683,9 @@ fn implicit_damping_keeps_main_task_and_stabilises_eq39() {
         qd[6] = 0.5;
         forward_kinematics(&model, &mut plant, &q);
         let p = plant.of_p[model.tip];
-        c.set_reference(0, p.as_slice(), &[0.0; 3], &[0.0; 3])
+        set_raw(c, 0, p.as_slice(), &[0.0; 3], &[0.0; 3])
             .unwrap();
-        c.set_reference(1, q.as_slice(), &[0.0; 7], &[0.0; 7])
+        set_raw(c, 1, q.as_slice(), &[0.0; 7], &[0.0; 7])
             .unwrap();
         let mut worst: f64 = 0.0;
         for _ in 0..200 {
@@ -748,7 +760,7 @@ fn minimal_null_space_basis_and_law() {
         let basis = c.minimal_basis().unwrap();
         let m = c.data().m.clone();
         let lam = z.transpose() * &m * &z;
-        let r = &c.task(1).unwrap().reference;
+        let r = c.task(1).unwrap().reference();
         let vdot = basis.apply_zsharp(&qdd) + &zsd;
         // v̇_d = Z# q̈_d + Ż# q̇_d (Ż# q̇_d by the same central differences).
         aux.step(&model, &(&q + &qd * h), &qd, &DVector::zeros(7))
@@ -830,8 +842,13 @@ fn bad_configurations_are_errors() {
         assert!(Controller::new(&model, cfg).is_err());
     }
     let mut c = Controller::new(&model, config(vec![position(1.0, 1.0)], p, none)).unwrap();
-    assert!(c.set_reference(0, &[0.0; 2], &[0.0; 3], &[0.0; 3]).is_err());
-    assert!(c.set_reference(1, &[0.0; 3], &[0.0; 3], &[0.0; 3]).is_err());
+    assert!(set_raw(&mut c, 0, &[0.0; 2], &[0.0; 3], &[0.0; 3]).is_err());
+    assert!(set_raw(&mut c, 1, &[0.0; 3], &[0.0; 3], &[0.0; 3]).is_err());
+    assert!(matches!(
+        c.set_reference(0, Reference::joints(&[0.0; 3])),
+        Err(ControlError::ReferenceKind { task: 0, .. })
+    ));
+    assert!(c.set_reference(1, Reference::position(Vector3::zeros())).is_err());
     assert!(c
         .step(
             &model,
@@ -937,13 +954,13 @@ fn case1_tasks_converge_with_their_pd_dynamics() {
     let (mut q, mut qd) = (q0(), DVector::zeros(7));
     let p0 = Vector3::new(0.0, -0.39, 0.61);
     let e0 = Vector3::new(0.02, -0.01, 0.015);
-    c.set_reference(0, (p0 + e0).as_slice(), &[0.0; 3], &[0.0; 3])
+    set_raw(&mut c, 0, (p0 + e0).as_slice(), &[0.0; 3], &[0.0; 3])
         .unwrap();
     let tilt = UnitQuaternion::from_scaled_axis(Vector3::new(0.05, -0.08, 0.1));
     let qdes = tilt * ri();
-    c.set_reference(1, &[qdes.w, qdes.i, qdes.j, qdes.k], &[0.0; 3], &[0.0; 3])
+    set_raw(&mut c, 1, &[qdes.w, qdes.i, qdes.j, qdes.k], &[0.0; 3], &[0.0; 3])
         .unwrap();
-    c.set_reference(2, &[0.45], &[0.0], &[0.0]).unwrap();
+    set_raw(&mut c, 2, &[0.45], &[0.0], &[0.0]).unwrap();
     let z = DVector::zeros(7);
     c.step(&model, &q, &qd, &z).unwrap();
     let (ep0, eo0, ej0) = (
@@ -998,9 +1015,9 @@ fn run_case1(singular: SingularTreatment) -> Case1Run {
         Vector3::new(0.085, -0.085, 0.597),
     );
     let qi = ri();
-    c.set_reference(1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
+    set_raw(&mut c, 1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
         .unwrap();
-    c.set_reference(2, &[0.4], &[0.0], &[0.0]).unwrap();
+    set_raw(&mut c, 2, &[0.4], &[0.0], &[0.0]).unwrap();
     let (dt, tl, steps) = (1e-3, 6.0, 9000);
     let mut run = Case1Run {
         sigma_min: f64::INFINITY,
@@ -1023,8 +1040,7 @@ fn run_case1(singular: SingularTreatment) -> Case1Run {
             (1.0, 0.0, 0.0)
         };
         let d = xf - xi;
-        c.set_reference(
-            0,
+        set_raw(&mut c, 0,
             (xi + d * s).as_slice(),
             (d * sd).as_slice(),
             (d * sdd).as_slice(),
@@ -1133,11 +1149,11 @@ fn pose_task_equals_position_over_orientation() {
         ));
         let (v, acc) = (rng.vector(6, 1.0), rng.vector(6, 1.0));
         let x7 = [p[0], p[1], p[2], quat.w, quat.i, quat.j, quat.k];
-        a.set_reference(0, &x7, v.as_slice(), acc.as_slice())
+        set_raw(&mut a, 0, &x7, v.as_slice(), acc.as_slice())
             .unwrap();
-        b.set_reference(0, p.as_slice(), &v.as_slice()[..3], &acc.as_slice()[..3])
+        set_raw(&mut b, 0, p.as_slice(), &v.as_slice()[..3], &acc.as_slice()[..3])
             .unwrap();
-        b.set_reference(1, &x7[3..], &v.as_slice()[3..], &acc.as_slice()[3..])
+        set_raw(&mut b, 1, &x7[3..], &v.as_slice()[3..], &acc.as_slice()[3..])
             .unwrap();
         let qa = a
             .step(&model, &q, &qd, &DVector::zeros(7))

@@ -29,7 +29,7 @@ fn pd(kind: &str) -> TaskConfig {
             kd,
         },
         "joint3" => TaskKind::Joints {
-            joints: vec![3],
+            joints: vec![2],
             kp,
             kd,
         },

@@ -105,8 +105,8 @@ fn ctrl_c_flushes_the_csv_and_the_recording() {
 fn random_references(c: &mut nullspace::control::Controller, rng: &mut common::Rng) {
     for k in 0..c.task_count() {
         let (m, v) = {
-            let r = &c.task(k).unwrap().reference;
-            (r.x.len(), r.v.len())
+            let t = c.task(k).unwrap();
+            (t.reference().x.len(), t.reference().v.len())
         };
         let quat = |rng: &mut common::Rng| {
             let q = nalgebra::UnitQuaternion::from_euler_angles(
@@ -131,7 +131,8 @@ fn random_references(c: &mut nullspace::control::Controller, rng: &mut common::R
         };
         let vel: Vec<f64> = (0..v).map(|_| rng.range(-0.5, 0.5)).collect();
         let acc: Vec<f64> = (0..v).map(|_| rng.range(-1.0, 1.0)).collect();
-        c.set_reference(k, &x, &vel, &acc).unwrap();
+        let r = c.task_model(k).unwrap().reference_from_slices(&x, &vel, &acc);
+        c.set_reference(k, r.unwrap()).unwrap();
     }
 }
 

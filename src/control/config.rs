@@ -16,9 +16,9 @@ pub(crate) fn gain_diagonal(
     field: &str,
     sign: GainSign,
 ) -> Result<nalgebra::DVector<f64>, super::ControlError> {
-    g.diagonal(m, sign).map_err(|e| super::ControlError::Field {
-        field: e.field(field),
-        message: e.to_string(),
+    g.diagonal(m, sign).map_err(|source| super::ControlError::Gain {
+        field: source.field(field),
+        source,
     })
 }
 
@@ -76,7 +76,8 @@ pub enum TaskKind {
         kp: Gain,
         kd: Gain,
     },
-    /// A subset of joints, numbered from 1 as in the paper (m = its length).
+    /// A subset of joints, numbered from 0 (a scene file numbers them from 1, as the paper,
+    /// and converts), m = its length.
     Joints {
         joints: Vec<usize>,
         kp: Gain,
@@ -101,7 +102,7 @@ pub enum TaskKind {
         bd: Gain,
         /// `K_d` (n).
         kd: Gain,
-        /// Eq. (41) only: the r joints (from 1) whose Jacobian columns form the invertible
+        /// Eq. (41) only: the r joints (from 0; from 1 in a scene file) whose Jacobian columns form the invertible
         /// block of `Z = [−J_m⁻¹ J_r; I]`; chosen by column pivoting at the first step if absent.
         #[serde(default)]
         pivot: Option<Vec<usize>>,

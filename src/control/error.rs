@@ -10,9 +10,13 @@ pub enum ControlError {
     /// A task names a frame the model does not have.
     #[error("task {task}: unknown frame `{frame}`")]
     UnknownFrame { task: usize, frame: String },
-    /// A joint index outside 1..=n (joints are numbered from 1 as in the paper).
-    #[error("task {task}: joint {joint} is not in 1..={n}")]
+    /// A joint number outside `0..n` (the library counts joints from 0; a scene file
+    /// counts from 1 and converts).
+    #[error("task {task}: joint {joint} is not in 0..{n}")]
     BadJoint { task: usize, joint: usize, n: usize },
+    /// A joint-subset task lists no joint.
+    #[error("task {task}: lists no joint")]
+    NoJoints { task: usize },
     /// A gain, inertia or reference vector has the wrong length.
     #[error("{what}: expected {expected} values, got {got}")]
     BadLength {
@@ -27,6 +31,31 @@ pub enum ControlError {
     /// gives it (`tasks[0].kp`, `singular.b`; tasks counted from 0).
     #[error("{field}: {message}")]
     Field { field: String, message: String },
+    /// A gain of the configuration is refused; `field` is its path (`tasks[0].kp[2]`).
+    #[error("{field}: {source}")]
+    Gain {
+        field: String,
+        #[source]
+        source: crate::gain::GainError,
+    },
+    /// The singular treatment names a task that is not a PD task of the list (0-based).
+    #[error("singular treatment task {task} must be a PD task of the list (0..{tasks})")]
+    SingularTask { task: usize, tasks: usize },
+    /// A reference of the wrong variant for its task.
+    #[error("task {task}: a {expected} task takes a {expected} reference, got {got}")]
+    ReferenceKind {
+        task: usize,
+        expected: &'static str,
+        got: &'static str,
+    },
+    /// A reference slice of the wrong length.
+    #[error("task {task} reference {what}: expected {expected} values, got {got}")]
+    ReferenceLength {
+        task: usize,
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
     /// A task kind that must come last (null-space velocity, null-space impedance) is not last,
     /// or has no task above it.
     #[error("task {task}: {reason}")]
@@ -34,7 +63,7 @@ pub enum ControlError {
     /// The chosen controller kind cannot run this task list.
     #[error("unsupported combination: {0}")]
     Unsupported(String),
-    /// No task with this index (tasks are numbered from 0 in the API, 1 in reports).
+    /// No task with this index (tasks are numbered from 0).
     #[error("no task {0}")]
     NoSuchTask(usize),
     /// An input vector has the wrong length.

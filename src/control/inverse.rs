@@ -79,59 +79,104 @@ impl GeneralizedInverse {
     ///   rank and stays defined (rank-thresholded) when `A` loses rank.
     /// - `tol`: singular values of `A` at or below it count as zero (rank threshold); the
     ///   weighted inverse keeps as many singular values of `A L⁻ᵀ` as `A` has above `tol`.
-    /// - `damping`: `Some((ε, λ_M))` damps the command inverse with `λ` of Eq. (31), `σ` the
-    ///   smallest singular value of `a`; `inv_proj` stays undamped.
+    /// - `damping`: damps the command inverse with `λ` of Eq. (31) (see [`Damping`]);
+    ///   `inv_proj` stays undamped.
     pub fn compute(
         &mut self,
         kind: InverseKind,
         a: &DMatrix<f64>,
         chol: &DMatrix<f64>,
         tol: f64,
-        damping: Option<(f64, f64)>,
+        damping: Option<Damping>,
     ) -> Result<InverseReport, ControlError> {
         self.svd.compute(a)?;
-        let sigma_min = self.svd.sigma_min();
-        let lambda = damping.map_or(0.0, |(eps, lm)| variable_damping(sigma_min, eps, lm));
-        let report = InverseReport {
-            sigma_min,
+        let mut report = InverseReport {
+            sigma_min: self.svd.sigma_min(),
             sigma_min_nonzero: self.svd.sigma_min_above(tol),
-            lambda,
+            lambda: 0.0,
             rank: self.svd.rank(tol),
         };
         let pinv = |s: f64| if s > tol { 1.0 / s } else { 0.0 };
-        let l2 = lambda * lambda;
-        let dls = move |s: f64| s / (s * s + l2);
         match kind {
             InverseKind::Pseudo => {
                 self.svd.filtered_inverse(&mut self.inv_proj, pinv);
-                if lambda > 0.0 {
-                    self.svd.filtered_inverse(&mut self.inv, dls);
-                } else {
-                    self.inv.copy_from(&self.inv_proj);
-                }
+                report.lambda = damping.map_or(0.0, |d| d.lambda(&mut self.svd));
+                self.damped_inverse(report.lambda, false);
             }
             InverseKind::DynamicallyConsistent => {
-                // Ā = A L⁻ᵀ = (L⁻¹ Aᵀ)ᵀ.
-                self.tmp.tr_copy_from(a);
-                solve_lower(chol, &mut self.tmp);
-                self.abar.tr_copy_from(&self.tmp);
-                self.weighted_svd.compute(&self.abar)?;
-                // Ā has the rank of A (L is invertible): keep its `rank` largest values.
-                let wtol = self.weighted_svd.threshold_for_rank(report.rank);
-                let wpinv = |s: f64| if s >= wtol { 1.0 / s } else { 0.0 };
-                self.weighted_svd
-                    .filtered_inverse(&mut self.inv_proj, wpinv);
-                solve_lower_transpose(chol, &mut self.inv_proj);
-                if lambda > 0.0 {
-                    // Weighted DLS: L⁻ᵀ Āᵀ(ĀĀᵀ + λ²I)⁻¹ = M⁻¹Aᵀ(AM⁻¹Aᵀ + λ²I)⁻¹.
-                    self.weighted_svd.filtered_inverse(&mut self.inv, dls);
+                self.weighted(a, chol, report.rank)?;
+                // Eq. (31) measured on Ā, the matrix whose ĀĀᵀ the damping regularises.
+                report.lambda = damping.map_or(0.0, |d| d.lambda(&mut self.weighted_svd));
+                self.damped_inverse(report.lambda, true);
+                if report.lambda > 0.0 {
                     solve_lower_transpose(chol, &mut self.inv);
-                } else {
-                    self.inv.copy_from(&self.inv_proj);
                 }
             }
         }
         Ok(report)
+    }
+
+    /// `inv_proj = A# = L⁻ᵀ Ā†`, `Ā = A L⁻ᵀ`, keeping the `rank` largest singular values of Ā
+    /// (Ā has the rank of A, L being invertible).
+    fn weighted(
+        &mut self,
+        a: &DMatrix<f64>,
+        chol: &DMatrix<f64>,
+        rank: usize,
+    ) -> Result<(), ControlError> {
+        // Ā = A L⁻ᵀ = (L⁻¹ Aᵀ)ᵀ.
+        self.tmp.tr_copy_from(a);
+        solve_lower(chol, &mut self.tmp);
+        self.abar.tr_copy_from(&self.tmp);
+        self.weighted_svd.compute(&self.abar)?;
+        let wtol = self.weighted_svd.threshold_for_rank(rank);
+        let wpinv = |s: f64| if s >= wtol { 1.0 / s } else { 0.0 };
+        self.weighted_svd
+            .filtered_inverse(&mut self.inv_proj, wpinv);
+        solve_lower_transpose(chol, &mut self.inv_proj);
+        Ok(())
+    }
+
+    /// `inv`: the damped inverse `Xᵀ(XXᵀ + λ²I)⁻¹` of `X = A` or (`weighted`) `X = Ā` (the
+    /// caller applies `L⁻ᵀ`: `M⁻¹Aᵀ(AM⁻¹Aᵀ + λ²I)⁻¹`); for `λ = 0` a copy of `inv_proj`.
+    fn damped_inverse(&mut self, lambda: f64, weighted: bool) {
+        if lambda > 0.0 {
+            let l2 = lambda * lambda;
+            let dls = move |s: f64| s / (s * s + l2);
+            let svd = if weighted {
+                &self.weighted_svd
+            } else {
+                &self.svd
+            };
+            svd.filtered_inverse(&mut self.inv, dls);
+        } else {
+            self.inv.copy_from(&self.inv_proj);
+        }
+    }
+}
+
+/// The damping of Eq. (31) for one inverse.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Damping {
+    /// `ε`, the size of the singular region in `σ`.
+    pub epsilon: f64,
+    /// `λ_M`, the largest damping.
+    pub lambda_max: f64,
+    /// How many singular values the matrix can have that are not structurally zero:
+    /// `min(m, dim N_{k−1})` for a projected Jacobian. `σ` of Eq. (31) is the `rows`-th
+    /// largest; the zeros a projection forces on the others say nothing about a singularity.
+    pub rows: usize,
+}
+
+impl Damping {
+    /// `λ` of Eq. (31) with `σ` the `rows`-th largest singular value of `svd` (computed);
+    /// `rows = 0` leaves nothing to damp (λ = 0).
+    fn lambda(&self, svd: &mut Svd) -> f64 {
+        if self.rows == 0 {
+            return 0.0;
+        }
+        let sigma = svd.threshold_for_rank(self.rows);
+        variable_damping(sigma, self.epsilon, self.lambda_max)
     }
 }
 
@@ -142,6 +187,49 @@ mod tests {
     fn spd(n: usize) -> DMatrix<f64> {
         let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.3 - 0.5);
         &b * b.transpose() + DMatrix::identity(n, n) * 0.5
+    }
+
+    fn damping(rows: usize) -> Damping {
+        Damping {
+            epsilon: 0.01,
+            lambda_max: 0.2,
+            rows,
+        }
+    }
+
+    #[test]
+    fn weighted_damping_measures_sigma_on_the_weighted_matrix() {
+        // Eq. (31) regularises ĀĀᵀ = A M⁻¹ Aᵀ: its σ must be Ā's. With M = 100 I, Ā = A/10:
+        // A's σ (0.05) is outside the region ε = 0.01, Ā's (0.005) inside.
+        let (m, n) = (1, 3);
+        let a = DMatrix::from_row_slice(m, n, &[0.03, 0.04, 0.0]);
+        let l = DMatrix::identity(n, n) * 10.0;
+        let mut gi = GeneralizedInverse::new(m, n);
+        let r = gi
+            .compute(InverseKind::DynamicallyConsistent, &a, &l, 1e-12, Some(damping(1)))
+            .unwrap();
+        assert!((r.sigma_min - 0.05).abs() < 1e-15);
+        let expected = variable_damping(0.005, 0.01, 0.2);
+        assert!((r.lambda - expected).abs() < 1e-12, "λ = {}", r.lambda);
+    }
+
+    #[test]
+    fn damping_ignores_structural_zero_singular_values() {
+        // Three rows, but only two independent directions left (rank 2 by construction):
+        // σ₃ = 0 is structural; Eq. (31) reads σ₂, far outside the region, so λ = 0.
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0]);
+        let l = DMatrix::identity(3, 3);
+        let mut gi = GeneralizedInverse::new(3, 3);
+        let r = gi
+            .compute(InverseKind::Pseudo, &a, &l, 1e-12, Some(damping(2)))
+            .unwrap();
+        assert_eq!(r.sigma_min, 0.0);
+        assert_eq!(r.lambda, 0.0);
+        // All three rows relevant: σ₃ = 0 is a genuine singularity, λ = λ_M.
+        let r = gi
+            .compute(InverseKind::Pseudo, &a, &l, 1e-12, Some(damping(3)))
+            .unwrap();
+        assert_eq!(r.lambda, 0.2);
     }
 
     #[test]
@@ -172,7 +260,7 @@ mod tests {
         let mut gi = GeneralizedInverse::new(m, n);
         let l = DMatrix::identity(n, n);
         let r = gi
-            .compute(InverseKind::Pseudo, &a, &l, 1e-12, Some((0.01, 0.2)))
+            .compute(InverseKind::Pseudo, &a, &l, 1e-12, Some(damping(m)))
             .unwrap();
         let s = r.sigma_min;
         assert!(s < 0.01);
@@ -206,7 +294,7 @@ mod tests {
                 &a,
                 &l,
                 1e-12,
-                Some((0.01, 0.2)),
+                Some(damping(m)),
             )
             .unwrap();
         assert!(r.lambda > 0.0);

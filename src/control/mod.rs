@@ -1,19 +1,32 @@
-//! The multi-priority controller (Sections 3–6 of Sadeghian et al. 2013; equations as in
-//! `equations.md`).
+//! The multi-priority controller of Sadeghian et al., Robotica 2013 (Sections 3–6).
 //!
 //! Build a [`Controller`] once from the model and a [`ControllerConfig`] (tasks in priority
-//! order, the controller kind); each control step set the task references and call
-//! [`Controller::step`] with `q, q̇, τ_msr`: it updates the dynamics, evaluates the tasks,
-//! resolves the priorities (Eq. 14–17, 23, 30–31, 32–41, or the torque-level Eq. 47) and
-//! returns `τ` (Eq. 18/35) with a report per task. Nothing allocates after `new`.
+//! order, the controller kind; builders: [`TaskConfig::position`], [`ControllerConfig::pseudo_inverse`]);
+//! each control step set the task references ([`Reference`]) and call [`Controller::step`]
+//! with `q, q̇, τ_msr`: it updates the dynamics, evaluates the tasks (Eq. 21), resolves the
+//! priorities (Eq. 14–17, 23, 30–31, 32–41, or the torque-level Eq. 47) and returns `τ`
+//! (Eq. 18/35) with a report per task. Nothing allocates after `new`. Tasks and joints are
+//! numbered from 0.
+//!
+//! The controller is split as Pinocchio splits a joint: a model side (`controller_model`,
+//! [`TaskModel`]: what the configuration says, checked once, never written by a step) and a
+//! data side (`controller_data`, [`TaskData`]: every buffer a step writes). The resolution
+//! (`priority`, `torque_level`, `nullspace`) is a set of functions over `(&model, &mut data)`.
+//! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse`, `task` →
+//! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
+//! `controller`.
 
+mod builder;
 mod config;
 mod controller;
+mod controller_data;
+mod controller_model;
 mod error;
 mod inverse;
 mod linalg;
 mod nullspace;
 mod priority;
+mod reference;
 mod svd;
 mod task;
 mod torque_level;
@@ -22,9 +35,11 @@ pub use config::{
     ControllerConfig, ControllerKind, DesiredInertia, Gain, ImpedanceVariant, SingularTreatment,
     TaskConfig, TaskKind,
 };
-pub use controller::{ControlOutput, Controller, TaskReport};
+pub use controller::Controller;
+pub use controller_data::{ControlOutput, TaskReport};
 pub use error::ControlError;
-pub use inverse::{variable_damping, GeneralizedInverse, InverseKind, InverseReport};
+pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, InverseReport};
 pub use nullspace::{MinimalBasis, StackAbove};
+pub use reference::{Reference, ReferenceBuffers};
 pub use svd::Svd;
-pub use task::{orientation_error, point_jacobian_derivative, Reference, TaskState};
+pub use task::{orientation_error, point_jacobian_derivative, TaskData, TaskModel};

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::inverse::{GeneralizedInverse, InverseKind};
 use super::linalg::{cholesky_in_place, cholesky_solve, gauss_solve, gemm, gemm_tr};
-use super::task::TaskState;
+use super::task::{Impedance, TaskData, TaskModel};
 use super::ControlError;
 
 /// The augmented Jacobian `J_A` of the tasks above a null-space task (Eq. 17) and what is
@@ -50,12 +50,13 @@ impl StackAbove {
     }
 
     /// Stacks `J` and `J̇` of `above` into `ja`, `jadot`.
-    pub(crate) fn stack(&mut self, above: &[TaskState]) {
+    pub(crate) fn stack(&mut self, above: &[TaskData]) {
         let mut row = 0;
         for t in above {
-            self.ja.rows_mut(row, t.m).copy_from(&t.j);
-            self.jadot.rows_mut(row, t.m).copy_from(&t.jdot);
-            row += t.m;
+            let m = t.j.nrows();
+            self.ja.rows_mut(row, m).copy_from(&t.j);
+            self.jadot.rows_mut(row, m).copy_from(&t.jdot);
+            row += m;
         }
     }
 
@@ -79,7 +80,12 @@ impl StackAbove {
     /// The null-space velocity task of Eq. (23): `x = N_A q̇`, `J = N_A`, drift `Ṅ_A q̇`,
     /// desired `x_d = N_A ξ`, `ẋ_d = Ṅ_A ξ + N_A ξ̇`, command `ẋ_d + K (x_d − x)`; the error
     /// is `e_N = N_A (ξ − q̇)`. `task.reference`: `x = ξ`, `v = ξ̇`.
-    pub(crate) fn null_space_velocity(&mut self, task: &mut TaskState, qd: &DVector<f64>) {
+    pub(crate) fn null_space_velocity(
+        &mut self,
+        model: &TaskModel,
+        task: &mut TaskData,
+        qd: &DVector<f64>,
+    ) {
         task.j.copy_from(&self.na);
         task.bias.gemv(1.0, &self.na_dot, qd, 0.0);
         // v1 = ξ − q̇, error = N_A (ξ − q̇).
@@ -89,32 +95,29 @@ impl StackAbove {
         // ẋ_d = Ṅ_A ξ + N_A ξ̇.
         self.v2.gemv(1.0, &self.na_dot, &task.reference.x, 0.0);
         self.v2.gemv(1.0, &self.na, &task.reference.v, 1.0);
-        for i in 0..task.m {
-            task.command[i] = self.v2[i] + task.kp[i] * task.error[i];
+        for i in 0..model.m {
+            task.command[i] = self.v2[i] + model.kp[i] * task.error[i];
         }
     }
 }
 
 /// `ẍ_2c = q̈_d + M_d⁻¹ (B_d q̃̇ + K_d q̃ − τ_msr)` (Eq. 32; without `τ_msr`: Eq. 36, 39) into
-/// `task.command` (n). `m_d = None` means `M_d = M` (solved with the Cholesky factor).
-#[allow(clippy::too_many_arguments)]
+/// `task.command` (n). `M_d = None` means `M_d = M` (solved with the Cholesky factor).
 pub(crate) fn impedance_command(
-    task: &mut TaskState,
-    md: Option<&DVector<f64>>,
-    bd: &DVector<f64>,
-    kd: &DVector<f64>,
+    task: &mut TaskData,
+    imp: &Impedance,
     tau_msr: Option<&DVector<f64>>,
     q: &DVector<f64>,
     qd: &DVector<f64>,
     data: &crate::dynamics::Data,
 ) {
-    let r = &task.reference;
-    for i in 0..task.m {
+    let (r, bd, kd) = (&task.reference, &imp.bd, &imp.kd);
+    for i in 0..task.error.len() {
         let e = r.x[i] - q[i];
         task.error[i] = e;
         task.command[i] = bd[i] * (r.v[i] - qd[i]) + kd[i] * e - tau_msr.map_or(0.0, |t| t[i]);
     }
-    match md {
+    match &imp.md {
         Some(md) => task.command.component_div_assign(md),
         None => crate::dynamics::solve_mass_matrix(data, &mut task.command),
     }
@@ -441,7 +444,7 @@ impl MinimalBasis {
     /// Fills `task.error = q̃` and `task.command = ẍ_2c` padded with zeros to n.
     pub(crate) fn command(
         &mut self,
-        task: &mut TaskState,
+        task: &mut TaskData,
         kd: &DVector<f64>,
         q: &DVector<f64>,
         qd: &DVector<f64>,

@@ -1,138 +1,187 @@
 //! Acceleration-level priority resolution, Eq. (14)–(17), with the singular-task treatment
-//! of Eq. (30)–(31) and the null-space tasks of Eq. (23), (32), (36), (39), (41).
+//! of Eq. (30)–(31) and the null-space tasks of Eq. (23), (32), (36), (39), (41): functions
+//! over the controller's model (read) and data (written).
 
 use nalgebra::DVector;
 
 use super::config::ImpedanceVariant;
-use super::controller::Controller;
-use super::inverse::InverseKind;
+use super::controller_data::ControllerData;
+use super::controller_model::ControllerModel;
+use super::inverse::{Damping, InverseKind};
 use super::linalg::gemm;
 use super::nullspace::impedance_command;
-use super::task::Spec;
+use super::task::{Impedance, Spec};
 use super::ControlError;
 
-/// `q̈_c = Σ_k q̈_kc` (Eq. 14) into `ctrl.ws.qdd`, with
-/// `q̈_kc = J̄_k^* (ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic)`, `J̄_k = J_k N_{k−1}` (Eq. 15) and
-/// `N_k = N_{k−1} − J̄_k^* J̄_k` (Eq. 16), `*` = `†` or `#` (Eq. 52). For the singular task
-/// the command inverse is the damped one with `λ` of Eq. (31) and, with the posture term,
-/// `q̈_kc += k λ N_{k−1} [−B q̇ + K (q_ds − q)]` (Eq. 30); the projector always uses the
-/// undamped, rank-thresholded inverse.
+/// `q̈_c = Σ_k q̈_kc` (Eq. 14) into `cd.qdd`, task by task in priority order: a null-space
+/// impedance by its own law, every other task (the null-space velocity of Eq. 23 once its
+/// `J = N_A` is built) by [`pd_level`].
 pub(crate) fn resolve(
-    ctrl: &mut Controller,
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
     kind: InverseKind,
     q: &DVector<f64>,
     qd: &DVector<f64>,
     tau_msr: &DVector<f64>,
 ) -> Result<(), ControlError> {
-    let tol = ctrl.tol;
-    let ws = &mut ctrl.ws;
-    ws.nproj.fill_with_identity();
-    ws.qdd.fill(0.0);
-    let l = ctrl.tasks.len();
-    for k in 0..l {
-        let (above, rest) = ctrl.tasks.split_at_mut(k);
-        let task = &mut rest[0];
-        let work = &mut ws.work[k];
-        // Take the spec out while the task is written (restored below; no allocation).
-        let spec = std::mem::replace(&mut task.spec, Spec::Configuration);
-        let handled: Result<bool, ControlError> = match &spec {
-            Spec::Impedance {
-                variant: ImpedanceVariant::Eq41,
-                kd,
-                ..
-            } => (|| {
-                let (Some(stack), Some(minimal)) = (ws.stack.as_mut(), ws.minimal.as_mut()) else {
-                    return Err(ControlError::Unsupported(
-                        "Eq. (41) workspace missing".into(),
-                    ));
-                };
-                stack.stack(above);
-                let sigma = stack.projector(tol)?;
-                minimal.update(&stack.ja, &stack.jadot, &ws.data)?;
-                minimal.command(task, kd, q, qd, &ws.data.m, &mut ws.qdd);
-                task.sigma = sigma;
-                Ok(true)
-            })(),
-            Spec::Impedance {
-                variant,
-                md,
-                bd,
-                kd,
-                ..
-            } => (|| {
-                // Eq. (32), (36), (39): q̈_2c = N_{k−1} ẍ_2c.
-                let with_msr = (*variant == ImpedanceVariant::Eq32).then_some(tau_msr);
-                impedance_command(task, md.as_ref(), bd, kd, with_msr, q, qd, &ws.data);
-                task.qdd.gemv(1.0, &ws.nproj, &task.command, 0.0);
-                ws.qdd += &task.qdd;
-                if let (Some(dt), Some(imp)) = (ctrl.implicit_dt, ws.implicit.as_mut()) {
-                    // The correction lies in the null space: book it to this task.
-                    ws.tmp_n.copy_from(&ws.qdd);
-                    ws.tmp_n -= &task.qdd;
-                    imp.apply(dt, &ws.nproj, md.as_ref(), bd, &ws.data, &mut ws.qdd)?;
-                    task.qdd.copy_from(&ws.qdd);
-                    task.qdd -= &ws.tmp_n;
-                }
-                task.sigma = f64::NAN;
-                Ok(true)
-            })(),
-            Spec::NullSpaceVelocity => (|| {
-                let Some(stack) = ws.stack.as_mut() else {
-                    return Err(ControlError::Unsupported(
-                        "Eq. (23) workspace missing".into(),
-                    ));
-                };
-                stack.stack(above);
-                stack.projector(tol)?;
-                stack.null_space_velocity(task, qd);
-                Ok(false)
-            })(),
-            _ => Ok(false),
-        };
-        task.spec = spec;
-        if handled? {
-            task.lambda = 0.0;
-            task.projector.fill(0.0);
-            continue;
-        }
-        // J̄_k = J_k N_{k−1}; rhs = ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic.
-        work.rhs.copy_from(&task.command);
-        work.rhs -= &task.bias;
-        if k == 0 {
-            // N_0 = I and nothing above.
-            work.jbar.copy_from(&task.j);
-        } else {
-            gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
-            work.rhs.gemv(-1.0, &task.j, &ws.qdd, 1.0);
-        }
-        let treat = ctrl.singular.as_ref().filter(|s| s.task == k);
-        let damping = treat.map(|s| (s.epsilon, s.lambda_max));
-        let rep = work
-            .inv
-            .compute(kind, &work.jbar, &ws.data.m_chol, tol, damping)?;
-        task.qdd.gemv(1.0, &work.inv.inv, &work.rhs, 0.0);
-        if let Some(post) = treat.and_then(|s| s.posture.as_ref()) {
-            // k λ N_{k−1} [−B q̇ + K (q_ds − q)], Eq. (30).
-            let kl = post.k * rep.lambda;
-            if kl != 0.0 {
-                for i in 0..ctrl.n {
-                    ws.tmp_n[i] = -post.b[i] * qd[i] + post.stiffness[i] * (post.q_ds[i] - q[i]);
-                }
-                task.qdd.gemv(kl, &ws.nproj, &ws.tmp_n, 1.0);
+    cd.nproj.fill_with_identity();
+    cd.qdd.fill(0.0);
+    cd.free = cm.n;
+    for k in 0..cm.tasks.len() {
+        match &cm.tasks[k].spec {
+            Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
+                minimal_impedance(cm, cd, k, imp, q, qd)?
             }
+            Spec::Impedance(imp) => projected_impedance(cm, cd, k, imp, q, qd, tau_msr)?,
+            Spec::NullSpaceVelocity => {
+                null_space_velocity(cm, cd, k, qd)?;
+                pd_level(cm, cd, kind, k, q, qd)?;
+            }
+            _ => pd_level(cm, cd, kind, k, q, qd)?,
         }
-        ws.qdd += &task.qdd;
-        if k + 1 < l {
-            // Nothing reads N_L: skipped for the last task.
-            gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut ws.nproj);
-            task.projector.copy_from(&ws.nproj);
-        }
-        task.sigma = if task.m >= ctrl.n {
-            rep.sigma_min_nonzero
-        } else {
-            rep.sigma_min
-        };
-        task.lambda = rep.lambda;
     }
     Ok(())
+}
+
+/// Eq. (41): `q̈_2c = Z (ẍ_2c − Ż# q̇)` from the stack above (no projector after it).
+fn minimal_impedance(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    k: usize,
+    imp: &Impedance,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> Result<(), ControlError> {
+    let (Some(stack), Some(minimal)) = (cd.stack.as_mut(), cd.minimal.as_mut()) else {
+        return Err(ControlError::Unsupported("Eq. (41) workspace missing".into()));
+    };
+    let (above, rest) = cd.tasks.split_at_mut(k);
+    let td = &mut rest[0];
+    stack.stack(above);
+    td.sigma = stack.projector(cm.tol)?;
+    minimal.update(&stack.ja, &stack.jadot, &cd.dynamics)?;
+    minimal.command(td, &imp.kd, q, qd, &cd.dynamics.m, &mut cd.qdd);
+    td.lambda = 0.0;
+    td.projector.fill(0.0);
+    Ok(())
+}
+
+/// Eq. (32), (36), (39): `q̈_kc = N_{k−1} ẍ_kc`, or, below the posture term of Eq. (30),
+/// Eq. (14) in full, `N_{k−1} (ẍ_kc − Σ_{i<k} q̈_ic)` (`J_k = I`, `J̇_k = 0`); then the
+/// implicit damping, if on.
+#[allow(clippy::too_many_arguments)]
+fn projected_impedance(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    k: usize,
+    imp: &Impedance,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    tau_msr: &DVector<f64>,
+) -> Result<(), ControlError> {
+    let td = &mut cd.tasks[k];
+    let with_msr = (imp.variant == ImpedanceVariant::Eq32).then_some(tau_msr);
+    impedance_command(td, imp, with_msr, q, qd, &cd.dynamics);
+    if cm.posture_above(k) {
+        cd.tmp_n.copy_from(&td.command);
+        cd.tmp_n -= &cd.qdd;
+        td.qdd.gemv(1.0, &cd.nproj, &cd.tmp_n, 0.0);
+    } else {
+        td.qdd.gemv(1.0, &cd.nproj, &td.command, 0.0);
+    }
+    cd.qdd += &td.qdd;
+    if let (Some(dt), Some(implicit)) = (cm.implicit_dt, cd.implicit.as_mut()) {
+        // The correction lies in the null space: book it to this task.
+        cd.tmp_n.copy_from(&cd.qdd);
+        cd.tmp_n -= &td.qdd;
+        implicit.apply(dt, &cd.nproj, imp.md.as_ref(), &imp.bd, &cd.dynamics, &mut cd.qdd)?;
+        td.qdd.copy_from(&cd.qdd);
+        td.qdd -= &cd.tmp_n;
+    }
+    td.sigma = f64::NAN;
+    td.lambda = 0.0;
+    td.projector.fill(0.0);
+    Ok(())
+}
+
+/// Eq. (23): `J = N_A`, drift `Ṅ_A q̇`, command of the null-space velocity task from the
+/// stack above; the task is then resolved like any other.
+fn null_space_velocity(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    k: usize,
+    qd: &DVector<f64>,
+) -> Result<(), ControlError> {
+    let Some(stack) = cd.stack.as_mut() else {
+        return Err(ControlError::Unsupported("Eq. (23) workspace missing".into()));
+    };
+    let (above, rest) = cd.tasks.split_at_mut(k);
+    stack.stack(above);
+    stack.projector(cm.tol)?;
+    stack.null_space_velocity(&cm.tasks[k], &mut rest[0], qd);
+    Ok(())
+}
+
+/// Eq. (14)–(16) for task `k`: `J̄_k = J_k N_{k−1}`,
+/// `q̈_kc = J̄_k^* (ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic)` (`*` = `†` or `#`, Eq. 52; damped
+/// with `λ` of Eq. 31 for the singular task, plus the posture term of Eq. 30), then
+/// `N_k = N_{k−1} − J̄_k^* J̄_k` with the undamped inverse.
+fn pd_level(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    kind: InverseKind,
+    k: usize,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) -> Result<(), ControlError> {
+    projected_jacobian(cd, k);
+    let treat = cm.singular_of(k);
+    let m = cm.tasks[k].m;
+    let damping = treat.map(|s| Damping {
+        epsilon: s.epsilon,
+        lambda_max: s.lambda_max,
+        rows: m.min(cd.free),
+    });
+    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
+    let chol = &cd.dynamics.m_chol;
+    let rep = work.inv.compute(kind, &work.jbar, chol, cm.tol, damping)?;
+    td.qdd.gemv(1.0, &work.inv.inv, &work.rhs, 0.0);
+    if let Some(post) = treat.and_then(|s| s.posture.as_ref()) {
+        // k λ N_{k−1} [−B q̇ + K (q_ds − q)], Eq. (30).
+        let kl = post.k * rep.lambda;
+        if kl != 0.0 {
+            for i in 0..cm.n {
+                cd.tmp_n[i] = -post.b[i] * qd[i] + post.stiffness[i] * (post.q_ds[i] - q[i]);
+            }
+            td.qdd.gemv(kl, &cd.nproj, &cd.tmp_n, 1.0);
+        }
+    }
+    cd.qdd += &td.qdd;
+    if k + 1 < cm.tasks.len() {
+        // Nothing reads N_L: skipped for the last task.
+        gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut cd.nproj);
+        td.projector.copy_from(&cd.nproj);
+    }
+    td.sigma = if m >= cm.n {
+        rep.sigma_min_nonzero
+    } else {
+        rep.sigma_min
+    };
+    td.lambda = rep.lambda;
+    cd.free = cd.free.saturating_sub(rep.rank);
+    Ok(())
+}
+
+/// `J̄_k = J_k N_{k−1}` and `rhs = ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic` of task `k` (Eq. 15).
+fn projected_jacobian(cd: &mut ControllerData, k: usize) {
+    let (td, work) = (&cd.tasks[k], &mut cd.work[k]);
+    work.rhs.copy_from(&td.command);
+    work.rhs -= &td.bias;
+    if k == 0 {
+        // N_0 = I and nothing above.
+        work.jbar.copy_from(&td.j);
+    } else {
+        gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
+        work.rhs.gemv(-1.0, &td.j, &cd.qdd, 1.0);
+    }
 }

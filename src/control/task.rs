@@ -5,32 +5,13 @@
 use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3, Vector6};
 
 use super::config::{gain_diagonal, DesiredInertia, Gain, ImpedanceVariant, TaskConfig, TaskKind};
+use super::reference::ReferenceBuffers;
 use super::ControlError;
 use crate::dynamics::{
     point_bias_acceleration, point_jacobian, point_position, point_velocity, Data,
 };
 use crate::gain::GainSign;
 use crate::model::{FrameId, JointKind, LinkPoint, RobotModel};
-
-/// The desired values of a task, set by the caller before each step.
-///
-/// | task | `x` | `v` | `a` |
-/// |---|---|---|---|
-/// | position | `p_d` (3) | `ṗ_d` (3) | `p̈_d` (3) |
-/// | orientation | `(w, x, y, z)` of `Q_d` (4) | `ω_d` (3) | `ω̇_d` (3) |
-/// | pose | `(p_d, w, x, y, z)` (7) | `(ṗ_d, ω_d)` (6) | `(p̈_d, ω̇_d)` (6) |
-/// | joints | `q_d` of those joints | `q̇_d` | `q̈_d` |
-/// | configuration, null-space impedance | `q_d` (n) | `q̇_d` (n) | `q̈_d` (n) |
-/// | null-space velocity (Eq. 23) | `ξ` (n) | `ξ̇` (n) | unused (n) |
-#[derive(Clone, Debug)]
-pub struct Reference {
-    /// Desired value `x_d`.
-    pub x: DVector<f64>,
-    /// Desired velocity `ẋ_d`.
-    pub v: DVector<f64>,
-    /// Desired acceleration `ẍ_d`.
-    pub a: DVector<f64>,
-}
 
 /// A task resolved against the model.
 #[derive(Clone, Debug)]
@@ -46,28 +27,37 @@ pub(crate) enum Spec {
         frame: FrameId,
     },
     Joints {
+        /// The task's joints (0-based).
         joints: Vec<usize>,
     },
     Configuration,
     NullSpaceVelocity,
-    Impedance {
-        variant: ImpedanceVariant,
-        /// `M_d` diagonal (n), or `None` for `M_d = M`.
-        md: Option<DVector<f64>>,
-        /// `B_d` (n, or n − r for Eq. 41).
-        bd: DVector<f64>,
-        /// `K_d` (n).
-        kd: DVector<f64>,
-        /// Eq. (41): pivot joints (0-based), if given.
-        pivot: Option<Vec<usize>>,
-    },
+    Impedance(Impedance),
 }
 
-/// The state of one task in the stack, recomputed every step (buffers allocated once).
+/// The gains of a null-space impedance (Eq. 32, 36, 39, 41), resolved.
 #[derive(Clone, Debug)]
-pub struct TaskState {
+pub(crate) struct Impedance {
+    pub variant: ImpedanceVariant,
+    /// `M_d` diagonal (n), or `None` for `M_d = M`.
+    pub md: Option<DVector<f64>>,
+    /// `B_d` (n, or 1 / n − r for Eq. 41, sized at construction of the minimal basis).
+    pub bd: DVector<f64>,
+    /// `K_d` (n).
+    pub kd: DVector<f64>,
+    /// Eq. (41): pivot joints (0-based), if given.
+    pub pivot: Option<Vec<usize>>,
+}
+
+/// The description of one task of the stack: kind, point or joints, gains. Built once by
+/// [`Controller::new`](super::Controller::new) and never written by a step (the model side
+/// of a task, as Pinocchio's `JointModel`).
+#[derive(Clone, Debug)]
+pub struct TaskModel {
     /// Name from the configuration.
     pub name: String,
+    /// Its priority level `k` (0 = highest).
+    pub priority: usize,
     pub(crate) spec: Spec,
     /// Rows `m` of the task.
     pub m: usize,
@@ -75,13 +65,20 @@ pub struct TaskState {
     pub(crate) kp: DVector<f64>,
     /// `K_D` (m).
     pub(crate) kd: DVector<f64>,
-    /// Desired values, set by the caller.
-    pub reference: Reference,
+    /// Whether the step fills `J̇` (a null-space task below reads it).
+    pub(crate) need_jdot: bool,
+}
+
+/// The per-step workspace of one task (the data side, as Pinocchio's `JointData`): its
+/// reference, `J`, drift, error, command, projector, all sized at construction.
+#[derive(Clone, Debug)]
+pub struct TaskData {
+    /// Desired values, set by [`Controller::set_reference`](super::Controller::set_reference).
+    pub(crate) reference: ReferenceBuffers,
     /// Task Jacobian `J_k` (m×n).
     pub j: DMatrix<f64>,
     /// `J̇_k` (m×n), filled only when a null-space task below needs it.
     pub jdot: DMatrix<f64>,
-    pub(crate) need_jdot: bool,
     /// Drift `J̇_k q̇` (m).
     pub bias: DVector<f64>,
     /// Task error `e` (m): `x_d − x`, or the quaternion error vector for orientation rows.
@@ -101,184 +98,176 @@ pub struct TaskState {
     pub qdd: DVector<f64>,
 }
 
-impl TaskState {
+impl TaskModel {
+    /// Resolves task `index` of a configuration against `model`: frame, joints, gains.
     pub(crate) fn new(
         model: &RobotModel,
         index: usize,
         cfg: &TaskConfig,
     ) -> Result<Self, ControlError> {
         let n = model.nv();
-        let frame = |name: &str| {
-            model
-                .frame_id(name)
-                .ok_or_else(|| ControlError::UnknownFrame {
-                    task: index,
-                    frame: name.to_string(),
-                })
-        };
-        let label = |what: &str| format!("task {index} {what}");
         let field = |name: &str| format!("tasks[{index}].{name}");
-        let (spec, m, rdim, kp, kd): (Spec, usize, usize, &Gain, &Gain);
         let zero = Gain::Scalar(0.0);
-        match &cfg.kind {
-            TaskKind::Position {
-                frame: f,
-                offset,
-                kp: p,
-                kd: d,
-            } => {
-                let point = model.frame_point(frame(f)?, Vector3::from(*offset));
-                (spec, m, rdim, kp, kd) = (Spec::Position { point }, 3, 3, p, d);
-            }
-            TaskKind::Orientation {
-                frame: f,
-                kp: p,
-                kd: d,
-            } => {
-                (spec, m, rdim, kp, kd) = (Spec::Orientation { frame: frame(f)? }, 3, 4, p, d);
-            }
-            TaskKind::Pose {
-                frame: f,
-                offset,
-                kp: p,
-                kd: d,
-            } => {
-                let fid = frame(f)?;
-                let point = model.frame_point(fid, Vector3::from(*offset));
-                (spec, m, rdim, kp, kd) = (Spec::Pose { point, frame: fid }, 6, 7, p, d);
-            }
-            TaskKind::Joints {
-                joints,
-                kp: p,
-                kd: d,
-            } => {
-                if joints.is_empty() {
-                    return Err(ControlError::BadParameter(label("lists no joint")));
-                }
-                let mut idx = Vec::with_capacity(joints.len());
-                for &jn in joints {
-                    if jn == 0 || jn > n {
-                        return Err(ControlError::BadJoint {
-                            task: index,
-                            joint: jn,
-                            n,
-                        });
-                    }
-                    idx.push(jn - 1);
-                }
-                let len = idx.len();
-                (spec, m, rdim, kp, kd) = (Spec::Joints { joints: idx }, len, len, p, d);
-            }
-            TaskKind::Configuration { kp: p, kd: d } => {
-                (spec, m, rdim, kp, kd) = (Spec::Configuration, n, n, p, d);
-            }
-            TaskKind::NullSpaceVelocity { k } => {
-                (spec, m, rdim, kp, kd) = (Spec::NullSpaceVelocity, n, n, k, &zero);
-            }
+        let (spec, kp, kd, kp_name) = match &cfg.kind {
             TaskKind::NullSpaceImpedance {
                 variant,
                 md,
                 bd,
-                kd: stiff,
+                kd,
                 pivot,
             } => {
-                let md = match (variant, md) {
-                    (ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41, _)
-                    | (_, DesiredInertia::Model) => None,
-                    (_, DesiredInertia::Diagonal(g)) => {
-                        Some(gain_diagonal(g, n, &field("md"), GainSign::Positive)?)
-                    }
-                };
-                // B_d of Eq. (41) is sized at the first step (n − r); keep the raw gain here.
-                let bd = match (variant, bd) {
-                    (ImpedanceVariant::Eq41, Gain::Diagonal(v)) => DVector::from_vec(v.clone()),
-                    (ImpedanceVariant::Eq41, Gain::Scalar(s)) => DVector::from_element(1, *s),
-                    (_, g) => gain_diagonal(g, n, &field("bd"), GainSign::NonNegative)?,
-                };
-                if bd.iter().any(|b| !b.is_finite() || *b < 0.0) {
-                    return Err(ControlError::Field {
-                        field: field("bd"),
-                        message: "must be finite and non-negative".into(),
-                    });
-                }
-                let kdv = gain_diagonal(stiff, n, &field("kd"), GainSign::NonNegative)?;
-                let pivot = match pivot {
-                    None => None,
-                    Some(p) => {
-                        let mut v = Vec::with_capacity(p.len());
-                        for &jn in p {
-                            if jn == 0 || jn > n {
-                                return Err(ControlError::BadJoint {
-                                    task: index,
-                                    joint: jn,
-                                    n,
-                                });
-                            }
-                            v.push(jn - 1);
-                        }
-                        Some(v)
-                    }
-                };
-                (spec, m, rdim) = (
-                    Spec::Impedance {
-                        variant: *variant,
-                        md,
-                        bd,
-                        kd: kdv,
-                        pivot,
-                    },
-                    n,
-                    n,
-                );
-                return Ok(Self::with(
-                    cfg,
-                    spec,
-                    m,
-                    rdim,
-                    n,
-                    &DVector::zeros(m),
-                    &DVector::zeros(m),
-                ));
+                let imp = impedance(model, index, *variant, md, bd, kd, pivot.as_deref())?;
+                return Ok(Self::with(cfg, index, Spec::Impedance(imp), n, n));
             }
-        }
-        let kp_name = match cfg.kind {
-            TaskKind::NullSpaceVelocity { .. } => "k",
-            _ => "kp",
+            TaskKind::NullSpaceVelocity { k } => (Spec::NullSpaceVelocity, k, &zero, "k"),
+            TaskKind::Position { kp, kd, .. }
+            | TaskKind::Orientation { kp, kd, .. }
+            | TaskKind::Pose { kp, kd, .. }
+            | TaskKind::Joints { kp, kd, .. }
+            | TaskKind::Configuration { kp, kd } => (pd_spec(model, index, &cfg.kind)?, kp, kd, "kp"),
         };
-        let kp = gain_diagonal(kp, m, &field(kp_name), GainSign::NonNegative)?;
-        let kd = gain_diagonal(kd, m, &field("kd"), GainSign::NonNegative)?;
-        Ok(Self::with(cfg, spec, m, rdim, n, &kp, &kd))
+        let mut task = Self::with(cfg, index, spec, 0, n);
+        task.kp = gain_diagonal(kp, task.m, &field(kp_name), GainSign::NonNegative)?;
+        task.kd = gain_diagonal(kd, task.m, &field("kd"), GainSign::NonNegative)?;
+        Ok(task)
     }
 
-    fn with(
-        cfg: &TaskConfig,
-        spec: Spec,
-        m: usize,
-        rdim: usize,
-        n: usize,
-        kp: &DVector<f64>,
-        kd: &DVector<f64>,
-    ) -> Self {
-        let mut x = DVector::zeros(rdim);
-        match spec {
-            Spec::Orientation { .. } => x[0] = 1.0,
-            Spec::Pose { .. } => x[3] = 1.0,
-            _ => {}
-        }
+    /// A task of `spec` with zero gains; `m = 0` takes the rows from the spec.
+    fn with(cfg: &TaskConfig, priority: usize, spec: Spec, m: usize, n: usize) -> Self {
+        let m = match &spec {
+            Spec::Position { .. } | Spec::Orientation { .. } => 3,
+            Spec::Pose { .. } => 6,
+            Spec::Joints { joints } => joints.len(),
+            Spec::Configuration | Spec::NullSpaceVelocity => n,
+            Spec::Impedance(_) => m,
+        };
         Self {
             name: cfg.name.clone(),
+            priority,
             spec,
             m,
-            kp: kp.clone(),
-            kd: kd.clone(),
-            reference: Reference {
-                x,
-                v: DVector::zeros(m),
-                a: DVector::zeros(m),
-            },
+            kp: DVector::zeros(m),
+            kd: DVector::zeros(m),
+            need_jdot: false,
+        }
+    }
+
+    /// Length of the reference value `x_d`: 4 for a quaternion, 7 for a pose, else m.
+    pub fn reference_len(&self) -> usize {
+        match self.spec {
+            Spec::Orientation { .. } => 4,
+            Spec::Pose { .. } => 7,
+            _ => self.m,
+        }
+    }
+
+    /// The [`Reference`](super::Reference) variant this task takes, by its
+    /// [`kind`](super::Reference::kind) name (`"position"`, `"joints"`, ...).
+    pub fn reference_kind(&self) -> &'static str {
+        super::reference::expected_kind(&self.spec)
+    }
+
+    /// Whether this is a null-space task (Eq. 23, 32–41) evaluated by the priority stage.
+    pub(crate) fn is_null_space(&self) -> bool {
+        matches!(self.spec, Spec::NullSpaceVelocity | Spec::Impedance(_))
+    }
+
+    /// The null-space impedance of this task, if it is one.
+    pub(crate) fn impedance(&self) -> Option<&Impedance> {
+        match &self.spec {
+            Spec::Impedance(imp) => Some(imp),
+            _ => None,
+        }
+    }
+}
+
+/// The spec of a PD task (position, orientation, pose, joints, configuration).
+fn pd_spec(model: &RobotModel, index: usize, kind: &TaskKind) -> Result<Spec, ControlError> {
+    let frame = |name: &str| {
+        model
+            .frame_id(name)
+            .ok_or_else(|| ControlError::UnknownFrame {
+                task: index,
+                frame: name.to_string(),
+            })
+    };
+    Ok(match kind {
+        TaskKind::Position { frame: f, offset, .. } => Spec::Position {
+            point: model.frame_point(frame(f)?, Vector3::from(*offset)),
+        },
+        TaskKind::Orientation { frame: f, .. } => Spec::Orientation { frame: frame(f)? },
+        TaskKind::Pose { frame: f, offset, .. } => {
+            let fid = frame(f)?;
+            let point = model.frame_point(fid, Vector3::from(*offset));
+            Spec::Pose { point, frame: fid }
+        }
+        TaskKind::Joints { joints, .. } => {
+            if joints.is_empty() {
+                return Err(ControlError::NoJoints { task: index });
+            }
+            Spec::Joints {
+                joints: joint_indices(model.nv(), index, joints)?,
+            }
+        }
+        _ => Spec::Configuration,
+    })
+}
+
+/// Checks 0-based joint numbers against `n`.
+fn joint_indices(n: usize, task: usize, joints: &[usize]) -> Result<Vec<usize>, ControlError> {
+    match joints.iter().find(|&&j| j >= n) {
+        Some(&joint) => Err(ControlError::BadJoint { task, joint, n }),
+        None => Ok(joints.to_vec()),
+    }
+}
+
+/// The gains of a null-space impedance: `M_d` (`None` for `M`), `B_d`, `K_d`, the pivot.
+fn impedance(
+    model: &RobotModel,
+    index: usize,
+    variant: ImpedanceVariant,
+    md: &DesiredInertia,
+    bd: &Gain,
+    kd: &Gain,
+    pivot: Option<&[usize]>,
+) -> Result<Impedance, ControlError> {
+    let n = model.nv();
+    let field = |name: &str| format!("tasks[{index}].{name}");
+    let md = match (variant, md) {
+        (ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41, _) | (_, DesiredInertia::Model) => None,
+        (_, DesiredInertia::Diagonal(g)) => {
+            Some(gain_diagonal(g, n, &field("md"), GainSign::Positive)?)
+        }
+    };
+    // B_d of Eq. (41) is sized at the first step (n − r); keep the raw gain here.
+    let bd = match (variant, bd) {
+        (ImpedanceVariant::Eq41, Gain::Diagonal(v)) => DVector::from_vec(v.clone()),
+        (ImpedanceVariant::Eq41, Gain::Scalar(s)) => DVector::from_element(1, *s),
+        (_, g) => gain_diagonal(g, n, &field("bd"), GainSign::NonNegative)?,
+    };
+    if bd.iter().any(|b| !b.is_finite() || *b < 0.0) {
+        return Err(ControlError::Field {
+            field: field("bd"),
+            message: "must be finite and non-negative".into(),
+        });
+    }
+    Ok(Impedance {
+        variant,
+        md,
+        bd,
+        kd: gain_diagonal(kd, n, &field("kd"), GainSign::NonNegative)?,
+        pivot: pivot.map(|p| joint_indices(n, index, p)).transpose()?,
+    })
+}
+
+impl TaskData {
+    /// Zeroed buffers for `task` on `n` joints.
+    pub(crate) fn new(task: &TaskModel, n: usize) -> Self {
+        let m = task.m;
+        Self {
+            reference: ReferenceBuffers::new(task),
             j: DMatrix::zeros(m, n),
             jdot: DMatrix::zeros(m, n),
-            need_jdot: false,
             bias: DVector::zeros(m),
             error: DVector::zeros(m),
             command: DVector::zeros(m),
@@ -290,108 +279,108 @@ impl TaskState {
         }
     }
 
-    /// Whether this is a null-space task (Eq. 23, 32–41) evaluated by the priority stage.
-    pub(crate) fn is_null_space(&self) -> bool {
-        matches!(self.spec, Spec::NullSpaceVelocity | Spec::Impedance { .. })
+    /// The reference as the step reads it (the last one set).
+    pub fn reference(&self) -> &ReferenceBuffers {
+        &self.reference
     }
 
-    /// Fills `j`, `bias`, `error`, `command` (and `jdot` if needed) of a PD task at the
-    /// state in `data` (FK and its derivatives done). `j6` is a 6×n scratch.
-    pub(crate) fn evaluate(
-        &mut self,
-        model: &RobotModel,
-        data: &Data,
-        q: &DVector<f64>,
-        qd: &DVector<f64>,
-        j6: &mut DMatrix<f64>,
-    ) -> Result<(), ControlError> {
-        match &self.spec {
-            Spec::Position { point } => {
-                let point = *point;
-                point_jacobian(model, data, &point, j6);
-                self.j.copy_from(&j6.rows(0, 3));
-                let b = point_bias_acceleration(data, &point);
-                self.bias.copy_from(&b.fixed_rows::<3>(0));
-                let e = Vector3::from_column_slice(self.reference.x.as_slice())
-                    - point_position(data, &point);
-                self.error.copy_from(&e);
-                let v = point_velocity(data, &point);
-                self.pd_command(v.fixed_rows::<3>(0).as_slice(), 0);
-                if self.need_jdot {
-                    point_jacobian_derivative(model, data, &point, j6);
-                    self.jdot.copy_from(&j6.rows(0, 3));
-                }
-            }
-            Spec::Orientation { frame } => {
-                let point = model.frame_point(*frame, Vector3::zeros());
-                point_jacobian(model, data, &point, j6);
-                self.j.copy_from(&j6.rows(3, 3));
-                let b = point_bias_acceleration(data, &point);
-                self.bias.copy_from(&b.fixed_rows::<3>(3));
-                let qe = orientation_error(data, *frame, self.reference.x.as_slice())?;
-                self.quaternion_error = [qe.w, qe.i, qe.j, qe.k];
-                self.error.copy_from(&qe.imag());
-                let v = point_velocity(data, &point);
-                self.pd_command(v.fixed_rows::<3>(3).as_slice(), 0);
-                if self.need_jdot {
-                    point_jacobian_derivative(model, data, &point, j6);
-                    self.jdot.copy_from(&j6.rows(3, 3));
-                }
-            }
-            Spec::Pose { point, frame } => {
-                let (point, frame) = (*point, *frame);
-                point_jacobian(model, data, &point, j6);
-                self.j.copy_from(j6);
-                let b = point_bias_acceleration(data, &point);
-                self.bias.copy_from(&b);
-                let r = self.reference.x.as_slice();
-                let e = Vector3::new(r[0], r[1], r[2]) - point_position(data, &point);
-                let qe = orientation_error(data, frame, &r[3..7])?;
-                self.quaternion_error = [qe.w, qe.i, qe.j, qe.k];
-                let ev = qe.imag();
-                self.error
-                    .copy_from(&Vector6::new(e.x, e.y, e.z, ev.x, ev.y, ev.z));
-                let v = point_velocity(data, &point);
-                self.pd_command(v.as_slice(), 0);
-                if self.need_jdot {
-                    point_jacobian_derivative(model, data, &point, j6);
-                    self.jdot.copy_from(j6);
-                }
-            }
-            Spec::Joints { joints } => {
-                self.j.fill(0.0);
-                self.bias.fill(0.0);
-                for (r, &i) in joints.iter().enumerate() {
-                    self.j[(r, i)] = 1.0;
-                    self.error[r] = self.reference.x[r] - q[i];
-                    self.command[r] = self.reference.a[r]
-                        + self.kd[r] * (self.reference.v[r] - qd[i])
-                        + self.kp[r] * self.error[r];
-                }
-            }
-            Spec::Configuration => {
-                self.j.fill_with_identity();
-                self.bias.fill(0.0);
-                for i in 0..self.m {
-                    self.error[i] = self.reference.x[i] - q[i];
-                    self.command[i] = self.reference.a[i]
-                        + self.kd[i] * (self.reference.v[i] - qd[i])
-                        + self.kp[i] * self.error[i];
-                }
-            }
-            Spec::NullSpaceVelocity | Spec::Impedance { .. } => {}
-        }
-        Ok(())
-    }
-
-    /// `ẍ_c = ẍ_d + K_D (ẋ_d − ẋ) + K_P e`, Eq. (21), rows from `first`.
-    fn pd_command(&mut self, xdot: &[f64], first: usize) {
-        for (r, &v) in xdot.iter().enumerate() {
-            let i = first + r;
+    /// `ẍ_c = ẍ_d + K_D (ẋ_d − ẋ) + K_P e`, Eq. (21), for the rows of `xdot`.
+    fn pd_command(&mut self, task: &TaskModel, xdot: &[f64]) {
+        for (i, &v) in xdot.iter().enumerate() {
             self.command[i] = self.reference.a[i]
-                + self.kd[i] * (self.reference.v[i] - v)
-                + self.kp[i] * self.error[i];
+                + task.kd[i] * (self.reference.v[i] - v)
+                + task.kp[i] * self.error[i];
         }
+    }
+}
+
+/// Fills `J`, drift, error, command (and `J̇` if needed) of a PD task at the state in `data`
+/// (FK and its derivatives done). `j6` is a 6×n scratch. Null-space tasks are left to the
+/// priority stage.
+pub(crate) fn evaluate(
+    task: &TaskModel,
+    td: &mut TaskData,
+    model: &RobotModel,
+    data: &Data,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    j6: &mut DMatrix<f64>,
+) -> Result<(), ControlError> {
+    match &task.spec {
+        Spec::Position { point } => {
+            let x_d = Vector3::from_column_slice(td.reference.x.as_slice());
+            td.error.copy_from(&(x_d - point_position(data, point)));
+            evaluate_point(task, td, model, data, point, 0..3, j6);
+        }
+        Spec::Orientation { frame } => {
+            let point = model.frame_point(*frame, Vector3::zeros());
+            let qe = orientation_error(data, *frame, td.reference.x.as_slice())?;
+            td.set_quaternion_error(qe, 0);
+            evaluate_point(task, td, model, data, &point, 3..6, j6);
+        }
+        Spec::Pose { point, frame } => {
+            let r = td.reference.x.as_slice();
+            let e = Vector3::new(r[0], r[1], r[2]) - point_position(data, point);
+            let qe = orientation_error(data, *frame, &r[3..7])?;
+            td.error.fixed_rows_mut::<3>(0).copy_from(&e);
+            td.set_quaternion_error(qe, 3);
+            evaluate_point(task, td, model, data, point, 0..6, j6);
+        }
+        Spec::Joints { joints } => evaluate_joints(task, td, joints.iter().copied(), q, qd),
+        Spec::Configuration => evaluate_joints(task, td, 0..task.m, q, qd),
+        Spec::NullSpaceVelocity | Spec::Impedance(_) => {}
+    }
+    Ok(())
+}
+
+/// `J`, drift, command (Eq. 21) and `J̇` of a point task: `rows` of its 6×n Jacobian (0..3
+/// linear, 3..6 angular, 0..6 both); the error `e` is already set.
+fn evaluate_point(
+    task: &TaskModel,
+    td: &mut TaskData,
+    model: &RobotModel,
+    data: &Data,
+    point: &LinkPoint,
+    rows: std::ops::Range<usize>,
+    j6: &mut DMatrix<f64>,
+) {
+    let (first, m) = (rows.start, rows.len());
+    point_jacobian(model, data, point, j6);
+    td.j.copy_from(&j6.rows(first, m));
+    let b: Vector6<f64> = point_bias_acceleration(data, point);
+    td.bias.copy_from(&b.rows(first, m));
+    let v: Vector6<f64> = point_velocity(data, point);
+    td.pd_command(task, &v.as_slice()[rows]);
+    if task.need_jdot {
+        point_jacobian_derivative(model, data, point, j6);
+        td.jdot.copy_from(&j6.rows(first, m));
+    }
+}
+
+/// Joint tasks: `J` selects `joints`, no drift, `e = q_d − q`, Eq. (21) per row.
+fn evaluate_joints(
+    task: &TaskModel,
+    td: &mut TaskData,
+    joints: impl Iterator<Item = usize>,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+) {
+    td.j.fill(0.0);
+    td.bias.fill(0.0);
+    let r = &td.reference;
+    for (row, i) in joints.enumerate() {
+        td.j[(row, i)] = 1.0;
+        td.error[row] = r.x[row] - q[i];
+        td.command[row] =
+            r.a[row] + task.kd[row] * (r.v[row] - qd[i]) + task.kp[row] * td.error[row];
+    }
+}
+
+impl TaskData {
+    /// Stores the quaternion error and its vector part in the error rows from `first`.
+    fn set_quaternion_error(&mut self, qe: UnitQuaternion<f64>, first: usize) {
+        self.quaternion_error = [qe.w, qe.i, qe.j, qe.k];
+        self.error.fixed_rows_mut::<3>(first).copy_from(&qe.imag());
     }
 }
 

@@ -5,63 +5,71 @@
 //! m×m `Φ_k`), independently of the acceleration-level path, so that Eq. (48)–(50) can be
 //! checked numerically.
 
-use super::controller::Controller;
+use nalgebra::DMatrix;
+
+use super::controller_data::{ControllerData, TaskWork};
+use super::controller_model::ControllerModel;
 use super::linalg::gemm;
 use super::ControlError;
-use crate::dynamics::{solve_mass_matrix, solve_mass_matrix_columns};
+use crate::dynamics::{solve_mass_matrix, solve_mass_matrix_columns, Data};
 
-/// Fills `ctrl.ws.tau_sum = Σ τ_k` and `ctrl.ws.qdd = M⁻¹ Σ τ_k`; `task.qdd = M⁻¹ τ_k`.
-pub(crate) fn resolve(ctrl: &mut Controller) -> Result<(), ControlError> {
-    let tol = ctrl.tol;
-    let ws = &mut ctrl.ws;
-    ws.nproj.fill_with_identity();
-    ws.tau_sum.fill(0.0);
-    for (task, work) in ctrl.tasks.iter_mut().zip(ws.work.iter_mut()) {
-        gemm(1.0, &task.j, &ws.nproj, 0.0, &mut work.jbar);
-        // σ of J̄_k for the report.
-        work.inv.svd.compute(&work.jbar)?;
-        // M⁻¹ J̄ᵀ (n×m) and Φ = J̄ M⁻¹ J̄ᵀ (m×m); Λ = Φ⁻¹ (pseudo-inverse if rank-deficient).
-        work.mj.tr_copy_from(&work.jbar);
-        solve_mass_matrix_columns(&ws.data, &mut work.mj);
-        gemm(1.0, &work.jbar, &work.mj, 0.0, &mut work.phi);
-        // Φ has the rank r of J̄ (M⁻¹ is positive definite): keep its r largest values.
-        let rank = work.inv.svd.rank(tol);
-        work.phi_inv.svd.compute(&work.phi)?;
-        let keep = work.phi_inv.svd.threshold_for_rank(rank);
-        work.phi_inv
-            .svd
-            .filtered_inverse(&mut work.phi_inv.inv_proj, |s| {
-                if s >= keep {
-                    1.0 / s
-                } else {
-                    0.0
-                }
-            });
+/// Fills `cd.tau_sum = Σ τ_k` and `cd.qdd = M⁻¹ Σ τ_k`; `task.qdd = M⁻¹ τ_k`.
+pub(crate) fn resolve(cm: &ControllerModel, cd: &mut ControllerData) -> Result<(), ControlError> {
+    cd.nproj.fill_with_identity();
+    cd.tau_sum.fill(0.0);
+    for (task, work) in cd.tasks.iter_mut().zip(cd.work.iter_mut()) {
+        let data = &cd.dynamics;
+        task_inertia(data, work, &task.j, &cd.nproj, cm.tol)?;
         // rhs = ẍ_c − J̇ q̇ − J M⁻¹ Σ_{i<k} τ_i.
-        ws.tmp_n.copy_from(&ws.tau_sum);
-        solve_mass_matrix(&ws.data, &mut ws.tmp_n);
+        cd.tmp_n.copy_from(&cd.tau_sum);
+        solve_mass_matrix(data, &mut cd.tmp_n);
         work.rhs.copy_from(&task.command);
         work.rhs -= &task.bias;
-        work.rhs.gemv(-1.0, &task.j, &ws.tmp_n, 1.0);
+        work.rhs.gemv(-1.0, &task.j, &cd.tmp_n, 1.0);
         // τ_k = J̄ᵀ Λ rhs.
         let lambda = &work.phi_inv.inv_proj;
         work.lrhs.gemv(1.0, lambda, &work.rhs, 0.0);
         work.tau.gemv_tr(1.0, &work.jbar, &work.lrhs, 0.0);
-        ws.tau_sum += &work.tau;
+        cd.tau_sum += &work.tau;
         task.qdd.copy_from(&work.tau);
-        solve_mass_matrix(&ws.data, &mut task.qdd);
+        solve_mass_matrix(data, &mut task.qdd);
         // N_#k = N_#{k−1} − (M⁻¹ J̄ᵀ Λ) J̄: reuse inv.inv as the n×m J̄#.
         gemm(1.0, &work.mj, lambda, 0.0, &mut work.inv.inv);
-        gemm(-1.0, &work.inv.inv, &work.jbar, 1.0, &mut ws.nproj);
-        task.projector.copy_from(&ws.nproj);
-        task.sigma = if task.m >= ctrl.n {
-            work.inv.svd.sigma_min_above(tol)
+        gemm(-1.0, &work.inv.inv, &work.jbar, 1.0, &mut cd.nproj);
+        task.projector.copy_from(&cd.nproj);
+        task.sigma = if task.j.nrows() >= cm.n {
+            work.inv.svd.sigma_min_above(cm.tol)
         } else {
             work.inv.svd.sigma_min()
         };
         task.lambda = 0.0;
     }
-    ws.qdd.copy_from(&ws.tau_sum);
-    solve_mass_matrix(&ws.data, &mut ws.qdd);
+    cd.qdd.copy_from(&cd.tau_sum);
+    solve_mass_matrix(&cd.dynamics, &mut cd.qdd);
+    Ok(())
+}
+
+/// `J̄ = J N_#{k−1}`, its SVD (σ for the report), `M⁻¹ J̄ᵀ`, `Φ = J̄ M⁻¹ J̄ᵀ` and
+/// `Λ = Φ†` into `work.phi_inv.inv_proj`, keeping the rank of `J̄`.
+fn task_inertia(
+    data: &Data,
+    work: &mut TaskWork,
+    j: &DMatrix<f64>,
+    nproj: &DMatrix<f64>,
+    tol: f64,
+) -> Result<(), ControlError> {
+    gemm(1.0, j, nproj, 0.0, &mut work.jbar);
+    work.inv.svd.compute(&work.jbar)?;
+    work.mj.tr_copy_from(&work.jbar);
+    solve_mass_matrix_columns(data, &mut work.mj);
+    gemm(1.0, &work.jbar, &work.mj, 0.0, &mut work.phi);
+    // Φ has the rank r of J̄ (M⁻¹ is positive definite): keep its r largest values.
+    let rank = work.inv.svd.rank(tol);
+    work.phi_inv.svd.compute(&work.phi)?;
+    let keep = work.phi_inv.svd.threshold_for_rank(rank);
+    let pinv = |s: f64| if s >= keep { 1.0 / s } else { 0.0 };
+    work.phi_inv
+        .svd
+        .filtered_inverse(&mut work.phi_inv.inv_proj, pinv);
     Ok(())
 }

@@ -10,12 +10,14 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
-use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3, Vector6};
 
 use super::options::RunOptions;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource, ObstacleBody};
-use crate::control::{Controller, ControllerKind, SingularTreatment, TaskKind};
+use crate::control::{
+    Controller, ControllerKind, Reference as TaskReference, SingularTreatment, TaskKind,
+};
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
     Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
@@ -290,10 +292,9 @@ impl<'s> Runner<'s> {
                     };
                     let q = match v {
                         Some(v) => v.clone(),
-                        None => joints.iter().map(|&j| scene.q0[j - 1]).collect(),
+                        None => joints.iter().map(|&j| scene.q0[j]).collect(),
                     };
-                    let zero = vec![0.0; q.len()];
-                    Reference::Joints(q, zero)
+                    Reference::Joints(q)
                 }
                 ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
                     c.build(&field, model, &scene.q0, 0.0)
@@ -702,14 +703,9 @@ enum Reference {
     Point(PointTrajectory),
     Orientation(OrientationTrajectory),
     Pose(PointTrajectory, OrientationTrajectory),
-    Joints(Vec<f64>, Vec<f64>),
+    Joints(Vec<f64>),
     Joint(Box<JointTrajectory>),
     Zero(Vec<f64>),
-}
-
-fn wxyz(r: &Rotation3<f64>) -> [f64; 4] {
-    let q = UnitQuaternion::from_rotation_matrix(r);
-    [q.w, q.i, q.j, q.k]
 }
 
 impl Reference {
@@ -723,44 +719,50 @@ impl Reference {
         controller: &mut Controller,
         ee_d: &mut Option<Vector3<f64>>,
     ) -> Result<(), String> {
-        let set = |c: &mut Controller, x: &[f64], v: &[f64], a: &[f64]| {
-            c.set_reference(k, x, v, a).map_err(|e| e.to_string())
-        };
-        match self {
+        let reference = match self {
             Reference::Point(p) => {
                 let s = p.eval(t);
                 ee_d.get_or_insert(s.x);
-                set(
-                    controller,
-                    s.x.as_slice(),
-                    s.dx.as_slice(),
-                    s.ddx.as_slice(),
-                )
+                TaskReference::Position {
+                    p: s.x,
+                    v: s.dx,
+                    a: s.ddx,
+                }
             }
             Reference::Orientation(o) => {
                 let s = o.eval(t);
-                set(controller, &wxyz(&s.r), s.w.as_slice(), s.dw.as_slice())
+                TaskReference::Orientation {
+                    q: UnitQuaternion::from_rotation_matrix(&s.r),
+                    w: s.w,
+                    dw: s.dw,
+                }
             }
             Reference::Pose(p, o) => {
                 let (a, b) = (p.eval(t), o.eval(t));
                 ee_d.get_or_insert(a.x);
-                let q = wxyz(&b.r);
-                let x = [a.x[0], a.x[1], a.x[2], q[0], q[1], q[2], q[3]];
-                let v = [a.dx[0], a.dx[1], a.dx[2], b.w[0], b.w[1], b.w[2]];
-                let acc = [a.ddx[0], a.ddx[1], a.ddx[2], b.dw[0], b.dw[1], b.dw[2]];
-                set(controller, &x, &v, &acc)
+                TaskReference::Pose {
+                    p: a.x,
+                    q: UnitQuaternion::from_rotation_matrix(&b.r),
+                    v: Vector6::new(a.dx[0], a.dx[1], a.dx[2], b.w[0], b.w[1], b.w[2]),
+                    a: Vector6::new(a.ddx[0], a.ddx[1], a.ddx[2], b.dw[0], b.dw[1], b.dw[2]),
+                }
             }
-            Reference::Joints(q, zero) => set(controller, q, zero, zero),
+            Reference::Joints(q) => TaskReference::joints(q),
             Reference::Joint(j) => {
                 j.advance_to(model, t).map_err(|e| e.to_string())?;
-                set(
-                    controller,
-                    j.q().as_slice(),
-                    j.qd().as_slice(),
-                    j.qdd().as_slice(),
-                )
+                TaskReference::Joints {
+                    q: j.q().as_slice(),
+                    v: Some(j.qd().as_slice()),
+                    a: Some(j.qdd().as_slice()),
+                }
             }
-            Reference::Zero(zero) => set(controller, zero, zero, zero),
-        }
+            Reference::Zero(zero) => TaskReference::NullSpaceVelocity {
+                xi: zero,
+                xi_dot: None,
+            },
+        };
+        controller
+            .set_reference(k, reference)
+            .map_err(|e| e.to_string())
     }
 }

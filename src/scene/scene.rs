@@ -124,7 +124,67 @@ fn vector(file: &str, field: &str, v: &[f64], n: usize) -> Result<DVector<f64>, 
     Ok(DVector::from_column_slice(v))
 }
 
-/// Deserialises `table` as `T`, errors prefixed with `field`.
+/// The library numbers joints from 0, the scene file from 1 (as the paper): converts the
+/// joints of a joint task and the pivot of Eq. (41), checking they are in `1..=n`.
+fn zero_based(
+    mut task: TaskConfig,
+    n: usize,
+    file: &str,
+    field: &str,
+) -> Result<TaskConfig, SceneError> {
+    let (joints, key) = match &mut task.kind {
+        TaskKind::Joints { joints, .. } => (joints, "joints"),
+        TaskKind::NullSpaceImpedance {
+            pivot: Some(pivot), ..
+        } => (pivot, "pivot"),
+        _ => return Ok(task),
+    };
+    for j in joints.iter_mut() {
+        if *j == 0 || *j > n {
+            return Err(SceneError::field(
+                file,
+                format!("{field}.{key}"),
+                format!("joint {j} does not exist (joints are numbered 1..={n})"),
+            ));
+        }
+        *j -= 1;
+    }
+    Ok(task)
+}
+
+/// Whether `τ` adds `τ_msr` (Eq. 18) or not (Eq. 35): `controller.compensate_tau_msr`,
+/// default true. Eq. (36), (39), (41) are the laws without torque information (paired with
+/// Eq. 35 in the paper), so with a `τ_msr` source they need the field: adding `τ_msr` to
+/// them silently mixes two laws.
+fn compensate_tau_msr(
+    tasks: &[TaskConfig],
+    scene: &SceneFile,
+    given: Option<bool>,
+    file: &str,
+) -> Result<bool, SceneError> {
+    use crate::control::ImpedanceVariant;
+    let without_msr = tasks.iter().any(|t| {
+        matches!(
+            t.kind,
+            TaskKind::NullSpaceImpedance {
+                variant: ImpedanceVariant::Eq36 | ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41,
+                ..
+            }
+        )
+    });
+    let source = scene.tau_msr.source != super::schema::MsrSource::None;
+    match given {
+        Some(on) => Ok(on),
+        None if without_msr && source => Err(SceneError::field(
+            file,
+            "controller.compensate_tau_msr",
+            "a null-space impedance without torque information (eq36, eq39, eq41) with a \
+             tau_msr source: say whether τ adds τ_msr (true, Eq. 18) or not (false, Eq. 35)",
+        )),
+        None => Ok(true),
+    }
+}
+
 /// A controller configuration error as a field of the scene file (tasks counted from 0, as
 /// in every other field path).
 fn controller_error(file: &str, e: ControlError) -> SceneError {
@@ -140,11 +200,28 @@ fn controller_error(file: &str, e: ControlError) -> SceneError {
             format!("tasks[{task}].frame"),
             format!("no frame (link) named '{frame}'"),
         ),
+        ControlError::Gain { field, source } => {
+            let field = match field.starts_with("tasks[") {
+                true => field,
+                false => format!("controller.{field}"),
+            };
+            SceneError::field(file, field, source.to_string())
+        }
+        // The scene numbers joints and the singular task from 1 (converted on load): show
+        // the numbers the file has.
         ControlError::BadJoint { task, joint, n } => SceneError::field(
             file,
             format!("tasks[{task}].joints"),
-            format!("joint {joint} is not in 1..={n}"),
+            format!("joint {} is not in 1..={n}", joint + 1),
         ),
+        ControlError::SingularTask { task, .. } => SceneError::field(
+            file,
+            "controller.singular.task",
+            format!("task {} is a null-space task; the treatment needs a PD task", task + 1),
+        ),
+        ControlError::BadTaskOrder { task, reason } => {
+            SceneError::field(file, format!("tasks[{task}]"), reason)
+        }
         e => SceneError::field(file, "controller", e.to_string()),
     }
 }
@@ -291,13 +368,6 @@ impl Scene {
                     }
                 }
                 (TaskKind::Joints { joints, .. }, r) => {
-                    if let Some(&j) = joints.iter().find(|&&j| j == 0 || j > n) {
-                        return Err(SceneError::field(
-                            &file,
-                            format!("{field}.joints"),
-                            format!("joint {j} does not exist (joints are numbered 1..={n})"),
-                        ));
-                    }
                     #[derive(serde::Deserialize)]
                     #[serde(deny_unknown_fields)]
                     struct JointsRef {
@@ -337,7 +407,7 @@ impl Scene {
                     ));
                 }
             };
-            tasks.push(task);
+            tasks.push(zero_based(task, n, &file, &field)?);
             references.push(r);
         }
         // The controller section: its own options, then the kind.
@@ -350,6 +420,11 @@ impl Scene {
             Some(v) => sub::<bool>(v, &file, "controller.implicit_damping")?,
             None => false,
         };
+        let compensate = match ctl.remove("compensate_tau_msr") {
+            Some(v) => Some(sub::<bool>(v, &file, "controller.compensate_tau_msr")?),
+            None => None,
+        };
+        let compensate_tau_msr = compensate_tau_msr(&tasks, &scene, compensate, &file)?;
         // The scene numbers tasks from 1, as the paper does; the controller from 0.
         if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
             if let Some(task) = singular.get_mut("task") {
@@ -372,7 +447,7 @@ impl Scene {
             tasks,
             controller: kind,
             rank_tolerance,
-            compensate_tau_msr: true,
+            compensate_tau_msr,
             implicit_damping_dt: implicit.then_some(scene.engine.dt),
         };
         // Build the controller once, so that every gain and task is checked here and an error
