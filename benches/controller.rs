@@ -112,12 +112,20 @@ fn bench(c: &mut Criterion) {
     let mut c1 = Controller::new(&model, case1()).expect("case I config");
     let p_d = Vector3::new(0.0, -0.39, 0.61);
     let v_d = Vector3::new(0.01, 0.0, 0.0);
-    c1.set_reference(0, Reference::Position { p: p_d, v: v_d, a: Vector3::zeros() })
-        .expect("ref");
+    c1.set_reference(
+        0,
+        Reference::Position {
+            p: p_d,
+            v: v_d,
+            a: Vector3::zeros(),
+        },
+    )
+    .expect("ref");
     let qi = nalgebra::UnitQuaternion::from_matrix(&nalgebra::Matrix3::new(
         -0.866, -0.5, 0.0, 0.5, -0.866, 0.0, 0.0, 0.0, 1.0,
     ));
-    c1.set_reference(1, Reference::orientation(qi)).expect("ref");
+    c1.set_reference(1, Reference::orientation(qi))
+        .expect("ref");
     c1.set_reference(2, Reference::joints(&[0.4])).expect("ref");
     group.bench_function("case1_step", |b| {
         b.iter(|| {

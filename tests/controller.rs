@@ -393,8 +393,7 @@ fn null_space_velocity_error_decays_with_the_lyapunov_rate() {
     let mut data = Data::new(&model);
     forward_kinematics(&model, &mut data, &q);
     let p0 = data.of_p[model.tip];
-    set_raw(&mut c, 0, p0.as_slice(), &[0.0; 3], &[0.0; 3])
-        .unwrap();
+    set_raw(&mut c, 0, p0.as_slice(), &[0.0; 3], &[0.0; 3]).unwrap();
     set_raw(&mut c, 1, &[0.0; 7], &[0.0; 7], &[0.0; 7]).unwrap();
     let v = |c: &mut Controller, q: &DVector<f64>, qd: &DVector<f64>| {
         c.step(&model, q, qd, &DVector::zeros(7)).unwrap();
@@ -683,10 +682,8 @@ fn implicit_damping_keeps_main_task_and_stabilises_eq39() {
         qd[6] = 0.5;
         forward_kinematics(&model, &mut plant, &q);
         let p = plant.of_p[model.tip];
-        set_raw(c, 0, p.as_slice(), &[0.0; 3], &[0.0; 3])
-            .unwrap();
-        set_raw(c, 1, q.as_slice(), &[0.0; 7], &[0.0; 7])
-            .unwrap();
+        set_raw(c, 0, p.as_slice(), &[0.0; 3], &[0.0; 3]).unwrap();
+        set_raw(c, 1, q.as_slice(), &[0.0; 7], &[0.0; 7]).unwrap();
         let mut worst: f64 = 0.0;
         for _ in 0..200 {
             let Ok(out) = c.step(&model, &q, &qd, &DVector::zeros(7)) else {
@@ -848,7 +845,9 @@ fn bad_configurations_are_errors() {
         c.set_reference(0, Reference::joints(&[0.0; 3])),
         Err(ControlError::ReferenceKind { task: 0, .. })
     ));
-    assert!(c.set_reference(1, Reference::position(Vector3::zeros())).is_err());
+    assert!(c
+        .set_reference(1, Reference::position(Vector3::zeros()))
+        .is_err());
     assert!(c
         .step(
             &model,
@@ -954,12 +953,17 @@ fn case1_tasks_converge_with_their_pd_dynamics() {
     let (mut q, mut qd) = (q0(), DVector::zeros(7));
     let p0 = Vector3::new(0.0, -0.39, 0.61);
     let e0 = Vector3::new(0.02, -0.01, 0.015);
-    set_raw(&mut c, 0, (p0 + e0).as_slice(), &[0.0; 3], &[0.0; 3])
-        .unwrap();
+    set_raw(&mut c, 0, (p0 + e0).as_slice(), &[0.0; 3], &[0.0; 3]).unwrap();
     let tilt = UnitQuaternion::from_scaled_axis(Vector3::new(0.05, -0.08, 0.1));
     let qdes = tilt * ri();
-    set_raw(&mut c, 1, &[qdes.w, qdes.i, qdes.j, qdes.k], &[0.0; 3], &[0.0; 3])
-        .unwrap();
+    set_raw(
+        &mut c,
+        1,
+        &[qdes.w, qdes.i, qdes.j, qdes.k],
+        &[0.0; 3],
+        &[0.0; 3],
+    )
+    .unwrap();
     set_raw(&mut c, 2, &[0.45], &[0.0], &[0.0]).unwrap();
     let z = DVector::zeros(7);
     c.step(&model, &q, &qd, &z).unwrap();
@@ -1015,8 +1019,7 @@ fn run_case1(singular: SingularTreatment) -> Case1Run {
         Vector3::new(0.085, -0.085, 0.597),
     );
     let qi = ri();
-    set_raw(&mut c, 1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3])
-        .unwrap();
+    set_raw(&mut c, 1, &[qi.w, qi.i, qi.j, qi.k], &[0.0; 3], &[0.0; 3]).unwrap();
     set_raw(&mut c, 2, &[0.4], &[0.0], &[0.0]).unwrap();
     let (dt, tl, steps) = (1e-3, 6.0, 9000);
     let mut run = Case1Run {
@@ -1040,7 +1043,9 @@ fn run_case1(singular: SingularTreatment) -> Case1Run {
             (1.0, 0.0, 0.0)
         };
         let d = xf - xi;
-        set_raw(&mut c, 0,
+        set_raw(
+            &mut c,
+            0,
             (xi + d * s).as_slice(),
             (d * sd).as_slice(),
             (d * sdd).as_slice(),
@@ -1149,12 +1154,23 @@ fn pose_task_equals_position_over_orientation() {
         ));
         let (v, acc) = (rng.vector(6, 1.0), rng.vector(6, 1.0));
         let x7 = [p[0], p[1], p[2], quat.w, quat.i, quat.j, quat.k];
-        set_raw(&mut a, 0, &x7, v.as_slice(), acc.as_slice())
-            .unwrap();
-        set_raw(&mut b, 0, p.as_slice(), &v.as_slice()[..3], &acc.as_slice()[..3])
-            .unwrap();
-        set_raw(&mut b, 1, &x7[3..], &v.as_slice()[3..], &acc.as_slice()[3..])
-            .unwrap();
+        set_raw(&mut a, 0, &x7, v.as_slice(), acc.as_slice()).unwrap();
+        set_raw(
+            &mut b,
+            0,
+            p.as_slice(),
+            &v.as_slice()[..3],
+            &acc.as_slice()[..3],
+        )
+        .unwrap();
+        set_raw(
+            &mut b,
+            1,
+            &x7[3..],
+            &v.as_slice()[3..],
+            &acc.as_slice()[3..],
+        )
+        .unwrap();
         let qa = a
             .step(&model, &q, &qd, &DVector::zeros(7))
             .unwrap()

@@ -131,7 +131,10 @@ fn random_references(c: &mut nullspace::control::Controller, rng: &mut common::R
         };
         let vel: Vec<f64> = (0..v).map(|_| rng.range(-0.5, 0.5)).collect();
         let acc: Vec<f64> = (0..v).map(|_| rng.range(-1.0, 1.0)).collect();
-        let r = c.task_model(k).unwrap().reference_from_slices(&x, &vel, &acc);
+        let r = c
+            .task_model(k)
+            .unwrap()
+            .reference_from_slices(&x, &vel, &acc);
         c.set_reference(k, r.unwrap()).unwrap();
     }
 }

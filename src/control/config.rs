@@ -16,10 +16,11 @@ pub(crate) fn gain_diagonal(
     field: &str,
     sign: GainSign,
 ) -> Result<nalgebra::DVector<f64>, super::ControlError> {
-    g.diagonal(m, sign).map_err(|source| super::ControlError::Gain {
-        field: source.field(field),
-        source,
-    })
+    g.diagonal(m, sign)
+        .map_err(|source| super::ControlError::Gain {
+            field: source.field(field),
+            source,
+        })
 }
 
 /// The desired inertia `M_d` of a null-space impedance.

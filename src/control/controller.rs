@@ -102,7 +102,11 @@ impl Controller {
     /// The position of the first task's point at `q` (the tool, for a position or pose task
     /// first; the tip frame otherwise): a convenience for setting a first reference.
     /// Runs forward kinematics in the controller's workspace.
-    pub fn tool_position(&mut self, model: &RobotModel, q: &DVector<f64>) -> nalgebra::Vector3<f64> {
+    pub fn tool_position(
+        &mut self,
+        model: &RobotModel,
+        q: &DVector<f64>,
+    ) -> nalgebra::Vector3<f64> {
         let point = match &self.model.tasks[0].spec {
             super::task::Spec::Position { point } | super::task::Spec::Pose { point, .. } => *point,
             _ => model.frame_point(model.tip, nalgebra::Vector3::zeros()),

@@ -3,12 +3,12 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::config::ImpedanceVariant;
 use super::controller_model::ControllerModel;
 use super::inverse::GeneralizedInverse;
 use super::nullspace::{ImplicitDamping, MinimalBasis, StackAbove};
 use super::task::{Spec, TaskData};
 use super::ControlError;
-use super::config::ImpedanceVariant;
 use crate::dynamics::Data;
 use crate::model::RobotModel;
 

@@ -106,7 +106,10 @@ fn check_tolerance(tol: f64) -> Result<(), ControlError> {
 }
 
 /// One [`TaskModel`] per configured task.
-fn build_tasks(model: &RobotModel, config: &ControllerConfig) -> Result<Vec<TaskModel>, ControlError> {
+fn build_tasks(
+    model: &RobotModel,
+    config: &ControllerConfig,
+) -> Result<Vec<TaskModel>, ControlError> {
     if config.tasks.is_empty() {
         return Err(ControlError::NoTasks);
     }
@@ -205,10 +208,12 @@ fn posture(
     stiffness: &Gain,
     q_ds: Option<&[f64]>,
 ) -> Result<Posture, ControlError> {
-    let diag = |g: &Gain, what: &str| {
-        super::config::gain_diagonal(g, n, what, GainSign::NonNegative)
-    };
-    let (b, stiffness) = (diag(b, "singular.b")?, diag(stiffness, "singular.stiffness")?);
+    let diag =
+        |g: &Gain, what: &str| super::config::gain_diagonal(g, n, what, GainSign::NonNegative);
+    let (b, stiffness) = (
+        diag(b, "singular.b")?,
+        diag(stiffness, "singular.stiffness")?,
+    );
     let field = |field: &str, message: String| ControlError::Field {
         field: field.into(),
         message,
@@ -226,7 +231,10 @@ fn posture(
         }
     };
     if !(k.is_finite() && k >= 0.0) {
-        return Err(field("singular.k", format!("must be finite and ≥ 0, got {k}")));
+        return Err(field(
+            "singular.k",
+            format!("must be finite and ≥ 0, got {k}"),
+        ));
     }
     Ok(Posture {
         k,
@@ -259,7 +267,10 @@ fn check_impedance_below_posture(
 /// Implicit damping needs a null-space impedance of Eq. (32), (36) or (39) and `dt > 0`.
 fn check_implicit_damping(tasks: &[TaskModel], dt: Option<f64>) -> Result<(), ControlError> {
     let Some(dt) = dt else { return Ok(()) };
-    let variant = tasks.last().and_then(TaskModel::impedance).map(|i| i.variant);
+    let variant = tasks
+        .last()
+        .and_then(TaskModel::impedance)
+        .map(|i| i.variant);
     if matches!(variant, None | Some(ImpedanceVariant::Eq41)) {
         return Err(ControlError::Unsupported(
             "implicit damping applies to a null-space impedance of Eq. (32), (36) or (39)".into(),

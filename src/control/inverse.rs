@@ -206,7 +206,13 @@ mod tests {
         let l = DMatrix::identity(n, n) * 10.0;
         let mut gi = GeneralizedInverse::new(m, n);
         let r = gi
-            .compute(InverseKind::DynamicallyConsistent, &a, &l, 1e-12, Some(damping(1)))
+            .compute(
+                InverseKind::DynamicallyConsistent,
+                &a,
+                &l,
+                1e-12,
+                Some(damping(1)),
+            )
             .unwrap();
         assert!((r.sigma_min - 0.05).abs() < 1e-15);
         let expected = variable_damping(0.005, 0.01, 0.2);

@@ -53,7 +53,9 @@ fn minimal_impedance(
     qd: &DVector<f64>,
 ) -> Result<(), ControlError> {
     let (Some(stack), Some(minimal)) = (cd.stack.as_mut(), cd.minimal.as_mut()) else {
-        return Err(ControlError::Unsupported("Eq. (41) workspace missing".into()));
+        return Err(ControlError::Unsupported(
+            "Eq. (41) workspace missing".into(),
+        ));
     };
     let (above, rest) = cd.tasks.split_at_mut(k);
     let td = &mut rest[0];
@@ -94,7 +96,14 @@ fn projected_impedance(
         // The correction lies in the null space: book it to this task.
         cd.tmp_n.copy_from(&cd.qdd);
         cd.tmp_n -= &td.qdd;
-        implicit.apply(dt, &cd.nproj, imp.md.as_ref(), &imp.bd, &cd.dynamics, &mut cd.qdd)?;
+        implicit.apply(
+            dt,
+            &cd.nproj,
+            imp.md.as_ref(),
+            &imp.bd,
+            &cd.dynamics,
+            &mut cd.qdd,
+        )?;
         td.qdd.copy_from(&cd.qdd);
         td.qdd -= &cd.tmp_n;
     }
@@ -113,7 +122,9 @@ fn null_space_velocity(
     qd: &DVector<f64>,
 ) -> Result<(), ControlError> {
     let Some(stack) = cd.stack.as_mut() else {
-        return Err(ControlError::Unsupported("Eq. (23) workspace missing".into()));
+        return Err(ControlError::Unsupported(
+            "Eq. (23) workspace missing".into(),
+        ));
     };
     let (above, rest) = cd.tasks.split_at_mut(k);
     stack.stack(above);

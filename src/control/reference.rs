@@ -227,7 +227,12 @@ impl ReferenceBuffers {
     }
 
     /// Stores `r` for `task` (number `k`, for errors): checks its variant, lengths and values.
-    pub(crate) fn set(&mut self, task: &TaskModel, k: usize, r: &Reference) -> Result<(), ControlError> {
+    pub(crate) fn set(
+        &mut self,
+        task: &TaskModel,
+        k: usize,
+        r: &Reference,
+    ) -> Result<(), ControlError> {
         let expected = expected_kind(&task.spec);
         if r.kind() != expected {
             return Err(ControlError::ReferenceKind {
@@ -237,7 +242,9 @@ impl ReferenceBuffers {
             });
         }
         match *r {
-            Reference::Position { p, v, a } => self.copy(k, p.as_slice(), v.as_slice(), a.as_slice()),
+            Reference::Position { p, v, a } => {
+                self.copy(k, p.as_slice(), v.as_slice(), a.as_slice())
+            }
             Reference::Orientation { q, w, dw } => {
                 self.copy(k, &[q.w, q.i, q.j, q.k], w.as_slice(), dw.as_slice())
             }

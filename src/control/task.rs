@@ -124,7 +124,9 @@ impl TaskModel {
             | TaskKind::Orientation { kp, kd, .. }
             | TaskKind::Pose { kp, kd, .. }
             | TaskKind::Joints { kp, kd, .. }
-            | TaskKind::Configuration { kp, kd } => (pd_spec(model, index, &cfg.kind)?, kp, kd, "kp"),
+            | TaskKind::Configuration { kp, kd } => {
+                (pd_spec(model, index, &cfg.kind)?, kp, kd, "kp")
+            }
         };
         let mut task = Self::with(cfg, index, spec, 0, n);
         task.kp = gain_diagonal(kp, task.m, &field(kp_name), GainSign::NonNegative)?;
@@ -192,11 +194,15 @@ fn pd_spec(model: &RobotModel, index: usize, kind: &TaskKind) -> Result<Spec, Co
             })
     };
     Ok(match kind {
-        TaskKind::Position { frame: f, offset, .. } => Spec::Position {
+        TaskKind::Position {
+            frame: f, offset, ..
+        } => Spec::Position {
             point: model.frame_point(frame(f)?, Vector3::from(*offset)),
         },
         TaskKind::Orientation { frame: f, .. } => Spec::Orientation { frame: frame(f)? },
-        TaskKind::Pose { frame: f, offset, .. } => {
+        TaskKind::Pose {
+            frame: f, offset, ..
+        } => {
             let fid = frame(f)?;
             let point = model.frame_point(fid, Vector3::from(*offset));
             Spec::Pose { point, frame: fid }

@@ -217,7 +217,10 @@ fn controller_error(file: &str, e: ControlError) -> SceneError {
         ControlError::SingularTask { task, .. } => SceneError::field(
             file,
             "controller.singular.task",
-            format!("task {} is a null-space task; the treatment needs a PD task", task + 1),
+            format!(
+                "task {} is a null-space task; the treatment needs a PD task",
+                task + 1
+            ),
         ),
         ControlError::BadTaskOrder { task, reason } => {
             SceneError::field(file, format!("tasks[{task}]"), reason)
