@@ -142,8 +142,23 @@ fn controller_step_allocates_nothing() {
         let mut c = Controller::new(&model, cfg).unwrap();
         // The first step chooses the pivot of Eq. (41); count from the second.
         c.step(&model, &q, &qd, &tau_msr).unwrap();
+        // Setting every reference (typed, from slices the caller owns) allocates nothing either.
+        let refs: Vec<[Vec<f64>; 3]> = (0..c.task_count())
+            .map(|k| {
+                let r = c.task(k).unwrap().reference();
+                [
+                    r.x.as_slice().to_vec(),
+                    r.v.as_slice().to_vec(),
+                    r.a.as_slice().to_vec(),
+                ]
+            })
+            .collect();
         let n = allocations(|| {
             for _ in 0..3 {
+                for (k, [x, v, a]) in refs.iter().enumerate() {
+                    let r = c.task_model(k).unwrap().reference_from_slices(x, v, a);
+                    c.set_reference(k, r.unwrap()).unwrap();
+                }
                 let out = c.step(&model, &q, &qd, &tau_msr).unwrap();
                 std::hint::black_box(out);
             }

@@ -129,7 +129,10 @@ impl Controller {
         update_dynamics(model, &mut self.data, q, qd)?;
         evaluate_tasks(model, &self.model, &mut self.data, q, qd)?;
         match self.model.kind {
-            Some(kind) => priority::resolve(&self.model, &mut self.data, kind, q, qd, tau_msr)?,
+            Some(kind) => {
+                let x = priority::StepInput { q, qd, tau_msr };
+                priority::resolve(&self.model, &mut self.data, kind, &x)?
+            }
             None => torque_level::resolve(&self.model, &mut self.data)?,
         }
         joint_torque(&self.model, &mut self.data, tau_msr)?;

@@ -205,15 +205,14 @@ mod tests {
         let a = DMatrix::from_row_slice(m, n, &[0.03, 0.04, 0.0]);
         let l = DMatrix::identity(n, n) * 10.0;
         let mut gi = GeneralizedInverse::new(m, n);
-        let r = gi
-            .compute(
-                InverseKind::DynamicallyConsistent,
-                &a,
-                &l,
-                1e-12,
-                Some(damping(1)),
-            )
-            .unwrap();
+        let r = gi.compute(
+            InverseKind::DynamicallyConsistent,
+            &a,
+            &l,
+            1e-12,
+            Some(damping(1)),
+        );
+        let r = r.unwrap();
         assert!((r.sigma_min - 0.05).abs() < 1e-15);
         let expected = variable_damping(0.005, 0.01, 0.2);
         assert!((r.lambda - expected).abs() < 1e-12, "λ = {}", r.lambda);

@@ -13,6 +13,13 @@ use super::nullspace::impedance_command;
 use super::task::{Impedance, Spec};
 use super::ControlError;
 
+/// The state a step is taken at: `q`, `q̇`, `τ_msr` (n each).
+pub(crate) struct StepInput<'a> {
+    pub q: &'a DVector<f64>,
+    pub qd: &'a DVector<f64>,
+    pub tau_msr: &'a DVector<f64>,
+}
+
 /// `q̈_c = Σ_k q̈_kc` (Eq. 14) into `cd.qdd`, task by task in priority order: a null-space
 /// impedance by its own law, every other task (the null-space velocity of Eq. 23 once its
 /// `J = N_A` is built) by [`pd_level`].
@@ -20,9 +27,7 @@ pub(crate) fn resolve(
     cm: &ControllerModel,
     cd: &mut ControllerData,
     kind: InverseKind,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-    tau_msr: &DVector<f64>,
+    x: &StepInput,
 ) -> Result<(), ControlError> {
     cd.nproj.fill_with_identity();
     cd.qdd.fill(0.0);
@@ -30,14 +35,14 @@ pub(crate) fn resolve(
     for k in 0..cm.tasks.len() {
         match &cm.tasks[k].spec {
             Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
-                minimal_impedance(cm, cd, k, imp, q, qd)?
+                minimal_impedance(cd, k, &imp.kd, cm.tol, x)?
             }
-            Spec::Impedance(imp) => projected_impedance(cm, cd, k, imp, q, qd, tau_msr)?,
+            Spec::Impedance(imp) => projected_impedance(cm, cd, k, imp, x)?,
             Spec::NullSpaceVelocity => {
-                null_space_velocity(cm, cd, k, qd)?;
-                pd_level(cm, cd, kind, k, q, qd)?;
+                null_space_velocity(cm, cd, k, x.qd)?;
+                pd_level(cm, cd, kind, k, x)?;
             }
-            _ => pd_level(cm, cd, kind, k, q, qd)?,
+            _ => pd_level(cm, cd, kind, k, x)?,
         }
     }
     Ok(())
@@ -45,12 +50,11 @@ pub(crate) fn resolve(
 
 /// Eq. (41): `q̈_2c = Z (ẍ_2c − Ż# q̇)` from the stack above (no projector after it).
 fn minimal_impedance(
-    cm: &ControllerModel,
     cd: &mut ControllerData,
     k: usize,
-    imp: &Impedance,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
+    kd: &DVector<f64>,
+    tol: f64,
+    x: &StepInput,
 ) -> Result<(), ControlError> {
     let (Some(stack), Some(minimal)) = (cd.stack.as_mut(), cd.minimal.as_mut()) else {
         return Err(ControlError::Unsupported(
@@ -60,9 +64,9 @@ fn minimal_impedance(
     let (above, rest) = cd.tasks.split_at_mut(k);
     let td = &mut rest[0];
     stack.stack(above);
-    td.sigma = stack.projector(cm.tol)?;
+    td.sigma = stack.projector(tol)?;
     minimal.update(&stack.ja, &stack.jadot, &cd.dynamics)?;
-    minimal.command(td, &imp.kd, q, qd, &cd.dynamics.m, &mut cd.qdd);
+    minimal.command(td, kd, x.q, x.qd, &cd.dynamics.m, &mut cd.qdd);
     td.lambda = 0.0;
     td.projector.fill(0.0);
     Ok(())
@@ -71,19 +75,16 @@ fn minimal_impedance(
 /// Eq. (32), (36), (39): `q̈_kc = N_{k−1} ẍ_kc`, or, below the posture term of Eq. (30),
 /// Eq. (14) in full, `N_{k−1} (ẍ_kc − Σ_{i<k} q̈_ic)` (`J_k = I`, `J̇_k = 0`); then the
 /// implicit damping, if on.
-#[allow(clippy::too_many_arguments)]
 fn projected_impedance(
     cm: &ControllerModel,
     cd: &mut ControllerData,
     k: usize,
     imp: &Impedance,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-    tau_msr: &DVector<f64>,
+    x: &StepInput,
 ) -> Result<(), ControlError> {
     let td = &mut cd.tasks[k];
-    let with_msr = (imp.variant == ImpedanceVariant::Eq32).then_some(tau_msr);
-    impedance_command(td, imp, with_msr, q, qd, &cd.dynamics);
+    let with_msr = (imp.variant == ImpedanceVariant::Eq32).then_some(x.tau_msr);
+    impedance_command(td, imp, with_msr, x.q, x.qd, &cd.dynamics);
     if cm.posture_above(k) {
         cd.tmp_n.copy_from(&td.command);
         cd.tmp_n -= &cd.qdd;
@@ -142,9 +143,9 @@ fn pd_level(
     cd: &mut ControllerData,
     kind: InverseKind,
     k: usize,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
+    x: &StepInput,
 ) -> Result<(), ControlError> {
+    let (q, qd) = (x.q, x.qd);
     projected_jacobian(cd, k);
     let treat = cm.singular_of(k);
     let m = cm.tasks[k].m;
