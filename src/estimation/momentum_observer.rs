@@ -93,9 +93,9 @@ impl ObserverConfig {
         finite_list(&format!("{field}.qd0"), qd0.as_slice(), n)?;
         let mut obs = MomentumObserver::new(model, gain);
         obs.reset(model, q0, qd0)
-            .map_err(|e| ConfigError::Invalid {
+            .map_err(|source| ConfigError::Observer {
                 field: field.to_string(),
-                reason: e.to_string(),
+                source,
             })?;
         Ok(obs)
     }

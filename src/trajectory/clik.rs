@@ -299,9 +299,9 @@ impl ClikConfig {
             q0,
             t0,
         )
-        .map_err(|e| ConfigError::Invalid {
+        .map_err(|source| ConfigError::Clik {
             field: field.to_string(),
-            reason: e.to_string(),
+            source,
         })
     }
 }

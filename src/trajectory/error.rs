@@ -19,6 +19,20 @@ pub enum ConfigError {
     NotRotation { field: String, reason: String },
     #[error("{field}: {reason}")]
     Invalid { field: String, reason: String },
+    /// The CLIK generator refused its configuration.
+    #[error("{field}: {source}")]
+    Clik {
+        field: String,
+        #[source]
+        source: ClikError,
+    },
+    /// The momentum observer refused its initial state.
+    #[error("{field}: {source}")]
+    Observer {
+        field: String,
+        #[source]
+        source: crate::estimation::ObserverError,
+    },
 }
 
 /// A run-time failure of the CLIK generator (no panic in the per-step code).
