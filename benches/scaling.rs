@@ -34,7 +34,6 @@ fn priority(tasks: Vec<TaskConfig>) -> ControllerConfig {
 
 /// Tool pose + null-space impedance (Eq. 32), references at the current pose and `q`.
 fn two_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
-    let n = model.nv();
     let cfg = priority(vec![
         task(TaskKind::Pose {
             frame: "tool".into(),
@@ -61,7 +60,6 @@ fn two_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
 
 /// Tool position, tool orientation, joint 3 and the whole posture.
 fn four_tasks(model: &RobotModel, q: &DVector<f64>) -> Controller {
-    let n = model.nv();
     let pd = |kp: f64, kd: f64| (Gain::Scalar(kp), Gain::Scalar(kd));
     let (kp, kd) = pd(100.0, 20.0);
     let cfg = priority(vec![

@@ -18,8 +18,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .kp(400.0)
             .kd(40.0)
             .name("tool pose"),
-        TaskConfig::null_space_impedance(ImpedanceVariant::Eq32, 2.0, 4.0)
-            .md(0.5)
+        // Case II's impedance: M_d = 3 I, B_d = 8 I, K_d = 4 I.
+        TaskConfig::null_space_impedance(ImpedanceVariant::Eq32, 8.0, 4.0)
+            .md(3.0)
             .name("null-space impedance"),
     ]);
     let mut controller = Controller::new(&model, config)?;
@@ -38,10 +39,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("   t (s)  push (N·m)  tool error (mm)  orientation error (mrad)  ‖q_d − q‖ (rad)");
     for step in 0..=3000 {
         let t = step as f64 * dt;
-        // A push of 3 N·m on joint 3 between 0.5 s and 1.5 s, measured ideally.
-        let push = if (0.5..1.5).contains(&t) { 3.0 } else { 0.0 };
+        // A push of 2 N·m on joint 3 between 0.5 s and 1.5 s, measured ideally. `τ_ext`
+        // sits on the robot's side of Eq. (11): M q̈ + h + τ_ext = τ, so a push is −τ_ext.
+        let push = if (0.5..1.5).contains(&t) { 2.0 } else { 0.0 };
         let mut tau_ext = DVector::zeros(n);
-        tau_ext[2] = push;
+        tau_ext[2] = -push;
         let tau = controller.step(&model, &q, &qd, &tau_ext)?.tau.clone();
         if step % 250 == 0 {
             forward_kinematics(&model, &mut plant, &q);
@@ -51,11 +53,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let e_q = (&q_d - &q).norm();
             println!("{t:8.2}  {push:10.1}  {e_p:15.4}  {e_o:24.4}  {e_q:15.4}");
         }
-        // The plant: M q̈ = τ + τ_ext − h, semi-implicit Euler.
+        // The plant, Eq. (11): M q̈ = τ − τ_ext − h, semi-implicit Euler.
         crba(&model, &mut plant, &q);
         factor_mass_matrix(&mut plant)?;
         nonlinear_effects(&model, &mut plant, &q, &qd);
-        let mut qdd = tau + tau_ext - &plant.nle;
+        let mut qdd = tau - tau_ext - &plant.nle;
         solve_mass_matrix(&plant, &mut qdd);
         qd += qdd * dt;
         q += &qd * dt;

@@ -113,7 +113,10 @@ fn build_tasks(
     if config.tasks.is_empty() {
         return Err(ControlError::NoTasks);
     }
-    (config.tasks.iter().enumerate())
+    config
+        .tasks
+        .iter()
+        .enumerate()
         .map(|(k, t)| TaskModel::new(model, k, t))
         .collect()
 }
@@ -294,7 +297,7 @@ fn mark_jdot(tasks: &mut [TaskModel]) {
         Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
         _ => false,
     };
-    for t in above.iter_mut().filter(|_| needs) {
-        t.need_jdot = true;
+    if needs {
+        above.iter_mut().for_each(|t| t.need_jdot = true);
     }
 }
