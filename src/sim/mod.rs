@@ -26,6 +26,7 @@ mod convert;
 mod error;
 mod groups;
 mod ideal;
+mod joint;
 mod obstacle;
 mod obstacles;
 mod shape;

@@ -3,20 +3,21 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, GenericJointBuilder, JointAxesMask, MassProperties,
-    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, MassProperties, MultibodyJointHandle,
+    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
 use super::contacts::{add_point_torque, LinkContact, LinkContacts};
 use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
 use super::groups::robot_groups;
 use super::ideal::{ideal_force, IdealContact, IdealContactModel, IdealContactState};
+use super::joint::{Effort, EngineJoint};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
 use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
-use crate::model::{Geometry, JointKind, RobotModel};
+use crate::model::{Geometry, RobotModel};
 
 /// Relative motion (m) of a collider pair below which Rapier keeps its contact points
 /// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
@@ -256,11 +257,7 @@ fn insert_multibody_joints(
         let ra = x_to_axis(&joint.axis);
         let frame2 = Isometry3::from_parts(Default::default(), ra);
         let frame1 = joint.placement * frame2;
-        let mask = match joint.kind {
-            JointKind::Revolute => JointAxesMask::LOCKED_REVOLUTE_AXES,
-            JointKind::Prismatic => JointAxesMask::LOCKED_PRISMATIC_AXES,
-        };
-        let gj = GenericJointBuilder::new(mask)
+        let gj = GenericJointBuilder::new(EngineJoint::of(joint.kind).mask)
             .local_frame1(pose_to_glam(&frame1))
             .local_frame2(pose_to_glam(&frame2))
             .contacts_enabled(false)
@@ -437,10 +434,7 @@ impl SimWorld {
                 return Err(SimError::Engine("multibody link missing"));
             };
             let c = link.joint().coords();
-            let now = match self.model.joints[k].kind {
-                JointKind::Revolute => c[3],
-                JointKind::Prismatic => c[0],
-            };
+            let now = c[EngineJoint::of(self.model.joints[k].kind).coordinate];
             self.disp[*dof] = q[k] - now;
         }
         mb.apply_displacements(&self.disp);
@@ -482,10 +476,7 @@ impl SimWorld {
                 return Err(SimError::Engine("multibody link missing"));
             };
             let c = link.joint().coords();
-            q[k] = match self.model.joints[k].kind {
-                JointKind::Revolute => c[3],
-                JointKind::Prismatic => c[0],
-            };
+            q[k] = c[EngineJoint::of(self.model.joints[k].kind).coordinate];
             qd[k] = v[*dof];
         }
         Ok(())
@@ -572,12 +563,12 @@ impl SimWorld {
             let pose = *self.world.bodies[child].position();
             let axis = pose.rotation * to_glam(&joint.axis.into_inner());
             let t = self.tau[k];
-            match joint.kind {
-                JointKind::Revolute => {
+            match EngineJoint::of(joint.kind).effort {
+                Effort::Torque => {
                     self.world.bodies[child].add_torque(axis * t, false);
                     self.world.bodies[parent].add_torque(axis * (-t), false);
                 }
-                JointKind::Prismatic => {
+                Effort::Force => {
                     // Equal and opposite forces at one point: a pure joint force.
                     let p = pose.translation;
                     self.world.bodies[child].add_force_at_point(axis * t, p, false);

@@ -228,7 +228,8 @@ fn indexed(run: &RunView, group: &str, i: &str) -> String {
     }
 }
 
-/// A grid of `titles.len()` overlays, the `k`-th showing `rel(k)` of every run.
+/// A grid of overlays, one per `(title, entity)` of `views`, each showing that entity of
+/// every run.
 fn overlay_grid(
     runs: &[RunView],
     name: &str,
@@ -271,27 +272,24 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
 /// One overlay per joint of `group` (`q`, `tau`, `tau_ext`).
 fn per_joint_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
     let joints = runs.iter().map(|r| r.joints).max().unwrap_or(0);
-    let first = runs.first();
-    overlay_grid(
-        runs,
-        name,
-        (1..=joints).map(|i| {
-            let rel = first.map_or_else(String::new, |r| indexed(r, group, &i.to_string()));
-            (format!("{group} {i}"), rel)
-        }),
-    )
+    per_index_tab(runs, name, group, joints)
 }
 
 /// One overlay per task of `group` (`sigma`, `lambda`).
 fn per_task_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
     let tasks = runs.iter().map(|r| r.tasks).max().unwrap_or(0);
+    per_index_tab(runs, name, group, tasks)
+}
+
+/// One overlay per series `1..=count` of `group`.
+fn per_index_tab(runs: &[RunView], name: &str, group: &str, count: usize) -> ContainerLike {
     let first = runs.first();
     overlay_grid(
         runs,
         name,
-        (1..=tasks).map(|k| {
-            let rel = first.map_or_else(String::new, |r| indexed(r, group, &k.to_string()));
-            (format!("{group} {k}"), rel)
+        (1..=count).map(|i| {
+            let rel = first.map_or_else(String::new, |r| indexed(r, group, &i.to_string()));
+            (format!("{group} {i}"), rel)
         }),
     )
 }
