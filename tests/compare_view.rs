@@ -153,11 +153,13 @@ fn each_run_has_one_colour_in_every_view() {
         ("overlay.rrd", &["--layout", "overlay"][..]),
     ] {
         let file = compare(file, extra);
+        let chunks = common::rrd::chunks(&file);
+        let s = common::read_rrd(&file);
         for (i, r) in RUNS.iter().enumerate() {
             let c = packed(run_color(i));
             let colour = |rel: &str, component: &str| {
                 let path = format!("/{r}/{rel}");
-                let got = common::rrd::static_u32(&file, &path, component)
+                let got = common::rrd::static_u32(&chunks, &path, component)
                     .unwrap_or_else(|| panic!("{path} has no {component}"));
                 assert_eq!(got, [c], "{path} {component}: {got:x?}, run colour {c:x}");
             };
@@ -175,7 +177,6 @@ fn each_run_has_one_colour_in_every_view() {
             colour("world/tool/actual", "Points3D:colors");
             colour("world/tool_path/actual", "LineStrips3D:colors");
             // The robot's links: every visual of the URDF in the run's colour.
-            let s = common::read_rrd(&file);
             let visuals: Vec<String> = s["entities"]
                 .as_object()
                 .expect("entities")
@@ -188,7 +189,7 @@ fn each_run_has_one_colour_in_every_view() {
             for v in &visuals {
                 let tinted = ["Capsules3D", "Cylinders3D", "Ellipsoids3D", "Boxes3D"]
                     .iter()
-                    .filter_map(|a| common::rrd::static_u32(&file, v, &format!("{a}:colors")))
+                    .filter_map(|a| common::rrd::static_u32(&chunks, v, &format!("{a}:colors")))
                     .next();
                 assert_eq!(tinted, Some(vec![c]), "{v} in the run's colour");
             }

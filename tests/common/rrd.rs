@@ -25,40 +25,32 @@ use serde_json::{json, Value};
 /// The name of the simulated-time timeline the recorder writes.
 const SIM_TIME: &str = "sim_time";
 
-/// Every chunk of a recording, decoded, with whether its store is a blueprint.
-pub fn chunks(file: &Path) -> Vec<(bool, Chunk)> {
+/// Every message of a recording, decoded, in file order.
+fn messages(file: &Path) -> Vec<LogMsg> {
     let f = std::fs::File::open(file)
         .unwrap_or_else(|e| panic!("{}: cannot open the recording: {e}", file.display()));
-    let messages = DecoderApp::decode_eager(BufReader::new(f))
-        .unwrap_or_else(|e| panic!("{}: not a Rerun recording: {e}", file.display()));
-    let mut out = Vec::new();
-    for msg in messages {
-        let msg = msg.unwrap_or_else(|e| panic!("{}: decoding failed: {e}", file.display()));
-        if let LogMsg::ArrowMsg(store, arrow) = msg {
-            let chunk = Chunk::from_arrow_msg(&arrow)
-                .unwrap_or_else(|e| panic!("{}: bad chunk: {e}", file.display()));
-            out.push((store.is_blueprint(), chunk));
-        }
-    }
-    out
+    DecoderApp::decode_eager(BufReader::new(f))
+        .unwrap_or_else(|e| panic!("{}: not a Rerun recording: {e}", file.display()))
+        .map(|m| m.unwrap_or_else(|e| panic!("{}: decoding failed: {e}", file.display())))
+        .collect()
 }
 
-/// The store ids of a recording: (recordings, blueprints), each counted once.
-fn stores(file: &Path) -> (usize, usize) {
-    let f = std::fs::File::open(file).expect("recording opens");
-    let mut rec = BTreeSet::new();
-    let mut bp = BTreeSet::new();
-    for msg in DecoderApp::decode_eager(BufReader::new(f)).expect("a Rerun recording") {
-        let msg = msg.expect("decodes");
-        let id = msg.store_id();
-        let key = format!("{id:?}");
-        if id.is_blueprint() {
-            bp.insert(key);
-        } else {
-            rec.insert(key);
-        }
-    }
-    (rec.len(), bp.len())
+/// The chunk a message carries, with whether its store is a blueprint.
+fn chunk_of(file: &Path, msg: &LogMsg) -> Option<(bool, Chunk)> {
+    let LogMsg::ArrowMsg(store, arrow) = msg else {
+        return None;
+    };
+    let chunk = Chunk::from_arrow_msg(arrow)
+        .unwrap_or_else(|e| panic!("{}: bad chunk: {e}", file.display()));
+    Some((store.is_blueprint(), chunk))
+}
+
+/// Every chunk of a recording, decoded, with whether its store is a blueprint.
+pub fn chunks(file: &Path) -> Vec<(bool, Chunk)> {
+    messages(file)
+        .iter()
+        .filter_map(|m| chunk_of(file, m))
+        .collect()
 }
 
 #[derive(Default)]
@@ -107,12 +99,23 @@ impl EntitySummary {
 
 /// The summary of a recording (see the module documentation for its shape).
 pub fn read_rrd(file: &Path) -> Value {
-    let (recordings, blueprints) = stores(file);
+    let messages = messages(file);
+    // The store ids, each counted once.
+    let (mut recordings, mut blueprints) = (BTreeSet::new(), BTreeSet::new());
+    for m in &messages {
+        let id = m.store_id();
+        let key = format!("{id:?}");
+        if id.is_blueprint() {
+            blueprints.insert(key);
+        } else {
+            recordings.insert(key);
+        }
+    }
     let mut entities: BTreeMap<String, EntitySummary> = BTreeMap::new();
     let mut bp_entities: BTreeMap<String, EntitySummary> = BTreeMap::new();
     let mut timelines = BTreeSet::new();
     let mut bp_timelines = BTreeSet::new();
-    for (blueprint, chunk) in chunks(file) {
+    for (blueprint, chunk) in messages.iter().filter_map(|m| chunk_of(file, m)) {
         let path = chunk.entity_path().to_string();
         if blueprint {
             bp_entities
@@ -130,8 +133,8 @@ pub fn read_rrd(file: &Path) -> Value {
         m.iter().map(|(k, v)| (k.clone(), v.to_json())).collect()
     };
     json!({
-        "recordings": recordings,
-        "blueprints": blueprints,
+        "recordings": recordings.len(),
+        "blueprints": blueprints.len(),
         "timelines": timelines.iter().collect::<Vec<_>>(),
         "entities": map(&entities),
         "blueprint_entities": map(&bp_entities),
@@ -172,10 +175,10 @@ pub fn chunk_strings(chunk: &Chunk, component: &str) -> Vec<String> {
 }
 
 /// The value of the static `u32` component (e.g. a colour, `Points3D:colors`) of entity
-/// `path` that a viewer shows: the last static write of it in the file.
-pub fn static_u32(file: &Path, path: &str, component: &str) -> Option<Vec<u32>> {
-    chunks(file)
-        .into_iter()
+/// `path` among `chunks` (of [`chunks`]) that a viewer shows: the last static write of it.
+pub fn static_u32(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Option<Vec<u32>> {
+    chunks
+        .iter()
         .filter(|(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
         .filter_map(|(_, c)| {
             c.iter_slices::<u32>(component.to_string().try_into().expect("component name"))

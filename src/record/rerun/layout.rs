@@ -259,11 +259,9 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
             "plots/ori_angle".to_string(),
         ),
     ];
+    let first = runs.first();
     views.extend((1..=tasks).map(|k| {
-        let rel = match runs.first().map(|r| r.series) {
-            Some(SeriesLayout::PerGroup) => "plots/task_err".to_string(),
-            _ => format!("plots/task_err/{k}"),
-        };
+        let rel = first.map_or_else(String::new, |r| indexed(r, "task_err", &k.to_string()));
         (format!("task {k} error"), rel)
     }));
     overlay_grid(runs, "errors", views)
