@@ -4,6 +4,7 @@
 
 pub mod control;
 pub mod dynamics;
+mod error_chain;
 pub mod estimation;
 pub mod gain;
 pub mod model;
@@ -12,3 +13,5 @@ pub mod scene;
 pub mod sim;
 pub mod sweep;
 pub mod trajectory;
+
+pub use error_chain::error_chain;

@@ -337,8 +337,9 @@ fn run_jobs(
         let out = outcome?;
         if let Some(e) = &out.recording_warning {
             eprintln!(
-                "warning: {}: recording incomplete: {e}",
-                job.scene.path.display()
+                "warning: {}: recording incomplete: {}",
+                job.scene.path.display(),
+                nullspace::error_chain(e)
             );
         }
         if let Some(e) = out.stopped {
@@ -375,7 +376,8 @@ fn report(
             Ok(ExitCode::from(130))
         }
         Some(e) => {
-            eprintln!("error: {e}; what was recorded so far is written");
+            let line = nullspace::error_chain(&e);
+            eprintln!("error: {line}; what was recorded so far is written");
             Ok(ExitCode::from(1))
         }
     }

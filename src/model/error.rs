@@ -106,17 +106,6 @@ impl ModelError {
     /// assert_eq!(e.with_sources(), "r.urdf: link 'b': inertial: mass must be > 0, got -1");
     /// ```
     pub fn with_sources(&self) -> String {
-        let mut message = self.to_string();
-        let mut source = std::error::Error::source(self);
-        while let Some(s) = source {
-            let text = s.to_string();
-            let first = text.lines().next().unwrap_or("");
-            // A transparent wrapper repeats its inner error: say it once.
-            if !message.ends_with(first) {
-                message = format!("{message}: {first}");
-            }
-            source = s.source();
-        }
-        message
+        crate::error_chain(self)
     }
 }

@@ -137,8 +137,8 @@ pub enum RecordError {
     #[error("recorder lock poisoned")]
     Poisoned,
     /// Flushing the stream before exit failed.
-    #[error("flushing the recording: {0}")]
-    Flush(String),
+    #[error("flushing the recording")]
+    Flush(#[source] rerun::sink::SinkFlushError),
 }
 
 /// The static content of one run.
@@ -356,9 +356,7 @@ impl Recorder {
     pub fn flush(&self) -> Result<(), RecordError> {
         self.send_layout()?;
         match &self.stream {
-            Some(s) => s
-                .flush_blocking()
-                .map_err(|e| RecordError::Flush(e.to_string())),
+            Some(s) => s.flush_blocking().map_err(RecordError::Flush),
             None => Ok(()),
         }
     }
@@ -725,9 +723,7 @@ impl RunRecorder {
             // Back-pressure for a file: the SDK writes on its own thread from an unbounded
             // queue; wait until the previous send is written (it usually is: it left one
             // chunk of steps ago) so that a slow disk or a busy machine cannot pile up sends.
-            stream
-                .flush_blocking()
-                .map_err(|e| RecordError::Flush(e.to_string()))?;
+            stream.flush_blocking().map_err(RecordError::Flush)?;
         }
         self.sends += 1;
         match (self.streamed.as_deref_mut(), trace) {

@@ -28,21 +28,65 @@ use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
 };
 
-/// Why a run could not start or did not finish.
+/// The library error a setup or step failure comes from (its [`std::error::Error::source`]).
+pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Why a run could not start or did not finish. The message names the scene and what
+/// failed; the cause, when there is one, is the [`source`](std::error::Error::source):
+/// print the whole line with [`error_chain`](crate::error_chain) (or `anyhow`'s `{:#}`).
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("{scene}: {message}")]
-    Setup { scene: String, message: String },
-    #[error("{scene}: diverged at t = {t:.4} s: {what}")]
-    Diverged { scene: String, t: f64, what: String },
-    #[error("{scene}: interrupted at t = {t:.4} s")]
-    Interrupted { scene: String, t: f64 },
-    #[error("{scene}: failed at t = {t:.4} s: {message}")]
-    Step {
+    /// The scene cannot be run as given (bad input, found while building the run).
+    #[error("{scene}{}", after_colon(what))]
+    Setup {
+        /// The scene file.
         scene: String,
-        t: f64,
-        message: String,
+        /// What failed: a field or a part of the run (empty when the cause says it all).
+        what: String,
+        /// The error it failed with.
+        #[source]
+        cause: Option<Cause>,
     },
+    /// The state left the model's bounds (non-finite, or a joint running away).
+    #[error("{scene}: diverged at t = {t:.4} s: {what}")]
+    Diverged {
+        /// The scene's name.
+        scene: String,
+        /// Simulated time of the step (s).
+        t: f64,
+        /// What diverged.
+        what: String,
+    },
+    /// The run was told to stop (Ctrl-C).
+    #[error("{scene}: interrupted at t = {t:.4} s")]
+    Interrupted {
+        /// The scene's name.
+        scene: String,
+        /// Simulated time of the step it stopped before (s).
+        t: f64,
+    },
+    /// A stage of a step failed.
+    #[error("{scene}: failed at t = {t:.4} s{}", after_colon(what))]
+    Step {
+        /// The scene's name.
+        scene: String,
+        /// Simulated time of the step (s).
+        t: f64,
+        /// The stage or part that failed (empty when the cause says it all).
+        what: String,
+        /// The error it failed with.
+        #[source]
+        cause: Option<Cause>,
+    },
+}
+
+/// `": what"`, or nothing when `what` is empty.
+fn after_colon(what: &str) -> String {
+    if what.is_empty() {
+        String::new()
+    } else {
+        format!(": {what}")
+    }
 }
 
 /// What a run reports while it goes: the recorder and the progress bar.
@@ -164,21 +208,12 @@ impl<'s> Runner<'s> {
         options: RunOptions,
     ) -> Result<Self, RunError> {
         let wall = Instant::now();
-        let setup = |message: String| setup_error(scene, message);
         let (n, dt) = (scene.model.nv(), scene.file.engine.dt);
-        let duration = duration.unwrap_or(scene.file.duration);
-        if !positive(duration) {
-            return Err(setup(format!("--duration must be > 0, got {duration}")));
-        }
-        let steps = (duration / dt).round() as usize;
+        let steps = run_steps(scene, duration)?;
         let sim = build_engine(scene)?;
         let controller = Controller::new(&scene.model, scene.controller.clone())
-            .map_err(|e| setup(format!("controller: {e}")))?;
-        let mut data0 = crate::dynamics::Data::new(&scene.model);
-        crate::dynamics::forward_kinematics(&scene.model, &mut data0, &scene.q0);
-        let refs = build_references(scene, &data0)?;
-        let tool_frame = tool_frame(scene);
-        let ori_ref = orientation_reference(&refs, &data0, tool_frame);
+            .map_err(|e| setup_cause(scene, "controller", e))?;
+        let (refs, tool_frame, ori_ref) = references_at_start(scene)?;
         let observer = build_observer(scene)?;
         let l = controller.task_count();
         let keep = options.keep_trace;
@@ -207,12 +242,7 @@ impl<'s> Runner<'s> {
             tau_prev: DVector::zeros(n),
             statuses: vec![TaskStatus::default(); l],
             snapshot_every: ((1.0 / (rate_3d * dt)).round() as usize).max(1),
-            snapshot: Snapshot {
-                t: 0.0,
-                bodies: Vec::with_capacity(n + 1),
-                obstacles: Vec::with_capacity(scene.file.obstacles.len()),
-                contacts: Vec::with_capacity(64),
-            },
+            snapshot: snapshot_buffer(scene),
             was_contact: false,
             was_singular: false,
             was_saturated: false,
@@ -279,7 +309,7 @@ impl<'s> Runner<'s> {
     fn read_state(&mut self, t: f64) -> Result<(), RunError> {
         let (q, qd) = (&mut self.q, &mut self.qd);
         if let Err(e) = self.sim.read_state(q, qd) {
-            return Err(step_error(self.scene, t, e.to_string()));
+            return Err(step_cause(self.scene, t, "", e));
         }
         match runaway(&self.scene.model, &self.q, &self.qd) {
             Some(what) => Err(RunError::Diverged {
@@ -302,7 +332,7 @@ impl<'s> Runner<'s> {
                     if self.k > 0 {
                         let (model, dt) = (&self.scene.model, self.dt);
                         if let Err(e) = obs.update(model, &self.q, &self.qd, &self.tau_prev, dt) {
-                            return Err(step_error(self.scene, t, e.to_string()));
+                            return Err(step_cause(self.scene, t, "", e));
                         }
                     }
                     self.tau_msr.copy_from(obs.residual());
@@ -316,7 +346,7 @@ impl<'s> Runner<'s> {
     fn drive_obstacles(&mut self, t: f64) -> Result<(), RunError> {
         for (i, path) in self.scene.paths.iter().enumerate() {
             if let Err(e) = self.sim.set_obstacle_driver(i, &path.at(t).0) {
-                return Err(step_error(self.scene, t, e.to_string()));
+                return Err(step_cause(self.scene, t, "", e));
             }
         }
         Ok(())
@@ -328,8 +358,8 @@ impl<'s> Runner<'s> {
         let mut ee_d = None;
         for (i, r) in self.refs.iter_mut().enumerate() {
             let applied = r.apply(i, t, &self.scene.model, &mut self.controller, &mut ee_d);
-            if let Err(message) = applied {
-                return Err(step_error(self.scene, t, message));
+            if let Err(cause) = applied {
+                return Err(step_cause(self.scene, t, "", cause));
             }
         }
         Ok(ee_d)
@@ -342,7 +372,7 @@ impl<'s> Runner<'s> {
             .controller
             .step(model, &self.q, &self.qd, &self.tau_msr)
         {
-            return Err(step_error(self.scene, t, format!("controller: {e}")));
+            return Err(step_cause(self.scene, t, "controller", e));
         }
         let out = self.controller.output();
         for (s, r) in self.statuses.iter_mut().zip(&out.reports) {
@@ -361,7 +391,7 @@ impl<'s> Runner<'s> {
             .sim
             .apply_joint_torques(&self.controller.output().tau)
             .and_then(|saturated| self.sim.step().map(|()| saturated));
-        stepped.map_err(|e| step_error(self.scene, t, e.to_string()))
+        stepped.map_err(|e| step_cause(self.scene, t, "", e))
     }
 
     /// The true interaction of the step just taken: `τ_ext` (kept for the ideal sensor of
@@ -544,7 +574,7 @@ impl<'s> Runner<'s> {
             let ev = Event {
                 t: self.summary.len() as f64 * dt,
                 kind: EventKind::Stopped,
-                text: e.to_string(),
+                text: crate::error_chain(e),
             };
             sink.event(&ev);
             if self.keep {
@@ -607,18 +637,60 @@ fn runaway(
     None
 }
 
+/// Control steps of a run of `duration` seconds (the scene's own when `None`).
+fn run_steps(scene: &Scene, duration: Option<f64>) -> Result<usize, RunError> {
+    let duration = duration.unwrap_or(scene.file.duration);
+    if !positive(duration) {
+        let message = format!("--duration must be > 0, got {duration}");
+        return Err(setup_error(scene, message));
+    }
+    Ok((duration / scene.file.engine.dt).round() as usize)
+}
+
+/// The references of `scene`'s tasks, starting from the pose at `q0`; the tool frame and
+/// the orientation reference the recording compares the tool with.
+fn references_at_start(
+    scene: &Scene,
+) -> Result<(Vec<Reference>, usize, OrientationTrajectory), RunError> {
+    let mut data0 = crate::dynamics::Data::new(&scene.model);
+    crate::dynamics::forward_kinematics(&scene.model, &mut data0, &scene.q0);
+    let refs = build_references(scene, &data0)?;
+    let tool_frame = tool_frame(scene);
+    let ori_ref = orientation_reference(&refs, &data0, tool_frame);
+    Ok((refs, tool_frame, ori_ref))
+}
+
+/// The 3-D snapshot buffer, reserved for the robot's bodies, the obstacles and 64 contacts.
+fn snapshot_buffer(scene: &Scene) -> Snapshot {
+    Snapshot {
+        t: 0.0,
+        bodies: Vec::with_capacity(scene.model.nv() + 1),
+        obstacles: Vec::with_capacity(scene.file.obstacles.len()),
+        contacts: Vec::with_capacity(64),
+    }
+}
+
 /// A setup error of `scene`: bad input, naming the scene file (and the field).
 fn setup_error(scene: &Scene, message: String) -> RunError {
     RunError::Setup {
         scene: scene.path.display().to_string(),
-        message,
+        what: message,
+        cause: None,
+    }
+}
+
+/// A setup error of `scene` in `what` (a field or a part; may be empty), caused by `cause`.
+fn setup_cause(scene: &Scene, what: &str, cause: impl Into<Cause>) -> RunError {
+    RunError::Setup {
+        scene: scene.path.display().to_string(),
+        what: what.to_string(),
+        cause: Some(cause.into()),
     }
 }
 
 /// The engine of `scene` at `t = 0`: the world, its obstacles ([`obstacle_specs`]), the
 /// ideal contact (when the scene's contact model is ideal) and the initial state.
 fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
-    let setup = |message: String| setup_error(scene, message);
     let (model, file) = (&scene.model, &scene.file);
     let config = EngineConfig {
         dt: file.engine.dt,
@@ -626,18 +698,18 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         gravity: model.gravity,
         obstacle_friction: file.engine.obstacle_friction,
     };
-    let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
+    let mut sim = SimWorld::new(model, &config).map_err(|e| setup_cause(scene, "", e))?;
     for spec in obstacle_specs(scene) {
         let name = spec.name.clone();
         sim.add_obstacle(spec)
-            .map_err(|e| setup(format!("obstacle '{name}': {e}")))?;
+            .map_err(|e| setup_cause(scene, &format!("obstacle '{name}'"), e))?;
     }
     if file.contact.model == ContactModel::Ideal {
         sim.set_ideal_contact(Some(ideal_contact(scene)?))
-            .map_err(|e| setup(format!("contact: {e}")))?;
+            .map_err(|e| setup_cause(scene, "contact", e))?;
     }
     sim.set_state(&scene.q0, &scene.qd0)
-        .map_err(|e| setup(e.to_string()))?;
+        .map_err(|e| setup_cause(scene, "", e))?;
     Ok(sim)
 }
 
@@ -723,7 +795,6 @@ fn orientation_reference(
 
 /// The momentum observer of `scene`, when `τ_msr` comes from one.
 fn build_observer(scene: &Scene) -> Result<Option<MomentumObserver>, RunError> {
-    let setup = |message: String| setup_error(scene, message);
     if scene.file.tau_msr.source != MsrSource::Observer {
         return Ok(None);
     }
@@ -734,10 +805,10 @@ fn build_observer(scene: &Scene) -> Result<Option<MomentumObserver>, RunError> {
         .clone()
         .try_into()
         .map(|gain| ObserverConfig { gain })
-        .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
+        .map_err(|e| setup_cause(scene, "tau_msr.observer_gain", e))?;
     let obs = cfg
         .build("tau_msr", &scene.model, &scene.q0, &scene.qd0)
-        .map_err(|e| setup(e.to_string()))?;
+        .map_err(|e| setup_cause(scene, "", e))?;
     Ok(Some(obs))
 }
 
@@ -782,22 +853,23 @@ fn build_reference(
     r: &ReferenceConfig,
     kind: &TaskKind,
 ) -> Result<Reference, RunError> {
-    let setup = |message: String| setup_error(scene, message);
     let (model, n) = (&scene.model, scene.model.nv());
     let field = format!("tasks[{k}].reference");
     let (start_p, start_r) = task_start(model, data0, kind);
     let built = match r {
-        ReferenceConfig::Point(c) => {
-            Reference::Point(c.build(&field, start_p).map_err(|e| setup(e.to_string()))?)
-        }
-        ReferenceConfig::Orientation(c) => {
-            Reference::Orientation(c.build(&field, start_r).map_err(|e| setup(e.to_string()))?)
-        }
+        ReferenceConfig::Point(c) => Reference::Point(
+            c.build(&field, start_p)
+                .map_err(|e| setup_cause(scene, "", e))?,
+        ),
+        ReferenceConfig::Orientation(c) => Reference::Orientation(
+            c.build(&field, start_r)
+                .map_err(|e| setup_cause(scene, "", e))?,
+        ),
         ReferenceConfig::Pose(p, o) => Reference::Pose(
             p.build(&format!("{field}.position"), start_p)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(|e| setup_cause(scene, "", e))?,
             o.build(&format!("{field}.orientation"), start_r)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(|e| setup_cause(scene, "", e))?,
         ),
         ReferenceConfig::Joints(v) => {
             let joints = match kind {
@@ -812,19 +884,20 @@ fn build_reference(
         }
         ReferenceConfig::Joint(c) => Reference::Joint(Box::new(
             c.build(&field, model, &scene.q0, 0.0)
-                .map_err(|e| setup(e.to_string()))?,
+                .map_err(|e| setup_cause(scene, "", e))?,
         )),
         ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
     };
     Ok(built)
 }
 
-/// Why step `t` of `scene` failed.
-fn step_error(scene: &Scene, t: f64, message: String) -> RunError {
+/// Step `t` of `scene` failed in `what` (may be empty), caused by `cause`.
+fn step_cause(scene: &Scene, t: f64, what: &str, cause: impl Into<Cause>) -> RunError {
     RunError::Step {
         scene: scene.name.clone(),
         t,
-        message,
+        what: what.to_string(),
+        cause: Some(cause.into()),
     }
 }
 
@@ -854,7 +927,7 @@ impl Reference {
         model: &crate::model::RobotModel,
         controller: &mut Controller,
         ee_d: &mut Option<Vector3<f64>>,
-    ) -> Result<(), String> {
+    ) -> Result<(), Cause> {
         let reference = match self {
             Reference::Point(p) => {
                 let s = p.eval(t);
@@ -885,7 +958,7 @@ impl Reference {
             }
             Reference::Joints(q) => TaskReference::joints(q),
             Reference::Joint(j) => {
-                j.advance_to(model, t).map_err(|e| e.to_string())?;
+                j.advance_to(model, t)?;
                 TaskReference::Joints {
                     q: j.q().as_slice(),
                     v: Some(j.qd().as_slice()),
@@ -897,9 +970,8 @@ impl Reference {
                 xi_dot: None,
             },
         };
-        controller
-            .set_reference(k, reference)
-            .map_err(|e| e.to_string())
+        controller.set_reference(k, reference)?;
+        Ok(())
     }
 }
 
@@ -938,5 +1010,22 @@ mod tests {
             "joint 3 speed -150.0 rad/s exceeds 100 rad/s (it has no velocity limit)"
         );
         assert!(!msg.contains("inf"));
+    }
+
+    /// A failure keeps the library error it comes from as its `source`, and the one line
+    /// the binaries print is the message followed by that cause.
+    #[test]
+    fn a_setup_failure_keeps_its_cause_as_the_source() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/case2_engine_msr.toml");
+        let mut scene = Scene::load(std::path::Path::new(path), &[]).expect("scene loads");
+        scene.q0 = DVector::zeros(3);
+        let e = Runner::new(&scene, Some(0.01))
+            .err()
+            .expect("q0 of 3 joints fails");
+        assert!(matches!(e, RunError::Setup { .. }));
+        let cause = std::error::Error::source(&e).expect("the engine's error is the source");
+        let line = crate::error_chain(&e);
+        assert_eq!(line, format!("{}: {cause}", e), "{line}");
+        assert!(line.starts_with(path), "{line}");
     }
 }

@@ -2,7 +2,7 @@
 
 use super::{RunSink, Scene};
 use crate::record::{
-    Event, Obstacle, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
+    Event, Obstacle, RecordError, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
 };
 
 /// What the recording of a `duration`-second run of `scene` under `prefix` holds: its
@@ -30,7 +30,7 @@ pub fn run_spec<'a>(
 /// recording error stops the recording, not the run.
 pub struct RecordSink {
     rec: Option<RunRecorder>,
-    error: Option<String>,
+    error: Option<RecordError>,
 }
 
 impl RecordSink {
@@ -44,10 +44,10 @@ impl RecordSink {
 
     /// Sends what the recorder still buffers, with the run's final `trace`; returns the
     /// first recording error, if any.
-    pub fn finish(mut self, trace: &Trace) -> Option<String> {
+    pub fn finish(mut self, trace: &Trace) -> Option<RecordError> {
         if let (Some(rec), None) = (self.rec.take(), &self.error) {
             if let Err(e) = rec.finish(trace) {
-                self.error = Some(e.to_string());
+                self.error = Some(e);
             }
         }
         self.error
@@ -58,14 +58,14 @@ impl RunSink for RecordSink {
     fn snapshot(&mut self, snapshot: &Snapshot, trace: &Trace) {
         if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
             if let Err(e) = rec.snapshot(snapshot, trace) {
-                self.error = Some(e.to_string());
+                self.error = Some(e);
             }
         }
     }
     fn event(&mut self, event: &Event) {
         if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
             if let Err(e) = rec.event(event) {
-                self.error = Some(e.to_string());
+                self.error = Some(e);
             }
         }
     }
@@ -73,7 +73,7 @@ impl RunSink for RecordSink {
     fn step(&mut self, step: &StepRecord<'_>) {
         if let (Some(rec), None) = (self.rec.as_mut(), &self.error) {
             if let Err(e) = rec.step(step) {
-                self.error = Some(e.to_string());
+                self.error = Some(e);
             }
         }
     }

@@ -41,7 +41,7 @@ pub struct JobOutcome {
     /// Why it stopped early, if it did.
     pub stopped: Option<RunError>,
     /// Why the recording is incomplete, if it is (the run itself is fine).
-    pub recording_warning: Option<String>,
+    pub recording_warning: Option<crate::record::RecordError>,
 }
 
 /// A shared progress bar counting simulated milliseconds over all runs (none: no bar).

@@ -95,6 +95,6 @@ pub enum SweepError {
     #[error("figure: {0}")]
     Plot(#[from] crate::record::PlotError),
     /// The thread pool could not be built.
-    #[error("thread pool: {0}")]
-    Pool(String),
+    #[error("thread pool")]
+    Pool(#[source] rayon::ThreadPoolBuildError),
 }

@@ -23,7 +23,7 @@ pub fn parallel<T: Send, R: Send>(
         .num_threads(jobs.max(1))
         .thread_name(|i| format!("run-{i}"))
         .build()
-        .map_err(|e| SweepError::Pool(e.to_string()))?;
+        .map_err(SweepError::Pool)?;
     Ok(pool.install(|| items.into_par_iter().map(f).collect()))
 }
 
@@ -91,7 +91,7 @@ fn run_point(
         Ok(s) => s,
         Err(e) => {
             progress.add(sweep.run_ms);
-            row.error = Some(e.to_string());
+            row.error = Some(crate::error_chain(&e));
             return row;
         }
     };
@@ -112,7 +112,7 @@ fn run_point(
     };
     match run_job(&job, recorder, progress, stop) {
         Ok(out) => {
-            row.error = out.stopped.map(|e| e.to_string());
+            row.error = out.stopped.map(|e| crate::error_chain(&e));
             match failures(sweep.expectations, &name, &out.summary) {
                 Ok(f) => row.failed = f,
                 Err(e) => row.error = Some(e.to_string()),
@@ -120,7 +120,7 @@ fn run_point(
             row.summary = Some(out.summary);
         }
         Err(e) => {
-            row.error = Some(e.to_string());
+            row.error = Some(crate::error_chain(&e));
         }
     }
     row
