@@ -19,8 +19,17 @@ pub const MAX_CONTACTS: usize = 128;
 pub struct LinkContact {
     /// Model body index of the link (0 = the fixed base).
     pub body: usize,
-    /// The contact point in the world frame (m): the midpoint of the two surface points.
+    /// The contact point in the world frame (m): the midpoint of the two surface points,
+    /// at the end of the step (for drawing).
     pub point: Vector3<f64>,
+    /// The solver's lever arm on the robot side (m, world frame): from the link's centre of
+    /// mass at the start of the step to the point where Rapier applied `force`. Rapier
+    /// freezes it in world space at the pair's last full narrow-phase update (its "anchor
+    /// freezing") and builds the contact Jacobian from it at the start of the step, so it
+    /// may differ from `point` by the motion since that update (up to
+    /// [`CONTACT_RECYCLE_DISTANCE`](super::CONTACT_RECYCLE_DISTANCE)) and by the step's own
+    /// motion.
+    pub lever: Vector3<f64>,
     /// Force on the robot at `point` (N, world frame): normal and friction impulse of the
     /// step divided by `dt`.
     pub force: Vector3<f64>,
@@ -120,9 +129,15 @@ impl LinkContacts {
                         }
                         let (p1, p2) = m.data.solver_contact_world_points(sc, &world.bodies);
                         let point = 0.5 * (to_na(p1) + to_na(p2));
+                        let lever = to_na(if robot_is_1 {
+                            cd.solver_dp1
+                        } else {
+                            cd.solver_dp2
+                        });
                         self.list.push(LinkContact {
                             body,
                             point,
+                            lever,
                             force,
                             normal: if robot_is_1 { n } else { -n },
                             collider: ch,

@@ -90,6 +90,9 @@ pub struct SimWorld {
     /// Joint state buffers (n).
     q: DVector<f64>,
     qd: DVector<f64>,
+    /// Joint positions at the start of the last step (n): the configuration at which Rapier
+    /// built that step's contact Jacobians.
+    q_start: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
@@ -347,6 +350,7 @@ impl SimWorld {
             disp: vec![0.0; n],
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
+            q_start: DVector::zeros(n),
             tau: DVector::zeros(n),
             saturated: vec![false; n],
             saturated_steps_joint: vec![0; n],
@@ -555,6 +559,7 @@ impl SimWorld {
             }
         }
         self.apply_ideal_contact()?;
+        self.save_step_start()?;
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
         // Joint torques.
@@ -693,8 +698,12 @@ impl SimWorld {
     }
 
     /// Joint torque of the last step's contacts, `τ_ext = −Σ_c J_c(p_c)ᵀ F_c` (n), Eq. (11)
-    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`. `J_c` is the linear part (3×n) of the point
-    /// Jacobian of contact point `p_c` on its link, at the engine's current `q`.
+    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`: the generalized force the engine applied.
+    ///
+    /// `J_c` is the linear part (3×n) of the point Jacobian of `p_c` on its link where Rapier
+    /// built it: at the `q` of the step's start, `p_c` = the link's centre of mass there plus
+    /// the solver's frozen lever arm ([`LinkContact::lever`]). `F_c` is the impulse summed
+    /// over the substeps divided by `dt`.
     pub fn contact_joint_torque(&mut self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
         if tau_ext.len() != self.nv() {
             return Err(SimError::WrongLength {
@@ -703,19 +712,25 @@ impl SimWorld {
                 expected: self.nv(),
             });
         }
-        self.kinematics_at_engine_state()?;
+        forward_kinematics(&self.model, &mut self.data, &self.q_start);
         tau_ext.fill(0.0);
-        let ws = (&self.model, &self.data, &mut self.jac);
+        let (model, data, jac) = (&self.model, &self.data, &mut self.jac);
         for c in &self.contacts.list {
-            add_point_torque(
-                (ws.0, ws.1, &mut *ws.2),
-                c.body,
-                &c.point,
-                &c.force,
-                tau_ext,
-            );
+            let com = data.o_p[c.body] + data.o_r[c.body] * model.bodies[c.body].inertia.com();
+            let p = com + c.lever;
+            add_point_torque((model, data, &mut *jac), c.body, &p, &c.force, tau_ext);
         }
         Ok(())
+    }
+
+    /// Keeps `q` at the start of the step ([`SimWorld::contact_joint_torque`] needs it).
+    fn save_step_start(&mut self) -> Result<(), SimError> {
+        let mut q = std::mem::replace(&mut self.q_start, DVector::zeros(0));
+        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
+        let r = self.read_state(&mut q, &mut qd);
+        self.q_start = q;
+        self.qd = qd;
+        r
     }
 
     /// Our forward kinematics (`self.data`) at the engine's current `q`.
