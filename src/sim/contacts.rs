@@ -6,6 +6,7 @@ use rapier3d_f64::prelude::{ColliderHandle, PhysicsWorld};
 
 use super::convert::to_na;
 use super::obstacles::Obstacles;
+use super::soft::SoftContacts;
 use crate::dynamics::{point_jacobian, Data};
 use crate::model::{LinkPoint, RobotModel};
 
@@ -146,6 +147,20 @@ impl LinkContacts {
                         });
                     }
                 }
+            }
+        }
+    }
+}
+
+impl LinkContacts {
+    /// Appends the soft-tissue patches of the step (their forces were not solver impulses).
+    pub(crate) fn extend_soft(&mut self, soft: &SoftContacts) {
+        self.dropped += soft.dropped;
+        for s in &soft.list {
+            if self.list.len() == MAX_CONTACTS {
+                self.dropped += 1;
+            } else {
+                self.list.push(s.contact);
             }
         }
     }

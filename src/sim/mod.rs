@@ -11,6 +11,7 @@
 //! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
 //! | `obstacle.rs` | [`ObstacleSpec`], [`ObstacleMode`], [`Coupling`]: what an obstacle is |
 //! | `obstacles.rs` | the world's obstacles: bodies, colliders, drivers, coupling springs |
+//! | `soft.rs` | [`Compliance`], [`SoftPatch`]: soft-tissue contact, a penalty force on engine-detected manifolds |
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
 //!
@@ -30,6 +31,7 @@ mod joint;
 mod obstacle;
 mod obstacles;
 mod shape;
+mod soft;
 mod world;
 
 pub use config::EngineConfig;
@@ -38,4 +40,5 @@ pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
 pub use shape::{ObstaclePart, ObstacleShape};
+pub use soft::{Compliance, SoftPatch};
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

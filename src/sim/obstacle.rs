@@ -5,6 +5,7 @@
 use nalgebra::Isometry3;
 
 use super::shape::ObstaclePart;
+use super::soft::Compliance;
 use super::SimError;
 
 /// The compliant coupling between an obstacle and its driver pose: a spring-damper pulling
@@ -73,6 +74,9 @@ pub struct ObstacleSpec {
     pub pose: Isometry3<f64>,
     /// Dynamics and contact model.
     pub mode: ObstacleMode,
+    /// Soft-tissue contact with the robot ([`Compliance`]); `None` (the default): Rapier's
+    /// rigid contact.
+    pub compliance: Option<Compliance>,
 }
 
 impl ObstacleSpec {
@@ -84,7 +88,14 @@ impl ObstacleSpec {
             density: 1000.0,
             pose: Isometry3::identity(),
             mode,
+            compliance: None,
         }
+    }
+
+    /// Makes the obstacle's contacts with the robot soft tissue of `compliance`.
+    pub fn compliance(mut self, compliance: Compliance) -> Self {
+        self.compliance = Some(compliance);
+        self
     }
 
     /// Adds a part.
@@ -136,7 +147,7 @@ impl ObstacleSpec {
     }
 
     /// Checks the spec: at least one part, valid shapes, part names non-empty, without `/`
-    /// and unique, density > 0, coupling constants ≥ 0.
+    /// and unique, density > 0, coupling constants ≥ 0, compliance `k > 0`, `c ≥ 0`.
     pub fn validate(&self) -> Result<(), SimError> {
         let bad = |what: String| Err(SimError::Obstacle(format!("{}: {what}", self.name)));
         if self.parts.is_empty() {
@@ -158,6 +169,11 @@ impl ObstacleSpec {
         }
         if !(self.density.is_finite() && self.density > 0.0) {
             return bad("density must be > 0".into());
+        }
+        if let Some(c) = &self.compliance {
+            if let Err(SimError::Obstacle(e)) = c.validate() {
+                return bad(e);
+            }
         }
         if let ObstacleMode::Coupled(c) = self.mode {
             let ok = |x: f64| x.is_finite() && x >= 0.0;

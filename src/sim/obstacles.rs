@@ -4,12 +4,14 @@
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderHandle, ColliderSet, InteractionGroups, RigidBodyBuilder, RigidBodyHandle, RigidBodySet,
+    ActiveHooks, ColliderHandle, ColliderSet, InteractionGroups, RigidBodyBuilder, RigidBodyHandle,
+    RigidBodySet,
 };
 
 use super::convert::{pose_to_glam, pose_to_na, to_glam, to_na};
 use super::groups::obstacle_groups;
 use super::obstacle::{ObstacleMode, ObstacleSpec};
+use super::soft::Compliance;
 use super::SimError;
 
 /// An obstacle in the world.
@@ -51,6 +53,16 @@ impl Obstacles {
         self.list.get(i).ok_or(SimError::NoSuchObstacle(i))
     }
 
+    /// Whether any obstacle has soft-tissue contact.
+    pub(crate) fn any_compliant(&self) -> bool {
+        self.list.iter().any(|o| o.spec.compliance.is_some())
+    }
+
+    /// The compliance of obstacle `i`, if it has soft-tissue contact.
+    pub(crate) fn compliance(&self, i: usize) -> Option<Compliance> {
+        self.list.get(i).and_then(|o| o.spec.compliance)
+    }
+
     /// The index of the obstacle collider `h` belongs to, if any.
     pub(crate) fn of_collider(&self, h: ColliderHandle) -> Option<usize> {
         self.list.iter().position(|o| o.colliders.contains(&h))
@@ -74,12 +86,19 @@ impl Obstacles {
         };
         let mut handles = Vec::with_capacity(spec.parts.len());
         for part in &spec.parts {
-            let col = part
+            let mut col = part
                 .collider()
                 .density(spec.density)
                 .friction(friction)
-                .collision_groups(groups)
-                .build();
+                .collision_groups(groups);
+            if spec.compliance.is_some() {
+                // Contacts still detected, not solved (the soft contact's penalty force acts
+                // instead); a pair with hooks is never recycled, so its points are fresh.
+                col = col
+                    .solver_groups(InteractionGroups::none())
+                    .active_hooks(ActiveHooks::FILTER_CONTACT_PAIRS);
+            }
+            let col = col.build();
             handles.push(colliders.insert_with_parent(col, body, bodies));
         }
         let rb = &mut bodies[body];

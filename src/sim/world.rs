@@ -15,6 +15,7 @@ use super::joint::{Effort, EngineJoint};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
+use super::soft::{SoftContacts, SoftPatch};
 use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, RobotModel};
@@ -107,6 +108,8 @@ pub struct SimWorld {
     ext_moment: Vec<Vector3<f64>>,
     /// Contacts on robot links after the last step.
     contacts: LinkContacts,
+    /// Soft-tissue contact patches of the last step (also in `contacts`).
+    soft: SoftContacts,
     /// The obstacles (their bodies and colliders are in `world`).
     obstacles: Obstacles,
     /// The ideal contact model.
@@ -358,6 +361,7 @@ impl SimWorld {
             ext_force: vec![Vector3::zeros(); nb],
             ext_moment: vec![Vector3::zeros(); nb],
             contacts: LinkContacts::default(),
+            soft: SoftContacts::default(),
             obstacles: Obstacles::default(),
             ideal: IdealContactModel::new(n),
             time: 0.0,
@@ -547,8 +551,8 @@ impl SimWorld {
 
     /// Advances the world by `dt`: applies the clamped joint torques (`+τ·axis` on the
     /// child link, `−τ·axis` on the parent), the accumulated link forces, the obstacle
-    /// couplings and the ideal contact force; steps Rapier; clears the forces; reads the
-    /// contacts back.
+    /// couplings, the ideal contact force and the soft-tissue contact forces; steps Rapier;
+    /// clears the forces; reads the contacts back.
     pub fn step(&mut self) -> Result<(), SimError> {
         if self.saturated.iter().any(|s| *s) {
             self.saturated_steps += 1;
@@ -560,6 +564,10 @@ impl SimWorld {
         }
         self.apply_ideal_contact()?;
         self.save_step_start()?;
+        self.soft
+            .compute(&self.world, &self.robot_colliders, &self.obstacles);
+        self.soft
+            .apply(&mut self.world.bodies, &self.world.colliders);
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
         // Joint torques.
@@ -608,6 +616,7 @@ impl SimWorld {
         let (world, colliders) = (&self.world, &self.robot_colliders);
         self.contacts
             .collect(world, colliders, &self.obstacles, self.config.dt);
+        self.contacts.extend_soft(&self.soft);
         self.time += self.config.dt;
         self.steps += 1;
         Ok(())
@@ -684,6 +693,13 @@ impl SimWorld {
     /// The contacts on robot links after the last step.
     pub fn contacts(&self) -> &[LinkContact] {
         &self.contacts.list
+    }
+
+    /// The soft-tissue contact patches of the last step (obstacles with a
+    /// [`Compliance`](super::Compliance)): their force is computed at the step's start and
+    /// held over it; they are also in [`SimWorld::contacts`].
+    pub fn soft_contacts(&self) -> &[SoftPatch] {
+        &self.soft.list
     }
 
     /// Contacts left out of [`SimWorld::contacts`] at the last step because more than
