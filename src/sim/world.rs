@@ -662,6 +662,23 @@ impl SimWorld {
         self.obstacles.set_driver(i, pose, &mut self.world.bodies)
     }
 
+    /// Sets the linear velocity (m/s, world frame) of obstacle `i`'s body, e.g. to throw a
+    /// free body at the robot.
+    pub fn set_obstacle_velocity(&mut self, i: usize, v: &Vector3<f64>) -> Result<(), SimError> {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite("obstacle velocity"));
+        }
+        let o = self.obstacles.get(i)?;
+        self.world.bodies[o.body].set_linvel(to_glam(v), true);
+        Ok(())
+    }
+
+    /// The linear velocity (m/s, world frame) of obstacle `i`'s centre of mass.
+    pub fn obstacle_velocity(&self, i: usize) -> Result<Vector3<f64>, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(to_na(self.world.bodies[o.body].linvel()))
+    }
+
     /// The driver pose of obstacle `i`.
     pub fn obstacle_driver_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
         Ok(self.obstacles.get(i)?.driver)
