@@ -4,6 +4,7 @@
 mod csv;
 pub mod plot;
 pub mod rerun;
+mod safety;
 mod summary;
 mod trace;
 
@@ -12,5 +13,6 @@ pub use self::rerun::{
 };
 pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
+pub use safety::{Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{summary_table, Summary, SummaryBuilder};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

@@ -408,6 +408,7 @@ fn event_level(kind: &EventKind) -> &'static str {
             rerun::TextLogLevel::WARN
         }
         EventKind::Stopped => rerun::TextLogLevel::ERROR,
+        EventKind::LimitExceeded(_) => rerun::TextLogLevel::WARN,
     }
 }
 

@@ -155,6 +155,9 @@ pub struct Summary {
     pub ee_err_max: f64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
+    /// Safety figures per obstacle (empty unless a scene obstacle has soft contact or a
+    /// limit).
+    pub safety: Vec<super::ObstacleSafety>,
 }
 
 impl Summary {
@@ -217,6 +220,9 @@ impl Summary {
                 "peak |τ_ext − τ_msr|".into(),
                 format!("{:.2} N·m", self.tau_msr_err_peak),
             ),
+        ]);
+        rows.extend(self.safety.iter().flat_map(|s| s.rows()));
+        rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),
             (
                 "real-time factor".into(),

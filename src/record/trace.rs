@@ -59,6 +59,8 @@ pub enum EventKind {
     Saturation(Vec<usize>),
     /// The run stopped early (divergence, interruption).
     Stopped,
+    /// An obstacle's contact force or pressure rose above its limit (obstacle index).
+    LimitExceeded(usize),
 }
 
 /// A timed event with its message.

@@ -1,10 +1,12 @@
 //! The obstacles of a scene: the engine's [`ObstacleSpec`]s (the one definition of their
 //! geometry) and, derived from them, what the recording draws.
 
+use super::file::SceneError;
 use super::schema::{ContactModel, ObstacleBody, ObstacleSection, SceneFile};
 use super::Scene;
 use crate::record::Obstacle;
-use crate::sim::{Coupling, ObstacleMode, ObstacleSpec};
+use crate::record::SafetyLimits;
+use crate::sim::{Compliance, Coupling, ObstacleMode, ObstacleSpec};
 
 /// Colour of the obstacles in the recording (skin, slightly transparent).
 pub const OBSTACLE_COLOR: [u8; 4] = [230, 180, 150, 200];
@@ -36,7 +38,24 @@ pub fn obstacle_spec(
     };
     ObstacleSpec {
         name: section.name.clone(),
+        compliance: compliance(section),
         ..spec
+    }
+}
+
+/// The soft-tissue contact of an `[[obstacles]]` entry, if it sets `contact_stiffness`.
+pub fn compliance(section: &ObstacleSection) -> Option<Compliance> {
+    section.contact_stiffness.map(|stiffness| Compliance {
+        stiffness,
+        damping: section.contact_damping.unwrap_or(0.0),
+    })
+}
+
+/// The safety limits of an `[[obstacles]]` entry.
+pub fn safety_limits(section: &ObstacleSection) -> SafetyLimits {
+    SafetyLimits {
+        max_force: section.max_force,
+        max_pressure: section.max_pressure,
     }
 }
 
@@ -60,4 +79,39 @@ pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
         .iter()
         .map(|s| Obstacle::from_spec(s, OBSTACLE_COLOR))
         .collect()
+}
+
+/// The soft-contact and limit fields of every obstacle: `contact_stiffness > 0` with the
+/// engine's contact model, `contact_damping ≥ 0` only with a stiffness, limits `> 0`.
+pub fn check_soft_contact(scene: &SceneFile, file: &str) -> Result<(), SceneError> {
+    for (i, o) in scene.obstacles.iter().enumerate() {
+        let field = |f: &str| format!("obstacles[{i}].{f}");
+        let bad = |f: &str, m: String| Err(SceneError::field(file, field(f), m));
+        let positive = |x: f64| x.is_finite() && x > 0.0;
+        if let Some(k) = o.contact_stiffness {
+            if !positive(k) {
+                return bad("contact_stiffness", format!("must be > 0 (N/m), got {k}"));
+            }
+            if scene.contact.model != ContactModel::Engine {
+                return bad(
+                    "contact_stiffness",
+                    "needs contact.model = \"engine\"".into(),
+                );
+            }
+        }
+        if let Some(c) = o.contact_damping {
+            if o.contact_stiffness.is_none() {
+                return bad("contact_damping", "needs contact_stiffness".into());
+            }
+            if !(c.is_finite() && c >= 0.0) {
+                return bad("contact_damping", format!("must be >= 0 (N·s/m), got {c}"));
+            }
+        }
+        for (f, v) in [("max_force", o.max_force), ("max_pressure", o.max_pressure)] {
+            if let Some(x) = v.filter(|x| !positive(*x)) {
+                return bad(f, format!("must be > 0, got {x}"));
+            }
+        }
+    }
+    Ok(())
 }

@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3, Vector6};
 
-use super::obstacles::obstacle_specs;
+use super::obstacles::{obstacle_specs, safety_limits};
 use super::options::RunOptions;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource};
@@ -21,7 +21,8 @@ use crate::control::{
 };
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+    Event, EventKind, Exceeded, SafetyMonitor, Snapshot, StepRecord, Summary, SummaryBuilder,
+    TaskStatus, Trace,
 };
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
 use crate::trajectory::{
@@ -147,6 +148,8 @@ pub struct Runner<'s> {
     was_singular: bool,
     was_saturated: bool,
     saturated_steps: usize,
+    /// Safety figures per obstacle, when a scene obstacle has soft contact or a limit.
+    safety: Option<SafetyMonitor>,
 }
 
 impl<'s> Runner<'s> {
@@ -217,6 +220,7 @@ impl<'s> Runner<'s> {
             was_singular: false,
             was_saturated: false,
             saturated_steps: 0,
+            safety: safety_monitor(scene),
         })
     }
 
@@ -268,6 +272,7 @@ impl<'s> Runner<'s> {
         self.contact_events(t, &contact, sink);
         self.singular_events(t, sink);
         self.saturation_events(t, saturated, sink);
+        self.safety_figures(t, sink);
         if self.k % self.snapshot_every == 0 {
             self.snapshot(t, sink);
         }
@@ -507,6 +512,26 @@ impl<'s> Runner<'s> {
         self.was_saturated = saturated > 0;
     }
 
+    /// Per obstacle: its total contact force and largest soft-patch pressure of the step into
+    /// the safety figures; an event when a limit is newly exceeded.
+    fn safety_figures(&mut self, t: f64, sink: &mut dyn RunSink) {
+        for i in 0..self.sim.num_obstacles() {
+            let (force, pressure) = obstacle_load(&self.sim, i);
+            let Some(monitor) = self.safety.as_mut() else {
+                return;
+            };
+            let exceeded = monitor.push(i, (t, self.dt), force, pressure);
+            for e in exceeded.into_iter().flatten() {
+                let text = self
+                    .safety
+                    .as_ref()
+                    .and_then(|m| m.get(i))
+                    .map_or_else(String::new, |s| limit_text(s, e));
+                self.event(t, EventKind::LimitExceeded(i), text, sink);
+            }
+        }
+    }
+
     /// The 3-D snapshot at `t`: body placements, obstacle frames and contacts, to the sink.
     fn snapshot(&mut self, t: f64, sink: &mut dyn RunSink) {
         let (sim, data) = (&self.sim, self.controller.data());
@@ -551,11 +576,14 @@ impl<'s> Runner<'s> {
                 self.trace.events.push(ev);
             }
         }
-        let summary = self.summary.finish(
+        let mut summary = self.summary.finish(
             &self.scene.name,
             self.saturated_steps,
             self.wall.elapsed().as_secs_f64(),
         );
+        if let Some(m) = &self.safety {
+            summary.safety = m.figures().to_vec();
+        }
         RunOutcome {
             trace: self.trace,
             summary,
@@ -639,6 +667,46 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     sim.set_state(&scene.q0, &scene.qd0)
         .map_err(|e| setup(e.to_string()))?;
     Ok(sim)
+}
+
+/// Obstacle `i`'s total contact force on the robot (N) and the largest pressure of its soft
+/// patches (N/cm², force over the patch's area estimate), if any.
+fn obstacle_load(sim: &SimWorld, i: usize) -> (f64, Option<f64>) {
+    let of = |o: Option<usize>| o == Some(i);
+    let contacts = sim.contacts().iter().filter(|c| of(c.obstacle));
+    let force = contacts.map(|c| c.force).sum::<Vector3<f64>>().norm();
+    let pressure = sim
+        .soft_contacts()
+        .iter()
+        .filter(|p| of(p.contact.obstacle))
+        .filter_map(|p| p.area.map(|a| p.contact.force.norm() / (a * 1e4)))
+        .reduce(f64::max);
+    (force, pressure)
+}
+
+/// The event text of a limit exceeded.
+fn limit_text(s: &crate::record::ObstacleSafety, e: Exceeded) -> String {
+    match e {
+        Exceeded::Force(f) => format!(
+            "{}: contact force {f:.1} N above max_force {} N",
+            s.name,
+            s.limits.max_force.unwrap_or(0.0)
+        ),
+        Exceeded::Pressure(p) => format!(
+            "{}: contact pressure {p:.2} N/cm² above max_pressure {} N/cm²",
+            s.name,
+            s.limits.max_pressure.unwrap_or(0.0)
+        ),
+    }
+}
+
+/// The safety monitor of `scene`'s obstacles, when one has soft contact or a limit.
+fn safety_monitor(scene: &Scene) -> Option<SafetyMonitor> {
+    let obstacles = &scene.file.obstacles;
+    let any = obstacles.iter().any(|o| {
+        o.contact_stiffness.is_some() || o.max_force.is_some() || o.max_pressure.is_some()
+    });
+    any.then(|| SafetyMonitor::new(obstacles.iter().map(|o| (o.name.clone(), safety_limits(o)))))
 }
 
 /// The ideal contact of `scene`: its `contact.obstacle` (the first when unnamed) against

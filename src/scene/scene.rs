@@ -279,6 +279,7 @@ impl Scene {
         Controller::new(&model, controller.clone()).map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
+        super::obstacles::check_soft_contact(&scene, &file)?;
         Ok(Scene {
             name,
             path: path.to_path_buf(),

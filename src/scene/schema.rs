@@ -224,6 +224,22 @@ pub struct ObstacleSection {
     /// last keyframe must equal the first. Default: none (hold at the last key).
     #[serde(default)]
     pub period: Option<f64>,
+    /// Soft-tissue contact stiffness `k` (N/m, > 0; engine contact only): when set, the
+    /// contact force is `max(0, k δ + c δ̇)` of the penetration `δ` (`docs/contact.md`).
+    /// Default: none (Rapier's rigid contact).
+    #[serde(default)]
+    pub contact_stiffness: Option<f64>,
+    /// Soft-tissue contact damping `c` (N·s/m, ≥ 0; needs `contact_stiffness`); default 0.
+    #[serde(default)]
+    pub contact_damping: Option<f64>,
+    /// Largest allowed contact force on this obstacle (N, > 0): the summary gives the peak's
+    /// ratio to it and the recording an event when it is exceeded. Default: none.
+    #[serde(default)]
+    pub max_force: Option<f64>,
+    /// Largest allowed contact pressure (N/cm², > 0; soft contact only, which has a contact
+    /// area). Default: none.
+    #[serde(default)]
+    pub max_pressure: Option<f64>,
 }
 
 /// `[recording]`.

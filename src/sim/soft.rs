@@ -67,6 +67,37 @@ pub struct SoftPatch {
     pub penetration: f64,
     /// Penetration rate `δ̇` (m/s).
     pub rate: f64,
+    /// Contact-area estimate (m²): the cap a sphere of the pair's effective radius
+    /// `R = (1/R₁ + 1/R₂)⁻¹` cuts off a plane at depth `δ`, `π δ (2R − δ)` (a geometric
+    /// overlap, twice Hertz's `π R δ`); `R_i` is a ball's, capsule's or cylinder's radius, a
+    /// box is flat (`1/R = 0`). `None` for two flat faces.
+    pub area: Option<f64>,
+}
+
+/// The curvature radius of a collider's shape at a contact (m): a ball's, capsule's or
+/// cylinder's radius; `None` for flat faces (boxes, anything else).
+fn radius(colliders: &ColliderSet, h: ColliderHandle) -> Option<f64> {
+    let shape = colliders[h].shape();
+    shape
+        .as_ball()
+        .map(|b| b.radius)
+        .or_else(|| shape.as_capsule().map(|c| c.radius))
+        .or_else(|| shape.as_cylinder().map(|c| c.radius))
+}
+
+/// [`SoftPatch::area`] of colliders `h1`, `h2` at penetration `depth`.
+fn contact_area(
+    colliders: &ColliderSet,
+    (h1, h2): (ColliderHandle, ColliderHandle),
+    depth: f64,
+) -> Option<f64> {
+    let inv = |r: Option<f64>| r.map_or(0.0, |r| 1.0 / r);
+    let k = inv(radius(colliders, h1)) + inv(radius(colliders, h2));
+    (k > 0.0).then(|| {
+        let r = 1.0 / k;
+        let d = depth.min(r);
+        std::f64::consts::PI * d * (2.0 * r - d)
+    })
 }
 
 /// The soft contact patches of the step (capacity [`MAX_CONTACTS`]; more are counted and
@@ -167,6 +198,7 @@ impl SoftContacts {
                         contact,
                         penetration: depth,
                         rate,
+                        area: contact_area(colliders, (h1, h2), depth),
                     });
                 }
             }
