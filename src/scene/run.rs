@@ -670,7 +670,7 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
 }
 
 /// Obstacle `i`'s total contact force on the robot (N) and the largest pressure of its soft
-/// patches (N/cm², force over the patch's area estimate), if any.
+/// patches (N/cm², [`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)), if any.
 fn obstacle_load(sim: &SimWorld, i: usize) -> (f64, Option<f64>) {
     let of = |o: Option<usize>| o == Some(i);
     let contacts = sim.contacts().iter().filter(|c| of(c.obstacle));
@@ -679,7 +679,7 @@ fn obstacle_load(sim: &SimWorld, i: usize) -> (f64, Option<f64>) {
         .soft_contacts()
         .iter()
         .filter(|p| of(p.contact.obstacle))
-        .filter_map(|p| p.area.map(|a| p.contact.force.norm() / (a * 1e4)))
+        .filter_map(|p| p.pressure())
         .reduce(f64::max);
     (force, pressure)
 }

@@ -72,6 +72,20 @@ pub struct SoftPatch {
     /// overlap, twice Hertz's `π R δ`); `R_i` is a ball's, capsule's or cylinder's radius, a
     /// box is flat (`1/R = 0`). `None` for two flat faces.
     pub area: Option<f64>,
+    /// The area estimate at the static-equivalent depth `max(δ, F/k)` (m²), for the
+    /// pressure: at first touch the damping force `c δ̇` acts on a vanishing `δ`.
+    pub load_area: Option<f64>,
+}
+
+impl SoftPatch {
+    /// Contact pressure (N/cm²): the force over [`SoftPatch::load_area`], if defined.
+    ///
+    /// With the linear spring and the cap area, `p ≈ k / (2π R)` once `δ ≪ R`: the model
+    /// gives a pressure set by the stiffness and the curvatures, not by the force.
+    pub fn pressure(&self) -> Option<f64> {
+        let f = self.contact.force.norm();
+        self.load_area.filter(|a| *a > 0.0).map(|a| f / (a * 1e4))
+    }
 }
 
 /// The curvature radius of a collider's shape at a contact (m): a ball's, capsule's or
@@ -199,6 +213,7 @@ impl SoftContacts {
                         penetration: depth,
                         rate,
                         area: contact_area(colliders, (h1, h2), depth),
+                        load_area: contact_area(colliders, (h1, h2), depth.max(f / c.stiffness)),
                     });
                 }
             }
