@@ -1,7 +1,8 @@
 //! One engine step of the LWR: `sim/engine_step_arm_1substep`, `sim/engine_step_arm_4substeps`
 //! (the arm alone, gravity-compensated), and `sim/engine_step_case2` (default settings, a
 //! coupled forearm pressing on link 4 with engine-resolved contact, contacts and τ_ext read
-//! back: the Case II engine scene's per-step engine work).
+//! back: the Case II engine scene's per-step engine work), and `sim/engine_step_case2_soft`
+//! (the same with the forearm and hand as 25 N/mm soft tissue, issue 18).
 //!
 //! `sim/full_step_case2`: one step of the run loop ([`Runner::step`], what `scene run` loops
 //! over) on `scenes/case2_engine_msr.toml` while the forearm presses on link 4: references,
@@ -64,8 +65,8 @@ fn bench(c: &mut Criterion) {
         });
     }
 
-    // Case II, engine contact: the forearm lies across link 4 and its driver is 1 cm lower.
-    let mut sim = arm_world(&model, EngineConfig::default().substeps, &q0);
+    // Case II, engine contact: the forearm lies across link 4 and its driver is 1 cm lower;
+    // rigid (Rapier's contact) and soft (a 25 N/mm penalty force, issue 18) in the same run.
     forward_kinematics(&model, &mut data, &q0);
     let top = point_position(
         &data,
@@ -77,34 +78,42 @@ fn bench(c: &mut Criterion) {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     let touching = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.04), rot);
     let pressed = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.03), rot);
-    let o = sim
-        .add_obstacle(ObstacleSpec::forearm_and_hand(
-            touching,
-            ObstacleMode::Coupled(Coupling::default()),
-        ))
-        .expect("obstacle");
-    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
-    let mut cycle =
-        |sim: &mut SimWorld, data: &mut Data, q: &mut DVector<f64>, qd: &mut DVector<f64>| {
-            sim.read_state(q, qd).expect("read");
-            crba(&model, data, q);
-            nonlinear_effects(&model, data, q, qd);
-            let tau = &data.m * ((&q0 - &*q) * 400.0 - &*qd * 40.0) + &data.nle;
-            sim.set_obstacle_driver(o, &pressed).expect("driver");
-            sim.apply_joint_torques(&tau).expect("tau");
-            sim.step().expect("step");
-            sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
-        };
-    for _ in 0..1000 {
-        cycle(&mut sim, &mut data, &mut q, &mut qd);
+    let soft = Compliance {
+        stiffness: 25_000.0,
+        damping: 200.0,
+    };
+    for (name, compliance) in [
+        ("engine_step_case2", None),
+        ("engine_step_case2_soft", Some(soft)),
+    ] {
+        let mut sim = arm_world(&model, EngineConfig::default().substeps, &q0);
+        let mut spec =
+            ObstacleSpec::forearm_and_hand(touching, ObstacleMode::Coupled(Coupling::default()));
+        spec.compliance = compliance;
+        let o = sim.add_obstacle(spec).expect("obstacle");
+        let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
+        let mut cycle =
+            |sim: &mut SimWorld, data: &mut Data, q: &mut DVector<f64>, qd: &mut DVector<f64>| {
+                sim.read_state(q, qd).expect("read");
+                crba(&model, data, q);
+                nonlinear_effects(&model, data, q, qd);
+                let tau = &data.m * ((&q0 - &*q) * 400.0 - &*qd * 40.0) + &data.nle;
+                sim.set_obstacle_driver(o, &pressed).expect("driver");
+                sim.apply_joint_torques(&tau).expect("tau");
+                sim.step().expect("step");
+                sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
+            };
+        for _ in 0..1000 {
+            cycle(&mut sim, &mut data, &mut q, &mut qd);
+        }
+        assert!(
+            !sim.contacts().is_empty(),
+            "the forearm does not touch link 4"
+        );
+        g_group.bench_function(name, |b| {
+            b.iter(|| cycle(&mut sim, &mut data, &mut q, &mut qd))
+        });
     }
-    assert!(
-        !sim.contacts().is_empty(),
-        "the forearm does not touch link 4"
-    );
-    g_group.bench_function("engine_step_case2", |b| {
-        b.iter(|| cycle(&mut sim, &mut data, &mut q, &mut qd))
-    });
     g_group.finish();
 }
 

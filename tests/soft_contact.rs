@@ -269,3 +269,50 @@ fn soft_tau_ext_is_the_applied_one() {
         assert!(worst < tol, "kp {kp}: {worst}");
     }
 }
+
+/// 2000 engine steps of a forearm pressed on the held arm, rigid or soft (25 N/mm): for
+/// counting the instructions of `SimWorld::step` under callgrind (`docs/contact.md`).
+fn step_cost(soft: Option<Compliance>) {
+    let model = common::lwr();
+    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let mut data = Data::new(&model);
+    let q0 = q_horizontal();
+    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let top = link4_top(&model, &mut data, &q0);
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
+    let at = |dz: f64| {
+        Isometry3::from_parts(
+            Translation3::new(top.x, top.y - 0.15, top.z + 0.04 - dz),
+            rot,
+        )
+    };
+    let mut spec =
+        ObstacleSpec::forearm_and_hand(at(0.0), ObstacleMode::Coupled(Coupling::default()));
+    spec.compliance = soft;
+    let o = sim.add_obstacle(spec).unwrap();
+    sim.set_obstacle_driver(o, &at(0.01)).unwrap();
+    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
+    for _ in 0..2000 {
+        let tau = hold(&model, &mut data, (&q0, 400.0, 40.0), &q, &qd);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.contact_joint_torque(&mut tau_ext).unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+    }
+    assert!(!sim.contacts().is_empty());
+}
+
+#[test]
+#[ignore = "a measurement: run under callgrind"]
+fn step_cost_rigid() {
+    step_cost(None);
+}
+
+#[test]
+#[ignore = "a measurement: run under callgrind"]
+fn step_cost_soft() {
+    step_cost(Some(Compliance {
+        stiffness: 25_000.0,
+        damping: 200.0,
+    }));
+}
