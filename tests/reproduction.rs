@@ -187,7 +187,8 @@ fn case1_posture_ends_with_a_larger_task3_error_than_k0() {
 }
 
 /// With τ_msr (Eq. 32, perfect sensor) the main task does not feel the contact: measured
-/// max ‖x_d − x‖ during the contact 1.8e-5 m (ideal), 5.5e-5 m (engine).
+/// max ‖x_d − x‖ during the contact 1.8e-5 m (ideal), 2.5e-5 m (engine; 5.5e-5 m before the
+/// read τ_ext was the applied one, issue 18).
 #[test]
 fn case2_with_tau_msr_keeps_the_main_task_during_contact() {
     for name in ["case2_ideal_msr", "case2_engine_msr"] {
@@ -198,6 +199,20 @@ fn case2_with_tau_msr_keeps_the_main_task_during_contact() {
         let during = e[first..=last].iter().fold(0.0f64, |a, &b| a.max(b));
         assert!(during < 1e-4, "{name}: error during contact {during:e} m");
     }
+}
+
+/// Issue 18: the perfect sensor on the engine contact holds the tool as tightly as on the
+/// ideal contact while the forearm is held still (12.5–16 s): measured 7.5e-6 m against
+/// 1.2e-5 m (5.5e-5 m before the read τ_ext was the generalized force Rapier applied).
+#[test]
+fn case2_engine_sensor_holds_the_tool_as_tightly_as_the_ideal() {
+    let hold = |name: &str| {
+        let trace = trace_of(case2(), name);
+        max_over(&position_error(trace), &rows(trace, 12.5, 16.0))
+    };
+    let (ideal, engine) = (hold("case2_ideal_msr"), hold("case2_engine_msr"));
+    eprintln!("tool error while held: ideal {ideal:.2e} m, engine {engine:.2e} m");
+    assert!(engine <= ideal, "engine {engine:e} vs ideal {ideal:e}");
 }
 
 /// Without τ_msr (Eq. 36 with J₁#, M_d = M) the main task yields by millimetres during the
