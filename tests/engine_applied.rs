@@ -9,30 +9,12 @@
 
 mod common;
 
-use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use common::press::{across_link4, hold, link4_top, q_horizontal};
+
+use nalgebra::DVector;
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
 use nullspace::sim::*;
-
-/// Arm stretched horizontally along −x from the shoulder (q2 = π/2 about −y).
-fn q_horizontal() -> DVector<f64> {
-    let mut q = DVector::zeros(7);
-    q[1] = std::f64::consts::FRAC_PI_2;
-    q
-}
-
-/// `τ = M(K_P (q_d − q) − K_D q̇) + h`: computed torque about `q_d`.
-fn hold(
-    model: &RobotModel,
-    data: &mut Data,
-    (q_d, kp, kd): (&DVector<f64>, f64, f64),
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-) -> DVector<f64> {
-    crba(model, data, q);
-    nonlinear_effects(model, data, q, qd);
-    &data.m * ((q_d - q) * kp - qd * kd) + &data.nle
-}
 
 /// The generalized force the engine applied in the step `(q0, qd0) → (q1, qd1)` under the
 /// joint torque `tau`, from its realized motion (Eq. 11 at the mid-point).
@@ -78,19 +60,6 @@ fn midpoint_tau_ext(
     tau
 }
 
-/// Top of link 4's capsule (radius 0.065, centre 0.095 along the link's z) at `q`.
-fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f64> {
-    forward_kinematics(model, data, q);
-    let c = point_position(
-        data,
-        &LinkPoint {
-            body: 4,
-            offset: Vector3::new(0.0, 0.0, 0.095),
-        },
-    );
-    c + Vector3::new(0.0, 0.0, 0.065)
-}
-
 /// Worst relative error of the read `τ_ext` against the applied one over a window.
 #[derive(Default, Debug)]
 struct Agreement {
@@ -113,13 +82,7 @@ fn press(depth: f64, kp: f64, slide: f64) -> Agreement {
     let q_d = q_horizontal();
     sim.set_state(&q_d, &DVector::zeros(7)).unwrap();
     let top = link4_top(&model, &mut data, &q_d);
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-    let at = |dx: f64, dz: f64| {
-        Isometry3::from_parts(
-            Translation3::new(top.x + dx, top.y - 0.15, top.z + 0.04 - dz),
-            rot,
-        )
-    };
+    let at = |dx: f64, dz: f64| across_link4(&top, dx, dz);
     let spec =
         ObstacleSpec::forearm_and_hand(at(0.0, 0.0), ObstacleMode::Coupled(Coupling::default()));
     let o = sim.add_obstacle(spec).unwrap();

@@ -3,49 +3,12 @@
 
 mod common;
 
+use common::press::{across_link4, held_step, link4_top, lwr_world, q_horizontal};
+
 use nalgebra::{DMatrix, DVector, Isometry3, Vector3};
 use nullspace::dynamics::*;
-use nullspace::model::{LinkPoint, RobotModel};
+use nullspace::model::LinkPoint;
 use nullspace::sim::*;
-
-/// Arm stretched horizontally along −x from the shoulder (q2 = π/2 about −y).
-fn q_horizontal() -> DVector<f64> {
-    DVector::from_vec(vec![
-        0.0,
-        std::f64::consts::FRAC_PI_2,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-    ])
-}
-
-/// Holds `q0` with computed torque `τ = M(K_P e − K_D q̇) + C q̇ + g` (K_P = 400, K_D = 40).
-fn hold(
-    model: &RobotModel,
-    data: &mut Data,
-    q0: &DVector<f64>,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-) -> DVector<f64> {
-    crba(model, data, q);
-    nonlinear_effects(model, data, q, qd);
-    &data.m * ((q0 - q) * 400.0 - qd * 40.0) + &data.nle
-}
-
-/// Top of link 4's capsule (radius 0.065, centre 0.095 along the link's z) at `q`.
-fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f64> {
-    forward_kinematics(model, data, q);
-    let c = point_position(
-        data,
-        &LinkPoint {
-            body: 4,
-            offset: Vector3::new(0.0, 0.0, 0.095),
-        },
-    );
-    c + Vector3::new(0.0, 0.0, 0.065)
-}
 
 /// (e) A box resting on link 4: the engine's contact force on the robot is the box's
 /// weight, its centre of pressure lies under the box's centre of mass, and the joint torque
@@ -67,16 +30,13 @@ fn friction_holds_a_box_on_a_tilted_link() {
 }
 
 fn resting_box(substeps: usize, tilt: f64) {
-    let model = common::lwr();
     let cfg = EngineConfig {
         substeps,
         ..EngineConfig::default()
     };
-    let mut sim = SimWorld::new(&model, &cfg).unwrap();
-    let mut data = Data::new(&model);
     let mut q0 = q_horizontal();
     q0[1] -= tilt;
-    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let (model, mut sim, mut data) = lwr_world(&cfg, &q0);
     forward_kinematics(&model, &mut data, &q0);
     let axis = data.o_r[4] * Vector3::z();
     let centre = point_position(
@@ -108,10 +68,7 @@ fn resting_box(substeps: usize, tilt: f64) {
     );
     let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
     for _ in 0..2000 {
-        let tau = hold(&model, &mut data, &q0, &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
     }
     // Average over the last 200 steps.
     let (mut f_sum, mut cop, mut tau_diff, mut tau_ext_sum) = (
@@ -123,10 +80,7 @@ fn resting_box(substeps: usize, tilt: f64) {
     let mut tau_ext = DVector::zeros(7);
     let steps = 200;
     for _ in 0..steps {
-        let tau = hold(&model, &mut data, &q0, &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
         assert!(!sim.contacts().is_empty());
         assert!(sim.contacts().iter().all(|c| c.obstacle == Some(b)));
         let f = sim.total_contact_force();
@@ -182,19 +136,11 @@ fn coupled_forearm_presses_with_its_spring() {
     sim.set_state(&q0, &DVector::zeros(7)).unwrap();
     let top = link4_top(&model, &mut data, &q0);
     // Forearm capsule across the link (its axis along y), lying on the link's top.
-    let rot =
-        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-    let touching = Isometry3::from_parts(
-        nalgebra::Translation3::new(top.x, top.y - 0.15, top.z + 0.04),
-        rot,
-    );
+    let touching = across_link4(&top, 0.0, 0.0);
     let spec = ObstacleSpec::forearm_and_hand(touching, ObstacleMode::Coupled(Coupling::default()));
     let o = sim.add_obstacle(spec).unwrap();
     let delta = 0.01;
-    let pressed = Isometry3::from_parts(
-        touching.translation * nalgebra::Translation3::new(0.0, 0.0, -delta),
-        rot,
-    );
+    let pressed = across_link4(&top, 0.0, delta);
     let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
     let steps = 2500;
     let mut tau_ext = DVector::zeros(7);
@@ -203,10 +149,7 @@ fn coupled_forearm_presses_with_its_spring() {
         let s = (k as f64 / 1000.0).min(1.0);
         let pose = touching.lerp_slerp(&pressed, s);
         sim.set_obstacle_driver(o, &pose).unwrap();
-        let tau = hold(&model, &mut data, &q0, &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
     }
     let f_robot = sim.total_contact_force();
     let (f_spring, _) = sim.obstacle_coupling(o).unwrap();
@@ -405,14 +348,7 @@ fn contact_point_follows_a_sliding_forearm() {
     let q0 = q_horizontal();
     sim.set_state(&q0, &DVector::zeros(7)).unwrap();
     let top = link4_top(&model, &mut data, &q0);
-    let rot =
-        nalgebra::UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-    let at = |dx: f64, dz: f64| {
-        Isometry3::from_parts(
-            nalgebra::Translation3::new(top.x + dx, top.y - 0.15, top.z + 0.04 - dz),
-            rot,
-        )
-    };
+    let at = |dx: f64, dz: f64| across_link4(&top, dx, dz);
     let o = sim
         .add_obstacle(ObstacleSpec::forearm_and_hand(
             at(0.0, 0.0),
@@ -426,10 +362,7 @@ fn contact_point_follows_a_sliding_forearm() {
         let press = (k as f64 / 500.0).min(1.0) * 0.01;
         let slide = ((k as f64 - 1000.0) / 1000.0).clamp(0.0, 1.0) * 0.04;
         sim.set_obstacle_driver(o, &at(slide, press)).unwrap();
-        let tau = hold(&model, &mut data, &q0, &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
         if k > 800 && !sim.contacts().is_empty() {
             let fz: f64 = sim.contacts().iter().map(|c| c.force.z).sum();
             let x: f64 = sim

@@ -4,44 +4,15 @@
 
 mod common;
 
-use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use common::press::{
+    across_link4, held_step, hold, link4_axis_point, link4_top, lwr_world, q_horizontal,
+};
+
+use nalgebra::{DVector, Isometry3, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::{LinkPoint, RobotModel};
 use nullspace::sim::*;
 use rapier3d_f64::parry::query;
-
-/// Arm stretched horizontally along −x from the shoulder (q2 = π/2 about −y).
-fn q_horizontal() -> DVector<f64> {
-    let mut q = DVector::zeros(7);
-    q[1] = std::f64::consts::FRAC_PI_2;
-    q
-}
-
-/// `τ = M(K_P (q_d − q) − K_D q̇) + h`.
-fn hold(
-    model: &RobotModel,
-    data: &mut Data,
-    (q_d, kp, kd): (&DVector<f64>, f64, f64),
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-) -> DVector<f64> {
-    crba(model, data, q);
-    nonlinear_effects(model, data, q, qd);
-    &data.m * ((q_d - q) * kp - qd * kd) + &data.nle
-}
-
-/// The point on top of link 4's capsule (radius 0.065, centre 0.095 along the link's z).
-fn link4_top_point() -> LinkPoint {
-    LinkPoint {
-        body: 4,
-        offset: Vector3::new(0.0, 0.0, 0.095),
-    }
-}
-
-fn link4_top(model: &RobotModel, data: &mut Data, q: &DVector<f64>) -> Vector3<f64> {
-    forward_kinematics(model, data, q);
-    point_position(data, &link4_top_point()) + Vector3::new(0.0, 0.0, 0.065)
-}
 
 /// The deepest penetration between the colliders of obstacle `o` and the robot's colliders,
 /// by parry's contact query at the current poses (independent of the manifolds).
@@ -64,41 +35,54 @@ fn penetration_by_query(sim: &SimWorld, o: usize) -> f64 {
     deepest
 }
 
+/// The held LWR with a forearm (and hand, `hand`) of `soft` lying across link 4, coupled to
+/// its driver by 1000 N/m: the model, the world, our data, the held `q0`, the top of link 4
+/// and the obstacle's index.
+struct Setup(
+    RobotModel,
+    SimWorld,
+    Data,
+    DVector<f64>,
+    Vector3<f64>,
+    usize,
+);
+
+fn forearm_on_link4(hand: bool, soft: Option<Compliance>) -> Setup {
+    let q0 = q_horizontal();
+    let (model, mut sim, mut data) = lwr_world(&EngineConfig::default(), &q0);
+    let top = link4_top(&model, &mut data, &q0);
+    let (pose, mode) = (
+        across_link4(&top, 0.0, 0.0),
+        ObstacleMode::Coupled(Coupling::default()),
+    );
+    let mut spec = if hand {
+        ObstacleSpec::forearm_and_hand(pose, mode)
+    } else {
+        ObstacleSpec::forearm(pose, mode)
+    };
+    spec.compliance = soft;
+    let o = sim.add_obstacle(spec).unwrap();
+    Setup(model, sim, data, q0, top, o)
+}
+
 /// A forearm of stiffness `k` (no hand) pressed 1 cm into link 4 by its 1000 N/m coupling:
 /// at rest the force on the robot is the coupling force on the forearm and `k` times the
 /// penetration that parry measures between the two bodies; the read τ_ext is what the
 /// holding controller spends beyond `h` (Eq. 11 at rest).
 #[test]
 fn quasi_static_press_is_k_times_penetration() {
-    let model = common::lwr();
-    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
-    let mut data = Data::new(&model);
-    let q0 = q_horizontal();
-    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
-    let top = link4_top(&model, &mut data, &q0);
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-    let at = |dz: f64| {
-        Isometry3::from_parts(
-            Translation3::new(top.x, top.y - 0.15, top.z + 0.04 - dz),
-            rot,
-        )
-    };
     let k = 40_000.0; // a forearm, 40 N/mm
     let soft = Compliance {
         stiffness: k,
         damping: 2.0 * (k * 1.37_f64).sqrt(),
     };
-    let spec =
-        ObstacleSpec::forearm(at(0.0), ObstacleMode::Coupled(Coupling::default())).compliance(soft);
-    let o = sim.add_obstacle(spec).unwrap();
+    let Setup(model, mut sim, mut data, q0, top, o) = forearm_on_link4(false, Some(soft));
+    let at = |dz: f64| across_link4(&top, 0.0, dz);
     let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
     for i in 0..2500 {
         sim.set_obstacle_driver(o, &at((i as f64 / 1000.0).min(1.0) * 0.01))
             .unwrap();
-        let tau = hold(&model, &mut data, (&q0, 400.0, 40.0), &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
     }
     let f_robot = sim.total_contact_force();
     let (f_spring, _) = sim.obstacle_coupling(o).unwrap();
@@ -147,20 +131,17 @@ fn effective_mass(model: &RobotModel, q: &DVector<f64>, p: &LinkPoint, n: &Vecto
 /// down onto link 4 held by a computed-torque hold, at stiffness `k`, damping ratio `zeta`
 /// with the reduced mass, step `dt`; returns (peak, v √(k μ)).
 fn impact(k: f64, zeta: f64, v: f64, dt: f64) -> (f64, f64) {
-    let model = common::lwr();
     let config = EngineConfig {
         dt,
         ..EngineConfig::default()
     };
-    let mut sim = SimWorld::new(&model, &config).unwrap();
-    let mut data = Data::new(&model);
     let q0 = q_horizontal();
-    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+    let (model, mut sim, mut data) = lwr_world(&config, &q0);
     let top = link4_top(&model, &mut data, &q0);
     let r = 0.05;
     let m_ball = 1.0;
     let density = m_ball / (4.0 / 3.0 * std::f64::consts::PI * r * r * r);
-    let m_link = effective_mass(&model, &q0, &link4_top_point(), &Vector3::z());
+    let m_link = effective_mass(&model, &q0, &link4_axis_point(), &Vector3::z());
     let mu = m_ball * m_link / (m_ball + m_link);
     let free = Coupling {
         stiffness: 0.0,
@@ -218,27 +199,13 @@ fn impact_peak_is_v_sqrt_k_mu_at_any_step() {
 #[test]
 fn soft_tau_ext_is_the_applied_one() {
     for (kp, tol) in [(400.0, 1e-4), (25.0, 1e-3)] {
-        let model = common::lwr();
-        let config = EngineConfig::default();
-        let mut sim = SimWorld::new(&model, &config).unwrap();
-        let mut data = Data::new(&model);
-        let q_d = q_horizontal();
-        sim.set_state(&q_d, &DVector::zeros(7)).unwrap();
-        let top = link4_top(&model, &mut data, &q_d);
-        let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-        let at = |dz: f64| {
-            Isometry3::from_parts(
-                Translation3::new(top.x, top.y - 0.15, top.z + 0.04 - dz),
-                rot,
-            )
-        };
         let soft = Compliance {
             stiffness: 40_000.0,
             damping: 200.0,
         };
-        let spec = ObstacleSpec::forearm(at(0.0), ObstacleMode::Coupled(Coupling::default()))
-            .compliance(soft);
-        let o = sim.add_obstacle(spec).unwrap();
+        let Setup(model, mut sim, mut data, q_d, top, o) = forearm_on_link4(false, Some(soft));
+        let config = EngineConfig::default();
+        let at = |dz: f64| across_link4(&top, 0.0, dz);
         let (mut q, mut qd) = (q_d.clone(), DVector::zeros(7));
         let (mut q1, mut qd1) = (q.clone(), qd.clone());
         let mut tau_ext = DVector::zeros(7);
@@ -273,31 +240,13 @@ fn soft_tau_ext_is_the_applied_one() {
 /// 2000 engine steps of a forearm pressed on the held arm, rigid or soft (25 N/mm): for
 /// counting the instructions of `SimWorld::step` under callgrind (`docs/contact.md`).
 fn step_cost(soft: Option<Compliance>) {
-    let model = common::lwr();
-    let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
-    let mut data = Data::new(&model);
-    let q0 = q_horizontal();
-    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
-    let top = link4_top(&model, &mut data, &q0);
-    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
-    let at = |dz: f64| {
-        Isometry3::from_parts(
-            Translation3::new(top.x, top.y - 0.15, top.z + 0.04 - dz),
-            rot,
-        )
-    };
-    let mut spec =
-        ObstacleSpec::forearm_and_hand(at(0.0), ObstacleMode::Coupled(Coupling::default()));
-    spec.compliance = soft;
-    let o = sim.add_obstacle(spec).unwrap();
-    sim.set_obstacle_driver(o, &at(0.01)).unwrap();
+    let Setup(model, mut sim, mut data, q0, top, o) = forearm_on_link4(true, soft);
+    sim.set_obstacle_driver(o, &across_link4(&top, 0.0, 0.01))
+        .unwrap();
     let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
     for _ in 0..2000 {
-        let tau = hold(&model, &mut data, (&q0, 400.0, 40.0), &q, &qd);
-        sim.apply_joint_torques(&tau).unwrap();
-        sim.step().unwrap();
+        held_step(&mut sim, (&model, &mut data), &q0, &mut q, &mut qd);
         sim.contact_joint_torque(&mut tau_ext).unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
     }
     assert!(!sim.contacts().is_empty());
 }

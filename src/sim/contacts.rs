@@ -2,7 +2,7 @@
 //! torque they cause.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-use rapier3d_f64::prelude::{ColliderHandle, PhysicsWorld};
+use rapier3d_f64::prelude::{ColliderHandle, ContactData, ContactPair, PhysicsWorld};
 
 use super::convert::to_na;
 use super::obstacles::Obstacles;
@@ -51,22 +51,95 @@ fn rotate_in_plane(v: &Vector3<f64>, d: &Vector3<f64>, a: f64) -> Vector3<f64> {
     v * c + d.cross(v) * s
 }
 
-/// The contacts on the robot's links after a step (at most [`MAX_CONTACTS`]; the rest
-/// counted).
+/// At most [`MAX_CONTACTS`] items of a step, the rest counted, so that reading contacts
+/// never allocates.
 #[derive(Clone, Debug)]
-pub(crate) struct LinkContacts {
-    /// The contacts kept (capacity [`MAX_CONTACTS`]).
-    pub(crate) list: Vec<LinkContact>,
+pub(crate) struct Bounded<T> {
+    /// The items kept (capacity [`MAX_CONTACTS`]).
+    pub(crate) list: Vec<T>,
     /// How many more were found and left out.
     pub(crate) dropped: usize,
 }
 
-impl Default for LinkContacts {
+impl<T> Default for Bounded<T> {
     fn default() -> Self {
         Self {
             list: Vec::with_capacity(MAX_CONTACTS),
             dropped: 0,
         }
+    }
+}
+
+impl<T> Bounded<T> {
+    /// Empties the list for a new step.
+    pub(crate) fn clear(&mut self) {
+        self.list.clear();
+        self.dropped = 0;
+    }
+
+    /// Keeps `item`, or counts it when the list is full.
+    pub(crate) fn push(&mut self, item: T) {
+        if self.list.len() == MAX_CONTACTS {
+            self.dropped += 1;
+        } else {
+            self.list.push(item);
+        }
+    }
+}
+
+/// One contact pair of a robot collider in the narrow phase.
+pub(crate) struct RobotPair<'a> {
+    /// The robot's collider and its model body index.
+    pub(crate) collider: ColliderHandle,
+    pub(crate) body: usize,
+    /// The pair.
+    pub(crate) pair: &'a ContactPair,
+    /// Whether the robot's collider is the pair's collider 1.
+    pub(crate) robot_is_1: bool,
+    /// The other collider.
+    pub(crate) other: ColliderHandle,
+}
+
+/// Every contact pair of the robot's colliders (`(collider, body)`) in `world`'s narrow phase.
+pub(crate) fn robot_pairs<'a>(
+    world: &'a PhysicsWorld,
+    robot_colliders: &'a [(ColliderHandle, usize)],
+) -> impl Iterator<Item = RobotPair<'a>> {
+    robot_colliders.iter().flat_map(move |&(ch, body)| {
+        world.narrow_phase.contact_pairs_with(ch).map(move |pair| {
+            let robot_is_1 = pair.collider1 == ch;
+            RobotPair {
+                collider: ch,
+                body,
+                pair,
+                robot_is_1,
+                other: if robot_is_1 {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                },
+            }
+        })
+    })
+}
+
+/// The contacts on the robot's links after a step.
+pub(crate) type LinkContacts = Bounded<LinkContact>;
+
+/// The friction impulse (world frame) on body 1 of a solver contact: `(λ_1, λ_2)` in the
+/// basis `t_1`, `t_2 = d_1 × t_1`, `t_1` recovered from the warm-start impulse, which Rapier
+/// stores in both the basis and the world frame; `d_1` the normal force direction on body 1.
+fn friction_impulse(cd: &ContactData, d1: &Vector3<f64>) -> Vector3<f64> {
+    let (lt, lw) = (cd.tangent_impulse, cd.warmstart_tangent_impulse);
+    let w_world = to_na(cd.warmstart_tangent_world);
+    if lt.norm() > 0.0 && w_world.norm() > 0.0 && lw.norm() > 0.0 {
+        // w_world = cos φ t1 + sin φ t2 (scaled), φ = atan2(lw.y, lw.x): the total friction
+        // impulse lies at atan2(lt.y, lt.x) in the basis.
+        let phi = lw.y.atan2(lw.x);
+        let theta = lt.y.atan2(lt.x);
+        rotate_in_plane(&w_world.normalize(), d1, theta - phi) * lt.norm()
+    } else {
+        Vector3::zeros()
     }
 }
 
@@ -76,9 +149,7 @@ impl LinkContacts {
     /// Per solver contact: the accumulated normal impulse `λ_n` and friction impulse
     /// `(λ_1, λ_2)` (over every substep) divided by the step's `dt`. Rapier applies
     /// `−n λ_n + t_1 λ_1 + t_2 λ_2` to the pair's first body (`n` points from collider 1 to
-    /// collider 2, `t_2 = −n × t_1`); the friction basis `t_1` is not stored, so it is
-    /// recovered from the warm-start impulse, which Rapier stores in both the basis and the
-    /// world frame.
+    /// collider 2) at the lever arm it froze ([`LinkContact::lever`]).
     pub(crate) fn collect(
         &mut self,
         world: &PhysicsWorld,
@@ -86,82 +157,50 @@ impl LinkContacts {
         obstacles: &Obstacles,
         dt: f64,
     ) {
-        self.list.clear();
-        self.dropped = 0;
+        self.clear();
         let inv_dt = 1.0 / dt;
-        for &(ch, body) in robot_colliders {
-            for pair in world.narrow_phase.contact_pairs_with(ch) {
-                let robot_is_1 = pair.collider1 == ch;
-                let other = if robot_is_1 {
-                    pair.collider2
-                } else {
-                    pair.collider1
-                };
-                let obstacle = obstacles.of_collider(other);
-                for m in pair.solver_manifolds() {
-                    let n = to_na(m.data.normal);
-                    let d1 = -n; // force direction on body 1
-                    for sc in &m.data.solver_contacts {
-                        let id = (sc.contact_id[0] & 0x7fff_ffff) as usize;
-                        let Some(pt) = m.points.get(id) else {
-                            continue;
-                        };
-                        let cd = &pt.data;
-                        let (lt, lw) = (cd.tangent_impulse, cd.warmstart_tangent_impulse);
-                        let w_world = to_na(cd.warmstart_tangent_world);
-                        let friction = if lt.norm() > 0.0 && w_world.norm() > 0.0 && lw.norm() > 0.0
-                        {
-                            // w_world = cos φ t1 + sin φ t2 (scaled), φ = atan2(lw.y, lw.x):
-                            // the total friction impulse lies at atan2(lt.y, lt.x) in the basis.
-                            let phi = lw.y.atan2(lw.x);
-                            let theta = lt.y.atan2(lt.x);
-                            rotate_in_plane(&w_world.normalize(), &d1, theta - phi) * lt.norm()
-                        } else {
-                            Vector3::zeros()
-                        };
-                        let on_body1 = (d1 * cd.impulse + friction) * inv_dt;
-                        let force = if robot_is_1 { on_body1 } else { -on_body1 };
-                        if force == Vector3::zeros() {
-                            continue;
-                        }
-                        if self.list.len() == MAX_CONTACTS {
-                            self.dropped += 1;
-                            continue;
-                        }
-                        let (p1, p2) = m.data.solver_contact_world_points(sc, &world.bodies);
-                        let point = 0.5 * (to_na(p1) + to_na(p2));
-                        let lever = to_na(if robot_is_1 {
-                            cd.solver_dp1
-                        } else {
-                            cd.solver_dp2
-                        });
-                        self.list.push(LinkContact {
-                            body,
-                            point,
-                            lever,
-                            force,
-                            normal: if robot_is_1 { n } else { -n },
-                            collider: ch,
-                            other,
-                            obstacle,
-                        });
+        for rp in robot_pairs(world, robot_colliders) {
+            let obstacle = obstacles.of_collider(rp.other);
+            for m in rp.pair.solver_manifolds() {
+                let n = to_na(m.data.normal);
+                let d1 = -n; // force direction on body 1
+                for sc in &m.data.solver_contacts {
+                    let id = (sc.contact_id[0] & 0x7fff_ffff) as usize;
+                    let Some(pt) = m.points.get(id) else {
+                        continue;
+                    };
+                    let cd = &pt.data;
+                    let on_body1 = (d1 * cd.impulse + friction_impulse(cd, &d1)) * inv_dt;
+                    let force = if rp.robot_is_1 { on_body1 } else { -on_body1 };
+                    if force == Vector3::zeros() {
+                        continue;
                     }
+                    let (p1, p2) = m.data.solver_contact_world_points(sc, &world.bodies);
+                    let dp = if rp.robot_is_1 {
+                        cd.solver_dp1
+                    } else {
+                        cd.solver_dp2
+                    };
+                    self.push(LinkContact {
+                        body: rp.body,
+                        point: 0.5 * (to_na(p1) + to_na(p2)),
+                        lever: to_na(dp),
+                        force,
+                        normal: if rp.robot_is_1 { n } else { -n },
+                        collider: rp.collider,
+                        other: rp.other,
+                        obstacle,
+                    });
                 }
             }
         }
     }
-}
 
-impl LinkContacts {
     /// Appends the soft-tissue patches of the step (their forces were not solver impulses).
     pub(crate) fn extend_soft(&mut self, soft: &SoftContacts) {
         self.dropped += soft.dropped;
         for s in &soft.list {
-            if self.list.len() == MAX_CONTACTS {
-                self.dropped += 1;
-            } else {
-                self.list.push(s.contact);
-            }
+            self.push(s.contact);
         }
     }
 }

@@ -24,7 +24,7 @@ use nalgebra::Vector3;
 use rapier3d_f64::math::Pose;
 use rapier3d_f64::prelude::{ColliderHandle, ColliderSet, PhysicsWorld, RigidBodySet};
 
-use super::contacts::{LinkContact, MAX_CONTACTS};
+use super::contacts::{robot_pairs, Bounded, LinkContact};
 use super::convert::{to_glam, to_na};
 use super::obstacles::Obstacles;
 use super::SimError;
@@ -114,24 +114,9 @@ fn contact_area(
     })
 }
 
-/// The soft contact patches of the step (capacity [`MAX_CONTACTS`]; more are counted and
-/// left out).
-#[derive(Clone, Debug)]
-pub(crate) struct SoftContacts {
-    /// The patches of the step, computed before it and applied over it.
-    pub(crate) list: Vec<SoftPatch>,
-    /// How many more were found and left out.
-    pub(crate) dropped: usize,
-}
-
-impl Default for SoftContacts {
-    fn default() -> Self {
-        Self {
-            list: Vec::with_capacity(MAX_CONTACTS),
-            dropped: 0,
-        }
-    }
-}
+/// The soft contact patches of the step, computed before it and applied over it (at most
+/// [`MAX_CONTACTS`](super::MAX_CONTACTS); more are counted and left out).
+pub(crate) type SoftContacts = Bounded<SoftPatch>;
 
 /// What one manifold's geometry gives: patch centre, normal out of collider 1, penetration.
 fn patch_geometry(
@@ -164,58 +149,45 @@ impl SoftContacts {
         robot_colliders: &[(ColliderHandle, usize)],
         obstacles: &Obstacles,
     ) {
-        self.list.clear();
-        self.dropped = 0;
+        self.clear();
         if !obstacles.any_compliant() {
             return;
         }
         let (bodies, colliders) = (&world.bodies, &world.colliders);
-        for &(ch, body) in robot_colliders {
-            for pair in world.narrow_phase.contact_pairs_with(ch) {
-                let robot_is_1 = pair.collider1 == ch;
-                let other = if robot_is_1 {
-                    pair.collider2
-                } else {
-                    pair.collider1
-                };
-                let Some(i) = obstacles.of_collider(other) else {
+        for rp in robot_pairs(world, robot_colliders) {
+            let Some(i) = obstacles.of_collider(rp.other) else {
+                continue;
+            };
+            let Some(c) = obstacles.compliance(i) else {
+                continue;
+            };
+            let (h1, h2) = (rp.pair.collider1, rp.pair.collider2);
+            let (pos1, pos2) = (colliders[h1].position(), colliders[h2].position());
+            for m in rp.pair.manifolds() {
+                let Some((p, n1, depth)) = patch_geometry(m, pos1, pos2) else {
                     continue;
                 };
-                let Some(c) = obstacles.compliance(i) else {
-                    continue;
+                let rate = approach_rate(bodies, colliders, (h1, h2), &p, &n1);
+                let f = (c.stiffness * depth + c.damping * rate).max(0.0);
+                // n1 points out of collider 1: the robot is pushed along −n if it is 1.
+                let normal = if rp.robot_is_1 { n1 } else { -n1 };
+                let contact = LinkContact {
+                    body: rp.body,
+                    point: p,
+                    lever: p - com_of(bodies, colliders, rp.collider),
+                    force: -normal * f,
+                    normal,
+                    collider: rp.collider,
+                    other: rp.other,
+                    obstacle: Some(i),
                 };
-                let (h1, h2) = (pair.collider1, pair.collider2);
-                let (pos1, pos2) = (colliders[h1].position(), colliders[h2].position());
-                for m in pair.manifolds() {
-                    let Some((p, n1, depth)) = patch_geometry(m, pos1, pos2) else {
-                        continue;
-                    };
-                    let rate = approach_rate(bodies, colliders, (h1, h2), &p, &n1);
-                    let f = (c.stiffness * depth + c.damping * rate).max(0.0);
-                    // n1 points out of collider 1: the robot is pushed along −n if it is 1.
-                    let normal = if robot_is_1 { n1 } else { -n1 };
-                    let contact = LinkContact {
-                        body,
-                        point: p,
-                        lever: p - com_of(bodies, colliders, ch),
-                        force: -normal * f,
-                        normal,
-                        collider: ch,
-                        other,
-                        obstacle: Some(i),
-                    };
-                    if self.list.len() == MAX_CONTACTS {
-                        self.dropped += 1;
-                        continue;
-                    }
-                    self.list.push(SoftPatch {
-                        contact,
-                        penetration: depth,
-                        rate,
-                        area: contact_area(colliders, (h1, h2), depth),
-                        load_area: contact_area(colliders, (h1, h2), depth.max(f / c.stiffness)),
-                    });
-                }
+                self.push(SoftPatch {
+                    contact,
+                    penetration: depth,
+                    rate,
+                    area: contact_area(colliders, (h1, h2), depth),
+                    load_area: contact_area(colliders, (h1, h2), depth.max(f / c.stiffness)),
+                });
             }
         }
     }

@@ -3,6 +3,7 @@
 
 pub mod alloc;
 pub mod plant;
+pub mod press;
 pub mod rrd;
 
 use nalgebra::DVector;
