@@ -57,7 +57,7 @@ fn safety_figures_events_and_summary_lines() {
         "{}",
         events[0].text
     );
-    let table = summary_table(&[out.summary.clone()]);
+    let table = summary_table(std::slice::from_ref(&out.summary));
     for line in [
         "torso: peak force",
         "torso: peak pressure",
