@@ -107,3 +107,29 @@ fn bad_soft_contact_input_names_the_field() {
         assert_eq!(e.trim().lines().count(), 1, "{e}");
     }
 }
+
+/// The recording of a scene with safety figures holds them as a document (`/safety`) and its
+/// limit events in the log.
+#[test]
+fn recording_holds_the_safety_figures() {
+    let rrd = common::scratch("soft_scenes").join("torso.rrd");
+    let out = common::scene(&[
+        "run",
+        "scenes/torso_approach.toml",
+        "--duration",
+        "13.2",
+        "--set",
+        "obstacles.0.max_force=30.0",
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("torso: peak force"), "{text}");
+    let s = common::read_rrd(&rrd);
+    assert!(!s["entities"]["/safety"].is_null(), "no /safety document");
+}

@@ -266,6 +266,14 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         let table = summary_table(&summaries);
         recorder.document(COMPARISON, &format!("```text\n{table}```\n"))?;
     }
+    for (run, _, s) in results.iter().filter(|(_, _, s)| !s.safety.is_empty()) {
+        let path = if results.len() > 1 {
+            format!("{run}/safety")
+        } else {
+            "safety".to_string()
+        };
+        recorder.document(&path, &nullspace::record::safety_markdown(&s.safety))?;
+    }
     recorder.flush()?;
     if let Some(dir) = &opts.plot {
         if results.len() > 1 {

@@ -13,6 +13,6 @@ pub use self::rerun::{
 };
 pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
-pub use safety::{Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
+pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{summary_table, Summary, SummaryBuilder};
 pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

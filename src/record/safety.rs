@@ -168,6 +168,16 @@ impl SafetyMonitor {
     }
 }
 
+/// The safety figures of one run as a Markdown table, for the recording (entity `safety`
+/// of the run).
+pub fn safety_markdown(figures: &[ObstacleSafety]) -> String {
+    let mut md = String::from("| figure | value |\n|---|---|\n");
+    for (label, value) in figures.iter().flat_map(ObstacleSafety::rows) {
+        md.push_str(&format!("| {label} | {value} |\n"));
+    }
+    md
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
