@@ -15,6 +15,7 @@ use super::joint::{Effort, EngineJoint};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
+use super::soft::{SoftContacts, SoftPatch};
 use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, RobotModel};
@@ -90,6 +91,9 @@ pub struct SimWorld {
     /// Joint state buffers (n).
     q: DVector<f64>,
     qd: DVector<f64>,
+    /// Joint positions at the start of the last step (n): the configuration at which Rapier
+    /// built that step's contact Jacobians.
+    q_start: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
@@ -104,6 +108,8 @@ pub struct SimWorld {
     ext_moment: Vec<Vector3<f64>>,
     /// Contacts on robot links after the last step.
     contacts: LinkContacts,
+    /// Soft-tissue contact patches of the last step (also in `contacts`).
+    soft: SoftContacts,
     /// The obstacles (their bodies and colliders are in `world`).
     obstacles: Obstacles,
     /// The ideal contact model.
@@ -347,6 +353,7 @@ impl SimWorld {
             disp: vec![0.0; n],
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
+            q_start: DVector::zeros(n),
             tau: DVector::zeros(n),
             saturated: vec![false; n],
             saturated_steps_joint: vec![0; n],
@@ -354,6 +361,7 @@ impl SimWorld {
             ext_force: vec![Vector3::zeros(); nb],
             ext_moment: vec![Vector3::zeros(); nb],
             contacts: LinkContacts::default(),
+            soft: SoftContacts::default(),
             obstacles: Obstacles::default(),
             ideal: IdealContactModel::new(n),
             time: 0.0,
@@ -543,8 +551,8 @@ impl SimWorld {
 
     /// Advances the world by `dt`: applies the clamped joint torques (`+τ·axis` on the
     /// child link, `−τ·axis` on the parent), the accumulated link forces, the obstacle
-    /// couplings and the ideal contact force; steps Rapier; clears the forces; reads the
-    /// contacts back.
+    /// couplings, the ideal contact force and the soft-tissue contact forces; steps Rapier;
+    /// clears the forces; reads the contacts back.
     pub fn step(&mut self) -> Result<(), SimError> {
         if self.saturated.iter().any(|s| *s) {
             self.saturated_steps += 1;
@@ -555,6 +563,11 @@ impl SimWorld {
             }
         }
         self.apply_ideal_contact()?;
+        self.save_step_start()?;
+        self.soft
+            .compute(&self.world, &self.robot_colliders, &self.obstacles);
+        self.soft
+            .apply(&mut self.world.bodies, &self.world.colliders);
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
         // Joint torques.
@@ -603,6 +616,7 @@ impl SimWorld {
         let (world, colliders) = (&self.world, &self.robot_colliders);
         self.contacts
             .collect(world, colliders, &self.obstacles, self.config.dt);
+        self.contacts.extend_soft(&self.soft);
         self.time += self.config.dt;
         self.steps += 1;
         Ok(())
@@ -648,6 +662,23 @@ impl SimWorld {
         self.obstacles.set_driver(i, pose, &mut self.world.bodies)
     }
 
+    /// Sets the linear velocity (m/s, world frame) of obstacle `i`'s body, e.g. to throw a
+    /// free body at the robot.
+    pub fn set_obstacle_velocity(&mut self, i: usize, v: &Vector3<f64>) -> Result<(), SimError> {
+        if v.iter().any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite("obstacle velocity"));
+        }
+        let o = self.obstacles.get(i)?;
+        self.world.bodies[o.body].set_linvel(to_glam(v), true);
+        Ok(())
+    }
+
+    /// The linear velocity (m/s, world frame) of obstacle `i`'s centre of mass.
+    pub fn obstacle_velocity(&self, i: usize) -> Result<Vector3<f64>, SimError> {
+        let o = self.obstacles.get(i)?;
+        Ok(to_na(self.world.bodies[o.body].linvel()))
+    }
+
     /// The driver pose of obstacle `i`.
     pub fn obstacle_driver_pose(&self, i: usize) -> Result<Isometry3<f64>, SimError> {
         Ok(self.obstacles.get(i)?.driver)
@@ -681,6 +712,13 @@ impl SimWorld {
         &self.contacts.list
     }
 
+    /// The soft-tissue contact patches of the last step (obstacles with a
+    /// [`Compliance`](super::Compliance)): their force is computed at the step's start and
+    /// held over it; they are also in [`SimWorld::contacts`].
+    pub fn soft_contacts(&self) -> &[SoftPatch] {
+        &self.soft.list
+    }
+
     /// Contacts left out of [`SimWorld::contacts`] at the last step because more than
     /// [`MAX_CONTACTS`](super::MAX_CONTACTS) were found.
     pub fn dropped_contacts(&self) -> usize {
@@ -693,8 +731,12 @@ impl SimWorld {
     }
 
     /// Joint torque of the last step's contacts, `τ_ext = −Σ_c J_c(p_c)ᵀ F_c` (n), Eq. (11)
-    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`. `J_c` is the linear part (3×n) of the point
-    /// Jacobian of contact point `p_c` on its link, at the engine's current `q`.
+    /// sign: `M q̈ + C q̇ + g + τ_ext = τ`: the generalized force the engine applied.
+    ///
+    /// `J_c` is the linear part (3×n) of the point Jacobian of `p_c` on its link where Rapier
+    /// built it: at the `q` of the step's start, `p_c` = the link's centre of mass there plus
+    /// the solver's frozen lever arm ([`LinkContact::lever`]). `F_c` is the impulse summed
+    /// over the substeps divided by `dt`.
     pub fn contact_joint_torque(&mut self, tau_ext: &mut DVector<f64>) -> Result<(), SimError> {
         if tau_ext.len() != self.nv() {
             return Err(SimError::WrongLength {
@@ -703,19 +745,25 @@ impl SimWorld {
                 expected: self.nv(),
             });
         }
-        self.kinematics_at_engine_state()?;
+        forward_kinematics(&self.model, &mut self.data, &self.q_start);
         tau_ext.fill(0.0);
-        let ws = (&self.model, &self.data, &mut self.jac);
+        let (model, data, jac) = (&self.model, &self.data, &mut self.jac);
         for c in &self.contacts.list {
-            add_point_torque(
-                (ws.0, ws.1, &mut *ws.2),
-                c.body,
-                &c.point,
-                &c.force,
-                tau_ext,
-            );
+            let com = data.o_p[c.body] + data.o_r[c.body] * model.bodies[c.body].inertia.com();
+            let p = com + c.lever;
+            add_point_torque((model, data, &mut *jac), c.body, &p, &c.force, tau_ext);
         }
         Ok(())
+    }
+
+    /// Keeps `q` at the start of the step ([`SimWorld::contact_joint_torque`] needs it).
+    fn save_step_start(&mut self) -> Result<(), SimError> {
+        let mut q = std::mem::replace(&mut self.q_start, DVector::zeros(0));
+        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
+        let r = self.read_state(&mut q, &mut qd);
+        self.q_start = q;
+        self.qd = qd;
+        r
     }
 
     /// Our forward kinematics (`self.data`) at the engine's current `q`.
