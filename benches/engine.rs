@@ -8,6 +8,8 @@
 //! controller, engine, contact read-back, trace row, events and the 3-D snapshot every 10th
 //! step into a Rerun file recording, as `scene run --save` does (the recording's file write
 //! happens once, at the end of a run, and is not part of a step).
+//! `sim/full_step_case2_sensing`: the same step on `scenes/case2_engine_msr_real.toml` with a
+//! 1-step torque delay and a ±10 % model error (the cost of imperfect sensing and model).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -115,8 +117,13 @@ const FULL_START: f64 = 13.0;
 
 /// The Case II engine scene, with the forearm held pressed from its key at 12.5 s on.
 fn case2_pressed() -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/case2_engine_msr.toml");
-    let mut scene = Scene::load(&path, &[]).expect("scene loads");
+    pressed("case2_engine_msr", &[])
+}
+
+/// Scene `name` with `overrides`, the forearm held pressed from its key at 12.5 s on.
+fn pressed(name: &str, overrides: &[String]) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.toml"));
+    let mut scene = Scene::load(&path, overrides).expect("scene loads");
     let keys: Vec<_> = scene.file.obstacles[0]
         .path
         .iter()
@@ -151,18 +158,36 @@ fn pressed_run<'s>(
 }
 
 fn full_step(c: &mut Criterion) {
-    let scene = case2_pressed();
-    let rrd = Path::new(env!("CARGO_TARGET_TMPDIR")).join("full_step_case2.rrd");
+    let mut g = c.benchmark_group("sim");
+    full_step_of(&mut g, "full_step_case2", &case2_pressed());
+    // The same step with every imperfection of issue 21 on: `[sensing]` of
+    // case2_engine_msr_real.toml (noise, quantization, low-pass, 2-step delay) plus a torque
+    // delay and a ±10 % inertial model error.
+    let overrides = [
+        "sensing.tau_delay=1".to_string(),
+        "robot.model_error={ percent = 10.0, seed = 1 }".to_string(),
+    ];
+    let real = pressed("case2_engine_msr_real", &overrides);
+    full_step_of(&mut g, "full_step_case2_sensing", &real);
+    g.finish();
+}
+
+/// Times [`Runner::step`] of `scene` (pressed, recorded to a file) as bench `name`.
+fn full_step_of(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    scene: &Scene,
+) {
+    let rrd = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.rrd"));
     let recorder = Recorder::new(RecordTarget::File(rrd), "nullspace/bench").expect("recorder");
     let mut runs = 0;
-    let (mut runner, mut sink) = pressed_run(&scene, &recorder, "run0");
-    let mut g = c.benchmark_group("sim");
-    g.bench_function("full_step_case2", |b| {
+    let (mut runner, mut sink) = pressed_run(scene, &recorder, "run0");
+    g.bench_function(name, |b| {
         b.iter_custom(|iters| {
             // A fresh run (untimed) when this one would run out of steps.
             if (runner.total_steps() - runner.steps_taken()) < iters as usize {
                 runs += 1;
-                (runner, sink) = pressed_run(&scene, &recorder, &format!("run{runs}"));
+                (runner, sink) = pressed_run(scene, &recorder, &format!("run{runs}"));
             }
             let t0 = Instant::now();
             for _ in 0..iters {
@@ -172,7 +197,6 @@ fn full_step(c: &mut Criterion) {
             dt
         })
     });
-    g.finish();
 }
 
 criterion_group!(benches, bench, full_step);

@@ -9,6 +9,7 @@ pub mod gain;
 pub mod model;
 pub mod record;
 pub mod scene;
+pub mod sensing;
 pub mod sim;
 pub mod sweep;
 pub mod trajectory;

@@ -8,6 +8,7 @@
 mod error;
 mod inertia;
 mod joint;
+mod perturb;
 mod small;
 pub mod synthetic;
 mod urdf;
@@ -15,6 +16,7 @@ mod urdf;
 pub use error::ModelError;
 pub use inertia::{validate_inertial, Inertia, InertiaDefect};
 pub use joint::{BodyRates, Joint, JointKind, JointLimits};
+pub use perturb::{perturb_inertia, BodyFactors, InertialPerturbation, PerturbationError};
 pub(crate) use small::mul3;
 
 use nalgebra::{Isometry3, Vector3};

@@ -43,8 +43,14 @@ pub struct CsvWriter<W: Write> {
 
 impl<W: Write> CsvWriter<W> {
     /// Writes the header of a trace of `joints` joints and `tasks` tasks to `out`.
-    pub fn new(mut out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
-        let row = Trace::new(joints, tasks, 1);
+    pub fn new(out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
+        Self::with_layout(out, &Trace::new(joints, tasks, 0))
+    }
+
+    /// Writes the header of traces of `layout`'s columns (e.g. with the measured state,
+    /// [`Trace::with_measured`]) to `out`.
+    pub fn with_layout(mut out: W, layout: &Trace) -> std::io::Result<Self> {
+        let row = layout.empty_like(1);
         writeln!(out, "{}", row.columns().join(","))?;
         let line = String::with_capacity(row.width() * 24);
         Ok(Self { out, row, line })

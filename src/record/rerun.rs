@@ -156,6 +156,9 @@ pub struct RunSpec<'a> {
     pub obstacles: &'a [Obstacle],
     /// Number of tasks in the trace (as in `Trace::new`).
     pub tasks: usize,
+    /// Whether the trace holds the measured state (`Trace::with_measured`: a run with
+    /// `[sensing]`), recorded as `plots/q_meas/i`, `plots/qd_meas/i`.
+    pub measured: bool,
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
@@ -453,6 +456,8 @@ pub struct RunRecorder {
     width: usize,
     /// Joints and tasks of this run.
     layout: (usize, usize),
+    /// Whether its rows hold the measured state.
+    measured: bool,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -486,6 +491,7 @@ impl RunRecorder {
             ee_columns: None,
             width: 0,
             layout: (0, 0),
+            measured: false,
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -525,6 +531,10 @@ impl RunRecorder {
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
         let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
+        let layout = match spec.measured {
+            true => layout.with_measured(),
+            false => layout,
+        };
         let series = series::layout(&layout, &prefix, spec.series);
         series::log_styles(&stream, &series, &layout, &prefix, color)?;
         let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
@@ -557,6 +567,7 @@ impl RunRecorder {
             ee_columns,
             width: layout.width(),
             layout: (spec.model.nv(), spec.tasks),
+            measured: spec.measured,
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -651,9 +662,9 @@ impl RunRecorder {
     /// [`TOOL_PATH_VERTICES`]). Memory stays bounded however many steps come.
     pub fn streaming(mut self, expected_steps: usize) -> Self {
         if self.stream.is_some() && self.streamed.is_none() {
-            let (n, l) = self.layout;
             let rows = self.chunk_rows;
-            self.streamed = Some(Box::new(Streamed::new(n, l, rows, expected_steps)));
+            let pending = self.pending_trace(rows);
+            self.streamed = Some(Box::new(Streamed::new(pending, expected_steps)));
         }
         self
     }
@@ -661,10 +672,10 @@ impl RunRecorder {
     /// Sends to a file every `rows` control steps (≥ 1) instead of [`CHUNK_ROWS`].
     pub fn with_chunk_rows(mut self, rows: usize) -> Self {
         self.chunk_rows = rows.max(1);
+        let pending = self.pending_trace(self.chunk_rows);
         if let Some(st) = self.streamed.as_deref_mut() {
             if st.pending.is_empty() {
-                let (n, l) = self.layout;
-                st.pending = Trace::new(n, l, self.chunk_rows);
+                st.pending = pending;
             }
         }
         self
@@ -690,14 +701,27 @@ impl RunRecorder {
             });
         }
         let rows = self.chunk_rows;
-        let st = self
-            .streamed
-            .get_or_insert_with(|| Box::new(Streamed::new(n, l, rows, 0)));
+        if self.streamed.is_none() {
+            self.streamed = Some(Box::new(Streamed::new(self.pending_trace(rows), 0)));
+        }
+        let Some(st) = self.streamed.as_deref_mut() else {
+            return Ok(());
+        };
         st.push(s, self.ee_columns);
         if st.pending.len() >= rows {
             self.send_pending(None)?;
         }
         Ok(())
+    }
+
+    /// An empty trace of this run's layout, room for `rows` rows.
+    fn pending_trace(&self, rows: usize) -> Trace {
+        let (n, l) = self.layout;
+        let t = Trace::new(n, l, rows);
+        match self.measured {
+            true => t.with_measured(),
+            false => t,
+        }
     }
 
     /// The trace must have the layout this run was started with.
@@ -969,9 +993,10 @@ struct Streamed {
 }
 
 impl Streamed {
-    fn new(joints: usize, tasks: usize, chunk_rows: usize, expected: usize) -> Self {
+    /// Rows buffered in `pending` (empty, of the run's layout), `expected` rows in all.
+    fn new(pending: Trace, expected: usize) -> Self {
         Self {
-            pending: Trace::new(joints, tasks, chunk_rows),
+            pending,
             path: ToolPath::new(expected),
             last_tool: None,
         }

@@ -42,6 +42,17 @@ pub struct StepRecord<'a> {
     pub contact_force: Vector3<f64>,
     /// Whether any contact is active.
     pub contact_active: bool,
+    /// What the controller measured of `q`, `q̇` (imperfect sensing); `None` without sensing.
+    pub measured: Option<Measured<'a>>,
+}
+
+/// The joint state as the controller measured it (the sensors of `[sensing]`).
+#[derive(Clone, Copy, Debug)]
+pub struct Measured<'a> {
+    /// Measured joint positions (n, rad).
+    pub q: &'a DVector<f64>,
+    /// Measured joint velocities (n, rad/s).
+    pub qd: &'a DVector<f64>,
 }
 
 /// What happened, as a text log entry.
@@ -90,6 +101,8 @@ pub struct Snapshot {
 pub struct Trace {
     n: usize,
     tasks: usize,
+    /// Whether the rows end with the measured `q_meas1..n, qd_meas1..n`.
+    measured: bool,
     columns: Vec<String>,
     values: Vec<f64>,
     /// Events in time order.
@@ -118,9 +131,40 @@ impl Trace {
         Self {
             n,
             tasks,
+            measured: false,
             columns,
             values: Vec::with_capacity(width * steps),
             events: Vec::new(),
+        }
+    }
+
+    /// This layout with the measured state at the end of each row: `q_meas1..n`,
+    /// `qd_meas1..n` (the columns of a run with `[sensing]`; room kept for as many rows).
+    pub fn with_measured(mut self) -> Self {
+        if self.measured {
+            return self;
+        }
+        let rows = self.capacity();
+        self.measured = true;
+        for group in ["q_meas", "qd_meas"] {
+            self.columns
+                .extend((1..=self.n).map(|i| format!("{group}{i}")));
+        }
+        self.values.reserve_exact(rows * self.width());
+        self
+    }
+
+    /// Whether the rows hold the measured state ([`Trace::with_measured`]).
+    pub fn has_measured(&self) -> bool {
+        self.measured
+    }
+
+    /// An empty trace of the same layout, with room for `steps` rows.
+    pub fn empty_like(&self, steps: usize) -> Self {
+        let t = Self::new(self.n, self.tasks, steps);
+        match self.measured {
+            true => t.with_measured(),
+            false => t,
         }
     }
 
@@ -204,5 +248,14 @@ impl Trace {
         }
         v.extend(s.contact_force.iter());
         v.push(if s.contact_active { 1.0 } else { 0.0 });
+        if self.measured {
+            match s.measured {
+                Some(m) => {
+                    v.extend(m.q.iter().take(self.n));
+                    v.extend(m.qd.iter().take(self.n));
+                }
+                None => v.extend(std::iter::repeat_n(f64::NAN, 2 * self.n)),
+            }
+        }
     }
 }

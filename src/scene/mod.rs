@@ -6,6 +6,7 @@
 //! [`Runner`] one step at a time).
 
 mod file;
+mod models;
 mod obstacles;
 mod options;
 mod path;
@@ -13,6 +14,7 @@ mod run;
 #[allow(clippy::module_inception)]
 mod scene;
 mod schema;
+mod sensing;
 mod sink;
 
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};

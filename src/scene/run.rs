@@ -19,10 +19,12 @@ use super::schema::{ContactModel, MsrSource};
 use crate::control::{
     Controller, ControllerKind, Reference as TaskReference, SingularTreatment, TaskKind,
 };
+use crate::dynamics::Data;
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+    Event, EventKind, Measured, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
 };
+use crate::sensing::Sensors;
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
 use crate::trajectory::{
     quaternion_error, JointTrajectory, OrientationTrajectory, PointTrajectory,
@@ -130,6 +132,9 @@ pub struct Runner<'s> {
     ori_ref: OrientationTrajectory,
     tool_frame: usize,
     observer: Option<MomentumObserver>,
+    /// The sensors of `[sensing]` and the kinematics of the true state (the controller's
+    /// data holds those of the measured one); `None`: the controller measures exactly.
+    sensing: Option<(Sensors, Data)>,
     singular: Option<(usize, f64)>,
     keep: bool,
     trace: Trace,
@@ -172,7 +177,7 @@ impl<'s> Runner<'s> {
         }
         let steps = (duration / dt).round() as usize;
         let sim = build_engine(scene)?;
-        let controller = Controller::new(&scene.model, scene.controller.clone())
+        let controller = Controller::new(scene.control_model(), scene.controller.clone())
             .map_err(|e| setup(format!("controller: {e}")))?;
         let mut data0 = crate::dynamics::Data::new(&scene.model);
         crate::dynamics::forward_kinematics(&scene.model, &mut data0, &scene.q0);
@@ -180,6 +185,7 @@ impl<'s> Runner<'s> {
         let tool_frame = tool_frame(scene);
         let ori_ref = orientation_reference(&refs, &data0, tool_frame);
         let observer = build_observer(scene)?;
+        let sensing = build_sensing(scene)?;
         let l = controller.task_count();
         let keep = options.keep_trace;
         let rate_3d = scene.file.recording.rate_3d;
@@ -195,9 +201,10 @@ impl<'s> Runner<'s> {
             ori_ref,
             tool_frame,
             observer,
+            sensing,
             singular: singular_region(scene),
             keep,
-            trace: Trace::new(n, l, if keep { steps } else { 0 }),
+            trace: scene.trace_layout(if keep { steps } else { 0 }),
             summary: SummaryBuilder::new(n, l, dt),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
@@ -258,6 +265,7 @@ impl<'s> Runner<'s> {
     pub fn step(&mut self, sink: &mut dyn RunSink) -> Result<(), RunError> {
         let t = self.time();
         self.read_state(t)?;
+        self.measure_state();
         self.measure_tau_msr(t)?;
         self.drive_obstacles(t)?;
         let ee_d = self.set_references(t)?;
@@ -291,17 +299,35 @@ impl<'s> Runner<'s> {
         }
     }
 
-    /// `τ_msr` of step `k`: zero, the true `τ_ext` of step `k−1` (ideal sensor), or the
-    /// observer's residual after its update with the torque of step `k−1`.
+    /// With `[sensing]`: the sensors measure `q_k, q̇_k` (what the controller and the
+    /// observer use from here on), and the true state's kinematics are computed for the
+    /// record (the tool position, the 3-D snapshot).
+    fn measure_state(&mut self) {
+        if let Some((sensors, truth)) = self.sensing.as_mut() {
+            sensors.measure_state(&self.q, &self.qd);
+            crate::dynamics::forward_kinematics(&self.scene.model, truth, &self.q);
+        }
+    }
+
+    /// `τ_msr` of step `k`: zero, the true `τ_ext` of step `k−1` (ideal sensor, through the
+    /// joint-torque sensor of `[sensing]` when there is one), or the observer's residual
+    /// after its update with the torque of step `k−1` (and the measured `q_k, q̇_k`).
     fn measure_tau_msr(&mut self, t: f64) -> Result<(), RunError> {
         match self.scene.file.tau_msr.source {
             MsrSource::None => self.tau_msr.fill(0.0),
-            MsrSource::Ideal => self.tau_msr.copy_from(&self.tau_ext_prev),
+            MsrSource::Ideal => match self.sensing.as_mut() {
+                Some((sensors, _)) => {
+                    sensors.measure_tau(&self.tau_ext_prev);
+                    self.tau_msr.copy_from(sensors.tau_msr());
+                }
+                None => self.tau_msr.copy_from(&self.tau_ext_prev),
+            },
             MsrSource::Observer => {
                 if let Some(obs) = self.observer.as_mut() {
                     if self.k > 0 {
-                        let (model, dt) = (&self.scene.model, self.dt);
-                        if let Err(e) = obs.update(model, &self.q, &self.qd, &self.tau_prev, dt) {
+                        let (model, dt) = (self.scene.control_model(), self.dt);
+                        let (q, qd) = measured(&self.sensing, &self.q, &self.qd);
+                        if let Err(e) = obs.update(model, q, qd, &self.tau_prev, dt) {
                             return Err(step_error(self.scene, t, e.to_string()));
                         }
                     }
@@ -337,11 +363,9 @@ impl<'s> Runner<'s> {
 
     /// The controller's `τ_k` from `q_k, q̇_k, τ_msr`, and each task's status.
     fn control(&mut self, t: f64) -> Result<(), RunError> {
-        let model = &self.scene.model;
-        if let Err(e) = self
-            .controller
-            .step(model, &self.q, &self.qd, &self.tau_msr)
-        {
+        let model = self.scene.control_model();
+        let (q, qd) = measured(&self.sensing, &self.q, &self.qd);
+        if let Err(e) = self.controller.step(model, q, qd, &self.tau_msr) {
             return Err(step_error(self.scene, t, format!("controller: {e}")));
         }
         let out = self.controller.output();
@@ -355,13 +379,37 @@ impl<'s> Runner<'s> {
         Ok(())
     }
 
-    /// Applies `τ_k` (clamped) and steps the engine; returns the number of saturated joints.
+    /// Applies `τ_k` (clamped; `τ_{k−d}` with a torque delay of `[sensing]`) and steps the
+    /// engine; returns the number of saturated joints.
     fn engine_step(&mut self, t: f64) -> Result<usize, RunError> {
+        let mut tau = &self.controller.output().tau;
+        if let Some((sensors, _)) = self.sensing.as_mut() {
+            sensors.delay_torque(tau);
+            tau = sensors.torque();
+        }
         let stepped = self
             .sim
-            .apply_joint_torques(&self.controller.output().tau)
+            .apply_joint_torques(tau)
             .and_then(|saturated| self.sim.step().map(|()| saturated));
         stepped.map_err(|e| step_error(self.scene, t, e.to_string()))
+    }
+
+    /// The torque sent to the engine this step, before its clamp: the controller's `τ_k`, or
+    /// `τ_{k−d}` through the torque delay of `[sensing]`.
+    fn commanded_torque(&self) -> &DVector<f64> {
+        match &self.sensing {
+            Some((sensors, _)) => sensors.torque(),
+            None => &self.controller.output().tau,
+        }
+    }
+
+    /// The kinematics of the true state `q_k`: the controller's own without `[sensing]`
+    /// (its model has the plant's kinematics; a model error changes inertia only).
+    fn true_kinematics(&self) -> &Data {
+        match &self.sensing {
+            Some((_, truth)) => truth,
+            None => self.controller.data(),
+        }
     }
 
     /// The true interaction of the step just taken: `τ_ext` (kept for the ideal sensor of
@@ -406,7 +454,7 @@ impl<'s> Runner<'s> {
         sink: &mut dyn RunSink,
     ) {
         let model = &self.scene.model;
-        let data = self.controller.data();
+        let data = self.true_kinematics();
         let tool_frame = self.tool_frame;
         let ee_point = model.frame_point(tool_frame, Vector3::zeros());
         let ee = crate::dynamics::point_position(data, &ee_point);
@@ -429,6 +477,10 @@ impl<'s> Runner<'s> {
             tasks: &self.statuses,
             contact_force: contact.force,
             contact_active: contact.active,
+            measured: self.sensing.as_ref().map(|(s, _)| Measured {
+                q: s.q(),
+                qd: s.qd(),
+            }),
         };
         if self.keep {
             self.trace.push(&record);
@@ -491,7 +543,7 @@ impl<'s> Runner<'s> {
             return;
         }
         if saturated > 0 {
-            let (applied, tau) = (self.sim.applied_torques(), &self.controller.output().tau);
+            let (applied, tau) = (self.sim.applied_torques(), self.commanded_torque());
             let joints: Vec<usize> = (0..applied.len())
                 .filter(|&i| (applied[i] - tau[i]).abs() > 1e-12)
                 .map(|i| i + 1)
@@ -509,8 +561,11 @@ impl<'s> Runner<'s> {
 
     /// The 3-D snapshot at `t`: body placements, obstacle frames and contacts, to the sink.
     fn snapshot(&mut self, t: f64, sink: &mut dyn RunSink) {
-        let (sim, data) = (&self.sim, self.controller.data());
-        let snapshot = &mut self.snapshot;
+        let data = match &self.sensing {
+            Some((_, truth)) => truth,
+            None => self.controller.data(),
+        };
+        let (sim, snapshot) = (&self.sim, &mut self.snapshot);
         snapshot.t = t;
         snapshot.bodies.clear();
         snapshot
@@ -721,6 +776,31 @@ fn orientation_reference(
         ))
 }
 
+/// `q_k, q̇_k` as the controller sees them: the sensors' measurement with `[sensing]`, else
+/// the true `q`, `q̇`.
+fn measured<'a>(
+    sensing: &'a Option<(Sensors, Data)>,
+    q: &'a DVector<f64>,
+    qd: &'a DVector<f64>,
+) -> (&'a DVector<f64>, &'a DVector<f64>) {
+    match sensing {
+        Some((sensors, _)) => (sensors.q(), sensors.qd()),
+        None => (q, qd),
+    }
+}
+
+/// The sensors of `scene`'s `[sensing]` and a workspace for the true state's kinematics.
+fn build_sensing(scene: &Scene) -> Result<Option<(Sensors, Data)>, RunError> {
+    let Some(config) = &scene.file.sensing else {
+        return Ok(None);
+    };
+    let (n, dt) = (scene.model.nv(), scene.file.engine.dt);
+    let sensors = config
+        .build(n, dt)
+        .map_err(|e| setup_error(scene, format!("sensing.{e}")))?;
+    Ok(Some((sensors, Data::new(&scene.model))))
+}
+
 /// The momentum observer of `scene`, when `τ_msr` comes from one.
 fn build_observer(scene: &Scene) -> Result<Option<MomentumObserver>, RunError> {
     let setup = |message: String| setup_error(scene, message);
@@ -736,7 +816,7 @@ fn build_observer(scene: &Scene) -> Result<Option<MomentumObserver>, RunError> {
         .map(|gain| ObserverConfig { gain })
         .map_err(|e| setup(format!("tau_msr.observer_gain: {e}")))?;
     let obs = cfg
-        .build("tau_msr", &scene.model, &scene.q0, &scene.qd0)
+        .build("tau_msr", scene.control_model(), &scene.q0, &scene.qd0)
         .map_err(|e| setup(e.to_string()))?;
     Ok(Some(obs))
 }

@@ -7,7 +7,9 @@ use nalgebra::DVector;
 use toml::Value;
 
 use super::file::{apply_override, deserialize, read_toml};
+use super::models::scene_models;
 use super::schema::{ContactModel, SceneFile};
+use super::sensing::check_sensing;
 use super::{KeyframePath, SceneError};
 use crate::control::{
     ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
@@ -47,8 +49,11 @@ pub struct Scene {
     pub file: SceneFile,
     /// The URDF, resolved against the scene file's folder.
     pub urdf: PathBuf,
-    /// The robot model.
+    /// The robot model: the plant the engine simulates.
     pub model: RobotModel,
+    /// The controller's model when it is not [`Scene::model`] (`robot.model_error`,
+    /// `robot.plant_urdf`); see [`Scene::control_model`].
+    pub controller_model: Option<RobotModel>,
     /// Initial state (n).
     pub q0: DVector<f64>,
     /// Initial velocity (n).
@@ -265,18 +270,18 @@ impl Scene {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "scene".into());
         check_settings(&scene, &file)?;
-        let urdf = path
-            .parent()
-            .unwrap_or(Path::new("."))
-            .join(&scene.robot.urdf);
-        let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
-            .map_err(|e| SceneError::field(&file, "robot", e.with_sources()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let urdf = dir.join(&scene.robot.urdf);
+        let (model, controller_model) = scene_models(&scene, dir, &urdf, &file)?;
         let (q0, qd0) = start_state(&scene, &model, &file)?;
+        check_sensing(&scene, model.nv(), &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
         let controller = controller_config(&scene, tasks, &file)?;
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
-        Controller::new(&model, controller.clone()).map_err(|e| controller_error(&file, e))?;
+        let control_model = controller_model.as_ref().unwrap_or(&model);
+        Controller::new(control_model, controller.clone())
+            .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
         Ok(Scene {
@@ -286,12 +291,29 @@ impl Scene {
             file: scene,
             urdf,
             model,
+            controller_model,
             q0,
             qd0,
             controller,
             references,
             paths,
         })
+    }
+
+    /// The model the controller and the observer compute with: [`Scene::controller_model`]
+    /// when the scene has a model error or a plant URDF, else [`Scene::model`].
+    pub fn control_model(&self) -> &RobotModel {
+        self.controller_model.as_ref().unwrap_or(&self.model)
+    }
+
+    /// The columns of this scene's trace and CSV, with room for `steps` rows: the measured
+    /// `q_meas`, `qd_meas` after the others when the scene has `[sensing]`.
+    pub fn trace_layout(&self, steps: usize) -> crate::record::Trace {
+        let t = crate::record::Trace::new(self.model.nv(), self.controller.tasks.len(), steps);
+        match self.file.sensing.is_some() {
+            true => t.with_measured(),
+            false => t,
+        }
     }
 }
 

@@ -37,6 +37,10 @@ pub struct SceneFile {
     /// Recording options.
     #[serde(default)]
     pub recording: RecordingSection,
+    /// Imperfect sensing (noise, bias, quantization, low-pass, delays); absent: the
+    /// controller measures the engine's exact state.
+    #[serde(default)]
+    pub sensing: Option<crate::sensing::SensorConfig>,
 }
 
 /// `[robot]`.
@@ -52,6 +56,14 @@ pub struct RobotSection {
     /// Initial joint velocities (n, rad/s); zero if omitted.
     #[serde(default)]
     pub qd0: Option<Vec<f64>>,
+    /// The controller's model error: its model is `urdf` with every body's inertia
+    /// perturbed; absent: exact.
+    #[serde(default)]
+    pub model_error: Option<crate::model::InertialPerturbation>,
+    /// The engine's URDF (the plant), relative to the scene file's folder: the same chain as
+    /// `urdf`, other inertial values; absent: `urdf`.
+    #[serde(default)]
+    pub plant_urdf: Option<String>,
 }
 
 /// `[engine]`.

@@ -204,10 +204,5 @@ fn create_csv(scene: &Scene, path: &Path) -> Result<CsvFile, SweepError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
     let file = std::fs::File::create(path).map_err(io(path))?;
-    CsvWriter::new(
-        std::io::BufWriter::new(file),
-        scene.model.nv(),
-        scene.controller.tasks.len(),
-    )
-    .map_err(io(path))
+    CsvWriter::with_layout(std::io::BufWriter::new(file), &scene.trace_layout(0)).map_err(io(path))
 }

@@ -1,0 +1,61 @@
+//! The two models of a scene: the plant the engine simulates and the model the controller
+//! (and the observer) computes with — the same unless the scene gives `robot.model_error` or
+//! `robot.plant_urdf`.
+
+use std::path::Path;
+
+use super::schema::SceneFile;
+use super::SceneError;
+use crate::model::RobotModel;
+
+/// The plant's model and, when it differs, the controller's: `robot.urdf` (the controller's
+/// URDF) with `robot.model_error` applied, against `robot.plant_urdf` (default `robot.urdf`,
+/// exact). A plant URDF must have the same joints, in the same order, as `robot.urdf`.
+pub(super) fn scene_models(
+    scene: &SceneFile,
+    dir: &Path,
+    urdf: &Path,
+    file: &str,
+) -> Result<(RobotModel, Option<RobotModel>), SceneError> {
+    let robot = &scene.robot;
+    let load = |path: &Path, field: &str| {
+        RobotModel::from_urdf_file(path, &robot.tip)
+            .map_err(|e| SceneError::field(file, field, e.with_sources()))
+    };
+    let nominal = load(urdf, "robot")?;
+    let plant = match &robot.plant_urdf {
+        Some(p) => Some(load(&dir.join(p), "robot.plant_urdf")?),
+        None => None,
+    };
+    if let Some(plant) = &plant {
+        check_same_chain(plant, &nominal, file)?;
+    }
+    let controller = match &robot.model_error {
+        Some(error) => error.apply(&nominal).map_err(|e| {
+            SceneError::field(file, format!("robot.model_error.{}", e.field), e.message)
+        })?,
+        None => nominal.clone(),
+    };
+    Ok(match plant {
+        Some(plant) => (plant, Some(controller)),
+        None if robot.model_error.is_some() => (nominal, Some(controller)),
+        None => (nominal, None),
+    })
+}
+
+/// The plant must move the same joints as the controller's model.
+fn check_same_chain(plant: &RobotModel, model: &RobotModel, file: &str) -> Result<(), SceneError> {
+    let names = |m: &RobotModel| m.joints.iter().map(|j| j.name.clone()).collect::<Vec<_>>();
+    if names(plant) != names(model) {
+        return Err(SceneError::field(
+            file,
+            "robot.plant_urdf",
+            format!(
+                "its chain moves joints [{}], robot.urdf's [{}]: the plant must have the same",
+                names(plant).join(", "),
+                names(model).join(", ")
+            ),
+        ));
+    }
+    Ok(())
+}
