@@ -9,7 +9,7 @@
 //! step into a Rerun file recording, as `scene run --save` does (the recording's file write
 //! happens once, at the end of a run, and is not part of a step).
 //! `sim/full_step_case2_sensing`: the same step on `scenes/case2_engine_msr_real.toml` with a
-//! 1-step torque delay and a ±10 % model error (the cost of imperfect sensing and model).
+//! 1-step torque delay and a ±2 % model error (the cost of imperfect sensing and model).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -162,10 +162,12 @@ fn full_step(c: &mut Criterion) {
     full_step_of(&mut g, "full_step_case2", &case2_pressed());
     // The same step with every imperfection of issue 21 on: `[sensing]` of
     // case2_engine_msr_real.toml (noise, quantization, low-pass, 2-step delay) plus a torque
-    // delay and a ±10 % inertial model error.
+    // delay and a model error (±2 %: with ±10 % and the ideal sensor the null space drifts
+    // and the forearm never touches the arm, docs/robustness.md; the step's cost does not
+    // depend on the size of the error).
     let overrides = [
         "sensing.tau_delay=1".to_string(),
-        "robot.model_error={ percent = 10.0, seed = 1 }".to_string(),
+        "robot.model_error={ percent = 2.0, seed = 1 }".to_string(),
     ];
     let real = pressed("case2_engine_msr_real", &overrides);
     full_step_of(&mut g, "full_step_case2_sensing", &real);

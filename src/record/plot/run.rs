@@ -19,7 +19,9 @@ use crate::record::Trace;
 /// - `orientation_error.png`: quaternion error `η` and `ε_1..3`, Figs. 3–4;
 /// - `contact_force.png`: norm of the total contact force (N);
 /// - `singular_values.png`: smallest singular value `σ_k` of each projected Jacobian (log
-///   scale) and the damping `λ_k` used, Eq. (31).
+///   scale) and the damping `λ_k` used, Eq. (31);
+/// - `measurement_errors.png` (a run with `[sensing]` only): `q_meas − q` (mrad) and
+///   `q̇_meas − q̇` (rad/s) per joint.
 ///
 /// Intervals with an active contact are shaded in every figure. `title` (e.g. the scene
 /// name) heads each figure.
@@ -38,8 +40,16 @@ pub fn plot_run(trace: &Trace, title: &str, dir: &Path) -> Result<Vec<PathBuf>, 
         run.contact_force()?,
         run.singular_values()?,
     ];
+    let measured = match trace.has_measured() {
+        true => Some(run.measurement_errors()?),
+        false => None,
+    };
     create_dir(dir)?;
-    figures.iter().map(|f| f.write(dir)).collect()
+    figures
+        .iter()
+        .chain(measured.as_ref())
+        .map(|f| f.write(dir))
+        .collect()
 }
 
 /// What every figure of one run shares: its trace, title, time column and range, and the
@@ -165,6 +175,31 @@ impl<'a> RunFigures<'a> {
             f.legend.push(Entry::line(format!("e_{axis}"), color(k)));
         }
         f.panels.push(p);
+        Ok(f)
+    }
+
+    /// What the sensors got wrong: `q_meas − q` (mrad) above, `q̇_meas − q̇` (rad/s) below,
+    /// per joint.
+    fn measurement_errors(&self) -> Result<Figure, PlotError> {
+        let mut f = self.figure("measurement_errors.png", "measurement errors");
+        let groups = [
+            ("q", "q_meas − q (mrad)", 1e3),
+            ("qd", "q̇_meas − q̇ (rad/s)", 1.0),
+        ];
+        for (group, label, scale) in groups {
+            let mut p = Panel::new(label);
+            for i in 1..=self.trace.joints() {
+                let m = self.col(&format!("{group}_meas{i}"))?;
+                let x = self.col(&format!("{group}{i}"))?;
+                let e: Vec<f64> = m.iter().zip(&x).map(|(m, x)| scale * (m - x)).collect();
+                p.lines.push(Line::new(&self.t, &e, color(i - 1), false));
+            }
+            f.panels.push(p);
+        }
+        for i in 1..=self.trace.joints() {
+            f.legend
+                .push(Entry::line(format!("joint {i}"), color(i - 1)));
+        }
         Ok(f)
     }
 
