@@ -183,17 +183,24 @@ fn full_step_of(
     let rrd = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}.rrd"));
     let recorder = Recorder::new(RecordTarget::File(rrd), "nullspace/bench").expect("recorder");
     let mut runs = 0;
-    let (mut runner, mut sink) = pressed_run(scene, &recorder, "run0");
+    // Set up on the first timing (untimed): a bench the filter leaves out runs no step.
+    let mut run: Option<(Runner<'_>, RecordSink)> = None;
     g.bench_function(name, |b| {
         b.iter_custom(|iters| {
             // A fresh run (untimed) when this one would run out of steps.
-            if (runner.total_steps() - runner.steps_taken()) < iters as usize {
+            let spent = run
+                .as_ref()
+                .is_none_or(|(r, _)| r.total_steps() - r.steps_taken() < iters as usize);
+            if spent {
+                run = Some(pressed_run(scene, &recorder, &format!("run{runs}")));
                 runs += 1;
-                (runner, sink) = pressed_run(scene, &recorder, &format!("run{runs}"));
             }
+            let Some((runner, sink)) = run.as_mut() else {
+                return Duration::ZERO;
+            };
             let t0 = Instant::now();
             for _ in 0..iters {
-                runner.step(&mut sink).expect("step");
+                runner.step(sink).expect("step");
             }
             let dt: Duration = t0.elapsed();
             dt

@@ -304,3 +304,65 @@ fn bad_settings_name_their_field() {
     let e = load("sensing.q_noise=1");
     assert!(e.contains("q_noise"), "{e}");
 }
+
+/// `scene run --csv --save` of the real-sensor scene: the CSV ends with `q_meas1..7,
+/// qd_meas1..7` and the recording has their series (`plots/q_meas/i`, `plots/qd_meas/i`), one
+/// row per step as `plots/q/i`.
+#[test]
+fn the_csv_and_the_recording_hold_the_measured_series() {
+    let dir = common::scratch("sensing");
+    let (csv, rrd) = (dir.join("real.csv"), dir.join("real.rrd"));
+    let out = common::scene(&[
+        "run",
+        "scenes/case2_engine_msr_real.toml",
+        "--duration",
+        "0.1",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let tail: Vec<String> = ["q_meas", "qd_meas"]
+        .iter()
+        .flat_map(|g| (1..=7).map(move |i| format!("{g}{i}")))
+        .collect();
+    assert_eq!(header[header.len() - 14..], tail[..]);
+    let summary = common::read_rrd(&rrd);
+    let rows = |e: &str| summary["entities"][e]["rows"].as_u64().unwrap_or(0);
+    assert!(rows("/plots/q/1") > 0);
+    for e in ["/plots/q_meas/1", "/plots/q_meas/7", "/plots/qd_meas/3"] {
+        assert_eq!(rows(e), rows("/plots/q/1"), "{e}");
+    }
+}
+
+/// The sensors' per-step methods allocate nothing (every stage configured).
+#[test]
+fn the_sensors_allocate_nothing_per_step() {
+    let config: SensorConfig = toml::from_str(
+        "seed = 1\nq_sigma = 1e-4\nq_counts = 4096\nqd_sigma = 1e-2\nqd_cutoff = 50.0\n\
+         tau_sigma = 0.1\ntau_bias = 0.2\ntau_cutoff = 80.0\ndelay = 3\ntau_delay = 2",
+    )
+    .unwrap();
+    let mut sensors = config.build(7, 1e-3).unwrap();
+    let (q, qd, tau) = (
+        DVector::from_element(7, 0.3),
+        DVector::from_element(7, -0.1),
+        DVector::from_element(7, 2.0),
+    );
+    sensors.measure_state(&q, &qd);
+    let n = common::alloc::allocations(|| {
+        for _ in 0..100 {
+            sensors.measure_state(&q, &qd);
+            sensors.measure_tau(&tau);
+            sensors.delay_torque(&tau);
+        }
+    });
+    assert_eq!(n, 0);
+}

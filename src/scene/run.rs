@@ -6,6 +6,12 @@
 //! controller computes `τ_k` from `q_k, q̇_k, τ_msr` (τ_msr of the ideal sensor is the true
 //! `τ_ext` of step `k−1`); the engine applies `τ_k` (clamped) and steps; the contact forces of
 //! that step give the true `τ_ext`; the row of step `k` is recorded.
+//!
+//! With `[sensing]` ([`crate::sensing`]) the controller and the observer get the measured
+//! `q_k, q̇_k` (and `τ_msr` through the joint-torque sensor) instead, and the engine applies
+//! the torque of `tau_delay` steps before; the record keeps the true state and adds the
+//! measured one. With a model error the controller and the observer compute with
+//! [`Scene::control_model`], the engine with the plant's [`Scene::model`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
@@ -257,7 +263,8 @@ impl<'s> Runner<'s> {
         &self.sim
     }
 
-    /// Step `k` (see the module doc), as a list of named stages: read the state, `τ_msr`,
+    /// Step `k` (see the module doc), as a list of named stages: read the state, measure it
+    /// (`[sensing]`), `τ_msr`,
     /// obstacle drivers and references at `t_k`; control; engine step; the true
     /// interaction; the trace row; events; the 3-D snapshot at the recording rate. An error
     /// is why the run stops at `t_k`; the step may be called past the run's duration (the
