@@ -366,3 +366,46 @@ fn the_sensors_allocate_nothing_per_step() {
     });
     assert_eq!(n, 0);
 }
+
+/// `robot.plant_urdf`: the engine simulates another URDF of the same joints (here one link
+/// 10 % heavier) while the controller keeps `robot.urdf`; a plant of other joints is refused.
+#[test]
+fn a_second_urdf_can_be_the_plant() {
+    let dir = common::scratch("sensing");
+    let text = std::fs::read_to_string(common::repo("robots/lwr4.urdf")).unwrap();
+    assert_eq!(text.matches(r#"<mass value="2.30344"/>"#).count(), 2);
+    let heavy = dir.join("lwr4_heavy.urdf");
+    std::fs::write(
+        &heavy,
+        text.replacen(
+            r#"<mass value="2.30344"/>"#,
+            r#"<mass value="2.533784"/>"#,
+            1,
+        ),
+    )
+    .unwrap();
+    let set = format!("robot.plant_urdf={:?}", heavy.to_str().unwrap());
+    let s = scene("case2_engine_nomsr", &[&set]);
+    let (plant, model) = (&s.model, s.control_model());
+    let changed: Vec<usize> = (1..=7)
+        .filter(|&i| plant.bodies[i].inertia != model.bodies[i].inertia)
+        .collect();
+    assert_eq!(changed.len(), 1, "one body differs");
+    let b = changed[0];
+    assert!((plant.bodies[b].inertia.mass / model.bodies[b].inertia.mass - 1.1).abs() < 1e-6);
+    for (m, t) in model.bodies.iter().zip(&common::lwr().bodies) {
+        assert_eq!(m.inertia, t.inertia, "the controller keeps robot.urdf");
+    }
+    let run = simulate(&s, 0.2);
+    assert!(run.column("q3").unwrap().iter().all(|x| x.is_finite()));
+    let other = dir.join("lwr4_renamed.urdf");
+    std::fs::write(&other, text.replace("joint_7", "wrist_roll")).unwrap();
+    let set = format!("robot.plant_urdf={:?}", other.to_str().unwrap());
+    let e = Scene::load(&common::repo("scenes/case2_engine_nomsr.toml"), &[set])
+        .expect_err("other joints")
+        .to_string();
+    assert!(
+        e.contains("robot.plant_urdf") && e.contains("wrist_roll"),
+        "{e}"
+    );
+}
