@@ -15,4 +15,4 @@ pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{summary_table, Summary, SummaryBuilder};
-pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};
+pub use trace::{Event, EventKind, Measured, Snapshot, StepRecord, TaskStatus, Trace};
