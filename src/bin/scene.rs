@@ -241,7 +241,8 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         .map(|p| Scene::load(p, &opts.run.set))
         .collect::<Result<Vec<_>, _>>()?;
     for s in &scenes {
-        for w in &s.model.warnings {
+        let sim = nullspace::scene::scene_engine(s)?;
+        for w in nullspace::scene::setup_warnings(s, &sim) {
             eprintln!("warning: {}: {w}", s.urdf.display());
         }
     }

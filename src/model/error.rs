@@ -75,6 +75,14 @@ pub enum ModelError {
         link: String,
         field: String,
     },
+    /// A collision mesh cannot be found or read (`message` says why, with the path tried).
+    #[error("{file}: link '{link}': collision mesh {uri}: {message}")]
+    Mesh {
+        file: String,
+        link: String,
+        uri: String,
+        message: String,
+    },
     #[error("{file}: unknown tip link '{tip}' (links: {known})")]
     UnknownTip {
         file: String,

@@ -8,6 +8,9 @@
 mod error;
 mod inertia;
 mod joint;
+mod mesh;
+mod mesh_path;
+mod meshes;
 mod small;
 pub mod synthetic;
 mod urdf;
@@ -15,6 +18,9 @@ mod urdf;
 pub use error::ModelError;
 pub use inertia::{validate_inertial, Inertia, InertiaDefect};
 pub use joint::{BodyRates, Joint, JointKind, JointLimits};
+pub use mesh::MeshData;
+pub use mesh_path::{MeshPaths, MissingMeshes};
+pub use meshes::bounding_capsule;
 pub(crate) use small::mul3;
 
 use nalgebra::{Isometry3, Vector3};
@@ -50,10 +56,14 @@ pub enum Geometry {
     Capsule { radius: f64, length: f64 },
     /// Sphere.
     Sphere { radius: f64 },
-    /// Mesh file (not loaded by the model; a missing file is not an error).
+    /// Mesh file: `filename` is the URDF's URI, `scale` its per-axis scale.
     Mesh {
         filename: String,
         scale: Vector3<f64>,
+        /// The triangles, scaled, once loaded: collision meshes of a model from
+        /// [`RobotModel::from_urdf_file_with_meshes`]; `None` otherwise (visual meshes, and
+        /// every mesh of [`RobotModel::from_urdf_file`], where a missing file is no error).
+        data: Option<std::sync::Arc<MeshData>>,
     },
 }
 
@@ -125,6 +135,10 @@ pub struct RobotModel {
     pub collisions: Vec<Shape>,
     /// Visual geometry of every link, attached to its body.
     pub visuals: Vec<Shape>,
+    /// How the mesh URIs were resolved, when the collision meshes were loaded
+    /// ([`RobotModel::from_urdf_file_with_meshes`]): the recording resolves the visual
+    /// meshes the same way.
+    pub mesh_paths: Option<MeshPaths>,
     /// Frame of the tip link.
     pub tip: FrameId,
     /// Gravity in the root frame (m/s²), `[0, 0, −9.81]` by default.

@@ -7,11 +7,11 @@ use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::{
     validate_inertial, Body, Frame, Geometry, Inertia, InertiaDefect, Joint, JointKind,
-    JointLimits, ModelError, RobotModel, Shape,
+    JointLimits, MeshPaths, ModelError, RobotModel, Shape,
 };
 
 /// URDF pose → isometry (`rpy` is roll about x, then pitch about y, then yaw about z, fixed axes).
-fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+pub(crate) fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
         UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
@@ -37,6 +37,7 @@ fn geometry(g: &urdf_rs::Geometry) -> Geometry {
         },
         urdf_rs::Geometry::Sphere { radius } => Geometry::Sphere { radius: *radius },
         urdf_rs::Geometry::Mesh { filename, scale } => Geometry::Mesh {
+            data: None,
             filename: filename.clone(),
             scale: scale
                 .map(|s| Vector3::new(s[0], s[1], s[2]))
@@ -65,6 +66,42 @@ impl RobotModel {
             source,
         })?;
         Self::from_urdf_str(&text, tip, &path.display().to_string())
+    }
+
+    /// Loads the chain as [`RobotModel::from_urdf_file`] does, then every collision mesh as
+    /// `paths` says (stage *meshes*, [`MeshPaths`]): the engine builds colliders from them.
+    ///
+    /// ```
+    /// use nullspace::model::{Geometry, MeshPaths, RobotModel};
+    ///
+    /// let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/panda");
+    /// let urdf = format!("{dir}/example-robot-data/robots/panda_description/urdf/panda.urdf");
+    /// let paths = MeshPaths::new(format!("{dir}/example-robot-data/robots/panda_description/urdf"))
+    ///     .package_dir(dir);
+    /// let panda = RobotModel::from_urdf_file_with_meshes(&urdf, "panda_hand_tcp", &paths)?;
+    /// assert_eq!(panda.nv(), 7);
+    /// let loaded = |g: &Geometry| matches!(g, Geometry::Mesh { data: Some(_), .. });
+    /// assert!(panda.collisions.iter().all(|c| loaded(&c.geometry)));
+    /// # Ok::<(), nullspace::model::ModelError>(())
+    /// ```
+    pub fn from_urdf_file_with_meshes(
+        path: impl AsRef<Path>,
+        tip: &str,
+        paths: &MeshPaths,
+    ) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let robot = urdf_rs::read_from_string(&text).map_err(|source| ModelError::Parse {
+            file: file.clone(),
+            source,
+        })?;
+        let mut model = build(&robot, tip, &file)?;
+        super::meshes::load_collision_meshes(&mut model, &robot, paths, &file)?;
+        Ok(model)
     }
 
     /// Loads the chain from the URDF's root link to `tip` from URDF text; `file` names the
@@ -421,6 +458,7 @@ fn empty_model(name: &str, root: &str) -> RobotModel {
         frames: Vec::new(),
         collisions: Vec::new(),
         visuals: Vec::new(),
+        mesh_paths: None,
         tip: 0,
         gravity: Vector3::new(0.0, 0.0, -9.81),
         warnings: Vec::new(),

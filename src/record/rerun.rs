@@ -404,9 +404,10 @@ struct LoggedEvent {
 fn event_level(kind: &EventKind) -> &'static str {
     match kind {
         EventKind::ContactStart | EventKind::ContactEnd => rerun::TextLogLevel::INFO,
-        EventKind::SingularEnter(_) | EventKind::SingularLeave(_) | EventKind::Saturation(_) => {
-            rerun::TextLogLevel::WARN
-        }
+        EventKind::SingularEnter(_)
+        | EventKind::SingularLeave(_)
+        | EventKind::Saturation(_)
+        | EventKind::Warning => rerun::TextLogLevel::WARN,
         EventKind::Stopped => rerun::TextLogLevel::ERROR,
     }
 }

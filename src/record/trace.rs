@@ -59,6 +59,8 @@ pub enum EventKind {
     Saturation(Vec<usize>),
     /// The run stopped early (divergence, interruption).
     Stopped,
+    /// What the model or the engine could not represent (at the start of the run).
+    Warning,
 }
 
 /// A timed event with its message.

@@ -5,6 +5,7 @@
 //! obstacles; [`Scene::load`] checks all of it before a run, and [`run`] steps it (a
 //! [`Runner`] one step at a time).
 
+mod engine_check;
 mod file;
 mod obstacles;
 mod options;
@@ -15,6 +16,7 @@ mod scene;
 mod schema;
 mod sink;
 
+pub use engine_check::setup_warnings;
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
 pub use obstacles::{
     obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
@@ -22,7 +24,7 @@ pub use obstacles::{
 pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
 pub use run::{
-    run, run_with, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
+    run, run_with, scene_engine, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
     RUNAWAY_SPEED_UNLIMITED,
 };
 pub use scene::{ReferenceConfig, Scene};

@@ -257,6 +257,9 @@ impl<'s> Runner<'s> {
     /// trace grows beyond its reserve).
     pub fn step(&mut self, sink: &mut dyn RunSink) -> Result<(), RunError> {
         let t = self.time();
+        if self.k == 0 {
+            self.warning_events(sink);
+        }
         self.read_state(t)?;
         self.measure_tau_msr(t)?;
         self.drive_obstacles(t)?;
@@ -446,6 +449,14 @@ impl<'s> Runner<'s> {
         }
     }
 
+    /// The model's and the engine's warnings ([`super::setup_warnings`]) as events at the
+    /// start of the run.
+    fn warning_events(&mut self, sink: &mut dyn RunSink) {
+        for w in super::setup_warnings(self.scene, &self.sim) {
+            self.event(0.0, EventKind::Warning, w, sink);
+        }
+    }
+
     /// Contact start / end events.
     fn contact_events(&mut self, t: f64, contact: &Contact, sink: &mut dyn RunSink) {
         if contact.active == self.was_contact {
@@ -625,6 +636,8 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         substeps: file.engine.substeps,
         gravity: model.gravity,
         obstacle_friction: file.engine.obstacle_friction,
+        mesh_collision: file.engine.mesh_collision,
+        self_collision: file.engine.self_collision,
     };
     let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
     for spec in obstacle_specs(scene) {
@@ -638,7 +651,14 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     }
     sim.set_state(&scene.q0, &scene.qd0)
         .map_err(|e| setup(e.to_string()))?;
+    super::engine_check::check_colliders(scene, &sim).map_err(setup)?;
     Ok(sim)
+}
+
+/// The engine `scene` runs on (as [`Runner::new`] builds it), to read its warnings
+/// ([`super::setup_warnings`]) before a run.
+pub fn scene_engine(scene: &Scene) -> Result<SimWorld, RunError> {
+    build_engine(scene)
 }
 
 /// The ideal contact of `scene`: its `contact.obstacle` (the first when unnamed) against

@@ -12,7 +12,7 @@ use super::{KeyframePath, SceneError};
 use crate::control::{
     ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
 };
-use crate::model::RobotModel;
+use crate::model::{MeshPaths, RobotModel};
 use crate::trajectory::{
     JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
 };
@@ -269,7 +269,8 @@ impl Scene {
             .parent()
             .unwrap_or(Path::new("."))
             .join(&scene.robot.urdf);
-        let model = RobotModel::from_urdf_file(&urdf, &scene.robot.tip)
+        let paths = mesh_paths(&scene, path, &urdf);
+        let model = RobotModel::from_urdf_file_with_meshes(&urdf, &scene.robot.tip, &paths)
             .map_err(|e| SceneError::field(&file, "robot", e.with_sources()))?;
         let (q0, qd0) = start_state(&scene, &model, &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
@@ -293,6 +294,19 @@ impl Scene {
             paths,
         })
     }
+}
+
+/// How the robot's mesh URIs are resolved: relative to the URDF, `package://` in the
+/// scene's `[robot] package_dirs` (relative to the scene file's folder), then in
+/// `ROS_PACKAGE_PATH`.
+fn mesh_paths(scene: &SceneFile, path: &Path, urdf: &Path) -> MeshPaths {
+    let scene_dir = path.parent().unwrap_or(Path::new("."));
+    let urdf_dir = urdf.parent().unwrap_or(Path::new("."));
+    let paths = scene.robot.package_dirs.iter().fold(
+        MeshPaths::new(urdf_dir).missing(scene.robot.missing_meshes),
+        |p, d| p.package_dir(scene_dir.join(d)),
+    );
+    paths.with_ros_package_path()
 }
 
 /// The scene file's text (with the overrides appended as comments) and its parsed content

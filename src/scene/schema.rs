@@ -6,6 +6,8 @@
 use serde::Deserialize;
 
 use super::Keyframe;
+use crate::model::MissingMeshes;
+use crate::sim::MeshCollision;
 
 /// The top level of a scene file. Unknown fields are rejected everywhere.
 #[derive(Clone, Debug, Deserialize)]
@@ -52,6 +54,19 @@ pub struct RobotSection {
     /// Initial joint velocities (n, rad/s); zero if omitted.
     #[serde(default)]
     pub qd0: Option<Vec<f64>>,
+    /// Directories searched for `package://` mesh URIs, relative to the scene file's
+    /// folder, before `ROS_PACKAGE_PATH` (each is a package named by its folder, or holds
+    /// packages); none by default.
+    #[serde(default)]
+    pub package_dirs: Vec<String>,
+    /// A mesh that cannot be found: `"error"` (default) or `"warn"` (a warning and the
+    /// link's bounding capsule from its inertia in its place).
+    #[serde(default)]
+    pub missing_meshes: MissingMeshes,
+    /// Moving links meant to have no collider: with `contact.model = "engine"`, any other
+    /// link without one is an error. Empty by default.
+    #[serde(default)]
+    pub no_collider: Vec<String>,
 }
 
 /// `[engine]`.
@@ -67,6 +82,13 @@ pub struct EngineSection {
     /// Coulomb friction of the obstacle colliders; default 0.5.
     #[serde(default = "default_friction")]
     pub obstacle_friction: f64,
+    /// Collider of each collision mesh: `"convex_hull"` (default), `"decomposition"` or
+    /// `"trimesh"`.
+    #[serde(default)]
+    pub mesh_collision: MeshCollision,
+    /// Whether non-adjacent links collide with each other; default false.
+    #[serde(default)]
+    pub self_collision: bool,
 }
 
 impl Default for EngineSection {
@@ -75,6 +97,8 @@ impl Default for EngineSection {
             dt: default_dt(),
             substeps: default_substeps(),
             obstacle_friction: default_friction(),
+            mesh_collision: MeshCollision::default(),
+            self_collision: false,
         }
     }
 }

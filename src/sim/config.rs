@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 
-use super::SimError;
+use super::{MeshCollision, SimError};
 
 /// Parameters of the Rapier world.
 ///
@@ -19,6 +19,11 @@ pub struct EngineConfig {
     pub gravity: Vector3<f64>,
     /// Coulomb friction coefficient of the obstacle colliders; default `0.5` (Rapier's).
     pub obstacle_friction: f64,
+    /// The collider made of each collision mesh; default [`MeshCollision::ConvexHull`].
+    pub mesh_collision: MeshCollision,
+    /// Whether non-adjacent links collide with each other; default `false` (adjacent links
+    /// never do).
+    pub self_collision: bool,
 }
 
 impl Default for EngineConfig {
@@ -28,6 +33,8 @@ impl Default for EngineConfig {
             substeps: 4,
             gravity: Vector3::new(0.0, 0.0, -9.81),
             obstacle_friction: 0.5,
+            mesh_collision: MeshCollision::ConvexHull,
+            self_collision: false,
         }
     }
 }

@@ -12,6 +12,7 @@ use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
 use super::groups::robot_groups;
 use super::ideal::{ideal_force, IdealContact, IdealContactModel, IdealContactState};
 use super::joint::{Effort, EngineJoint};
+use super::mesh_collider::{mesh_collider, MeshCollision};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
@@ -148,25 +149,27 @@ pub(crate) fn mass_properties(
     ))
 }
 
-/// A Rapier collider builder for a URDF geometry, `None` for a mesh.
-pub(crate) fn collider_for(geometry: &Geometry) -> Option<ColliderBuilder> {
+/// A Rapier collider builder for a URDF geometry: a mesh loaded by the model becomes the
+/// collider `mesh` says ([`MeshCollision`]); `Ok(None)` for a mesh the model did not load;
+/// an error message when parry cannot make a collider of the mesh.
+pub(crate) fn collider_for(
+    geometry: &Geometry,
+    mesh: MeshCollision,
+) -> Result<Option<ColliderBuilder>, String> {
     // Rapier's cylinders are along y, URDF's along z: turn y onto z.
     let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
-    match geometry {
-        Geometry::Box { size } => Some(ColliderBuilder::cuboid(
-            0.5 * size.x,
-            0.5 * size.y,
-            0.5 * size.z,
-        )),
-        Geometry::Sphere { radius } => Some(ColliderBuilder::ball(*radius)),
-        Geometry::Capsule { radius, length } => {
-            Some(ColliderBuilder::capsule_z(0.5 * length, *radius))
-        }
+    Ok(Some(match geometry {
+        Geometry::Box { size } => ColliderBuilder::cuboid(0.5 * size.x, 0.5 * size.y, 0.5 * size.z),
+        Geometry::Sphere { radius } => ColliderBuilder::ball(*radius),
+        Geometry::Capsule { radius, length } => ColliderBuilder::capsule_z(0.5 * length, *radius),
         Geometry::Cylinder { radius, length } => {
-            Some(ColliderBuilder::cylinder(0.5 * length, *radius).position(pose_to_glam(&y_to_z)))
+            ColliderBuilder::cylinder(0.5 * length, *radius).position(pose_to_glam(&y_to_z))
         }
-        Geometry::Mesh { .. } => None,
-    }
+        Geometry::Mesh {
+            data: Some(data), ..
+        } => mesh_collider(data, mesh)?,
+        Geometry::Mesh { data: None, .. } => return Ok(None),
+    }))
 }
 
 /// An empty Rapier world with the engine's gravity, step, solver iterations and contact
@@ -208,18 +211,23 @@ fn insert_link_bodies(
     Ok(bodies)
 }
 
-/// The URDF collision shapes as massless colliders of the robot's group on their bodies;
-/// returns each collider with its body index, and a warning per mesh left out.
+/// The URDF collision shapes as massless colliders of the robot's group on their bodies
+/// (meeting each other too when `config.self_collision`); returns each collider with its
+/// body index, and a warning per mesh the model did not load. A mesh parry cannot make a
+/// collider of is an error naming its link.
 fn insert_link_colliders(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     bodies: &[RigidBodyHandle],
-) -> (Vec<(ColliderHandle, usize)>, Vec<String>) {
+    config: &EngineConfig,
+) -> Result<(Vec<(ColliderHandle, usize)>, Vec<String>), SimError> {
     let mut warnings = Vec::new();
     let mut robot_colliders = Vec::new();
-    let groups = robot_groups();
+    let groups = robot_groups(config.self_collision);
     for shape in &model.collisions {
-        let Some(builder) = collider_for(&shape.geometry) else {
+        let builder = collider_for(&shape.geometry, config.mesh_collision)
+            .map_err(|e| SimError::Model(format!("collision mesh of link {}: {e}", shape.link)))?;
+        let Some(builder) = builder else {
             warnings.push(format!(
                 "collision mesh of link {} not loaded by the engine",
                 shape.link
@@ -241,7 +249,7 @@ fn insert_link_colliders(
     for h in &bodies[1..] {
         world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
     }
-    (robot_colliders, warnings)
+    Ok((robot_colliders, warnings))
 }
 
 /// The multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
@@ -273,12 +281,14 @@ fn insert_multibody_joints(
 
 /// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
 /// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
-/// joint) with self-contacts, joint damping and armature off.
+/// joint) with joint damping and armature off, and self-contacts off unless
+/// `self_collision` (adjacent links never collide: their joints disable contacts).
 fn multibody_indices(
     world: &mut PhysicsWorld,
     mb_handle: MultibodyJointHandle,
     bodies: &[RigidBodyHandle],
     n: usize,
+    self_collision: bool,
 ) -> Result<(Vec<usize>, Vec<usize>), SimError> {
     let mut link_ids = Vec::with_capacity(n + 1);
     for h in bodies {
@@ -292,7 +302,7 @@ fn multibody_indices(
         .multibody_joints
         .get_mut(mb_handle)
         .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-    mb.set_self_contacts_enabled(false);
+    mb.set_self_contacts_enabled(self_collision);
     mb.forward_kinematics(&world.bodies, true);
     mb.update_rigid_bodies(&mut world.bodies, true);
     if mb.ndofs() != n {
@@ -316,8 +326,10 @@ fn multibody_indices(
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
-    /// geometry (meshes are skipped with a warning), multibody joints with zero damping,
-    /// self-contacts and sleeping disabled, contact points recomputed after 5 mm of
+    /// geometry (loaded meshes as `config.mesh_collision` says, meshes the model did not
+    /// load skipped with a warning), multibody joints with zero damping, adjacent links
+    /// never in contact, self-contacts off unless `config.self_collision`, sleeping
+    /// disabled, contact points recomputed after 5 mm of
     /// relative motion ([`CONTACT_RECYCLE_DISTANCE`]).
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
@@ -329,9 +341,11 @@ impl SimWorld {
         let mut data = Data::new(model);
         crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
         let bodies = insert_link_bodies(&mut world, model, &data)?;
-        let (robot_colliders, warnings) = insert_link_colliders(&mut world, model, &bodies);
+        let (robot_colliders, warnings) =
+            insert_link_colliders(&mut world, model, &bodies, config)?;
         let mb_handle = insert_multibody_joints(&mut world, model, &bodies)?;
-        let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n)?;
+        let (link_ids, dof) =
+            multibody_indices(&mut world, mb_handle, &bodies, n, config.self_collision)?;
         let nb = n + 1;
         Ok(Self {
             world,
@@ -390,6 +404,20 @@ impl SimWorld {
     /// What the engine could not represent from the model (e.g. mesh collisions).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// The URDF link names of the moving bodies that have no collider at all (obstacles go
+    /// through them), in body order.
+    pub fn bodies_without_collider(&self) -> Vec<&str> {
+        (1..=self.nv())
+            .filter(|&b| !self.robot_colliders.iter().any(|&(_, body)| body == b))
+            .map(|b| self.model.bodies[b].name.as_str())
+            .collect()
+    }
+
+    /// Every robot collider's Rapier handle and model body index (what the engine collides).
+    pub fn robot_colliders(&self) -> &[(ColliderHandle, usize)] {
+        &self.robot_colliders
     }
 
     /// Direct access to the Rapier state, for what this type does not wrap (read-only).
