@@ -54,6 +54,43 @@ pub struct Joint {
     pub axis: Unit<Vector3<f64>>,
     /// Position, velocity and effort limits.
     pub limits: JointLimits,
+    /// URDF `<dynamics damping friction>`: what the engine's joint loses (the controller's
+    /// model leaves it out, as the paper's does).
+    pub dynamics: JointDynamics,
+}
+
+/// A joint's URDF `<dynamics>`: viscous damping and Coulomb friction, acting in the engine.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointDynamics {
+    /// Viscous damping `d` (N·m·s/rad or N·s/m): a torque `−d q̇`.
+    pub damping: f64,
+    /// Coulomb friction `f_c` (N·m or N): a torque `−f_c sign(q̇)`, smoothed as
+    /// `−f_c tanh(q̇ / v_s)` over [`JointDynamics::FRICTION_VELOCITY`].
+    pub friction: f64,
+}
+
+impl JointDynamics {
+    /// `v_s` (rad/s or m/s): below it the Coulomb friction fades in linearly, so that an
+    /// explicit engine step does not chatter about `q̇ = 0`.
+    pub const FRICTION_VELOCITY: f64 = 0.01;
+
+    /// Whether the joint loses nothing (no damping, no friction).
+    pub fn is_none(&self) -> bool {
+        self.damping == 0.0 && self.friction == 0.0
+    }
+
+    /// The joint torque at velocity `qd`: `−d q̇ − f_c tanh(q̇ / v_s)`.
+    ///
+    /// ```
+    /// use nullspace::model::JointDynamics;
+    /// let d = JointDynamics { damping: 0.5, friction: 2.0 };
+    /// assert_eq!(d.torque(0.0), 0.0);
+    /// assert!((d.torque(1.0) - (-0.5 - 2.0)).abs() < 1e-12);
+    /// assert!((d.torque(-1.0) - (0.5 + 2.0)).abs() < 1e-12);
+    /// ```
+    pub fn torque(&self, qd: f64) -> f64 {
+        -self.damping * qd - self.friction * (qd / Self::FRICTION_VELOCITY).tanh()
+    }
 }
 
 /// Velocity and bias acceleration (at `q̈ = 0`) of a body in the root frame: angular
@@ -84,6 +121,7 @@ impl Joint {
     ///     placement: Isometry3::identity(),
     ///     axis: Vector3::z_axis(),
     ///     limits: JointLimits { lower: -1.0, upper: 1.0, velocity: 1.0, effort: 10.0 },
+    ///     dynamics: Default::default(),
     /// };
     /// assert_eq!(joint.motion_subspace(), (Vector3::zeros(), Vector3::z()));
     /// ```

@@ -17,7 +17,7 @@ mod urdf;
 
 pub use error::ModelError;
 pub use inertia::{validate_inertial, Inertia, InertiaDefect};
-pub use joint::{BodyRates, Joint, JointKind, JointLimits};
+pub use joint::{BodyRates, Joint, JointDynamics, JointKind, JointLimits};
 pub use mesh::MeshData;
 pub use mesh_path::{MeshPaths, MissingMeshes};
 pub use meshes::bounding_capsule;

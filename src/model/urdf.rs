@@ -6,8 +6,8 @@ use std::path::Path;
 use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use super::{
-    validate_inertial, Body, Frame, Geometry, Inertia, InertiaDefect, Joint, JointKind,
-    JointLimits, MeshPaths, ModelError, RobotModel, Shape,
+    validate_inertial, Body, Frame, Geometry, Inertia, InertiaDefect, Joint, JointDynamics,
+    JointKind, JointLimits, MeshPaths, ModelError, RobotModel, Shape,
 };
 
 /// URDF pose → isometry (`rpy` is roll about x, then pitch about y, then yaw about z, fixed axes).
@@ -574,6 +574,22 @@ fn path_joint(
         placement,
         axis,
         limits: joint_limits(j, warnings).map_err(bad)?,
+        dynamics: joint_dynamics(j).map_err(bad)?,
+    })
+}
+
+/// Stage *dynamics*: a joint's URDF `<dynamics damping friction>` (both finite, ≥ 0).
+fn joint_dynamics(j: &urdf_rs::Joint) -> Result<JointDynamics, String> {
+    let Some(d) = &j.dynamics else {
+        return Ok(JointDynamics::default());
+    };
+    let ok = |x: f64| x.is_finite() && x >= 0.0;
+    if !ok(d.damping) || !ok(d.friction) {
+        return Err("dynamics damping and friction must be finite and ≥ 0".into());
+    }
+    Ok(JointDynamics {
+        damping: d.damping,
+        friction: d.friction,
     })
 }
 

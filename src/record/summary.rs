@@ -155,6 +155,9 @@ pub struct Summary {
     pub ee_err_max: f64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
+    /// The joints with URDF `<dynamics>` acting in the engine, e.g.
+    /// `"1–7: damping 0.003"`; `None` (no summary line) when no joint has any.
+    pub joint_dynamics: Option<String>,
 }
 
 impl Summary {
@@ -217,6 +220,11 @@ impl Summary {
                 "peak |τ_ext − τ_msr|".into(),
                 format!("{:.2} N·m", self.tau_msr_err_peak),
             ),
+        ]);
+        if let Some(d) = &self.joint_dynamics {
+            rows.push(("joint damping / friction".into(), d.clone()));
+        }
+        rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),
             (
                 "real-time factor".into(),
@@ -225,6 +233,36 @@ impl Summary {
         ]);
         rows
     }
+}
+
+/// The summary line of the joints' URDF `<dynamics>` (1-based joint numbers, grouped by
+/// equal values: `"1–7: damping 0.003"`, `"2: damping 0.1, friction 0.5; 4: ..."`);
+/// `None` when no joint has any.
+pub fn joint_dynamics_line(joints: &[crate::model::Joint]) -> Option<String> {
+    let mut groups: Vec<(usize, usize, String)> = Vec::new();
+    for (k, j) in joints.iter().enumerate() {
+        if j.dynamics.is_none() {
+            continue;
+        }
+        let d = &j.dynamics;
+        let text = match (d.damping > 0.0, d.friction > 0.0) {
+            (true, true) => format!("damping {}, friction {}", d.damping, d.friction),
+            (true, false) => format!("damping {}", d.damping),
+            _ => format!("friction {}", d.friction),
+        };
+        match groups.last_mut() {
+            Some((_, last, t)) if *last == k && *t == text => *last = k + 1,
+            _ => groups.push((k + 1, k + 1, text)),
+        }
+    }
+    let parts: Vec<String> = groups
+        .iter()
+        .map(|(a, b, t)| match a == b {
+            true => format!("{a}: {t}"),
+            false => format!("{a}–{b}: {t}"),
+        })
+        .collect();
+    (!parts.is_empty()).then(|| parts.join("; "))
 }
 
 /// The summaries side by side as a plain-text table, one column per run.

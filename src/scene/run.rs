@@ -562,11 +562,12 @@ impl<'s> Runner<'s> {
                 self.trace.events.push(ev);
             }
         }
-        let summary = self.summary.finish(
+        let mut summary = self.summary.finish(
             &self.scene.name,
             self.saturated_steps,
             self.wall.elapsed().as_secs_f64(),
         );
+        summary.joint_dynamics = crate::record::joint_dynamics_line(&self.scene.model.joints);
         RunOutcome {
             trace: self.trace,
             summary,

@@ -93,6 +93,8 @@ pub struct SimWorld {
     qd: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
+    /// URDF joint damping and friction torque of the last step, at its start velocity (n).
+    tau_dynamics: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
     saturated: Vec<bool>,
     /// Steps in which each joint's torque was clamped (n).
@@ -362,6 +364,7 @@ impl SimWorld {
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             tau: DVector::zeros(n),
+            tau_dynamics: DVector::zeros(n),
             saturated: vec![false; n],
             saturated_steps_joint: vec![0; n],
             saturated_steps: 0,
@@ -526,6 +529,30 @@ impl SimWorld {
         Ok(count)
     }
 
+    /// The URDF joint damping and friction torque of the last step (n), at the velocity at
+    /// its start ([`JointDynamics::torque`](crate::model::JointDynamics::torque)); zero for
+    /// joints without `<dynamics>`.
+    pub fn joint_dynamics_torques_applied(&self) -> &DVector<f64> {
+        &self.tau_dynamics
+    }
+
+    /// Fills `tau_dynamics` from the multibody's velocity (explicit: held over the step).
+    fn joint_dynamics_torques(&mut self) -> Result<(), SimError> {
+        if self.model.joints.iter().all(|j| j.dynamics.is_none()) {
+            return Ok(());
+        }
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get(self.mb_handle)
+            .ok_or(SimError::Engine("multibody missing"))?;
+        let v = mb.generalized_velocity();
+        for (k, joint) in self.model.joints.iter().enumerate() {
+            self.tau_dynamics[k] = joint.dynamics.torque(v[self.dof[k]]);
+        }
+        Ok(())
+    }
+
     /// The clamped torque applied at the next (or last) step (n).
     pub fn applied_torques(&self) -> &DVector<f64> {
         &self.tau
@@ -585,12 +612,13 @@ impl SimWorld {
         self.apply_ideal_contact()?;
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
+        self.joint_dynamics_torques()?;
         // Joint torques.
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
             let pose = *self.world.bodies[child].position();
             let axis = pose.rotation * to_glam(&joint.axis.into_inner());
-            let t = self.tau[k];
+            let t = self.tau[k] + self.tau_dynamics[k];
             match EngineJoint::of(joint.kind).effort {
                 Effort::Torque => {
                     self.world.bodies[child].add_torque(axis * t, false);
