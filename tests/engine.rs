@@ -150,7 +150,9 @@ fn one_step_error(model: &RobotModel, dt: f64, substeps: usize, seed: u64) -> f6
         sim.step().unwrap();
         sim.read_state(&mut q1, &mut qd1).unwrap();
         let a_engine = (&qd1 - &qd) / dt;
-        let a_model = model_qdd(model, &mut data, &q, &qd, &tau);
+        // The URDF joint damping and friction act in the engine only (none on the LWR).
+        let loss = DVector::from_fn(n, |k, _| model.joints[k].dynamics.torque(qd[k]));
+        let a_model = model_qdd(model, &mut data, &q, &qd, &(&tau + loss));
         let rel = (&a_engine - &a_model).norm() / a_model.norm();
         worst = worst.max(rel);
     }
@@ -179,6 +181,57 @@ fn engine_acceleration_matches_model() {
         e4 < 0.2 * e3 && e5 < 0.2 * e4,
         "not first order: {e3:e} {e4:e} {e5:e}"
     );
+}
+
+/// The consistency tests of the engine against the model, on the Panda (meshes as convex
+/// hulls, joint damping 0.003 acting in the engine): link poses equal the model's forward
+/// kinematics, one step realises its forward dynamics to first order in dt, gravity
+/// compensation holds it still.
+#[test]
+fn panda_engine_matches_the_model() {
+    let model = common::panda();
+    let n = model.nv();
+    assert_eq!(n, 7);
+    let mut sim = world(&model, 1e-3, 1);
+    assert!(sim.warnings().is_empty(), "{:?}", sim.warnings());
+    assert!(sim.bodies_without_collider().is_empty());
+    let mut data = Data::new(&model);
+    let mut rng = Rng(17);
+    for _ in 0..5 {
+        let q = rng.config(&model);
+        sim.set_state(&q, &DVector::zeros(n)).unwrap();
+        forward_kinematics(&model, &mut data, &q);
+        for i in 0..=n {
+            let (a, b) = (sim.link_pose(i).unwrap(), data.body_pose(i));
+            let dp = (a.translation.vector - b.translation.vector).norm();
+            assert!(
+                dp < 1e-12 && a.rotation.angle_to(&b.rotation) < 1e-12,
+                "body {i}"
+            );
+        }
+    }
+    let e3 = one_step_error(&model, 1e-3, 1, 11);
+    let e4 = one_step_error(&model, 1e-4, 1, 11);
+    let e3s = one_step_error(&model, 1e-3, 4, 11);
+    eprintln!("Panda relative one-step acceleration error: dt=1e-3 {e3:.2e}, 1e-4 {e4:.2e}; 4 substeps {e3s:.2e}");
+    // Measured: 2.0e-3 (1 ms), 2.0e-4 (0.1 ms), 1.8e-3 (1 ms, 4 substeps): the light wrist
+    // links turn faster than the LWR's, so the O(dt) term is larger.
+    assert!(e3 < 5e-3 && e3s < 5e-3, "dt = 1 ms: {e3:e} {e3s:e}");
+    assert!(e4 < 0.2 * e3, "not first order: {e3:e} {e4:e}");
+    let mut sim = world(&model, 1e-3, 4);
+    let q0 = common::panda_ready();
+    sim.set_state(&q0, &DVector::zeros(n)).unwrap();
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(n));
+    let mut worst: f64 = 0.0;
+    for _ in 0..2000 {
+        gravity_torque(&model, &mut data, &q);
+        sim.apply_joint_torques(&data.g).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        worst = worst.max((&q - &q0).amax());
+    }
+    eprintln!("Panda gravity hold: max |q − q0| over 2 s = {worst:.2e} rad");
+    assert!(worst < 1e-8, "drift {worst:e}");
 }
 
 /// The case-study start configuration.

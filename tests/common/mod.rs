@@ -28,6 +28,21 @@ pub fn lwr() -> RobotModel {
     RobotModel::from_urdf_file(repo("robots/lwr4.urdf"), "tool").expect("LWR URDF loads")
 }
 
+/// The Franka Panda of `robots/panda/` (example-robot-data 6.0.0) to its tool centre point,
+/// with its collision meshes (`package://` from `robots/panda`).
+pub fn panda() -> RobotModel {
+    let dir = repo("robots/panda");
+    let urdf = dir.join("example-robot-data/robots/panda_description/urdf/panda.urdf");
+    let paths =
+        nullspace::model::MeshPaths::new(urdf.parent().expect("urdf dir")).package_dir(&dir);
+    RobotModel::from_urdf_file_with_meshes(&urdf, "panda_hand_tcp", &paths).expect("Panda loads")
+}
+
+/// Franka's "ready" pose of the Panda.
+pub fn panda_ready() -> DVector<f64> {
+    DVector::from_vec(vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+}
+
 /// The branched test arm to its tool.
 pub fn arm() -> RobotModel {
     RobotModel::from_urdf_file(repo("tests/fixtures/arm_branch.urdf"), "tool")
