@@ -40,3 +40,71 @@ fn panda_press_contacts_the_elbow_and_the_tool_holds() {
     let line = s.joint_dynamics.as_deref();
     assert_eq!(line, Some("1–7: damping 0.003"));
 }
+
+/// The recording shows the real Panda and what collides: its visual meshes (the DAE files,
+/// resolved through the scene's package directory), the engine's convex hull of every
+/// link's collision mesh under `world/robot/collision_hulls/<link>/0` attached to its body
+/// frame, and a 3-D view that leaves the hulls out; the model's warnings are events.
+#[test]
+fn the_panda_recording_has_its_meshes_and_hulls() {
+    let out_dir = std::env::temp_dir().join(format!("nullspace_panda_rec_{}", std::process::id()));
+    std::fs::create_dir_all(&out_dir).unwrap();
+    let rrd = out_dir.join("panda.rrd");
+    let out = common::scene(&[
+        "run",
+        "scenes/panda_press.toml",
+        "--duration",
+        "0.05",
+        "--save",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let chunks = common::rrd::chunks(&rrd);
+    let has = |path: &str, component: &str| {
+        chunks.iter().any(|(bp, c)| {
+            !bp && c.entity_path().to_string() == path
+                && c.components_identifiers()
+                    .any(|i| i.to_string().starts_with(component))
+        })
+    };
+    for link in 0..8 {
+        let hull = format!("/world/robot/collision_hulls/panda_link{link}/0");
+        assert!(has(&hull, "Mesh3D:"), "{hull}");
+        assert!(has(&hull, "CoordinateFrame:"), "{hull}");
+    }
+    let visuals = chunks.iter().filter(|(bp, c)| {
+        !bp && c.entity_path().to_string().contains("visual_geometries")
+            && c.components_identifiers().any(|i| {
+                let i = i.to_string();
+                i.starts_with("Asset3D:") || i.starts_with("Mesh3D:")
+            })
+    });
+    assert!(
+        visuals.count() >= 8,
+        "the links' visual meshes are in the recording"
+    );
+    let views = common::rrd::blueprint_views(&rrd);
+    let (_, world) = views.iter().find(|(n, _)| n == "3-D").expect("3-D view");
+    assert!(
+        world
+            .iter()
+            .any(|q| q == "- /world/robot/collision_hulls/**"),
+        "{world:?}"
+    );
+    let events: Vec<String> = chunks
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/events")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "TextLog:text"))
+        .collect();
+    assert!(
+        events
+            .iter()
+            .any(|e| e.contains("model: joint 'panda_finger_joint1'")),
+        "{events:?}"
+    );
+    std::fs::remove_dir_all(&out_dir).ok();
+}

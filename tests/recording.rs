@@ -73,6 +73,7 @@ fn synthetic_run(
             tasks: TASKS,
             snapshots: steps / every + 1,
             series,
+            mesh_collision: Default::default(),
         })
         .expect("run recording starts");
     let mut trace = Trace::new(n, TASKS, steps);
@@ -431,6 +432,7 @@ fn two_runs_under_one_prefix_are_refused() {
         tasks: 1,
         snapshots: 0,
         series: SeriesLayout::PerColumn,
+        mesh_collision: Default::default(),
     };
     assert!(rec.run(&spec).is_ok());
     assert!(matches!(
@@ -624,6 +626,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             tasks: 2,
             snapshots: 1,
             series: SeriesLayout::default(),
+            mesh_collision: Default::default(),
         })
         .expect("run");
     let snap = Snapshot {

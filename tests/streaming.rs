@@ -210,6 +210,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             tasks: 3,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
+            mesh_collision: Default::default(),
         })
         .unwrap()
         .streaming(3 * CHUNK_ROWS);
@@ -239,6 +240,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             tasks: 2,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
+            mesh_collision: Default::default(),
         })
         .unwrap();
     assert!(with_step(0, |s| other.step(s)).is_err());

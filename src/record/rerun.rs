@@ -35,6 +35,7 @@
 //! recorder waits until the previous one is written, so sends cannot pile up in memory when
 //! the writer is slower than the run.
 
+mod hulls;
 mod layout;
 mod obstacles;
 mod robot;
@@ -160,6 +161,9 @@ pub struct RunSpec<'a> {
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
     pub series: SeriesLayout,
+    /// The engine's collider of each collision mesh (logged under
+    /// `world/robot/collision_hulls`, hidden in the layout).
+    pub mesh_collision: crate::sim::MeshCollision,
 }
 
 /// One recording stream, shareable by several runs.
@@ -511,6 +515,9 @@ impl RunRecorder {
         let color = style.as_ref().map(|s| s.color);
         let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
         frames.log_static(&stream, color)?;
+        hulls::log_collision_hulls(&stream, spec.model, spec.mesh_collision, &prefix, |l| {
+            frames.frame_of(l)
+        })?;
         if let Some(style) = &style {
             log_run_place(&stream, &prefix, style)?;
         }

@@ -23,6 +23,7 @@ pub fn run_spec<'a>(
         tasks: scene.controller.tasks.len(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
         series: SeriesLayout::PerColumn,
+        mesh_collision: scene.file.engine.mesh_collision,
     }
 }
 

@@ -1,9 +1,11 @@
 //! Engine colliders from URDF meshes: the convex hull (default, what real-time engines use
 //! for robot links), a convex decomposition, or the triangle mesh itself.
 
+use nalgebra::{Isometry3, Point3};
+use rapier3d_f64::math::Vector;
 use rapier3d_f64::prelude::ColliderBuilder;
 
-use super::convert::to_glam;
+use super::convert::{pose_to_na, to_glam, to_na};
 use crate::model::MeshData;
 
 /// Which collider the engine makes of a collision mesh (`[engine] mesh_collision`).
@@ -38,4 +40,57 @@ pub(crate) fn mesh_collider(
         MeshCollision::Trimesh => ColliderBuilder::trimesh(points, mesh.triangles.clone())
             .map_err(|e| format!("no triangle mesh: {e}")),
     }
+}
+
+/// The surface of the collider the engine makes of `mesh` ([`MeshCollision`]) as triangles
+/// in the mesh's geometry frame: the hull, every part of the decomposition, or the mesh
+/// itself. What the recording shows under `world/robot/collision_hulls`.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use nullspace::model::MeshData;
+/// use nullspace::sim::{collider_triangles, MeshCollision};
+///
+/// let stl = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/meshes/box_binary.stl");
+/// let mesh = MeshData::load(stl, &Vector3::repeat(1.0))?;
+/// let (vertices, triangles) = collider_triangles(&mesh, MeshCollision::ConvexHull)?;
+/// assert_eq!(vertices.len(), 8); // the box's corners
+/// assert_eq!(triangles.len(), 12);
+/// # Ok::<(), String>(())
+/// ```
+pub fn collider_triangles(
+    mesh: &MeshData,
+    kind: MeshCollision,
+) -> Result<(Vec<Point3<f64>>, Vec<[u32; 3]>), String> {
+    let builder = mesh_collider(mesh, kind)?;
+    let placed = pose_to_na(&builder.position);
+    let shape = &builder.shape;
+    let parts: Vec<(Isometry3<f64>, Vec<Vector>, Vec<[u32; 3]>)> =
+        if let Some(hull) = shape.as_convex_polyhedron() {
+            let (v, t) = hull.to_trimesh();
+            vec![(Isometry3::identity(), v, t)]
+        } else if let Some(compound) = shape.as_compound() {
+            compound
+                .shapes()
+                .iter()
+                .filter_map(|(pose, part)| {
+                    let (v, t) = part.as_convex_polyhedron()?.to_trimesh();
+                    Some((pose_to_na(pose), v, t))
+                })
+                .collect()
+        } else if let Some(trimesh) = shape.as_trimesh() {
+            let (v, t) = (trimesh.vertices().to_vec(), trimesh.indices().to_vec());
+            vec![(Isometry3::identity(), v, t)]
+        } else {
+            return Err("collider is not a polyhedron".into());
+        };
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for (pose, v, t) in parts {
+        let base = vertices.len() as u32;
+        let to_frame = placed * pose;
+        vertices.extend(v.iter().map(|p| to_frame * Point3::from(to_na(*p))));
+        triangles.extend(t.iter().map(|f| f.map(|i| i + base)));
+    }
+    Ok((vertices, triangles))
 }

@@ -126,11 +126,15 @@ fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
         .into()
 }
 
-/// The 3-D view of every run's world.
+/// The 3-D view of every run's world, without the engine's collision hulls (hidden by
+/// default: add `world/robot/collision_hulls` back in the viewer to see what collides).
 fn world_view(runs: &[RunView]) -> ContainerLike {
+    let hidden = runs
+        .iter()
+        .map(|r| format!("- /{}/**", entity(&r.prefix, super::hulls::COLLISION_HULLS)));
     Spatial3DView::new("3-D")
         .with_origin("/")
-        .with_contents(contents(runs, "world"))
+        .with_contents(contents(runs, "world").into_iter().chain(hidden))
         .into()
 }
 

@@ -10,7 +10,7 @@ use ::rerun::{EntityPath, RecordingStream, TimePoint};
 use nalgebra::Isometry3;
 
 use super::{entity, iso_parts, RecordError, TIMELINE};
-use crate::model::RobotModel;
+use crate::model::{MissingMeshes, RobotModel};
 
 /// One animated transform: `parent` frame → `child` frame.
 #[derive(Clone, Debug)]
@@ -50,7 +50,9 @@ impl RobotFrames {
         } else {
             format!("{prefix}/")
         };
-        let tree = UrdfTree::from_file_path(urdf, Some(EntityPath::from(robot_path.as_str())))
+        let robot = visual_robot(model, urdf).map_err(urdf_err)?;
+        let urdf_dir = urdf.parent().map(Path::to_path_buf);
+        let tree = UrdfTree::new(robot, urdf_dir, Some(EntityPath::from(robot_path.as_str())))
             .map_err(|e| urdf_err(format!("{e:#}")))?
             .with_frame_prefix(frame_prefix.clone())
             .with_static_transform_entity(EntityPath::from(entity(
@@ -98,6 +100,11 @@ impl RobotFrames {
             root_path,
             links,
         })
+    }
+
+    /// The transform frame of URDF link `link` in the recording.
+    pub fn frame_of(&self, link: &str) -> String {
+        self.tree.apply_frame_prefix(link)
     }
 
     /// Number of animated transforms per snapshot (the base and every moving joint).
@@ -208,6 +215,40 @@ impl RobotFrames {
         }
         Ok(())
     }
+}
+
+/// The URDF as the importer gets it: the visuals' mesh URIs resolved as the model resolved
+/// its collision meshes (`model.mesh_paths`: `package://` in the scene's package
+/// directories, ...) into `file://` paths; a visual mesh that cannot be found is an error
+/// naming the link and the URI, or left out with `missing_meshes = "warn"`. The collision
+/// geometry is dropped (the recording shows the engine's colliders instead, [`super::hulls`]).
+fn visual_robot(model: &RobotModel, urdf: &Path) -> Result<urdf_rs::Robot, String> {
+    let mut robot = urdf_rs::read_file(urdf).map_err(|e| e.to_string())?;
+    let Some(paths) = &model.mesh_paths else {
+        return Ok(robot); // The importer's own resolution (ROS_PACKAGE_PATH).
+    };
+    for link in &mut robot.links {
+        link.collision.clear();
+        let mut kept = Vec::with_capacity(link.visual.len());
+        for mut visual in std::mem::take(&mut link.visual) {
+            if let urdf_rs::Geometry::Mesh { filename, .. } = &mut visual.geometry {
+                let found = paths.resolve(filename).and_then(|p| match p.is_file() {
+                    true => Ok(p),
+                    false => Err(format!("{}: no such file", p.display())),
+                });
+                match (found, paths.missing) {
+                    (Ok(p), _) => *filename = format!("file://{}", p.display()),
+                    (Err(_), MissingMeshes::Warn) => continue,
+                    (Err(e), MissingMeshes::Error) => {
+                        return Err(format!("link '{}': visual mesh {filename}: {e}", link.name))
+                    }
+                }
+            }
+            kept.push(visual);
+        }
+        link.visual = kept;
+    }
+    Ok(robot)
 }
 
 /// Logs `color` over the colour (or albedo) of the visual at `path`, whose archetype is read
