@@ -3,6 +3,9 @@
 //! coupled forearm pressing on link 4 with engine-resolved contact, contacts and τ_ext read
 //! back: the Case II engine scene's per-step engine work).
 //!
+//! `sim/engine_step_panda_press`: the same engine work on the Panda, its collision meshes
+//! as convex hulls, a forearm pressing on its elbow (issue 17: at most 1.5× the LWR's).
+//!
 //! `sim/full_step_case2`: one step of the run loop ([`Runner::step`], what `scene run` loops
 //! over) on `scenes/case2_engine_msr.toml` while the forearm presses on link 4: references,
 //! controller, engine, contact read-back, trace row, events and the 3-D snapshot every 10th
@@ -32,7 +35,7 @@ fn arm_world(model: &RobotModel, substeps: usize, q0: &DVector<f64>) -> SimWorld
         ..EngineConfig::default()
     };
     let mut sim = SimWorld::new(model, &cfg).expect("world");
-    sim.set_state(q0, &DVector::zeros(7)).expect("state");
+    sim.set_state(q0, &DVector::zeros(q0.len())).expect("state");
     sim
 }
 
@@ -108,6 +111,53 @@ fn bench(c: &mut Criterion) {
     g_group.finish();
 }
 
+/// `sim/engine_step_panda_press`: the Panda (collision meshes as convex hulls) at its ready
+/// pose, a coupled forearm pressing on its elbow 1 cm below touch, the same per-step engine
+/// work as `sim/engine_step_case2` on the LWR's primitive colliders.
+fn panda_press(c: &mut Criterion) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/panda");
+    let urdf = dir.join("example-robot-data/robots/panda_description/urdf/panda.urdf");
+    let paths = nullspace::model::MeshPaths::new(urdf.parent().expect("dir")).package_dir(&dir);
+    let model = RobotModel::from_urdf_file_with_meshes(&urdf, "panda_hand_tcp", &paths)
+        .expect("Panda loads");
+    let mut data = Data::new(&model);
+    let q0 = DVector::from_vec(vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
+    let mut sim = arm_world(&model, EngineConfig::default().substeps, &q0);
+    // As in scenes/panda_press.toml: the capsule across the elbow, touching at z = 0.775.
+    let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
+    let touching = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.775), rot);
+    let pressed = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.765), rot);
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(
+            touching,
+            ObstacleMode::Coupled(Coupling::default()),
+        ))
+        .expect("obstacle");
+    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
+    let mut cycle = |sim: &mut SimWorld, data: &mut Data| {
+        sim.read_state(&mut q, &mut qd).expect("read");
+        crba(&model, data, &q);
+        nonlinear_effects(&model, data, &q, &qd);
+        let tau = &data.m * ((&q0 - &q) * 400.0 - &qd * 40.0) + &data.nle;
+        sim.set_obstacle_driver(o, &pressed).expect("driver");
+        sim.apply_joint_torques(&tau).expect("tau");
+        sim.step().expect("step");
+        sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
+    };
+    for _ in 0..1000 {
+        cycle(&mut sim, &mut data);
+    }
+    assert!(
+        !sim.contacts().is_empty(),
+        "the forearm does not touch the elbow"
+    );
+    let mut g = c.benchmark_group("sim");
+    g.bench_function("engine_step_panda_press", |b| {
+        b.iter(|| cycle(&mut sim, &mut data))
+    });
+    g.finish();
+}
+
 /// Simulated length of the bench's run (s): the forearm stays pressed after 12.5 s.
 const FULL_DURATION: f64 = 120.0;
 /// Where the timed steps start (s): the forearm presses on link 4.
@@ -175,5 +225,5 @@ fn full_step(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench, full_step);
+criterion_group!(benches, bench, panda_press, full_step);
 criterion_main!(benches);
