@@ -39,6 +39,45 @@ fn arm_world(model: &RobotModel, substeps: usize, q0: &DVector<f64>) -> SimWorld
     sim
 }
 
+/// The joint state and `τ_ext` read back by [`press_step`] (n each).
+struct PressState {
+    q: DVector<f64>,
+    qd: DVector<f64>,
+    tau_ext: DVector<f64>,
+}
+
+impl PressState {
+    fn new(q0: &DVector<f64>) -> Self {
+        let n = q0.len();
+        Self {
+            q: q0.clone(),
+            qd: DVector::zeros(n),
+            tau_ext: DVector::zeros(n),
+        }
+    }
+}
+
+/// One control and engine step of a press bench: computed torque holding `q0`, the
+/// obstacle `o` driven to `pressed`, the step, `τ_ext` from the contacts.
+fn press_step(
+    model: &RobotModel,
+    sim: &mut SimWorld,
+    data: &mut Data,
+    st: &mut PressState,
+    q0: &DVector<f64>,
+    o: usize,
+    pressed: &Isometry3<f64>,
+) {
+    sim.read_state(&mut st.q, &mut st.qd).expect("read");
+    crba(model, data, &st.q);
+    nonlinear_effects(model, data, &st.q, &st.qd);
+    let tau = &data.m * ((q0 - &st.q) * 400.0 - &st.qd * 40.0) + &data.nle;
+    sim.set_obstacle_driver(o, pressed).expect("driver");
+    sim.apply_joint_torques(&tau).expect("tau");
+    sim.step().expect("step");
+    sim.contact_joint_torque(&mut st.tau_ext).expect("tau_ext");
+}
+
 fn bench(c: &mut Criterion) {
     let model = lwr();
     let mut data = Data::new(&model);
@@ -86,27 +125,16 @@ fn bench(c: &mut Criterion) {
             ObstacleMode::Coupled(Coupling::default()),
         ))
         .expect("obstacle");
-    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
-    let mut cycle =
-        |sim: &mut SimWorld, data: &mut Data, q: &mut DVector<f64>, qd: &mut DVector<f64>| {
-            sim.read_state(q, qd).expect("read");
-            crba(&model, data, q);
-            nonlinear_effects(&model, data, q, qd);
-            let tau = &data.m * ((&q0 - &*q) * 400.0 - &*qd * 40.0) + &data.nle;
-            sim.set_obstacle_driver(o, &pressed).expect("driver");
-            sim.apply_joint_torques(&tau).expect("tau");
-            sim.step().expect("step");
-            sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
-        };
+    let mut st = PressState::new(&q0);
     for _ in 0..1000 {
-        cycle(&mut sim, &mut data, &mut q, &mut qd);
+        press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed);
     }
     assert!(
         !sim.contacts().is_empty(),
         "the forearm does not touch link 4"
     );
     g_group.bench_function("engine_step_case2", |b| {
-        b.iter(|| cycle(&mut sim, &mut data, &mut q, &mut qd))
+        b.iter(|| press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed))
     });
     g_group.finish();
 }
@@ -133,19 +161,9 @@ fn panda_press(c: &mut Criterion) {
             ObstacleMode::Coupled(Coupling::default()),
         ))
         .expect("obstacle");
-    let (mut q, mut qd, mut tau_ext) = (q0.clone(), DVector::zeros(7), DVector::zeros(7));
-    let mut cycle = |sim: &mut SimWorld, data: &mut Data| {
-        sim.read_state(&mut q, &mut qd).expect("read");
-        crba(&model, data, &q);
-        nonlinear_effects(&model, data, &q, &qd);
-        let tau = &data.m * ((&q0 - &q) * 400.0 - &qd * 40.0) + &data.nle;
-        sim.set_obstacle_driver(o, &pressed).expect("driver");
-        sim.apply_joint_torques(&tau).expect("tau");
-        sim.step().expect("step");
-        sim.contact_joint_torque(&mut tau_ext).expect("tau_ext");
-    };
+    let mut st = PressState::new(&q0);
     for _ in 0..1000 {
-        cycle(&mut sim, &mut data);
+        press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed);
     }
     assert!(
         !sim.contacts().is_empty(),
@@ -153,7 +171,7 @@ fn panda_press(c: &mut Criterion) {
     );
     let mut g = c.benchmark_group("sim");
     g.bench_function("engine_step_panda_press", |b| {
-        b.iter(|| cycle(&mut sim, &mut data))
+        b.iter(|| press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed))
     });
     g.finish();
 }

@@ -218,18 +218,7 @@ fn panda_engine_matches_the_model() {
     // links turn faster than the LWR's, so the O(dt) term is larger.
     assert!(e3 < 5e-3 && e3s < 5e-3, "dt = 1 ms: {e3:e} {e3s:e}");
     assert!(e4 < 0.2 * e3, "not first order: {e3:e} {e4:e}");
-    let mut sim = world(&model, 1e-3, 4);
-    let q0 = common::panda_ready();
-    sim.set_state(&q0, &DVector::zeros(n)).unwrap();
-    let (mut q, mut qd) = (q0.clone(), DVector::zeros(n));
-    let mut worst: f64 = 0.0;
-    for _ in 0..2000 {
-        gravity_torque(&model, &mut data, &q);
-        sim.apply_joint_torques(&data.g).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
-        worst = worst.max((&q - &q0).amax());
-    }
+    let worst = gravity_hold_drift(&model, &common::panda_ready());
     eprintln!("Panda gravity hold: max |q − q0| over 2 s = {worst:.2e} rad");
     assert!(worst < 1e-8, "drift {worst:e}");
 }
@@ -248,24 +237,30 @@ fn q_case() -> DVector<f64> {
     ])
 }
 
+/// The largest `|q − q0|` over 2 s of gravity compensation `τ = g(q)` from rest at `q0`
+/// (1 ms, 4 substeps).
+fn gravity_hold_drift(model: &RobotModel, q0: &DVector<f64>) -> f64 {
+    let n = model.nv();
+    let mut sim = world(model, 1e-3, 4);
+    let mut data = Data::new(model);
+    sim.set_state(q0, &DVector::zeros(n)).unwrap();
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(n));
+    let mut worst: f64 = 0.0;
+    for _ in 0..2000 {
+        gravity_torque(model, &mut data, &q);
+        sim.apply_joint_torques(&data.g).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        worst = worst.max((&q - q0).amax());
+    }
+    worst
+}
+
 /// (b) Gravity compensation `τ = g(q)` holds the arm still: the engine's gravity torque is
 /// our model's to rounding, and the unstable equilibrium amplifies that by e^{λt} only.
 #[test]
 fn gravity_compensation_holds_still() {
-    let model = common::lwr();
-    let mut sim = world(&model, 1e-3, 4);
-    let mut data = Data::new(&model);
-    let q0 = q_case();
-    sim.set_state(&q0, &DVector::zeros(7)).unwrap();
-    let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
-    let mut worst: f64 = 0.0;
-    for _ in 0..2000 {
-        gravity_torque(&model, &mut data, &q);
-        sim.apply_joint_torques(&data.g).unwrap();
-        sim.step().unwrap();
-        sim.read_state(&mut q, &mut qd).unwrap();
-        worst = worst.max((&q - &q0).amax());
-    }
+    let worst = gravity_hold_drift(&common::lwr(), &q_case());
     eprintln!("gravity hold: max |q − q0| over 2 s = {worst:.2e} rad");
     assert!(worst < 1e-8, "drift {worst:e}");
 }

@@ -214,7 +214,10 @@ fn a_link_without_collider_fails_an_engine_contact_scene() {
     assert_eq!(sim.bodies_without_collider(), ["link3"]);
     // A missing mesh in a scene: the error names the scene, the link and the URI.
     let bare = Scene::load(&path, &[r#"robot.package_dirs=[]"#.into()]);
-    let m = bare.err().expect("pkg_a not found").to_string();
+    let Err(e) = bare else {
+        panic!("pkg_a is not found without package_dirs");
+    };
+    let m = e.to_string();
     assert!(
         m.contains("mesh_arm.toml") && m.contains("link1") && m.contains("package://pkg_a"),
         "{m}"

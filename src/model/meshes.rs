@@ -98,7 +98,8 @@ pub fn bounding_capsule(inertia: &Inertia) -> (Isometry3<f64>, Geometry) {
         (2.5 * (l[j] + l[k] - l[i]) / m).max(0.0).sqrt()
     };
     let a = Vector3::new(semi(0), semi(1), semi(2));
-    if !(m > 0.0) || !a.iter().all(|x| x.is_finite()) || a.max() <= 0.0 {
+    let physical = m > 0.0 && a.iter().all(|x| x.is_finite()) && a.max() > 0.0;
+    if !physical {
         return (com.into(), Geometry::Sphere { radius: 0.05 });
     }
     let long = a.imax();

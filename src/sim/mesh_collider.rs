@@ -42,6 +42,9 @@ pub(crate) fn mesh_collider(
     }
 }
 
+/// A triangle surface: vertices and triangles as indices into them.
+pub type Triangles<P = Point3<f64>> = (Vec<P>, Vec<[u32; 3]>);
+
 /// The surface of the collider the engine makes of `mesh` ([`MeshCollision`]) as triangles
 /// in the mesh's geometry frame: the hull, every part of the decomposition, or the mesh
 /// itself. What the recording shows under `world/robot/collision_hulls`.
@@ -58,35 +61,30 @@ pub(crate) fn mesh_collider(
 /// assert_eq!(triangles.len(), 12);
 /// # Ok::<(), String>(())
 /// ```
-pub fn collider_triangles(
-    mesh: &MeshData,
-    kind: MeshCollision,
-) -> Result<(Vec<Point3<f64>>, Vec<[u32; 3]>), String> {
+pub fn collider_triangles(mesh: &MeshData, kind: MeshCollision) -> Result<Triangles, String> {
     let builder = mesh_collider(mesh, kind)?;
     let placed = pose_to_na(&builder.position);
     let shape = &builder.shape;
-    let parts: Vec<(Isometry3<f64>, Vec<Vector>, Vec<[u32; 3]>)> =
+    let parts: Vec<(Isometry3<f64>, Triangles<Vector>)> =
         if let Some(hull) = shape.as_convex_polyhedron() {
-            let (v, t) = hull.to_trimesh();
-            vec![(Isometry3::identity(), v, t)]
+            vec![(Isometry3::identity(), hull.to_trimesh())]
         } else if let Some(compound) = shape.as_compound() {
             compound
                 .shapes()
                 .iter()
                 .filter_map(|(pose, part)| {
-                    let (v, t) = part.as_convex_polyhedron()?.to_trimesh();
-                    Some((pose_to_na(pose), v, t))
+                    Some((pose_to_na(pose), part.as_convex_polyhedron()?.to_trimesh()))
                 })
                 .collect()
         } else if let Some(trimesh) = shape.as_trimesh() {
             let (v, t) = (trimesh.vertices().to_vec(), trimesh.indices().to_vec());
-            vec![(Isometry3::identity(), v, t)]
+            vec![(Isometry3::identity(), (v, t))]
         } else {
             return Err("collider is not a polyhedron".into());
         };
     let mut vertices = Vec::new();
     let mut triangles = Vec::new();
-    for (pose, v, t) in parts {
+    for (pose, (v, t)) in parts {
         let base = vertices.len() as u32;
         let to_frame = placed * pose;
         vertices.extend(v.iter().map(|p| to_frame * Point3::from(to_na(*p))));

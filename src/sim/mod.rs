@@ -37,7 +37,7 @@ pub use config::EngineConfig;
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
-pub use mesh_collider::{collider_triangles, MeshCollision};
+pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
 pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
 pub use shape::{ObstaclePart, ObstacleShape};
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

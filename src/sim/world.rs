@@ -3,8 +3,8 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, GenericJointBuilder, MassProperties, MultibodyJointHandle,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, MassProperties, Multibody,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
 use super::contacts::{add_point_torque, LinkContact, LinkContacts};
@@ -213,6 +213,9 @@ fn insert_link_bodies(
     Ok(bodies)
 }
 
+/// Every robot collider with the model body it is on.
+type LinkColliders = Vec<(ColliderHandle, usize)>;
+
 /// The URDF collision shapes as massless colliders of the robot's group on their bodies
 /// (meeting each other too when `config.self_collision`); returns each collider with its
 /// body index, and a warning per mesh the model did not load. A mesh parry cannot make a
@@ -222,7 +225,7 @@ fn insert_link_colliders(
     model: &RobotModel,
     bodies: &[RigidBodyHandle],
     config: &EngineConfig,
-) -> Result<(Vec<(ColliderHandle, usize)>, Vec<String>), SimError> {
+) -> Result<(LinkColliders, Vec<String>), SimError> {
     let mut warnings = Vec::new();
     let mut robot_colliders = Vec::new();
     let groups = robot_groups(config.self_collision);
@@ -323,6 +326,18 @@ fn multibody_indices(
         dof.push(link.assembly_id());
     }
     Ok((link_ids, dof))
+}
+
+/// The robot's Rapier multibody in `world` (`mb_handle`: the handle of one of its joints).
+fn multibody(
+    world: &PhysicsWorld,
+    mb_handle: MultibodyJointHandle,
+) -> Result<&Multibody, SimError> {
+    let (mb, _) = world
+        .multibody_joints
+        .get(mb_handle)
+        .ok_or(SimError::Engine("multibody missing"))?;
+    Ok(mb)
 }
 
 impl SimWorld {
@@ -496,11 +511,7 @@ impl SimWorld {
                 expected: self.nv(),
             });
         }
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get(self.mb_handle)
-            .ok_or(SimError::Engine("multibody missing"))?;
+        let mb = multibody(&self.world, self.mb_handle)?;
         let v = mb.generalized_velocity();
         for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
             let Some(link) = mb.link(*id) else {
@@ -541,11 +552,7 @@ impl SimWorld {
         if self.model.joints.iter().all(|j| j.dynamics.is_none()) {
             return Ok(());
         }
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get(self.mb_handle)
-            .ok_or(SimError::Engine("multibody missing"))?;
+        let mb = multibody(&self.world, self.mb_handle)?;
         let v = mb.generalized_velocity();
         for (k, joint) in self.model.joints.iter().enumerate() {
             self.tau_dynamics[k] = joint.dynamics.torque(v[self.dof[k]]);
