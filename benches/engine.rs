@@ -78,6 +78,27 @@ fn press_step(
     sim.contact_joint_torque(&mut st.tau_ext).expect("tau_ext");
 }
 
+/// Adds a coupled forearm and hand at `touching` to `sim` and runs 1000 [`press_step`]s
+/// with its driver at `pressed`: the obstacle's index and the state, pressing.
+fn press_on(
+    model: &RobotModel,
+    sim: &mut SimWorld,
+    data: &mut Data,
+    q0: &DVector<f64>,
+    touching: Isometry3<f64>,
+    pressed: &Isometry3<f64>,
+) -> (usize, PressState) {
+    let mode = ObstacleMode::Coupled(Coupling::default());
+    let o = sim
+        .add_obstacle(ObstacleSpec::forearm_and_hand(touching, mode))
+        .expect("obstacle");
+    let mut st = PressState::new(q0);
+    for _ in 0..1000 {
+        press_step(model, sim, data, &mut st, q0, o, pressed);
+    }
+    (o, st)
+}
+
 fn bench(c: &mut Criterion) {
     let model = lwr();
     let mut data = Data::new(&model);
@@ -119,16 +140,7 @@ fn bench(c: &mut Criterion) {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     let touching = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.04), rot);
     let pressed = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.03), rot);
-    let o = sim
-        .add_obstacle(ObstacleSpec::forearm_and_hand(
-            touching,
-            ObstacleMode::Coupled(Coupling::default()),
-        ))
-        .expect("obstacle");
-    let mut st = PressState::new(&q0);
-    for _ in 0..1000 {
-        press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed);
-    }
+    let (o, mut st) = press_on(&model, &mut sim, &mut data, &q0, touching, &pressed);
     assert!(
         !sim.contacts().is_empty(),
         "the forearm does not touch link 4"
@@ -155,16 +167,7 @@ fn panda_press(c: &mut Criterion) {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
     let touching = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.775), rot);
     let pressed = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.765), rot);
-    let o = sim
-        .add_obstacle(ObstacleSpec::forearm_and_hand(
-            touching,
-            ObstacleMode::Coupled(Coupling::default()),
-        ))
-        .expect("obstacle");
-    let mut st = PressState::new(&q0);
-    for _ in 0..1000 {
-        press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed);
-    }
+    let (o, mut st) = press_on(&model, &mut sim, &mut data, &q0, touching, &pressed);
     assert!(
         !sim.contacts().is_empty(),
         "the forearm does not touch the elbow"

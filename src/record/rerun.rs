@@ -382,6 +382,7 @@ fn run_view(spec: &RunSpec<'_>) -> RunView {
         joints: spec.model.nv(),
         tasks: spec.tasks,
         series: spec.series,
+        hulls: hulls::has_hulls(spec.model),
     }
 }
 

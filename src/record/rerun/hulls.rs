@@ -16,6 +16,14 @@ pub const COLLISION_HULLS: &str = "world/robot/collision_hulls";
 /// Colour of the hulls: translucent orange, apart from any run colour.
 const HULL_COLOR: [u8; 4] = [255, 140, 0, 110];
 
+/// Whether `model` has a loaded collision mesh, whose collider [`log_collision_hulls`] logs.
+pub(super) fn has_hulls(model: &RobotModel) -> bool {
+    model
+        .collisions
+        .iter()
+        .any(|s| matches!(s.geometry, Geometry::Mesh { data: Some(_), .. }))
+}
+
 /// Logs (static) the engine's collider of every loaded collision mesh of `model`, in the
 /// frame of its body (`frame_of(link)` names a link's transform frame).
 pub(super) fn log_collision_hulls(

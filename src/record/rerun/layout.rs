@@ -111,6 +111,9 @@ pub struct RunView {
     pub tasks: usize,
     /// How its series are laid out.
     pub series: SeriesLayout,
+    /// Whether it logs collision hulls (a robot with collision meshes), which the 3-D view
+    /// leaves out.
+    pub hulls: bool,
 }
 
 /// One query per run: `+ /P/<rel>/**`.
@@ -131,6 +134,7 @@ fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
 fn world_view(runs: &[RunView]) -> ContainerLike {
     let hidden = runs
         .iter()
+        .filter(|r| r.hulls)
         .map(|r| format!("- /{}/**", entity(&r.prefix, super::hulls::COLLISION_HULLS)));
     Spatial3DView::new("3-D")
         .with_origin("/")
