@@ -81,7 +81,8 @@ impl RobotModel {
     /// let panda = RobotModel::from_urdf_file_with_meshes(&urdf, "panda_hand_tcp", &paths)?;
     /// assert_eq!(panda.nv(), 7);
     /// let loaded = |g: &Geometry| matches!(g, Geometry::Mesh { data: Some(_), .. });
-    /// assert!(panda.collisions.iter().all(|c| loaded(&c.geometry)));
+    /// // The STL of links 0–7 and the hand (the fingers' collision shapes are boxes).
+    /// assert_eq!(panda.collisions.iter().filter(|c| loaded(&c.geometry)).count(), 9);
     /// # Ok::<(), nullspace::model::ModelError>(())
     /// ```
     pub fn from_urdf_file_with_meshes(
