@@ -108,3 +108,35 @@ fn the_panda_recording_has_its_meshes_and_hulls() {
     );
     std::fs::remove_dir_all(&out_dir).ok();
 }
+
+/// `self_collision = true` on the Panda: adjacent links never collide (their joints disable
+/// contacts; at the ready pose neighbouring hulls touch at the joints), so gravity
+/// compensation still holds it still, as with the default (off). That non-adjacent links
+/// do collide when they meet is not tested here.
+#[test]
+fn self_collision_leaves_adjacent_links_apart() {
+    use nalgebra::DVector;
+    use nullspace::dynamics::{gravity_torque, Data};
+    use nullspace::sim::{EngineConfig, SimWorld};
+    let model = common::panda();
+    let q0 = common::panda_ready();
+    for self_collision in [false, true] {
+        let cfg = EngineConfig {
+            self_collision,
+            ..EngineConfig::default()
+        };
+        let mut sim = SimWorld::new(&model, &cfg).unwrap();
+        sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+        let mut data = Data::new(&model);
+        let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+        for _ in 0..500 {
+            gravity_torque(&model, &mut data, &q);
+            sim.apply_joint_torques(&data.g).unwrap();
+            sim.step().unwrap();
+            sim.read_state(&mut q, &mut qd).unwrap();
+        }
+        let drift = (&q - &q0).amax();
+        eprintln!("self_collision = {self_collision}: drift over 0.5 s {drift:.1e} rad");
+        assert!(drift < 1e-8, "self_collision = {self_collision}: {drift:e}");
+    }
+}
