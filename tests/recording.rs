@@ -74,6 +74,7 @@ fn synthetic_run(
             measured: false,
             snapshots: steps / every + 1,
             series,
+            mesh_collision: Default::default(),
         })
         .expect("run recording starts");
     let mut trace = Trace::new(n, TASKS, steps);
@@ -434,6 +435,7 @@ fn two_runs_under_one_prefix_are_refused() {
         measured: false,
         snapshots: 0,
         series: SeriesLayout::PerColumn,
+        mesh_collision: Default::default(),
     };
     assert!(rec.run(&spec).is_ok());
     assert!(matches!(
@@ -628,6 +630,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             measured: false,
             snapshots: 1,
             series: SeriesLayout::default(),
+            mesh_collision: Default::default(),
         })
         .expect("run");
     let snap = Snapshot {

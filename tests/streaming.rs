@@ -212,6 +212,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             measured: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
+            mesh_collision: Default::default(),
         })
         .unwrap()
         .streaming(3 * CHUNK_ROWS);
@@ -242,6 +243,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             measured: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
+            mesh_collision: Default::default(),
         })
         .unwrap();
     assert!(with_step(0, |s| other.step(s)).is_err());

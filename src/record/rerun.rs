@@ -35,6 +35,7 @@
 //! recorder waits until the previous one is written, so sends cannot pile up in memory when
 //! the writer is slower than the run.
 
+mod hulls;
 mod layout;
 mod obstacles;
 mod robot;
@@ -163,6 +164,9 @@ pub struct RunSpec<'a> {
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
     pub series: SeriesLayout,
+    /// The engine's collider of each collision mesh (logged under
+    /// `world/robot/collision_hulls`, hidden in the layout).
+    pub mesh_collision: crate::sim::MeshCollision,
 }
 
 /// One recording stream, shareable by several runs.
@@ -379,6 +383,7 @@ fn run_view(spec: &RunSpec<'_>) -> RunView {
         joints: spec.model.nv(),
         tasks: spec.tasks,
         series: spec.series,
+        hulls: hulls::has_hulls(spec.model),
     }
 }
 
@@ -405,9 +410,10 @@ struct LoggedEvent {
 fn event_level(kind: &EventKind) -> &'static str {
     match kind {
         EventKind::ContactStart | EventKind::ContactEnd => rerun::TextLogLevel::INFO,
-        EventKind::SingularEnter(_) | EventKind::SingularLeave(_) | EventKind::Saturation(_) => {
-            rerun::TextLogLevel::WARN
-        }
+        EventKind::SingularEnter(_)
+        | EventKind::SingularLeave(_)
+        | EventKind::Saturation(_)
+        | EventKind::Warning => rerun::TextLogLevel::WARN,
         EventKind::Stopped => rerun::TextLogLevel::ERROR,
         EventKind::LimitExceeded(_) => rerun::TextLogLevel::WARN,
     }
@@ -515,6 +521,9 @@ impl RunRecorder {
         let color = style.as_ref().map(|s| s.color);
         let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
         frames.log_static(&stream, color)?;
+        hulls::log_collision_hulls(&stream, spec.model, spec.mesh_collision, &prefix, |l| {
+            frames.frame_of(l)
+        })?;
         if let Some(style) = &style {
             log_run_place(&stream, &prefix, style)?;
         }

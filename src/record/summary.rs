@@ -158,6 +158,9 @@ pub struct Summary {
     /// Safety figures per obstacle (empty unless a scene obstacle has soft contact or a
     /// limit).
     pub safety: Vec<super::ObstacleSafety>,
+    /// The joints with URDF `<dynamics>` acting in the engine, e.g.
+    /// `"1–7: damping 0.003"`; `None` (no summary line) when no joint has any.
+    pub joint_dynamics: Option<String>,
 }
 
 impl Summary {
@@ -222,6 +225,9 @@ impl Summary {
             ),
         ]);
         rows.extend(self.safety.iter().flat_map(|s| s.rows()));
+        if let Some(d) = &self.joint_dynamics {
+            rows.push(("joint damping / friction".into(), d.clone()));
+        }
         rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),
             (
@@ -231,6 +237,36 @@ impl Summary {
         ]);
         rows
     }
+}
+
+/// The summary line of the joints' URDF `<dynamics>` (1-based joint numbers, grouped by
+/// equal values: `"1–7: damping 0.003"`, `"2: damping 0.1, friction 0.5; 4: ..."`);
+/// `None` when no joint has any.
+pub fn joint_dynamics_line(joints: &[crate::model::Joint]) -> Option<String> {
+    let mut groups: Vec<(usize, usize, String)> = Vec::new();
+    for (k, j) in joints.iter().enumerate() {
+        if j.dynamics.is_none() {
+            continue;
+        }
+        let d = &j.dynamics;
+        let text = match (d.damping > 0.0, d.friction > 0.0) {
+            (true, true) => format!("damping {}, friction {}", d.damping, d.friction),
+            (true, false) => format!("damping {}", d.damping),
+            _ => format!("friction {}", d.friction),
+        };
+        match groups.last_mut() {
+            Some((_, last, t)) if *last == k && *t == text => *last = k + 1,
+            _ => groups.push((k + 1, k + 1, text)),
+        }
+    }
+    let parts: Vec<String> = groups
+        .iter()
+        .map(|(a, b, t)| match a == b {
+            true => format!("{a}: {t}"),
+            false => format!("{a}–{b}: {t}"),
+        })
+        .collect();
+    (!parts.is_empty()).then(|| parts.join("; "))
 }
 
 /// The summaries side by side as a plain-text table, one column per run.

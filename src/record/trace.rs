@@ -72,6 +72,8 @@ pub enum EventKind {
     Stopped,
     /// An obstacle's contact force or pressure rose above its limit (obstacle index).
     LimitExceeded(usize),
+    /// What the model or the engine could not represent (at the start of the run).
+    Warning,
 }
 
 /// A timed event with its message.

@@ -13,13 +13,15 @@ use crate::model::RobotModel;
 /// exact). A plant URDF must have the same joints, in the same order, as `robot.urdf`.
 pub(super) fn scene_models(
     scene: &SceneFile,
-    dir: &Path,
+    scene_path: &Path,
     urdf: &Path,
     file: &str,
 ) -> Result<(RobotModel, Option<RobotModel>), SceneError> {
     let robot = &scene.robot;
+    let dir = scene_path.parent().unwrap_or(Path::new("."));
     let load = |path: &Path, field: &str| {
-        RobotModel::from_urdf_file(path, &robot.tip)
+        let meshes = super::scene::mesh_paths(scene, scene_path, path);
+        RobotModel::from_urdf_file_with_meshes(path, &robot.tip, &meshes)
             .map_err(|e| SceneError::field(file, field, e.with_sources()))
     };
     let nominal = load(urdf, "robot")?;

@@ -14,7 +14,7 @@ use super::{KeyframePath, SceneError};
 use crate::control::{
     ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
 };
-use crate::model::RobotModel;
+use crate::model::{MeshPaths, RobotModel};
 use crate::trajectory::{
     JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
 };
@@ -272,7 +272,7 @@ impl Scene {
         check_settings(&scene, &file)?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let urdf = dir.join(&scene.robot.urdf);
-        let (model, controller_model) = scene_models(&scene, dir, &urdf, &file)?;
+        let (model, controller_model) = scene_models(&scene, path, &urdf, &file)?;
         let (q0, qd0) = start_state(&scene, &model, &file)?;
         check_sensing(&scene, model.nv(), &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
@@ -316,6 +316,19 @@ impl Scene {
             false => t,
         }
     }
+}
+
+/// How the robot's mesh URIs are resolved: relative to the URDF, `package://` in the
+/// scene's `[robot] package_dirs` (relative to the scene file's folder), then in
+/// `ROS_PACKAGE_PATH`.
+pub(super) fn mesh_paths(scene: &SceneFile, path: &Path, urdf: &Path) -> MeshPaths {
+    let scene_dir = path.parent().unwrap_or(Path::new("."));
+    let urdf_dir = urdf.parent().unwrap_or(Path::new("."));
+    let paths = scene.robot.package_dirs.iter().fold(
+        MeshPaths::new(urdf_dir).missing(scene.robot.missing_meshes),
+        |p, d| p.package_dir(scene_dir.join(d)),
+    );
+    paths.with_ros_package_path()
 }
 
 /// The scene file's text (with the overrides appended as comments) and its parsed content

@@ -24,6 +24,7 @@ pub fn run_spec<'a>(
         measured: scene.file.sensing.is_some(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
         series: SeriesLayout::PerColumn,
+        mesh_collision: scene.file.engine.mesh_collision,
     }
 }
 

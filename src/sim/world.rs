@@ -3,8 +3,8 @@
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, SymmetricEigen, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::{
-    ColliderBuilder, ColliderHandle, GenericJointBuilder, MassProperties, MultibodyJointHandle,
-    PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ColliderBuilder, ColliderHandle, GenericJointBuilder, MassProperties, Multibody,
+    MultibodyJointHandle, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 
 use super::contacts::{add_point_torque, LinkContact, LinkContacts};
@@ -12,6 +12,7 @@ use super::convert::{pose_to_glam, pose_to_na, quat_to_glam, to_glam, to_na};
 use super::groups::robot_groups;
 use super::ideal::{ideal_force, IdealContact, IdealContactModel, IdealContactState};
 use super::joint::{Effort, EngineJoint};
+use super::mesh_collider::{mesh_collider, MeshCollision};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
@@ -96,6 +97,8 @@ pub struct SimWorld {
     q_start: DVector<f64>,
     /// The clamped torque applied at the next step (n).
     tau: DVector<f64>,
+    /// URDF joint damping and friction torque of the last step, at its start velocity (n).
+    tau_dynamics: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques` (n).
     saturated: Vec<bool>,
     /// Steps in which each joint's torque was clamped (n).
@@ -154,25 +157,27 @@ pub(crate) fn mass_properties(
     ))
 }
 
-/// A Rapier collider builder for a URDF geometry, `None` for a mesh.
-pub(crate) fn collider_for(geometry: &Geometry) -> Option<ColliderBuilder> {
+/// A Rapier collider builder for a URDF geometry: a mesh loaded by the model becomes the
+/// collider `mesh` says ([`MeshCollision`]); `Ok(None)` for a mesh the model did not load;
+/// an error message when parry cannot make a collider of the mesh.
+pub(crate) fn collider_for(
+    geometry: &Geometry,
+    mesh: MeshCollision,
+) -> Result<Option<ColliderBuilder>, String> {
     // Rapier's cylinders are along y, URDF's along z: turn y onto z.
     let y_to_z = Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2);
-    match geometry {
-        Geometry::Box { size } => Some(ColliderBuilder::cuboid(
-            0.5 * size.x,
-            0.5 * size.y,
-            0.5 * size.z,
-        )),
-        Geometry::Sphere { radius } => Some(ColliderBuilder::ball(*radius)),
-        Geometry::Capsule { radius, length } => {
-            Some(ColliderBuilder::capsule_z(0.5 * length, *radius))
-        }
+    Ok(Some(match geometry {
+        Geometry::Box { size } => ColliderBuilder::cuboid(0.5 * size.x, 0.5 * size.y, 0.5 * size.z),
+        Geometry::Sphere { radius } => ColliderBuilder::ball(*radius),
+        Geometry::Capsule { radius, length } => ColliderBuilder::capsule_z(0.5 * length, *radius),
         Geometry::Cylinder { radius, length } => {
-            Some(ColliderBuilder::cylinder(0.5 * length, *radius).position(pose_to_glam(&y_to_z)))
+            ColliderBuilder::cylinder(0.5 * length, *radius).position(pose_to_glam(&y_to_z))
         }
-        Geometry::Mesh { .. } => None,
-    }
+        Geometry::Mesh {
+            data: Some(data), ..
+        } => mesh_collider(data, mesh)?,
+        Geometry::Mesh { data: None, .. } => return Ok(None),
+    }))
 }
 
 /// An empty Rapier world with the engine's gravity, step, solver iterations and contact
@@ -214,18 +219,26 @@ fn insert_link_bodies(
     Ok(bodies)
 }
 
-/// The URDF collision shapes as massless colliders of the robot's group on their bodies;
-/// returns each collider with its body index, and a warning per mesh left out.
+/// Every robot collider with the model body it is on.
+type LinkColliders = Vec<(ColliderHandle, usize)>;
+
+/// The URDF collision shapes as massless colliders of the robot's group on their bodies
+/// (meeting each other too when `config.self_collision`); returns each collider with its
+/// body index, and a warning per mesh the model did not load. A mesh parry cannot make a
+/// collider of is an error naming its link.
 fn insert_link_colliders(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     bodies: &[RigidBodyHandle],
-) -> (Vec<(ColliderHandle, usize)>, Vec<String>) {
+    config: &EngineConfig,
+) -> Result<(LinkColliders, Vec<String>), SimError> {
     let mut warnings = Vec::new();
     let mut robot_colliders = Vec::new();
-    let groups = robot_groups();
+    let groups = robot_groups(config.self_collision);
     for shape in &model.collisions {
-        let Some(builder) = collider_for(&shape.geometry) else {
+        let builder = collider_for(&shape.geometry, config.mesh_collision)
+            .map_err(|e| SimError::Model(format!("collision mesh of link {}: {e}", shape.link)))?;
+        let Some(builder) = builder else {
             warnings.push(format!(
                 "collision mesh of link {} not loaded by the engine",
                 shape.link
@@ -247,7 +260,7 @@ fn insert_link_colliders(
     for h in &bodies[1..] {
         world.bodies[*h].recompute_mass_properties_from_colliders(&world.colliders);
     }
-    (robot_colliders, warnings)
+    Ok((robot_colliders, warnings))
 }
 
 /// The multibody joints: frame 1 = joint placement · R_a on the parent, frame 2 = R_a on
@@ -279,12 +292,14 @@ fn insert_multibody_joints(
 
 /// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
 /// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
-/// joint) with self-contacts, joint damping and armature off.
+/// joint) with joint damping and armature off, and self-contacts off unless
+/// `self_collision` (adjacent links never collide: their joints disable contacts).
 fn multibody_indices(
     world: &mut PhysicsWorld,
     mb_handle: MultibodyJointHandle,
     bodies: &[RigidBodyHandle],
     n: usize,
+    self_collision: bool,
 ) -> Result<(Vec<usize>, Vec<usize>), SimError> {
     let mut link_ids = Vec::with_capacity(n + 1);
     for h in bodies {
@@ -298,7 +313,7 @@ fn multibody_indices(
         .multibody_joints
         .get_mut(mb_handle)
         .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-    mb.set_self_contacts_enabled(false);
+    mb.set_self_contacts_enabled(self_collision);
     mb.forward_kinematics(&world.bodies, true);
     mb.update_rigid_bodies(&mut world.bodies, true);
     if mb.ndofs() != n {
@@ -319,11 +334,25 @@ fn multibody_indices(
     Ok((link_ids, dof))
 }
 
+/// The robot's Rapier multibody in `world` (`mb_handle`: the handle of one of its joints).
+fn multibody(
+    world: &PhysicsWorld,
+    mb_handle: MultibodyJointHandle,
+) -> Result<&Multibody, SimError> {
+    let (mb, _) = world
+        .multibody_joints
+        .get(mb_handle)
+        .ok_or(SimError::Engine("multibody missing"))?;
+    Ok(mb)
+}
+
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
-    /// geometry (meshes are skipped with a warning), multibody joints with zero damping,
-    /// self-contacts and sleeping disabled, contact points recomputed after 5 mm of
+    /// geometry (loaded meshes as `config.mesh_collision` says, meshes the model did not
+    /// load skipped with a warning), multibody joints with zero damping, adjacent links
+    /// never in contact, self-contacts off unless `config.self_collision`, sleeping
+    /// disabled, contact points recomputed after 5 mm of
     /// relative motion ([`CONTACT_RECYCLE_DISTANCE`]).
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
@@ -335,9 +364,11 @@ impl SimWorld {
         let mut data = Data::new(model);
         crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
         let bodies = insert_link_bodies(&mut world, model, &data)?;
-        let (robot_colliders, warnings) = insert_link_colliders(&mut world, model, &bodies);
+        let (robot_colliders, warnings) =
+            insert_link_colliders(&mut world, model, &bodies, config)?;
         let mb_handle = insert_multibody_joints(&mut world, model, &bodies)?;
-        let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n)?;
+        let (link_ids, dof) =
+            multibody_indices(&mut world, mb_handle, &bodies, n, config.self_collision)?;
         let nb = n + 1;
         Ok(Self {
             world,
@@ -355,6 +386,7 @@ impl SimWorld {
             qd: DVector::zeros(n),
             q_start: DVector::zeros(n),
             tau: DVector::zeros(n),
+            tau_dynamics: DVector::zeros(n),
             saturated: vec![false; n],
             saturated_steps_joint: vec![0; n],
             saturated_steps: 0,
@@ -398,6 +430,20 @@ impl SimWorld {
     /// What the engine could not represent from the model (e.g. mesh collisions).
     pub fn warnings(&self) -> &[String] {
         &self.warnings
+    }
+
+    /// The URDF link names of the moving bodies that have no collider at all (obstacles go
+    /// through them), in body order.
+    pub fn bodies_without_collider(&self) -> Vec<&str> {
+        (1..=self.nv())
+            .filter(|&b| !self.robot_colliders.iter().any(|&(_, body)| body == b))
+            .map(|b| self.model.bodies[b].name.as_str())
+            .collect()
+    }
+
+    /// Every robot collider's Rapier handle and model body index (what the engine collides).
+    pub fn robot_colliders(&self) -> &[(ColliderHandle, usize)] {
+        &self.robot_colliders
     }
 
     /// Direct access to the Rapier state, for what this type does not wrap (read-only).
@@ -473,11 +519,7 @@ impl SimWorld {
                 expected: self.nv(),
             });
         }
-        let (mb, _) = self
-            .world
-            .multibody_joints
-            .get(self.mb_handle)
-            .ok_or(SimError::Engine("multibody missing"))?;
+        let mb = multibody(&self.world, self.mb_handle)?;
         let v = mb.generalized_velocity();
         for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
             let Some(link) = mb.link(*id) else {
@@ -504,6 +546,26 @@ impl SimWorld {
             self.tau[k] = t;
         }
         Ok(count)
+    }
+
+    /// The URDF joint damping and friction torque of the last step (n), at the velocity at
+    /// its start ([`JointDynamics::torque`](crate::model::JointDynamics::torque)); zero for
+    /// joints without `<dynamics>`.
+    pub fn joint_dynamics_torques_applied(&self) -> &DVector<f64> {
+        &self.tau_dynamics
+    }
+
+    /// Fills `tau_dynamics` from the multibody's velocity (explicit: held over the step).
+    fn joint_dynamics_torques(&mut self) -> Result<(), SimError> {
+        if self.model.joints.iter().all(|j| j.dynamics.is_none()) {
+            return Ok(());
+        }
+        let mb = multibody(&self.world, self.mb_handle)?;
+        let v = mb.generalized_velocity();
+        for (k, joint) in self.model.joints.iter().enumerate() {
+            self.tau_dynamics[k] = joint.dynamics.torque(v[self.dof[k]]);
+        }
+        Ok(())
     }
 
     /// The clamped torque applied at the next (or last) step (n).
@@ -570,12 +632,13 @@ impl SimWorld {
             .apply(&mut self.world.bodies, &self.world.colliders);
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
+        self.joint_dynamics_torques()?;
         // Joint torques.
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
             let pose = *self.world.bodies[child].position();
             let axis = pose.rotation * to_glam(&joint.axis.into_inner());
-            let t = self.tau[k];
+            let t = self.tau[k] + self.tau_dynamics[k];
             match EngineJoint::of(joint.kind).effort {
                 Effort::Torque => {
                     self.world.bodies[child].add_torque(axis * t, false);

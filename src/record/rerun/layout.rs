@@ -111,6 +111,9 @@ pub struct RunView {
     pub tasks: usize,
     /// How its series are laid out.
     pub series: SeriesLayout,
+    /// Whether it logs collision hulls (a robot with collision meshes), which the 3-D view
+    /// leaves out.
+    pub hulls: bool,
 }
 
 /// One query per run: `+ /P/<rel>/**`.
@@ -126,11 +129,16 @@ fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
         .into()
 }
 
-/// The 3-D view of every run's world.
+/// The 3-D view of every run's world, without the engine's collision hulls (hidden by
+/// default: add `world/robot/collision_hulls` back in the viewer to see what collides).
 fn world_view(runs: &[RunView]) -> ContainerLike {
+    let hidden = runs
+        .iter()
+        .filter(|r| r.hulls)
+        .map(|r| format!("- /{}/**", entity(&r.prefix, super::hulls::COLLISION_HULLS)));
     Spatial3DView::new("3-D")
         .with_origin("/")
-        .with_contents(contents(runs, "world"))
+        .with_contents(contents(runs, "world").into_iter().chain(hidden))
         .into()
 }
 
