@@ -127,6 +127,7 @@ fn synthetic_run(
             tasks: &tasks,
             contact_force: force,
             contact_active: active,
+            extra: &[],
         });
         if active != was_active {
             let (kind, text) = if active {

@@ -175,6 +175,7 @@ fn with_step<R>(k: usize, f: impl FnOnce(&StepRecord<'_>) -> R) -> R {
         tasks: &tasks,
         contact_force: Vector3::new(0.0, x, 0.0),
         contact_active: k % 2 == 0,
+        extra: &[],
     };
     f(&r)
 }

@@ -91,6 +91,35 @@ impl TaskConfig {
     }
 
     /// The name shown in reports.
+    /// Collision avoidance against `obstacles` for every link with a collision shape:
+    /// inactive beyond `activation` (m), keeping `safety` (m), with `k_P = kp`, `k_D = kd`.
+    ///
+    /// ```
+    /// use nullspace::control::{TaskConfig, TaskKind};
+    ///
+    /// let t = TaskConfig::avoidance(&["forearm"], 0.15, 0.05, 100.0, 20.0).links(&["link_4"]);
+    /// assert!(matches!(t.kind, TaskKind::Avoidance { ref links, .. } if links == &["link_4"]));
+    /// ```
+    pub fn avoidance(obstacles: &[&str], activation: f64, safety: f64, kp: f64, kd: f64) -> Self {
+        Self::of(TaskKind::Avoidance {
+            links: Vec::new(),
+            obstacles: obstacles.iter().map(|s| s.to_string()).collect(),
+            activation,
+            safety,
+            kp,
+            kd,
+            damping: None,
+        })
+    }
+
+    /// The links of an avoidance task (URDF link names).
+    pub fn links(mut self, names: &[&str]) -> Self {
+        if let TaskKind::Avoidance { links, .. } = &mut self.kind {
+            *links = names.iter().map(|s| s.to_string()).collect();
+        }
+        self
+    }
+
     pub fn name(mut self, name: &str) -> Self {
         self.name = name.into();
         self
@@ -138,7 +167,9 @@ impl TaskConfig {
             | TaskKind::Pose { kp, kd, .. }
             | TaskKind::Joints { kp, kd, .. }
             | TaskKind::Configuration { kp, kd } => Some((kp, kd)),
-            TaskKind::NullSpaceVelocity { .. } | TaskKind::NullSpaceImpedance { .. } => None,
+            TaskKind::NullSpaceVelocity { .. }
+            | TaskKind::NullSpaceImpedance { .. }
+            | TaskKind::Avoidance { .. } => None,
         }
     }
 }

@@ -108,6 +108,29 @@ pub enum TaskKind {
         #[serde(default)]
         pivot: Option<Vec<usize>>,
     },
+    /// Collision avoidance (`control::avoidance`): one repulsive row per (link, obstacle)
+    /// pair along the separation normal, activated continuously below `activation`; no
+    /// reference. Acceleration level with the pseudo-inverse only, above the null-space tasks.
+    Avoidance {
+        /// URDF link names; empty: every moving link with a collision shape.
+        #[serde(default)]
+        links: Vec<String>,
+        /// Obstacle names (the geometry of each pair is set per step with
+        /// [`Controller::set_pair_geometry`](super::Controller::set_pair_geometry)).
+        #[serde(default)]
+        obstacles: Vec<String>,
+        /// `d_a` (m): a pair is inactive at or beyond this distance.
+        activation: f64,
+        /// `d_s` (m): the distance the task keeps.
+        safety: f64,
+        /// `k_P` (1/s²) of the push below `safety`.
+        kp: f64,
+        /// `k_D` (1/s) of the braking of an approach.
+        kd: f64,
+        /// `λ` (m) of the activation-weighted damped least squares (default 0.05).
+        #[serde(default)]
+        damping: Option<f64>,
+    },
 }
 
 fn default_inertia() -> DesiredInertia {

@@ -3,6 +3,7 @@
 
 use nalgebra::DVector;
 
+use super::avoidance::PairGeometry;
 use super::config::ControllerConfig;
 use super::controller_data::{ControlOutput, ControllerData, TaskReport};
 use super::controller_model::ControllerModel;
@@ -82,6 +83,49 @@ impl Controller {
     pub fn set_reference(&mut self, k: usize, reference: Reference) -> Result<(), ControlError> {
         let task = self.model.tasks.get(k).ok_or(ControlError::NoSuchTask(k))?;
         self.data.tasks[k].reference.set(task, k, &reference)
+    }
+
+    /// Sets the geometry of pair `pair` of avoidance task `k` for the next step (row
+    /// `pair` = link index · obstacles + obstacle index, see [`Controller::avoidance_pairs`]).
+    /// Allocates nothing.
+    pub fn set_pair_geometry(
+        &mut self,
+        k: usize,
+        pair: usize,
+        geometry: PairGeometry,
+    ) -> Result<(), ControlError> {
+        let not_avoidance = || ControlError::Unsupported(format!("task {k} is not avoidance"));
+        let ad = self
+            .data
+            .tasks
+            .get_mut(k)
+            .ok_or(ControlError::NoSuchTask(k))?;
+        let ad = ad.avoidance.as_mut().ok_or_else(not_avoidance)?;
+        let slot = ad.geometry.get_mut(pair).ok_or_else(|| {
+            ControlError::BadParameter(format!("avoidance task {k} has no pair {pair}"))
+        })?;
+        let finite = geometry
+            .link_point
+            .iter()
+            .chain(geometry.normal.iter())
+            .all(|x| x.is_finite());
+        if geometry.distance.is_nan() || !finite {
+            return Err(ControlError::NonFinite("avoidance pair geometry"));
+        }
+        *slot = geometry;
+        Ok(())
+    }
+
+    /// The `(body, obstacle)` of every row of avoidance task `k` (obstacle: index into the
+    /// task's `obstacles`), or `None` if task `k` is not avoidance.
+    pub fn avoidance_pairs(&self, k: usize) -> Option<impl Iterator<Item = (usize, usize)> + '_> {
+        let av = super::avoidance::of(self.model.tasks.get(k)?)?;
+        Some((0..av.rows()).map(|i| av.pair(i)))
+    }
+
+    /// The obstacle names of avoidance task `k`, or `None` if task `k` is not avoidance.
+    pub fn avoidance_obstacles(&self, k: usize) -> Option<&[String]> {
+        super::avoidance::of(self.model.tasks.get(k)?).map(|av| av.obstacles.as_slice())
     }
 
     /// The dynamics workspace of the last step (`M`, its factor, `h`, FK, ...).

@@ -66,6 +66,7 @@ impl ControllerModel {
             ControllerKind::Priority { inverse, singular } => (Some(*inverse), singular),
         };
         check_task_order(&tasks, kind)?;
+        check_avoidance(&tasks, kind)?;
         let singular = resolve_singular(singular, model.nv(), &tasks)?;
         check_impedance_below_posture(&tasks, singular.as_ref())?;
         check_implicit_damping(&tasks, config.implicit_damping_dt)?;
@@ -155,6 +156,31 @@ fn check_task_order(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<()
             }
             _ => {}
         }
+    }
+    Ok(())
+}
+
+/// Avoidance tasks (`control::avoidance`) are resolved at the acceleration level with the
+/// orthogonal projectors of the pseudo-inverse, and not above Eq. (23) or (41), whose stack
+/// of the tasks above takes hard rows only.
+fn check_avoidance(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(), ControlError> {
+    let Some(k) = tasks.iter().position(|t| super::avoidance::of(t).is_some()) else {
+        return Ok(());
+    };
+    if kind != Some(InverseKind::Pseudo) {
+        return Err(ControlError::Unsupported(format!(
+            "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
+        )));
+    }
+    let stacked = tasks.last().is_some_and(|t| match &t.spec {
+        Spec::NullSpaceVelocity => true,
+        Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
+        _ => false,
+    });
+    if stacked {
+        return Err(ControlError::Unsupported(format!(
+            "task {k} (avoidance) above a null-space task of Eq. (23) or (41)"
+        )));
     }
     Ok(())
 }

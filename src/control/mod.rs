@@ -16,6 +16,7 @@
 //! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
 //! `controller`.
 
+mod avoidance;
 mod builder;
 mod config;
 mod controller;
@@ -31,6 +32,7 @@ mod svd;
 mod task;
 mod torque_level;
 
+pub use avoidance::{AvoidanceData, PairGeometry, DEFAULT_AVOIDANCE_DAMPING};
 pub use config::{
     ControllerConfig, ControllerKind, DesiredInertia, Gain, ImpedanceVariant, SingularTreatment,
     TaskConfig, TaskKind,

@@ -38,6 +38,7 @@ pub(crate) fn resolve(
                 minimal_impedance(cd, k, &imp.kd, cm.tol, x)?
             }
             Spec::Impedance(imp) => projected_impedance(cm, cd, k, imp, x)?,
+            Spec::Avoidance(av) => super::avoidance::resolve(cm, cd, k, av)?,
             Spec::NullSpaceVelocity => {
                 null_space_velocity(cm, cd, k, x.qd)?;
                 pd_level(cm, cd, kind, k, x)?;

@@ -194,6 +194,7 @@ pub(crate) fn expected_kind(spec: &Spec) -> &'static str {
         Spec::Pose { .. } => "pose",
         Spec::Joints { .. } | Spec::Configuration | Spec::Impedance { .. } => "joints",
         Spec::NullSpaceVelocity => "null_space_velocity",
+        Spec::Avoidance(_) => "none (avoidance)",
     }
 }
 

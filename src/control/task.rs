@@ -33,6 +33,7 @@ pub(crate) enum Spec {
     Configuration,
     NullSpaceVelocity,
     Impedance(Impedance),
+    Avoidance(Box<super::avoidance::Avoidance>),
 }
 
 /// The gains of a null-space impedance (Eq. 32, 36, 39, 41), resolved.
@@ -96,6 +97,8 @@ pub struct TaskData {
     pub lambda: f64,
     /// `q̈_kc` (n), the contribution of this task to `q̈_c` (Eq. 14).
     pub qdd: DVector<f64>,
+    /// An avoidance task's pair geometry, activations and buffers.
+    pub(crate) avoidance: Option<super::avoidance::AvoidanceData>,
 }
 
 impl TaskModel {
@@ -120,6 +123,21 @@ impl TaskModel {
                 return Ok(Self::with(cfg, index, Spec::Impedance(imp), n, n));
             }
             TaskKind::NullSpaceVelocity { k } => (Spec::NullSpaceVelocity, k, &zero, "k"),
+            TaskKind::Avoidance {
+                links,
+                obstacles,
+                activation,
+                safety,
+                kp,
+                kd,
+                damping,
+            } => {
+                let damping = damping.unwrap_or(super::avoidance::DEFAULT_AVOIDANCE_DAMPING);
+                let gains = [*activation, *safety, *kp, *kd, damping];
+                let av = super::avoidance::Avoidance::new(model, index, links, obstacles, gains)?;
+                let m = av.rows();
+                return Ok(Self::with(cfg, index, Spec::Avoidance(Box::new(av)), m, n));
+            }
             TaskKind::Position { kp, kd, .. }
             | TaskKind::Orientation { kp, kd, .. }
             | TaskKind::Pose { kp, kd, .. }
@@ -141,7 +159,7 @@ impl TaskModel {
             Spec::Pose { .. } => 6,
             Spec::Joints { joints } => joints.len(),
             Spec::Configuration | Spec::NullSpaceVelocity => n,
-            Spec::Impedance(_) => m,
+            Spec::Impedance(_) | Spec::Avoidance(_) => m,
         };
         Self {
             name: cfg.name.clone(),
@@ -282,7 +300,14 @@ impl TaskData {
             sigma: 0.0,
             lambda: 0.0,
             qdd: DVector::zeros(n),
+            avoidance: matches!(task.spec, Spec::Avoidance(_))
+                .then(|| super::avoidance::AvoidanceData::new(m, n)),
         }
+    }
+
+    /// An avoidance task's workspace: the pairs' geometry, activations `h` and `ḋ`.
+    pub fn avoidance(&self) -> Option<&super::avoidance::AvoidanceData> {
+        self.avoidance.as_ref()
     }
 
     /// The reference as the step reads it (the last one set).
@@ -334,6 +359,7 @@ pub(crate) fn evaluate(
         }
         Spec::Joints { joints } => evaluate_joints(task, td, joints.iter().copied(), q, qd),
         Spec::Configuration => evaluate_joints(task, td, 0..task.m, q, qd),
+        Spec::Avoidance(av) => super::avoidance::evaluate(av, td, model, data, j6)?,
         Spec::NullSpaceVelocity | Spec::Impedance(_) => {}
     }
     Ok(())

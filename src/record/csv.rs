@@ -43,8 +43,18 @@ pub struct CsvWriter<W: Write> {
 
 impl<W: Write> CsvWriter<W> {
     /// Writes the header of a trace of `joints` joints and `tasks` tasks to `out`.
-    pub fn new(mut out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
-        let row = Trace::new(joints, tasks, 1);
+    pub fn new(out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
+        Self::with_columns(out, joints, tasks, &[])
+    }
+
+    /// [`CsvWriter::new`] with the extra columns of [`Trace::with_columns`].
+    pub fn with_columns(
+        mut out: W,
+        joints: usize,
+        tasks: usize,
+        extra: &[String],
+    ) -> std::io::Result<Self> {
+        let row = Trace::with_columns(joints, tasks, 1, extra);
         writeln!(out, "{}", row.columns().join(","))?;
         let line = String::with_capacity(row.width() * 24);
         Ok(Self { out, row, line })

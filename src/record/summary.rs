@@ -155,6 +155,22 @@ pub struct Summary {
     pub ee_err_max: f64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
+    /// Per obstacle of an avoidance task (empty without one): the closest approach and the
+    /// time spent closer than the safety distance.
+    pub avoidance: Vec<ObstacleClearance>,
+}
+
+/// How close the robot came to one obstacle of an avoidance task over a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObstacleClearance {
+    /// Obstacle name.
+    pub obstacle: String,
+    /// Smallest signed distance between any of the task's links and the obstacle (m).
+    pub min_distance: f64,
+    /// Time with some link closer than the safety distance (s).
+    pub time_below_safety: f64,
+    /// The task's safety distance (m).
+    pub safety: f64,
 }
 
 impl Summary {
@@ -217,6 +233,18 @@ impl Summary {
                 "peak |τ_ext − τ_msr|".into(),
                 format!("{:.2} N·m", self.tau_msr_err_peak),
             ),
+        ]);
+        for c in &self.avoidance {
+            rows.push((
+                format!("{} min distance", c.obstacle),
+                format!("{:.4} m", c.min_distance),
+            ));
+            rows.push((
+                format!("{} time < {:.3} m", c.obstacle, c.safety),
+                format!("{:.3} s", c.time_below_safety),
+            ));
+        }
+        rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),
             (
                 "real-time factor".into(),

@@ -42,6 +42,9 @@ pub struct StepRecord<'a> {
     pub contact_force: Vector3<f64>,
     /// Whether any contact is active.
     pub contact_active: bool,
+    /// Values of the trace's extra columns ([`Trace::with_columns`]; empty for none): the
+    /// avoidance task's distances and activations when a scene has one.
+    pub extra: &'a [f64],
 }
 
 /// What happened, as a text log entry.
@@ -90,6 +93,8 @@ pub struct Snapshot {
 pub struct Trace {
     n: usize,
     tasks: usize,
+    /// Number of extra columns at the end of each row.
+    extra: usize,
     columns: Vec<String>,
     values: Vec<f64>,
     /// Events in time order.
@@ -118,10 +123,26 @@ impl Trace {
         Self {
             n,
             tasks,
+            extra: 0,
             columns,
             values: Vec::with_capacity(width * steps),
             events: Vec::new(),
         }
+    }
+
+    /// [`Trace::new`] with the extra columns `extra` after the standard ones (each step's
+    /// [`StepRecord::extra`] fills them, NaN where it has fewer values).
+    pub fn with_columns(n: usize, tasks: usize, steps: usize, extra: &[String]) -> Self {
+        let mut t = Self::new(n, tasks, 0);
+        t.columns.extend(extra.iter().cloned());
+        t.extra = extra.len();
+        t.values = Vec::with_capacity(t.columns.len() * steps);
+        t
+    }
+
+    /// Names of the extra columns.
+    pub fn extra_columns(&self) -> &[String] {
+        &self.columns[self.columns.len() - self.extra..]
     }
 
     /// Column names, in CSV order.
@@ -204,5 +225,6 @@ impl Trace {
         }
         v.extend(s.contact_force.iter());
         v.push(if s.contact_active { 1.0 } else { 0.0 });
+        v.extend((0..self.extra).map(|i| s.extra.get(i).copied().unwrap_or(f64::NAN)));
     }
 }

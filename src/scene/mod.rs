@@ -9,6 +9,7 @@ mod file;
 mod obstacles;
 mod options;
 mod path;
+mod proximity;
 mod run;
 #[allow(clippy::module_inception)]
 mod scene;
@@ -21,6 +22,7 @@ pub use obstacles::{
 };
 pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
+pub use proximity::proximity_columns;
 pub use run::{
     run, run_with, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
     RUNAWAY_SPEED_UNLIMITED,

@@ -14,6 +14,7 @@ use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3, Vector6};
 
 use super::obstacles::obstacle_specs;
 use super::options::RunOptions;
+use super::proximity::ProximityStage;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource};
 use crate::control::{
@@ -147,6 +148,8 @@ pub struct Runner<'s> {
     was_singular: bool,
     was_saturated: bool,
     saturated_steps: usize,
+    /// Link–obstacle distances, for the avoidance task and the record (when configured).
+    proximity: Option<ProximityStage>,
 }
 
 impl<'s> Runner<'s> {
@@ -181,6 +184,8 @@ impl<'s> Runner<'s> {
         let ori_ref = orientation_reference(&refs, &data0, tool_frame);
         let observer = build_observer(scene)?;
         let l = controller.task_count();
+        let proximity = ProximityStage::new(scene, &sim, &controller).map_err(setup)?;
+        let extra = proximity.as_ref().map_or(Vec::new(), |p| p.columns(scene));
         let keep = options.keep_trace;
         let rate_3d = scene.file.recording.rate_3d;
         Ok(Self {
@@ -197,7 +202,7 @@ impl<'s> Runner<'s> {
             observer,
             singular: singular_region(scene),
             keep,
-            trace: Trace::new(n, l, if keep { steps } else { 0 }),
+            trace: Trace::with_columns(n, l, if keep { steps } else { 0 }, &extra),
             summary: SummaryBuilder::new(n, l, dt),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
@@ -217,6 +222,7 @@ impl<'s> Runner<'s> {
             was_singular: false,
             was_saturated: false,
             saturated_steps: 0,
+            proximity,
         })
     }
 
@@ -259,6 +265,7 @@ impl<'s> Runner<'s> {
         let t = self.time();
         self.read_state(t)?;
         self.measure_tau_msr(t)?;
+        self.measure_distances(t)?;
         self.drive_obstacles(t)?;
         let ee_d = self.set_references(t)?;
         self.control(t)?;
@@ -312,6 +319,17 @@ impl<'s> Runner<'s> {
         Ok(())
     }
 
+    /// The link–obstacle distances at `q_k` and the obstacles' poses after step `k−1`, into
+    /// the avoidance task (when the scene measures distances).
+    fn measure_distances(&mut self, t: f64) -> Result<(), RunError> {
+        let Some(stage) = self.proximity.as_mut() else {
+            return Ok(());
+        };
+        stage
+            .update(&self.sim, &mut self.controller)
+            .map_err(|message| step_error(self.scene, t, message))
+    }
+
     /// Moves every obstacle's driver to its path's pose at `t`.
     fn drive_obstacles(&mut self, t: f64) -> Result<(), RunError> {
         for (i, path) in self.scene.paths.iter().enumerate() {
@@ -343,6 +361,9 @@ impl<'s> Runner<'s> {
             .step(model, &self.q, &self.qd, &self.tau_msr)
         {
             return Err(step_error(self.scene, t, format!("controller: {e}")));
+        }
+        if let Some(stage) = self.proximity.as_mut() {
+            stage.record(&self.controller);
         }
         let out = self.controller.output();
         for (s, r) in self.statuses.iter_mut().zip(&out.reports) {
@@ -429,6 +450,7 @@ impl<'s> Runner<'s> {
             tasks: &self.statuses,
             contact_force: contact.force,
             contact_active: contact.active,
+            extra: self.proximity.as_ref().map_or(&[], |p| p.values()),
         };
         if self.keep {
             self.trace.push(&record);
@@ -551,11 +573,14 @@ impl<'s> Runner<'s> {
                 self.trace.events.push(ev);
             }
         }
-        let summary = self.summary.finish(
+        let mut summary = self.summary.finish(
             &self.scene.name,
             self.saturated_steps,
             self.wall.elapsed().as_secs_f64(),
         );
+        if let Some(stage) = &self.proximity {
+            summary.avoidance = stage.clearance(dt);
+        }
         RunOutcome {
             trace: self.trace,
             summary,
@@ -815,6 +840,7 @@ fn build_reference(
                 .map_err(|e| setup(e.to_string()))?,
         )),
         ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
+        ReferenceConfig::None => Reference::None,
     };
     Ok(built)
 }
@@ -842,6 +868,8 @@ enum Reference {
     Joints(Vec<f64>),
     Joint(Box<JointTrajectory>),
     Zero(Vec<f64>),
+    /// A task without reference (avoidance).
+    None,
 }
 
 impl Reference {
@@ -896,6 +924,7 @@ impl Reference {
                 xi: zero,
                 xi_dot: None,
             },
+            Reference::None => return Ok(()),
         };
         controller
             .set_reference(k, reference)

@@ -32,6 +32,8 @@ pub enum ReferenceConfig {
     Joint(JointTrajectoryConfig),
     /// Null-space velocity task: `ξ = 0`.
     Zero,
+    /// Avoidance task: no reference (its pairs' geometry comes from the engine each step).
+    None,
 }
 
 /// A scene ready to run.
@@ -381,13 +383,47 @@ fn task_configs(
         let field = format!("tasks[{k}]");
         let mut table = table.clone();
         let reference = table.remove("reference");
-        let task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        let mut task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        avoidance_obstacles(&mut task.kind, scene, file, &field)?;
         check_task_frame(&task.kind, model, urdf, file, &field)?;
         let r = task_reference(&task.kind, reference, file, &field)?;
         tasks.push(zero_based(task, model.nv(), file, &field)?);
         references.push(r);
     }
     Ok((tasks, references))
+}
+
+/// An avoidance task's obstacles: every obstacle of the scene when it lists none, else
+/// names of the scene's obstacles.
+fn avoidance_obstacles(
+    kind: &mut TaskKind,
+    scene: &SceneFile,
+    file: &str,
+    field: &str,
+) -> Result<(), SceneError> {
+    let TaskKind::Avoidance { obstacles, .. } = kind else {
+        return Ok(());
+    };
+    if scene.obstacles.is_empty() {
+        return Err(SceneError::field(
+            file,
+            format!("{field}.kind"),
+            "an avoidance task needs [[obstacles]] in the scene",
+        ));
+    }
+    if obstacles.is_empty() {
+        *obstacles = scene.obstacles.iter().map(|o| o.name.clone()).collect();
+    }
+    for (i, name) in obstacles.iter().enumerate() {
+        if !scene.obstacles.iter().any(|o| &o.name == name) {
+            return Err(SceneError::field(
+                file,
+                format!("{field}.obstacles[{i}]"),
+                format!("no obstacle named '{name}' in the scene"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A position, pose or orientation task's frame must be a link of the URDF.
@@ -441,6 +477,14 @@ fn task_reference(
             })
         }
         (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
+        (TaskKind::Avoidance { .. }, None) => ReferenceConfig::None,
+        (TaskKind::Avoidance { .. }, Some(_)) => {
+            return Err(SceneError::field(
+                file,
+                rf,
+                "an avoidance task takes no reference",
+            ));
+        }
         (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
             return Err(SceneError::field(
                 file,

@@ -233,12 +233,19 @@ pub struct RecordingSection {
     /// Rate of the 3-D snapshots and of the live time series (Hz); default 100.
     #[serde(default = "default_rate")]
     pub rate_3d: f64,
+    /// Record the distance of every link with a collision shape to every obstacle, with
+    /// this safety distance (m) for the summary's time closer than it, in a scene without
+    /// an avoidance task (one with a task records its own pairs): the twin of an avoidance
+    /// scene gives the same columns.
+    #[serde(default)]
+    pub clearance: Option<f64>,
 }
 
 impl Default for RecordingSection {
     fn default() -> Self {
         Self {
             rate_3d: default_rate(),
+            clearance: None,
         }
     }
 }

@@ -13,6 +13,7 @@
 //! | `obstacles.rs` | the world's obstacles: bodies, colliders, drivers, coupling springs |
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
+//! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
 //!
 //! Each set owns its fields and its handles; `world.rs` passes them Rapier's body and
 //! collider sets, so no file of the module imports [`SimWorld`] but `world.rs`.
@@ -29,6 +30,7 @@ mod ideal;
 mod joint;
 mod obstacle;
 mod obstacles;
+mod proximity;
 mod shape;
 mod world;
 
@@ -37,5 +39,6 @@ pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
+pub use proximity::{LinkObstacleDistance, Proximity};
 pub use shape::{ObstaclePart, ObstacleShape};
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

@@ -626,6 +626,18 @@ impl SimWorld {
         Ok(&self.obstacles.get(i)?.colliders)
     }
 
+    /// The rigid body of obstacle `i` (its velocities are what [`Proximity`](super::Proximity)
+    /// reads at the closest points).
+    pub fn obstacle_body(&self, i: usize) -> Result<RigidBodyHandle, SimError> {
+        Ok(self.obstacles.get(i)?.body)
+    }
+
+    /// Every collider of the robot with the index of the body it is fixed on (the URDF
+    /// collision shapes the engine loaded, in the model's order).
+    pub fn link_colliders(&self) -> &[(ColliderHandle, usize)] {
+        &self.robot_colliders
+    }
+
     /// Number of obstacles.
     pub fn num_obstacles(&self) -> usize {
         self.obstacles.len()

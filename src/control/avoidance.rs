@@ -1,0 +1,344 @@
+//! Collision avoidance as a task of the hierarchy: one row per (link, obstacle) pair along
+//! the separation normal, repulsive only, activated continuously.
+//!
+//! Row `i` is the distance `d_i` between link `b_i` and obstacle `o_i`, with the Jacobian of
+//! the link's closest point `p_i` projected on the unit normal `n_i` (obstacle → link):
+//! `J_i = n_iᵀ J_p(b_i, p_i)` (1×n, the point Jacobian of our own model at the point the
+//! engine's geometry gives), drift `n_iᵀ J̇_p q̇` (the `ṅ` and obstacle-acceleration terms are
+//! neglected, as in Flacco et al., ICRA 2012). Its command is repulsive only (Khatib 1986):
+//!
+//! `a_i = k_P max(0, d_s − d_i) − k_D min(0, ḋ_i)`, `ḋ_i = n_iᵀ (J_p q̇ − v_obs)`,
+//!
+//! never negative: it pushes the link out when closer than the safety distance `d_s` and
+//! brakes an approach, but never pulls the link towards an obstacle. The acceleration a row
+//! asks for on top of the tasks above is `s_i = max(0, a_i − J̇_i q̇ − J_i Σ_{j<k} q̈_jc)`: if
+//! the higher tasks already move the link away fast enough, the row asks for nothing.
+//!
+//! Continuity (Mansard, Khatib, Kheddar, IEEE T-RO 25(3), 2009): each row carries an
+//! activation `h_i = h(d_i)`, 1 at or below `d_s`, 0 at or beyond the activation distance
+//! `d_a`, the quintic smoothstep in between (C² in `d`). The task is resolved as the
+//! activation-weighted damped least-squares problem
+//!
+//! `min ‖H (J̄ q̈ − s)‖² + λ² ‖q̈‖²`, `J̄ = J N_{k−1}`, `H = diag(h_i)`:
+//!
+//! `q̈_k = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² s`, `N_k = N_{k−1} − (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄`.
+//!
+//! Both are continuous in `h` and vanish as `h → 0` (an entering row changes neither the
+//! torque nor the projector below it by a jump), where the undamped inverse of `H J̄` would
+//! jump (`(hJ)† = J†/h`). `J̄ᵀ` lies in the range of `N_{k−1}`, so the tasks above are not
+//! disturbed (the priority property). The cost is a fixed damping `λ` on the active rows:
+//! at `h = 1` a row reaches `σ²/(σ² + λ²)` of its command (`σ` its projected Jacobian's
+//! singular value). The n×n form above costs one n×n Cholesky factor whatever the number of
+//! pairs.
+
+use nalgebra::{DMatrix, DVector, Vector3};
+
+use super::controller_data::ControllerData;
+use super::controller_model::ControllerModel;
+use super::linalg::{cholesky_solve, gemm};
+use super::task::{TaskData, TaskModel};
+use super::ControlError;
+use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity, Data};
+use crate::model::{LinkPoint, RobotModel};
+
+/// Damping `λ` (m) of the avoidance rows when the configuration gives none.
+pub const DEFAULT_AVOIDANCE_DAMPING: f64 = 0.05;
+
+/// The geometry of one (link, obstacle) pair at the state of the step, as a distance query
+/// gives it ([`sim::Proximity`](crate::sim::Proximity) computes it from the engine's
+/// colliders).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairGeometry {
+    /// Signed distance (m), < 0 when penetrating.
+    pub distance: f64,
+    /// The link's closest point (world, m).
+    pub link_point: Vector3<f64>,
+    /// Unit separation normal, from the obstacle towards the link (world).
+    pub normal: Vector3<f64>,
+    /// Velocity of the obstacle's closest point (world, m/s).
+    pub obstacle_velocity: Vector3<f64>,
+}
+
+impl PairGeometry {
+    /// A pair far away (inactive): what every row holds until its geometry is set.
+    pub const FAR: Self = Self {
+        distance: f64::INFINITY,
+        link_point: Vector3::new(0.0, 0.0, 0.0),
+        normal: Vector3::new(0.0, 0.0, 1.0),
+        obstacle_velocity: Vector3::new(0.0, 0.0, 0.0),
+    };
+}
+
+/// An avoidance task resolved against the model: its pairs and gains.
+#[derive(Clone, Debug)]
+pub(crate) struct Avoidance {
+    /// Body index of each link (in the order of the configuration).
+    pub links: Vec<usize>,
+    /// Obstacle names (in the order of the configuration).
+    pub obstacles: Vec<String>,
+    /// `d_a` (m): a pair is inactive at or beyond it.
+    pub activation: f64,
+    /// `d_s` (m): the distance the task keeps.
+    pub safety: f64,
+    /// `k_P` (1/s²) and `k_D` (1/s) of the repulsive command.
+    pub kp: f64,
+    pub kd: f64,
+    /// `λ` (m) of the weighted damped least squares.
+    pub damping: f64,
+}
+
+impl Avoidance {
+    /// Checks the parameters and resolves link names (empty: every moving body with a
+    /// collision shape) for task `index`.
+    pub fn new(
+        model: &RobotModel,
+        index: usize,
+        links: &[String],
+        obstacles: &[String],
+        gains: [f64; 5],
+    ) -> Result<Self, ControlError> {
+        let [activation, safety, kp, kd, damping] = gains;
+        let field = |name: &str, message: &str| ControlError::Field {
+            field: format!("tasks[{index}].{name}"),
+            message: message.into(),
+        };
+        if !(safety.is_finite() && safety >= 0.0) {
+            return Err(field("safety", "must be finite and ≥ 0"));
+        }
+        if !(activation.is_finite() && activation > safety) {
+            return Err(field("activation", "must be finite and > safety"));
+        }
+        for (name, v) in [("kp", kp), ("kd", kd)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(field(name, "must be finite and ≥ 0"));
+            }
+        }
+        if !(damping.is_finite() && damping > 0.0) {
+            return Err(field("damping", "must be finite and > 0"));
+        }
+        if obstacles.is_empty() {
+            return Err(field("obstacles", "needs at least one obstacle"));
+        }
+        Ok(Self {
+            links: link_bodies(model, index, links)?,
+            obstacles: obstacles.to_vec(),
+            activation,
+            safety,
+            kp,
+            kd,
+            damping,
+        })
+    }
+
+    /// Rows `m` = links × obstacles.
+    pub fn rows(&self) -> usize {
+        self.links.len() * self.obstacles.len()
+    }
+
+    /// `(body, obstacle)` of row `i` (row = link index · obstacles + obstacle index).
+    pub fn pair(&self, i: usize) -> (usize, usize) {
+        let o = self.obstacles.len();
+        (self.links[i / o], i % o)
+    }
+
+    /// `h(d)`: 1 at or below `d_s`, 0 at or beyond `d_a`, `1 − S((d − d_s)/(d_a − d_s))`
+    /// between, `S(x) = x³(10 − 15x + 6x²)` (C² at both ends).
+    pub fn activation(&self, d: f64) -> f64 {
+        let x = ((d - self.safety) / (self.activation - self.safety)).clamp(0.0, 1.0);
+        1.0 - x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
+    }
+}
+
+/// Body indices of `links` (names of URDF links); empty: every moving body with a collision
+/// shape.
+fn link_bodies(
+    model: &RobotModel,
+    index: usize,
+    links: &[String],
+) -> Result<Vec<usize>, ControlError> {
+    let with_shape = |b: usize| model.collisions.iter().any(|s| s.body == b);
+    if links.is_empty() {
+        return Ok((1..model.bodies.len()).filter(|&b| with_shape(b)).collect());
+    }
+    let mut bodies = Vec::with_capacity(links.len());
+    for name in links {
+        let body = model
+            .frame_id(name)
+            .map(|f| model.frames[f].body)
+            .filter(|&b| b > 0 && with_shape(b))
+            .ok_or_else(|| ControlError::Field {
+                field: format!("tasks[{index}].links"),
+                message: format!("{name:?} is not a moving link with a collision shape"),
+            })?;
+        if !bodies.contains(&body) {
+            bodies.push(body);
+        }
+    }
+    Ok(bodies)
+}
+
+/// The per-step workspace of an avoidance task (m pairs, n joints).
+#[derive(Clone, Debug)]
+pub struct AvoidanceData {
+    /// The geometry of every pair, as last set (m).
+    pub geometry: Vec<PairGeometry>,
+    /// Activation `h_i` of every pair at the last step (m).
+    pub h: DVector<f64>,
+    /// `ḋ_i` of every pair at the last step (m/s, m).
+    pub distance_rate: DVector<f64>,
+    /// `s_i`, what each row asks on top of the tasks above (m/s², m).
+    pub s: DVector<f64>,
+    /// `J̄ᵀH²J̄` (n×n).
+    b: DMatrix<f64>,
+    /// `J̄ᵀH²J̄ + λ²I`, then its Cholesky factor (n×n).
+    chol: DMatrix<f64>,
+    /// `(J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄` (n×n).
+    p: DMatrix<f64>,
+}
+
+impl AvoidanceData {
+    /// Zeroed buffers for `m` pairs on `n` joints, every pair far.
+    pub(crate) fn new(m: usize, n: usize) -> Self {
+        Self {
+            geometry: vec![PairGeometry::FAR; m],
+            h: DVector::zeros(m),
+            distance_rate: DVector::zeros(m),
+            s: DVector::zeros(m),
+            b: DMatrix::zeros(n, n),
+            chol: DMatrix::zeros(n, n),
+            p: DMatrix::zeros(n, n),
+        }
+    }
+
+    /// Whether any pair is active (`h > 0`).
+    pub fn any_active(&self) -> bool {
+        self.h.iter().any(|&h| h > 0.0)
+    }
+}
+
+/// `J`, drift, error `max(0, d_s − d)`, command `a_i` and activation of every row, at the
+/// state in `data` (FK and its derivatives done). `j6` is a 6×n scratch.
+pub(crate) fn evaluate(
+    av: &Avoidance,
+    td: &mut TaskData,
+    model: &RobotModel,
+    data: &Data,
+    j6: &mut DMatrix<f64>,
+) -> Result<(), ControlError> {
+    let Some(ad) = td.avoidance.as_mut() else {
+        return Err(ControlError::Unsupported(
+            "avoidance workspace missing".into(),
+        ));
+    };
+    for i in 0..av.rows() {
+        let (body, _) = av.pair(i);
+        let g = &ad.geometry[i];
+        ad.h[i] = av.activation(g.distance);
+        td.error[i] = (av.safety - g.distance).max(0.0);
+        if ad.h[i] == 0.0 {
+            td.j.row_mut(i).fill(0.0);
+            td.bias[i] = 0.0;
+            td.command[i] = 0.0;
+            ad.distance_rate[i] = 0.0;
+            continue;
+        }
+        let offset = data.o_r[body].transpose() * (g.link_point - data.o_p[body]);
+        let point = LinkPoint { body, offset };
+        point_jacobian(model, data, &point, j6);
+        let n = &g.normal;
+        for c in 0..j6.ncols() {
+            td.j[(i, c)] = n.x * j6[(0, c)] + n.y * j6[(1, c)] + n.z * j6[(2, c)];
+        }
+        let bias = point_bias_acceleration(data, &point);
+        td.bias[i] = n.dot(&bias.fixed_rows::<3>(0));
+        let v = point_velocity(data, &point);
+        let rate = n.dot(&(v.fixed_rows::<3>(0) - g.obstacle_velocity));
+        ad.distance_rate[i] = rate;
+        td.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
+    }
+    Ok(())
+}
+
+/// The activation-weighted damped resolution of avoidance task `k` (module doc): `q̈_k`
+/// into `cd.tasks[k].qdd` and `cd.qdd`, `N_k` into `cd.nproj` (unless `k` is last).
+pub(crate) fn resolve(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    k: usize,
+    av: &Avoidance,
+) -> Result<(), ControlError> {
+    let n = cm.n;
+    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
+    let Some(ad) = td.avoidance.as_mut() else {
+        return Err(ControlError::Unsupported(
+            "avoidance workspace missing".into(),
+        ));
+    };
+    td.qdd.fill(0.0);
+    td.sigma = f64::NAN;
+    td.lambda = 0.0;
+    if !ad.any_active() {
+        ad.s.fill(0.0);
+        td.projector.copy_from(&cd.nproj);
+        return Ok(());
+    }
+    // J̄ = J N_{k−1}; s = max(0, a − J̇q̇ − J Σ q̈_above).
+    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
+    work.rhs.copy_from(&td.command);
+    work.rhs -= &td.bias;
+    work.rhs.gemv(-1.0, &td.j, &cd.qdd, 1.0);
+    weighted_normal_equations(ad, &work.jbar, &work.rhs, &mut cd.tmp_n);
+    let lambda2 = av.damping * av.damping;
+    ad.chol.copy_from(&ad.b);
+    for i in 0..n {
+        ad.chol[(i, i)] += lambda2;
+    }
+    crate::dynamics::cholesky_in_place(&mut ad.chol)
+        .map_err(|_| ControlError::NotPositiveDefinite("avoidance J̄ᵀH²J̄ + λ²I"))?;
+    cholesky_solve(&ad.chol, &mut cd.tmp_n);
+    td.qdd.copy_from(&cd.tmp_n);
+    cd.qdd += &td.qdd;
+    td.lambda = av.damping;
+    if k + 1 < cm.tasks.len() {
+        ad.p.copy_from(&ad.b);
+        for col in ad.p.as_mut_slice().chunks_exact_mut(n) {
+            crate::dynamics::cholesky_solve_in_place(&ad.chol, col);
+        }
+        cd.nproj -= &ad.p;
+        td.projector.copy_from(&cd.nproj);
+    }
+    Ok(())
+}
+
+/// `B = J̄ᵀH²J̄` into `ad.b`, `J̄ᵀH²s` into `rhs_n`; `s_i = max(0, rhs_i)` into `ad.s`.
+fn weighted_normal_equations(
+    ad: &mut AvoidanceData,
+    jbar: &DMatrix<f64>,
+    rhs: &DVector<f64>,
+    rhs_n: &mut DVector<f64>,
+) {
+    ad.b.fill(0.0);
+    rhs_n.fill(0.0);
+    for i in 0..jbar.nrows() {
+        ad.s[i] = rhs[i].max(0.0);
+        let w = ad.h[i] * ad.h[i];
+        if w == 0.0 {
+            continue;
+        }
+        let row = jbar.row(i);
+        for c in 0..jbar.ncols() {
+            rhs_n[c] += w * row[c] * ad.s[i];
+            for r in 0..jbar.ncols() {
+                ad.b[(r, c)] += w * row[r] * row[c];
+            }
+        }
+    }
+}
+
+/// The avoidance task of `task`, if it is one.
+pub(crate) fn of(task: &TaskModel) -> Option<&Avoidance> {
+    match &task.spec {
+        super::task::Spec::Avoidance(av) => Some(av),
+        _ => None,
+    }
+}

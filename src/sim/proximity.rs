@@ -1,0 +1,378 @@
+//! Distances between the robot's links and the obstacles, from the colliders the engine
+//! holds: per (link, obstacle) pair, the signed distance, the closest points on both
+//! surfaces, the separation normal and the velocity of the obstacle's closest point.
+//!
+//! Every collider is split into a core and a radius (a capsule is its segment and radius,
+//! a ball its centre and radius, a box or cylinder itself with radius 0), as Flacco et al.
+//! (ICRA 2012) and every capsule-based avoidance do: the distance of two shapes is the
+//! distance of their cores minus both radii, and the normal is the direction between the
+//! cores' closest points. Segment/point pairs (every capsule and ball pair) use the closed
+//! form of the closest points of two segments (Ericson, *Real-Time Collision Detection*,
+//! §5.1.9); pairs with a box or cylinder run parry's GJK on the two cores. Nothing allocates
+//! after [`Proximity::new`].
+
+use nalgebra::Vector3;
+use rapier3d_f64::math::{Pose, Vector};
+use rapier3d_f64::parry::query::details::closest_points_support_map_support_map_with_params;
+use rapier3d_f64::parry::query::gjk::{GJKResult, VoronoiSimplex};
+use rapier3d_f64::parry::shape::{Cuboid, Cylinder, Segment, Shape, SupportMap};
+use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
+
+use super::convert::to_na;
+use super::world::SimWorld;
+use super::SimError;
+
+/// Core distances below this (m) count as touching cores: the normal of the last step is
+/// kept (the closest points of overlapping cores are not defined).
+const CORE_TOUCH: f64 = 1e-9;
+
+/// GJK returns closest points only below this distance (m): farther than any scene.
+const GJK_MARGIN: f64 = 1e3;
+
+/// The geometry of one (link, obstacle) pair at the last [`Proximity::update`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkObstacleDistance {
+    /// Body index of the link (1 = the first moving link).
+    pub body: usize,
+    /// Obstacle index (0-based, the order of [`SimWorld::add_obstacle`]).
+    pub obstacle: usize,
+    /// The obstacle's part nearest the link (0-based, the order of its spec's parts).
+    pub part: usize,
+    /// Signed distance (m): > 0 apart, < 0 penetrating.
+    pub distance: f64,
+    /// Closest point on the link's surface (world, m).
+    pub link_point: Vector3<f64>,
+    /// Closest point on the obstacle's surface (world, m).
+    pub obstacle_point: Vector3<f64>,
+    /// Unit separation normal, from the obstacle towards the link (world).
+    pub normal: Vector3<f64>,
+    /// Velocity of the obstacle's material point at `obstacle_point` (world, m/s).
+    pub obstacle_velocity: Vector3<f64>,
+}
+
+/// The core of a convex collider: what remains after taking off its radius.
+#[derive(Clone, Copy, Debug)]
+enum Core {
+    /// A segment (a ball is the segment `a = b`).
+    Segment(Segment),
+    /// A box.
+    Cuboid(Cuboid),
+    /// A cylinder.
+    Cylinder(Cylinder),
+}
+
+impl Core {
+    /// The core as a support map for GJK.
+    fn support_map(&self) -> &dyn SupportMap {
+        match self {
+            Core::Segment(s) => s,
+            Core::Cuboid(b) => b,
+            Core::Cylinder(y) => y,
+        }
+    }
+}
+
+/// A collider as the distance query sees it: handle, core and radius.
+#[derive(Clone, Copy, Debug)]
+struct Rounded {
+    handle: ColliderHandle,
+    core: Core,
+    radius: f64,
+}
+
+impl Rounded {
+    /// The core and radius of collider `handle`'s shape, or an error naming it.
+    fn of(handle: ColliderHandle, shape: &dyn Shape, what: &str) -> Result<Self, SimError> {
+        let (core, radius) = if let Some(b) = shape.as_ball() {
+            (
+                Core::Segment(Segment::new(Vector::ZERO, Vector::ZERO)),
+                b.radius,
+            )
+        } else if let Some(c) = shape.as_capsule() {
+            (Core::Segment(c.segment), c.radius)
+        } else if let Some(c) = shape.as_cuboid() {
+            (Core::Cuboid(*c), 0.0)
+        } else if let Some(c) = shape.as_cylinder() {
+            (Core::Cylinder(*c), 0.0)
+        } else {
+            return Err(SimError::Obstacle(format!(
+                "{what}: distances need a ball, capsule, box or cylinder collider"
+            )));
+        };
+        Ok(Self {
+            handle,
+            core,
+            radius,
+        })
+    }
+}
+
+/// The colliders of one (link, obstacle) pair and its result.
+#[derive(Clone, Debug)]
+struct Pair {
+    link: Vec<Rounded>,
+    obstacle: Vec<(usize, Rounded)>,
+    body: RigidBodyHandle,
+    result: LinkObstacleDistance,
+}
+
+/// The distance queries of a set of (link, obstacle) pairs, their buffers allocated once.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::{DVector, Isometry3};
+/// use nullspace::model::RobotModel;
+/// use nullspace::sim::{EngineConfig, ObstacleMode, ObstaclePart, ObstacleSpec, Proximity, SimWorld};
+///
+/// let model = RobotModel::from_urdf_file("robots/lwr4.urdf", "tool")?;
+/// let mut sim = SimWorld::new(&model, &EngineConfig::default())?;
+/// let ball = ObstacleSpec::new("ball", ObstacleMode::Virtual)
+///     .part(ObstaclePart::sphere("ball", 0.05))
+///     .pose(Isometry3::translation(0.5, 0.0, 0.3));
+/// sim.add_obstacle(ball)?;
+/// sim.set_state(&DVector::zeros(7), &DVector::zeros(7))?;
+/// let mut prox = Proximity::new(&sim, &[(1, 0), (4, 0)])?;
+/// prox.update(&sim)?;
+/// // Link 1 is the vertical capsule of radius 6.5 cm about the z axis.
+/// let d = prox.pairs()[0].distance;
+/// assert!((d - (0.5 - 0.065 - 0.05)).abs() < 1e-9, "{d}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Proximity {
+    pairs: Vec<Pair>,
+    results: Vec<LinkObstacleDistance>,
+}
+
+impl Proximity {
+    /// The queries of `pairs` (body index, obstacle index) in `sim`: every collider of the
+    /// body against every part of the obstacle. Errors for a body without a collider, an
+    /// unknown obstacle or a shape that is not a ball, capsule, box or cylinder.
+    pub fn new(sim: &SimWorld, pairs: &[(usize, usize)]) -> Result<Self, SimError> {
+        let colliders = &sim.physics().colliders;
+        let shape = |h: ColliderHandle| {
+            colliders
+                .get(h)
+                .map(|c| c.shape())
+                .ok_or_else(|| SimError::Model("collider missing".into()))
+        };
+        let mut built = Vec::with_capacity(pairs.len());
+        for &(body, obstacle) in pairs {
+            let name = &sim
+                .model()
+                .bodies
+                .get(body)
+                .map_or("?", |b| b.name.as_str());
+            let mut link = Vec::new();
+            for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
+                link.push(Rounded::of(h, shape(h)?, name)?);
+            }
+            if link.is_empty() {
+                return Err(SimError::Model(format!("link {name} has no collider")));
+            }
+            let spec = sim.obstacle_spec(obstacle)?;
+            let mut parts = Vec::new();
+            for (p, &h) in sim.obstacle_colliders(obstacle)?.iter().enumerate() {
+                let what = format!("{}/{}", spec.name, spec.parts[p].name);
+                parts.push((p, Rounded::of(h, shape(h)?, &what)?));
+            }
+            let result = LinkObstacleDistance {
+                body,
+                obstacle,
+                part: 0,
+                distance: f64::INFINITY,
+                link_point: Vector3::zeros(),
+                obstacle_point: Vector3::zeros(),
+                normal: Vector3::z(),
+                obstacle_velocity: Vector3::zeros(),
+            };
+            let body = sim.obstacle_body(obstacle)?;
+            built.push(Pair {
+                link,
+                obstacle: parts,
+                body,
+                result,
+            });
+        }
+        let results = built.iter().map(|p| p.result).collect();
+        Ok(Self {
+            pairs: built,
+            results,
+        })
+    }
+
+    /// Recomputes every pair at the colliders' current positions.
+    pub fn update(&mut self, sim: &SimWorld) -> Result<(), SimError> {
+        let world = sim.physics();
+        for (pair, out) in self.pairs.iter_mut().zip(self.results.iter_mut()) {
+            let mut best: Option<Closest> = None;
+            for l in &pair.link {
+                let pl = collider_pose(sim, l.handle)?;
+                for (part, o) in &pair.obstacle {
+                    let po = collider_pose(sim, o.handle)?;
+                    let c = closest(&pl, l, &po, o, &pair.result.normal, *part);
+                    if best.is_none_or(|b| c.distance < b.distance) {
+                        best = Some(c);
+                    }
+                }
+            }
+            let Some(c) = best else { continue };
+            let body = world
+                .bodies
+                .get(pair.body)
+                .ok_or_else(|| SimError::Model("obstacle body missing".into()))?;
+            let v = body.velocity_at_point(super::convert::to_glam(&c.obstacle_point));
+            pair.result = LinkObstacleDistance {
+                part: c.part,
+                distance: c.distance,
+                link_point: c.link_point,
+                obstacle_point: c.obstacle_point,
+                normal: c.normal,
+                obstacle_velocity: to_na(v),
+                ..pair.result
+            };
+            *out = pair.result;
+        }
+        Ok(())
+    }
+
+    /// The pairs after the last update, in the order given to [`Proximity::new`].
+    pub fn pairs(&self) -> &[LinkObstacleDistance] {
+        &self.results
+    }
+}
+
+/// The world pose of collider `h`: its parent body's pose (set by the engine's step, or by
+/// [`SimWorld::set_state`] for the links) times its placement on the body, so the query
+/// sees the state the controller reads even where the collider set is synchronised later.
+fn collider_pose(sim: &SimWorld, h: ColliderHandle) -> Result<Pose, SimError> {
+    let world = sim.physics();
+    let c = world
+        .colliders
+        .get(h)
+        .ok_or_else(|| SimError::Model("collider missing".into()))?;
+    match (c.parent(), c.position_wrt_parent()) {
+        (Some(b), Some(rel)) => world
+            .bodies
+            .get(b)
+            .map(|body| *body.position() * *rel)
+            .ok_or_else(|| SimError::Model("collider body missing".into())),
+        _ => Ok(*c.position()),
+    }
+}
+
+/// The closest points of one link collider and one obstacle part.
+#[derive(Clone, Copy, Debug)]
+struct Closest {
+    part: usize,
+    distance: f64,
+    link_point: Vector3<f64>,
+    obstacle_point: Vector3<f64>,
+    normal: Vector3<f64>,
+}
+
+/// Distance, surface points and normal (obstacle → link) of the link collider `l` at `pl`
+/// and the obstacle part `o` at `po`; `last_normal` when the cores touch.
+fn closest(
+    pl: &Pose,
+    l: &Rounded,
+    po: &Pose,
+    o: &Rounded,
+    last_normal: &Vector3<f64>,
+    part: usize,
+) -> Closest {
+    let (cl, co) = match (&l.core, &o.core) {
+        (Core::Segment(a), Core::Segment(b)) => {
+            let (a0, a1) = (pl.transform_point(a.a), pl.transform_point(a.b));
+            let (b0, b1) = (po.transform_point(b.a), po.transform_point(b.b));
+            let (p, q) = segment_segment(to_na(a0), to_na(a1), to_na(b0), to_na(b1));
+            (Some(p), Some(q))
+        }
+        _ => gjk_cores(pl, &l.core, po, &o.core),
+    };
+    let (normal, core_distance) = match (cl, co) {
+        (Some(p), Some(q)) if (p - q).norm() > CORE_TOUCH => ((p - q).normalize(), (p - q).norm()),
+        _ => (*last_normal, 0.0),
+    };
+    let (cl, co) = match (cl, co) {
+        (Some(p), Some(q)) => (p, q),
+        // Overlapping cores: the link's origin and the obstacle's, as the points.
+        _ => (to_na(pl.translation), to_na(po.translation)),
+    };
+    Closest {
+        part,
+        distance: core_distance - l.radius - o.radius,
+        link_point: cl - l.radius * normal,
+        obstacle_point: co + o.radius * normal,
+        normal,
+    }
+}
+
+/// The closest points (world) of two cores by GJK; `None` when they overlap. (A ball's
+/// core, the segment `a = b`, is a support map as well.)
+fn gjk_cores(
+    pl: &Pose,
+    l: &Core,
+    po: &Pose,
+    o: &Core,
+) -> (Option<Vector3<f64>>, Option<Vector3<f64>>) {
+    let pos12 = pl.inv_mul(po);
+    let mut simplex = VoronoiSimplex::new();
+    let found = closest_points_support_map_support_map_with_params(
+        &pos12,
+        l.support_map(),
+        o.support_map(),
+        GJK_MARGIN,
+        &mut simplex,
+        None,
+    );
+    match found {
+        // Both points in the link collider's frame.
+        GJKResult::ClosestPoints(a, b, _) => (
+            Some(to_na(pl.transform_point(a))),
+            Some(to_na(pl.transform_point(b))),
+        ),
+        _ => (None, None),
+    }
+}
+
+/// Closest points `(p, q)` of the segments `[a0, a1]` and `[b0, b1]` (either may be a
+/// point): Ericson, *Real-Time Collision Detection*, §5.1.9.
+pub(crate) fn segment_segment(
+    a0: Vector3<f64>,
+    a1: Vector3<f64>,
+    b0: Vector3<f64>,
+    b1: Vector3<f64>,
+) -> (Vector3<f64>, Vector3<f64>) {
+    let (d1, d2, r) = (a1 - a0, b1 - b0, a0 - b0);
+    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
+    const EPS: f64 = 1e-18;
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            let s = if denom > EPS {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t = (b * s + f) / e;
+            if t < 0.0 {
+                ((-c / a).clamp(0.0, 1.0), 0.0)
+            } else if t > 1.0 {
+                (((b - c) / a).clamp(0.0, 1.0), 1.0)
+            } else {
+                (s, t)
+            }
+        }
+    };
+    (a0 + d1 * s, b0 + d2 * t)
+}
