@@ -90,7 +90,6 @@ impl TaskConfig {
         })
     }
 
-    /// The name shown in reports.
     /// Collision avoidance against `obstacles` for every link with a collision shape:
     /// inactive beyond `activation` (m), keeping `safety` (m), with `k_P = kp`, `k_D = kd`.
     ///
@@ -120,6 +119,7 @@ impl TaskConfig {
         self
     }
 
+    /// The name shown in reports.
     pub fn name(mut self, name: &str) -> Self {
         self.name = name.into();
         self

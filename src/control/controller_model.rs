@@ -161,8 +161,10 @@ fn check_task_order(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<()
 }
 
 /// Avoidance tasks (`control::avoidance`) are resolved at the acceleration level with the
-/// orthogonal projectors of the pseudo-inverse, and not above Eq. (23) or (41), whose stack
-/// of the tasks above takes hard rows only.
+/// orthogonal projectors of the pseudo-inverse, and only a null-space impedance of Eq. (32)
+/// or (36) may sit below one: its projector `N_k` is continuous, not exact (a fully active
+/// row keeps `λ²/(σ² + λ²)` of its direction), so the inverse of a PD task below would
+/// re-amplify what the avoidance removed, and the stack of Eq. (23), (41) takes hard rows.
 fn check_avoidance(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(), ControlError> {
     let Some(k) = tasks.iter().position(|t| super::avoidance::of(t).is_some()) else {
         return Ok(());
@@ -172,17 +174,19 @@ fn check_avoidance(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(),
             "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
         )));
     }
-    let stacked = tasks.last().is_some_and(|t| match &t.spec {
-        Spec::NullSpaceVelocity => true,
+    let below = tasks[k + 1..].iter().position(|t| match &t.spec {
         Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
-        _ => false,
+        _ => true,
     });
-    if stacked {
-        return Err(ControlError::Unsupported(format!(
-            "task {k} (avoidance) above a null-space task of Eq. (23) or (41)"
-        )));
+    match below {
+        Some(i) => Err(ControlError::BadTaskOrder {
+            task: k + 1 + i,
+            reason: format!(
+                "below the avoidance task {k} only a null-space impedance of Eq. (32) or (36) may follow"
+            ),
+        }),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The singular treatment of the configuration, checked: a PD task of the list, `ε > 0`,

@@ -8,13 +8,15 @@
 //! distance of their cores minus both radii, and the normal is the direction between the
 //! cores' closest points. Segment/point pairs (every capsule and ball pair) use the closed
 //! form of the closest points of two segments (Ericson, *Real-Time Collision Detection*,
-//! §5.1.9); pairs with a box or cylinder run parry's GJK on the two cores. Nothing allocates
-//! after [`Proximity::new`].
+//! §5.1.9); a segment or point against a box or cylinder searches the segment with parry's
+//! exact point projection; a box or cylinder against a box or cylinder runs parry's GJK
+//! (converged to about 1e-5 m on curved sides). Nothing allocates after [`Proximity::new`].
 
 use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::parry::query::details::closest_points_support_map_support_map_with_params;
 use rapier3d_f64::parry::query::gjk::{GJKResult, VoronoiSimplex};
+use rapier3d_f64::parry::query::PointQuery;
 use rapier3d_f64::parry::shape::{Cuboid, Cylinder, Segment, Shape, SupportMap};
 use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
 
@@ -62,6 +64,16 @@ enum Core {
 }
 
 impl Core {
+    /// The projection of `x` (core frame) on the core and whether `x` is inside it.
+    fn project(&self, x: Vector) -> (Vector, bool) {
+        let p = match self {
+            Core::Segment(s) => s.project_local_point(x, true),
+            Core::Cuboid(b) => b.project_local_point(x, true),
+            Core::Cylinder(y) => y.project_local_point(x, true),
+        };
+        (p.point, p.is_inside)
+    }
+
     /// The core as a support map for GJK.
     fn support_map(&self) -> &dyn SupportMap {
         match self {
@@ -289,6 +301,15 @@ fn closest(
             let (p, q) = segment_segment(to_na(a0), to_na(a1), to_na(b0), to_na(b1));
             (Some(p), Some(q))
         }
+        (Core::Segment(a), _) => {
+            let (a0, a1) = (pl.transform_point(a.a), pl.transform_point(a.b));
+            segment_convex(a0, a1, po, &o.core)
+        }
+        (_, Core::Segment(b)) => {
+            let (b0, b1) = (po.transform_point(b.a), po.transform_point(b.b));
+            let (q, p) = segment_convex(b0, b1, pl, &l.core);
+            (p, q)
+        }
         _ => gjk_cores(pl, &l.core, po, &o.core),
     };
     let (normal, core_distance) = match (cl, co) {
@@ -307,6 +328,61 @@ fn closest(
         obstacle_point: co + o.radius * normal,
         normal,
     }
+}
+
+/// The closest points (world) of the segment `[a0, a1]` (world) and the box or cylinder
+/// core `c` at `pc`: the distance of a point to a convex set is convex along the segment,
+/// so a golden-section search of it with parry's exact point projection finds the closest
+/// point of the segment to 1e-12 of its length (GJK stops short of that on a cylinder's
+/// curved side); a point (`a0 = a1`) takes one projection. `None` when they overlap.
+fn segment_convex(
+    a0: Vector,
+    a1: Vector,
+    pc: &Pose,
+    c: &Core,
+) -> (Option<Vector3<f64>>, Option<Vector3<f64>>) {
+    let (l0, l1) = (
+        pc.inverse_transform_point(a0),
+        pc.inverse_transform_point(a1),
+    );
+    let project = |x: Vector| c.project(x);
+    let at = |t: f64| l0 + (l1 - l0) * t;
+    let gap = |t: f64| {
+        let (q, inside) = project(at(t));
+        if inside {
+            0.0
+        } else {
+            (at(t) - q).length()
+        }
+    };
+    let t = if l0 == l1 {
+        0.0
+    } else {
+        const G: f64 = 0.618_033_988_749_894_8;
+        let (mut lo, mut hi) = (0.0, 1.0);
+        let (mut x1, mut x2) = (hi - G * (hi - lo), lo + G * (hi - lo));
+        let (mut f1, mut f2) = (gap(x1), gap(x2));
+        while hi - lo > 1e-12 {
+            if f1 <= f2 {
+                (hi, x2, f2) = (x2, x1, f1);
+                x1 = hi - G * (hi - lo);
+                f1 = gap(x1);
+            } else {
+                (lo, x1, f1) = (x1, x2, f2);
+                x2 = lo + G * (hi - lo);
+                f2 = gap(x2);
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let (q, inside) = project(at(t));
+    if inside {
+        return (None, None);
+    }
+    (
+        Some(to_na(pc.transform_point(at(t)))),
+        Some(to_na(pc.transform_point(q))),
+    )
 }
 
 /// The closest points (world) of two cores by GJK; `None` when they overlap. (A ball's

@@ -1,0 +1,584 @@
+//! Collision avoidance (issue 19): the distances of `sim::Proximity` against brute force for
+//! every shape pair of the LWR and the human parts, the closest-point Jacobian against finite
+//! differences of those distances, the repulsive command, the priority property, no
+//! allocation, and the avoidance scenes: clearance, tool error and torque continuity at
+//! every activation and deactivation.
+
+#[allow(clippy::approx_constant)] // tests/common/mod.rs writes ±3.14 (not our file)
+mod common;
+
+use std::collections::BTreeSet;
+use std::sync::atomic::AtomicBool;
+
+use common::alloc::allocations;
+use common::{lwr, repo, Rng};
+use nalgebra::{DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nullspace::control::{
+    Controller, ControllerConfig, ImpedanceVariant, PairGeometry, Reference, TaskConfig,
+};
+use nullspace::dynamics::{forward_kinematics, Data};
+use nullspace::model::{Geometry, RobotModel};
+use nullspace::scene::{run, NoSink, Scene};
+use nullspace::sim::{
+    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld,
+};
+
+// ---------------------------------------------------------------- brute force geometry
+
+/// Signed distance of `p` (shape frame) to a URDF collision geometry.
+fn sdf_link(g: &Geometry, p: &Vector3<f64>) -> f64 {
+    match *g {
+        Geometry::Capsule { radius, length } => capsule_sdf(p, 0.5 * length, radius),
+        Geometry::Sphere { radius } => p.norm() - radius,
+        Geometry::Cylinder { radius, length } => {
+            let (dx, dz) = (
+                (p.x * p.x + p.y * p.y).sqrt() - radius,
+                p.z.abs() - 0.5 * length,
+            );
+            dx.max(dz).min(0.0) + (dx.max(0.0).powi(2) + dz.max(0.0).powi(2)).sqrt()
+        }
+        _ => unreachable!("the LWR has no box or mesh collider"),
+    }
+}
+
+/// Signed distance of `p` (part frame) to an obstacle part.
+fn sdf_part(s: &ObstacleShape, p: &Vector3<f64>) -> f64 {
+    match *s {
+        ObstacleShape::Capsule {
+            radius,
+            half_length,
+        } => capsule_sdf(p, half_length, radius),
+        ObstacleShape::Sphere { radius } => p.norm() - radius,
+        ObstacleShape::Box { half_extents: e } => {
+            let q = p.abs() - e;
+            q.sup(&Vector3::zeros()).norm() + q.max().min(0.0)
+        }
+    }
+}
+
+fn capsule_sdf(p: &Vector3<f64>, half: f64, r: f64) -> f64 {
+    (p - Vector3::new(0.0, 0.0, p.z.clamp(-half, half))).norm() - r
+}
+
+/// Points on the surface of a URDF collision geometry (shape frame), ~0.5 mm error in the
+/// brute-force minimum.
+fn surface(g: &Geometry) -> Vec<Vector3<f64>> {
+    let mut pts = Vec::new();
+    let ring = |r: f64, z: f64, pts: &mut Vec<Vector3<f64>>| {
+        for i in 0..120 {
+            let t = i as f64 / 120.0 * std::f64::consts::TAU;
+            pts.push(Vector3::new(r * t.cos(), r * t.sin(), z));
+        }
+    };
+    match *g {
+        Geometry::Capsule { radius, length } => {
+            for k in 0..=30 {
+                ring(radius, -0.5 * length + length * k as f64 / 30.0, &mut pts);
+            }
+            for k in 1..=30 {
+                let phi = k as f64 / 30.0 * std::f64::consts::FRAC_PI_2;
+                for s in [-1.0, 1.0] {
+                    let z = s * (0.5 * length + radius * phi.sin());
+                    ring(radius * phi.cos(), z, &mut pts);
+                }
+            }
+        }
+        Geometry::Sphere { radius } => {
+            for k in 0..=60 {
+                let phi = -std::f64::consts::FRAC_PI_2 + k as f64 / 60.0 * std::f64::consts::PI;
+                ring(radius * phi.cos(), radius * phi.sin(), &mut pts);
+            }
+        }
+        Geometry::Cylinder { radius, length } => {
+            for k in 0..=10 {
+                ring(radius, -0.5 * length + length * k as f64 / 10.0, &mut pts);
+            }
+            for k in 0..30 {
+                for s in [-0.5, 0.5] {
+                    ring(radius * k as f64 / 30.0, s * length, &mut pts);
+                }
+            }
+        }
+        _ => unreachable!(),
+    }
+    pts
+}
+
+/// The shape kind of body `b`'s colliders.
+fn kind(model: &RobotModel, b: usize) -> &'static str {
+    match model
+        .collisions
+        .iter()
+        .find(|s| s.body == b)
+        .map(|s| &s.geometry)
+    {
+        Some(Geometry::Capsule { .. }) => "capsule",
+        Some(Geometry::Sphere { .. }) => "sphere",
+        _ => "cylinder",
+    }
+}
+
+/// The world placement of every collision shape of body `b` at the FK in `data`.
+fn link_shapes<'m>(
+    model: &'m RobotModel,
+    data: &Data,
+    b: usize,
+) -> Vec<(Isometry3<f64>, &'m Geometry)> {
+    let body = data.body_pose(b);
+    model
+        .collisions
+        .iter()
+        .filter(|s| s.body == b)
+        .map(|s| (body * s.placement, &s.geometry))
+        .collect()
+}
+
+/// The world pose of every part of `spec` at `pose`.
+fn parts(spec: &ObstacleSpec, pose: &Isometry3<f64>) -> Vec<(Isometry3<f64>, ObstacleShape)> {
+    spec.parts
+        .iter()
+        .map(|p| (p.world_pose(pose), p.shape))
+        .collect()
+}
+
+fn sdf_obstacle(parts: &[(Isometry3<f64>, ObstacleShape)], w: &Vector3<f64>) -> f64 {
+    parts
+        .iter()
+        .map(|(x, s)| sdf_part(s, &x.inverse_transform_point(&Point3::from(*w)).coords))
+        .fold(f64::INFINITY, f64::min)
+}
+
+fn random_pose(rng: &mut Rng, centre: Vector3<f64>, r: (f64, f64)) -> Isometry3<f64> {
+    let dir = Vector3::new(
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+        rng.range(-1.0, 1.0),
+    );
+    let p = centre + dir.normalize() * rng.range(r.0, r.1);
+    let axis = rng.vector(3, 1.0);
+    let rot = UnitQuaternion::from_scaled_axis(Vector3::new(axis[0], axis[1], axis[2]) * 3.0);
+    Isometry3::from_parts(Translation3::from(p), rot)
+}
+
+/// A world with the LWR at `q` and the forearm-and-hand (capsule + box) at `pose`.
+fn world(model: &RobotModel, q: &DVector<f64>, spec: &ObstacleSpec) -> SimWorld {
+    let mut sim = SimWorld::new(model, &EngineConfig::default()).unwrap();
+    sim.add_obstacle(spec.clone()).unwrap();
+    sim.set_state(q, &DVector::zeros(model.nv())).unwrap();
+    sim
+}
+
+#[test]
+fn distances_match_brute_force_for_every_shape_pair() {
+    let model = lwr();
+    let mut rng = Rng(19);
+    let mut data = Data::new(&model);
+    let bodies: Vec<usize> = (1..=7).collect();
+    let mut seen = BTreeSet::new();
+    let mut checked = 0;
+    for _case in 0..80 {
+        let q = rng.config(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let near = bodies[(rng.uniform() * 7.0) as usize % 7];
+        let pose = random_pose(&mut rng, data.o_p[near], (0.12, 0.3));
+        let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
+        let sim = world(&model, &q, &spec);
+        let pairs: Vec<(usize, usize)> = bodies.iter().map(|&b| (b, 0)).collect();
+        let mut prox = Proximity::new(&sim, &pairs).unwrap();
+        prox.update(&sim).unwrap();
+        let obstacle = parts(&spec, &pose);
+        for (p, &b) in prox.pairs().iter().zip(&bodies) {
+            let shapes = link_shapes(&model, &data, b);
+            let brute = shapes
+                .iter()
+                .flat_map(|(x, g)| surface(g).into_iter().map(move |s| x * Point3::from(s)))
+                .map(|w| sdf_obstacle(&obstacle, &w.coords))
+                .fold(f64::INFINITY, f64::min);
+            if brute < 0.005 {
+                continue; // touching or penetrating: no unique closest points
+            }
+            let d = p.distance;
+            assert!(
+                d <= brute + 1e-8 && brute - d < 1e-3,
+                "body {b}: distance {d} against brute force {brute}"
+            );
+            let on_link = shapes
+                .iter()
+                .map(|(x, g)| {
+                    let local = x.inverse_transform_point(&Point3::from(p.link_point));
+                    sdf_link(g, &local.coords).abs()
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                on_link < 1e-7,
+                "body {b}: link point off the surface by {on_link}"
+            );
+            let on_obstacle = sdf_obstacle(&obstacle, &p.obstacle_point).abs();
+            assert!(
+                on_obstacle < 1e-7,
+                "body {b}: obstacle point off by {on_obstacle}"
+            );
+            assert!((p.normal.norm() - 1.0).abs() < 1e-12);
+            let gap = p.link_point - p.obstacle_point - d * p.normal;
+            assert!(gap.norm() < 1e-9, "body {b}: points and normal disagree");
+            seen.insert((kind(&model, b), ["capsule", "box"][p.part]));
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "{checked} pairs checked");
+    for link in ["capsule", "sphere", "cylinder"] {
+        for part in ["capsule", "box"] {
+            assert!(
+                seen.contains(&(link, part)),
+                "{link}–{part} never nearest: {seen:?}"
+            );
+        }
+    }
+}
+
+// ---------------------------------------------------------------- the controller
+
+fn avoidance_config(activation: f64, safety: f64) -> ControllerConfig {
+    ControllerConfig::pseudo_inverse(vec![
+        TaskConfig::position("tool").kp(100.0).kd(20.0),
+        TaskConfig::avoidance(&["forearm"], activation, safety, 100.0, 20.0),
+        TaskConfig::null_space_impedance(ImpedanceVariant::Eq36, 8.0, 4.0).md(3.0),
+    ])
+}
+
+fn set_geometry(c: &mut Controller, prox: &Proximity) {
+    for (i, p) in prox.pairs().iter().enumerate() {
+        let g = PairGeometry {
+            distance: p.distance,
+            link_point: p.link_point,
+            normal: p.normal,
+            obstacle_velocity: p.obstacle_velocity,
+        };
+        c.set_pair_geometry(1, i, g).unwrap();
+    }
+}
+
+fn hold(c: &mut Controller, model: &RobotModel, q: &DVector<f64>) {
+    let tool = c.tool_position(model, q);
+    c.set_reference(0, Reference::position(tool)).unwrap();
+    c.set_reference(2, Reference::joints(q.as_slice())).unwrap();
+}
+
+#[test]
+fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
+    let model = lwr();
+    let mut rng = Rng(7);
+    let mut data = Data::new(&model);
+    let n = model.nv();
+    let mut checked = 0;
+    for _case in 0..12 {
+        let q = rng.config(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let pose = random_pose(&mut rng, data.o_p[4], (0.15, 0.3));
+        let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
+        let mut sim = world(&model, &q, &spec);
+        let mut c = Controller::new(&model, avoidance_config(10.0, 0.0)).unwrap();
+        let pairs: Vec<(usize, usize)> = c.avoidance_pairs(1).unwrap().collect();
+        let mut prox = Proximity::new(&sim, &pairs).unwrap();
+        prox.update(&sim).unwrap();
+        set_geometry(&mut c, &prox);
+        hold(&mut c, &model, &q);
+        c.step(&model, &q, &DVector::zeros(n), &DVector::zeros(n))
+            .unwrap();
+        let j = c.task(1).unwrap().j.clone();
+        let d0: Vec<f64> = prox.pairs().iter().map(|p| p.distance).collect();
+        let eps = 1e-5;
+        for col in 0..n {
+            let mut d = [vec![], vec![]];
+            for (s, sign) in [1.0, -1.0].iter().enumerate() {
+                let mut qe = q.clone();
+                qe[col] += sign * eps;
+                sim.set_state(&qe, &DVector::zeros(n)).unwrap();
+                prox.update(&sim).unwrap();
+                d[s] = prox.pairs().iter().map(|p| p.distance).collect();
+            }
+            for i in 0..pairs.len() {
+                if d0[i] < 0.005 {
+                    continue;
+                }
+                let fd = (d[0][i] - d[1][i]) / (2.0 * eps);
+                let err = (fd - j[(i, col)]).abs();
+                assert!(
+                    err < 1e-4,
+                    "pair {i}, joint {col}: J = {}, FD = {fd}",
+                    j[(i, col)]
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 300, "{checked} entries checked");
+}
+
+/// A pair of body 4 at distance `d` with the normal `n`, the obstacle moving at `v_obs`.
+fn synthetic(
+    c: &mut Controller,
+    model: &RobotModel,
+    q: &DVector<f64>,
+    d: f64,
+    v_obs: Vector3<f64>,
+) -> Vector3<f64> {
+    let mut data = Data::new(model);
+    forward_kinematics(model, &mut data, q);
+    let p = data.o_p[4] + data.o_r[4] * Vector3::new(0.0, 0.0, 0.1);
+    let n = Vector3::new(0.3, -0.2, 1.0).normalize();
+    let g = PairGeometry {
+        distance: d,
+        link_point: p,
+        normal: n,
+        obstacle_velocity: v_obs,
+    };
+    let rows = c.avoidance_pairs(1).unwrap().count();
+    for i in 0..rows {
+        let far = PairGeometry::FAR;
+        c.set_pair_geometry(1, i, far).unwrap();
+    }
+    let row = c
+        .avoidance_pairs(1)
+        .unwrap()
+        .position(|(b, _)| b == 4)
+        .unwrap();
+    c.set_pair_geometry(1, row, g).unwrap();
+    n
+}
+
+#[test]
+fn the_avoidance_task_leaves_the_task_above_unchanged() {
+    let model = lwr();
+    let n = model.nv();
+    let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
+    let qd = DVector::from_vec(vec![0.1, -0.2, 0.3, 0.1, -0.1, 0.2, 0.0]);
+    let zero = DVector::zeros(n);
+    let mut with = Controller::new(&model, avoidance_config(0.15, 0.05)).unwrap();
+    let mut without = Controller::new(
+        &model,
+        ControllerConfig::pseudo_inverse(vec![
+            TaskConfig::position("tool").kp(100.0).kd(20.0),
+            TaskConfig::null_space_impedance(ImpedanceVariant::Eq36, 8.0, 4.0).md(3.0),
+        ]),
+    )
+    .unwrap();
+    for c in [&mut with, &mut without] {
+        let tool = c.tool_position(&model, &q) + Vector3::new(0.01, -0.02, 0.005);
+        c.set_reference(0, Reference::position(tool)).unwrap();
+    }
+    with.set_reference(2, Reference::joints(&[0.0; 7])).unwrap();
+    without
+        .set_reference(1, Reference::joints(&[0.0; 7]))
+        .unwrap();
+    // Inside the safety distance and approaching: the row is fully active and pushes.
+    synthetic(&mut with, &model, &q, 0.02, Vector3::new(0.0, 0.0, -0.3));
+    let a = with.step(&model, &q, &qd, &zero).unwrap().qdd.clone();
+    let b = without.step(&model, &q, &qd, &zero).unwrap().qdd.clone();
+    let j1 = with.task(0).unwrap().j.clone();
+    let (xa, xb) = (&j1 * &a, &j1 * &b);
+    assert!(
+        (&xa - &xb).amax() < 1e-9,
+        "tool acceleration changed: {xa} vs {xb}"
+    );
+    assert!((&a - &b).amax() > 1e-2, "the avoidance task did nothing");
+    let ad = with.task(1).unwrap().avoidance().unwrap();
+    assert!(ad.h.iter().any(|&h| h == 1.0));
+}
+
+#[test]
+fn the_command_is_repulsive_only() {
+    let model = lwr();
+    let n = model.nv();
+    let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
+    let zero = DVector::zeros(n);
+    let mut c = Controller::new(&model, avoidance_config(0.15, 0.05)).unwrap();
+    hold(&mut c, &model, &q);
+    let row = c
+        .avoidance_pairs(1)
+        .unwrap()
+        .position(|(b, _)| b == 4)
+        .unwrap();
+    // Between safety and activation, the obstacle moving away: active, asks for nothing.
+    let away = -0.2 * Vector3::new(0.3, -0.2, 1.0).normalize();
+    synthetic(&mut c, &model, &q, 0.1, away);
+    let out = c.step(&model, &q, &zero, &zero).unwrap().qdd.clone();
+    let td = c.task(1).unwrap();
+    let ad = td.avoidance().unwrap();
+    assert!(ad.h[row] > 0.0 && ad.h[row] < 1.0, "h = {}", ad.h[row]);
+    assert_eq!(
+        td.command[row], 0.0,
+        "a receding obstacle is not pulled towards"
+    );
+    assert_eq!(td.qdd.amax(), 0.0, "nothing asked, nothing added");
+    assert!(out.amax() < 1e-9, "at rest on target: q̈ = 0");
+    // Approaching inside safety: pushes with k_P (d_s − d) + k_D |ḋ|.
+    let towards = 0.2 * Vector3::new(0.3, -0.2, 1.0).normalize();
+    synthetic(&mut c, &model, &q, 0.03, towards);
+    c.step(&model, &q, &zero, &zero).unwrap();
+    let td = c.task(1).unwrap();
+    let expected = 100.0 * 0.02 + 20.0 * 0.2;
+    assert!(
+        (td.command[row] - expected).abs() < 1e-9,
+        "{}",
+        td.command[row]
+    );
+    let j = td.j.row(row).clone_owned();
+    let pushed = (&j * c.output().qdd.clone())[0];
+    assert!(
+        pushed > 0.5 * expected,
+        "the link accelerates away: {pushed}"
+    );
+}
+
+#[test]
+fn the_activation_is_smooth_from_safety_to_activation() {
+    let model = lwr();
+    let n = model.nv();
+    let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
+    let zero = DVector::zeros(n);
+    let mut c = Controller::new(&model, avoidance_config(0.15, 0.05)).unwrap();
+    hold(&mut c, &model, &q);
+    let row = c
+        .avoidance_pairs(1)
+        .unwrap()
+        .position(|(b, _)| b == 4)
+        .unwrap();
+    let mut h = |d: f64| {
+        synthetic(&mut c, &model, &q, d, Vector3::zeros());
+        c.step(&model, &q, &zero, &zero).unwrap();
+        c.task(1).unwrap().avoidance().unwrap().h[row]
+    };
+    assert_eq!(h(0.04), 1.0);
+    assert_eq!(h(0.05), 1.0);
+    assert_eq!(h(0.15), 0.0);
+    assert_eq!(h(0.2), 0.0);
+    assert!((h(0.10) - 0.5).abs() < 1e-12);
+    // Zero slope at both ends (C¹; the quintic smoothstep is C²).
+    assert!((1.0 - h(0.0501)) < 1e-8 && h(0.1499) < 1e-8);
+    let mut last = 1.0;
+    for k in 0..=100 {
+        let v = h(0.05 + 0.001 * k as f64);
+        assert!(v <= last + 1e-15, "monotone");
+        last = v;
+    }
+}
+
+#[test]
+fn a_step_with_avoidance_allocates_nothing() {
+    let model = lwr();
+    let n = model.nv();
+    let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
+    let (qd, zero) = (DVector::from_element(n, 0.1), DVector::zeros(n));
+    let pose = Isometry3::translation(0.25, 0.2, 0.6);
+    let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
+    let sim = world(&model, &q, &spec);
+    let mut c = Controller::new(&model, avoidance_config(0.5, 0.05)).unwrap();
+    let pairs: Vec<(usize, usize)> = c.avoidance_pairs(1).unwrap().collect();
+    let mut prox = Proximity::new(&sim, &pairs).unwrap();
+    hold(&mut c, &model, &q);
+    prox.update(&sim).unwrap();
+    set_geometry(&mut c, &prox);
+    c.step(&model, &q, &qd, &zero).unwrap();
+    let count = allocations(|| {
+        for _ in 0..3 {
+            prox.update(&sim).unwrap();
+            set_geometry(&mut c, &prox);
+            std::hint::black_box(c.step(&model, &q, &qd, &zero).unwrap());
+        }
+    });
+    assert_eq!(count, 0, "{count} allocations");
+    let ad = c.task(1).unwrap().avoidance().unwrap();
+    assert!(
+        ad.any_active(),
+        "the pairs are active: the whole resolution ran"
+    );
+}
+
+// ---------------------------------------------------------------- the scenes
+
+struct Run {
+    rows: Vec<Vec<f64>>,
+    columns: Vec<String>,
+    summary: nullspace::record::Summary,
+}
+
+fn run_scene(name: &str) -> Run {
+    let scene = Scene::load(&repo(&format!("scenes/{name}.toml")), &[]).unwrap();
+    let out = run(&scene, None, &mut NoSink, &AtomicBool::new(false)).unwrap();
+    assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
+    let t = &out.trace;
+    Run {
+        rows: (0..t.len()).map(|i| t.row(i).to_vec()).collect(),
+        columns: t.columns().to_vec(),
+        summary: out.summary,
+    }
+}
+
+impl Run {
+    fn col(&self, name: &str) -> usize {
+        self.columns.iter().position(|c| c == name).unwrap()
+    }
+
+    /// The largest per-step change of any joint torque within ±5 steps of every change of
+    /// any pair's activation between zero and non-zero; the number of such changes.
+    fn torque_step_at_activations(&self) -> (f64, usize) {
+        let tau: Vec<usize> = (1..=7).map(|j| self.col(&format!("tau{j}"))).collect();
+        let acts: Vec<usize> = (0..self.columns.len())
+            .filter(|&i| self.columns[i].starts_with("act_"))
+            .collect();
+        let step = |k: usize| {
+            let (a, b) = (&self.rows[k - 1], &self.rows[k]);
+            tau.iter().map(|&j| (b[j] - a[j]).abs()).fold(0.0, f64::max)
+        };
+        let (mut worst, mut events) = (0.0f64, 0);
+        for k in 1..self.rows.len() {
+            for &i in &acts {
+                if (self.rows[k][i] > 0.0) != (self.rows[k - 1][i] > 0.0) {
+                    events += 1;
+                    let lo = k.saturating_sub(5).max(1);
+                    let hi = (k + 5).min(self.rows.len() - 1);
+                    worst = (lo..=hi).map(step).fold(worst, f64::max);
+                }
+            }
+        }
+        (worst, events)
+    }
+}
+
+#[test]
+fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
+    let run = run_scene("avoid_forearm");
+    let (d, act) = (run.col("dist_forearm"), run.col("contact_active"));
+    let min = run.rows.iter().map(|r| r[d]).fold(f64::INFINITY, f64::min);
+    assert!(min > 0.05 - 0.005, "closest approach {min} m");
+    assert!(run.rows.iter().all(|r| r[act] == 0.0), "no contact");
+    assert!(
+        run.summary.ee_err_max < 1e-4,
+        "tool error {}",
+        run.summary.ee_err_max
+    );
+    let (worst, events) = run.torque_step_at_activations();
+    assert!(events >= 4, "{events} activations");
+    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    let c = &run.summary.avoidance[0];
+    assert_eq!(c.obstacle, "forearm");
+    assert!((c.min_distance - min).abs() < 1e-12 && c.time_below_safety == 0.0);
+    // Without avoidance the same forearm presses on the arm.
+    let twin = run_scene("avoid_forearm_noavoid");
+    let d = twin.col("dist_forearm");
+    let min = twin.rows.iter().map(|r| r[d]).fold(f64::INFINITY, f64::min);
+    assert!(min < 0.0 && twin.summary.contact_peak > 10.0, "{min} m");
+    assert!(twin.summary.avoidance[0].time_below_safety > 1.0);
+}
+
+#[test]
+fn avoid_then_comply_yields_once_the_null_space_runs_out() {
+    let run = run_scene("avoid_then_comply");
+    assert!(run.summary.contact_time > 0.5, "contact happens");
+    let (worst, events) = run.torque_step_at_activations();
+    assert!(events >= 4, "{events} activations");
+    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    let twin = run_scene("avoid_then_comply_noavoid");
+    assert!(twin.summary.contact_time > run.summary.contact_time);
+}
