@@ -198,8 +198,12 @@ fn distances_match_brute_force_for_every_shape_pair() {
                 continue; // touching or penetrating: no unique closest points
             }
             let d = p.distance;
+            // A cylinder against the box is the one pair left to GJK (both cores curved or
+            // flat, no segment): converged to about 1e-5 m; every other pair is exact.
+            let gjk = kind(&model, b) == "cylinder" && p.part == 1;
+            let tol = if gjk { 2e-5 } else { 1e-8 };
             assert!(
-                d <= brute + 1e-8 && brute - d < 1e-3,
+                d <= brute + tol && brute - d < 1e-3,
                 "body {b}: distance {d} against brute force {brute}"
             );
             let on_link = shapes
@@ -581,4 +585,37 @@ fn avoid_then_comply_yields_once_the_null_space_runs_out() {
     assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
     let twin = run_scene("avoid_then_comply_noavoid");
     assert!(twin.summary.contact_time > run.summary.contact_time);
+}
+
+#[test]
+fn the_recording_shows_distances_activations_and_segments() {
+    let file = common::scratch("avoidance").join("avoid_forearm.rrd");
+    let out = common::scene(&[
+        "run",
+        "scenes/avoid_forearm.toml",
+        "--duration",
+        "6",
+        "--save",
+        file.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("forearm min distance"), "{text}");
+    assert!(text.contains("forearm time < 0.050 m"), "{text}");
+    let summary = common::read_rrd(&file);
+    let entities = summary["entities"].as_object().unwrap();
+    assert!(
+        entities.contains_key("/world/clearance"),
+        "{:?}",
+        entities.keys()
+    );
+    let dist = common::rrd::scalar_series(&file, "/plots/distance/forearm");
+    assert_eq!(dist.len(), 6000, "one distance per control step");
+    let act = common::rrd::scalar_series(&file, "/plots/activation/link_4_forearm");
+    assert!(act.iter().any(|(_, v)| v[0] > 0.1), "link 4 activates");
+    assert!(dist.iter().all(|(_, v)| v[0] > 0.045));
 }

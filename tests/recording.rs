@@ -71,6 +71,7 @@ fn synthetic_run(
             scene_text: scene_text(),
             obstacles: &obstacles,
             tasks: TASKS,
+            extra_columns: &[],
             snapshots: steps / every + 1,
             series,
         })
@@ -430,6 +431,7 @@ fn two_runs_under_one_prefix_are_refused() {
         scene_text: "",
         obstacles: &[],
         tasks: 1,
+        extra_columns: &[],
         snapshots: 0,
         series: SeriesLayout::PerColumn,
     };
@@ -623,6 +625,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             scene_text: "",
             obstacles: &[],
             tasks: 2,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::default(),
         })

@@ -209,6 +209,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             scene_text: "",
             obstacles: &[],
             tasks: 3,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::PerColumn,
         })
@@ -238,6 +239,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             scene_text: "",
             obstacles: &[],
             tasks: 2,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::PerColumn,
         })

@@ -13,4 +13,4 @@ pub use self::rerun::{
 pub use csv::{write_csv, CsvWriter};
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use summary::{summary_table, ObstacleClearance, Summary, SummaryBuilder};
-pub use trace::{Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};
+pub use trace::{ClearanceSegment, Event, EventKind, Snapshot, StepRecord, TaskStatus, Trace};

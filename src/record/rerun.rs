@@ -35,6 +35,7 @@
 //! recorder waits until the previous one is written, so sends cannot pile up in memory when
 //! the writer is slower than the run.
 
+mod clearance;
 mod layout;
 mod obstacles;
 mod robot;
@@ -156,6 +157,8 @@ pub struct RunSpec<'a> {
     pub obstacles: &'a [Obstacle],
     /// Number of tasks in the trace (as in `Trace::new`).
     pub tasks: usize,
+    /// The trace's extra columns (as in `Trace::with_columns`; empty for none).
+    pub extra_columns: &'a [String],
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
@@ -423,6 +426,11 @@ struct SnapshotBuffer {
     contact_points: Vec<[f32; 3]>,
     contact_arrows: Vec<[f32; 3]>,
     contact_counts: Vec<usize>,
+    /// Clearance segments, their colours and radii, flat; `clearance_counts` per snapshot.
+    clearance_strips: Vec<[[f32; 3]; 2]>,
+    clearance_colors: Vec<[u8; 4]>,
+    clearance_radii: Vec<f32>,
+    clearance_counts: Vec<usize>,
     /// Tool point (actual, desired) at each snapshot.
     tool: Vec<([f32; 3], [f32; 3])>,
 }
@@ -436,6 +444,10 @@ impl SnapshotBuffer {
         self.contact_points.clear();
         self.contact_arrows.clear();
         self.contact_counts.clear();
+        self.clearance_strips.clear();
+        self.clearance_colors.clear();
+        self.clearance_radii.clear();
+        self.clearance_counts.clear();
         self.tool.clear();
     }
 }
@@ -453,6 +465,8 @@ pub struct RunRecorder {
     width: usize,
     /// Joints and tasks of this run.
     layout: (usize, usize),
+    /// The extra trace columns of this run.
+    extra: Vec<String>,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -486,6 +500,7 @@ impl RunRecorder {
             ee_columns: None,
             width: 0,
             layout: (0, 0),
+            extra: Vec::new(),
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -524,7 +539,7 @@ impl RunRecorder {
         let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
-        let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
+        let layout = Trace::with_columns(spec.model.nv(), spec.tasks, 0, spec.extra_columns);
         let series = series::layout(&layout, &prefix, spec.series);
         series::log_styles(&stream, &series, &layout, &prefix, color)?;
         let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
@@ -546,6 +561,10 @@ impl RunRecorder {
             contact_points: Vec::with_capacity(n_snap),
             contact_arrows: Vec::with_capacity(n_snap),
             contact_counts: Vec::with_capacity(n_snap),
+            clearance_strips: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_colors: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_radii: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_counts: Vec::with_capacity(n_snap),
             tool: Vec::with_capacity(n_snap),
         };
         Ok(Self {
@@ -557,6 +576,7 @@ impl RunRecorder {
             ee_columns,
             width: layout.width(),
             layout: (spec.model.nv(), spec.tasks),
+            extra: spec.extra_columns.to_vec(),
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -624,6 +644,13 @@ impl RunRecorder {
             b.contact_arrows.push(v3(&(f * FORCE_ARROW_SCALE as f64)));
         }
         b.contact_counts.push(snap.contacts.len());
+        for s in &snap.clearance {
+            let (strip, color, radius) = clearance::strip(s);
+            b.clearance_strips.push(strip);
+            b.clearance_colors.push(color);
+            b.clearance_radii.push(radius);
+        }
+        b.clearance_counts.push(snap.clearance.len());
         b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
         let unsent = match &self.streamed {
             Some(s) => s.pending.len(),
@@ -653,7 +680,8 @@ impl RunRecorder {
         if self.stream.is_some() && self.streamed.is_none() {
             let (n, l) = self.layout;
             let rows = self.chunk_rows;
-            self.streamed = Some(Box::new(Streamed::new(n, l, rows, expected_steps)));
+            let st = Streamed::new(n, l, &self.extra, rows, expected_steps);
+            self.streamed = Some(Box::new(st));
         }
         self
     }
@@ -664,7 +692,7 @@ impl RunRecorder {
         if let Some(st) = self.streamed.as_deref_mut() {
             if st.pending.is_empty() {
                 let (n, l) = self.layout;
-                st.pending = Trace::new(n, l, self.chunk_rows);
+                st.pending = Trace::with_columns(n, l, self.chunk_rows, &self.extra);
             }
         }
         self
@@ -692,7 +720,7 @@ impl RunRecorder {
         let rows = self.chunk_rows;
         let st = self
             .streamed
-            .get_or_insert_with(|| Box::new(Streamed::new(n, l, rows, 0)));
+            .get_or_insert_with(|| Box::new(Streamed::new(n, l, &self.extra, rows, 0)));
         st.push(s, self.ee_columns);
         if st.pending.len() >= rows {
             self.send_pending(None)?;
@@ -840,6 +868,11 @@ impl RunRecorder {
             [time()],
             contact_arrows(b.contact_points.clone(), b.contact_arrows.clone()).columns(counts)?,
         )?;
+        if !b.clearance_strips.is_empty() {
+            let counts = b.clearance_counts.iter().copied();
+            let s = clearance::strips(&b.clearance_strips, &b.clearance_colors, &b.clearance_radii);
+            stream.send_columns(self.path("world/clearance"), [time()], s.columns(counts)?)?;
+        }
         let (a, d): (Vec<_>, Vec<_>) = b.tool.iter().copied().unzip();
         stream.send_columns(
             self.path("world/tool/actual"),
@@ -969,9 +1002,15 @@ struct Streamed {
 }
 
 impl Streamed {
-    fn new(joints: usize, tasks: usize, chunk_rows: usize, expected: usize) -> Self {
+    fn new(
+        joints: usize,
+        tasks: usize,
+        extra: &[String],
+        chunk_rows: usize,
+        expected: usize,
+    ) -> Self {
         Self {
-            pending: Trace::new(joints, tasks, chunk_rows),
+            pending: Trace::with_columns(joints, tasks, chunk_rows, extra),
             path: ToolPath::new(expected),
             last_tool: None,
         }

@@ -86,6 +86,22 @@ pub struct Snapshot {
     pub obstacles: Vec<Isometry3<f64>>,
     /// Contact points on the robot and the force the robot receives there (N).
     pub contacts: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The link–obstacle pairs of an avoidance task (or `[recording] clearance`); empty
+    /// for none.
+    pub clearance: Vec<ClearanceSegment>,
+}
+
+/// One link–obstacle pair in a snapshot: its closest points, distance and activation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClearanceSegment {
+    /// The link's closest point (world, m).
+    pub link: Vector3<f64>,
+    /// The obstacle's closest point (world, m).
+    pub obstacle: Vector3<f64>,
+    /// Signed distance (m).
+    pub distance: f64,
+    /// The avoidance task's activation of the pair (0 without a task).
+    pub activation: f64,
 }
 
 /// The columnar trace of a run: `width()` values per step, names from [`Trace::columns`].

@@ -22,7 +22,8 @@ use crate::control::{
 };
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+    ClearanceSegment, Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus,
+    Trace,
 };
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
 use crate::trajectory::{
@@ -217,6 +218,7 @@ impl<'s> Runner<'s> {
                 bodies: Vec::with_capacity(n + 1),
                 obstacles: Vec::with_capacity(scene.file.obstacles.len()),
                 contacts: Vec::with_capacity(64),
+                clearance: Vec::with_capacity(extra.len()),
             },
             was_contact: false,
             was_singular: false,
@@ -553,6 +555,18 @@ impl<'s> Runner<'s> {
                 .contacts
                 .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
             ContactModel::None => {}
+        }
+        snapshot.clearance.clear();
+        if let Some(stage) = &self.proximity {
+            let pairs = stage
+                .pairs(&self.controller)
+                .map(|(p, h)| ClearanceSegment {
+                    link: p.link_point,
+                    obstacle: p.obstacle_point,
+                    distance: p.distance,
+                    activation: h,
+                });
+            snapshot.clearance.extend(pairs);
         }
         sink.snapshot(snapshot, &self.trace);
         sink.progress(t);

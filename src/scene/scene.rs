@@ -61,6 +61,9 @@ pub struct Scene {
     pub references: Vec<ReferenceConfig>,
     /// One driver path per obstacle.
     pub paths: Vec<KeyframePath>,
+    /// The extra trace columns of the run (the avoidance task's distances and activations,
+    /// or `[recording] clearance`'s distances; empty for none), after the standard ones.
+    pub extra_columns: Vec<String>,
 }
 
 /// `x > 0` and finite (false for NaN).
@@ -293,7 +296,15 @@ impl Scene {
             controller,
             references,
             paths,
-        })
+            extra_columns: Vec::new(),
+        }
+        .with_extra_columns())
+    }
+
+    /// The scene with its [`Scene::extra_columns`] filled.
+    fn with_extra_columns(mut self) -> Self {
+        self.extra_columns = super::proximity::proximity_columns(&self);
+        self
     }
 }
 

@@ -208,7 +208,7 @@ fn create_csv(scene: &Scene, path: &Path) -> Result<CsvFile, SweepError> {
         std::io::BufWriter::new(file),
         scene.model.nv(),
         scene.controller.tasks.len(),
-        &crate::scene::proximity_columns(scene),
+        &scene.extra_columns,
     )
     .map_err(io(path))
 }

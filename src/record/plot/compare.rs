@@ -31,10 +31,14 @@ impl Run<'_> {
 /// - `compare_task_errors.png`: `‖e_k‖` per task, log scale (Case I: the third-task error
 ///   of DLS against the proposed method, Figs. 1–2).
 ///
+/// - `compare_clearance.png`, when a run records link–obstacle distances (an avoidance task
+///   or `[recording] clearance`): the distance to each obstacle (mm) and the largest pair
+///   activation of each run with an avoidance task.
+///
 /// Runs may differ in their number of tasks; a task a run does not have is left out of it.
 pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let runs = Runs::new(traces)?;
-    let figures = [
+    let mut figures = vec![
         runs.position_error()?,
         runs.orientation_error()?,
         runs.external_torques()?,
@@ -42,6 +46,7 @@ pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf
         runs.joint_positions()?,
         runs.task_errors()?,
     ];
+    figures.extend(runs.clearance()?);
     create_dir(dir)?;
     figures.iter().map(|f| f.write(dir)).collect()
 }
@@ -181,6 +186,57 @@ impl<'a> Runs<'a> {
     fn joint_positions(&self) -> Result<Figure, PlotError> {
         let file = ("compare_joint_positions.png", "joint positions");
         self.per_joint(file, |i| format!("q{} (rad)", sub(i)), "q")
+    }
+
+    /// The distance to each obstacle (mm, columns `dist_<obstacle>`) and the largest pair
+    /// activation (columns `act_*`) of each run that has them; `None` when no run does.
+    fn clearance(&self) -> Result<Option<Figure>, PlotError> {
+        let mut obstacles: Vec<&str> = Vec::new();
+        for r in &self.runs {
+            for c in r.trace.extra_columns() {
+                if let Some(o) = c.strip_prefix("dist_") {
+                    if !obstacles.contains(&o) {
+                        obstacles.push(o);
+                    }
+                }
+            }
+        }
+        if obstacles.is_empty() {
+            return Ok(None);
+        }
+        let mut f = self.figure("compare_clearance.png", "link–obstacle clearance");
+        for o in obstacles {
+            let name = format!("dist_{o}");
+            let mut p = Panel::new(format!("distance to {o} (mm)"));
+            for (j, r) in self.runs.iter().enumerate() {
+                if r.trace.column_index(&name).is_some() {
+                    let mm: Vec<f64> = r.col(&name)?.iter().map(|d| 1e3 * d).collect();
+                    p.lines.push(Line::new(&r.t, &mm, color(j), false));
+                }
+            }
+            f.panels.push(p);
+        }
+        let mut p = Panel::new("largest activation h (–)");
+        for (j, r) in self.runs.iter().enumerate() {
+            let acts: Vec<&String> = r
+                .trace
+                .extra_columns()
+                .iter()
+                .filter(|c| c.starts_with("act_"))
+                .collect();
+            if acts.is_empty() {
+                continue;
+            }
+            let mut h = vec![0.0f64; r.t.len()];
+            for c in acts {
+                for (hi, v) in h.iter_mut().zip(r.col(c)?) {
+                    *hi = hi.max(v);
+                }
+            }
+            p.lines.push(Line::new(&r.t, &h, color(j), false));
+        }
+        f.panels.push(p);
+        Ok(Some(f))
     }
 
     /// `‖e_k‖` per task, log scale; a task a run does not have is left out of it.

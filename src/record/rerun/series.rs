@@ -13,7 +13,8 @@ use crate::record::Trace;
 /// `tau_msr3 → plots/tau_msr/3`, `ee_x → plots/ee/x`, `ee_xd → plots/ee_d/x`,
 /// `ori_eta → plots/ori_err/eta`, `ori_eps1 → plots/ori_err/eps1`, `task2_err →
 /// plots/task_err/2` (also `sigma`, `lambda`), `contact_fx → plots/contact_force/x`,
-/// `contact_active → plots/contact_active`.
+/// `contact_active → plots/contact_active`, `dist_forearm → plots/distance/forearm`,
+/// `act_link_4_forearm → plots/activation/link_4_forearm`.
 pub fn series_path(column: &str) -> Option<String> {
     if column == "t" {
         return None;
@@ -44,6 +45,12 @@ pub fn series_path(column: &str) -> Option<String> {
     }
     if let Some(part) = column.strip_prefix("ori_") {
         return Some(format!("plots/ori_err/{part}"));
+    }
+    if let Some(obstacle) = column.strip_prefix("dist_") {
+        return Some(format!("plots/distance/{obstacle}"));
+    }
+    if let Some(pair) = column.strip_prefix("act_") {
+        return Some(format!("plots/activation/{pair}"));
     }
     if let Some(axis) = column.strip_prefix("contact_f") {
         return Some(format!("plots/contact_force/{axis}"));
