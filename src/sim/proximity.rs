@@ -8,9 +8,10 @@
 //! distance of their cores minus both radii, and the normal is the direction between the
 //! cores' closest points. Segment/point pairs (every capsule and ball pair) use the closed
 //! form of the closest points of two segments (Ericson, *Real-Time Collision Detection*,
-//! §5.1.9); a segment or point against a box or cylinder searches the segment with parry's
-//! exact point projection; a box or cylinder against a box or cylinder runs parry's GJK
-//! (converged to about 1e-5 m on curved sides). Nothing allocates after [`Proximity::new`].
+//! §5.1.9); a segment or point against a box runs parry's GJK on the two cores (exact on a
+//! polytope); against a cylinder, a golden-section search along the segment with parry's
+//! exact point projection (GJK stops about 1e-5 m short on a curved side); a cylinder
+//! against a box runs GJK (to about 1e-5 m). Nothing allocates after [`Proximity::new`].
 
 use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose, Vector};
@@ -300,6 +301,10 @@ fn closest(
             let (b0, b1) = (po.transform_point(b.a), po.transform_point(b.b));
             let (p, q) = segment_segment(to_na(a0), to_na(a1), to_na(b0), to_na(b1));
             (Some(p), Some(q))
+        }
+        // GJK terminates exactly on a polytope (a box against a segment or point).
+        (Core::Segment(_), Core::Cuboid(_)) | (Core::Cuboid(_), Core::Segment(_)) => {
+            gjk_cores(pl, &l.core, po, &o.core)
         }
         (Core::Segment(a), _) => {
             let (a0, a1) = (pl.transform_point(a.a), pl.transform_point(a.b));
