@@ -252,13 +252,7 @@ fn avoidance_config(activation: f64, safety: f64) -> ControllerConfig {
 
 fn set_geometry(c: &mut Controller, prox: &Proximity) {
     for (i, p) in prox.pairs().iter().enumerate() {
-        let g = PairGeometry {
-            distance: p.distance,
-            link_point: p.link_point,
-            normal: p.normal,
-            obstacle_velocity: p.obstacle_velocity,
-        };
-        c.set_pair_geometry(1, i, g).unwrap();
+        c.set_pair_geometry(1, i, p.geometry()).unwrap();
     }
 }
 
@@ -390,12 +384,20 @@ fn the_avoidance_task_leaves_the_task_above_unchanged() {
     assert!(ad.h.iter().any(|&h| h == 1.0));
 }
 
-#[test]
-fn the_command_is_repulsive_only() {
+/// The LWR holding its tool at a fixed configuration with the avoidance stack, and the row
+/// of body 4's pair.
+struct Held {
+    model: RobotModel,
+    q: DVector<f64>,
+    zero: DVector<f64>,
+    c: Controller,
+    row: usize,
+}
+
+fn held() -> Held {
     let model = lwr();
-    let n = model.nv();
     let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
-    let zero = DVector::zeros(n);
+    let zero = DVector::zeros(model.nv());
     let mut c = Controller::new(&model, avoidance_config(0.15, 0.05)).unwrap();
     hold(&mut c, &model, &q);
     let row = c
@@ -403,6 +405,24 @@ fn the_command_is_repulsive_only() {
         .unwrap()
         .position(|(b, _)| b == 4)
         .unwrap();
+    Held {
+        model,
+        q,
+        zero,
+        c,
+        row,
+    }
+}
+
+#[test]
+fn the_command_is_repulsive_only() {
+    let Held {
+        model,
+        q,
+        zero,
+        mut c,
+        row,
+    } = held();
     // Between safety and activation, the obstacle moving away: active, asks for nothing.
     let away = -0.2 * Vector3::new(0.3, -0.2, 1.0).normalize();
     synthetic(&mut c, &model, &q, 0.1, away);
@@ -437,21 +457,11 @@ fn the_command_is_repulsive_only() {
 
 #[test]
 fn the_activation_is_smooth_from_safety_to_activation() {
-    let model = lwr();
-    let n = model.nv();
-    let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
-    let zero = DVector::zeros(n);
-    let mut c = Controller::new(&model, avoidance_config(0.15, 0.05)).unwrap();
-    hold(&mut c, &model, &q);
-    let row = c
-        .avoidance_pairs(1)
-        .unwrap()
-        .position(|(b, _)| b == 4)
-        .unwrap();
+    let mut s = held();
     let mut h = |d: f64| {
-        synthetic(&mut c, &model, &q, d, Vector3::zeros());
-        c.step(&model, &q, &zero, &zero).unwrap();
-        c.task(1).unwrap().avoidance().unwrap().h[row]
+        synthetic(&mut s.c, &s.model, &s.q, d, Vector3::zeros());
+        s.c.step(&s.model, &s.q, &s.zero, &s.zero).unwrap();
+        s.c.task(1).unwrap().avoidance().unwrap().h[s.row]
     };
     assert_eq!(h(0.04), 1.0);
     assert_eq!(h(0.05), 1.0);

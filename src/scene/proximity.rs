@@ -7,7 +7,7 @@
 //! A scene without an avoidance task records the same distances when its `[recording]`
 //! sets `clearance` (its safety distance, m): the twin of an avoidance scene compares.
 
-use crate::control::{Controller, PairGeometry, TaskKind};
+use crate::control::{Controller, TaskKind};
 use crate::record::ObstacleClearance;
 use crate::sim::{LinkObstacleDistance, Proximity, SimWorld};
 
@@ -142,14 +142,8 @@ impl ProximityStage {
             return Ok(());
         };
         for (i, p) in self.prox.pairs().iter().enumerate() {
-            let g = PairGeometry {
-                distance: p.distance,
-                link_point: p.link_point,
-                normal: p.normal,
-                obstacle_velocity: p.obstacle_velocity,
-            };
             controller
-                .set_pair_geometry(k, i, g)
+                .set_pair_geometry(k, i, p.geometry())
                 .map_err(|e| format!("avoidance: {e}"))?;
         }
         Ok(())

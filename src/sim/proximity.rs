@@ -24,6 +24,7 @@ use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
 use super::convert::to_na;
 use super::world::SimWorld;
 use super::SimError;
+use crate::control::PairGeometry;
 
 /// Core distances below this (m) count as touching cores: the normal of the last step is
 /// kept (the closest points of overlapping cores are not defined).
@@ -51,6 +52,19 @@ pub struct LinkObstacleDistance {
     pub normal: Vector3<f64>,
     /// Velocity of the obstacle's material point at `obstacle_point` (world, m/s).
     pub obstacle_velocity: Vector3<f64>,
+}
+
+impl LinkObstacleDistance {
+    /// The pair as the avoidance task takes it
+    /// ([`Controller::set_pair_geometry`](crate::control::Controller::set_pair_geometry)).
+    pub fn geometry(&self) -> PairGeometry {
+        PairGeometry {
+            distance: self.distance,
+            link_point: self.link_point,
+            normal: self.normal,
+            obstacle_velocity: self.obstacle_velocity,
+        }
+    }
 }
 
 /// The core of a convex collider: what remains after taking off its radius.
