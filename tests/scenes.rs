@@ -36,17 +36,18 @@ fn every_scene_runs_and_stays_finite() {
         .map(|e| e.path().file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 10, "{names:?}");
+    assert_eq!(names.len(), 14, "{names:?}");
     for name in names {
         let s = scene(&name, &[]);
         let trace = simulate(&s, Some(0.5));
         assert_eq!(trace.len(), 500, "{name}");
         // σ of a null-space impedance task is undefined (its "Jacobian" is the projector
-        // itself): the controller reports NaN there, and only there.
+        // itself), and an avoidance task computes none (its rows are weighted, damped normal
+        // equations): the controller reports NaN there, and only there.
         let undefined: Vec<usize> = (1..=trace.task_count())
             .filter(|k| {
-                s.file.tasks[k - 1].get("kind").and_then(|v| v.as_str())
-                    == Some("null_space_impedance")
+                let kind = s.file.tasks[k - 1].get("kind").and_then(|v| v.as_str());
+                matches!(kind, Some("null_space_impedance" | "avoidance"))
             })
             .filter_map(|k| trace.column_index(&format!("task{k}_sigma")))
             .collect();

@@ -156,12 +156,12 @@ struct Pair {
 /// let mut sim = SimWorld::new(&model, &EngineConfig::default())?;
 /// let ball = ObstacleSpec::new("ball", ObstacleMode::Virtual)
 ///     .part(ObstaclePart::sphere("ball", 0.05))
-///     .pose(Isometry3::translation(0.5, 0.0, 0.3));
+///     .pose(Isometry3::translation(0.5, 0.0, 0.2));
 /// sim.add_obstacle(ball)?;
 /// sim.set_state(&DVector::zeros(7), &DVector::zeros(7))?;
 /// let mut prox = Proximity::new(&sim, &[(1, 0), (4, 0)])?;
 /// prox.update(&sim)?;
-/// // Link 1 is the vertical capsule of radius 6.5 cm about the z axis.
+/// // Link 1 is the vertical capsule of radius 6.5 cm about the z axis, z from 0.162 to 0.262 m.
 /// let d = prox.pairs()[0].distance;
 /// assert!((d - (0.5 - 0.065 - 0.05)).abs() < 1e-9, "{d}");
 /// # Ok::<(), Box<dyn std::error::Error>>(())
