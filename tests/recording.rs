@@ -72,6 +72,7 @@ fn synthetic_run(
             obstacles: &obstacles,
             tasks: TASKS,
             measured: false,
+            extra_columns: &[],
             snapshots: steps / every + 1,
             series,
             mesh_collision: Default::default(),
@@ -130,6 +131,7 @@ fn synthetic_run(
             contact_force: force,
             contact_active: active,
             measured: None,
+            extra: &[],
         });
         if active != was_active {
             let (kind, text) = if active {
@@ -433,6 +435,7 @@ fn two_runs_under_one_prefix_are_refused() {
         obstacles: &[],
         tasks: 1,
         measured: false,
+        extra_columns: &[],
         snapshots: 0,
         series: SeriesLayout::PerColumn,
         mesh_collision: Default::default(),
@@ -628,6 +631,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             obstacles: &[],
             tasks: 2,
             measured: false,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::default(),
             mesh_collision: Default::default(),

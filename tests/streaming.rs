@@ -176,6 +176,7 @@ fn with_step<R>(k: usize, f: impl FnOnce(&StepRecord<'_>) -> R) -> R {
         contact_force: Vector3::new(0.0, x, 0.0),
         contact_active: k % 2 == 0,
         measured: None,
+        extra: &[],
     };
     f(&r)
 }
@@ -210,6 +211,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             obstacles: &[],
             tasks: 3,
             measured: false,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::PerColumn,
             mesh_collision: Default::default(),
@@ -241,6 +243,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             obstacles: &[],
             tasks: 2,
             measured: false,
+            extra_columns: &[],
             snapshots: 1,
             series: SeriesLayout::PerColumn,
             mesh_collision: Default::default(),

@@ -66,6 +66,7 @@ impl ControllerModel {
             ControllerKind::Priority { inverse, singular } => (Some(*inverse), singular),
         };
         check_task_order(&tasks, kind)?;
+        check_avoidance(&tasks, kind)?;
         let singular = resolve_singular(singular, model.nv(), &tasks)?;
         check_impedance_below_posture(&tasks, singular.as_ref())?;
         check_implicit_damping(&tasks, config.implicit_damping_dt)?;
@@ -157,6 +158,35 @@ fn check_task_order(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<()
         }
     }
     Ok(())
+}
+
+/// Avoidance tasks (`control::avoidance`) are resolved at the acceleration level with the
+/// orthogonal projectors of the pseudo-inverse, and only a null-space impedance of Eq. (32)
+/// or (36) may sit below one: its projector `N_k` is continuous, not exact (a fully active
+/// row keeps `λ²/(σ² + λ²)` of its direction), so the inverse of a PD task below would
+/// re-amplify what the avoidance removed, and the stack of Eq. (23), (41) takes hard rows.
+fn check_avoidance(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(), ControlError> {
+    let Some(k) = tasks.iter().position(|t| super::avoidance::of(t).is_some()) else {
+        return Ok(());
+    };
+    if kind != Some(InverseKind::Pseudo) {
+        return Err(ControlError::Unsupported(format!(
+            "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
+        )));
+    }
+    let below = tasks[k + 1..].iter().position(|t| match &t.spec {
+        Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
+        _ => true,
+    });
+    match below {
+        Some(i) => Err(ControlError::BadTaskOrder {
+            task: k + 1 + i,
+            reason: format!(
+                "below the avoidance task {k} only a null-space impedance of Eq. (32) or (36) may follow"
+            ),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The singular treatment of the configuration, checked: a PD task of the list, `ε > 0`,

@@ -35,6 +35,7 @@
 //! recorder waits until the previous one is written, so sends cannot pile up in memory when
 //! the writer is slower than the run.
 
+mod clearance;
 mod hulls;
 mod layout;
 mod obstacles;
@@ -160,6 +161,8 @@ pub struct RunSpec<'a> {
     /// Whether the trace holds the measured state (`Trace::with_measured`: a run with
     /// `[sensing]`), recorded as `plots/q_meas/i`, `plots/qd_meas/i`.
     pub measured: bool,
+    /// The trace's extra columns (as in `Trace::with_columns`; empty for none).
+    pub extra_columns: &'a [String],
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
@@ -431,6 +434,11 @@ struct SnapshotBuffer {
     contact_points: Vec<[f32; 3]>,
     contact_arrows: Vec<[f32; 3]>,
     contact_counts: Vec<usize>,
+    /// Clearance segments, their colours and radii, flat; `clearance_counts` per snapshot.
+    clearance_strips: Vec<[[f32; 3]; 2]>,
+    clearance_colors: Vec<[u8; 4]>,
+    clearance_radii: Vec<f32>,
+    clearance_counts: Vec<usize>,
     /// Tool point (actual, desired) at each snapshot.
     tool: Vec<([f32; 3], [f32; 3])>,
 }
@@ -444,6 +452,10 @@ impl SnapshotBuffer {
         self.contact_points.clear();
         self.contact_arrows.clear();
         self.contact_counts.clear();
+        self.clearance_strips.clear();
+        self.clearance_colors.clear();
+        self.clearance_radii.clear();
+        self.clearance_counts.clear();
         self.tool.clear();
     }
 }
@@ -463,6 +475,8 @@ pub struct RunRecorder {
     layout: (usize, usize),
     /// Whether its rows hold the measured state.
     measured: bool,
+    /// The extra trace columns of this run.
+    extra: Vec<String>,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -497,6 +511,7 @@ impl RunRecorder {
             width: 0,
             layout: (0, 0),
             measured: false,
+            extra: Vec::new(),
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -538,7 +553,7 @@ impl RunRecorder {
         let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
-        let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
+        let layout = Trace::with_columns(spec.model.nv(), spec.tasks, 0, spec.extra_columns);
         let layout = match spec.measured {
             true => layout.with_measured(),
             false => layout,
@@ -564,6 +579,10 @@ impl RunRecorder {
             contact_points: Vec::with_capacity(n_snap),
             contact_arrows: Vec::with_capacity(n_snap),
             contact_counts: Vec::with_capacity(n_snap),
+            clearance_strips: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_colors: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_radii: Vec::with_capacity(n_snap * spec.extra_columns.len()),
+            clearance_counts: Vec::with_capacity(n_snap),
             tool: Vec::with_capacity(n_snap),
         };
         Ok(Self {
@@ -576,6 +595,7 @@ impl RunRecorder {
             width: layout.width(),
             layout: (spec.model.nv(), spec.tasks),
             measured: spec.measured,
+            extra: spec.extra_columns.to_vec(),
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -643,6 +663,13 @@ impl RunRecorder {
             b.contact_arrows.push(v3(&(f * FORCE_ARROW_SCALE as f64)));
         }
         b.contact_counts.push(snap.contacts.len());
+        for s in &snap.clearance {
+            let (strip, color, radius) = clearance::strip(s);
+            b.clearance_strips.push(strip);
+            b.clearance_colors.push(color);
+            b.clearance_radii.push(radius);
+        }
+        b.clearance_counts.push(snap.clearance.len());
         b.tool.push(tool.unwrap_or(([f32::NAN; 3], [f32::NAN; 3])));
         let unsent = match &self.streamed {
             Some(s) => s.pending.len(),
@@ -725,7 +752,7 @@ impl RunRecorder {
     /// An empty trace of this run's layout, room for `rows` rows.
     fn pending_trace(&self, rows: usize) -> Trace {
         let (n, l) = self.layout;
-        let t = Trace::new(n, l, rows);
+        let t = Trace::with_columns(n, l, rows, &self.extra);
         match self.measured {
             true => t.with_measured(),
             false => t,
@@ -870,6 +897,11 @@ impl RunRecorder {
             [time()],
             contact_arrows(b.contact_points.clone(), b.contact_arrows.clone()).columns(counts)?,
         )?;
+        if !b.clearance_strips.is_empty() {
+            let counts = b.clearance_counts.iter().copied();
+            let s = clearance::strips(&b.clearance_strips, &b.clearance_colors, &b.clearance_radii);
+            stream.send_columns(self.path("world/clearance"), [time()], s.columns(counts)?)?;
+        }
         let (a, d): (Vec<_>, Vec<_>) = b.tool.iter().copied().unzip();
         stream.send_columns(
             self.path("world/tool/actual"),

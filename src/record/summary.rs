@@ -161,6 +161,22 @@ pub struct Summary {
     /// The joints with URDF `<dynamics>` acting in the engine, e.g.
     /// `"1–7: damping 0.003"`; `None` (no summary line) when no joint has any.
     pub joint_dynamics: Option<String>,
+    /// Per obstacle of an avoidance task (empty without one): the closest approach and the
+    /// time spent closer than the safety distance.
+    pub avoidance: Vec<ObstacleClearance>,
+}
+
+/// How close the robot came to one obstacle of an avoidance task over a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ObstacleClearance {
+    /// Obstacle name.
+    pub obstacle: String,
+    /// Smallest signed distance between any of the task's links and the obstacle (m).
+    pub min_distance: f64,
+    /// Time with some link closer than the safety distance (s).
+    pub time_below_safety: f64,
+    /// The task's safety distance (m).
+    pub safety: f64,
 }
 
 impl Summary {
@@ -227,6 +243,16 @@ impl Summary {
         rows.extend(self.safety.iter().flat_map(|s| s.rows()));
         if let Some(d) = &self.joint_dynamics {
             rows.push(("joint damping / friction".into(), d.clone()));
+        }
+        for c in &self.avoidance {
+            rows.push((
+                format!("{} min distance", c.obstacle),
+                format!("{:.4} m", c.min_distance),
+            ));
+            rows.push((
+                format!("{} time < {:.3} m", c.obstacle, c.safety),
+                format!("{:.3} s", c.time_below_safety),
+            ));
         }
         rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),

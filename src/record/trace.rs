@@ -44,6 +44,9 @@ pub struct StepRecord<'a> {
     pub contact_active: bool,
     /// What the controller measured of `q`, `q̇` (imperfect sensing); `None` without sensing.
     pub measured: Option<Measured<'a>>,
+    /// Values of the trace's extra columns ([`Trace::with_columns`]; empty for none): the
+    /// avoidance task's distances and activations when a scene has one.
+    pub extra: &'a [f64],
 }
 
 /// The joint state as the controller measured it (the sensors of `[sensing]`).
@@ -98,6 +101,22 @@ pub struct Snapshot {
     pub obstacles: Vec<Isometry3<f64>>,
     /// Contact points on the robot and the force the robot receives there (N).
     pub contacts: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// The link–obstacle pairs of an avoidance task (or `[recording] clearance`); empty
+    /// for none.
+    pub clearance: Vec<ClearanceSegment>,
+}
+
+/// One link–obstacle pair in a snapshot: its closest points, distance and activation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ClearanceSegment {
+    /// The link's closest point (world, m).
+    pub link: Vector3<f64>,
+    /// The obstacle's closest point (world, m).
+    pub obstacle: Vector3<f64>,
+    /// Signed distance (m).
+    pub distance: f64,
+    /// The avoidance task's activation of the pair (0 without a task).
+    pub activation: f64,
 }
 
 /// The columnar trace of a run: `width()` values per step, names from [`Trace::columns`].
@@ -105,8 +124,10 @@ pub struct Snapshot {
 pub struct Trace {
     n: usize,
     tasks: usize,
-    /// Whether the rows end with the measured `q_meas1..n, qd_meas1..n`.
+    /// Whether the rows hold the measured `q_meas1..n, qd_meas1..n` (before the extra columns).
     measured: bool,
+    /// Number of extra columns at the end of each row.
+    extra: usize,
     columns: Vec<String>,
     values: Vec<f64>,
     /// Events in time order.
@@ -136,24 +157,28 @@ impl Trace {
             n,
             tasks,
             measured: false,
+            extra: 0,
             columns,
             values: Vec::with_capacity(width * steps),
             events: Vec::new(),
         }
     }
 
-    /// This layout with the measured state at the end of each row: `q_meas1..n`,
-    /// `qd_meas1..n` (the columns of a run with `[sensing]`; room kept for as many rows).
+    /// This layout with the measured state in each row: `q_meas1..n`, `qd_meas1..n` after the
+    /// standard columns, before the extra ones (the columns of a run with `[sensing]`; room
+    /// kept for as many rows).
     pub fn with_measured(mut self) -> Self {
         if self.measured {
             return self;
         }
         let rows = self.capacity();
         self.measured = true;
-        for group in ["q_meas", "qd_meas"] {
-            self.columns
-                .extend((1..=self.n).map(|i| format!("{group}{i}")));
-        }
+        let at = self.columns.len() - self.extra;
+        let names: Vec<String> = ["q_meas", "qd_meas"]
+            .iter()
+            .flat_map(|group| (1..=self.n).map(move |i| format!("{group}{i}")))
+            .collect();
+        self.columns.splice(at..at, names);
         self.values.reserve_exact(rows * self.width());
         self
     }
@@ -165,11 +190,26 @@ impl Trace {
 
     /// An empty trace of the same layout, with room for `steps` rows.
     pub fn empty_like(&self, steps: usize) -> Self {
-        let t = Self::new(self.n, self.tasks, steps);
+        let t = Self::with_columns(self.n, self.tasks, steps, self.extra_columns());
         match self.measured {
             true => t.with_measured(),
             false => t,
         }
+    }
+
+    /// [`Trace::new`] with the extra columns `extra` after the standard ones (each step's
+    /// [`StepRecord::extra`] fills them, NaN where it has fewer values).
+    pub fn with_columns(n: usize, tasks: usize, steps: usize, extra: &[String]) -> Self {
+        let mut t = Self::new(n, tasks, 0);
+        t.columns.extend(extra.iter().cloned());
+        t.extra = extra.len();
+        t.values = Vec::with_capacity(t.columns.len() * steps);
+        t
+    }
+
+    /// Names of the extra columns.
+    pub fn extra_columns(&self) -> &[String] {
+        &self.columns[self.columns.len() - self.extra..]
     }
 
     /// Column names, in CSV order.
@@ -261,5 +301,6 @@ impl Trace {
                 None => v.extend(std::iter::repeat_n(f64::NAN, 2 * self.n)),
             }
         }
+        v.extend((0..self.extra).map(|i| s.extra.get(i).copied().unwrap_or(f64::NAN)));
     }
 }

@@ -11,6 +11,7 @@ mod models;
 mod obstacles;
 mod options;
 mod path;
+mod proximity;
 mod run;
 #[allow(clippy::module_inception)]
 mod scene;
@@ -25,6 +26,7 @@ pub use obstacles::{
 };
 pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
+pub use proximity::proximity_columns;
 pub use run::{
     run, run_with, scene_engine, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
     RUNAWAY_SPEED_UNLIMITED,

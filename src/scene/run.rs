@@ -20,6 +20,7 @@ use nalgebra::{DVector, Rotation3, UnitQuaternion, Vector3, Vector6};
 
 use super::obstacles::{obstacle_specs, safety_limits};
 use super::options::RunOptions;
+use super::proximity::ProximityStage;
 use super::scene::{positive, ReferenceConfig, Scene};
 use super::schema::{ContactModel, MsrSource};
 use crate::control::{
@@ -28,8 +29,8 @@ use crate::control::{
 use crate::dynamics::Data;
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    Event, EventKind, Exceeded, Measured, SafetyMonitor, Snapshot, StepRecord, Summary,
-    SummaryBuilder, TaskStatus, Trace,
+    ClearanceSegment, Event, EventKind, Exceeded, Measured, SafetyMonitor, Snapshot, StepRecord,
+    Summary, SummaryBuilder, TaskStatus, Trace,
 };
 use crate::sensing::Sensors;
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
@@ -205,6 +206,8 @@ pub struct Runner<'s> {
     saturated_steps: usize,
     /// Safety figures per obstacle, when a scene obstacle has soft contact or a limit.
     safety: Option<SafetyMonitor>,
+    /// Link–obstacle distances, for the avoidance task and the record (when configured).
+    proximity: Option<ProximityStage>,
 }
 
 impl<'s> Runner<'s> {
@@ -231,6 +234,8 @@ impl<'s> Runner<'s> {
         let observer = build_observer(scene)?;
         let sensing = build_sensing(scene)?;
         let l = controller.task_count();
+        let proximity =
+            ProximityStage::new(scene, &sim, &controller).map_err(|m| setup_error(scene, m))?;
         let keep = options.keep_trace;
         let rate_3d = scene.file.recording.rate_3d;
         Ok(Self {
@@ -264,6 +269,7 @@ impl<'s> Runner<'s> {
             was_saturated: false,
             saturated_steps: 0,
             safety: safety_monitor(scene),
+            proximity,
         })
     }
 
@@ -311,6 +317,7 @@ impl<'s> Runner<'s> {
         self.read_state(t)?;
         self.measure_state();
         self.measure_tau_msr(t)?;
+        self.measure_distances(t)?;
         self.drive_obstacles(t)?;
         let ee_d = self.set_references(t)?;
         self.control(t)?;
@@ -383,6 +390,17 @@ impl<'s> Runner<'s> {
         Ok(())
     }
 
+    /// The link–obstacle distances at `q_k` and the obstacles' poses after step `k−1`, into
+    /// the avoidance task (when the scene measures distances).
+    fn measure_distances(&mut self, t: f64) -> Result<(), RunError> {
+        let Some(stage) = self.proximity.as_mut() else {
+            return Ok(());
+        };
+        stage
+            .update(&self.sim, &mut self.controller)
+            .map_err(|message| step_error(self.scene, t, message))
+    }
+
     /// Moves every obstacle's driver to its path's pose at `t`.
     fn drive_obstacles(&mut self, t: f64) -> Result<(), RunError> {
         for (i, path) in self.scene.paths.iter().enumerate() {
@@ -412,6 +430,9 @@ impl<'s> Runner<'s> {
         let (q, qd) = measured(&self.sensing, &self.q, &self.qd);
         if let Err(e) = self.controller.step(model, q, qd, &self.tau_msr) {
             return Err(step_cause(self.scene, t, "controller", e));
+        }
+        if let Some(stage) = self.proximity.as_mut() {
+            stage.record(&self.controller);
         }
         let out = self.controller.output();
         for (s, r) in self.statuses.iter_mut().zip(&out.reports) {
@@ -526,6 +547,7 @@ impl<'s> Runner<'s> {
                 q: s.q(),
                 qd: s.qd(),
             }),
+            extra: self.proximity.as_ref().map_or(&[], |p| p.values()),
         };
         if self.keep {
             self.trace.push(&record);
@@ -660,6 +682,18 @@ impl<'s> Runner<'s> {
                 .extend(sim.contacts().iter().map(|c| (c.point, c.force))),
             ContactModel::None => {}
         }
+        snapshot.clearance.clear();
+        if let Some(stage) = &self.proximity {
+            let pairs = stage
+                .pairs(&self.controller)
+                .map(|(p, h)| ClearanceSegment {
+                    link: p.link_point,
+                    obstacle: p.obstacle_point,
+                    distance: p.distance,
+                    activation: h,
+                });
+            snapshot.clearance.extend(pairs);
+        }
         sink.snapshot(snapshot, &self.trace);
         sink.progress(t);
     }
@@ -688,6 +722,9 @@ impl<'s> Runner<'s> {
             summary.safety = m.figures().to_vec();
         }
         summary.joint_dynamics = crate::record::joint_dynamics_line(&self.scene.model.joints);
+        if let Some(stage) = &self.proximity {
+            summary.avoidance = stage.clearance(dt);
+        }
         RunOutcome {
             trace: self.trace,
             summary,
@@ -769,6 +806,7 @@ fn snapshot_buffer(scene: &Scene) -> Snapshot {
         bodies: Vec::with_capacity(scene.model.nv() + 1),
         obstacles: Vec::with_capacity(scene.file.obstacles.len()),
         contacts: Vec::with_capacity(64),
+        clearance: Vec::with_capacity(scene.extra_columns.len()),
     }
 }
 
@@ -1063,8 +1101,19 @@ fn build_reference(
                 .map_err(|e| setup_cause(scene, "", e))?,
         )),
         ReferenceConfig::Zero => Reference::Zero(vec![0.0; n]),
+        ReferenceConfig::None => Reference::None,
     };
     Ok(built)
+}
+
+/// Step `t` of `scene` failed: `message` says why.
+fn step_error(scene: &Scene, t: f64, message: String) -> RunError {
+    RunError::Step {
+        scene: scene.name.clone(),
+        t,
+        what: message,
+        cause: None,
+    }
 }
 
 /// Step `t` of `scene` failed in `what` (may be empty), caused by `cause`.
@@ -1091,6 +1140,8 @@ enum Reference {
     Joints(Vec<f64>),
     Joint(Box<JointTrajectory>),
     Zero(Vec<f64>),
+    /// A task without reference (avoidance).
+    None,
 }
 
 impl Reference {
@@ -1145,6 +1196,7 @@ impl Reference {
                 xi: zero,
                 xi_dot: None,
             },
+            Reference::None => return Ok(()),
         };
         controller.set_reference(k, reference)?;
         Ok(())

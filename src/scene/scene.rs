@@ -34,6 +34,8 @@ pub enum ReferenceConfig {
     Joint(JointTrajectoryConfig),
     /// Null-space velocity task: `ξ = 0`.
     Zero,
+    /// Avoidance task: no reference (its pairs' geometry comes from the engine each step).
+    None,
 }
 
 /// A scene ready to run.
@@ -64,6 +66,9 @@ pub struct Scene {
     pub references: Vec<ReferenceConfig>,
     /// One driver path per obstacle.
     pub paths: Vec<KeyframePath>,
+    /// The extra trace columns of the run (the avoidance task's distances and activations,
+    /// or `[recording] clearance`'s distances; empty for none), after the standard ones.
+    pub extra_columns: Vec<String>,
 }
 
 /// `x > 0` and finite (false for NaN).
@@ -298,7 +303,15 @@ impl Scene {
             controller,
             references,
             paths,
-        })
+            extra_columns: Vec::new(),
+        }
+        .with_extra_columns())
+    }
+
+    /// The scene with its [`Scene::extra_columns`] filled.
+    fn with_extra_columns(mut self) -> Self {
+        self.extra_columns = super::proximity::proximity_columns(&self);
+        self
     }
 
     /// The model the controller and the observer compute with: [`Scene::controller_model`]
@@ -308,9 +321,11 @@ impl Scene {
     }
 
     /// The columns of this scene's trace and CSV, with room for `steps` rows: the measured
-    /// `q_meas`, `qd_meas` after the others when the scene has `[sensing]`.
+    /// `q_meas`, `qd_meas` after the standard ones when the scene has `[sensing]`, then the
+    /// [`Scene::extra_columns`] (an avoidance task's distances).
     pub fn trace_layout(&self, steps: usize) -> crate::record::Trace {
-        let t = crate::record::Trace::new(self.model.nv(), self.controller.tasks.len(), steps);
+        let (n, l) = (self.model.nv(), self.controller.tasks.len());
+        let t = crate::record::Trace::with_columns(n, l, steps, &self.extra_columns);
         match self.file.sensing.is_some() {
             true => t.with_measured(),
             false => t,
@@ -417,13 +432,47 @@ fn task_configs(
         let field = format!("tasks[{k}]");
         let mut table = table.clone();
         let reference = table.remove("reference");
-        let task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        let mut task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        avoidance_obstacles(&mut task.kind, scene, file, &field)?;
         check_task_frame(&task.kind, model, urdf, file, &field)?;
         let r = task_reference(&task.kind, reference, file, &field)?;
         tasks.push(zero_based(task, model.nv(), file, &field)?);
         references.push(r);
     }
     Ok((tasks, references))
+}
+
+/// An avoidance task's obstacles: every obstacle of the scene when it lists none, else
+/// names of the scene's obstacles.
+fn avoidance_obstacles(
+    kind: &mut TaskKind,
+    scene: &SceneFile,
+    file: &str,
+    field: &str,
+) -> Result<(), SceneError> {
+    let TaskKind::Avoidance { obstacles, .. } = kind else {
+        return Ok(());
+    };
+    if scene.obstacles.is_empty() {
+        return Err(SceneError::field(
+            file,
+            format!("{field}.kind"),
+            "an avoidance task needs [[obstacles]] in the scene",
+        ));
+    }
+    if obstacles.is_empty() {
+        *obstacles = scene.obstacles.iter().map(|o| o.name.clone()).collect();
+    }
+    for (i, name) in obstacles.iter().enumerate() {
+        if !scene.obstacles.iter().any(|o| &o.name == name) {
+            return Err(SceneError::field(
+                file,
+                format!("{field}.obstacles[{i}]"),
+                format!("no obstacle named '{name}' in the scene"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// A position, pose or orientation task's frame must be a link of the URDF.
@@ -477,6 +526,14 @@ fn task_reference(
             })
         }
         (TaskKind::NullSpaceVelocity { .. }, None) => ReferenceConfig::Zero,
+        (TaskKind::Avoidance { .. }, None) => ReferenceConfig::None,
+        (TaskKind::Avoidance { .. }, Some(_)) => {
+            return Err(SceneError::field(
+                file,
+                rf,
+                "an avoidance task takes no reference",
+            ));
+        }
         (TaskKind::NullSpaceVelocity { .. }, Some(_)) => {
             return Err(SceneError::field(
                 file,

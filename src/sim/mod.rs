@@ -14,6 +14,7 @@
 //! | `soft.rs` | [`Compliance`], [`SoftPatch`]: soft-tissue contact, a penalty force on engine-detected manifolds |
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
+//! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
 //!
 //! Each set owns its fields and its handles; `world.rs` passes them Rapier's body and
 //! collider sets, so no file of the module imports [`SimWorld`] but `world.rs`.
@@ -31,6 +32,7 @@ mod joint;
 mod mesh_collider;
 mod obstacle;
 mod obstacles;
+mod proximity;
 mod shape;
 mod soft;
 mod world;
@@ -41,6 +43,7 @@ pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
 pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
+pub use proximity::{LinkObstacleDistance, Proximity};
 pub use shape::{ObstaclePart, ObstacleShape};
 pub use soft::{Compliance, SoftPatch};
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};
