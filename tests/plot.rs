@@ -91,6 +91,7 @@ fn synthetic(tasks: usize, scale: f64, contact: bool) -> Trace {
             tasks: &status,
             contact_force: Vector3::new(1000.0 * 0.008 * bump, 0.0, 0.0),
             contact_active: contact,
+            limits: None,
         });
     }
     trace
@@ -385,6 +386,7 @@ fn a_single_row_and_constant_columns_still_plot() {
         tasks: &[TaskStatus::default(); 2],
         contact_force: Vector3::zeros(),
         contact_active: true,
+        limits: None,
     });
     let dir = out_dir("single");
     let paths = plot_run(&trace, "", &dir).expect("plots written");
@@ -433,6 +435,7 @@ fn extreme_values_do_not_panic() {
             ],
             contact_force: Vector3::new(1e308, 1e308, 1e308),
             contact_active: s % 3 == 0,
+            limits: None,
         });
     }
     let dir = out_dir("extreme");

@@ -71,6 +71,7 @@ fn synthetic_run(
             scene_text: scene_text(),
             obstacles: &obstacles,
             tasks: TASKS,
+            limits: false,
             snapshots: steps / every + 1,
             series,
         })
@@ -127,6 +128,7 @@ fn synthetic_run(
             tasks: &tasks,
             contact_force: force,
             contact_active: active,
+            limits: None,
         });
         if active != was_active {
             let (kind, text) = if active {
@@ -429,6 +431,7 @@ fn two_runs_under_one_prefix_are_refused() {
         scene_text: "",
         obstacles: &[],
         tasks: 1,
+        limits: false,
         snapshots: 0,
         series: SeriesLayout::PerColumn,
     };
@@ -622,6 +625,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             scene_text: "",
             obstacles: &[],
             tasks: 2,
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::default(),
         })

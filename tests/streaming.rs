@@ -175,6 +175,7 @@ fn with_step<R>(k: usize, f: impl FnOnce(&StepRecord<'_>) -> R) -> R {
         tasks: &tasks,
         contact_force: Vector3::new(0.0, x, 0.0),
         contact_active: k % 2 == 0,
+        limits: None,
     };
     f(&r)
 }
@@ -208,6 +209,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             scene_text: "",
             obstacles: &[],
             tasks: 3,
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
         })
@@ -237,6 +239,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             scene_text: "",
             obstacles: &[],
             tasks: 2,
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
         })

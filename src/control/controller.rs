@@ -61,6 +61,26 @@ impl Controller {
         Ok(Self { model: cm, data })
     }
 
+    /// [`Controller::new`] with joint bounds kept inside the solve (see
+    /// [`LimitsConfig`](super::LimitsConfig) and `docs/limits.md`): when the hierarchy's
+    /// `q̈_c` meets every bound it is returned unchanged; otherwise the bounds are held at
+    /// the top of the hierarchy and the lowest-priority tasks give way first.
+    pub fn with_limits(
+        model: &RobotModel,
+        config: ControllerConfig,
+        limits: &super::LimitsConfig,
+    ) -> Result<Self, ControlError> {
+        let mut cm = ControllerModel::new(model, &config)?;
+        cm.set_limits(model, limits)?;
+        let data = ControllerData::new(model, &cm)?;
+        Ok(Self { model: cm, data })
+    }
+
+    /// What the bounds did at the last step (`None` without limits).
+    pub fn limit_report(&self) -> Option<&super::LimitReport> {
+        self.data.limits.as_ref().map(|l| &l.report)
+    }
+
     /// Number of tasks `L`.
     pub fn task_count(&self) -> usize {
         self.model.tasks.len()
@@ -131,7 +151,8 @@ impl Controller {
         match self.model.kind {
             Some(kind) => {
                 let x = priority::StepInput { q, qd, tau_msr };
-                priority::resolve(&self.model, &mut self.data, kind, &x)?
+                priority::resolve(&self.model, &mut self.data, kind, &x)?;
+                keep_bounds(&self.model, &mut self.data, kind, q, qd, tau_msr)?;
             }
             None => torque_level::resolve(&self.model, &mut self.data)?,
         }
@@ -139,6 +160,24 @@ impl Controller {
         write_reports(&mut self.data);
         Ok(&self.data.out)
     }
+}
+
+/// The bounded resolution (`bounded.rs`), when the controller has limits.
+fn keep_bounds(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    kind: super::inverse::InverseKind,
+    q: &DVector<f64>,
+    qd: &DVector<f64>,
+    tau_msr: &DVector<f64>,
+) -> Result<(), ControlError> {
+    let (Some(lm), Some(mut ld)) = (cm.limits.as_ref(), cd.limits.take()) else {
+        return Ok(());
+    };
+    let x = super::bounded::BoundedInput { q, qd, tau_msr };
+    let r = super::bounded::enforce(cm, lm, cd, &mut ld, kind, &x);
+    cd.limits = Some(ld);
+    r
 }
 
 /// `q`, `q̇`, `τ_msr` have n finite values.

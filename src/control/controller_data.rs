@@ -100,6 +100,8 @@ pub(crate) struct ControllerData {
     pub implicit: Option<ImplicitDamping>,
     /// The result of the last step.
     pub out: ControlOutput,
+    /// Buffers of the bounded resolution, when the model has limits.
+    pub limits: Option<super::bounded::LimitsData>,
 }
 
 impl ControllerData {
@@ -125,6 +127,10 @@ impl ControllerData {
                 qdd: DVector::zeros(n),
                 reports: vec![TaskReport::default(); l],
             },
+            limits: cm
+                .limits
+                .as_ref()
+                .map(|_| super::bounded::LimitsData::new(cm)),
         })
     }
 }

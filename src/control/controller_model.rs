@@ -54,6 +54,8 @@ pub(crate) struct ControllerModel {
     pub implicit_dt: Option<f64>,
     /// The tasks, in priority order.
     pub tasks: Vec<TaskModel>,
+    /// The joint bounds kept inside the solve (`[controller.limits]`), if any.
+    pub limits: Option<super::limits::LimitsModel>,
 }
 
 impl ControllerModel {
@@ -78,7 +80,42 @@ impl ControllerModel {
             compensate_tau_msr: config.compensate_tau_msr,
             implicit_dt: config.implicit_damping_dt,
             tasks,
+            limits: None,
         })
+    }
+
+    /// Adds the joint bounds of `cfg`: the acceleration-level hierarchy with PD tasks and a
+    /// null-space impedance of Eq. (32), (36) or (39) without implicit damping (what the
+    /// bounded resolution replays); anything else is rejected.
+    pub fn set_limits(
+        &mut self,
+        model: &RobotModel,
+        cfg: &super::limits::LimitsConfig,
+    ) -> Result<(), ControlError> {
+        let unsupported = |what: &str| {
+            Err(ControlError::Unsupported(format!(
+                "[controller.limits] with {what} (supported: kind = \"priority\", PD tasks, null-space impedance of Eq. 32, 36, 39)"
+            )))
+        };
+        if self.kind.is_none() {
+            return unsupported("the torque-level controller (Eq. 47)");
+        }
+        if self.implicit_dt.is_some() {
+            return unsupported("implicit damping");
+        }
+        for t in &self.tasks {
+            match &t.spec {
+                Spec::NullSpaceVelocity => {
+                    return unsupported("the null-space velocity task (Eq. 23)")
+                }
+                Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
+                    return unsupported("the minimal null-space impedance (Eq. 41)")
+                }
+                _ => {}
+            }
+        }
+        self.limits = Some(super::limits::LimitsModel::new(model, cfg)?);
+        Ok(())
     }
 
     /// The singular treatment of task `k`, if it is the treated one.

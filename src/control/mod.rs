@@ -16,13 +16,16 @@
 //! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
 //! `controller`.
 
+mod bounded;
 mod builder;
 mod config;
 mod controller;
 mod controller_data;
 mod controller_model;
 mod error;
+mod feasible;
 mod inverse;
+mod limits;
 mod linalg;
 mod nullspace;
 mod priority;
@@ -31,6 +34,7 @@ mod svd;
 mod task;
 mod torque_level;
 
+pub use bounded::{LimitReport, BOUND_TOL};
 pub use config::{
     ControllerConfig, ControllerKind, DesiredInertia, Gain, ImpedanceVariant, SingularTreatment,
     TaskConfig, TaskKind,
@@ -39,6 +43,7 @@ pub use controller::Controller;
 pub use controller_data::{ControlOutput, TaskReport};
 pub use error::ControlError;
 pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, InverseReport};
+pub use limits::{LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
 pub use nullspace::{MinimalBasis, StackAbove};
 pub use reference::{Reference, ReferenceBuffers};
 pub use svd::Svd;

@@ -43,8 +43,19 @@ pub struct CsvWriter<W: Write> {
 
 impl<W: Write> CsvWriter<W> {
     /// Writes the header of a trace of `joints` joints and `tasks` tasks to `out`.
-    pub fn new(mut out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
-        let row = Trace::new(joints, tasks, 1);
+    pub fn new(out: W, joints: usize, tasks: usize) -> std::io::Result<Self> {
+        Self::with_limits(out, joints, tasks, false)
+    }
+
+    /// [`CsvWriter::new`], with (`limits`) the columns of the controller's bounds
+    /// ([`Trace::with_limits`]).
+    pub fn with_limits(
+        mut out: W,
+        joints: usize,
+        tasks: usize,
+        limits: bool,
+    ) -> std::io::Result<Self> {
+        let row = Trace::with_limits(joints, tasks, 1, limits);
         writeln!(out, "{}", row.columns().join(","))?;
         let line = String::with_capacity(row.width() * 24);
         Ok(Self { out, row, line })

@@ -156,6 +156,9 @@ pub struct RunSpec<'a> {
     pub obstacles: &'a [Obstacle],
     /// Number of tasks in the trace (as in `Trace::new`).
     pub tasks: usize,
+    /// Whether the trace has the columns of the controller's bounds
+    /// ([`Trace::with_limits`]).
+    pub limits: bool,
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
@@ -403,7 +406,11 @@ struct LoggedEvent {
 /// Log level of an event kind.
 fn event_level(kind: &EventKind) -> &'static str {
     match kind {
-        EventKind::ContactStart | EventKind::ContactEnd => rerun::TextLogLevel::INFO,
+        EventKind::ContactStart
+        | EventKind::ContactEnd
+        | EventKind::LimitEnter(_)
+        | EventKind::LimitLeave(_) => rerun::TextLogLevel::INFO,
+        EventKind::StopHit(_) => rerun::TextLogLevel::WARN,
         EventKind::SingularEnter(_) | EventKind::SingularLeave(_) | EventKind::Saturation(_) => {
             rerun::TextLogLevel::WARN
         }
@@ -452,7 +459,7 @@ pub struct RunRecorder {
     /// Values per trace row this run expects (`Trace::width` for its joints and tasks).
     width: usize,
     /// Joints and tasks of this run.
-    layout: (usize, usize),
+    layout: (usize, usize, bool),
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -485,7 +492,7 @@ impl RunRecorder {
             series: Vec::new(),
             ee_columns: None,
             width: 0,
-            layout: (0, 0),
+            layout: (0, 0, false),
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -524,7 +531,7 @@ impl RunRecorder {
         let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
-        let layout = Trace::new(spec.model.nv(), spec.tasks, 0);
+        let layout = Trace::with_limits(spec.model.nv(), spec.tasks, 0, spec.limits);
         let series = series::layout(&layout, &prefix, spec.series);
         series::log_styles(&stream, &series, &layout, &prefix, color)?;
         let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
@@ -556,7 +563,7 @@ impl RunRecorder {
             series,
             ee_columns,
             width: layout.width(),
-            layout: (spec.model.nv(), spec.tasks),
+            layout: (spec.model.nv(), spec.tasks, spec.limits),
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -651,9 +658,9 @@ impl RunRecorder {
     /// [`TOOL_PATH_VERTICES`]). Memory stays bounded however many steps come.
     pub fn streaming(mut self, expected_steps: usize) -> Self {
         if self.stream.is_some() && self.streamed.is_none() {
-            let (n, l) = self.layout;
+            let (n, l, lim) = self.layout;
             let rows = self.chunk_rows;
-            self.streamed = Some(Box::new(Streamed::new(n, l, rows, expected_steps)));
+            self.streamed = Some(Box::new(Streamed::new((n, l, lim), rows, expected_steps)));
         }
         self
     }
@@ -663,8 +670,8 @@ impl RunRecorder {
         self.chunk_rows = rows.max(1);
         if let Some(st) = self.streamed.as_deref_mut() {
             if st.pending.is_empty() {
-                let (n, l) = self.layout;
-                st.pending = Trace::new(n, l, self.chunk_rows);
+                let (n, l, lim) = self.layout;
+                st.pending = Trace::with_limits(n, l, self.chunk_rows, lim);
             }
         }
         self
@@ -677,7 +684,7 @@ impl RunRecorder {
         if self.stream.is_none() {
             return Ok(());
         }
-        let (n, l) = self.layout;
+        let (n, l, lim) = self.layout;
         let lengths = [s.q, s.qd, s.tau, s.tau_ext, s.tau_msr].map(|v| v.len());
         if lengths.iter().any(|&k| k != n) || s.tasks.len() != l {
             return Err(RecordError::Snapshot {
@@ -692,7 +699,7 @@ impl RunRecorder {
         let rows = self.chunk_rows;
         let st = self
             .streamed
-            .get_or_insert_with(|| Box::new(Streamed::new(n, l, rows, 0)));
+            .get_or_insert_with(|| Box::new(Streamed::new((n, l, lim), rows, 0)));
         st.push(s, self.ee_columns);
         if st.pending.len() >= rows {
             self.send_pending(None)?;
@@ -969,9 +976,10 @@ struct Streamed {
 }
 
 impl Streamed {
-    fn new(joints: usize, tasks: usize, chunk_rows: usize, expected: usize) -> Self {
+    fn new(layout: (usize, usize, bool), chunk_rows: usize, expected: usize) -> Self {
+        let (joints, tasks, limits) = layout;
         Self {
-            pending: Trace::new(joints, tasks, chunk_rows),
+            pending: Trace::with_limits(joints, tasks, chunk_rows, limits),
             path: ToolPath::new(expected),
             last_tool: None,
         }

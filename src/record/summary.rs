@@ -1,6 +1,6 @@
 //! The summary of a run: the metrics users compare between scenes, as a table.
 
-use super::{StepRecord, Trace};
+use super::{LimitFigures, StepRecord, Trace};
 
 /// The summary accumulated online, one step at a time, in constant memory: the run loop feeds
 /// it every step instead of keeping the trace. Gives exactly the numbers of [`Summary::of`]
@@ -155,6 +155,8 @@ pub struct Summary {
     pub ee_err_max: f64,
     /// Wall-clock time of the run (s).
     pub wall_time: f64,
+    /// The limit figures, when the scene bounds the controller or a hard stop was hit.
+    pub limits: Option<LimitFigures>,
 }
 
 impl Summary {
@@ -217,6 +219,11 @@ impl Summary {
                 "peak |τ_ext − τ_msr|".into(),
                 format!("{:.2} N·m", self.tau_msr_err_peak),
             ),
+        ]);
+        if let Some(l) = &self.limits {
+            rows.extend(l.rows());
+        }
+        rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),
             (
                 "real-time factor".into(),

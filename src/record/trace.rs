@@ -42,6 +42,17 @@ pub struct StepRecord<'a> {
     pub contact_force: Vector3<f64>,
     /// Whether any contact is active.
     pub contact_active: bool,
+    /// The controller's bounds, with `[controller.limits]` (else `None`).
+    pub limits: Option<LimitStatus<'a>>,
+}
+
+/// The controller's bounds at one step: the `limits_active` and `task{k}_scale` columns.
+#[derive(Clone, Copy, Debug)]
+pub struct LimitStatus<'a> {
+    /// Joints held at a bound.
+    pub active: usize,
+    /// Scale of each task's contribution (L; 1 = unscaled).
+    pub scales: &'a [f64],
 }
 
 /// What happened, as a text log entry.
@@ -57,6 +68,12 @@ pub enum EventKind {
     SingularLeave(usize),
     /// Joint torques were clamped to the effort limits on this step (joint numbers 1-based).
     Saturation(Vec<usize>),
+    /// Joint `i` (1-based) arrived at a hard stop of the engine.
+    StopHit(usize),
+    /// Joint `i` (1-based) entered the controller's saturation (one of its bounds active).
+    LimitEnter(usize),
+    /// Joint `i` (1-based) left the controller's saturation.
+    LimitLeave(usize),
     /// The run stopped early (divergence, interruption).
     Stopped,
 }
@@ -90,6 +107,7 @@ pub struct Snapshot {
 pub struct Trace {
     n: usize,
     tasks: usize,
+    limits: bool,
     columns: Vec<String>,
     values: Vec<f64>,
     /// Events in time order.
@@ -99,6 +117,12 @@ pub struct Trace {
 impl Trace {
     /// An empty trace for `n` joints and `tasks` tasks, room for `steps` rows.
     pub fn new(n: usize, tasks: usize, steps: usize) -> Self {
+        Self::with_limits(n, tasks, steps, false)
+    }
+
+    /// [`Trace::new`], with (`limits`) the columns of the controller's bounds after the
+    /// others: `limits_active`, `task1_scale..taskL_scale`.
+    pub fn with_limits(n: usize, tasks: usize, steps: usize, limits: bool) -> Self {
         let mut columns = vec!["t".to_string()];
         for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
             columns.extend((1..=n).map(|i| format!("{group}{i}")));
@@ -114,10 +138,15 @@ impl Trace {
         for c in ["contact_fx", "contact_fy", "contact_fz", "contact_active"] {
             columns.push(c.into());
         }
+        if limits {
+            columns.push("limits_active".into());
+            columns.extend((1..=tasks).map(|k| format!("task{k}_scale")));
+        }
         let width = columns.len();
         Self {
             n,
             tasks,
+            limits,
             columns,
             values: Vec::with_capacity(width * steps),
             events: Vec::new(),
@@ -142,6 +171,11 @@ impl Trace {
     /// Number of tasks.
     pub fn task_count(&self) -> usize {
         self.tasks
+    }
+
+    /// Whether the trace has the columns of the controller's bounds.
+    pub fn has_limits(&self) -> bool {
+        self.limits
     }
 
     /// Number of rows (control steps) recorded.
@@ -204,5 +238,12 @@ impl Trace {
         }
         v.extend(s.contact_force.iter());
         v.push(if s.contact_active { 1.0 } else { 0.0 });
+        if self.limits {
+            let l = s.limits;
+            v.push(l.map_or(f64::NAN, |l| l.active as f64));
+            for k in 0..self.tasks {
+                v.push(l.and_then(|l| l.scales.get(k).copied()).unwrap_or(f64::NAN));
+            }
+        }
     }
 }

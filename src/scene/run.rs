@@ -21,7 +21,8 @@ use crate::control::{
 };
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    Event, EventKind, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
+    Event, EventKind, LimitFigures, LimitStatus, Snapshot, StepRecord, Summary, SummaryBuilder,
+    TaskStatus, Trace,
 };
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
 use crate::trajectory::{
@@ -147,6 +148,10 @@ pub struct Runner<'s> {
     was_singular: bool,
     was_saturated: bool,
     saturated_steps: usize,
+    /// Per joint: at a hard stop after the last step; held at a bound by the controller.
+    was_at_stop: Vec<bool>,
+    was_limited: Vec<bool>,
+    limits: LimitFigures,
 }
 
 impl<'s> Runner<'s> {
@@ -172,7 +177,8 @@ impl<'s> Runner<'s> {
         }
         let steps = (duration / dt).round() as usize;
         let sim = build_engine(scene)?;
-        let controller = Controller::new(&scene.model, scene.controller.clone())
+        let controller = scene
+            .build_controller()
             .map_err(|e| setup(format!("controller: {e}")))?;
         let mut data0 = crate::dynamics::Data::new(&scene.model);
         crate::dynamics::forward_kinematics(&scene.model, &mut data0, &scene.q0);
@@ -197,7 +203,7 @@ impl<'s> Runner<'s> {
             observer,
             singular: singular_region(scene),
             keep,
-            trace: Trace::new(n, l, if keep { steps } else { 0 }),
+            trace: Trace::with_limits(n, l, if keep { steps } else { 0 }, scene.limits.is_some()),
             summary: SummaryBuilder::new(n, l, dt),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
@@ -217,6 +223,9 @@ impl<'s> Runner<'s> {
             was_singular: false,
             was_saturated: false,
             saturated_steps: 0,
+            was_at_stop: vec![false; n],
+            was_limited: vec![false; n],
+            limits: LimitFigures::default(),
         })
     }
 
@@ -268,6 +277,8 @@ impl<'s> Runner<'s> {
         self.contact_events(t, &contact, sink);
         self.singular_events(t, sink);
         self.saturation_events(t, saturated, sink);
+        self.stop_events(t, sink);
+        self.limit_events(t, sink);
         if self.k % self.snapshot_every == 0 {
             self.snapshot(t, sink);
         }
@@ -429,7 +440,14 @@ impl<'s> Runner<'s> {
             tasks: &self.statuses,
             contact_force: contact.force,
             contact_active: contact.active,
+            limits: self.controller.limit_report().map(|r| LimitStatus {
+                active: r.active,
+                scales: &r.scales,
+            }),
         };
+        let limited = record.limits.is_some_and(|l| l.active > 0);
+        let tau = &self.controller.output().tau;
+        self.limits.push(model, &self.q, &self.qd, tau, limited);
         if self.keep {
             self.trace.push(&record);
         }
@@ -507,6 +525,43 @@ impl<'s> Runner<'s> {
         self.was_saturated = saturated > 0;
     }
 
+    /// A joint arriving at a hard stop of the engine.
+    fn stop_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        for i in 0..self.was_at_stop.len() {
+            let at = self.sim.at_stop()[i];
+            if at && !self.was_at_stop[i] {
+                let text = format!("joint {} hits its hard stop", i + 1);
+                self.event(t, EventKind::StopHit(i + 1), text, sink);
+            }
+            self.was_at_stop[i] = at;
+        }
+    }
+
+    /// A joint entering or leaving the controller's saturation (a bound row held).
+    fn limit_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        for i in 0..self.was_limited.len() {
+            let Some(now) = self.controller.limit_report().map(|r| r.joints[i]) else {
+                return;
+            };
+            if now == self.was_limited[i] {
+                continue;
+            }
+            self.was_limited[i] = now;
+            let (kind, text) = if now {
+                (
+                    EventKind::LimitEnter(i + 1),
+                    format!("joint {} held at a bound", i + 1),
+                )
+            } else {
+                (
+                    EventKind::LimitLeave(i + 1),
+                    format!("joint {} leaves its bound", i + 1),
+                )
+            };
+            self.event(t, kind, text, sink);
+        }
+    }
+
     /// The 3-D snapshot at `t`: body placements, obstacle frames and contacts, to the sink.
     fn snapshot(&mut self, t: f64, sink: &mut dyn RunSink) {
         let (sim, data) = (&self.sim, self.controller.data());
@@ -551,11 +606,16 @@ impl<'s> Runner<'s> {
                 self.trace.events.push(ev);
             }
         }
-        let summary = self.summary.finish(
+        let mut summary = self.summary.finish(
             &self.scene.name,
             self.saturated_steps,
             self.wall.elapsed().as_secs_f64(),
         );
+        self.limits.stops_hit = self.sim.stop_hits();
+        self.limits.steps_clamped = self.saturated_steps;
+        if self.scene.limits.is_some() || self.limits.stops_hit > 0 {
+            summary.limits = Some(self.limits);
+        }
         RunOutcome {
             trace: self.trace,
             summary,
@@ -625,6 +685,8 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         substeps: file.engine.substeps,
         gravity: model.gravity,
         obstacle_friction: file.engine.obstacle_friction,
+        joint_limits: file.engine.joint_limits,
+        clamp_torques: file.engine.clamp_torques,
     };
     let mut sim = SimWorld::new(model, &config).map_err(|e| setup(e.to_string()))?;
     for spec in obstacle_specs(scene) {

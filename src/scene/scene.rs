@@ -10,7 +10,7 @@ use super::file::{apply_override, deserialize, read_toml};
 use super::schema::{ContactModel, SceneFile};
 use super::{KeyframePath, SceneError};
 use crate::control::{
-    ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
+    ControlError, Controller, ControllerConfig, ControllerKind, LimitsConfig, TaskConfig, TaskKind,
 };
 use crate::model::RobotModel;
 use crate::trajectory::{
@@ -55,6 +55,8 @@ pub struct Scene {
     pub qd0: DVector<f64>,
     /// The controller's configuration.
     pub controller: ControllerConfig,
+    /// `[controller.limits]`: the joint bounds kept inside the solve, if any.
+    pub limits: Option<LimitsConfig>,
     /// One reference per task.
     pub references: Vec<ReferenceConfig>,
     /// One driver path per obstacle.
@@ -274,9 +276,11 @@ impl Scene {
         let (q0, qd0) = start_state(&scene, &model, &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
         let controller = controller_config(&scene, tasks, &file)?;
+        let limits = limits_config(&scene, &file)?;
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
-        Controller::new(&model, controller.clone()).map_err(|e| controller_error(&file, e))?;
+        build_controller(&model, &controller, limits.as_ref())
+            .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
         Ok(Scene {
@@ -289,10 +293,38 @@ impl Scene {
             q0,
             qd0,
             controller,
+            limits,
             references,
             paths,
         })
     }
+
+    /// The controller of this scene: its configuration, with its `[controller.limits]`.
+    pub fn build_controller(&self) -> Result<Controller, ControlError> {
+        build_controller(&self.model, &self.controller, self.limits.as_ref())
+    }
+}
+
+/// [`Controller::new`], or [`Controller::with_limits`] when the scene has limits.
+fn build_controller(
+    model: &RobotModel,
+    config: &ControllerConfig,
+    limits: Option<&LimitsConfig>,
+) -> Result<Controller, ControlError> {
+    match limits {
+        Some(l) => Controller::with_limits(model, config.clone(), l),
+        None => Controller::new(model, config.clone()),
+    }
+}
+
+/// `[controller.limits]` (its control period: `engine.dt`).
+fn limits_config(scene: &SceneFile, file: &str) -> Result<Option<LimitsConfig>, SceneError> {
+    let Some(v) = scene.controller.get("limits") else {
+        return Ok(None);
+    };
+    let mut cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
+    cfg.dt = scene.engine.dt;
+    Ok(Some(cfg))
 }
 
 /// The scene file's text (with the overrides appended as comments) and its parsed content
@@ -512,6 +544,7 @@ fn controller_config(
     file: &str,
 ) -> Result<ControllerConfig, SceneError> {
     let mut ctl = scene.controller.clone();
+    ctl.remove("limits");
     let rank_tolerance = match ctl.remove("rank_tolerance") {
         Some(v) => sub::<f64>(v, file, "controller.rank_tolerance")?,
         None => 1e-9,

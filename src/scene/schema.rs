@@ -67,6 +67,13 @@ pub struct EngineSection {
     /// Coulomb friction of the obstacle colliders; default 0.5.
     #[serde(default = "default_friction")]
     pub obstacle_friction: f64,
+    /// Hard stops at the URDF position limits; default `true` (`false`: free joints).
+    #[serde(default = "default_true")]
+    pub joint_limits: bool,
+    /// Clamp the applied torque to the URDF efforts (the actuator's saturation); default
+    /// `true`.
+    #[serde(default = "default_true")]
+    pub clamp_torques: bool,
 }
 
 impl Default for EngineSection {
@@ -75,6 +82,8 @@ impl Default for EngineSection {
             dt: default_dt(),
             substeps: default_substeps(),
             obstacle_friction: default_friction(),
+            joint_limits: true,
+            clamp_torques: true,
         }
     }
 }
@@ -87,6 +96,9 @@ fn default_substeps() -> usize {
 }
 fn default_friction() -> f64 {
     0.5
+}
+fn default_true() -> bool {
+    true
 }
 
 /// Source of the interaction torque the controller is given.

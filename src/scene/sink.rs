@@ -21,6 +21,7 @@ pub fn run_spec<'a>(
         scene_text: &scene.text,
         obstacles,
         tasks: scene.controller.tasks.len(),
+        limits: scene.limits.is_some(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
         series: SeriesLayout::PerColumn,
     }

@@ -19,6 +19,12 @@ pub struct EngineConfig {
     pub gravity: Vector3<f64>,
     /// Coulomb friction coefficient of the obstacle colliders; default `0.5` (Rapier's).
     pub obstacle_friction: f64,
+    /// Hard stops: the URDF position limits become Rapier multibody joint limits (a joint
+    /// cannot rotate through its stop); default `true`. `false`: free joints.
+    pub joint_limits: bool,
+    /// Actuator saturation: the torque of [`SimWorld::apply_joint_torques`](super::SimWorld)
+    /// is clamped to the URDF effort limits; default `true`. `false`: applied as given.
+    pub clamp_torques: bool,
 }
 
 impl Default for EngineConfig {
@@ -28,6 +34,8 @@ impl Default for EngineConfig {
             substeps: 4,
             gravity: Vector3::new(0.0, 0.0, -9.81),
             obstacle_friction: 0.5,
+            joint_limits: true,
+            clamp_torques: true,
         }
     }
 }

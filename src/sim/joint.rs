@@ -3,7 +3,7 @@
 //! effort is a torque or a force. The one place the engine looks at a joint's kind (the
 //! dynamics' joint logic is `model::Joint`'s).
 
-use rapier3d_f64::prelude::JointAxesMask;
+use rapier3d_f64::prelude::{JointAxesMask, JointAxis};
 
 use crate::model::JointKind;
 
@@ -17,7 +17,7 @@ pub(crate) enum Effort {
 }
 
 /// A model joint as Rapier's multibody sees it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct EngineJoint {
     /// The axes the joint locks (all but the joint's own, in its local frame whose x is the
     /// joint axis).
@@ -27,6 +27,8 @@ pub(crate) struct EngineJoint {
     pub coordinate: usize,
     /// How `τ` is applied.
     pub effort: Effort,
+    /// The free axis, the one a position limit (hard stop) acts on.
+    pub axis: JointAxis,
 }
 
 impl EngineJoint {
@@ -37,11 +39,13 @@ impl EngineJoint {
                 mask: JointAxesMask::LOCKED_REVOLUTE_AXES,
                 coordinate: 3,
                 effort: Effort::Torque,
+                axis: JointAxis::AngX,
             },
             JointKind::Prismatic => Self {
                 mask: JointAxesMask::LOCKED_PRISMATIC_AXES,
                 coordinate: 0,
                 effort: Effort::Force,
+                axis: JointAxis::LinX,
             },
         }
     }

@@ -5,7 +5,8 @@
 //!
 //! | file | concept |
 //! |---|---|
-//! | `config.rs` | [`EngineConfig`]: step, substeps, gravity |
+//! | `config.rs` | [`EngineConfig`]: step, substeps, gravity, hard stops, actuator saturation |
+//! | `stops.rs` | hard stops: which joints sit at a position limit, hits counted |
 //! | `world.rs` | [`SimWorld`]: building, state, torques, external forces, the step; the public API of the sets below |
 //! | `groups.rs` | collision groups: the robot's links meet obstacles only |
 //! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
@@ -30,6 +31,7 @@ mod joint;
 mod obstacle;
 mod obstacles;
 mod shape;
+mod stops;
 mod world;
 
 pub use config::EngineConfig;
@@ -38,4 +40,5 @@ pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
 pub use shape::{ObstaclePart, ObstacleShape};
+pub use stops::STOP_TOLERANCE;
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

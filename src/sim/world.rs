@@ -15,6 +15,7 @@ use super::joint::{Effort, EngineJoint};
 use super::obstacle::ObstacleSpec;
 use super::obstacles::Obstacles;
 use super::shape::ObstacleShape;
+use super::stops::JointStops;
 use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, RobotModel};
@@ -98,6 +99,8 @@ pub struct SimWorld {
     saturated_steps_joint: Vec<u64>,
     /// Steps in which any joint's torque was clamped.
     saturated_steps: u64,
+    /// Which joints sit at a hard stop, and how often one was hit.
+    stops: JointStops,
     /// External force accumulated on each body for the next step (world frame, n + 1).
     ext_force: Vec<Vector3<f64>>,
     /// External moment about the world origin accumulated on each body (n + 1).
@@ -251,17 +254,24 @@ fn insert_multibody_joints(
     world: &mut PhysicsWorld,
     model: &RobotModel,
     bodies: &[RigidBodyHandle],
+    joint_limits: bool,
 ) -> Result<MultibodyJointHandle, SimError> {
     let mut mb_handle = None;
     for (k, joint) in model.joints.iter().enumerate() {
         let ra = x_to_axis(&joint.axis);
         let frame2 = Isometry3::from_parts(Default::default(), ra);
         let frame1 = joint.placement * frame2;
-        let gj = GenericJointBuilder::new(EngineJoint::of(joint.kind).mask)
+        let ej = EngineJoint::of(joint.kind);
+        let mut builder = GenericJointBuilder::new(ej.mask)
             .local_frame1(pose_to_glam(&frame1))
             .local_frame2(pose_to_glam(&frame2))
-            .contacts_enabled(false)
-            .build();
+            .contacts_enabled(false);
+        let l = &joint.limits;
+        if joint_limits && l.lower.is_finite() && l.upper.is_finite() {
+            // A hard stop: Rapier's limit constraint acts only past the limit.
+            builder = builder.limits(ej.axis, [l.lower, l.upper]);
+        }
+        let gj = builder.build();
         let h = world
             .multibody_joints
             .insert(bodies[k], bodies[k + 1], gj, true)
@@ -318,7 +328,8 @@ impl SimWorld {
     /// exactly (colliders have zero density), collision shapes from the URDF collision
     /// geometry (meshes are skipped with a warning), multibody joints with zero damping,
     /// self-contacts and sleeping disabled, contact points recomputed after 5 mm of
-    /// relative motion ([`CONTACT_RECYCLE_DISTANCE`]).
+    /// relative motion ([`CONTACT_RECYCLE_DISTANCE`]); with `config.joint_limits`, the URDF
+    /// position limits as hard stops.
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
         let n = model.nv();
@@ -330,7 +341,7 @@ impl SimWorld {
         crate::dynamics::forward_kinematics(model, &mut data, &DVector::zeros(n));
         let bodies = insert_link_bodies(&mut world, model, &data)?;
         let (robot_colliders, warnings) = insert_link_colliders(&mut world, model, &bodies);
-        let mb_handle = insert_multibody_joints(&mut world, model, &bodies)?;
+        let mb_handle = insert_multibody_joints(&mut world, model, &bodies, config.joint_limits)?;
         let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n)?;
         let nb = n + 1;
         Ok(Self {
@@ -351,6 +362,7 @@ impl SimWorld {
             saturated: vec![false; n],
             saturated_steps_joint: vec![0; n],
             saturated_steps: 0,
+            stops: JointStops::new(n, config.joint_limits),
             ext_force: vec![Vector3::zeros(); nb],
             ext_moment: vec![Vector3::zeros(); nb],
             contacts: LinkContacts::default(),
@@ -483,13 +495,18 @@ impl SimWorld {
     }
 
     /// Sets the joint torques `τ` (n) of the next step, clamped to the URDF effort limits
-    /// (`|τ_i| ≤ effort_i`); returns how many joints were clamped. The clamped torque is
-    /// what [`SimWorld::applied_torques`] returns and what the step applies.
+    /// (`|τ_i| ≤ effort_i`, the actuator's saturation; not with `clamp_torques = false`);
+    /// returns how many joints were clamped. The clamped torque is what
+    /// [`SimWorld::applied_torques`] returns and what the step applies.
     pub fn apply_joint_torques(&mut self, tau: &DVector<f64>) -> Result<usize, SimError> {
         self.check_len("tau", tau)?;
         let mut count = 0;
         for (k, joint) in self.model.joints.iter().enumerate() {
-            let lim = joint.limits.effort;
+            let lim = if self.config.clamp_torques {
+                joint.limits.effort
+            } else {
+                f64::INFINITY
+            };
             let t = tau[k].clamp(-lim, lim);
             self.saturated[k] = t != tau[k];
             count += usize::from(self.saturated[k]);
@@ -511,6 +528,22 @@ impl SimWorld {
     /// Steps in which each joint's torque was clamped (n).
     pub fn saturated_steps_per_joint(&self) -> &[u64] {
         &self.saturated_steps_joint
+    }
+
+    /// Which joints sit at a hard stop after the last step (n; all `false` without
+    /// `joint_limits`), within [`STOP_TOLERANCE`](super::STOP_TOLERANCE) of the limit.
+    pub fn at_stop(&self) -> &[bool] {
+        &self.stops.at_stop
+    }
+
+    /// Times each joint arrived at a hard stop (n).
+    pub fn stop_hits_per_joint(&self) -> &[u64] {
+        &self.stops.hits
+    }
+
+    /// Times any joint arrived at a hard stop.
+    pub fn stop_hits(&self) -> u64 {
+        self.stops.hits.iter().sum()
     }
 
     /// Adds an external force `force` (N, world frame) at the world point `point` (m) of
@@ -603,9 +636,26 @@ impl SimWorld {
         let (world, colliders) = (&self.world, &self.robot_colliders);
         self.contacts
             .collect(world, colliders, &self.obstacles, self.config.dt);
+        self.update_stops()?;
         self.time += self.config.dt;
         self.steps += 1;
         Ok(())
+    }
+
+    /// Which joints sit at a hard stop after the step (reads `q` into the state buffer).
+    fn update_stops(&mut self) -> Result<(), SimError> {
+        if !self.stops.enabled {
+            return Ok(());
+        }
+        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
+        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
+        let r = self.read_state(&mut q, &mut qd);
+        if r.is_ok() {
+            self.stops.update(&self.model, q.as_slice());
+        }
+        self.q = q;
+        self.qd = qd;
+        r
     }
 }
 

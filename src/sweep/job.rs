@@ -204,10 +204,11 @@ fn create_csv(scene: &Scene, path: &Path) -> Result<CsvFile, SweepError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
     let file = std::fs::File::create(path).map_err(io(path))?;
-    CsvWriter::new(
+    CsvWriter::with_limits(
         std::io::BufWriter::new(file),
         scene.model.nv(),
         scene.controller.tasks.len(),
+        scene.limits.is_some(),
     )
     .map_err(io(path))
 }

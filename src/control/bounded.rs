@@ -1,0 +1,470 @@
+//! The bounded resolution: the paper's hierarchy with the joint bounds of
+//! [`LimitsConfig`](super::LimitsConfig) kept at the top, the saturation in the null space
+//! of Flacco, De Luca and Khatib (IEEE T-RO 31(3), 2015) generalised from boxes on `q̈` to
+//! any constraint row (the torque rows `M_i q̈ ∈ [τ_min − b, τ_max − b]`).
+//!
+//! Stages of one step (only when the hierarchy's `q̈_c` violates a bound; otherwise `q̈_c`
+//! is left bit for bit as it is):
+//! 1. *bounds*: the viable acceleration box and the torque rows ([`Bounds`]);
+//! 2. *base*: the nearest feasible acceleration (min `‖q̈‖` or, with `#`, min `‖q̈‖_M`)
+//!    by a dual active-set QP ([`NearestFeasible`]); its active rows start the working set `W`;
+//! 3. *levels*: the constraint layer `C_W q̈ = d_W` is a top-priority equality task (same
+//!    inverse kind as the hierarchy, so `#` keeps its dynamic consistency), and the paper's
+//!    tasks are resolved below it. Level by level (task 0 first), the partial acceleration
+//!    `q̈^(k) = q̈^(k−1) + s_k q̈_k` is checked; the most violated row is added to `W` if that
+//!    costs no task at or above `k` any rank (then all levels are re-resolved), else task
+//!    `k`'s contribution is scaled by the largest `s_k ∈ [0, 1]` that keeps every bound.
+//!    Since `q̈^(k−1)` is feasible, `s_k = 0` always is: the output meets every bound
+//!    whenever the bounds alone can be met.
+//!
+//! Scaling multiplies what task `k` adds, `q̈_k = J̄_k^*(ẍ_kc − J̇_k q̇ − J_k q̈^(k−1))`
+//! (+ its posture term), by `s_k`: the correction it asks of its own coordinates is
+//! shortened, never turned. Tasks above `k` keep their accelerations (`J̄_k^*` maps into the
+//! null space of every row above), tasks below resolve in what is left.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::controller_data::ControllerData;
+use super::controller_model::ControllerModel;
+use super::feasible::NearestFeasible;
+use super::inverse::{Damping, GeneralizedInverse, InverseKind};
+use super::limits::{Bounds, LimitsModel};
+use super::linalg::{gemm, solve_lower};
+use super::task::Spec;
+use super::ControlError;
+
+/// A bound counts as met within `BOUND_TOL · (1 + |bound|)`.
+pub const BOUND_TOL: f64 = 1e-10;
+
+/// What the bounds did at the last step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimitReport {
+    /// Joints with an acceleration or torque row held at its bound (n).
+    pub joints: Vec<bool>,
+    /// Their number.
+    pub active: usize,
+    /// Scale of each task's contribution (L; 1 = unscaled).
+    pub scales: Vec<f64>,
+    /// Whether the bounds could all be met (false: the torque rows alone were kept, or the
+    /// hierarchy's output was left as it is).
+    pub feasible: bool,
+    /// The constraint rows of the step: acceleration box (n), then torque rows (n).
+    pub lo: DVector<f64>,
+    /// Upper bounds of the rows (2n).
+    pub hi: DVector<f64>,
+}
+
+/// Every buffer of the bounded resolution (n joints, L tasks), allocated once.
+#[derive(Clone, Debug)]
+pub(crate) struct LimitsData {
+    /// The rows of the step.
+    pub bounds: Bounds,
+    /// The report of the last step.
+    pub report: LimitReport,
+    /// Working set: row and side (`true` = upper), at most n.
+    w: Vec<(usize, bool)>,
+    /// Whether row `r` is in the working set (2n).
+    in_w: Vec<bool>,
+    /// Rows left out of the base QP (2n; none: unbounded rows are ±∞).
+    skip: Vec<bool>,
+    /// `C_W` padded with zero rows (n×n) and `d_W` (n).
+    cmat: DMatrix<f64>,
+    dvec: DVector<f64>,
+    /// Inverse of the constraint layer (n×n).
+    layer: GeneralizedInverse,
+    /// Rank of the constraint layer.
+    layer_rank: usize,
+    /// `C_W^* d_W` (n): the base acceleration.
+    base: DVector<f64>,
+    /// The rows of the base QP in its coordinates (2n×n) and its transpose buffer (n×2n).
+    a_qp: DMatrix<f64>,
+    a_qp_t: DMatrix<f64>,
+    /// The base QP.
+    qp: NearestFeasible,
+    /// `N_{k−1}` of every task below the constraint layer (L, n×n).
+    n_before: Vec<DMatrix<f64>>,
+    /// The posture term of Eq. (30) of every task (L, n; 0 when none).
+    post: Vec<DVector<f64>>,
+    /// Rank of every PD task's `J̄_k` under the current `W` (L), and before the last try.
+    rank: Vec<usize>,
+    rank_prev: Vec<usize>,
+    /// `q̈^(k)`, `q̈^(k−1)`, `q̈_k` of the level last replayed, `M x` scratch (n each).
+    qdd: DVector<f64>,
+    prev: DVector<f64>,
+    contrib: DVector<f64>,
+    mx: DVector<f64>,
+    mdx: DVector<f64>,
+    tmp: DVector<f64>,
+    /// The step's `q`, `q̇` (n), for the posture term of Eq. (30).
+    q: DVector<f64>,
+    qd: DVector<f64>,
+}
+
+impl LimitsData {
+    /// Buffers for `cm` (n joints, its tasks).
+    pub fn new(cm: &ControllerModel) -> Self {
+        let (n, l) = (cm.n, cm.tasks.len());
+        Self {
+            bounds: Bounds::new(n),
+            report: LimitReport {
+                joints: vec![false; n],
+                active: 0,
+                scales: vec![1.0; l],
+                feasible: true,
+                lo: DVector::zeros(2 * n),
+                hi: DVector::zeros(2 * n),
+            },
+            w: Vec::with_capacity(n),
+            in_w: vec![false; 2 * n],
+            skip: vec![false; 2 * n],
+            cmat: DMatrix::zeros(n, n),
+            dvec: DVector::zeros(n),
+            layer: GeneralizedInverse::new(n, n),
+            layer_rank: 0,
+            base: DVector::zeros(n),
+            a_qp: DMatrix::zeros(2 * n, n),
+            a_qp_t: DMatrix::zeros(n, 2 * n),
+            qp: NearestFeasible::new(n),
+            n_before: (0..l).map(|_| DMatrix::zeros(n, n)).collect(),
+            post: (0..l).map(|_| DVector::zeros(n)).collect(),
+            rank: vec![0; l],
+            rank_prev: vec![0; l],
+            qdd: DVector::zeros(n),
+            prev: DVector::zeros(n),
+            contrib: DVector::zeros(n),
+            mx: DVector::zeros(n),
+            mdx: DVector::zeros(n),
+            tmp: DVector::zeros(n),
+            q: DVector::zeros(n),
+            qd: DVector::zeros(n),
+        }
+    }
+}
+
+/// The state a bounded step is taken at.
+pub(crate) struct BoundedInput<'a> {
+    pub q: &'a DVector<f64>,
+    pub qd: &'a DVector<f64>,
+    pub tau_msr: &'a DVector<f64>,
+}
+
+/// Keeps `cd.qdd` (the hierarchy's `q̈_c`) within the bounds, as the module doc says.
+pub(crate) fn enforce(
+    cm: &ControllerModel,
+    lm: &LimitsModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    kind: InverseKind,
+    x: &BoundedInput,
+) -> Result<(), ControlError> {
+    update_bounds(cm, lm, cd, ld, x);
+    reset_report(ld);
+    ld.q.copy_from(x.q);
+    ld.qd.copy_from(x.qd);
+    let m = &cd.dynamics.m;
+    if most_violated(&ld.bounds, &ld.in_w, m, &cd.qdd, &mut ld.mx).is_none() {
+        return Ok(());
+    }
+    if !base(cd, ld, kind) {
+        // Not even the bounds alone can be met: keep the actuator's (torque) rows only.
+        ld.report.feasible = false;
+        ld.bounds.lo.rows_mut(0, cm.n).fill(f64::NEG_INFINITY);
+        ld.bounds.hi.rows_mut(0, cm.n).fill(f64::INFINITY);
+        if !base(cd, ld, kind) {
+            return Ok(());
+        }
+    }
+    levels(cm, cd, ld, kind)?;
+    replay(cm, cd, ld, cm.tasks.len() - 1);
+    cd.qdd.copy_from(&ld.qdd);
+    for &(r, _) in &ld.w {
+        ld.report.joints[r % cm.n] = true;
+    }
+    ld.report.active = ld.report.joints.iter().filter(|j| **j).count();
+    Ok(())
+}
+
+/// Stage *bounds*: `b = h (+ τ_msr)` and the rows of the step.
+fn update_bounds(
+    cm: &ControllerModel,
+    lm: &LimitsModel,
+    cd: &ControllerData,
+    ld: &mut LimitsData,
+    x: &BoundedInput,
+) {
+    ld.bounds.b.copy_from(&cd.dynamics.nle);
+    if cm.compensate_tau_msr {
+        ld.bounds.b += x.tau_msr;
+    }
+    ld.bounds.update(lm, &cd.dynamics.m, x.q, x.qd);
+    ld.report.lo.copy_from(&ld.bounds.lo);
+    ld.report.hi.copy_from(&ld.bounds.hi);
+}
+
+fn reset_report(ld: &mut LimitsData) {
+    ld.report.joints.iter_mut().for_each(|j| *j = false);
+    ld.report.active = 0;
+    ld.report.scales.iter_mut().for_each(|s| *s = 1.0);
+    ld.report.feasible = true;
+    ld.w.clear();
+    ld.in_w.iter_mut().for_each(|s| *s = false);
+}
+
+/// Stage *base*: the nearest feasible `q̈` (in `M`'s metric with `#`: `y = Lᵀ q̈`, rows
+/// `L⁻¹ c_r`); its active rows become `W`. False when the rows (not skipped) are infeasible.
+fn base(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) -> bool {
+    let (data, n) = (&cd.dynamics, cd.dynamics.m.nrows());
+    // Cᵀ = [I, M] (n×2n).
+    ld.a_qp_t.fill(0.0);
+    for i in 0..n {
+        ld.a_qp_t[(i, i)] = 1.0;
+        for j in 0..n {
+            ld.a_qp_t[(i, n + j)] = data.m[(i, j)];
+        }
+    }
+    if kind == InverseKind::DynamicallyConsistent {
+        solve_lower(&data.m_chol, &mut ld.a_qp_t);
+    }
+    ld.a_qp.tr_copy_from(&ld.a_qp_t);
+    let (lo, hi) = (&ld.bounds.lo, &ld.bounds.hi);
+    if ld.qp.solve(&ld.a_qp, lo, hi, &ld.skip).is_err() {
+        return false;
+    }
+    ld.w.clear();
+    ld.in_w.iter_mut().for_each(|s| *s = false);
+    for &(r, upper) in &ld.qp.active {
+        ld.w.push((r, upper));
+        ld.in_w[r] = true;
+    }
+    true
+}
+
+/// Stage *levels*: grow `W` or scale, level by level, as the module doc says.
+fn levels(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    kind: InverseKind,
+) -> Result<(), ControlError> {
+    let l = cm.tasks.len();
+    'outer: for _ in 0..=2 * cm.n + 1 {
+        factor(cm, cd, ld, kind)?;
+        for k in 0..l {
+            replay(cm, cd, ld, k);
+            let m = &cd.dynamics.m;
+            let Some((r, upper)) = most_violated(&ld.bounds, &ld.in_w, m, &ld.qdd, &mut ld.mx)
+            else {
+                continue;
+            };
+            if ld.w.len() < cm.n && try_add(cm, cd, ld, kind, k, (r, upper))? {
+                continue 'outer;
+            }
+            replay(cm, cd, ld, k);
+            scale_level(cd, ld, k);
+        }
+        return Ok(());
+    }
+    Ok(())
+}
+
+/// `[I; M] x` row `r`, with `mx = M x`.
+fn row_value(r: usize, x: &DVector<f64>, mx: &DVector<f64>) -> f64 {
+    let n = x.len();
+    if r < n {
+        x[r]
+    } else {
+        mx[r - n]
+    }
+}
+
+/// The most violated row of `x` outside the working set (beyond [`BOUND_TOL`]), violations
+/// of torque rows measured in acceleration (÷ `M_ii`): row and side (`true` = upper).
+fn most_violated(
+    bounds: &Bounds,
+    in_w: &[bool],
+    m: &DMatrix<f64>,
+    x: &DVector<f64>,
+    mx: &mut DVector<f64>,
+) -> Option<(usize, bool)> {
+    let n = x.len();
+    mx.gemv(1.0, m, x, 0.0);
+    let mut worst = None;
+    let mut worst_v = 0.0;
+    for r in 0..2 * n {
+        if in_w[r] {
+            continue;
+        }
+        let v = row_value(r, x, mx);
+        let (lo, hi) = (bounds.lo[r], bounds.hi[r]);
+        let scale = if r < n { 1.0 } else { m[(r - n, r - n)] };
+        for (viol, upper, b) in [(lo - v, false, lo), (v - hi, true, hi)] {
+            if viol > BOUND_TOL * (1.0 + b.abs()) && viol / scale > worst_v {
+                worst_v = viol / scale;
+                worst = Some((r, upper));
+            }
+        }
+    }
+    worst
+}
+
+/// Adds `row` to `W` if the constraint layer keeps full rank, no PD task at or above `k`
+/// loses rank and the base stays feasible; otherwise leaves `W` (and the factors) as they
+/// were. Returns whether it was added.
+fn try_add(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    kind: InverseKind,
+    k: usize,
+    row: (usize, bool),
+) -> Result<bool, ControlError> {
+    ld.rank_prev.copy_from_slice(&ld.rank);
+    ld.w.push(row);
+    ld.in_w[row.0] = true;
+    factor(cm, cd, ld, kind)?;
+    let keeps = ld.layer_rank == ld.w.len()
+        && (0..=k).all(|i| ld.rank[i] >= ld.rank_prev[i])
+        && most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.base, &mut ld.mx).is_none();
+    if keeps {
+        return Ok(true);
+    }
+    ld.w.pop();
+    ld.in_w[row.0] = false;
+    factor(cm, cd, ld, kind)?;
+    Ok(false)
+}
+
+/// Task `k`'s scale: the largest `s ≤ s_k` with `q̈^(k−1) + s q̈_k` within every row outside
+/// `W` (`ld.prev`, `ld.contrib` from the replay of level `k`).
+fn scale_level(cd: &ControllerData, ld: &mut LimitsData, k: usize) {
+    let (m, n) = (&cd.dynamics.m, cd.dynamics.m.nrows());
+    ld.mx.gemv(1.0, m, &ld.prev, 0.0);
+    ld.mdx.gemv(1.0, m, &ld.contrib, 0.0);
+    let mut s = ld.report.scales[k];
+    for r in 0..2 * n {
+        if ld.in_w[r] {
+            continue;
+        }
+        let (v0, dv) = (
+            row_value(r, &ld.prev, &ld.mx),
+            row_value(r, &ld.contrib, &ld.mdx),
+        );
+        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
+        let allowed = if dv > 0.0 {
+            (hi - v0) / dv
+        } else if dv < 0.0 {
+            (lo - v0) / dv
+        } else {
+            f64::INFINITY
+        };
+        s = s.min(allowed.max(0.0));
+    }
+    ld.report.scales[k] = s;
+}
+
+/// The constraint layer `C_W q̈ = d_W` and every task's inverse and projector below it
+/// (the factors `replay` uses): `C_W^*`, `N_W = I − C_W^* C_W`, then per PD task
+/// `J̄_k = J_k N_{k−1}`, `J̄_k^*` (damped as in Eq. 31 for the treated task), Eq. (30)'s
+/// posture term, `N_k = N_{k−1} − J̄_k^* J̄_k`.
+fn factor(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    kind: InverseKind,
+) -> Result<(), ControlError> {
+    let n = cm.n;
+    ld.cmat.fill(0.0);
+    ld.dvec.fill(0.0);
+    for (i, &(r, upper)) in ld.w.iter().enumerate() {
+        if r < n {
+            ld.cmat[(i, r)] = 1.0;
+        } else {
+            ld.cmat.row_mut(i).copy_from(&cd.dynamics.m.row(r - n));
+        }
+        ld.dvec[i] = if upper {
+            ld.bounds.hi[r]
+        } else {
+            ld.bounds.lo[r]
+        };
+    }
+    let chol = &cd.dynamics.m_chol;
+    let rep = ld.layer.compute(kind, &ld.cmat, chol, cm.tol, None)?;
+    ld.layer_rank = rep.rank;
+    ld.base.gemv(1.0, &ld.layer.inv, &ld.dvec, 0.0);
+    cd.nproj.fill_with_identity();
+    gemm(-1.0, &ld.layer.inv_proj, &ld.cmat, 1.0, &mut cd.nproj);
+    let mut free = n - rep.rank.min(n);
+    for k in 0..cm.tasks.len() {
+        ld.n_before[k].copy_from(&cd.nproj);
+        ld.post[k].fill(0.0);
+        if matches!(cm.tasks[k].spec, Spec::Impedance(_)) {
+            continue;
+        }
+        free = factor_task(cm, cd, ld, kind, k, free)?;
+    }
+    Ok(())
+}
+
+/// One PD task of [`factor`]; returns the null-space dimension left below it.
+fn factor_task(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    kind: InverseKind,
+    k: usize,
+    free: usize,
+) -> Result<usize, ControlError> {
+    let (td, work) = (&cd.tasks[k], &mut cd.work[k]);
+    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
+    let treat = cm.singular_of(k);
+    let damping = treat.map(|s| Damping {
+        epsilon: s.epsilon,
+        lambda_max: s.lambda_max,
+        rows: cm.tasks[k].m.min(free),
+    });
+    let rep = work
+        .inv
+        .compute(kind, &work.jbar, &cd.dynamics.m_chol, cm.tol, damping)?;
+    ld.rank[k] = rep.rank;
+    if let Some(post) = treat.and_then(|s| s.posture.as_ref()) {
+        let kl = post.k * rep.lambda;
+        if kl != 0.0 {
+            for i in 0..cm.n {
+                ld.tmp[i] = -post.b[i] * ld.qd[i] + post.stiffness[i] * (post.q_ds[i] - ld.q[i]);
+            }
+            ld.post[k].gemv(kl, &cd.nproj, &ld.tmp, 0.0);
+        }
+    }
+    if k + 1 < cm.tasks.len() {
+        gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut cd.nproj);
+    }
+    Ok(free.saturating_sub(rep.rank))
+}
+
+/// `q̈^(k)` from the factors: the base, then every level `i ≤ k` adds `s_i q̈_i`; keeps
+/// `q̈^(k−1)` in `ld.prev` and `q̈_k` in `ld.contrib`.
+fn replay(cm: &ControllerModel, cd: &mut ControllerData, ld: &mut LimitsData, k: usize) {
+    ld.qdd.copy_from(&ld.base);
+    for i in 0..=k {
+        let (td, work) = (&cd.tasks[i], &mut cd.work[i]);
+        match &cm.tasks[i].spec {
+            Spec::Impedance(_) if cm.posture_above(i) => {
+                ld.tmp.copy_from(&td.command);
+                ld.tmp -= &ld.qdd;
+                ld.contrib.gemv(1.0, &ld.n_before[i], &ld.tmp, 0.0);
+            }
+            Spec::Impedance(_) => ld.contrib.gemv(1.0, &ld.n_before[i], &td.command, 0.0),
+            _ => {
+                work.rhs.copy_from(&td.command);
+                work.rhs -= &td.bias;
+                work.rhs.gemv(-1.0, &td.j, &ld.qdd, 1.0);
+                ld.contrib.copy_from(&ld.post[i]);
+                ld.contrib.gemv(1.0, &work.inv.inv, &work.rhs, 1.0);
+            }
+        }
+        if i == k {
+            ld.prev.copy_from(&ld.qdd);
+        }
+        ld.qdd.axpy(ld.report.scales[i], &ld.contrib, 1.0);
+    }
+}
