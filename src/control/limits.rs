@@ -18,9 +18,13 @@ use crate::model::RobotModel;
 /// while the joint brakes).
 pub const DECELERATION_SHARE: f64 = 0.5;
 
-/// Largest deceleration (rad/s²) the viability bound assumes, for joints without effort
-/// limit.
-pub const DECELERATION_MAX: f64 = 1e3;
+/// Largest deceleration (rad/s²) the viability bound assumes (joints without effort limit,
+/// light joints whose effort alone would allow hundreds of rad/s²).
+pub const DECELERATION_MAX: f64 = 50.0;
+
+/// The torque rows keep `|τ| ≤ (1 − TORQUE_SHRINK) · effort`, so that the rounding of
+/// `τ = M q̈ + b` never makes the actuator clamp a torque the solve put at its bound.
+pub const TORQUE_SHRINK: f64 = 1e-9;
 
 /// What `[controller.limits]` asks for. Absent: no bound handling (the paper's controller).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -193,8 +197,9 @@ impl Bounds {
             let (lo, hi) = viable_box(lm, i, q[i], qd[i], self.decel[i]);
             self.lo[i] = lo;
             self.hi[i] = hi;
-            self.lo[n + i] = -lm.effort[i] - self.b[i];
-            self.hi[n + i] = lm.effort[i] - self.b[i];
+            let e = lm.effort[i] * (1.0 - TORQUE_SHRINK);
+            self.lo[n + i] = -e - self.b[i];
+            self.hi[n + i] = e - self.b[i];
         }
     }
 }
