@@ -4,6 +4,10 @@
 //! - `controller/case1_step`: position, orientation, joint 3, damped treatment of Eq. (30)
 //!   with the posture term on task 3 (pseudo-inverse).
 //! - `controller/case2_step`: position + null-space impedance with `τ_msr`, Eq. (32).
+//! - `controller/case1_step_limits`: `case1_step` with every bound of `[controller.limits]`
+//!   (position, velocity, torque) at a state where none binds (the check alone).
+//! - `controller/case1_step_limits_binding`: the same with joint 6 moving into its bound
+//!   (the bounded resolution runs).
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
 
 use std::f64::consts::PI;
@@ -131,6 +135,41 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let out = c1
                 .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+    let limits = LimitsConfig::all(1e-3);
+    let mut c1l = Controller::with_limits(&model, case1(), &limits).expect("case I limits");
+    c1l.set_reference(
+        0,
+        Reference::Position {
+            p: p_d,
+            v: v_d,
+            a: Vector3::zeros(),
+        },
+    )
+    .expect("ref");
+    c1l.set_reference(1, Reference::orientation(qi))
+        .expect("ref");
+    c1l.set_reference(2, Reference::joints(&[0.4]))
+        .expect("ref");
+    group.bench_function("case1_step_limits", |b| {
+        b.iter(|| {
+            let out = c1l
+                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+    let mut qb = q.clone();
+    qb[5] = 2.08;
+    let mut qdb = qd.clone();
+    qdb[5] = 1.0;
+    group.bench_function("case1_step_limits_binding", |b| {
+        b.iter(|| {
+            let out = c1l
+                .step(&model, black_box(&qb), black_box(&qdb), black_box(&tau_msr))
                 .expect("step");
             black_box(out.tau[0]);
         })

@@ -166,3 +166,36 @@ fn controller_step_allocates_nothing() {
         assert_eq!(n, 0, "{tasks:?}: {n} allocations");
     }
 }
+
+/// The bounded resolution (`[controller.limits]`) allocates nothing either, on a state
+/// where the bounds bind (joint 6 past its margin, moving towards its stop).
+#[test]
+fn bounded_step_allocates_nothing() {
+    let model = common::lwr();
+    let cfg = ControllerConfig::pseudo_inverse(vec![
+        TaskConfig::position("tool").kp(100.0).kd(20.0),
+        TaskConfig::joints(&[5]).kp(81.0).kd(18.0),
+    ]);
+    let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(1e-3)).unwrap();
+    let q = DVector::from_column_slice(&[1.17, 0.0, 0.4, -1.57, 0.0, 2.08, 2.09]);
+    let qd = DVector::from_column_slice(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+    let tau_msr = DVector::zeros(7);
+    c.set_reference(
+        0,
+        Reference::position(nalgebra::Vector3::new(0.0, -0.39, 0.61)),
+    )
+    .unwrap();
+    c.set_reference(1, Reference::joints(&[2.6])).unwrap();
+    c.step(&model, &q, &qd, &tau_msr).unwrap();
+    let n = allocations(|| {
+        for _ in 0..10 {
+            c.step(&model, &q, &qd, &tau_msr).unwrap();
+        }
+    });
+    let r = c.limit_report().unwrap();
+    assert!(
+        r.active > 0 || r.scales.iter().any(|s| *s < 1.0),
+        "the bounds bind: {r:?}"
+    );
+    assert_eq!(n, 0, "{n} allocations in 10 bounded steps");
+}

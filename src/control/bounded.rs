@@ -177,11 +177,22 @@ pub(crate) fn enforce(
     levels(cm, cd, ld, kind)?;
     replay(cm, cd, ld, cm.tasks.len() - 1);
     cd.qdd.copy_from(&ld.qdd);
-    for &(r, _) in &ld.w {
-        ld.report.joints[r % cm.n] = true;
-    }
+    mark_saturated(ld, &cd.dynamics.m, cm.n);
     ld.report.active = ld.report.joints.iter().filter(|j| **j).count();
     Ok(())
+}
+
+/// Joints with a row of `W`, or a row a scaled task brought to its bound, are saturated.
+fn mark_saturated(ld: &mut LimitsData, m: &DMatrix<f64>, n: usize) {
+    ld.mx.gemv(1.0, m, &ld.qdd, 0.0);
+    for r in 0..2 * n {
+        let v = row_value(r, &ld.qdd, &ld.mx);
+        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
+        let near = |b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
+        if ld.in_w[r] || near(lo) || near(hi) {
+            ld.report.joints[r % n] = true;
+        }
+    }
 }
 
 /// Stage *bounds*: `b = h (+ τ_msr)` and the rows of the step.
@@ -308,7 +319,7 @@ fn most_violated(
 }
 
 /// Adds `row` to `W` if the constraint layer keeps full rank, no PD task at or above `k`
-/// loses rank and the base stays feasible; otherwise leaves `W` (and the factors) as they
+/// loses rank, and the base and every level above `k` stay feasible; otherwise leaves `W` (and the factors) as they
 /// were. Returns whether it was added.
 fn try_add(
     cm: &ControllerModel,
@@ -322,9 +333,17 @@ fn try_add(
     ld.w.push(row);
     ld.in_w[row.0] = true;
     factor(cm, cd, ld, kind)?;
-    let keeps = ld.layer_rank == ld.w.len()
+    let mut keeps = ld.layer_rank == ld.w.len()
         && (0..=k).all(|i| ld.rank[i] >= ld.rank_prev[i])
         && most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.base, &mut ld.mx).is_none();
+    // The levels above k must stay feasible as they are, or the row would cost them.
+    for i in 0..k {
+        if !keeps {
+            break;
+        }
+        replay(cm, cd, ld, i);
+        keeps = most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.qdd, &mut ld.mx).is_none();
+    }
     if keeps {
         return Ok(true);
     }

@@ -111,7 +111,8 @@ impl NearestFeasible {
                 }
             }
             let zz = self.z.dot(&self.np);
-            let t2 = if zz > 1e-14 * self.np.norm_squared().max(1e-300) {
+            let full = q == self.y.len();
+            let t2 = if !full && zz > 1e-14 * self.np.norm_squared().max(1e-300) {
                 -slack / zz
             } else {
                 f64::INFINITY
