@@ -88,6 +88,32 @@ fn certainly_infeasible(c: &Controller, model: &RobotModel, tau_b: &DVector<f64>
     })
 }
 
+/// A search for a point meeting every row by alternating between the box and the torque
+/// rows (`x ← clip_box(M⁻¹ clip_τ(M x + b) − M⁻¹ b)`): a feasible point found is a
+/// certificate of feasibility; none found proves nothing.
+fn search_feasible(c: &Controller, model: &RobotModel, tau_b: &DVector<f64>) -> bool {
+    let (r, m) = (c.limit_report().expect("limits"), &c.data().m);
+    let minv = m.clone().try_inverse().expect("M invertible");
+    let n = model.nv();
+    let e: Vec<f64> = (0..n).map(|i| model.joints[i].limits.effort).collect();
+    let mut x = DVector::from_fn(n, |i, _| 0.5 * (r.lo[i] + r.hi[i]));
+    for _ in 0..20_000 {
+        let mut t = m * &x + tau_b;
+        let ok = (0..n).all(|i| t[i].abs() <= e[i] * (1.0 + 1e-9) - 1e-12);
+        if ok {
+            return true;
+        }
+        for i in 0..n {
+            t[i] = t[i].clamp(-e[i], e[i]) - tau_b[i];
+        }
+        x = &minv * t;
+        for i in 0..n {
+            x[i] = x[i].clamp(r.lo[i], r.hi[i]);
+        }
+    }
+    false
+}
+
 /// 10⁴ random states (joints anywhere in their range, up to 1.3× their velocity limit),
 /// random references, margins and acceleration bounds: whenever the bounds alone can be met
 /// the output meets every one of them to 1e-9, with the torque actually sent (τ_msr
@@ -99,7 +125,7 @@ fn every_bound_holds_on_random_states() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let (mut feasible, mut binding, mut beyond) = (0, 0, 0);
     let mut worst: f64 = 0.0;
-    let (mut confirmed, mut unconfirmed, mut violated) = (0, 0, 0);
+    let (mut confirmed, mut unconfirmed, mut violated, mut found) = (0, 0, 0, 0);
     for trial in 0..10_000 {
         let mut cfg = LimitsConfig::all(1e-3);
         cfg.margin = rng.uniform(0.0, 0.1);
@@ -139,6 +165,7 @@ fn every_bound_holds_on_random_states() {
                 confirmed += 1;
             } else {
                 unconfirmed += 1;
+                found += usize::from(search_feasible(&c, &model, &b));
             }
         }
         for s in &r.scales {
@@ -148,7 +175,7 @@ fn every_bound_holds_on_random_states() {
     eprintln!(
         "{feasible} feasible, {binding} binding, {beyond} beyond 1e-9 (worst torque excess \
          {worst:.2e} of the effort), {violated} beyond 1e-6; infeasible: {confirmed} confirmed, \
-         {unconfirmed} not"
+         {unconfirmed} not ({found} of them shown feasible by the search)"
     );
     // Measured on this seed: 1 of 7154 beyond 1e-6, 106 beyond 1e-9, 338 of 2846
     // infeasible reports the interval test cannot confirm (issue 16 asks for none: open).
@@ -322,4 +349,17 @@ fn case1_with_the_torque_bound_clamps_no_step() {
         s1.iter().all(|s| *s == 1.0),
         "the position task is never scaled"
     );
+}
+
+/// `case2_engine_msr_limits`: the push holds joint 4 at its bound (margin 0.025) and the
+/// tool on its point (≤ 1e-4 m), velocity ≤ 1.01 × limit, no clamped step, no hard stop.
+#[test]
+fn case2_with_bounds_stops_yielding_at_the_bound() {
+    let out = run_scene("case2_engine_msr_limits");
+    let l = out.summary.limits.clone().expect("limit figures");
+    assert!(l.position_margin_min >= 0.025 - 1e-3, "{l:?}");
+    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
+    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    assert!(l.steps_limited > 100, "the push reaches the bound ({l:?})");
+    assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
 }

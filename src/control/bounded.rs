@@ -36,6 +36,11 @@ use super::ControlError;
 /// A bound counts as met within `BOUND_TOL · (1 + |bound|)`.
 pub const BOUND_TOL: f64 = 1e-10;
 
+/// A row joins the working set only if the constraint layer stays this well conditioned
+/// (smallest over largest singular value of `C_W`): rows nearly dependent on `W` would be
+/// met only roughly by the rank-thresholded inverse.
+pub const LAYER_CONDITION: f64 = 1e-6;
+
 /// What the bounds did at the last step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitReport {
@@ -176,10 +181,42 @@ pub(crate) fn enforce(
     }
     levels(cm, cd, ld, kind)?;
     replay(cm, cd, ld, cm.tasks.len() - 1);
+    if !holds_all(ld, &cd.dynamics.m) {
+        // The working set was met only roughly: fall back on the base QP's own point.
+        base_point(cd, ld, kind);
+        ld.report.scales.iter_mut().for_each(|s| *s = 0.0);
+    }
     cd.qdd.copy_from(&ld.qdd);
     mark_saturated(ld, &cd.dynamics.m, cm.n);
     ld.report.active = ld.report.joints.iter().filter(|j| **j).count();
     Ok(())
+}
+
+/// Whether `ld.qdd` meets every row, the working set's included.
+fn holds_all(ld: &mut LimitsData, m: &DMatrix<f64>) -> bool {
+    let n = ld.qdd.len();
+    ld.mx.gemv(1.0, m, &ld.qdd, 0.0);
+    (0..2 * n).all(|r| {
+        let v = row_value(r, &ld.qdd, &ld.mx);
+        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
+        v >= lo - BOUND_TOL * (1.0 + lo.abs()) && v <= hi + BOUND_TOL * (1.0 + hi.abs())
+    })
+}
+
+/// `ld.qdd` = the base QP's point: `y`, or `L⁻ᵀ y` in `M`'s metric.
+fn base_point(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) {
+    ld.qdd.copy_from(&ld.qp.y);
+    if kind == InverseKind::DynamicallyConsistent {
+        let l = &cd.dynamics.m_chol;
+        let n = ld.qdd.len();
+        for i in (0..n).rev() {
+            let mut s = ld.qdd[i];
+            for k in i + 1..n {
+                s -= l[(k, i)] * ld.qdd[k];
+            }
+            ld.qdd[i] = s / l[(i, i)];
+        }
+    }
 }
 
 /// Joints with a row of `W`, or a row a scaled task brought to its bound, are saturated.
@@ -333,7 +370,10 @@ fn try_add(
     ld.w.push(row);
     ld.in_w[row.0] = true;
     factor(cm, cd, ld, kind)?;
-    let mut keeps = ld.layer_rank == ld.w.len()
+    let svd = &ld.layer.svd;
+    let conditioned = svd.sigma_min_above(cm.tol) >= LAYER_CONDITION * svd.sigma_max();
+    let mut keeps = conditioned
+        && ld.layer_rank == ld.w.len()
         && (0..=k).all(|i| ld.rank[i] >= ld.rank_prev[i])
         && most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.base, &mut ld.mx).is_none();
     // The levels above k must stay feasible as they are, or the row would cost them.
