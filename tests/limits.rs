@@ -363,3 +363,38 @@ fn case2_with_bounds_stops_yielding_at_the_bound() {
     assert!(l.steps_limited > 100, "the push reaches the bound ({l:?})");
     assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
 }
+
+/// Bad limits are one-line errors naming the field; unsupported combinations are named.
+#[test]
+fn bad_limits_are_rejected_with_their_field() {
+    let model = common::lwr();
+    let mut cfg = LimitsConfig::all(1e-3);
+    cfg.margin = 2.0;
+    let e = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap_err();
+    assert!(e.to_string().contains("limits.margin"), "{e}");
+    let mut cfg = LimitsConfig::all(1e-3);
+    cfg.acceleration = Some(vec![1.0; 3]);
+    let e = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap_err();
+    assert!(e.to_string().contains("limits.acceleration"), "{e}");
+    let torque_level = ControllerConfig {
+        controller: ControllerKind::TorqueLevel,
+        ..two_tasks(2)
+    };
+    let e = Controller::with_limits(&model, torque_level, &LimitsConfig::all(1e-3)).unwrap_err();
+    assert!(e.to_string().contains("torque-level"), "{e}");
+    let text = "[controller.limits]\nposition = true\nbogus = 1\n";
+    let base = std::fs::read_to_string(common::repo("scenes/limits_reach.toml")).unwrap();
+    let dir = std::env::temp_dir().join("nullspace_limits_bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    let bad = base
+        .replace("[controller.limits]\n", "[controller.limits]\nbogus = 1\n")
+        .replace("../robots", &common::repo("robots").display().to_string());
+    assert_ne!(bad, base, "{text}");
+    std::fs::write(&path, bad).unwrap();
+    let e = Scene::load(&path, &[]).unwrap_err().to_string();
+    assert!(
+        e.contains("controller.limits") && e.contains("bogus"),
+        "{e}"
+    );
+}

@@ -30,6 +30,7 @@ use super::feasible::NearestFeasible;
 use super::inverse::{Damping, GeneralizedInverse, InverseKind};
 use super::limits::{Bounds, LimitsModel};
 use super::linalg::{gemm, solve_lower};
+use super::priority::StepInput;
 use super::task::Spec;
 use super::ControlError;
 
@@ -146,13 +147,6 @@ impl LimitsData {
     }
 }
 
-/// The state a bounded step is taken at.
-pub(crate) struct BoundedInput<'a> {
-    pub q: &'a DVector<f64>,
-    pub qd: &'a DVector<f64>,
-    pub tau_msr: &'a DVector<f64>,
-}
-
 /// Keeps `cd.qdd` (the hierarchy's `q̈_c`) within the bounds, as the module doc says.
 pub(crate) fn enforce(
     cm: &ControllerModel,
@@ -160,7 +154,7 @@ pub(crate) fn enforce(
     cd: &mut ControllerData,
     ld: &mut LimitsData,
     kind: InverseKind,
-    x: &BoundedInput,
+    x: &StepInput,
 ) -> Result<(), ControlError> {
     update_bounds(cm, lm, cd, ld, x);
     reset_report(ld);
@@ -238,7 +232,7 @@ fn update_bounds(
     lm: &LimitsModel,
     cd: &ControllerData,
     ld: &mut LimitsData,
-    x: &BoundedInput,
+    x: &StepInput,
 ) {
     ld.bounds.b.copy_from(&cd.dynamics.nle);
     if cm.compensate_tau_msr {

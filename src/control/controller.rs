@@ -174,7 +174,7 @@ fn keep_bounds(
     let (Some(lm), Some(mut ld)) = (cm.limits.as_ref(), cd.limits.take()) else {
         return Ok(());
     };
-    let x = super::bounded::BoundedInput { q, qd, tau_msr };
+    let x = priority::StepInput { q, qd, tau_msr };
     let r = super::bounded::enforce(cm, lm, cd, &mut ld, kind, &x);
     cd.limits = Some(ld);
     r

@@ -14,7 +14,9 @@
 //! (`priority`, `torque_level`, `nullspace`) is a set of functions over `(&model, &mut data)`.
 //! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse`, `task` →
 //! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
-//! `controller`.
+//! `controller`. Joint bounds (`[controller.limits]`, `docs/limits.md`): `limits` (the
+//! configuration and the rows of a step), `feasible` (the nearest feasible point) →
+//! `bounded` (the bounds on top of the hierarchy, after `priority`).
 
 mod bounded;
 mod builder;
