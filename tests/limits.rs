@@ -369,7 +369,7 @@ fn case2_with_bounds_stops_yielding_at_the_bound() {
 fn bad_limits_are_rejected_with_their_field() {
     let model = common::lwr();
     let mut cfg = LimitsConfig::all(1e-3);
-    cfg.margin = 2.0;
+    cfg.margin = 3.0;
     let e = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap_err();
     assert!(e.to_string().contains("limits.margin"), "{e}");
     let mut cfg = LimitsConfig::all(1e-3);
