@@ -93,6 +93,7 @@ fn synthetic(tasks: usize, scale: f64, contact: bool) -> Trace {
             contact_active: contact,
             measured: None,
             extra: &[],
+            limits: None,
         });
     }
     trace
@@ -389,6 +390,7 @@ fn a_single_row_and_constant_columns_still_plot() {
         contact_active: true,
         measured: None,
         extra: &[],
+        limits: None,
     });
     let dir = out_dir("single");
     let paths = plot_run(&trace, "", &dir).expect("plots written");
@@ -439,6 +441,7 @@ fn extreme_values_do_not_panic() {
             contact_active: s % 3 == 0,
             measured: None,
             extra: &[],
+            limits: None,
         });
     }
     let dir = out_dir("extreme");

@@ -73,6 +73,7 @@ fn synthetic_run(
             tasks: TASKS,
             measured: false,
             extra_columns: &[],
+            limits: false,
             snapshots: steps / every + 1,
             series,
             mesh_collision: Default::default(),
@@ -132,6 +133,7 @@ fn synthetic_run(
             contact_active: active,
             measured: None,
             extra: &[],
+            limits: None,
         });
         if active != was_active {
             let (kind, text) = if active {
@@ -436,6 +438,7 @@ fn two_runs_under_one_prefix_are_refused() {
         tasks: 1,
         measured: false,
         extra_columns: &[],
+        limits: false,
         snapshots: 0,
         series: SeriesLayout::PerColumn,
         mesh_collision: Default::default(),
@@ -632,6 +635,7 @@ fn a_trace_of_another_layout_is_an_error_not_a_panic() {
             tasks: 2,
             measured: false,
             extra_columns: &[],
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::default(),
             mesh_collision: Default::default(),

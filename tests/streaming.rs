@@ -177,6 +177,7 @@ fn with_step<R>(k: usize, f: impl FnOnce(&StepRecord<'_>) -> R) -> R {
         contact_active: k % 2 == 0,
         measured: None,
         extra: &[],
+        limits: None,
     };
     f(&r)
 }
@@ -212,6 +213,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             tasks: 3,
             measured: false,
             extra_columns: &[],
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
             mesh_collision: Default::default(),
@@ -244,6 +246,7 @@ fn the_streaming_writers_allocate_nothing_per_step() {
             tasks: 2,
             measured: false,
             extra_columns: &[],
+            limits: false,
             snapshots: 1,
             series: SeriesLayout::PerColumn,
             mesh_collision: Default::default(),

@@ -14,16 +14,21 @@
 //! (`priority`, `torque_level`, `nullspace`) is a set of functions over `(&model, &mut data)`.
 //! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse`, `task` →
 //! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
-//! `controller`.
+//! `controller`. Joint bounds (`[controller.limits]`, `docs/limits.md`): `limits` (the
+//! configuration and the rows of a step), `feasible` (the nearest feasible point) →
+//! `bounded` (the bounds on top of the hierarchy, after `priority`).
 
 mod avoidance;
+mod bounded;
 mod builder;
 mod config;
 mod controller;
 mod controller_data;
 mod controller_model;
 mod error;
+mod feasible;
 mod inverse;
+mod limits;
 mod linalg;
 mod nullspace;
 mod priority;
@@ -33,6 +38,7 @@ mod task;
 mod torque_level;
 
 pub use avoidance::{AvoidanceData, PairGeometry, DEFAULT_AVOIDANCE_DAMPING};
+pub use bounded::{LimitReport, BOUND_TOL};
 pub use config::{
     ControllerConfig, ControllerKind, DesiredInertia, Gain, ImpedanceVariant, SingularTreatment,
     TaskConfig, TaskKind,
@@ -41,6 +47,7 @@ pub use controller::Controller;
 pub use controller_data::{ControlOutput, TaskReport};
 pub use error::ControlError;
 pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, InverseReport};
+pub use limits::{LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
 pub use nullspace::{MinimalBasis, StackAbove};
 pub use reference::{Reference, ReferenceBuffers};
 pub use svd::Svd;

@@ -2,6 +2,7 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
+mod limits;
 pub mod plot;
 pub mod rerun;
 mod safety;
@@ -12,9 +13,11 @@ pub use self::rerun::{
     Obstacle, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout,
 };
 pub use csv::{write_csv, CsvWriter};
+pub use limits::LimitFigures;
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{joint_dynamics_line, summary_table, ObstacleClearance, Summary, SummaryBuilder};
 pub use trace::{
-    ClearanceSegment, Event, EventKind, Measured, Snapshot, StepRecord, TaskStatus, Trace,
+    ClearanceSegment, Event, EventKind, LimitStatus, Measured, Snapshot, StepRecord, TaskStatus,
+    Trace,
 };

@@ -163,6 +163,9 @@ pub struct RunSpec<'a> {
     pub measured: bool,
     /// The trace's extra columns (as in `Trace::with_columns`; empty for none).
     pub extra_columns: &'a [String],
+    /// Whether the trace has the columns of the controller's bounds
+    /// ([`Trace::with_limits`]).
+    pub limits: bool,
     /// Expected number of snapshots (buffers are reserved for it; more is fine).
     pub snapshots: usize,
     /// One `Scalars` entity per trace column (design paths) or per group.
@@ -412,7 +415,11 @@ struct LoggedEvent {
 /// Log level of an event kind.
 fn event_level(kind: &EventKind) -> &'static str {
     match kind {
-        EventKind::ContactStart | EventKind::ContactEnd => rerun::TextLogLevel::INFO,
+        EventKind::ContactStart
+        | EventKind::ContactEnd
+        | EventKind::LimitEnter(_)
+        | EventKind::LimitLeave(_) => rerun::TextLogLevel::INFO,
+        EventKind::StopHit(_) => rerun::TextLogLevel::WARN,
         EventKind::SingularEnter(_)
         | EventKind::SingularLeave(_)
         | EventKind::Saturation(_)
@@ -477,6 +484,8 @@ pub struct RunRecorder {
     measured: bool,
     /// The extra trace columns of this run.
     extra: Vec<String>,
+    /// Whether its rows hold the columns of the controller's bounds.
+    limits: bool,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -512,6 +521,7 @@ impl RunRecorder {
             layout: (0, 0),
             measured: false,
             extra: Vec::new(),
+            limits: false,
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -553,7 +563,8 @@ impl RunRecorder {
         let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
         stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
 
-        let layout = Trace::with_columns(spec.model.nv(), spec.tasks, 0, spec.extra_columns);
+        let layout = Trace::with_limits(spec.model.nv(), spec.tasks, 0, spec.limits)
+            .with_extra(spec.extra_columns);
         let layout = match spec.measured {
             true => layout.with_measured(),
             false => layout,
@@ -596,6 +607,7 @@ impl RunRecorder {
             layout: (spec.model.nv(), spec.tasks),
             measured: spec.measured,
             extra: spec.extra_columns.to_vec(),
+            limits: spec.limits,
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -752,7 +764,7 @@ impl RunRecorder {
     /// An empty trace of this run's layout, room for `rows` rows.
     fn pending_trace(&self, rows: usize) -> Trace {
         let (n, l) = self.layout;
-        let t = Trace::with_columns(n, l, rows, &self.extra);
+        let t = Trace::with_limits(n, l, rows, self.limits).with_extra(&self.extra);
         match self.measured {
             true => t.with_measured(),
             false => t,

@@ -1,6 +1,6 @@
 //! The summary of a run: the metrics users compare between scenes, as a table.
 
-use super::{StepRecord, Trace};
+use super::{LimitFigures, StepRecord, Trace};
 
 /// The summary accumulated online, one step at a time, in constant memory: the run loop feeds
 /// it every step instead of keeping the trace. Gives exactly the numbers of [`Summary::of`]
@@ -164,6 +164,8 @@ pub struct Summary {
     /// Per obstacle of an avoidance task (empty without one): the closest approach and the
     /// time spent closer than the safety distance.
     pub avoidance: Vec<ObstacleClearance>,
+    /// The limit figures, when the scene bounds the controller or a hard stop was hit.
+    pub limits: Option<LimitFigures>,
 }
 
 /// How close the robot came to one obstacle of an avoidance task over a run.
@@ -253,6 +255,9 @@ impl Summary {
                 format!("{} time < {:.3} m", c.obstacle, c.safety),
                 format!("{:.3} s", c.time_below_safety),
             ));
+        }
+        if let Some(l) = &self.limits {
+            rows.extend(l.rows());
         }
         rows.extend([
             ("wall time".into(), format!("{:.2} s", self.wall_time)),

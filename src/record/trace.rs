@@ -47,6 +47,17 @@ pub struct StepRecord<'a> {
     /// Values of the trace's extra columns ([`Trace::with_columns`]; empty for none): the
     /// avoidance task's distances and activations when a scene has one.
     pub extra: &'a [f64],
+    /// The controller's bounds, with `[controller.limits]` (else `None`).
+    pub limits: Option<LimitStatus<'a>>,
+}
+
+/// The controller's bounds at one step: the `limits_active` and `task{k}_scale` columns.
+#[derive(Clone, Copy, Debug)]
+pub struct LimitStatus<'a> {
+    /// Joints held at a bound.
+    pub active: usize,
+    /// Scale of each task's contribution (L; 1 = unscaled).
+    pub scales: &'a [f64],
 }
 
 /// The joint state as the controller measured it (the sensors of `[sensing]`).
@@ -71,6 +82,12 @@ pub enum EventKind {
     SingularLeave(usize),
     /// Joint torques were clamped to the effort limits on this step (joint numbers 1-based).
     Saturation(Vec<usize>),
+    /// Joint `i` (1-based) arrived at a hard stop of the engine.
+    StopHit(usize),
+    /// Joint `i` (1-based) entered the controller's saturation (one of its bounds active).
+    LimitEnter(usize),
+    /// Joint `i` (1-based) left the controller's saturation.
+    LimitLeave(usize),
     /// The run stopped early (divergence, interruption).
     Stopped,
     /// An obstacle's contact force or pressure rose above its limit (obstacle index).
@@ -124,6 +141,8 @@ pub struct ClearanceSegment {
 pub struct Trace {
     n: usize,
     tasks: usize,
+    /// Whether the rows hold `limits_active`, `task{k}_scale` after the standard columns.
+    limits: bool,
     /// Whether the rows hold the measured `q_meas1..n, qd_meas1..n` (before the extra columns).
     measured: bool,
     /// Number of extra columns at the end of each row.
@@ -137,6 +156,12 @@ pub struct Trace {
 impl Trace {
     /// An empty trace for `n` joints and `tasks` tasks, room for `steps` rows.
     pub fn new(n: usize, tasks: usize, steps: usize) -> Self {
+        Self::with_limits(n, tasks, steps, false)
+    }
+
+    /// [`Trace::new`], with (`limits`) the columns of the controller's bounds after the
+    /// others: `limits_active`, `task1_scale..taskL_scale`.
+    pub fn with_limits(n: usize, tasks: usize, steps: usize, limits: bool) -> Self {
         let mut columns = vec!["t".to_string()];
         for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
             columns.extend((1..=n).map(|i| format!("{group}{i}")));
@@ -152,10 +177,15 @@ impl Trace {
         for c in ["contact_fx", "contact_fy", "contact_fz", "contact_active"] {
             columns.push(c.into());
         }
+        if limits {
+            columns.push("limits_active".into());
+            columns.extend((1..=tasks).map(|k| format!("task{k}_scale")));
+        }
         let width = columns.len();
         Self {
             n,
             tasks,
+            limits,
             measured: false,
             extra: 0,
             columns,
@@ -190,7 +220,8 @@ impl Trace {
 
     /// An empty trace of the same layout, with room for `steps` rows.
     pub fn empty_like(&self, steps: usize) -> Self {
-        let t = Self::with_columns(self.n, self.tasks, steps, self.extra_columns());
+        let t = Self::with_limits(self.n, self.tasks, steps, self.limits)
+            .with_extra(self.extra_columns());
         match self.measured {
             true => t.with_measured(),
             false => t,
@@ -200,11 +231,17 @@ impl Trace {
     /// [`Trace::new`] with the extra columns `extra` after the standard ones (each step's
     /// [`StepRecord::extra`] fills them, NaN where it has fewer values).
     pub fn with_columns(n: usize, tasks: usize, steps: usize, extra: &[String]) -> Self {
-        let mut t = Self::new(n, tasks, 0);
-        t.columns.extend(extra.iter().cloned());
-        t.extra = extra.len();
-        t.values = Vec::with_capacity(t.columns.len() * steps);
-        t
+        Self::new(n, tasks, steps).with_extra(extra)
+    }
+
+    /// This layout with the extra columns `extra` at the end of each row (room kept for as
+    /// many rows).
+    pub fn with_extra(mut self, extra: &[String]) -> Self {
+        let rows = self.capacity();
+        self.columns.extend(extra.iter().cloned());
+        self.extra += extra.len();
+        self.values.reserve_exact(rows * self.width());
+        self
     }
 
     /// Names of the extra columns.
@@ -230,6 +267,11 @@ impl Trace {
     /// Number of tasks.
     pub fn task_count(&self) -> usize {
         self.tasks
+    }
+
+    /// Whether the trace has the columns of the controller's bounds.
+    pub fn has_limits(&self) -> bool {
+        self.limits
     }
 
     /// Number of rows (control steps) recorded.
@@ -292,6 +334,13 @@ impl Trace {
         }
         v.extend(s.contact_force.iter());
         v.push(if s.contact_active { 1.0 } else { 0.0 });
+        if self.limits {
+            let l = s.limits;
+            v.push(l.map_or(f64::NAN, |l| l.active as f64));
+            for k in 0..self.tasks {
+                v.push(l.and_then(|l| l.scales.get(k).copied()).unwrap_or(f64::NAN));
+            }
+        }
         if self.measured {
             match s.measured {
                 Some(m) => {

@@ -29,8 +29,8 @@ use crate::control::{
 use crate::dynamics::Data;
 use crate::estimation::{MomentumObserver, ObserverConfig};
 use crate::record::{
-    ClearanceSegment, Event, EventKind, Exceeded, Measured, SafetyMonitor, Snapshot, StepRecord,
-    Summary, SummaryBuilder, TaskStatus, Trace,
+    ClearanceSegment, Event, EventKind, Exceeded, LimitFigures, LimitStatus, Measured,
+    SafetyMonitor, Snapshot, StepRecord, Summary, SummaryBuilder, TaskStatus, Trace,
 };
 use crate::sensing::Sensors;
 use crate::sim::{EngineConfig, IdealContact, SimWorld};
@@ -208,6 +208,10 @@ pub struct Runner<'s> {
     safety: Option<SafetyMonitor>,
     /// Link–obstacle distances, for the avoidance task and the record (when configured).
     proximity: Option<ProximityStage>,
+    /// Per joint: at a hard stop after the last step; held at a bound by the controller.
+    was_at_stop: Vec<bool>,
+    was_limited: Vec<bool>,
+    limits: LimitFigures,
 }
 
 impl<'s> Runner<'s> {
@@ -228,7 +232,8 @@ impl<'s> Runner<'s> {
         let (n, dt) = (scene.model.nv(), scene.file.engine.dt);
         let steps = run_steps(scene, duration)?;
         let sim = build_engine(scene)?;
-        let controller = Controller::new(scene.control_model(), scene.controller.clone())
+        let controller = scene
+            .build_controller()
             .map_err(|e| setup_cause(scene, "controller", e))?;
         let (refs, tool_frame, ori_ref) = references_at_start(scene)?;
         let observer = build_observer(scene)?;
@@ -270,6 +275,9 @@ impl<'s> Runner<'s> {
             saturated_steps: 0,
             safety: safety_monitor(scene),
             proximity,
+            was_at_stop: vec![false; n],
+            was_limited: vec![false; n],
+            limits: LimitFigures::default(),
         })
     }
 
@@ -328,6 +336,8 @@ impl<'s> Runner<'s> {
         self.singular_events(t, sink);
         self.saturation_events(t, saturated, sink);
         self.safety_figures(t, sink);
+        self.stop_events(t, sink);
+        self.limit_events(t, sink);
         if self.k % self.snapshot_every == 0 {
             self.snapshot(t, sink);
         }
@@ -548,7 +558,14 @@ impl<'s> Runner<'s> {
                 qd: s.qd(),
             }),
             extra: self.proximity.as_ref().map_or(&[], |p| p.values()),
+            limits: self.controller.limit_report().map(|r| LimitStatus {
+                active: r.active,
+                scales: &r.scales,
+            }),
         };
+        let limited = record.limits.is_some_and(|l| l.active > 0);
+        let tau = &self.controller.output().tau;
+        self.limits.push(model, &self.q, &self.qd, tau, limited);
         if self.keep {
             self.trace.push(&record);
         }
@@ -654,6 +671,43 @@ impl<'s> Runner<'s> {
         }
     }
 
+    /// A joint arriving at a hard stop of the engine.
+    fn stop_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        for i in 0..self.was_at_stop.len() {
+            let at = self.sim.at_stop()[i];
+            if at && !self.was_at_stop[i] {
+                let text = format!("joint {} hits its hard stop", i + 1);
+                self.event(t, EventKind::StopHit(i + 1), text, sink);
+            }
+            self.was_at_stop[i] = at;
+        }
+    }
+
+    /// A joint entering or leaving the controller's saturation (a bound row held).
+    fn limit_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        for i in 0..self.was_limited.len() {
+            let Some(now) = self.controller.limit_report().map(|r| r.joints[i]) else {
+                return;
+            };
+            if now == self.was_limited[i] {
+                continue;
+            }
+            self.was_limited[i] = now;
+            let (kind, text) = if now {
+                (
+                    EventKind::LimitEnter(i + 1),
+                    format!("joint {} held at a bound", i + 1),
+                )
+            } else {
+                (
+                    EventKind::LimitLeave(i + 1),
+                    format!("joint {} leaves its bound", i + 1),
+                )
+            };
+            self.event(t, kind, text, sink);
+        }
+    }
+
     /// The 3-D snapshot at `t`: body placements, obstacle frames and contacts, to the sink.
     fn snapshot(&mut self, t: f64, sink: &mut dyn RunSink) {
         let data = match &self.sensing {
@@ -724,6 +778,11 @@ impl<'s> Runner<'s> {
         summary.joint_dynamics = crate::record::joint_dynamics_line(&self.scene.model.joints);
         if let Some(stage) = &self.proximity {
             summary.avoidance = stage.clearance(dt);
+        }
+        self.limits.stops_hit = self.sim.stop_hits();
+        self.limits.steps_clamped = self.saturated_steps;
+        if self.scene.limits.is_some() || self.limits.stops_hit > 0 {
+            summary.limits = Some(self.limits);
         }
         RunOutcome {
             trace: self.trace,
@@ -839,6 +898,8 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         obstacle_friction: file.engine.obstacle_friction,
         mesh_collision: file.engine.mesh_collision,
         self_collision: file.engine.self_collision,
+        joint_limits: file.engine.joint_limits,
+        clamp_torques: file.engine.clamp_torques,
     };
     let mut sim = SimWorld::new(model, &config).map_err(|e| setup_cause(scene, "", e))?;
     for spec in obstacle_specs(scene) {

@@ -12,7 +12,7 @@ use super::schema::{ContactModel, SceneFile};
 use super::sensing::check_sensing;
 use super::{KeyframePath, SceneError};
 use crate::control::{
-    ControlError, Controller, ControllerConfig, ControllerKind, TaskConfig, TaskKind,
+    ControlError, Controller, ControllerConfig, ControllerKind, LimitsConfig, TaskConfig, TaskKind,
 };
 use crate::model::{MeshPaths, RobotModel};
 use crate::trajectory::{
@@ -62,6 +62,8 @@ pub struct Scene {
     pub qd0: DVector<f64>,
     /// The controller's configuration.
     pub controller: ControllerConfig,
+    /// `[controller.limits]`: the joint bounds kept inside the solve, if any.
+    pub limits: Option<LimitsConfig>,
     /// One reference per task.
     pub references: Vec<ReferenceConfig>,
     /// One driver path per obstacle.
@@ -282,10 +284,11 @@ impl Scene {
         check_sensing(&scene, model.nv(), &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
         let controller = controller_config(&scene, tasks, &file)?;
+        let limits = limits_config(&scene, &file)?;
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         let control_model = controller_model.as_ref().unwrap_or(&model);
-        Controller::new(control_model, controller.clone())
+        build_controller(control_model, &controller, limits.as_ref())
             .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
@@ -301,6 +304,7 @@ impl Scene {
             q0,
             qd0,
             controller,
+            limits,
             references,
             paths,
             extra_columns: Vec::new(),
@@ -320,17 +324,47 @@ impl Scene {
         self.controller_model.as_ref().unwrap_or(&self.model)
     }
 
-    /// The columns of this scene's trace and CSV, with room for `steps` rows: the measured
-    /// `q_meas`, `qd_meas` after the standard ones when the scene has `[sensing]`, then the
-    /// [`Scene::extra_columns`] (an avoidance task's distances).
+    /// The columns of this scene's trace and CSV, with room for `steps` rows: the bounds'
+    /// `limits_active`, `task{k}_scale` with `[controller.limits]`, the measured `q_meas`,
+    /// `qd_meas` when the scene has `[sensing]`, then the [`Scene::extra_columns`] (an
+    /// avoidance task's distances).
     pub fn trace_layout(&self, steps: usize) -> crate::record::Trace {
         let (n, l) = (self.model.nv(), self.controller.tasks.len());
-        let t = crate::record::Trace::with_columns(n, l, steps, &self.extra_columns);
+        let t = crate::record::Trace::with_limits(n, l, steps, self.limits.is_some())
+            .with_extra(&self.extra_columns);
         match self.file.sensing.is_some() {
             true => t.with_measured(),
             false => t,
         }
     }
+
+    /// The controller of this scene: its configuration, with its `[controller.limits]`, on
+    /// [`Scene::control_model`].
+    pub fn build_controller(&self) -> Result<Controller, ControlError> {
+        build_controller(self.control_model(), &self.controller, self.limits.as_ref())
+    }
+}
+
+/// [`Controller::new`], or [`Controller::with_limits`] when the scene has limits.
+fn build_controller(
+    model: &RobotModel,
+    config: &ControllerConfig,
+    limits: Option<&LimitsConfig>,
+) -> Result<Controller, ControlError> {
+    match limits {
+        Some(l) => Controller::with_limits(model, config.clone(), l),
+        None => Controller::new(model, config.clone()),
+    }
+}
+
+/// `[controller.limits]` (its control period: `engine.dt`).
+fn limits_config(scene: &SceneFile, file: &str) -> Result<Option<LimitsConfig>, SceneError> {
+    let Some(v) = scene.controller.get("limits") else {
+        return Ok(None);
+    };
+    let mut cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
+    cfg.dt = scene.engine.dt;
+    Ok(Some(cfg))
 }
 
 /// How the robot's mesh URIs are resolved: relative to the URDF, `package://` in the
@@ -605,6 +639,7 @@ fn controller_config(
     file: &str,
 ) -> Result<ControllerConfig, SceneError> {
     let mut ctl = scene.controller.clone();
+    ctl.remove("limits");
     let rank_tolerance = match ctl.remove("rank_tolerance") {
         Some(v) => sub::<f64>(v, file, "controller.rank_tolerance")?,
         None => 1e-9,

@@ -101,6 +101,13 @@ pub struct EngineSection {
     /// Whether non-adjacent links collide with each other; default false.
     #[serde(default)]
     pub self_collision: bool,
+    /// Hard stops at the URDF position limits; default `true` (`false`: free joints).
+    #[serde(default = "default_true")]
+    pub joint_limits: bool,
+    /// Clamp the applied torque to the URDF efforts (the actuator's saturation); default
+    /// `true`.
+    #[serde(default = "default_true")]
+    pub clamp_torques: bool,
 }
 
 impl Default for EngineSection {
@@ -111,6 +118,8 @@ impl Default for EngineSection {
             obstacle_friction: default_friction(),
             mesh_collision: MeshCollision::default(),
             self_collision: false,
+            joint_limits: true,
+            clamp_torques: true,
         }
     }
 }
@@ -123,6 +132,9 @@ fn default_substeps() -> usize {
 }
 fn default_friction() -> f64 {
     0.5
+}
+fn default_true() -> bool {
+    true
 }
 
 /// Source of the interaction torque the controller is given.

@@ -23,6 +23,7 @@ pub fn run_spec<'a>(
         tasks: scene.controller.tasks.len(),
         measured: scene.file.sensing.is_some(),
         extra_columns: &scene.extra_columns,
+        limits: scene.limits.is_some(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
         series: SeriesLayout::PerColumn,
         mesh_collision: scene.file.engine.mesh_collision,

@@ -24,6 +24,12 @@ pub struct EngineConfig {
     /// Whether non-adjacent links collide with each other; default `false` (adjacent links
     /// never do).
     pub self_collision: bool,
+    /// Hard stops: the URDF position limits become Rapier multibody joint limits (a joint
+    /// cannot rotate through its stop); default `true`. `false`: free joints.
+    pub joint_limits: bool,
+    /// Actuator saturation: the torque of [`SimWorld::apply_joint_torques`](super::SimWorld)
+    /// is clamped to the URDF effort limits; default `true`. `false`: applied as given.
+    pub clamp_torques: bool,
 }
 
 impl Default for EngineConfig {
@@ -35,6 +41,8 @@ impl Default for EngineConfig {
             obstacle_friction: 0.5,
             mesh_collision: MeshCollision::ConvexHull,
             self_collision: false,
+            joint_limits: true,
+            clamp_torques: true,
         }
     }
 }
