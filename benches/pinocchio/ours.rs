@@ -1,0 +1,111 @@
+//! Our side of `scripts/bench_vs_pinocchio.sh`, the twin of `harness.cpp`: times RNEA,
+//! CRBA and the full dynamics cycle on one URDF, batch by batch, printing
+//! `<kernel> <nanoseconds per call>` per batch and `check <kernel> <values...>` lines for
+//! the script's cross-check against Pinocchio (same inputs, same layout).
+//!
+//! Usage (the script builds and runs it):
+//! `cargo bench --bench vs_pinocchio -- URDF TOOL_FRAME CALLS_PER_BATCH BATCHES`.
+//!
+//! Our CRBA is timed filling **both** triangles of `M` (Pinocchio's fills the upper one).
+
+use nalgebra::{DMatrix, DVector, Vector3};
+use nullspace::dynamics::*;
+use nullspace::model::RobotModel;
+use std::hint::black_box;
+use std::time::Instant;
+
+/// The shared inputs: `q_k = 0.3 + 0.7 sin(1.3 k)`, `q̇_k = 0.5 cos(0.9 k)`,
+/// `q̈_k = sin(2.1 k + 0.4)`.
+fn inputs(n: usize) -> [DVector<f64>; 3] {
+    let k = |k: usize| k as f64;
+    [
+        DVector::from_fn(n, |i, _| 0.3 + 0.7 * (1.3 * k(i)).sin()),
+        DVector::from_fn(n, |i, _| 0.5 * (0.9 * k(i)).cos()),
+        DVector::from_fn(n, |i, _| (2.1 * k(i) + 0.4).sin()),
+    ]
+}
+
+/// Nanoseconds per call of `f` over `calls` calls.
+fn batch(calls: u64, mut f: impl FnMut()) -> f64 {
+    let t0 = Instant::now();
+    for _ in 0..calls {
+        f();
+    }
+    t0.elapsed().as_nanos() as f64 / calls as f64
+}
+
+fn print_check(name: &str, x: impl IntoIterator<Item = f64>) {
+    let values: Vec<String> = x.into_iter().map(|v| format!("{v:e}")).collect();
+    println!("check {name} {}", values.join(" "));
+}
+
+/// The full cycle of issue 22: FK with (q, q̇, 0) (placements, Jacobian columns' axes and
+/// the bias accelerations), CRBA, nonlinear effects, the tool Jacobian and `J̇ q̇`.
+struct Cycle {
+    model: RobotModel,
+    data: Data,
+    j: DMatrix<f64>,
+    acc: nalgebra::Vector6<f64>,
+}
+
+impl Cycle {
+    fn run(&mut self, q: &DVector<f64>, qd: &DVector<f64>) {
+        let (model, data) = (&self.model, &mut self.data);
+        let tool = model.frame_point(model.tip, Vector3::zeros());
+        forward_kinematics(model, data, q);
+        forward_kinematics_derivatives(model, data, qd);
+        point_jacobian(model, data, &tool, &mut self.j);
+        self.acc = point_bias_acceleration(data, &tool);
+        crba(model, data, q);
+        nonlinear_effects(model, data, q, qd);
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // `cargo bench` appends `--bench`.
+    let args: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let [urdf, tool, calls, batches] = args.as_slice() else {
+        return Err("usage: vs_pinocchio URDF TOOL_FRAME CALLS_PER_BATCH BATCHES".into());
+    };
+    let (calls, batches): (u64, u32) = (calls.parse()?, batches.parse()?);
+    let model = RobotModel::from_urdf_file(urdf, tool)?;
+    let n = model.nv();
+    let [q, qd, qdd] = inputs(n);
+    let mut cycle = Cycle {
+        data: Data::new(&model),
+        model,
+        j: DMatrix::zeros(6, n),
+        acc: nalgebra::Vector6::zeros(),
+    };
+
+    let model = &cycle.model.clone();
+    let data = &mut Data::new(model);
+    print_check("rnea", rnea(model, data, &q, &qd, &qdd).iter().copied());
+    let m = crba(model, data, &q);
+    print_check("crba", (0..n).flat_map(|c| (0..=c).map(move |r| m[(r, c)])));
+    cycle.run(&q, &qd);
+    print_check("jacobian", cycle.j.iter().copied());
+    print_check("acceleration", cycle.acc.iter().copied());
+    print_check("nle", cycle.data.nle.iter().copied());
+
+    for b in 0..=batches {
+        let rnea_ns = batch(calls, || {
+            rnea(model, data, black_box(&q), black_box(&qd), black_box(&qdd));
+        });
+        let crba_ns = batch(calls, || {
+            black_box(crba(model, data, black_box(&q)));
+        });
+        let cycle_ns = batch(calls, || {
+            cycle.run(black_box(&q), black_box(&qd));
+            black_box(&cycle.acc);
+        });
+        // Batch 0 is the warm-up.
+        if b > 0 {
+            println!("rnea {rnea_ns:.3}\ncrba {crba_ns:.3}\ncycle {cycle_ns:.3}");
+        }
+    }
+    Ok(())
+}
