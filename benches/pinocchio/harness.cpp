@@ -1,7 +1,7 @@
 // Pinocchio's side of `scripts/bench_vs_pinocchio.sh`: times RNEA, CRBA and the full
 // dynamics cycle on one URDF, batch by batch, and prints one line per batch:
 //
-//   <kernel> <nanoseconds per call>
+//   <kernel> <nanoseconds of thread CPU time per call>
 //
 // plus `check <kernel> <values...>` lines (τ, the upper triangle of M, the tool Jacobian
 // and its classical acceleration) so the script can verify that both sides compute the
@@ -21,7 +21,8 @@
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
-#include <chrono>
+#include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -62,11 +63,19 @@ struct Cycle {
   }
 };
 
+// CPU time of this thread (ns): unlike the wall clock, it does not count the time the
+// thread waits for a core on a loaded machine.
+static double thread_ns() {
+  timespec t;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) * 1e9 + double(t.tv_nsec);
+}
+
+// Nanoseconds of thread CPU time per call of `f` over `calls` calls.
 template <typename F> static double batch(long calls, F &&f) {
-  auto t0 = std::chrono::steady_clock::now();
+  double t0 = thread_ns();
   for (long c = 0; c < calls; ++c) f();
-  auto t1 = std::chrono::steady_clock::now();
-  return std::chrono::duration<double, std::nano>(t1 - t0).count() / double(calls);
+  return (thread_ns() - t0) / double(calls);
 }
 
 static void print_check(const char *name, const double *x, long len) {

@@ -1,6 +1,6 @@
 //! Our side of `scripts/bench_vs_pinocchio.sh`, the twin of `harness.cpp`: times RNEA,
 //! CRBA and the full dynamics cycle on one URDF, batch by batch, printing
-//! `<kernel> <nanoseconds per call>` per batch and `check <kernel> <values...>` lines for
+//! `<kernel> <nanoseconds of thread CPU time per call>` per batch and `check <kernel> <values...>` lines for
 //! the script's cross-check against Pinocchio (same inputs, same layout).
 //!
 //! Usage (the script builds and runs it):
@@ -12,7 +12,6 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::RobotModel;
 use std::hint::black_box;
-use std::time::Instant;
 
 /// The shared inputs: `q_k = 0.3 + 0.7 sin(1.3 k)`, `q̇_k = 0.5 cos(0.9 k)`,
 /// `q̈_k = sin(2.1 k + 0.4)`.
@@ -25,13 +24,25 @@ fn inputs(n: usize) -> [DVector<f64>; 3] {
     ]
 }
 
-/// Nanoseconds per call of `f` over `calls` calls.
+/// CPU time of this thread (ns): unlike the wall clock, it does not count the time the
+/// thread waits for a core on a loaded machine.
+fn thread_ns() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write; the clock id is a constant.
+    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 * 1e9 + t.tv_nsec as f64
+}
+
+/// Nanoseconds of thread CPU time per call of `f` over `calls` calls.
 fn batch(calls: u64, mut f: impl FnMut()) -> f64 {
-    let t0 = Instant::now();
+    let t0 = thread_ns();
     for _ in 0..calls {
         f();
     }
-    t0.elapsed().as_nanos() as f64 / calls as f64
+    (thread_ns() - t0) / calls as f64
 }
 
 fn print_check(name: &str, x: impl IntoIterator<Item = f64>) {

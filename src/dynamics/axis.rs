@@ -48,7 +48,7 @@ const fn plane<const K: usize>() -> (usize, usize) {
 
 /// `R(e_K, θ) v` with `(c, s) = (cos θ, sin θ)`.
 #[inline(always)]
-fn rotate_k<const K: usize>(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+pub(crate) fn rotate_k<const K: usize>(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
     let (a, b) = plane::<K>();
     let mut w = *v;
     w[a] = c * v[a] - s * v[b];
@@ -91,6 +91,65 @@ pub(crate) fn rotate(
         LocalAxis::Aligned(1) => rotate_k::<1>(c, s, v),
         LocalAxis::Aligned(_) => rotate_k::<2>(c, s, v),
         LocalAxis::General => mul3(r, v),
+    }
+}
+
+/// `Rᵀ v` for the rotation `r` of a body of kind `axis`, `(c, s)` its cosine and signed
+/// sine: a vector of the parent's frame expressed in the body's.
+#[inline(always)]
+pub(crate) fn rotate_t(
+    axis: LocalAxis,
+    r: &Matrix3<f64>,
+    (c, s): (f64, f64),
+    v: &Vector3<f64>,
+) -> Vector3<f64> {
+    match axis {
+        LocalAxis::Aligned(0) => rotate_k::<0>(c, -s, v),
+        LocalAxis::Aligned(1) => rotate_k::<1>(c, -s, v),
+        LocalAxis::Aligned(_) => rotate_k::<2>(c, -s, v),
+        LocalAxis::General => Vector3::new(
+            r[(0, 0)] * v.x + r[(1, 0)] * v.y + r[(2, 0)] * v.z,
+            r[(0, 1)] * v.x + r[(1, 1)] * v.y + r[(2, 1)] * v.z,
+            r[(0, 2)] * v.x + r[(1, 2)] * v.y + r[(2, 2)] * v.z,
+        ),
+    }
+}
+
+/// `A R` for the rotation `r` of a body of kind `axis` (`(c, s)` its cosine and signed sine),
+/// `a` its parent's rotation in the root frame: for a plane rotation, the plane's two columns
+/// of `A` rotated and the axis column kept.
+#[inline(always)]
+pub(crate) fn compose(
+    axis: LocalAxis,
+    a: &Matrix3<f64>,
+    r: &Matrix3<f64>,
+    (c, s): (f64, f64),
+) -> Matrix3<f64> {
+    match axis {
+        LocalAxis::Aligned(k) => {
+            let (u, v) = PLANE[k];
+            let (au, av) = (a.column(u), a.column(v));
+            let mut o = *a;
+            o.set_column(u, &(au * c + av * s));
+            o.set_column(v, &(av * c - au * s));
+            o
+        }
+        LocalAxis::General => a * r,
+    }
+}
+
+/// The joint axis `R a` in the root frame of the body of kind `axis` whose rotation in the
+/// root frame is `o_r` (`sign` the sign of an aligned axis, `a` the axis otherwise).
+#[inline(always)]
+pub(crate) fn axis_in_root(
+    axis: LocalAxis,
+    sign: f64,
+    o_r: &Matrix3<f64>,
+    a: &Vector3<f64>,
+) -> Vector3<f64> {
+    match axis {
+        LocalAxis::Aligned(k) => o_r.column(k) * sign,
+        LocalAxis::General => o_r * a,
     }
 }
 
@@ -139,6 +198,12 @@ mod tests {
                 let cs = (theta.cos(), theta.sin());
                 let ax = LocalAxis::Aligned(k);
                 assert!((rotate(ax, &r, cs, &v) - r * v).norm() < 1e-15);
+                assert!((rotate_t(ax, &r, cs, &v) - r.transpose() * v).norm() < 1e-15);
+                let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
+                assert_eq!(compose(ax, &a, &r, cs), a * r);
+                let sign = [1.0, -1.0][k % 2];
+                let axis = Vector3::ith(k, sign);
+                assert_eq!(axis_in_root(ax, sign, &a, &axis), a * axis);
                 let a = transform_inertia(&y, ax, &r, cs, &p);
                 let b = y.transformed_by(&r, &p);
                 assert!((a.h - b.h).norm() < 1e-15);

@@ -1,18 +1,21 @@
 //! Composite rigid-body algorithm: the joint-space inertia matrix `M(q)`.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::axis::{rotate, transform_inertia};
+use super::axis::{rotate_k, transform_inertia, LocalAxis};
 use super::kinematics::update_local_with;
 use super::Data;
-use crate::model::RobotModel;
+use crate::model::{mul3, RobotModel};
 
 /// `M(q)` (n×n, both triangles) into `data.m`.
 ///
 /// Composite inertias `I^c_i = I_i + X_{i+1}ᵀ I^c_{i+1} X_{i+1}` are accumulated tip to root;
 /// `M_ii = S_iᵀ I^c_i S_i` and `M_ji = S_jᵀ (X ... I^c_i S_i)` for `j < i`, the force
 /// `I^c_i S_i` carried from frame to frame as a rotation and a moment shift (never a 6×6
-/// transform; a plane rotation for a joint about a coordinate axis).
+/// transform; a plane rotation for a joint about a coordinate axis). Every column's force is
+/// carried one frame per step of the tip-to-root sweep, all columns at once: the carries of
+/// one step are independent of each other (the same operations, in the same order, as
+/// carrying one column at a time to the root).
 ///
 /// # Examples
 ///
@@ -45,6 +48,8 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         li_p,
         li_cs,
         local_axis,
+        crba_f_n: f_n,
+        crba_f_f: f_f,
         m,
         ..
     } = data;
@@ -53,26 +58,54 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
     let mut ic = model.bodies[n].inertia;
     for i in (1..n + 1).rev() {
         let joint = &model.joints[i - 1];
-        // F = I^c_i S_i in body i's frame.
-        let (mut fnn, mut ff) = joint.inertia_times_subspace(&ic);
+        // Column c = i − 1: F_c = I^c_i S_i in body i's frame. The columns k > c hold their
+        // F_k carried into body i's frame by the previous iterations: project them all.
         let c = i - 1;
-        m[c * n + c] = joint.project(&fnn, &ff);
-        // j = i−1 down to 1: carry F from body j+1's frame into body j's, then project.
-        // (Equal-length slices: index j is joint j+1 and the body j+2 it carries from.)
-        let (r, p) = (&li_r[2..=i], &li_p[2..=i]);
-        let (cs, ax) = (&li_cs[2..=i], &local_axis[2..=i]);
-        let joints = &model.joints[..c];
-        for j in (0..c).rev() {
-            ff = rotate(ax[j], &r[j], cs[j], &ff);
-            fnn = rotate(ax[j], &r[j], cs[j], &fnn) + p[j].cross(&ff);
-            let mji = joints[j].project(&fnn, &ff);
-            m[c * n + j] = mji;
-            m[j * n + c] = mji;
+        (f_n[c], f_f[c]) = joint.inertia_times_subspace(&ic);
+        for k in c..n {
+            let mkc = joint.project(&f_n[k], &f_f[k]);
+            m[k * n + c] = mkc;
+            m[c * n + k] = mkc;
         }
         if i > 1 {
-            ic = transform_inertia(&ic, local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
+            let (ax, r, cs, p) = (local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
+            carry(ax, r, cs, p, &mut f_n[c..n], &mut f_f[c..n]);
+            ic = transform_inertia(&ic, ax, r, cs, p);
             ic.add(&model.bodies[i - 1].inertia);
         }
     }
     &data.m
+}
+
+/// Carries the forces `(n_k, f_k)` from a body's frame into its parent's: `f ← R f`,
+/// `n ← R n + p × f` (`R`, `p` the body's rotation of kind `axis` and origin in its parent).
+/// The columns are independent: one loop per kind of rotation, no dependency between
+/// iterations.
+#[inline(always)]
+fn carry(
+    axis: LocalAxis,
+    r: &Matrix3<f64>,
+    (c, s): (f64, f64),
+    p: &Vector3<f64>,
+    f_n: &mut [Vector3<f64>],
+    f_f: &mut [Vector3<f64>],
+) {
+    #[inline(always)]
+    fn each(
+        rot: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+        p: &Vector3<f64>,
+        f_n: &mut [Vector3<f64>],
+        f_f: &mut [Vector3<f64>],
+    ) {
+        for (n, f) in f_n.iter_mut().zip(f_f.iter_mut()) {
+            *f = rot(f);
+            *n = rot(n) + p.cross(f);
+        }
+    }
+    match axis {
+        LocalAxis::Aligned(0) => each(|v| rotate_k::<0>(c, s, v), p, f_n, f_f),
+        LocalAxis::Aligned(1) => each(|v| rotate_k::<1>(c, s, v), p, f_n, f_f),
+        LocalAxis::Aligned(_) => each(|v| rotate_k::<2>(c, s, v), p, f_n, f_f),
+        LocalAxis::General => each(|v| mul3(r, v), p, f_n, f_f),
+    }
 }

@@ -48,13 +48,17 @@ pub struct Data {
     pub(crate) joint_r0_a: Vec<Matrix3<f64>>,
     /// `R₀ [a]×²` of joint `i` (3×3), the other Rodrigues term.
     pub(crate) joint_r0_aa: Vec<Matrix3<f64>>,
+    /// Fixed rotation of each frame in its body (nf × 3×3), indexed like `model.frames`.
+    pub(crate) frame_r: Vec<Matrix3<f64>>,
+    /// Whether a frame is its body's own (identity placement: no product in FK) (nf).
+    pub(crate) frame_is_body: Vec<bool>,
     /// Which joints rotate about a coordinate axis (closed-form products).
     pub(crate) local_axis: Vec<LocalAxis>,
     /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
     /// Rotation of body `i` in its parent (nb × 3×3), at the `q` of the last forward
-    /// kinematics or RNEA (CRBA updates only those of joints off the coordinate axes).
+    /// kinematics (CRBA and RNEA update only those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in its parent (nb × 3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
@@ -99,6 +103,11 @@ pub struct Data {
     // --- CRBA ---
     /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled), Eq. (11).
     pub m: DMatrix<f64>,
+    /// Moments `n_k` of the forces `F_k = I^c_k S_k` of the columns of `M` being carried to
+    /// the root, each in the frame the sweep has reached (nb × 3; workspace).
+    pub(crate) crba_f_n: Vec<Vector3<f64>>,
+    /// Forces `f_k` of the same (nb × 3; workspace).
+    pub(crate) crba_f_f: Vec<Vector3<f64>>,
     /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
     pub m_chol: DMatrix<f64>,
     // --- Coriolis matrix workspace (root frame, spatial (angular; linear at the origin)) ---
@@ -139,12 +148,22 @@ impl Data {
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
         }
         let li_p0 = joint_p0.clone();
+        let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
+            .map(|f| *f.placement.rotation.to_rotation_matrix().matrix())
+            .collect();
+        let frame_is_body = (model.frames.iter().zip(&frame_r))
+            .map(|(f, r)| {
+                *r == Matrix3::identity() && f.placement.translation.vector == Vector3::zeros()
+            })
+            .collect();
         Self {
             nv: n,
             joint_r0,
             joint_p0,
             joint_r0_a,
             joint_r0_aa,
+            frame_r,
+            frame_is_body,
             local_axis,
             axis_sign,
             // The entries of an aligned joint's li_r off its plane are those of the identity.
@@ -164,11 +183,13 @@ impl Data {
             a_w: z3.clone(),
             a_v: z3.clone(),
             f_n: z3.clone(),
-            f_f: z3,
+            f_f: z3.clone(),
             tau: DVector::zeros(n),
             nle: DVector::zeros(n),
             g: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
+            crba_f_n: z3.clone(),
+            crba_f_f: z3,
             m_chol: DMatrix::zeros(n, n),
             cs: vec![Vector6::zeros(); nb],
             cds: vec![Vector6::zeros(); nb],

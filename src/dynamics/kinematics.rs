@@ -2,7 +2,7 @@
 
 use nalgebra::{DVector, Matrix3, Vector3};
 
-use super::axis::{LocalAxis, PLANE};
+use super::axis::{axis_in_root, compose, LocalAxis, PLANE};
 use super::Data;
 use crate::model::{BodyRates, JointKind, RobotModel};
 
@@ -71,13 +71,20 @@ pub(crate) fn update_local_with<const ALIGNED_R: bool>(
 pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
     update_local(model, data, q);
     for i in 1..=model.nv() {
-        data.o_r[i] = data.o_r[i - 1] * data.li_r[i];
-        data.o_p[i] = data.o_p[i - 1] + data.o_r[i - 1] * data.li_p[i];
+        let parent = data.o_r[i - 1];
+        data.o_r[i] = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
+        data.o_p[i] = data.o_p[i - 1] + parent * data.li_p[i];
     }
     for (f, frame) in model.frames.iter().enumerate() {
         let b = frame.body;
-        data.of_r[f] = data.o_r[b] * frame.placement.rotation.to_rotation_matrix().matrix();
-        data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
+        // A link's own frame is its body's (no product by the identity).
+        if data.frame_is_body[f] {
+            data.of_r[f] = data.o_r[b];
+            data.of_p[f] = data.o_p[b];
+        } else {
+            data.of_r[f] = data.o_r[b] * data.frame_r[f];
+            data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
+        }
     }
 }
 
@@ -96,7 +103,12 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
         );
         // The joint axis is fixed in the parent: its world direction z, and r the lever arm
         // from the parent origin to this body's origin.
-        let z = data.o_r[i] * joint.axis.into_inner();
+        let z = axis_in_root(
+            data.local_axis[i],
+            data.axis_sign[i],
+            &data.o_r[i],
+            &joint.axis,
+        );
         let r = data.o_p[i] - data.o_p[i - 1];
         let mut rates = BodyRates {
             w: w0,

@@ -3,9 +3,43 @@
 
 use nalgebra::{DVector, Vector3};
 
-use super::kinematics::update_local;
+use super::axis::{rotate, rotate_t};
+use super::kinematics::update_local_with;
 use super::Data;
-use crate::model::RobotModel;
+use crate::model::{Joint, JointKind, RobotModel};
+
+/// Velocity `(ω, v)` and acceleration `(ω̇, v̇)` of a body in its own frame.
+struct Motion {
+    w: Vector3<f64>,
+    v: Vector3<f64>,
+    aw: Vector3<f64>,
+    av: Vector3<f64>,
+}
+
+/// Adds the joint's own motion to the parent's (`m`, carried into the body's frame):
+/// `v_i += S q̇`, `a_i += S q̈ + v_i × S q̇`. A revolute joint's `S` has no linear part: its
+/// zero terms are skipped.
+#[inline(always)]
+fn add_joint_motion(joint: &Joint, mut m: Motion, qd: f64, qdd: f64) -> Motion {
+    let (sw, sv) = joint.motion_subspace();
+    match joint.kind {
+        JointKind::Revolute => {
+            m.w += sw * qd;
+            m.aw += sw * qdd;
+            m.aw += m.w.cross(&sw) * qd;
+            m.av += m.v.cross(&sw) * qd;
+        }
+        JointKind::Prismatic => {
+            m.w += sw * qd;
+            m.v += sv * qd;
+            m.aw += sw * qdd;
+            m.aw += m.w.cross(&sw) * qd;
+            m.av += sv * qdd;
+            m.av += (m.w.cross(&sv) + m.v.cross(&sw)) * qd;
+        }
+    }
+    m
+}
 
 /// The two passes of RNEA over body frames, writing the joint torques into `out`.
 /// `qd = None` and `qdd = None` mean zero.
@@ -28,10 +62,11 @@ fn passes(
     };
     for i in 1..=n {
         let joint = &model.joints[i - 1];
-        let (sw, sv) = joint.motion_subspace();
         let qdi = qd.map_or(0.0, |v| v[i - 1]);
         let qddi = qdd.map_or(0.0, |v| v[i - 1]);
-        let rt = data.li_r[i].transpose();
+        // Parent to body: Rᵀ x (a plane rotation for a joint about a coordinate axis).
+        let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
+        let rt = |x: &Vector3<f64>| rotate_t(ax, r, cs, x);
         let p = data.li_p[i];
         let (wp, vp, awp, avp) = (
             data.v_w[i - 1],
@@ -39,11 +74,13 @@ fn passes(
             data.a_w[i - 1],
             data.a_v[i - 1],
         );
-        let w = rt * wp + sw * qdi;
-        let v = rt * (vp + wp.cross(&p)) + sv * qdi;
-        // a_i = X a_p + S q̈ + v_i × S q̇
-        let aw = rt * awp + sw * qddi + w.cross(&sw) * qdi;
-        let av = rt * (avp + awp.cross(&p)) + sv * qddi + (w.cross(&sv) + v.cross(&sw)) * qdi;
+        let carried = Motion {
+            w: rt(&wp),
+            v: rt(&(vp + wp.cross(&p))),
+            aw: rt(&awp),
+            av: rt(&(avp + awp.cross(&p))),
+        };
+        let Motion { w, v, aw, av } = add_joint_motion(joint, carried, qdi, qddi);
         // f_i = I a_i + v_i ×* (I v_i)
         let inertia = &model.bodies[i].inertia;
         let (hn, hf) = inertia.apply(&w, &v);
@@ -66,9 +103,9 @@ fn backward(model: &RobotModel, data: &mut Data) {
         let joint = &model.joints[i - 1];
         data.tau[i - 1] = joint.project(&data.f_n[i], &data.f_f[i]);
         if i > 1 {
-            let r = data.li_r[i];
-            let ff = r * data.f_f[i];
-            let fnn = r * data.f_n[i] + data.li_p[i].cross(&ff);
+            let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
+            let ff = rotate(ax, r, cs, &data.f_f[i]);
+            let fnn = rotate(ax, r, cs, &data.f_n[i]) + data.li_p[i].cross(&ff);
             data.f_f[i - 1] += ff;
             data.f_n[i - 1] += fnn;
         }
@@ -111,7 +148,7 @@ pub fn rnea<'a>(
     qd: &DVector<f64>,
     qdd: &DVector<f64>,
 ) -> &'a DVector<f64> {
-    update_local(model, data, q);
+    update_local_with::<false>(model, data, q);
     passes(model, data, Some(qd), Some(qdd), true);
     backward(model, data);
     &data.tau
@@ -124,7 +161,7 @@ pub fn nonlinear_effects<'a>(
     q: &DVector<f64>,
     qd: &DVector<f64>,
 ) -> &'a DVector<f64> {
-    update_local(model, data, q);
+    update_local_with::<false>(model, data, q);
     passes(model, data, Some(qd), None, true);
     backward(model, data);
     data.nle.copy_from(&data.tau);
@@ -137,7 +174,7 @@ pub fn gravity_torque<'a>(
     data: &'a mut Data,
     q: &DVector<f64>,
 ) -> &'a DVector<f64> {
-    update_local(model, data, q);
+    update_local_with::<false>(model, data, q);
     passes(model, data, None, None, true);
     backward(model, data);
     data.g.copy_from(&data.tau);
