@@ -5,6 +5,8 @@
 //!   with the posture term on task 3 (pseudo-inverse).
 //! - `controller/case2_step`: position + null-space impedance with `τ_msr`, Eq. (32).
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
+//! - `controller/clik_step`: one RK4 step of the CLIK reference generator of the Case II
+//!   scenes (`scenes/case2_*.toml`, pose task along the line, dt = 1 ms), from t = 5 s.
 
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -108,6 +110,11 @@ fn bench(c: &mut Criterion) {
     let q = q0();
     let qd = DVector::from_column_slice(&[0.1, -0.2, 0.05, 0.3, -0.1, 0.2, 0.1]);
     let tau_msr = DVector::from_element(7, 0.3);
+    // Consecutive iterations alternate between q and q + 0.01 (`k` flips): the dynamics
+    // skip the joint transforms of the `q` they have just seen, and a control loop never
+    // repeats one.
+    let qs = [q.add_scalar(0.01), q.clone()];
+    let mut k = 0;
     let mut group = c.benchmark_group("controller");
     let mut c1 = Controller::new(&model, case1()).expect("case I config");
     let p_d = Vector3::new(0.0, -0.39, 0.61);
@@ -129,8 +136,14 @@ fn bench(c: &mut Criterion) {
     c1.set_reference(2, Reference::joints(&[0.4])).expect("ref");
     group.bench_function("case1_step", |b| {
         b.iter(|| {
+            k ^= 1;
             let out = c1
-                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .step(
+                    &model,
+                    black_box(&qs[k]),
+                    black_box(&qd),
+                    black_box(&tau_msr),
+                )
                 .expect("step");
             black_box(out.tau[0]);
         })
@@ -141,8 +154,14 @@ fn bench(c: &mut Criterion) {
         .expect("ref");
     group.bench_function("case2_step", |b| {
         b.iter(|| {
+            k ^= 1;
             let out = c2
-                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                .step(
+                    &model,
+                    black_box(&qs[k]),
+                    black_box(&qd),
+                    black_box(&tau_msr),
+                )
                 .expect("step");
             black_box(out.tau[0]);
         })
@@ -152,15 +171,53 @@ fn bench(c: &mut Criterion) {
     group.bench_function("dynamics_update", |b| {
         b.iter(|| {
             use nullspace::dynamics::*;
-            forward_kinematics(&model, &mut data, black_box(&q));
+            k ^= 1;
+            let q = black_box(&qs[k]);
+            forward_kinematics(&model, &mut data, q);
             forward_kinematics_derivatives(&model, &mut data, black_box(&qd));
-            crba(&model, &mut data, &q);
+            crba(&model, &mut data, q);
             factor_mass_matrix(&mut data).expect("M positive definite");
-            nonlinear_effects(&model, &mut data, &q, &qd);
+            nonlinear_effects(&model, &mut data, q, &qd);
             black_box(data.nle[0]);
         })
     });
+    let clik = clik(&model);
+    group.bench_function("clik_step", |b| {
+        b.iter_batched_ref(
+            || clik.clone(),
+            |c| {
+                c.step(&model, black_box(1e-3)).expect("CLIK step");
+                black_box(c.qdd()[0]);
+            },
+            criterion::BatchSize::SmallInput,
+        )
+    });
     group.finish();
+}
+
+/// The CLIK generator of `scenes/case2_engine_msr.toml`, advanced to t = 5 s (mid-line).
+fn clik(model: &RobotModel) -> nullspace::trajectory::Clik {
+    let config: nullspace::trajectory::ClikConfig = toml::from_str(
+        r#"
+        posture = [1.1707963267948966, 0.0, 0.4, -1.5707963267948966, 0.0, 1.5707963267948966, 2.0943951023931953]
+        kp = 100.0
+        kd = 20.0
+        kn = 16.0
+        dn = 8.0
+        [task]
+        kind = "pose"
+        position = { kind = "line", from = [0.0, -0.39, 0.61], to = [0.085, -0.085, 0.597], time_law = { shape = "quintic", duration = 10.0 } }
+        orientation = { kind = "constant", rotation = [[-0.866, -0.5, 0.0], [0.5, -0.866, 0.0], [0.0, 0.0, 1.0]] }
+        "#,
+    )
+    .expect("CLIK config parses");
+    let mut clik = config
+        .build("reference", model, &q0(), 0.0)
+        .expect("CLIK config builds");
+    for k in 1..=5000 {
+        clik.advance_to(model, k as f64 * 1e-3).expect("CLIK step");
+    }
+    clik
 }
 
 criterion_group!(benches, bench);

@@ -115,30 +115,33 @@ fn bench(c: &mut Criterion) {
         let qdd = DVector::from_fn(n, |i, _| 0.5 * ((i as f64) * 0.4).sin());
         let mut j = DMatrix::zeros(6, n);
         let tool = model.frame_point(model.tip, Vector3::zeros());
+        // Consecutive iterations alternate between q and q + 0.01 (`k` flips): `Data` skips
+        // the joint transforms of the `q` it has just seen, and a control loop never repeats one.
+        let qs = [q.add_scalar(0.01), q.clone()];
+        let mut k = 0;
         g.bench_with_input(BenchmarkId::new("rnea", n), &n, |b, _| {
             b.iter(|| {
-                rnea(
-                    &model,
-                    &mut data,
-                    black_box(&q),
-                    black_box(&qd),
-                    black_box(&qdd),
-                );
+                k ^= 1;
+                let q = black_box(&qs[k]);
+                rnea(&model, &mut data, q, black_box(&qd), black_box(&qdd));
             })
         });
         g.bench_with_input(BenchmarkId::new("crba", n), &n, |b, _| {
             b.iter(|| {
-                crba(&model, &mut data, black_box(&q));
+                k ^= 1;
+                crba(&model, &mut data, black_box(&qs[k]));
             })
         });
         g.bench_with_input(BenchmarkId::new("full_cycle", n), &n, |b, _| {
             b.iter(|| {
-                forward_kinematics(&model, &mut data, black_box(&q));
+                k ^= 1;
+                let q = black_box(&qs[k]);
+                forward_kinematics(&model, &mut data, q);
                 forward_kinematics_derivatives(&model, &mut data, black_box(&qd));
                 point_jacobian(&model, &data, &tool, &mut j);
                 black_box(point_bias_acceleration(&data, &tool));
-                crba(&model, &mut data, &q);
-                nonlinear_effects(&model, &mut data, &q, &qd);
+                crba(&model, &mut data, q);
+                nonlinear_effects(&model, &mut data, q, &qd);
             })
         });
         let tau_msr = DVector::from_element(n, 0.1);
@@ -148,8 +151,14 @@ fn bench(c: &mut Criterion) {
         ] {
             g.bench_with_input(BenchmarkId::new(id, n), &n, |b, _| {
                 b.iter(|| {
+                    k ^= 1;
                     let out = ctrl
-                        .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
+                        .step(
+                            &model,
+                            black_box(&qs[k]),
+                            black_box(&qd),
+                            black_box(&tau_msr),
+                        )
                         .expect("step");
                     black_box(out.tau[0]);
                 })

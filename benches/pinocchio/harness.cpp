@@ -118,12 +118,20 @@ int main(int argc, char **argv) {
   print_check("acceleration", acc.data(), 6);
   print_check("nle", data.nle.data(), model.nv);
 
-  auto rnea = [&] { opaque(q), pin::rnea(model, data, q, v, a), opaque(data.tau); };
-  auto crba = [&] { opaque(q), pin::crba(model, data, q), opaque(data.M); };
-  auto crba_world = [&] {
-    opaque(q), pin::crba(model, data, q, pin::Convention::WORLD), opaque(data.M);
+  // Consecutive calls alternate between q and q + 0.01, as in ours.rs.
+  Eigen::VectorXd qs[2] = {q.array() + 0.01, q};
+  int flip = 0;
+  auto next_q = [&]() -> const Eigen::VectorXd & {
+    flip ^= 1;
+    opaque(qs[flip]);
+    return qs[flip];
   };
-  auto full = [&] { opaque(q), cycle.run(q, v), opaque(cycle.acc), opaque(cycle.j); };
+  auto rnea = [&] { pin::rnea(model, data, next_q(), v, a), opaque(data.tau); };
+  auto crba = [&] { pin::crba(model, data, next_q()), opaque(data.M); };
+  auto crba_world = [&] {
+    pin::crba(model, data, next_q(), pin::Convention::WORLD), opaque(data.M);
+  };
+  auto full = [&] { cycle.run(next_q(), v), opaque(cycle.acc), opaque(cycle.j); };
   batch(calls, rnea), batch(calls, crba), batch(calls, crba_world), batch(calls, full); // warm-up
   for (int b = 0; b < batches; ++b) {
     std::printf("rnea %.3f\n", batch(calls, rnea));

@@ -102,15 +102,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     print_check("acceleration", cycle.acc.iter().copied());
     print_check("nle", cycle.data.nle.iter().copied());
 
+    // Consecutive calls alternate between q and q + 0.01: no call sees the q of the one
+    // before (each kernel evaluates its joint transforms, see docs/performance.md).
+    let qs = [q.add_scalar(0.01), q];
+    let mut flip = 0;
+    let mut next_q = || {
+        flip ^= 1;
+        black_box(&qs[flip])
+    };
     for b in 0..=batches {
         let rnea_ns = batch(calls, || {
-            rnea(model, data, black_box(&q), black_box(&qd), black_box(&qdd));
+            rnea(model, data, next_q(), black_box(&qd), black_box(&qdd));
         });
         let crba_ns = batch(calls, || {
-            black_box(crba(model, data, black_box(&q)));
+            black_box(crba(model, data, next_q()));
         });
         let cycle_ns = batch(calls, || {
-            cycle.run(black_box(&q), black_box(&qd));
+            cycle.run(next_q(), black_box(&qd));
             black_box(&cycle.acc);
         });
         // Batch 0 is the warm-up.

@@ -2,10 +2,10 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::axis::{rotate_k, transform_inertia, LocalAxis};
+use super::axis::{rotate_k, transform_inertia, LocalAxis, PLANE};
 use super::kinematics::update_local_with;
 use super::Data;
-use crate::model::{mul3, RobotModel};
+use crate::model::{mul3, Inertia, Joint, RobotModel};
 
 /// `M(q)` (n×n, both triangles) into `data.m`.
 ///
@@ -48,6 +48,7 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         li_p,
         li_cs,
         local_axis,
+        axis_sign,
         crba_f_n: f_n,
         crba_f_f: f_f,
         m,
@@ -61,11 +62,20 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         // Column c = i − 1: F_c = I^c_i S_i in body i's frame. The columns k > c hold their
         // F_k carried into body i's frame by the previous iterations: project them all.
         let c = i - 1;
-        (f_n[c], f_f[c]) = joint.inertia_times_subspace(&ic);
-        for k in c..n {
-            let mkc = joint.project(&f_n[k], &f_f[k]);
-            m[k * n + c] = mkc;
-            m[c * n + k] = mkc;
+        (f_n[c], f_f[c]) = inertia_times_axis(joint, local_axis[i], axis_sign[i], &ic);
+        // Column c of M from row c down (contiguous), then row c mirrored from it (stride n).
+        let (left, right) = m.split_at_mut(c * n + n);
+        let column = &mut left[c * n + c..];
+        project(
+            joint,
+            local_axis[i],
+            axis_sign[i],
+            &f_n[c..n],
+            &f_f[c..n],
+            column,
+        );
+        for (mck, mkc) in right.iter_mut().skip(c).step_by(n).zip(&column[1..]) {
+            *mck = *mkc;
         }
         if i > 1 {
             let (ax, r, cs, p) = (local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
@@ -75,6 +85,54 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         }
     }
     &data.m
+}
+
+/// `I S` of the joint (`axis`, `sign` its [`LocalAxis`] and axis sign), `y` an inertia in
+/// its body's frame: for `±e_k`, `(±I_O e_k, ±e_k × h)` picked out (the same values as the
+/// products with `±e_k`), [`Joint::inertia_times_subspace`] otherwise.
+#[inline(always)]
+fn inertia_times_axis(
+    joint: &Joint,
+    axis: LocalAxis,
+    sign: f64,
+    y: &Inertia,
+) -> (Vector3<f64>, Vector3<f64>) {
+    match axis {
+        LocalAxis::Aligned(k) => {
+            let (u, v) = PLANE[k];
+            let mut exh = Vector3::zeros();
+            exh[u] = -(sign * y.h[v]);
+            exh[v] = sign * y.h[u];
+            (y.i_o.column(k) * sign, exh)
+        }
+        LocalAxis::General => joint.inertia_times_subspace(y),
+    }
+}
+
+/// `m_k = S_iᵀ F_k` of every force `(n_k, f_k)` in body i's frame (`axis`, `sign` its joint's
+/// [`LocalAxis`] and axis sign): `±n_k` along the axis of a joint about a coordinate axis
+/// (the same value as the dot product with `±e_k`), `Sᵀ F` otherwise.
+#[inline(always)]
+fn project(
+    joint: &Joint,
+    axis: LocalAxis,
+    sign: f64,
+    f_n: &[Vector3<f64>],
+    f_f: &[Vector3<f64>],
+    m: &mut [f64],
+) {
+    match axis {
+        LocalAxis::Aligned(k) => {
+            for (mk, nk) in m.iter_mut().zip(f_n) {
+                *mk = sign * nk[k];
+            }
+        }
+        LocalAxis::General => {
+            for ((mk, nk), fk) in m.iter_mut().zip(f_n).zip(f_f) {
+                *mk = joint.project(nk, fk);
+            }
+        }
+    }
 }
 
 /// Carries the forces `(n_k, f_k)` from a body's frame into its parent's: `f ← R f`,

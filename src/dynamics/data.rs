@@ -57,6 +57,8 @@ pub struct Data {
     /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
+    /// The `q` of the local placements `li_r`, `li_p`, `li_cs` (see [`LocalQ`]).
+    pub(crate) local_q: LocalQ,
     /// Rotation of body `i` in its parent (nb × 3×3), at the `q` of the last forward
     /// kinematics (CRBA and RNEA update only those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
@@ -125,6 +127,59 @@ pub struct Data {
     pub c: DMatrix<f64>,
 }
 
+/// The configuration `q` (n) the local placements of a [`Data`] were evaluated at, so that
+/// algorithms called one after the other at the same `q` (forward kinematics, CRBA, RNEA)
+/// evaluate the joint transforms (sines, cosines, rotations) once. Compared bit for bit:
+/// any other `q` evaluates them again.
+#[derive(Clone, Debug)]
+pub(crate) struct LocalQ {
+    /// The `q` of the placements (n; meaningless while `state` is `Stale`).
+    q: DVector<f64>,
+    /// How much of the placements belongs to `q`.
+    state: LocalState,
+}
+
+/// See [`LocalQ`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LocalState {
+    /// No placements yet.
+    Stale,
+    /// All but `li_r` of the joints about a coordinate axis (CRBA, RNEA).
+    NoAlignedR,
+    /// Every placement (forward kinematics).
+    Full,
+}
+
+impl LocalQ {
+    /// Whether the placements are those of `q`, including every `li_r` if `aligned_r`.
+    #[inline]
+    pub(crate) fn holds(&self, q: &DVector<f64>, aligned_r: bool) -> bool {
+        let state_ok = match self.state {
+            LocalState::Stale => false,
+            LocalState::NoAlignedR => !aligned_r,
+            LocalState::Full => true,
+        };
+        state_ok
+            && q.len() == self.q.len()
+            && (q.as_slice().iter().zip(self.q.as_slice())).all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+
+    /// Records that the placements were just evaluated at `q` (every `li_r` if `aligned_r`).
+    #[inline]
+    pub(crate) fn set(&mut self, q: &DVector<f64>, aligned_r: bool) {
+        if q.len() != self.q.len() {
+            self.state = LocalState::Stale;
+            return;
+        }
+        self.q.as_mut_slice().copy_from_slice(q.as_slice());
+        self.state = if aligned_r {
+            LocalState::Full
+        } else {
+            LocalState::NoAlignedR
+        };
+    }
+}
+
 impl Data {
     /// Allocates the workspace of `model`.
     pub fn new(model: &RobotModel) -> Self {
@@ -170,6 +225,10 @@ impl Data {
             li_r: vec![Matrix3::identity(); nb],
             li_p: li_p0,
             li_cs: vec![(1.0, 0.0); nb],
+            local_q: LocalQ {
+                q: DVector::zeros(n),
+                state: LocalState::Stale,
+            },
             o_r: vec![Matrix3::identity(); nb],
             o_p: z3.clone(),
             of_r: vec![Matrix3::identity(); nf],

@@ -21,13 +21,25 @@ pub(crate) fn update_local(model: &RobotModel, data: &mut Data, q: &DVector<f64>
 }
 
 /// [`update_local`], leaving `li_r` of the [`LocalAxis::Aligned`] joints untouched when
-/// `ALIGNED_R` is false (for algorithms that rotate by `li_cs` alone).
+/// `ALIGNED_R` is false (for algorithms that rotate by `li_cs` alone). Nothing to do when
+/// the placements already are those of this very `q` (bit for bit: `LocalQ` in `data.rs`):
+/// a cycle of FK, CRBA and nonlinear effects at one `q` evaluates the joint transforms once.
 #[inline]
 pub(crate) fn update_local_with<const ALIGNED_R: bool>(
     model: &RobotModel,
     data: &mut Data,
     q: &DVector<f64>,
 ) {
+    if data.local_q.holds(q, ALIGNED_R) {
+        return;
+    }
+    local_placements::<ALIGNED_R>(model, data, q);
+    data.local_q.set(q, ALIGNED_R);
+}
+
+/// The joint transforms of [`update_local_with`], always evaluated.
+#[inline]
+fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
     for (k, joint) in model.joints.iter().enumerate() {
         let i = k + 1;
         // The joint transform `X_J(q)` from the precomputed forms in `data` (a three-way
@@ -121,5 +133,45 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
         data.ov[i] = rates.v;
         data.odw[i] = rates.dw;
         data.odv[i] = rates.dv;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::{crba, rnea};
+
+    fn lwr() -> RobotModel {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+        RobotModel::from_urdf_file(path, "tool").expect("LWR URDF loads")
+    }
+
+    /// The placements remembered for one `q` are never those of another, and the CRBA's
+    /// (without the aligned `li_r`) never stand in for forward kinematics' (with them).
+    #[test]
+    fn remembered_placements_are_those_of_the_q_asked_for() {
+        let model = lwr();
+        let q1 = DVector::from_vec(vec![0.3, -0.7, 1.1, -1.4, 0.5, 0.9, -2.0]);
+        let q2 = q1.add_scalar(1e-3);
+        let qd = DVector::from_element(7, 0.4);
+        let mut fresh = Data::new(&model);
+        forward_kinematics(&model, &mut fresh, &q1);
+        let m1 = crba(&model, &mut Data::new(&model), &q1).clone();
+        let tau2 = rnea(&model, &mut Data::new(&model), &q2, &qd, &qd).clone();
+
+        let mut data = Data::new(&model);
+        crba(&model, &mut data, &q1);
+        forward_kinematics(&model, &mut data, &q1);
+        assert_eq!(data.li_r, fresh.li_r);
+        assert_eq!(data.o_r, fresh.o_r);
+        assert_eq!(data.of_p, fresh.of_p);
+        assert_eq!(rnea(&model, &mut data, &q2, &qd, &qd), &tau2);
+        assert_eq!(crba(&model, &mut data, &q1), &m1);
+        // -0.0 and 0.0 are different configurations bit for bit: evaluated again.
+        let (mut z1, mut z2) = (q1.clone(), q1.clone());
+        (z1[0], z2[0]) = (0.0, -0.0);
+        forward_kinematics(&model, &mut data, &z1);
+        forward_kinematics(&model, &mut data, &z2);
+        assert_eq!(data.li_cs[1].1.to_bits(), (-0.0f64).to_bits());
     }
 }
