@@ -138,21 +138,6 @@ pub(crate) fn compose(
     }
 }
 
-/// The joint axis `R a` in the root frame of the body of kind `axis` whose rotation in the
-/// root frame is `o_r` (`sign` the sign of an aligned axis, `a` the axis otherwise).
-#[inline(always)]
-pub(crate) fn axis_in_root(
-    axis: LocalAxis,
-    sign: f64,
-    o_r: &Matrix3<f64>,
-    a: &Vector3<f64>,
-) -> Vector3<f64> {
-    match axis {
-        LocalAxis::Aligned(k) => o_r.column(k) * sign,
-        LocalAxis::General => o_r * a,
-    }
-}
-
 /// The inertia `y` of a body expressed in its parent: rotation `r` (of kind `axis`, cosine
 /// and signed sine `(c, s)`), origin `p`.
 #[inline]
@@ -201,9 +186,6 @@ mod tests {
                 assert!((rotate_t(ax, &r, cs, &v) - r.transpose() * v).norm() < 1e-15);
                 let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
                 assert_eq!(compose(ax, &a, &r, cs), a * r);
-                let sign = [1.0, -1.0][k % 2];
-                let axis = Vector3::ith(k, sign);
-                assert_eq!(axis_in_root(ax, sign, &a, &axis), a * axis);
                 let a = transform_inertia(&y, ax, &r, cs, &p);
                 let b = y.transformed_by(&r, &p);
                 assert!((a.h - b.h).norm() < 1e-15);

@@ -2,7 +2,6 @@
 
 use nalgebra::{DMatrix, Vector3, Vector6};
 
-use super::axis::axis_in_root;
 use super::Data;
 use crate::model::{FrameId, LinkPoint, RobotModel};
 
@@ -20,12 +19,7 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     j.fill(0.0);
     for (k, joint) in model.joints.iter().enumerate().take(point.body) {
         let i = k + 1;
-        let z = axis_in_root(
-            data.local_axis[i],
-            data.axis_sign[i],
-            &data.o_r[i],
-            &joint.axis,
-        );
+        let z = data.o_r[i] * joint.axis.into_inner();
         let (lin, ang) = joint.point_motion(&z, &data.o_p[i], &p);
         j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
         j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);

@@ -2,7 +2,7 @@
 
 use nalgebra::{DVector, Matrix3, Vector3};
 
-use super::axis::{axis_in_root, compose, LocalAxis, PLANE};
+use super::axis::{compose, LocalAxis, PLANE};
 use super::Data;
 use crate::model::{BodyRates, JointKind, RobotModel};
 
@@ -115,12 +115,7 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
         );
         // The joint axis is fixed in the parent: its world direction z, and r the lever arm
         // from the parent origin to this body's origin.
-        let z = axis_in_root(
-            data.local_axis[i],
-            data.axis_sign[i],
-            &data.o_r[i],
-            &joint.axis,
-        );
+        let z = data.o_r[i] * joint.axis.into_inner();
         let r = data.o_p[i] - data.o_p[i - 1];
         let mut rates = BodyRates {
             w: w0,

@@ -500,26 +500,6 @@ impl Clik {
     }
 }
 
-/// `a += J Jᵀ` (6×6) and `jz += J z` (6), `J` 6×n: column by column, the upper triangle of
-/// the symmetric `J Jᵀ` only, then mirrored (every entry the same sum, in the same order, as
-/// the full outer products `Σ_k J_k J_kᵀ`).
-#[inline]
-fn accumulate_jjt(j: &DMatrix<f64>, z: &DVector<f64>, a: &mut Matrix6<f64>, jz: &mut Vector6<f64>) {
-    for (col, zk) in j.as_slice().chunks_exact(6).zip(z.iter()) {
-        for c in 0..6 {
-            for r in 0..=c {
-                a[(r, c)] += col[r] * col[c];
-            }
-            jz[c] += col[c] * zk;
-        }
-    }
-    for c in 0..6 {
-        for r in c + 1..6 {
-            a[(r, c)] = a[(c, r)];
-        }
-    }
-}
-
 /// The CLIK law at `(t, q, v)` into `out` (n); returns the task error at `(t, q)`.
 fn acceleration(
     law: &Law,
@@ -580,7 +560,11 @@ fn acceleration(
             ws.j.row_mut(i).fill(0.0);
         }
     }
-    accumulate_jjt(&ws.j, &ws.z, &mut a, &mut jz);
+    for k in 0..n {
+        let col: Vector6<f64> = ws.j.fixed_view::<6, 1>(0, k).into_owned();
+        a += col * col.transpose();
+        jz += col * ws.z[k];
+    }
     let mut rhs = Vector6::zeros();
     for i in 0..6 {
         if law.task.row_used(i) {
