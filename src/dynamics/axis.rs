@@ -94,27 +94,6 @@ pub(crate) fn rotate(
     }
 }
 
-/// `Rᵀ v` for the rotation `r` of a body of kind `axis`, `(c, s)` its cosine and signed
-/// sine: a vector of the parent's frame expressed in the body's.
-#[inline(always)]
-pub(crate) fn rotate_t(
-    axis: LocalAxis,
-    r: &Matrix3<f64>,
-    (c, s): (f64, f64),
-    v: &Vector3<f64>,
-) -> Vector3<f64> {
-    match axis {
-        LocalAxis::Aligned(0) => rotate_k::<0>(c, -s, v),
-        LocalAxis::Aligned(1) => rotate_k::<1>(c, -s, v),
-        LocalAxis::Aligned(_) => rotate_k::<2>(c, -s, v),
-        LocalAxis::General => Vector3::new(
-            r[(0, 0)] * v.x + r[(1, 0)] * v.y + r[(2, 0)] * v.z,
-            r[(0, 1)] * v.x + r[(1, 1)] * v.y + r[(2, 1)] * v.z,
-            r[(0, 2)] * v.x + r[(1, 2)] * v.y + r[(2, 2)] * v.z,
-        ),
-    }
-}
-
 /// `A R` for the rotation `r` of a body of kind `axis` (`(c, s)` its cosine and signed sine),
 /// `a` its parent's rotation in the root frame: for a plane rotation, the plane's two columns
 /// of `A` rotated and the axis column kept.
@@ -183,7 +162,8 @@ mod tests {
                 let cs = (theta.cos(), theta.sin());
                 let ax = LocalAxis::Aligned(k);
                 assert!((rotate(ax, &r, cs, &v) - r * v).norm() < 1e-15);
-                assert!((rotate_t(ax, &r, cs, &v) - r.transpose() * v).norm() < 1e-15);
+                let cs_t = (cs.0, -cs.1);
+                assert!((rotate(ax, &r, cs_t, &v) - r.transpose() * v).norm() < 1e-15);
                 let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
                 assert_eq!(compose(ax, &a, &r, cs), a * r);
                 let a = transform_inertia(&y, ax, &r, cs, &p);

@@ -3,7 +3,7 @@
 
 use nalgebra::{DVector, Vector3};
 
-use super::axis::{rotate, rotate_t};
+use super::axis::{rotate, LocalAxis};
 use super::kinematics::update_local_with;
 use super::Data;
 use crate::model::{Joint, JointKind, RobotModel};
@@ -64,9 +64,12 @@ fn passes(
         let joint = &model.joints[i - 1];
         let qdi = qd.map_or(0.0, |v| v[i - 1]);
         let qddi = qdd.map_or(0.0, |v| v[i - 1]);
-        // Parent to body: Rᵀ x (a plane rotation for a joint about a coordinate axis).
-        let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
-        let rt = |x: &Vector3<f64>| rotate_t(ax, r, cs, x);
+        // Parent to body: Rᵀ x (a plane rotation by −θ for a joint about a coordinate axis).
+        let (ax, r, (c, s)) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
+        let rt = |x: &Vector3<f64>| match ax {
+            LocalAxis::General => r.transpose() * x,
+            aligned => rotate(aligned, r, (c, -s), x),
+        };
         let p = data.li_p[i];
         let (wp, vp, awp, avp) = (
             data.v_w[i - 1],
