@@ -48,7 +48,7 @@ const fn plane<const K: usize>() -> (usize, usize) {
 
 /// `R(e_K, θ) v` with `(c, s) = (cos θ, sin θ)`.
 #[inline(always)]
-fn rotate_k<const K: usize>(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
+pub(crate) fn rotate_k<const K: usize>(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
     let (a, b) = plane::<K>();
     let mut w = *v;
     w[a] = c * v[a] - s * v[b];
@@ -91,6 +91,29 @@ pub(crate) fn rotate(
         LocalAxis::Aligned(1) => rotate_k::<1>(c, s, v),
         LocalAxis::Aligned(_) => rotate_k::<2>(c, s, v),
         LocalAxis::General => mul3(r, v),
+    }
+}
+
+/// `A R` for the rotation `r` of a body of kind `axis` (`(c, s)` its cosine and signed sine),
+/// `a` its parent's rotation in the root frame: for a plane rotation, the plane's two columns
+/// of `A` rotated and the axis column kept.
+#[inline(always)]
+pub(crate) fn compose(
+    axis: LocalAxis,
+    a: &Matrix3<f64>,
+    r: &Matrix3<f64>,
+    (c, s): (f64, f64),
+) -> Matrix3<f64> {
+    match axis {
+        LocalAxis::Aligned(k) => {
+            let (u, v) = PLANE[k];
+            let (au, av) = (a.column(u), a.column(v));
+            let mut o = *a;
+            o.set_column(u, &(au * c + av * s));
+            o.set_column(v, &(av * c - au * s));
+            o
+        }
+        LocalAxis::General => a * r,
     }
 }
 
@@ -139,6 +162,10 @@ mod tests {
                 let cs = (theta.cos(), theta.sin());
                 let ax = LocalAxis::Aligned(k);
                 assert!((rotate(ax, &r, cs, &v) - r * v).norm() < 1e-15);
+                let cs_t = (cs.0, -cs.1);
+                assert!((rotate(ax, &r, cs_t, &v) - r.transpose() * v).norm() < 1e-15);
+                let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
+                assert_eq!(compose(ax, &a, &r, cs), a * r);
                 let a = transform_inertia(&y, ax, &r, cs, &p);
                 let b = y.transformed_by(&r, &p);
                 assert!((a.h - b.h).norm() < 1e-15);

@@ -48,13 +48,19 @@ pub struct Data {
     pub(crate) joint_r0_a: Vec<Matrix3<f64>>,
     /// `R₀ [a]×²` of joint `i` (3×3), the other Rodrigues term.
     pub(crate) joint_r0_aa: Vec<Matrix3<f64>>,
+    /// Fixed rotation of each frame in its body (nf × 3×3), indexed like `model.frames`.
+    pub(crate) frame_r: Vec<Matrix3<f64>>,
+    /// Whether a frame is its body's own (identity placement: no product in FK) (nf).
+    pub(crate) frame_is_body: Vec<bool>,
     /// Which joints rotate about a coordinate axis (closed-form products).
     pub(crate) local_axis: Vec<LocalAxis>,
     /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
     // --- forward kinematics ---
+    /// The `q` of the local placements `li_r`, `li_p`, `li_cs` (see [`LocalQ`]).
+    pub(crate) local_q: LocalQ,
     /// Rotation of body `i` in its parent (nb × 3×3), at the `q` of the last forward
-    /// kinematics or RNEA (CRBA updates only those of joints off the coordinate axes).
+    /// kinematics (CRBA and RNEA update only those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in its parent (nb × 3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
@@ -99,6 +105,11 @@ pub struct Data {
     // --- CRBA ---
     /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled), Eq. (11).
     pub m: DMatrix<f64>,
+    /// Moments `n_k` of the forces `F_k = I^c_k S_k` of the columns of `M` being carried to
+    /// the root, each in the frame the sweep has reached (nb × 3; workspace).
+    pub(crate) crba_f_n: Vec<Vector3<f64>>,
+    /// Forces `f_k` of the same (nb × 3; workspace).
+    pub(crate) crba_f_f: Vec<Vector3<f64>>,
     /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
     pub m_chol: DMatrix<f64>,
     // --- Coriolis matrix workspace (root frame, spatial (angular; linear at the origin)) ---
@@ -114,6 +125,59 @@ pub struct Data {
     pub(crate) c_bc: Vec<Matrix6<f64>>,
     /// Coriolis matrix `C(q, q̇)` (n×n) in Christoffel form: `Ṁ − 2C` skew-symmetric.
     pub c: DMatrix<f64>,
+}
+
+/// The configuration `q` (n) the local placements of a [`Data`] were evaluated at, so that
+/// algorithms called one after the other at the same `q` (forward kinematics, CRBA, RNEA)
+/// evaluate the joint transforms (sines, cosines, rotations) once. Compared bit for bit:
+/// any other `q` evaluates them again.
+#[derive(Clone, Debug)]
+pub(crate) struct LocalQ {
+    /// The `q` of the placements (n; meaningless while `state` is `Stale`).
+    q: DVector<f64>,
+    /// How much of the placements belongs to `q`.
+    state: LocalState,
+}
+
+/// See [`LocalQ`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LocalState {
+    /// No placements yet.
+    Stale,
+    /// All but `li_r` of the joints about a coordinate axis (CRBA, RNEA).
+    NoAlignedR,
+    /// Every placement (forward kinematics).
+    Full,
+}
+
+impl LocalQ {
+    /// Whether the placements are those of `q`, including every `li_r` if `aligned_r`.
+    #[inline]
+    pub(crate) fn holds(&self, q: &DVector<f64>, aligned_r: bool) -> bool {
+        let state_ok = match self.state {
+            LocalState::Stale => false,
+            LocalState::NoAlignedR => !aligned_r,
+            LocalState::Full => true,
+        };
+        state_ok
+            && q.len() == self.q.len()
+            && (q.as_slice().iter().zip(self.q.as_slice())).all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+
+    /// Records that the placements were just evaluated at `q` (every `li_r` if `aligned_r`).
+    #[inline]
+    pub(crate) fn set(&mut self, q: &DVector<f64>, aligned_r: bool) {
+        if q.len() != self.q.len() {
+            self.state = LocalState::Stale;
+            return;
+        }
+        self.q.as_mut_slice().copy_from_slice(q.as_slice());
+        self.state = if aligned_r {
+            LocalState::Full
+        } else {
+            LocalState::NoAlignedR
+        };
+    }
 }
 
 impl Data {
@@ -139,18 +203,32 @@ impl Data {
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
         }
         let li_p0 = joint_p0.clone();
+        let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
+            .map(|f| *f.placement.rotation.to_rotation_matrix().matrix())
+            .collect();
+        let frame_is_body = (model.frames.iter().zip(&frame_r))
+            .map(|(f, r)| {
+                *r == Matrix3::identity() && f.placement.translation.vector == Vector3::zeros()
+            })
+            .collect();
         Self {
             nv: n,
             joint_r0,
             joint_p0,
             joint_r0_a,
             joint_r0_aa,
+            frame_r,
+            frame_is_body,
             local_axis,
             axis_sign,
             // The entries of an aligned joint's li_r off its plane are those of the identity.
             li_r: vec![Matrix3::identity(); nb],
             li_p: li_p0,
             li_cs: vec![(1.0, 0.0); nb],
+            local_q: LocalQ {
+                q: DVector::zeros(n),
+                state: LocalState::Stale,
+            },
             o_r: vec![Matrix3::identity(); nb],
             o_p: z3.clone(),
             of_r: vec![Matrix3::identity(); nf],
@@ -164,11 +242,13 @@ impl Data {
             a_w: z3.clone(),
             a_v: z3.clone(),
             f_n: z3.clone(),
-            f_f: z3,
+            f_f: z3.clone(),
             tau: DVector::zeros(n),
             nle: DVector::zeros(n),
             g: DVector::zeros(n),
             m: DMatrix::zeros(n, n),
+            crba_f_n: z3.clone(),
+            crba_f_f: z3,
             m_chol: DMatrix::zeros(n, n),
             cs: vec![Vector6::zeros(); nb],
             cds: vec![Vector6::zeros(); nb],
