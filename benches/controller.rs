@@ -199,18 +199,7 @@ fn bench(c: &mut Criterion) {
     c2.set_reference(1, Reference::joints(q.as_slice()))
         .expect("ref");
     group.bench_function("case2_step", |b| {
-        b.iter(|| {
-            k ^= 1;
-            let out = c2
-                .step(
-                    &model,
-                    black_box(&qs[k]),
-                    black_box(&qd),
-                    black_box(&tau_msr),
-                )
-                .expect("step");
-            black_box(out.tau[0]);
-        })
+        step_in_turn(b, &mut c2, &model, &qs, &qd, &tau_msr)
     });
     // Reference: the dynamics update alone that every step performs first.
     let mut data = nullspace::dynamics::Data::new(&model);
@@ -290,20 +279,8 @@ fn avoidance(c: &mut Criterion) {
     let mut group = c.benchmark_group("controller");
     // Two states in turn, as in every controller bench: the kinematics are not reused.
     let qs = [q.clone(), q.add_scalar(0.01)];
-    let mut k = 0;
     group.bench_function("case2_step_avoidance", |b| {
-        b.iter(|| {
-            k ^= 1;
-            let out = ctl
-                .step(
-                    &model,
-                    black_box(&qs[k]),
-                    black_box(&qd),
-                    black_box(&tau_msr),
-                )
-                .expect("step");
-            black_box(out.tau[0]);
-        })
+        step_in_turn(b, &mut ctl, &model, &qs, &qd, &tau_msr)
     });
     group.finish();
     let mut group = c.benchmark_group("sim");
@@ -339,6 +316,26 @@ fn clik(model: &RobotModel) -> nullspace::trajectory::Clik {
         clik.advance_to(model, k as f64 * 1e-3).expect("CLIK step");
     }
     clik
+}
+
+/// Times `ctl.step` at the two states `qs` in turn, so that no call reuses the kinematics
+/// of the one before (`Data` keeps the joint transforms of an unchanged `q`).
+fn step_in_turn(
+    b: &mut criterion::Bencher<'_>,
+    ctl: &mut Controller,
+    model: &RobotModel,
+    qs: &[DVector<f64>; 2],
+    qd: &DVector<f64>,
+    tau_msr: &DVector<f64>,
+) {
+    let mut k = 0;
+    b.iter(|| {
+        k ^= 1;
+        let out = ctl
+            .step(model, black_box(&qs[k]), black_box(qd), black_box(tau_msr))
+            .expect("step");
+        black_box(out.tau[0]);
+    })
 }
 
 criterion_group!(benches, bench, avoidance);

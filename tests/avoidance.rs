@@ -600,7 +600,7 @@ fn avoid_then_comply_yields_once_the_null_space_runs_out() {
 #[test]
 fn the_recording_shows_distances_activations_and_segments() {
     let file = common::scratch("avoidance").join("avoid_forearm.rrd");
-    let out = common::scene(&[
+    let out = common::scene_ok(&[
         "run",
         "scenes/avoid_forearm.toml",
         "--duration",
@@ -608,11 +608,6 @@ fn the_recording_shows_distances_activations_and_segments() {
         "--save",
         file.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("forearm min distance"), "{text}");
     assert!(text.contains("forearm time < 0.050 m"), "{text}");

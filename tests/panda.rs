@@ -50,7 +50,7 @@ fn the_panda_recording_has_its_meshes_and_hulls() {
     let out_dir = std::env::temp_dir().join(format!("nullspace_panda_rec_{}", std::process::id()));
     std::fs::create_dir_all(&out_dir).unwrap();
     let rrd = out_dir.join("panda.rrd");
-    let out = common::scene(&[
+    common::scene_ok(&[
         "run",
         "scenes/panda_press.toml",
         "--duration",
@@ -58,11 +58,6 @@ fn the_panda_recording_has_its_meshes_and_hulls() {
         "--save",
         rrd.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let chunks = common::rrd::chunks(&rrd);
     let has = |path: &str, component: &str| {
         chunks.iter().any(|(bp, c)| {

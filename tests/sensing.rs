@@ -312,7 +312,7 @@ fn bad_settings_name_their_field() {
 fn the_csv_and_the_recording_hold_the_measured_series() {
     let dir = common::scratch("sensing");
     let (csv, rrd) = (dir.join("real.csv"), dir.join("real.rrd"));
-    let out = common::scene(&[
+    common::scene_ok(&[
         "run",
         "scenes/case2_engine_msr_real.toml",
         "--duration",
@@ -322,11 +322,6 @@ fn the_csv_and_the_recording_hold_the_measured_series() {
         "--save",
         rrd.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
     let tail: Vec<String> = ["q_meas", "qd_meas"]

@@ -113,7 +113,7 @@ fn bad_soft_contact_input_names_the_field() {
 #[test]
 fn recording_holds_the_safety_figures() {
     let rrd = common::scratch("soft_scenes").join("torso.rrd");
-    let out = common::scene(&[
+    let out = common::scene_ok(&[
         "run",
         "scenes/torso_approach.toml",
         "--duration",
@@ -123,11 +123,6 @@ fn recording_holds_the_safety_figures() {
         "--save",
         rrd.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("torso: peak force"), "{text}");
     let s = common::read_rrd(&rrd);

@@ -19,6 +19,17 @@ pub fn scene(args: &[&str]) -> std::process::Output {
         .expect("scene binary runs")
 }
 
+/// [`scene`] that must succeed: panics with the binary's stderr otherwise.
+pub fn scene_ok(args: &[&str]) -> std::process::Output {
+    let out = scene(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// Path of a file in the repository.
 pub fn repo(path: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
