@@ -107,20 +107,20 @@ pub fn read_rrd(file: &std::path::Path) -> serde_json::Value {
 }
 
 /// The same summary from Rerun's Python SDK (`tests/read_rrd.py`, rerun-sdk 0.36.3 from
-/// `.ci/requirements.txt`), as a cross-check of the Rust reader; `None`, with a printed
-/// notice, when the Python packages are not installed (a fresh machine has only Rust).
+/// `.ci/requirements.txt`), as a cross-check of the Rust reader. Only when asked for with
+/// `NULLSPACE_PYTHON_CROSSCHECK=1` (what `.ci/run` sets after installing the packages), so
+/// that `cargo test` never depends on whatever Python a machine has; `None`, with a printed
+/// notice, otherwise. Asked for, the packages must be there.
 pub fn read_rrd_python(file: &std::path::Path) -> Option<serde_json::Value> {
-    let probe = std::process::Command::new("python3")
-        .args(["-c", "import pyarrow, rerun"])
-        .output();
-    if !probe.is_ok_and(|o| o.status.success()) {
+    if std::env::var_os("NULLSPACE_PYTHON_CROSSCHECK").is_none_or(|v| v != "1") {
         // Written to the process's stderr, not through `eprintln!`, so that the test
         // harness's output capture does not hide the notice of a passing test.
         use std::io::Write as _;
         let _ = writeln!(
             std::io::stderr(),
-            "NOTICE: Python cross-check of {} skipped: python3 with rerun-sdk 0.36.3 and pyarrow \
-             is not installed (pip install -r .ci/requirements.txt; .ci/run installs them)",
+            "NOTICE: Python cross-check of {} skipped: set NULLSPACE_PYTHON_CROSSCHECK=1 with \
+             rerun-sdk 0.36.3 and pyarrow installed (pip install -r .ci/requirements.txt; \
+             .ci/run does both)",
             file.display()
         );
         return None;
@@ -129,7 +129,7 @@ pub fn read_rrd_python(file: &std::path::Path) -> Option<serde_json::Value> {
         .arg(repo("tests/read_rrd.py"))
         .arg(file)
         .output()
-        .expect("python3 runs");
+        .expect("NULLSPACE_PYTHON_CROSSCHECK=1 needs python3");
     assert!(
         out.status.success(),
         "read_rrd.py failed:\n{}",
