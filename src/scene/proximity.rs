@@ -83,12 +83,11 @@ impl Layout {
     }
 }
 
-/// The extra trace columns of `scene` (empty when it measures no distances), as the run
-/// records them: for a streamed CSV header.
-pub fn proximity_columns(scene: &Scene) -> Vec<String> {
-    Controller::new(&scene.model, scene.controller.clone())
-        .ok()
-        .and_then(|c| Layout::of(scene, &c).map(|l| l.columns(scene)))
+/// The extra trace columns of `scene` run by `controller` (empty when it measures no
+/// distances), as the run records them: for a streamed CSV header.
+pub fn proximity_columns(scene: &Scene, controller: &Controller) -> Vec<String> {
+    Layout::of(scene, controller)
+        .map(|l| l.columns(scene))
         .unwrap_or_default()
 }
 

@@ -288,7 +288,7 @@ impl Scene {
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         let control_model = controller_model.as_ref().unwrap_or(&model);
-        build_controller(control_model, &controller, limits.as_ref())
+        let built = build_controller(control_model, &controller, limits.as_ref())
             .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
@@ -309,12 +309,12 @@ impl Scene {
             paths,
             extra_columns: Vec::new(),
         }
-        .with_extra_columns())
+        .with_extra_columns(&built))
     }
 
-    /// The scene with its [`Scene::extra_columns`] filled.
-    fn with_extra_columns(mut self) -> Self {
-        self.extra_columns = super::proximity::proximity_columns(&self);
+    /// The scene with its [`Scene::extra_columns`] filled, from its controller as built.
+    fn with_extra_columns(mut self, controller: &Controller) -> Self {
+        self.extra_columns = super::proximity::proximity_columns(&self, controller);
         self
     }
 
