@@ -3,8 +3,9 @@
 //! (`max_force`, `max_pressure`, the body-region idea of ISO/TS 15066) and the times a limit
 //! was exceeded.
 //!
-//! The pressure of a soft-tissue patch is its force over the contact-area estimate of
-//! [`SoftPatch::area`](crate::sim::SoftPatch::area); a rigid contact has no area (its
+//! The pressure of a soft-tissue patch is its force over the contact-area estimate at the
+//! static-equivalent depth, [`SoftPatch::load_area`](crate::sim::SoftPatch::load_area)
+//! ([`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)); a rigid contact has no area (its
 //! penetration is the solver's tolerance, not tissue), so no pressure.
 
 /// The limits the user gives for one obstacle (a body region).

@@ -654,6 +654,9 @@ impl<'s> Runner<'s> {
     /// Per obstacle: its total contact force and largest soft-patch pressure of the step into
     /// the safety figures; an event when a limit is newly exceeded.
     fn safety_figures(&mut self, t: f64, sink: &mut dyn RunSink) {
+        if self.safety.is_none() {
+            return;
+        }
         for i in 0..self.sim.num_obstacles() {
             let (force, pressure) = obstacle_load(&self.sim, i);
             let Some(monitor) = self.safety.as_mut() else {
