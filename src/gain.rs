@@ -40,6 +40,8 @@ pub enum GainSign {
     Positive,
     /// `≥ 0`.
     NonNegative,
+    /// Any finite value (a bias, an offset).
+    Any,
 }
 
 /// Why a gain was refused; `index` is the entry of a list (`None` for one number).
@@ -84,7 +86,7 @@ impl Gain {
                 Err(GainError::NotFinite { index, value })
             } else if sign == GainSign::Positive && value <= 0.0 {
                 Err(GainError::NotPositive { index, value })
-            } else if value < 0.0 {
+            } else if sign == GainSign::NonNegative && value < 0.0 {
                 Err(GainError::Negative { index, value })
             } else {
                 Ok(value)
@@ -143,6 +145,12 @@ mod tests {
         ));
         assert!(matches!(
             Gain::Scalar(f64::NAN).diagonal(1, n),
+            Err(GainError::NotFinite { .. })
+        ));
+        let any = GainSign::Any;
+        assert_eq!(Gain::Scalar(-1.0).diagonal(1, any).unwrap()[0], -1.0);
+        assert!(matches!(
+            Gain::Scalar(f64::INFINITY).diagonal(1, any),
             Err(GainError::NotFinite { .. })
         ));
     }

@@ -4,7 +4,7 @@ use nalgebra::DVector;
 use serde::Deserialize;
 
 use super::{ChannelSpec, Sensors};
-use crate::gain::{Gain, GainSign};
+use crate::gain::{Gain, GainError, GainSign};
 
 /// The scene's `[sensing]` section. Every field is off by default; per-joint values are one
 /// number (every joint) or a list of `n`.
@@ -75,39 +75,25 @@ fn error(field: impl Into<String>, message: impl Into<String>) -> SensingError {
     }
 }
 
-/// `g` as `n` entries (zero when absent): `≥ 0` when `sign` is given, any finite value else.
+/// `g` as `n` entries (zero when absent), validated by [`Gain::diagonal`].
 fn per_joint(
     g: &Option<Gain>,
     field: &str,
     n: usize,
-    sign: Option<GainSign>,
+    sign: GainSign,
 ) -> Result<DVector<f64>, SensingError> {
     let Some(g) = g else {
         return Ok(DVector::zeros(n));
     };
-    let values = match g {
-        Gain::Scalar(v) => vec![*v; n],
-        Gain::Diagonal(v) if v.len() == n => v.clone(),
-        Gain::Diagonal(v) => {
-            return Err(error(
-                field,
-                format!("expected {n} values (one per joint), got {}", v.len()),
-            ))
-        }
-    };
-    for (i, v) in values.iter().enumerate() {
-        let at = || match g {
-            Gain::Scalar(_) => field.to_string(),
-            Gain::Diagonal(_) => format!("{field}[{i}]"),
+    g.diagonal(n, sign).map_err(|e| {
+        let message = match e {
+            GainError::Length { expected, got } => {
+                format!("expected {expected} values (one per joint), got {got}")
+            }
+            ref e => e.to_string(),
         };
-        if !v.is_finite() {
-            return Err(error(at(), format!("must be finite, got {v}")));
-        }
-        if sign.is_some() && *v < 0.0 {
-            return Err(error(at(), format!("must not be negative, got {v}")));
-        }
-    }
-    Ok(DVector::from_vec(values))
+        error(e.field(field), message)
+    })
 }
 
 fn cutoff(f: f64, field: &str) -> Result<f64, SensingError> {
@@ -125,27 +111,27 @@ impl SensorConfig {
 
     /// The channels of `q`, `q̇` and `τ_msr` for `n` joints, validated.
     pub fn channels(&self, n: usize) -> Result<[ChannelSpec; 3], SensingError> {
-        let nonneg = Some(GainSign::NonNegative);
+        let nonneg = GainSign::NonNegative;
         let quantum = match self.q_counts {
             0 => 0.0,
             c => std::f64::consts::TAU / c as f64,
         };
         let q = ChannelSpec {
-            bias: per_joint(&self.q_bias, "q_bias", n, None)?,
+            bias: per_joint(&self.q_bias, "q_bias", n, GainSign::Any)?,
             sigma: per_joint(&self.q_sigma, "q_sigma", n, nonneg)?,
             quantum,
             cutoff: 0.0,
             delay: self.delay,
         };
         let qd = ChannelSpec {
-            bias: per_joint(&self.qd_bias, "qd_bias", n, None)?,
+            bias: per_joint(&self.qd_bias, "qd_bias", n, GainSign::Any)?,
             sigma: per_joint(&self.qd_sigma, "qd_sigma", n, nonneg)?,
             quantum: 0.0,
             cutoff: cutoff(self.qd_cutoff, "qd_cutoff")?,
             delay: self.delay,
         };
         let tau = ChannelSpec {
-            bias: per_joint(&self.tau_bias, "tau_bias", n, None)?,
+            bias: per_joint(&self.tau_bias, "tau_bias", n, GainSign::Any)?,
             sigma: per_joint(&self.tau_sigma, "tau_sigma", n, nonneg)?,
             quantum: 0.0,
             cutoff: cutoff(self.tau_cutoff, "tau_cutoff")?,
