@@ -105,7 +105,7 @@ fn unresolvable_uris_are_errors_that_say_why() {
 
 /// The mesh arm's collision meshes load (package STL scaled, relative OBJ); a missing one is
 /// an error naming the file, the link and the URI, or with `warn` a warning and the link's
-/// bounding capsule.
+/// bounding capsule; a missing visual mesh is a warning with `warn`.
 #[test]
 fn a_missing_mesh_is_an_error_or_a_stand_in() {
     let model = mesh_arm(MissingMeshes::Error).unwrap();
@@ -129,8 +129,15 @@ fn a_missing_mesh_is_an_error_or_a_stand_in() {
     );
     let warn = MeshPaths::new(&dir).missing(MissingMeshes::Warn);
     let model = RobotModel::from_urdf_file_with_meshes(&urdf, "tool", &warn).unwrap();
-    assert_eq!(model.warnings.len(), 1, "{:?}", model.warnings);
+    assert_eq!(model.warnings.len(), 2, "{:?}", model.warnings);
     assert!(model.warnings[0].contains("link1") && model.warnings[0].contains("stands in"));
+    // Its visual mesh (the same file) is not found either: a warning, not a silent loss.
+    assert!(
+        model.warnings[1].contains("link 'link1': visual mesh package://pkg_a/meshes/box.stl")
+            && model.warnings[1].contains("left out of the recording"),
+        "{}",
+        model.warnings[1]
+    );
     let Geometry::Capsule { radius, length } = model.collisions[0].geometry else {
         panic!("a capsule stands in: {:?}", model.collisions[0].geometry);
     };
@@ -224,13 +231,18 @@ fn a_link_without_collider_fails_an_engine_contact_scene() {
     );
 }
 
-/// Warnings reach the user: `scene run` prints the model's and the engine's warnings.
+/// Warnings reach the user: `scene run` prints the model's and the engine's warnings (a
+/// missing collision mesh and a missing visual mesh) and logs them as warning events.
 #[test]
 fn scene_run_prints_the_warnings() {
+    let dir = std::env::temp_dir().join(format!("nullspace_mesh_warn_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rrd = dir.join("mesh_arm.rrd");
     let out = common::scene(&[
         "run",
         "tests/fixtures/meshes/mesh_arm.toml",
-        "--no-record",
+        "--save",
+        rrd.to_str().unwrap(),
         "--set",
         r#"robot.no_collider=["link3"]"#,
         "--set",
@@ -246,6 +258,22 @@ fn scene_run_prints_the_warnings() {
             && err.contains("stands in"),
         "{err}"
     );
+    let visual = "model: link 'link1': visual mesh package://pkg_a/meshes/box.stl";
+    assert!(
+        err.contains(visual) && err.contains("left out of the recording"),
+        "{err}"
+    );
+    assert_eq!(err.matches(visual).count(), 1, "printed once: {err}");
+    let events: Vec<String> = common::rrd::chunks(&rrd)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/events")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "TextLog:text"))
+        .collect();
+    assert!(
+        events.iter().any(|e| e.contains(visual)),
+        "a warning event: {events:?}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
         text.contains("joint damping / friction")

@@ -101,6 +101,17 @@ impl MeshPaths {
         Ok(self.urdf_dir.join(uri))
     }
 
+    /// The existing file a mesh URI names: [`MeshPaths::resolve`], and an error when no file
+    /// is there.
+    pub fn find(&self, uri: &str) -> Result<PathBuf, String> {
+        let path = self.resolve(uri)?;
+        if path.is_file() {
+            Ok(path)
+        } else {
+            Err(format!("{}: no such file", path.display()))
+        }
+    }
+
     /// `NAME/rest` of a `package://` URI in the first package directory that has `NAME`.
     fn resolve_package(&self, rest: &str) -> Result<PathBuf, String> {
         let (name, rel) = rest

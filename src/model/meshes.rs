@@ -1,7 +1,8 @@
 //! Stage *meshes* of loading a robot: every collision mesh of the model resolved
 //! ([`MeshPaths`]) and read ([`MeshData`]); one that cannot be is an error naming the file,
 //! the link and the URI, or with [`MissingMeshes::Warn`] a warning and the link's bounding
-//! capsule from its inertia in its place.
+//! capsule from its inertia in its place. A visual mesh that cannot be found is a warning
+//! then too (the recording leaves it out).
 
 use std::sync::Arc;
 
@@ -56,8 +57,31 @@ pub(crate) fn load_collision_meshes(
             }
         }
     }
+    warn_missing_visuals(model, robot, paths);
     model.mesh_paths = Some(paths.clone());
     Ok(())
+}
+
+/// With [`MissingMeshes::Warn`], a warning per visual mesh of `robot` that cannot be found
+/// ([`MeshPaths::find`]): the recording leaves it out. (With `Error` the recording fails on
+/// it, naming the link and the URI; the run itself does not need the visuals.)
+fn warn_missing_visuals(model: &mut RobotModel, robot: &urdf_rs::Robot, paths: &MeshPaths) {
+    if paths.missing != MissingMeshes::Warn {
+        return;
+    }
+    for link in &robot.links {
+        for visual in &link.visual {
+            let urdf_rs::Geometry::Mesh { filename, .. } = &visual.geometry else {
+                continue;
+            };
+            if let Err(message) = paths.find(filename) {
+                model.warnings.push(format!(
+                    "link '{}': visual mesh {filename}: {message}; left out of the recording",
+                    link.name
+                ));
+            }
+        }
+    }
 }
 
 /// The bounding capsule of URDF link `link` from its own inertia, placed in its body frame:

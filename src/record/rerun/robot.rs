@@ -220,7 +220,8 @@ impl RobotFrames {
 /// The URDF as the importer gets it: the visuals' mesh URIs resolved as the model resolved
 /// its collision meshes (`model.mesh_paths`: `package://` in the scene's package
 /// directories, ...) into `file://` paths; a visual mesh that cannot be found is an error
-/// naming the link and the URI, or left out with `missing_meshes = "warn"`. The collision
+/// naming the link and the URI, or left out with `missing_meshes = "warn"` (the model's
+/// loader has warned of it: the run prints it and logs it as an event). The collision
 /// geometry is dropped (the recording shows the engine's colliders instead, [`super::hulls`]).
 fn visual_robot(model: &RobotModel, urdf: &Path) -> Result<urdf_rs::Robot, String> {
     let mut robot = urdf_rs::read_file(urdf).map_err(|e| e.to_string())?;
@@ -232,11 +233,7 @@ fn visual_robot(model: &RobotModel, urdf: &Path) -> Result<urdf_rs::Robot, Strin
         let mut kept = Vec::with_capacity(link.visual.len());
         for mut visual in std::mem::take(&mut link.visual) {
             if let urdf_rs::Geometry::Mesh { filename, .. } = &mut visual.geometry {
-                let found = paths.resolve(filename).and_then(|p| match p.is_file() {
-                    true => Ok(p),
-                    false => Err(format!("{}: no such file", p.display())),
-                });
-                match (found, paths.missing) {
+                match (paths.find(filename), paths.missing) {
                     (Ok(p), _) => *filename = format!("file://{}", p.display()),
                     (Err(_), MissingMeshes::Warn) => continue,
                     (Err(e), MissingMeshes::Error) => {
