@@ -242,6 +242,71 @@ fn parallel_compare_writes_the_single_runs_csvs() {
     }
 }
 
+/// `compare A B --set KEY=VALUE` applies the override to every scene: each run's CSV is the
+/// single run's with the same `--set` (and not the one without); a key one of the scenes
+/// cannot take is a one-line error naming that scene's file and the key.
+#[test]
+fn compare_applies_set_to_every_scene() {
+    let dir = tmp("compare_set");
+    let scenes = [SCENE, "scenes/case1_posture.toml"];
+    let set = "tasks.0.kp=50.0";
+    let mut args = vec!["compare"];
+    args.extend(scenes);
+    args.extend([
+        "--no-record",
+        "--duration",
+        SHORT,
+        "--csv",
+        s(&dir),
+        "--set",
+        set,
+    ]);
+    let out = scene(&args);
+    assert!(out.status.success(), "{}", text(&out));
+    for sc in scenes {
+        let name = Path::new(sc).file_stem().unwrap().to_str().unwrap();
+        let run = |extra: &[&str], file: &str| {
+            let csv = dir.join(file);
+            let mut a = vec![
+                "run",
+                sc,
+                "--no-record",
+                "--duration",
+                SHORT,
+                "--csv",
+                s(&csv),
+            ];
+            a.extend(extra);
+            let o = scene(&a);
+            assert!(o.status.success(), "{}", text(&o));
+            std::fs::read(csv).unwrap()
+        };
+        let compared = std::fs::read(dir.join(format!("{name}.csv"))).unwrap();
+        assert!(compared == run(&["--set", set], "with.csv"), "{name}");
+        assert!(
+            compared != run(&[], "without.csv"),
+            "{name}: the --set acts"
+        );
+    }
+    let bad = scene(&[
+        "compare",
+        SCENE,
+        "scenes/case2_ideal_msr.toml",
+        "--no-record",
+        "--set",
+        "tasks.2.kp=5.0",
+    ]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(bad.status.code(), Some(1), "{}", text(&bad));
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("error: ")
+            && err.contains("case2_ideal_msr.toml")
+            && err.contains("tasks.2"),
+        "{err}"
+    );
+}
+
 #[test]
 fn bad_sweep_arguments_are_one_line_errors() {
     for (args, needle) in [

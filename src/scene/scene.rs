@@ -389,7 +389,13 @@ fn read_scene(
 ) -> Result<(String, SceneFile), SceneError> {
     let (mut text, mut value) = read_toml(path)?;
     for o in overrides {
-        apply_override(&mut value, o)?;
+        apply_override(&mut value, o).map_err(|e| match e {
+            // Name the file: `compare` and `sweep` apply the overrides to several.
+            SceneError::Override { arg, message } => {
+                SceneError::field(file, format!("--set {arg}"), message)
+            }
+            e => e,
+        })?;
         text.push_str(&format!("\n# --set {o}"));
     }
     check_numbers(&value, "", "", file)?;
