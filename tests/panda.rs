@@ -6,19 +6,35 @@ mod common;
 use nullspace::scene::{NoSink, Runner, Scene};
 
 /// `panda_press.toml`: the forearm comes down on the elbow; the engine resolves the contact
-/// on the convex hulls of links 3 and 4 (bodies 3, 4), and the position task (Eq. 32 with
-/// τ_msr) keeps the tool within 1e-4 m of where it started.
+/// on the convex hulls of links 3 and 4 (bodies 3, 4) as one contact (no release after the
+/// first touch), and the position task (Eq. 32 with τ_msr) keeps the tool within 1e-4 m of
+/// where it started.
 #[test]
 fn panda_press_contacts_the_elbow_and_the_tool_holds() {
     let scene = Scene::load(&common::repo("scenes/panda_press.toml"), &[]).unwrap();
     let mut runner = Runner::new(&scene, None).unwrap();
     let mut bodies = [0usize; 8];
+    // Steps with contact at each step of contact's start: one contact, no touch–release–touch
+    // at the first touch (`[engine] contact_recycle_distance`, docs/engine.md).
+    let (mut starts, mut in_contact, mut was) = (Vec::new(), 0usize, false);
     while !runner.is_done() {
         runner.step(&mut NoSink).unwrap();
         for c in runner.sim().contacts() {
             bodies[c.body] += 1;
         }
+        let now = !runner.sim().contacts().is_empty();
+        if now && !was {
+            starts.push(runner.time());
+        }
+        in_contact += usize::from(now);
+        was = now;
     }
+    eprintln!("panda_press: contact starts at {starts:?} s, {in_contact} steps in contact");
+    assert_eq!(
+        starts.len(),
+        1,
+        "one contact, no flicker: starts at {starts:?} s"
+    );
     let out = runner.finish(None, &mut NoSink);
     let s = &out.summary;
     eprintln!(

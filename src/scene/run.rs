@@ -903,6 +903,7 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         self_collision: file.engine.self_collision,
         joint_limits: file.engine.joint_limits,
         clamp_torques: file.engine.clamp_torques,
+        contact_recycle_distance: file.engine.contact_recycle_distance,
     };
     let mut sim = SimWorld::new(model, &config).map_err(|e| setup_cause(scene, "", e))?;
     for spec in obstacle_specs(scene) {

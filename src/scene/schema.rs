@@ -108,6 +108,10 @@ pub struct EngineSection {
     /// `true`.
     #[serde(default = "default_true")]
     pub clamp_torques: bool,
+    /// Relative motion (m) below which Rapier keeps a pair's contact points; default 0.005
+    /// ([`EngineConfig::contact_recycle_distance`](crate::sim::EngineConfig)).
+    #[serde(default = "default_recycle")]
+    pub contact_recycle_distance: f64,
 }
 
 impl Default for EngineSection {
@@ -120,6 +124,7 @@ impl Default for EngineSection {
             self_collision: false,
             joint_limits: true,
             clamp_torques: true,
+            contact_recycle_distance: default_recycle(),
         }
     }
 }
@@ -135,6 +140,9 @@ fn default_friction() -> f64 {
 }
 fn default_true() -> bool {
     true
+}
+fn default_recycle() -> f64 {
+    crate::sim::CONTACT_RECYCLE_DISTANCE
 }
 
 /// Source of the interaction torque the controller is given.

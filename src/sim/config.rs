@@ -2,7 +2,7 @@
 
 use nalgebra::Vector3;
 
-use super::{MeshCollision, SimError};
+use super::{MeshCollision, SimError, CONTACT_RECYCLE_DISTANCE};
 
 /// Parameters of the Rapier world.
 ///
@@ -30,6 +30,13 @@ pub struct EngineConfig {
     /// Actuator saturation: the torque of [`SimWorld::apply_joint_torques`](super::SimWorld)
     /// is clamped to the URDF effort limits; default `true`. `false`: applied as given.
     pub clamp_torques: bool,
+    /// Relative motion (m) of a collider pair below which Rapier keeps the pair's contact
+    /// points and normal instead of recomputing them; default
+    /// [`CONTACT_RECYCLE_DISTANCE`] (5 mm), `0`: recomputed every step. Smaller values keep
+    /// the contact features fresh while a contact starts (no touch–release–touch at the first
+    /// touch on a mesh hull, `docs/engine.md`); at 2 mm and below a box resting on a link
+    /// rocks.
+    pub contact_recycle_distance: f64,
 }
 
 impl Default for EngineConfig {
@@ -43,13 +50,14 @@ impl Default for EngineConfig {
             self_collision: false,
             joint_limits: true,
             clamp_torques: true,
+            contact_recycle_distance: CONTACT_RECYCLE_DISTANCE,
         }
     }
 }
 
 impl EngineConfig {
     /// Checks the ranges: `dt > 0` finite, `1 ≤ substeps ≤ 1000`, finite gravity,
-    /// friction ≥ 0.
+    /// friction ≥ 0, recycle distance ≥ 0.
     pub fn validate(&self) -> Result<(), SimError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(SimError::Config(format!("dt must be > 0, got {}", self.dt)));
@@ -69,6 +77,37 @@ impl EngineConfig {
                 self.obstacle_friction
             )));
         }
+        let r = self.contact_recycle_distance;
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(SimError::Config(format!(
+                "contact_recycle_distance must be >= 0, got {r}"
+            )));
+        }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_pass_and_each_range_is_checked() {
+        assert!(EngineConfig::default().validate().is_ok());
+        fn with(f: impl FnOnce(&mut EngineConfig)) -> Result<(), SimError> {
+            let mut c = EngineConfig::default();
+            f(&mut c);
+            c.validate()
+        }
+        assert!(with(|c| c.dt = 0.0).is_err());
+        assert!(with(|c| c.substeps = 0).is_err());
+        assert!(with(|c| c.obstacle_friction = -0.1).is_err());
+        assert!(with(|c| c.contact_recycle_distance = 0.0).is_ok());
+        for bad in [-1e-4, f64::NAN, f64::INFINITY] {
+            let Err(SimError::Config(m)) = with(|c| c.contact_recycle_distance = bad) else {
+                panic!("{bad} accepted");
+            };
+            assert!(m.contains("contact_recycle_distance"), "{m}");
+        }
     }
 }

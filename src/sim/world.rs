@@ -22,11 +22,15 @@ use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, RobotModel};
 
-/// Relative motion (m) of a collider pair below which Rapier keeps its contact points
-/// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
-/// obstacle sliding along a link press at points up to 5 cm stale; without recycling a box
-/// resting on a link rocks with growing amplitude (Rapier's frozen lever arms are what keeps
-/// resting contacts stable). 5 mm keeps both right (`tests/engine_contact.rs`).
+/// Default relative motion (m) of a collider pair below which Rapier keeps its contact
+/// points instead of recomputing them ("contact recycling";
+/// [`EngineConfig::contact_recycle_distance`]). Rapier's default, 5 cm, would let an
+/// obstacle sliding along a link press at points up to 5 cm stale; without recycling (or at
+/// 2 mm and below) a box resting on a link rocks with growing amplitude (Rapier's frozen
+/// lever arms are what keeps resting contacts stable). 5 mm keeps both right
+/// (`tests/engine_contact.rs`). A pair first updated short of touching keeps the features of
+/// that update until it has moved this far: see `docs/engine.md` (contact at first touch)
+/// for when a smaller value is right.
 pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
 
 /// A Rapier world holding one robot (a multibody with a fixed base, built from a
@@ -184,7 +188,7 @@ pub(crate) fn collider_for(
 }
 
 /// An empty Rapier world with the engine's gravity, step, solver iterations and contact
-/// recycling distance.
+/// recycling distance ([`EngineConfig::contact_recycle_distance`]).
 fn physics_world(config: &EngineConfig) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = to_glam(&config.gravity);
@@ -192,7 +196,7 @@ fn physics_world(config: &EngineConfig) -> PhysicsWorld {
     world.integration_parameters.num_solver_iterations = config.substeps;
     world
         .integration_parameters
-        .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
+        .normalized_contact_recycle_distance = config.contact_recycle_distance;
     world
 }
 
@@ -362,9 +366,9 @@ impl SimWorld {
     /// geometry (loaded meshes as `config.mesh_collision` says, meshes the model did not
     /// load skipped with a warning), multibody joints with zero damping, adjacent links
     /// never in contact, self-contacts off unless `config.self_collision`, sleeping
-    /// disabled, contact points recomputed after 5 mm of relative motion
-    /// ([`CONTACT_RECYCLE_DISTANCE`]); with `config.joint_limits`, the URDF position limits
-    /// as hard stops.
+    /// disabled, contact points recomputed after `config.contact_recycle_distance` of
+    /// relative motion (default 5 mm, [`CONTACT_RECYCLE_DISTANCE`]); with
+    /// `config.joint_limits`, the URDF position limits as hard stops.
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
         let n = model.nv();
