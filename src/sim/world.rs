@@ -360,6 +360,29 @@ fn multibody(
     Ok(mb)
 }
 
+/// `q` and `q̇` of the multibody `mb` (n each, lengths checked by the caller) in the model's
+/// joint order and sign convention: joint `k` is multibody link `link_ids[k + 1]`, its
+/// velocity the generalized coordinate `dof[k]`.
+fn joint_state(
+    mb: &Multibody,
+    link_ids: &[usize],
+    dof: &[usize],
+    model: &RobotModel,
+    q: &mut DVector<f64>,
+    qd: &mut DVector<f64>,
+) -> Result<(), SimError> {
+    let v = mb.generalized_velocity();
+    for (k, (id, d)) in link_ids[1..].iter().zip(dof).enumerate() {
+        let Some(link) = mb.link(*id) else {
+            return Err(SimError::Engine("multibody link missing"));
+        };
+        let c = link.joint().coords();
+        q[k] = c[EngineJoint::of(model.joints[k].kind).coordinate];
+        qd[k] = v[*d];
+    }
+    Ok(())
+}
+
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
@@ -521,31 +544,25 @@ impl SimWorld {
 
     /// Reads `q` (n) and `q̇` (n) in the model's joint order and sign convention.
     pub fn read_state(&self, q: &mut DVector<f64>, qd: &mut DVector<f64>) -> Result<(), SimError> {
-        if q.len() != self.nv() {
-            return Err(SimError::WrongLength {
-                what: "q",
-                got: q.len(),
-                expected: self.nv(),
-            });
-        }
-        if qd.len() != self.nv() {
-            return Err(SimError::WrongLength {
-                what: "qd",
-                got: qd.len(),
-                expected: self.nv(),
-            });
+        for (what, v) in [("q", &*q), ("qd", &*qd)] {
+            if v.len() != self.nv() {
+                return Err(SimError::WrongLength {
+                    what,
+                    got: v.len(),
+                    expected: self.nv(),
+                });
+            }
         }
         let mb = multibody(&self.world, self.mb_handle)?;
-        let v = mb.generalized_velocity();
-        for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
-            let Some(link) = mb.link(*id) else {
-                return Err(SimError::Engine("multibody link missing"));
-            };
-            let c = link.joint().coords();
-            q[k] = c[EngineJoint::of(self.model.joints[k].kind).coordinate];
-            qd[k] = v[*dof];
-        }
-        Ok(())
+        joint_state(mb, &self.link_ids, &self.dof, &self.model, q, qd)
+    }
+
+    /// Reads the engine's `q`, `q̇` into the state buffers `self.q`, `self.qd` (what the
+    /// step's stages compute with).
+    fn read_state_buffers(&mut self) -> Result<(), SimError> {
+        let mb = multibody(&self.world, self.mb_handle)?;
+        let (q, qd) = (&mut self.q, &mut self.qd);
+        joint_state(mb, &self.link_ids, &self.dof, &self.model, q, qd)
     }
 
     /// Sets the joint torques `τ` (n) of the next step, clamped to the URDF effort limits
@@ -728,15 +745,9 @@ impl SimWorld {
         if !self.stops.enabled {
             return Ok(());
         }
-        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        if r.is_ok() {
-            self.stops.update(&self.model, q.as_slice());
-        }
-        self.q = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        self.stops.update(&self.model, self.q.as_slice());
+        Ok(())
     }
 }
 
@@ -887,26 +898,16 @@ impl SimWorld {
 
     /// Keeps `q` at the start of the step ([`SimWorld::contact_joint_torque`] needs it).
     fn save_step_start(&mut self) -> Result<(), SimError> {
-        let mut q = std::mem::replace(&mut self.q_start, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        self.q_start = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        self.q_start.copy_from(&self.q);
+        Ok(())
     }
 
     /// Our forward kinematics (`self.data`) at the engine's current `q`.
     fn kinematics_at_engine_state(&mut self) -> Result<(), SimError> {
-        // Borrow the state buffers out (an empty DVector does not allocate).
-        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        if r.is_ok() {
-            forward_kinematics(&self.model, &mut self.data, &q);
-        }
-        self.q = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        forward_kinematics(&self.model, &mut self.data, &self.q);
+        Ok(())
     }
 }
 
