@@ -665,11 +665,53 @@ impl SimWorld {
         Ok(pose_to_na(self.world.bodies[h].position()))
     }
 
-    /// Advances the world by `dt`: applies the clamped joint torques (`+τ·axis` on the
-    /// child link, `−τ·axis` on the parent), the accumulated link forces, the obstacle
-    /// couplings, the ideal contact force and the soft-tissue contact forces; steps Rapier;
-    /// clears the forces; reads the contacts back.
+    /// Advances the world by `dt`, as a list of named stages:
+    ///
+    /// 1. `count_saturation`: the steps in which the torque of [`SimWorld::apply_joint_torques`]
+    ///    was clamped;
+    /// 2. `apply_ideal_contact`: the ideal contact force at the step's start, as a link force;
+    /// 3. `save_step_start`: `q` at the step's start (where Rapier builds the contact Jacobians);
+    /// 4. `apply_soft_contacts`: the soft-tissue contact forces ([`SoftContacts`]) at the
+    ///    step's start;
+    /// 5. the obstacle couplings (spring-damper to each obstacle's driver);
+    /// 6. `joint_dynamics_torques`: URDF damping and friction at the step's start velocity;
+    /// 7. `apply_joint_efforts`: `+τ·axis` on each child link, `−τ·axis` on its parent;
+    /// 8. `apply_link_forces`: the accumulated link forces (then cleared);
+    /// 9. Rapier's step;
+    /// 10. `reset_forces`: every force of the step cleared;
+    /// 11. `read_contacts`: the contacts on the links ([`SimWorld::contacts`]);
+    /// 12. `update_stops`: which joints sit at a hard stop; the clock advances.
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.count_saturation();
+        self.apply_ideal_contact()?;
+        self.save_step_start()?;
+        self.apply_soft_contacts();
+        self.obstacles
+            .apply_couplings(&mut self.world.bodies, self.config.dt);
+        self.joint_dynamics_torques()?;
+        self.apply_joint_efforts();
+        self.apply_link_forces();
+        self.world.step();
+        self.reset_forces();
+        self.read_contacts();
+        self.update_stops()?;
+        self.time += self.config.dt;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// The soft-tissue contact patches at the step's start and their forces on link and
+    /// obstacle, held over the step.
+    fn apply_soft_contacts(&mut self) {
+        self.soft
+            .compute(&self.world, &self.robot_colliders, &self.obstacles);
+        self.soft
+            .apply(&mut self.world.bodies, &self.world.colliders);
+    }
+
+    /// Counts the step as saturated (and each clamped joint's) if the last
+    /// [`SimWorld::apply_joint_torques`] clamped a torque.
+    fn count_saturation(&mut self) {
         if self.saturated.iter().any(|s| *s) {
             self.saturated_steps += 1;
         }
@@ -678,16 +720,12 @@ impl SimWorld {
                 self.saturated_steps_joint[k] += 1;
             }
         }
-        self.apply_ideal_contact()?;
-        self.save_step_start()?;
-        self.soft
-            .compute(&self.world, &self.robot_colliders, &self.obstacles);
-        self.soft
-            .apply(&mut self.world.bodies, &self.world.colliders);
-        self.obstacles
-            .apply_couplings(&mut self.world.bodies, self.config.dt);
-        self.joint_dynamics_torques()?;
-        // Joint torques.
+    }
+
+    /// The clamped joint torque plus the URDF damping and friction of each joint, on its two
+    /// bodies: a torque `±τ·axis` (revolute), or equal and opposite forces at the joint
+    /// (prismatic: a pure joint force).
+    fn apply_joint_efforts(&mut self) {
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
             let pose = *self.world.bodies[child].position();
@@ -699,15 +737,18 @@ impl SimWorld {
                     self.world.bodies[parent].add_torque(axis * (-t), false);
                 }
                 Effort::Force => {
-                    // Equal and opposite forces at one point: a pure joint force.
                     let p = pose.translation;
                     self.world.bodies[child].add_force_at_point(axis * t, p, false);
                     self.world.bodies[parent].add_force_at_point(axis * (-t), p, false);
                 }
             }
         }
-        // External link forces: the force at the body's centre of mass plus the moment
-        // that makes the total moment about the origin right.
+    }
+
+    /// The link forces accumulated by [`SimWorld::add_link_force`]: the force at the body's
+    /// centre of mass plus the moment that makes the total moment about the origin right;
+    /// the accumulators are cleared.
+    fn apply_link_forces(&mut self) {
         for (b, h) in self.bodies.iter().enumerate() {
             let f = self.ext_force[b];
             if f == Vector3::zeros() && self.ext_moment[b] == Vector3::zeros() {
@@ -721,23 +762,24 @@ impl SimWorld {
             self.ext_force[b] = Vector3::zeros();
             self.ext_moment[b] = Vector3::zeros();
         }
+    }
 
-        self.world.step();
-
+    /// Clears the forces and torques of the step on the links and the obstacles.
+    fn reset_forces(&mut self) {
         for h in &self.bodies {
             let rb = &mut self.world.bodies[*h];
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
         self.obstacles.reset_forces(&mut self.world.bodies);
+    }
+
+    /// The contacts on the robot's links after Rapier's step, the soft patches included.
+    fn read_contacts(&mut self) {
         let (world, colliders) = (&self.world, &self.robot_colliders);
         self.contacts
             .collect(world, colliders, &self.obstacles, self.config.dt);
         self.contacts.extend_soft(&self.soft);
-        self.update_stops()?;
-        self.time += self.config.dt;
-        self.steps += 1;
-        Ok(())
     }
 
     /// Which joints sit at a hard stop after the step (reads `q` into the state buffer).
