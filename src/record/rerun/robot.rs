@@ -248,49 +248,38 @@ fn visual_robot(model: &RobotModel, urdf: &Path) -> Result<urdf_rs::Robot, Strin
     Ok(robot)
 }
 
-/// Logs `color` over the colour (or albedo) of the visual at `path`, whose archetype is read
-/// from its component names (`Capsules3D:…`, `Mesh3D:…`, …).
+/// Logs `color` over the colour (or albedo) of the visual at `path`: its shape archetype is
+/// the first known prefix of its component names (`Capsules3D:colors`, `Mesh3D:…`, …).
 fn tint_visual(
     stream: &RecordingStream,
     path: &EntityPath,
     components: &[String],
     color: [u8; 4],
 ) -> Result<(), RecordError> {
-    let has = |archetype: &str| {
-        components
-            .iter()
-            .any(|c| c.starts_with(&format!("{archetype}:")))
-    };
-    if has("Capsules3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Capsules3D::update_fields().with_colors([color]),
-        )?;
-    } else if has("Cylinders3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Cylinders3D::update_fields().with_colors([color]),
-        )?;
-    } else if has("Ellipsoids3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Ellipsoids3D::update_fields().with_colors([color]),
-        )?;
-    } else if has("Boxes3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Boxes3D::update_fields().with_colors([color]),
-        )?;
-    } else if has("Mesh3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Mesh3D::update_fields().with_albedo_factor(color),
-        )?;
-    } else if has("Asset3D") {
-        stream.log_static(
-            path.clone(),
-            &::rerun::Asset3D::update_fields().with_albedo_factor(color),
-        )?;
+    use ::rerun::{Asset3D, Boxes3D, Capsules3D, Cylinders3D, Ellipsoids3D, Mesh3D};
+    for c in components {
+        let path = path.clone();
+        match c
+            .split_once(':')
+            .map_or(c.as_str(), |(archetype, _)| archetype)
+        {
+            "Capsules3D" => {
+                stream.log_static(path, &Capsules3D::update_fields().with_colors([color]))
+            }
+            "Cylinders3D" => {
+                stream.log_static(path, &Cylinders3D::update_fields().with_colors([color]))
+            }
+            "Ellipsoids3D" => {
+                stream.log_static(path, &Ellipsoids3D::update_fields().with_colors([color]))
+            }
+            "Boxes3D" => stream.log_static(path, &Boxes3D::update_fields().with_colors([color])),
+            "Mesh3D" => stream.log_static(path, &Mesh3D::update_fields().with_albedo_factor(color)),
+            "Asset3D" => {
+                stream.log_static(path, &Asset3D::update_fields().with_albedo_factor(color))
+            }
+            _ => continue,
+        }?;
+        return Ok(());
     }
     Ok(())
 }
