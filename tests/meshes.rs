@@ -282,6 +282,37 @@ fn scene_run_prints_the_warnings() {
     );
 }
 
+/// `scene sweep` prints the runs' warnings through the same path (their warning events):
+/// each distinct one once (here both runs have it), with how many runs had it when not all
+/// did.
+#[test]
+fn scene_sweep_prints_the_warnings_once() {
+    let out_dir = common::scratch("mesh_sweep_warnings");
+    let out = common::scene(&[
+        "sweep",
+        "tests/fixtures/meshes/mesh_arm.toml",
+        "--vary",
+        "duration=0.02,0.03",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--set",
+        r#"robot.no_collider=["link3"]"#,
+        "--set",
+        r#"robot.package_dirs=[]"#,
+        "--set",
+        r#"robot.missing_meshes="warn""#,
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let visual = "model: link 'link1': visual mesh package://pkg_a/meshes/box.stl";
+    let lines: Vec<&str> = err.lines().filter(|l| l.contains(visual)).collect();
+    assert_eq!(lines.len(), 1, "{err}");
+    assert!(
+        lines[0].starts_with("warning: ") && lines[0].contains("left out of the recording"),
+        "{err}"
+    );
+}
+
 /// A model loaded without its meshes: the engine skips them with a warning per mesh, and the
 /// link is left without a collider.
 #[test]

@@ -233,19 +233,13 @@ pub(crate) fn expectation_code(lines: &[String]) -> Option<ExitCode> {
 type Finished = (String, Trace, Summary);
 
 /// Loads the scenes, runs them in parallel (each with its own engine, into one recording,
-/// each under its own prefix when several), writes their CSVs and figures, reports; returns
-/// the exit code.
+/// each under its own prefix when several), prints each run's warnings (its warning events),
+/// writes their CSVs and figures, reports; returns the exit code.
 fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<ExitCode> {
     let scenes = paths
         .iter()
         .map(|p| Scene::load(p, &opts.run.set))
         .collect::<Result<Vec<_>, _>>()?;
-    for s in &scenes {
-        let sim = nullspace::scene::scene_engine(s)?;
-        for w in nullspace::scene::setup_warnings(s, &sim) {
-            eprintln!("warning: {}: {w}", s.urdf.display());
-        }
-    }
     let expectations = expectations(&opts.run.expect, &scenes.iter().collect::<Vec<_>>())?;
     let name = scenes
         .iter()
@@ -344,6 +338,9 @@ fn run_jobs(
     let mut failure: Option<RunError> = None;
     for (job, outcome) in jobs.iter().zip(outcomes) {
         let out = outcome?;
+        for w in &out.warnings {
+            eprintln!("warning: {}: {w}", job.scene.urdf.display());
+        }
         if let Some(e) = &out.recording_warning {
             eprintln!(
                 "warning: {}: recording incomplete: {}",

@@ -921,8 +921,9 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     Ok(sim)
 }
 
-/// The engine `scene` runs on (as [`Runner::new`] builds it), to read its warnings
-/// ([`super::setup_warnings`]) before a run.
+/// The engine `scene` runs on (as [`Runner::new`] builds it), e.g. to inspect its colliders
+/// or its warnings ([`super::setup_warnings`]) without a run (a run logs them as warning
+/// events, which `scene` prints).
 pub fn scene_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     build_engine(scene)
 }

@@ -9,7 +9,7 @@ use indicatif::ProgressBar;
 
 use super::SweepError;
 use crate::record::{
-    CsvWriter, Event, Recorder, RunRecorder, Snapshot, StepRecord, Summary, Trace,
+    CsvWriter, Event, EventKind, Recorder, RunRecorder, Snapshot, StepRecord, Summary, Trace,
 };
 use crate::scene::{
     recorded_obstacles, run_spec, run_with, RecordSink, RunError, RunOptions, RunSink, Scene,
@@ -42,6 +42,9 @@ pub struct JobOutcome {
     pub stopped: Option<RunError>,
     /// Why the recording is incomplete, if it is (the run itself is fine).
     pub recording_warning: Option<crate::record::RecordError>,
+    /// The run's warning events in order: the model's and the engine's
+    /// ([`setup_warnings`](crate::scene::setup_warnings)), what `scene` prints.
+    pub warnings: Vec<String>,
 }
 
 /// A shared progress bar counting simulated milliseconds over all runs (none: no bar).
@@ -82,6 +85,8 @@ struct Sink<'p> {
     progress: &'p Progress,
     /// Simulated milliseconds reported so far.
     ms: u64,
+    /// The text of every warning event.
+    warnings: Vec<String>,
 }
 
 impl RunSink for Sink<'_> {
@@ -89,6 +94,9 @@ impl RunSink for Sink<'_> {
         self.rec.snapshot(snapshot, trace);
     }
     fn event(&mut self, event: &Event) {
+        if event.kind == EventKind::Warning {
+            self.warnings.push(event.text.clone());
+        }
         self.rec.event(event);
     }
     fn step(&mut self, step: &StepRecord<'_>) {
@@ -158,6 +166,7 @@ pub fn run_recorded(
         csv_error: None,
         progress,
         ms: 0,
+        warnings: Vec::new(),
     };
     let options = RunOptions {
         keep_trace: job.keep_trace,
@@ -191,6 +200,7 @@ pub fn run_recorded(
         summary: outcome.summary,
         stopped: outcome.stopped,
         recording_warning,
+        warnings: sink.warnings,
     })
 }
 

@@ -84,6 +84,7 @@ fn run_point(
         summary: None,
         error: None,
         failed: Vec::new(),
+        warnings: Vec::new(),
     };
     let mut overrides = sweep.sets.to_vec();
     overrides.extend(sweep.plan.sets(point));
@@ -118,6 +119,7 @@ fn run_point(
                 Err(e) => row.error = Some(e.to_string()),
             }
             row.summary = Some(out.summary);
+            row.warnings = out.warnings;
         }
         Err(e) => {
             row.error = Some(crate::error_chain(&e));

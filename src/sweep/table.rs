@@ -28,6 +28,8 @@ pub struct Row {
     pub error: Option<String>,
     /// Its failed expectations.
     pub failed: Vec<String>,
+    /// Its warning events ([`JobOutcome::warnings`](super::JobOutcome::warnings)).
+    pub warnings: Vec<String>,
 }
 
 /// A table of text cells with named columns: what `summary.csv` holds.
@@ -241,6 +243,7 @@ mod tests {
                 summary: None,
                 error: Some("bad".into()),
                 failed: vec![],
+                warnings: vec![],
             },
             Row {
                 run: 0,
@@ -252,6 +255,7 @@ mod tests {
                 }),
                 error: None,
                 failed: vec![],
+                warnings: vec![],
             },
         ];
         let t = SummaryTable::of(&["k".into()], &rows);

@@ -137,9 +137,6 @@ impl Setup {
         let record = parse_record(a.record.as_deref())?;
         let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
         let base = Scene::load(&a.scene, &a.run.set)?;
-        for w in &base.model.warnings {
-            eprintln!("warning: {}: {w}", base.urdf.display());
-        }
         let expectations = expectations(&a.run.expect, &[&base])?;
         let out = a.out.clone().unwrap_or_else(|| {
             let dir = Path::new("sweep").join(&base.name);
@@ -191,6 +188,7 @@ pub fn sweep(a: &SweepArgs, stop: &AtomicBool) -> Result<ExitCode> {
     };
     let jobs = a.jobs.unwrap_or_else(cores);
     let rows = run_rows(&run, points, jobs, &recorder, stop, &s.base.name)?;
+    print_warnings(&rows, &s.base);
     recorder.flush()?;
     let keys: Vec<String> = s.plan.axes.iter().map(|x| x.key.clone()).collect();
     let table = SummaryTable::of(&keys, &rows);
@@ -214,6 +212,26 @@ pub fn sweep(a: &SweepArgs, stop: &AtomicBool) -> Result<ExitCode> {
         println!("figure: {}", png.display());
     }
     Ok(exit_code(&rows, stop))
+}
+
+/// Prints each distinct warning of the runs (their warning events) once, with how many runs
+/// had it when not all did.
+fn print_warnings(rows: &[Row], base: &Scene) {
+    let mut seen: Vec<(&str, usize)> = Vec::new();
+    for w in rows.iter().flat_map(|r| &r.warnings) {
+        match seen.iter_mut().find(|(s, _)| *s == w.as_str()) {
+            Some((_, count)) => *count += 1,
+            None => seen.push((w, 1)),
+        }
+    }
+    for (w, count) in seen {
+        let runs = if count == rows.len() {
+            String::new()
+        } else {
+            format!(" ({count} of {} runs)", rows.len())
+        };
+        eprintln!("warning: {}: {w}{runs}", base.urdf.display());
+    }
 }
 
 /// Runs `points` with an overall progress bar.
