@@ -231,6 +231,21 @@ fn a_link_without_collider_fails_an_engine_contact_scene() {
     );
 }
 
+/// `--set`s that run the mesh arm with its package not found and `missing_meshes = "warn"`:
+/// link1's collision mesh stands in as a capsule, its visual mesh is left out, link3 has no
+/// collider on purpose.
+const MISSING_MESHES_WARN: [&str; 6] = [
+    "--set",
+    r#"robot.no_collider=["link3"]"#,
+    "--set",
+    r#"robot.package_dirs=[]"#,
+    "--set",
+    r#"robot.missing_meshes="warn""#,
+];
+
+/// The warning of link1's missing visual mesh (after its `model: ` origin).
+const VISUAL_WARNING: &str = "model: link 'link1': visual mesh package://pkg_a/meshes/box.stl";
+
 /// Warnings reach the user: `scene run` prints the model's and the engine's warnings (a
 /// missing collision mesh and a missing visual mesh) and logs them as warning events.
 #[test]
@@ -238,18 +253,14 @@ fn scene_run_prints_the_warnings() {
     let dir = std::env::temp_dir().join(format!("nullspace_mesh_warn_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let rrd = dir.join("mesh_arm.rrd");
-    let out = common::scene(&[
+    let mut args = vec![
         "run",
         "tests/fixtures/meshes/mesh_arm.toml",
         "--save",
         rrd.to_str().unwrap(),
-        "--set",
-        r#"robot.no_collider=["link3"]"#,
-        "--set",
-        r#"robot.package_dirs=[]"#,
-        "--set",
-        r#"robot.missing_meshes="warn""#,
-    ]);
+    ];
+    args.extend(MISSING_MESHES_WARN);
+    let out = common::scene(&args);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(
@@ -258,7 +269,7 @@ fn scene_run_prints_the_warnings() {
             && err.contains("stands in"),
         "{err}"
     );
-    let visual = "model: link 'link1': visual mesh package://pkg_a/meshes/box.stl";
+    let visual = VISUAL_WARNING;
     assert!(
         err.contains(visual) && err.contains("left out of the recording"),
         "{err}"
@@ -288,23 +299,19 @@ fn scene_run_prints_the_warnings() {
 #[test]
 fn scene_sweep_prints_the_warnings_once() {
     let out_dir = common::scratch("mesh_sweep_warnings");
-    let out = common::scene(&[
+    let mut args = vec![
         "sweep",
         "tests/fixtures/meshes/mesh_arm.toml",
         "--vary",
         "duration=0.02,0.03",
         "--out",
         out_dir.to_str().unwrap(),
-        "--set",
-        r#"robot.no_collider=["link3"]"#,
-        "--set",
-        r#"robot.package_dirs=[]"#,
-        "--set",
-        r#"robot.missing_meshes="warn""#,
-    ]);
+    ];
+    args.extend(MISSING_MESHES_WARN);
+    let out = common::scene(&args);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
-    let visual = "model: link 'link1': visual mesh package://pkg_a/meshes/box.stl";
+    let visual = VISUAL_WARNING;
     let lines: Vec<&str> = err.lines().filter(|l| l.contains(visual)).collect();
     assert_eq!(lines.len(), 1, "{err}");
     assert!(

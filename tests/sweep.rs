@@ -196,6 +196,41 @@ fn sweep_and_compare_check_expectations_of_every_run() {
     assert_eq!(cmp.status.code(), Some(0), "{}", text(&cmp));
 }
 
+/// `scene compare SCENES --no-record --duration SHORT --csv DIR [extra]`, which must succeed.
+fn compare_csvs(scenes: &[&str], dir: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["compare"];
+    args.extend(scenes);
+    args.extend(["--no-record", "--duration", SHORT, "--csv", s(dir)]);
+    args.extend(extra);
+    let out = scene(&args);
+    assert!(out.status.success(), "{}", text(&out));
+    out
+}
+
+/// The CSV of `scene run SCENE --no-record --duration SHORT --csv CSV [extra]`.
+fn single_csv(sc: &str, csv: &Path, extra: &[&str]) -> Vec<u8> {
+    let mut args = vec![
+        "run",
+        sc,
+        "--no-record",
+        "--duration",
+        SHORT,
+        "--csv",
+        s(csv),
+    ];
+    args.extend(extra);
+    let o = scene(&args);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::read(csv).unwrap()
+}
+
+/// The CSV `compare` wrote for scene file `sc` in `dir`.
+fn compared_csv(dir: &Path, sc: &str) -> (String, Vec<u8>) {
+    let name = Path::new(sc).file_stem().unwrap().to_str().unwrap();
+    let csv = std::fs::read(dir.join(format!("{name}.csv"))).unwrap();
+    (name.to_string(), csv)
+}
+
 #[test]
 fn parallel_compare_writes_the_single_runs_csvs() {
     let dir = tmp("compare");
@@ -204,41 +239,15 @@ fn parallel_compare_writes_the_single_runs_csvs() {
         "scenes/case1_damped.toml",
         "scenes/case1_posture.toml",
     ];
-    let mut args = vec!["compare"];
-    args.extend(scenes);
-    args.extend([
-        "--no-record",
-        "--duration",
-        SHORT,
-        "--jobs",
-        "2",
-        "--csv",
-        s(&dir),
-    ]);
-    let out = scene(&args);
-    assert!(out.status.success(), "{}", text(&out));
+    let out = compare_csvs(&scenes, &dir, &["--jobs", "2"]);
     let table = String::from_utf8_lossy(&out.stdout);
     let header = table.lines().next().unwrap_or("");
     let at = |n: &str| header.find(n).unwrap_or(usize::MAX);
     assert!(at("case1_dls") < at("case1_damped") && at("case1_damped") < at("case1_posture"));
     for sc in scenes {
-        let name = Path::new(sc).file_stem().unwrap().to_str().unwrap();
-        let single = dir.join(format!("single_{name}.csv"));
-        let o = scene(&[
-            "run",
-            sc,
-            "--no-record",
-            "--duration",
-            SHORT,
-            "--csv",
-            s(&single),
-        ]);
-        assert!(o.status.success(), "{}", text(&o));
-        assert!(
-            std::fs::read(dir.join(format!("{name}.csv"))).unwrap()
-                == std::fs::read(&single).unwrap(),
-            "{name}"
-        );
+        let (name, compared) = compared_csv(&dir, sc);
+        let single = single_csv(sc, &dir.join(format!("single_{name}.csv")), &[]);
+        assert!(compared == single, "{name}");
     }
 }
 
@@ -249,44 +258,16 @@ fn parallel_compare_writes_the_single_runs_csvs() {
 fn compare_applies_set_to_every_scene() {
     let dir = tmp("compare_set");
     let scenes = [SCENE, "scenes/case1_posture.toml"];
-    let set = "tasks.0.kp=50.0";
-    let mut args = vec!["compare"];
-    args.extend(scenes);
-    args.extend([
-        "--no-record",
-        "--duration",
-        SHORT,
-        "--csv",
-        s(&dir),
-        "--set",
-        set,
-    ]);
-    let out = scene(&args);
-    assert!(out.status.success(), "{}", text(&out));
+    let set = ["--set", "tasks.0.kp=50.0"];
+    compare_csvs(&scenes, &dir, &set);
     for sc in scenes {
-        let name = Path::new(sc).file_stem().unwrap().to_str().unwrap();
-        let run = |extra: &[&str], file: &str| {
-            let csv = dir.join(file);
-            let mut a = vec![
-                "run",
-                sc,
-                "--no-record",
-                "--duration",
-                SHORT,
-                "--csv",
-                s(&csv),
-            ];
-            a.extend(extra);
-            let o = scene(&a);
-            assert!(o.status.success(), "{}", text(&o));
-            std::fs::read(csv).unwrap()
-        };
-        let compared = std::fs::read(dir.join(format!("{name}.csv"))).unwrap();
-        assert!(compared == run(&["--set", set], "with.csv"), "{name}");
+        let (name, compared) = compared_csv(&dir, sc);
         assert!(
-            compared != run(&[], "without.csv"),
-            "{name}: the --set acts"
+            compared == single_csv(sc, &dir.join("with.csv"), &set),
+            "{name}"
         );
+        let without = single_csv(sc, &dir.join("without.csv"), &[]);
+        assert!(compared != without, "{name}: the --set acts");
     }
     let bad = scene(&[
         "compare",
