@@ -5,7 +5,9 @@
 //! (the same with the forearm and hand as 25 N/mm soft tissue, issue 18).
 //!
 //! `sim/engine_step_panda_press`: the same engine work on the Panda, its collision meshes
-//! as convex hulls, a forearm pressing on its elbow (issue 17: at most 1.5× the LWR's).
+//! as convex hulls, a forearm pressing on its elbow, contact points recomputed after 0.1 mm
+//! as in `scenes/panda_press.toml` (issue 17: at most 1.5× the LWR's);
+//! `sim/engine_step_panda_press_recycle_5mm` with the default 5 mm.
 //!
 //! `sim/full_step_case2`: one step of the run loop ([`Runner::step`], what `scene run` loops
 //! over) on `scenes/case2_engine_msr.toml` while the forearm presses on link 4: references,
@@ -177,20 +179,34 @@ fn panda_press(c: &mut Criterion) {
         .expect("Panda loads");
     let mut data = Data::new(&model);
     let q0 = DVector::from_vec(vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
-    let mut sim = arm_world(&model, EngineConfig::default().substeps, &q0);
     // As in scenes/panda_press.toml: the capsule across the elbow, touching at z = 0.775.
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), -std::f64::consts::FRAC_PI_2);
     let touching = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.775), rot);
     let pressed = Isometry3::from_parts(Translation3::new(-0.165, 0.15, 0.765), rot);
-    let (o, mut st) = press_on(&model, &mut sim, &mut data, &q0, (touching, None), &pressed);
-    assert!(
-        !sim.contacts().is_empty(),
-        "the forearm does not touch the elbow"
-    );
     let mut g = c.benchmark_group("sim");
-    g.bench_function("engine_step_panda_press", |b| {
-        b.iter(|| press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed))
-    });
+    // The scene's contact points recomputed after 0.1 mm (docs/engine.md), and the default.
+    for (name, recycle) in [
+        ("engine_step_panda_press", 1e-4),
+        (
+            "engine_step_panda_press_recycle_5mm",
+            CONTACT_RECYCLE_DISTANCE,
+        ),
+    ] {
+        let cfg = EngineConfig {
+            contact_recycle_distance: recycle,
+            ..EngineConfig::default()
+        };
+        let mut sim = SimWorld::new(&model, &cfg).expect("world");
+        sim.set_state(&q0, &DVector::zeros(7)).expect("state");
+        let (o, mut st) = press_on(&model, &mut sim, &mut data, &q0, (touching, None), &pressed);
+        assert!(
+            !sim.contacts().is_empty(),
+            "the forearm does not touch the elbow"
+        );
+        g.bench_function(name, |b| {
+            b.iter(|| press_step(&model, &mut sim, &mut data, &mut st, &q0, o, &pressed))
+        });
+    }
     g.finish();
 }
 
