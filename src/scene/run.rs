@@ -903,6 +903,7 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
         self_collision: file.engine.self_collision,
         joint_limits: file.engine.joint_limits,
         clamp_torques: file.engine.clamp_torques,
+        contact_recycle_distance: file.engine.contact_recycle_distance,
     };
     let mut sim = SimWorld::new(model, &config).map_err(|e| setup_cause(scene, "", e))?;
     for spec in obstacle_specs(scene) {
@@ -920,8 +921,9 @@ fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     Ok(sim)
 }
 
-/// The engine `scene` runs on (as [`Runner::new`] builds it), to read its warnings
-/// ([`super::setup_warnings`]) before a run.
+/// The engine `scene` runs on (as [`Runner::new`] builds it), e.g. to inspect its colliders
+/// or its warnings ([`super::setup_warnings`]) without a run (a run logs them as warning
+/// events, which `scene` prints).
 pub fn scene_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     build_engine(scene)
 }

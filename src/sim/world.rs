@@ -22,11 +22,15 @@ use super::{EngineConfig, SimError};
 use crate::dynamics::{forward_kinematics, point_position, Data};
 use crate::model::{Geometry, RobotModel};
 
-/// Relative motion (m) of a collider pair below which Rapier keeps its contact points
-/// instead of recomputing them ("contact recycling"). Rapier's default, 5 cm, would let an
-/// obstacle sliding along a link press at points up to 5 cm stale; without recycling a box
-/// resting on a link rocks with growing amplitude (Rapier's frozen lever arms are what keeps
-/// resting contacts stable). 5 mm keeps both right (`tests/engine_contact.rs`).
+/// Default relative motion (m) of a collider pair below which Rapier keeps its contact
+/// points instead of recomputing them ("contact recycling";
+/// [`EngineConfig::contact_recycle_distance`]). Rapier's default, 5 cm, would let an
+/// obstacle sliding along a link press at points up to 5 cm stale; without recycling (or at
+/// 2 mm and below) a box resting on a link rocks with growing amplitude (Rapier's frozen
+/// lever arms are what keeps resting contacts stable). 5 mm keeps both right
+/// (`tests/engine_contact.rs`). A pair first updated short of touching keeps the features of
+/// that update until it has moved this far: see `docs/engine.md` (contact at first touch)
+/// for when a smaller value is right.
 pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
 
 /// A Rapier world holding one robot (a multibody with a fixed base, built from a
@@ -184,7 +188,7 @@ pub(crate) fn collider_for(
 }
 
 /// An empty Rapier world with the engine's gravity, step, solver iterations and contact
-/// recycling distance.
+/// recycling distance ([`EngineConfig::contact_recycle_distance`]).
 fn physics_world(config: &EngineConfig) -> PhysicsWorld {
     let mut world = PhysicsWorld::new();
     world.gravity = to_glam(&config.gravity);
@@ -192,7 +196,7 @@ fn physics_world(config: &EngineConfig) -> PhysicsWorld {
     world.integration_parameters.num_solver_iterations = config.substeps;
     world
         .integration_parameters
-        .normalized_contact_recycle_distance = CONTACT_RECYCLE_DISTANCE;
+        .normalized_contact_recycle_distance = config.contact_recycle_distance;
     world
 }
 
@@ -356,15 +360,38 @@ fn multibody(
     Ok(mb)
 }
 
+/// `q` and `q̇` of the multibody `mb` (n each, lengths checked by the caller) in the model's
+/// joint order and sign convention: joint `k` is multibody link `link_ids[k + 1]`, its
+/// velocity the generalized coordinate `dof[k]`.
+fn joint_state(
+    mb: &Multibody,
+    link_ids: &[usize],
+    dof: &[usize],
+    model: &RobotModel,
+    q: &mut DVector<f64>,
+    qd: &mut DVector<f64>,
+) -> Result<(), SimError> {
+    let v = mb.generalized_velocity();
+    for (k, (id, d)) in link_ids[1..].iter().zip(dof).enumerate() {
+        let Some(link) = mb.link(*id) else {
+            return Err(SimError::Engine("multibody link missing"));
+        };
+        let c = link.joint().coords();
+        q[k] = c[EngineJoint::of(model.joints[k].kind).coordinate];
+        qd[k] = v[*d];
+    }
+    Ok(())
+}
+
 impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
     /// geometry (loaded meshes as `config.mesh_collision` says, meshes the model did not
     /// load skipped with a warning), multibody joints with zero damping, adjacent links
     /// never in contact, self-contacts off unless `config.self_collision`, sleeping
-    /// disabled, contact points recomputed after 5 mm of relative motion
-    /// ([`CONTACT_RECYCLE_DISTANCE`]); with `config.joint_limits`, the URDF position limits
-    /// as hard stops.
+    /// disabled, contact points recomputed after `config.contact_recycle_distance` of
+    /// relative motion (default 5 mm, [`CONTACT_RECYCLE_DISTANCE`]); with
+    /// `config.joint_limits`, the URDF position limits as hard stops.
     pub fn new(model: &RobotModel, config: &EngineConfig) -> Result<Self, SimError> {
         config.validate()?;
         let n = model.nv();
@@ -517,31 +544,25 @@ impl SimWorld {
 
     /// Reads `q` (n) and `q̇` (n) in the model's joint order and sign convention.
     pub fn read_state(&self, q: &mut DVector<f64>, qd: &mut DVector<f64>) -> Result<(), SimError> {
-        if q.len() != self.nv() {
-            return Err(SimError::WrongLength {
-                what: "q",
-                got: q.len(),
-                expected: self.nv(),
-            });
-        }
-        if qd.len() != self.nv() {
-            return Err(SimError::WrongLength {
-                what: "qd",
-                got: qd.len(),
-                expected: self.nv(),
-            });
+        for (what, v) in [("q", &*q), ("qd", &*qd)] {
+            if v.len() != self.nv() {
+                return Err(SimError::WrongLength {
+                    what,
+                    got: v.len(),
+                    expected: self.nv(),
+                });
+            }
         }
         let mb = multibody(&self.world, self.mb_handle)?;
-        let v = mb.generalized_velocity();
-        for (k, (id, dof)) in self.link_ids[1..].iter().zip(&self.dof).enumerate() {
-            let Some(link) = mb.link(*id) else {
-                return Err(SimError::Engine("multibody link missing"));
-            };
-            let c = link.joint().coords();
-            q[k] = c[EngineJoint::of(self.model.joints[k].kind).coordinate];
-            qd[k] = v[*dof];
-        }
-        Ok(())
+        joint_state(mb, &self.link_ids, &self.dof, &self.model, q, qd)
+    }
+
+    /// Reads the engine's `q`, `q̇` into the state buffers `self.q`, `self.qd` (what the
+    /// step's stages compute with).
+    fn read_state_buffers(&mut self) -> Result<(), SimError> {
+        let mb = multibody(&self.world, self.mb_handle)?;
+        let (q, qd) = (&mut self.q, &mut self.qd);
+        joint_state(mb, &self.link_ids, &self.dof, &self.model, q, qd)
     }
 
     /// Sets the joint torques `τ` (n) of the next step, clamped to the URDF effort limits
@@ -644,11 +665,53 @@ impl SimWorld {
         Ok(pose_to_na(self.world.bodies[h].position()))
     }
 
-    /// Advances the world by `dt`: applies the clamped joint torques (`+τ·axis` on the
-    /// child link, `−τ·axis` on the parent), the accumulated link forces, the obstacle
-    /// couplings, the ideal contact force and the soft-tissue contact forces; steps Rapier;
-    /// clears the forces; reads the contacts back.
+    /// Advances the world by `dt`, as a list of named stages:
+    ///
+    /// 1. `count_saturation`: the steps in which the torque of [`SimWorld::apply_joint_torques`]
+    ///    was clamped;
+    /// 2. `apply_ideal_contact`: the ideal contact force at the step's start, as a link force;
+    /// 3. `save_step_start`: `q` at the step's start (where Rapier builds the contact Jacobians);
+    /// 4. `apply_soft_contacts`: the soft-tissue contact forces ([`SoftContacts`]) at the
+    ///    step's start;
+    /// 5. the obstacle couplings (spring-damper to each obstacle's driver);
+    /// 6. `joint_dynamics_torques`: URDF damping and friction at the step's start velocity;
+    /// 7. `apply_joint_efforts`: `+τ·axis` on each child link, `−τ·axis` on its parent;
+    /// 8. `apply_link_forces`: the accumulated link forces (then cleared);
+    /// 9. Rapier's step;
+    /// 10. `reset_forces`: every force of the step cleared;
+    /// 11. `read_contacts`: the contacts on the links ([`SimWorld::contacts`]);
+    /// 12. `update_stops`: which joints sit at a hard stop; the clock advances.
     pub fn step(&mut self) -> Result<(), SimError> {
+        self.count_saturation();
+        self.apply_ideal_contact()?;
+        self.save_step_start()?;
+        self.apply_soft_contacts();
+        self.obstacles
+            .apply_couplings(&mut self.world.bodies, self.config.dt);
+        self.joint_dynamics_torques()?;
+        self.apply_joint_efforts();
+        self.apply_link_forces();
+        self.world.step();
+        self.reset_forces();
+        self.read_contacts();
+        self.update_stops()?;
+        self.time += self.config.dt;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// The soft-tissue contact patches at the step's start and their forces on link and
+    /// obstacle, held over the step.
+    fn apply_soft_contacts(&mut self) {
+        self.soft
+            .compute(&self.world, &self.robot_colliders, &self.obstacles);
+        self.soft
+            .apply(&mut self.world.bodies, &self.world.colliders);
+    }
+
+    /// Counts the step as saturated (and each clamped joint's) if the last
+    /// [`SimWorld::apply_joint_torques`] clamped a torque.
+    fn count_saturation(&mut self) {
         if self.saturated.iter().any(|s| *s) {
             self.saturated_steps += 1;
         }
@@ -657,16 +720,12 @@ impl SimWorld {
                 self.saturated_steps_joint[k] += 1;
             }
         }
-        self.apply_ideal_contact()?;
-        self.save_step_start()?;
-        self.soft
-            .compute(&self.world, &self.robot_colliders, &self.obstacles);
-        self.soft
-            .apply(&mut self.world.bodies, &self.world.colliders);
-        self.obstacles
-            .apply_couplings(&mut self.world.bodies, self.config.dt);
-        self.joint_dynamics_torques()?;
-        // Joint torques.
+    }
+
+    /// The clamped joint torque plus the URDF damping and friction of each joint, on its two
+    /// bodies: a torque `±τ·axis` (revolute), or equal and opposite forces at the joint
+    /// (prismatic: a pure joint force).
+    fn apply_joint_efforts(&mut self) {
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
             let pose = *self.world.bodies[child].position();
@@ -678,15 +737,18 @@ impl SimWorld {
                     self.world.bodies[parent].add_torque(axis * (-t), false);
                 }
                 Effort::Force => {
-                    // Equal and opposite forces at one point: a pure joint force.
                     let p = pose.translation;
                     self.world.bodies[child].add_force_at_point(axis * t, p, false);
                     self.world.bodies[parent].add_force_at_point(axis * (-t), p, false);
                 }
             }
         }
-        // External link forces: the force at the body's centre of mass plus the moment
-        // that makes the total moment about the origin right.
+    }
+
+    /// The link forces accumulated by [`SimWorld::add_link_force`]: the force at the body's
+    /// centre of mass plus the moment that makes the total moment about the origin right;
+    /// the accumulators are cleared.
+    fn apply_link_forces(&mut self) {
         for (b, h) in self.bodies.iter().enumerate() {
             let f = self.ext_force[b];
             if f == Vector3::zeros() && self.ext_moment[b] == Vector3::zeros() {
@@ -700,23 +762,24 @@ impl SimWorld {
             self.ext_force[b] = Vector3::zeros();
             self.ext_moment[b] = Vector3::zeros();
         }
+    }
 
-        self.world.step();
-
+    /// Clears the forces and torques of the step on the links and the obstacles.
+    fn reset_forces(&mut self) {
         for h in &self.bodies {
             let rb = &mut self.world.bodies[*h];
             rb.reset_forces(false);
             rb.reset_torques(false);
         }
         self.obstacles.reset_forces(&mut self.world.bodies);
+    }
+
+    /// The contacts on the robot's links after Rapier's step, the soft patches included.
+    fn read_contacts(&mut self) {
         let (world, colliders) = (&self.world, &self.robot_colliders);
         self.contacts
             .collect(world, colliders, &self.obstacles, self.config.dt);
         self.contacts.extend_soft(&self.soft);
-        self.update_stops()?;
-        self.time += self.config.dt;
-        self.steps += 1;
-        Ok(())
     }
 
     /// Which joints sit at a hard stop after the step (reads `q` into the state buffer).
@@ -724,15 +787,9 @@ impl SimWorld {
         if !self.stops.enabled {
             return Ok(());
         }
-        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        if r.is_ok() {
-            self.stops.update(&self.model, q.as_slice());
-        }
-        self.q = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        self.stops.update(&self.model, self.q.as_slice());
+        Ok(())
     }
 }
 
@@ -883,26 +940,16 @@ impl SimWorld {
 
     /// Keeps `q` at the start of the step ([`SimWorld::contact_joint_torque`] needs it).
     fn save_step_start(&mut self) -> Result<(), SimError> {
-        let mut q = std::mem::replace(&mut self.q_start, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        self.q_start = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        self.q_start.copy_from(&self.q);
+        Ok(())
     }
 
     /// Our forward kinematics (`self.data`) at the engine's current `q`.
     fn kinematics_at_engine_state(&mut self) -> Result<(), SimError> {
-        // Borrow the state buffers out (an empty DVector does not allocate).
-        let mut q = std::mem::replace(&mut self.q, DVector::zeros(0));
-        let mut qd = std::mem::replace(&mut self.qd, DVector::zeros(0));
-        let r = self.read_state(&mut q, &mut qd);
-        if r.is_ok() {
-            forward_kinematics(&self.model, &mut self.data, &q);
-        }
-        self.q = q;
-        self.qd = qd;
-        r
+        self.read_state_buffers()?;
+        forward_kinematics(&self.model, &mut self.data, &self.q);
+        Ok(())
     }
 }
 
