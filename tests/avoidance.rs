@@ -1,6 +1,6 @@
 //! Collision avoidance (issue 19): the distances of `sim::Proximity` against brute force for
-//! every shape pair of the LWR and the human parts, the closest-point Jacobian against finite
-//! differences of those distances, the repulsive command, the priority property, no
+//! every shape pair of the LWR and the human parts, the row Jacobian against finite
+//! differences of the soft minimum of those distances, the repulsive command, the priority property, no
 //! allocation, and the avoidance scenes: clearance, tool error and torque continuity at
 //! every activation and deactivation.
 
@@ -20,7 +20,8 @@ use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::{Geometry, RobotModel};
 use nullspace::scene::{run, NoSink, Scene};
 use nullspace::sim::{
-    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld,
+    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld, SOFT_MIN_SAMPLES,
+    SOFT_MIN_TEMPERATURE,
 };
 
 // ---------------------------------------------------------------- brute force geometry
@@ -263,7 +264,7 @@ fn hold(c: &mut Controller, model: &RobotModel, q: &DVector<f64>) {
 }
 
 #[test]
-fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
+fn the_row_jacobian_matches_finite_differences_of_the_soft_distance() {
     let model = lwr();
     let mut rng = Rng(7);
     let mut data = Data::new(&model);
@@ -285,6 +286,16 @@ fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
             .unwrap();
         let j = c.task(1).unwrap().j.clone();
         let d0: Vec<f64> = prox.pairs().iter().map(|p| p.distance).collect();
+        // The row is the gradient of the soft minimum d̃, within ε ln(candidates) below d.
+        for p in prox.pairs() {
+            let soft = p.gradient.distance;
+            let floor = p.distance - SOFT_MIN_TEMPERATURE * (4.0 * SOFT_MIN_SAMPLES as f64).ln();
+            assert!(
+                soft >= floor - 1e-12 && soft <= p.distance + 2e-3,
+                "d̃ {soft}, d {}",
+                p.distance
+            );
+        }
         let eps = 1e-5;
         for col in 0..n {
             let mut d = [vec![], vec![]];
@@ -293,7 +304,7 @@ fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
                 qe[col] += sign * eps;
                 sim.set_state(&qe, &DVector::zeros(n)).unwrap();
                 prox.update(&sim).unwrap();
-                d[s] = prox.pairs().iter().map(|p| p.distance).collect();
+                d[s] = prox.pairs().iter().map(|p| p.gradient.distance).collect();
             }
             for i in 0..pairs.len() {
                 if d0[i] < 0.005 {
@@ -329,6 +340,7 @@ fn synthetic(
         distance: d,
         link_point: p,
         normal: n,
+        couple: Vector3::zeros(),
         obstacle_velocity: v_obs,
     };
     let rows = c.avoidance_pairs(1).unwrap().count();
@@ -558,6 +570,18 @@ impl Run {
         }
         (worst, events)
     }
+
+    /// The largest per-step change of any joint torque over every step without contact (in
+    /// the row and the one before): the avoidance's own smoothness, activations or not.
+    fn torque_step_without_contact(&self) -> f64 {
+        let tau: Vec<usize> = (1..=7).map(|j| self.col(&format!("tau{j}"))).collect();
+        let act = self.col("contact_active");
+        (1..self.rows.len())
+            .filter(|&k| self.rows[k][act] == 0.0 && self.rows[k - 1][act] == 0.0)
+            .flat_map(|k| tau.iter().map(move |&j| (k, j)))
+            .map(|(k, j)| (self.rows[k][j] - self.rows[k - 1][j]).abs())
+            .fold(0.0, f64::max)
+    }
 }
 
 #[test]
@@ -575,6 +599,9 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
     let (worst, events) = run.torque_step_at_activations();
     assert!(events >= 4, "{events} activations");
     assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    let smooth = run.torque_step_without_contact();
+    println!("avoid_forearm: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    assert!(smooth <= 1.0, "torque step {smooth} N·m");
     let c = &run.summary.avoidance[0];
     assert_eq!(c.obstacle, "forearm");
     assert!((c.min_distance - min).abs() < 1e-12 && c.time_below_safety == 0.0);
@@ -593,6 +620,11 @@ fn avoid_then_comply_yields_once_the_null_space_runs_out() {
     let (worst, events) = run.torque_step_at_activations();
     assert!(events >= 4, "{events} activations");
     assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    // While a pair is fully active the row's direction is continuous too (the soft minimum
+    // of sim/soft_min.rs): no step above 1 N·m before or after the contact.
+    let smooth = run.torque_step_without_contact();
+    println!("avoid_then_comply: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    assert!(smooth <= 1.0, "torque step {smooth} N·m without contact");
     let twin = run_scene("avoid_then_comply_noavoid");
     assert!(twin.summary.contact_time > run.summary.contact_time);
 }

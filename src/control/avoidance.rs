@@ -2,12 +2,16 @@
 //! the separation normal, repulsive only, activated continuously.
 //!
 //! Row `i` is the distance `d_i` between link `b_i` and obstacle `o_i`, with the Jacobian of
-//! the link's closest point `p_i` projected on the unit normal `n_i` (obstacle → link):
-//! `J_i = n_iᵀ J_p(b_i, p_i)` (1×n, the point Jacobian of our own model at the point the
-//! engine's geometry gives), drift `n_iᵀ J̇_p q̇` (the `ṅ` and obstacle-acceleration terms are
-//! neglected, as in Flacco et al., ICRA 2012). Its command is repulsive only (Khatib 1986):
+//! a link point `p_i` projected on a normal `n_i` (obstacle → link) plus an angular term:
+//! `J_i = n_iᵀ J_p(b_i, p_i) + c_iᵀ J_ω(b_i)` (1×n, the point Jacobian of our own model at
+//! the point the engine's geometry gives). With `c_i = 0` and `p_i`, `n_i` the exact closest
+//! point and normal this is the distance's gradient; [`sim::Proximity`](crate::sim::Proximity)
+//! gives the gradient of a soft minimum of the distance instead, continuous where the
+//! closest point jumps (`sim/soft_min.rs`). Drift `n_iᵀ J̇_p q̇ + c_iᵀ J̇_ω q̇` (the `ṅ` and
+//! obstacle-acceleration terms are neglected, as in Flacco et al., ICRA 2012). Its command
+//! is repulsive only (Khatib 1986):
 //!
-//! `a_i = k_P max(0, d_s − d_i) − k_D min(0, ḋ_i)`, `ḋ_i = n_iᵀ (J_p q̇ − v_obs)`,
+//! `a_i = k_P max(0, d_s − d_i) − k_D min(0, ḋ_i)`, `ḋ_i = J_i q̇ − n_iᵀ v_obs`,
 //!
 //! never negative: it pushes the link out when closer than the safety distance `d_s` and
 //! brakes an approach, but never pulls the link towards an obstacle. The acceleration a row
@@ -53,8 +57,12 @@ pub struct PairGeometry {
     pub distance: f64,
     /// The link's closest point (world, m).
     pub link_point: Vector3<f64>,
-    /// Unit separation normal, from the obstacle towards the link (world).
+    /// Separation normal, from the obstacle towards the link (world; unit for the exact
+    /// closest point, the weighted mean of unit normals, norm ≤ 1, for a soft minimum).
     pub normal: Vector3<f64>,
+    /// Angular term `c` of the row, `J = nᵀ J_p(link_point) + cᵀ J_ω` (world, m): zero for
+    /// the exact closest point ([`sim::DistanceGradient`](crate::sim::DistanceGradient)).
+    pub couple: Vector3<f64>,
     /// Velocity of the obstacle's closest point (world, m/s).
     pub obstacle_velocity: Vector3<f64>,
 }
@@ -65,6 +73,7 @@ impl PairGeometry {
         distance: f64::INFINITY,
         link_point: Vector3::new(0.0, 0.0, 0.0),
         normal: Vector3::new(0.0, 0.0, 1.0),
+        couple: Vector3::new(0.0, 0.0, 0.0),
         obstacle_velocity: Vector3::new(0.0, 0.0, 0.0),
     };
 }
@@ -245,14 +254,20 @@ pub(crate) fn evaluate(
         let offset = data.o_r[body].transpose() * (g.link_point - data.o_p[body]);
         let point = LinkPoint { body, offset };
         point_jacobian(model, data, &point, j6);
-        let n = &g.normal;
+        let (n, m) = (&g.normal, &g.couple);
         for c in 0..j6.ncols() {
-            td.j[(i, c)] = n.x * j6[(0, c)] + n.y * j6[(1, c)] + n.z * j6[(2, c)];
+            td.j[(i, c)] = n.x * j6[(0, c)]
+                + n.y * j6[(1, c)]
+                + n.z * j6[(2, c)]
+                + m.x * j6[(3, c)]
+                + m.y * j6[(4, c)]
+                + m.z * j6[(5, c)];
         }
         let bias = point_bias_acceleration(data, &point);
-        td.bias[i] = n.dot(&bias.fixed_rows::<3>(0));
+        td.bias[i] = n.dot(&bias.fixed_rows::<3>(0)) + m.dot(&bias.fixed_rows::<3>(3));
         let v = point_velocity(data, &point);
-        let rate = n.dot(&(v.fixed_rows::<3>(0) - g.obstacle_velocity));
+        let rate =
+            n.dot(&(v.fixed_rows::<3>(0) - g.obstacle_velocity)) + m.dot(&v.fixed_rows::<3>(3));
         ad.distance_rate[i] = rate;
         td.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
     }

@@ -16,6 +16,7 @@
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
 //! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
+//! | `soft_min.rs` | [`DistanceGradient`]: the soft minimum of a link–obstacle distance, the avoidance row's continuous direction |
 //!
 //! Each set owns its fields and its handles; `world.rs` passes them Rapier's body and
 //! collider sets, so no file of the module imports [`SimWorld`] but `world.rs`.
@@ -36,6 +37,7 @@ mod obstacles;
 mod proximity;
 mod shape;
 mod soft;
+mod soft_min;
 mod stops;
 mod world;
 
@@ -48,5 +50,6 @@ pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
 pub use proximity::{LinkObstacleDistance, Proximity};
 pub use shape::{ObstaclePart, ObstacleShape};
 pub use soft::{Compliance, SoftPatch};
+pub use soft_min::{DistanceGradient, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};
 pub use stops::STOP_TOLERANCE;
 pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};

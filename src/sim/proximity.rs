@@ -12,6 +12,11 @@
 //! polytope); against a cylinder, a golden-section search along the segment with parry's
 //! exact point projection (GJK stops about 1e-5 m short on a curved side); a cylinder
 //! against a box runs GJK (to about 1e-5 m). Nothing allocates after [`Proximity::new`].
+//!
+//! Besides the exact distance, each pair carries the soft minimum of its distance over
+//! points sampled along the segment cores of every (link collider, obstacle part) pair
+//! ([`DistanceGradient`], `soft_min.rs`): the avoidance row's direction, continuous where the
+//! exact closest point jumps.
 
 use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose, Vector};
@@ -22,6 +27,7 @@ use rapier3d_f64::parry::shape::{Cuboid, Cylinder, Segment, Shape, SupportMap};
 use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
 
 use super::convert::to_na;
+use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};
 use super::world::SimWorld;
 use super::SimError;
 use crate::control::PairGeometry;
@@ -52,16 +58,21 @@ pub struct LinkObstacleDistance {
     pub normal: Vector3<f64>,
     /// Velocity of the obstacle's material point at `obstacle_point` (world, m/s).
     pub obstacle_velocity: Vector3<f64>,
+    /// The soft minimum of the distance and its gradient's terms: the avoidance row's
+    /// direction ([`DistanceGradient`]).
+    pub gradient: DistanceGradient,
 }
 
 impl LinkObstacleDistance {
     /// The pair as the avoidance task takes it
-    /// ([`Controller::set_pair_geometry`](crate::control::Controller::set_pair_geometry)).
+    /// ([`Controller::set_pair_geometry`](crate::control::Controller::set_pair_geometry)):
+    /// the exact distance, the direction of the soft minimum's gradient.
     pub fn geometry(&self) -> PairGeometry {
         PairGeometry {
             distance: self.distance,
-            link_point: self.link_point,
-            normal: self.normal,
+            link_point: self.gradient.point,
+            normal: self.gradient.normal,
+            couple: self.gradient.couple,
             obstacle_velocity: self.obstacle_velocity,
         }
     }
@@ -213,6 +224,7 @@ impl Proximity {
                 obstacle_point: Vector3::zeros(),
                 normal: Vector3::z(),
                 obstacle_velocity: Vector3::zeros(),
+                gradient: DistanceGradient::exact(f64::INFINITY, Vector3::zeros(), Vector3::z()),
             };
             let body = sim.obstacle_body(obstacle)?;
             built.push(Pair {
@@ -234,17 +246,24 @@ impl Proximity {
         let world = sim.physics();
         for (pair, out) in self.pairs.iter_mut().zip(self.results.iter_mut()) {
             let mut best: Option<Closest> = None;
+            let mut soft = SoftMin::new(SOFT_MIN_TEMPERATURE);
             for l in &pair.link {
                 let pl = collider_pose(sim, l.handle)?;
                 for (part, o) in &pair.obstacle {
                     let po = collider_pose(sim, o.handle)?;
                     let c = closest(&pl, l, &po, o, &pair.result.normal, *part);
+                    soften(&pl, l, &po, o, &c, &mut soft);
                     if best.is_none_or(|b| c.distance < b.distance) {
                         best = Some(c);
                     }
                 }
             }
             let Some(c) = best else { continue };
+            let gradient = soft.finish().unwrap_or(DistanceGradient::exact(
+                c.distance,
+                c.link_point,
+                c.normal,
+            ));
             let body = world
                 .bodies
                 .get(pair.body)
@@ -257,6 +276,7 @@ impl Proximity {
                 obstacle_point: c.obstacle_point,
                 normal: c.normal,
                 obstacle_velocity: to_na(v),
+                gradient,
                 ..pair.result
             };
             *out = pair.result;
@@ -347,6 +367,61 @@ fn closest(
         obstacle_point: co + o.radius * normal,
         normal,
     }
+}
+
+/// Adds the soft minimum's candidates of the link collider `l` at `pl` and the obstacle part
+/// `o` at `po` (`soft_min.rs`): points sampled along whichever core is a segment (the
+/// link's if both), each with the nearest point of the other core; the exact closest points
+/// `exact` alone when neither core is a segment (a cylinder against a box) or every sample
+/// lies inside the other core.
+fn soften(pl: &Pose, l: &Rounded, po: &Pose, o: &Rounded, exact: &Closest, soft: &mut SoftMin) {
+    let radii = l.radius + o.radius;
+    let mut added = false;
+    let mut add = |a: Vector, onto: &Pose, core: &Core, link_side: bool| {
+        let (q, inside) = core.project(onto.inverse_transform_point(a));
+        let (a, q) = (to_na(a), to_na(onto.transform_point(q)));
+        let gap = (a - q).norm();
+        if inside || gap <= CORE_TOUCH {
+            return;
+        }
+        // Normal from the obstacle's core to the link's; the link's material point.
+        let (n, core_point) = if link_side {
+            ((a - q) / gap, a)
+        } else {
+            ((q - a) / gap, q)
+        };
+        soft.add(gap - radii, core_point - l.radius * n, n);
+        added = true;
+    };
+    match (&l.core, &o.core) {
+        (Core::Segment(s), _) => {
+            for k in samples(s) {
+                add(pl.transform_point(s.a + (s.b - s.a) * k), po, &o.core, true);
+            }
+        }
+        (_, Core::Segment(s)) => {
+            for k in samples(s) {
+                add(
+                    po.transform_point(s.a + (s.b - s.a) * k),
+                    pl,
+                    &l.core,
+                    false,
+                );
+            }
+        }
+        _ => {}
+    }
+    if !added {
+        soft.add(exact.distance, exact.link_point, exact.normal);
+    }
+}
+
+/// The sample parameters along segment `s`: `SOFT_MIN_SAMPLES` from 0 to 1, or 0 alone for
+/// a point (a ball's core).
+fn samples(s: &Segment) -> impl Iterator<Item = f64> {
+    let count = if s.a == s.b { 1 } else { SOFT_MIN_SAMPLES };
+    let step = 1.0 / (count.max(2) - 1) as f64;
+    (0..count).map(move |k| k as f64 * step)
 }
 
 /// The closest points (world) of the segment `[a0, a1]` (world) and the box or cylinder
