@@ -476,16 +476,9 @@ pub struct RunRecorder {
     obstacle_paths: Vec<String>,
     series: Vec<series::Series>,
     ee_columns: Option<[usize; 6]>,
-    /// Values per trace row this run expects (`Trace::width` for its joints and tasks).
-    width: usize,
-    /// Joints and tasks of this run.
-    layout: (usize, usize),
-    /// Whether its rows hold the measured state.
-    measured: bool,
-    /// The extra trace columns of this run.
-    extra: Vec<String>,
-    /// Whether its rows hold the columns of the controller's bounds.
-    limits: bool,
+    /// An empty trace of this run's layout (joints, tasks, optional column groups): what
+    /// its rows must match, and the template of the streamed rows' buffer.
+    layout: Trace,
     buffer: SnapshotBuffer,
     events: Vec<LoggedEvent>,
     /// Trace rows already sent (rows from a trace).
@@ -517,11 +510,7 @@ impl RunRecorder {
             obstacle_paths: Vec::new(),
             series: Vec::new(),
             ee_columns: None,
-            width: 0,
-            layout: (0, 0),
-            measured: false,
-            extra: Vec::new(),
-            limits: false,
+            layout: Trace::with_limits(0, 0, 0, false),
             buffer: SnapshotBuffer::default(),
             events: Vec::new(),
             rows_sent: 0,
@@ -603,11 +592,7 @@ impl RunRecorder {
             obstacle_paths,
             series,
             ee_columns,
-            width: layout.width(),
-            layout: (spec.model.nv(), spec.tasks),
-            measured: spec.measured,
-            extra: spec.extra_columns.to_vec(),
-            limits: spec.limits,
+            layout,
             buffer,
             events: Vec::with_capacity(64),
             rows_sent: 0,
@@ -735,7 +720,7 @@ impl RunRecorder {
         if self.stream.is_none() {
             return Ok(());
         }
-        let (n, l) = self.layout;
+        let (n, l) = (self.layout.joints(), self.layout.task_count());
         let lengths = [s.q, s.qd, s.tau, s.tau_ext, s.tau_msr].map(|v| v.len());
         if lengths.iter().any(|&k| k != n) || s.tasks.len() != l {
             return Err(RecordError::Snapshot {
@@ -763,17 +748,12 @@ impl RunRecorder {
 
     /// An empty trace of this run's layout, room for `rows` rows.
     fn pending_trace(&self, rows: usize) -> Trace {
-        let (n, l) = self.layout;
-        let t = Trace::with_limits(n, l, rows, self.limits).with_extra(&self.extra);
-        match self.measured {
-            true => t.with_measured(),
-            false => t,
-        }
+        self.layout.empty_like(rows)
     }
 
     /// The trace must have the layout this run was started with.
     fn check_trace(&self, t: f64, trace: &Trace) -> Result<(), RecordError> {
-        if trace.width() == self.width {
+        if trace.width() == self.layout.width() {
             return Ok(());
         }
         Err(RecordError::Snapshot {
