@@ -2,6 +2,8 @@
 //! driver pose and its coupling spring. The set owns its handles; the world's rigid-body
 //! and collider sets are passed in.
 
+use std::collections::HashMap;
+
 use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d_f64::prelude::{
     ActiveHooks, ColliderHandle, ColliderSet, InteractionGroups, RigidBodyBuilder, RigidBodyHandle,
@@ -40,6 +42,9 @@ pub(crate) struct Obstacle {
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Obstacles {
     list: Vec<Obstacle>,
+    /// The obstacle of each obstacle collider, filled as they are added (the contact
+    /// readers look every robot–obstacle pair up each step).
+    by_collider: HashMap<ColliderHandle, usize>,
 }
 
 impl Obstacles {
@@ -65,7 +70,7 @@ impl Obstacles {
 
     /// The index of the obstacle collider `h` belongs to, if any.
     pub(crate) fn of_collider(&self, h: ColliderHandle) -> Option<usize> {
-        self.list.iter().position(|o| o.colliders.contains(&h))
+        self.by_collider.get(&h).copied()
     }
 
     /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
@@ -111,6 +116,8 @@ impl Obstacles {
             .max_element();
         let (k, c, k_rot, c_rot) = coupling_constants(&spec.mode, m, i_max);
         let driver = spec.pose;
+        let index = self.list.len();
+        self.by_collider.extend(handles.iter().map(|&h| (h, index)));
         self.list.push(Obstacle {
             spec,
             body,
@@ -124,7 +131,7 @@ impl Obstacles {
             force: Vector3::zeros(),
             torque: Vector3::zeros(),
         });
-        Ok(self.list.len() - 1)
+        Ok(index)
     }
 
     /// Sets the driver pose of obstacle `i` for the next step; a virtual obstacle's body
