@@ -655,4 +655,24 @@ fn the_recording_shows_distances_activations_and_segments() {
     let act = common::rrd::scalar_series(&file, "/plots/activation/link_4_forearm");
     assert!(act.iter().any(|(_, v)| v[0] > 0.1), "link 4 activates");
     assert!(dist.iter().all(|(_, v)| v[0] > 0.045));
+    // Every pair's activation is a series, one value per step.
+    for link in ["link_1", "link_4", "link_7"] {
+        let path = format!("/plots/activation/{link}_forearm");
+        assert_eq!(
+            common::rrd::scalar_series(&file, &path).len(),
+            6000,
+            "{path}"
+        );
+    }
+    // The per-obstacle figures of the summary, as the document `/clearance`: the closest
+    // approach is the smallest recorded distance.
+    let min = dist.iter().map(|(_, v)| v[0]).fold(f64::INFINITY, f64::min);
+    let doc: Vec<String> = common::rrd::chunks(&file)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/clearance")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "TextDocument:text"))
+        .collect();
+    let row = format!("| forearm | {min:.4} | 0.000 | 0.050 |");
+    assert!(doc.iter().any(|d| d.contains(&row)), "{row} not in {doc:?}");
+    assert!(text.contains(&format!("{min:.4} m")), "{text}");
 }

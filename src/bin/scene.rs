@@ -267,13 +267,19 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         let table = summary_table(&summaries);
         recorder.document(COMPARISON, &format!("```text\n{table}```\n"))?;
     }
-    for (run, _, s) in results.iter().filter(|(_, _, s)| !s.safety.is_empty()) {
-        let path = if results.len() > 1 {
-            format!("{run}/safety")
-        } else {
-            "safety".to_string()
+    for (run, _, s) in &results {
+        let path = |doc: &str| match results.len() > 1 {
+            true => format!("{run}/{doc}"),
+            false => doc.to_string(),
         };
-        recorder.document(&path, &nullspace::record::safety_markdown(&s.safety))?;
+        if !s.safety.is_empty() {
+            let md = nullspace::record::safety_markdown(&s.safety);
+            recorder.document(&path("safety"), &md)?;
+        }
+        if !s.avoidance.is_empty() {
+            let md = nullspace::record::rerun::clearance_markdown(&s.avoidance);
+            recorder.document(&path("clearance"), &md)?;
+        }
     }
     recorder.flush()?;
     if let Some(dir) = &opts.plot {

@@ -54,6 +54,7 @@ use thiserror::Error;
 use crate::model::RobotModel;
 use crate::record::{Event, EventKind, Snapshot, StepRecord, Trace};
 
+pub use clearance::clearance_markdown;
 pub use layout::{blueprint, run_color, CompareView, RunView, COMPARISON};
 use obstacles::log_obstacle_parts;
 pub use obstacles::Obstacle;

@@ -3,9 +3,39 @@
 //! to the link's, coloured by distance ([`clearance_color`]) and as thick as the pair is
 //! active (radius 1 mm inactive to 6 mm at full activation). The distances and activations
 //! themselves are the time series `plots/distance/<obstacle>` and
-//! `plots/activation/<link>_<obstacle>`.
+//! `plots/activation/<link>_<obstacle>`; the run's figures per obstacle (closest approach,
+//! time closer than the safety distance) the document `P/clearance`
+//! ([`clearance_markdown`]).
 
-use crate::record::ClearanceSegment;
+use crate::record::{ClearanceSegment, ObstacleClearance};
+
+/// The per-obstacle figures of a run as a Markdown table (the summary's lines
+/// `<obstacle> min distance` and `<obstacle> time < <safety> m`): the document `P/clearance`.
+///
+/// ```
+/// use nullspace::record::{rerun::clearance_markdown, ObstacleClearance};
+///
+/// let c = ObstacleClearance {
+///     obstacle: "forearm".into(),
+///     min_distance: 0.1019,
+///     time_below_safety: 0.0,
+///     safety: 0.05,
+/// };
+/// let md = clearance_markdown(&[c]);
+/// assert!(md.contains("| forearm | 0.1019 | 0.000 | 0.050 |"), "{md}");
+/// ```
+pub fn clearance_markdown(figures: &[ObstacleClearance]) -> String {
+    let mut md = String::from(
+        "| obstacle | min distance (m) | time closer than safety (s) | safety (m) |\n|---|---|---|---|\n",
+    );
+    for c in figures {
+        md.push_str(&format!(
+            "| {} | {:.4} | {:.3} | {:.3} |\n",
+            c.obstacle, c.min_distance, c.time_below_safety, c.safety
+        ));
+    }
+    md
+}
 
 /// Red at contact, through orange and yellow to green at 0.3 m and beyond.
 pub fn clearance_color(distance: f64) -> [u8; 4] {
