@@ -267,12 +267,9 @@ pub(crate) fn resolve(
     k: usize,
     av: &Avoidance,
 ) -> Result<(), ControlError> {
-    let n = cm.n;
     let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
     let Some(ad) = td.avoidance.as_mut() else {
-        return Err(ControlError::Unsupported(
-            "avoidance workspace missing".into(),
-        ));
+        return Err(missing());
     };
     td.qdd.fill(0.0);
     td.sigma = f64::NAN;
@@ -287,38 +284,119 @@ pub(crate) fn resolve(
     work.rhs.copy_from(&td.command);
     work.rhs -= &td.bias;
     work.rhs.gemv(-1.0, &td.j, &cd.qdd, 1.0);
-    weighted_normal_equations(ad, &work.jbar, &work.rhs, &mut cd.tmp_n);
-    let lambda2 = av.damping * av.damping;
-    ad.chol.copy_from(&ad.b);
-    for i in 0..n {
-        ad.chol[(i, i)] += lambda2;
-    }
-    crate::dynamics::cholesky_in_place(&mut ad.chol)
-        .map_err(|_| ControlError::NotPositiveDefinite("avoidance J̄ᵀH²J̄ + λ²I"))?;
-    cholesky_solve(&ad.chol, &mut cd.tmp_n);
+    weighted_gram(ad, &work.jbar);
+    factor_damped(ad, av.damping)?;
+    weighted_step(ad, &work.jbar, &work.rhs, &mut cd.tmp_n);
     td.qdd.copy_from(&cd.tmp_n);
     cd.qdd += &td.qdd;
     td.lambda = av.damping;
     if k + 1 < cm.tasks.len() {
-        ad.p.copy_from(&ad.b);
-        for col in ad.p.as_mut_slice().chunks_exact_mut(n) {
-            crate::dynamics::cholesky_solve_in_place(&ad.chol, col);
-        }
+        weighted_projection(ad);
         cd.nproj -= &ad.p;
         td.projector.copy_from(&cd.nproj);
     }
     Ok(())
 }
 
-/// `B = J̄ᵀH²J̄` into `ad.b`, `J̄ᵀH²s` into `rhs_n`; `s_i = max(0, rhs_i)` into `ad.s`.
-fn weighted_normal_equations(
+fn missing() -> ControlError {
+    ControlError::Unsupported("avoidance workspace missing".into())
+}
+
+/// The factors of avoidance task `k` under the projector `n_before` (`N_{k−1}`), for a
+/// resolution that re-evaluates the task's command on other accelerations above it
+/// (`control::bounded`): `J̄ = J N_{k−1}` into the task's `jbar`, the Cholesky factor of
+/// `J̄ᵀH²J̄ + λ²I`, and, with `projector`, `nproj ← N_{k−1} − (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄`.
+/// `nproj` holds `N_{k−1}` on entry. Nothing is done when no pair is active (`N_k = N_{k−1}`).
+pub(crate) fn factor_level(
+    cd: &mut ControllerData,
+    k: usize,
+    av: &Avoidance,
+    projector: bool,
+) -> Result<(), ControlError> {
+    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
+    let ad = td.avoidance.as_mut().ok_or_else(missing)?;
+    if !ad.any_active() {
+        return Ok(());
+    }
+    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
+    weighted_gram(ad, &work.jbar);
+    factor_damped(ad, av.damping)?;
+    if projector {
+        weighted_projection(ad);
+        cd.nproj -= &ad.p;
+    }
+    Ok(())
+}
+
+/// `q̈_k` of avoidance task `k` on top of the acceleration `above` of the levels above,
+/// from the factors of [`factor_level`]: `rhs = a − J̇q̇ − J above` into the task's `rhs`,
+/// then `out = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² max(0, rhs)` (0 when no pair is active).
+pub(crate) fn level_acceleration(
+    cd: &mut ControllerData,
+    k: usize,
+    above: &DVector<f64>,
+    out: &mut DVector<f64>,
+) -> Result<(), ControlError> {
+    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
+    let ad = td.avoidance.as_mut().ok_or_else(missing)?;
+    if !ad.any_active() {
+        ad.s.fill(0.0);
+        out.fill(0.0);
+        return Ok(());
+    }
+    work.rhs.copy_from(&td.command);
+    work.rhs -= &td.bias;
+    work.rhs.gemv(-1.0, &td.j, above, 1.0);
+    weighted_step(ad, &work.jbar, &work.rhs, out);
+    Ok(())
+}
+
+/// The Cholesky factor of `J̄ᵀH²J̄ + λ²I` (`ad.b` set) into `ad.chol`.
+fn factor_damped(ad: &mut AvoidanceData, damping: f64) -> Result<(), ControlError> {
+    let lambda2 = damping * damping;
+    ad.chol.copy_from(&ad.b);
+    for i in 0..ad.chol.nrows() {
+        ad.chol[(i, i)] += lambda2;
+    }
+    crate::dynamics::cholesky_in_place(&mut ad.chol)
+        .map_err(|_| ControlError::NotPositiveDefinite("avoidance J̄ᵀH²J̄ + λ²I"))
+}
+
+/// `ad.p = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄` from `ad.b` and `ad.chol`.
+fn weighted_projection(ad: &mut AvoidanceData) {
+    let n = ad.b.nrows();
+    ad.p.copy_from(&ad.b);
+    for col in ad.p.as_mut_slice().chunks_exact_mut(n) {
+        crate::dynamics::cholesky_solve_in_place(&ad.chol, col);
+    }
+}
+
+/// `B = J̄ᵀH²J̄` into `ad.b`.
+fn weighted_gram(ad: &mut AvoidanceData, jbar: &DMatrix<f64>) {
+    ad.b.fill(0.0);
+    for i in 0..jbar.nrows() {
+        let w = ad.h[i] * ad.h[i];
+        if w == 0.0 {
+            continue;
+        }
+        let row = jbar.row(i);
+        for c in 0..jbar.ncols() {
+            for r in 0..jbar.ncols() {
+                ad.b[(r, c)] += w * row[r] * row[c];
+            }
+        }
+    }
+}
+
+/// `s_i = max(0, rhs_i)` into `ad.s`, then `out = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² s` with the factor
+/// in `ad.chol`.
+fn weighted_step(
     ad: &mut AvoidanceData,
     jbar: &DMatrix<f64>,
     rhs: &DVector<f64>,
-    rhs_n: &mut DVector<f64>,
+    out: &mut DVector<f64>,
 ) {
-    ad.b.fill(0.0);
-    rhs_n.fill(0.0);
+    out.fill(0.0);
     for i in 0..jbar.nrows() {
         ad.s[i] = rhs[i].max(0.0);
         let w = ad.h[i] * ad.h[i];
@@ -327,12 +405,10 @@ fn weighted_normal_equations(
         }
         let row = jbar.row(i);
         for c in 0..jbar.ncols() {
-            rhs_n[c] += w * row[c] * ad.s[i];
-            for r in 0..jbar.ncols() {
-                ad.b[(r, c)] += w * row[r] * row[c];
-            }
+            out[c] += w * row[c] * ad.s[i];
         }
     }
+    cholesky_solve(&ad.chol, out);
 }
 
 /// The avoidance task of `task`, if it is one.

@@ -17,6 +17,12 @@
 //!    Since `q̈^(k−1)` is feasible, `s_k = 0` always is: the output meets every bound
 //!    whenever the bounds alone can be met.
 //!
+//! An avoidance task (`control::avoidance`) is a level like any other, resolved by its own
+//! activation-weighted damped inverse under `N_{k−1}` (which includes the constraint layer's
+//! projector): its `q̈_k = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² max(0, a − J̇q̇ − J q̈^(k−1))` is scaled by
+//! `s_k` like any task's, and since its inverse has no rank to lose, adding a row to `W`
+//! never counts as costing it rank.
+//!
 //! Scaling multiplies what task `k` adds, `q̈_k = J̄_k^*(ẍ_kc − J̇_k q̇ − J_k q̈^(k−1))`
 //! (+ its posture term), by `s_k`: the correction it asks of its own coordinates is
 //! shortened, never turned. Tasks above `k` keep their accelerations (`J̄_k^*` maps into the
@@ -24,6 +30,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::avoidance;
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::feasible::NearestFeasible;
@@ -174,7 +181,7 @@ pub(crate) fn enforce(
         }
     }
     levels(cm, cd, ld, kind)?;
-    replay(cm, cd, ld, cm.tasks.len() - 1);
+    replay(cm, cd, ld, cm.tasks.len() - 1)?;
     if !holds_all(ld, &cd.dynamics.m) {
         // The working set was met only roughly: fall back on the base QP's own point.
         base_point(cd, ld, kind);
@@ -292,7 +299,7 @@ fn levels(
     'outer: for _ in 0..=2 * cm.n + 1 {
         factor(cm, cd, ld, kind)?;
         for k in 0..l {
-            replay(cm, cd, ld, k);
+            replay(cm, cd, ld, k)?;
             let m = &cd.dynamics.m;
             let Some((r, upper)) = most_violated(&ld.bounds, &ld.in_w, m, &ld.qdd, &mut ld.mx)
             else {
@@ -301,7 +308,7 @@ fn levels(
             if ld.w.len() < cm.n && try_add(cm, cd, ld, kind, k, (r, upper))? {
                 continue 'outer;
             }
-            replay(cm, cd, ld, k);
+            replay(cm, cd, ld, k)?;
             scale_level(cd, ld, k);
         }
         return Ok(());
@@ -375,7 +382,7 @@ fn try_add(
         if !keeps {
             break;
         }
-        replay(cm, cd, ld, i);
+        replay(cm, cd, ld, i)?;
         keeps = most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.qdd, &mut ld.mx).is_none();
     }
     if keeps {
@@ -447,13 +454,16 @@ fn factor(
     cd.nproj.fill_with_identity();
     gemm(-1.0, &ld.layer.inv_proj, &ld.cmat, 1.0, &mut cd.nproj);
     let mut free = n - rep.rank.min(n);
-    for k in 0..cm.tasks.len() {
+    let l = cm.tasks.len();
+    for k in 0..l {
         ld.n_before[k].copy_from(&cd.nproj);
         ld.post[k].fill(0.0);
-        if matches!(cm.tasks[k].spec, Spec::Impedance(_)) {
-            continue;
+        match &cm.tasks[k].spec {
+            Spec::Impedance(_) => {}
+            // The damped inverse has no rank to lose: no rank condition in `try_add`.
+            Spec::Avoidance(av) => avoidance::factor_level(cd, k, av, k + 1 < l)?,
+            _ => free = factor_task(cm, cd, ld, kind, k, free)?,
         }
-        free = factor_task(cm, cd, ld, kind, k, free)?;
     }
     Ok(())
 }
@@ -496,28 +506,113 @@ fn factor_task(
 
 /// `q̈^(k)` from the factors: the base, then every level `i ≤ k` adds `s_i q̈_i`; keeps
 /// `q̈^(k−1)` in `ld.prev` and `q̈_k` in `ld.contrib`.
-fn replay(cm: &ControllerModel, cd: &mut ControllerData, ld: &mut LimitsData, k: usize) {
+fn replay(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    k: usize,
+) -> Result<(), ControlError> {
     ld.qdd.copy_from(&ld.base);
     for i in 0..=k {
-        let (td, work) = (&cd.tasks[i], &mut cd.work[i]);
-        match &cm.tasks[i].spec {
-            Spec::Impedance(_) if cm.posture_above(i) => {
-                ld.tmp.copy_from(&td.command);
-                ld.tmp -= &ld.qdd;
-                ld.contrib.gemv(1.0, &ld.n_before[i], &ld.tmp, 0.0);
-            }
-            Spec::Impedance(_) => ld.contrib.gemv(1.0, &ld.n_before[i], &td.command, 0.0),
-            _ => {
-                work.rhs.copy_from(&td.command);
-                work.rhs -= &td.bias;
-                work.rhs.gemv(-1.0, &td.j, &ld.qdd, 1.0);
-                ld.contrib.copy_from(&ld.post[i]);
-                ld.contrib.gemv(1.0, &work.inv.inv, &work.rhs, 1.0);
-            }
-        }
+        level_contribution(cm, cd, ld, i)?;
         if i == k {
             ld.prev.copy_from(&ld.qdd);
         }
         ld.qdd.axpy(ld.report.scales[i], &ld.contrib, 1.0);
+    }
+    Ok(())
+}
+
+/// `q̈_i` of level `i` on top of `ld.qdd` (`q̈^(i−1)`) into `ld.contrib`: a null-space
+/// impedance by its projector, an avoidance task by its weighted damped resolution
+/// (`control::avoidance`, as in the unbounded hierarchy), every other task by Eq. (15).
+fn level_contribution(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    ld: &mut LimitsData,
+    i: usize,
+) -> Result<(), ControlError> {
+    let (td, work) = (&cd.tasks[i], &mut cd.work[i]);
+    match &cm.tasks[i].spec {
+        Spec::Impedance(_) if cm.posture_above(i) => {
+            ld.tmp.copy_from(&td.command);
+            ld.tmp -= &ld.qdd;
+            ld.contrib.gemv(1.0, &ld.n_before[i], &ld.tmp, 0.0);
+        }
+        Spec::Impedance(_) => ld.contrib.gemv(1.0, &ld.n_before[i], &td.command, 0.0),
+        Spec::Avoidance(_) => avoidance::level_acceleration(cd, i, &ld.qdd, &mut ld.contrib)?,
+        _ => {
+            work.rhs.copy_from(&td.command);
+            work.rhs -= &td.bias;
+            work.rhs.gemv(-1.0, &td.j, &ld.qdd, 1.0);
+            ld.contrib.copy_from(&ld.post[i]);
+            ld.contrib.gemv(1.0, &work.inv.inv, &work.rhs, 1.0);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{DVector, Vector3};
+
+    use super::*;
+    use crate::control::{
+        Controller, ControllerConfig, ImpedanceVariant, LimitsConfig, PairGeometry, Reference,
+        TaskConfig,
+    };
+    use crate::dynamics::forward_kinematics;
+    use crate::model::RobotModel;
+
+    /// With an empty working set the bounded resolution's factors and replay give the
+    /// unbounded hierarchy's `q̈_c` (1e-12), an active avoidance level included: it is
+    /// resolved by the weighted damped inverse, not as a PD task.
+    #[test]
+    fn avoidance_level_replays_the_hierarchy() {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+        let model = RobotModel::from_urdf_file(urdf, "tool").unwrap();
+        let config = ControllerConfig::pseudo_inverse(vec![
+            TaskConfig::position("tool").kp(100.0).kd(20.0),
+            TaskConfig::avoidance(&["forearm"], 0.15, 0.05, 100.0, 20.0),
+            TaskConfig::null_space_impedance(ImpedanceVariant::Eq36, 8.0, 4.0).md(3.0),
+        ]);
+        let mut c = Controller::with_limits(&model, config, &LimitsConfig::all(1e-3)).unwrap();
+        let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
+        let qd = DVector::from_vec(vec![0.1, -0.2, 0.3, 0.1, -0.1, 0.2, 0.0]);
+        let tool = c.tool_position(&model, &q) + Vector3::new(0.01, -0.02, 0.005);
+        c.set_reference(0, Reference::position(tool)).unwrap();
+        c.set_reference(2, Reference::joints(&[0.0; 7])).unwrap();
+        let mut data = crate::dynamics::Data::new(&model);
+        forward_kinematics(&model, &mut data, &q);
+        let row = c.avoidance_pairs(1).unwrap().position(|(b, _)| b == 4);
+        let g = PairGeometry {
+            distance: 0.08,
+            link_point: data.o_p[4] + data.o_r[4] * Vector3::new(0.0, 0.0, 0.1),
+            normal: Vector3::new(0.3, -0.2, 1.0).normalize(),
+            obstacle_velocity: 0.3 * Vector3::new(0.3, -0.2, 1.0).normalize(),
+        };
+        c.set_pair_geometry(1, row.unwrap(), g).unwrap();
+        let zero = DVector::zeros(7);
+        let mut plain = c.clone();
+        plain.model.limits = None;
+        plain.data.limits = None;
+        let expected = plain.step(&model, &q, &qd, &zero).unwrap().qdd.clone();
+        let ad = plain.data.tasks[1].avoidance.as_ref().unwrap();
+        assert!(ad.h.iter().any(|h| *h > 0.0 && *h < 1.0), "{}", ad.h);
+        assert!(
+            plain.data.tasks[1].qdd.amax() > 1e-3,
+            "the avoidance level acts"
+        );
+        // The bounded controller's step evaluates the same tasks; then W = ∅ by hand.
+        c.step(&model, &q, &qd, &zero).unwrap();
+        let (cm, cd) = (&c.model, &mut c.data);
+        let mut ld = cd.limits.take().unwrap();
+        reset_report(&mut ld);
+        ld.q.copy_from(&q);
+        ld.qd.copy_from(&qd);
+        factor(cm, cd, &mut ld, InverseKind::Pseudo).unwrap();
+        replay(cm, cd, &mut ld, 2).unwrap();
+        let d = (&ld.qdd - &expected).amax();
+        assert!(d <= 1e-12, "{} vs {expected}: {d}", ld.qdd);
     }
 }

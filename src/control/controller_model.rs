@@ -85,7 +85,8 @@ impl ControllerModel {
         })
     }
 
-    /// Adds the joint bounds of `cfg`: the acceleration-level hierarchy with PD tasks and a
+    /// Adds the joint bounds of `cfg`: the acceleration-level hierarchy with PD tasks, an
+    /// avoidance task (resolved by its weighted damped inverse, `control::avoidance`) and a
     /// null-space impedance of Eq. (32), (36) or (39) without implicit damping (what the
     /// bounded resolution replays); anything else is rejected.
     pub fn set_limits(
@@ -95,7 +96,7 @@ impl ControllerModel {
     ) -> Result<(), ControlError> {
         let unsupported = |what: &str| {
             Err(ControlError::Unsupported(format!(
-                "[controller.limits] with {what} (supported: kind = \"priority\", PD tasks, null-space impedance of Eq. 32, 36, 39)"
+                "[controller.limits] with {what} (supported: kind = \"priority\", PD tasks, avoidance, null-space impedance of Eq. 32, 36, 39)"
             )))
         };
         if self.kind.is_none() {
