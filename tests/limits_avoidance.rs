@@ -67,6 +67,7 @@ fn prepare(c: &mut Controller, model: &RobotModel, x: &Case) {
                 distance: x.d,
                 link_point: data.o_p[4] + data.o_r[4] * Vector3::new(0.0, 0.0, 0.1),
                 normal: x.normal,
+                couple: Vector3::zeros(),
                 obstacle_velocity: 0.3 * x.normal,
             }
         } else {
