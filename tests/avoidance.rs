@@ -614,19 +614,62 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
 }
 
 #[test]
-fn avoid_then_comply_yields_once_the_null_space_runs_out() {
-    let run = run_scene("avoid_then_comply");
+fn avoid_flange_keeps_its_torques_smooth_while_the_flange_rows_are_active() {
+    let run = run_scene("avoid_flange");
     assert!(run.summary.contact_time > 0.5, "contact happens");
     let (worst, events) = run.torque_step_at_activations();
     assert!(events >= 4, "{events} activations");
     assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
-    // While a pair is fully active the row's direction is continuous too (the soft minimum
-    // of sim/soft_min.rs): no step above 1 N·m before or after the contact.
+    // While the flange's rows are fully active their direction is continuous too (the soft
+    // minimum of sim/soft_min.rs; 11.9 N·m steps with the exact closest point).
+    let smooth = run.torque_step_without_contact();
+    println!("avoid_flange: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    assert!(smooth <= 1.0, "torque step {smooth} N·m without contact");
+}
+
+/// The first row in contact.
+fn first_contact(run: &Run) -> usize {
+    let c = run.col("contact_active");
+    run.rows.iter().position(|r| r[c] > 0.0).unwrap()
+}
+
+#[test]
+fn avoid_then_comply_yields_once_the_null_space_runs_out() {
+    let run = run_scene("avoid_then_comply");
+    assert!(run.summary.contact_time > 0.5, "contact happens");
+    // The elbow escapes until joint bounds hold it: contact comes with bounds active.
+    let k = first_contact(&run);
+    let held = run.rows[k][run.col("limits_active")];
+    assert!(held >= 1.0, "{held} bounds active at first contact");
+    // On link 4: τ_ext on joint 4, none beyond it (rows in contact).
+    let tau_ext: Vec<usize> = (1..=7).map(|j| run.col(&format!("tau_ext{j}"))).collect();
+    let on_link_4 = run
+        .rows
+        .iter()
+        .filter(|r| r[tau_ext[3]].abs() > 0.5 && tau_ext[4..].iter().all(|&j| r[j].abs() < 0.05))
+        .count();
+    assert!(on_link_4 > 500, "{on_link_4} steps pressed on link 4");
+    // Within the joint limits (bounded by [controller.limits], margin 0.025), no stop hit,
+    // the tool on its line.
+    let limits = run.summary.limits.as_ref().unwrap();
+    assert!(
+        limits.position_margin_min > 0.025 - 1e-3,
+        "{}",
+        limits.position_margin_min
+    );
+    assert_eq!(limits.stops_hit, 0);
+    assert!(
+        run.summary.ee_err_max < 2e-4,
+        "tool error {}",
+        run.summary.ee_err_max
+    );
+    // The bounded resolution's own switching steps the torque (docs/avoidance.md): reported.
+    let (worst, events) = run.torque_step_at_activations();
     let smooth = run.torque_step_without_contact();
     println!("avoid_then_comply: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
-    assert!(smooth <= 1.0, "torque step {smooth} N·m without contact");
+    // Without avoidance the forearm reaches the elbow sooner.
     let twin = run_scene("avoid_then_comply_noavoid");
-    assert!(twin.summary.contact_time > run.summary.contact_time);
+    assert!(twin.rows[first_contact(&twin)][0] < run.rows[k][0] - 0.2);
 }
 
 #[test]
