@@ -663,8 +663,11 @@ fn avoid_then_comply_yields_once_the_null_space_runs_out() {
         "tool error {}",
         run.summary.ee_err_max
     );
-    // The bounded resolution's own switching steps the torque (docs/avoidance.md): reported.
     let (worst, events) = run.torque_step_at_activations();
+    assert!(events >= 4, "{events} activations");
+    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    // Elsewhere the bounded resolution's own switching of its working set steps the torque
+    // (docs/avoidance.md, issue 16): reported, not bounded here.
     let smooth = run.torque_step_without_contact();
     println!("avoid_then_comply: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
     // Without avoidance the forearm reaches the elbow sooner.
