@@ -571,6 +571,21 @@ impl Run {
         (worst, events)
     }
 
+    /// [`Run::torque_step_at_activations`], asserting the issue's bound (at least 4 changes,
+    /// no step above 1 N·m near any of them), and printed with
+    /// [`Run::torque_step_without_contact`], which it returns.
+    fn smooth_at_activations(&self, name: &str) -> f64 {
+        let (worst, events) = self.torque_step_at_activations();
+        assert!(events >= 4, "{name}: {events} activations");
+        assert!(
+            worst <= 1.0,
+            "{name}: torque step {worst} N·m near an activation"
+        );
+        let smooth = self.torque_step_without_contact();
+        println!("{name}: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+        smooth
+    }
+
     /// The largest per-step change of any joint torque over every step without contact (in
     /// the row and the one before): the avoidance's own smoothness, activations or not.
     fn torque_step_without_contact(&self) -> f64 {
@@ -596,11 +611,7 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
         "tool error {}",
         run.summary.ee_err_max
     );
-    let (worst, events) = run.torque_step_at_activations();
-    assert!(events >= 4, "{events} activations");
-    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
-    let smooth = run.torque_step_without_contact();
-    println!("avoid_forearm: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    let smooth = run.smooth_at_activations("avoid_forearm");
     assert!(smooth <= 1.0, "torque step {smooth} N·m");
     let c = &run.summary.avoidance[0];
     assert_eq!(c.obstacle, "forearm");
@@ -617,13 +628,9 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
 fn avoid_flange_keeps_its_torques_smooth_while_the_flange_rows_are_active() {
     let run = run_scene("avoid_flange");
     assert!(run.summary.contact_time > 0.5, "contact happens");
-    let (worst, events) = run.torque_step_at_activations();
-    assert!(events >= 4, "{events} activations");
-    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
     // While the flange's rows are fully active their direction is continuous too (the soft
     // minimum of sim/soft_min.rs; 11.9 N·m steps with the exact closest point).
-    let smooth = run.torque_step_without_contact();
-    println!("avoid_flange: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    let smooth = run.smooth_at_activations("avoid_flange");
     assert!(smooth <= 1.0, "torque step {smooth} N·m without contact");
 }
 
@@ -663,13 +670,9 @@ fn avoid_then_comply_yields_once_the_null_space_runs_out() {
         "tool error {}",
         run.summary.ee_err_max
     );
-    let (worst, events) = run.torque_step_at_activations();
-    assert!(events >= 4, "{events} activations");
-    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
     // Elsewhere the bounded resolution's own switching of its working set steps the torque
     // (docs/avoidance.md, issue 16): reported, not bounded here.
-    let smooth = run.torque_step_without_contact();
-    println!("avoid_then_comply: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+    run.smooth_at_activations("avoid_then_comply");
     // Without avoidance the forearm reaches the elbow sooner.
     let twin = run_scene("avoid_then_comply_noavoid");
     assert!(twin.rows[first_contact(&twin)][0] < run.rows[k][0] - 0.2);

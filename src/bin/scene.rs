@@ -267,7 +267,25 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         let table = summary_table(&summaries);
         recorder.document(COMPARISON, &format!("```text\n{table}```\n"))?;
     }
-    for (run, _, s) in &results {
+    log_figure_documents(&recorder, &results)?;
+    recorder.flush()?;
+    if let Some(dir) = &opts.plot {
+        if results.len() > 1 {
+            let runs: Vec<(&str, &Trace)> =
+                results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
+            plot_compare(&runs, dir)?;
+        } else {
+            plot_run(&results[0].1, &results[0].0, dir)?;
+        }
+        println!("figures written to {}", dir.display());
+    }
+    report(&results, &recorder, &expectations, failure)
+}
+
+/// Each run's safety and clearance figures, when it has them, as the documents `safety` and
+/// `clearance` (under the run's name when several).
+fn log_figure_documents(recorder: &Recorder, results: &[Finished]) -> Result<()> {
+    for (run, _, s) in results {
         let path = |doc: &str| match results.len() > 1 {
             true => format!("{run}/{doc}"),
             false => doc.to_string(),
@@ -281,18 +299,7 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
             recorder.document(&path("clearance"), &md)?;
         }
     }
-    recorder.flush()?;
-    if let Some(dir) = &opts.plot {
-        if results.len() > 1 {
-            let runs: Vec<(&str, &Trace)> =
-                results.iter().map(|(n, t, _)| (n.as_str(), t)).collect();
-            plot_compare(&runs, dir)?;
-        } else {
-            plot_run(&results[0].1, &results[0].0, dir)?;
-        }
-        println!("figures written to {}", dir.display());
-    }
-    report(&results, &recorder, &expectations, failure)
+    Ok(())
 }
 
 /// The runs of `scenes`: under the scene's name as prefix and `<csv>/<scene>.csv` when
