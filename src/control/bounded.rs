@@ -589,6 +589,7 @@ mod tests {
             distance: 0.08,
             link_point: data.o_p[4] + data.o_r[4] * Vector3::new(0.0, 0.0, 0.1),
             normal: Vector3::new(0.3, -0.2, 1.0).normalize(),
+            couple: Vector3::zeros(),
             obstacle_velocity: 0.3 * Vector3::new(0.3, -0.2, 1.0).normalize(),
         };
         c.set_pair_geometry(1, row.unwrap(), g).unwrap();

@@ -113,7 +113,7 @@ impl SoftMin {
 
     /// `d̃`, `p̄`, `n̄` and `c`; `None` before any candidate.
     pub fn finish(&self) -> Option<DistanceGradient> {
-        if !(self.sum > 0.0) {
+        if self.sum.is_nan() || self.sum <= 0.0 {
             return None;
         }
         let point = self.point / self.sum;
