@@ -6,7 +6,7 @@
 //! to a flat face (the closest point runs from one end to the other), or the nearest of a
 //! link's colliders (body 7: `link_7` and `tool`) or of an obstacle's parts changing. A
 //! repulsive row built on that gradient steps the torque (11.9 N·m in one step in
-//! `avoid_then_comply` before this file). The row therefore takes the gradient of the soft
+//! `avoid_flange` before this file). The row therefore takes the gradient of the soft
 //! minimum (log-sum-exp, temperature `ε`) over candidates `k` — points sampled along the
 //! segment core of every (link collider, obstacle part) pair —
 //!
