@@ -1,6 +1,6 @@
 //! Collision avoidance (issue 19): the distances of `sim::Proximity` against brute force for
-//! every shape pair of the LWR and the human parts, the closest-point Jacobian against finite
-//! differences of those distances, the repulsive command, the priority property, no
+//! every shape pair of the LWR and the human parts, the row Jacobian against finite
+//! differences of the soft minimum of those distances, the repulsive command, the priority property, no
 //! allocation, and the avoidance scenes: clearance, tool error and torque continuity at
 //! every activation and deactivation.
 
@@ -20,7 +20,8 @@ use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::{Geometry, RobotModel};
 use nullspace::scene::{run, NoSink, Scene};
 use nullspace::sim::{
-    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld,
+    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld, SOFT_MIN_SAMPLES,
+    SOFT_MIN_TEMPERATURE,
 };
 
 // ---------------------------------------------------------------- brute force geometry
@@ -263,7 +264,7 @@ fn hold(c: &mut Controller, model: &RobotModel, q: &DVector<f64>) {
 }
 
 #[test]
-fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
+fn the_row_jacobian_matches_finite_differences_of_the_soft_distance() {
     let model = lwr();
     let mut rng = Rng(7);
     let mut data = Data::new(&model);
@@ -285,6 +286,16 @@ fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
             .unwrap();
         let j = c.task(1).unwrap().j.clone();
         let d0: Vec<f64> = prox.pairs().iter().map(|p| p.distance).collect();
+        // The row is the gradient of the soft minimum d̃, within ε ln(candidates) below d.
+        for p in prox.pairs() {
+            let soft = p.gradient.distance;
+            let floor = p.distance - SOFT_MIN_TEMPERATURE * (4.0 * SOFT_MIN_SAMPLES as f64).ln();
+            assert!(
+                soft >= floor - 1e-12 && soft <= p.distance + 2e-3,
+                "d̃ {soft}, d {}",
+                p.distance
+            );
+        }
         let eps = 1e-5;
         for col in 0..n {
             let mut d = [vec![], vec![]];
@@ -293,7 +304,7 @@ fn closest_point_jacobian_matches_finite_differences_of_the_distance() {
                 qe[col] += sign * eps;
                 sim.set_state(&qe, &DVector::zeros(n)).unwrap();
                 prox.update(&sim).unwrap();
-                d[s] = prox.pairs().iter().map(|p| p.distance).collect();
+                d[s] = prox.pairs().iter().map(|p| p.gradient.distance).collect();
             }
             for i in 0..pairs.len() {
                 if d0[i] < 0.005 {
@@ -329,6 +340,7 @@ fn synthetic(
         distance: d,
         link_point: p,
         normal: n,
+        couple: Vector3::zeros(),
         obstacle_velocity: v_obs,
     };
     let rows = c.avoidance_pairs(1).unwrap().count();
@@ -558,6 +570,33 @@ impl Run {
         }
         (worst, events)
     }
+
+    /// [`Run::torque_step_at_activations`], asserting the issue's bound (at least 4 changes,
+    /// no step above 1 N·m near any of them), and printed with
+    /// [`Run::torque_step_without_contact`], which it returns.
+    fn smooth_at_activations(&self, name: &str) -> f64 {
+        let (worst, events) = self.torque_step_at_activations();
+        assert!(events >= 4, "{name}: {events} activations");
+        assert!(
+            worst <= 1.0,
+            "{name}: torque step {worst} N·m near an activation"
+        );
+        let smooth = self.torque_step_without_contact();
+        println!("{name}: largest torque step {worst} N·m near {events} activations, {smooth} N·m without contact");
+        smooth
+    }
+
+    /// The largest per-step change of any joint torque over every step without contact (in
+    /// the row and the one before): the avoidance's own smoothness, activations or not.
+    fn torque_step_without_contact(&self) -> f64 {
+        let tau: Vec<usize> = (1..=7).map(|j| self.col(&format!("tau{j}"))).collect();
+        let act = self.col("contact_active");
+        (1..self.rows.len())
+            .filter(|&k| self.rows[k][act] == 0.0 && self.rows[k - 1][act] == 0.0)
+            .flat_map(|k| tau.iter().map(move |&j| (k, j)))
+            .map(|(k, j)| (self.rows[k][j] - self.rows[k - 1][j]).abs())
+            .fold(0.0, f64::max)
+    }
 }
 
 #[test]
@@ -572,9 +611,8 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
         "tool error {}",
         run.summary.ee_err_max
     );
-    let (worst, events) = run.torque_step_at_activations();
-    assert!(events >= 4, "{events} activations");
-    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    let smooth = run.smooth_at_activations("avoid_forearm");
+    assert!(smooth <= 1.0, "torque step {smooth} N·m");
     let c = &run.summary.avoidance[0];
     assert_eq!(c.obstacle, "forearm");
     assert!((c.min_distance - min).abs() < 1e-12 && c.time_below_safety == 0.0);
@@ -587,14 +625,57 @@ fn avoid_forearm_keeps_clear_with_the_tool_on_its_line() {
 }
 
 #[test]
+fn avoid_flange_keeps_its_torques_smooth_while_the_flange_rows_are_active() {
+    let run = run_scene("avoid_flange");
+    assert!(run.summary.contact_time > 0.5, "contact happens");
+    // While the flange's rows are fully active their direction is continuous too (the soft
+    // minimum of sim/soft_min.rs; 11.9 N·m steps with the exact closest point).
+    let smooth = run.smooth_at_activations("avoid_flange");
+    assert!(smooth <= 1.0, "torque step {smooth} N·m without contact");
+}
+
+/// The first row in contact.
+fn first_contact(run: &Run) -> usize {
+    let c = run.col("contact_active");
+    run.rows.iter().position(|r| r[c] > 0.0).unwrap()
+}
+
+#[test]
 fn avoid_then_comply_yields_once_the_null_space_runs_out() {
     let run = run_scene("avoid_then_comply");
     assert!(run.summary.contact_time > 0.5, "contact happens");
-    let (worst, events) = run.torque_step_at_activations();
-    assert!(events >= 4, "{events} activations");
-    assert!(worst <= 1.0, "torque step {worst} N·m near an activation");
+    // The elbow escapes until joint bounds hold it: contact comes with bounds active.
+    let k = first_contact(&run);
+    let held = run.rows[k][run.col("limits_active")];
+    assert!(held >= 1.0, "{held} bounds active at first contact");
+    // On link 4: τ_ext on joint 4, none beyond it (rows in contact).
+    let tau_ext: Vec<usize> = (1..=7).map(|j| run.col(&format!("tau_ext{j}"))).collect();
+    let on_link_4 = run
+        .rows
+        .iter()
+        .filter(|r| r[tau_ext[3]].abs() > 0.5 && tau_ext[4..].iter().all(|&j| r[j].abs() < 0.05))
+        .count();
+    assert!(on_link_4 > 500, "{on_link_4} steps pressed on link 4");
+    // Within the joint limits (bounded by [controller.limits], margin 0.025), no stop hit,
+    // the tool on its line.
+    let limits = run.summary.limits.as_ref().unwrap();
+    assert!(
+        limits.position_margin_min > 0.025 - 1e-3,
+        "{}",
+        limits.position_margin_min
+    );
+    assert_eq!(limits.stops_hit, 0);
+    assert!(
+        run.summary.ee_err_max < 2e-4,
+        "tool error {}",
+        run.summary.ee_err_max
+    );
+    // Elsewhere the bounded resolution's own switching of its working set steps the torque
+    // (docs/avoidance.md, issue 16): reported, not bounded here.
+    run.smooth_at_activations("avoid_then_comply");
+    // Without avoidance the forearm reaches the elbow sooner.
     let twin = run_scene("avoid_then_comply_noavoid");
-    assert!(twin.summary.contact_time > run.summary.contact_time);
+    assert!(twin.rows[first_contact(&twin)][0] < run.rows[k][0] - 0.2);
 }
 
 #[test]
@@ -623,4 +704,24 @@ fn the_recording_shows_distances_activations_and_segments() {
     let act = common::rrd::scalar_series(&file, "/plots/activation/link_4_forearm");
     assert!(act.iter().any(|(_, v)| v[0] > 0.1), "link 4 activates");
     assert!(dist.iter().all(|(_, v)| v[0] > 0.045));
+    // Every pair's activation is a series, one value per step.
+    for link in ["link_1", "link_4", "link_7"] {
+        let path = format!("/plots/activation/{link}_forearm");
+        assert_eq!(
+            common::rrd::scalar_series(&file, &path).len(),
+            6000,
+            "{path}"
+        );
+    }
+    // The per-obstacle figures of the summary, as the document `/clearance`: the closest
+    // approach is the smallest recorded distance.
+    let min = dist.iter().map(|(_, v)| v[0]).fold(f64::INFINITY, f64::min);
+    let doc: Vec<String> = common::rrd::chunks(&file)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/clearance")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "TextDocument:text"))
+        .collect();
+    let row = format!("| forearm | {min:.4} | 0.000 | 0.050 |");
+    assert!(doc.iter().any(|d| d.contains(&row)), "{row} not in {doc:?}");
+    assert!(text.contains(&format!("{min:.4} m")), "{text}");
 }

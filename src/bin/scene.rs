@@ -261,14 +261,7 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         let table = summary_table(&summaries);
         recorder.document(COMPARISON, &format!("```text\n{table}```\n"))?;
     }
-    for (run, _, s) in results.iter().filter(|(_, _, s)| !s.safety.is_empty()) {
-        let path = if results.len() > 1 {
-            format!("{run}/safety")
-        } else {
-            "safety".to_string()
-        };
-        recorder.document(&path, &nullspace::record::safety_markdown(&s.safety))?;
-    }
+    log_figure_documents(&recorder, &results)?;
     recorder.flush()?;
     if let Some(dir) = &opts.plot {
         if results.len() > 1 {
@@ -281,6 +274,26 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         println!("figures written to {}", dir.display());
     }
     report(&results, &recorder, &expectations, failure)
+}
+
+/// Each run's safety and clearance figures, when it has them, as the documents `safety` and
+/// `clearance` (under the run's name when several).
+fn log_figure_documents(recorder: &Recorder, results: &[Finished]) -> Result<()> {
+    for (run, _, s) in results {
+        let path = |doc: &str| match results.len() > 1 {
+            true => format!("{run}/{doc}"),
+            false => doc.to_string(),
+        };
+        if !s.safety.is_empty() {
+            let md = nullspace::record::safety_markdown(&s.safety);
+            recorder.document(&path("safety"), &md)?;
+        }
+        if !s.avoidance.is_empty() {
+            let md = nullspace::record::rerun::clearance_markdown(&s.avoidance);
+            recorder.document(&path("clearance"), &md)?;
+        }
+    }
+    Ok(())
 }
 
 /// The runs of `scenes`: under the scene's name as prefix and `<csv>/<scene>.csv` when
