@@ -5,6 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::offset::{translate_inertia, LocalOffset};
 use crate::model::{mul3, Inertia, Joint, JointKind};
 
 /// The rotation of a body in its parent, as far as the algorithms can exploit it.
@@ -118,14 +119,14 @@ pub(crate) fn compose(
 }
 
 /// The inertia `y` of a body expressed in its parent: rotation `r` (of kind `axis`, cosine
-/// and signed sine `(c, s)`), origin `p`.
+/// and signed sine `(c, s)`), origin `p` (of kind `off`).
 #[inline]
 pub(crate) fn transform_inertia(
     y: &Inertia,
     axis: LocalAxis,
     r: &Matrix3<f64>,
     (c, s): (f64, f64),
-    p: &Vector3<f64>,
+    (off, p): (LocalOffset, &Vector3<f64>),
 ) -> Inertia {
     let rotated = match axis {
         LocalAxis::Aligned(k) => {
@@ -140,9 +141,9 @@ pub(crate) fn transform_inertia(
                 i_o,
             }
         }
-        LocalAxis::General => return y.transformed_by(r, p),
+        LocalAxis::General => y.rotated_by(r),
     };
-    rotated.translated_by(p)
+    translate_inertia(&rotated, off, p)
 }
 
 #[cfg(test)]
@@ -166,7 +167,7 @@ mod tests {
                 assert!((rotate(ax, &r, cs_t, &v) - r.transpose() * v).norm() < 1e-15);
                 let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
                 assert_eq!(compose(ax, &a, &r, cs), a * r);
-                let a = transform_inertia(&y, ax, &r, cs, &p);
+                let a = transform_inertia(&y, ax, &r, cs, (LocalOffset::General, &p));
                 let b = y.transformed_by(&r, &p);
                 assert!((a.h - b.h).norm() < 1e-15);
                 assert!((a.i_o - b.i_o).norm() < 1e-14);

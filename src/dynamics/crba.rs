@@ -4,6 +4,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::axis::{rotate_k, transform_inertia, LocalAxis, PLANE};
 use super::kinematics::update_local_with;
+use super::offset::{add_axis_cross, LocalOffset};
 use super::Data;
 use crate::model::{mul3, Inertia, Joint, RobotModel};
 
@@ -49,6 +50,7 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         li_cs,
         local_axis,
         axis_sign,
+        local_offset,
         crba_f_n: f_n,
         crba_f_f: f_f,
         m,
@@ -78,9 +80,10 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
             *mck = *mkc;
         }
         if i > 1 {
-            let (ax, r, cs, p) = (local_axis[i], &li_r[i], li_cs[i], &li_p[i]);
-            carry(ax, r, cs, p, &mut f_n[c..n], &mut f_f[c..n]);
-            ic = transform_inertia(&ic, ax, r, cs, p);
+            let (ax, r, cs) = (local_axis[i], &li_r[i], li_cs[i]);
+            let offset = (local_offset[i], &li_p[i]);
+            carry(ax, r, cs, offset, &mut f_n[c..n], &mut f_f[c..n]);
+            ic = transform_inertia(&ic, ax, r, cs, offset);
             ic.add(&model.bodies[i - 1].inertia);
         }
     }
@@ -136,14 +139,32 @@ fn project(
 }
 
 /// Carries the forces `(n_k, f_k)` from a body's frame into its parent's: `f ← R f`,
-/// `n ← R n + p × f` (`R`, `p` the body's rotation of kind `axis` and origin in its parent).
-/// The columns are independent: one loop per kind of rotation, no dependency between
-/// iterations.
+/// `n ← R n + p × f` (`R`, `p` the body's rotation of kind `axis` and origin of kind `off`
+/// in its parent). The columns are independent: one loop per kind of rotation and origin,
+/// no dependency between iterations.
 #[inline(always)]
 fn carry(
     axis: LocalAxis,
     r: &Matrix3<f64>,
     (c, s): (f64, f64),
+    (off, p): (LocalOffset, &Vector3<f64>),
+    f_n: &mut [Vector3<f64>],
+    f_f: &mut [Vector3<f64>],
+) {
+    match axis {
+        LocalAxis::Aligned(0) => carry_by(|v| rotate_k::<0>(c, s, v), off, p, f_n, f_f),
+        LocalAxis::Aligned(1) => carry_by(|v| rotate_k::<1>(c, s, v), off, p, f_n, f_f),
+        LocalAxis::Aligned(_) => carry_by(|v| rotate_k::<2>(c, s, v), off, p, f_n, f_f),
+        LocalAxis::General => carry_by(|v| mul3(r, v), off, p, f_n, f_f),
+    }
+}
+
+/// [`carry`] with the rotation `rot`, one loop per kind of origin (`p × f` skipped for a
+/// zero origin, two products for one on a coordinate axis).
+#[inline(always)]
+fn carry_by(
+    rot: impl Fn(&Vector3<f64>) -> Vector3<f64>,
+    off: LocalOffset,
     p: &Vector3<f64>,
     f_n: &mut [Vector3<f64>],
     f_f: &mut [Vector3<f64>],
@@ -151,19 +172,21 @@ fn carry(
     #[inline(always)]
     fn each(
         rot: impl Fn(&Vector3<f64>) -> Vector3<f64>,
-        p: &Vector3<f64>,
+        shift: impl Fn(&mut Vector3<f64>, &Vector3<f64>),
         f_n: &mut [Vector3<f64>],
         f_f: &mut [Vector3<f64>],
     ) {
         for (n, f) in f_n.iter_mut().zip(f_f.iter_mut()) {
             *f = rot(f);
-            *n = rot(n) + p.cross(f);
+            *n = rot(n);
+            shift(n, f);
         }
     }
-    match axis {
-        LocalAxis::Aligned(0) => each(|v| rotate_k::<0>(c, s, v), p, f_n, f_f),
-        LocalAxis::Aligned(1) => each(|v| rotate_k::<1>(c, s, v), p, f_n, f_f),
-        LocalAxis::Aligned(_) => each(|v| rotate_k::<2>(c, s, v), p, f_n, f_f),
-        LocalAxis::General => each(|v| mul3(r, v), p, f_n, f_f),
+    match off {
+        LocalOffset::Zero => each(rot, |_, _| {}, f_n, f_f),
+        LocalOffset::Axis(0) => each(rot, |n, f| *n = add_axis_cross::<0>(n, p[0], f), f_n, f_f),
+        LocalOffset::Axis(1) => each(rot, |n, f| *n = add_axis_cross::<1>(n, p[1], f), f_n, f_f),
+        LocalOffset::Axis(_) => each(rot, |n, f| *n = add_axis_cross::<2>(n, p[2], f), f_n, f_f),
+        LocalOffset::General => each(rot, |n, f| *n += p.cross(f), f_n, f_f),
     }
 }

@@ -6,6 +6,7 @@ use nalgebra::{
 };
 
 use super::axis::LocalAxis;
+use super::offset::LocalOffset;
 use crate::model::RobotModel;
 
 /// Everything the algorithms compute for one [`RobotModel`], allocated once by [`Data::new`]
@@ -56,6 +57,9 @@ pub struct Data {
     pub(crate) local_axis: Vec<LocalAxis>,
     /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
+    /// Which bodies' origins in their parent are zero or on a coordinate axis (closed-form
+    /// moment and parallel-axis shifts) (nb).
+    pub(crate) local_offset: Vec<LocalOffset>,
     // --- forward kinematics ---
     /// The `q` of the local placements `li_r`, `li_p`, `li_cs` (see [`LocalQ`]).
     pub(crate) local_q: LocalQ,
@@ -193,6 +197,7 @@ impl Data {
         let mut joint_r0_aa = vec![Matrix3::zeros(); nb];
         let mut local_axis = vec![LocalAxis::General; nb];
         let mut axis_sign = vec![1.0; nb];
+        let mut local_offset = vec![LocalOffset::Zero; nb];
         for (i, j) in model.joints.iter().enumerate() {
             let r0 = *j.placement.rotation.to_rotation_matrix().matrix();
             let ax = super::kinematics::skew(&j.axis.into_inner());
@@ -201,6 +206,7 @@ impl Data {
             joint_r0_a[i + 1] = r0 * ax;
             joint_r0_aa[i + 1] = r0 * ax * ax;
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
+            local_offset[i + 1] = LocalOffset::of(j);
         }
         let li_p0 = joint_p0.clone();
         let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
@@ -221,6 +227,7 @@ impl Data {
             frame_is_body,
             local_axis,
             axis_sign,
+            local_offset,
             // The entries of an aligned joint's li_r off its plane are those of the identity.
             li_r: vec![Matrix3::identity(); nb],
             li_p: li_p0,

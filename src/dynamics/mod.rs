@@ -24,6 +24,7 @@ mod data;
 mod energy;
 mod jacobian;
 mod kinematics;
+mod offset;
 mod rnea;
 
 pub use cholesky::{

@@ -73,6 +73,13 @@ impl Inertia {
     /// and origin `p` (3).
     #[inline]
     pub fn transformed_by(&self, r: &Matrix3<f64>, p: &Vector3<f64>) -> Self {
+        self.rotated_by(r).translated_by(p)
+    }
+
+    /// This inertia in a frame rotated by `r` (3×3) about the same origin: `R I_O Rᵀ`
+    /// (its six distinct entries) and `R h`.
+    #[inline]
+    pub fn rotated_by(&self, r: &Matrix3<f64>) -> Self {
         let t = r * self.i_o;
         let rt = |a: usize, b: usize| {
             t[(a, 0)] * r[(b, 0)] + t[(a, 1)] * r[(b, 1)] + t[(a, 2)] * r[(b, 2)]
@@ -84,7 +91,6 @@ impl Inertia {
             h: r * self.h,
             i_o: Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz),
         }
-        .translated_by(p)
     }
 
     /// This inertia (already in the parent's orientation) expressed about the parent's
