@@ -3,7 +3,10 @@
 #
 #   scripts/bench_vs_pinocchio.sh [URDF[:TOOL_FRAME] ...]
 #
-# With no argument: robots/lwr4.urdf (tool frame `tool`) and every robots/panda/*.urdf.
+# With no argument: robots/lwr4.urdf (tool frame `tool`) and the Panda of robots/panda/
+# (tool frame `panda_hand_tcp`). Joints off the chain from the root to the tool frame (the
+# Panda's fingers) are held at zero on both sides: our loader lumps their links into the
+# hand, the harness locks them (Pinocchio's `buildReducedModel`).
 # Run from the repository root. Not part of the build or the tests.
 #
 # 1. Installs Pinocchio's C++ headers and libraries from its pip packages (`pin`,
@@ -36,9 +39,8 @@ cd "$ROOT"
 robots=("$@")
 if [ ${#robots[@]} -eq 0 ]; then
   robots=(robots/lwr4.urdf:tool)
-  for p in robots/panda/*.urdf; do
-    [ -e "$p" ] && robots+=("$p")
-  done
+  panda=robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf
+  [ -e "$panda" ] && robots+=("$panda:panda_hand_tcp")
 fi
 
 # --- Pinocchio from pip, and the C++ harness ---

@@ -17,15 +17,18 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/model.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/multibody.hpp>
 #include <pinocchio/parsers/urdf.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 namespace pin = pinocchio;
 
@@ -63,6 +66,18 @@ struct Cycle {
   }
 };
 
+// The chain from the root to joint `tip`, as our loader builds it: every joint off that
+// chain (the Panda's fingers) locked at zero, its body lumped into its parent's
+// (`buildReducedModel`). A serial chain (the LWR) is returned unchanged.
+static pin::Model chain_to(const pin::Model &full, pin::JointIndex tip) {
+  const auto &chain = full.supports[tip];
+  std::vector<pin::JointIndex> locked;
+  for (pin::JointIndex j = 1; j < pin::JointIndex(full.njoints); ++j)
+    if (std::find(chain.begin(), chain.end(), j) == chain.end()) locked.push_back(j);
+  if (locked.empty()) return full;
+  return pin::buildReducedModel(full, locked, Eigen::VectorXd::Zero(full.nq));
+}
+
 // CPU time of this thread (ns): unlike the wall clock, it does not count the time the
 // thread waits for a core on a loaded machine.
 static double thread_ns() {
@@ -89,12 +104,13 @@ int main(int argc, char **argv) {
     std::fprintf(stderr, "usage: %s URDF TOOL_FRAME CALLS_PER_BATCH BATCHES\n", argv[0]);
     return 2;
   }
-  pin::Model model;
-  pin::urdf::buildModel(argv[1], model);
-  if (!model.existFrame(argv[2])) {
+  pin::Model urdf;
+  pin::urdf::buildModel(argv[1], urdf);
+  if (!urdf.existFrame(argv[2])) {
     std::fprintf(stderr, "%s: no frame named `%s`\n", argv[1], argv[2]);
     return 2;
   }
+  const pin::Model model = chain_to(urdf, urdf.frames[urdf.getFrameId(argv[2])].parentJoint);
   const long calls = std::atol(argv[3]);
   const int batches = std::atoi(argv[4]);
   pin::Data data(model);

@@ -4,7 +4,8 @@
 //! the script's cross-check against Pinocchio (same inputs, same layout).
 //!
 //! Usage (the script builds and runs it):
-//! `cargo bench --bench vs_pinocchio -- URDF TOOL_FRAME CALLS_PER_BATCH BATCHES`.
+//! `cargo bench --bench vs_pinocchio -- URDF TOOL_FRAME CALLS_PER_BATCH BATCHES [KERNEL]`
+//! (with `KERNEL` = `rnea`, `crba` or `cycle`, only that kernel is timed: for callgrind).
 //!
 //! Our CRBA is timed filling **both** triangles of `M` (Pinocchio's fills the upper one).
 
@@ -72,14 +73,18 @@ impl Cycle {
     }
 }
 
+const USAGE: &str = "usage: vs_pinocchio URDF TOOL_FRAME CALLS_PER_BATCH BATCHES [rnea|crba|cycle]";
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // `cargo bench` appends `--bench`.
     let args: Vec<String> = std::env::args()
         .skip(1)
         .filter(|a| a != "--bench")
         .collect();
-    let [urdf, tool, calls, batches] = args.as_slice() else {
-        return Err("usage: vs_pinocchio URDF TOOL_FRAME CALLS_PER_BATCH BATCHES".into());
+    let (urdf, tool, calls, batches, only) = match args.as_slice() {
+        [u, t, c, b] => (u, t, c, b, None),
+        [u, t, c, b, k] => (u, t, c, b, Some(k.as_str())),
+        _ => return Err(USAGE.into()),
     };
     let (calls, batches): (u64, u32) = (calls.parse()?, batches.parse()?);
     let model = RobotModel::from_urdf_file(urdf, tool)?;
@@ -110,14 +115,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         flip ^= 1;
         black_box(&qs[flip])
     };
+    // With a KERNEL argument, only that kernel runs (for callgrind: instructions per call
+    // = the collected total / (CALLS × (BATCHES + 1))).
+    let runs = |k: &str| only.is_none_or(|o| o == k);
+    let calls_of = |k: &str| if runs(k) { calls } else { 0 };
     for b in 0..=batches {
-        let rnea_ns = batch(calls, || {
+        let rnea_ns = batch(calls_of("rnea"), || {
             rnea(model, data, next_q(), black_box(&qd), black_box(&qdd));
         });
-        let crba_ns = batch(calls, || {
+        let crba_ns = batch(calls_of("crba"), || {
             black_box(crba(model, data, next_q()));
         });
-        let cycle_ns = batch(calls, || {
+        let cycle_ns = batch(calls_of("cycle"), || {
             cycle.run(next_q(), black_box(&qd));
             black_box(&cycle.acc);
         });
