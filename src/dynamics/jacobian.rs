@@ -2,8 +2,9 @@
 
 use nalgebra::{DMatrix, Vector3, Vector6};
 
+use super::kinematics::world_axis;
 use super::Data;
-use crate::model::{FrameId, LinkPoint, RobotModel};
+use crate::model::{FrameId, Joint, LinkPoint, RobotModel};
 
 /// Position of `point` in the root frame (3), after `forward_kinematics`.
 #[inline]
@@ -18,12 +19,25 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     let p = point_position(data, point);
     j.fill(0.0);
     for (k, joint) in model.joints.iter().enumerate().take(point.body) {
-        let i = k + 1;
-        let z = data.o_r[i] * joint.axis.into_inner();
-        let (lin, ang) = joint.point_motion(&z, &data.o_p[i], &p);
-        j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
-        j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
+        let z = world_axis(joint, data, k + 1);
+        jacobian_column(joint, &z, &data.o_p[k + 1], &p, j, k);
     }
+}
+
+/// Column `k` of the geometric Jacobian of the point `p` (root frame): the motion of `p`
+/// per unit speed of joint `k` (axis `z` in the root frame, body origin `o`).
+#[inline(always)]
+pub(crate) fn jacobian_column(
+    joint: &Joint,
+    z: &Vector3<f64>,
+    o: &Vector3<f64>,
+    p: &Vector3<f64>,
+    j: &mut DMatrix<f64>,
+    k: usize,
+) {
+    let (lin, ang) = joint.point_motion(z, o, p);
+    j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
+    j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
 }
 
 /// Geometric Jacobian (6×n) of the origin of frame `frame`, rows linear then angular.

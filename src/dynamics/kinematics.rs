@@ -4,7 +4,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{compose, LocalAxis, PLANE};
 use super::Data;
-use crate::model::{BodyRates, JointKind, RobotModel};
+use crate::model::{BodyRates, Joint, JointKind, RobotModel};
 
 /// `[a]×`, the cross-product matrix.
 #[inline]
@@ -83,20 +83,34 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
 pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
     update_local(model, data, q);
     for i in 1..=model.nv() {
-        let parent = data.o_r[i - 1];
-        data.o_r[i] = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
-        data.o_p[i] = data.o_p[i - 1] + parent * data.li_p[i];
+        place_body(data, i);
     }
-    for (f, frame) in model.frames.iter().enumerate() {
-        let b = frame.body;
-        // A link's own frame is its body's (no product by the identity).
-        if data.frame_is_body[f] {
-            data.of_r[f] = data.o_r[b];
-            data.of_p[f] = data.o_p[b];
-        } else {
-            data.of_r[f] = data.o_r[b] * data.frame_r[f];
-            data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
-        }
+    for f in 0..model.frames.len() {
+        place_frame(model, data, f);
+    }
+}
+
+/// Stage *place body `i`*: `o_r[i] = o_r[i−1] R_i`, `o_p[i] = o_p[i−1] + o_r[i−1] p_i`
+/// from its local placement.
+#[inline(always)]
+pub(crate) fn place_body(data: &mut Data, i: usize) {
+    let parent = data.o_r[i - 1];
+    data.o_r[i] = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
+    data.o_p[i] = data.o_p[i - 1] + parent * data.li_p[i];
+}
+
+/// Stage *place frame `f`*: `of_r[f]`, `of_p[f]` from its body's placement.
+#[inline(always)]
+pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
+    let frame = &model.frames[f];
+    let b = frame.body;
+    // A link's own frame is its body's (no product by the identity).
+    if data.frame_is_body[f] {
+        data.of_r[f] = data.o_r[b];
+        data.of_p[f] = data.o_p[b];
+    } else {
+        data.of_r[f] = data.o_r[b] * data.frame_r[f];
+        data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
     }
 }
 
@@ -106,29 +120,41 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>)
 /// acceleration of the body origin, both with `q̈ = 0`).
 pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &DVector<f64>) {
     for (k, joint) in model.joints.iter().enumerate() {
-        let i = k + 1;
-        let (w0, v0, dw0, dv0) = (
-            data.ow[i - 1],
-            data.ov[i - 1],
-            data.odw[i - 1],
-            data.odv[i - 1],
-        );
-        // The joint axis is fixed in the parent: its world direction z, and r the lever arm
-        // from the parent origin to this body's origin.
-        let z = data.o_r[i] * joint.axis.into_inner();
-        let r = data.o_p[i] - data.o_p[i - 1];
-        let mut rates = BodyRates {
-            w: w0,
-            v: v0 + w0.cross(&r),
-            dw: dw0,
-            dv: dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r)),
-        };
-        joint.add_rates(&z, &w0, qd[k], &mut rates);
-        data.ow[i] = rates.w;
-        data.ov[i] = rates.v;
-        data.odw[i] = rates.dw;
-        data.odv[i] = rates.dv;
+        let z = world_axis(joint, data, k + 1);
+        body_rates(joint, data, k + 1, &z, qd[k]);
     }
+}
+
+/// The axis `z = o_r[i] a` of joint `i` in the root frame, after [`place_body`].
+#[inline(always)]
+pub(crate) fn world_axis(joint: &Joint, data: &Data, i: usize) -> Vector3<f64> {
+    data.o_r[i] * joint.axis.into_inner()
+}
+
+/// Stage *rates of body `i`*: `ow`, `ov`, `odw`, `odv` of body `i` from its parent's and
+/// joint `i`'s speed `qd` about its world axis `z` (after [`place_body`] of `i`).
+#[inline(always)]
+pub(crate) fn body_rates(joint: &Joint, data: &mut Data, i: usize, z: &Vector3<f64>, qd: f64) {
+    let (w0, v0, dw0, dv0) = (
+        data.ow[i - 1],
+        data.ov[i - 1],
+        data.odw[i - 1],
+        data.odv[i - 1],
+    );
+    // The joint axis is fixed in the parent: its world direction z, and r the lever arm
+    // from the parent origin to this body's origin.
+    let r = data.o_p[i] - data.o_p[i - 1];
+    let mut rates = BodyRates {
+        w: w0,
+        v: v0 + w0.cross(&r),
+        dw: dw0,
+        dv: dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r)),
+    };
+    joint.add_rates(z, &w0, qd, &mut rates);
+    data.ow[i] = rates.w;
+    data.ov[i] = rates.v;
+    data.odw[i] = rates.dw;
+    data.odv[i] = rates.dv;
 }
 
 #[cfg(test)]

@@ -11,6 +11,7 @@
 //! | [`forward_kinematics_derivatives`] | body velocities and bias accelerations (q̈ = 0) | `forward_kinematics` |
 //! | [`point_jacobian`], [`frame_jacobian`] | a 6×n geometric Jacobian | `forward_kinematics` |
 //! | [`point_bias_acceleration`], [`frame_bias_acceleration`] | `J̇ q̇` (6) | `forward_kinematics_derivatives` |
+//! | [`frame_kinematics`] | one frame's placement, Jacobian, `J q̇`, `J̇ q̇` in one sweep | — |
 //! | [`rnea`], [`nonlinear_effects`], [`gravity_torque`] | `tau`, `nle`, `g` | — |
 //! | [`crba`] | `m` (upper and lower triangle) | — |
 //! | [`factor_mass_matrix`], [`solve_mass_matrix`] | `m_chol` | `crba` |
@@ -22,6 +23,7 @@ mod coriolis;
 mod crba;
 mod data;
 mod energy;
+mod frame_kinematics;
 mod jacobian;
 mod kinematics;
 mod offset;
@@ -35,6 +37,7 @@ pub use coriolis::coriolis_matrix;
 pub use crba::crba;
 pub use data::Data;
 pub use energy::{kinetic_energy, potential_energy};
+pub use frame_kinematics::{frame_kinematics, FrameMotion};
 pub use jacobian::{
     frame_bias_acceleration, frame_jacobian, point_bias_acceleration, point_jacobian,
     point_position, point_velocity,

@@ -28,11 +28,8 @@ use super::error::{finite_list, non_negative, ClikError, ConfigError};
 use super::gain::{diagonal, Gain, GainSign};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
-use crate::dynamics::{
-    forward_kinematics, forward_kinematics_derivatives, frame_jacobian, point_bias_acceleration,
-    point_velocity, Data,
-};
-use crate::model::{FrameId, LinkPoint, RobotModel};
+use crate::dynamics::{forward_kinematics, frame_kinematics, Data};
+use crate::model::{FrameId, RobotModel};
 
 /// The task the CLIK tracks with the tool frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -200,7 +197,6 @@ struct Stages {
 struct Law {
     task: ClikTask,
     frame: FrameId,
-    point: LinkPoint,
     posture: DVector<f64>,
     gains: ClikGains,
     mu2: f64,
@@ -341,7 +337,6 @@ impl Clik {
             law: Law {
                 task,
                 frame,
-                point: model.frame_point(frame, Vector3::zeros()),
                 posture,
                 gains,
                 mu2: mu * mu,
@@ -511,14 +506,10 @@ fn acceleration(
     out: &mut DVector<f64>,
 ) -> Result<PoseError, ClikError> {
     let n = q.len();
-    let data = &mut ws.data;
-    forward_kinematics(model, data, q);
-    forward_kinematics_derivatives(model, data, v);
-    frame_jacobian(model, data, law.frame, &mut ws.j);
-    let bias = point_bias_acceleration(data, &law.point); // J̇ q̇ (lin; ang)
-    let vel = point_velocity(data, &law.point); // J q̇ (lin; ang)
-    let p = data.of_p[law.frame];
-    let r = Rotation3::from_matrix_unchecked(data.of_r[law.frame]);
+    // J (into ws.j), J̇ q̇ and J q̇ (lin; ang) and the pose of the tool, in one sweep.
+    let tool = frame_kinematics(model, &mut ws.data, law.frame, q, v, &mut ws.j);
+    let (bias, vel, p) = (tool.bias, tool.velocity, tool.position);
+    let r = Rotation3::from_matrix_unchecked(tool.rotation);
 
     // Desired acceleration, velocity error and error on the 6 rows.
     let mut acc_d = Vector6::zeros();
