@@ -21,22 +21,28 @@ pub(crate) enum LocalAxis {
 impl LocalAxis {
     /// The kind of `joint`, and the sign of its axis (`+1` for a general joint).
     pub(crate) fn of(joint: &Joint) -> (Self, f64) {
-        let a = joint.axis.into_inner();
         let r0 = *joint.placement.rotation.to_rotation_matrix().matrix();
-        if joint.kind != JointKind::Revolute || r0 != Matrix3::identity() {
-            return (Self::General, 1.0);
+        match coordinate_axis(joint) {
+            Some((k, sign)) if r0 == Matrix3::identity() => (Self::Aligned(k), sign),
+            _ => (Self::General, 1.0),
         }
-        for k in 0..3 {
-            let e = Vector3::ith(k, 1.0);
-            if a == e {
-                return (Self::Aligned(k), 1.0);
-            }
-            if a == -e {
-                return (Self::Aligned(k), -1.0);
-            }
-        }
-        (Self::General, 1.0)
     }
+}
+
+/// `(k, ±1)` when `joint` is revolute about `±e_k` of its own frame, whatever its fixed
+/// rotation in its parent (every joint of the LWR and of the Panda): its `S` and `Sᵀ` then
+/// pick out entries.
+pub(crate) fn coordinate_axis(joint: &Joint) -> Option<(usize, f64)> {
+    let a = joint.axis.into_inner();
+    if joint.kind != JointKind::Revolute {
+        return None;
+    }
+    (0..3).find_map(|k| {
+        let e = Vector3::ith(k, 1.0);
+        (a == e)
+            .then_some((k, 1.0))
+            .or((a == -e).then_some((k, -1.0)))
+    })
 }
 
 /// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.

@@ -49,7 +49,7 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         li_p,
         li_cs,
         local_axis,
-        axis_sign,
+        coordinate_axis,
         local_offset,
         crba_f_n: f_n,
         crba_f_f: f_f,
@@ -64,18 +64,11 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
         // Column c = i − 1: F_c = I^c_i S_i in body i's frame. The columns k > c hold their
         // F_k carried into body i's frame by the previous iterations: project them all.
         let c = i - 1;
-        (f_n[c], f_f[c]) = inertia_times_axis(joint, local_axis[i], axis_sign[i], &ic);
+        (f_n[c], f_f[c]) = inertia_times_axis(joint, coordinate_axis[i], &ic);
         // Column c of M from row c down (contiguous), then row c mirrored from it (stride n).
         let (left, right) = m.split_at_mut(c * n + n);
         let column = &mut left[c * n + c..];
-        project(
-            joint,
-            local_axis[i],
-            axis_sign[i],
-            &f_n[c..n],
-            &f_f[c..n],
-            column,
-        );
+        project(joint, coordinate_axis[i], &f_n[c..n], &f_f[c..n], column);
         for (mck, mkc) in right.iter_mut().skip(c).step_by(n).zip(&column[1..]) {
             *mck = *mkc;
         }
@@ -90,47 +83,45 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
     &data.m
 }
 
-/// `I S` of the joint (`axis`, `sign` its [`LocalAxis`] and axis sign), `y` an inertia in
-/// its body's frame: for `±e_k`, `(±I_O e_k, ±e_k × h)` picked out (the same values as the
-/// products with `±e_k`), [`Joint::inertia_times_subspace`] otherwise.
+/// `I S` of the joint (`axis` its `(k, ±1)` when it turns about `±e_k`), `y` an inertia
+/// in its body's frame: for `±e_k`, `(±I_O e_k, ±e_k × h)` picked out (the same values as
+/// the products with `±e_k`), [`Joint::inertia_times_subspace`] otherwise.
 #[inline(always)]
 fn inertia_times_axis(
     joint: &Joint,
-    axis: LocalAxis,
-    sign: f64,
+    axis: Option<(usize, f64)>,
     y: &Inertia,
 ) -> (Vector3<f64>, Vector3<f64>) {
     match axis {
-        LocalAxis::Aligned(k) => {
+        Some((k, sign)) => {
             let (u, v) = PLANE[k];
             let mut exh = Vector3::zeros();
             exh[u] = -(sign * y.h[v]);
             exh[v] = sign * y.h[u];
             (y.i_o.column(k) * sign, exh)
         }
-        LocalAxis::General => joint.inertia_times_subspace(y),
+        None => joint.inertia_times_subspace(y),
     }
 }
 
-/// `m_k = S_iᵀ F_k` of every force `(n_k, f_k)` in body i's frame (`axis`, `sign` its joint's
-/// [`LocalAxis`] and axis sign): `±n_k` along the axis of a joint about a coordinate axis
-/// (the same value as the dot product with `±e_k`), `Sᵀ F` otherwise.
+/// `m_k = S_iᵀ F_k` of every force `(n_k, f_k)` in body i's frame (`axis` its joint's
+/// `(k, ±1)` when it turns about `±e_k`): `±n_k` along that axis (the same value as the dot
+/// product with `±e_k`), `Sᵀ F` otherwise.
 #[inline(always)]
 fn project(
     joint: &Joint,
-    axis: LocalAxis,
-    sign: f64,
+    axis: Option<(usize, f64)>,
     f_n: &[Vector3<f64>],
     f_f: &[Vector3<f64>],
     m: &mut [f64],
 ) {
     match axis {
-        LocalAxis::Aligned(k) => {
+        Some((k, sign)) => {
             for (mk, nk) in m.iter_mut().zip(f_n) {
                 *mk = sign * nk[k];
             }
         }
-        LocalAxis::General => {
+        None => {
             for ((mk, nk), fk) in m.iter_mut().zip(f_n).zip(f_f) {
                 *mk = joint.project(nk, fk);
             }

@@ -57,6 +57,9 @@ pub struct Data {
     pub(crate) local_axis: Vec<LocalAxis>,
     /// Sign `±1` of an aligned joint's axis (`+1` otherwise).
     pub(crate) axis_sign: Vec<f64>,
+    /// `Some((k, ±1))` for a joint revolute about `±e_k` of its own frame, whatever its
+    /// fixed rotation (see `axis::coordinate_axis`); `None` otherwise (nb).
+    pub(crate) coordinate_axis: Vec<Option<(usize, f64)>>,
     /// Which bodies' origins in their parent are zero or on a coordinate axis (closed-form
     /// moment and parallel-axis shifts) (nb).
     pub(crate) local_offset: Vec<LocalOffset>,
@@ -198,6 +201,7 @@ impl Data {
         let mut local_axis = vec![LocalAxis::General; nb];
         let mut axis_sign = vec![1.0; nb];
         let mut local_offset = vec![LocalOffset::Zero; nb];
+        let mut coordinate_axis = vec![None; nb];
         for (i, j) in model.joints.iter().enumerate() {
             let r0 = *j.placement.rotation.to_rotation_matrix().matrix();
             let ax = super::kinematics::skew(&j.axis.into_inner());
@@ -207,6 +211,7 @@ impl Data {
             joint_r0_aa[i + 1] = r0 * ax * ax;
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
             local_offset[i + 1] = LocalOffset::of(j);
+            coordinate_axis[i + 1] = super::axis::coordinate_axis(j);
         }
         let li_p0 = joint_p0.clone();
         let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
@@ -228,6 +233,7 @@ impl Data {
             local_axis,
             axis_sign,
             local_offset,
+            coordinate_axis,
             // The entries of an aligned joint's li_r off its plane are those of the identity.
             li_r: vec![Matrix3::identity(); nb],
             li_p: li_p0,
