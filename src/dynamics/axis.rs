@@ -153,14 +153,19 @@ pub(crate) fn transform_inertia(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
+    /// A body inertia with every entry non-zero, for the closed-form tests.
+    pub(crate) fn sample_inertia() -> Inertia {
+        let i_c = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5);
+        Inertia::from_com(2.0, Vector3::new(0.1, -0.2, 0.3), i_c)
+    }
+
     #[test]
     fn closed_forms_match_the_matrix_products() {
-        let i_c = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5);
-        let y = Inertia::from_com(2.0, Vector3::new(0.1, -0.2, 0.3), i_c);
+        let y = sample_inertia();
         let p = Vector3::new(0.05, -0.1, 0.2);
         let v = Vector3::new(0.7, -0.4, 1.1);
         for k in 0..3 {

@@ -101,8 +101,7 @@ mod tests {
     /// a zero: compared with `==`).
     #[test]
     fn closed_forms_are_the_general_formulas() {
-        let i_c = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5);
-        let y = Inertia::from_com(2.0, Vector3::new(0.1, -0.2, 0.3), i_c);
+        let y = crate::dynamics::axis::tests::sample_inertia();
         let f = Vector3::new(0.7, -0.4, 1.1);
         for (off, p) in [
             (LocalOffset::Zero, Vector3::zeros()),
