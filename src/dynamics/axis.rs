@@ -5,6 +5,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::offset::{translate_inertia, LocalOffset};
 use crate::model::{mul3, Inertia, Joint, JointKind};
 
 /// The rotation of a body in its parent, as far as the algorithms can exploit it.
@@ -20,22 +21,28 @@ pub(crate) enum LocalAxis {
 impl LocalAxis {
     /// The kind of `joint`, and the sign of its axis (`+1` for a general joint).
     pub(crate) fn of(joint: &Joint) -> (Self, f64) {
-        let a = joint.axis.into_inner();
         let r0 = *joint.placement.rotation.to_rotation_matrix().matrix();
-        if joint.kind != JointKind::Revolute || r0 != Matrix3::identity() {
-            return (Self::General, 1.0);
+        match coordinate_axis(joint) {
+            Some((k, sign)) if r0 == Matrix3::identity() => (Self::Aligned(k), sign),
+            _ => (Self::General, 1.0),
         }
-        for k in 0..3 {
-            let e = Vector3::ith(k, 1.0);
-            if a == e {
-                return (Self::Aligned(k), 1.0);
-            }
-            if a == -e {
-                return (Self::Aligned(k), -1.0);
-            }
-        }
-        (Self::General, 1.0)
     }
+}
+
+/// `(k, ±1)` when `joint` is revolute about `±e_k` of its own frame, whatever its fixed
+/// rotation in its parent (every joint of the LWR and of the Panda): its `S` and `Sᵀ` then
+/// pick out entries.
+pub(crate) fn coordinate_axis(joint: &Joint) -> Option<(usize, f64)> {
+    let a = joint.axis.into_inner();
+    if joint.kind != JointKind::Revolute {
+        return None;
+    }
+    (0..3).find_map(|k| {
+        let e = Vector3::ith(k, 1.0);
+        (a == e)
+            .then_some((k, 1.0))
+            .or((a == -e).then_some((k, -1.0)))
+    })
 }
 
 /// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.
@@ -118,14 +125,14 @@ pub(crate) fn compose(
 }
 
 /// The inertia `y` of a body expressed in its parent: rotation `r` (of kind `axis`, cosine
-/// and signed sine `(c, s)`), origin `p`.
+/// and signed sine `(c, s)`), origin `p` (of kind `off`).
 #[inline]
 pub(crate) fn transform_inertia(
     y: &Inertia,
     axis: LocalAxis,
     r: &Matrix3<f64>,
     (c, s): (f64, f64),
-    p: &Vector3<f64>,
+    (off, p): (LocalOffset, &Vector3<f64>),
 ) -> Inertia {
     let rotated = match axis {
         LocalAxis::Aligned(k) => {
@@ -140,20 +147,25 @@ pub(crate) fn transform_inertia(
                 i_o,
             }
         }
-        LocalAxis::General => return y.transformed_by(r, p),
+        LocalAxis::General => y.rotated_by(r),
     };
-    rotated.translated_by(p)
+    translate_inertia(&rotated, off, p)
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
+    /// A body inertia with every entry non-zero, for the closed-form tests.
+    pub(crate) fn sample_inertia() -> Inertia {
+        let i_c = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5);
+        Inertia::from_com(2.0, Vector3::new(0.1, -0.2, 0.3), i_c)
+    }
+
     #[test]
     fn closed_forms_match_the_matrix_products() {
-        let i_c = Matrix3::new(0.3, 0.01, 0.02, 0.01, 0.4, 0.03, 0.02, 0.03, 0.5);
-        let y = Inertia::from_com(2.0, Vector3::new(0.1, -0.2, 0.3), i_c);
+        let y = sample_inertia();
         let p = Vector3::new(0.05, -0.1, 0.2);
         let v = Vector3::new(0.7, -0.4, 1.1);
         for k in 0..3 {
@@ -166,7 +178,7 @@ mod tests {
                 assert!((rotate(ax, &r, cs_t, &v) - r.transpose() * v).norm() < 1e-15);
                 let a = *Rotation3::from_euler_angles(0.3, -1.2, 2.0).matrix();
                 assert_eq!(compose(ax, &a, &r, cs), a * r);
-                let a = transform_inertia(&y, ax, &r, cs, &p);
+                let a = transform_inertia(&y, ax, &r, cs, (LocalOffset::General, &p));
                 let b = y.transformed_by(&r, &p);
                 assert!((a.h - b.h).norm() < 1e-15);
                 assert!((a.i_o - b.i_o).norm() < 1e-14);
