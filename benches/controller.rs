@@ -7,7 +7,10 @@
 //! - `controller/case1_step_limits`: `case1_step` with every bound of `[controller.limits]`
 //!   (position, velocity, torque) at a state where none binds (the check alone).
 //! - `controller/case1_step_limits_binding`: the same with joint 6 moving into its bound
-//!   (the bounded resolution runs).
+//!   (the bounded resolution runs; the state is beyond recovery: the bounds alone cannot be
+//!   met and the torque rows alone are kept).
+//! - `controller/case1_step_limits_binding_feasible`: joint 6 at 1.95 rad moving at 0.8
+//!   rad/s towards its bound (2.044 with the margin): the bounds can be met and bind.
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
 //! - `controller/case2_step_avoidance`: Case II with an avoidance task between position and
 //!   impedance (issue 19): two obstacles (the forearm-and-hand and a torso), every link with
@@ -190,6 +193,32 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let out = c1l
                 .step(&model, black_box(&qb), black_box(&qdb), black_box(&tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+    // A binding state the bounds can meet: joint 6 inside its margin, braking is needed.
+    let (mut qf, mut qdf) = (q.clone(), qd.clone());
+    let found = [
+        (2.0, 1.0),
+        (2.02, 1.0),
+        (2.03, 0.8),
+        (2.04, 0.5),
+        (2.0, 1.5),
+    ]
+    .into_iter()
+    .find(|&(p, v)| {
+        (qf[5], qdf[5]) = (p, v);
+        c1l.step(&model, &qf, &qdf, &tau_msr).expect("step");
+        let r = c1l.limit_report().expect("limits");
+        r.feasible && (r.active > 0 || r.scales.iter().any(|s| *s < 1.0))
+    });
+    eprintln!("feasible binding state: joint 6 at (q, q̇) = {found:?}");
+    assert!(found.is_some(), "no feasible binding state");
+    group.bench_function("case1_step_limits_binding_feasible", |b| {
+        b.iter(|| {
+            let out = c1l
+                .step(&model, black_box(&qf), black_box(&qdf), black_box(&tau_msr))
                 .expect("step");
             black_box(out.tau[0]);
         })

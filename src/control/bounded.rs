@@ -36,7 +36,7 @@ use super::controller_model::ControllerModel;
 use super::feasible::NearestFeasible;
 use super::inverse::{Damping, GeneralizedInverse, InverseKind};
 use super::limits::{Bounds, LimitsModel};
-use super::linalg::{gemm, solve_lower};
+use super::linalg::{gemm, solve_lower, solve_lower_transpose};
 use super::priority::StepInput;
 use super::task::Spec;
 use super::ControlError;
@@ -89,8 +89,7 @@ pub(crate) struct LimitsData {
     layer_rank: usize,
     /// `C_W^* d_W` (n): the base acceleration.
     base: DVector<f64>,
-    /// The rows of the base QP in its coordinates (2n×n) and its transpose buffer (n×2n).
-    a_qp: DMatrix<f64>,
+    /// The rows of the base QP in its coordinates, as columns (`Aᵀ`, n×2n).
     a_qp_t: DMatrix<f64>,
     /// The base QP.
     qp: NearestFeasible,
@@ -135,7 +134,6 @@ impl LimitsData {
             layer: GeneralizedInverse::new(n, n),
             layer_rank: 0,
             base: DVector::zeros(n),
-            a_qp: DMatrix::zeros(2 * n, n),
             a_qp_t: DMatrix::zeros(n, 2 * n),
             qp: NearestFeasible::new(n),
             n_before: (0..l).map(|_| DMatrix::zeros(n, n)).collect(),
@@ -171,7 +169,9 @@ pub(crate) fn enforce(
     if most_violated(&ld.bounds, &ld.in_w, m, &cd.qdd, &mut ld.mx).is_none() {
         return Ok(());
     }
-    if !base(cd, ld, kind) {
+    // An interval certificate spares the base QP a search that would fail.
+    let hopeless = ld.bounds.certainly_infeasible(&cd.dynamics.m, 1e-9);
+    if hopeless || !base(cd, ld, kind) {
         // Not even the bounds alone can be met: keep the actuator's (torque) rows only.
         ld.report.feasible = false;
         ld.bounds.lo.rows_mut(0, cm.n).fill(f64::NEG_INFINITY);
@@ -195,39 +195,24 @@ pub(crate) fn enforce(
 
 /// Whether `ld.qdd` meets every row, the working set's included.
 fn holds_all(ld: &mut LimitsData, m: &DMatrix<f64>) -> bool {
-    let n = ld.qdd.len();
-    ld.mx.gemv(1.0, m, &ld.qdd, 0.0);
-    (0..2 * n).all(|r| {
-        let v = row_value(r, &ld.qdd, &ld.mx);
-        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
-        v >= lo - BOUND_TOL * (1.0 + lo.abs()) && v <= hi + BOUND_TOL * (1.0 + hi.abs())
-    })
+    let within = |b: f64| BOUND_TOL * (1.0 + b.abs());
+    rows(&ld.bounds, m, &ld.qdd, &mut ld.mx)
+        .all(|(_, v, lo, hi)| v >= lo - within(lo) && v <= hi + within(hi))
 }
 
 /// `ld.qdd` = the base QP's point: `y`, or `L⁻ᵀ y` in `M`'s metric.
 fn base_point(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) {
     ld.qdd.copy_from(&ld.qp.y);
     if kind == InverseKind::DynamicallyConsistent {
-        let l = &cd.dynamics.m_chol;
-        let n = ld.qdd.len();
-        for i in (0..n).rev() {
-            let mut s = ld.qdd[i];
-            for k in i + 1..n {
-                s -= l[(k, i)] * ld.qdd[k];
-            }
-            ld.qdd[i] = s / l[(i, i)];
-        }
+        solve_lower_transpose(&cd.dynamics.m_chol, &mut ld.qdd);
     }
 }
 
 /// Joints with a row of `W`, or a row a scaled task brought to its bound, are saturated.
 fn mark_saturated(ld: &mut LimitsData, m: &DMatrix<f64>, n: usize) {
-    ld.mx.gemv(1.0, m, &ld.qdd, 0.0);
-    for r in 0..2 * n {
-        let v = row_value(r, &ld.qdd, &ld.mx);
-        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
-        let near = |b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
-        if ld.in_w[r] || near(lo) || near(hi) {
+    let near = |v: f64, b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
+    for (r, v, lo, hi) in rows(&ld.bounds, m, &ld.qdd, &mut ld.mx) {
+        if ld.in_w[r] || near(v, lo) || near(v, hi) {
             ld.report.joints[r % n] = true;
         }
     }
@@ -274,9 +259,8 @@ fn base(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) -> bool {
     if kind == InverseKind::DynamicallyConsistent {
         solve_lower(&data.m_chol, &mut ld.a_qp_t);
     }
-    ld.a_qp.tr_copy_from(&ld.a_qp_t);
     let (lo, hi) = (&ld.bounds.lo, &ld.bounds.hi);
-    if ld.qp.solve(&ld.a_qp, lo, hi, &ld.skip).is_err() {
+    if ld.qp.solve(&ld.a_qp_t, lo, hi, &ld.skip).is_err() {
         return false;
     }
     ld.w.clear();
@@ -316,14 +300,19 @@ fn levels(
     Ok(())
 }
 
-/// `[I; M] x` row `r`, with `mx = M x`.
-fn row_value(r: usize, x: &DVector<f64>, mx: &DVector<f64>) -> f64 {
-    let n = x.len();
-    if r < n {
-        x[r]
-    } else {
-        mx[r - n]
-    }
+/// Every row of `[I; M] x` with its bounds, `(r, value, lo, hi)`, after `mx ← M x`.
+fn rows<'a>(
+    bounds: &'a Bounds,
+    m: &DMatrix<f64>,
+    x: &'a DVector<f64>,
+    mx: &'a mut DVector<f64>,
+) -> impl Iterator<Item = (usize, f64, f64, f64)> + 'a {
+    mx.gemv(1.0, m, x, 0.0);
+    let (mx, n) = (&*mx, x.len());
+    (0..2 * n).map(move |r| {
+        let v = if r < n { x[r] } else { mx[r - n] };
+        (r, v, bounds.lo[r], bounds.hi[r])
+    })
 }
 
 /// The most violated row of `x` outside the working set (beyond [`BOUND_TOL`]), violations
@@ -336,15 +325,12 @@ fn most_violated(
     mx: &mut DVector<f64>,
 ) -> Option<(usize, bool)> {
     let n = x.len();
-    mx.gemv(1.0, m, x, 0.0);
     let mut worst = None;
     let mut worst_v = 0.0;
-    for r in 0..2 * n {
+    for (r, v, lo, hi) in rows(bounds, m, x, mx) {
         if in_w[r] {
             continue;
         }
-        let v = row_value(r, x, mx);
-        let (lo, hi) = (bounds.lo[r], bounds.hi[r]);
         let scale = if r < n { 1.0 } else { m[(r - n, r - n)] };
         for (viol, upper, b) in [(lo - v, false, lo), (v - hi, true, hi)] {
             if viol > BOUND_TOL * (1.0 + b.abs()) && viol / scale > worst_v {
@@ -397,19 +383,14 @@ fn try_add(
 /// Task `k`'s scale: the largest `s ≤ s_k` with `q̈^(k−1) + s q̈_k` within every row outside
 /// `W` (`ld.prev`, `ld.contrib` from the replay of level `k`).
 fn scale_level(cd: &ControllerData, ld: &mut LimitsData, k: usize) {
-    let (m, n) = (&cd.dynamics.m, cd.dynamics.m.nrows());
-    ld.mx.gemv(1.0, m, &ld.prev, 0.0);
-    ld.mdx.gemv(1.0, m, &ld.contrib, 0.0);
+    let m = &cd.dynamics.m;
     let mut s = ld.report.scales[k];
-    for r in 0..2 * n {
+    let at = rows(&ld.bounds, m, &ld.prev, &mut ld.mx);
+    let step = rows(&ld.bounds, m, &ld.contrib, &mut ld.mdx);
+    for ((r, v0, lo, hi), (_, dv, _, _)) in at.zip(step) {
         if ld.in_w[r] {
             continue;
         }
-        let (v0, dv) = (
-            row_value(r, &ld.prev, &ld.mx),
-            row_value(r, &ld.contrib, &ld.mdx),
-        );
-        let (lo, hi) = (ld.bounds.lo[r], ld.bounds.hi[r]);
         let allowed = if dv > 0.0 {
             (hi - v0) / dv
         } else if dv < 0.0 {

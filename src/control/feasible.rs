@@ -4,8 +4,8 @@
 //! `y = 0`, add the most violated bound, step in the primal and dual spaces, drop a bound
 //! whose multiplier would turn negative. Finite; reports infeasibility when a violated bound
 //! can be met by no step. Allocation-free after [`NearestFeasible::new`]; sizes are small
-//! (n ≤ 7 variables, 2n rows here), so the Gram matrix of the active normals is factored
-//! afresh at each iteration.
+//! (n ≤ 7 variables, 2n rows here); the Cholesky factor of the Gram matrix of the active
+//! normals gains a row when a bound is added and is factored afresh when one is dropped.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -32,13 +32,18 @@ pub(crate) struct NearestFeasible {
     u: Vec<f64>,
     /// Active normals as columns (n×n, `σ a_r`, σ = −1 on the upper side).
     normals: DMatrix<f64>,
-    /// Cholesky factor of the Gram matrix of the normals (n×n, top-left q×q used).
+    /// Cholesky factor `L` of the Gram matrix `NᵀN` of the active normals (n×n, top-left
+    /// q×q used), kept up to date as bounds are added (one new row) and dropped (refactored).
     gram: DMatrix<f64>,
-    /// Dual step direction (n) and primal step direction (n).
+    /// Dual step direction `r = G⁻¹ Nᵀ n_p` (n), `w = L⁻¹ Nᵀ n_p` (n, the row `n_p` adds
+    /// to `L`) and primal step direction `z` (n).
     r: DVector<f64>,
+    w: DVector<f64>,
     z: DVector<f64>,
     /// The candidate normal (n).
     np: DVector<f64>,
+    /// `1 / ‖a_r‖` of every row of the problem (k ≤ 2n), set at each solve.
+    inv_norm: Vec<f64>,
 }
 
 impl NearestFeasible {
@@ -51,16 +56,19 @@ impl NearestFeasible {
             normals: DMatrix::zeros(n, n),
             gram: DMatrix::zeros(n, n),
             r: DVector::zeros(n),
+            w: DVector::zeros(n),
             z: DVector::zeros(n),
             np: DVector::zeros(n),
+            inv_norm: Vec::with_capacity(2 * n),
         }
     }
 
-    /// Solves for the rows of `a` (k×n) and bounds `lo`, `hi` (k), skipping rows with
-    /// `skip[r]`; `y`, `active` hold the answer.
+    /// Solves for the rows `a_r` given as the columns of `at` (`Aᵀ`, n×k: each row
+    /// contiguous) and bounds `lo`, `hi` (k), skipping rows with `skip[r]`; `y`, `active`
+    /// hold the answer.
     pub fn solve(
         &mut self,
-        a: &DMatrix<f64>,
+        at: &DMatrix<f64>,
         lo: &DVector<f64>,
         hi: &DVector<f64>,
         skip: &[bool],
@@ -68,12 +76,15 @@ impl NearestFeasible {
         self.y.fill(0.0);
         self.active.clear();
         self.u.clear();
-        let limit = 20 * a.nrows() + 20;
+        self.inv_norm.clear();
+        let norms = at.column_iter().map(|a| 1.0 / a.norm().max(1e-300));
+        self.inv_norm.extend(norms);
+        let limit = 20 * at.ncols() + 20;
         for _ in 0..limit {
-            let Some((p, upper)) = most_violated(a, lo, hi, skip, &self.y) else {
+            let Some((p, upper)) = most_violated(at, lo, hi, skip, &self.inv_norm, &self.y) else {
                 return Ok(());
             };
-            self.add(a, lo, hi, p, upper)?;
+            self.add(at, lo, hi, p, upper)?;
         }
         Err(Infeasible::Iterations)
     }
@@ -82,7 +93,7 @@ impl NearestFeasible {
     /// active bounds until the full step makes `p` active.
     fn add(
         &mut self,
-        a: &DMatrix<f64>,
+        at: &DMatrix<f64>,
         lo: &DVector<f64>,
         hi: &DVector<f64>,
         p: usize,
@@ -90,26 +101,15 @@ impl NearestFeasible {
     ) -> Result<(), Infeasible> {
         let sign = if upper { -1.0 } else { 1.0 };
         let bound = if upper { -hi[p] } else { lo[p] };
-        for (k, x) in self.np.iter_mut().enumerate() {
-            *x = sign * a[(p, k)];
+        for (x, a) in self.np.iter_mut().zip(at.column(p).iter()) {
+            *x = sign * a;
         }
         let mut up = 0.0;
         for _ in 0..=self.y.len() + 1 {
             let q = self.active.len();
             self.directions(q);
             let slack = self.np.dot(&self.y) - bound;
-            // Partial step: the first active multiplier to reach zero.
-            let mut t1 = f64::INFINITY;
-            let mut drop = None;
-            for j in 0..q {
-                if self.r[j] > 1e-14 {
-                    let t = self.u[j] / self.r[j];
-                    if t < t1 {
-                        t1 = t;
-                        drop = Some(j);
-                    }
-                }
-            }
+            let (t1, drop) = self.partial_step(q);
             let zz = self.z.dot(&self.np);
             let full = q == self.y.len();
             let t2 = if !full && zz > 1e-14 * self.np.norm_squared().max(1e-300) {
@@ -139,19 +139,42 @@ impl NearestFeasible {
         Err(Infeasible::Iterations)
     }
 
-    /// `r = G⁻¹ Nᵀ n_p` and `z = n_p − N r` for the `q` active normals (`G = NᵀN`).
+    /// The partial step: the first of the `q` active multipliers to reach zero along `−r`
+    /// (its step length and index; `∞`, none if no multiplier decreases).
+    fn partial_step(&self, q: usize) -> (f64, Option<usize>) {
+        let mut t1 = f64::INFINITY;
+        let mut drop = None;
+        for j in 0..q {
+            if self.r[j] > 1e-14 {
+                let t = self.u[j] / self.r[j];
+                if t < t1 {
+                    t1 = t;
+                    drop = Some(j);
+                }
+            }
+        }
+        (t1, drop)
+    }
+
+    /// `r = G⁻¹ Nᵀ n_p` (with `w = L⁻¹ Nᵀ n_p` on the way) and `z = n_p − N r` for the `q`
+    /// active normals (`G = NᵀN = L Lᵀ`).
     fn directions(&mut self, q: usize) {
         let n = self.y.len();
         for i in 0..q {
-            for j in 0..=i {
-                let g: f64 = (0..n)
-                    .map(|k| self.normals[(k, i)] * self.normals[(k, j)])
-                    .sum();
-                self.gram[(i, j)] = g;
+            let col = self.normals.column(i);
+            let mut s = col.dot(&self.np);
+            for k in 0..i {
+                s -= self.gram[(i, k)] * self.w[k];
             }
-            self.r[i] = (0..n).map(|k| self.normals[(k, i)] * self.np[k]).sum();
+            self.w[i] = s / self.gram[(i, i)];
         }
-        cholesky_solve_block(&mut self.gram, q, &mut self.r);
+        for i in (0..q).rev() {
+            let mut s = self.w[i];
+            for k in i + 1..q {
+                s -= self.gram[(k, i)] * self.r[k];
+            }
+            self.r[i] = s / self.gram[(i, i)];
+        }
         self.z.copy_from(&self.np);
         for j in 0..q {
             let rj = self.r[j];
@@ -161,13 +184,22 @@ impl NearestFeasible {
         }
     }
 
+    /// Makes `(p, upper)` active with multiplier `up`: `n_p` joins the normals and `L` gains
+    /// the row `[wᵀ, √(‖n_p‖² − ‖w‖²)]` (`w` from the last [`Self::directions`]).
     fn push(&mut self, p: usize, upper: bool, up: f64) {
         let q = self.active.len();
         self.normals.column_mut(q).copy_from(&self.np);
+        let mut d = self.np.norm_squared();
+        for k in 0..q {
+            self.gram[(q, k)] = self.w[k];
+            d -= self.w[k] * self.w[k];
+        }
+        self.gram[(q, q)] = d.max(1e-300).sqrt();
         self.active.push((p, upper));
         self.u.push(up);
     }
 
+    /// Drops active bound `j`, and factors the Gram matrix of the normals left afresh.
     fn remove(&mut self, j: usize) {
         let q = self.active.len();
         for c in j..q - 1 {
@@ -177,67 +209,61 @@ impl NearestFeasible {
         }
         self.active.remove(j);
         self.u.remove(j);
+        self.refactor(q - 1);
+    }
+
+    /// `L` of the Gram matrix of the first `q` normals (Cholesky, a tiny floor on the pivots).
+    fn refactor(&mut self, q: usize) {
+        for i in 0..q {
+            for j in 0..=i {
+                let g = self.normals.column(i).dot(&self.normals.column(j));
+                self.gram[(i, j)] = g;
+            }
+        }
+        let g = &mut self.gram;
+        for j in 0..q {
+            let mut d = g[(j, j)];
+            for k in 0..j {
+                d -= g[(j, k)] * g[(j, k)];
+            }
+            let d = d.max(1e-300).sqrt();
+            g[(j, j)] = d;
+            for i in j + 1..q {
+                let mut s = g[(i, j)];
+                for k in 0..j {
+                    s -= g[(i, k)] * g[(j, k)];
+                }
+                g[(i, j)] = s / d;
+            }
+        }
     }
 }
 
-/// The most violated bound of `y` beyond [`FEASIBILITY_TOL`]: row and side.
+/// The most violated bound of `y` beyond [`FEASIBILITY_TOL`], measured in distance
+/// (`inv_norm[r] = 1/‖a_r‖`): row and side.
 fn most_violated(
-    a: &DMatrix<f64>,
+    at: &DMatrix<f64>,
     lo: &DVector<f64>,
     hi: &DVector<f64>,
     skip: &[bool],
+    inv_norm: &[f64],
     y: &DVector<f64>,
 ) -> Option<(usize, bool)> {
     let mut worst = None;
     let mut worst_v = 0.0;
-    for r in 0..a.nrows() {
+    for (r, a) in at.column_iter().enumerate() {
         if skip[r] {
             continue;
         }
-        let v: f64 = (0..y.len()).map(|k| a[(r, k)] * y[k]).sum();
-        let scale = a.row(r).norm().max(1e-300);
+        let v: f64 = a.iter().zip(y.iter()).map(|(a, y)| a * y).sum();
         for (viol, upper, b) in [(lo[r] - v, false, lo[r]), (v - hi[r], true, hi[r])] {
-            if viol > FEASIBILITY_TOL * (1.0 + b.abs()) && viol / scale > worst_v {
-                worst_v = viol / scale;
+            if viol > FEASIBILITY_TOL * (1.0 + b.abs()) && viol * inv_norm[r] > worst_v {
+                worst_v = viol * inv_norm[r];
                 worst = Some((r, upper));
             }
         }
     }
     worst
-}
-
-/// Solves `G x = r` in place for the top-left `q×q` block of `g` (lower triangle filled),
-/// factoring it in place (Cholesky, with a tiny floor on the pivots).
-fn cholesky_solve_block(g: &mut DMatrix<f64>, q: usize, r: &mut DVector<f64>) {
-    for j in 0..q {
-        let mut d = g[(j, j)];
-        for k in 0..j {
-            d -= g[(j, k)] * g[(j, k)];
-        }
-        let d = d.max(1e-300).sqrt();
-        g[(j, j)] = d;
-        for i in j + 1..q {
-            let mut s = g[(i, j)];
-            for k in 0..j {
-                s -= g[(i, k)] * g[(j, k)];
-            }
-            g[(i, j)] = s / d;
-        }
-    }
-    for i in 0..q {
-        let mut s = r[i];
-        for k in 0..i {
-            s -= g[(i, k)] * r[k];
-        }
-        r[i] = s / g[(i, i)];
-    }
-    for i in (0..q).rev() {
-        let mut s = r[i];
-        for k in i + 1..q {
-            s -= g[(k, i)] * r[k];
-        }
-        r[i] = s / g[(i, i)];
-    }
 }
 
 #[cfg(test)]
@@ -251,7 +277,7 @@ mod tests {
         let lo = DVector::from_vec(vec![1.0, -3.0, -1.0]);
         let hi = DVector::from_vec(vec![2.0, -1.0, 1.0]);
         let mut s = NearestFeasible::new(3);
-        s.solve(&a, &lo, &hi, &[false; 3]).unwrap();
+        s.solve(&a.transpose(), &lo, &hi, &[false; 3]).unwrap();
         assert!((s.y.clone() - DVector::from_vec(vec![1.0, -1.0, 0.0])).amax() < 1e-12);
         assert_eq!(s.active.len(), 2);
     }
@@ -263,6 +289,7 @@ mod tests {
         let lo = DVector::from_vec(vec![1.0, -10.0]);
         let hi = DVector::from_vec(vec![2.0, 1.0]);
         let mut s = NearestFeasible::new(2);
-        assert_eq!(s.solve(&a, &lo, &hi, &[false; 2]), Err(Infeasible::Empty));
+        let at = a.transpose();
+        assert_eq!(s.solve(&at, &lo, &hi, &[false; 2]), Err(Infeasible::Empty));
     }
 }

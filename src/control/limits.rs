@@ -183,6 +183,26 @@ impl Bounds {
         }
     }
 
+    /// An interval certificate that the rows cannot all be met: over the acceleration box,
+    /// the range of some torque row `M_i q̈` misses `[lo, hi]` by more than `tol · (1 +
+    /// |bound|)` (or the box itself is empty). Cheap (n² products); `false` proves nothing.
+    pub fn certainly_infeasible(&self, m: &nalgebra::DMatrix<f64>, tol: f64) -> bool {
+        let n = m.nrows();
+        let beyond = |a: f64, b: f64| a > b + tol * (1.0 + b.abs());
+        if (0..n).any(|j| beyond(self.lo[j], self.hi[j])) {
+            return true;
+        }
+        (0..n).any(|i| {
+            let (mut min, mut max) = (0.0, 0.0);
+            for j in 0..n {
+                let (a, b) = (m[(i, j)] * self.lo[j], m[(i, j)] * self.hi[j]);
+                min += a.min(b);
+                max += a.max(b);
+            }
+            beyond(self.lo[n + i], max) || beyond(min, self.hi[n + i])
+        })
+    }
+
     /// The rows at state `q, q̇` with mass matrix `m` and offset `b` (already in `self.b`).
     pub fn update(
         &mut self,

@@ -18,8 +18,11 @@ pub fn solve_lower(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
     }
 }
 
-/// `X ← L⁻ᵀ X` for lower-triangular `L` (n×n), every column of `x` (n×k).
-pub fn solve_lower_transpose(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
+/// `X ← L⁻ᵀ X` for lower-triangular `L` (n×n), every column of `x` (n×k, or a vector).
+pub fn solve_lower_transpose<C: Dim, S: StorageMut<f64, Dyn, C>>(
+    l: &DMatrix<f64>,
+    x: &mut Matrix<f64, Dyn, C, S>,
+) {
     let n = l.nrows();
     for c in 0..x.ncols() {
         for i in (0..n).rev() {
