@@ -7,7 +7,7 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 use nullspace::control::*;
 use nullspace::model::RobotModel;
 use nullspace::scene::{run, NoSink, Scene};
@@ -68,64 +68,132 @@ fn bounds_hold(c: &Controller, model: &RobotModel, tol: f64, torque: bool) -> Re
     Ok(())
 }
 
-/// An independent certificate that the rows cannot all be met: over the acceleration box,
-/// the interval of some `M_i q̈ + b_i` misses `[−effort_i, effort_i]` (interval arithmetic).
-fn certainly_infeasible(c: &Controller, model: &RobotModel, tau_b: &DVector<f64>) -> bool {
-    let (r, m) = (c.limit_report().expect("limits"), &c.data().m);
-    let n = model.nv();
-    if (0..n).any(|i| r.lo[i] > r.hi[i]) {
-        return true;
-    }
-    (0..n).any(|i| {
-        let (mut lo, mut hi) = (tau_b[i], tau_b[i]);
-        for j in 0..n {
-            let (a, b) = (m[(i, j)] * r.lo[j], m[(i, j)] * r.hi[j]);
-            lo += a.min(b);
-            hi += a.max(b);
-        }
-        let e = model.joints[i].limits.effort;
-        hi < -e || lo > e
-    })
+/// What an independent LP (phase 1 of the simplex method, [`phase_one`]) says of the rows of
+/// the last step, `lo ≤ q̈ ≤ hi` (box) and `lo_t ≤ M q̈ ≤ hi_t` (torque rows).
+#[derive(Debug, PartialEq)]
+enum Lp {
+    /// The least total violation of the rows over the box is above `1e-7` (N·m): no point
+    /// meets them all (that least violation).
+    Infeasible(f64),
+    /// A point meeting every row within `1e-9 · (1 + |bound|)`, checked here.
+    Feasible,
+    /// Neither: the least total violation is below 1e-7 but the LP's point misses a row by
+    /// more than 1e-9 relative (the worst relative miss).
+    Borderline(f64),
 }
 
-/// A search for a point meeting every row by alternating between the box and the torque
-/// rows (`x ← clip_box(M⁻¹ clip_τ(M x + b) − M⁻¹ b)`): a feasible point found is a
-/// certificate of feasibility; none found proves nothing.
-fn search_feasible(c: &Controller, model: &RobotModel, tau_b: &DVector<f64>) -> bool {
-    let (r, m) = (c.limit_report().expect("limits"), &c.data().m);
-    let minv = m.clone().try_inverse().expect("M invertible");
-    let n = model.nv();
-    let e: Vec<f64> = (0..n).map(|i| model.joints[i].limits.effort).collect();
-    let mut x = DVector::from_fn(n, |i, _| 0.5 * (r.lo[i] + r.hi[i]));
-    for _ in 0..20_000 {
-        let mut t = m * &x + tau_b;
-        let ok = (0..n).all(|i| t[i].abs() <= e[i] * (1.0 + 1e-9) - 1e-12);
-        if ok {
-            return true;
+/// Phase 1 of the simplex method on a dense tableau with Bland's rule, for
+/// `{u ≥ 0 : A u ≤ b}`: one slack per row, an artificial for each row with `b_i < 0`,
+/// `min Σ artificials`. Returns that minimum (0: feasible) and the point `u`.
+fn phase_one(a: &DMatrix<f64>, b: &DVector<f64>) -> (f64, DVector<f64>) {
+    let (m, n) = a.shape();
+    let cols = n + 2 * m;
+    let mut t = DMatrix::<f64>::zeros(m, cols + 1);
+    let mut basis = vec![0; m];
+    let mut cost = vec![0.0; cols];
+    for i in 0..m {
+        let sign = if b[i] < 0.0 { -1.0 } else { 1.0 };
+        for j in 0..n {
+            t[(i, j)] = sign * a[(i, j)];
         }
-        for i in 0..n {
-            t[i] = t[i].clamp(-e[i], e[i]) - tau_b[i];
-        }
-        x = &minv * t;
-        for i in 0..n {
-            x[i] = x[i].clamp(r.lo[i], r.hi[i]);
-        }
+        t[(i, n + i)] = sign;
+        t[(i, cols)] = sign * b[i];
+        basis[i] = if sign < 0.0 { n + m + i } else { n + i };
+        t[(i, n + m + i)] = f64::from(u8::from(sign < 0.0));
+        cost[n + m + i] = 1.0;
     }
-    false
+    for _ in 0..10_000 {
+        // Reduced costs r_j = c_j − Σ_i c_B(i) T_ij; Bland: the first negative one enters.
+        let reduced = |j: usize| cost[j] - (0..m).map(|i| cost[basis[i]] * t[(i, j)]).sum::<f64>();
+        let Some(e) = (0..cols).find(|&j| !basis.contains(&j) && reduced(j) < -1e-12) else {
+            break;
+        };
+        let leave = (0..m).filter(|&i| t[(i, e)] > 1e-12).min_by(|&i, &k| {
+            let (ri, rk) = (t[(i, cols)] / t[(i, e)], t[(k, cols)] / t[(k, e)]);
+            ri.total_cmp(&rk).then(basis[i].cmp(&basis[k]))
+        });
+        let Some(l) = leave else { break };
+        let p = t[(l, e)];
+        for j in 0..=cols {
+            t[(l, j)] /= p;
+        }
+        for i in (0..m).filter(|&i| i != l) {
+            let f = t[(i, e)];
+            if f != 0.0 {
+                for j in 0..=cols {
+                    t[(i, j)] -= f * t[(l, j)];
+                }
+            }
+        }
+        basis[l] = e;
+    }
+    let mut u = DVector::zeros(n);
+    let mut infeasibility = 0.0;
+    for i in 0..m {
+        if basis[i] < n {
+            u[basis[i]] = t[(i, cols)];
+        }
+        infeasibility += cost[basis[i]] * t[(i, cols)];
+    }
+    (infeasibility, u)
+}
+
+/// The rows of the last step as `{u ≥ 0 : A u ≤ b}` (`q̈ = lo + u`, `u ≤ hi − lo`,
+/// `lo_t − M lo ≤ M u ≤ hi_t − M lo`), solved by [`phase_one`], the point checked here.
+fn lp_check(c: &Controller) -> Lp {
+    let (r, m) = (c.limit_report().expect("limits"), &c.data().m);
+    let n = m.nrows();
+    let lo = DVector::from_fn(n, |i, _| r.lo[i]);
+    assert!(
+        lo.iter().chain(r.hi.iter()).all(|x| x.is_finite()),
+        "finite rows"
+    );
+    let mlo = m * &lo;
+    let mut a = DMatrix::zeros(3 * n, n);
+    let mut b = DVector::zeros(3 * n);
+    for i in 0..n {
+        a[(i, i)] = 1.0;
+        b[i] = r.hi[i] - r.lo[i];
+        for j in 0..n {
+            a[(n + i, j)] = m[(i, j)];
+            a[(2 * n + i, j)] = -m[(i, j)];
+        }
+        b[n + i] = r.hi[n + i] - mlo[i];
+        b[2 * n + i] = mlo[i] - r.lo[n + i];
+    }
+    let (infeasibility, u) = phase_one(&a, &b);
+    if infeasibility > 1e-7 {
+        return Lp::Infeasible(infeasibility);
+    }
+    let x = &lo + u;
+    let mx = m * &x;
+    let worst = (0..2 * n)
+        .map(|k| {
+            let v = if k < n { x[k] } else { mx[k - n] };
+            let (lo, hi) = (r.lo[k], r.hi[k]);
+            ((lo - v) / (1.0 + lo.abs())).max((v - hi) / (1.0 + hi.abs()))
+        })
+        .fold(0.0, f64::max);
+    if worst <= 1e-9 {
+        Lp::Feasible
+    } else {
+        Lp::Borderline(worst)
+    }
 }
 
 /// 10⁴ random states (joints anywhere in their range, up to 1.3× their velocity limit),
-/// random references, margins and acceleration bounds: whenever the bounds alone can be met
-/// the output meets every one of them to 1e-9, with the torque actually sent (τ_msr
-/// included); when the controller reports them infeasible, an independent interval
-/// certificate confirms it.
+/// random references, margins and acceleration bounds. Every verdict is certified by an
+/// independent LP of the same rows ([`lp_check`]): the solver says feasible ⇔ the LP finds
+/// a point meeting every row to 1e-9 relative (infeasible ⇔ the LP's least total violation
+/// is above 1e-7 N·m, with no borderline case between), and every case solved as feasible meets every bound to 1e-9 with the
+/// torque actually sent (τ_msr included).
 #[test]
 fn every_bound_holds_on_random_states() {
     let model = common::lwr();
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let (mut feasible, mut binding, mut beyond) = (0, 0, 0);
-    let mut worst: f64 = 0.0;
-    let (mut confirmed, mut unconfirmed, mut violated, mut found) = (0, 0, 0, 0);
+    let (mut confirmed, mut refuted, mut borderline, mut agree) = (0, 0, 0, 0);
+    let (mut worst_borderline, mut least): (f64, f64) = (0.0, f64::INFINITY);
     for trial in 0..10_000 {
         let mut cfg = LimitsConfig::all(1e-3);
         cfg.margin = rng.uniform(0.0, 0.1);
@@ -147,25 +215,26 @@ fn every_bound_holds_on_random_states() {
         c.step(&model, &q, &qd, &tau_msr).unwrap();
         let r = c.limit_report().unwrap().clone();
         binding += usize::from(r.scales.iter().any(|s| *s < 1.0) || r.active > 0);
+        let lp = lp_check(&c);
         if r.feasible {
             feasible += 1;
-            if bounds_hold(&c, &model, 1e-9, true).is_err() {
-                beyond += 1;
-                for i in 0..7 {
-                    let e = model.joints[i].limits.effort;
-                    worst = worst.max((c.output().tau[i].abs() - e) / e);
-                }
-                if bounds_hold(&c, &model, 1e-6, true).is_err() {
-                    violated += 1;
-                }
-            }
+            beyond += usize::from(bounds_hold(&c, &model, 1e-9, true).is_err());
+            agree += usize::from(lp == Lp::Feasible);
+            assert!(
+                !matches!(lp, Lp::Infeasible(_)),
+                "trial {trial}: solved, but the LP finds no point"
+            );
         } else {
-            let b = &c.data().nle + &tau_msr;
-            if certainly_infeasible(&c, &model, &b) {
-                confirmed += 1;
-            } else {
-                unconfirmed += 1;
-                found += usize::from(search_feasible(&c, &model, &b));
+            match lp {
+                Lp::Infeasible(v) => {
+                    confirmed += 1;
+                    least = least.min(v);
+                }
+                Lp::Feasible => refuted += 1,
+                Lp::Borderline(v) => {
+                    borderline += 1;
+                    worst_borderline = worst_borderline.max(v);
+                }
             }
         }
         for s in &r.scales {
@@ -173,24 +242,23 @@ fn every_bound_holds_on_random_states() {
         }
     }
     eprintln!(
-        "{feasible} feasible, {binding} binding, {beyond} beyond 1e-9 (worst torque excess \
-         {worst:.2e} of the effort), {violated} beyond 1e-6; infeasible: {confirmed} confirmed, \
-         {unconfirmed} not ({found} of them shown feasible by the search)"
+        "{feasible} feasible ({agree} with an LP point within 1e-9), {binding} binding, \
+         {beyond} beyond 1e-9; infeasible: {confirmed} confirmed by the LP (least total \
+         violation {least:.2e} N·m), {refuted} refuted, \
+         {borderline} borderline (worst {worst_borderline:.1e})"
     );
-    // Measured on this seed: 1 of 7154 beyond 1e-6, 106 beyond 1e-9, 338 of 2846
-    // infeasible reports the interval test cannot confirm (issue 16 asks for none: open).
-    assert!(
-        violated <= 2,
-        "{violated} of {feasible} violate a bound by more than 1e-6"
+    assert_eq!(beyond, 0, "{beyond} of {feasible} beyond 1e-9");
+    assert_eq!(
+        refuted, 0,
+        "{refuted} infeasible verdicts refuted by the LP"
     );
-    assert!(
-        beyond * 50 <= feasible,
-        "{beyond} of {feasible} beyond 1e-9"
+    assert_eq!(
+        agree, feasible,
+        "the LP finds a point for every feasible case"
     );
-    // Measured (see docs/limits.md): not yet the 1e-9 / every-case of issue 16.
-    assert!(
-        unconfirmed <= 400,
-        "{unconfirmed} infeasible reports not confirmed"
+    assert_eq!(
+        borderline, 0,
+        "{borderline} infeasible verdicts within the LP tolerance"
     );
     assert!(feasible > 7_000, "{feasible} feasible of 10⁴");
     assert!(binding > 3_000, "the bounds bind on {binding} of 10⁴ only");
