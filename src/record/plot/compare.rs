@@ -35,6 +35,9 @@ impl Run<'_> {
 ///   or `[recording] clearance`): the distance to each obstacle (mm) and the largest pair
 ///   activation of each run with an avoidance task.
 ///
+/// - `compare_limits.png`, when a run has `[controller.limits]`: the number of joints held at
+///   a bound (`limits_active`) and each task's scale (`task{k}_scale`, 1 = unscaled).
+///
 /// Runs may differ in their number of tasks; a task a run does not have is left out of it.
 pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     let runs = Runs::new(traces)?;
@@ -47,6 +50,7 @@ pub fn plot_compare(traces: &[(&str, &Trace)], dir: &Path) -> Result<Vec<PathBuf
         runs.task_errors()?,
     ];
     figures.extend(runs.clearance()?);
+    figures.extend(runs.limits()?);
     create_dir(dir)?;
     figures.iter().map(|f| f.write(dir)).collect()
 }
@@ -236,6 +240,26 @@ impl<'a> Runs<'a> {
             p.lines.push(Line::new(&r.t, &h, color(j), false));
         }
         f.panels.push(p);
+        Ok(Some(f))
+    }
+
+    /// `limits_active` and `task{k}_scale` of each run that has them (`[controller.limits]`);
+    /// `None` when no run does.
+    fn limits(&self) -> Result<Option<Figure>, PlotError> {
+        let has = |r: &Run, name: &str| r.trace.column_index(name).is_some();
+        if !self.runs.iter().any(|r| has(r, "limits_active")) {
+            return Ok(None);
+        }
+        let mut f = self.figure("compare_limits.png", "bounds held and task scales");
+        let p = Panel::new("joints held at a bound (–)");
+        f.panels
+            .push(self.overlay(p, "limits_active", |r| has(r, "limits_active"))?);
+        let tasks = self.runs.iter().map(|r| r.trace.task_count()).max();
+        for k in 1..=tasks.unwrap_or(0) {
+            let name = format!("task{k}_scale");
+            let p = Panel::new(format!("task {k} scale (–)"));
+            f.panels.push(self.overlay(p, &name, |r| has(r, &name))?);
+        }
         Ok(Some(f))
     }
 
