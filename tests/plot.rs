@@ -9,7 +9,7 @@ use nalgebra::{DVector, Vector3};
 use nullspace::record::plot::{
     decimate, plot_compare, plot_run, PlotError, FIGURE_SIZE, MAX_POINTS, SMALL_MULTIPLES_SIZE,
 };
-use nullspace::record::{StepRecord, TaskStatus, Trace};
+use nullspace::record::{LimitStatus, StepRecord, TaskStatus, Trace};
 
 const N: usize = 7;
 /// The first seven colours of the palette (tab10), one per joint.
@@ -449,4 +449,63 @@ fn extreme_values_do_not_panic() {
     assert_eq!(paths.len(), 8);
     let paths = plot_compare(&[("diverged", &trace)], &dir).expect("plots written");
     assert_eq!(paths.len(), 6);
+}
+
+/// A run with `[controller.limits]` adds `compare_limits.png` (joints held, task scales);
+/// runs without those columns are left out of it.
+#[test]
+fn compare_adds_the_limits_figure_when_a_run_has_limits() {
+    let plain = synthetic(2, 1.0, false);
+    let steps = 2_001;
+    let mut bounded = Trace::with_limits(N, 2, steps, true);
+    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
+    for s in 0..steps {
+        let t = s as f64 * 1e-3;
+        let held = usize::from(t > 0.5);
+        let scales = [
+            1.0,
+            if held == 1 {
+                0.5 + 0.4 * (9.0 * t).sin()
+            } else {
+                1.0
+            },
+        ];
+        trace_step(&mut bounded, t, &q, &status, held, &scales);
+    }
+    let dir = out_dir("compare_limits");
+    let paths = plot_compare(&[("bounded", &bounded), ("plain", &plain)], &dir).unwrap();
+    let written = names(&paths);
+    assert_eq!(written.last().map(String::as_str), Some("compare_limits.png"));
+    let img = read_png(paths.last().unwrap());
+    assert!(img.colored() > 1000, "{} coloured pixels", img.colored());
+    let none = plot_compare(&[("plain", &plain)], &out_dir("compare_no_limits")).unwrap();
+    assert!(!names(&none).contains(&"compare_limits.png".to_string()));
+}
+
+fn trace_step(
+    trace: &mut Trace,
+    t: f64,
+    q: &DVector<f64>,
+    status: &[TaskStatus],
+    active: usize,
+    scales: &[f64],
+) {
+    trace.push(&StepRecord {
+        t,
+        q,
+        qd: q,
+        tau: q,
+        tau_ext: q,
+        tau_msr: q,
+        ee: Vector3::zeros(),
+        ee_d: Vector3::zeros(),
+        ori_eta: 1.0,
+        ori_eps: Vector3::zeros(),
+        tasks: status,
+        contact_force: Vector3::zeros(),
+        contact_active: false,
+        measured: None,
+        extra: &[],
+        limits: Some(LimitStatus { active, scales }),
+    });
 }
