@@ -119,6 +119,24 @@ fn case2() -> ControllerConfig {
     }
 }
 
+/// Benchmarks `c.step` at the fixed state `[q, q̇, τ_msr]` under `name`.
+fn bounded_step(
+    group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    c: &mut Controller,
+    [q, qd, tau_msr]: [&DVector<f64>; 3],
+) {
+    let model = lwr();
+    group.bench_function(name, |b| {
+        b.iter(|| {
+            let out = c
+                .step(&model, black_box(q), black_box(qd), black_box(tau_msr))
+                .expect("step");
+            black_box(out.tau[0]);
+        })
+    });
+}
+
 fn bench(c: &mut Criterion) {
     let model = lwr();
     let q = q0();
@@ -177,26 +195,22 @@ fn bench(c: &mut Criterion) {
         .expect("ref");
     c1l.set_reference(2, Reference::joints(&[0.4]))
         .expect("ref");
-    group.bench_function("case1_step_limits", |b| {
-        b.iter(|| {
-            let out = c1l
-                .step(&model, black_box(&q), black_box(&qd), black_box(&tau_msr))
-                .expect("step");
-            black_box(out.tau[0]);
-        })
-    });
+    bounded_step(
+        &mut group,
+        "case1_step_limits",
+        &mut c1l,
+        [&q, &qd, &tau_msr],
+    );
     let mut qb = q.clone();
     qb[5] = 2.08;
     let mut qdb = qd.clone();
     qdb[5] = 1.0;
-    group.bench_function("case1_step_limits_binding", |b| {
-        b.iter(|| {
-            let out = c1l
-                .step(&model, black_box(&qb), black_box(&qdb), black_box(&tau_msr))
-                .expect("step");
-            black_box(out.tau[0]);
-        })
-    });
+    bounded_step(
+        &mut group,
+        "case1_step_limits_binding",
+        &mut c1l,
+        [&qb, &qdb, &tau_msr],
+    );
     // A binding state the bounds can meet: joint 6 inside its margin, braking is needed.
     let (mut qf, mut qdf) = (q.clone(), qd.clone());
     let found = [
@@ -215,14 +229,12 @@ fn bench(c: &mut Criterion) {
     });
     eprintln!("feasible binding state: joint 6 at (q, q̇) = {found:?}");
     assert!(found.is_some(), "no feasible binding state");
-    group.bench_function("case1_step_limits_binding_feasible", |b| {
-        b.iter(|| {
-            let out = c1l
-                .step(&model, black_box(&qf), black_box(&qdf), black_box(&tau_msr))
-                .expect("step");
-            black_box(out.tau[0]);
-        })
-    });
+    bounded_step(
+        &mut group,
+        "case1_step_limits_binding_feasible",
+        &mut c1l,
+        [&qf, &qdf, &tau_msr],
+    );
     let mut c2 = Controller::new(&model, case2()).expect("case II config");
     c2.set_reference(0, Reference::position(p_d)).expect("ref");
     c2.set_reference(1, Reference::joints(q.as_slice()))

@@ -475,7 +475,10 @@ fn compare_adds_the_limits_figure_when_a_run_has_limits() {
     let dir = out_dir("compare_limits");
     let paths = plot_compare(&[("bounded", &bounded), ("plain", &plain)], &dir).unwrap();
     let written = names(&paths);
-    assert_eq!(written.last().map(String::as_str), Some("compare_limits.png"));
+    assert_eq!(
+        written.last().map(String::as_str),
+        Some("compare_limits.png")
+    );
     let img = read_png(paths.last().unwrap());
     assert!(img.colored() > 1000, "{} coloured pixels", img.colored());
     let none = plot_compare(&[("plain", &plain)], &out_dir("compare_no_limits")).unwrap();
