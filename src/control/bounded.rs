@@ -49,6 +49,15 @@ pub const BOUND_TOL: f64 = 1e-10;
 /// met only roughly by the rank-thresholded inverse.
 pub const LAYER_CONDITION: f64 = 1e-6;
 
+/// A row joins the working set only if every PD task at or above the level being resolved
+/// keeps at least this fraction of its unconstrained conditioning: the smallest singular
+/// value of `J̄_k` below the constraint layer over that of the hierarchy's own `J̄_k`
+/// (`W = ∅`). Otherwise the level is scaled instead. Holding a joint can leave a task of full
+/// rank but nearly singular (`case2_engine_msr_limits` at margin 0.05: σ_min 6e-4 of 0.256
+/// with joints 4 and 6 held), and its undamped inverse then asks for accelerations that kick
+/// the task off; a rank test alone (tolerance 1e-9) accepts such rows.
+pub const TASK_CONDITION: f64 = 0.01;
+
 /// What the bounds did at the last step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitReport {
@@ -100,6 +109,9 @@ pub(crate) struct LimitsData {
     /// Rank of every PD task's `J̄_k` under the current `W` (L), and before the last try.
     rank: Vec<usize>,
     rank_prev: Vec<usize>,
+    /// Smallest singular value of every PD task's `J̄_k` under the current `W`, measured as
+    /// the hierarchy's `TaskData::sigma` (L; NaN for the other levels).
+    sigma: Vec<f64>,
     /// `q̈^(k)`, `q̈^(k−1)`, `q̈_k` of the level last replayed, `M x` scratch (n each).
     qdd: DVector<f64>,
     prev: DVector<f64>,
@@ -140,6 +152,7 @@ impl LimitsData {
             post: (0..l).map(|_| DVector::zeros(n)).collect(),
             rank: vec![0; l],
             rank_prev: vec![0; l],
+            sigma: vec![f64::NAN; l],
             qdd: DVector::zeros(n),
             prev: DVector::zeros(n),
             contrib: DVector::zeros(n),
@@ -343,7 +356,7 @@ fn most_violated(
 }
 
 /// Adds `row` to `W` if the constraint layer keeps full rank, no PD task at or above `k`
-/// loses rank, and the base and every level above `k` stay feasible; otherwise leaves `W` (and the factors) as they
+/// loses rank or more than [`TASK_CONDITION`] of its conditioning, and the base and every level above `k` stay feasible; otherwise leaves `W` (and the factors) as they
 /// were. Returns whether it was added.
 fn try_add(
     cm: &ControllerModel,
@@ -362,6 +375,7 @@ fn try_add(
     let mut keeps = conditioned
         && ld.layer_rank == ld.w.len()
         && (0..=k).all(|i| ld.rank[i] >= ld.rank_prev[i])
+        && (0..=k).all(|i| well_conditioned(cd, ld, i))
         && most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.base, &mut ld.mx).is_none();
     // The levels above k must stay feasible as they are, or the row would cost them.
     for i in 0..k {
@@ -378,6 +392,13 @@ fn try_add(
     ld.in_w[row.0] = false;
     factor(cm, cd, ld, kind)?;
     Ok(false)
+}
+
+/// Whether level `i` keeps [`TASK_CONDITION`] of its unconstrained conditioning (always
+/// true for levels without a rank: impedances and avoidance, NaN).
+fn well_conditioned(cd: &ControllerData, ld: &LimitsData, i: usize) -> bool {
+    let (now, free) = (ld.sigma[i], cd.tasks[i].sigma);
+    now.is_nan() || free.is_nan() || now >= TASK_CONDITION * free
 }
 
 /// Task `k`'s scale: the largest `s ≤ s_k` with `q̈^(k−1) + s q̈_k` within every row outside
@@ -470,6 +491,11 @@ fn factor_task(
         .inv
         .compute(kind, &work.jbar, &cd.dynamics.m_chol, cm.tol, damping)?;
     ld.rank[k] = rep.rank;
+    ld.sigma[k] = if cm.tasks[k].m >= cm.n {
+        rep.sigma_min_nonzero
+    } else {
+        rep.sigma_min
+    };
     if let Some(post) = treat.and_then(|s| s.posture.as_ref()) {
         let kl = post.k * rep.lambda;
         if kl != 0.0 {
