@@ -362,7 +362,12 @@ fn the_higher_task_keeps_its_acceleration_when_only_the_lowest_is_infeasible() {
 }
 
 fn run_scene(name: &str) -> nullspace::scene::RunOutcome {
-    let s = Scene::load(&common::repo(&format!("scenes/{name}.toml")), &[]).expect("scene");
+    run_scene_with(name, &[])
+}
+
+fn run_scene_with(name: &str, overrides: &[String]) -> nullspace::scene::RunOutcome {
+    let path = common::repo(&format!("scenes/{name}.toml"));
+    let s = Scene::load(&path, overrides).expect("scene");
     let out = run(&s, None, &mut NoSink, &AtomicBool::new(false)).expect("run starts");
     assert!(out.stopped.is_none(), "{name}: {:?}", out.stopped);
     out
@@ -380,6 +385,11 @@ fn limits_reach_stays_within_its_limits_and_on_its_line() {
     assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
     assert!(l.steps_limited > 1000, "the bound is active ({l:?})");
     assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
+    // Joint 6 held at its bound comes to rest there: the joint task's scale does not
+    // alternate step by step (7555 jumps > 0.1 in 8000 steps with the ½dt² position row).
+    let s2 = out.trace.column("task2_scale").expect("scale column");
+    let jumps = s2.windows(2).filter(|w| (w[1] - w[0]).abs() > 0.1).count();
+    assert!(jumps < 20, "the joint task's scale jumps {jumps} times");
     let twin = run_scene("limits_reach_nolimits");
     let t = twin.summary.limits.expect("a stop was hit");
     assert!(t.stops_hit > 0, "{t:?}");
@@ -430,6 +440,21 @@ fn case2_with_bounds_stops_yielding_at_the_bound() {
     assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
     assert!(l.steps_limited > 100, "the push reaches the bound ({l:?})");
     assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
+}
+
+/// `case2_engine_msr_limits` at margin 0.05: joints 4 and 6 end up held together, which
+/// leaves the position task nearly singular (σ_min 6e-4 of 0.256); `bounded::TASK_CONDITION`
+/// refuses such rows (the task is scaled instead), so the tool stays within 5 mm (it was
+/// kicked 0.17 m off) and every bound holds.
+#[test]
+fn case2_at_margin_005_keeps_the_tool_near_its_line() {
+    let margin = vec!["controller.limits.margin=0.05".to_string()];
+    let out = run_scene_with("case2_engine_msr_limits", &margin);
+    let l = out.summary.limits.clone().expect("limit figures");
+    assert!(l.position_margin_min >= 0.05 - 1e-3, "{l:?}");
+    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
+    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    assert!(out.summary.ee_err_max < 5e-3, "{}", out.summary.ee_err_max);
 }
 
 /// Bad limits are one-line errors naming the field; unsupported combinations are named.

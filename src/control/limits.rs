@@ -242,21 +242,28 @@ fn deceleration(lm: &LimitsModel, m: &nalgebra::DMatrix<f64>, b: &DVector<f64>, 
 }
 
 /// The viable acceleration interval of joint `i` at `(q, v)` for period `dt` (Del Prete
-/// 2018): the next position `q' = q + dt v + ½dt² a` within the position bounds, the next
-/// velocity `v' = v + dt a` within the velocity bound, and `v'` small enough to still brake
-/// at `a_dec` before the bound, `v'² ≤ 2 a_dec (q_max − q')` (symmetrically below); then
-/// the acceleration bound. Non-viable states (an empty interval) get its midpoint.
+/// 2018): the next velocity `v' = v + dt a` within the velocity bound, the next position
+/// `q' = q + dt v'` within the position bounds, and `v'` small enough to still brake at
+/// `a_dec` before the bound, `v'² ≤ 2 a_dec (q_max − q')` (symmetrically below); then the
+/// acceleration bound. Non-viable states (an empty interval) get its midpoint.
+///
+/// The step is the engine's semi-implicit Euler (`v` first, then `q`), not the exact
+/// `q' = q + dt v + ½dt² a` of a constant acceleration: with the exact one a joint held at
+/// its bound (`q' = q_max`) gets `v' = 2 (q_max − q)/dt − v`, which under the engine's
+/// integrator never damps (`v' = −v` at the bound: the held joint and every scale that
+/// depends on it alternate step by step); with this one `v' = (q_max − q)/dt`, the joint
+/// comes to rest at the bound in one step.
 pub(crate) fn viable_box(lm: &LimitsModel, i: usize, q: f64, v: f64, a_dec: f64) -> (f64, f64) {
     let dt = lm.dt;
     let (qmin, qmax, vmax, amax) = (lm.lower[i], lm.upper[i], lm.velocity[i], lm.accel[i]);
     let mut hi = amax.min((vmax - v) / dt);
     let mut lo = (-amax).max((-vmax - v) / dt);
     if qmax.is_finite() {
-        hi = hi.min(2.0 * (qmax - q - dt * v) / (dt * dt));
+        hi = hi.min((qmax - q - dt * v) / (dt * dt));
         hi = hi.min(brake_bound(qmax - q, v, dt, a_dec));
     }
     if qmin.is_finite() {
-        lo = lo.max(2.0 * (qmin - q - dt * v) / (dt * dt));
+        lo = lo.max((qmin - q - dt * v) / (dt * dt));
         lo = lo.max(-brake_bound(q - qmin, -v, dt, a_dec));
     }
     if lo > hi {
@@ -267,11 +274,11 @@ pub(crate) fn viable_box(lm: &LimitsModel, i: usize, q: f64, v: f64, a_dec: f64)
 }
 
 /// The largest `a` with which a joint `d` before its bound moving at `v` towards it can
-/// still brake at `a_dec` after one step: `v' ≤ 0` or `v'² ≤ 2 a_dec (d − dt v − ½dt² a)`,
+/// still brake at `a_dec` after one step: `v' ≤ 0` or `v'² ≤ 2 a_dec (d − dt v')`,
 /// `v' = v + dt a` (the larger root of that quadratic in `a`, or `−v/dt` if larger).
 fn brake_bound(d: f64, v: f64, dt: f64, a_dec: f64) -> f64 {
     let stop = -v / dt;
-    let (qa, qb) = (dt * dt, 2.0 * v * dt + a_dec * dt * dt);
+    let (qa, qb) = (dt * dt, 2.0 * v * dt + 2.0 * a_dec * dt * dt);
     let qc = v * v - 2.0 * a_dec * (d - dt * v);
     let disc = qb * qb - 4.0 * qa * qc;
     if disc < 0.0 {
@@ -298,8 +305,9 @@ mod tests {
     }
 
     /// Braking at the bound from any viable state keeps the joint inside: simulate the
-    /// worst case (always the largest admissible acceleration) and check it never passes
-    /// the position or velocity bound, and the box stays non-empty.
+    /// worst case (always the largest admissible acceleration, integrated as the engine
+    /// does: `v` first, then `q`) and check it never passes the position or velocity bound,
+    /// and the box stays non-empty.
     #[test]
     fn the_box_is_viable_under_the_worst_admissible_acceleration() {
         let lm = model(1e-3);
@@ -309,8 +317,8 @@ mod tests {
                 let (lo, hi) = viable_box(&lm, 0, q, v, 10.0);
                 assert!(lo <= hi + 1e-12, "empty box at q = {q}, v = {v}");
                 let a = hi;
-                q += 1e-3 * v + 0.5e-6 * a;
                 v += 1e-3 * a;
+                q += 1e-3 * v;
                 assert!(q <= 1.0 + 1e-12, "passed the bound: {q}");
                 assert!(v.abs() <= 2.0 + 1e-9, "too fast: {v}");
             }
@@ -318,14 +326,35 @@ mod tests {
         }
     }
 
-    /// The braking bound is the larger root: at it, `v'² = 2 a_dec (d − dt v − ½dt² a)`.
+    /// A joint pushed against its bound (always the largest admissible acceleration)
+    /// comes to rest there: no step-to-step alternation of its velocity, under the
+    /// controller's own step and under the engine's 4 substeps (`q' = q + dt v + ⅝dt² a`).
+    #[test]
+    fn a_joint_held_at_its_bound_comes_to_rest() {
+        let lm = model(1e-3);
+        for c in [1.0, 0.625] {
+            let (mut q, mut v) = (0.99, 1.0);
+            for _ in 0..2000 {
+                let a = viable_box(&lm, 0, q, v, 10.0).1;
+                q += 1e-3 * v + c * 1e-6 * a;
+                v += 1e-3 * a;
+            }
+            assert!(
+                v.abs() < 1e-9,
+                "still moving at the bound: v = {v} (c = {c})"
+            );
+            assert!((q - 1.0).abs() < 1e-9, "not at the bound: {q} (c = {c})");
+        }
+    }
+
+    /// The braking bound is the larger root: at it, `v'² = 2 a_dec (d − dt v')`.
     #[test]
     fn the_brake_bound_solves_its_quadratic() {
         let (d, v, dt, ad) = (0.1, 1.5, 1e-3, 8.0);
         let a = brake_bound(d, v, dt, ad);
         let v1 = v + dt * a;
         let lhs = v1 * v1;
-        let rhs = 2.0 * ad * (d - dt * v - 0.5 * dt * dt * a);
+        let rhs = 2.0 * ad * (d - dt * v1);
         assert!((lhs - rhs).abs() < 1e-9, "{lhs} vs {rhs}");
     }
 }
