@@ -373,16 +373,27 @@ fn run_scene_with(name: &str, overrides: &[String]) -> nullspace::scene::RunOutc
     out
 }
 
+/// The bounds over a whole run in the engine: every joint within `margin` − 1 mrad
+/// of its limits, `|q̇|` ≤ 1.01 × its limit, no clamped step, no hard stop. Returns the
+/// run's limit figures.
+fn within_limits(
+    out: &nullspace::scene::RunOutcome,
+    margin: f64,
+) -> nullspace::record::LimitFigures {
+    let l = out.summary.limits.clone().expect("limit figures");
+    assert!(l.position_margin_min >= margin - 1e-3, "{l:?}");
+    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
+    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    l
+}
+
 /// `limits_reach`: over the whole run in the engine, every joint within its margin − 1 mrad,
 /// `|q̇|` ≤ 1.01 × its limit, no clamped step, no hard stop, the tool on its line (≤ 0.1
 /// mm); its twin without bounds hits the stop and leaves the line by more than 1 cm.
 #[test]
 fn limits_reach_stays_within_its_limits_and_on_its_line() {
     let out = run_scene("limits_reach");
-    let l = out.summary.limits.clone().expect("limit figures");
-    assert!(l.position_margin_min >= 0.05 - 1e-3, "{l:?}");
-    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
-    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    let l = within_limits(&out, 0.05);
     assert!(l.steps_limited > 1000, "the bound is active ({l:?})");
     assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
     // Joint 6 held at its bound comes to rest there: the joint task's scale does not
@@ -434,10 +445,7 @@ fn case1_with_the_torque_bound_clamps_no_step() {
 #[test]
 fn case2_with_bounds_stops_yielding_at_the_bound() {
     let out = run_scene("case2_engine_msr_limits");
-    let l = out.summary.limits.clone().expect("limit figures");
-    assert!(l.position_margin_min >= 0.025 - 1e-3, "{l:?}");
-    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
-    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    let l = within_limits(&out, 0.025);
     assert!(l.steps_limited > 100, "the push reaches the bound ({l:?})");
     assert!(out.summary.ee_err_max < 1e-4, "{}", out.summary.ee_err_max);
 }
@@ -450,10 +458,7 @@ fn case2_with_bounds_stops_yielding_at_the_bound() {
 fn case2_at_margin_005_keeps_the_tool_near_its_line() {
     let margin = vec!["controller.limits.margin=0.05".to_string()];
     let out = run_scene_with("case2_engine_msr_limits", &margin);
-    let l = out.summary.limits.clone().expect("limit figures");
-    assert!(l.position_margin_min >= 0.05 - 1e-3, "{l:?}");
-    assert!(l.velocity_ratio_max <= 1.01, "{l:?}");
-    assert_eq!((l.steps_clamped, l.stops_hit), (0, 0), "{l:?}");
+    within_limits(&out, 0.05);
     assert!(out.summary.ee_err_max < 5e-3, "{}", out.summary.ee_err_max);
 }
 
