@@ -1,16 +1,18 @@
-//! The rigid-body algorithms against independent identities, on the LWR and on a branched
-//! test arm with tilted axes, a prismatic joint and fixed joints.
+//! The rigid-body algorithms against independent identities, on the LWR, on a branched
+//! test arm with tilted axes, a prismatic joint and fixed joints, on the Panda and on a test
+//! arm with modified-DH joint frames (quarter and half turns, which the kernels run in
+//! turned body frames: `src/dynamics/chain.rs`).
 
 mod common;
 
 use common::plant::rk4_step;
-use common::{arm, lwr, Rng};
+use common::{arm, lwr, panda, repo, turned_arm, Rng};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use nullspace::dynamics::*;
 use nullspace::model::RobotModel;
 
 fn models() -> Vec<RobotModel> {
-    vec![lwr(), arm()]
+    vec![lwr(), arm(), panda(), turned_arm()]
 }
 
 fn max_abs(m: &DMatrix<f64>) -> f64 {
@@ -319,4 +321,85 @@ fn lwr_case_study_geometry() {
     forward_kinematics(&model, &mut data, &DVector::zeros(7));
     assert!((data.of_p[model.tip] - Vector3::new(0.0, 0.0, 1.201)).norm() < 1e-12);
     assert!((model.moving_mass() - 12.41591).abs() < 1e-4);
+}
+
+/// The same robot with its quarter and half turns 2e-11 rad off (a real rotation, beyond
+/// the kernels' 1e-12 reading of a quarter turn: every joint frame takes the general path).
+fn detuned(file: &str, tip: &str) -> RobotModel {
+    let text = std::fs::read_to_string(repo(file)).expect("URDF reads");
+    let text = text
+        .replace("1.5707963267948966", "1.57079632681")
+        .replace("3.141592653589793", "3.14159265361");
+    RobotModel::from_urdf_str(&text, tip, file).expect("detuned URDF loads")
+}
+
+/// Kernels in the turned body frames give what the general path gives for the same robot
+/// with its turns detuned by 2e-11 rad: τ, M, the nonlinear effects, C, every body's and
+/// frame's placement, the tool Jacobian and J̇ q̇ (to 1e-9, the size of the detuning's
+/// effect), on the Panda and the turned test arm, over 50 random states each.
+#[test]
+fn turned_frames_give_the_general_paths_results() {
+    let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
+    let cases = [
+        (panda, "panda_hand_tcp"),
+        ("tests/fixtures/turned_arm.urdf", "tool"),
+    ];
+    for (file, tip) in cases {
+        let turned = RobotModel::from_urdf_file(repo(file), tip).expect("loads");
+        let general = detuned(file, tip);
+        let n = turned.nv();
+        let (mut a, mut b) = (Data::new(&turned), Data::new(&general));
+        let mut rng = Rng(7);
+        for _ in 0..50 {
+            let (q, qd, qdd) = (rng.vector(n, 2.0), rng.vector(n, 1.5), rng.vector(n, 3.0));
+            let close = |x: &DMatrix<f64>, y: &DMatrix<f64>, what: &str| {
+                let err = max_abs(&(x - y)) / max_abs(y).max(1.0);
+                assert!(err < 1e-9, "{file}: {what} differs by {err:e}");
+            };
+            let col = |v: &DVector<f64>| DMatrix::from_column_slice(v.len(), 1, v.as_slice());
+            close(
+                &col(rnea(&turned, &mut a, &q, &qd, &qdd)),
+                &col(rnea(&general, &mut b, &q, &qd, &qdd)),
+                "tau",
+            );
+            close(crba(&turned, &mut a, &q), crba(&general, &mut b, &q), "M");
+            close(
+                &col(nonlinear_effects(&turned, &mut a, &q, &qd)),
+                &col(nonlinear_effects(&general, &mut b, &q, &qd)),
+                "nle",
+            );
+            close(
+                coriolis_matrix(&turned, &mut a, &q, &qd),
+                coriolis_matrix(&general, &mut b, &q, &qd),
+                "C",
+            );
+            forward_kinematics(&turned, &mut a, &q);
+            forward_kinematics(&general, &mut b, &q);
+            forward_kinematics_derivatives(&turned, &mut a, &qd);
+            forward_kinematics_derivatives(&general, &mut b, &qd);
+            for i in 0..=n {
+                let d = (a.o_r[i] - b.o_r[i]).amax() + (a.o_p[i] - b.o_p[i]).amax();
+                let w = (a.ow[i] - b.ow[i]).amax() + (a.odv[i] - b.odv[i]).amax();
+                assert!(
+                    d < 1e-9 && w < 1e-8,
+                    "{file}: body {i} placed {d:e}, moving {w:e} off"
+                );
+            }
+            for f in 0..turned.frames.len() {
+                let (pa, pb) = (a.frame_pose(f), b.frame_pose(f));
+                let d = (pa.translation.vector - pb.translation.vector).norm()
+                    + pa.rotation.angle_to(&pb.rotation);
+                assert!(d < 1e-9, "{file}: frame {f} placed {d:e} off");
+            }
+            let (mut ja, mut jb) = (DMatrix::zeros(6, n), DMatrix::zeros(6, n));
+            frame_jacobian(&turned, &a, turned.tip, &mut ja);
+            frame_jacobian(&general, &b, general.tip, &mut jb);
+            close(&ja, &jb, "tool Jacobian");
+            let (ba, bb) = (
+                frame_bias_acceleration(&turned, &a, turned.tip),
+                frame_bias_acceleration(&general, &b, general.tip),
+            );
+            assert!((ba - bb).amax() < 1e-9 * bb.amax().max(1.0), "{file}: J̇q̇");
+        }
+    }
 }

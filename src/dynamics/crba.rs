@@ -45,6 +45,7 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
     // li_r of the aligned joints is not needed: their rotations go by li_cs.
     update_local_with::<false>(model, data, q);
     let Data {
+        chain,
         li_r,
         li_p,
         li_cs,
@@ -58,9 +59,9 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
     } = data;
     let m = m.as_mut_slice();
     // I^c_i of the serial chain, carried from the tip.
-    let mut ic = model.bodies[n].inertia;
+    let mut ic = chain.inertias[n];
     for i in (1..n + 1).rev() {
-        let joint = &model.joints[i - 1];
+        let joint = &chain.joints[i - 1];
         // Column c = i − 1: F_c = I^c_i S_i in body i's frame. The columns k > c hold their
         // F_k carried into body i's frame by the previous iterations: project them all.
         let c = i - 1;
@@ -77,7 +78,7 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
             let offset = (local_offset[i], &li_p[i]);
             carry(ax, r, cs, offset, &mut f_n[c..n], &mut f_f[c..n]);
             ic = transform_inertia(&ic, ax, r, cs, offset);
-            ic.add(&model.bodies[i - 1].inertia);
+            ic.add(&chain.inertias[i - 1]);
         }
     }
     &data.m

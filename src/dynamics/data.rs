@@ -6,6 +6,7 @@ use nalgebra::{
 };
 
 use super::axis::LocalAxis;
+use super::chain::KernelChain;
 use super::offset::LocalOffset;
 use crate::model::RobotModel;
 
@@ -39,7 +40,10 @@ use crate::model::RobotModel;
 pub struct Data {
     /// Number of degrees of freedom `n` (read it with [`Data::nv`]).
     nv: usize,
-    // --- model constants copied in matrix form for speed (nb each) ---
+    /// The model's chain in the kernel frames (`chain.rs`): the joints and inertias that
+    /// forward kinematics, RNEA and CRBA run on.
+    pub(crate) chain: KernelChain,
+    // --- model constants copied in matrix form for speed (nb each), in the kernel frames ---
     /// Fixed rotation `R₀` of joint `i`'s frame in its parent at `q = 0` (3×3).
     pub(crate) joint_r0: Vec<Matrix3<f64>>,
     /// Fixed origin `p₀` of joint `i`'s frame in its parent at `q = 0` (3).
@@ -66,13 +70,17 @@ pub struct Data {
     // --- forward kinematics ---
     /// The `q` of the local placements `li_r`, `li_p`, `li_cs` (see [`LocalQ`]).
     pub(crate) local_q: LocalQ,
-    /// Rotation of body `i` in its parent (nb × 3×3), at the `q` of the last forward
-    /// kinematics (CRBA and RNEA update only those of joints off the coordinate axes).
+    /// Rotation of body `i`'s kernel frame in its parent's (nb × 3×3; the body's own frame
+    /// in its parent's unless a joint frame above is turned by a quarter turn, see
+    /// `chain.rs`), at the `q` of the last forward kinematics (CRBA and RNEA update only
+    /// those of joints off the coordinate axes).
     pub li_r: Vec<Matrix3<f64>>,
-    /// Origin of body `i` in its parent (nb × 3), at the last `q`.
+    /// Origin of body `i` in its parent's kernel frame (nb × 3), at the last `q`.
     pub li_p: Vec<Vector3<f64>>,
     /// `(cos θ, ±sin θ)` of each [`LocalAxis::Aligned`] joint (nb; the sign of its axis).
     pub(crate) li_cs: Vec<(f64, f64)>,
+    /// Rotation of body `i`'s kernel frame in the root frame (nb × 3×3).
+    pub(crate) ko_r: Vec<Matrix3<f64>>,
     /// Rotation of body `i` in the root frame (nb × 3×3).
     pub o_r: Vec<Matrix3<f64>>,
     /// Origin of body `i` in the root frame (nb × 3).
@@ -202,8 +210,9 @@ impl Data {
         let mut axis_sign = vec![1.0; nb];
         let mut local_offset = vec![LocalOffset::Zero; nb];
         let mut coordinate_axis = vec![None; nb];
-        for (i, j) in model.joints.iter().enumerate() {
-            let r0 = *j.placement.rotation.to_rotation_matrix().matrix();
+        let chain = KernelChain::new(model);
+        for (i, j) in chain.joints.iter().enumerate() {
+            let r0 = chain.r0[i + 1];
             let ax = super::kinematics::skew(&j.axis.into_inner());
             joint_r0[i + 1] = r0;
             joint_p0[i + 1] = j.placement.translation.vector;
@@ -224,6 +233,7 @@ impl Data {
             .collect();
         Self {
             nv: n,
+            chain,
             joint_r0,
             joint_p0,
             joint_r0_a,
@@ -242,6 +252,7 @@ impl Data {
                 q: DVector::zeros(n),
                 state: LocalState::Stale,
             },
+            ko_r: vec![Matrix3::identity(); nb],
             o_r: vec![Matrix3::identity(); nb],
             o_p: z3.clone(),
             of_r: vec![Matrix3::identity(); nf],

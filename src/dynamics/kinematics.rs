@@ -40,7 +40,8 @@ pub(crate) fn update_local_with<const ALIGNED_R: bool>(
 /// The joint transforms of [`update_local_with`], always evaluated.
 #[inline]
 fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
-    for (k, joint) in model.joints.iter().enumerate() {
+    debug_assert_eq!(model.nv(), data.chain.joints.len());
+    for (k, joint) in data.chain.joints.iter().enumerate() {
         let i = k + 1;
         // The joint transform `X_J(q)` from the precomputed forms in `data` (a three-way
         // `LocalAxis` costs the CRBA 6 % more instructions than this two-level match).
@@ -91,11 +92,17 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>)
 }
 
 /// Stage *place body `i`*: `o_r[i] = o_r[i−1] R_i`, `o_p[i] = o_p[i−1] + o_r[i−1] p_i`
-/// from its local placement.
+/// from its local placement, through the kernel frames (`chain.rs`): `ko_r[i] = ko_r[i−1] R̃_i`,
+/// `o_r[i] = ko_r[i] Q_iᵀ`.
 #[inline(always)]
 pub(crate) fn place_body(data: &mut Data, i: usize) {
-    let parent = data.o_r[i - 1];
-    data.o_r[i] = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
+    let parent = data.ko_r[i - 1];
+    let ko_r = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
+    data.o_r[i] = match &data.chain.to_body[i] {
+        Some(t) => t.right_of(&ko_r),
+        None => ko_r,
+    };
+    data.ko_r[i] = ko_r;
     data.o_p[i] = data.o_p[i - 1] + parent * data.li_p[i];
 }
 

@@ -18,6 +18,7 @@
 //! | [`coriolis_matrix`] | `c` | — |
 
 mod axis;
+mod chain;
 mod cholesky;
 mod coriolis;
 mod crba;
@@ -27,6 +28,7 @@ mod frame_kinematics;
 mod jacobian;
 mod kinematics;
 mod offset;
+mod permutation;
 mod rnea;
 
 pub use cholesky::{

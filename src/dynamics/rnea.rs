@@ -61,7 +61,7 @@ fn passes(
         Vector3::zeros()
     };
     for i in 1..=n {
-        let joint = &model.joints[i - 1];
+        let joint = &data.chain.joints[i - 1];
         let qdi = qd.map_or(0.0, |v| v[i - 1]);
         let qddi = qdd.map_or(0.0, |v| v[i - 1]);
         // Parent to body: Rᵀ x (a plane rotation by −θ for a joint about a coordinate axis).
@@ -85,7 +85,7 @@ fn passes(
         };
         let Motion { w, v, aw, av } = add_joint_motion(joint, carried, qdi, qddi);
         // f_i = I a_i + v_i ×* (I v_i)
-        let inertia = &model.bodies[i].inertia;
+        let inertia = &data.chain.inertias[i];
         let (hn, hf) = inertia.apply(&w, &v);
         let (mut fnn, mut ff) = inertia.apply(&aw, &av);
         fnn += w.cross(&hn) + v.cross(&hf);
@@ -103,7 +103,7 @@ fn passes(
 fn backward(model: &RobotModel, data: &mut Data) {
     let n = model.nv();
     for i in (1..=n).rev() {
-        let joint = &model.joints[i - 1];
+        let joint = &data.chain.joints[i - 1];
         data.tau[i - 1] = joint.project(&data.f_n[i], &data.f_f[i]);
         if i > 1 {
             let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);

@@ -61,6 +61,13 @@ pub fn arm() -> RobotModel {
         .expect("fixture loads")
 }
 
+/// The test arm whose joint frames are turned by quarter and half turns (modified-DH style),
+/// to its tool.
+pub fn turned_arm() -> RobotModel {
+    RobotModel::from_urdf_file(repo("tests/fixtures/turned_arm.urdf"), "tool")
+        .expect("fixture loads")
+}
+
 /// A small deterministic generator (SplitMix64), so that tests need no `rand`.
 pub struct Rng(pub u64);
 
