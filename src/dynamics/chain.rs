@@ -55,34 +55,8 @@ impl KernelChain {
         let mut q_parent = Matrix3::identity();
         for (k, joint) in model.joints.iter().enumerate() {
             let i = k + 1;
-            let turned =
-                q_parent.transpose() * joint.placement.rotation.to_rotation_matrix().matrix();
-            let p = q_parent.transpose() * joint.placement.translation.vector;
-            let mut kernel = joint.clone();
-            let turn = coordinate_axis(joint)
-                .and_then(|_| SignedPermutation::near(&turned, PERMUTATION_TOLERANCE));
-            let q_body = match turn {
-                // R̃ = R(T a, θ): an aligned joint, in a frame Q_i = Tᵀ.
-                Some(t) => {
-                    let t = t.matrix();
-                    kernel.axis = Unit::new_unchecked(t * joint.axis.into_inner());
-                    kernel.placement = Isometry3::from_parts(p.into(), UnitQuaternion::identity());
-                    r0[i] = Matrix3::identity();
-                    t.transpose()
-                }
-                // Q_i = I; below a turned frame, the fixed rotation and origin in it.
-                None => {
-                    if q_parent != Matrix3::identity() {
-                        let rotation = Rotation3::from_matrix_unchecked(turned);
-                        kernel.placement = Isometry3::from_parts(
-                            Translation3::from(p),
-                            UnitQuaternion::from_rotation_matrix(&rotation),
-                        );
-                    }
-                    r0[i] = turned;
-                    Matrix3::identity()
-                }
-            };
+            let (kernel, q_body);
+            (kernel, r0[i], q_body) = kernel_joint(joint, &q_parent);
             inertias[i] = model.bodies[i].inertia.rotated_by(&q_body.transpose());
             to_body[i] =
                 SignedPermutation::near(&q_body.transpose(), 0.0).filter(|t| !t.is_identity());
@@ -94,6 +68,37 @@ impl KernelChain {
             r0,
             inertias,
             to_body,
+        }
+    }
+}
+
+/// Joint `i` in the kernel frames, below a parent whose kernel frame is `Q_{i−1}`
+/// (`q_parent`): the joint, its fixed rotation `R̃₀` (exact) and `Q_i`.
+fn kernel_joint(joint: &Joint, q_parent: &Matrix3<f64>) -> (Joint, Matrix3<f64>, Matrix3<f64>) {
+    let turned = q_parent.transpose() * joint.placement.rotation.to_rotation_matrix().matrix();
+    let p = q_parent.transpose() * joint.placement.translation.vector;
+    let mut kernel = joint.clone();
+    let turn = coordinate_axis(joint)
+        .and_then(|_| SignedPermutation::near(&turned, PERMUTATION_TOLERANCE));
+    match turn {
+        // R̃ = R(T a, θ): an aligned joint, in a frame Q_i = Tᵀ.
+        Some(t) => {
+            let t = t.matrix();
+            kernel.axis = Unit::new_unchecked(t * joint.axis.into_inner());
+            kernel.placement = Isometry3::from_parts(p.into(), UnitQuaternion::identity());
+            (kernel, Matrix3::identity(), t.transpose())
+        }
+        // Q_i = I; below a turned frame, the fixed rotation and origin in the parent's
+        // kernel frame (the quaternion for the classification, `R̃₀` exact for the kernels).
+        None => {
+            if *q_parent != Matrix3::identity() {
+                let rotation = Rotation3::from_matrix_unchecked(turned);
+                kernel.placement = Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::from_rotation_matrix(&rotation),
+                );
+            }
+            (kernel, turned, Matrix3::identity())
         }
     }
 }
