@@ -57,9 +57,14 @@ impl KernelChain {
             let i = k + 1;
             let (kernel, q_body);
             (kernel, r0[i], q_body) = kernel_joint(joint, &q_parent);
-            inertias[i] = model.bodies[i].inertia.rotated_by(&q_body.transpose());
             to_body[i] =
                 SignedPermutation::near(&q_body.transpose(), 0.0).filter(|t| !t.is_identity());
+            // Untouched where the frames coincide (`rotated_by` would mirror the upper
+            // triangle of an inertia that is not symmetric to the last bit).
+            inertias[i] = match to_body[i] {
+                Some(_) => model.bodies[i].inertia.rotated_by(&q_body.transpose()),
+                None => model.bodies[i].inertia,
+            };
             joints.push(kernel);
             q_parent = q_body;
         }
