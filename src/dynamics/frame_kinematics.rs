@@ -97,13 +97,20 @@ mod tests {
     use crate::dynamics::{forward_kinematics, forward_kinematics_derivatives, frame_jacobian};
 
     /// Bit for bit the separate kernels' values, on every frame (the first on the root, the
-    /// tool past the last body) of the LWR and of the branched test arm (tilted axes, a
-    /// prismatic joint, fixed joints), at varied states.
+    /// tool past the last body) of the LWR, of the branched test arm (tilted axes, a
+    /// prismatic joint, fixed joints), of the Panda and of the turned test arm (joint frames
+    /// turned by quarter and half turns: kernel frames), at varied states.
     #[test]
     fn one_sweep_gives_the_separate_kernels_values() {
-        for path in ["robots/lwr4.urdf", "tests/fixtures/arm_branch.urdf"] {
+        let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
+        for (path, tip) in [
+            ("robots/lwr4.urdf", "tool"),
+            ("tests/fixtures/arm_branch.urdf", "tool"),
+            (panda, "panda_hand_tcp"),
+            ("tests/fixtures/turned_arm.urdf", "tool"),
+        ] {
             let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-            let model = RobotModel::from_urdf_file(&path, "tool").expect("URDF loads");
+            let model = RobotModel::from_urdf_file(&path, tip).expect("URDF loads");
             compare_on(&model);
         }
     }
