@@ -91,7 +91,9 @@ mod tests {
     /// A rotation off a quarter turn by more than the rounding is not one.
     #[test]
     fn a_real_rotation_is_not_a_permutation() {
-        for angle in [1.5708, 1.570796, 0.3] {
+        // π/2 written as 1.5708 and as 1.570796, and a plain rotation.
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        for angle in [half_pi + 3.67e-6, half_pi - 3.27e-7, 0.3] {
             let m = *Rotation3::from_euler_angles(angle, 0.0, 0.0).matrix();
             assert_eq!(
                 SignedPermutation::near(&m, PERMUTATION_TOLERANCE),
