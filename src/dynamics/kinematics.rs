@@ -83,11 +83,46 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
 /// frame) and `of_r, of_p` (every frame in the root frame).
 pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
     update_local(model, data, q);
-    for i in 1..=model.nv() {
-        place_body(data, i);
-    }
+    place_bodies(data, model.nv());
     for f in 0..model.frames.len() {
         place_frame(model, data, f);
+    }
+}
+
+/// Stage [`place_body`] for bodies `1..=n` in turn, the parent's kernel rotation and origin
+/// carried in locals over arrays sliced to the `n` bodies (no bounds check in the loop):
+/// the same operations in the same order.
+#[inline]
+fn place_bodies(data: &mut Data, n: usize) {
+    let Data {
+        chain,
+        local_axis,
+        li_r,
+        li_cs,
+        li_p,
+        ko_r,
+        o_r,
+        o_p,
+        ..
+    } = data;
+    let (mut parent, mut origin) = (ko_r[0], o_p[0]);
+    let (axes, li_r, li_cs, li_p) = (
+        &local_axis[1..=n],
+        &li_r[1..=n],
+        &li_cs[1..=n],
+        &li_p[1..=n],
+    );
+    let to_body = &chain.to_body[1..=n];
+    let (ko_r, o_r, o_p) = (&mut ko_r[1..=n], &mut o_r[1..=n], &mut o_p[1..=n]);
+    for k in 0..n {
+        let r = compose(axes[k], &parent, &li_r[k], li_cs[k]);
+        let p = origin + parent * li_p[k];
+        o_r[k] = match &to_body[k] {
+            Some(t) => t.right_of(&r),
+            None => r,
+        };
+        (ko_r[k], o_p[k]) = (r, p);
+        (parent, origin) = (r, p);
     }
 }
 
@@ -126,9 +161,25 @@ pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
 /// (angular velocity, velocity of the body origin) and `odw`, `odv` (`ω̇`, classical
 /// acceleration of the body origin, both with `q̈ = 0`).
 pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &DVector<f64>) {
-    for (k, joint) in model.joints.iter().enumerate() {
-        let z = world_axis(joint, data, k + 1);
-        body_rates(joint, data, k + 1, &z, qd[k]);
+    let n = model.nv();
+    let (joints, qd) = (&model.joints[..n], &qd.as_slice()[..n]);
+    let (o_r, o_p) = (&data.o_r[..=n], &data.o_p[..=n]);
+    let (ow, ov) = (&mut data.ow[..=n], &mut data.ov[..=n]);
+    let (odw, odv) = (&mut data.odw[..=n], &mut data.odv[..=n]);
+    // Stage *rates of body* (`body_rates`) for bodies 1..=n, the parent's rates carried in
+    // locals over arrays sliced to the bodies: the same operations in the same order.
+    let mut parent = BodyRates {
+        w: ow[0],
+        v: ov[0],
+        dw: odw[0],
+        dv: odv[0],
+    };
+    for k in 0..n {
+        let i = k + 1;
+        let z = o_r[i] * joints[k].axis.into_inner();
+        let rates = rates_from(&joints[k], &parent, &(o_p[i] - o_p[k]), &z, qd[k]);
+        (ow[i], ov[i], odw[i], odv[i]) = (rates.w, rates.v, rates.dw, rates.dv);
+        parent = rates;
     }
 }
 
@@ -142,26 +193,40 @@ pub(crate) fn world_axis(joint: &Joint, data: &Data, i: usize) -> Vector3<f64> {
 /// joint `i`'s speed `qd` about its world axis `z` (after [`place_body`] of `i`).
 #[inline(always)]
 pub(crate) fn body_rates(joint: &Joint, data: &mut Data, i: usize, z: &Vector3<f64>, qd: f64) {
-    let (w0, v0, dw0, dv0) = (
-        data.ow[i - 1],
-        data.ov[i - 1],
-        data.odw[i - 1],
-        data.odv[i - 1],
-    );
-    // The joint axis is fixed in the parent: its world direction z, and r the lever arm
-    // from the parent origin to this body's origin.
-    let r = data.o_p[i] - data.o_p[i - 1];
-    let mut rates = BodyRates {
-        w: w0,
-        v: v0 + w0.cross(&r),
-        dw: dw0,
-        dv: dv0 + dw0.cross(&r) + w0.cross(&w0.cross(&r)),
+    let parent = BodyRates {
+        w: data.ow[i - 1],
+        v: data.ov[i - 1],
+        dw: data.odw[i - 1],
+        dv: data.odv[i - 1],
     };
-    joint.add_rates(z, &w0, qd, &mut rates);
+    let rates = rates_from(joint, &parent, &(data.o_p[i] - data.o_p[i - 1]), z, qd);
     data.ow[i] = rates.w;
     data.ov[i] = rates.v;
     data.odw[i] = rates.dw;
     data.odv[i] = rates.dv;
+}
+
+/// The rates of a body from its parent's, the lever arm `r` from the parent's origin to the
+/// body's (root frame) and its joint's world axis `z` and speed `qd`.
+#[inline(always)]
+fn rates_from(
+    joint: &Joint,
+    parent: &BodyRates,
+    r: &Vector3<f64>,
+    z: &Vector3<f64>,
+    qd: f64,
+) -> BodyRates {
+    let (w0, v0, dw0, dv0) = (parent.w, parent.v, parent.dw, parent.dv);
+    // The joint axis is fixed in the parent: its world direction z, and r the lever arm
+    // from the parent origin to this body's origin.
+    let mut rates = BodyRates {
+        w: w0,
+        v: v0 + w0.cross(r),
+        dw: dw0,
+        dv: dv0 + dw0.cross(r) + w0.cross(&w0.cross(r)),
+    };
+    joint.add_rates(z, &w0, qd, &mut rates);
+    rates
 }
 
 #[cfg(test)]
