@@ -41,10 +41,8 @@ fn add_joint_motion(joint: &Joint, mut m: Motion, qd: f64, qdd: f64) -> Motion {
     m
 }
 
-/// The forward pass of RNEA over the bodies (in their kernel frames), leaving each body's
-/// force in `f_n`, `f_f`; [`backward`] then projects and accumulates them. `qd = None` and
-/// `qdd = None` mean zero. The parent's motion is carried in locals and every array is
-/// sliced to the `n` bodies first (no bounds check in the loop).
+/// The two passes of RNEA over body frames, writing the joint torques into `out`.
+/// `qd = None` and `qdd = None` mean zero.
 fn passes(
     model: &RobotModel,
     data: &mut Data,
@@ -54,121 +52,65 @@ fn passes(
 ) {
     let n = model.nv();
     // Gravity as a fictitious upward acceleration of the root.
-    let root = Motion {
-        w: Vector3::zeros(),
-        v: Vector3::zeros(),
-        aw: Vector3::zeros(),
-        av: if with_gravity {
-            -model.gravity
-        } else {
-            Vector3::zeros()
-        },
+    data.v_w[0] = Vector3::zeros();
+    data.v_v[0] = Vector3::zeros();
+    data.a_w[0] = Vector3::zeros();
+    data.a_v[0] = if with_gravity {
+        -model.gravity
+    } else {
+        Vector3::zeros()
     };
-    (data.v_w[0], data.v_v[0], data.a_w[0], data.a_v[0]) = (root.w, root.v, root.aw, root.av);
-    let Data {
-        chain,
-        local_axis,
-        li_r,
-        li_cs,
-        li_p,
-        v_w,
-        v_v,
-        a_w,
-        a_v,
-        f_n,
-        f_f,
-        ..
-    } = data;
-    let (joints, inertias) = (&chain.joints[..n], &chain.inertias[1..=n]);
-    let (axes, li_r, li_cs, li_p) = (
-        &local_axis[1..=n],
-        &li_r[1..=n],
-        &li_cs[1..=n],
-        &li_p[1..=n],
-    );
-    let (v_w, v_v, a_w, a_v) = (
-        &mut v_w[1..=n],
-        &mut v_v[1..=n],
-        &mut a_w[1..=n],
-        &mut a_v[1..=n],
-    );
-    let (f_n, f_f) = (&mut f_n[1..=n], &mut f_f[1..=n]);
-    let (qd, qdd) = (
-        qd.map(|v| &v.as_slice()[..n]),
-        qdd.map(|v| &v.as_slice()[..n]),
-    );
-    let mut parent = root;
-    for k in 0..n {
-        let qdk = qd.map_or(0.0, |v| v[k]);
-        let qddk = qdd.map_or(0.0, |v| v[k]);
+    for i in 1..=n {
+        let joint = &data.chain.joints[i - 1];
+        let qdi = qd.map_or(0.0, |v| v[i - 1]);
+        let qddi = qdd.map_or(0.0, |v| v[i - 1]);
         // Parent to body: Rᵀ x (a plane rotation by −θ for a joint about a coordinate axis).
-        let (ax, r, (c, s)) = (axes[k], &li_r[k], li_cs[k]);
+        let (ax, r, (c, s)) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
         let rt = |x: &Vector3<f64>| match ax {
             LocalAxis::General => r.transpose() * x,
             aligned => rotate(aligned, r, (c, -s), x),
         };
-        let p = li_p[k];
-        let Motion {
-            w: wp,
-            v: vp,
-            aw: awp,
-            av: avp,
-        } = parent;
+        let p = data.li_p[i];
+        let (wp, vp, awp, avp) = (
+            data.v_w[i - 1],
+            data.v_v[i - 1],
+            data.a_w[i - 1],
+            data.a_v[i - 1],
+        );
         let carried = Motion {
             w: rt(&wp),
             v: rt(&(vp + wp.cross(&p))),
             aw: rt(&awp),
             av: rt(&(avp + awp.cross(&p))),
         };
-        let Motion { w, v, aw, av } = add_joint_motion(&joints[k], carried, qdk, qddk);
+        let Motion { w, v, aw, av } = add_joint_motion(joint, carried, qdi, qddi);
         // f_i = I a_i + v_i ×* (I v_i)
-        let inertia = &inertias[k];
+        let inertia = &data.chain.inertias[i];
         let (hn, hf) = inertia.apply(&w, &v);
         let (mut fnn, mut ff) = inertia.apply(&aw, &av);
         fnn += w.cross(&hn) + v.cross(&hf);
         ff += w.cross(&hf);
-        (v_w[k], v_v[k], a_w[k], a_v[k]) = (w, v, aw, av);
-        (f_n[k], f_f[k]) = (fnn, ff);
-        parent = Motion { w, v, aw, av };
+        data.v_w[i] = w;
+        data.v_v[i] = v;
+        data.a_w[i] = aw;
+        data.a_v[i] = av;
+        data.f_n[i] = fnn;
+        data.f_f[i] = ff;
     }
 }
 
-/// Backward pass: `τ_i = Sᵀ f_i`, and each body's force added to its parent's (the child's
-/// force carried in locals, the arrays sliced to the `n` bodies first).
+/// Backward pass: `τ_i = Sᵀ f_i`, and each body's force added to its parent's.
 fn backward(model: &RobotModel, data: &mut Data) {
     let n = model.nv();
-    let Data {
-        chain,
-        local_axis,
-        li_r,
-        li_cs,
-        li_p,
-        f_n,
-        f_f,
-        tau,
-        ..
-    } = data;
-    let (joints, tau) = (&chain.joints[..n], &mut tau.as_mut_slice()[..n]);
-    let (axes, li_r, li_cs, li_p) = (
-        &local_axis[1..=n],
-        &li_r[1..=n],
-        &li_cs[1..=n],
-        &li_p[1..=n],
-    );
-    let (f_n, f_f) = (&mut f_n[1..=n], &mut f_f[1..=n]);
-    // The force of the child, carried into this body's frame.
-    let mut child: Option<(Vector3<f64>, Vector3<f64>)> = None;
-    for k in (0..n).rev() {
-        if let Some((cn, cf)) = child {
-            f_f[k] += cf;
-            f_n[k] += cn;
-        }
-        tau[k] = joints[k].project(&f_n[k], &f_f[k]);
-        if k > 0 {
-            let (ax, r, cs) = (axes[k], &li_r[k], li_cs[k]);
-            let ff = rotate(ax, r, cs, &f_f[k]);
-            let fnn = rotate(ax, r, cs, &f_n[k]) + li_p[k].cross(&ff);
-            child = Some((fnn, ff));
+    for i in (1..=n).rev() {
+        let joint = &data.chain.joints[i - 1];
+        data.tau[i - 1] = joint.project(&data.f_n[i], &data.f_f[i]);
+        if i > 1 {
+            let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
+            let ff = rotate(ax, r, cs, &data.f_f[i]);
+            let fnn = rotate(ax, r, cs, &data.f_n[i]) + data.li_p[i].cross(&ff);
+            data.f_f[i - 1] += ff;
+            data.f_n[i - 1] += fnn;
         }
     }
 }
