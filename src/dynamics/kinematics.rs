@@ -3,6 +3,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{compose, LocalAxis, PLANE};
+use super::permutation::SignedPermutation;
 use super::Data;
 use crate::model::{BodyRates, Joint, JointKind, RobotModel};
 
@@ -115,15 +116,33 @@ fn place_bodies(data: &mut Data, n: usize) {
     let to_body = &chain.to_body[1..=n];
     let (ko_r, o_r, o_p) = (&mut ko_r[1..=n], &mut o_r[1..=n], &mut o_p[1..=n]);
     for k in 0..n {
-        let r = compose(axes[k], &parent, &li_r[k], li_cs[k]);
-        let p = origin + parent * li_p[k];
-        o_r[k] = match &to_body[k] {
-            Some(t) => t.right_of(&r),
-            None => r,
-        };
-        (ko_r[k], o_p[k]) = (r, p);
+        let (r, r_body, p) = placement(
+            (axes[k], &li_r[k], li_cs[k]),
+            &li_p[k],
+            &to_body[k],
+            (&parent, &origin),
+        );
+        (ko_r[k], o_r[k], o_p[k]) = (r, r_body, p);
         (parent, origin) = (r, p);
     }
+}
+
+/// A body placed from its parent's kernel rotation and origin (`parent`) and its local
+/// placement (rotation of kind `axis`, origin `p`; `to_body` its `Q_iᵀ`): its kernel rotation
+/// `R̃ = R̃_{i−1} R_i`, its own rotation `R̃ Q_iᵀ` and its origin `o_{i−1} + R̃_{i−1} p`.
+#[inline(always)]
+fn placement(
+    (axis, r, cs): (LocalAxis, &Matrix3<f64>, (f64, f64)),
+    p: &Vector3<f64>,
+    to_body: &Option<SignedPermutation>,
+    (parent, origin): (&Matrix3<f64>, &Vector3<f64>),
+) -> (Matrix3<f64>, Matrix3<f64>, Vector3<f64>) {
+    let kernel = compose(axis, parent, r, cs);
+    let own = match to_body {
+        Some(t) => t.right_of(&kernel),
+        None => kernel,
+    };
+    (kernel, own, origin + parent * p)
 }
 
 /// Stage *place body `i`*: `o_r[i] = o_r[i−1] R_i`, `o_p[i] = o_p[i−1] + o_r[i−1] p_i`
@@ -131,14 +150,10 @@ fn place_bodies(data: &mut Data, n: usize) {
 /// `o_r[i] = ko_r[i] Q_iᵀ`.
 #[inline(always)]
 pub(crate) fn place_body(data: &mut Data, i: usize) {
-    let parent = data.ko_r[i - 1];
-    let ko_r = compose(data.local_axis[i], &parent, &data.li_r[i], data.li_cs[i]);
-    data.o_r[i] = match &data.chain.to_body[i] {
-        Some(t) => t.right_of(&ko_r),
-        None => ko_r,
-    };
-    data.ko_r[i] = ko_r;
-    data.o_p[i] = data.o_p[i - 1] + parent * data.li_p[i];
+    let local = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
+    let parent = (&data.ko_r[i - 1], &data.o_p[i - 1]);
+    let (r, r_body, p) = placement(local, &data.li_p[i], &data.chain.to_body[i], parent);
+    (data.ko_r[i], data.o_r[i], data.o_p[i]) = (r, r_body, p);
 }
 
 /// Stage *place frame `f`*: `of_r[f]`, `of_p[f]` from its body's placement.
