@@ -2,7 +2,6 @@
 
 use nalgebra::{DMatrix, Vector3, Vector6};
 
-use super::kinematics::world_axis;
 use super::Data;
 use crate::model::{FrameId, Joint, LinkPoint, RobotModel};
 
@@ -17,10 +16,19 @@ pub fn point_position(data: &Data, point: &LinkPoint) -> Vector3<f64> {
 pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mut DMatrix<f64>) {
     debug_assert_eq!(j.shape(), (6, model.nv()));
     let p = point_position(data, point);
-    j.fill(0.0);
-    for (k, joint) in model.joints.iter().enumerate().take(point.body) {
-        let z = world_axis(joint, data, k + 1);
-        jacobian_column(joint, &z, &data.o_p[k + 1], &p, j, k);
+    let b = point.body;
+    // Column by column over J's storage (column-major, 6 rows) and the bodies up to the
+    // point's, sliced first (no bounds check, no view in the loop); zero past the body.
+    let (joints, o_r, o_p) = (&model.joints[..b], &data.o_r[1..=b], &data.o_p[1..=b]);
+    for (k, col) in j.as_mut_slice().chunks_exact_mut(6).enumerate() {
+        if k < b {
+            let z = o_r[k] * joints[k].axis.into_inner();
+            let (lin, ang) = joints[k].point_motion(&z, &o_p[k], &p);
+            col[..3].copy_from_slice(lin.as_slice());
+            col[3..].copy_from_slice(ang.as_slice());
+        } else {
+            col.fill(0.0);
+        }
     }
 }
 
