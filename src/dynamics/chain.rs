@@ -55,18 +55,18 @@ impl KernelChain {
         let mut q_parent = Matrix3::identity();
         for (k, joint) in model.joints.iter().enumerate() {
             let i = k + 1;
-            let (kernel, q_body);
-            (kernel, r0[i], q_body) = kernel_joint(joint, &q_parent);
-            to_body[i] =
-                SignedPermutation::near(&q_body.transpose(), 0.0).filter(|t| !t.is_identity());
+            let (kernel, turn);
+            (kernel, r0[i], turn) = kernel_joint(joint, &q_parent);
+            // Q_iᵀ = T; the identity where the frames coincide.
+            to_body[i] = turn.filter(|t| !t.is_identity());
             // Untouched where the frames coincide (`rotated_by` would mirror the upper
             // triangle of an inertia that is not symmetric to the last bit).
-            inertias[i] = match to_body[i] {
-                Some(_) => model.bodies[i].inertia.rotated_by(&q_body.transpose()),
+            inertias[i] = match &to_body[i] {
+                Some(t) => model.bodies[i].inertia.rotated_by(&t.matrix()),
                 None => model.bodies[i].inertia,
             };
             joints.push(kernel);
-            q_parent = q_body;
+            q_parent = turn.map_or(Matrix3::identity(), |t| t.matrix().transpose());
         }
         Self {
             joints,
@@ -78,8 +78,12 @@ impl KernelChain {
 }
 
 /// Joint `i` in the kernel frames, below a parent whose kernel frame is `Q_{i−1}`
-/// (`q_parent`): the joint, its fixed rotation `R̃₀` (exact) and `Q_i`.
-fn kernel_joint(joint: &Joint, q_parent: &Matrix3<f64>) -> (Joint, Matrix3<f64>, Matrix3<f64>) {
+/// (`q_parent`): the joint, its fixed rotation `R̃₀` (exact) and `T = Q_iᵀ` where its frame
+/// is turned (`None`: `Q_i = I`).
+fn kernel_joint(
+    joint: &Joint,
+    q_parent: &Matrix3<f64>,
+) -> (Joint, Matrix3<f64>, Option<SignedPermutation>) {
     let turned = q_parent.transpose() * joint.placement.rotation.to_rotation_matrix().matrix();
     let p = q_parent.transpose() * joint.placement.translation.vector;
     let mut kernel = joint.clone();
@@ -88,10 +92,9 @@ fn kernel_joint(joint: &Joint, q_parent: &Matrix3<f64>) -> (Joint, Matrix3<f64>,
     match turn {
         // R̃ = R(T a, θ): an aligned joint, in a frame Q_i = Tᵀ.
         Some(t) => {
-            let t = t.matrix();
-            kernel.axis = Unit::new_unchecked(t * joint.axis.into_inner());
+            kernel.axis = Unit::new_unchecked(t.matrix() * joint.axis.into_inner());
             kernel.placement = Isometry3::from_parts(p.into(), UnitQuaternion::identity());
-            (kernel, Matrix3::identity(), t.transpose())
+            (kernel, Matrix3::identity(), Some(t))
         }
         // Q_i = I; below a turned frame, the fixed rotation and origin in the parent's
         // kernel frame (the quaternion for the classification, `R̃₀` exact for the kernels).
@@ -103,7 +106,7 @@ fn kernel_joint(joint: &Joint, q_parent: &Matrix3<f64>) -> (Joint, Matrix3<f64>,
                     UnitQuaternion::from_rotation_matrix(&rotation),
                 );
             }
-            (kernel, turned, Matrix3::identity())
+            (kernel, turned, None)
         }
     }
 }

@@ -44,8 +44,7 @@ pub struct Data {
     /// forward kinematics, RNEA and CRBA run on.
     pub(crate) chain: KernelChain,
     // --- model constants copied in matrix form for speed (nb each), in the kernel frames ---
-    /// Fixed rotation `R₀` of joint `i`'s frame in its parent at `q = 0` (3×3).
-    pub(crate) joint_r0: Vec<Matrix3<f64>>,
+    // (The fixed rotation `R₀` of joint `i`'s frame is `chain.r0[i]`.)
     /// Fixed origin `p₀` of joint `i`'s frame in its parent at `q = 0` (3).
     pub(crate) joint_p0: Vec<Vector3<f64>>,
     /// `R₀ [a]×` of joint `i` (3×3): Rodrigues' `R₀ R(a, θ)` is then
@@ -202,7 +201,6 @@ impl Data {
         let nb = n + 1;
         let nf = model.frames.len();
         let z3 = vec![Vector3::zeros(); nb];
-        let mut joint_r0 = vec![Matrix3::identity(); nb];
         let mut joint_p0 = vec![Vector3::zeros(); nb];
         let mut joint_r0_a = vec![Matrix3::zeros(); nb];
         let mut joint_r0_aa = vec![Matrix3::zeros(); nb];
@@ -214,7 +212,6 @@ impl Data {
         for (i, j) in chain.joints.iter().enumerate() {
             let r0 = chain.r0[i + 1];
             let ax = super::kinematics::skew(&j.axis.into_inner());
-            joint_r0[i + 1] = r0;
             joint_p0[i + 1] = j.placement.translation.vector;
             joint_r0_a[i + 1] = r0 * ax;
             joint_r0_aa[i + 1] = r0 * ax * ax;
@@ -234,7 +231,6 @@ impl Data {
         Self {
             nv: n,
             chain,
-            joint_r0,
             joint_p0,
             joint_r0_a,
             joint_r0_aa,

@@ -72,7 +72,7 @@ pub fn frame_kinematics(
     // The world axes wait in the angular rows of j for the frame's position.
     for (k, joint) in model.joints.iter().enumerate().take(b) {
         place_body(data, k + 1);
-        let z = world_axis(joint, data, k + 1);
+        let z = world_axis(joint, &data.o_r[k + 1]);
         body_rates(joint, data, k + 1, &z, qd[k]);
         j.fixed_view_mut::<3, 1>(3, k).copy_from(&z);
     }

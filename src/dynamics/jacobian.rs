@@ -2,6 +2,7 @@
 
 use nalgebra::{DMatrix, Vector3, Vector6};
 
+use super::kinematics::world_axis;
 use super::Data;
 use crate::model::{FrameId, Joint, LinkPoint, RobotModel};
 
@@ -22,7 +23,7 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     let (joints, o_r, o_p) = (&model.joints[..b], &data.o_r[1..=b], &data.o_p[1..=b]);
     for (k, col) in j.as_mut_slice().chunks_exact_mut(6).enumerate() {
         if k < b {
-            let z = o_r[k] * joints[k].axis.into_inner();
+            let z = world_axis(&joints[k], &o_r[k]);
             let (lin, ang) = joints[k].point_motion(&z, &o_p[k], &p);
             col[..3].copy_from_slice(lin.as_slice());
             col[3..].copy_from_slice(ang.as_slice());

@@ -65,7 +65,7 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
                     }
                     // Rodrigues: R₀ R(a, θ) = R₀ + sin θ R₀[a]× + (1 − cos θ) R₀[a]×².
                     LocalAxis::General => {
-                        data.li_r[i] = data.joint_r0[i]
+                        data.li_r[i] = data.chain.r0[i]
                             + data.joint_r0_a[i] * s
                             + data.joint_r0_aa[i] * (1.0 - c);
                     }
@@ -73,8 +73,8 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
             }
             JointKind::Prismatic => {
                 let a = joint.axis.into_inner();
-                data.li_r[i] = data.joint_r0[i];
-                data.li_p[i] = data.joint_p0[i] + data.joint_r0[i] * (a * q[k]);
+                data.li_r[i] = data.chain.r0[i];
+                data.li_p[i] = data.joint_p0[i] + data.chain.r0[i] * (a * q[k]);
             }
         }
     }
@@ -191,17 +191,18 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
     };
     for k in 0..n {
         let i = k + 1;
-        let z = o_r[i] * joints[k].axis.into_inner();
+        let z = world_axis(&joints[k], &o_r[i]);
         let rates = rates_from(&joints[k], &parent, &(o_p[i] - o_p[k]), &z, qd[k]);
         (ow[i], ov[i], odw[i], odv[i]) = (rates.w, rates.v, rates.dw, rates.dv);
         parent = rates;
     }
 }
 
-/// The axis `z = o_r[i] a` of joint `i` in the root frame, after [`place_body`].
+/// The axis `z = o_R a` of a joint in the root frame, `o_r` its body's rotation there
+/// (after [`place_body`]).
 #[inline(always)]
-pub(crate) fn world_axis(joint: &Joint, data: &Data, i: usize) -> Vector3<f64> {
-    data.o_r[i] * joint.axis.into_inner()
+pub(crate) fn world_axis(joint: &Joint, o_r: &Matrix3<f64>) -> Vector3<f64> {
+    o_r * joint.axis.into_inner()
 }
 
 /// Stage *rates of body `i`*: `ow`, `ov`, `odw`, `odv` of body `i` from its parent's and
