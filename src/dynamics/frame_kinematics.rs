@@ -4,9 +4,8 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3, Vector6};
 
-use super::jacobian::jacobian_column;
-use super::kinematics::{body_rates, place_body, place_frame, update_local, world_axis};
-use super::{point_bias_acceleration, point_velocity, Data};
+use super::kinematics::{carry_rates, place_bodies, place_frame, update_local};
+use super::{point_bias_acceleration, point_jacobian, point_velocity, Data};
 use crate::model::{FrameId, RobotModel};
 
 /// What [`frame_kinematics`] gives of its frame, all in the root frame.
@@ -23,10 +22,9 @@ pub struct FrameMotion {
 }
 
 /// The kinematics of frame `frame` at `(q, q̇)` (n each), and its geometric Jacobian into `j`
-/// (6×n, linear rows first): one sweep from the root to the frame's body, each body placed,
-/// its joint axis taken to the root frame once (for its rates and its Jacobian column) and its
-/// rates carried, then the frame itself. Bodies past the frame's and every other frame are
-/// left alone.
+/// (6×n, linear rows first): the bodies from the root to the frame's placed and their rates
+/// carried, then the frame itself and its Jacobian. Bodies past the frame's and every other
+/// frame are left alone.
 ///
 /// The values are those of [`forward_kinematics`](super::forward_kinematics),
 /// [`forward_kinematics_derivatives`](super::forward_kinematics_derivatives),
@@ -66,23 +64,12 @@ pub fn frame_kinematics(
     j: &mut DMatrix<f64>,
 ) -> FrameMotion {
     debug_assert_eq!(j.shape(), (6, model.nv()));
-    update_local(model, data, q);
     let point = model.frame_point(frame, Vector3::zeros());
-    let b = point.body;
-    // The world axes wait in the angular rows of j for the frame's position.
-    for (k, joint) in model.joints.iter().enumerate().take(b) {
-        place_body(data, k + 1);
-        let z = world_axis(joint, &data.o_r[k + 1]);
-        body_rates(joint, data, k + 1, &z, qd[k]);
-        j.fixed_view_mut::<3, 1>(3, k).copy_from(&z);
-    }
+    update_local(model, data, q);
+    place_bodies(data, point.body);
+    carry_rates(model, data, qd, point.body);
     place_frame(model, data, frame);
-    let p = super::point_position(data, &point);
-    j.columns_mut(b, model.nv() - b).fill(0.0);
-    for (k, joint) in model.joints.iter().enumerate().take(b) {
-        let z: Vector3<f64> = j.fixed_view::<3, 1>(3, k).into_owned();
-        jacobian_column(joint, &z, &data.o_p[k + 1], &p, j, k);
-    }
+    point_jacobian(model, data, &point, j);
     FrameMotion {
         position: data.of_p[frame],
         rotation: data.of_r[frame],

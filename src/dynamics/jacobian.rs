@@ -4,7 +4,7 @@ use nalgebra::{DMatrix, Vector3, Vector6};
 
 use super::kinematics::world_axis;
 use super::Data;
-use crate::model::{FrameId, Joint, LinkPoint, RobotModel};
+use crate::model::{FrameId, LinkPoint, RobotModel};
 
 /// Position of `point` in the root frame (3), after `forward_kinematics`.
 #[inline]
@@ -31,22 +31,6 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
             col.fill(0.0);
         }
     }
-}
-
-/// Column `k` of the geometric Jacobian of the point `p` (root frame): the motion of `p`
-/// per unit speed of joint `k` (axis `z` in the root frame, body origin `o`).
-#[inline(always)]
-pub(crate) fn jacobian_column(
-    joint: &Joint,
-    z: &Vector3<f64>,
-    o: &Vector3<f64>,
-    p: &Vector3<f64>,
-    j: &mut DMatrix<f64>,
-    k: usize,
-) {
-    let (lin, ang) = joint.point_motion(z, o, p);
-    j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
-    j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
 }
 
 /// Geometric Jacobian (6×n) of the origin of frame `frame`, rows linear then angular.

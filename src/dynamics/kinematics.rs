@@ -90,11 +90,13 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>)
     }
 }
 
-/// Stage [`place_body`] for bodies `1..=n` in turn, the parent's kernel rotation and origin
-/// carried in locals over arrays sliced to the `n` bodies (no bounds check in the loop):
-/// the same operations in the same order.
+/// Stage *place body* for bodies `1..=n` in turn: `o_r[i] = o_r[i−1] R_i`,
+/// `o_p[i] = o_p[i−1] + o_r[i−1] p_i` from the local placements, through the kernel frames
+/// (`chain.rs`: `ko_r[i] = ko_r[i−1] R̃_i`, `o_r[i] = ko_r[i] Q_iᵀ`), the parent's kernel
+/// rotation and origin carried in locals over arrays sliced to the `n` bodies (no bounds
+/// check in the loop).
 #[inline]
-fn place_bodies(data: &mut Data, n: usize) {
+pub(crate) fn place_bodies(data: &mut Data, n: usize) {
     let Data {
         chain,
         local_axis,
@@ -145,17 +147,6 @@ fn placement(
     (kernel, own, origin + parent * p)
 }
 
-/// Stage *place body `i`*: `o_r[i] = o_r[i−1] R_i`, `o_p[i] = o_p[i−1] + o_r[i−1] p_i`
-/// from its local placement, through the kernel frames (`chain.rs`): `ko_r[i] = ko_r[i−1] R̃_i`,
-/// `o_r[i] = ko_r[i] Q_iᵀ`.
-#[inline(always)]
-pub(crate) fn place_body(data: &mut Data, i: usize) {
-    let local = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
-    let parent = (&data.ko_r[i - 1], &data.o_p[i - 1]);
-    let (r, r_body, p) = placement(local, &data.li_p[i], &data.chain.to_body[i], parent);
-    (data.ko_r[i], data.o_r[i], data.o_p[i]) = (r, r_body, p);
-}
-
 /// Stage *place frame `f`*: `of_r[f]`, `of_p[f]` from its body's placement.
 #[inline(always)]
 pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
@@ -176,13 +167,19 @@ pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
 /// (angular velocity, velocity of the body origin) and `odw`, `odv` (`ω̇`, classical
 /// acceleration of the body origin, both with `q̈ = 0`).
 pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &DVector<f64>) {
-    let n = model.nv();
+    carry_rates(model, data, qd, model.nv());
+}
+
+/// Stage *rates of body* for bodies `1..=n` in turn (after [`place_bodies`] of them): `ow`,
+/// `ov`, `odw`, `odv` of each body from its parent's and its joint's speed about its world
+/// axis, the parent's rates carried in locals over arrays sliced to the `n` bodies (no
+/// bounds check in the loop).
+#[inline]
+pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>, n: usize) {
     let (joints, qd) = (&model.joints[..n], &qd.as_slice()[..n]);
     let (o_r, o_p) = (&data.o_r[..=n], &data.o_p[..=n]);
     let (ow, ov) = (&mut data.ow[..=n], &mut data.ov[..=n]);
     let (odw, odv) = (&mut data.odw[..=n], &mut data.odv[..=n]);
-    // Stage *rates of body* (`body_rates`) for bodies 1..=n, the parent's rates carried in
-    // locals over arrays sliced to the bodies: the same operations in the same order.
     let mut parent = BodyRates {
         w: ow[0],
         v: ov[0],
@@ -203,23 +200,6 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
 #[inline(always)]
 pub(crate) fn world_axis(joint: &Joint, o_r: &Matrix3<f64>) -> Vector3<f64> {
     o_r * joint.axis.into_inner()
-}
-
-/// Stage *rates of body `i`*: `ow`, `ov`, `odw`, `odv` of body `i` from its parent's and
-/// joint `i`'s speed `qd` about its world axis `z` (after [`place_body`] of `i`).
-#[inline(always)]
-pub(crate) fn body_rates(joint: &Joint, data: &mut Data, i: usize, z: &Vector3<f64>, qd: f64) {
-    let parent = BodyRates {
-        w: data.ow[i - 1],
-        v: data.ov[i - 1],
-        dw: data.odw[i - 1],
-        dv: data.odv[i - 1],
-    };
-    let rates = rates_from(joint, &parent, &(data.o_p[i] - data.o_p[i - 1]), z, qd);
-    data.ow[i] = rates.w;
-    data.ov[i] = rates.v;
-    data.odw[i] = rates.dw;
-    data.odv[i] = rates.dv;
 }
 
 /// The rates of a body from its parent's, the lever arm `r` from the parent's origin to the
