@@ -18,8 +18,9 @@
 //!   case, the whole weighted resolution runs).
 //! - `sim/proximity_two_obstacles`: those 14 distance queries of `sim::Proximity` on the
 //!   engine's colliders (7 link bodies, 8 colliders, against 3 obstacle parts).
-//! - `controller/clik_step`: one RK4 step of the CLIK reference generator of the Case II
-//!   scenes (`scenes/case2_*.toml`, pose task along the line, dt = 1 ms), from t = 5 s.
+//! - `controller/clik_step`: one step of the CLIK reference generator of the Case II
+//!   scenes (`scenes/case2_*.toml`, pose task along the line, dt = 1 ms, the default
+//!   integrator ABM4), from t = 5 s; `controller/clik_step_rk4`: the same with RK4.
 
 use std::f64::consts::PI;
 use std::hint::black_box;
@@ -257,17 +258,19 @@ fn bench(c: &mut Criterion) {
             black_box(data.nle[0]);
         })
     });
-    let clik = clik(&model);
-    group.bench_function("clik_step", |b| {
-        b.iter_batched_ref(
-            || clik.clone(),
-            |c| {
-                c.step(&model, black_box(1e-3)).expect("CLIK step");
-                black_box(c.qdd()[0]);
-            },
-            criterion::BatchSize::SmallInput,
-        )
-    });
+    for (name, integrator) in [("clik_step", "abm4"), ("clik_step_rk4", "rk4")] {
+        let clik = clik(&model, integrator);
+        group.bench_function(name, |b| {
+            b.iter_batched_ref(
+                || clik.clone(),
+                |c| {
+                    c.step(&model, black_box(1e-3)).expect("CLIK step");
+                    black_box(c.qdd()[0]);
+                },
+                criterion::BatchSize::SmallInput,
+            )
+        });
+    }
     group.finish();
 }
 
@@ -334,10 +337,12 @@ fn avoidance(c: &mut Criterion) {
     group.finish();
 }
 
-/// The CLIK generator of `scenes/case2_engine_msr.toml`, advanced to t = 5 s (mid-line).
-fn clik(model: &RobotModel) -> nullspace::trajectory::Clik {
-    let config: nullspace::trajectory::ClikConfig = toml::from_str(
+/// The CLIK generator of `scenes/case2_engine_msr.toml` with `integrator`, advanced to
+/// t = 5 s (mid-line).
+fn clik(model: &RobotModel, integrator: &str) -> nullspace::trajectory::Clik {
+    let config: nullspace::trajectory::ClikConfig = toml::from_str(&format!(
         r#"
+        integrator = "{integrator}"
         posture = [1.1707963267948966, 0.0, 0.4, -1.5707963267948966, 0.0, 1.5707963267948966, 2.0943951023931953]
         kp = 100.0
         kd = 20.0
@@ -345,10 +350,10 @@ fn clik(model: &RobotModel) -> nullspace::trajectory::Clik {
         dn = 8.0
         [task]
         kind = "pose"
-        position = { kind = "line", from = [0.0, -0.39, 0.61], to = [0.085, -0.085, 0.597], time_law = { shape = "quintic", duration = 10.0 } }
-        orientation = { kind = "constant", rotation = [[-0.866, -0.5, 0.0], [0.5, -0.866, 0.0], [0.0, 0.0, 1.0]] }
+        position = {{ kind = "line", from = [0.0, -0.39, 0.61], to = [0.085, -0.085, 0.597], time_law = {{ shape = "quintic", duration = 10.0 }} }}
+        orientation = {{ kind = "constant", rotation = [[-0.866, -0.5, 0.0], [0.5, -0.866, 0.0], [0.0, 0.0, 1.0]] }}
         "#,
-    )
+    ))
     .expect("CLIK config parses");
     let mut clik = config
         .build("reference", model, &q0(), 0.0)

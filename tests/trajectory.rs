@@ -423,8 +423,8 @@ fn case_study_clik(
 /// The case study on its path: the pose task (straight line `x_i → x_f`, quintic, 6 s after
 /// a 0.5 s delay, constant orientation) from the paper's `q0`, dt = 1 ms. With the exact start
 /// orientation `R(q0)` the continuous law keeps the error at zero; measured: RK4 ≤ 9.5e-13
-/// (the floor set by μ = 1e-6), semi-implicit Euler ≤ 6.0e-6 (its O(dt) integration error),
-/// asserted < 1e-11 and < 2e-5. The tool pose of `q_d` is recomputed independently.
+/// (the floor set by μ = 1e-6), ABM4 ≤ 9.3e-13, semi-implicit Euler ≤ 6.0e-6 (its O(dt)
+/// integration error), asserted < 1e-11, < 1e-11 and < 2e-5. The tool pose of `q_d` is recomputed independently.
 #[test]
 fn clik_stays_on_the_case_study_line_with_constant_orientation() {
     let model = common::lwr();
@@ -437,6 +437,7 @@ fn clik_stays_on_the_case_study_line_with_constant_orientation() {
     };
     for (integrator, tol) in [
         (Integrator::Rk4, 1e-11),
+        (Integrator::Abm4, 1e-11),
         (Integrator::SemiImplicitEuler, 2e-5),
     ] {
         let mut clik = case_study_clik(r0, integrator, &q0());
@@ -697,6 +698,20 @@ fn evaluation_and_clik_steps_allocate_nothing() {
             )
             .unwrap(),
         )),
+        JointTrajectory::Clik(Box::new(
+            Clik::new(
+                &model,
+                case_study_task(),
+                model.tip,
+                q0(),
+                paper_gains(7),
+                1e-6,
+                Integrator::Abm4,
+                &q0(),
+                0.0,
+            )
+            .unwrap(),
+        )),
         JointTrajectory::constant(q0()),
     ];
     let n = allocations(|| {
@@ -764,5 +779,96 @@ fn clik_follows_a_slerp_with_its_feedforward() {
             1e-9
         };
         assert!(end.norm() < end_tol, "{shape:?}: {:e}", end.norm());
+    }
+}
+
+/// A CLIK generator with a given integrator.
+type MakeClik<'a> = Box<dyn Fn(Integrator) -> Clik + 'a>;
+
+/// The largest `|q_d − q_d,fine|` (rad) and `|q̈_d − q̈_d,fine|` (rad/s²) over `seconds` at the
+/// 1 ms points between a generator stepped at 1 ms and the same generator (`make(Rk4)`)
+/// stepped at 0.1 ms: the integration error of the 1 ms reference.
+fn deviation_from_fine(
+    make: &dyn Fn(Integrator) -> Clik,
+    integrator: Integrator,
+    seconds: usize,
+) -> (f64, f64) {
+    let model = common::lwr();
+    let (mut coarse, mut fine) = (make(integrator), make(Integrator::Rk4));
+    let (mut dq, mut dqdd): (f64, f64) = (0.0, 0.0);
+    for k in 1..=seconds * 1000 {
+        coarse.advance_to(&model, k as f64 * 1e-3).unwrap();
+        for j in 1..=10 {
+            fine.advance_to(&model, (10 * (k - 1) + j) as f64 * 1e-4)
+                .unwrap();
+        }
+        dq = dq.max((coarse.q() - fine.q()).amax());
+        dqdd = dqdd.max((coarse.qdd() - fine.qdd()).amax());
+    }
+    (dq, dqdd)
+}
+
+/// ABM4 (the default) against RK4 at 1 ms, both measured against RK4 at 0.1 ms (whose own
+/// error is 10⁴ times smaller) over 4 s of five references: the case study's line from `q0`
+/// with the printed `R_i` (an orientation transient), the same from `q0 + 0.1` (8 cm and
+/// 0.1 rad off), a slerp with the quintic and with the cosine law (`s̈` jumps at both ends),
+/// and the null-space motion of an orientation-only CLIK. Measured max |Δq_d| (rad), RK4 /
+/// ABM4: 4.6e-13 / 1.5e-12, 1.5e-11 / 7.8e-11, 4.3e-13 / 4.6e-14, 2.9e-6 / 2.9e-6, 1.1e-12 /
+/// 3.4e-12; max |Δq̈_d| (rad/s²) at most 6.7 times RK4's (off the path: 2.7e-9 / 1.8e-8).
+/// Asserted: ABM4 within 10 times RK4's on both. Without the restarts at the time laws'
+/// breaks (`TimeLaw::breaks_in`) the line's |Δq_d| is 7.5e-10, 1600 times RK4's: the
+/// Adams polynomials reach across the quintic's jump in `s⃛`.
+#[test]
+fn adams_reference_is_as_accurate_as_rk4() {
+    let model = common::lwr();
+    let (_, r0) = tool_pose(&model, &q0());
+    let to = Rotation3::from_scaled_axis(Vector3::new(0.3, -1.0, 0.6).normalize() * 1.2) * r0;
+    let slerp = |shape| {
+        move |i| {
+            let law = TimeLaw::new(shape, 3.0, 0.5).unwrap();
+            let task = ClikTask::Orientation(OrientationTrajectory::slerp(r0, to, law));
+            let model = common::lwr();
+            Clik::new(
+                &model,
+                task,
+                model.tip,
+                q0(),
+                paper_gains(7),
+                1e-6,
+                i,
+                &q0(),
+                0.0,
+            )
+            .unwrap()
+        }
+    };
+    let posture = DVector::from_column_slice(&[FRAC_PI_2, -0.3, 0.0, -1.2, 0.3, 1.0, 2.0]);
+    let cases: [(&str, MakeClik); 5] = [
+        ("line", Box::new(|i| case_study_clik(r_i(), i, &q0()))),
+        (
+            "line, off the path",
+            Box::new(|i| case_study_clik(r_i(), i, &q0().add_scalar(0.1))),
+        ),
+        ("slerp, quintic", Box::new(slerp(TimeLawShape::Quintic))),
+        ("slerp, cosine", Box::new(slerp(TimeLawShape::Cosine))),
+        (
+            "null space",
+            Box::new(|i| {
+                let task = ClikTask::Orientation(OrientationTrajectory::Constant(r0));
+                let (p, g) = (posture.clone(), paper_gains(7));
+                Clik::new(&model, task, model.tip, p, g, 1e-6, i, &q0(), 0.0).unwrap()
+            }),
+        ),
+    ];
+    for (name, make) in &cases {
+        let rk4 = deviation_from_fine(make.as_ref(), Integrator::Rk4, 4);
+        let abm = deviation_from_fine(make.as_ref(), Integrator::Abm4, 4);
+        let euler = deviation_from_fine(make.as_ref(), Integrator::SemiImplicitEuler, 4);
+        println!(
+            "{name}: |Δq_d| RK4 {:.2e}, ABM4 {:.2e}, Euler {:.2e}; |Δq̈_d| RK4 {:.2e}, ABM4 {:.2e}, Euler {:.2e}",
+            rk4.0, abm.0, euler.0, rk4.1, abm.1, euler.1
+        );
+        assert!(abm.0 <= 10.0 * rk4.0 && abm.1 <= 10.0 * rk4.1, "{name}");
+        assert!(euler.0 > 10.0 * abm.0, "{name}: Euler as accurate as ABM4?");
     }
 }

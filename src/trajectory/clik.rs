@@ -18,17 +18,19 @@
 //! both tasks. With `z = K_N (q_c − q_d) − D_N q̇_d` the law is evaluated as
 //! `q̈_d = z + Jᵀ (J Jᵀ + μ² I)⁻¹ (ẍ_d − J̇ q̇_d + K_D ė + K_P e − J z)`: one solve, no `J†`.
 //!
-//! The state `(q_d, q̇_d)` is integrated once per control step by RK4 (default) or
-//! semi-implicit Euler; `q̈_d` is the law at the new state.
+//! The state `(q_d, q̇_d)` is integrated once per control step ([`Integrator`]: Adams–
+//! Bashforth–Moulton 4 by default, RK4, semi-implicit Euler); `q̈_d` is the law at the new
+//! state.
 
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix6, Rotation3, Vector3, Vector6};
 use serde::Deserialize;
 
 use super::error::{finite_list, non_negative, ClikError, ConfigError};
 use super::gain::{diagonal, Gain, GainSign};
+use super::integrator::{self, Integration, Integrator};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
-use crate::dynamics::{forward_kinematics, frame_kinematics, Data};
+use crate::dynamics::{forward_kinematics, frame_kinematics, Data, FrameMotion};
 use crate::model::{FrameId, RobotModel};
 
 /// The task the CLIK tracks with the tool frame.
@@ -41,17 +43,6 @@ pub enum ClikTask {
         position: PointTrajectory,
         orientation: OrientationTrajectory,
     },
-}
-
-/// How the CLIK state is integrated over one step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Integrator {
-    /// Classical Runge–Kutta 4 on `(q_d, q̇_d)`: 4 evaluations per step (+1 for `q̈_d`).
-    #[default]
-    Rk4,
-    /// `q̇_d += dt q̈_d; q_d += dt q̇_d`: 1 evaluation per step.
-    SemiImplicitEuler,
 }
 
 /// Gains of the CLIK law, all diagonal.
@@ -76,7 +67,7 @@ pub struct ClikGains {
 /// kn = 16.0           # K_N, scalar or one per joint
 /// dn = 8.0            # D_N
 /// mu = 1e-6           # damping of J† (tiny)
-/// integrator = "rk4"  # or "semi_implicit_euler"
+/// integrator = "abm4" # or "rk4", "semi_implicit_euler"
 /// frame = "tool"      # default: the model's tip
 /// [task]
 /// kind = "orientation"
@@ -104,7 +95,7 @@ pub struct ClikConfig {
     /// `μ` of `J† = Jᵀ(JJᵀ + μ²I)⁻¹` (default 1e-6), ≥ 0.
     #[serde(default = "default_mu")]
     pub mu: f64,
-    /// Integrator (default `rk4`).
+    /// Integrator (default `abm4`).
     #[serde(default)]
     pub integrator: Integrator,
     /// Name of the tool frame (a URDF link); default the model's tip.
@@ -159,6 +150,18 @@ impl ClikTask {
         }
     }
 
+    /// Whether the task's desired values lose smoothness in `(a, b]`
+    /// ([`super::TimeLaw::breaks_in`]).
+    pub fn breaks_in(&self, a: f64, b: f64) -> bool {
+        match self {
+            ClikTask::Orientation(o) => o.breaks_in(a, b),
+            ClikTask::Pose {
+                position,
+                orientation,
+            } => position.breaks_in(a, b) || orientation.breaks_in(a, b),
+        }
+    }
+
     /// Whether task row `i` (0..6: linear x y z, angular x y z) is used.
     fn row_used(&self, i: usize) -> bool {
         match self {
@@ -176,20 +179,6 @@ struct LawWorkspace {
     j: DMatrix<f64>,
     /// `z = K_N (q_c − q) − D_N q̇` (n).
     z: DVector<f64>,
-}
-
-/// RK4 stage buffers (n each).
-#[derive(Clone, Debug)]
-struct Stages {
-    q: DVector<f64>,
-    v: DVector<f64>,
-    k1: DVector<f64>,
-    k2: DVector<f64>,
-    k3: DVector<f64>,
-    k4: DVector<f64>,
-    v2: DVector<f64>,
-    v3: DVector<f64>,
-    v4: DVector<f64>,
 }
 
 /// Constant parameters of the law.
@@ -222,14 +211,13 @@ impl PoseError {
 #[derive(Clone, Debug)]
 pub struct Clik {
     law: Law,
-    integrator: Integrator,
+    integration: Integration,
     t: f64,
     q: DVector<f64>,
     qd: DVector<f64>,
     qdd: DVector<f64>,
     error: PoseError,
     ws: LawWorkspace,
-    st: Stages,
 }
 
 impl ClikConfig {
@@ -341,7 +329,7 @@ impl Clik {
                 gains,
                 mu2: mu * mu,
             },
-            integrator,
+            integration: Integration::new(integrator, n),
             t: t0,
             q: q0.clone(),
             qd: z.clone(),
@@ -354,18 +342,7 @@ impl Clik {
             ws: LawWorkspace {
                 data: Data::new(model),
                 j: DMatrix::zeros(6, n),
-                z: z.clone(),
-            },
-            st: Stages {
-                q: z.clone(),
-                v: z.clone(),
-                k1: z.clone(),
-                k2: z.clone(),
-                k3: z.clone(),
-                k4: z.clone(),
-                v2: z.clone(),
-                v3: z.clone(),
-                v4: z,
+                z,
             },
         };
         clik.error = acceleration(
@@ -408,6 +385,10 @@ impl Clik {
     pub fn posture(&self) -> &DVector<f64> {
         &self.law.posture
     }
+    /// The integrator of the state.
+    pub fn integrator(&self) -> Integrator {
+        self.integration.kind()
+    }
 
     /// Integrates to `t` in one step (`t > time()`; `t == time()` does nothing).
     pub fn advance_to(&mut self, model: &RobotModel, t: f64) -> Result<(), ClikError> {
@@ -436,48 +417,22 @@ impl Clik {
                 got: self.q.len(),
             });
         }
-        let (law, ws, st) = (&self.law, &mut self.ws, &mut self.st);
         let t = self.t;
-        match self.integrator {
-            Integrator::SemiImplicitEuler => {
-                self.qd.axpy(dt, &self.qdd, 1.0);
-                self.q.axpy(dt, &self.qd, 1.0);
-            }
-            Integrator::Rk4 => {
-                let h = 0.5 * dt;
-                // k1 = a(t, q, v)
-                st.k1.copy_from(&self.qdd);
-                // stage 2 at t + dt/2: q + h v, v2 = v + h k1
-                st.q.copy_from(&self.q);
-                st.q.axpy(h, &self.qd, 1.0);
-                st.v2.copy_from(&self.qd);
-                st.v2.axpy(h, &st.k1, 1.0);
-                acceleration(law, ws, model, t + h, &st.q, &st.v2, &mut st.k2)?;
-                // stage 3 at t + dt/2: q + h v2, v3 = v + h k2
-                st.q.copy_from(&self.q);
-                st.q.axpy(h, &st.v2, 1.0);
-                st.v3.copy_from(&self.qd);
-                st.v3.axpy(h, &st.k2, 1.0);
-                acceleration(law, ws, model, t + h, &st.q, &st.v3, &mut st.k3)?;
-                // stage 4 at t + dt: q + dt v3, v4 = v + dt k3
-                st.q.copy_from(&self.q);
-                st.q.axpy(dt, &st.v3, 1.0);
-                st.v4.copy_from(&self.qd);
-                st.v4.axpy(dt, &st.k3, 1.0);
-                acceleration(law, ws, model, t + dt, &st.q, &st.v4, &mut st.k4)?;
-                // q += dt/6 (v + 2 v2 + 2 v3 + v4), v += dt/6 (k1 + 2 k2 + 2 k3 + k4)
-                let c = dt / 6.0;
-                st.v.copy_from(&self.qd);
-                self.q.axpy(c, &st.v, 1.0);
-                self.q.axpy(2.0 * c, &st.v2, 1.0);
-                self.q.axpy(2.0 * c, &st.v3, 1.0);
-                self.q.axpy(c, &st.v4, 1.0);
-                self.qd.axpy(c, &st.k1, 1.0);
-                self.qd.axpy(2.0 * c, &st.k2, 1.0);
-                self.qd.axpy(2.0 * c, &st.k3, 1.0);
-                self.qd.axpy(c, &st.k4, 1.0);
-            }
-        }
+        let smooth = !self.law.task.breaks_in(t, t + dt);
+        let mut law = Evaluation {
+            law: &self.law,
+            ws: &mut self.ws,
+            model,
+        };
+        self.integration.step(
+            &mut law,
+            t,
+            dt,
+            smooth,
+            &mut self.q,
+            &mut self.qd,
+            &self.qdd,
+        )?;
         self.t = t + dt;
         if !(self.q.iter().all(|x| x.is_finite()) && self.qd.iter().all(|x| x.is_finite())) {
             return Err(ClikError::NotFinite { t: self.t });
@@ -495,7 +450,28 @@ impl Clik {
     }
 }
 
-/// The CLIK law at `(t, q, v)` into `out` (n); returns the task error at `(t, q)`.
+/// The law with its workspace, as the integrators evaluate it.
+struct Evaluation<'a> {
+    law: &'a Law,
+    ws: &'a mut LawWorkspace,
+    model: &'a RobotModel,
+}
+
+impl integrator::Law for Evaluation<'_> {
+    fn eval(
+        &mut self,
+        t: f64,
+        q: &DVector<f64>,
+        v: &DVector<f64>,
+        out: &mut DVector<f64>,
+    ) -> Result<(), ClikError> {
+        acceleration(self.law, self.ws, self.model, t, q, v, out).map(|_| ())
+    }
+}
+
+/// The CLIK law at `(t, q, v)` into `out` (n); returns the task error at `(t, q)`. Stages:
+/// the tool's kinematics, the task's targets, the null-space drive `z`, the task system
+/// `(J Jᵀ + μ² I) y = ẍ_d − J̇ q̇ + K_D ė + K_P e − J z`, then `q̈ = z + Jᵀ y`.
 fn acceleration(
     law: &Law,
     ws: &mut LawWorkspace,
@@ -505,17 +481,60 @@ fn acceleration(
     v: &DVector<f64>,
     out: &mut DVector<f64>,
 ) -> Result<PoseError, ClikError> {
-    let n = q.len();
     // J (into ws.j), J̇ q̇ and J q̇ (lin; ang) and the pose of the tool, in one sweep.
     let tool = frame_kinematics(model, &mut ws.data, law.frame, q, v, &mut ws.j);
-    let (bias, vel, p) = (tool.bias, tool.velocity, tool.position);
-    let r = Rotation3::from_matrix_unchecked(tool.rotation);
+    let targets = task_targets(&law.task, t, &tool);
+    let g = &law.gains;
+    null_space_drive(law, q, v, &mut ws.z);
+    for i in 0..6 {
+        if !law.task.row_used(i) {
+            ws.j.row_mut(i).fill(0.0);
+        }
+    }
+    let (mut a, jz) = task_system(&ws.j, &ws.z);
+    let mut rhs = Vector6::zeros();
+    for i in 0..6 {
+        if law.task.row_used(i) {
+            a[(i, i)] += law.mu2;
+            rhs[i] = targets.acc_d[i] - tool.bias[i]
+                + g.kd[i] * targets.vel_err[i]
+                + g.kp[i] * targets.err[i]
+                - jz[i];
+        } else {
+            a[(i, i)] += 1.0;
+        }
+    }
+    let chol = Cholesky::new(a).ok_or(ClikError::Singular { t })?;
+    let y = chol.solve(&rhs);
+    // q̈ = z + Jᵀ y
+    for k in 0..q.len() {
+        out[k] = ws.z[k] + ws.j.fixed_view::<6, 1>(0, k).dot(&y);
+    }
+    Ok(targets.error)
+}
 
-    // Desired acceleration, velocity error and error on the 6 rows.
+/// What the task asks of the tool at `t`, on the 6 rows (linear, angular; zero on the rows
+/// the task does not use).
+struct TaskTargets {
+    /// `ẍ_d`: `(p̈_d; ω̇_d)`.
+    acc_d: Vector6<f64>,
+    /// `ẋ_d − J q̇`: `(ṗ_d − ṗ; ω_d − ω)`.
+    vel_err: Vector6<f64>,
+    /// `e = (x_d − p; ε)`.
+    err: Vector6<f64>,
+    /// The same error as returned to the caller.
+    error: PoseError,
+}
+
+/// Stage *task targets*: the desired values of the task at `t` against the tool's pose and
+/// velocity.
+#[inline(always)]
+fn task_targets(task: &ClikTask, t: f64, tool: &FrameMotion) -> TaskTargets {
     let mut acc_d = Vector6::zeros();
     let mut vel_err = Vector6::zeros();
     let mut err = Vector6::zeros();
-    let orientation = match &law.task {
+    let vel = &tool.velocity;
+    let orientation = match task {
         ClikTask::Orientation(o) => o,
         ClikTask::Pose {
             position,
@@ -526,58 +545,54 @@ fn acceleration(
             vel_err
                 .fixed_rows_mut::<3>(0)
                 .copy_from(&(s.dx - vel.fixed_rows::<3>(0)));
-            err.fixed_rows_mut::<3>(0).copy_from(&(s.x - p));
+            err.fixed_rows_mut::<3>(0).copy_from(&(s.x - tool.position));
             orientation
         }
     };
     let o = orientation.eval(t);
-    let (eta, eps) = quaternion_error(&o.r, &r);
+    let (eta, eps) = quaternion_error(&o.r, &Rotation3::from_matrix_unchecked(tool.rotation));
     acc_d.fixed_rows_mut::<3>(3).copy_from(&o.dw);
     vel_err
         .fixed_rows_mut::<3>(3)
         .copy_from(&(o.w - vel.fixed_rows::<3>(3)));
     err.fixed_rows_mut::<3>(3).copy_from(&eps);
-
-    // z = K_N (q_c − q) − D_N q̇
-    let g = &law.gains;
-    for k in 0..n {
-        ws.z[k] = g.kn[k] * (law.posture[k] - q[k]) - g.dn[k] * v[k];
-    }
-    // Zero the unused rows of J; A = J Jᵀ + μ² I (+1 on unused rows); rhs.
-    let mut a = Matrix6::zeros();
-    let mut jz = Vector6::zeros();
-    for i in 0..6 {
-        if !law.task.row_used(i) {
-            ws.j.row_mut(i).fill(0.0);
-        }
-    }
-    for k in 0..n {
-        let col: Vector6<f64> = ws.j.fixed_view::<6, 1>(0, k).into_owned();
-        a += col * col.transpose();
-        jz += col * ws.z[k];
-    }
-    let mut rhs = Vector6::zeros();
-    for i in 0..6 {
-        if law.task.row_used(i) {
-            a[(i, i)] += law.mu2;
-            rhs[i] = acc_d[i] - bias[i] + g.kd[i] * vel_err[i] + g.kp[i] * err[i] - jz[i];
-        } else {
-            a[(i, i)] += 1.0;
-        }
-    }
-    let chol = Cholesky::new(a).ok_or(ClikError::Singular { t })?;
-    let y = chol.solve(&rhs);
-    // q̈ = z + Jᵀ y
-    for k in 0..n {
-        out[k] = ws.z[k] + ws.j.fixed_view::<6, 1>(0, k).dot(&y);
-    }
-    let position = match law.task {
+    let position = match task {
         ClikTask::Orientation(_) => Vector3::zeros(),
         ClikTask::Pose { .. } => err.fixed_rows::<3>(0).into_owned(),
     };
-    Ok(PoseError {
-        position,
-        eta,
-        epsilon: eps,
-    })
+    TaskTargets {
+        acc_d,
+        vel_err,
+        err,
+        error: PoseError {
+            position,
+            eta,
+            epsilon: eps,
+        },
+    }
+}
+
+/// Stage *null-space drive*: `z = K_N (q_c − q) − D_N q̇` (n).
+#[inline(always)]
+fn null_space_drive(law: &Law, q: &DVector<f64>, v: &DVector<f64>, z: &mut DVector<f64>) {
+    let g = &law.gains;
+    for k in 0..q.len() {
+        z[k] = g.kn[k] * (law.posture[k] - q[k]) - g.dn[k] * v[k];
+    }
+}
+
+/// Stage *task system*: `J Jᵀ` and `J z` from `J`'s columns (6×n), summed over the columns
+/// in order. (Its lower triangle alone, 21 products per column instead of 36, measured
+/// slower: 13 458 → 13 906 instructions per ABM4 step, the full outer product being two
+/// SIMD lanes wide.)
+#[inline(always)]
+fn task_system(j: &DMatrix<f64>, z: &DVector<f64>) -> (Matrix6<f64>, Vector6<f64>) {
+    let mut a = Matrix6::zeros();
+    let mut jz = Vector6::zeros();
+    for (k, &zk) in z.iter().enumerate() {
+        let col: Vector6<f64> = j.fixed_view::<6, 1>(0, k).into_owned();
+        a += col * col.transpose();
+        jz += col * zk;
+    }
+    (a, jz)
 }

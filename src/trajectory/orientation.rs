@@ -43,6 +43,14 @@ impl OrientationTrajectory {
         }
     }
 
+    /// Whether the desired values lose smoothness in `(a, b]` ([`TimeLaw::breaks_in`]).
+    pub fn breaks_in(&self, a: f64, b: f64) -> bool {
+        match self {
+            OrientationTrajectory::Constant(_) => false,
+            OrientationTrajectory::Slerp { law, .. } => law.breaks_in(a, b),
+        }
+    }
+
     /// The desired values at `t`. Allocation-free.
     pub fn eval(&self, t: f64) -> OrientationSample {
         match *self {

@@ -29,6 +29,14 @@ pub enum PointTrajectory {
 }
 
 impl PointTrajectory {
+    /// Whether the desired values lose smoothness in `(a, b]` ([`TimeLaw::breaks_in`]).
+    pub fn breaks_in(&self, a: f64, b: f64) -> bool {
+        match self {
+            PointTrajectory::Constant(_) => false,
+            PointTrajectory::Line { law, .. } => law.breaks_in(a, b),
+        }
+    }
+
     /// The desired values at `t`. Allocation-free.
     pub fn eval(&self, t: f64) -> PointSample {
         match *self {

@@ -123,6 +123,39 @@ impl TimeLaw {
         self.delay + self.duration
     }
 
+    /// Whether a time where a derivative of `s` jumps lies in `(a, b]`: a motion's start and
+    /// end (`s⃛` jumps for the quintic law, `s̈` for the cosine, `ṡ` for the linear), four per
+    /// period for a back-and-forth law. Multistep integrators restart there
+    /// ([`super::Integrator::Abm4`]).
+    ///
+    /// ```
+    /// use nullspace::trajectory::{TimeLaw, TimeLawShape};
+    /// let law = TimeLaw::new(TimeLawShape::Quintic, 6.0, 0.5).unwrap();
+    /// assert!(law.breaks_in(0.499, 0.5) && law.breaks_in(6.4995, 6.5005));
+    /// assert!(!law.breaks_in(0.5, 0.501) && !law.breaks_in(3.0, 3.001));
+    /// ```
+    pub fn breaks_in(&self, a: f64, b: f64) -> bool {
+        let big_t = self.duration;
+        let inside =
+            |start: f64| (a < start && start <= b) || (a < start + big_t && start + big_t <= b);
+        let Some(period) = self.period else {
+            return inside(self.delay);
+        };
+        if b - a >= period {
+            return true;
+        }
+        let first = ((a - self.delay - big_t) / period).floor().max(0.0);
+        let mut k = first;
+        while self.delay + k * period <= b {
+            let start = self.delay + k * period;
+            if inside(start) || inside(start + 0.5 * period) {
+                return true;
+            }
+            k += 1.0;
+        }
+        false
+    }
+
     /// `s(t)`, `ṡ(t)`, `s̈(t)`. Allocation-free; NaN `t` gives NaN.
     pub fn eval(&self, t: f64) -> TimeLawSample {
         let Some(period) = self.period else {
@@ -239,6 +272,36 @@ mod tests {
                 }
             }
             assert!(law.eval(f64::NAN).s.is_nan());
+        }
+    }
+
+    /// The breaks of a law are its motions' starts and ends, and nothing else: checked
+    /// against the brute force of stepping through 40 s at 1 ms (and at 0.7 s, several breaks
+    /// per step).
+    #[test]
+    fn breaks_are_the_motions_starts_and_ends() {
+        let (big_t, delay, period) = (2.0, 0.5, 6.0);
+        let once = TimeLaw::new(TimeLawShape::Cosine, big_t, delay).unwrap();
+        let back_and_forth = once.with_period(period).unwrap();
+        let once_breaks = vec![delay, delay + big_t];
+        let periodic_breaks: Vec<f64> = (0..7)
+            .flat_map(|k| {
+                let s = delay + period * k as f64;
+                [s, s + big_t, s + 0.5 * period, s + 0.5 * period + big_t]
+            })
+            .collect();
+        for (law, breaks) in [(once, once_breaks), (back_and_forth, periodic_breaks)] {
+            for dt in [1e-3, 0.7] {
+                let mut found = 0;
+                let steps = (40.0 / dt) as usize;
+                for k in 0..steps {
+                    let (a, b) = (k as f64 * dt, (k + 1) as f64 * dt);
+                    let expect = breaks.iter().any(|&x| a < x && x <= b);
+                    assert_eq!(law.breaks_in(a, b), expect, "({a}, {b}]");
+                    found += usize::from(expect);
+                }
+                assert!(found > 0);
+            }
         }
     }
 
