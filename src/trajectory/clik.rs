@@ -27,7 +27,7 @@ use serde::Deserialize;
 
 use super::error::{finite_list, non_negative, ClikError, ConfigError};
 use super::gain::{diagonal, Gain, GainSign};
-use super::integrator::{self, Integration, Integrator};
+use super::integrator::{AccelerationLaw, Integration, Integrator};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
 use crate::dynamics::{forward_kinematics, frame_kinematics, Data, FrameMotion};
@@ -457,7 +457,7 @@ struct Evaluation<'a> {
     model: &'a RobotModel,
 }
 
-impl integrator::Law for Evaluation<'_> {
+impl AccelerationLaw for Evaluation<'_> {
     fn eval(
         &mut self,
         t: f64,

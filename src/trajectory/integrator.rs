@@ -39,8 +39,8 @@ pub enum Integrator {
 /// the history.
 pub const STEP_TOLERANCE: f64 = 1e-9;
 
-/// The law `a(t, q, v)` into `out`, as the integrators call it.
-pub(super) trait Law {
+/// The acceleration law `a(t, q, v)` into `out` (n), as the integrators call it.
+pub(super) trait AccelerationLaw {
     fn eval(
         &mut self,
         t: f64,
@@ -123,7 +123,7 @@ impl Integration {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn step(
         &mut self,
-        law: &mut impl Law,
+        law: &mut impl AccelerationLaw,
         t: f64,
         dt: f64,
         smooth: bool,
@@ -174,7 +174,7 @@ impl AdamsHistory {
 /// One classical RK4 step; `a` is the first stage.
 fn rk4(
     st: &mut Rk4Stages,
-    law: &mut impl Law,
+    law: &mut impl AccelerationLaw,
     t: f64,
     dt: f64,
     q: &mut DVector<f64>,
@@ -230,7 +230,7 @@ fn rk4(
 fn abm4(
     st: &mut Rk4Stages,
     hist: &mut AdamsHistory,
-    law: &mut impl Law,
+    law: &mut impl AccelerationLaw,
     t: f64,
     dt: f64,
     q: &mut DVector<f64>,
@@ -288,7 +288,7 @@ mod tests {
     /// `a = −ω² q` (a harmonic oscillator) with its exact solution `q = cos ωt`.
     struct Oscillator(f64);
 
-    impl Law for Oscillator {
+    impl AccelerationLaw for Oscillator {
         fn eval(
             &mut self,
             _t: f64,
@@ -341,10 +341,11 @@ mod tests {
         }
     }
 
-    /// The Adams steps start (and restart after a change of step) on RK4 steps, so a step
-    /// change costs no order.
+    /// The Adams steps start, and restart after a change of step or a break of the law, on
+    /// RK4 steps: the number of stored points after each step (3: the next step is an Adams
+    /// step).
     #[test]
-    fn adams_history_restarts_when_the_step_changes() {
+    fn adams_history_restarts_when_the_step_changes_or_the_law_breaks() {
         let mut law = Oscillator(3.0);
         let mut int = Integration::new(Integrator::Abm4, 1);
         let (mut q, mut v, mut a) = (
@@ -353,21 +354,24 @@ mod tests {
             DVector::from_element(1, -9.0),
         );
         let mut t = 0.0;
-        for (k, dt) in [0.01, 0.01, 0.01, 0.01, 0.02, 0.02, 0.02, 0.02, 0.02]
-            .into_iter()
-            .enumerate()
-        {
-            int.step(&mut law, t, dt, true, &mut q, &mut v, &a).unwrap();
+        let steps = [
+            (0.01, true, 1),
+            (0.01, true, 2),
+            (0.01, true, 3),
+            (0.01, true, 3),
+            (0.02, true, 1),
+            (0.02, true, 2),
+            (0.02 * (1.0 + 1e-12), true, 3),
+            (0.02, true, 3),
+            (0.02, false, 0),
+            (0.02, true, 1),
+        ];
+        for (k, (dt, smooth, stored)) in steps.into_iter().enumerate() {
+            int.step(&mut law, t, dt, smooth, &mut q, &mut v, &a)
+                .unwrap();
             t += dt;
             law.eval(t, &q, &v, &mut a).unwrap();
-            let expect = if k < 3 {
-                k + 1
-            } else if k < 4 {
-                3
-            } else {
-                (k - 3).min(3)
-            };
-            assert_eq!(int.adams.len, expect, "step {k}");
+            assert_eq!(int.adams.len, stored, "step {k}");
         }
         assert!((q[0] - (3.0 * t).cos()).abs() < 1e-6);
     }
