@@ -391,6 +391,24 @@ fn bad_configs_are_rejected_with_the_field_named() {
 
 // ---------------------------------------------------------------- CLIK
 
+/// A CLIK of the LWR's tool started at `q0` at t = 0 with the paper's gains.
+fn clik_from_q0(task: ClikTask, posture: DVector<f64>, integrator: Integrator) -> Clik {
+    let model = common::lwr();
+    let gains = paper_gains(7);
+    Clik::new(
+        &model,
+        task,
+        model.tip,
+        posture,
+        gains,
+        1e-6,
+        integrator,
+        &q0(),
+        0.0,
+    )
+    .unwrap()
+}
+
 fn case_study_clik(
     orientation: Rotation3<f64>,
     integrator: Integrator,
@@ -670,48 +688,21 @@ fn evaluation_and_clik_steps_allocate_nothing() {
     };
     let slerp = OrientationTrajectory::slerp(r_i(), Rotation3::identity(), law);
     let mut trajs = [
-        JointTrajectory::Clik(Box::new(
-            Clik::new(
-                &model,
-                case_study_task(),
-                model.tip,
-                q0(),
-                paper_gains(7),
-                1e-6,
-                Integrator::Rk4,
-                &q0(),
-                0.0,
-            )
-            .unwrap(),
-        )),
-        JointTrajectory::Clik(Box::new(
-            Clik::new(
-                &model,
-                ClikTask::Orientation(slerp),
-                model.tip,
-                q0(),
-                paper_gains(7),
-                1e-6,
-                Integrator::SemiImplicitEuler,
-                &q0(),
-                0.0,
-            )
-            .unwrap(),
-        )),
-        JointTrajectory::Clik(Box::new(
-            Clik::new(
-                &model,
-                case_study_task(),
-                model.tip,
-                q0(),
-                paper_gains(7),
-                1e-6,
-                Integrator::Abm4,
-                &q0(),
-                0.0,
-            )
-            .unwrap(),
-        )),
+        JointTrajectory::Clik(Box::new(clik_from_q0(
+            case_study_task(),
+            q0(),
+            Integrator::Rk4,
+        ))),
+        JointTrajectory::Clik(Box::new(clik_from_q0(
+            ClikTask::Orientation(slerp),
+            q0(),
+            Integrator::SemiImplicitEuler,
+        ))),
+        JointTrajectory::Clik(Box::new(clik_from_q0(
+            case_study_task(),
+            q0(),
+            Integrator::Abm4,
+        ))),
         JointTrajectory::constant(q0()),
     ];
     let n = allocations(|| {
@@ -827,19 +818,7 @@ fn adams_reference_is_as_accurate_as_rk4() {
         move |i| {
             let law = TimeLaw::new(shape, 3.0, 0.5).unwrap();
             let task = ClikTask::Orientation(OrientationTrajectory::slerp(r0, to, law));
-            let model = common::lwr();
-            Clik::new(
-                &model,
-                task,
-                model.tip,
-                q0(),
-                paper_gains(7),
-                1e-6,
-                i,
-                &q0(),
-                0.0,
-            )
-            .unwrap()
+            clik_from_q0(task, q0(), i)
         }
     };
     let posture = DVector::from_column_slice(&[FRAC_PI_2, -0.3, 0.0, -1.2, 0.3, 1.0, 2.0]);
@@ -855,8 +834,7 @@ fn adams_reference_is_as_accurate_as_rk4() {
             "null space",
             Box::new(|i| {
                 let task = ClikTask::Orientation(OrientationTrajectory::Constant(r0));
-                let (p, g) = (posture.clone(), paper_gains(7));
-                Clik::new(&model, task, model.tip, p, g, 1e-6, i, &q0(), 0.0).unwrap()
+                clik_from_q0(task, posture.clone(), i)
             }),
         ),
     ];

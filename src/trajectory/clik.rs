@@ -27,7 +27,7 @@ use serde::Deserialize;
 
 use super::error::{finite_list, non_negative, ClikError, ConfigError};
 use super::gain::{diagonal, Gain, GainSign};
-use super::integrator::{AccelerationLaw, Integration, Integrator};
+use super::integrator::{AccelerationLaw, Integration, Integrator, Step};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
 use crate::dynamics::{forward_kinematics, frame_kinematics, Data, FrameMotion};
@@ -424,15 +424,14 @@ impl Clik {
             ws: &mut self.ws,
             model,
         };
-        self.integration.step(
-            &mut law,
+        let step = Step {
             t,
             dt,
-            smooth,
-            &mut self.q,
-            &mut self.qd,
-            &self.qdd,
-        )?;
+            q: &mut self.q,
+            v: &mut self.qd,
+            a: &self.qdd,
+        };
+        self.integration.step(&mut law, smooth, step)?;
         self.t = t + dt;
         if !(self.q.iter().all(|x| x.is_finite()) && self.qd.iter().all(|x| x.is_finite())) {
             return Err(ClikError::NotFinite { t: self.t });

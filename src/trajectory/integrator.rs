@@ -50,6 +50,16 @@ pub(super) trait AccelerationLaw {
     ) -> Result<(), ClikError>;
 }
 
+/// One step to take: from `t` over `dt`, the state `(q, v)` advanced in place, `a` the law at
+/// `(t, q, v)` (n each).
+pub(super) struct Step<'a> {
+    pub(super) t: f64,
+    pub(super) dt: f64,
+    pub(super) q: &'a mut DVector<f64>,
+    pub(super) v: &'a mut DVector<f64>,
+    pub(super) a: &'a DVector<f64>,
+}
+
 /// An integrator with its preallocated buffers (n each).
 #[derive(Clone, Debug)]
 pub(super) struct Integration {
@@ -117,42 +127,36 @@ impl Integration {
         self.kind
     }
 
-    /// Advances `(q, v)` from `t` over `dt`, `a` being the law at `(t, q, v)`; `smooth`:
-    /// whether the law is smooth in time over `(t, t + dt]`. The law at the new state is the
-    /// caller's to evaluate. Allocation-free.
-    #[allow(clippy::too_many_arguments)]
+    /// Takes `step`; `smooth`: whether the law is smooth in time over `(t, t + dt]`. The law
+    /// at the new state is the caller's to evaluate. Allocation-free.
     pub(super) fn step(
         &mut self,
         law: &mut impl AccelerationLaw,
-        t: f64,
-        dt: f64,
         smooth: bool,
-        q: &mut DVector<f64>,
-        v: &mut DVector<f64>,
-        a: &DVector<f64>,
+        step: Step,
     ) -> Result<(), ClikError> {
         match self.kind {
             Integrator::SemiImplicitEuler => {
-                v.axpy(dt, a, 1.0);
-                q.axpy(dt, v, 1.0);
+                step.v.axpy(step.dt, step.a, 1.0);
+                step.q.axpy(step.dt, step.v, 1.0);
                 Ok(())
             }
-            Integrator::Rk4 => rk4(&mut self.rk4, law, t, dt, q, v, a),
+            Integrator::Rk4 => rk4(&mut self.rk4, law, step),
             Integrator::Abm4 => {
                 let hist = &mut self.adams;
                 if !smooth {
                     // The points before the break do not continue past it.
                     hist.len = 0;
-                    return rk4(&mut self.rk4, law, t, dt, q, v, a);
+                    return rk4(&mut self.rk4, law, step);
                 }
-                if hist.len > 0 && (dt - hist.h).abs() > STEP_TOLERANCE * hist.h {
+                if hist.len > 0 && (step.dt - hist.h).abs() > STEP_TOLERANCE * hist.h {
                     hist.len = 0;
                 }
                 if hist.len == 3 {
-                    abm4(&mut self.rk4, hist, law, t, dt, q, v, a)
+                    abm4(&mut self.rk4, hist, law, step)
                 } else {
-                    hist.push(v, a, dt);
-                    rk4(&mut self.rk4, law, t, dt, q, v, a)
+                    hist.push(step.v, step.a, step.dt);
+                    rk4(&mut self.rk4, law, step)
                 }
             }
         }
@@ -172,15 +176,8 @@ impl AdamsHistory {
 }
 
 /// One classical RK4 step; `a` is the first stage.
-fn rk4(
-    st: &mut Rk4Stages,
-    law: &mut impl AccelerationLaw,
-    t: f64,
-    dt: f64,
-    q: &mut DVector<f64>,
-    v: &mut DVector<f64>,
-    a: &DVector<f64>,
-) -> Result<(), ClikError> {
+fn rk4(st: &mut Rk4Stages, law: &mut impl AccelerationLaw, step: Step) -> Result<(), ClikError> {
+    let Step { t, dt, q, v, a } = step;
     let h = 0.5 * dt;
     // k1 = a(t, q, v)
     st.k1.copy_from(a);
@@ -226,31 +223,17 @@ fn rk4(
 ///
 /// with `x = (q, v)`, `f = (v, a)` (Hairer, Nørsett, Wanner, *Solving ODEs I*, III.1). The
 /// history then takes `(v_n, a_n)` as its newest point.
-#[allow(clippy::too_many_arguments)]
 fn abm4(
     st: &mut Rk4Stages,
     hist: &mut AdamsHistory,
     law: &mut impl AccelerationLaw,
-    t: f64,
-    dt: f64,
-    q: &mut DVector<f64>,
-    v: &mut DVector<f64>,
-    a: &DVector<f64>,
+    step: Step,
 ) -> Result<(), ClikError> {
+    let Step { t, dt, q, v, a } = step;
     let c = dt / 24.0;
     let n = q.len();
-    let (q0, v0, a0) = (&q.as_slice()[..n], &v.as_slice()[..n], &a.as_slice()[..n]);
-    let ([v1, v2, v3], [a1, a2, a3]) = (&hist.v, &hist.a);
-    let (v1, v2, v3) = (
-        &v1.as_slice()[..n],
-        &v2.as_slice()[..n],
-        &v3.as_slice()[..n],
-    );
-    let (a1, a2, a3) = (
-        &a1.as_slice()[..n],
-        &a2.as_slice()[..n],
-        &a3.as_slice()[..n],
-    );
+    let (q0, v0, a0) = first(n, [&*q, &*v, a]);
+    let ((v1, v2, v3), (a1, a2, a3)) = (first(n, hist.v.each_ref()), first(n, hist.a.each_ref()));
     let (qp, vp) = (
         &mut st.q.as_mut_slice()[..n],
         &mut st.v2.as_mut_slice()[..n],
@@ -261,17 +244,7 @@ fn abm4(
     }
     law.eval(t + dt, &st.q, &st.v2, &mut st.k2)?;
     hist.push(v, a, dt);
-    let ([v0, v1, v2], [a0, a1, a2]) = (&hist.v, &hist.a);
-    let (v0, v1, v2) = (
-        &v0.as_slice()[..n],
-        &v1.as_slice()[..n],
-        &v2.as_slice()[..n],
-    );
-    let (a0, a1, a2) = (
-        &a0.as_slice()[..n],
-        &a1.as_slice()[..n],
-        &a2.as_slice()[..n],
-    );
+    let ((v0, v1, v2), (a0, a1, a2)) = (first(n, hist.v.each_ref()), first(n, hist.a.each_ref()));
     let (vp, ap) = (&st.v2.as_slice()[..n], &st.k2.as_slice()[..n]);
     let (q, v) = (&mut q.as_mut_slice()[..n], &mut v.as_mut_slice()[..n]);
     for k in 0..n {
@@ -281,9 +254,26 @@ fn abm4(
     Ok(())
 }
 
+/// The first `n` entries of three vectors, as slices (the loops over them then check no
+/// bounds). A tuple, not an array: `array::map` here cost 316 instructions per ABM4 step.
+#[inline(always)]
+fn first(n: usize, [x, y, z]: [&DVector<f64>; 3]) -> (&[f64], &[f64], &[f64]) {
+    (&x.as_slice()[..n], &y.as_slice()[..n], &z.as_slice()[..n])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn step<'a>(
+        t: f64,
+        dt: f64,
+        q: &'a mut DVector<f64>,
+        v: &'a mut DVector<f64>,
+        a: &'a DVector<f64>,
+    ) -> Step<'a> {
+        Step { t, dt, q, v, a }
+    }
 
     /// `a = −ω² q` (a harmonic oscillator) with its exact solution `q = cos ωt`.
     struct Oscillator(f64);
@@ -314,7 +304,8 @@ mod tests {
         let (mut t, mut worst) = (0.0, 0.0_f64);
         law.eval(t, &q, &v, &mut a).unwrap();
         for _ in 0..steps {
-            int.step(&mut law, t, dt, true, &mut q, &mut v, &a).unwrap();
+            int.step(&mut law, true, step(t, dt, &mut q, &mut v, &a))
+                .unwrap();
             t += dt;
             law.eval(t, &q, &v, &mut a).unwrap();
             worst = worst.max((q[0] - (w * t).cos()).abs());
@@ -367,7 +358,7 @@ mod tests {
             (0.02, true, 1),
         ];
         for (k, (dt, smooth, stored)) in steps.into_iter().enumerate() {
-            int.step(&mut law, t, dt, smooth, &mut q, &mut v, &a)
+            int.step(&mut law, smooth, step(t, dt, &mut q, &mut v, &a))
                 .unwrap();
             t += dt;
             law.eval(t, &q, &v, &mut a).unwrap();
