@@ -34,9 +34,10 @@ pub enum Integrator {
 
 /// Relative difference up to which two steps count as the same step for the Adams formulas.
 /// The runner's steps `t_k − t_(k−1)` with `t_k = k dt` differ from `dt` by the rounding of
-/// `t_k`: at most 4e-12 relative for dt = 1 ms over a 25 s run. Treating them as equal costs
-/// `δ · dt · |ȧ|` per step (≈ 1e-13 rad/s at δ = 1e-9); a real change of the step restarts
-/// the history.
+/// `t_k`: at most 4e-12 relative for dt = 1 ms over a 25 s run. Treating steps a relative
+/// `δ` apart as equal costs about `δ · dt² · |ȧ|` per step in `q̇_d` (1e-13 rad/s for
+/// δ = 1e-9, dt = 1 ms and a jerk of 100 rad/s³); a real change of the step restarts the
+/// history.
 pub const STEP_TOLERANCE: f64 = 1e-9;
 
 /// The acceleration law `a(t, q, v)` into `out` (n), as the integrators call it.
