@@ -44,9 +44,8 @@ pub struct Data {
     /// forward kinematics, RNEA and CRBA run on.
     pub(crate) chain: KernelChain,
     // --- model constants copied in matrix form for speed (nb each), in the kernel frames ---
-    // (The fixed rotation `R₀` of joint `i`'s frame is `chain.r0[i]`.)
-    /// Fixed origin `p₀` of joint `i`'s frame in its parent at `q = 0` (3).
-    pub(crate) joint_p0: Vec<Vector3<f64>>,
+    // (The fixed rotation `R₀` of joint `i`'s frame is `chain.r0[i]`, its origin `p₀` the
+    // translation of `chain.joints[i − 1]`.)
     /// `R₀ [a]×` of joint `i` (3×3): Rodrigues' `R₀ R(a, θ)` is then
     /// `R₀ + sin θ · R₀[a]× + (1 − cos θ) · R₀[a]×²`, no matrix product at run time.
     pub(crate) joint_r0_a: Vec<Matrix3<f64>>,
@@ -201,7 +200,6 @@ impl Data {
         let nb = n + 1;
         let nf = model.frames.len();
         let z3 = vec![Vector3::zeros(); nb];
-        let mut joint_p0 = vec![Vector3::zeros(); nb];
         let mut joint_r0_a = vec![Matrix3::zeros(); nb];
         let mut joint_r0_aa = vec![Matrix3::zeros(); nb];
         let mut local_axis = vec![LocalAxis::General; nb];
@@ -212,14 +210,15 @@ impl Data {
         for (i, j) in chain.joints.iter().enumerate() {
             let r0 = chain.r0[i + 1];
             let ax = super::kinematics::skew(&j.axis.into_inner());
-            joint_p0[i + 1] = j.placement.translation.vector;
             joint_r0_a[i + 1] = r0 * ax;
             joint_r0_aa[i + 1] = r0 * ax * ax;
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);
             local_offset[i + 1] = LocalOffset::of(j);
             coordinate_axis[i + 1] = super::axis::coordinate_axis(j);
         }
-        let li_p0 = joint_p0.clone();
+        let li_p0 = std::iter::once(Vector3::zeros())
+            .chain(chain.joints.iter().map(|j| j.placement.translation.vector))
+            .collect();
         let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
             .map(|f| *f.placement.rotation.to_rotation_matrix().matrix())
             .collect();
@@ -231,7 +230,6 @@ impl Data {
         Self {
             nv: n,
             chain,
-            joint_p0,
             joint_r0_a,
             joint_r0_aa,
             frame_r,

@@ -74,7 +74,7 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
             JointKind::Prismatic => {
                 let a = joint.axis.into_inner();
                 data.li_r[i] = data.chain.r0[i];
-                data.li_p[i] = data.joint_p0[i] + data.chain.r0[i] * (a * q[k]);
+                data.li_p[i] = joint.placement.translation.vector + data.chain.r0[i] * (a * q[k]);
             }
         }
     }
@@ -196,7 +196,7 @@ pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>
 }
 
 /// The axis `z = o_R a` of a joint in the root frame, `o_r` its body's rotation there
-/// (after [`place_body`]).
+/// (after [`place_bodies`]).
 #[inline(always)]
 pub(crate) fn world_axis(joint: &Joint, o_r: &Matrix3<f64>) -> Vector3<f64> {
     o_r * joint.axis.into_inner()
