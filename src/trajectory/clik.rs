@@ -555,16 +555,13 @@ fn task_targets(task: &ClikTask, t: f64, tool: &FrameMotion) -> TaskTargets {
         .fixed_rows_mut::<3>(3)
         .copy_from(&(o.w - vel.fixed_rows::<3>(3)));
     err.fixed_rows_mut::<3>(3).copy_from(&eps);
-    let position = match task {
-        ClikTask::Orientation(_) => Vector3::zeros(),
-        ClikTask::Pose { .. } => err.fixed_rows::<3>(0).into_owned(),
-    };
     TaskTargets {
         acc_d,
         vel_err,
         err,
         error: PoseError {
-            position,
+            // Zero for an orientation task (the rows it does not use).
+            position: err.fixed_rows::<3>(0).into_owned(),
             eta,
             epsilon: eps,
         },

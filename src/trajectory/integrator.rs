@@ -70,11 +70,10 @@ pub(super) struct Integration {
 }
 
 /// RK4 stage buffers (n each); `q` is the stage's configuration, `k*` the stages' `q̈`, `v*`
-/// their `q̇`. The Adams step reuses `q`, `v2`, `k2` for its prediction.
+/// their `q̇` (stage 1's are the step's own). The Adams step reuses `q`, `v2`, `k2` for its prediction.
 #[derive(Clone, Debug)]
 struct Rk4Stages {
     q: DVector<f64>,
-    v: DVector<f64>,
     k1: DVector<f64>,
     k2: DVector<f64>,
     k3: DVector<f64>,
@@ -105,7 +104,6 @@ impl Integration {
             kind,
             rk4: Rk4Stages {
                 q: z.clone(),
-                v: z.clone(),
                 k1: z.clone(),
                 k2: z.clone(),
                 k3: z.clone(),
@@ -202,8 +200,7 @@ fn rk4(st: &mut Rk4Stages, law: &mut impl AccelerationLaw, step: Step) -> Result
     law.eval(t + dt, &st.q, &st.v4, &mut st.k4)?;
     // q += dt/6 (v + 2 v2 + 2 v3 + v4), v += dt/6 (k1 + 2 k2 + 2 k3 + k4)
     let c = dt / 6.0;
-    st.v.copy_from(v);
-    q.axpy(c, &st.v, 1.0);
+    q.axpy(c, v, 1.0);
     q.axpy(2.0 * c, &st.v2, 1.0);
     q.axpy(2.0 * c, &st.v3, 1.0);
     q.axpy(c, &st.v4, 1.0);
