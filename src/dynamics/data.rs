@@ -62,6 +62,10 @@ pub struct Data {
     /// `Some((k, ±1))` for a joint revolute about `±e_k` of its own frame, whatever its
     /// fixed rotation (see `axis::coordinate_axis`); `None` otherwise (nb).
     pub(crate) coordinate_axis: Vec<Option<(usize, f64)>>,
+    /// `Some((k, ±1))` for a joint of `model.joints` revolute about `±e_k` of its body's
+    /// frame: its world axis is then `±` column `k` of the body's rotation `o_r` (n, indexed
+    /// like `model.joints`).
+    pub(crate) joint_axis: Vec<Option<(usize, f64)>>,
     /// Which bodies' origins in their parent are zero or on a coordinate axis (closed-form
     /// moment and parallel-axis shifts) (nb).
     pub(crate) local_offset: Vec<LocalOffset>,
@@ -238,6 +242,11 @@ impl Data {
             axis_sign,
             local_offset,
             coordinate_axis,
+            joint_axis: model
+                .joints
+                .iter()
+                .map(super::axis::coordinate_axis)
+                .collect(),
             // The entries of an aligned joint's li_r off its plane are those of the identity.
             li_r: vec![Matrix3::identity(); nb],
             li_p: li_p0,

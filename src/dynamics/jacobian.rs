@@ -21,9 +21,10 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     // Column by column over J's storage (column-major, 6 rows) and the bodies up to the
     // point's, sliced first (no bounds check, no view in the loop); zero past the body.
     let (joints, o_r, o_p) = (&model.joints[..b], &data.o_r[1..=b], &data.o_p[1..=b]);
+    let axes = &data.joint_axis[..b];
     for (k, col) in j.as_mut_slice().chunks_exact_mut(6).enumerate() {
         if k < b {
-            let z = world_axis(&joints[k], &o_r[k]);
+            let z = world_axis(&joints[k], axes[k], &o_r[k]);
             let (lin, ang) = joints[k].point_motion(&z, &o_p[k], &p);
             col[..3].copy_from_slice(lin.as_slice());
             col[3..].copy_from_slice(ang.as_slice());

@@ -5,7 +5,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 use super::axis::{compose, LocalAxis, PLANE};
 use super::permutation::SignedPermutation;
 use super::Data;
-use crate::model::{BodyRates, Joint, JointKind, RobotModel};
+use crate::model::{BodyRates, Frame, Joint, JointKind, RobotModel};
 
 /// `[a]×`, the cross-product matrix.
 #[inline]
@@ -85,9 +85,7 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
 pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
     update_local(model, data, q);
     place_bodies(data, model.nv());
-    for f in 0..model.frames.len() {
-        place_frame(model, data, f);
-    }
+    place_frames(model, data);
 }
 
 /// Stage *place body* for bodies `1..=n` in turn: `o_r[i] = o_r[i−1] R_i`,
@@ -147,18 +145,56 @@ fn placement(
     (kernel, own, origin + parent * p)
 }
 
+/// Stage *place frames*: [`place_frame`] of every frame, over arrays zipped (no bounds
+/// check but the body's).
+#[inline]
+fn place_frames(model: &RobotModel, data: &mut Data) {
+    let Data {
+        frame_r,
+        frame_is_body,
+        o_r,
+        o_p,
+        of_r,
+        of_p,
+        ..
+    } = data;
+    let fixed = model
+        .frames
+        .iter()
+        .zip(frame_r.iter())
+        .zip(frame_is_body.iter());
+    for (((frame, r), &is_body), (of_r, of_p)) in fixed.zip(of_r.iter_mut().zip(of_p.iter_mut())) {
+        (*of_r, *of_p) = frame_placement(frame, r, is_body, (&o_r[frame.body], &o_p[frame.body]));
+    }
+}
+
 /// Stage *place frame `f`*: `of_r[f]`, `of_p[f]` from its body's placement.
 #[inline(always)]
 pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
     let frame = &model.frames[f];
     let b = frame.body;
-    // A link's own frame is its body's (no product by the identity).
-    if data.frame_is_body[f] {
-        data.of_r[f] = data.o_r[b];
-        data.of_p[f] = data.o_p[b];
+    (data.of_r[f], data.of_p[f]) = frame_placement(
+        frame,
+        &data.frame_r[f],
+        data.frame_is_body[f],
+        (&data.o_r[b], &data.o_p[b]),
+    );
+}
+
+/// A frame's rotation and origin in the root frame from its body's (`body`), `r` its fixed
+/// rotation in the body; a link's own frame is its body's (`is_body`: no product by the
+/// identity).
+#[inline(always)]
+fn frame_placement(
+    frame: &Frame,
+    r: &Matrix3<f64>,
+    is_body: bool,
+    (o_r, o_p): (&Matrix3<f64>, &Vector3<f64>),
+) -> (Matrix3<f64>, Vector3<f64>) {
+    if is_body {
+        (*o_r, *o_p)
     } else {
-        data.of_r[f] = data.o_r[b] * data.frame_r[f];
-        data.of_p[f] = data.o_p[b] + data.o_r[b] * frame.placement.translation.vector;
+        (o_r * r, o_p + o_r * frame.placement.translation.vector)
     }
 }
 
@@ -177,6 +213,7 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
 #[inline]
 pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>, n: usize) {
     let (joints, qd) = (&model.joints[..n], &qd.as_slice()[..n]);
+    let axes = &data.joint_axis[..n];
     let (o_r, o_p) = (&data.o_r[..=n], &data.o_p[..=n]);
     let (ow, ov) = (&mut data.ow[..=n], &mut data.ov[..=n]);
     let (odw, odv) = (&mut data.odw[..=n], &mut data.odv[..=n]);
@@ -188,7 +225,7 @@ pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>
     };
     for k in 0..n {
         let i = k + 1;
-        let z = world_axis(&joints[k], &o_r[i]);
+        let z = world_axis(&joints[k], axes[k], &o_r[i]);
         let rates = rates_from(&joints[k], &parent, &(o_p[i] - o_p[k]), &z, qd[k]);
         (ow[i], ov[i], odw[i], odv[i]) = (rates.w, rates.v, rates.dw, rates.dv);
         parent = rates;
@@ -196,10 +233,22 @@ pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>
 }
 
 /// The axis `z = o_R a` of a joint in the root frame, `o_r` its body's rotation there
-/// (after [`place_bodies`]).
+/// (after [`place_bodies`]); `axis` its `(k, ±1)` (`Data::joint_axis`) when `a = ±e_k`:
+/// then `±` column `k` of `o_r`, picked out (the same values as the product, up to the sign
+/// of a zero).
 #[inline(always)]
-pub(crate) fn world_axis(joint: &Joint, o_r: &Matrix3<f64>) -> Vector3<f64> {
-    o_r * joint.axis.into_inner()
+pub(crate) fn world_axis(
+    joint: &Joint,
+    axis: Option<(usize, f64)>,
+    o_r: &Matrix3<f64>,
+) -> Vector3<f64> {
+    match axis {
+        Some((k, sign)) => {
+            let c = &o_r.as_slice()[3 * k..3 * k + 3];
+            Vector3::new(c[0] * sign, c[1] * sign, c[2] * sign)
+        }
+        None => o_r * joint.axis.into_inner(),
+    }
 }
 
 /// The rates of a body from its parent's, the lever arm `r` from the parent's origin to the

@@ -1,12 +1,12 @@
 //! Recursive Newton–Euler: inverse dynamics `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)`, Eq. (11)
 //! with `τ_ext = 0`.
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{rotate, LocalAxis};
 use super::kinematics::update_local_with;
 use super::Data;
-use crate::model::{Joint, JointKind, RobotModel};
+use crate::model::{Inertia, Joint, JointKind, RobotModel};
 
 /// Velocity `(ω, v)` and acceleration `(ω̇, v̇)` of a body in its own frame.
 struct Motion {
@@ -41,9 +41,10 @@ fn add_joint_motion(joint: &Joint, mut m: Motion, qd: f64, qdd: f64) -> Motion {
     m
 }
 
-/// The two passes of RNEA over body frames, writing the joint torques into `out`.
+/// The forward pass of RNEA over body frames: each body's velocity and acceleration
+/// (`v_w`, `v_v`, `a_w`, `a_v`) and the force it needs (`f_n`, `f_f`), in its own frame.
 /// `qd = None` and `qdd = None` mean zero.
-fn passes(
+fn forward(
     model: &RobotModel,
     data: &mut Data,
     qd: Option<&DVector<f64>>,
@@ -52,65 +53,127 @@ fn passes(
 ) {
     let n = model.nv();
     // Gravity as a fictitious upward acceleration of the root.
-    data.v_w[0] = Vector3::zeros();
-    data.v_v[0] = Vector3::zeros();
-    data.a_w[0] = Vector3::zeros();
-    data.a_v[0] = if with_gravity {
-        -model.gravity
-    } else {
-        Vector3::zeros()
+    let root = Motion {
+        w: Vector3::zeros(),
+        v: Vector3::zeros(),
+        aw: Vector3::zeros(),
+        av: if with_gravity {
+            -model.gravity
+        } else {
+            Vector3::zeros()
+        },
     };
-    for i in 1..=n {
-        let joint = &data.chain.joints[i - 1];
-        let qdi = qd.map_or(0.0, |v| v[i - 1]);
-        let qddi = qdd.map_or(0.0, |v| v[i - 1]);
-        // Parent to body: Rᵀ x (a plane rotation by −θ for a joint about a coordinate axis).
-        let (ax, r, (c, s)) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
-        let rt = |x: &Vector3<f64>| match ax {
-            LocalAxis::General => r.transpose() * x,
-            aligned => rotate(aligned, r, (c, -s), x),
-        };
-        let p = data.li_p[i];
-        let (wp, vp, awp, avp) = (
-            data.v_w[i - 1],
-            data.v_v[i - 1],
-            data.a_w[i - 1],
-            data.a_v[i - 1],
-        );
-        let carried = Motion {
-            w: rt(&wp),
-            v: rt(&(vp + wp.cross(&p))),
-            aw: rt(&awp),
-            av: rt(&(avp + awp.cross(&p))),
-        };
-        let Motion { w, v, aw, av } = add_joint_motion(joint, carried, qdi, qddi);
-        // f_i = I a_i + v_i ×* (I v_i)
-        let inertia = &data.chain.inertias[i];
-        let (hn, hf) = inertia.apply(&w, &v);
-        let (mut fnn, mut ff) = inertia.apply(&aw, &av);
-        fnn += w.cross(&hn) + v.cross(&hf);
-        ff += w.cross(&hf);
-        data.v_w[i] = w;
-        data.v_v[i] = v;
-        data.a_w[i] = aw;
-        data.a_v[i] = av;
-        data.f_n[i] = fnn;
-        data.f_f[i] = ff;
+    (data.v_w[0], data.v_v[0], data.a_w[0], data.a_v[0]) = (root.w, root.v, root.aw, root.av);
+    let Data {
+        chain,
+        local_axis,
+        li_r,
+        li_cs,
+        li_p,
+        v_w,
+        v_v,
+        a_w,
+        a_v,
+        f_n,
+        f_f,
+        ..
+    } = data;
+    // Every array sliced to the n moving bodies first: no bounds check in the loop.
+    let (joints, inertias) = (&chain.joints[..n], &chain.inertias[1..=n]);
+    let (axes, li_r, li_cs, li_p) = (
+        &local_axis[1..=n],
+        &li_r[1..=n],
+        &li_cs[1..=n],
+        &li_p[1..=n],
+    );
+    let (qd, qdd) = (
+        qd.map(|v| &v.as_slice()[..n]),
+        qdd.map(|v| &v.as_slice()[..n]),
+    );
+    let (v_w, v_v) = (&mut v_w[1..=n], &mut v_v[1..=n]);
+    let (a_w, a_v) = (&mut a_w[1..=n], &mut a_v[1..=n]);
+    let (f_n, f_f) = (&mut f_n[1..=n], &mut f_f[1..=n]);
+    let mut parent = root;
+    for k in 0..n {
+        let carried = carry_motion((axes[k], &li_r[k], li_cs[k]), &li_p[k], &parent);
+        let (qdk, qddk) = (qd.map_or(0.0, |v| v[k]), qdd.map_or(0.0, |v| v[k]));
+        let m = add_joint_motion(&joints[k], carried, qdk, qddk);
+        (f_n[k], f_f[k]) = body_force(&inertias[k], &m);
+        (v_w[k], v_v[k], a_w[k], a_v[k]) = (m.w, m.v, m.aw, m.av);
+        parent = m;
     }
 }
 
-/// Backward pass: `τ_i = Sᵀ f_i`, and each body's force added to its parent's.
+/// The parent's motion carried into the body's frame: `Rᵀ` of the velocity and acceleration
+/// moved to the body's origin `p` (a plane rotation by −θ for a joint about a coordinate
+/// axis, rotation `(axis, r, (c, s))` of the body in its parent).
+#[inline(always)]
+fn carry_motion(
+    (axis, r, (c, s)): (LocalAxis, &Matrix3<f64>, (f64, f64)),
+    p: &Vector3<f64>,
+    parent: &Motion,
+) -> Motion {
+    let rt = |x: &Vector3<f64>| match axis {
+        LocalAxis::General => r.transpose() * x,
+        aligned => rotate(aligned, r, (c, -s), x),
+    };
+    let Motion { w, v, aw, av } = parent;
+    Motion {
+        w: rt(w),
+        v: rt(&(v + w.cross(p))),
+        aw: rt(aw),
+        av: rt(&(av + aw.cross(p))),
+    }
+}
+
+/// The force `f_i = I a_i + v_i ×* (I v_i)` on a body of inertia `inertia` in motion `m`,
+/// as `(moment, force)` in its frame.
+#[inline(always)]
+fn body_force(inertia: &Inertia, m: &Motion) -> (Vector3<f64>, Vector3<f64>) {
+    let (hn, hf) = inertia.apply(&m.w, &m.v);
+    let (mut fnn, mut ff) = inertia.apply(&m.aw, &m.av);
+    fnn += m.w.cross(&hn) + m.v.cross(&hf);
+    ff += m.w.cross(&hf);
+    (fnn, ff)
+}
+
+/// Backward pass: `τ_i = Sᵀ f_i`, and each body's force added to its parent's. The child's
+/// force, carried into the parent's frame, is held in locals over sliced arrays; it starts
+/// at `−0`, the exact identity of `+` (so the tip's force is kept bit for bit, `−0` too).
 fn backward(model: &RobotModel, data: &mut Data) {
     let n = model.nv();
-    for i in (1..=n).rev() {
-        let joint = &data.chain.joints[i - 1];
-        data.tau[i - 1] = joint.project(&data.f_n[i], &data.f_f[i]);
-        if i > 1 {
-            let (ax, r, cs) = (data.local_axis[i], &data.li_r[i], data.li_cs[i]);
-            let ff = rotate(ax, r, cs, &data.f_f[i]);
-            let fnn = rotate(ax, r, cs, &data.f_n[i]) + data.li_p[i].cross(&ff);
-            data.f_f[i - 1] += ff;
-            data.f_n[i - 1] += fnn;
+    let Data {
+        chain,
+        local_axis,
+        li_r,
+        li_cs,
+        li_p,
+        f_n,
+        f_f,
+        tau,
+        ..
+    } = data;
+    let joints = &chain.joints[..n];
+    let (axes, li_r, li_cs, li_p) = (
+        &local_axis[1..=n],
+        &li_r[1..=n],
+        &li_cs[1..=n],
+        &li_p[1..=n],
+    );
+    let (f_n, f_f, tau) = (
+        &mut f_n[1..=n],
+        &mut f_f[1..=n],
+        &mut tau.as_mut_slice()[..n],
+    );
+    let (mut child_n, mut child_f) = (Vector3::repeat(-0.0), Vector3::repeat(-0.0));
+    for k in (0..n).rev() {
+        let (fnn, ff) = (f_n[k] + child_n, f_f[k] + child_f);
+        (f_n[k], f_f[k]) = (fnn, ff);
+        tau[k] = joints[k].project(&fnn, &ff);
+        if k > 0 {
+            let (ax, r, cs) = (axes[k], &li_r[k], li_cs[k]);
+            child_f = rotate(ax, r, cs, &ff);
+            child_n = rotate(ax, r, cs, &fnn) + li_p[k].cross(&child_f);
         }
     }
 }
@@ -152,12 +215,13 @@ pub fn rnea<'a>(
     qdd: &DVector<f64>,
 ) -> &'a DVector<f64> {
     update_local_with::<false>(model, data, q);
-    passes(model, data, Some(qd), Some(qdd), true);
+    forward(model, data, Some(qd), Some(qdd), true);
     backward(model, data);
     &data.tau
 }
 
 /// Nonlinear effects `h = C(q, q̇) q̇ + g(q)` (n) into `data.nle` (RNEA with `q̈ = 0`).
+
 pub fn nonlinear_effects<'a>(
     model: &RobotModel,
     data: &'a mut Data,
@@ -165,7 +229,7 @@ pub fn nonlinear_effects<'a>(
     qd: &DVector<f64>,
 ) -> &'a DVector<f64> {
     update_local_with::<false>(model, data, q);
-    passes(model, data, Some(qd), None, true);
+    forward(model, data, Some(qd), None, true);
     backward(model, data);
     data.nle.copy_from(&data.tau);
     &data.nle
@@ -178,7 +242,7 @@ pub fn gravity_torque<'a>(
     q: &DVector<f64>,
 ) -> &'a DVector<f64> {
     update_local_with::<false>(model, data, q);
-    passes(model, data, None, None, true);
+    forward(model, data, None, None, true);
     backward(model, data);
     data.g.copy_from(&data.tau);
     &data.g
