@@ -22,7 +22,12 @@
 #    compared (relative 1e-9).
 #
 # Pinocchio's CRBA fills the upper triangle of M, ours both; Pinocchio's CRBA line is the
-# faster of its two conventions (LOCAL, the default, and WORLD).
+# faster of its two conventions (LOCAL, the default, and WORLD); its full-cycle line the
+# faster of the sequence of calls and the one-pass `computeAllTerms` (same outputs, checked).
+# Our full cycle takes the tool's J̇q̇ from the nonlinear effects' forward pass (every body's
+# velocity and acceleration at q̈ = 0, body frames); the "world rates" line is the same cycle
+# with the world-frame rates of every body (`forward_kinematics_derivatives`), as our
+# controller runs it, against the same Pinocchio cycle.
 #
 # Environment: ROUNDS (default 10), BATCHES (5), CALLS (20000), CARGO_TARGET_DIR,
 # PINOCCHIO_CACHE (~/.cache/nullspace/pinocchio).
@@ -122,9 +127,11 @@ for name in pc:
         sys.exit(f"{urdf}: {name} differs from Pinocchio's (relative {err:.1e})")
 med = lambda xs: statistics.median(xs)
 pin_crba = min(med(pt["crba"]), med(pt["crba_world"]))
+pin_cycle = min(med(pt["cycle"]), med(pt["cycle_all_terms"]))
 rows = [("RNEA", med(pt["rnea"]), med(ot["rnea"])),
         ("CRBA", pin_crba, med(ot["crba"])),
-        ("full cycle", med(pt["cycle"]), med(ot["cycle"]))]
+        ("full cycle", pin_cycle, med(ot["cycle"])),
+        ("  world rates", pin_cycle, med(ot["cycle_world_rates"]))]
 print(f"\n{urdf} (results agree with Pinocchio's to 1e-9)")
 print(f"  {'kernel':<11} {'Pinocchio':>11} {'nullspace':>11} {'ratio':>7}")
 for name, p, o in rows:

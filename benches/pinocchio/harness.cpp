@@ -13,6 +13,7 @@
 // the packaged libraries) with Pinocchio's headers and libraries from its pip packages.
 // The algorithms are templates: they are compiled here, at -O3, for this harness.
 
+#include <pinocchio/algorithm/compute-all-terms.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -61,6 +62,17 @@ struct Cycle {
     pin::updateFramePlacements(model, data);
     pin::crba(model, data, q);
     pin::nonLinearEffects(model, data, q, v);
+    pin::getFrameJacobian(model, data, tool, pin::LOCAL_WORLD_ALIGNED, j);
+    acc = pin::getFrameClassicalAcceleration(model, data, tool, pin::LOCAL_WORLD_ALIGNED);
+  }
+
+  // The same outputs by Pinocchio's one-pass `computeAllTerms` (placements, velocities and
+  // bias accelerations, joint Jacobians, CRBA and nonlinear effects in one forward and one
+  // backward sweep; it also computes the Jacobians' rates, the centre of mass and its
+  // Jacobian, and the energies) + frame placements + the tool's Jacobian and acceleration.
+  void run_all_terms(const Eigen::VectorXd &q, const Eigen::VectorXd &v) {
+    pin::computeAllTerms(model, data, q, v);
+    pin::updateFramePlacements(model, data);
     pin::getFrameJacobian(model, data, tool, pin::LOCAL_WORLD_ALIGNED, j);
     acc = pin::getFrameClassicalAcceleration(model, data, tool, pin::LOCAL_WORLD_ALIGNED);
   }
@@ -133,6 +145,20 @@ int main(int argc, char **argv) {
   acc << cycle.acc.linear(), cycle.acc.angular();
   print_check("acceleration", acc.data(), 6);
   print_check("nle", data.nle.data(), model.nv);
+  {
+    // The one-pass cycle computes the same (checked here, before any timing).
+    Eigen::MatrixXd j = cycle.j;
+    const pin::Motion acc0 = cycle.acc;
+    const Eigen::VectorXd nle = data.nle;
+    cycle.run_all_terms(q, v);
+    const double err = std::max({(cycle.j - j).cwiseAbs().maxCoeff(),
+                                 (cycle.acc.toVector() - acc0.toVector()).cwiseAbs().maxCoeff(),
+                                 (data.nle - nle).cwiseAbs().maxCoeff()});
+    if (!(err < 1e-9)) {
+      std::fprintf(stderr, "computeAllTerms differs from the sequence by %g\n", err);
+      return 1;
+    }
+  }
 
   // Consecutive calls alternate between q and q + 0.01, as in ours.rs.
   Eigen::VectorXd qs[2] = {q.array() + 0.01, q};
@@ -148,12 +174,15 @@ int main(int argc, char **argv) {
     pin::crba(model, data, next_q(), pin::Convention::WORLD), opaque(data.M);
   };
   auto full = [&] { cycle.run(next_q(), v), opaque(cycle.acc), opaque(cycle.j); };
-  batch(calls, rnea), batch(calls, crba), batch(calls, crba_world), batch(calls, full); // warm-up
+  auto full_all = [&] { cycle.run_all_terms(next_q(), v), opaque(cycle.acc), opaque(cycle.j); };
+  batch(calls, rnea), batch(calls, crba), batch(calls, crba_world), batch(calls, full),
+      batch(calls, full_all); // warm-up
   for (int b = 0; b < batches; ++b) {
     std::printf("rnea %.3f\n", batch(calls, rnea));
     std::printf("crba %.3f\n", batch(calls, crba));
     std::printf("crba_world %.3f\n", batch(calls, crba_world));
     std::printf("cycle %.3f\n", batch(calls, full));
+    std::printf("cycle_all_terms %.3f\n", batch(calls, full_all));
   }
   return 0;
 }

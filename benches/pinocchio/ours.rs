@@ -5,7 +5,8 @@
 //!
 //! Usage (the script builds and runs it):
 //! `cargo bench --bench vs_pinocchio -- URDF TOOL_FRAME CALLS_PER_BATCH BATCHES [KERNEL]`
-//! (with `KERNEL` = `rnea`, `crba` or `cycle`, only that kernel is timed: for callgrind).
+//! (with `KERNEL` = `rnea`, `crba`, `cycle` or `cycle_world_rates`, only that kernel is
+//! timed: for callgrind).
 //!
 //! Our CRBA is timed filling **both** triangles of `M` (Pinocchio's fills the upper one).
 
@@ -51,8 +52,14 @@ fn print_check(name: &str, x: impl IntoIterator<Item = f64>) {
     println!("check {name} {}", values.join(" "));
 }
 
-/// The full cycle of issue 22: FK with (q, q̇, 0) (placements, Jacobian columns' axes and
-/// the bias accelerations), CRBA, nonlinear effects, the tool Jacobian and `J̇ q̇`.
+/// The full cycle of issue 22: FK at `q` (placements, frames), the tool Jacobian, CRBA,
+/// nonlinear effects — whose forward pass computes every body's velocity and acceleration at
+/// `q̈ = 0` (body frames, as Pinocchio's `forwardKinematics(q, v, 0)` stores them) — and the
+/// tool's `J̇ q̇` from that pass ([`point_bias_acceleration_from_nle`]).
+///
+/// `run_world_rates` is the same with the world-frame rates of every body
+/// ([`forward_kinematics_derivatives`], what our controller runs: its tasks read the
+/// velocities of several bodies) and `J̇ q̇` from them: kernel `cycle_world_rates`.
 struct Cycle {
     model: RobotModel,
     data: Data,
@@ -65,6 +72,16 @@ impl Cycle {
         let (model, data) = (&self.model, &mut self.data);
         let tool = model.frame_point(model.tip, Vector3::zeros());
         forward_kinematics(model, data, q);
+        point_jacobian(model, data, &tool, &mut self.j);
+        crba(model, data, q);
+        nonlinear_effects(model, data, q, qd);
+        self.acc = point_bias_acceleration_from_nle(model, data, &tool);
+    }
+
+    fn run_world_rates(&mut self, q: &DVector<f64>, qd: &DVector<f64>) {
+        let (model, data) = (&self.model, &mut self.data);
+        let tool = model.frame_point(model.tip, Vector3::zeros());
+        forward_kinematics(model, data, q);
         forward_kinematics_derivatives(model, data, qd);
         point_jacobian(model, data, &tool, &mut self.j);
         self.acc = point_bias_acceleration(data, &tool);
@@ -73,7 +90,8 @@ impl Cycle {
     }
 }
 
-const USAGE: &str = "usage: vs_pinocchio URDF TOOL_FRAME CALLS_PER_BATCH BATCHES [rnea|crba|cycle]";
+const USAGE: &str =
+    "usage: vs_pinocchio URDF TOOL_FRAME CALLS_PER_BATCH BATCHES [rnea|crba|cycle|cycle_world_rates]";
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     // `cargo bench` appends `--bench`.
@@ -102,10 +120,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     print_check("rnea", rnea(model, data, &q, &qd, &qdd).iter().copied());
     let m = crba(model, data, &q);
     print_check("crba", (0..n).flat_map(|c| (0..=c).map(move |r| m[(r, c)])));
+    cycle.run_world_rates(&q, &qd);
+    let (j, acc, nle) = (cycle.j.clone(), cycle.acc, cycle.data.nle.clone());
     cycle.run(&q, &qd);
     print_check("jacobian", cycle.j.iter().copied());
     print_check("acceleration", cycle.acc.iter().copied());
     print_check("nle", cycle.data.nle.iter().copied());
+    // Both cycles compute the same (the tool's J̇ q̇ by two routes: to rounding).
+    let err = (&cycle.j - j)
+        .amax()
+        .max((cycle.acc - acc).amax())
+        .max((&cycle.data.nle - nle).amax());
+    if err.is_nan() || err >= 1e-12 {
+        return Err(format!("the two cycles differ by {err:e}").into());
+    }
 
     // Consecutive calls alternate between q and q + 0.01: no call sees the q of the one
     // before (each kernel evaluates its joint transforms, see docs/performance.md).
@@ -130,9 +158,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             cycle.run(next_q(), black_box(&qd));
             black_box(&cycle.acc);
         });
+        let world_ns = batch(calls_of("cycle_world_rates"), || {
+            cycle.run_world_rates(next_q(), black_box(&qd));
+            black_box(&cycle.acc);
+        });
         // Batch 0 is the warm-up.
         if b > 0 {
             println!("rnea {rnea_ns:.3}\ncrba {crba_ns:.3}\ncycle {cycle_ns:.3}");
+            println!("cycle_world_rates {world_ns:.3}");
         }
     }
     Ok(())

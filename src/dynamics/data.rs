@@ -109,6 +109,10 @@ pub struct Data {
     pub(crate) a_w: Vec<Vector3<f64>>,
     /// Spatial linear acceleration of body `i`.
     pub(crate) a_v: Vec<Vector3<f64>>,
+    /// Whether `v_w`, `v_v`, `a_w`, `a_v` are those of the last
+    /// [`nonlinear_effects`](super::nonlinear_effects) (`q̈ = 0`; not of `rnea` or
+    /// `gravity_torque`), as [`point_bias_acceleration_from_nle`](super::point_bias_acceleration_from_nle) needs.
+    pub(crate) motion_of_nle: bool,
     /// Moment of the force transmitted through joint `i` (after the backward pass).
     pub(crate) f_n: Vec<Vector3<f64>>,
     /// Force transmitted through joint `i` (after the backward pass).
@@ -268,6 +272,7 @@ impl Data {
             v_v: z3.clone(),
             a_w: z3.clone(),
             a_v: z3.clone(),
+            motion_of_nle: false,
             f_n: z3.clone(),
             f_f: z3.clone(),
             tau: DVector::zeros(n),

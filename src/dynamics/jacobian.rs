@@ -59,7 +59,101 @@ pub fn point_bias_acceleration(data: &Data, point: &LinkPoint) -> Vector6<f64> {
     Vector6::new(a.x, a.y, a.z, dw.x, dw.y, dw.z)
 }
 
+/// `J̇ q̇` (6) of a point fixed on a body, as [`point_bias_acceleration`], from the body
+/// motion that [`nonlinear_effects`](super::nonlinear_effects) leaves in `data` (RNEA's
+/// forward pass at `q̈ = 0`, in the body's frame) instead of from
+/// [`forward_kinematics_derivatives`](super::forward_kinematics_derivatives): a controller
+/// that needs `h` and one point's `J̇ q̇` skips the world-frame rates of every body. Needs
+/// `forward_kinematics` and then `nonlinear_effects` at the same `q`.
+///
+/// In the world frame, with `ω`, `ω̇`, `v_o`, `a_o` the body's angular velocity and
+/// acceleration and its origin's velocity and spatial acceleration, and `r` the point's
+/// lever arm: `p̈ = a_o + ω̇ × r + ω × (v_o + ω × r) + g` (the pass carries gravity as the
+/// root's acceleration `−g`, taken off here), `ω̇` as is.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::{DVector, Vector3};
+/// use nullspace::dynamics::*;
+/// use nullspace::model::RobotModel;
+///
+/// let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+/// let model = RobotModel::from_urdf_file(path, "tool")?;
+/// let mut data = Data::new(&model);
+/// let q = DVector::from_vec(vec![0.3, -0.7, 1.1, -1.4, 0.5, 0.9, -2.0]);
+/// let qd = DVector::from_vec(vec![0.4, -0.2, 0.9, 0.1, -0.6, 0.3, 1.2]);
+/// let tool = model.frame_point(model.tip, Vector3::new(0.0, 0.02, 0.05));
+/// forward_kinematics(&model, &mut data, &q);
+/// nonlinear_effects(&model, &mut data, &q, &qd);
+/// let from_nle = point_bias_acceleration_from_nle(&model, &data, &tool);
+/// forward_kinematics_derivatives(&model, &mut data, &qd);
+/// let from_rates = point_bias_acceleration(&data, &tool);
+/// assert!((from_nle - from_rates).amax() < 1e-12);
+/// # Ok::<(), nullspace::model::ModelError>(())
+/// ```
+pub fn point_bias_acceleration_from_nle(
+    model: &RobotModel,
+    data: &Data,
+    point: &LinkPoint,
+) -> Vector6<f64> {
+    debug_assert!(
+        data.motion_of_nle,
+        "the body motion is not that of nonlinear_effects"
+    );
+    let b = point.body;
+    // The pass's frames are the kernel frames (`chain.rs`): `ko_r` takes them to the root.
+    let k = &data.ko_r[b];
+    let (w, dw) = (k * data.v_w[b], k * data.a_w[b]);
+    let (v_o, a_o) = (k * data.v_v[b], k * data.a_v[b]);
+    let r = data.o_r[b] * point.offset;
+    let a = a_o + dw.cross(&r) + w.cross(&(v_o + w.cross(&r))) + model.gravity;
+    Vector6::new(a.x, a.y, a.z, dw.x, dw.y, dw.z)
+}
+
 /// `J̇ q̇` (6) of the origin of frame `frame`. Needs `forward_kinematics_derivatives`.
 pub fn frame_bias_acceleration(model: &RobotModel, data: &Data, frame: FrameId) -> Vector6<f64> {
     point_bias_acceleration(data, &model.frame_point(frame, Vector3::zeros()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::{forward_kinematics, forward_kinematics_derivatives, nonlinear_effects};
+    use nalgebra::DVector;
+
+    /// `J̇ q̇` from RNEA's pass is the one from the world-frame rates (to rounding: 1e-12
+    /// relative to the largest term), at points off every body's origin of the LWR, the
+    /// branched test arm (tilted axes, a prismatic joint), the Panda and the turned test arm
+    /// (kernel frames turned by quarter and half turns), at varied states.
+    #[test]
+    fn bias_from_nle_is_the_bias_from_the_rates() {
+        let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
+        for (path, tip) in [
+            ("robots/lwr4.urdf", "tool"),
+            ("tests/fixtures/arm_branch.urdf", "tool"),
+            (panda, "panda_hand_tcp"),
+            ("tests/fixtures/turned_arm.urdf", "tool"),
+        ] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+            let model = RobotModel::from_urdf_file(&path, tip).expect("URDF loads");
+            let (n, mut data) = (model.nv(), Data::new(&model));
+            for s in 0..30 {
+                let x = |k: usize, a: f64| (a * (s * n + k) as f64).sin() * 2.5;
+                let q = DVector::from_fn(n, |k, _| x(k, 1.3));
+                let qd = DVector::from_fn(n, |k, _| x(k, 0.7));
+                forward_kinematics(&model, &mut data, &q);
+                nonlinear_effects(&model, &mut data, &q, &qd);
+                forward_kinematics_derivatives(&model, &mut data, &qd);
+                for body in 0..=n {
+                    let offset = Vector3::new(x(body, 0.3), x(body, 0.9), x(body, 1.7)) * 0.1;
+                    let point = LinkPoint { body, offset };
+                    let want = point_bias_acceleration(&data, &point);
+                    let got = point_bias_acceleration_from_nle(&model, &data, &point);
+                    let scale = want.amax().max(model.gravity.norm());
+                    assert!((got - want).amax() < 1e-12 * scale, "{path:?} body {body}");
+                }
+            }
+        }
+    }
 }

@@ -11,6 +11,7 @@
 //! | [`forward_kinematics_derivatives`] | body velocities and bias accelerations (q̈ = 0) | `forward_kinematics` |
 //! | [`point_jacobian`], [`frame_jacobian`] | a 6×n geometric Jacobian | `forward_kinematics` |
 //! | [`point_bias_acceleration`], [`frame_bias_acceleration`] | `J̇ q̇` (6) | `forward_kinematics_derivatives` |
+//! | [`point_bias_acceleration_from_nle`] | `J̇ q̇` (6) from RNEA's pass | `forward_kinematics`, then `nonlinear_effects` |
 //! | [`frame_kinematics`] | one frame's placement, Jacobian, `J q̇`, `J̇ q̇` in one sweep | — |
 //! | [`rnea`], [`nonlinear_effects`], [`gravity_torque`] | `tau`, `nle`, `g` | — |
 //! | [`crba`] | `m` (upper and lower triangle) | — |
@@ -41,8 +42,8 @@ pub use data::Data;
 pub use energy::{kinetic_energy, potential_energy};
 pub use frame_kinematics::{frame_kinematics, FrameMotion};
 pub use jacobian::{
-    frame_bias_acceleration, frame_jacobian, point_bias_acceleration, point_jacobian,
-    point_position, point_velocity,
+    frame_bias_acceleration, frame_jacobian, point_bias_acceleration,
+    point_bias_acceleration_from_nle, point_jacobian, point_position, point_velocity,
 };
 pub use kinematics::{forward_kinematics, forward_kinematics_derivatives};
 pub use rnea::{gravity_torque, nonlinear_effects, rnea};

@@ -217,11 +217,20 @@ pub fn rnea<'a>(
     update_local_with::<false>(model, data, q);
     forward(model, data, Some(qd), Some(qdd), true);
     backward(model, data);
+    data.motion_of_nle = false;
     &data.tau
 }
 
 /// Nonlinear effects `h = C(q, q̇) q̇ + g(q)` (n) into `data.nle` (RNEA with `q̈ = 0`).
-
+///
+/// Its forward pass leaves every body's velocity and acceleration at `q̈ = 0` in `data` (body
+/// frames, gravity as an upward acceleration of the root): after [`forward_kinematics`] at
+/// the same `q`, [`point_bias_acceleration_from_nle`] reads a point's `J̇ q̇` from them
+/// without [`forward_kinematics_derivatives`].
+///
+/// [`forward_kinematics`]: super::forward_kinematics
+/// [`forward_kinematics_derivatives`]: super::forward_kinematics_derivatives
+/// [`point_bias_acceleration_from_nle`]: super::point_bias_acceleration_from_nle
 pub fn nonlinear_effects<'a>(
     model: &RobotModel,
     data: &'a mut Data,
@@ -232,6 +241,7 @@ pub fn nonlinear_effects<'a>(
     forward(model, data, Some(qd), None, true);
     backward(model, data);
     data.nle.copy_from(&data.tau);
+    data.motion_of_nle = true;
     &data.nle
 }
 
@@ -245,5 +255,6 @@ pub fn gravity_torque<'a>(
     forward(model, data, None, None, true);
     backward(model, data);
     data.g.copy_from(&data.tau);
+    data.motion_of_nle = false;
     &data.g
 }
