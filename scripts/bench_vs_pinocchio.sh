@@ -133,8 +133,8 @@ rows = [("RNEA", med(pt["rnea"]), med(ot["rnea"])),
         ("full cycle", pin_cycle, med(ot["cycle"])),
         ("  world rates", pin_cycle, med(ot["cycle_world_rates"]))]
 print(f"\n{urdf} (results agree with Pinocchio's to 1e-9)")
-print(f"  {'kernel':<11} {'Pinocchio':>11} {'nullspace':>11} {'ratio':>7}")
+print(f"  {'kernel':<13} {'Pinocchio':>11} {'nullspace':>11} {'ratio':>7}")
 for name, p, o in rows:
-    print(f"  {name:<11} {p/1000:>9.3f}µs {o/1000:>9.3f}µs {o/p:>6.2f}×")
+    print(f"  {name:<13} {p/1000:>9.3f}µs {o/1000:>9.3f}µs {o/p:>6.2f}×")
 EOF
 done
