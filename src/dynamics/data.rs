@@ -110,8 +110,10 @@ pub struct Data {
     /// Spatial linear acceleration of body `i`.
     pub(crate) a_v: Vec<Vector3<f64>>,
     /// Whether `v_w`, `v_v`, `a_w`, `a_v` are those of the last
-    /// [`nonlinear_effects`](super::nonlinear_effects) (`q̈ = 0`; not of `rnea` or
-    /// `gravity_torque`), as [`point_bias_acceleration_from_nle`](super::point_bias_acceleration_from_nle) needs.
+    /// [`nonlinear_effects`](super::nonlinear_effects) at the `q` of the local placements
+    /// (`q̈ = 0`; `rnea` and `gravity_torque` leave other motions, new placements another
+    /// `q`), as [`point_bias_acceleration_from_nle`](super::point_bias_acceleration_from_nle)
+    /// needs (checked in debug builds).
     pub(crate) motion_of_nle: bool,
     /// Moment of the force transmitted through joint `i` (after the backward pass).
     pub(crate) f_n: Vec<Vector3<f64>>,

@@ -156,4 +156,27 @@ mod tests {
             }
         }
     }
+
+    /// In a debug build, reading `J̇ q̇` from a body motion that is not the nonlinear
+    /// effects' (here `rnea`'s, with `q̈ ≠ 0`) is caught; so is one of another `q`.
+    #[test]
+    #[cfg(debug_assertions)]
+    fn bias_from_nle_checks_where_the_motion_comes_from() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+        let model = RobotModel::from_urdf_file(path, "tool").expect("LWR URDF loads");
+        let (q, qd) = (DVector::from_element(7, 0.3), DVector::from_element(7, 0.5));
+        let tool = model.frame_point(model.tip, Vector3::zeros());
+        let mut data = Data::new(&model);
+        forward_kinematics(&model, &mut data, &q);
+        nonlinear_effects(&model, &mut data, &q, &qd);
+        assert!(data.motion_of_nle);
+        crate::dynamics::rnea(&model, &mut data, &q, &qd, &qd);
+        assert!(!data.motion_of_nle, "rnea's motion");
+        nonlinear_effects(&model, &mut data, &q, &qd);
+        forward_kinematics(&model, &mut data, &q.add_scalar(0.1));
+        assert!(!data.motion_of_nle, "placements of another q");
+        let panicked =
+            std::panic::catch_unwind(|| point_bias_acceleration_from_nle(&model, &data, &tool));
+        assert!(panicked.is_err());
+    }
 }

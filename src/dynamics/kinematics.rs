@@ -36,6 +36,8 @@ pub(crate) fn update_local_with<const ALIGNED_R: bool>(
     }
     local_placements::<ALIGNED_R>(model, data, q);
     data.local_q.set(q, ALIGNED_R);
+    // The body motion of the last nonlinear effects was that of another q.
+    data.motion_of_nle = false;
 }
 
 /// The joint transforms of [`update_local_with`], always evaluated.
