@@ -89,15 +89,7 @@ mod tests {
     /// turned by quarter and half turns: kernel frames), at varied states.
     #[test]
     fn one_sweep_gives_the_separate_kernels_values() {
-        let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
-        for (path, tip) in [
-            ("robots/lwr4.urdf", "tool"),
-            ("tests/fixtures/arm_branch.urdf", "tool"),
-            (panda, "panda_hand_tcp"),
-            ("tests/fixtures/turned_arm.urdf", "tool"),
-        ] {
-            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-            let model = RobotModel::from_urdf_file(&path, tip).expect("URDF loads");
+        for (_, model) in crate::dynamics::test_robots::four() {
             compare_on(&model);
         }
     }

@@ -128,15 +128,7 @@ mod tests {
     /// (kernel frames turned by quarter and half turns), at varied states.
     #[test]
     fn bias_from_nle_is_the_bias_from_the_rates() {
-        let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
-        for (path, tip) in [
-            ("robots/lwr4.urdf", "tool"),
-            ("tests/fixtures/arm_branch.urdf", "tool"),
-            (panda, "panda_hand_tcp"),
-            ("tests/fixtures/turned_arm.urdf", "tool"),
-        ] {
-            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-            let model = RobotModel::from_urdf_file(&path, tip).expect("URDF loads");
+        for (path, model) in crate::dynamics::test_robots::four() {
             let (n, mut data) = (model.nv(), Data::new(&model));
             for s in 0..30 {
                 let x = |k: usize, a: f64| (a * (s * n + k) as f64).sin() * 2.5;
@@ -151,14 +143,15 @@ mod tests {
                     let want = point_bias_acceleration(&data, &point);
                     let got = point_bias_acceleration_from_nle(&model, &data, &point);
                     let scale = want.amax().max(model.gravity.norm());
-                    assert!((got - want).amax() < 1e-12 * scale, "{path:?} body {body}");
+                    assert!((got - want).amax() < 1e-12 * scale, "{path} body {body}");
                 }
             }
         }
     }
 
-    /// In a debug build, reading `J̇ q̇` from a body motion that is not the nonlinear
-    /// effects' (here `rnea`'s, with `q̈ ≠ 0`) is caught; so is one of another `q`.
+    /// With debug assertions (this crate has them in the release profile, the tests' one),
+    /// reading `J̇ q̇` from a body motion that is not the nonlinear effects' (here `rnea`'s,
+    /// with `q̈ ≠ 0`) is caught; so is one of another `q`.
     #[test]
     #[cfg(debug_assertions)]
     fn bias_from_nle_checks_where_the_motion_comes_from() {

@@ -47,3 +47,29 @@ pub use jacobian::{
 };
 pub use kinematics::{forward_kinematics, forward_kinematics_derivatives};
 pub use rnea::{gravity_torque, nonlinear_effects, rnea};
+
+/// What the kernels' unit tests share.
+#[cfg(test)]
+pub(crate) mod test_robots {
+    use crate::model::RobotModel;
+
+    /// The LWR, the branched test arm (tilted axes, a prismatic joint, fixed joints), the
+    /// Panda and the turned test arm (joint frames turned by quarter and half turns: kernel
+    /// frames), each to its tool frame.
+    pub(crate) fn four() -> Vec<(&'static str, RobotModel)> {
+        let panda = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
+        [
+            ("robots/lwr4.urdf", "tool"),
+            ("tests/fixtures/arm_branch.urdf", "tool"),
+            (panda, "panda_hand_tcp"),
+            ("tests/fixtures/turned_arm.urdf", "tool"),
+        ]
+        .into_iter()
+        .map(|(path, tip)| {
+            let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+            let model = RobotModel::from_urdf_file(&file, tip).expect("URDF loads");
+            (path, model)
+        })
+        .collect()
+    }
+}
