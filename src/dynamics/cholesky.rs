@@ -14,7 +14,7 @@ pub struct NotPositiveDefinite {
     pub pivot: f64,
 }
 
-/// Factors `data.m` (from [`crba`](super::crba)) into `data.m_chol = L`, lower triangular.
+/// Factors `data.m` (from [`crba`](fn@super::crba)) into `data.m_chol = L`, lower triangular.
 pub fn factor_mass_matrix(data: &mut Data) -> Result<(), NotPositiveDefinite> {
     data.m_chol.copy_from(&data.m);
     cholesky_in_place(&mut data.m_chol)

@@ -119,7 +119,7 @@ pub struct Data {
     pub(crate) f_n: Vec<Vector3<f64>>,
     /// Force transmitted through joint `i` (after the backward pass).
     pub(crate) f_f: Vec<Vector3<f64>>,
-    /// Joint torques of the last [`rnea`](super::rnea) (n).
+    /// Joint torques of the last [`rnea`](fn@super::rnea) (n).
     pub tau: DVector<f64>,
     /// `C(q, q̇) q̇ + g(q)` of the last [`nonlinear_effects`](super::nonlinear_effects) (n).
     pub nle: DVector<f64>,

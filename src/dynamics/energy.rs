@@ -5,7 +5,7 @@ use nalgebra::DVector;
 use super::Data;
 use crate::model::RobotModel;
 
-/// Kinetic energy `½ q̇ᵀ M q̇` (J), with `data.m` from [`crba`](super::crba) at the same `q`.
+/// Kinetic energy `½ q̇ᵀ M q̇` (J), with `data.m` from [`crba`](fn@super::crba) at the same `q`.
 pub fn kinetic_energy(data: &Data, qd: &DVector<f64>) -> f64 {
     0.5 * qd.dot(&(&data.m * qd))
 }

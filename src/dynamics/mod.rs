@@ -1,4 +1,4 @@
-//! Rigid-body algorithms over a ([`RobotModel`], [`Data`]) pair.
+//! Rigid-body algorithms over a ([`RobotModel`](crate::model::RobotModel), [`Data`]) pair.
 //!
 //! [`Data`] is the preallocated workspace of one model: every algorithm writes its results
 //! into it and none allocates. Vectors of length `n` are joint-space (`q`, `q̇`, `τ`);
@@ -12,9 +12,9 @@
 //! | [`point_jacobian`], [`frame_jacobian`] | a 6×n geometric Jacobian | `forward_kinematics` |
 //! | [`point_bias_acceleration`], [`frame_bias_acceleration`] | `J̇ q̇` (6) | `forward_kinematics_derivatives` |
 //! | [`point_bias_acceleration_from_nle`] | `J̇ q̇` (6) from RNEA's pass | `forward_kinematics`, then `nonlinear_effects` |
-//! | [`frame_kinematics`] | one frame's placement, Jacobian, `J q̇`, `J̇ q̇` in one sweep | — |
-//! | [`rnea`], [`nonlinear_effects`], [`gravity_torque`] | `tau`, `nle`, `g` | — |
-//! | [`crba`] | `m` (upper and lower triangle) | — |
+//! | [`frame_kinematics`](fn@frame_kinematics) | one frame's placement, Jacobian, `J q̇`, `J̇ q̇` in one sweep | — |
+//! | [`rnea`](fn@rnea), [`nonlinear_effects`], [`gravity_torque`] | `tau`, `nle`, `g` | — |
+//! | [`crba`](fn@crba) | `m` (upper and lower triangle) | — |
 //! | [`factor_mass_matrix`], [`solve_mass_matrix`] | `m_chol` | `crba` |
 //! | [`coriolis_matrix`] | `c` | — |
 

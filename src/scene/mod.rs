@@ -2,7 +2,7 @@
 //!
 //! A scene file (TOML) names the robot, the engine settings, the tasks in priority order with
 //! their references, the controller, the source of `τ_msr`, the contact model and the
-//! obstacles; [`Scene::load`] checks all of it before a run, and [`run`] steps it (a
+//! obstacles; [`Scene::load`] checks all of it before a run, and [`run`](fn@run) steps it (a
 //! [`Runner`] one step at a time).
 
 mod engine_check;

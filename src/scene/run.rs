@@ -43,7 +43,7 @@ pub type Cause = Box<dyn std::error::Error + Send + Sync + 'static>;
 
 /// Why a run could not start or did not finish. The message names the scene and what
 /// failed; the cause, when there is one, is the [`source`](std::error::Error::source):
-/// print the whole line with [`error_chain`](crate::error_chain) (or `anyhow`'s `{:#}`).
+/// print the whole line with [`error_chain`](fn@crate::error_chain) (or `anyhow`'s `{:#}`).
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
     /// The scene cannot be run as given (bad input, found while building the run).

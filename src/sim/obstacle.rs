@@ -42,7 +42,7 @@ pub enum ObstacleMode {
     /// A loose dynamic body under gravity (e.g. resting on a link).
     Free,
     /// A virtual body that follows the driver pose exactly and collides with nothing: the
-    /// obstacle of the [`IdealContact`] model.
+    /// obstacle of the [`IdealContact`](super::IdealContact) model.
     Virtual,
 }
 

@@ -30,7 +30,7 @@ use super::obstacles::Obstacles;
 use super::SimError;
 
 /// The compliance of an obstacle's surface: when set, its contacts with the robot are soft
-/// tissue, `F = max(0, k δ + c δ̇)` of the penetration `δ` ([module docs](self)).
+/// tissue, `F = max(0, k δ + c δ̇)` of the penetration `δ` (the model: `src/sim/soft.rs`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Compliance {
     /// Contact stiffness `k` (N/m), > 0; e.g. 25 000 for a chest (25 N/mm).

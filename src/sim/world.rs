@@ -671,7 +671,7 @@ impl SimWorld {
     ///    was clamped;
     /// 2. `apply_ideal_contact`: the ideal contact force at the step's start, as a link force;
     /// 3. `save_step_start`: `q` at the step's start (where Rapier builds the contact Jacobians);
-    /// 4. `apply_soft_contacts`: the soft-tissue contact forces ([`SoftContacts`]) at the
+    /// 4. `apply_soft_contacts`: the soft-tissue contact forces (`SoftContacts`) at the
     ///    step's start;
     /// 5. the obstacle couplings (spring-damper to each obstacle's driver);
     /// 6. `joint_dynamics_torques`: URDF damping and friction at the step's start velocity;
@@ -793,7 +793,7 @@ impl SimWorld {
     }
 }
 
-/// Obstacles ([`Obstacles`](super::obstacles)): adding, driving, reading back.
+/// Obstacles (`Obstacles`, `src/sim/obstacles.rs`): adding, driving, reading back.
 impl SimWorld {
     /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
     /// collider per part, placed relative to the body as the part is in the obstacle frame;
@@ -886,7 +886,7 @@ impl SimWorld {
     }
 }
 
-/// Contacts on the robot's links ([`LinkContacts`](super::contacts)) and the joint torque
+/// Contacts on the robot's links (`LinkContacts`, `src/sim/contacts.rs`) and the joint torque
 /// they cause.
 impl SimWorld {
     /// The contacts on robot links after the last step.
@@ -953,7 +953,7 @@ impl SimWorld {
     }
 }
 
-/// The ideal contact ([`IdealContactModel`](super::ideal)).
+/// The ideal contact (`IdealContactModel`, `src/sim/ideal.rs`).
 impl SimWorld {
     /// Sets (or with `None` removes) the ideal contact model. Its obstacle's parts must
     /// be capsules or spheres.

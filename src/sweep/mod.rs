@@ -12,7 +12,7 @@
 //!    (a failure is a row with its error);
 //! 5. [`expect`]: each run's [`Expectation`]s are checked against its summary;
 //! 6. [`table`]: the rows → `summary.csv` ([`SummaryTable`]), merged across shards by
-//!    [`merge`]; [`report`] prints them sorted by a figure ([`figure`]: the named figures).
+//!    [`merge`]; [`report`] prints them sorted by a figure ([`figure`](mod@figure): the named figures).
 
 pub mod expect;
 pub mod figure;

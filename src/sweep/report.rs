@@ -49,7 +49,7 @@ pub fn sorted_rows(t: &SummaryTable, sort: Option<&str>) -> Result<Vec<usize>, S
     Ok(order)
 }
 
-/// The table as text: run, varied values, the sort figure and [`SHOWN`], then the status.
+/// The table as text: run, varied values, the sort figure and the `SHOWN` figures, then the status.
 pub fn print_table(t: &SummaryTable, sort: Option<&str>) -> Result<String, SweepError> {
     let order = sorted_rows(t, sort)?;
     let keys = t

@@ -4,7 +4,7 @@
 //!
 //! Drawn with plotters' bitmap backend; the font (DejaVu Sans) is embedded in the binary, so
 //! no system font is needed. Long series are decimated to [`MAX_POINTS`] points per line by
-//! min/max per bucket ([`decimate`]), so spikes survive. Time intervals with contact are
+//! min/max per bucket ([`decimate`](fn@decimate)), so spikes survive. Time intervals with contact are
 //! shaded.
 
 mod canvas;
