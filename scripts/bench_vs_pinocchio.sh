@@ -29,6 +29,11 @@
 # with the world-frame rates of every body (`forward_kinematics_derivatives`), as our
 # controller runs it, against the same Pinocchio cycle.
 #
+# The ratio is of those medians. "best process" is the ratio of each side's quietest
+# process (the lowest of its processes' medians): on a machine whose core is at times shared
+# with other work, our code (more instructions per clock cycle) slows more than Pinocchio's,
+# and a slow minute can cover one robot's rounds; the two columns apart say that happened.
+#
 # Environment: ROUNDS (default 10), BATCHES (5), CALLS (20000), CARGO_TARGET_DIR,
 # PINOCCHIO_CACHE (~/.cache/nullspace/pinocchio).
 set -euo pipefail
@@ -106,9 +111,10 @@ for spec in "${robots[@]}"; do
       "$HARNESS" "$urdf" "$tool" "$CALLS" "$BATCHES" >>"$OUT/pin" 2>"$OUT/pin.err" || { cat "$OUT/pin.err" >&2; exit 1; }
     fi
   done
-  python3 - "$urdf" "$OUT/pin" "$OUT/ours" <<'EOF'
+  python3 - "$urdf" "$OUT/pin" "$OUT/ours" "$BATCHES" <<'EOF'
 import statistics, sys
-urdf, pin_file, ours_file = sys.argv[1:]
+urdf, pin_file, ours_file, batches = sys.argv[1:]
+batches = int(batches)
 def parse(path):
     times, checks = {}, {}
     for line in open(path):
@@ -125,16 +131,21 @@ for name in pc:
     err = max(abs(x - y) for x, y in zip(a, b)) / scale if len(a) == len(b) else float("inf")
     if err > 1e-9:
         sys.exit(f"{urdf}: {name} differs from Pinocchio's (relative {err:.1e})")
-med = lambda xs: statistics.median(xs)
-pin_crba = min(med(pt["crba"]), med(pt["crba_world"]))
-pin_cycle = min(med(pt["cycle"]), med(pt["cycle_all_terms"]))
-rows = [("RNEA", med(pt["rnea"]), med(ot["rnea"])),
-        ("CRBA", pin_crba, med(ot["crba"])),
-        ("full cycle", pin_cycle, med(ot["cycle"])),
-        ("  world rates", pin_cycle, med(ot["cycle_world_rates"]))]
+med = statistics.median
+# Each process printed `batches` lines per kernel, processes one after the other: the
+# lowest of the processes' medians is the figure of the side's quietest process.
+best = lambda xs: min(med(xs[i:i + batches]) for i in range(0, len(xs), batches))
+def pick(stat, times, names):
+    return min(stat(times[n]) for n in names)
+rows = [("RNEA", ["rnea"], ["rnea"]),
+        ("CRBA", ["crba", "crba_world"], ["crba"]),
+        ("full cycle", ["cycle", "cycle_all_terms"], ["cycle"]),
+        ("  world rates", ["cycle", "cycle_all_terms"], ["cycle_world_rates"])]
 print(f"\n{urdf} (results agree with Pinocchio's to 1e-9)")
-print(f"  {'kernel':<13} {'Pinocchio':>11} {'nullspace':>11} {'ratio':>7}")
-for name, p, o in rows:
-    print(f"  {name:<13} {p/1000:>9.3f}µs {o/1000:>9.3f}µs {o/p:>6.2f}×")
+print(f"  {'kernel':<13} {'Pinocchio':>11} {'nullspace':>11} {'ratio':>7}   {'best process':>12}")
+for name, pins, ours in rows:
+    p, o = pick(med, pt, pins), pick(med, ot, ours)
+    pb, ob = pick(best, pt, pins), pick(best, ot, ours)
+    print(f"  {name:<13} {p/1000:>9.3f}µs {o/1000:>9.3f}µs {o/p:>6.2f}×   {ob/pb:>11.2f}×")
 EOF
 done
