@@ -418,7 +418,6 @@ impl Clik {
             });
         }
         let t = self.t;
-        let smooth = !self.law.task.breaks_in(t, t + dt);
         let mut law = Evaluation {
             law: &self.law,
             ws: &mut self.ws,
@@ -431,6 +430,7 @@ impl Clik {
             v: &mut self.qd,
             a: &self.qdd,
         };
+        let smooth = || !self.law.task.breaks_in(t, t + dt);
         self.integration.step(&mut law, smooth, step)?;
         self.t = t + dt;
         if !(self.q.iter().all(|x| x.is_finite()) && self.qd.iter().all(|x| x.is_finite())) {

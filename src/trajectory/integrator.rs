@@ -126,12 +126,13 @@ impl Integration {
         self.kind
     }
 
-    /// Takes `step`; `smooth`: whether the law is smooth in time over `(t, t + dt]`. The law
-    /// at the new state is the caller's to evaluate. Allocation-free.
+    /// Takes `step`; `smooth()`: whether the law is smooth in time over `(t, t + dt]`, asked
+    /// only by the method that needs it (ABM4). The law at the new state is the caller's to
+    /// evaluate. Allocation-free.
     pub(super) fn step(
         &mut self,
         law: &mut impl AccelerationLaw,
-        smooth: bool,
+        smooth: impl FnOnce() -> bool,
         step: Step,
     ) -> Result<(), ClikError> {
         match self.kind {
@@ -143,7 +144,7 @@ impl Integration {
             Integrator::Rk4 => rk4(&mut self.rk4, law, step),
             Integrator::Abm4 => {
                 let hist = &mut self.adams;
-                if !smooth {
+                if !smooth() {
                     // The points before the break do not continue past it.
                     hist.len = 0;
                     return rk4(&mut self.rk4, law, step);
@@ -302,7 +303,7 @@ mod tests {
         let (mut t, mut worst) = (0.0, 0.0_f64);
         law.eval(t, &q, &v, &mut a).unwrap();
         for _ in 0..steps {
-            int.step(&mut law, true, step(t, dt, &mut q, &mut v, &a))
+            int.step(&mut law, || true, step(t, dt, &mut q, &mut v, &a))
                 .unwrap();
             t += dt;
             law.eval(t, &q, &v, &mut a).unwrap();
@@ -356,7 +357,7 @@ mod tests {
             (0.02, true, 1),
         ];
         for (k, (dt, smooth, stored)) in steps.into_iter().enumerate() {
-            int.step(&mut law, smooth, step(t, dt, &mut q, &mut v, &a))
+            int.step(&mut law, || smooth, step(t, dt, &mut q, &mut v, &a))
                 .unwrap();
             t += dt;
             law.eval(t, &q, &v, &mut a).unwrap();
