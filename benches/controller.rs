@@ -28,6 +28,12 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Vector3};
 use nullspace::control::*;
+
+/// The engine's period: 1 ms in 4 substeps (the scenes' default).
+const PERIOD: ControlPeriod = ControlPeriod {
+    dt: 1e-3,
+    substeps: 4,
+};
 use nullspace::model::RobotModel;
 use nullspace::sim::{EngineConfig, ObstacleMode, ObstacleSpec, Proximity, SimWorld};
 
@@ -120,6 +126,59 @@ fn case2() -> ControllerConfig {
     }
 }
 
+/// The distribution of one bounded step's time over `count` random binding states (joints
+/// near their bounds and moving towards them, as in `tests/limits.rs`): median, p99, max,
+/// printed (criterion times one state; this finds the slow ones).
+fn worst_case(model: &RobotModel, name: &str, config: ControllerConfig, count: usize) {
+    let mut c =
+        Controller::with_limits(model, config, &LimitsConfig::all(), PERIOD).expect("limits");
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let n = model.nv();
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    let tau_msr = DVector::zeros(n);
+    let mut times = Vec::with_capacity(count);
+    let mut binding = 0;
+    for _ in 0..count {
+        for i in 0..n {
+            let l = &model.joints[i].limits;
+            let (lo, hi) = (l.lower + 0.05, l.upper - 0.05);
+            if uniform(0.0, 1.0) < 0.4 {
+                let (d, v) = (uniform(0.0, 0.03), uniform(0.0, 0.8) * l.velocity);
+                (q[i], qd[i]) = if uniform(0.0, 1.0) < 0.5 {
+                    (hi - d, v)
+                } else {
+                    (lo + d, -v)
+                };
+            } else {
+                (q[i], qd[i]) = (uniform(lo, hi), uniform(-0.3, 0.3) * l.velocity);
+            }
+        }
+        let _ = c.set_reference(0, Reference::position(Vector3::new(0.0, -0.39, 0.61)));
+        let start = std::time::Instant::now();
+        let out = c
+            .step(model, black_box(&q), black_box(&qd), &tau_msr)
+            .expect("step");
+        black_box(out.tau[0]);
+        times.push(start.elapsed().as_nanos() as f64 * 1e-3);
+        let r = c.limit_report().expect("limits");
+        binding += usize::from(r.active > 0 || r.scales.iter().any(|s| *s < 1.0));
+    }
+    times.sort_by(f64::total_cmp);
+    let at = |p: f64| times[((times.len() - 1) as f64 * p) as usize];
+    eprintln!(
+        "controller/{name} over {count} random states ({binding} binding): median {:.2} µs, p99 {:.2} µs, max {:.2} µs",
+        at(0.5),
+        at(0.99),
+        at(1.0)
+    );
+}
+
 /// Benchmarks `c.step` at the fixed state `[q, q̇, τ_msr]` under `name`.
 fn bounded_step(
     group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
@@ -181,8 +240,8 @@ fn bench(c: &mut Criterion) {
             black_box(out.tau[0]);
         })
     });
-    let limits = LimitsConfig::all(1e-3);
-    let mut c1l = Controller::with_limits(&model, case1(), &limits).expect("case I limits");
+    let limits = LimitsConfig::all();
+    let mut c1l = Controller::with_limits(&model, case1(), &limits, PERIOD).expect("case I limits");
     c1l.set_reference(
         0,
         Reference::Position {
@@ -243,6 +302,26 @@ fn bench(c: &mut Criterion) {
     group.bench_function("case2_step", |b| {
         step_in_turn(b, &mut c2, &model, &qs, &qd, &tau_msr)
     });
+    // Case II with every bound, joint 4 moving into its lower bound (−2.044 with the
+    // margin) at 0.8 rad/s from −2.02: the braking row binds and the impedance gives way.
+    let mut c2l = Controller::with_limits(&model, case2(), &limits, PERIOD).expect("limits");
+    c2l.set_reference(0, Reference::position(p_d)).expect("ref");
+    c2l.set_reference(1, Reference::joints(q.as_slice()))
+        .expect("ref");
+    let (mut q2, mut qd2) = (q.clone(), qd.clone());
+    (q2[3], qd2[3]) = (-2.02, -0.8);
+    c2l.step(&model, &q2, &qd2, &tau_msr).expect("step");
+    let r = c2l.limit_report().expect("limits");
+    assert!(
+        r.feasible && r.active > 0,
+        "case II binding state does not bind: {r:?}"
+    );
+    bounded_step(
+        &mut group,
+        "case2_step_limits_binding",
+        &mut c2l,
+        [&q2, &qd2, &tau_msr],
+    );
     // Reference: the dynamics update alone that every step performs first.
     let mut data = nullspace::dynamics::Data::new(&model);
     group.bench_function("dynamics_update", |b| {
@@ -272,6 +351,8 @@ fn bench(c: &mut Criterion) {
         });
     }
     group.finish();
+    worst_case(&model, "case1_step_limits_binding", case1(), 100_000);
+    worst_case(&model, "case2_step_limits_binding", case2(), 100_000);
 }
 
 fn avoidance_config() -> ControllerConfig {

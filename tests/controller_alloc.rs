@@ -8,6 +8,12 @@ use common::alloc::allocations;
 use nalgebra::DVector;
 use nullspace::control::*;
 
+/// The engine's period: 1 ms in 4 substeps (the scenes' default).
+const PERIOD: ControlPeriod = ControlPeriod {
+    dt: 1e-3,
+    substeps: 4,
+};
+
 fn pd(kind: &str) -> TaskConfig {
     let (kp, kd) = (Gain::Scalar(100.0), Gain::Scalar(20.0));
     let kind = match kind {
@@ -176,7 +182,7 @@ fn bounded_step_allocates_nothing() {
         TaskConfig::position("tool").kp(100.0).kd(20.0),
         TaskConfig::joints(&[5]).kp(81.0).kd(18.0),
     ]);
-    let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(1e-3)).unwrap();
+    let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(), PERIOD).unwrap();
     let q = DVector::from_column_slice(&[1.17, 0.0, 0.4, -1.57, 0.0, 2.08, 2.09]);
     let qd = DVector::from_column_slice(&[0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
     let tau_msr = DVector::zeros(7);

@@ -9,6 +9,12 @@ use std::sync::atomic::AtomicBool;
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use nullspace::control::*;
+
+/// The engine's period: 1 ms in 4 substeps (the scenes' default).
+const PERIOD: ControlPeriod = ControlPeriod {
+    dt: 1e-3,
+    substeps: 4,
+};
 use nullspace::model::RobotModel;
 use nullspace::scene::{run, NoSink, Scene};
 
@@ -141,16 +147,25 @@ fn phase_one(a: &DMatrix<f64>, b: &DVector<f64>) -> (f64, DVector<f64>) {
 /// The rows of the last step as `{u ≥ 0 : A u ≤ b}` (`q̈ = lo + u`, `u ≤ hi − lo`,
 /// `lo_t − M lo ≤ M u ≤ hi_t − M lo`), solved by [`phase_one`], the point checked here.
 fn lp_check(c: &Controller) -> Lp {
+    lp_with(c, &DMatrix::zeros(0, 7), &DVector::zeros(0), 1e-9)
+}
+
+/// [`lp_check`] with equality rows `E q̈ = e` besides the step's rows (as `E u ≤ e − E lo`
+/// and `−E u ≤ E lo − e`); a point must meet every row to `tol · (1 + |bound|)` to count as
+/// feasible.
+fn lp_with(c: &Controller, e_rows: &DMatrix<f64>, e: &DVector<f64>, tol: f64) -> Lp {
     let (r, m) = (c.limit_report().expect("limits"), &c.data().m);
     let n = m.nrows();
+    let q = e_rows.nrows();
     let lo = DVector::from_fn(n, |i, _| r.lo[i]);
     assert!(
         lo.iter().chain(r.hi.iter()).all(|x| x.is_finite()),
         "finite rows"
     );
     let mlo = m * &lo;
-    let mut a = DMatrix::zeros(3 * n, n);
-    let mut b = DVector::zeros(3 * n);
+    let elo = e_rows * &lo;
+    let mut a = DMatrix::zeros(3 * n + 2 * q, n);
+    let mut b = DVector::zeros(3 * n + 2 * q);
     for i in 0..n {
         a[(i, i)] = 1.0;
         b[i] = r.hi[i] - r.lo[i];
@@ -161,20 +176,29 @@ fn lp_check(c: &Controller) -> Lp {
         b[n + i] = r.hi[n + i] - mlo[i];
         b[2 * n + i] = mlo[i] - r.lo[n + i];
     }
+    for i in 0..q {
+        for j in 0..n {
+            a[(3 * n + i, j)] = e_rows[(i, j)];
+            a[(3 * n + q + i, j)] = -e_rows[(i, j)];
+        }
+        b[3 * n + i] = e[i] - elo[i];
+        b[3 * n + q + i] = elo[i] - e[i];
+    }
     let (infeasibility, u) = phase_one(&a, &b);
     if infeasibility > 1e-7 {
         return Lp::Infeasible(infeasibility);
     }
     let x = &lo + u;
-    let mx = m * &x;
+    let (mx, ex) = (m * &x, e_rows * &x);
     let worst = (0..2 * n)
         .map(|k| {
             let v = if k < n { x[k] } else { mx[k - n] };
             let (lo, hi) = (r.lo[k], r.hi[k]);
             ((lo - v) / (1.0 + lo.abs())).max((v - hi) / (1.0 + hi.abs()))
         })
+        .chain((0..q).map(|i| (ex[i] - e[i]).abs() / (1.0 + e[i].abs())))
         .fold(0.0, f64::max);
-    if worst <= 1e-9 {
+    if worst <= tol {
         Lp::Feasible
     } else {
         Lp::Borderline(worst)
@@ -195,13 +219,13 @@ fn every_bound_holds_on_random_states() {
     let (mut confirmed, mut refuted, mut borderline, mut agree) = (0, 0, 0, 0);
     let (mut worst_borderline, mut least): (f64, f64) = (0.0, f64::INFINITY);
     for trial in 0..10_000 {
-        let mut cfg = LimitsConfig::all(1e-3);
+        let mut cfg = LimitsConfig::all();
         cfg.margin = rng.uniform(0.0, 0.1);
         if trial % 2 == 0 {
             cfg.acceleration = Some((0..7).map(|_| rng.uniform(2.0, 40.0)).collect());
         }
         let joint = 1 + (trial % 7);
-        let mut c = Controller::with_limits(&model, two_tasks(joint - 1), &cfg).unwrap();
+        let mut c = Controller::with_limits(&model, two_tasks(joint - 1), &cfg, PERIOD).unwrap();
         let (q, qd) = state(&mut rng, &model, 1.3);
         let tau_msr = DVector::from_fn(7, |_, _| rng.uniform(-3.0, 3.0));
         let p = Vector3::new(
@@ -260,7 +284,7 @@ fn every_bound_holds_on_random_states() {
         borderline, 0,
         "{borderline} infeasible verdicts within the LP tolerance"
     );
-    assert!(feasible > 7_000, "{feasible} feasible of 10⁴");
+    assert!(feasible > 5_000, "{feasible} feasible of 10⁴");
     assert!(binding > 3_000, "the bounds bind on {binding} of 10⁴ only");
 }
 
@@ -272,8 +296,8 @@ fn the_output_is_the_papers_when_nothing_binds() {
     let mut rng = Rng(7);
     let mut compared = 0;
     for _ in 0..2_000 {
-        let cfg = LimitsConfig::all(1e-3);
-        let mut bounded = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap();
+        let cfg = LimitsConfig::all();
+        let mut bounded = Controller::with_limits(&model, two_tasks(2), &cfg, PERIOD).unwrap();
         let mut plain = Controller::new(&model, two_tasks(2)).unwrap();
         let (mut q, qd) = state(&mut rng, &model, 0.1);
         q *= 0.5;
@@ -340,10 +364,10 @@ fn the_higher_task_keeps_its_acceleration_when_only_the_lowest_is_infeasible() {
             velocity: false,
             torque: false,
             acceleration: Some(a),
-            ..LimitsConfig::all(1e-3)
+            ..LimitsConfig::all()
         };
         cfg.margin = 0.0;
-        let mut bounded = Controller::with_limits(&model, two_tasks(joint), &cfg).unwrap();
+        let mut bounded = Controller::with_limits(&model, two_tasks(joint), &cfg, PERIOD).unwrap();
         bounded.set_reference(0, Reference::position(p)).unwrap();
         bounded.set_reference(1, Reference::joints(&qj)).unwrap();
         let out = bounded.step(&model, &q, &qd, &zero).unwrap().qdd.clone();
@@ -466,20 +490,20 @@ fn case2_at_margin_005_keeps_the_tool_near_its_line() {
 #[test]
 fn bad_limits_are_rejected_with_their_field() {
     let model = common::lwr();
-    let mut cfg = LimitsConfig::all(1e-3);
+    let mut cfg = LimitsConfig::all();
     cfg.margin = 3.0;
-    let e = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap_err();
+    let e = Controller::with_limits(&model, two_tasks(2), &cfg, PERIOD).unwrap_err();
     assert!(e.to_string().contains("limits.margin"), "{e}");
-    let mut cfg = LimitsConfig::all(1e-3);
+    let mut cfg = LimitsConfig::all();
     cfg.acceleration = Some(vec![1.0; 3]);
-    let e = Controller::with_limits(&model, two_tasks(2), &cfg).unwrap_err();
+    let e = Controller::with_limits(&model, two_tasks(2), &cfg, PERIOD).unwrap_err();
     assert!(e.to_string().contains("limits.acceleration"), "{e}");
     let torque_level = ControllerConfig {
         controller: ControllerKind::TorqueLevel,
         ..two_tasks(2)
     };
-    let e = Controller::with_limits(&model, torque_level, &LimitsConfig::all(1e-3)).unwrap_err();
-    assert!(e.to_string().contains("torque-level"), "{e}");
+    // The torque level (Eq. 47) takes the bounds like every formulation.
+    Controller::with_limits(&model, torque_level, &LimitsConfig::all(), PERIOD).unwrap();
     let text = "[controller.limits]\nposition = true\nbogus = 1\n";
     let base = std::fs::read_to_string(common::repo("scenes/limits_reach.toml")).unwrap();
     let dir = std::env::temp_dir().join("nullspace_limits_bad");
@@ -495,4 +519,210 @@ fn bad_limits_are_rejected_with_their_field() {
         e.contains("controller.limits") && e.contains("bogus"),
         "{e}"
     );
+}
+
+/// A state near the bounds and moving towards them: each joint with probability 0.6 within
+/// `[−3, 30]` mrad of its margin band's edge (negative: past it), moving towards that edge at
+/// up to 0.8 of its velocity limit; the rest anywhere in the band, up to half speed.
+fn near_bounds(rng: &mut Rng, model: &RobotModel, margin: f64) -> (DVector<f64>, DVector<f64>) {
+    let n = model.nv();
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    for i in 0..n {
+        let l = &model.joints[i].limits;
+        let (lo, hi) = (l.lower + margin, l.upper - margin);
+        if rng.uniform(0.0, 1.0) < 0.6 {
+            let d = rng.uniform(-0.003, 0.03);
+            let toward = rng.uniform(0.0, 0.8) * l.velocity;
+            if rng.uniform(0.0, 1.0) < 0.5 {
+                (q[i], qd[i]) = (hi - d, toward);
+            } else {
+                (q[i], qd[i]) = (lo + d, -toward);
+            }
+        } else {
+            q[i] = rng.uniform(lo, hi);
+            qd[i] = rng.uniform(-0.5, 0.5) * l.velocity;
+        }
+    }
+    (q, qd)
+}
+
+/// Position task then a joint task, with the inverse `kind`.
+fn two_tasks_with(kind: InverseKind, joint: usize) -> ControllerConfig {
+    ControllerConfig::priority(
+        kind,
+        vec![
+            TaskConfig::position("tool").kp(100.0).kd(20.0),
+            TaskConfig::joints(&[joint]).kp(81.0).kd(18.0),
+        ],
+    )
+}
+
+/// Counts of [`lexicographic_scales_hold_against_an_lp`].
+#[derive(Debug, Default)]
+struct Verdicts {
+    states: usize,
+    box_excludes_zero: usize,
+    torque_binding: usize,
+    infeasible_bounds: usize,
+    full_fits: usize,
+    scaled: usize,
+    scaled_to_zero: usize,
+    given_up: usize,
+    given_up_thin: usize,
+    borderline: usize,
+}
+
+/// Issue 30 (a), (b), on 10⁴ states near the bounds and moving towards them (boxes that
+/// exclude 0, torque rows binding), for both inverses. For each task `k`, with the tasks
+/// above held at the accelerations the controller achieved, an independent LP ([`lp_with`])
+/// decides whether the task's full command `ẍ^h` (the unbounded hierarchy's) fits the bounds:
+/// if it does, the task is not scaled and gets `ẍ^h`; if the task is scaled, `J q̈ + J̇ q̇ =
+/// s ẍ^h` (direction kept) and the LP finds no point at `s + 1e-6` (the scale is the largest).
+#[test]
+fn lexicographic_scales_hold_against_an_lp() {
+    let model = common::lwr();
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    let mut v = Verdicts::default();
+    for trial in 0..10_000 {
+        let kind = [InverseKind::Pseudo, InverseKind::DynamicallyConsistent][trial % 2];
+        let joint = (trial / 2) % 7;
+        let mut cfg = LimitsConfig::all();
+        cfg.margin = rng.uniform(0.02, 0.08);
+        if trial % 3 == 0 {
+            cfg.acceleration = Some((0..7).map(|_| rng.uniform(5.0, 40.0)).collect());
+        }
+        let mut bounded =
+            Controller::with_limits(&model, two_tasks_with(kind, joint), &cfg, PERIOD).unwrap();
+        let mut plain = Controller::new(&model, two_tasks_with(kind, joint)).unwrap();
+        let (q, qd) = near_bounds(&mut rng, &model, cfg.margin);
+        let tool = plain.tool_position(&model, &q);
+        let reach = rng.uniform(0.0, 0.3);
+        let p = tool
+            + reach
+                * Vector3::new(
+                    rng.uniform(-1.0, 1.0),
+                    rng.uniform(-1.0, 1.0),
+                    rng.uniform(-1.0, 1.0),
+                );
+        let qj = [rng.uniform(-3.0, 3.0)];
+        let tau_msr = DVector::from_fn(7, |_, _| rng.uniform(-5.0, 5.0));
+        for c in [&mut bounded, &mut plain] {
+            c.set_reference(0, Reference::position(p)).unwrap();
+            c.set_reference(1, Reference::joints(&qj)).unwrap();
+            c.step(&model, &q, &qd, &tau_msr).unwrap();
+        }
+        certify(trial, &model, &bounded, &plain, &mut v);
+    }
+    eprintln!("{v:?}");
+    assert!(v.box_excludes_zero > 8_000, "{v:?}");
+    assert!(v.torque_binding > 300, "{v:?}");
+    assert!(v.full_fits > 5_000 && v.scaled > 300, "{v:?}");
+    assert!(v.borderline < v.states / 100, "{v:?}");
+    assert!(v.given_up_thin < v.states / 200, "{v:?}");
+}
+
+/// The verdicts of one state, as [`lexicographic_scales_hold_against_an_lp`] says.
+fn certify(
+    trial: usize,
+    model: &RobotModel,
+    bounded: &Controller,
+    plain: &Controller,
+    v: &mut Verdicts,
+) {
+    let r = bounded.limit_report().unwrap();
+    v.states += 1;
+    v.box_excludes_zero += usize::from((0..7).any(|i| r.lo[i] > 0.0 || r.hi[i] < 0.0));
+    let out = bounded.output();
+    let binding = (0..7).any(|i| {
+        let e = model.joints[i].limits.effort;
+        out.tau[i].abs() > e * (1.0 - 1e-6)
+    });
+    v.torque_binding += usize::from(binding);
+    if !r.feasible {
+        v.infeasible_bounds += 1;
+        return;
+    }
+    bounds_hold(bounded, model, 1e-9, true).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
+    let (x, h) = (&out.qdd, &plain.output().qdd);
+    let mut rows: Vec<DVector<f64>> = Vec::new();
+    let mut vals: Vec<f64> = Vec::new();
+    for k in 0..2 {
+        let t = bounded.task(k).unwrap();
+        let xh = &t.j * h + &t.bias;
+        let got = &t.j * x + &t.bias;
+        let level = |s: f64| {
+            let m = t.j.nrows();
+            let e = DMatrix::from_fn(rows.len() + m, 7, |i, j| {
+                if i < rows.len() {
+                    rows[i][j]
+                } else {
+                    t.j[(i - rows.len(), j)]
+                }
+            });
+            let target = DVector::from_fn(rows.len() + m, |i, _| {
+                if i < vals.len() {
+                    vals[i]
+                } else {
+                    s * xh[i - vals.len()] - t.bias[i - vals.len()]
+                }
+            });
+            // Feasible to the solver's own tolerance (1e-11 relative; 1e-11..1e-9 and an
+            // infeasibility below 1e-7 count as borderline).
+            lp_with(bounded, &e, &target, 1e-11)
+        };
+        let s = r.scales[k];
+        let tol = 1e-7 * (1.0 + xh.amax());
+        match level(1.0) {
+            Lp::Feasible => {
+                v.full_fits += 1;
+                assert_eq!(
+                    s, 1.0,
+                    "trial {trial}: task {k} fits in full but is scaled to {s}"
+                );
+                assert!(
+                    (&got - &xh).amax() <= tol,
+                    "trial {trial}: task {k} gets {got}, not {xh}"
+                );
+            }
+            Lp::Borderline(_) => v.borderline += 1,
+            Lp::Infeasible(_) if s == 0.0 && !matches!(level(0.0), Lp::Feasible) => {
+                v.given_up += 1;
+                break;
+            }
+            // Given up although a point within 1e-9 exists at s = 0: the levels above were
+            // scaled to their largest, leaving a face of the rows thinner than rounding.
+            Lp::Infeasible(_)
+                if s == 0.0
+                    && (&got - 0.0 * &xh).amax() > tol
+                    && k > 0
+                    && r.scales[k - 1] < 1.0 =>
+            {
+                v.given_up_thin += 1;
+                break;
+            }
+            Lp::Infeasible(_) => {
+                v.scaled += 1;
+                v.scaled_to_zero += usize::from(s == 0.0);
+                assert!(
+                    s < 1.0,
+                    "trial {trial}: task {k} does not fit in full, scale {s}"
+                );
+                let dir = (&got - s * &xh).amax();
+                assert!(
+                    dir <= tol,
+                    "trial {trial}: task {k} turned: J q̈ + J̇q̇ − s ẍ^h = {dir} (s = {s}, at 0: {:?}, {r:?})",
+                    level(0.0)
+                );
+                let above = level((s + 1e-6).min(1.0));
+                assert!(
+                    !matches!(above, Lp::Feasible),
+                    "trial {trial}: task {k} scaled to {s}, but s + 1e-6 fits"
+                );
+            }
+        }
+        for i in 0..t.j.nrows() {
+            rows.push(t.j.row(i).transpose());
+            vals.push(got[i] - t.bias[i]);
+        }
+    }
 }

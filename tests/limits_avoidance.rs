@@ -7,6 +7,12 @@ mod common;
 use common::alloc::allocations;
 use nalgebra::{DVector, Vector3};
 use nullspace::control::*;
+
+/// The engine's period: 1 ms in 4 substeps (the scenes' default).
+const PERIOD: ControlPeriod = ControlPeriod {
+    dt: 1e-3,
+    substeps: 4,
+};
 use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::RobotModel;
 
@@ -97,9 +103,9 @@ fn with_avoidance_the_output_is_the_hierarchys_when_nothing_binds() {
         velocity: false,
         torque: false,
         acceleration: Some(vec![1e6; 7]),
-        ..LimitsConfig::all(1e-3)
+        ..LimitsConfig::all()
     };
-    let mut bounded = Controller::with_limits(&model, avoidance_config(), &cfg).unwrap();
+    let mut bounded = Controller::with_limits(&model, avoidance_config(), &cfg, PERIOD).unwrap();
     let mut plain = Controller::new(&model, avoidance_config()).unwrap();
     let mut active = 0;
     for _ in 0..200 {
@@ -143,9 +149,10 @@ fn with_avoidance_binding_bounds_hold_and_the_task_above_keeps_its_acceleration(
             torque: false,
             margin: 0.0,
             acceleration: Some(a.clone()),
-            ..LimitsConfig::all(1e-3)
+            ..LimitsConfig::all()
         };
-        let mut bounded = Controller::with_limits(&model, avoidance_config(), &cfg).unwrap();
+        let mut bounded =
+            Controller::with_limits(&model, avoidance_config(), &cfg, PERIOD).unwrap();
         let out = step(&mut bounded, &model, &x).qdd;
         for i in 0..7 {
             assert!(
@@ -185,9 +192,9 @@ fn a_bounded_step_with_avoidance_allocates_nothing() {
     let x = Case { d: 0.02, ..x };
     let cfg = LimitsConfig {
         acceleration: Some(vec![0.5; 7]),
-        ..LimitsConfig::all(1e-3)
+        ..LimitsConfig::all()
     };
-    let mut c = Controller::with_limits(&model, avoidance_config(), &cfg).unwrap();
+    let mut c = Controller::with_limits(&model, avoidance_config(), &cfg, PERIOD).unwrap();
     prepare(&mut c, &model, &x);
     let zero = DVector::zeros(7);
     c.step(&model, &x.q, &x.qd, &zero).unwrap();

@@ -509,6 +509,10 @@ fn trace_step(
         contact_active: false,
         measured: None,
         extra: &[],
-        limits: Some(LimitStatus { active, scales }),
+        limits: Some(LimitStatus {
+            active,
+            infeasible: false,
+            scales,
+        }),
     });
 }

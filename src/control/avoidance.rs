@@ -317,55 +317,6 @@ fn missing() -> ControlError {
     ControlError::Unsupported("avoidance workspace missing".into())
 }
 
-/// The factors of avoidance task `k` under the projector `n_before` (`N_{k−1}`), for a
-/// resolution that re-evaluates the task's command on other accelerations above it
-/// (`control::bounded`): `J̄ = J N_{k−1}` into the task's `jbar`, the Cholesky factor of
-/// `J̄ᵀH²J̄ + λ²I`, and, with `projector`, `nproj ← N_{k−1} − (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄`.
-/// `nproj` holds `N_{k−1}` on entry. Nothing is done when no pair is active (`N_k = N_{k−1}`).
-pub(crate) fn factor_level(
-    cd: &mut ControllerData,
-    k: usize,
-    av: &Avoidance,
-    projector: bool,
-) -> Result<(), ControlError> {
-    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
-    let ad = td.avoidance.as_mut().ok_or_else(missing)?;
-    if !ad.any_active() {
-        return Ok(());
-    }
-    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
-    weighted_gram(ad, &work.jbar);
-    factor_damped(ad, av.damping)?;
-    if projector {
-        weighted_projection(ad);
-        cd.nproj -= &ad.p;
-    }
-    Ok(())
-}
-
-/// `q̈_k` of avoidance task `k` on top of the acceleration `above` of the levels above,
-/// from the factors of [`factor_level`]: `rhs = a − J̇q̇ − J above` into the task's `rhs`,
-/// then `out = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² max(0, rhs)` (0 when no pair is active).
-pub(crate) fn level_acceleration(
-    cd: &mut ControllerData,
-    k: usize,
-    above: &DVector<f64>,
-    out: &mut DVector<f64>,
-) -> Result<(), ControlError> {
-    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
-    let ad = td.avoidance.as_mut().ok_or_else(missing)?;
-    if !ad.any_active() {
-        ad.s.fill(0.0);
-        out.fill(0.0);
-        return Ok(());
-    }
-    work.rhs.copy_from(&td.command);
-    work.rhs -= &td.bias;
-    work.rhs.gemv(-1.0, &td.j, above, 1.0);
-    weighted_step(ad, &work.jbar, &work.rhs, out);
-    Ok(())
-}
-
 /// The Cholesky factor of `J̄ᵀH²J̄ + λ²I` (`ad.b` set) into `ad.chol`.
 fn factor_damped(ad: &mut AvoidanceData, damping: f64) -> Result<(), ControlError> {
     let lambda2 = damping * damping;

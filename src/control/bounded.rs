@@ -1,75 +1,70 @@
-//! The bounded resolution: the paper's hierarchy with the joint bounds of
-//! [`LimitsConfig`](super::LimitsConfig) kept at the top, the saturation in the null space
-//! of Flacco, De Luca and Khatib (IEEE T-RO 31(3), 2015) generalised from boxes on `q̈` to
-//! any constraint row (the torque rows `M_i q̈ ∈ [τ_min − b, τ_max − b]`).
+//! The bounded resolution: the joint bounds of [`LimitsConfig`](super::LimitsConfig) kept
+//! above every task, each task scaled lexicographically — the largest scale the bounds and
+//! the levels above allow, found exactly (an LP per level), and only when its full command
+//! does not fit.
 //!
-//! Stages of one step (only when the hierarchy's `q̈_c` violates a bound; otherwise `q̈_c`
-//! is left bit for bit as it is):
-//! 1. *bounds*: the viable acceleration box and the torque rows ([`Bounds`]);
-//! 2. *base*: the nearest feasible acceleration (min `‖q̈‖` or, with `#`, min `‖q̈‖_M`)
-//!    by a dual active-set QP ([`NearestFeasible`]); its active rows start the working set `W`;
-//! 3. *levels*: the constraint layer `C_W q̈ = d_W` is a top-priority equality task (same
-//!    inverse kind as the hierarchy, so `#` keeps its dynamic consistency), and the paper's
-//!    tasks are resolved below it. Level by level (task 0 first), the partial acceleration
-//!    `q̈^(k) = q̈^(k−1) + s_k q̈_k` is checked; the most violated row is added to `W` if that
-//!    costs no task at or above `k` any rank (then all levels are re-resolved), else task
-//!    `k`'s contribution is scaled by the largest `s_k ∈ [0, 1]` that keeps every bound.
-//!    Since `q̈^(k−1)` is feasible, `s_k = 0` always is: the output meets every bound
-//!    whenever the bounds alone can be met.
+//! The paper's hierarchy (`priority`, `torque_level`) runs first and gives `q̈_h` and each
+//! level's task acceleration `ẍ_k^h = J_k q̈_h + J̇_k q̇` (the task's command `ẍ_kc` when the
+//! task is regular and undamped; the damped, posture-shaped or least-squares value the paper
+//! gives otherwise). If `q̈_h` meets every row it is the output, bit for bit. Otherwise, in
+//! the coordinates `ξ = Lᵀ q̈` of the inverse's metric (`M = L Lᵀ` for `#` and the torque
+//! level; `ξ = q̈` for `†`), stage by stage:
 //!
-//! An avoidance task (`control::avoidance`) is a level like any other, resolved by its own
-//! activation-weighted damped inverse under `N_{k−1}` (which includes the constraint layer's
-//! projector): its `q̈_k = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² max(0, a − J̇q̇ − J q̈^(k−1))` is scaled by
-//! `s_k` like any task's, and since its inverse has no rank to lose, adding a row to `W`
-//! never counts as costing it rank.
+//! 1. *bounds*: the viable acceleration box and the torque rows ([`Bounds`]); if no
+//!    acceleration meets them all, the box rows are widened by the least uniform amount `t`
+//!    that the torque rows allow (an LP: torque rows hard, then the least violation of the
+//!    box), and the step is reported infeasible ([`LimitReport::relaxation`]);
+//! 2. *levels*: from the highest, level `k` narrows the set of accelerations that keep the
+//!    levels above (`ξ = p + Z y`, [`Subspace`]) by its rows
+//!    `J_k q̈ + J̇_k q̇ = s_k ẍ_k^h` with the largest `s_k ∈ [0, 1]` for which some point of
+//!    the narrowed set meets every row: first `s_k = 1` is tried (a nearest-point QP,
+//!    [`NearestFeasible`]), and only if it fails is `max s` solved ([`Simplex`], from the
+//!    QP's point of the set with `s` free). A scaled task keeps its direction; a task whose
+//!    full command fits is never scaled. A level that no `s ∈ [0, 1]` fits (the bounds force
+//!    its coordinates to move) is left free, reported with scale 0;
+//! 3. *projection*: the output is the point of the final set nearest to `q̈_h` in the
+//!    metric (`‖q̈ − q̈_h‖_M` for `#`): what the null-space tasks below the last level
+//!    (impedances, Eq. 23's damping, the avoidance rows) asked for, as close as the bounds
+//!    and the levels allow.
 //!
-//! Scaling multiplies what task `k` adds, `q̈_k = J̄_k^*(ẍ_kc − J̇_k q̇ − J_k q̈^(k−1))`
-//! (+ its posture term), by `s_k`: the correction it asks of its own coordinates is
-//! shortened, never turned. Tasks above `k` keep their accelerations (`J̄_k^*` maps into the
-//! null space of every row above), tasks below resolve in what is left.
+//! Nothing here repeats the hierarchy: the levels are read from the tasks' `J`, drift and
+//! the hierarchy's own output, so every formulation (Eq. 14–17, 23, 30–31, 32–41, 47,
+//! implicit damping) is bounded the same way.
 
 use nalgebra::{DMatrix, DVector};
 
-use super::avoidance;
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::feasible::NearestFeasible;
-use super::inverse::{Damping, GeneralizedInverse, InverseKind};
 use super::limits::{Bounds, LimitsModel};
-use super::linalg::{gemm, solve_lower, solve_lower_transpose};
+use super::linalg::{solve_lower, solve_lower_transpose};
 use super::priority::StepInput;
+use super::simplex::Simplex;
+use super::subspace::Subspace;
 use super::task::Spec;
 use super::ControlError;
 
 /// A bound counts as met within `BOUND_TOL · (1 + |bound|)`.
 pub const BOUND_TOL: f64 = 1e-10;
 
-/// A row joins the working set only if the constraint layer stays this well conditioned
-/// (smallest over largest singular value of `C_W`): rows nearly dependent on `W` would be
-/// met only roughly by the rank-thresholded inverse.
-pub const LAYER_CONDITION: f64 = 1e-6;
-
-/// A row joins the working set only if every PD task at or above the level being resolved
-/// keeps at least this fraction of its unconstrained conditioning: the smallest singular
-/// value of `J̄_k` below the constraint layer over that of the hierarchy's own `J̄_k`
-/// (`W = ∅`). Otherwise the level is scaled instead. Holding a joint can leave a task of full
-/// rank but nearly singular (`case2_engine_msr_limits` at margin 0.05: σ_min 6e-4 of 0.256
-/// with joints 4 and 6 held), and its undamped inverse then asks for accelerations that kick
-/// the task off; a rank test alone (tolerance 1e-9) accepts such rows.
-pub const TASK_CONDITION: f64 = 0.01;
+/// A scaled task's scale is the largest to this: nothing fits `SCALE_STEP` above it.
+pub const SCALE_STEP: f64 = 1e-7;
 
 /// What the bounds did at the last step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitReport {
-    /// Joints with an acceleration or torque row held at its bound (n).
+    /// Joints with an acceleration or torque row at its bound (n).
     pub joints: Vec<bool>,
     /// Their number.
     pub active: usize,
-    /// Scale of each task's contribution (L; 1 = unscaled).
+    /// Scale `s_k` of each task's acceleration (L; 1 = its full command, 0 also for a level
+    /// no scale fits).
     pub scales: Vec<f64>,
-    /// Whether the bounds could all be met (false: the torque rows alone were kept, or the
-    /// hierarchy's output was left as it is).
+    /// Whether the bounds could all be met (false: the box rows were widened by
+    /// [`LimitReport::relaxation`]).
     pub feasible: bool,
+    /// How far the box rows were widened (rad/s², 0 when feasible).
+    pub relaxation: f64,
     /// The constraint rows of the step: acceleration box (n), then torque rows (n).
     pub lo: DVector<f64>,
     /// Upper bounds of the rows (2n).
@@ -83,51 +78,56 @@ pub(crate) struct LimitsData {
     pub bounds: Bounds,
     /// The report of the last step.
     pub report: LimitReport,
-    /// Working set: row and side (`true` = upper), at most n.
-    w: Vec<(usize, bool)>,
-    /// Whether row `r` is in the working set (2n).
-    in_w: Vec<bool>,
-    /// Rows left out of the base QP (2n; none: unbounded rows are ±∞).
+    /// The 2n constraint rows in `ξ` as columns (n×2n): `L⁻¹ e_i`, then `L_iᵀ` (metric `M`),
+    /// or `e_i`, `M_iᵀ`.
+    rows: DMatrix<f64>,
+    /// Their bounds (2n), the box widened when relaxed.
+    lo: DVector<f64>,
+    hi: DVector<f64>,
+    /// A problem's rows in its own variables, as columns ((n+1) × (3n+1)), and bounds.
+    at: DMatrix<f64>,
+    plo: DVector<f64>,
+    phi: DVector<f64>,
+    /// Rows left out of a QP (3n+1).
     skip: Vec<bool>,
-    /// `C_W` padded with zero rows (n×n) and `d_W` (n).
-    cmat: DMatrix<f64>,
-    dvec: DVector<f64>,
-    /// Inverse of the constraint layer (n×n).
-    layer: GeneralizedInverse,
-    /// Rank of the constraint layer.
-    layer_rank: usize,
-    /// `C_W^* d_W` (n): the base acceleration.
-    base: DVector<f64>,
-    /// The rows of the base QP in its coordinates, as columns (`Aᵀ`, n×2n).
-    a_qp_t: DMatrix<f64>,
-    /// The base QP.
+    /// The rows' values at the problem's origin (3n+1), and along `ξ₁` (2n).
+    shift: DVector<f64>,
+    along: DVector<f64>,
+    /// The nearest-point QP and the scale LP ((n+1) variables).
     qp: NearestFeasible,
-    /// `N_{k−1}` of every task below the constraint layer (L, n×n).
-    n_before: Vec<DMatrix<f64>>,
-    /// The posture term of Eq. (30) of every task (L, n; 0 when none).
-    post: Vec<DVector<f64>>,
-    /// Rank of every PD task's `J̄_k` under the current `W` (L), and before the last try.
-    rank: Vec<usize>,
-    rank_prev: Vec<usize>,
-    /// Smallest singular value of every PD task's `J̄_k` under the current `W`, measured as
-    /// the hierarchy's `TaskData::sigma` (L; NaN for the other levels).
-    sigma: Vec<f64>,
-    /// `q̈^(k)`, `q̈^(k−1)`, `q̈_k` of the level last replayed, `M x` scratch (n each).
-    qdd: DVector<f64>,
-    prev: DVector<f64>,
-    contrib: DVector<f64>,
+    lp: Simplex,
+    /// The set that keeps the levels fixed so far.
+    sub: Subspace,
+    /// A level's rows in `ξ` as columns (n × m_max), `c₀ = −J̇q̇`, `c₁ = ẍ^h` (m_max).
+    level: DMatrix<f64>,
+    c0: DVector<f64>,
+    c1: DVector<f64>,
+    /// `q̈_h` in `ξ` (n); a point known to meet every row (n); the answer in `ξ` (n).
+    xi_h: DVector<f64>,
+    xi_ok: DVector<f64>,
+    xi: DVector<f64>,
+    /// Scratch: `M x` (n), a start point (n+1), a reference (n).
     mx: DVector<f64>,
-    mdx: DVector<f64>,
-    tmp: DVector<f64>,
-    /// The step's `q`, `q̇` (n), for the posture term of Eq. (30).
-    q: DVector<f64>,
-    qd: DVector<f64>,
+    start: DVector<f64>,
+    yref: DVector<f64>,
+    /// `L⁻¹` (n×n), for the box rows in `ξ`.
+    linv: DMatrix<f64>,
+    /// Whether the metric is `M` (`#`, torque level) rather than the identity (`†`).
+    weighted: bool,
 }
 
 impl LimitsData {
     /// Buffers for `cm` (n joints, its tasks).
     pub fn new(cm: &ControllerModel) -> Self {
-        let (n, l) = (cm.n, cm.tasks.len());
+        let m_max = cm.tasks.iter().map(|t| t.m).max().unwrap_or(1);
+        let weighted = cm.kind != Some(super::inverse::InverseKind::Pseudo);
+        Self::sized(cm.n, cm.tasks.len(), m_max, weighted)
+    }
+
+    /// Buffers for `n` joints, `l` tasks of at most `m_max` rows, metric `M` or `I`.
+    fn sized(n: usize, l: usize, m_max: usize, weighted: bool) -> Self {
+        let m_max = m_max.max(1);
+        let k = 3 * n + 1;
         Self {
             bounds: Bounds::new(n),
             report: LimitReport {
@@ -135,100 +135,110 @@ impl LimitsData {
                 active: 0,
                 scales: vec![1.0; l],
                 feasible: true,
+                relaxation: 0.0,
                 lo: DVector::zeros(2 * n),
                 hi: DVector::zeros(2 * n),
             },
-            w: Vec::with_capacity(n),
-            in_w: vec![false; 2 * n],
-            skip: vec![false; 2 * n],
-            cmat: DMatrix::zeros(n, n),
-            dvec: DVector::zeros(n),
-            layer: GeneralizedInverse::new(n, n),
-            layer_rank: 0,
-            base: DVector::zeros(n),
-            a_qp_t: DMatrix::zeros(n, 2 * n),
-            qp: NearestFeasible::new(n),
-            n_before: (0..l).map(|_| DMatrix::zeros(n, n)).collect(),
-            post: (0..l).map(|_| DVector::zeros(n)).collect(),
-            rank: vec![0; l],
-            rank_prev: vec![0; l],
-            sigma: vec![f64::NAN; l],
-            qdd: DVector::zeros(n),
-            prev: DVector::zeros(n),
-            contrib: DVector::zeros(n),
+            rows: DMatrix::zeros(n, 2 * n),
+            lo: DVector::zeros(2 * n),
+            hi: DVector::zeros(2 * n),
+            at: DMatrix::zeros(n + 1, k),
+            plo: DVector::zeros(k),
+            phi: DVector::zeros(k),
+            skip: vec![false; k],
+            shift: DVector::zeros(k),
+            along: DVector::zeros(2 * n),
+            qp: {
+                let mut qp = NearestFeasible::new(n + 1);
+                // Tolerances relative to the rows' own bounds, not to the shifted ones.
+                qp.scale = DVector::zeros(k);
+                qp.scaled = true;
+                qp
+            },
+            lp: Simplex::new(n + 1),
+            sub: Subspace::new(n, m_max),
+            level: DMatrix::zeros(n, m_max),
+            c0: DVector::zeros(m_max),
+            c1: DVector::zeros(m_max),
+            xi_h: DVector::zeros(n),
+            xi_ok: DVector::zeros(n),
+            xi: DVector::zeros(n),
             mx: DVector::zeros(n),
-            mdx: DVector::zeros(n),
-            tmp: DVector::zeros(n),
-            q: DVector::zeros(n),
-            qd: DVector::zeros(n),
+            start: DVector::zeros(n + 1),
+            yref: DVector::zeros(n),
+            linv: DMatrix::zeros(n, n),
+            weighted,
         }
     }
 }
 
-/// Keeps `cd.qdd` (the hierarchy's `q̈_c`) within the bounds, as the module doc says.
+/// Keeps `cd.qdd` (the hierarchy's `q̈_h`) within the bounds, as the module doc says.
+/// Returns whether it changed `cd.qdd`.
 pub(crate) fn enforce(
     cm: &ControllerModel,
     lm: &LimitsModel,
     cd: &mut ControllerData,
     ld: &mut LimitsData,
-    kind: InverseKind,
     x: &StepInput,
-) -> Result<(), ControlError> {
+) -> Result<bool, ControlError> {
     update_bounds(cm, lm, cd, ld, x);
     reset_report(ld);
-    ld.q.copy_from(x.q);
-    ld.qd.copy_from(x.qd);
-    let m = &cd.dynamics.m;
-    if most_violated(&ld.bounds, &ld.in_w, m, &cd.qdd, &mut ld.mx).is_none() {
-        return Ok(());
+    if holds(
+        &ld.bounds.lo,
+        &ld.bounds.hi,
+        &cd.dynamics.m,
+        &cd.qdd,
+        &mut ld.mx,
+    ) {
+        return Ok(false);
     }
-    // An interval certificate spares the base QP a search that would fail.
-    let hopeless = ld.bounds.certainly_infeasible(&cd.dynamics.m, 1e-9);
-    if hopeless || !base(cd, ld, kind) {
-        // Not even the bounds alone can be met: keep the actuator's (torque) rows only.
-        ld.report.feasible = false;
-        ld.bounds.lo.rows_mut(0, cm.n).fill(f64::NEG_INFINITY);
-        ld.bounds.hi.rows_mut(0, cm.n).fill(f64::INFINITY);
-        if !base(cd, ld, kind) {
-            return Ok(());
+    to_metric(cd, ld);
+    ld.sub.reset();
+    if !project(ld) {
+        relax(ld, &cd.dynamics.m_chol);
+        // The nearest point to q̈_h of the widened rows (the LP's point if none is found).
+        ld.xi_ok.copy_from(&ld.xi);
+        if !project(ld) {
+            ld.xi.copy_from(&ld.xi_ok);
         }
     }
-    levels(cm, cd, ld, kind)?;
-    replay(cm, cd, ld, cm.tasks.len() - 1)?;
-    if !holds_all(ld, &cd.dynamics.m) {
-        // The working set was met only roughly: fall back on the base QP's own point.
-        base_point(cd, ld, kind);
-        ld.report.scales.iter_mut().for_each(|s| *s = 0.0);
+    ld.xi_ok.copy_from(&ld.xi);
+    for k in 0..cm.tasks.len() {
+        if is_level(&cm.tasks[k].spec) {
+            level(cm, cd, ld, k);
+        }
     }
-    cd.qdd.copy_from(&ld.qdd);
-    mark_saturated(ld, &cd.dynamics.m, cm.n);
-    ld.report.active = ld.report.joints.iter().filter(|j| **j).count();
-    Ok(())
+    let projected = project(ld);
+    if !projected {
+        ld.xi.copy_from(&ld.xi_ok);
+    }
+    from_metric(cd, ld);
+    mark_saturated(ld, &cd.dynamics.m, &cd.qdd);
+    Ok(true)
 }
 
-/// Whether `ld.qdd` meets every row, the working set's included.
-fn holds_all(ld: &mut LimitsData, m: &DMatrix<f64>) -> bool {
+/// Tasks whose rows are held as a level: every task with its own Jacobian (an avoidance
+/// task: its active rows, `h_i > 0`). Null-space impedances shape `q̈_h`, which the
+/// projection keeps as far as it can.
+fn is_level(spec: &Spec) -> bool {
+    !matches!(spec, Spec::Impedance(_))
+}
+
+/// Whether `x` meets every row within [`BOUND_TOL`] (`mx ← M x`).
+fn holds(
+    lo: &DVector<f64>,
+    hi: &DVector<f64>,
+    m: &DMatrix<f64>,
+    x: &DVector<f64>,
+    mx: &mut DVector<f64>,
+) -> bool {
+    let n = x.len();
+    mx.gemv(1.0, m, x, 0.0);
     let within = |b: f64| BOUND_TOL * (1.0 + b.abs());
-    rows(&ld.bounds, m, &ld.qdd, &mut ld.mx)
-        .all(|(_, v, lo, hi)| v >= lo - within(lo) && v <= hi + within(hi))
-}
-
-/// `ld.qdd` = the base QP's point: `y`, or `L⁻ᵀ y` in `M`'s metric.
-fn base_point(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) {
-    ld.qdd.copy_from(&ld.qp.y);
-    if kind == InverseKind::DynamicallyConsistent {
-        solve_lower_transpose(&cd.dynamics.m_chol, &mut ld.qdd);
-    }
-}
-
-/// Joints with a row of `W`, or a row a scaled task brought to its bound, are saturated.
-fn mark_saturated(ld: &mut LimitsData, m: &DMatrix<f64>, n: usize) {
-    let near = |v: f64, b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
-    for (r, v, lo, hi) in rows(&ld.bounds, m, &ld.qdd, &mut ld.mx) {
-        if ld.in_w[r] || near(v, lo) || near(v, hi) {
-            ld.report.joints[r % n] = true;
-        }
-    }
+    (0..2 * n).all(|r| {
+        let v = if r < n { x[r] } else { mx[r - n] };
+        v >= lo[r] - within(lo[r]) && v <= hi[r] + within(hi[r])
+    })
 }
 
 /// Stage *bounds*: `b = h (+ τ_msr)` and the rows of the step.
@@ -253,374 +263,419 @@ fn reset_report(ld: &mut LimitsData) {
     ld.report.active = 0;
     ld.report.scales.iter_mut().for_each(|s| *s = 1.0);
     ld.report.feasible = true;
-    ld.w.clear();
-    ld.in_w.iter_mut().for_each(|s| *s = false);
+    ld.report.relaxation = 0.0;
 }
 
-/// Stage *base*: the nearest feasible `q̈` (in `M`'s metric with `#`: `y = Lᵀ q̈`, rows
-/// `L⁻¹ c_r`); its active rows become `W`. False when the rows (not skipped) are infeasible.
-fn base(cd: &ControllerData, ld: &mut LimitsData, kind: InverseKind) -> bool {
+/// The rows, their bounds and `q̈_h` in the metric's coordinates `ξ`.
+fn to_metric(cd: &ControllerData, ld: &mut LimitsData) {
     let (data, n) = (&cd.dynamics, cd.dynamics.m.nrows());
-    // Cᵀ = [I, M] (n×2n).
-    ld.a_qp_t.fill(0.0);
+    ld.rows.fill(0.0);
     for i in 0..n {
-        ld.a_qp_t[(i, i)] = 1.0;
-        for j in 0..n {
-            ld.a_qp_t[(i, n + j)] = data.m[(i, j)];
+        ld.rows[(i, i)] = 1.0;
+    }
+    if ld.weighted {
+        // Box rows e_iᵀ L⁻ᵀ ξ: columns L⁻¹ e_i; torque rows M_i L⁻ᵀ = L_i.
+        ld.linv.fill_with_identity();
+        solve_lower(&data.m_chol, &mut ld.linv);
+        ld.rows.columns_mut(0, n).copy_from(&ld.linv);
+        for i in 0..n {
+            for j in 0..n {
+                ld.rows[(j, n + i)] = if j <= i { data.m_chol[(i, j)] } else { 0.0 };
+            }
         }
+        ld.xi_h.gemv_tr(1.0, &data.m_chol, &cd.qdd, 0.0);
+    } else {
+        for i in 0..n {
+            for j in 0..n {
+                ld.rows[(j, n + i)] = data.m[(i, j)];
+            }
+        }
+        ld.xi_h.copy_from(&cd.qdd);
     }
-    if kind == InverseKind::DynamicallyConsistent {
-        solve_lower(&data.m_chol, &mut ld.a_qp_t);
+    ld.lo.copy_from(&ld.bounds.lo);
+    ld.hi.copy_from(&ld.bounds.hi);
+    for r in 0..2 * n {
+        // The smaller side's size: the tolerance never exceeds either side's own.
+        let finite = |b: f64| {
+            if b.is_finite() {
+                b.abs()
+            } else {
+                f64::INFINITY
+            }
+        };
+        ld.qp.scale[r] = finite(ld.lo[r]).min(finite(ld.hi[r])).min(1e300);
     }
-    let (lo, hi) = (&ld.bounds.lo, &ld.bounds.hi);
-    if ld.qp.solve(&ld.a_qp_t, lo, hi, &ld.skip).is_err() {
+    ld.qp.scale[2 * n] = 1.0;
+}
+
+/// The answer back in `q̈`: `cd.qdd = L⁻ᵀ ξ` (or `ξ`).
+fn from_metric(cd: &mut ControllerData, ld: &LimitsData) {
+    cd.qdd.copy_from(&ld.xi);
+    if ld.weighted {
+        solve_lower_transpose(&cd.dynamics.m_chol, &mut cd.qdd);
+    }
+}
+
+/// Stage *projection*: `ld.xi` = the point of the current set nearest to `ξ_h` meeting
+/// every row; false if the QP finds none.
+fn project(ld: &mut LimitsData) -> bool {
+    let (n, r) = (ld.sub.p.len(), ld.sub.r);
+    // y_ref = Zᵀ (ξ_h − p); rows of y: c_jᵀ Z, bounds − c_jᵀ (p + Z y_ref).
+    ld.xi.copy_from(&ld.xi_h);
+    ld.xi -= &ld.sub.p;
+    for j in 0..r {
+        ld.yref[j] = (0..n).map(|i| ld.sub.z[(i, j)] * ld.xi[i]).sum();
+    }
+    point_on_set(ld, r);
+    for rr in 0..2 * n {
+        for j in 0..r {
+            ld.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z[(i, j)]).sum();
+        }
+        let v: f64 = (0..n).map(|i| ld.rows[(i, rr)] * ld.xi[i]).sum();
+        ld.plo[rr] = ld.lo[rr] - v;
+        ld.phi[rr] = ld.hi[rr] - v;
+        ld.skip[rr] = false;
+    }
+    ld.skip[2 * n..].iter_mut().for_each(|s| *s = true);
+    if ld.qp.solve(r, &ld.at, &ld.plo, &ld.phi, &ld.skip).is_err() {
         return false;
     }
-    ld.w.clear();
-    ld.in_w.iter_mut().for_each(|s| *s = false);
-    for &(r, upper) in &ld.qp.active {
-        ld.w.push((r, upper));
-        ld.in_w[r] = true;
+    for j in 0..r {
+        ld.yref[j] += ld.qp.y[j];
     }
+    point_on_set(ld, r);
     true
 }
 
-/// Stage *levels*: grow `W` or scale, level by level, as the module doc says.
-fn levels(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    kind: InverseKind,
-) -> Result<(), ControlError> {
-    let l = cm.tasks.len();
-    'outer: for _ in 0..=2 * cm.n + 1 {
-        factor(cm, cd, ld, kind)?;
-        for k in 0..l {
-            replay(cm, cd, ld, k)?;
-            let m = &cd.dynamics.m;
-            let Some((r, upper)) = most_violated(&ld.bounds, &ld.in_w, m, &ld.qdd, &mut ld.mx)
-            else {
-                continue;
-            };
-            if ld.w.len() < cm.n && try_add(cm, cd, ld, kind, k, (r, upper))? {
-                continue 'outer;
-            }
-            replay(cm, cd, ld, k)?;
-            scale_level(cd, ld, k);
-        }
-        return Ok(());
+/// `ld.xi = p + Z y_ref` (first `r` entries of `y_ref`).
+fn point_on_set(ld: &mut LimitsData, r: usize) {
+    ld.xi.copy_from(&ld.sub.p);
+    for j in 0..r {
+        ld.xi.axpy(ld.yref[j], &ld.sub.z.column(j), 1.0);
     }
-    Ok(())
 }
 
-/// Every row of `[I; M] x` with its bounds, `(r, value, lo, hi)`, after `mx ← M x`.
-fn rows<'a>(
-    bounds: &'a Bounds,
-    m: &DMatrix<f64>,
-    x: &'a DVector<f64>,
-    mx: &'a mut DVector<f64>,
-) -> impl Iterator<Item = (usize, f64, f64, f64)> + 'a {
-    mx.gemv(1.0, m, x, 0.0);
-    let (mx, n) = (&*mx, x.len());
-    (0..2 * n).map(move |r| {
-        let v = if r < n { x[r] } else { mx[r - n] };
-        (r, v, bounds.lo[r], bounds.hi[r])
-    })
-}
-
-/// The most violated row of `x` outside the working set (beyond [`BOUND_TOL`]), violations
-/// of torque rows measured in acceleration (÷ `M_ii`): row and side (`true` = upper).
-fn most_violated(
-    bounds: &Bounds,
-    in_w: &[bool],
-    m: &DMatrix<f64>,
-    x: &DVector<f64>,
-    mx: &mut DVector<f64>,
-) -> Option<(usize, bool)> {
-    let n = x.len();
-    let mut worst = None;
-    let mut worst_v = 0.0;
-    for (r, v, lo, hi) in rows(bounds, m, x, mx) {
-        if in_w[r] {
-            continue;
+/// Stage *bounds*, when they cannot all be met: the least uniform widening `t` of the box
+/// rows that the torque rows allow, `max −t` s.t. `lo_i − t ≤ (box row i) ≤ hi_i + t`,
+/// torque rows hard (variables `(ξ, −t)`); the box is widened by it and `ld.xi` is a point
+/// meeting the widened rows.
+fn relax(ld: &mut LimitsData, l: &DMatrix<f64>) {
+    let n = ld.sub.p.len();
+    let d = n + 1;
+    // Rows: 0..n box upper (ξ-part, +u_t), n..2n box lower (ξ-part, −u_t), 2n..3n torque,
+    // 3n: u_t ≤ 0. With u_t = −t: c ξ + u_t ≤ hi  ⇔  c ξ ≤ hi + t.
+    ld.at.fill(0.0);
+    for i in 0..n {
+        for j in 0..n {
+            ld.at[(j, i)] = ld.rows[(j, i)];
+            ld.at[(j, n + i)] = ld.rows[(j, i)];
+            ld.at[(j, 2 * n + i)] = ld.rows[(j, n + i)];
         }
-        let scale = if r < n { 1.0 } else { m[(r - n, r - n)] };
-        for (viol, upper, b) in [(lo - v, false, lo), (v - hi, true, hi)] {
-            if viol > BOUND_TOL * (1.0 + b.abs()) && viol / scale > worst_v {
-                worst_v = viol / scale;
-                worst = Some((r, upper));
+        ld.at[(n, i)] = 1.0;
+        ld.at[(n, n + i)] = -1.0;
+        ld.plo[i] = f64::NEG_INFINITY;
+        ld.phi[i] = ld.hi[i];
+        ld.plo[n + i] = ld.lo[i];
+        ld.phi[n + i] = f64::INFINITY;
+        ld.plo[2 * n + i] = ld.lo[n + i];
+        ld.phi[2 * n + i] = ld.hi[n + i];
+    }
+    ld.at[(n, 3 * n)] = 1.0;
+    ld.plo[3 * n] = f64::NEG_INFINITY;
+    ld.phi[3 * n] = 0.0;
+    // Start: the torque rows at the middle of their intervals, t the box's violation there.
+    relax_start(ld, l, n);
+    ld.lp
+        .maximize_last(d, 3 * n + 1, &ld.at, &ld.plo, &ld.phi, &ld.start);
+    let t = (-ld.lp.u[n]).max(0.0);
+    // Widened a hair more than the least amount, so that the set is not a single point that
+    // rounding empties.
+    for i in 0..n {
+        let pad = 1e-9 * (1.0 + t + ld.lo[i].abs().max(ld.hi[i].abs()));
+        ld.lo[i] -= t + pad;
+        ld.hi[i] += t + pad;
+        ld.qp.scale[i] = ld.lo[i].abs().min(ld.hi[i].abs());
+    }
+    ld.xi.copy_from(&ld.lp.u.rows(0, n));
+    ld.report.feasible = false;
+    ld.report.relaxation = t;
+}
+
+/// A feasible start of [`relax`]: every torque row at the middle of its interval (its
+/// finite bound, or 0, when one-sided), `u_t` = minus the largest box violation there.
+fn relax_start(ld: &mut LimitsData, l: &DMatrix<f64>, n: usize) {
+    for i in 0..n {
+        let (lo, hi) = (ld.lo[n + i], ld.hi[n + i]);
+        ld.start[i] = match (lo.is_finite(), hi.is_finite()) {
+            (true, true) => 0.5 * (lo + hi),
+            (true, false) => lo,
+            (false, true) => hi,
+            (false, false) => 0.0,
+        };
+    }
+    // The torque block in ξ is L (forward substitution) or M (two triangular solves).
+    for i in 0..n {
+        let mut s = ld.start[i];
+        for k in 0..i {
+            s -= l[(i, k)] * ld.start[k];
+        }
+        ld.start[i] = s / l[(i, i)];
+    }
+    if !ld.weighted {
+        for i in (0..n).rev() {
+            let mut s = ld.start[i];
+            for k in i + 1..n {
+                s -= l[(k, i)] * ld.start[k];
             }
+            ld.start[i] = s / l[(i, i)];
         }
     }
-    worst
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        let v: f64 = (0..n).map(|j| ld.rows[(j, i)] * ld.start[j]).sum();
+        worst = worst.max(ld.lo[i] - v).max(v - ld.hi[i]);
+    }
+    ld.start[n] = -worst;
 }
 
-/// Adds `row` to `W` if the constraint layer keeps full rank, no PD task at or above `k`
-/// loses rank or more than [`TASK_CONDITION`] of its conditioning, and the base and every level above `k` stay feasible; otherwise leaves `W` (and the factors) as they
-/// were. Returns whether it was added.
-fn try_add(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    kind: InverseKind,
-    k: usize,
-    row: (usize, bool),
-) -> Result<bool, ControlError> {
-    ld.rank_prev.copy_from_slice(&ld.rank);
-    ld.w.push(row);
-    ld.in_w[row.0] = true;
-    factor(cm, cd, ld, kind)?;
-    let svd = &ld.layer.svd;
-    let conditioned = svd.sigma_min_above(cm.tol) >= LAYER_CONDITION * svd.sigma_max();
-    let mut keeps = conditioned
-        && ld.layer_rank == ld.w.len()
-        && (0..=k).all(|i| ld.rank[i] >= ld.rank_prev[i])
-        && (0..=k).all(|i| well_conditioned(cd, ld, i))
-        && most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.base, &mut ld.mx).is_none();
-    // The levels above k must stay feasible as they are, or the row would cost them.
-    for i in 0..k {
-        if !keeps {
+/// Stage *levels*, level `k`: narrows the set by `J_k q̈ + J̇_k q̇ = s ẍ_k^h` with the
+/// largest feasible `s ∈ [0, 1]`.
+fn level(cm: &ControllerModel, cd: &ControllerData, ld: &mut LimitsData, k: usize) {
+    let (td, n) = (&cd.tasks[k], cm.n);
+    let active = |i: usize| td.avoidance.as_ref().is_none_or(|a| a.h[i] > 0.0);
+    // Level rows in ξ: (J L⁻ᵀ)ᵀ = L⁻¹ Jᵀ, or Jᵀ.
+    let mut m = 0;
+    for i in (0..cm.tasks[k].m).filter(|&i| active(i)) {
+        for j in 0..n {
+            ld.level[(j, m)] = td.j[(i, j)];
+        }
+        ld.c0[m] = -td.bias[i];
+        let jq: f64 = (0..n).map(|j| td.j[(i, j)] * cd.qdd[j]).sum();
+        ld.c1[m] = jq + td.bias[i];
+        m += 1;
+    }
+    if m == 0 {
+        return;
+    }
+    ld.level.columns_mut(m, ld.level.ncols() - m).fill(0.0);
+    if ld.weighted {
+        solve_lower(&cd.dynamics.m_chol, &mut ld.level);
+    }
+    ld.report.scales[k] = match narrow(ld, m, cm.tol) {
+        Level::Free => 1.0,
+        Level::Held(s) => s,
+        Level::GivenUp => 0.0,
+    };
+}
+
+/// What a level became.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Level {
+    /// Nothing of it is left to hold (its rows depend on the levels above): `s` is moot.
+    Free,
+    /// Held at scale `s`.
+    Held(f64),
+    /// No `s ∈ [0, 1]` fits: left free.
+    GivenUp,
+}
+
+/// Narrows the set by the level in `ld.level`, `ld.c0`, `ld.c1` (`m` rows, in `ξ`) at its
+/// largest feasible scale.
+fn narrow(ld: &mut LimitsData, m: usize, tol: f64) -> Level {
+    ld.sub.split(&ld.level, m, &ld.c0, &ld.c1, tol);
+    if ld.sub.rank == 0 {
+        return Level::Free;
+    }
+    match largest_scale(ld) {
+        Some(s) => {
+            ld.sub.fix(s);
+            Level::Held(s)
+        }
+        None => Level::GivenUp,
+    }
+}
+
+/// The largest `s ∈ [0, 1]` with a point `ξ₀ + s ξ₁ + Z₂ v` meeting every row (`None`:
+/// none); `ld.xi_ok` becomes that point.
+fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
+    let n = ld.sub.p.len();
+    let r2 = ld.sub.r - ld.sub.rank;
+    // Variables (v, s): rows c_jᵀ Z₂ | c_jᵀ ξ₁, bounds − c_jᵀ ξ₀; row 2n: s ∈ [0, 1].
+    for rr in 0..2 * n {
+        for j in 0..r2 {
+            ld.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
+        }
+        ld.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
+        ld.at[(r2, rr)] = ld.along[rr];
+        ld.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
+        ld.skip[rr] = false;
+    }
+    for j in 0..r2 {
+        ld.at[(j, 2 * n)] = 0.0;
+    }
+    ld.at[(r2, 2 * n)] = 1.0;
+    ld.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+    // s = 1: the QP in v alone, the s-row left out.
+    if point_at_scale(ld, r2, 1.0) {
+        return Some(1.0);
+    }
+    // s free in [0, 1]: a point of the set (QP), then max s from it (LP).
+    ld.skip[2 * n] = false;
+    for rr in 0..2 * n {
+        ld.plo[rr] = ld.lo[rr] - ld.shift[rr];
+        ld.phi[rr] = ld.hi[rr] - ld.shift[rr];
+    }
+    ld.plo[2 * n] = 0.0;
+    ld.phi[2 * n] = 1.0;
+    let d = r2 + 1;
+    ld.qp.solve(d, &ld.at, &ld.plo, &ld.phi, &ld.skip).ok()?;
+    ld.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
+    ld.start[r2] = ld.start[r2].clamp(0.0, 1.0);
+    ld.lp
+        .maximize_last(d, 2 * n + 1, &ld.at, &ld.plo, &ld.phi, &ld.start);
+    // The point at the LP's scale by the QP in v (its rows met to the QP's tolerance); at
+    // the largest scale the set can be a single point that rounding empties: then a hair
+    // lower, down to the QP's own start.
+    let s_qp = ld.start[r2].clamp(0.0, 1.0);
+    let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
+    let mut low = s_qp;
+    for back in [0.0, 1e-12, 1e-10, 1e-8] {
+        let s = (s_lp - back * (1.0 + s_lp)).max(s_qp);
+        if point_at_scale(ld, r2, s) {
+            low = s;
             break;
         }
-        replay(cm, cd, ld, i)?;
-        keeps = most_violated(&ld.bounds, &ld.in_w, &cd.dynamics.m, &ld.qdd, &mut ld.mx).is_none();
     }
-    if keeps {
-        return Ok(true);
+    // Certified: nothing fits SCALE_STEP above (an LP stopped early, or misled by rounding,
+    // is finished by bisection between what fits and what does not).
+    let high = (low + SCALE_STEP).min(1.0);
+    if high > low && point_at_scale(ld, r2, high) {
+        low = bisect(ld, r2, high, 1.0);
     }
-    ld.w.pop();
-    ld.in_w[row.0] = false;
-    factor(cm, cd, ld, kind)?;
-    Ok(false)
+    if !point_at_scale(ld, r2, low) {
+        ld.qp.y.rows_mut(0, r2).copy_from(&ld.start.rows(0, r2));
+        feasible_point(ld, r2, s_qp);
+        return Some(s_qp);
+    }
+    Some(low)
 }
 
-/// Whether level `i` keeps [`TASK_CONDITION`] of its unconstrained conditioning (always
-/// true for levels without a rank: impedances and avoidance, NaN).
-fn well_conditioned(cd: &ControllerData, ld: &LimitsData, i: usize) -> bool {
-    let (now, free) = (ld.sigma[i], cd.tasks[i].sigma);
-    now.is_nan() || free.is_nan() || now >= TASK_CONDITION * free
-}
-
-/// Task `k`'s scale: the largest `s ≤ s_k` with `q̈^(k−1) + s q̈_k` within every row outside
-/// `W` (`ld.prev`, `ld.contrib` from the replay of level `k`).
-fn scale_level(cd: &ControllerData, ld: &mut LimitsData, k: usize) {
-    let m = &cd.dynamics.m;
-    let mut s = ld.report.scales[k];
-    let at = rows(&ld.bounds, m, &ld.prev, &mut ld.mx);
-    let step = rows(&ld.bounds, m, &ld.contrib, &mut ld.mdx);
-    for ((r, v0, lo, hi), (_, dv, _, _)) in at.zip(step) {
-        if ld.in_w[r] {
-            continue;
-        }
-        let allowed = if dv > 0.0 {
-            (hi - v0) / dv
-        } else if dv < 0.0 {
-            (lo - v0) / dv
+/// The largest scale in `[low, high]` (`low` fits; `high` does not, or is 1) to
+/// [`SCALE_STEP`], by bisection with the QP in `v`.
+fn bisect(ld: &mut LimitsData, r2: usize, mut low: f64, mut high: f64) -> f64 {
+    if point_at_scale(ld, r2, high) {
+        return high;
+    }
+    while high - low > 0.1 * SCALE_STEP {
+        let mid = 0.5 * (low + high);
+        if point_at_scale(ld, r2, mid) {
+            low = mid;
         } else {
-            f64::INFINITY
-        };
-        s = s.min(allowed.max(0.0));
+            high = mid;
+        }
     }
-    ld.report.scales[k] = s;
+    low
 }
 
-/// The constraint layer `C_W q̈ = d_W` and every task's inverse and projector below it
-/// (the factors `replay` uses): `C_W^*`, `N_W = I − C_W^* C_W`, then per PD task
-/// `J̄_k = J_k N_{k−1}`, `J̄_k^*` (damped as in Eq. 31 for the treated task), Eq. (30)'s
-/// posture term, `N_k = N_{k−1} − J̄_k^* J̄_k`.
-fn factor(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    kind: InverseKind,
-) -> Result<(), ControlError> {
-    let n = cm.n;
-    ld.cmat.fill(0.0);
-    ld.dvec.fill(0.0);
-    for (i, &(r, upper)) in ld.w.iter().enumerate() {
-        if r < n {
-            ld.cmat[(i, r)] = 1.0;
-        } else {
-            ld.cmat.row_mut(i).copy_from(&cd.dynamics.m.row(r - n));
-        }
-        ld.dvec[i] = if upper {
-            ld.bounds.hi[r]
-        } else {
-            ld.bounds.lo[r]
-        };
+/// The QP in `v` alone at scale `s` (the s-row left out); on success `ld.xi_ok` is its
+/// point.
+fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
+    let n = ld.sub.p.len();
+    ld.skip[2 * n] = true;
+    for rr in 0..2 * n {
+        ld.plo[rr] = ld.lo[rr] - ld.shift[rr] - s * ld.along[rr];
+        ld.phi[rr] = ld.hi[rr] - ld.shift[rr] - s * ld.along[rr];
     }
-    let chol = &cd.dynamics.m_chol;
-    let rep = ld.layer.compute(kind, &ld.cmat, chol, cm.tol, None)?;
-    ld.layer_rank = rep.rank;
-    ld.base.gemv(1.0, &ld.layer.inv, &ld.dvec, 0.0);
-    cd.nproj.fill_with_identity();
-    gemm(-1.0, &ld.layer.inv_proj, &ld.cmat, 1.0, &mut cd.nproj);
-    let mut free = n - rep.rank.min(n);
-    let l = cm.tasks.len();
-    for k in 0..l {
-        ld.n_before[k].copy_from(&cd.nproj);
-        ld.post[k].fill(0.0);
-        match &cm.tasks[k].spec {
-            Spec::Impedance(_) => {}
-            // The damped inverse has no rank to lose: no rank condition in `try_add`.
-            Spec::Avoidance(av) => avoidance::factor_level(cd, k, av, k + 1 < l)?,
-            _ => free = factor_task(cm, cd, ld, kind, k, free)?,
-        }
+    if ld.qp.solve(r2, &ld.at, &ld.plo, &ld.phi, &ld.skip).is_err() {
+        return false;
     }
-    Ok(())
+    feasible_point(ld, r2, s);
+    true
 }
 
-/// One PD task of [`factor`]; returns the null-space dimension left below it.
-fn factor_task(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    kind: InverseKind,
-    k: usize,
-    free: usize,
-) -> Result<usize, ControlError> {
-    let (td, work) = (&cd.tasks[k], &mut cd.work[k]);
-    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
-    let treat = cm.singular_of(k);
-    let damping = treat.map(|s| Damping {
-        epsilon: s.epsilon,
-        lambda_max: s.lambda_max,
-        rows: cm.tasks[k].m.min(free),
-    });
-    let rep = work
-        .inv
-        .compute(kind, &work.jbar, &cd.dynamics.m_chol, cm.tol, damping)?;
-    ld.rank[k] = rep.rank;
-    ld.sigma[k] = if cm.tasks[k].m >= cm.n {
-        rep.sigma_min_nonzero
-    } else {
-        rep.sigma_min
-    };
-    if let Some(post) = treat.and_then(|s| s.posture.as_ref()) {
-        let kl = post.k * rep.lambda;
-        if kl != 0.0 {
-            for i in 0..cm.n {
-                ld.tmp[i] = -post.b[i] * ld.qd[i] + post.stiffness[i] * (post.q_ds[i] - ld.q[i]);
-            }
-            ld.post[k].gemv(kl, &cd.nproj, &ld.tmp, 0.0);
-        }
+/// `ld.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`.
+fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64) {
+    ld.xi_ok.copy_from(&ld.sub.xi0);
+    ld.xi_ok.axpy(s, &ld.sub.xi1, 1.0);
+    for j in 0..r2 {
+        ld.xi_ok.axpy(ld.qp.y[j], &ld.sub.z2.column(j), 1.0);
     }
-    if k + 1 < cm.tasks.len() {
-        gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut cd.nproj);
-    }
-    Ok(free.saturating_sub(rep.rank))
 }
 
-/// `q̈^(k)` from the factors: the base, then every level `i ≤ k` adds `s_i q̈_i`; keeps
-/// `q̈^(k−1)` in `ld.prev` and `q̈_k` in `ld.contrib`.
-fn replay(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    k: usize,
-) -> Result<(), ControlError> {
-    ld.qdd.copy_from(&ld.base);
-    for i in 0..=k {
-        level_contribution(cm, cd, ld, i)?;
-        if i == k {
-            ld.prev.copy_from(&ld.qdd);
-        }
-        ld.qdd.axpy(ld.report.scales[i], &ld.contrib, 1.0);
-    }
-    Ok(())
-}
-
-/// `q̈_i` of level `i` on top of `ld.qdd` (`q̈^(i−1)`) into `ld.contrib`: a null-space
-/// impedance by its projector, an avoidance task by its weighted damped resolution
-/// (`control::avoidance`, as in the unbounded hierarchy), every other task by Eq. (15).
-fn level_contribution(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    ld: &mut LimitsData,
-    i: usize,
-) -> Result<(), ControlError> {
-    let (td, work) = (&cd.tasks[i], &mut cd.work[i]);
-    match &cm.tasks[i].spec {
-        Spec::Impedance(_) if cm.posture_above(i) => {
-            ld.tmp.copy_from(&td.command);
-            ld.tmp -= &ld.qdd;
-            ld.contrib.gemv(1.0, &ld.n_before[i], &ld.tmp, 0.0);
-        }
-        Spec::Impedance(_) => ld.contrib.gemv(1.0, &ld.n_before[i], &td.command, 0.0),
-        Spec::Avoidance(_) => avoidance::level_acceleration(cd, i, &ld.qdd, &mut ld.contrib)?,
-        _ => {
-            work.rhs.copy_from(&td.command);
-            work.rhs -= &td.bias;
-            work.rhs.gemv(-1.0, &td.j, &ld.qdd, 1.0);
-            ld.contrib.copy_from(&ld.post[i]);
-            ld.contrib.gemv(1.0, &work.inv.inv, &work.rhs, 1.0);
+/// Joints with a row (box or torque) at its bound at the output `x` are saturated.
+fn mark_saturated(ld: &mut LimitsData, m: &DMatrix<f64>, x: &DVector<f64>) {
+    let n = x.len();
+    let near = |v: f64, b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
+    ld.mx.gemv(1.0, m, x, 0.0);
+    for r in 0..2 * n {
+        let v = if r < n { x[r] } else { ld.mx[r - n] };
+        if near(v, ld.lo[r]) || near(v, ld.hi[r]) {
+            ld.report.joints[r % n] = true;
         }
     }
-    Ok(())
+    ld.report.active = ld.report.joints.iter().filter(|j| **j).count();
 }
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::{DVector, Vector3};
-
     use super::*;
-    use crate::control::{
-        Controller, ControllerConfig, ImpedanceVariant, LimitsConfig, PairGeometry, Reference,
-        TaskConfig,
-    };
-    use crate::dynamics::forward_kinematics;
-    use crate::model::RobotModel;
 
-    /// With an empty working set the bounded resolution's factors and replay give the
-    /// unbounded hierarchy's `q̈_c` (1e-12), an active avoidance level included: it is
-    /// resolved by the weighted damped inverse, not as a PD task.
+    /// Buffers for the two-joint problems below: box rows `I`, torque rows off (zero rows,
+    /// unbounded), `†` metric.
+    fn two_joints(lo: [f64; 2], hi: [f64; 2], qdd_h: [f64; 2]) -> LimitsData {
+        let mut ld = LimitsData::sized(2, 1, 1, false);
+        ld.rows.fill(0.0);
+        ld.rows[(0, 0)] = 1.0;
+        ld.rows[(1, 1)] = 1.0;
+        ld.lo
+            .copy_from_slice(&[lo[0], lo[1], f64::NEG_INFINITY, f64::NEG_INFINITY]);
+        ld.hi
+            .copy_from_slice(&[hi[0], hi[1], f64::INFINITY, f64::INFINITY]);
+        ld.xi_h.copy_from_slice(&qdd_h);
+        ld.sub.reset();
+        ld
+    }
+
+    /// Issue 30's hand-worked case: `x = q₁ + q₂`, `J = [1 1]`, `J̇ = 0`, `ẍ_c = 1`,
+    /// `q̈₁ ∈ [0.5, 10]`, `q̈₂ ∈ [−10, 0.2]`. The hierarchy's `J†ẍ = (0.5, 0.5)` breaks
+    /// `q̈₂ ≤ 0.2`; `(0.8, 0.2)` meets every row with `ẍ = 1`, so the task is not scaled, and
+    /// the projection returns that point. (The previous resolution froze the base QP's
+    /// `q̈₁ = 0.5` into its working set and scaled the task to 0.4: `ẍ = 0.7`.)
     #[test]
-    fn avoidance_level_replays_the_hierarchy() {
-        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
-        let model = RobotModel::from_urdf_file(urdf, "tool").unwrap();
-        let config = ControllerConfig::pseudo_inverse(vec![
-            TaskConfig::position("tool").kp(100.0).kd(20.0),
-            TaskConfig::avoidance(&["forearm"], 0.15, 0.05, 100.0, 20.0),
-            TaskConfig::null_space_impedance(ImpedanceVariant::Eq36, 8.0, 4.0).md(3.0),
-        ]);
-        let mut c = Controller::with_limits(&model, config, &LimitsConfig::all(1e-3)).unwrap();
-        let q = DVector::from_vec(vec![1.37, -0.82, 0.30, -2.06, 0.22, 1.87, 2.17]);
-        let qd = DVector::from_vec(vec![0.1, -0.2, 0.3, 0.1, -0.1, 0.2, 0.0]);
-        let tool = c.tool_position(&model, &q) + Vector3::new(0.01, -0.02, 0.005);
-        c.set_reference(0, Reference::position(tool)).unwrap();
-        c.set_reference(2, Reference::joints(&[0.0; 7])).unwrap();
-        let mut data = crate::dynamics::Data::new(&model);
-        forward_kinematics(&model, &mut data, &q);
-        let row = c.avoidance_pairs(1).unwrap().position(|(b, _)| b == 4);
-        let g = PairGeometry {
-            distance: 0.08,
-            link_point: data.o_p[4] + data.o_r[4] * Vector3::new(0.0, 0.0, 0.1),
-            normal: Vector3::new(0.3, -0.2, 1.0).normalize(),
-            couple: Vector3::zeros(),
-            obstacle_velocity: 0.3 * Vector3::new(0.3, -0.2, 1.0).normalize(),
-        };
-        c.set_pair_geometry(1, row.unwrap(), g).unwrap();
-        let zero = DVector::zeros(7);
-        let mut plain = c.clone();
-        plain.model.limits = None;
-        plain.data.limits = None;
-        let expected = plain.step(&model, &q, &qd, &zero).unwrap().qdd.clone();
-        let ad = plain.data.tasks[1].avoidance.as_ref().unwrap();
-        assert!(ad.h.iter().any(|h| *h > 0.0 && *h < 1.0), "{}", ad.h);
+    fn a_feasible_task_is_not_scaled_when_the_box_excludes_zero() {
+        let mut ld = two_joints([0.5, -10.0], [10.0, 0.2], [0.5, 0.5]);
+        ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
+        ld.c0[0] = 0.0;
+        ld.c1[0] = 1.0;
+        assert_eq!(narrow(&mut ld, 1, 1e-9), Level::Held(1.0));
+        assert!(project(&mut ld));
         assert!(
-            plain.data.tasks[1].qdd.amax() > 1e-3,
-            "the avoidance level acts"
+            (ld.xi[0] - 0.8).abs() < 1e-12 && (ld.xi[1] - 0.2).abs() < 1e-12,
+            "{}",
+            ld.xi
         );
-        // The bounded controller's step evaluates the same tasks; then W = ∅ by hand.
-        c.step(&model, &q, &qd, &zero).unwrap();
-        let (cm, cd) = (&c.model, &mut c.data);
-        let mut ld = cd.limits.take().unwrap();
-        reset_report(&mut ld);
-        ld.q.copy_from(&q);
-        ld.qd.copy_from(&qd);
-        factor(cm, cd, &mut ld, InverseKind::Pseudo).unwrap();
-        replay(cm, cd, &mut ld, 2).unwrap();
-        let d = (&ld.qdd - &expected).amax();
-        assert!(d <= 1e-12, "{} vs {expected}: {d}", ld.qdd);
+    }
+
+    /// When the full command does not fit, the scale is the largest that does and the task
+    /// keeps its direction: `q̈₁ ∈ [0.5, 0.6]`, `q̈₂ ∈ [−10, 0.2]` allow `ẍ ≤ 0.8`, so
+    /// `s = 0.8` and `J q̈ = 0.8`; and a level no scale fits (`ẍ = s·1` with the box forcing
+    /// `ẍ ≥ 2`) is given up.
+    #[test]
+    fn a_scaled_task_gets_the_largest_scale_and_keeps_its_direction() {
+        let mut ld = two_joints([0.5, -10.0], [0.6, 0.2], [0.5, 0.5]);
+        ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
+        ld.c0[0] = 0.0;
+        ld.c1[0] = 1.0;
+        match narrow(&mut ld, 1, 1e-9) {
+            Level::Held(s) => assert!((s - 0.8).abs() < 1e-12, "{s}"),
+            other => panic!("{other:?}"),
+        }
+        assert!(project(&mut ld));
+        assert!((ld.xi[0] + ld.xi[1] - 0.8).abs() < 1e-12, "{}", ld.xi);
+        let mut ld = two_joints([1.0, 1.0], [10.0, 10.0], [0.5, 0.5]);
+        ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
+        ld.c0[0] = 0.0;
+        ld.c1[0] = 1.0;
+        assert_eq!(narrow(&mut ld, 1, 1e-9), Level::GivenUp);
     }
 }

@@ -63,16 +63,34 @@ impl Controller {
     }
 
     /// [`Controller::new`] with joint bounds kept inside the solve (see
-    /// [`LimitsConfig`](super::LimitsConfig) and `docs/limits.md`): when the hierarchy's
-    /// `q̈_c` meets every bound it is returned unchanged; otherwise the bounds are held at
-    /// the top of the hierarchy and the lowest-priority tasks give way first.
+    /// [`LimitsConfig`](super::LimitsConfig) and `docs/limits.md`), for a plant that
+    /// integrates each period as `period` says: when the hierarchy's `q̈_c` meets every
+    /// bound it is returned unchanged; otherwise the bounds are held above every task and
+    /// each task, from the highest, keeps the largest scale of its command that fits.
+    ///
+    /// ```
+    /// use nullspace::control::{ControlPeriod, Controller, ControllerConfig, LimitsConfig, TaskConfig};
+    /// use nullspace::model::RobotModel;
+    ///
+    /// let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+    /// let model = RobotModel::from_urdf_file(urdf, "tool")?;
+    /// let config = ControllerConfig::pseudo_inverse(vec![
+    ///     TaskConfig::position("tool").kp(100.0).kd(20.0),
+    ///     TaskConfig::configuration().kp(10.0).kd(5.0),
+    /// ]);
+    /// let period = ControlPeriod::new(1e-3, 4)?;
+    /// let controller = Controller::with_limits(&model, config, &LimitsConfig::all(), period)?;
+    /// assert!(controller.limit_report().is_some());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn with_limits(
         model: &RobotModel,
         config: ControllerConfig,
         limits: &super::LimitsConfig,
+        period: super::ControlPeriod,
     ) -> Result<Self, ControlError> {
         let mut cm = ControllerModel::new(model, &config)?;
-        cm.set_limits(model, limits)?;
+        cm.set_limits(model, limits, period)?;
         let data = ControllerData::new(model, &cm)?;
         Ok(Self { model: cm, data })
     }
@@ -192,36 +210,34 @@ impl Controller {
         check_inputs(self.model.n, q, qd, tau_msr)?;
         update_dynamics(model, &mut self.data, q, qd)?;
         evaluate_tasks(model, &self.model, &mut self.data, q, qd)?;
+        let x = priority::StepInput { q, qd, tau_msr };
         match self.model.kind {
-            Some(kind) => {
-                let x = priority::StepInput { q, qd, tau_msr };
-                priority::resolve(&self.model, &mut self.data, kind, &x)?;
-                keep_bounds(&self.model, &mut self.data, kind, q, qd, tau_msr)?;
-            }
+            Some(kind) => priority::resolve(&self.model, &mut self.data, kind, &x)?,
             None => torque_level::resolve(&self.model, &mut self.data)?,
         }
+        keep_bounds(&self.model, &mut self.data, &x)?;
         joint_torque(&self.model, &mut self.data, tau_msr)?;
         write_reports(&mut self.data);
         Ok(&self.data.out)
     }
 }
 
-/// The bounded resolution (`bounded.rs`), when the controller has limits.
+/// The bounded resolution (`bounded.rs`), when the controller has limits; at the torque
+/// level a bounded `q̈` gives `Σ τ_k = M q̈`.
 fn keep_bounds(
     cm: &ControllerModel,
     cd: &mut ControllerData,
-    kind: super::inverse::InverseKind,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-    tau_msr: &DVector<f64>,
+    x: &priority::StepInput,
 ) -> Result<(), ControlError> {
     let (Some(lm), Some(mut ld)) = (cm.limits.as_ref(), cd.limits.take()) else {
         return Ok(());
     };
-    let x = priority::StepInput { q, qd, tau_msr };
-    let r = super::bounded::enforce(cm, lm, cd, &mut ld, kind, &x);
+    let changed = super::bounded::enforce(cm, lm, cd, &mut ld, x);
     cd.limits = Some(ld);
-    r
+    if changed? && cm.kind.is_none() {
+        cd.tau_sum.gemv(1.0, &cd.dynamics.m, &cd.qdd, 0.0);
+    }
+    Ok(())
 }
 
 /// `q`, `q̇`, `τ_msr` have n finite values.

@@ -85,38 +85,16 @@ impl ControllerModel {
         })
     }
 
-    /// Adds the joint bounds of `cfg`: the acceleration-level hierarchy with PD tasks, an
-    /// avoidance task (resolved by its weighted damped inverse, `control::avoidance`) and a
-    /// null-space impedance of Eq. (32), (36) or (39) without implicit damping (what the
-    /// bounded resolution replays); anything else is rejected.
+    /// Adds the joint bounds of `cfg` for a plant integrating each period as `period` says.
+    /// Every formulation takes them: the bounded resolution reads the levels from the tasks
+    /// and the hierarchy's output (`bounded.rs`).
     pub fn set_limits(
         &mut self,
         model: &RobotModel,
         cfg: &super::limits::LimitsConfig,
+        period: super::limits::ControlPeriod,
     ) -> Result<(), ControlError> {
-        let unsupported = |what: &str| {
-            Err(ControlError::Unsupported(format!(
-                "[controller.limits] with {what} (supported: kind = \"priority\", PD tasks, avoidance, null-space impedance of Eq. 32, 36, 39)"
-            )))
-        };
-        if self.kind.is_none() {
-            return unsupported("the torque-level controller (Eq. 47)");
-        }
-        if self.implicit_dt.is_some() {
-            return unsupported("implicit damping");
-        }
-        for t in &self.tasks {
-            match &t.spec {
-                Spec::NullSpaceVelocity => {
-                    return unsupported("the null-space velocity task (Eq. 23)")
-                }
-                Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
-                    return unsupported("the minimal null-space impedance (Eq. 41)")
-                }
-                _ => {}
-            }
-        }
-        self.limits = Some(super::limits::LimitsModel::new(model, cfg)?);
+        self.limits = Some(super::limits::LimitsModel::new(model, cfg, period)?);
         Ok(())
     }
 

@@ -6,6 +6,9 @@
 //! can be met by no step. Allocation-free after [`NearestFeasible::new`]; sizes are small
 //! (n ≤ 7 variables, 2n rows here); the Cholesky factor of the Gram matrix of the active
 //! normals gains a row when a bound is added and is factored afresh when one is dropped.
+//! The buffers are sized for a largest problem; each solve uses the first `d` variables
+//! (the leading `d` entries of each row), so that problems of every size a step meets
+//! share one workspace.
 
 use nalgebra::{DMatrix, DVector};
 
@@ -24,8 +27,10 @@ pub(crate) enum Infeasible {
 /// Workspace and result: `y` and the active bounds (row, `true` = upper side).
 #[derive(Clone, Debug)]
 pub(crate) struct NearestFeasible {
-    /// The point (n).
+    /// The point (capacity n; the first `d` entries are the answer).
     pub y: DVector<f64>,
+    /// Variables of the current problem, `d ≤ n`.
+    d: usize,
     /// Active bounds: row and side (`true` = upper), at most n.
     pub active: Vec<(usize, bool)>,
     /// Their multipliers (≤ n, plus one for the bound being added).
@@ -44,6 +49,12 @@ pub(crate) struct NearestFeasible {
     np: DVector<f64>,
     /// `1 / ‖a_r‖` of every row of the problem (k ≤ 2n), set at each solve.
     inv_norm: Vec<f64>,
+    /// The size each row's tolerance is relative to (k): `|bound|` unless the caller sets
+    /// [`NearestFeasible::scale`] (a problem whose bounds were shifted to a new origin keeps
+    /// the tolerance of its original bounds).
+    pub scale: DVector<f64>,
+    /// Whether [`NearestFeasible::scale`] is used.
+    pub scaled: bool,
 }
 
 impl NearestFeasible {
@@ -51,6 +62,7 @@ impl NearestFeasible {
     pub fn new(n: usize) -> Self {
         Self {
             y: DVector::zeros(n),
+            d: n,
             active: Vec::with_capacity(n),
             u: Vec::with_capacity(n + 1),
             normals: DMatrix::zeros(n, n),
@@ -60,28 +72,39 @@ impl NearestFeasible {
             z: DVector::zeros(n),
             np: DVector::zeros(n),
             inv_norm: Vec::with_capacity(2 * n),
+            scale: DVector::zeros(0),
+            scaled: false,
         }
     }
 
     /// Solves for the rows `a_r` given as the columns of `at` (`Aᵀ`, n×k: each row
-    /// contiguous) and bounds `lo`, `hi` (k), skipping rows with `skip[r]`; `y`, `active`
-    /// hold the answer.
+    /// contiguous; only the first `d` entries of each column are read) and bounds `lo`, `hi`
+    /// (k; `±∞` for a one-sided row), skipping rows with `skip[r]`; the first `d` entries of
+    /// `y` and `active` hold the answer.
     pub fn solve(
         &mut self,
+        d: usize,
         at: &DMatrix<f64>,
         lo: &DVector<f64>,
         hi: &DVector<f64>,
         skip: &[bool],
     ) -> Result<(), Infeasible> {
+        debug_assert!(d <= self.y.len() && d <= at.nrows());
+        self.d = d;
         self.y.fill(0.0);
         self.active.clear();
         self.u.clear();
         self.inv_norm.clear();
-        let norms = at.column_iter().map(|a| 1.0 / a.norm().max(1e-300));
+        let norms = at
+            .column_iter()
+            .map(|a| 1.0 / a.rows(0, d).norm().max(1e-300));
         self.inv_norm.extend(norms);
         let limit = 20 * at.ncols() + 20;
         for _ in 0..limit {
-            let Some((p, upper)) = most_violated(at, lo, hi, skip, &self.inv_norm, &self.y) else {
+            let scale = self.scaled.then_some(&self.scale);
+            let Some((p, upper)) =
+                most_violated(d, at, [lo, hi], scale, skip, &self.inv_norm, &self.y)
+            else {
                 return Ok(());
             };
             self.add(at, lo, hi, p, upper)?;
@@ -101,17 +124,18 @@ impl NearestFeasible {
     ) -> Result<(), Infeasible> {
         let sign = if upper { -1.0 } else { 1.0 };
         let bound = if upper { -hi[p] } else { lo[p] };
-        for (x, a) in self.np.iter_mut().zip(at.column(p).iter()) {
+        self.np.fill(0.0);
+        for (x, a) in self.np.iter_mut().zip(at.column(p).iter()).take(self.d) {
             *x = sign * a;
         }
         let mut up = 0.0;
-        for _ in 0..=self.y.len() + 1 {
+        for _ in 0..=self.d + 1 {
             let q = self.active.len();
             self.directions(q);
             let slack = self.np.dot(&self.y) - bound;
             let (t1, drop) = self.partial_step(q);
             let zz = self.z.dot(&self.np);
-            let full = q == self.y.len();
+            let full = q == self.d;
             let t2 = if !full && zz > 1e-14 * self.np.norm_squared().max(1e-300) {
                 -slack / zz
             } else {
@@ -159,7 +183,7 @@ impl NearestFeasible {
     /// `r = G⁻¹ Nᵀ n_p` (with `w = L⁻¹ Nᵀ n_p` on the way) and `z = n_p − N r` for the `q`
     /// active normals (`G = NᵀN = L Lᵀ`).
     fn directions(&mut self, q: usize) {
-        let n = self.y.len();
+        let n = self.d;
         for i in 0..q {
             let col = self.normals.column(i);
             let mut s = col.dot(&self.np);
@@ -203,7 +227,7 @@ impl NearestFeasible {
     fn remove(&mut self, j: usize) {
         let q = self.active.len();
         for c in j..q - 1 {
-            for k in 0..self.y.len() {
+            for k in 0..self.d {
                 self.normals[(k, c)] = self.normals[(k, c + 1)];
             }
         }
@@ -242,9 +266,10 @@ impl NearestFeasible {
 /// The most violated bound of `y` beyond [`FEASIBILITY_TOL`], measured in distance
 /// (`inv_norm[r] = 1/‖a_r‖`): row and side.
 fn most_violated(
+    d: usize,
     at: &DMatrix<f64>,
-    lo: &DVector<f64>,
-    hi: &DVector<f64>,
+    [lo, hi]: [&DVector<f64>; 2],
+    scale: Option<&DVector<f64>>,
     skip: &[bool],
     inv_norm: &[f64],
     y: &DVector<f64>,
@@ -255,9 +280,10 @@ fn most_violated(
         if skip[r] {
             continue;
         }
-        let v: f64 = a.iter().zip(y.iter()).map(|(a, y)| a * y).sum();
+        let v: f64 = a.iter().zip(y.iter()).take(d).map(|(a, y)| a * y).sum();
         for (viol, upper, b) in [(lo[r] - v, false, lo[r]), (v - hi[r], true, hi[r])] {
-            if viol > FEASIBILITY_TOL * (1.0 + b.abs()) && viol * inv_norm[r] > worst_v {
+            let size = scale.map_or(b.abs(), |s| s[r]);
+            if viol > FEASIBILITY_TOL * (1.0 + size) && viol * inv_norm[r] > worst_v {
                 worst_v = viol * inv_norm[r];
                 worst = Some((r, upper));
             }
@@ -277,7 +303,7 @@ mod tests {
         let lo = DVector::from_vec(vec![1.0, -3.0, -1.0]);
         let hi = DVector::from_vec(vec![2.0, -1.0, 1.0]);
         let mut s = NearestFeasible::new(3);
-        s.solve(&a.transpose(), &lo, &hi, &[false; 3]).unwrap();
+        s.solve(3, &a.transpose(), &lo, &hi, &[false; 3]).unwrap();
         assert!((s.y.clone() - DVector::from_vec(vec![1.0, -1.0, 0.0])).amax() < 1e-12);
         assert_eq!(s.active.len(), 2);
     }
@@ -290,6 +316,9 @@ mod tests {
         let hi = DVector::from_vec(vec![2.0, 1.0]);
         let mut s = NearestFeasible::new(2);
         let at = a.transpose();
-        assert_eq!(s.solve(&at, &lo, &hi, &[false; 2]), Err(Infeasible::Empty));
+        assert_eq!(
+            s.solve(2, &at, &lo, &hi, &[false; 2]),
+            Err(Infeasible::Empty)
+        );
     }
 }

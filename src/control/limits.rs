@@ -46,30 +46,72 @@ pub struct LimitsConfig {
     /// bound counts on. Without it the deceleration comes from the torque bounds.
     #[serde(default)]
     pub acceleration: Option<Vec<f64>>,
-    /// Control period (s) of the discrete-time bounds; the scene sets its `engine.dt`.
-    #[serde(skip, default = "default_dt")]
-    pub dt: f64,
 }
 
 fn default_margin() -> f64 {
     0.05
 }
 
-fn default_dt() -> f64 {
-    1e-3
-}
-
 impl LimitsConfig {
-    /// Every bound on, margin 0.05, no acceleration bound, control period `dt`.
-    pub fn all(dt: f64) -> Self {
+    /// Every bound on, margin 0.05, no acceleration bound.
+    ///
+    /// ```
+    /// let limits = nullspace::control::LimitsConfig::all();
+    /// assert!(limits.position && limits.velocity && limits.torque);
+    /// assert_eq!(limits.margin, 0.05);
+    /// ```
+    pub fn all() -> Self {
         Self {
             position: true,
             velocity: true,
             torque: true,
             margin: default_margin(),
             acceleration: None,
-            dt,
         }
+    }
+}
+
+/// How the plant integrates one control period: its length and the engine's substeps,
+/// each a semi-implicit Euler step (`v` first, then `q`) under the period's constant
+/// torque. The bounds' position and braking rows follow that integration:
+/// `q' = q + dt q̇ + c dt² q̈` with `c = (substeps + 1) / (2 substeps)` (1 for one Euler
+/// step, ⅝ for 4 substeps), `q̇' = q̇ + dt q̈`.
+///
+/// ```
+/// let p = nullspace::control::ControlPeriod::new(1e-3, 4).unwrap();
+/// assert_eq!(p.position_factor(), 0.625);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlPeriod {
+    /// Control period (s), > 0.
+    pub dt: f64,
+    /// Engine substeps per period, ≥ 1.
+    pub substeps: usize,
+}
+
+impl ControlPeriod {
+    /// A period of `dt` seconds integrated in `substeps` steps; errors unless `dt > 0` and
+    /// `substeps ≥ 1`.
+    pub fn new(dt: f64, substeps: usize) -> Result<Self, ControlError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ControlError::Field {
+                field: "engine.dt".into(),
+                message: format!("must be > 0, got {dt}"),
+            });
+        }
+        if substeps == 0 {
+            return Err(ControlError::Field {
+                field: "engine.substeps".into(),
+                message: "must be ≥ 1".into(),
+            });
+        }
+        Ok(Self { dt, substeps })
+    }
+
+    /// `c` of `q' = q + dt q̇ + c dt² q̈` over the substeps: `Σ_{j=1..s} j / s² = (s + 1)/(2s)`.
+    pub fn position_factor(&self) -> f64 {
+        let s = self.substeps as f64;
+        (s + 1.0) / (2.0 * s)
     }
 }
 
@@ -92,12 +134,18 @@ pub(crate) struct LimitsModel {
     pub accel_given: bool,
     /// Control period (s).
     pub dt: f64,
+    /// `c` of the position step, [`ControlPeriod::position_factor`].
+    pub c: f64,
 }
 
 impl LimitsModel {
-    /// Checks `cfg` (margin ≥ 0 and below half of every range, `dt > 0`, `n` positive
-    /// acceleration bounds) and resolves it on `model`.
-    pub fn new(model: &RobotModel, cfg: &LimitsConfig) -> Result<Self, ControlError> {
+    /// Checks `cfg` (margin ≥ 0 and below half of every range, `n` positive acceleration
+    /// bounds) and resolves it on `model` for `period`.
+    pub fn new(
+        model: &RobotModel,
+        cfg: &LimitsConfig,
+        period: ControlPeriod,
+    ) -> Result<Self, ControlError> {
         let n = model.nv();
         let bad = |field: &str, message: String| ControlError::Field {
             field: format!("limits.{field}"),
@@ -105,9 +153,6 @@ impl LimitsModel {
         };
         if !(cfg.margin.is_finite() && cfg.margin >= 0.0) {
             return Err(bad("margin", format!("must be ≥ 0, got {}", cfg.margin)));
-        }
-        if !(cfg.dt.is_finite() && cfg.dt > 0.0) {
-            return Err(bad("dt", format!("must be > 0, got {}", cfg.dt)));
         }
         let accel = match &cfg.acceleration {
             Some(a) if a.len() != n => {
@@ -130,7 +175,8 @@ impl LimitsModel {
             urdf_effort: DVector::from_element(n, f64::INFINITY),
             accel,
             accel_given: cfg.acceleration.is_some(),
-            dt: cfg.dt,
+            dt: period.dt,
+            c: period.position_factor(),
         };
         for (i, j) in model.joints.iter().enumerate() {
             let l = &j.limits;
@@ -183,26 +229,6 @@ impl Bounds {
         }
     }
 
-    /// An interval certificate that the rows cannot all be met: over the acceleration box,
-    /// the range of some torque row `M_i q̈` misses `[lo, hi]` by more than `tol · (1 +
-    /// |bound|)` (or the box itself is empty). Cheap (n² products); `false` proves nothing.
-    pub fn certainly_infeasible(&self, m: &nalgebra::DMatrix<f64>, tol: f64) -> bool {
-        let n = m.nrows();
-        let beyond = |a: f64, b: f64| a > b + tol * (1.0 + b.abs());
-        if (0..n).any(|j| beyond(self.lo[j], self.hi[j])) {
-            return true;
-        }
-        (0..n).any(|i| {
-            let (mut min, mut max) = (0.0, 0.0);
-            for j in 0..n {
-                let (a, b) = (m[(i, j)] * self.lo[j], m[(i, j)] * self.hi[j]);
-                min += a.min(b);
-                max += a.max(b);
-            }
-            beyond(self.lo[n + i], max) || beyond(min, self.hi[n + i])
-        })
-    }
-
     /// The rows at state `q, q̇` with mass matrix `m` and offset `b` (already in `self.b`).
     pub fn update(
         &mut self,
@@ -241,44 +267,55 @@ fn deceleration(lm: &LimitsModel, m: &nalgebra::DMatrix<f64>, b: &DVector<f64>, 
     (DECELERATION_SHARE * a).max(1e-6)
 }
 
-/// The viable acceleration interval of joint `i` at `(q, v)` for period `dt` (Del Prete
-/// 2018): the next velocity `v' = v + dt a` within the velocity bound, the next position
-/// `q' = q + dt v'` within the position bounds, and `v'` small enough to still brake at
-/// `a_dec` before the bound, `v'² ≤ 2 a_dec (q_max − q')` (symmetrically below); then the
-/// acceleration bound. Non-viable states (an empty interval) get its midpoint.
+/// The viable acceleration interval of joint `i` at `(q, v)` (Del Prete 2018), over the
+/// plant's integration of one period ([`ControlPeriod`]: `v' = v + dt a`,
+/// `q' = q + dt v + c dt² a`): `v'` within the velocity bound, `q'` within the position
+/// bounds, and `v'` small enough to still brake at `a_dec` before the bound,
+/// `v'² ≤ 2 a_dec (q_max − q')` (symmetrically below); then the acceleration bound.
 ///
-/// The step is the engine's semi-implicit Euler (`v` first, then `q`), not the exact
-/// `q' = q + dt v + ½dt² a` of a constant acceleration: with the exact one a joint held at
-/// its bound (`q' = q_max`) gets `v' = 2 (q_max − q)/dt − v`, which under the engine's
-/// integrator never damps (`v' = −v` at the bound: the held joint and every scale that
-/// depends on it alternate step by step); with this one `v' = (q_max − q)/dt`, the joint
-/// comes to rest at the bound in one step.
+/// A state that cannot meet its position rows at the deceleration `a_dec` — past its bound
+/// (after an impact, a model error, a start outside) or too fast to stop before it — gets a
+/// bounded deceleration as its bound (past it: `q̈ ≤ −½ a_dec` above, `q̈ ≥ ½ a_dec` below;
+/// too fast: `∓a_dec`): the joint comes back, or brakes, at a bounded deceleration instead of
+/// a one-step return
+/// (`a = −δ/(c dt²)`, thousands of rad/s² for millimetres). The interval can still be empty
+/// (a velocity or acceleration bound against the position rows): the bounded resolution then
+/// relaxes the box rows ([`super::bounded`]).
+///
+/// With `c` of the engine's own substeps, a joint held at its bound (`q' = q_max`) gets
+/// `v' = v (1 − 1/c) + (q_max − q)/(c dt)`: at rest in one step for one Euler step (`c = 1`),
+/// a residual that shrinks by `1 − 1/c` (−0.6 for 4 substeps) otherwise.
 pub(crate) fn viable_box(lm: &LimitsModel, i: usize, q: f64, v: f64, a_dec: f64) -> (f64, f64) {
-    let dt = lm.dt;
+    let (dt, c) = (lm.dt, lm.c);
     let (qmin, qmax, vmax, amax) = (lm.lower[i], lm.upper[i], lm.velocity[i], lm.accel[i]);
     let mut hi = amax.min((vmax - v) / dt);
     let mut lo = (-amax).max((-vmax - v) / dt);
     if qmax.is_finite() {
-        hi = hi.min((qmax - q - dt * v) / (dt * dt));
-        hi = hi.min(brake_bound(qmax - q, v, dt, a_dec));
+        hi = hi.min(position_bound(qmax - q, v, dt, c, a_dec));
     }
     if qmin.is_finite() {
-        lo = lo.max((qmin - q - dt * v) / (dt * dt));
-        lo = lo.max(-brake_bound(q - qmin, -v, dt, a_dec));
-    }
-    if lo > hi {
-        let mid = 0.5 * (lo + hi);
-        return (mid, mid);
+        lo = lo.max(-position_bound(q - qmin, -v, dt, c, a_dec));
     }
     (lo, hi)
 }
 
+/// The upper acceleration bound of a joint `d` before its position bound (`d < 0`: past it)
+/// moving at `v` towards it: the position row and the braking row, but never a deceleration
+/// beyond `a_dec` — `−a_dec` for a joint too fast to stop in time, `−½ a_dec` for one already
+/// past its bound (it comes back at half the braking it counts on).
+fn position_bound(d: f64, v: f64, dt: f64, c: f64, a_dec: f64) -> f64 {
+    let pos = (d - dt * v) / (c * dt * dt);
+    let floor = if d < 0.0 { -0.5 * a_dec } else { -a_dec };
+    pos.min(brake_bound(d, v, dt, c, a_dec)).max(floor)
+}
+
 /// The largest `a` with which a joint `d` before its bound moving at `v` towards it can
-/// still brake at `a_dec` after one step: `v' ≤ 0` or `v'² ≤ 2 a_dec (d − dt v')`,
-/// `v' = v + dt a` (the larger root of that quadratic in `a`, or `−v/dt` if larger).
-fn brake_bound(d: f64, v: f64, dt: f64, a_dec: f64) -> f64 {
+/// still brake at `a_dec` after one period: `v' ≤ 0` or `v'² ≤ 2 a_dec (d − dt v − c dt² a)`,
+/// `v' = v + dt a` (the larger root of that quadratic in `a`, or `−v/dt` if larger; `−∞`
+/// when no `a` keeps it, the caller then bounds the deceleration).
+fn brake_bound(d: f64, v: f64, dt: f64, c: f64, a_dec: f64) -> f64 {
     let stop = -v / dt;
-    let (qa, qb) = (dt * dt, 2.0 * v * dt + 2.0 * a_dec * dt * dt);
+    let (qa, qb) = (dt * dt, 2.0 * v * dt + 2.0 * a_dec * c * dt * dt);
     let qc = v * v - 2.0 * a_dec * (d - dt * v);
     let disc = qb * qb - 4.0 * qa * qc;
     if disc < 0.0 {
@@ -291,7 +328,7 @@ fn brake_bound(d: f64, v: f64, dt: f64, a_dec: f64) -> f64 {
 mod tests {
     use super::*;
 
-    fn model(dt: f64) -> LimitsModel {
+    fn model(dt: f64, substeps: usize) -> LimitsModel {
         LimitsModel {
             lower: DVector::from_element(1, -1.0),
             upper: DVector::from_element(1, 1.0),
@@ -301,6 +338,7 @@ mod tests {
             accel: DVector::from_element(1, 10.0),
             accel_given: true,
             dt,
+            c: ControlPeriod::new(dt, substeps).unwrap().position_factor(),
         }
     }
 
@@ -310,29 +348,56 @@ mod tests {
     /// and the box stays non-empty.
     #[test]
     fn the_box_is_viable_under_the_worst_admissible_acceleration() {
-        let lm = model(1e-3);
-        for v0 in [-2.0, -1.0, 0.0, 1.0, 2.0] {
-            let (mut q, mut v) = (0.0, v0);
-            for _ in 0..5000 {
-                let (lo, hi) = viable_box(&lm, 0, q, v, 10.0);
-                assert!(lo <= hi + 1e-12, "empty box at q = {q}, v = {v}");
-                let a = hi;
-                v += 1e-3 * a;
-                q += 1e-3 * v;
-                assert!(q <= 1.0 + 1e-12, "passed the bound: {q}");
-                assert!(v.abs() <= 2.0 + 1e-9, "too fast: {v}");
+        for substeps in [1, 4] {
+            let lm = model(1e-3, substeps);
+            let c = lm.c;
+            for v0 in [-2.0, -1.0, 0.0, 1.0, 2.0] {
+                let (mut q, mut v) = (0.0, v0);
+                for _ in 0..5000 {
+                    let (lo, hi) = viable_box(&lm, 0, q, v, 10.0);
+                    assert!(lo <= hi + 1e-12, "empty box at q = {q}, v = {v}");
+                    let a = hi;
+                    q += 1e-3 * v + c * 1e-6 * a;
+                    v += 1e-3 * a;
+                    assert!(
+                        q <= 1.0 + 1e-12,
+                        "passed the bound: {q} ({substeps} substeps)"
+                    );
+                    assert!(v.abs() <= 2.0 + 1e-9, "too fast: {v}");
+                }
+                assert!(q > 0.99, "the joint reaches the bound ({q})");
             }
-            assert!(q > 0.99, "the joint reaches the bound ({q})");
         }
     }
 
+    /// A joint past its bound (5 mrad, at rest) or too fast to stop before it comes back at
+    /// a bounded deceleration: its box asks for `−½ a_dec`, not the one-step return
+    /// (`−δ/(c dt²)` = −8000 rad/s² here), and integrating the box's upper end brings it
+    /// back within the bound with `|a| ≤ a_dec` at every step.
+    #[test]
+    fn a_joint_past_its_bound_comes_back_at_the_bounded_deceleration() {
+        let lm = model(1e-3, 4);
+        let (lo, hi) = viable_box(&lm, 0, 1.005, 0.0, 10.0);
+        assert!((hi + 5.0).abs() < 1e-12 && lo <= hi, "[{lo}, {hi}]");
+        let (mut q, mut v) = (1.005, 0.3);
+        for _ in 0..2000 {
+            let (lo, hi) = viable_box(&lm, 0, q, v, 10.0);
+            assert!(lo <= hi, "empty box at q = {q}, v = {v}");
+            assert!(hi >= -10.0 - 1e-9, "deceleration {hi} beyond a_dec");
+            q += 1e-3 * v + lm.c * 1e-6 * hi;
+            v += 1e-3 * hi;
+        }
+        assert!(q <= 1.0 + 1e-9, "not back within the bound: {q}");
+    }
+
     /// A joint pushed against its bound (always the largest admissible acceleration)
-    /// comes to rest there: no step-to-step alternation of its velocity, under the
-    /// controller's own step and under the engine's 4 substeps (`q' = q + dt v + ⅝dt² a`).
+    /// comes to rest there, under one Euler step and under the engine's 4 substeps
+    /// (`q' = q + dt v + ⅝dt² a`), each with the rows of its own integration.
     #[test]
     fn a_joint_held_at_its_bound_comes_to_rest() {
-        let lm = model(1e-3);
-        for c in [1.0, 0.625] {
+        for substeps in [1, 4] {
+            let lm = model(1e-3, substeps);
+            let c = lm.c;
             let (mut q, mut v) = (0.99, 1.0);
             for _ in 0..2000 {
                 let a = viable_box(&lm, 0, q, v, 10.0).1;
@@ -351,10 +416,12 @@ mod tests {
     #[test]
     fn the_brake_bound_solves_its_quadratic() {
         let (d, v, dt, ad) = (0.1, 1.5, 1e-3, 8.0);
-        let a = brake_bound(d, v, dt, ad);
-        let v1 = v + dt * a;
-        let lhs = v1 * v1;
-        let rhs = 2.0 * ad * (d - dt * v1);
-        assert!((lhs - rhs).abs() < 1e-9, "{lhs} vs {rhs}");
+        for c in [1.0, 0.625] {
+            let a = brake_bound(d, v, dt, c, ad);
+            let v1 = v + dt * a;
+            let lhs = v1 * v1;
+            let rhs = 2.0 * ad * (d - dt * v - c * dt * dt * a);
+            assert!((lhs - rhs).abs() < 1e-9, "{lhs} vs {rhs}");
+        }
     }
 }

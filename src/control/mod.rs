@@ -15,8 +15,9 @@
 //! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse`, `task` →
 //! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
 //! `controller`. Joint bounds (`[controller.limits]`, `docs/limits.md`): `limits` (the
-//! configuration and the rows of a step), `feasible` (the nearest feasible point) →
-//! `bounded` (the bounds on top of the hierarchy, after `priority`).
+//! configuration and the rows of a step), `feasible` (the nearest feasible point, a QP),
+//! `simplex` (the largest scale, an LP), `subspace` (the accelerations that keep the levels
+//! above) → `bounded` (the bounds above every task, after `priority` or `torque_level`).
 
 mod avoidance;
 mod bounded;
@@ -33,6 +34,8 @@ mod linalg;
 mod nullspace;
 mod priority;
 mod reference;
+mod simplex;
+mod subspace;
 mod svd;
 mod task;
 mod torque_level;
@@ -47,7 +50,7 @@ pub use controller::Controller;
 pub use controller_data::{ControlOutput, TaskReport};
 pub use error::ControlError;
 pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, InverseReport};
-pub use limits::{LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
+pub use limits::{ControlPeriod, LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
 pub use nullspace::{MinimalBasis, StackAbove};
 pub use reference::{Reference, ReferenceBuffers};
 pub use svd::Svd;

@@ -22,6 +22,8 @@ pub struct LimitFigures {
     pub steps_clamped: usize,
     /// Control steps on which the controller held at least one joint at a bound.
     pub steps_limited: usize,
+    /// Control steps on which the bounds could not all be met (the box rows relaxed).
+    pub steps_infeasible: usize,
 }
 
 impl Default for LimitFigures {
@@ -33,6 +35,7 @@ impl Default for LimitFigures {
             stops_hit: 0,
             steps_clamped: 0,
             steps_limited: 0,
+            steps_infeasible: 0,
         }
     }
 }
@@ -82,6 +85,10 @@ impl LimitFigures {
             (
                 "steps with a bound active".into(),
                 format!("{}", self.steps_limited),
+            ),
+            (
+                "steps with infeasible bounds".into(),
+                format!("{}", self.steps_infeasible),
             ),
         ]
     }

@@ -420,7 +420,7 @@ fn event_level(kind: &EventKind) -> &'static str {
         | EventKind::ContactEnd
         | EventKind::LimitEnter(_)
         | EventKind::LimitLeave(_) => rerun::TextLogLevel::INFO,
-        EventKind::StopHit(_) => rerun::TextLogLevel::WARN,
+        EventKind::StopHit(_) | EventKind::BoundsInfeasible => rerun::TextLogLevel::WARN,
         EventKind::SingularEnter(_)
         | EventKind::SingularLeave(_)
         | EventKind::Saturation(_)

@@ -51,11 +51,14 @@ pub struct StepRecord<'a> {
     pub limits: Option<LimitStatus<'a>>,
 }
 
-/// The controller's bounds at one step: the `limits_active` and `task{k}_scale` columns.
+/// The controller's bounds at one step: the `limits_active`, `limits_infeasible` and
+/// `task{k}_scale` columns.
 #[derive(Clone, Copy, Debug)]
 pub struct LimitStatus<'a> {
     /// Joints held at a bound.
     pub active: usize,
+    /// Whether the bounds could not all be met (the box rows were relaxed).
+    pub infeasible: bool,
     /// Scale of each task's contribution (L; 1 = unscaled).
     pub scales: &'a [f64],
 }
@@ -88,6 +91,9 @@ pub enum EventKind {
     LimitEnter(usize),
     /// Joint `i` (1-based) left the controller's saturation.
     LimitLeave(usize),
+    /// The controller's bounds could not all be met from this step on (the box rows were
+    /// relaxed, by the widening in rad/s²).
+    BoundsInfeasible,
     /// The run stopped early (divergence, interruption).
     Stopped,
     /// An obstacle's contact force or pressure rose above its limit (obstacle index).
@@ -160,7 +166,7 @@ impl Trace {
     }
 
     /// [`Trace::new`], with (`limits`) the columns of the controller's bounds after the
-    /// others: `limits_active`, `task1_scale..taskL_scale`.
+    /// others: `limits_active`, `limits_infeasible` (0/1), `task1_scale..taskL_scale`.
     pub fn with_limits(n: usize, tasks: usize, steps: usize, limits: bool) -> Self {
         let mut columns = vec!["t".to_string()];
         for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
@@ -179,6 +185,7 @@ impl Trace {
         }
         if limits {
             columns.push("limits_active".into());
+            columns.push("limits_infeasible".into());
             columns.extend((1..=tasks).map(|k| format!("task{k}_scale")));
         }
         let width = columns.len();
@@ -337,6 +344,7 @@ impl Trace {
         if self.limits {
             let l = s.limits;
             v.push(l.map_or(f64::NAN, |l| l.active as f64));
+            v.push(l.map_or(f64::NAN, |l| f64::from(u8::from(l.infeasible))));
             for k in 0..self.tasks {
                 v.push(l.and_then(|l| l.scales.get(k).copied()).unwrap_or(f64::NAN));
             }

@@ -211,6 +211,8 @@ pub struct Runner<'s> {
     /// Per joint: at a hard stop after the last step; held at a bound by the controller.
     was_at_stop: Vec<bool>,
     was_limited: Vec<bool>,
+    /// Whether the last step's bounds were infeasible (relaxed).
+    was_infeasible: bool,
     limits: LimitFigures,
 }
 
@@ -277,6 +279,7 @@ impl<'s> Runner<'s> {
             proximity,
             was_at_stop: vec![false; n],
             was_limited: vec![false; n],
+            was_infeasible: false,
             limits: LimitFigures::default(),
         })
     }
@@ -560,10 +563,12 @@ impl<'s> Runner<'s> {
             extra: self.proximity.as_ref().map_or(&[], |p| p.values()),
             limits: self.controller.limit_report().map(|r| LimitStatus {
                 active: r.active,
+                infeasible: !r.feasible,
                 scales: &r.scales,
             }),
         };
         let limited = record.limits.is_some_and(|l| l.active > 0);
+        self.limits.steps_infeasible += usize::from(record.limits.is_some_and(|l| l.infeasible));
         let tau = &self.controller.output().tau;
         self.limits.push(model, &self.q, &self.qd, tau, limited);
         if self.keep {
@@ -686,8 +691,16 @@ impl<'s> Runner<'s> {
         }
     }
 
-    /// A joint entering or leaving the controller's saturation (a bound row held).
+    /// A joint entering or leaving the controller's saturation (a bound row held); the
+    /// start of a stretch of steps whose bounds could not all be met.
     fn limit_events(&mut self, t: f64, sink: &mut dyn RunSink) {
+        let relaxed = self.controller.limit_report().filter(|r| !r.feasible);
+        let widen = relaxed.map(|r| r.relaxation);
+        if let Some(widen) = widen.filter(|_| !self.was_infeasible) {
+            let text = format!("bounds infeasible: the box rows relaxed by {widen:.3} rad/s²");
+            self.event(t, EventKind::BoundsInfeasible, text, sink);
+        }
+        self.was_infeasible = widen.is_some();
         for i in 0..self.was_limited.len() {
             let Some(now) = self.controller.limit_report().map(|r| r.joints[i]) else {
                 return;

@@ -12,7 +12,8 @@ use super::schema::{ContactModel, SceneFile};
 use super::sensing::check_sensing;
 use super::{KeyframePath, SceneError};
 use crate::control::{
-    ControlError, Controller, ControllerConfig, ControllerKind, LimitsConfig, TaskConfig, TaskKind,
+    ControlError, ControlPeriod, Controller, ControllerConfig, ControllerKind, LimitsConfig,
+    TaskConfig, TaskKind,
 };
 use crate::model::{MeshPaths, RobotModel};
 use crate::trajectory::{
@@ -288,7 +289,7 @@ impl Scene {
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         let control_model = controller_model.as_ref().unwrap_or(&model);
-        let built = build_controller(control_model, &controller, limits.as_ref())
+        let built = build_controller(control_model, &controller, limits.as_ref(), &scene.engine)
             .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
@@ -341,29 +342,34 @@ impl Scene {
     /// The controller of this scene: its configuration, with its `[controller.limits]`, on
     /// [`Scene::control_model`].
     pub fn build_controller(&self) -> Result<Controller, ControlError> {
-        build_controller(self.control_model(), &self.controller, self.limits.as_ref())
+        let (model, limits) = (self.control_model(), self.limits.as_ref());
+        build_controller(model, &self.controller, limits, &self.file.engine)
     }
 }
 
-/// [`Controller::new`], or [`Controller::with_limits`] when the scene has limits.
+/// [`Controller::new`], or [`Controller::with_limits`] with the period and substeps of
+/// `[engine]` when the scene has limits.
 fn build_controller(
     model: &RobotModel,
     config: &ControllerConfig,
     limits: Option<&LimitsConfig>,
+    engine: &super::schema::EngineSection,
 ) -> Result<Controller, ControlError> {
     match limits {
-        Some(l) => Controller::with_limits(model, config.clone(), l),
+        Some(l) => {
+            let period = ControlPeriod::new(engine.dt, engine.substeps)?;
+            Controller::with_limits(model, config.clone(), l, period)
+        }
         None => Controller::new(model, config.clone()),
     }
 }
 
-/// `[controller.limits]` (its control period: `engine.dt`).
+/// `[controller.limits]` (the controller is told the period and substeps of `[engine]`).
 fn limits_config(scene: &SceneFile, file: &str) -> Result<Option<LimitsConfig>, SceneError> {
     let Some(v) = scene.controller.get("limits") else {
         return Ok(None);
     };
-    let mut cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
-    cfg.dt = scene.engine.dt;
+    let cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
     Ok(Some(cfg))
 }
 

@@ -1,0 +1,303 @@
+//! The accelerations that keep every level above: the affine set `ξ = p + Z y` (`Z`
+//! orthonormal, n×r), narrowed one level at a time by the level's rows `A ξ = c(s)`,
+//! `c(s) = c₀ + s c₁` affine in the level's scale `s`.
+//!
+//! A level is enforced where it can be, in the range of `A Z`: with `(A Z)ᵀ Π = Q R` (QR
+//! with column pivoting, Householder; rank `ρ` = the pivots above the rank tolerance),
+//! `y = Q₁ w + Q₂ v`, `w(s)` the least-squares solution of `R₁ᵀ w = Πᵀ c(s)` and `v` free:
+//! `ξ = ξ₀ + s ξ₁ + Z₂ v` with `Z₂ = Z Q₂` (n × (r − ρ), orthonormal). A level in conflict
+//! with the levels above (`ρ < m`) gets the least-squares part of its rows, as the paper's
+//! `J̄†` gives it. Allocation-free after [`Subspace::new`].
+
+use nalgebra::{DMatrix, DVector};
+
+/// The current affine set and the buffers of one narrowing.
+#[derive(Clone, Debug)]
+pub(crate) struct Subspace {
+    /// Joints `n`.
+    n: usize,
+    /// Particular point `p` (n).
+    pub p: DVector<f64>,
+    /// Orthonormal directions `Z` (n×n; the first `r` columns are used).
+    pub z: DMatrix<f64>,
+    /// Dimension `r` of the set.
+    pub r: usize,
+    /// `ξ₀`, `ξ₁` of the last [`Subspace::split`] (n each).
+    pub xi0: DVector<f64>,
+    pub xi1: DVector<f64>,
+    /// `Z₂` of the last split (n×n; first `r − ρ` columns).
+    pub z2: DMatrix<f64>,
+    /// Rank `ρ` of the last split.
+    pub rank: usize,
+    /// `(A Z)ᵀ` being factored (n×m_max), its Householder vectors below the diagonal.
+    qr: DMatrix<f64>,
+    /// Householder scalars and the column permutation (m_max each).
+    tau: DVector<f64>,
+    perm: Vec<usize>,
+    /// `Q` formed explicitly (n×n; r×r used).
+    q: DMatrix<f64>,
+    /// Right-hand sides `c₀`, `c₁` permuted, and `w₀`, `w₁` (m_max each), the normal
+    /// equations `R₁ R₁ᵀ` (m_max × m_max).
+    c: [DVector<f64>; 2],
+    w: [DVector<f64>; 2],
+    gram: DMatrix<f64>,
+}
+
+impl Subspace {
+    /// Buffers for `n` joints and levels of at most `m_max` rows.
+    pub fn new(n: usize, m_max: usize) -> Self {
+        let m = m_max.max(1);
+        Self {
+            n,
+            p: DVector::zeros(n),
+            z: DMatrix::identity(n, n),
+            r: n,
+            xi0: DVector::zeros(n),
+            xi1: DVector::zeros(n),
+            z2: DMatrix::zeros(n, n),
+            rank: 0,
+            qr: DMatrix::zeros(n, m),
+            tau: DVector::zeros(m),
+            perm: Vec::with_capacity(m),
+            q: DMatrix::zeros(n, n),
+            c: [DVector::zeros(m), DVector::zeros(m)],
+            w: [DVector::zeros(m), DVector::zeros(m)],
+            gram: DMatrix::zeros(m, m),
+        }
+    }
+
+    /// Back to the whole space: `p = 0`, `Z = I`.
+    pub fn reset(&mut self) {
+        self.p.fill(0.0);
+        self.z.fill_with_identity();
+        self.r = self.n;
+    }
+
+    /// Splits the set by the level `A ξ = c₀ + s c₁` (`at = Aᵀ`, n×m_max: the level's rows as
+    /// columns, only columns `0..m` used): fills `ξ₀`, `ξ₁`, `Z₂` and the rank, leaves the
+    /// set as it is.
+    pub fn split(
+        &mut self,
+        at: &DMatrix<f64>,
+        m: usize,
+        c0: &DVector<f64>,
+        c1: &DVector<f64>,
+        tol: f64,
+    ) {
+        let r = self.r;
+        // (A Z)ᵀ (r×m) and the right-hand sides relative to p: c − A p.
+        for i in 0..m {
+            for j in 0..r {
+                let mut s = 0.0;
+                for k in 0..self.n {
+                    s += at[(k, i)] * self.z[(k, j)];
+                }
+                self.qr[(j, i)] = s;
+            }
+            let ap: f64 = (0..self.n).map(|k| at[(k, i)] * self.p[k]).sum();
+            self.c[0][i] = c0[i] - ap;
+            self.c[1][i] = c1[i];
+        }
+        self.rank = self.factor(r, m, tol);
+        self.form_q(r);
+        self.solve_range(m);
+        self.compose(r);
+    }
+
+    /// Makes the split the set, at scale `s`: `p = ξ₀ + s ξ₁`, `Z = Z₂`.
+    pub fn fix(&mut self, s: f64) {
+        self.p.copy_from(&self.xi0);
+        self.p.axpy(s, &self.xi1, 1.0);
+        let r2 = self.r - self.rank;
+        for j in 0..r2 {
+            for i in 0..self.n {
+                self.z[(i, j)] = self.z2[(i, j)];
+            }
+        }
+        self.r = r2;
+    }
+
+    /// Householder QR with column pivoting of `qr` (r×m) in place; returns the rank.
+    fn factor(&mut self, r: usize, m: usize, tol: f64) -> usize {
+        self.perm.clear();
+        self.perm.extend(0..m);
+        let steps = r.min(m);
+        for k in 0..steps {
+            let (piv, best) = (k..m).fold((k, -1.0), |(pi, pb), j| {
+                let v = (k..r).map(|i| self.qr[(i, j)].powi(2)).sum::<f64>();
+                if v > pb {
+                    (j, v)
+                } else {
+                    (pi, pb)
+                }
+            });
+            if best.sqrt() <= tol {
+                return k;
+            }
+            self.qr.swap_columns(k, piv);
+            self.perm.swap(k, piv);
+            self.householder(k, r, m);
+        }
+        steps
+    }
+
+    /// Reflects column `k` below the diagonal onto `−sign · ‖x‖ e_k` and applies the
+    /// reflection to the columns right of it; the vector (`v_k = 1`) is kept below the
+    /// diagonal, its scalar in `tau`.
+    fn householder(&mut self, k: usize, r: usize, m: usize) {
+        let alpha = self.qr[(k, k)];
+        let norm = (k..r).map(|i| self.qr[(i, k)].powi(2)).sum::<f64>().sqrt();
+        let beta = if alpha >= 0.0 { -norm } else { norm };
+        let v0 = alpha - beta;
+        for i in k + 1..r {
+            self.qr[(i, k)] /= v0;
+        }
+        self.tau[k] = (beta - alpha) / beta;
+        self.qr[(k, k)] = beta;
+        for j in k + 1..m {
+            let mut s = self.qr[(k, j)];
+            for i in k + 1..r {
+                s += self.qr[(i, k)] * self.qr[(i, j)];
+            }
+            s *= self.tau[k];
+            self.qr[(k, j)] -= s;
+            for i in k + 1..r {
+                self.qr[(i, j)] -= s * self.qr[(i, k)];
+            }
+        }
+    }
+
+    /// `Q = H₀ H₁ ⋯ H_{ρ−1}` (r×r) from the stored reflections.
+    fn form_q(&mut self, r: usize) {
+        for j in 0..r {
+            for i in 0..r {
+                self.q[(i, j)] = if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        for k in (0..self.rank).rev() {
+            for j in 0..r {
+                let mut s = self.q[(k, j)];
+                for i in k + 1..r {
+                    s += self.qr[(i, k)] * self.q[(i, j)];
+                }
+                s *= self.tau[k];
+                self.q[(k, j)] -= s;
+                for i in k + 1..r {
+                    self.q[(i, j)] -= s * self.qr[(i, k)];
+                }
+            }
+        }
+    }
+
+    /// `w₀`, `w₁`: least squares of `R₁ᵀ w = Πᵀ c` (normal equations `R₁ R₁ᵀ w = R₁ Πᵀ c`,
+    /// ρ×ρ, by Cholesky; exact when `ρ = m`).
+    fn solve_range(&mut self, m: usize) {
+        let rho = self.rank;
+        // R₁ (ρ×m, upper trapezoidal in the permuted columns): R₁[i][j] = qr[(i, j)], j ≥ i.
+        let r1 = |qr: &DMatrix<f64>, i: usize, j: usize| if j >= i { qr[(i, j)] } else { 0.0 };
+        for a in 0..rho {
+            for b in 0..=a {
+                self.gram[(a, b)] = (0..m)
+                    .map(|j| r1(&self.qr, a, j) * r1(&self.qr, b, j))
+                    .sum();
+            }
+        }
+        for (c, w) in self.c.iter().zip(self.w.iter_mut()) {
+            for a in 0..rho {
+                w[a] = (0..m).map(|j| r1(&self.qr, a, j) * c[self.perm[j]]).sum();
+            }
+        }
+        cholesky_in_place(&mut self.gram, rho);
+        for w in &mut self.w {
+            cholesky_solve_in_place(&self.gram, rho, w);
+        }
+    }
+
+    /// `ξ₀ = p + Z Q₁ w₀`, `ξ₁ = Z Q₁ w₁`, `Z₂ = Z Q₂`.
+    fn compose(&mut self, r: usize) {
+        let (n, rho) = (self.n, self.rank);
+        self.xi0.copy_from(&self.p);
+        self.xi1.fill(0.0);
+        for j in 0..r {
+            // Column j of Z Q: in the range of (A Z)ᵀ for j < ρ, the rest Z₂ beyond.
+            for i in 0..n {
+                let zq: f64 = (0..r).map(|k| self.z[(i, k)] * self.q[(k, j)]).sum();
+                if j < rho {
+                    self.xi0[i] += zq * self.w[0][j];
+                    self.xi1[i] += zq * self.w[1][j];
+                } else {
+                    self.z2[(i, j - rho)] = zq;
+                }
+            }
+        }
+    }
+}
+
+/// Cholesky of the SPD `q×q` top-left block (lower triangle read and written; pivots floored).
+fn cholesky_in_place(g: &mut DMatrix<f64>, q: usize) {
+    for j in 0..q {
+        let mut d = g[(j, j)];
+        for k in 0..j {
+            d -= g[(j, k)] * g[(j, k)];
+        }
+        let d = d.max(1e-300).sqrt();
+        g[(j, j)] = d;
+        for i in j + 1..q {
+            let mut s = g[(i, j)];
+            for k in 0..j {
+                s -= g[(i, k)] * g[(j, k)];
+            }
+            g[(i, j)] = s / d;
+        }
+    }
+}
+
+/// `x ← (L Lᵀ)⁻¹ x` with the factor of [`cholesky_in_place`].
+fn cholesky_solve_in_place(l: &DMatrix<f64>, q: usize, x: &mut DVector<f64>) {
+    for i in 0..q {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[(i, k)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+    for i in (0..q).rev() {
+        let mut s = x[i];
+        for k in i + 1..q {
+            s -= l[(k, i)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Splitting `R⁴` by two independent rows: `A ξ = c₀ + s c₁` on the whole family, `Z₂`
+    /// orthonormal and in the null space of `A`; then a level dependent on the first one
+    /// (rank 0 left in its rows) leaves the set as it was.
+    #[test]
+    fn split_meets_the_rows_and_keeps_an_orthonormal_rest() {
+        let a = DMatrix::from_row_slice(2, 4, &[1.0, 2.0, 0.0, -1.0, 0.5, 0.0, 3.0, 1.0]);
+        let c0 = DVector::from_vec(vec![1.0, -2.0]);
+        let c1 = DVector::from_vec(vec![0.5, 4.0]);
+        let mut s = Subspace::new(4, 2);
+        s.split(&a.transpose(), 2, &c0, &c1, 1e-12);
+        assert_eq!(s.rank, 2);
+        for t in [0.0, 0.3, 1.0] {
+            let xi = &s.xi0 + t * &s.xi1;
+            let res = &a * xi - (&c0 + t * &c1);
+            assert!(res.amax() < 1e-13, "{res}");
+        }
+        let z2 = s.z2.columns(0, 2).into_owned();
+        assert!((z2.transpose() * &z2 - DMatrix::identity(2, 2)).amax() < 1e-13);
+        assert!((&a * &z2).amax() < 1e-13);
+        s.fix(0.3);
+        let dep = DMatrix::from_row_slice(1, 4, &[2.0, 4.0, 0.0, -2.0]);
+        let (d0, d1) = (DVector::from_vec(vec![7.0]), DVector::from_vec(vec![1.0]));
+        s.split(&dep.transpose(), 1, &d0, &d1, 1e-9);
+        assert_eq!(s.rank, 0);
+        assert!((&s.xi0 - &s.p).amax() < 1e-15 && s.xi1.amax() == 0.0);
+    }
+}
