@@ -726,3 +726,45 @@ fn certify(
         }
     }
 }
+
+/// Issue 30's scene and its twin with Case I's Eq. (23) damping task at the bottom: every
+/// joint within its margin (to 0.1 mrad), `|q̇| ≤ 1.001 v_max`, no clamped step, no stop,
+/// the tool within 1e-4 m of its point, and the position task never scaled.
+#[test]
+fn limits_pull_holds_the_tool_while_the_joint_task_gives_way() {
+    for name in ["limits_pull", "limits_pull_damped"] {
+        let out = run_scene(name);
+        let l = out.summary.limits.as_ref().expect("limit figures");
+        assert!(
+            l.position_margin_min >= 0.05 - 1e-4,
+            "{name}: {}",
+            l.position_margin_min
+        );
+        assert!(
+            l.velocity_ratio_max <= 1.001,
+            "{name}: {}",
+            l.velocity_ratio_max
+        );
+        assert_eq!(
+            (l.steps_clamped, l.stops_hit, l.steps_infeasible),
+            (0, 0, 0),
+            "{name}"
+        );
+        assert!(
+            out.summary.ee_err_max < 1e-4,
+            "{name}: {}",
+            out.summary.ee_err_max
+        );
+        let trace = &out.trace;
+        let scale = trace.column("task1_scale").expect("task1_scale");
+        assert!(
+            scale.iter().all(|s| *s == 1.0),
+            "{name}: the position task was scaled"
+        );
+        let given = trace.column("task2_scale").expect("task2_scale");
+        assert!(
+            given.iter().any(|s| *s < 1.0),
+            "{name}: the joint task never gave way"
+        );
+    }
+}
