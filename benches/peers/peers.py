@@ -275,7 +275,7 @@ def report(d, versions):
     print("|---|---|---|---|---|---|")
     row("our engine step vs mj_step at 1 ms", eng_t["engine"], mj_t["mj_1ms"], "MuJoCo 1 × 1 ms")
     row("our engine step vs mj_step at 0.25 ms", eng_t["engine"], mj_t["mj_4x025"], "MuJoCo 4 × 0.25 ms")
-    row("our whole step (Case II controller + engine) vs mj_step at 1 ms", eng_t["whole"], mj_t["mj_1ms"], "1 × 1 ms")
+    row("our whole step (controller `free` + engine) vs mj_step at 1 ms", eng_t["whole"], mj_t["mj_1ms"], "1 × 1 ms")
     row("our whole step vs mj_step at 0.25 ms", eng_t["whole"], mj_t["mj_4x025"], "4 × 0.25 ms")
     if ik_t:
         print()
