@@ -6,7 +6,8 @@
 //! Usage (the script builds and runs it):
 //! - `vs_peers controller URDF TOOL_FRAME STATES PASSES`: kernels `free` (pose task on the
 //!   tool, kp 100, kd 20, then the configuration task, kp 10, kd 2√10, as a strict second
-//!   level, pseudo-inverse) on the `free` states, `bounds` (the same with every bound of
+//!   level, pseudo-inverse) on the `free` states, `position` (the same with a position task
+//!   instead of the pose task) on the `free` states, `bounds` (the same with every bound of
 //!   `[controller.limits]`: position with the 0.05-rad margin, velocity, torque, dt 1 ms) on
 //!   the `free` states and `bounds_binding` on the `near` states; the references before each
 //!   call (not timed): the tool pose at the state's target `t` and `t`. Prints per pass
@@ -22,10 +23,8 @@
 //!   pose and posture held at q0, `apply_joint_torques`, `step`, `contact_joint_torque` —
 //!   read back, not fed to the controller: fed back one step late, it makes the contact
 //!   chatter, a fifth of the steps without contact; the driver follows link 4, which
-//!   yields, 1 cm below touch);
-//!   `contacts <kernel> <min> <max> [<steps without> <steps>]` (contacts after each step;
-//!   `engine` fails if a step has none, `whole` leaves such steps out of the timing and
-//!   fails if they are more than 10 %).
+//!   yields, 1 cm below touch); `contacts <kernel> <min> <max>` (contacts after each step;
+//!   fails if a step has none).
 
 use std::f64::consts::FRAC_PI_2;
 use std::hint::black_box;
@@ -77,18 +76,35 @@ fn read_states(path: &str, n: usize) -> Res<Vec<State>> {
 
 /// Pose task on `tool` (first level) and the whole configuration (second level).
 fn pose_posture(tool: &str) -> ControllerConfig {
+    let first = TaskKind::Pose {
+        frame: tool.into(),
+        offset: [0.0; 3],
+        kp: Gain::Scalar(100.0),
+        kd: Gain::Scalar(20.0),
+    };
+    above_posture(first)
+}
+
+/// Position task on `tool` (first level) and the whole configuration (second level).
+fn position_posture(tool: &str) -> ControllerConfig {
+    let first = TaskKind::Position {
+        frame: tool.into(),
+        offset: [0.0; 3],
+        kp: Gain::Scalar(100.0),
+        kd: Gain::Scalar(20.0),
+    };
+    above_posture(first)
+}
+
+/// `first`, then the configuration task (kp 10, kd 2√10) as a strict second level.
+fn above_posture(first: TaskKind) -> ControllerConfig {
     let task = |kind| TaskConfig {
         name: String::new(),
         kind,
     };
     ControllerConfig {
         tasks: vec![
-            task(TaskKind::Pose {
-                frame: tool.into(),
-                offset: [0.0; 3],
-                kp: Gain::Scalar(100.0),
-                kd: Gain::Scalar(20.0),
-            }),
+            task(first),
             task(TaskKind::Configuration {
                 kp: Gain::Scalar(10.0),
                 kd: Gain::Scalar(2.0 * 10f64.sqrt()),
@@ -118,13 +134,18 @@ fn tool_pose(
     )
 }
 
-/// Sets the references of [`pose_posture`] to the tool pose `pose` and the posture `t`.
+/// Sets the references of [`pose_posture`] (or [`position_posture`]) to the tool pose `pose`
+/// (its position) and the posture `t`.
 fn set_targets(
     c: &mut Controller,
     pose: &(Vector3<f64>, UnitQuaternion<f64>),
     t: &DVector<f64>,
 ) -> Res<()> {
-    c.set_reference(0, Reference::pose(pose.0, pose.1))?;
+    let first = match c.task_model(0).map(|m| m.m) {
+        Some(3) => Reference::position(pose.0),
+        _ => Reference::pose(pose.0, pose.1),
+    };
+    c.set_reference(0, first)?;
     c.set_reference(1, Reference::joints(t.as_slice()))?;
     Ok(())
 }
@@ -162,6 +183,11 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
     let limits = LimitsConfig::all(1e-3);
     let mut kernels = [
         ("free", "free", Controller::new(&model, pose_posture(tool))?),
+        (
+            "position",
+            "free",
+            Controller::new(&model, position_posture(tool))?,
+        ),
         (
             "bounds",
             "free",
@@ -299,18 +325,14 @@ fn engine(urdf: &str, tool: &str, steps: usize, passes: usize) -> Res<()> {
     for _ in 0..1000 {
         whole(&mut sim)?;
     }
-    // Steps without a contact are counted (the arm yields and the capsule follows: at times
-    // the solver leaves the pair without impulse), and left out of the timing.
-    let (mut contacts, mut without, mut total) = ((usize::MAX, 0), 0, 0);
+    let mut contacts = (usize::MAX, 0);
     for pass in 0..=passes {
         let mut line = String::from("whole");
         for _ in 0..steps {
             let ns = whole(&mut sim)?;
             let k = sim.contacts().len();
-            total += 1;
             if k == 0 {
-                without += 1;
-                continue;
+                return Err("whole: a step without contact on link 4".into());
             }
             contacts = (contacts.0.min(k), contacts.1.max(k));
             line.push_str(&format!(" {ns}"));
@@ -319,13 +341,7 @@ fn engine(urdf: &str, tool: &str, steps: usize, passes: usize) -> Res<()> {
             println!("{line}");
         }
     }
-    if 10 * without > total {
-        return Err(format!("whole: {without} of {total} steps without contact on link 4").into());
-    }
-    println!(
-        "contacts whole {} {} {without} {total}",
-        contacts.0, contacts.1
-    );
+    println!("contacts whole {} {}", contacts.0, contacts.1);
     Ok(())
 }
 

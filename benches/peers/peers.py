@@ -3,7 +3,7 @@
     peers.py states URDF N SEED OUT      the shared states (both controllers read them)
     peers.py mjcf URDF OUT               the MuJoCo model: the URDF + a capsule on link 4
     peers.py ik URDF TOOL STATES PASSES  pink's and mink's velocity-IK step, timed
-    peers.py report DIR                  the table, from the harnesses' outputs in DIR
+    peers.py report DIR TSID_V MUJOCO_V  the checks and tables, from the outputs in DIR
 
 States (`<set> q_1 … q_n q̇_1 … q̇_n t_1 … t_n`, one a line): set `free` (N states, q
 uniform inside the position limits less the 0.05-rad margin of both controllers' bounds,
@@ -256,6 +256,7 @@ def report(d, versions):
     print("|---|---|---|---|---|---|")
     rows = [
         ("pose + posture, no bounds (random states)", "free", "free"),
+        ("position + posture, no bounds (random states)", "position", "position"),
         ("+ bounds (random states): TSID PosVelAcc + actuation; ours `[controller.limits]` all", "bounds", "bounds"),
         ("+ bounds, binding (near a limit, moving to it)", "bounds_binding", "bounds_binding"),
         ("+ bounds (random): TSID TaskJointBounds + actuation", "bounds", "jbounds"),

@@ -1,9 +1,10 @@
 // TSID's side of scripts/bench_vs_peers.sh: one controller step of TSID (C++) on a URDF,
 // `computeProblemData` + `solve` + `getActuatorForces`, timed call by call on the states of
-// a file the script writes, for three formulations of the same task set:
+// a file the script writes, for formulations of the same task set:
 //
 // - `free`:    SE3 task on TOOL_FRAME (weight 1, kp 100, kd 20) + joint posture (weight 1e-3,
 //              kp 10, kd 2√10), one weighted level (TSID's level 1); eiquadprog-fast;
+// - `position`: the same with the SE3 task masked to its position rows;
 // - `bounds`:  the same with TaskJointPosVelAccBounds (the URDF's position limits less a
 //              0.05 rad margin, its velocity limits, |q̈| ≤ 50 rad/s², viability on) and
 //              TaskActuationBounds (the URDF's efforts) as level-0 constraints;
@@ -23,7 +24,7 @@
 // <calls>` (a level-0 inequality held at its bound, to 1e-7 relative); `status <kernel>
 // <calls not optimal>`; and `check gravity_<i> <τ…>`: τ at rest (q̇ = 0, references at the
 // current state) at the first five `free` states, which the script compares with our RNEA
-// gravity.
+// gravity. With TSID_DEBUG set, the first bound found active at each state goes to stderr.
 #include <chrono>
 #include <cstdlib>
 #include <cmath>
@@ -95,13 +96,15 @@ struct Formulation {
   tsid::trajectories::TrajectorySample posture_ref;
   std::unique_ptr<tsid::solvers::SolverHQPBase> solver;
 
-  Formulation(tsid::robots::RobotWrapper& robot, const std::string& tool, Bounds bounds) {
+  Formulation(tsid::robots::RobotWrapper& robot, const std::string& tool, Bounds bounds,
+              bool position_only = false) {
     const auto& model = robot.model();
     const int n = model.nv;
     form = std::make_unique<tsid::InverseDynamicsFormulationAccForce>("tsid", robot, false);
     ee = std::make_unique<tsid::tasks::TaskSE3Equality>("ee", robot, tool);
     ee->Kp(100.0 * VectorXd::Ones(6));
     ee->Kd(20.0 * VectorXd::Ones(6));
+    if (position_only) ee->setMask((VectorXd(6) << 1, 1, 1, 0, 0, 0).finished());
     form->addMotionTask(*ee, 1.0, 1, 0.0);
     posture = std::make_unique<tsid::tasks::TaskJointPosture>("posture", robot);
     posture->Kp(10.0 * VectorXd::Ones(n));
@@ -229,15 +232,17 @@ int main(int argc, char** argv) {
     const char* name;
     Bounds bounds;
     const char* set;
+    bool position_only;
   };
   const Kernel kernels[] = {{"free", Bounds::None, "free"},
+                            {"position", Bounds::None, "free", true},
                             {"bounds", Bounds::PosVelAcc, "free"},
                             {"bounds_binding", Bounds::PosVelAcc, "near"},
                             {"jbounds", Bounds::Joint, "free"},
                             {"jbounds_binding", Bounds::Joint, "near"}};
   std::vector<std::unique_ptr<Formulation>> forms;
   for (const auto& k : kernels) {
-    forms.emplace_back(std::make_unique<Formulation>(robot, tool, k.bounds));
+    forms.emplace_back(std::make_unique<Formulation>(robot, tool, k.bounds, k.position_only));
   }
   // Pass 0 is the warm-up; the activity and status counts are taken in it.
   for (int p = 0; p <= passes; ++p) {
