@@ -180,7 +180,8 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
         println!("check gravity_{k} {}", values.join(" "));
     }
 
-    let limits = LimitsConfig::all(1e-3);
+    let limits = LimitsConfig::all();
+    let period = ControlPeriod::new(1e-3, 4)?;
     let mut kernels = [
         ("free", "free", Controller::new(&model, pose_posture(tool))?),
         (
@@ -191,12 +192,12 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
         (
             "bounds",
             "free",
-            Controller::with_limits(&model, pose_posture(tool), &limits)?,
+            Controller::with_limits(&model, pose_posture(tool), &limits, period)?,
         ),
         (
             "bounds_binding",
             "near",
-            Controller::with_limits(&model, pose_posture(tool), &limits)?,
+            Controller::with_limits(&model, pose_posture(tool), &limits, period)?,
         ),
     ];
     // Pass 0 is the warm-up; the activity counts are taken in it.
