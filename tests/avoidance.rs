@@ -699,20 +699,28 @@ fn the_recording_shows_distances_activations_and_segments() {
         "{:?}",
         entities.keys()
     );
-    let dist = common::rrd::scalar_series(&file, "/plots/distance/forearm");
+    // One entity per group: `plots/distance` holds one series per obstacle (here one),
+    // `plots/activation` one per pair, in the CSV's order (`act_link_1_forearm`, …).
+    let dist = common::rrd::scalar_series(&file, "/plots/distance");
     assert_eq!(dist.len(), 6000, "one distance per control step");
-    let act = common::rrd::scalar_series(&file, "/plots/activation/link_4_forearm");
-    assert!(act.iter().any(|(_, v)| v[0] > 0.1), "link 4 activates");
-    assert!(dist.iter().all(|(_, v)| v[0] > 0.045));
-    // Every pair's activation is a series, one value per step.
+    assert!(dist.iter().all(|(_, v)| v.len() == 1));
+    let act = common::rrd::scalar_series(&file, "/plots/activation");
+    assert_eq!(act.len(), 6000, "one row of activations per control step");
+    // The series are named after the CSV columns.
+    let names: Vec<String> = common::rrd::chunks(&file)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/activation")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
+        .collect();
+    assert_eq!(act.first().map(|(_, v)| v.len()), Some(names.len()));
     for link in ["link_1", "link_4", "link_7"] {
-        let path = format!("/plots/activation/{link}_forearm");
-        assert_eq!(
-            common::rrd::scalar_series(&file, &path).len(),
-            6000,
-            "{path}"
-        );
+        let name = format!("act_{link}_forearm");
+        assert!(names.contains(&name), "{name} in {names:?}");
     }
+    let link_4 = names.iter().position(|n| n == "act_link_4_forearm");
+    let link_4 = link_4.expect("link 4's pair");
+    assert!(act.iter().any(|(_, v)| v[link_4] > 0.1), "link 4 activates");
+    assert!(dist.iter().all(|(_, v)| v[0] > 0.045));
     // The per-obstacle figures of the summary, as the document `/clearance`: the closest
     // approach is the smallest recorded distance.
     let min = dist.iter().map(|(_, v)| v[0]).fold(f64::INFINITY, f64::min);

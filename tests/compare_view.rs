@@ -99,19 +99,39 @@ fn every_view_overlays_one_quantity_of_every_run_and_names_existing_entities() {
     expect_both("events", "events");
     expect_both("tool position error (m)", "plots/tool_err");
     expect_both("orientation error (rad)", "plots/ori_angle");
+    // A view of one series of a group shows the group's entity of every run, and only that
+    // series of it (`SeriesLines:visible_series` overrides).
+    let picks = common::rrd::blueprint_series_picks(&file);
+    let expect_series = |name: &str, group: &str, i: usize, count: usize| {
+        expect_both(name, group);
+        for r in RUNS {
+            let entity = format!("/{r}/{group}");
+            let mask: Vec<bool> = (0..count).map(|j| j == i).collect();
+            let got: Vec<&Vec<bool>> = picks
+                .iter()
+                .filter(|(v, e, _)| v == name && *e == entity)
+                .map(|(_, _, m)| m)
+                .collect();
+            assert_eq!(got, [&mask], "view {name:?} shows series {i} of {entity}");
+        }
+    };
     for k in 1..=2 {
-        expect_both(&format!("task {k} error"), &format!("plots/task_err/{k}"));
+        expect_series(&format!("task {k} error"), "plots/task_err", k - 1, 2);
     }
     for i in 1..=7 {
-        expect_both(&format!("tau {i}"), &format!("plots/tau/{i}"));
-        expect_both(&format!("tau_ext {i}"), &format!("plots/tau_ext/{i}"));
+        expect_series(&format!("tau {i}"), "plots/tau", i - 1, 7);
+        expect_series(&format!("tau_ext {i}"), "plots/tau_ext", i - 1, 7);
+        expect_series(&format!("q {i}"), "plots/q", i - 1, 7);
     }
-    for a in ["x", "y", "z"] {
-        expect_both(
+    for (i, a) in ["x", "y", "z"].iter().enumerate() {
+        expect_series(
             &format!("contact force {a} (N)"),
-            &format!("plots/contact_force/{a}"),
+            "plots/contact_force",
+            i,
+            3,
         );
     }
+    expect_both("contact active", "plots/contact_active");
     assert_eq!(view(&views, "comparison"), ["+ /comparison"]);
 
     // Every query names an entity (or a subtree) the recording holds (events aside: these
@@ -163,15 +183,25 @@ fn each_run_has_one_colour_in_every_view() {
                     .unwrap_or_else(|| panic!("{path} has no {component}"));
                 assert_eq!(got, [c], "{path} {component}: {got:x?}, run colour {c:x}");
             };
-            for rel in [
-                "plots/tool_err",
-                "plots/ori_angle",
-                "plots/task_err/1",
-                "plots/tau/1",
-                "plots/tau_ext/7",
-                "plots/contact_force/x",
+            let series_colour = |rel: &str, count: usize| {
+                let path = format!("/{r}/{rel}");
+                let got = common::rrd::static_u32(&chunks, &path, "SeriesLines:colors")
+                    .unwrap_or_else(|| panic!("{path} has no SeriesLines:colors"));
+                assert_eq!(
+                    got,
+                    vec![c; count],
+                    "{path}: every series in the run's colour"
+                );
+            };
+            for (rel, count) in [
+                ("plots/tool_err", 1),
+                ("plots/ori_angle", 1),
+                ("plots/task_err", 2),
+                ("plots/tau", 7),
+                ("plots/tau_ext", 7),
+                ("plots/contact_force", 3),
             ] {
-                colour(rel, "SeriesLines:colors");
+                series_colour(rel, count);
             }
             colour("world/label", "Points3D:colors");
             colour("world/tool/actual", "Points3D:colors");

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::RobotModel;
-use nullspace::record::rerun::{series_path, RobotFrames};
+use nullspace::record::rerun::{group_of, series_path, RobotFrames};
 use nullspace::record::{
     Event, EventKind, Obstacle, RecordTarget, Recorder, RunSpec, SeriesLayout, Snapshot,
     StepRecord, TaskStatus, Trace,
@@ -554,6 +554,21 @@ fn series_paths_follow_the_design() {
     for (col, want) in cases {
         assert_eq!(series_path(col).as_deref(), want, "{col}");
     }
+    // The entity of each column in the default layout: its group.
+    for (col, group) in [
+        ("q3", "plots/q"),
+        ("tau_msr2", "plots/tau_msr"),
+        ("ee_zd", "plots/ee_d"),
+        ("ori_eps2", "plots/ori_err"),
+        ("task3_lambda", "plots/lambda"),
+        ("contact_fz", "plots/contact_force"),
+        ("contact_active", "plots/contact_active"),
+        ("dist_forearm", "plots/distance"),
+        ("act_link_4_forearm", "plots/activation"),
+    ] {
+        let path = series_path(col).expect("a series");
+        assert_eq!(group_of(&path), group, "{col}");
+    }
     // Every column of a trace maps to a distinct path.
     let trace = Trace::new(7, 3, 0);
     let mut paths: Vec<String> = trace
@@ -687,8 +702,8 @@ fn sending_while_the_run_goes_loses_and_doubles_nothing() {
 }
 
 /// The values the recording holds are the values the run logged: the wide `q` series at
-/// every step (`q_i = 0.5 sin(t + i)`, rounded only by the f64 → f64 path), in time order,
-/// none lost or doubled.
+/// every step (`q_i = 0.5 sin(t + i)`, rounded to the nearest `f32` and nothing else), in
+/// time order, none lost or doubled; both layouts.
 #[test]
 fn recorded_series_hold_the_logged_values() {
     let model = common::lwr();
@@ -696,8 +711,10 @@ fn recorded_series_hold_the_logged_values() {
     let _ = std::fs::remove_file(&file);
     let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
     let run = synthetic_run(&rec, "", &model, 400, 10, SeriesLayout::PerGroup);
+    let narrow = synthetic_run(&rec, "narrow", &model, 300, 10, SeriesLayout::PerColumn);
     rec.flush().expect("flush");
     drop(rec);
+    let q = |t: f64, i: usize| f64::from((0.5 * (t + i as f64).sin()) as f32);
     let rows = common::rrd::scalar_series(&file, "/plots/q");
     assert_eq!(rows.len(), run.steps, "one row per step");
     for (k, (t, v)) in rows.iter().enumerate() {
@@ -705,13 +722,13 @@ fn recorded_series_hold_the_logged_values() {
         assert!((t - t_k).abs() < 1e-9, "row {k} at t = {t}, expected {t_k}");
         assert_eq!(v.len(), model.nv(), "row {k}");
         for (i, x) in v.iter().enumerate() {
-            let expected = 0.5 * (t_k + i as f64).sin();
-            assert!(
-                (x - expected).abs() < 1e-12,
-                "q{} at row {k}: {x} vs {expected}",
-                i + 1
-            );
+            assert_eq!(*x, q(t_k, i), "q{} at row {k}", i + 1);
         }
+    }
+    let q3 = common::rrd::scalar_series(&file, "/narrow/plots/q/3");
+    assert_eq!(q3.len(), narrow.steps, "one row per step");
+    for (k, (_, v)) in q3.iter().enumerate() {
+        assert_eq!(v[..], [q(k as f64 * 1e-3, 2)], "q3 at row {k}");
     }
 }
 

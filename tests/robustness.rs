@@ -18,7 +18,7 @@ fn csv_rows(path: &std::path::Path) -> usize {
 }
 
 fn rrd_plot_rows(path: &std::path::Path) -> u64 {
-    common::read_rrd(path)["entities"]["/plots/q/1"]["rows"]
+    common::read_rrd(path)["entities"]["/plots/q"]["rows"]
         .as_u64()
         .unwrap_or(0)
 }

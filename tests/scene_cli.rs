@@ -87,8 +87,8 @@ fn run_writes_csv_recording_and_summary() {
     assert_eq!(lines.count(), 500);
     // The recording, read back.
     let s = read_back(&rrd);
-    assert_eq!(rows(&s, "/plots/q/3"), 500, "{s}");
-    assert_eq!(rows(&s, "/plots/task_err/3"), 500);
+    assert_eq!(rows(&s, "/plots/q"), 500, "{s}");
+    assert_eq!(rows(&s, "/plots/task_err"), 500);
     assert!(
         rows(&s, "/world/contacts") > 0
             || s["entities"]
@@ -127,7 +127,7 @@ fn compare_writes_one_recording_with_a_prefix_per_run() {
     );
     let s = read_back(&rrd);
     for p in ["case2_ideal_msr", "case2_engine_msr"] {
-        assert_eq!(rows(&s, &format!("/{p}/plots/q/1")), 300, "{p}: {s}");
+        assert_eq!(rows(&s, &format!("/{p}/plots/q")), 300, "{p}: {s}");
         assert!(
             s["entities"]
                 .as_object()

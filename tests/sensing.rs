@@ -306,8 +306,8 @@ fn bad_settings_name_their_field() {
 }
 
 /// `scene run --csv --save` of the real-sensor scene: the CSV ends with `q_meas1..7,
-/// qd_meas1..7` and the recording has their series (`plots/q_meas/i`, `plots/qd_meas/i`), one
-/// row per step as `plots/q/i`.
+/// qd_meas1..7` and the recording has their series (`plots/q_meas`, `plots/qd_meas`, one
+/// series per joint), one row per step as `plots/q`.
 #[test]
 fn the_csv_and_the_recording_hold_the_measured_series() {
     let dir = common::scratch("sensing");
@@ -331,9 +331,13 @@ fn the_csv_and_the_recording_hold_the_measured_series() {
     assert_eq!(header[header.len() - 14..], tail[..]);
     let summary = common::read_rrd(&rrd);
     let rows = |e: &str| summary["entities"][e]["rows"].as_u64().unwrap_or(0);
-    assert!(rows("/plots/q/1") > 0);
-    for e in ["/plots/q_meas/1", "/plots/q_meas/7", "/plots/qd_meas/3"] {
-        assert_eq!(rows(e), rows("/plots/q/1"), "{e}");
+    assert!(rows("/plots/q") > 0);
+    for e in ["/plots/q_meas", "/plots/qd_meas"] {
+        assert_eq!(rows(e), rows("/plots/q"), "{e}");
+        let width = common::rrd::scalar_series(&rrd, e)
+            .first()
+            .map(|(_, v)| v.len());
+        assert_eq!(width, Some(7), "{e}: a series per joint");
     }
 }
 

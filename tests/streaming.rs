@@ -133,7 +133,7 @@ fn streaming_gives_the_csv_summary_and_recording_of_the_whole_trace() {
     let (a, b) = (common::read_rrd(&file_a), common::read_rrd(&file_b));
     assert_eq!(a["entities"], b["entities"]);
     assert_eq!(
-        a["entities"]["/plots/task_err/1"]["rows"].as_u64(),
+        a["entities"]["/plots/task_err"]["rows"].as_u64(),
         Some(steps as u64)
     );
     assert!(a["entities"]["/world/tool_path/actual"]["static_rows"].as_u64() > Some(0));

@@ -7,7 +7,7 @@ use crate::record::{
 
 /// What the recording of a `duration`-second run of `scene` under `prefix` holds: its
 /// robot, scene text, `obstacles` (from [`recorded_obstacles`](super::recorded_obstacles)), tasks and the time series of
-/// the interface's per-column entity paths.
+/// the interface's entity paths (one entity per group).
 pub fn run_spec<'a>(
     scene: &'a Scene,
     prefix: &'a str,
@@ -25,7 +25,7 @@ pub fn run_spec<'a>(
         extra_columns: &scene.extra_columns,
         limits: scene.limits.is_some(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,
-        series: SeriesLayout::PerColumn,
+        series: SeriesLayout::PerGroup,
         mesh_collision: scene.file.engine.mesh_collision,
     }
 }

@@ -18,6 +18,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 use std::path::Path;
 
+use rerun::external::arrow::datatypes::DataType;
 use rerun::external::re_log_encoding::DecoderApp;
 use rerun::log::{Chunk, LogMsg};
 use serde_json::{json, Value};
@@ -142,7 +143,8 @@ pub fn read_rrd(file: &Path) -> Value {
 }
 
 /// The values of the `Scalars` entity `path` (e.g. `/plots/q`), as `(sim_time s, values)`
-/// rows in time order, gathered over every chunk of the recording.
+/// rows in time order, gathered over every chunk of the recording (`f32` or `f64` values,
+/// widened to `f64`).
 pub fn scalar_series(file: &Path, path: &str) -> Vec<(f64, Vec<f64>)> {
     let mut rows = Vec::new();
     for (blueprint, chunk) in chunks(file) {
@@ -157,9 +159,25 @@ pub fn scalar_series(file: &Path, path: &str) -> Vec<(f64, Vec<f64>)> {
         else {
             continue;
         };
-        let values = chunk.iter_slices::<f64>("Scalars:scalars".into());
+        let component = "Scalars:scalars".into();
+        let f32s = chunk
+            .raw_component_array(component)
+            .is_some_and(|a| *a.data_type() == DataType::Float32);
+        // The recorder writes f32 (`record::rerun::scalars_descriptor`); Rerun's own `Scalars`
+        // are f64.
+        let values: Vec<Vec<f64>> = if f32s {
+            chunk
+                .iter_slices::<f32>(component)
+                .map(|v| v.iter().map(|x| f64::from(*x)).collect())
+                .collect()
+        } else {
+            chunk
+                .iter_slices::<f64>(component)
+                .map(|v| v.to_vec())
+                .collect()
+        };
         for (t, v) in times.iter().zip(values) {
-            rows.push((*t as f64 / 1e9, v.to_vec()));
+            rows.push((*t as f64 / 1e9, v));
         }
     }
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -210,4 +228,35 @@ pub fn blueprint_views(file: &Path) -> Vec<(String, Vec<String>)> {
         views.push((name.clone(), queries));
     }
     views
+}
+
+/// The series picks of a recording's blueprint: `(view display name, entity path, visible
+/// series)` for every visualizer override that sets `SeriesLines:visible_series` (a view
+/// showing one series of a wide entity), in no particular order.
+pub fn blueprint_series_picks(file: &Path) -> Vec<(String, String, Vec<bool>)> {
+    let all = chunks(file);
+    let bp: Vec<&Chunk> = all.iter().filter(|(b, _)| *b).map(|(_, c)| c).collect();
+    let component = "SeriesLines:visible_series".into();
+    let mut picks = Vec::new();
+    for c in &bp {
+        let path = c.entity_path().to_string();
+        let Some(name) = chunk_strings(c, "ViewBlueprint:display_name").pop() else {
+            continue;
+        };
+        let overrides = format!("{path}/ViewContents/overrides/");
+        for o in &bp {
+            let p = o.entity_path().to_string();
+            let Some(entity) = p
+                .strip_prefix(&overrides)
+                .and_then(|rest| rest.rsplit_once("/visualizers/"))
+                .map(|(e, _)| format!("/{e}"))
+            else {
+                continue;
+            };
+            if let Some(mask) = o.iter_slices::<bool>(component).last() {
+                picks.push((name.clone(), entity, mask.iter().collect()));
+            }
+        }
+    }
+    picks
 }

@@ -16,7 +16,7 @@ use ::rerun::blueprint::components::{PanelState, PlayState};
 use ::rerun::blueprint::{
     Blueprint, BlueprintActivation, BlueprintPanel, ContainerLike, Grid, Horizontal,
     SelectionPanel, Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView,
-    Vertical,
+    Vertical, VisualizableArchetype as _, Visualizer, VisualizerComponentMapping,
 };
 use ::rerun::RecordingStream;
 
@@ -217,35 +217,83 @@ fn compare_root(runs: &[RunView]) -> ContainerLike {
         .into()
 }
 
-/// A time-series view of the entity `rel` of every run (one series per run).
-fn overlay(runs: &[RunView], title: &str, rel: &str) -> ContainerLike {
-    TimeSeriesView::new(title)
-        .with_contents(
-            runs.iter()
-                .map(|r| format!("+ /{}", entity(&r.prefix, rel)))
-                .collect::<Vec<_>>(),
-        )
-        .into()
+/// What an overlay shows of each run: the entity `rel`, or one series of it.
+#[derive(Clone, Debug)]
+struct Pick {
+    /// Entity path under the run's prefix.
+    rel: String,
+    /// `(i, count)`: only series `i` (0-based) of the entity's `count` (one group of
+    /// [`SeriesLayout::PerGroup`]); `None`: the whole entity.
+    series: Option<(usize, usize)>,
 }
 
-/// The entity of series `i` of `group` (1-based as the CSV), or the group's one entity.
-fn indexed(run: &RunView, group: &str, i: &str) -> String {
-    match run.series {
-        SeriesLayout::PerColumn => format!("plots/{group}/{i}"),
-        SeriesLayout::PerGroup => format!("plots/{group}"),
+impl Pick {
+    /// The whole entity `rel`.
+    fn entity(rel: &str) -> Self {
+        Self {
+            rel: rel.to_string(),
+            series: None,
+        }
     }
 }
 
-/// A grid of overlays, one per `(title, entity)` of `views`, each showing that entity of
-/// every run.
+/// A time-series view of what `pick` selects of every run (one series per run).
+fn overlay(runs: &[RunView], title: &str, pick: &Pick) -> ContainerLike {
+    let paths: Vec<String> = runs
+        .iter()
+        .map(|r| format!("/{}", entity(&r.prefix, &pick.rel)))
+        .collect();
+    let mut view = TimeSeriesView::new(title)
+        .with_contents(paths.iter().map(|p| format!("+ {p}")).collect::<Vec<_>>());
+    if let Some((i, count)) = pick.series {
+        for p in &paths {
+            view = view.with_override(p.as_str(), only_series(i, count));
+        }
+    }
+    view.into()
+}
+
+/// The line visualizer of a wide entity showing its series `i` of `count` only (the others
+/// stay in the legend, greyed out).
+///
+/// The scalars are mapped explicitly onto the visualizer's input: Rerun 0.36's viewer casts
+/// the `f32` series ([`super::scalars_descriptor`]) for the visualizers it picks itself,
+/// but reads an overriding visualizer's input as `f64` unless it is mapped (a headless
+/// screenshot shows the series either way once mapped, none without).
+fn only_series(i: usize, count: usize) -> Visualizer {
+    let scalars = ::rerun::Scalars::descriptor_scalars().component;
+    ::rerun::SeriesLines::new()
+        .with_visible_series((0..count).map(|j| j == i))
+        .visualizer()
+        .with_mappings([VisualizerComponentMapping::new_source_component(
+            scalars.as_str(),
+            scalars.as_str(),
+        )
+        .into()])
+}
+
+/// Series `i` (1-based as the CSV, `name` its suffix) of `count` in `group`: its own entity
+/// ([`SeriesLayout::PerColumn`]) or one series of the group's entity.
+fn indexed(run: &RunView, group: &str, i: usize, name: &str, count: usize) -> Pick {
+    match run.series {
+        SeriesLayout::PerColumn => Pick::entity(&format!("plots/{group}/{name}")),
+        SeriesLayout::PerGroup => Pick {
+            rel: format!("plots/{group}"),
+            series: Some((i - 1, count)),
+        },
+    }
+}
+
+/// A grid of overlays, one per `(title, pick)` of `views`, each showing that entity (or
+/// series) of every run.
 fn overlay_grid(
     runs: &[RunView],
     name: &str,
-    views: impl IntoIterator<Item = (String, String)>,
+    views: impl IntoIterator<Item = (String, Pick)>,
 ) -> ContainerLike {
     let views: Vec<ContainerLike> = views
         .into_iter()
-        .map(|(title, rel)| overlay(runs, &title, &rel))
+        .map(|(title, pick)| overlay(runs, &title, &pick))
         .collect();
     let columns = if views.len() > 4 { 3 } else { 2 };
     Grid::new(views)
@@ -260,57 +308,73 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
     let mut views = vec![
         (
             "tool position error (m)".to_string(),
-            "plots/tool_err".to_string(),
+            Pick::entity("plots/tool_err"),
         ),
         (
             "orientation error (rad)".to_string(),
-            "plots/ori_angle".to_string(),
+            Pick::entity("plots/ori_angle"),
         ),
     ];
-    let first = runs.first();
-    views.extend((1..=tasks).map(|k| {
-        let rel = first.map_or_else(String::new, |r| indexed(r, "task_err", &k.to_string()));
-        (format!("task {k} error"), rel)
+    views.extend(picks(runs, "task_err", tasks, |k| {
+        format!("task {k} error")
     }));
     overlay_grid(runs, "errors", views)
+}
+
+/// `(title, pick)` of series `1..=count` of `group`, as the first run lays it out.
+fn picks(
+    runs: &[RunView],
+    group: &str,
+    count: usize,
+    title: impl Fn(usize) -> String,
+) -> Vec<(String, Pick)> {
+    let Some(first) = runs.first() else {
+        return Vec::new();
+    };
+    (1..=count)
+        .map(|i| (title(i), indexed(first, group, i, &i.to_string(), count)))
+        .collect()
 }
 
 /// One overlay per joint of `group` (`q`, `tau`, `tau_ext`).
 fn per_joint_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
     let joints = runs.iter().map(|r| r.joints).max().unwrap_or(0);
-    per_index_tab(runs, name, group, joints)
+    overlay_grid(
+        runs,
+        name,
+        picks(runs, group, joints, |i| format!("{group} {i}")),
+    )
 }
 
 /// One overlay per task of `group` (`sigma`, `lambda`).
 fn per_task_tab(runs: &[RunView], name: &str, group: &str) -> ContainerLike {
     let tasks = runs.iter().map(|r| r.tasks).max().unwrap_or(0);
-    per_index_tab(runs, name, group, tasks)
-}
-
-/// One overlay per series `1..=count` of `group`.
-fn per_index_tab(runs: &[RunView], name: &str, group: &str, count: usize) -> ContainerLike {
-    let first = runs.first();
     overlay_grid(
         runs,
         name,
-        (1..=count).map(|i| {
-            let rel = first.map_or_else(String::new, |r| indexed(r, group, &i.to_string()));
-            (format!("{group} {i}"), rel)
-        }),
+        picks(runs, group, tasks, |i| format!("{group} {i}")),
     )
 }
 
 /// The contact force along x, y and z, and whether a contact is active.
 fn contact_tab(runs: &[RunView]) -> ContainerLike {
-    let first = runs.first();
-    let mut views: Vec<(String, String)> = ["x", "y", "z"]
-        .iter()
-        .map(|a| {
-            let rel = first.map_or_else(String::new, |r| indexed(r, "contact_force", a));
-            (format!("contact force {a} (N)"), rel)
-        })
-        .collect();
-    views.push(("contact active".into(), "plots/contact_active".into()));
+    let mut views: Vec<(String, Pick)> = match runs.first() {
+        Some(first) => ["x", "y", "z"]
+            .iter()
+            .enumerate()
+            .map(|(i, a)| {
+                (
+                    format!("contact force {a} (N)"),
+                    indexed(first, "contact_force", i + 1, a, 3),
+                )
+            })
+            .collect(),
+        None => Vec::new(),
+    };
+    views.push((
+        "contact active".into(),
+        Pick::entity("plots/contact_active"),
+    ));
     overlay_grid(runs, "contact force", views)
 }
 

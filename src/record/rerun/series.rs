@@ -1,8 +1,11 @@
 //! Time series under `plots/`: one `Scalars` entity per trace column (or per group), and
 //! the derived tool position and orientation errors (`plots/tool_err`, `plots/ori_angle`).
 
+use std::sync::Arc;
+
+use ::rerun::external::arrow::array::{ArrayRef, Float32Array};
 use ::rerun::log::TimeColumn;
-use ::rerun::RecordingStream;
+use ::rerun::{ComponentDescriptor, RecordingStream, SerializedComponentBatch};
 
 use super::{entity, RecordError, TIMELINE};
 use crate::record::Trace;
@@ -59,17 +62,23 @@ pub fn series_path(column: &str) -> Option<String> {
 }
 
 /// How trace columns map onto `Scalars` entities.
+///
+/// Either way every value is written as an `f32` (see [`scalars_descriptor`]), one row per
+/// control step.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SeriesLayout {
-    /// One entity per column: `plots/q/1`, …, `plots/q/n`. About 8× slower to write than
-    /// [`SeriesLayout::PerGroup`] and 2.5× the file size (a time and a row-id column per
-    /// entity): 0.45 s for a 25-s run at 1 kHz. The default: these are the paths of the
-    /// recording interface (`docs`, design).
-    #[default]
-    PerColumn,
     /// One wide entity per group, one named series per column: `plots/q` holding `q1..qn`,
-    /// `plots/task_err` holding `task1_err..taskL_err`, … (0.05 s for a 25-s run at 1 kHz).
+    /// `plots/task_err` holding `task1_err..taskL_err`, `plots/contact_force` holding
+    /// `contact_fx..fz`, … (the entity of a column is [`group_of`] its [`series_path`]).
+    /// The default, and the paths of the recording interface: one row id, time and list
+    /// offset per group and step instead of per column (docs/recording.md, "Why one entity
+    /// per group").
+    #[default]
     PerGroup,
+    /// One entity per column: `plots/q/1`, …, `plots/q/n` (the layout before issue 37):
+    /// every value carries its own row id and time, about twice the file of
+    /// [`SeriesLayout::PerGroup`].
+    PerColumn,
 }
 
 /// One `Scalars` entity and the trace columns it shows.
@@ -125,8 +134,18 @@ impl Derived {
     }
 }
 
-/// The group of a series path: `plots/q/3 → plots/q`; `plots/contact_active` is its own.
-fn group_of(path: &str) -> &str {
+/// The group of a series path, the entity of [`SeriesLayout::PerGroup`]:
+/// `plots/q/3 → plots/q`, `plots/contact_force/x → plots/contact_force`;
+/// `plots/contact_active` is its own.
+///
+/// ```
+/// use nullspace::record::rerun::{group_of, series_path};
+///
+/// let p = series_path("tau_ext4").unwrap();
+/// assert_eq!(group_of(&p), "plots/tau_ext");
+/// assert_eq!(group_of("plots/contact_active"), "plots/contact_active");
+/// ```
+pub fn group_of(path: &str) -> &str {
     match path.rsplit_once('/') {
         Some((group, _)) if group.contains('/') => group,
         _ => path,
@@ -167,8 +186,22 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
     out
 }
 
+/// The component every series is written to: `Scalars:scalars` of the `Scalars` archetype,
+/// holding `f32` values, with no component type (Rerun's `rerun.components.Scalar` is an
+/// `f64`; its viewer plots any numeric type there).
+///
+/// `f32` keeps 7 significant digits, beyond what a plot resolves; the CSV keeps every digit.
+/// Rerun compresses each chunk with LZ4, which cannot shrink the noisy low bits of `f64`
+/// measurements: at `f64` the values alone of a 25-s run at 1 kHz (58 columns) take 11.6 MB.
+pub fn scalars_descriptor() -> ComponentDescriptor {
+    ComponentDescriptor {
+        component_type: None,
+        ..::rerun::Scalars::descriptor_scalars()
+    }
+}
+
 /// Names each series after its CSV column (or derived name), after `prefix: ` too in a
-/// comparison (static); `color`: every series of a one-series entity in the run's colour.
+/// comparison (static); `color`: every series in the run's colour (a comparison).
 pub(super) fn log_styles(
     stream: &RecordingStream,
     series: &[Series],
@@ -193,15 +226,15 @@ pub(super) fn log_styles(
             }
         });
         let mut style = ::rerun::SeriesLines::new().with_names(names);
-        if let (Some(c), 1) = (color, columns.len()) {
-            style = style.with_colors([c]);
+        if let Some(c) = color {
+            style = style.with_colors(std::iter::repeat_n(c, columns.len()));
         }
         stream.log_static(s.path.as_str(), &style)?;
     }
     Ok(())
 }
 
-/// Sends the rows `from..` of `trace` (one `send_columns` per entity).
+/// Sends the rows `from..` of `trace` (one `send_columns` per entity, `f32` values).
 pub(super) fn send(
     stream: &RecordingStream,
     trace: &Trace,
@@ -215,7 +248,6 @@ pub(super) fn send(
     let n = rows.len();
     let w = trace.width();
     let t: Vec<f64> = rows.clone().map(|i| trace.row(i)[0]).collect();
-    let mut values = Vec::new();
     for s in series {
         if s.columns.iter().any(|c| *c >= w) {
             continue;
@@ -225,19 +257,19 @@ pub(super) fn send(
         } else {
             s.columns.len()
         };
-        values.clear();
-        values.reserve(n * k);
+        let mut values: Vec<f32> = Vec::with_capacity(n * k);
         for i in rows.clone() {
             let r = trace.row(i);
             match s.derived {
-                Some(d) => values.push(d.value(r, &s.columns)),
-                None => values.extend(s.columns.iter().map(|c| r[*c])),
+                Some(d) => values.push(d.value(r, &s.columns) as f32),
+                None => values.extend(s.columns.iter().map(|c| r[*c] as f32)),
             }
         }
         let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
-        let cols =
-            ::rerun::Scalars::new(values.iter().copied()).columns(std::iter::repeat_n(k, n))?;
-        stream.send_columns(s.path.as_str(), [time], cols)?;
+        let array: ArrayRef = Arc::new(Float32Array::from(values));
+        let column = SerializedComponentBatch::new(array, scalars_descriptor())
+            .partitioned(std::iter::repeat_n(k, n))?;
+        stream.send_columns(s.path.as_str(), [time], [column])?;
     }
     Ok(())
 }
