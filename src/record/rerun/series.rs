@@ -72,12 +72,11 @@ pub enum SeriesLayout {
     /// `contact_fx..fz`, … (the entity of a column is [`group_of`] its [`series_path`]).
     /// The default, and the paths of the recording interface: one row id, time and list
     /// offset per group and step instead of per column (docs/recording.md, "Why one entity
-    /// per group").
+    /// per quantity"; `case2_engine_msr` records 10.0 MB instead of 28.8 MB).
     #[default]
     PerGroup,
-    /// One entity per column: `plots/q/1`, …, `plots/q/n` (the layout before issue 37):
-    /// every value carries its own row id and time, about twice the file of
-    /// [`SeriesLayout::PerGroup`].
+    /// One entity per column: `plots/q/1`, …, `plots/q/n` (the layout before issue 37, then
+    /// in `f64`): every value carries its own row id, time and list offset.
     PerColumn,
 }
 
@@ -193,6 +192,12 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
 /// `f32` keeps 7 significant digits, beyond what a plot resolves; the CSV keeps every digit.
 /// Rerun compresses each chunk with LZ4, which cannot shrink the noisy low bits of `f64`
 /// measurements: at `f64` the values alone of a 25-s run at 1 kHz (58 columns) take 11.6 MB.
+///
+/// ```
+/// let d = nullspace::record::rerun::scalars_descriptor();
+/// assert_eq!(d.component.as_str(), "Scalars:scalars");
+/// assert!(d.component_type.is_none());
+/// ```
 pub fn scalars_descriptor() -> ComponentDescriptor {
     ComponentDescriptor {
         component_type: None,
