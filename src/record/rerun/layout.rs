@@ -258,8 +258,8 @@ fn overlay(runs: &[RunView], title: &str, pick: &Pick) -> ContainerLike {
 ///
 /// The scalars are mapped explicitly onto the visualizer's input: Rerun 0.36's viewer casts
 /// the `f32` series ([`super::scalars_descriptor`]) for the visualizers it picks itself,
-/// but reads an overriding visualizer's input as `f64` unless it is mapped (a headless
-/// screenshot shows the series either way once mapped, none without).
+/// but reads an overriding visualizer's input as `f64` unless it is mapped (headless
+/// screenshots with 0.36.3: an empty plot without the mapping, the series with it).
 fn only_series(i: usize, count: usize) -> Visualizer {
     let scalars = ::rerun::Scalars::descriptor_scalars().component;
     ::rerun::SeriesLines::new()
