@@ -345,7 +345,7 @@ fn code_only(text: &str) -> Vec<String> {
                         // A char literal ('{', '\n') or a lifetime ('a).
                         let rest: String = chars.clone().take(3).collect();
                         if rest.starts_with('\\') || rest.chars().nth(1) == Some('\'') {
-                            while let Some(d) = chars.next() {
+                            for d in chars.by_ref() {
                                 if d == '\'' {
                                     break;
                                 }

@@ -184,7 +184,7 @@ impl<'s> Runner<'s> {
         );
         self.record_row(t, ee_d, &contact, sink);
         self.log_events(t, saturated, &contact, sink);
-        if self.k % self.rec.snapshot_every == 0 {
+        if self.k.is_multiple_of(self.rec.snapshot_every) {
             let data = true_kinematics(&self.sensing, &self.controller);
             let proximity = self.proximity.as_ref().map(|p| (p, &self.controller));
             let contact = self.scene.file.contact.model;
