@@ -149,7 +149,6 @@ fn with_avoidance_binding_bounds_hold_and_the_task_above_keeps_its_acceleration(
             torque: false,
             margin: 0.0,
             acceleration: Some(a.clone()),
-            ..LimitsConfig::all()
         };
         let mut bounded =
             Controller::with_limits(&model, avoidance_config(), &cfg, PERIOD).unwrap();
@@ -172,14 +171,14 @@ fn with_avoidance_binding_bounds_hold_and_the_task_above_keeps_its_acceleration(
             r.scales[0], 1.0,
             "trial {trial}: the position task was scaled"
         );
-        avoidance_scaled += usize::from(r.scales[1] < 1.0);
+        avoidance_scaled += usize::from((&out - &qdd).amax() > 1e-9);
         checked += 1;
     }
-    eprintln!("{checked} binding cases, the avoidance level scaled in {avoidance_scaled}");
+    eprintln!("{checked} binding cases, the levels below gave way in {avoidance_scaled}");
     assert!(checked > 100, "only {checked} binding cases");
     assert!(
         avoidance_scaled > 0,
-        "the avoidance level was never scaled ({checked} cases)"
+        "the levels below never gave way ({checked} cases)"
     );
 }
 

@@ -36,11 +36,12 @@ fn every_scene_runs_and_stays_finite() {
         .map(|e| e.path().file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 27, "{names:?}");
+    assert_eq!(names.len(), 29, "{names:?}");
     for name in names {
         let s = scene(&name, &[]);
         let trace = simulate(&s, Some(0.5));
-        assert_eq!(trace.len(), 500, "{name}");
+        let steps = (0.5 / s.file.engine.dt).round() as usize;
+        assert_eq!(trace.len(), steps, "{name}");
         // σ of a null-space impedance task is undefined (its "Jacobian" is the projector
         // itself), and an avoidance task computes none (its rows are weighted, damped normal
         // equations): the controller reports NaN there, and only there.

@@ -217,11 +217,14 @@ pub(crate) fn enforce(
     Ok(true)
 }
 
-/// Tasks whose rows are held as a level: every task with its own Jacobian (an avoidance
-/// task: its active rows, `h_i > 0`). Null-space impedances shape `q̈_h`, which the
-/// projection keeps as far as it can.
+/// Tasks whose rows are held as a level: every task with its own Jacobian but the
+/// avoidance task, whose rows blend in continuously with their activation. Held as hard
+/// rows, a row entering while a bound binds would step the torque (11.7 N·m in
+/// `avoid_then_comply`, against ≤ 1 N·m asked by `tests/avoidance.rs`); so the avoidance
+/// rows, like the null-space impedances below them, shape `q̈_h`, which the projection keeps
+/// as far as the bounds allow.
 fn is_level(spec: &Spec) -> bool {
-    !matches!(spec, Spec::Impedance(_))
+    !matches!(spec, Spec::Impedance(_) | Spec::Avoidance(_))
 }
 
 /// Whether `x` meets every row within [`BOUND_TOL`] (`mx ← M x`).
