@@ -444,21 +444,15 @@ fn relax_start(ld: &mut LimitsData, l: &DMatrix<f64>, n: usize) {
 /// Stage *levels*, level `k`: narrows the set by `J_k q̈ + J̇_k q̇ = s ẍ_k^h` with the
 /// largest feasible `s ∈ [0, 1]`.
 fn level(cm: &ControllerModel, cd: &ControllerData, ld: &mut LimitsData, k: usize) {
-    let (td, n) = (&cd.tasks[k], cm.n);
-    let active = |i: usize| td.avoidance.as_ref().is_none_or(|a| a.h[i] > 0.0);
+    let (td, n, m) = (&cd.tasks[k], cm.n, cm.tasks[k].m);
     // Level rows in ξ: (J L⁻ᵀ)ᵀ = L⁻¹ Jᵀ, or Jᵀ.
-    let mut m = 0;
-    for i in (0..cm.tasks[k].m).filter(|&i| active(i)) {
+    for i in 0..m {
         for j in 0..n {
-            ld.level[(j, m)] = td.j[(i, j)];
+            ld.level[(j, i)] = td.j[(i, j)];
         }
-        ld.c0[m] = -td.bias[i];
+        ld.c0[i] = -td.bias[i];
         let jq: f64 = (0..n).map(|j| td.j[(i, j)] * cd.qdd[j]).sum();
-        ld.c1[m] = jq + td.bias[i];
-        m += 1;
-    }
-    if m == 0 {
-        return;
+        ld.c1[i] = jq + td.bias[i];
     }
     ld.level.columns_mut(m, ld.level.ncols() - m).fill(0.0);
     if ld.weighted {

@@ -16,6 +16,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::subspace::{cholesky_in_place, cholesky_solve_in_place};
+
 /// A direction or multiplier below this (relative to the objective's norm 1) counts as 0.
 const ZERO: f64 = 1e-12;
 
@@ -190,7 +192,9 @@ impl Simplex {
                 self.gram[(a, b)] = sa * sb * g;
             }
         }
-        cholesky_solve_small(&mut self.gram, q, &mut self.w, &mut self.lambda);
+        cholesky_in_place(&mut self.gram, q);
+        self.lambda.copy_from(&self.w);
+        cholesky_solve_in_place(&self.gram, q, &mut self.lambda);
         let leave = (0..q)
             .filter(|&j| self.lambda[j] < -ZERO)
             .min_by_key(|&j| self.active[j].0);
@@ -201,45 +205,6 @@ impl Simplex {
             }
             None => false,
         }
-    }
-}
-
-/// Solves `G x = b` for the SPD `q×q` top-left block of `g` (lower triangle filled; factored
-/// in place, pivots floored at 1e-300).
-fn cholesky_solve_small(
-    g: &mut DMatrix<f64>,
-    q: usize,
-    b: &mut DVector<f64>,
-    x: &mut DVector<f64>,
-) {
-    for j in 0..q {
-        let mut dj = g[(j, j)];
-        for k in 0..j {
-            dj -= g[(j, k)] * g[(j, k)];
-        }
-        let dj = dj.max(1e-300).sqrt();
-        g[(j, j)] = dj;
-        for i in j + 1..q {
-            let mut s = g[(i, j)];
-            for k in 0..j {
-                s -= g[(i, k)] * g[(j, k)];
-            }
-            g[(i, j)] = s / dj;
-        }
-    }
-    for i in 0..q {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= g[(i, k)] * b[k];
-        }
-        b[i] = s / g[(i, i)];
-    }
-    for i in (0..q).rev() {
-        let mut s = b[i];
-        for k in i + 1..q {
-            s -= g[(k, i)] * x[k];
-        }
-        x[i] = s / g[(i, i)];
     }
 }
 

@@ -234,7 +234,7 @@ impl Subspace {
 }
 
 /// Cholesky of the SPD `q×q` top-left block (lower triangle read and written; pivots floored).
-fn cholesky_in_place(g: &mut DMatrix<f64>, q: usize) {
+pub(super) fn cholesky_in_place(g: &mut DMatrix<f64>, q: usize) {
     for j in 0..q {
         let mut d = g[(j, j)];
         for k in 0..j {
@@ -253,7 +253,7 @@ fn cholesky_in_place(g: &mut DMatrix<f64>, q: usize) {
 }
 
 /// `x ← (L Lᵀ)⁻¹ x` with the factor of [`cholesky_in_place`].
-fn cholesky_solve_in_place(l: &DMatrix<f64>, q: usize, x: &mut DVector<f64>) {
+pub(super) fn cholesky_solve_in_place(l: &DMatrix<f64>, q: usize, x: &mut DVector<f64>) {
     for i in 0..q {
         let mut s = x[i];
         for k in 0..i {
