@@ -13,7 +13,7 @@
 //! 1. *bounds*: the viable acceleration box and the torque rows ([`Bounds`]); if no
 //!    acceleration meets them all, the box rows are widened by the least uniform amount `t`
 //!    that the torque rows allow (an LP: torque rows hard, then the least violation of the
-//!    box), and the step is reported infeasible ([`LimitReport::relaxation`]);
+//!    box), and the step is reported infeasible ([`LimitReport::relaxation`](super::LimitReport));
 //! 2. *levels*: from the highest, level `k` narrows the set of accelerations that keep the
 //!    levels above (`ξ = p + Z y`, [`Subspace`]) by its rows
 //!    `J_k q̈ + J̇_k q̇ = s_k ẍ_k^h` with the largest `s_k ∈ [0, 1]` for which some point of
@@ -33,144 +33,13 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::bounded_data::{LimitsData, BOUND_TOL, SCALE_STEP};
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
-use super::feasible::NearestFeasible;
-use super::limits::{Bounds, LimitsModel};
+use super::limits::LimitsModel;
 use super::linalg::{solve_lower, solve_lower_transpose};
 use super::priority::StepInput;
-use super::simplex::Simplex;
-use super::subspace::Subspace;
-use super::task::Spec;
 use super::ControlError;
-
-/// A bound counts as met within `BOUND_TOL · (1 + |bound|)`.
-pub const BOUND_TOL: f64 = 1e-10;
-
-/// A scaled task's scale is the largest to this: nothing fits `SCALE_STEP` above it.
-pub const SCALE_STEP: f64 = 1e-7;
-
-/// What the bounds did at the last step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct LimitReport {
-    /// Joints with an acceleration or torque row at its bound (n).
-    pub joints: Vec<bool>,
-    /// Their number.
-    pub active: usize,
-    /// Scale `s_k` of each task's acceleration (L; 1 = its full command, 0 also for a level
-    /// no scale fits).
-    pub scales: Vec<f64>,
-    /// Whether the bounds could all be met (false: the box rows were widened by
-    /// [`LimitReport::relaxation`]).
-    pub feasible: bool,
-    /// How far the box rows were widened (rad/s², 0 when feasible).
-    pub relaxation: f64,
-    /// The constraint rows of the step: acceleration box (n), then torque rows (n).
-    pub lo: DVector<f64>,
-    /// Upper bounds of the rows (2n).
-    pub hi: DVector<f64>,
-}
-
-/// Every buffer of the bounded resolution (n joints, L tasks), allocated once.
-#[derive(Clone, Debug)]
-pub(crate) struct LimitsData {
-    /// The rows of the step.
-    pub bounds: Bounds,
-    /// The report of the last step.
-    pub report: LimitReport,
-    /// The 2n constraint rows in `ξ` as columns (n×2n): `L⁻¹ e_i`, then `L_iᵀ` (metric `M`),
-    /// or `e_i`, `M_iᵀ`.
-    rows: DMatrix<f64>,
-    /// Their bounds (2n), the box widened when relaxed.
-    lo: DVector<f64>,
-    hi: DVector<f64>,
-    /// A problem's rows in its own variables, as columns ((n+1) × (3n+1)), and bounds.
-    at: DMatrix<f64>,
-    plo: DVector<f64>,
-    phi: DVector<f64>,
-    /// Rows left out of a QP (3n+1).
-    skip: Vec<bool>,
-    /// The rows' values at the problem's origin (3n+1), and along `ξ₁` (2n).
-    shift: DVector<f64>,
-    along: DVector<f64>,
-    /// The nearest-point QP and the scale LP ((n+1) variables).
-    qp: NearestFeasible,
-    lp: Simplex,
-    /// The set that keeps the levels fixed so far.
-    sub: Subspace,
-    /// A level's rows in `ξ` as columns (n × m_max), `c₀ = −J̇q̇`, `c₁ = ẍ^h` (m_max).
-    level: DMatrix<f64>,
-    c0: DVector<f64>,
-    c1: DVector<f64>,
-    /// `q̈_h` in `ξ` (n); a point known to meet every row (n); the answer in `ξ` (n).
-    xi_h: DVector<f64>,
-    xi_ok: DVector<f64>,
-    xi: DVector<f64>,
-    /// Scratch: `M x` (n), a start point (n+1), a reference (n).
-    mx: DVector<f64>,
-    start: DVector<f64>,
-    yref: DVector<f64>,
-    /// `L⁻¹` (n×n), for the box rows in `ξ`.
-    linv: DMatrix<f64>,
-    /// Whether the metric is `M` (`#`, torque level) rather than the identity (`†`).
-    weighted: bool,
-}
-
-impl LimitsData {
-    /// Buffers for `cm` (n joints, its tasks).
-    pub fn new(cm: &ControllerModel) -> Self {
-        let m_max = cm.tasks.iter().map(|t| t.m).max().unwrap_or(1);
-        let weighted = cm.kind != Some(super::inverse::InverseKind::Pseudo);
-        Self::sized(cm.n, cm.tasks.len(), m_max, weighted)
-    }
-
-    /// Buffers for `n` joints, `l` tasks of at most `m_max` rows, metric `M` or `I`.
-    fn sized(n: usize, l: usize, m_max: usize, weighted: bool) -> Self {
-        let m_max = m_max.max(1);
-        let k = 3 * n + 1;
-        Self {
-            bounds: Bounds::new(n),
-            report: LimitReport {
-                joints: vec![false; n],
-                active: 0,
-                scales: vec![1.0; l],
-                feasible: true,
-                relaxation: 0.0,
-                lo: DVector::zeros(2 * n),
-                hi: DVector::zeros(2 * n),
-            },
-            rows: DMatrix::zeros(n, 2 * n),
-            lo: DVector::zeros(2 * n),
-            hi: DVector::zeros(2 * n),
-            at: DMatrix::zeros(n + 1, k),
-            plo: DVector::zeros(k),
-            phi: DVector::zeros(k),
-            skip: vec![false; k],
-            shift: DVector::zeros(k),
-            along: DVector::zeros(2 * n),
-            qp: {
-                let mut qp = NearestFeasible::new(n + 1);
-                // Tolerances relative to the rows' own bounds, not to the shifted ones.
-                qp.scale = DVector::zeros(k);
-                qp.scaled = true;
-                qp
-            },
-            lp: Simplex::new(n + 1),
-            sub: Subspace::new(n, m_max),
-            level: DMatrix::zeros(n, m_max),
-            c0: DVector::zeros(m_max),
-            c1: DVector::zeros(m_max),
-            xi_h: DVector::zeros(n),
-            xi_ok: DVector::zeros(n),
-            xi: DVector::zeros(n),
-            mx: DVector::zeros(n),
-            start: DVector::zeros(n + 1),
-            yref: DVector::zeros(n),
-            linv: DMatrix::zeros(n, n),
-            weighted,
-        }
-    }
-}
 
 /// Keeps `cd.qdd` (the hierarchy's `q̈_h`) within the bounds, as the module doc says.
 /// Returns whether it changed `cd.qdd`.
@@ -188,7 +57,7 @@ pub(crate) fn enforce(
         &ld.bounds.hi,
         &cd.dynamics.m,
         &cd.qdd,
-        &mut ld.mx,
+        &mut ld.pts.mx,
     ) {
         return Ok(false);
     }
@@ -197,34 +66,24 @@ pub(crate) fn enforce(
     if !project(ld) {
         relax(ld, &cd.dynamics.m_chol);
         // The nearest point to q̈_h of the widened rows (the LP's point if none is found).
-        ld.xi_ok.copy_from(&ld.xi);
+        ld.pts.xi_ok.copy_from(&ld.pts.xi);
         if !project(ld) {
-            ld.xi.copy_from(&ld.xi_ok);
+            ld.pts.xi.copy_from(&ld.pts.xi_ok);
         }
     }
-    ld.xi_ok.copy_from(&ld.xi);
+    ld.pts.xi_ok.copy_from(&ld.pts.xi);
     for k in 0..cm.tasks.len() {
-        if is_level(&cm.tasks[k].spec) {
+        if cm.tasks[k].shape().is_held_under_bounds() {
             level(cm, cd, ld, k);
         }
     }
     let projected = project(ld);
     if !projected {
-        ld.xi.copy_from(&ld.xi_ok);
+        ld.pts.xi.copy_from(&ld.pts.xi_ok);
     }
     from_metric(cd, ld);
     mark_saturated(ld, &cd.dynamics.m, &cd.qdd);
     Ok(true)
-}
-
-/// Tasks whose rows are held as a level: every task with its own Jacobian but the
-/// avoidance task, whose rows blend in continuously with their activation. Held as hard
-/// rows, a row entering while a bound binds would step the torque (11.7 N·m in
-/// `avoid_then_comply`, against ≤ 1 N·m asked by `tests/avoidance.rs`); so the avoidance
-/// rows, like the null-space impedances below them, shape `q̈_h`, which the projection keeps
-/// as far as the bounds allow.
-fn is_level(spec: &Spec) -> bool {
-    !matches!(spec, Spec::Impedance(_) | Spec::Avoidance(_))
 }
 
 /// Whether `x` meets every row within [`BOUND_TOL`] (`mx ← M x`).
@@ -286,14 +145,14 @@ fn to_metric(cd: &ControllerData, ld: &mut LimitsData) {
                 ld.rows[(j, n + i)] = if j <= i { data.m_chol[(i, j)] } else { 0.0 };
             }
         }
-        ld.xi_h.gemv_tr(1.0, &data.m_chol, &cd.qdd, 0.0);
+        ld.pts.xi_h.gemv_tr(1.0, &data.m_chol, &cd.qdd, 0.0);
     } else {
         for i in 0..n {
             for j in 0..n {
                 ld.rows[(j, n + i)] = data.m[(i, j)];
             }
         }
-        ld.xi_h.copy_from(&cd.qdd);
+        ld.pts.xi_h.copy_from(&cd.qdd);
     }
     ld.lo.copy_from(&ld.bounds.lo);
     ld.hi.copy_from(&ld.bounds.hi);
@@ -313,83 +172,93 @@ fn to_metric(cd: &ControllerData, ld: &mut LimitsData) {
 
 /// The answer back in `q̈`: `cd.qdd = L⁻ᵀ ξ` (or `ξ`).
 fn from_metric(cd: &mut ControllerData, ld: &LimitsData) {
-    cd.qdd.copy_from(&ld.xi);
+    cd.qdd.copy_from(&ld.pts.xi);
     if ld.weighted {
         solve_lower_transpose(&cd.dynamics.m_chol, &mut cd.qdd);
     }
 }
 
-/// Stage *projection*: `ld.xi` = the point of the current set nearest to `ξ_h` meeting
+/// Stage *projection*: `ld.pts.xi` = the point of the current set nearest to `ξ_h` meeting
 /// every row; false if the QP finds none.
 fn project(ld: &mut LimitsData) -> bool {
     let (n, r) = (ld.sub.p.len(), ld.sub.r);
     // y_ref = Zᵀ (ξ_h − p); rows of y: c_jᵀ Z, bounds − c_jᵀ (p + Z y_ref).
-    ld.xi.copy_from(&ld.xi_h);
-    ld.xi -= &ld.sub.p;
+    ld.pts.xi.copy_from(&ld.pts.xi_h);
+    ld.pts.xi -= &ld.sub.p;
     for j in 0..r {
-        ld.yref[j] = (0..n).map(|i| ld.sub.z[(i, j)] * ld.xi[i]).sum();
+        ld.pts.yref[j] = (0..n).map(|i| ld.sub.z[(i, j)] * ld.pts.xi[i]).sum();
     }
     point_on_set(ld, r);
     for rr in 0..2 * n {
         for j in 0..r {
-            ld.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z[(i, j)]).sum();
+            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z[(i, j)]).sum();
         }
-        let v: f64 = (0..n).map(|i| ld.rows[(i, rr)] * ld.xi[i]).sum();
-        ld.plo[rr] = ld.lo[rr] - v;
-        ld.phi[rr] = ld.hi[rr] - v;
-        ld.skip[rr] = false;
+        let v: f64 = (0..n).map(|i| ld.rows[(i, rr)] * ld.pts.xi[i]).sum();
+        ld.prob.plo[rr] = ld.lo[rr] - v;
+        ld.prob.phi[rr] = ld.hi[rr] - v;
+        ld.prob.skip[rr] = false;
     }
-    ld.skip[2 * n..].iter_mut().for_each(|s| *s = true);
-    if ld.qp.solve(r, &ld.at, &ld.plo, &ld.phi, &ld.skip).is_err() {
+    ld.prob.skip[2 * n..].iter_mut().for_each(|s| *s = true);
+    if ld
+        .qp
+        .solve(r, &ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip)
+        .is_err()
+    {
         return false;
     }
     for j in 0..r {
-        ld.yref[j] += ld.qp.y[j];
+        ld.pts.yref[j] += ld.qp.y[j];
     }
     point_on_set(ld, r);
     true
 }
 
-/// `ld.xi = p + Z y_ref` (first `r` entries of `y_ref`).
+/// `ld.pts.xi = p + Z y_ref` (first `r` entries of `y_ref`).
 fn point_on_set(ld: &mut LimitsData, r: usize) {
-    ld.xi.copy_from(&ld.sub.p);
+    ld.pts.xi.copy_from(&ld.sub.p);
     for j in 0..r {
-        ld.xi.axpy(ld.yref[j], &ld.sub.z.column(j), 1.0);
+        ld.pts.xi.axpy(ld.pts.yref[j], &ld.sub.z.column(j), 1.0);
     }
 }
 
 /// Stage *bounds*, when they cannot all be met: the least uniform widening `t` of the box
 /// rows that the torque rows allow, `max −t` s.t. `lo_i − t ≤ (box row i) ≤ hi_i + t`,
-/// torque rows hard (variables `(ξ, −t)`); the box is widened by it and `ld.xi` is a point
+/// torque rows hard (variables `(ξ, −t)`); the box is widened by it and `ld.pts.xi` is a point
 /// meeting the widened rows.
 fn relax(ld: &mut LimitsData, l: &DMatrix<f64>) {
     let n = ld.sub.p.len();
     let d = n + 1;
     // Rows: 0..n box upper (ξ-part, +u_t), n..2n box lower (ξ-part, −u_t), 2n..3n torque,
     // 3n: u_t ≤ 0. With u_t = −t: c ξ + u_t ≤ hi  ⇔  c ξ ≤ hi + t.
-    ld.at.fill(0.0);
+    ld.prob.at.fill(0.0);
     for i in 0..n {
         for j in 0..n {
-            ld.at[(j, i)] = ld.rows[(j, i)];
-            ld.at[(j, n + i)] = ld.rows[(j, i)];
-            ld.at[(j, 2 * n + i)] = ld.rows[(j, n + i)];
+            ld.prob.at[(j, i)] = ld.rows[(j, i)];
+            ld.prob.at[(j, n + i)] = ld.rows[(j, i)];
+            ld.prob.at[(j, 2 * n + i)] = ld.rows[(j, n + i)];
         }
-        ld.at[(n, i)] = 1.0;
-        ld.at[(n, n + i)] = -1.0;
-        ld.plo[i] = f64::NEG_INFINITY;
-        ld.phi[i] = ld.hi[i];
-        ld.plo[n + i] = ld.lo[i];
-        ld.phi[n + i] = f64::INFINITY;
-        ld.plo[2 * n + i] = ld.lo[n + i];
-        ld.phi[2 * n + i] = ld.hi[n + i];
+        ld.prob.at[(n, i)] = 1.0;
+        ld.prob.at[(n, n + i)] = -1.0;
+        ld.prob.plo[i] = f64::NEG_INFINITY;
+        ld.prob.phi[i] = ld.hi[i];
+        ld.prob.plo[n + i] = ld.lo[i];
+        ld.prob.phi[n + i] = f64::INFINITY;
+        ld.prob.plo[2 * n + i] = ld.lo[n + i];
+        ld.prob.phi[2 * n + i] = ld.hi[n + i];
     }
-    ld.at[(n, 3 * n)] = 1.0;
-    ld.plo[3 * n] = f64::NEG_INFINITY;
-    ld.phi[3 * n] = 0.0;
+    ld.prob.at[(n, 3 * n)] = 1.0;
+    ld.prob.plo[3 * n] = f64::NEG_INFINITY;
+    ld.prob.phi[3 * n] = 0.0;
     // Start: the torque rows at the middle of their intervals, t the box's violation there.
     relax_start(ld, l, n);
-    ld.lp
-        .maximize_last(d, 3 * n + 1, &ld.at, &ld.plo, &ld.phi, &ld.start);
+    ld.lp.maximize_last(
+        d,
+        3 * n + 1,
+        &ld.prob.at,
+        &ld.prob.plo,
+        &ld.prob.phi,
+        &ld.pts.start,
+    );
     let t = (-ld.lp.u[n]).max(0.0);
     // Widened a hair more than the least amount, so that the set is not a single point that
     // rounding empties.
@@ -399,7 +268,7 @@ fn relax(ld: &mut LimitsData, l: &DMatrix<f64>) {
         ld.hi[i] += t + pad;
         ld.qp.scale[i] = ld.lo[i].abs().min(ld.hi[i].abs());
     }
-    ld.xi.copy_from(&ld.lp.u.rows(0, n));
+    ld.pts.xi.copy_from(&ld.lp.u.rows(0, n));
     ld.report.feasible = false;
     ld.report.relaxation = t;
 }
@@ -409,7 +278,7 @@ fn relax(ld: &mut LimitsData, l: &DMatrix<f64>) {
 fn relax_start(ld: &mut LimitsData, l: &DMatrix<f64>, n: usize) {
     for i in 0..n {
         let (lo, hi) = (ld.lo[n + i], ld.hi[n + i]);
-        ld.start[i] = match (lo.is_finite(), hi.is_finite()) {
+        ld.pts.start[i] = match (lo.is_finite(), hi.is_finite()) {
             (true, true) => 0.5 * (lo + hi),
             (true, false) => lo,
             (false, true) => hi,
@@ -418,27 +287,27 @@ fn relax_start(ld: &mut LimitsData, l: &DMatrix<f64>, n: usize) {
     }
     // The torque block in ξ is L (forward substitution) or M (two triangular solves).
     for i in 0..n {
-        let mut s = ld.start[i];
+        let mut s = ld.pts.start[i];
         for k in 0..i {
-            s -= l[(i, k)] * ld.start[k];
+            s -= l[(i, k)] * ld.pts.start[k];
         }
-        ld.start[i] = s / l[(i, i)];
+        ld.pts.start[i] = s / l[(i, i)];
     }
     if !ld.weighted {
         for i in (0..n).rev() {
-            let mut s = ld.start[i];
+            let mut s = ld.pts.start[i];
             for k in i + 1..n {
-                s -= l[(k, i)] * ld.start[k];
+                s -= l[(k, i)] * ld.pts.start[k];
             }
-            ld.start[i] = s / l[(i, i)];
+            ld.pts.start[i] = s / l[(i, i)];
         }
     }
     let mut worst: f64 = 0.0;
     for i in 0..n {
-        let v: f64 = (0..n).map(|j| ld.rows[(j, i)] * ld.start[j]).sum();
+        let v: f64 = (0..n).map(|j| ld.rows[(j, i)] * ld.pts.start[j]).sum();
         worst = worst.max(ld.lo[i] - v).max(v - ld.hi[i]);
     }
-    ld.start[n] = -worst;
+    ld.pts.start[n] = -worst;
 }
 
 /// Stage *levels*, level `k`: narrows the set by `J_k q̈ + J̇_k q̇ = s ẍ_k^h` with the
@@ -493,47 +362,55 @@ fn narrow(ld: &mut LimitsData, m: usize, tol: f64) -> Level {
 }
 
 /// The largest `s ∈ [0, 1]` with a point `ξ₀ + s ξ₁ + Z₂ v` meeting every row (`None`:
-/// none); `ld.xi_ok` becomes that point.
+/// none); `ld.pts.xi_ok` becomes that point.
 fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
     let n = ld.sub.p.len();
     let r2 = ld.sub.r - ld.sub.rank;
     // Variables (v, s): rows c_jᵀ Z₂ | c_jᵀ ξ₁, bounds − c_jᵀ ξ₀; row 2n: s ∈ [0, 1].
     for rr in 0..2 * n {
         for j in 0..r2 {
-            ld.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
+            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
         }
-        ld.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
-        ld.at[(r2, rr)] = ld.along[rr];
-        ld.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
-        ld.skip[rr] = false;
+        ld.prob.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
+        ld.prob.at[(r2, rr)] = ld.prob.along[rr];
+        ld.prob.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
+        ld.prob.skip[rr] = false;
     }
     for j in 0..r2 {
-        ld.at[(j, 2 * n)] = 0.0;
+        ld.prob.at[(j, 2 * n)] = 0.0;
     }
-    ld.at[(r2, 2 * n)] = 1.0;
-    ld.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+    ld.prob.at[(r2, 2 * n)] = 1.0;
+    ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
     // s = 1: the QP in v alone, the s-row left out.
     if point_at_scale(ld, r2, 1.0) {
         return Some(1.0);
     }
     // s free in [0, 1]: a point of the set (QP), then max s from it (LP).
-    ld.skip[2 * n] = false;
+    ld.prob.skip[2 * n] = false;
     for rr in 0..2 * n {
-        ld.plo[rr] = ld.lo[rr] - ld.shift[rr];
-        ld.phi[rr] = ld.hi[rr] - ld.shift[rr];
+        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr];
+        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift[rr];
     }
-    ld.plo[2 * n] = 0.0;
-    ld.phi[2 * n] = 1.0;
+    ld.prob.plo[2 * n] = 0.0;
+    ld.prob.phi[2 * n] = 1.0;
     let d = r2 + 1;
-    ld.qp.solve(d, &ld.at, &ld.plo, &ld.phi, &ld.skip).ok()?;
-    ld.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
-    ld.start[r2] = ld.start[r2].clamp(0.0, 1.0);
-    ld.lp
-        .maximize_last(d, 2 * n + 1, &ld.at, &ld.plo, &ld.phi, &ld.start);
+    ld.qp
+        .solve(d, &ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip)
+        .ok()?;
+    ld.pts.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
+    ld.pts.start[r2] = ld.pts.start[r2].clamp(0.0, 1.0);
+    ld.lp.maximize_last(
+        d,
+        2 * n + 1,
+        &ld.prob.at,
+        &ld.prob.plo,
+        &ld.prob.phi,
+        &ld.pts.start,
+    );
     // The point at the LP's scale by the QP in v (its rows met to the QP's tolerance); at
     // the largest scale the set can be a single point that rounding empties: then a hair
     // lower, down to the QP's own start.
-    let s_qp = ld.start[r2].clamp(0.0, 1.0);
+    let s_qp = ld.pts.start[r2].clamp(0.0, 1.0);
     let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
     let mut low = s_qp;
     for back in [0.0, 1e-12, 1e-10, 1e-8] {
@@ -550,7 +427,7 @@ fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
         low = bisect(ld, r2, high, 1.0);
     }
     if !point_at_scale(ld, r2, low) {
-        ld.qp.y.rows_mut(0, r2).copy_from(&ld.start.rows(0, r2));
+        ld.qp.y.rows_mut(0, r2).copy_from(&ld.pts.start.rows(0, r2));
         feasible_point(ld, r2, s_qp);
         return Some(s_qp);
     }
@@ -574,28 +451,32 @@ fn bisect(ld: &mut LimitsData, r2: usize, mut low: f64, mut high: f64) -> f64 {
     low
 }
 
-/// The QP in `v` alone at scale `s` (the s-row left out); on success `ld.xi_ok` is its
+/// The QP in `v` alone at scale `s` (the s-row left out); on success `ld.pts.xi_ok` is its
 /// point.
 fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
     let n = ld.sub.p.len();
-    ld.skip[2 * n] = true;
+    ld.prob.skip[2 * n] = true;
     for rr in 0..2 * n {
-        ld.plo[rr] = ld.lo[rr] - ld.shift[rr] - s * ld.along[rr];
-        ld.phi[rr] = ld.hi[rr] - ld.shift[rr] - s * ld.along[rr];
+        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
+        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
     }
-    if ld.qp.solve(r2, &ld.at, &ld.plo, &ld.phi, &ld.skip).is_err() {
+    if ld
+        .qp
+        .solve(r2, &ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip)
+        .is_err()
+    {
         return false;
     }
     feasible_point(ld, r2, s);
     true
 }
 
-/// `ld.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`.
+/// `ld.pts.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`.
 fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64) {
-    ld.xi_ok.copy_from(&ld.sub.xi0);
-    ld.xi_ok.axpy(s, &ld.sub.xi1, 1.0);
+    ld.pts.xi_ok.copy_from(&ld.sub.xi0);
+    ld.pts.xi_ok.axpy(s, &ld.sub.xi1, 1.0);
     for j in 0..r2 {
-        ld.xi_ok.axpy(ld.qp.y[j], &ld.sub.z2.column(j), 1.0);
+        ld.pts.xi_ok.axpy(ld.qp.y[j], &ld.sub.z2.column(j), 1.0);
     }
 }
 
@@ -603,9 +484,9 @@ fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64) {
 fn mark_saturated(ld: &mut LimitsData, m: &DMatrix<f64>, x: &DVector<f64>) {
     let n = x.len();
     let near = |v: f64, b: f64| (v - b).abs() <= 1e3 * BOUND_TOL * (1.0 + b.abs());
-    ld.mx.gemv(1.0, m, x, 0.0);
+    ld.pts.mx.gemv(1.0, m, x, 0.0);
     for r in 0..2 * n {
-        let v = if r < n { x[r] } else { ld.mx[r - n] };
+        let v = if r < n { x[r] } else { ld.pts.mx[r - n] };
         if near(v, ld.lo[r]) || near(v, ld.hi[r]) {
             ld.report.joints[r % n] = true;
         }
@@ -628,7 +509,7 @@ mod tests {
             .copy_from_slice(&[lo[0], lo[1], f64::NEG_INFINITY, f64::NEG_INFINITY]);
         ld.hi
             .copy_from_slice(&[hi[0], hi[1], f64::INFINITY, f64::INFINITY]);
-        ld.xi_h.copy_from_slice(&qdd_h);
+        ld.pts.xi_h.copy_from_slice(&qdd_h);
         ld.sub.reset();
         ld
     }
@@ -647,9 +528,9 @@ mod tests {
         assert_eq!(narrow(&mut ld, 1, 1e-9), Level::Held(1.0));
         assert!(project(&mut ld));
         assert!(
-            (ld.xi[0] - 0.8).abs() < 1e-12 && (ld.xi[1] - 0.2).abs() < 1e-12,
+            (ld.pts.xi[0] - 0.8).abs() < 1e-12 && (ld.pts.xi[1] - 0.2).abs() < 1e-12,
             "{}",
-            ld.xi
+            ld.pts.xi
         );
     }
 
@@ -668,7 +549,11 @@ mod tests {
             other => panic!("{other:?}"),
         }
         assert!(project(&mut ld));
-        assert!((ld.xi[0] + ld.xi[1] - 0.8).abs() < 1e-12, "{}", ld.xi);
+        assert!(
+            (ld.pts.xi[0] + ld.pts.xi[1] - 0.8).abs() < 1e-12,
+            "{}",
+            ld.pts.xi
+        );
         let mut ld = two_joints([1.0, 1.0], [10.0, 10.0], [0.5, 0.5]);
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;

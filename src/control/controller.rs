@@ -3,13 +3,12 @@
 
 use nalgebra::DVector;
 
-use super::avoidance::PairGeometry;
 use super::config::ControllerConfig;
 use super::controller_data::{ControlOutput, ControllerData, TaskReport};
 use super::controller_model::ControllerModel;
 use super::nullspace::MinimalBasis;
 use super::reference::Reference;
-use super::task::{evaluate, TaskData, TaskModel};
+use super::task::{evaluate, Evaluation, PairGeometry, TaskData, TaskModel};
 use super::{priority, torque_level, ControlError};
 use crate::dynamics::{
     coriolis_matrix, crba, factor_mass_matrix, forward_kinematics, forward_kinematics_derivatives,
@@ -120,7 +119,7 @@ impl Controller {
     /// (see [`Reference`]). Allocates nothing.
     pub fn set_reference(&mut self, k: usize, reference: Reference) -> Result<(), ControlError> {
         let task = self.model.tasks.get(k).ok_or(ControlError::NoSuchTask(k))?;
-        self.data.tasks[k].reference.set(task, k, &reference)
+        self.data.tasks[k].set_reference(task, k, &reference)
     }
 
     /// Sets the geometry of pair `pair` of avoidance task `k` for the next step (row
@@ -138,7 +137,7 @@ impl Controller {
             .tasks
             .get_mut(k)
             .ok_or(ControlError::NoSuchTask(k))?;
-        let ad = ad.avoidance.as_mut().ok_or_else(not_avoidance)?;
+        let ad = ad.kind.avoidance_mut().ok_or_else(not_avoidance)?;
         let slot = ad.geometry.get_mut(pair).ok_or_else(|| {
             ControlError::BadParameter(format!("avoidance task {k} has no pair {pair}"))
         })?;
@@ -157,13 +156,14 @@ impl Controller {
     /// The `(body, obstacle)` of every row of avoidance task `k` (obstacle: index into the
     /// task's `obstacles`), or `None` if task `k` is not avoidance.
     pub fn avoidance_pairs(&self, k: usize) -> Option<impl Iterator<Item = (usize, usize)> + '_> {
-        let av = super::avoidance::of(self.model.tasks.get(k)?)?;
-        Some((0..av.rows()).map(|i| av.pair(i)))
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        Some((0..av.pairs()).map(|i| av.pair(i)))
     }
 
     /// The obstacle names of avoidance task `k`, or `None` if task `k` is not avoidance.
     pub fn avoidance_obstacles(&self, k: usize) -> Option<&[String]> {
-        super::avoidance::of(self.model.tasks.get(k)?).map(|av| av.obstacles.as_slice())
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        Some(av.obstacles.as_slice())
     }
 
     /// The dynamics workspace of the last step (`M`, its factor, `h`, FK, ...).
@@ -189,10 +189,10 @@ impl Controller {
         model: &RobotModel,
         q: &DVector<f64>,
     ) -> nalgebra::Vector3<f64> {
-        let point = match &self.model.tasks[0].spec {
-            super::task::Spec::Position { point } | super::task::Spec::Pose { point, .. } => *point,
-            _ => model.frame_point(model.tip, nalgebra::Vector3::zeros()),
-        };
+        let point = self.model.tasks[0]
+            .spec
+            .point()
+            .unwrap_or_else(|| model.frame_point(model.tip, nalgebra::Vector3::zeros()));
         forward_kinematics(model, &mut self.data.dynamics, q);
         crate::dynamics::point_position(&self.data.dynamics, &point)
     }
@@ -289,8 +289,16 @@ fn evaluate_tasks(
     q: &DVector<f64>,
     qd: &DVector<f64>,
 ) -> Result<(), ControlError> {
+    let mut ev = Evaluation {
+        model,
+        data: &cd.dynamics,
+        q,
+        qd,
+        j6: &mut cd.j6,
+        need_jdot: false,
+    };
     for (task, td) in cm.tasks.iter().zip(cd.tasks.iter_mut()) {
-        evaluate(task, td, model, &cd.dynamics, q, qd, &mut cd.j6)?;
+        evaluate(task, td, &mut ev)?;
     }
     Ok(())
 }

@@ -7,7 +7,7 @@ use super::config::ImpedanceVariant;
 use super::controller_model::ControllerModel;
 use super::inverse::GeneralizedInverse;
 use super::nullspace::{ImplicitDamping, MinimalBasis, StackAbove};
-use super::task::{Spec, TaskData};
+use super::task::{Shape, TaskData};
 use super::ControlError;
 use crate::dynamics::Data;
 use crate::model::RobotModel;
@@ -101,7 +101,7 @@ pub(crate) struct ControllerData {
     /// The result of the last step.
     pub out: ControlOutput,
     /// Buffers of the bounded resolution, when the model has limits.
-    pub limits: Option<super::bounded::LimitsData>,
+    pub limits: Option<super::bounded_data::LimitsData>,
 }
 
 impl ControllerData {
@@ -130,7 +130,7 @@ impl ControllerData {
             limits: cm
                 .limits
                 .as_ref()
-                .map(|_| super::bounded::LimitsData::new(cm)),
+                .map(|_| super::bounded_data::LimitsData::new(cm)),
         })
     }
 }
@@ -143,9 +143,9 @@ fn null_space_stack(
         return Ok((None, None));
     };
     let (r, n) = (above.iter().map(|t| t.m).sum(), cm.n);
-    Ok(match &last.spec {
-        Spec::NullSpaceVelocity => (Some(StackAbove::new(r, n)), None),
-        Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
+    Ok(match (last.shape(), last.spec.impedance()) {
+        (Shape::NullSpaceVelocity, _) => (Some(StackAbove::new(r, n)), None),
+        (Shape::Impedance(ImpedanceVariant::Eq41), Some(imp)) => {
             let minimal = MinimalBasis::new(r, n, imp.pivot.as_deref(), &imp.bd)?;
             (Some(StackAbove::new(r, n)), Some(minimal))
         }

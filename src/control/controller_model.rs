@@ -6,7 +6,7 @@ use nalgebra::DVector;
 
 use super::config::{ControllerConfig, ControllerKind, ImpedanceVariant, SingularTreatment};
 use super::inverse::InverseKind;
-use super::task::{Spec, TaskModel};
+use super::task::{Placement, Shape, TaskModel};
 use super::{ControlError, Gain};
 use crate::gain::GainSign;
 use crate::model::RobotModel;
@@ -67,8 +67,7 @@ impl ControllerModel {
             ControllerKind::TorqueLevel => (None, &SingularTreatment::None),
             ControllerKind::Priority { inverse, singular } => (Some(*inverse), singular),
         };
-        check_task_order(&tasks, kind)?;
-        check_avoidance(&tasks, kind)?;
+        check_placements(&tasks, kind)?;
         let singular = resolve_singular(singular, model.nv(), &tasks)?;
         check_impedance_below_posture(&tasks, singular.as_ref())?;
         check_implicit_damping(&tasks, config.implicit_damping_dt)?;
@@ -138,71 +137,18 @@ fn build_tasks(
         .collect()
 }
 
-/// Null-space tasks come last, below at least one task, with the inverse they are defined
-/// with (Eq. 23: `†`; Eq. 39, 41: `#`); the torque level takes PD tasks only.
-fn check_task_order(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(), ControlError> {
-    let l = tasks.len();
-    for (k, t) in tasks.iter().enumerate() {
-        if t.is_null_space() && (k + 1 != l || k == 0) {
-            return Err(ControlError::BadTaskOrder {
-                task: k,
-                reason: "a null-space task must be the last, below at least one task".into(),
-            });
-        }
-        if t.is_null_space() && kind.is_none() {
-            return Err(ControlError::Unsupported(
-                "the torque-level controller (Eq. 47) takes PD tasks only".into(),
-            ));
-        }
-        let dc = kind == Some(InverseKind::DynamicallyConsistent);
-        match &t.spec {
-            Spec::NullSpaceVelocity if kind != Some(InverseKind::Pseudo) => {
-                return Err(ControlError::Unsupported(
-                    "the null-space velocity task (Eq. 23) is defined with the pseudo-inverse"
-                        .into(),
-                ))
-            }
-            Spec::Impedance(imp)
-                if matches!(imp.variant, ImpedanceVariant::Eq39 | ImpedanceVariant::Eq41)
-                    && !dc =>
-            {
-                return Err(ControlError::Unsupported(
-                    "Eq. (39) and (41) need the dynamically consistent inverse".into(),
-                ))
-            }
-            _ => {}
-        }
-    }
-    Ok(())
-}
-
-/// Avoidance tasks (`control::avoidance`) are resolved at the acceleration level with the
-/// orthogonal projectors of the pseudo-inverse, and only a null-space impedance of Eq. (32)
-/// or (36) may sit below one: its projector `N_k` is continuous, not exact (a fully active
-/// row keeps `λ²/(σ² + λ²)` of its direction), so the inverse of a PD task below would
-/// re-amplify what the avoidance removed, and the stack of Eq. (23), (41) takes hard rows.
-fn check_avoidance(tasks: &[TaskModel], kind: Option<InverseKind>) -> Result<(), ControlError> {
-    let Some(k) = tasks.iter().position(|t| super::avoidance::of(t).is_some()) else {
-        return Ok(());
-    };
-    if kind != Some(InverseKind::Pseudo) {
-        return Err(ControlError::Unsupported(format!(
-            "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
-        )));
-    }
-    let below = tasks[k + 1..].iter().position(|t| match &t.spec {
-        Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
-        _ => true,
-    });
-    match below {
-        Some(i) => Err(ControlError::BadTaskOrder {
-            task: k + 1 + i,
-            reason: format!(
-                "below the avoidance task {k} only a null-space impedance of Eq. (32) or (36) may follow"
-            ),
-        }),
-        None => Ok(()),
-    }
+/// Every task checks where it sits (`Kind::check`): null-space tasks last, below at least
+/// one task, with the inverse they are defined with (Eq. 23: `†`; Eq. 39, 41: `#`); the torque
+/// level takes PD tasks only; avoidance with `†`, only a projected impedance below it.
+fn check_placements(tasks: &[TaskModel], inverse: Option<InverseKind>) -> Result<(), ControlError> {
+    let shapes: Vec<Shape> = tasks.iter().map(TaskModel::shape).collect();
+    tasks.iter().enumerate().try_for_each(|(index, t)| {
+        t.spec.check(&Placement {
+            index,
+            shapes: &shapes,
+            inverse,
+        })
+    })
 }
 
 /// The singular treatment of the configuration, checked: a PD task of the list, `ε > 0`,
@@ -302,8 +248,7 @@ fn check_impedance_below_posture(
     let posture = singular.is_some_and(|s| s.posture.is_some());
     let eq41 = tasks
         .last()
-        .and_then(TaskModel::impedance)
-        .is_some_and(|imp| imp.variant == ImpedanceVariant::Eq41);
+        .is_some_and(|t| t.shape() == Shape::Impedance(ImpedanceVariant::Eq41));
     if posture && eq41 {
         return Err(ControlError::Unsupported(
             "Eq. (41) below the posture term of Eq. (30) (`damped`): use `dls`, or Eq. (32), (36) or (39)"
@@ -316,11 +261,8 @@ fn check_impedance_below_posture(
 /// Implicit damping needs a null-space impedance of Eq. (32), (36) or (39) and `dt > 0`.
 fn check_implicit_damping(tasks: &[TaskModel], dt: Option<f64>) -> Result<(), ControlError> {
     let Some(dt) = dt else { return Ok(()) };
-    let variant = tasks
-        .last()
-        .and_then(TaskModel::impedance)
-        .map(|i| i.variant);
-    if matches!(variant, None | Some(ImpedanceVariant::Eq41)) {
+    let shape = tasks.last().map(TaskModel::shape);
+    if !matches!(shape, Some(Shape::Impedance(v)) if v != ImpedanceVariant::Eq41) {
         return Err(ControlError::Unsupported(
             "implicit damping applies to a null-space impedance of Eq. (32), (36) or (39)".into(),
         ));
@@ -338,12 +280,7 @@ fn mark_jdot(tasks: &mut [TaskModel]) {
     let Some((last, above)) = tasks.split_last_mut() else {
         return;
     };
-    let needs = match &last.spec {
-        Spec::NullSpaceVelocity => true,
-        Spec::Impedance(imp) => imp.variant == ImpedanceVariant::Eq41,
-        _ => false,
-    };
-    if needs {
+    if last.shape().reads_jdot_above() {
         above.iter_mut().for_each(|t| t.need_jdot = true);
     }
 }

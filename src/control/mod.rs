@@ -10,17 +10,21 @@
 //!
 //! The controller is split as Pinocchio splits a joint: a model side (`controller_model`,
 //! [`TaskModel`]: what the configuration says, checked once, never written by a step) and a
-//! data side (`controller_data`, [`TaskData`]: every buffer a step writes). The resolution
-//! (`priority`, `torque_level`, `nullspace`) is a set of functions over `(&model, &mut data)`.
-//! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse`, `task` →
-//! `nullspace` → `controller_model`, `controller_data` → `priority`, `torque_level` →
-//! `controller`. Joint bounds (`[controller.limits]`, `docs/limits.md`): `limits` (the
-//! configuration and the rows of a step), `feasible` (the nearest feasible point, a QP),
-//! `simplex` (the largest scale, an LP), `subspace` (the accelerations that keep the levels
-//! above) → `bounded` (the bounds above every task, after `priority` or `torque_level`).
+//! data side (`controller_data`, [`TaskData`]: every buffer a step writes). Each task kind is
+//! one file of `task/` (its configuration, rows, reference, evaluation); the resolution
+//! (`priority`, `avoidance_level`, `torque_level`, `nullspace`) is a set of functions over
+//! `(&model, &mut data)` that resolves a task by its level shape, not its kind.
+//! Module graph (no cycles): `config`, `reference`, `linalg`, `svd` → `inverse` → `task` →
+//! `nullspace` → `controller_model` → `bounded_data`, `controller_data` → `priority`,
+//! `avoidance_level`, `torque_level` → `bounded` → `controller`. Joint bounds
+//! (`[controller.limits]`, `docs/limits.md`): `limits` (the configuration and the rows of a
+//! step), `feasible` (the nearest feasible point, a QP), `simplex` (the largest scale, an LP),
+//! `subspace` (the accelerations that keep the levels above) → `bounded` (the bounds above
+//! every task, after `priority` or `torque_level`).
 
-mod avoidance;
+mod avoidance_level;
 mod bounded;
+mod bounded_data;
 mod builder;
 mod config;
 mod controller;
@@ -40,8 +44,7 @@ mod svd;
 mod task;
 mod torque_level;
 
-pub use avoidance::{AvoidanceData, PairGeometry, DEFAULT_AVOIDANCE_DAMPING};
-pub use bounded::{LimitReport, BOUND_TOL};
+pub use bounded_data::{LimitReport, BOUND_TOL};
 pub use config::{
     ControllerConfig, ControllerKind, DesiredInertia, Gain, ImpedanceVariant, SingularTreatment,
     TaskConfig, TaskKind,
@@ -52,6 +55,9 @@ pub use error::ControlError;
 pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, InverseReport};
 pub use limits::{ControlPeriod, LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
 pub use nullspace::{MinimalBasis, StackAbove};
-pub use reference::{Reference, ReferenceBuffers};
+pub use reference::{Reference, ReferenceBuffers, ReferenceShape};
 pub use svd::Svd;
-pub use task::{orientation_error, point_jacobian_derivative, TaskData, TaskModel};
+pub use task::{
+    orientation_error, point_jacobian_derivative, AvoidanceData, PairGeometry, TaskData, TaskModel,
+    DEFAULT_AVOIDANCE_DAMPING,
+};

@@ -1,12 +1,13 @@
-//! Null-space tasks, evaluated against the stack of tasks above them:
-//! null-space velocity (Eq. 23), null-space impedance (Eq. 32, 36, 39) and its minimal
-//! form with `Z(q)` (Eq. 41), and the implicit null-space damping option.
+//! The workspaces of the null-space tasks, built from the stack of tasks above them: `J_A`,
+//! `N_A`, `Ṅ_A` (Eq. 17, 23), the minimal basis `Z(q)` of Eq. (41), and the implicit
+//! null-space damping option. The tasks themselves are `task/null_space_velocity.rs` and
+//! `task/impedance.rs`.
 
 use nalgebra::{DMatrix, DVector};
 
 use super::inverse::{GeneralizedInverse, InverseKind};
 use super::linalg::{cholesky_in_place, cholesky_solve, gauss_solve, gemm, gemm_tr};
-use super::task::{Impedance, TaskData, TaskModel};
+use super::task::TaskData;
 use super::ControlError;
 
 /// The augmented Jacobian `J_A` of the tasks above a null-space task (Eq. 17) and what is
@@ -77,53 +78,17 @@ impl StackAbove {
         Ok(rep.sigma_min)
     }
 
-    /// The null-space velocity task of Eq. (23): `x = N_A q̇`, `J = N_A`, drift `Ṅ_A q̇`,
-    /// desired `x_d = N_A ξ`, `ẋ_d = Ṅ_A ξ + N_A ξ̇`, command `ẋ_d + K (x_d − x)`; the error
-    /// is `e_N = N_A (ξ − q̇)`. `task.reference`: `x = ξ`, `v = ξ̇`.
-    pub(crate) fn null_space_velocity(
+    /// `(N_A, Ṅ_A)` and two n-vector scratches, for the rows of Eq. (23)
+    /// (`task/null_space_velocity.rs`).
+    #[allow(clippy::type_complexity)]
+    pub(crate) fn projector_and_scratch(
         &mut self,
-        model: &TaskModel,
-        task: &mut TaskData,
-        qd: &DVector<f64>,
+    ) -> (
+        (&DMatrix<f64>, &DMatrix<f64>),
+        (&mut DVector<f64>, &mut DVector<f64>),
     ) {
-        task.j.copy_from(&self.na);
-        task.bias.gemv(1.0, &self.na_dot, qd, 0.0);
-        // v1 = ξ − q̇, error = N_A (ξ − q̇).
-        self.v1.copy_from(&task.reference.x);
-        self.v1 -= qd;
-        task.error.gemv(1.0, &self.na, &self.v1, 0.0);
-        // ẋ_d = Ṅ_A ξ + N_A ξ̇.
-        self.v2.gemv(1.0, &self.na_dot, &task.reference.x, 0.0);
-        self.v2.gemv(1.0, &self.na, &task.reference.v, 1.0);
-        for i in 0..model.m {
-            task.command[i] = self.v2[i] + model.kp[i] * task.error[i];
-        }
+        ((&self.na, &self.na_dot), (&mut self.v1, &mut self.v2))
     }
-}
-
-/// `ẍ_2c = q̈_d + M_d⁻¹ (B_d q̃̇ + K_d q̃ − τ_msr)` (Eq. 32; without `τ_msr`: Eq. 36, 39) into
-/// `task.command` (n). `M_d = None` means `M_d = M` (solved with the Cholesky factor).
-pub(crate) fn impedance_command(
-    task: &mut TaskData,
-    imp: &Impedance,
-    tau_msr: Option<&DVector<f64>>,
-    q: &DVector<f64>,
-    qd: &DVector<f64>,
-    data: &crate::dynamics::Data,
-) {
-    let (r, bd, kd) = (&task.reference, &imp.bd, &imp.kd);
-    for i in 0..task.error.len() {
-        let e = r.x[i] - q[i];
-        task.error[i] = e;
-        task.command[i] = bd[i] * (r.v[i] - qd[i]) + kd[i] * e - tau_msr.map_or(0.0, |t| t[i]);
-    }
-    match &imp.md {
-        Some(md) => task.command.component_div_assign(md),
-        None => crate::dynamics::solve_mass_matrix(data, &mut task.command),
-    }
-    task.command += &task.reference.a;
-    task.j.fill_with_identity();
-    task.bias.fill(0.0);
 }
 
 /// Implicit null-space damping: `q̈_c ← (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c`, i.e. the damping of the

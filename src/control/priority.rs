@@ -4,13 +4,13 @@
 
 use nalgebra::DVector;
 
+use super::avoidance_level;
 use super::config::ImpedanceVariant;
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::inverse::{Damping, InverseKind};
 use super::linalg::gemm;
-use super::nullspace::impedance_command;
-use super::task::{Impedance, Spec};
+use super::task::{Impedance, NullSpaceVelocity, Shape, Spec};
 use super::ControlError;
 
 /// The state a step is taken at: `q`, `q̇`, `τ_msr` (n each).
@@ -20,8 +20,9 @@ pub(crate) struct StepInput<'a> {
     pub tau_msr: &'a DVector<f64>,
 }
 
-/// `q̈_c = Σ_k q̈_kc` (Eq. 14) into `cd.qdd`, task by task in priority order: a null-space
-/// impedance by its own law, every other task (the null-space velocity of Eq. 23 once its
+/// `q̈_c = Σ_k q̈_kc` (Eq. 14) into `cd.qdd`, task by task in priority order, each by the
+/// level of its [`Shape`]: a null-space impedance by its own law, avoidance by its weighted
+/// level (`avoidance_level.rs`), every other task (the null-space velocity of Eq. 23 once its
 /// `J = N_A` is built) by [`pd_level`].
 pub(crate) fn resolve(
     cm: &ControllerModel,
@@ -33,20 +34,32 @@ pub(crate) fn resolve(
     cd.qdd.fill(0.0);
     cd.free = cm.n;
     for k in 0..cm.tasks.len() {
-        match &cm.tasks[k].spec {
-            Spec::Impedance(imp) if imp.variant == ImpedanceVariant::Eq41 => {
-                minimal_impedance(cd, k, &imp.kd, cm.tol, x)?
-            }
-            Spec::Impedance(imp) => projected_impedance(cm, cd, k, imp, x)?,
-            Spec::Avoidance(av) => super::avoidance::resolve(cm, cd, k, av)?,
-            Spec::NullSpaceVelocity => {
-                null_space_velocity(cm, cd, k, x.qd)?;
+        let spec = &cm.tasks[k].spec;
+        match (cm.tasks[k].shape(), spec) {
+            (Shape::Impedance(_), Spec::Impedance(imp)) => impedance_level(cm, cd, k, imp, x)?,
+            (Shape::Avoidance, Spec::Avoidance(av)) => avoidance_level::resolve(cm, cd, k, av)?,
+            (Shape::NullSpaceVelocity, Spec::NullSpaceVelocity(t)) => {
+                null_space_velocity(cm, cd, k, t, x.qd)?;
                 pd_level(cm, cd, kind, k, x)?;
             }
             _ => pd_level(cm, cd, kind, k, x)?,
         }
     }
     Ok(())
+}
+
+/// A null-space impedance: Eq. (41) in its minimal basis, else projected.
+fn impedance_level(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    k: usize,
+    imp: &Impedance,
+    x: &StepInput,
+) -> Result<(), ControlError> {
+    match imp.variant {
+        ImpedanceVariant::Eq41 => minimal_impedance(cd, k, &imp.kd, cm.tol, x),
+        _ => projected_impedance(cm, cd, k, imp, x),
+    }
 }
 
 /// Eq. (41): `q̈_2c = Z (ẍ_2c − Ż# q̇)` from the stack above (no projector after it).
@@ -85,7 +98,7 @@ fn projected_impedance(
 ) -> Result<(), ControlError> {
     let td = &mut cd.tasks[k];
     let with_msr = (imp.variant == ImpedanceVariant::Eq32).then_some(x.tau_msr);
-    impedance_command(td, imp, with_msr, x.q, x.qd, &cd.dynamics);
+    imp.command(td.rows(), with_msr, (x.q, x.qd), &cd.dynamics);
     if cm.posture_above(k) {
         cd.tmp_n.copy_from(&td.command);
         cd.tmp_n -= &cd.qdd;
@@ -121,6 +134,7 @@ fn null_space_velocity(
     cm: &ControllerModel,
     cd: &mut ControllerData,
     k: usize,
+    task: &NullSpaceVelocity,
     qd: &DVector<f64>,
 ) -> Result<(), ControlError> {
     let Some(stack) = cd.stack.as_mut() else {
@@ -131,7 +145,8 @@ fn null_space_velocity(
     let (above, rest) = cd.tasks.split_at_mut(k);
     stack.stack(above);
     stack.projector(cm.tol)?;
-    stack.null_space_velocity(&cm.tasks[k], &mut rest[0], qd);
+    let (na, scratch) = stack.projector_and_scratch();
+    task.rows_from_stack(rest[0].rows(), na, qd, scratch);
     Ok(())
 }
 

@@ -4,7 +4,6 @@
 
 use nalgebra::{DVector, UnitQuaternion, Vector3, Vector6};
 
-use super::task::{Spec, TaskModel};
 use super::ControlError;
 
 /// The desired motion of one task, set with
@@ -137,64 +136,89 @@ impl<'a> Reference<'a> {
     }
 }
 
-impl TaskModel {
-    /// This task's typed reference from the flat layout (`x`: 3 values for a position, 4 =
-    /// `(w, x, y, z)` for an orientation, 7 = `(p, w, x, y, z)` for a pose, else m; `v`, `a`:
-    /// m), for generic code that fills every task alike (random tests, benches). The
-    /// quaternion is taken as given (the step normalises it).
-    pub fn reference_from_slices<'a>(
-        &self,
-        x: &'a [f64],
-        v: &'a [f64],
-        a: &'a [f64],
+/// Which [`Reference`] variant a task kind takes, and the layout of its buffers: a task kind
+/// names its shape (`task/*.rs`), the buffers and checks follow from it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ReferenceShape {
+    /// [`Reference::Position`]: `x_d` 3 values.
+    Position,
+    /// [`Reference::Orientation`]: `x_d` the quaternion `(w, x, y, z)`.
+    Orientation,
+    /// [`Reference::Pose`]: `x_d = (p, w, x, y, z)`.
+    Pose,
+    /// [`Reference::Joints`]: one value per task row.
+    Joints,
+    /// [`Reference::NullSpaceVelocity`]: `ξ` (n).
+    NullSpaceVelocity,
+    /// No reference (avoidance): the task reads its geometry instead.
+    None,
+}
+
+impl ReferenceShape {
+    /// The variant's name, as [`Reference::kind`] gives it; `"none (avoidance)"` for none.
+    pub fn kind(self) -> &'static str {
+        match self {
+            ReferenceShape::Position => "position",
+            ReferenceShape::Orientation => "orientation",
+            ReferenceShape::Pose => "pose",
+            ReferenceShape::Joints => "joints",
+            ReferenceShape::NullSpaceVelocity => "null_space_velocity",
+            ReferenceShape::None => "none (avoidance)",
+        }
+    }
+
+    /// Length of `x_d` for a task of `m` rows: 4 for a quaternion, 7 for a pose, else m.
+    pub fn len(self, m: usize) -> usize {
+        match self {
+            ReferenceShape::Orientation => 4,
+            ReferenceShape::Pose => 7,
+            _ => m,
+        }
+    }
+
+    /// The reference of this shape from the flat layout (`x`: [`len`](Self::len) values,
+    /// `v`, `a`: m), for generic code that fills every task alike; `k` numbers the task in
+    /// errors. The quaternion is taken as given (the step normalises it).
+    pub fn from_slices<'a>(
+        self,
+        k: usize,
+        m: usize,
+        (x, v, a): (&'a [f64], &'a [f64], &'a [f64]),
     ) -> Result<Reference<'a>, ControlError> {
-        let (rx, m) = (self.reference_len(), self.m);
-        for (what, len, src) in [("x_d", rx, x), ("ẋ_d", m, v), ("ẍ_d", m, a)] {
-            check(self.priority, what, len, src)?;
+        for (what, len, src) in [("x_d", self.len(m), x), ("ẋ_d", m, v), ("ẍ_d", m, a)] {
+            check(k, what, len, src)?;
         }
         let v3 = |s: &[f64]| Vector3::from_column_slice(&s[..3]);
         let quat = |s: &[f64]| {
             UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(s[0], s[1], s[2], s[3]))
         };
-        Ok(match self.spec {
-            Spec::Position { .. } => Reference::Position {
+        Ok(match self {
+            ReferenceShape::Position => Reference::Position {
                 p: v3(x),
                 v: v3(v),
                 a: v3(a),
             },
-            Spec::Orientation { .. } => Reference::Orientation {
+            ReferenceShape::Orientation => Reference::Orientation {
                 q: quat(x),
                 w: v3(v),
                 dw: v3(a),
             },
-            Spec::Pose { .. } => Reference::Pose {
+            ReferenceShape::Pose => Reference::Pose {
                 p: v3(x),
                 q: quat(&x[3..]),
                 v: Vector6::from_column_slice(v),
                 a: Vector6::from_column_slice(a),
             },
-            Spec::NullSpaceVelocity => Reference::NullSpaceVelocity {
+            ReferenceShape::NullSpaceVelocity => Reference::NullSpaceVelocity {
                 xi: x,
                 xi_dot: Some(v),
             },
-            _ => Reference::Joints {
+            ReferenceShape::Joints | ReferenceShape::None => Reference::Joints {
                 q: x,
                 v: Some(v),
                 a: Some(a),
             },
         })
-    }
-}
-
-/// The variant a task of this spec takes.
-pub(crate) fn expected_kind(spec: &Spec) -> &'static str {
-    match spec {
-        Spec::Position { .. } => "position",
-        Spec::Orientation { .. } => "orientation",
-        Spec::Pose { .. } => "pose",
-        Spec::Joints { .. } | Spec::Configuration | Spec::Impedance { .. } => "joints",
-        Spec::NullSpaceVelocity => "null_space_velocity",
-        Spec::Avoidance(_) => "none (avoidance)",
     }
 }
 
@@ -211,13 +235,12 @@ pub struct ReferenceBuffers {
 }
 
 impl ReferenceBuffers {
-    /// Zero references for `task` (identity orientation).
-    pub(crate) fn new(task: &TaskModel) -> Self {
-        let (rdim, m) = (task.reference_len(), task.m);
-        let mut x = DVector::zeros(rdim);
-        match task.spec {
-            Spec::Orientation { .. } => x[0] = 1.0,
-            Spec::Pose { .. } => x[3] = 1.0,
+    /// Zero references of `shape` for a task of `m` rows (identity orientation).
+    pub(crate) fn new(shape: ReferenceShape, m: usize) -> Self {
+        let mut x = DVector::zeros(shape.len(m));
+        match shape {
+            ReferenceShape::Orientation => x[0] = 1.0,
+            ReferenceShape::Pose => x[3] = 1.0,
             _ => {}
         }
         Self {
@@ -227,14 +250,15 @@ impl ReferenceBuffers {
         }
     }
 
-    /// Stores `r` for `task` (number `k`, for errors): checks its variant, lengths and values.
+    /// Stores `r` for a task of `shape` (number `k`, for errors): checks its variant,
+    /// lengths and values.
     pub(crate) fn set(
         &mut self,
-        task: &TaskModel,
+        shape: ReferenceShape,
         k: usize,
         r: &Reference,
     ) -> Result<(), ControlError> {
-        let expected = expected_kind(&task.spec);
+        let expected = shape.kind();
         if r.kind() != expected {
             return Err(ControlError::ReferenceKind {
                 task: k,

@@ -37,12 +37,13 @@
 
 use nalgebra::{DMatrix, DVector, Vector3};
 
-use super::controller_data::ControllerData;
-use super::controller_model::ControllerModel;
-use super::linalg::{cholesky_solve, gemm};
-use super::task::{TaskData, TaskModel};
-use super::ControlError;
-use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity, Data};
+
+use super::kind::{Evaluation, Kind, Placement, Rows, Shape};
+use crate::control::config::{ImpedanceVariant, TaskKind};
+use crate::control::inverse::InverseKind;
+use crate::control::reference::ReferenceShape;
+use crate::control::ControlError;
+use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity};
 use crate::model::{LinkPoint, RobotModel};
 
 /// Damping `λ` (m) of the avoidance rows when the configuration gives none.
@@ -139,8 +140,8 @@ impl Avoidance {
         })
     }
 
-    /// Rows `m` = links × obstacles.
-    pub fn rows(&self) -> usize {
+    /// Pairs (rows `m`) = links × obstacles.
+    pub fn pairs(&self) -> usize {
         self.links.len() * self.obstacles.len()
     }
 
@@ -198,11 +199,11 @@ pub struct AvoidanceData {
     /// `s_i`, what each row asks on top of the tasks above (m/s², m).
     pub s: DVector<f64>,
     /// `J̄ᵀH²J̄` (n×n).
-    b: DMatrix<f64>,
+    pub(crate) b: DMatrix<f64>,
     /// `J̄ᵀH²J̄ + λ²I`, then its Cholesky factor (n×n).
-    chol: DMatrix<f64>,
+    pub(crate) chol: DMatrix<f64>,
     /// `(J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄` (n×n).
-    p: DMatrix<f64>,
+    pub(crate) p: DMatrix<f64>,
 }
 
 impl AvoidanceData {
@@ -225,29 +226,94 @@ impl AvoidanceData {
     }
 }
 
+
+impl Kind for Avoidance {
+    type Data = AvoidanceData;
+
+    fn build(model: &RobotModel, index: usize, cfg: &TaskKind) -> Option<Result<Self, ControlError>> {
+        let TaskKind::Avoidance {
+            links,
+            obstacles,
+            activation,
+            safety,
+            kp,
+            kd,
+            damping,
+        } = cfg
+        else {
+            return None;
+        };
+        let damping = damping.unwrap_or(DEFAULT_AVOIDANCE_DAMPING);
+        let gains = [*activation, *safety, *kp, *kd, damping];
+        Some(Self::new(model, index, links, obstacles, gains))
+    }
+
+    fn rows(&self, _n: usize) -> usize {
+        self.links.len() * self.obstacles.len()
+    }
+
+    fn reference(&self) -> ReferenceShape {
+        ReferenceShape::None
+    }
+
+    fn data(&self, m: usize, n: usize) -> AvoidanceData {
+        AvoidanceData::new(m, n)
+    }
+
+    fn shape(&self) -> Shape {
+        Shape::Avoidance
+    }
+
+    /// Avoidance is resolved at the acceleration level with the orthogonal projectors of the
+    /// pseudo-inverse, and only a null-space impedance of Eq. (32) or (36) may sit below it:
+    /// its projector `N_k` is continuous, not exact (a fully active row keeps
+    /// `λ²/(σ² + λ²)` of its direction), so the inverse of a PD task below would re-amplify
+    /// what the avoidance removed, and the stack of Eq. (23), (41) takes hard rows.
+    fn check(&self, at: &Placement) -> Result<(), ControlError> {
+        let k = at.index;
+        if at.inverse != Some(InverseKind::Pseudo) {
+            return Err(ControlError::Unsupported(format!(
+                "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
+            )));
+        }
+        let projected = |s: &Shape| {
+            matches!(s, Shape::Impedance(v) if *v != ImpedanceVariant::Eq41)
+        };
+        match at.shapes[k + 1..].iter().position(|s| !projected(s)) {
+            Some(i) => Err(ControlError::BadTaskOrder {
+                task: k + 1 + i,
+                reason: format!(
+                    "below the avoidance task {k} only a null-space impedance of Eq. (32) or (36) may follow"
+                ),
+            }),
+            None => Ok(()),
+        }
+    }
+
+    fn evaluate(
+        &self,
+        ad: &mut AvoidanceData,
+        rows: Rows,
+        ev: &mut Evaluation,
+    ) -> Result<(), ControlError> {
+        evaluate_pairs(self, ad, rows, ev);
+        Ok(())
+    }
+}
+
 /// `J`, drift, error `max(0, d_s − d)`, command `a_i` and activation of every row, at the
 /// state in `data` (FK and its derivatives done). `j6` is a 6×n scratch.
-pub(crate) fn evaluate(
-    av: &Avoidance,
-    td: &mut TaskData,
-    model: &RobotModel,
-    data: &Data,
-    j6: &mut DMatrix<f64>,
-) -> Result<(), ControlError> {
-    let Some(ad) = td.avoidance.as_mut() else {
-        return Err(ControlError::Unsupported(
-            "avoidance workspace missing".into(),
-        ));
-    };
-    for i in 0..av.rows() {
+fn evaluate_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut Evaluation) {
+    let (model, data, j6) = (ev.model, ev.data, &mut *ev.j6);
+    for i in 0..av.pairs() {
         let (body, _) = av.pair(i);
         let g = &ad.geometry[i];
         ad.h[i] = av.activation(g.distance);
-        td.error[i] = (av.safety - g.distance).max(0.0);
+        rows.error[i] = (av.safety - g.distance).max(0.0);
         if ad.h[i] == 0.0 {
-            td.j.row_mut(i).fill(0.0);
-            td.bias[i] = 0.0;
-            td.command[i] = 0.0;
+            rows.j.row_mut(i).fill(0.0);
+            rows.bias[i] = 0.0;
+            rows.command[i] = 0.0;
             ad.distance_rate[i] = 0.0;
             continue;
         }
@@ -256,7 +322,7 @@ pub(crate) fn evaluate(
         point_jacobian(model, data, &point, j6);
         let (n, m) = (&g.normal, &g.couple);
         for c in 0..j6.ncols() {
-            td.j[(i, c)] = n.x * j6[(0, c)]
+            rows.j[(i, c)] = n.x * j6[(0, c)]
                 + n.y * j6[(1, c)]
                 + n.z * j6[(2, c)]
                 + m.x * j6[(3, c)]
@@ -264,123 +330,11 @@ pub(crate) fn evaluate(
                 + m.z * j6[(5, c)];
         }
         let bias = point_bias_acceleration(data, &point);
-        td.bias[i] = n.dot(&bias.fixed_rows::<3>(0)) + m.dot(&bias.fixed_rows::<3>(3));
+        rows.bias[i] = n.dot(&bias.fixed_rows::<3>(0)) + m.dot(&bias.fixed_rows::<3>(3));
         let v = point_velocity(data, &point);
         let rate =
             n.dot(&(v.fixed_rows::<3>(0) - g.obstacle_velocity)) + m.dot(&v.fixed_rows::<3>(3));
         ad.distance_rate[i] = rate;
-        td.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
-    }
-    Ok(())
-}
-
-/// The activation-weighted damped resolution of avoidance task `k` (module doc): `q̈_k`
-/// into `cd.tasks[k].qdd` and `cd.qdd`, `N_k` into `cd.nproj` (unless `k` is last).
-pub(crate) fn resolve(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    k: usize,
-    av: &Avoidance,
-) -> Result<(), ControlError> {
-    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
-    let Some(ad) = td.avoidance.as_mut() else {
-        return Err(missing());
-    };
-    td.qdd.fill(0.0);
-    td.sigma = f64::NAN;
-    td.lambda = 0.0;
-    if !ad.any_active() {
-        ad.s.fill(0.0);
-        td.projector.copy_from(&cd.nproj);
-        return Ok(());
-    }
-    // J̄ = J N_{k−1}; s = max(0, a − J̇q̇ − J Σ q̈_above).
-    gemm(1.0, &td.j, &cd.nproj, 0.0, &mut work.jbar);
-    work.rhs.copy_from(&td.command);
-    work.rhs -= &td.bias;
-    work.rhs.gemv(-1.0, &td.j, &cd.qdd, 1.0);
-    weighted_gram(ad, &work.jbar);
-    factor_damped(ad, av.damping)?;
-    weighted_step(ad, &work.jbar, &work.rhs, &mut cd.tmp_n);
-    td.qdd.copy_from(&cd.tmp_n);
-    cd.qdd += &td.qdd;
-    td.lambda = av.damping;
-    if k + 1 < cm.tasks.len() {
-        weighted_projection(ad);
-        cd.nproj -= &ad.p;
-        td.projector.copy_from(&cd.nproj);
-    }
-    Ok(())
-}
-
-fn missing() -> ControlError {
-    ControlError::Unsupported("avoidance workspace missing".into())
-}
-
-/// The Cholesky factor of `J̄ᵀH²J̄ + λ²I` (`ad.b` set) into `ad.chol`.
-fn factor_damped(ad: &mut AvoidanceData, damping: f64) -> Result<(), ControlError> {
-    let lambda2 = damping * damping;
-    ad.chol.copy_from(&ad.b);
-    for i in 0..ad.chol.nrows() {
-        ad.chol[(i, i)] += lambda2;
-    }
-    crate::dynamics::cholesky_in_place(&mut ad.chol)
-        .map_err(|_| ControlError::NotPositiveDefinite("avoidance J̄ᵀH²J̄ + λ²I"))
-}
-
-/// `ad.p = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH²J̄` from `ad.b` and `ad.chol`.
-fn weighted_projection(ad: &mut AvoidanceData) {
-    let n = ad.b.nrows();
-    ad.p.copy_from(&ad.b);
-    for col in ad.p.as_mut_slice().chunks_exact_mut(n) {
-        crate::dynamics::cholesky_solve_in_place(&ad.chol, col);
-    }
-}
-
-/// `B = J̄ᵀH²J̄` into `ad.b`.
-fn weighted_gram(ad: &mut AvoidanceData, jbar: &DMatrix<f64>) {
-    ad.b.fill(0.0);
-    for i in 0..jbar.nrows() {
-        let w = ad.h[i] * ad.h[i];
-        if w == 0.0 {
-            continue;
-        }
-        let row = jbar.row(i);
-        for c in 0..jbar.ncols() {
-            for r in 0..jbar.ncols() {
-                ad.b[(r, c)] += w * row[r] * row[c];
-            }
-        }
-    }
-}
-
-/// `s_i = max(0, rhs_i)` into `ad.s`, then `out = (J̄ᵀH²J̄ + λ²I)⁻¹ J̄ᵀH² s` with the factor
-/// in `ad.chol`.
-fn weighted_step(
-    ad: &mut AvoidanceData,
-    jbar: &DMatrix<f64>,
-    rhs: &DVector<f64>,
-    out: &mut DVector<f64>,
-) {
-    out.fill(0.0);
-    for i in 0..jbar.nrows() {
-        ad.s[i] = rhs[i].max(0.0);
-        let w = ad.h[i] * ad.h[i];
-        if w == 0.0 {
-            continue;
-        }
-        let row = jbar.row(i);
-        for c in 0..jbar.ncols() {
-            out[c] += w * row[c] * ad.s[i];
-        }
-    }
-    cholesky_solve(&ad.chol, out);
-}
-
-/// The avoidance task of `task`, if it is one.
-pub(crate) fn of(task: &TaskModel) -> Option<&Avoidance> {
-    match &task.spec {
-        super::task::Spec::Avoidance(av) => Some(av),
-        _ => None,
+        rows.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
     }
 }
