@@ -205,3 +205,75 @@ fn bounded_step_allocates_nothing() {
     );
     assert_eq!(n, 0, "{n} allocations in 10 bounded steps");
 }
+
+/// No binding step allocates, whatever path the bounded resolution takes: 2000 random states
+/// near the bounds and moving towards them (boxes that exclude 0, torque rows at their effort,
+/// infeasible boxes that must be relaxed, tasks scaled and given up), for `†` with Eq. (23)
+/// below, `#` with the impedance of Eq. (36), and the torque level (Eq. 47). Each kind of
+/// path is asserted to occur, so the count covers them.
+#[test]
+fn no_binding_step_allocates() {
+    let model = common::lwr();
+    let stacks = [
+        ControllerConfig::pseudo_inverse(vec![pd("position"), pd("joint3"), pd("nsv")]),
+        ControllerConfig::dynamically_consistent(vec![
+            pd("position"),
+            pd("orientation"),
+            pd("eq36"),
+        ]),
+        ControllerConfig::torque_level(vec![pd("position"), pd("joint3")]),
+    ];
+    let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+    let mut uniform = |lo: f64, hi: f64| {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let n = model.nv();
+    let (mut q, mut qd, tau_msr) = (DVector::zeros(n), DVector::zeros(n), DVector::zeros(n));
+    for cfg in stacks {
+        let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(), PERIOD).unwrap();
+        let (mut scaled, mut infeasible, mut total) = (0, 0, 0);
+        for s in 0..2000 {
+            for i in 0..n {
+                let l = &model.joints[i].limits;
+                let (lo, hi) = (l.lower + 0.05, l.upper - 0.05);
+                let (d, v) = (uniform(-0.02, 0.03), uniform(0.0, 1.3) * l.velocity);
+                (q[i], qd[i]) = match uniform(0.0, 1.0) {
+                    u if u < 0.25 => (hi - d, v),
+                    u if u < 0.5 => (lo + d, -v),
+                    _ => (uniform(lo, hi), uniform(-0.3, 0.3) * l.velocity),
+                };
+            }
+            let target = nalgebra::Vector3::new(uniform(-0.5, 0.5), uniform(-0.5, 0.5), 0.6);
+            for k in 0..c.task_count() {
+                let t = c.task_model(k).unwrap();
+                let x: Vec<f64> = match t.reference_len() {
+                    3 if k == 0 => target.iter().copied().collect(),
+                    4 => vec![1.0, 0.0, 0.0, 0.0],
+                    len => (0..len).map(|_| uniform(-1.0, 1.0)).collect(),
+                };
+                let zero = vec![0.0; t.m];
+                let r = t.reference_from_slices(&x, &zero, &zero).unwrap();
+                c.set_reference(k, r).unwrap();
+            }
+            if s == 0 {
+                c.step(&model, &q, &qd, &tau_msr).unwrap();
+            }
+            let count = allocations(|| {
+                c.step(&model, &q, &qd, &tau_msr).unwrap();
+            });
+            assert_eq!(count, 0, "{count} allocations at state {s}");
+            let r = c.limit_report().unwrap();
+            total += usize::from(r.active > 0);
+            scaled += usize::from(r.scales.iter().any(|s| *s < 1.0));
+            infeasible += usize::from(!r.feasible);
+        }
+        eprintln!("binding {total}, scaled {scaled}, infeasible {infeasible} of 2000");
+        assert!(
+            total > 1000 && scaled > 100 && infeasible > 20,
+            "binding {total}, scaled {scaled}, infeasible {infeasible} of 2000"
+        );
+    }
+}

@@ -228,7 +228,7 @@ impl AvoidanceData {
 
 
 impl Kind for Avoidance {
-    type Data = AvoidanceData;
+    type Data = Box<AvoidanceData>;
 
     fn build(model: &RobotModel, index: usize, cfg: &TaskKind) -> Option<Result<Self, ControlError>> {
         let TaskKind::Avoidance {
@@ -256,8 +256,8 @@ impl Kind for Avoidance {
         ReferenceShape::None
     }
 
-    fn data(&self, m: usize, n: usize) -> AvoidanceData {
-        AvoidanceData::new(m, n)
+    fn data(&self, m: usize, n: usize) -> Box<AvoidanceData> {
+        Box::new(AvoidanceData::new(m, n))
     }
 
     fn shape(&self) -> Shape {
@@ -292,7 +292,7 @@ impl Kind for Avoidance {
 
     fn evaluate(
         &self,
-        ad: &mut AvoidanceData,
+        ad: &mut Box<AvoidanceData>,
         rows: Rows,
         ev: &mut Evaluation,
     ) -> Result<(), ControlError> {

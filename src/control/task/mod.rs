@@ -148,7 +148,7 @@ impl KindData {
     /// An avoidance task's workspace, if this is one.
     pub fn avoidance(&self) -> Option<&AvoidanceData> {
         match self {
-            KindData::Avoidance(ad) => Some(ad),
+            KindData::Avoidance(ad) => Some(ad.as_ref()),
             _ => None,
         }
     }
@@ -156,7 +156,7 @@ impl KindData {
     /// An avoidance task's workspace, mutable, if this is one.
     pub fn avoidance_mut(&mut self) -> Option<&mut AvoidanceData> {
         match self {
-            KindData::Avoidance(ad) => Some(ad),
+            KindData::Avoidance(ad) => Some(ad.as_mut()),
             _ => None,
         }
     }
