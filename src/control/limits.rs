@@ -280,7 +280,7 @@ fn deceleration(lm: &LimitsModel, m: &nalgebra::DMatrix<f64>, b: &DVector<f64>, 
 /// a one-step return
 /// (`a = −δ/(c dt²)`, thousands of rad/s² for millimetres). The interval can still be empty
 /// (a velocity or acceleration bound against the position rows): the bounded resolution then
-/// relaxes the box rows ([`super::bounded`]).
+/// relaxes the box rows (`bounded.rs`).
 ///
 /// With `c` of the engine's own substeps, a joint held at its bound (`q' = q_max`) gets
 /// `v' = v (1 − 1/c) + (q_max − q)/(c dt)`: at rest in one step for one Euler step (`c = 1`),
