@@ -6,11 +6,13 @@
 //! - `controller/case2_step`: position + null-space impedance with `τ_msr`, Eq. (32).
 //! - `controller/case1_step_limits`: `case1_step` with every bound of `[controller.limits]`
 //!   (position, velocity, torque) at a state where none binds (the check alone).
-//! - `controller/case1_step_limits_binding`: the same with joint 6 moving into its bound
-//!   (the bounded resolution runs; the state is beyond recovery: the bounds alone cannot be
-//!   met and the torque rows alone are kept).
-//! - `controller/case1_step_limits_binding_feasible`: joint 6 at 1.95 rad moving at 0.8
-//!   rad/s towards its bound (2.044 with the margin): the bounds can be met and bind.
+//! - `controller/case1_step_limits_binding`: the same at a state near the bounds where they
+//!   can be met, bind and scale a task (the first such of the random states of the worst
+//!   case below; the state is printed).
+//! - `controller/case1_step_limits_infeasible`: joint 6 past its margin moving on towards its
+//!   stop at 1 rad/s: the bounds alone cannot be met, the box rows are relaxed.
+//! - the worst case of the bounded step over 10⁵ random near-bound states (Case I and II):
+//!   median, p99, max printed, and the slowest state timed again alone.
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
 //! - `controller/case2_step_avoidance`: Case II with an avoidance task between position and
 //!   impedance (issue 19): two obstacles (the forearm-and-hand and a torso), every link with
@@ -126,6 +128,50 @@ fn case2() -> ControllerConfig {
     }
 }
 
+/// A random near-bound state (joints near their bounds and moving towards them, as in
+/// `worst_case`) where the bounds can be met, bind, and scale a task.
+fn binding_state(model: &RobotModel, c: &mut Controller) -> Option<(DVector<f64>, DVector<f64>)> {
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let n = model.nv();
+    let tau_msr = DVector::zeros(n);
+    for _ in 0..10_000 {
+        let (q, qd) = near_bound(model, &mut seed);
+        c.step(model, &q, &qd, &tau_msr).ok()?;
+        let r = c.limit_report()?;
+        if r.feasible && r.active > 0 && r.scales.iter().any(|s| *s < 1.0) {
+            return Some((q, qd));
+        }
+    }
+    None
+}
+
+/// A state with each joint, at random, near a bound and moving towards it (40 %) or inside.
+fn near_bound(model: &RobotModel, seed: &mut u64) -> (DVector<f64>, DVector<f64>) {
+    let mut uniform = |lo: f64, hi: f64| {
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        lo + (hi - lo) * ((*seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let n = model.nv();
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    for i in 0..n {
+        let l = &model.joints[i].limits;
+        let (lo, hi) = (l.lower + 0.05, l.upper - 0.05);
+        if uniform(0.0, 1.0) < 0.4 {
+            let (d, v) = (uniform(0.0, 0.03), uniform(0.0, 0.8) * l.velocity);
+            (q[i], qd[i]) = if uniform(0.0, 1.0) < 0.5 {
+                (hi - d, v)
+            } else {
+                (lo + d, -v)
+            };
+        } else {
+            (q[i], qd[i]) = (uniform(lo, hi), uniform(-0.3, 0.3) * l.velocity);
+        }
+    }
+    (q, qd)
+}
+
 /// The distribution of one bounded step's time over `count` random binding states (joints
 /// near their bounds and moving towards them, as in `tests/limits.rs`): median, p99, max,
 /// printed (criterion times one state; this finds the slow ones).
@@ -133,46 +179,40 @@ fn worst_case(model: &RobotModel, name: &str, config: ControllerConfig, count: u
     let mut c =
         Controller::with_limits(model, config, &LimitsConfig::all(), PERIOD).expect("limits");
     let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut uniform = |lo: f64, hi: f64| {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
-    };
     let n = model.nv();
-    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
     let tau_msr = DVector::zeros(n);
     let mut times = Vec::with_capacity(count);
     let mut binding = 0;
+    let (mut slowest, mut slowest_state) = (0.0, (DVector::zeros(n), DVector::zeros(n)));
     for _ in 0..count {
-        for i in 0..n {
-            let l = &model.joints[i].limits;
-            let (lo, hi) = (l.lower + 0.05, l.upper - 0.05);
-            if uniform(0.0, 1.0) < 0.4 {
-                let (d, v) = (uniform(0.0, 0.03), uniform(0.0, 0.8) * l.velocity);
-                (q[i], qd[i]) = if uniform(0.0, 1.0) < 0.5 {
-                    (hi - d, v)
-                } else {
-                    (lo + d, -v)
-                };
-            } else {
-                (q[i], qd[i]) = (uniform(lo, hi), uniform(-0.3, 0.3) * l.velocity);
-            }
-        }
+        let (q, qd) = near_bound(model, &mut seed);
         let _ = c.set_reference(0, Reference::position(Vector3::new(0.0, -0.39, 0.61)));
         let start = std::time::Instant::now();
         let out = c
             .step(model, black_box(&q), black_box(&qd), &tau_msr)
             .expect("step");
         black_box(out.tau[0]);
-        times.push(start.elapsed().as_nanos() as f64 * 1e-3);
+        let t = start.elapsed().as_nanos() as f64 * 1e-3;
+        times.push(t);
+        if t > slowest {
+            (slowest, slowest_state) = (t, (q.clone(), qd.clone()));
+        }
         let r = c.limit_report().expect("limits");
         binding += usize::from(r.active > 0 || r.scales.iter().any(|s| *s < 1.0));
     }
     times.sort_by(f64::total_cmp);
     let at = |p: f64| times[((times.len() - 1) as f64 * p) as usize];
+    // The slowest state again, 200 times: its own cost, without the machine's hiccups.
+    let again = (0..200)
+        .map(|_| {
+            let start = std::time::Instant::now();
+            let out = c.step(model, &slowest_state.0, &slowest_state.1, &tau_msr);
+            black_box(out.is_ok());
+            start.elapsed().as_nanos() as f64 * 1e-3
+        })
+        .fold(f64::INFINITY, f64::min);
     eprintln!(
-        "controller/{name} over {count} random states ({binding} binding): median {:.2} µs, p99 {:.2} µs, max {:.2} µs",
+        "controller/{name} over {count} random states ({binding} binding): median {:.2} µs, p99 {:.2} µs, max {:.2} µs (that state again: {again:.2} µs, fastest of 200)",
         at(0.5),
         at(0.99),
         at(1.0)
@@ -261,46 +301,35 @@ fn bench(c: &mut Criterion) {
         &mut c1l,
         [&q, &qd, &tau_msr],
     );
+    // A state beyond recovery: joint 6 past its margin, moving on towards its stop; the
+    // bounds alone cannot be met (the box rows are relaxed).
     let mut qb = q.clone();
     qb[5] = 2.08;
     let mut qdb = qd.clone();
     qdb[5] = 1.0;
+    c1l.step(&model, &qb, &qdb, &tau_msr).expect("step");
+    eprintln!("case1_step_limits_infeasible: {:?}", c1l.limit_report());
+    bounded_step(
+        &mut group,
+        "case1_step_limits_infeasible",
+        &mut c1l,
+        [&qb, &qdb, &tau_msr],
+    );
+    // A binding state the bounds can meet, with a task scaled: the first such of the
+    // random near-bound states of `worst_case`.
+    let (qf, qdf) = binding_state(&model, &mut c1l).expect("a feasible binding state");
+    eprintln!(
+        "case1_step_limits_binding at q = {:?}, q̇ = {:?}: {:?}",
+        qf.as_slice(),
+        qdf.as_slice(),
+        c1l.limit_report()
+    );
     bounded_step(
         &mut group,
         "case1_step_limits_binding",
         &mut c1l,
-        [&qb, &qdb, &tau_msr],
+        [&qf, &qdf, &tau_msr],
     );
-    // A binding state the bounds can meet: joint 6 inside its margin, braking is needed.
-    let (mut qf, mut qdf) = (q.clone(), qd.clone());
-    let found = [
-        (2.0, 1.0),
-        (2.02, 1.0),
-        (2.03, 0.8),
-        (2.04, 0.5),
-        (2.0, 1.5),
-        (2.0, 0.6),
-        (1.98, 0.8),
-        (1.95, 1.0),
-        (2.03, 0.3),
-        (2.04, 0.1),
-    ]
-    .into_iter()
-    .find(|&(p, v)| {
-        (qf[5], qdf[5]) = (p, v);
-        c1l.step(&model, &qf, &qdf, &tau_msr).expect("step");
-        let r = c1l.limit_report().expect("limits");
-        r.feasible && (r.active > 0 || r.scales.iter().any(|s| *s < 1.0))
-    });
-    eprintln!("feasible binding state: joint 6 at (q, q̇) = {found:?}");
-    if found.is_some() {
-        bounded_step(
-            &mut group,
-            "case1_step_limits_binding_feasible",
-            &mut c1l,
-            [&qf, &qdf, &tau_msr],
-        );
-    }
     let mut c2 = Controller::new(&model, case2()).expect("case II config");
     c2.set_reference(0, Reference::position(p_d)).expect("ref");
     c2.set_reference(1, Reference::joints(q.as_slice()))

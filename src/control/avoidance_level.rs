@@ -11,7 +11,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::controller_data::ControllerData;
-use super::controller_model::ControllerModel;
+use super::stack::Level;
 use super::linalg::{cholesky_solve, gemm};
 use super::task::{Avoidance, AvoidanceData};
 use super::ControlError;
@@ -19,12 +19,11 @@ use super::ControlError;
 /// The activation-weighted damped resolution of avoidance task `k` (module doc): `q̈_k`
 /// into `cd.tasks[k].qdd` and `cd.qdd`, `N_k` into `cd.nproj` (unless `k` is last).
 pub(crate) fn resolve(
-    cm: &ControllerModel,
     cd: &mut ControllerData,
-    k: usize,
+    lv: Level,
     av: &Avoidance,
 ) -> Result<(), ControlError> {
-    let (td, work) = (&mut cd.tasks[k], &mut cd.work[k]);
+    let (td, work) = (&mut cd.tasks[lv.task], &mut cd.work[lv.task]);
     let Some(ad) = td.kind.avoidance_mut() else {
         return Err(missing());
     };
@@ -47,7 +46,7 @@ pub(crate) fn resolve(
     td.qdd.copy_from(&cd.tmp_n);
     cd.qdd += &td.qdd;
     td.lambda = av.damping;
-    if k + 1 < cm.tasks.len() {
+    if !lv.last {
         weighted_projection(ad);
         cd.nproj -= &ad.p;
         td.projector.copy_from(&cd.nproj);

@@ -48,6 +48,7 @@ pub(crate) fn enforce(
     lm: &LimitsModel,
     cd: &mut ControllerData,
     ld: &mut LimitsData,
+    order: &[usize],
     x: &StepInput,
 ) -> Result<bool, ControlError> {
     update_bounds(cm, lm, cd, ld, x);
@@ -72,7 +73,7 @@ pub(crate) fn enforce(
         }
     }
     ld.pts.xi_ok.copy_from(&ld.pts.xi);
-    for k in 0..cm.tasks.len() {
+    for &k in order {
         if cm.tasks[k].shape().is_held_under_bounds() {
             level(cm, cd, ld, k);
         }

@@ -13,6 +13,7 @@ impl TaskConfig {
         Self {
             name: String::new(),
             kind,
+            active: true,
         }
     }
 
@@ -119,7 +120,14 @@ impl TaskConfig {
         self
     }
 
-    /// The name shown in reports.
+    /// Not in the stack at the start: the controller reserves its buffers, and
+    /// [`Controller::insert`](super::Controller::insert) brings it in later.
+    pub fn inactive(mut self) -> Self {
+        self.active = false;
+        self
+    }
+
+    /// The name shown in reports (and that scene events use).
     pub fn name(mut self, name: &str) -> Self {
         self.name = name.into();
         self

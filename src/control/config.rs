@@ -149,6 +149,10 @@ pub struct TaskConfig {
     /// Kind, point and gains.
     #[serde(flatten)]
     pub kind: TaskKind,
+    /// Whether the task is in the stack when the controller starts (default true); an
+    /// inactive task waits for [`Controller::insert`](super::Controller::insert).
+    #[serde(default = "yes")]
+    pub active: bool,
 }
 
 /// Treatment of an algorithmically singular task (Eq. 30–31).

@@ -8,8 +8,9 @@ use super::controller_data::{ControlOutput, ControllerData, TaskReport};
 use super::controller_model::ControllerModel;
 use super::nullspace::MinimalBasis;
 use super::reference::Reference;
+use super::stack::Stack;
 use super::task::{evaluate, Evaluation, PairGeometry, TaskData, TaskModel};
-use super::{priority, torque_level, ControlError};
+use super::{priority, ControlError};
 use crate::dynamics::{
     coriolis_matrix, crba, factor_mass_matrix, forward_kinematics, forward_kinematics_derivatives,
     nonlinear_effects, Data,
@@ -51,14 +52,38 @@ use crate::model::RobotModel;
 pub struct Controller {
     pub(crate) model: ControllerModel,
     pub(crate) data: ControllerData,
+    /// The active tasks, their order and the transition under way (`stack.rs`).
+    pub(crate) stack: Stack,
 }
 
 impl Controller {
     /// Checks `config` against `model` and allocates every buffer.
     pub fn new(model: &RobotModel, config: ControllerConfig) -> Result<Self, ControlError> {
-        let cm = ControllerModel::new(model, &config)?;
+        Self::built(model, ControllerModel::new(model, &config)?)
+    }
+
+    /// [`Controller::new`] for a loop of period `period`: the stack's transitions over time
+    /// ([`Controller::insert`] and the other changes) count it.
+    pub fn with_period(
+        model: &RobotModel,
+        config: ControllerConfig,
+        period: super::ControlPeriod,
+    ) -> Result<Self, ControlError> {
+        let mut cm = ControllerModel::new(model, &config)?;
+        cm.period = Some(period);
+        Self::built(model, cm)
+    }
+
+    /// Allocates the data side and the stack of `cm`.
+    fn built(model: &RobotModel, cm: ControllerModel) -> Result<Self, ControlError> {
         let data = ControllerData::new(model, &cm)?;
-        Ok(Self { model: cm, data })
+        let rows: Vec<usize> = cm.tasks.iter().map(|t| data_rows(&data, t)).collect();
+        let stack = Stack::new(&cm.active, &rows, cm.n);
+        Ok(Self {
+            model: cm,
+            data,
+            stack,
+        })
     }
 
     /// [`Controller::new`] with joint bounds kept inside the solve (see
@@ -90,8 +115,7 @@ impl Controller {
     ) -> Result<Self, ControlError> {
         let mut cm = ControllerModel::new(model, &config)?;
         cm.set_limits(model, limits, period)?;
-        let data = ControllerData::new(model, &cm)?;
-        Ok(Self { model: cm, data })
+        Self::built(model, cm)
     }
 
     /// What the bounds did at the last step (`None` without limits).
@@ -207,17 +231,18 @@ impl Controller {
         qd: &DVector<f64>,
         tau_msr: &DVector<f64>,
     ) -> Result<&ControlOutput, ControlError> {
-        check_inputs(self.model.n, q, qd, tau_msr)?;
-        update_dynamics(model, &mut self.data, q, qd)?;
-        evaluate_tasks(model, &self.model, &mut self.data, q, qd)?;
+        let (cm, cd, stack) = (&self.model, &mut self.data, &mut self.stack);
+        check_inputs(cm.n, q, qd, tau_msr)?;
+        super::transition_step::update_gains(cd, stack);
+        super::transition_step::update_order(stack);
+        update_dynamics(model, cd, q, qd)?;
+        evaluate_tasks(model, cm, cd, q, qd)?;
         let x = priority::StepInput { q, qd, tau_msr };
-        match self.model.kind {
-            Some(kind) => priority::resolve(&self.model, &mut self.data, kind, &x)?,
-            None => torque_level::resolve(&self.model, &mut self.data)?,
-        }
-        keep_bounds(&self.model, &mut self.data, &x)?;
-        joint_torque(&self.model, &mut self.data, tau_msr)?;
-        write_reports(&mut self.data);
+        super::transition_step::resolve_stack(cm, cd, stack, &x)?;
+        keep_bounds(cm, cd, &stack.order, &x)?;
+        joint_torque(cm, cd, tau_msr)?;
+        write_reports(cd);
+        super::transition_step::advance(cm, stack);
         Ok(&self.data.out)
     }
 }
@@ -227,12 +252,13 @@ impl Controller {
 fn keep_bounds(
     cm: &ControllerModel,
     cd: &mut ControllerData,
+    order: &[usize],
     x: &priority::StepInput,
 ) -> Result<(), ControlError> {
     let (Some(lm), Some(mut ld)) = (cm.limits.as_ref(), cd.limits.take()) else {
         return Ok(());
     };
-    let changed = super::bounded::enforce(cm, lm, cd, &mut ld, x);
+    let changed = super::bounded::enforce(cm, lm, cd, &mut ld, order, x);
     cd.limits = Some(ld);
     if changed? && cm.kind.is_none() {
         cd.tau_sum.gemv(1.0, &cd.dynamics.m, &cd.qdd, 0.0);
@@ -335,4 +361,9 @@ fn write_reports(cd: &mut ControllerData) {
             lambda: t.lambda,
         };
     }
+}
+
+/// The gain rows of task `t` (m for a PD kind, 0 otherwise).
+fn data_rows(cd: &ControllerData, t: &TaskModel) -> usize {
+    cd.tasks[t.priority].gains.kp.len()
 }

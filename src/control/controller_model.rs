@@ -56,6 +56,10 @@ pub(crate) struct ControllerModel {
     pub tasks: Vec<TaskModel>,
     /// The joint bounds kept inside the solve (`[controller.limits]`), if any.
     pub limits: Option<super::limits::LimitsModel>,
+    /// Whether each task is active at the start (L).
+    pub active: Vec<bool>,
+    /// The control period, when known (transitions over time and the bounds need it).
+    pub period: Option<super::limits::ControlPeriod>,
 }
 
 impl ControllerModel {
@@ -67,7 +71,8 @@ impl ControllerModel {
             ControllerKind::TorqueLevel => (None, &SingularTreatment::None),
             ControllerKind::Priority { inverse, singular } => (Some(*inverse), singular),
         };
-        check_placements(&tasks, kind)?;
+        let active: Vec<bool> = config.tasks.iter().map(|t| t.active).collect();
+        check_placements(&tasks, &active, kind)?;
         let singular = resolve_singular(singular, model.nv(), &tasks)?;
         check_impedance_below_posture(&tasks, singular.as_ref())?;
         check_implicit_damping(&tasks, config.implicit_damping_dt)?;
@@ -81,6 +86,8 @@ impl ControllerModel {
             implicit_dt: config.implicit_damping_dt,
             tasks,
             limits: None,
+            active,
+            period: None,
         })
     }
 
@@ -94,20 +101,13 @@ impl ControllerModel {
         period: super::limits::ControlPeriod,
     ) -> Result<(), ControlError> {
         self.limits = Some(super::limits::LimitsModel::new(model, cfg, period)?);
+        self.period = Some(period);
         Ok(())
     }
 
     /// The singular treatment of task `k`, if it is the treated one.
     pub fn singular_of(&self, k: usize) -> Option<&Singular> {
         self.singular.as_ref().filter(|s| s.task == k)
-    }
-
-    /// Whether the posture term of Eq. (30) acts on a task above `k`: its acceleration is not
-    /// in the range of the higher `J̄ᵀ`, so `N_{k−1}` does not remove it (Eq. 14 needed).
-    pub fn posture_above(&self, k: usize) -> bool {
-        self.singular
-            .as_ref()
-            .is_some_and(|s| s.task < k && s.posture.is_some())
     }
 }
 
@@ -137,13 +137,29 @@ fn build_tasks(
         .collect()
 }
 
-/// Every task checks where it sits (`Kind::check`): null-space tasks last, below at least
-/// one task, with the inverse they are defined with (Eq. 23: `†`; Eq. 39, 41: `#`); the torque
-/// level takes PD tasks only; avoidance with `†`, only a projected impedance below it.
-fn check_placements(tasks: &[TaskModel], inverse: Option<InverseKind>) -> Result<(), ControlError> {
-    let shapes: Vec<Shape> = tasks.iter().map(TaskModel::shape).collect();
-    tasks.iter().enumerate().try_for_each(|(index, t)| {
-        t.spec.check(&Placement {
+/// Every active task checks where it sits in the active order (`Kind::check`): null-space
+/// tasks last, below at least one task, with the inverse they are defined with (Eq. 23: `†`;
+/// Eq. 39, 41: `#`); the torque level takes PD tasks only; avoidance with `†`, only a
+/// projected impedance below it. Inactive tasks are checked when they are inserted; a stack
+/// with Eq. (23) or (41) has none (it cannot change while it runs).
+fn check_placements(
+    tasks: &[TaskModel],
+    active: &[bool],
+    inverse: Option<InverseKind>,
+) -> Result<(), ControlError> {
+    let order: Vec<usize> = (0..tasks.len()).filter(|&k| active[k]).collect();
+    if order.is_empty() {
+        return Err(ControlError::NoTasks);
+    }
+    let fixed = tasks.iter().position(|t| t.shape().reads_jdot_above());
+    if let (Some(k), true) = (fixed, order.len() < tasks.len()) {
+        return Err(ControlError::Unsupported(format!(
+            "task {k}: a stack with Eq. (23) or (41) cannot have inactive tasks"
+        )));
+    }
+    let shapes: Vec<Shape> = order.iter().map(|&k| tasks[k].shape()).collect();
+    order.iter().enumerate().try_for_each(|(index, &k)| {
+        tasks[k].spec.check(&Placement {
             index,
             shapes: &shapes,
             inverse,

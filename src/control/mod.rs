@@ -39,10 +39,13 @@ mod nullspace;
 mod priority;
 mod reference;
 mod simplex;
+mod stack;
 mod subspace;
 mod svd;
 mod task;
 mod torque_level;
+mod transition_step;
+mod transitions;
 
 pub use bounded_data::{LimitReport, BOUND_TOL};
 pub use config::{

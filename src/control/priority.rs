@@ -10,6 +10,7 @@ use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::inverse::{Damping, InverseKind};
 use super::linalg::gemm;
+use super::stack::Level;
 use super::task::{Impedance, NullSpaceVelocity, Shape, Spec};
 use super::ControlError;
 
@@ -24,26 +25,36 @@ pub(crate) struct StepInput<'a> {
 /// level of its [`Shape`]: a null-space impedance by its own law, avoidance by its weighted
 /// level (`avoidance_level.rs`), every other task (the null-space velocity of Eq. 23 once its
 /// `J = N_A` is built) by [`pd_level`].
+/// `order` lists the active tasks by level (`stack.rs`).
 pub(crate) fn resolve(
     cm: &ControllerModel,
     cd: &mut ControllerData,
     kind: InverseKind,
+    order: &[usize],
     x: &StepInput,
 ) -> Result<(), ControlError> {
     cd.nproj.fill_with_identity();
     cd.qdd.fill(0.0);
     cd.free = cm.n;
-    for k in 0..cm.tasks.len() {
+    let mut posture_above = false;
+    for (pos, &k) in order.iter().enumerate() {
+        let lv = Level {
+            task: k,
+            first: pos == 0,
+            last: pos + 1 == order.len(),
+            posture_above,
+        };
         let spec = &cm.tasks[k].spec;
         match (cm.tasks[k].shape(), spec) {
-            (Shape::Impedance(_), Spec::Impedance(imp)) => impedance_level(cm, cd, k, imp, x)?,
-            (Shape::Avoidance, Spec::Avoidance(av)) => avoidance_level::resolve(cm, cd, k, av)?,
+            (Shape::Impedance(_), Spec::Impedance(imp)) => impedance_level(cm, cd, lv, imp, x)?,
+            (Shape::Avoidance, Spec::Avoidance(av)) => avoidance_level::resolve(cd, lv, av)?,
             (Shape::NullSpaceVelocity, Spec::NullSpaceVelocity(t)) => {
                 null_space_velocity(cm, cd, k, t, x.qd)?;
-                pd_level(cm, cd, kind, k, x)?;
+                pd_level(cm, cd, kind, lv, x)?;
             }
-            _ => pd_level(cm, cd, kind, k, x)?,
+            _ => pd_level(cm, cd, kind, lv, x)?,
         }
+        posture_above |= cm.singular_of(k).is_some_and(|s| s.posture.is_some());
     }
     Ok(())
 }
@@ -52,13 +63,13 @@ pub(crate) fn resolve(
 fn impedance_level(
     cm: &ControllerModel,
     cd: &mut ControllerData,
-    k: usize,
+    lv: Level,
     imp: &Impedance,
     x: &StepInput,
 ) -> Result<(), ControlError> {
     match imp.variant {
-        ImpedanceVariant::Eq41 => minimal_impedance(cd, k, &imp.kd, cm.tol, x),
-        _ => projected_impedance(cm, cd, k, imp, x),
+        ImpedanceVariant::Eq41 => minimal_impedance(cd, lv.task, &imp.kd, cm.tol, x),
+        _ => projected_impedance(cm, cd, lv, imp, x),
     }
 }
 
@@ -92,14 +103,14 @@ fn minimal_impedance(
 fn projected_impedance(
     cm: &ControllerModel,
     cd: &mut ControllerData,
-    k: usize,
+    lv: Level,
     imp: &Impedance,
     x: &StepInput,
 ) -> Result<(), ControlError> {
-    let td = &mut cd.tasks[k];
+    let td = &mut cd.tasks[lv.task];
     let with_msr = (imp.variant == ImpedanceVariant::Eq32).then_some(x.tau_msr);
     imp.command(td.rows(), with_msr, (x.q, x.qd), &cd.dynamics);
-    if cm.posture_above(k) {
+    if lv.posture_above {
         cd.tmp_n.copy_from(&td.command);
         cd.tmp_n -= &cd.qdd;
         td.qdd.gemv(1.0, &cd.nproj, &cd.tmp_n, 0.0);
@@ -158,11 +169,11 @@ fn pd_level(
     cm: &ControllerModel,
     cd: &mut ControllerData,
     kind: InverseKind,
-    k: usize,
+    lv: Level,
     x: &StepInput,
 ) -> Result<(), ControlError> {
-    let (q, qd) = (x.q, x.qd);
-    projected_jacobian(cd, k);
+    let (q, qd, k) = (x.q, x.qd, lv.task);
+    projected_jacobian(cd, k, lv.first);
     let treat = cm.singular_of(k);
     let m = cm.tasks[k].m;
     let damping = treat.map(|s| Damping {
@@ -185,7 +196,7 @@ fn pd_level(
         }
     }
     cd.qdd += &td.qdd;
-    if k + 1 < cm.tasks.len() {
+    if !lv.last {
         // Nothing reads N_L: skipped for the last task.
         gemm(-1.0, &work.inv.inv_proj, &work.jbar, 1.0, &mut cd.nproj);
         td.projector.copy_from(&cd.nproj);
@@ -201,11 +212,11 @@ fn pd_level(
 }
 
 /// `J̄_k = J_k N_{k−1}` and `rhs = ẍ_kc − J̇_k q̇ − J_k Σ_{i<k} q̈_ic` of task `k` (Eq. 15).
-fn projected_jacobian(cd: &mut ControllerData, k: usize) {
+fn projected_jacobian(cd: &mut ControllerData, k: usize, first: bool) {
     let (td, work) = (&cd.tasks[k], &mut cd.work[k]);
     work.rhs.copy_from(&td.command);
     work.rhs -= &td.bias;
-    if k == 0 {
+    if first {
         // N_0 = I and nothing above.
         work.jbar.copy_from(&td.j);
     } else {

@@ -13,11 +13,17 @@ use super::linalg::gemm;
 use super::ControlError;
 use crate::dynamics::{solve_mass_matrix, solve_mass_matrix_columns, Data};
 
-/// Fills `cd.tau_sum = Σ τ_k` and `cd.qdd = M⁻¹ Σ τ_k`; `task.qdd = M⁻¹ τ_k`.
-pub(crate) fn resolve(cm: &ControllerModel, cd: &mut ControllerData) -> Result<(), ControlError> {
+/// Fills `cd.tau_sum = Σ τ_k` and `cd.qdd = M⁻¹ Σ τ_k`; `task.qdd = M⁻¹ τ_k`, over the
+/// active tasks in `order` (`stack.rs`).
+pub(crate) fn resolve(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    order: &[usize],
+) -> Result<(), ControlError> {
     cd.nproj.fill_with_identity();
     cd.tau_sum.fill(0.0);
-    for (task, work) in cd.tasks.iter_mut().zip(cd.work.iter_mut()) {
+    for &k in order {
+        let (task, work) = (&mut cd.tasks[k], &mut cd.work[k]);
         let data = &cd.dynamics;
         task_inertia(data, work, &task.j, &cd.nproj, cm.tol)?;
         // rhs = ẍ_c − J̇ q̇ − J M⁻¹ Σ_{i<k} τ_i.

@@ -26,6 +26,10 @@ impl Kind for Configuration {
         Some(PdGains::new(kp, kd, model.nv(), index).map(|gains| Self { gains }))
     }
 
+    fn gains(&self) -> Option<&PdGains> {
+        Some(&self.gains)
+    }
+
     fn rows(&self, n: usize) -> usize {
         n
     }
@@ -38,7 +42,7 @@ impl Kind for Configuration {
 
     fn evaluate(&self, _: &mut (), mut rows: Rows, ev: &mut Evaluation) -> Result<(), ControlError> {
         let n = rows.j.nrows();
-        joint_rows(&self.gains, &mut rows, 0..n, ev);
+        joint_rows(&mut rows, 0..n, ev);
         Ok(())
     }
 }

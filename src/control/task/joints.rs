@@ -35,6 +35,10 @@ impl Kind for Joints {
         })())
     }
 
+    fn gains(&self) -> Option<&PdGains> {
+        Some(&self.gains)
+    }
+
     fn rows(&self, _n: usize) -> usize {
         self.joints.len()
     }
@@ -46,21 +50,20 @@ impl Kind for Joints {
     fn data(&self, _m: usize, _n: usize) {}
 
     fn evaluate(&self, _: &mut (), mut rows: Rows, ev: &mut Evaluation) -> Result<(), ControlError> {
-        joint_rows(&self.gains, &mut rows, self.joints.iter().copied(), ev);
+        joint_rows(&mut rows, self.joints.iter().copied(), ev);
         Ok(())
     }
 }
 
 /// Joint rows: `J` selects `joints`, no drift, `e = q_d − q`, Eq. (21) per row.
 pub(crate) fn joint_rows(
-    gains: &PdGains,
     rows: &mut Rows,
     joints: impl Iterator<Item = usize>,
     ev: &Evaluation,
 ) {
     rows.j.fill(0.0);
     rows.bias.fill(0.0);
-    let r = rows.reference;
+    let (r, gains) = (rows.reference, rows.gains);
     for (row, i) in joints.enumerate() {
         rows.j[(row, i)] = 1.0;
         rows.error[row] = r.x[row] - ev.q[i];

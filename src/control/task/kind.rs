@@ -11,6 +11,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::control::config::{ImpedanceVariant, TaskKind};
 use crate::control::inverse::InverseKind;
 use crate::control::reference::{ReferenceBuffers, ReferenceShape};
+use super::point::PdGains;
 use crate::control::ControlError;
 use crate::dynamics::Data;
 use crate::model::{LinkPoint, RobotModel};
@@ -96,6 +97,8 @@ pub(crate) struct Rows<'a> {
     pub command: &'a mut DVector<f64>,
     /// Unit-quaternion error `(η, ε)` of an orientation or pose task.
     pub quaternion_error: &'a mut [f64; 4],
+    /// The task's gains `K_P`, `K_D` of Eq. (21) now (PD kinds; they change in a transition).
+    pub gains: &'a PdGains,
 }
 
 /// The state a task is evaluated at: the model, the dynamics workspace with FK and its
@@ -140,6 +143,12 @@ pub(crate) trait Kind: Sized + Clone + std::fmt::Debug {
     /// How the hierarchy resolves it.
     fn shape(&self) -> Shape {
         Shape::Pd
+    }
+
+    /// Its configured gains `K_P`, `K_D` of Eq. (21), for a PD kind (a step reads the
+    /// task's current gains from [`Rows::gains`], which a transition may change).
+    fn gains(&self) -> Option<&PdGains> {
+        None
     }
 
     /// The point it controls, if any (the tool for a position or pose task).

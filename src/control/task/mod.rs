@@ -16,6 +16,7 @@ mod point;
 pub(crate) use kind::{Evaluation, Kind, Placement, Rows, Shape};
 pub(crate) use model::evaluate;
 pub use model::{TaskData, TaskModel};
+pub(crate) use point::PdGains;
 pub use point::{orientation_error, point_jacobian_derivative};
 
 use crate::control::config::TaskKind;
@@ -76,6 +77,11 @@ macro_rules! kinds {
             /// How the hierarchy resolves it.
             pub fn shape(&self) -> Shape {
                 match self { $(Spec::$variant(k) => k.shape(),)* }
+            }
+
+            /// Its configured gains of Eq. (21), for a PD kind.
+            pub fn gains(&self) -> Option<&PdGains> {
+                match self { $(Spec::$variant(k) => k.gains(),)* }
             }
 
             /// The point it controls, if any.

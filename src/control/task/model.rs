@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::kind::{Evaluation, Rows, Shape};
-use super::{KindData, Spec};
+use super::{KindData, PdGains, Spec};
 use crate::control::config::TaskConfig;
 use crate::control::reference::{Reference, ReferenceBuffers};
 use crate::control::ControlError;
@@ -57,6 +57,9 @@ pub struct TaskData {
     pub qdd: DVector<f64>,
     /// The workspace of the task's kind (an avoidance task's pairs).
     pub(crate) kind: KindData,
+    /// Its gains `K_P`, `K_D` of Eq. (21) now (m each; none for a kind without Eq. 21):
+    /// the configured ones until a transition changes them.
+    pub(crate) gains: PdGains,
 }
 
 impl TaskModel {
@@ -130,6 +133,7 @@ impl TaskData {
             lambda: 0.0,
             qdd: DVector::zeros(n),
             kind: task.spec.data(m, n),
+            gains: task.spec.gains().cloned().unwrap_or_else(PdGains::none),
         }
     }
 
@@ -163,6 +167,7 @@ impl TaskData {
             error: &mut self.error,
             command: &mut self.command,
             quaternion_error: &mut self.quaternion_error,
+            gains: &self.gains,
         }
     }
 }
@@ -184,6 +189,7 @@ pub(crate) fn evaluate(
         command,
         quaternion_error,
         kind,
+        gains,
         ..
     } = td;
     let rows = Rows {
@@ -194,6 +200,7 @@ pub(crate) fn evaluate(
         error,
         command,
         quaternion_error,
+        gains,
     };
     task.spec.evaluate(kind, rows, ev)
 }

@@ -34,6 +34,10 @@ impl Kind for Orientation {
         })())
     }
 
+    fn gains(&self) -> Option<&PdGains> {
+        Some(&self.gains)
+    }
+
     fn rows(&self, _n: usize) -> usize {
         3
     }
@@ -48,7 +52,7 @@ impl Kind for Orientation {
         let point = ev.model.frame_point(self.frame, Vector3::zeros());
         let qe = orientation_error(ev.data, self.frame, rows.reference.x.as_slice())?;
         set_quaternion_error(&mut rows, qe, 0);
-        evaluate_point(&self.gains, &mut rows, ev, &point, 3..6);
+        evaluate_point(&mut rows, ev, &point, 3..6);
         Ok(())
     }
 }

@@ -23,6 +23,14 @@ pub(crate) struct PdGains {
 }
 
 impl PdGains {
+    /// No gains (a kind without Eq. 21).
+    pub fn none() -> Self {
+        Self {
+            kp: DVector::zeros(0),
+            kd: DVector::zeros(0),
+        }
+    }
+
     /// `kp`, `kd` of task `index` as `m` diagonal entries; errors name `tasks[index].kp`/`.kd`.
     pub fn new(kp: &Gain, kd: &Gain, m: usize, index: usize) -> Result<Self, ControlError> {
         let field = |name: &str| format!("tasks[{index}].{name}");
@@ -54,7 +62,6 @@ pub(crate) fn frame(model: &RobotModel, index: usize, name: &str) -> Result<Fram
 /// `J`, drift, command (Eq. 21) and `J̇` of a point task: `range` of its 6×n Jacobian (0..3
 /// linear, 3..6 angular, 0..6 both); the error `e` is already set.
 pub(crate) fn evaluate_point(
-    gains: &PdGains,
     rows: &mut Rows,
     ev: &mut Evaluation,
     point: &LinkPoint,
@@ -67,6 +74,7 @@ pub(crate) fn evaluate_point(
     let b: Vector6<f64> = point_bias_acceleration(data, point);
     rows.bias.copy_from(&b.rows(first, m));
     let v: Vector6<f64> = point_velocity(data, point);
+    let gains = rows.gains;
     gains.command(rows, &v.as_slice()[range]);
     if ev.need_jdot {
         point_jacobian_derivative(model, data, point, ev.j6);

@@ -39,6 +39,10 @@ impl Kind for Pose {
         })())
     }
 
+    fn gains(&self) -> Option<&PdGains> {
+        Some(&self.gains)
+    }
+
     fn rows(&self, _n: usize) -> usize {
         6
     }
@@ -57,7 +61,7 @@ impl Kind for Pose {
         position_error(&mut rows, ev.data, &self.point, 0);
         let qe = orientation_error(ev.data, self.frame, &rows.reference.x.as_slice()[3..7])?;
         set_quaternion_error(&mut rows, qe, 3);
-        evaluate_point(&self.gains, &mut rows, ev, &self.point, 0..6);
+        evaluate_point(&mut rows, ev, &self.point, 0..6);
         Ok(())
     }
 }

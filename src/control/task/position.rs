@@ -34,6 +34,10 @@ impl Kind for Position {
         })())
     }
 
+    fn gains(&self) -> Option<&PdGains> {
+        Some(&self.gains)
+    }
+
     fn rows(&self, _n: usize) -> usize {
         3
     }
@@ -50,7 +54,7 @@ impl Kind for Position {
 
     fn evaluate(&self, _: &mut (), mut rows: Rows, ev: &mut Evaluation) -> Result<(), ControlError> {
         position_error(&mut rows, ev.data, &self.point, 0);
-        evaluate_point(&self.gains, &mut rows, ev, &self.point, 0..3);
+        evaluate_point(&mut rows, ev, &self.point, 0..3);
         Ok(())
     }
 }

@@ -1,0 +1,137 @@
+//! The stack's stages of a control step (`stack.rs` has the method): the gains of a change
+//! under way, the order at the start of the step, the resolution over one order (or two,
+//! during a transition), and the clock.
+
+use super::controller_data::ControllerData;
+use super::controller_model::ControllerModel;
+use super::priority::{self, StepInput};
+use super::stack::{smoothstep, Change, Stack};
+use super::task::{Shape, TaskData};
+use super::{torque_level, ControlError};
+
+/// Stage *gains*: `K(t) = (1 − S) K_0 + S K_1` of every gain change under way.
+pub(crate) fn update_gains(cd: &mut ControllerData, stack: &mut Stack) {
+    for (k, change) in stack.gains.iter_mut().enumerate() {
+        let Some((elapsed, duration)) = change.timing else {
+            continue;
+        };
+        let s = smoothstep(elapsed / duration);
+        let g = &mut cd.tasks[k].gains;
+        for i in 0..g.kp.len() {
+            g.kp[i] = (1.0 - s) * change.from_kp[i] + s * change.to_kp[i];
+            g.kd[i] = (1.0 - s) * change.from_kd[i] + s * change.to_kd[i];
+        }
+        if elapsed >= duration {
+            change.timing = None;
+        }
+    }
+}
+
+/// Stage *order*: a transition that has run its duration ends (a removed task leaves the
+/// order); one under way sets the activation of the task it inserts or removes.
+pub(crate) fn update_order(stack: &mut Stack) {
+    let Some(tr) = stack.transition else {
+        return;
+    };
+    if tr.elapsed < tr.duration {
+        if let Change::Insert(k) | Change::Remove(k) = tr.change {
+            stack.activation[k] = tr.weight();
+        }
+        return;
+    }
+    match tr.change {
+        Change::Insert(k) => stack.activation[k] = 1.0,
+        Change::Remove(k) => {
+            stack.order.clone_from(&stack.before);
+            stack.activation[k] = 0.0;
+        }
+        Change::Reorder => {}
+    }
+    stack.rising.fill(false);
+    stack.transition = None;
+}
+
+/// Stage *resolve*: the hierarchy over the current order; during a transition first over
+/// the order `A`, then over `B` with every rising task asking its intermediate desired
+/// acceleration `w ẍ_c + (1 − w)(J q̈_A + J̇ q̇)` (an inserted or removed avoidance task
+/// fades its activations by `w` instead).
+pub(crate) fn resolve_stack(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    stack: &mut Stack,
+    x: &StepInput,
+) -> Result<(), ControlError> {
+    clear_inactive(cd, stack);
+    if let Some(tr) = stack.transition {
+        let w = tr.weight();
+        let faded = match tr.change {
+            Change::Insert(k) | Change::Remove(k) if cm.tasks[k].shape() == Shape::Avoidance => {
+                fade(&mut cd.tasks[k], w);
+                Some(k)
+            }
+            _ => None,
+        };
+        resolve_order(cm, cd, &stack.before, x)?;
+        stack.qdd_a.copy_from(&cd.qdd);
+        for k in 0..cm.tasks.len() {
+            if stack.rising[k] && faded != Some(k) {
+                intermediate(&mut cd.tasks[k], w, &stack.qdd_a);
+            }
+        }
+    }
+    resolve_order(cm, cd, &stack.order, x)
+}
+
+/// The hierarchy over `order`: the acceleration level (Eq. 14–17) or the torque level (47).
+fn resolve_order(
+    cm: &ControllerModel,
+    cd: &mut ControllerData,
+    order: &[usize],
+    x: &StepInput,
+) -> Result<(), ControlError> {
+    match cm.kind {
+        Some(kind) => priority::resolve(cm, cd, kind, order, x),
+        None => torque_level::resolve(cm, cd, order),
+    }
+}
+
+/// `ẍ_c ← w ẍ_c + (1 − w)(J q̈_A + J̇ q̇)`.
+fn intermediate(td: &mut TaskData, w: f64, qdd_a: &nalgebra::DVector<f64>) {
+    for i in 0..td.command.len() {
+        let achieved = td.j.row(i).dot(&qdd_a.transpose()) + td.bias[i];
+        td.command[i] = w * td.command[i] + (1.0 - w) * achieved;
+    }
+}
+
+/// An avoidance task's activations scaled by `w`.
+fn fade(td: &mut TaskData, w: f64) {
+    if let Some(ad) = td.kind.avoidance_mut() {
+        ad.h *= w;
+    }
+}
+
+/// Tasks out of the order contribute nothing and report no `σ`.
+fn clear_inactive(cd: &mut ControllerData, stack: &Stack) {
+    for (k, td) in cd.tasks.iter_mut().enumerate() {
+        if stack.activation[k] == 0.0 && stack.level(k).is_none() {
+            td.qdd.fill(0.0);
+            td.sigma = f64::NAN;
+            td.lambda = 0.0;
+        }
+    }
+}
+
+/// Stage *clock*: the transition and the gain changes under way advance by the period.
+pub(crate) fn advance(cm: &ControllerModel, stack: &mut Stack) {
+    let Some(period) = cm.period else {
+        return;
+    };
+    if let Some(tr) = stack.transition.as_mut() {
+        tr.elapsed += period.dt;
+    }
+    for change in &mut stack.gains {
+        if let Some((elapsed, _)) = change.timing.as_mut() {
+            *elapsed += period.dt;
+        }
+    }
+}
