@@ -28,6 +28,7 @@ fn q0() -> DVector<f64> {
 fn position(kp: f64, kd: f64) -> TaskConfig {
     TaskConfig {
         name: "position".into(),
+        active: true,
         kind: TaskKind::Position {
             frame: "tool".into(),
             offset: [0.0; 3],
@@ -40,6 +41,7 @@ fn position(kp: f64, kd: f64) -> TaskConfig {
 fn orientation() -> TaskConfig {
     TaskConfig {
         name: "orientation".into(),
+        active: true,
         kind: TaskKind::Orientation {
             frame: "tool".into(),
             kp: Gain::Scalar(100.0),
@@ -51,6 +53,7 @@ fn orientation() -> TaskConfig {
 fn joint3() -> TaskConfig {
     TaskConfig {
         name: "joint3".into(),
+        active: true,
         kind: TaskKind::Joints {
             joints: vec![2],
             kp: Gain::Scalar(81.0),
@@ -62,6 +65,7 @@ fn joint3() -> TaskConfig {
 fn configuration() -> TaskConfig {
     TaskConfig {
         name: "posture".into(),
+        active: true,
         kind: TaskKind::Configuration {
             kp: Gain::Diagonal(vec![10.0, 20.0, 30.0, 40.0, 50.0, 60.0, 70.0]),
             kd: Gain::Scalar(5.0),
@@ -306,6 +310,7 @@ fn nsv_controller(model: &RobotModel, k: f64) -> Controller {
         TaskConfig {
             name: "nsv".into(),
             kind: TaskKind::NullSpaceVelocity { k: Gain::Scalar(k) },
+            active: true,
         },
     ];
     Controller::new(
@@ -530,6 +535,7 @@ fn outputs_are_finite_at_exact_singular_configurations() {
 fn impedance(variant: ImpedanceVariant, md: DesiredInertia, bd: f64, kd: f64) -> TaskConfig {
     TaskConfig {
         name: "impedance".into(),
+        active: true,
         kind: TaskKind::NullSpaceImpedance {
             variant,
             md,

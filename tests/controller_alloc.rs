@@ -62,6 +62,7 @@ fn pd(kind: &str) -> TaskConfig {
     TaskConfig {
         name: String::new(),
         kind,
+        active: true,
     }
 }
 
@@ -275,5 +276,53 @@ fn no_binding_step_allocates() {
             total > 1000 && scaled > 100 && infeasible > 20,
             "binding {total}, scaled {scaled}, infeasible {infeasible} of 2000"
         );
+    }
+}
+
+/// No step allocates during or after a change of the stack: insert, swap, move, remove and
+/// a gain change, each over 50 steps, with the bounds on, for `†` with the impedance of
+/// Eq. (36) below and for the torque level.
+#[test]
+fn no_step_allocates_during_a_transition() {
+    let model = common::lwr();
+    let stacks = [
+        ControllerConfig::pseudo_inverse(vec![
+            pd("position"),
+            pd("joint3").inactive(),
+            pd("orientation"),
+            pd("eq36"),
+        ]),
+        ControllerConfig::torque_level(vec![
+            pd("position"),
+            pd("joint3").inactive(),
+            pd("orientation"),
+        ]),
+    ];
+    let q = DVector::from_column_slice(&[1.17, 0.3, 0.4, -1.2, 0.2, 1.1, 0.5]);
+    let qd = DVector::from_column_slice(&[0.1, -0.2, 0.05, 0.3, -0.1, 0.2, 0.1]);
+    let tau_msr = DVector::zeros(7);
+    for cfg in stacks {
+        let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(), PERIOD).unwrap();
+        c.step(&model, &q, &qd, &tau_msr).unwrap();
+        let steps = |c: &mut Controller| {
+            allocations(|| {
+                for _ in 0..60 {
+                    c.step(&model, &q, &qd, &tau_msr).unwrap();
+                }
+            })
+        };
+        let mut count = 0;
+        c.insert(1, 1, 0.05).unwrap();
+        count += steps(&mut c);
+        c.swap(0, 1, 0.05).unwrap();
+        count += steps(&mut c);
+        c.move_to(0, 2, 0.05).unwrap();
+        count += steps(&mut c);
+        c.set_gains(0, &Gain::Scalar(50.0), &Gain::Scalar(14.0), 0.05)
+            .unwrap();
+        c.remove(1, 0.05).unwrap();
+        count += steps(&mut c);
+        assert!(!c.in_transition());
+        assert_eq!(count, 0, "{count} allocations in the transitions' steps");
     }
 }

@@ -11,8 +11,8 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::controller_data::ControllerData;
-use super::stack::Level;
 use super::linalg::{cholesky_solve, gemm};
+use super::stack::Level;
 use super::task::{Avoidance, AvoidanceData};
 use super::ControlError;
 

@@ -98,7 +98,8 @@ fn resolve_order(
 /// `ẍ_c ← w ẍ_c + (1 − w)(J q̈_A + J̇ q̇)`.
 fn intermediate(td: &mut TaskData, w: f64, qdd_a: &nalgebra::DVector<f64>) {
     for i in 0..td.command.len() {
-        let achieved = td.j.row(i).dot(&qdd_a.transpose()) + td.bias[i];
+        let jq: f64 = (0..qdd_a.len()).map(|c| td.j[(i, c)] * qdd_a[c]).sum();
+        let achieved = jq + td.bias[i];
         td.command[i] = w * td.command[i] + (1.0 - w) * achieved;
     }
 }

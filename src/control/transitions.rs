@@ -96,7 +96,12 @@ impl Controller {
 
     /// Moves active task `task` to `level` of the active order over `duration` seconds (the
     /// tasks between shift by one level).
-    pub fn move_to(&mut self, task: usize, level: usize, duration: f64) -> Result<(), ControlError> {
+    pub fn move_to(
+        &mut self,
+        task: usize,
+        level: usize,
+        duration: f64,
+    ) -> Result<(), ControlError> {
         self.can_change(task, duration)?;
         let Some(from) = self.stack.level(task) else {
             return Err(change_error(task, "is not active"));
@@ -108,7 +113,11 @@ impl Controller {
         self.stack.order.remove(from);
         self.stack.order.insert(level, task);
         // Moved up: the task rises; moved down: the tasks it passes rise above it.
-        let rising = if level < from { level..level + 1 } else { from..level };
+        let rising = if level < from {
+            level..level + 1
+        } else {
+            from..level
+        };
         self.reorder(rising, duration)
     }
 
@@ -122,7 +131,11 @@ impl Controller {
         duration: f64,
     ) -> Result<(), ControlError> {
         check_duration(duration, self.model.period.is_some())?;
-        let td = self.data.tasks.get_mut(task).ok_or(ControlError::NoSuchTask(task))?;
+        let td = self
+            .data
+            .tasks
+            .get_mut(task)
+            .ok_or(ControlError::NoSuchTask(task))?;
         if self.model.tasks[task].spec.gains().is_none() {
             return Err(change_error(task, "has no gains K_P, K_D (not a PD task)"));
         }
@@ -202,7 +215,12 @@ impl Controller {
             return Err(ControlError::NoSuchTask(task));
         }
         check_duration(duration, self.model.period.is_some())?;
-        if let Some(k) = self.model.tasks.iter().position(|t| !takes_transitions(t.shape())) {
+        if let Some(k) = self
+            .model
+            .tasks
+            .iter()
+            .position(|t| !takes_transitions(t.shape()))
+        {
             return Err(ControlError::Unsupported(format!(
                 "task {k}: a stack with Eq. (23) or (41) cannot change while it runs"
             )));
@@ -285,7 +303,11 @@ fn fill_gain(
         Gain::Scalar(s) => out.fill(*s),
         Gain::Diagonal(v) if v.len() == out.len() => out.copy_from_slice(v),
         Gain::Diagonal(v) => {
-            return Err(bad(format!("expected {} values, got {}", out.len(), v.len())))
+            return Err(bad(format!(
+                "expected {} values, got {}",
+                out.len(),
+                v.len()
+            )))
         }
     }
     if out.iter().any(|x| !x.is_finite() || *x < 0.0) {

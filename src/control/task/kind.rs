@@ -8,10 +8,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::point::PdGains;
 use crate::control::config::{ImpedanceVariant, TaskKind};
 use crate::control::inverse::InverseKind;
 use crate::control::reference::{ReferenceBuffers, ReferenceShape};
-use super::point::PdGains;
 use crate::control::ControlError;
 use crate::dynamics::Data;
 use crate::model::{LinkPoint, RobotModel};
