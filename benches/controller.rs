@@ -13,6 +13,9 @@
 //!   stop at 1 rad/s: the bounds alone cannot be met, the box rows are relaxed.
 //! - the worst case of the bounded step over 10⁵ random near-bound states (Case I and II):
 //!   median, p99, max printed, and the slowest state timed again alone.
+//! - `controller/case2_step_transition`: Case II while the tool's orientation is inserted
+//!   between the position and the impedance (issue 31; both orders resolved each step);
+//!   `controller/case2_step_orientation`: the same three tasks without a transition.
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
 //! - `controller/case2_step_avoidance`: Case II with an avoidance task between position and
 //!   impedance (issue 19): two obstacles (the forearm-and-hand and a torso), every link with
@@ -60,6 +63,7 @@ fn task(kind: TaskKind) -> TaskConfig {
     TaskConfig {
         name: String::new(),
         kind,
+        active: true,
     }
 }
 
@@ -336,6 +340,36 @@ fn bench(c: &mut Criterion) {
         .expect("ref");
     group.bench_function("case2_step", |b| {
         step_in_turn(b, &mut c2, &model, &qs, &qd, &tau_msr)
+    });
+    // Case II while a task is inserted between the tool and the impedance (issue 31): the
+    // orientation of the tool, over a transition long enough to last the whole benchmark
+    // (a transition's cost does not depend on how far it is: both orders are resolved).
+    let mut c2t_cfg = case2();
+    let orientation = TaskConfig::orientation("tool").kp(60.0).kd(15.0).inactive();
+    c2t_cfg.tasks.insert(1, orientation);
+    let mut c2t = Controller::with_period(&model, c2t_cfg, PERIOD).expect("case II transition");
+    c2t.set_reference(0, Reference::position(p_d)).expect("ref");
+    c2t.set_reference(1, Reference::orientation(qi))
+        .expect("ref");
+    c2t.set_reference(2, Reference::joints(q.as_slice()))
+        .expect("ref");
+    c2t.insert(1, 1, 1e9).expect("insert");
+    group.bench_function("case2_step_transition", |b| {
+        step_in_turn(b, &mut c2t, &model, &qs, &qd, &tau_msr)
+    });
+    // The same three tasks without a transition, for reference.
+    let mut c3_cfg = case2();
+    c3_cfg
+        .tasks
+        .insert(1, TaskConfig::orientation("tool").kp(60.0).kd(15.0));
+    let mut c3 = Controller::new(&model, c3_cfg).expect("case II + orientation");
+    c3.set_reference(0, Reference::position(p_d)).expect("ref");
+    c3.set_reference(1, Reference::orientation(qi))
+        .expect("ref");
+    c3.set_reference(2, Reference::joints(q.as_slice()))
+        .expect("ref");
+    group.bench_function("case2_step_orientation", |b| {
+        step_in_turn(b, &mut c3, &model, &qs, &qd, &tau_msr)
     });
     // Case II with every bound, joint 2 moving into its upper bound (2.044 with the margin)
     // at 0.9 rad/s from 2.03: the braking row binds and the impedance gives way.

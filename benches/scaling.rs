@@ -14,6 +14,7 @@ use std::hint::black_box;
 
 fn task(kind: TaskKind) -> TaskConfig {
     TaskConfig {
+        active: true,
         name: String::new(),
         kind,
     }

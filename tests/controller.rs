@@ -783,6 +783,7 @@ fn minimal_null_space_basis_and_law() {
 fn bad_configurations_are_errors() {
     let model = lwr();
     let bad_frame = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Position {
             frame: "nope".into(),
@@ -792,6 +793,7 @@ fn bad_configurations_are_errors() {
         },
     };
     let bad_joint = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Joints {
             joints: vec![8],
@@ -800,6 +802,7 @@ fn bad_configurations_are_errors() {
         },
     };
     let bad_gain = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Position {
             frame: "tool".into(),
@@ -809,6 +812,7 @@ fn bad_configurations_are_errors() {
         },
     };
     let nsv = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::NullSpaceVelocity {
             k: Gain::Scalar(1.0),
@@ -1114,6 +1118,7 @@ fn pose_task_equals_position_over_orientation() {
         Gain::Scalar(20.0),
     );
     let pose = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Pose {
             frame: "link_6".into(),
@@ -1123,6 +1128,7 @@ fn pose_task_equals_position_over_orientation() {
         },
     };
     let pos = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Position {
             frame: "link_6".into(),
@@ -1132,6 +1138,7 @@ fn pose_task_equals_position_over_orientation() {
         },
     };
     let ori = TaskConfig {
+        active: true,
         name: String::new(),
         kind: TaskKind::Orientation {
             frame: "link_6".into(),

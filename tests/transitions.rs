@@ -17,6 +17,9 @@ use nullspace::control::*;
 use nullspace::dynamics::{forward_kinematics, point_jacobian, Data};
 use nullspace::model::RobotModel;
 
+/// A change of the stack, as a test applies it.
+type ChangeFn = fn(&mut Controller) -> Result<(), ControlError>;
+
 const PERIOD: ControlPeriod = ControlPeriod {
     dt: 1e-3,
     substeps: 1,
@@ -134,8 +137,7 @@ fn close(a: &DVector<f64>, b: &DVector<f64>, tol: f64) -> bool {
 fn a_transition_starts_where_the_old_order_was_and_ends_in_the_new_one() {
     let model = common::lwr();
     // (name, change, order after) with tasks tool 0, wrist 1, joint3 2, impedance 3.
-    type Change = fn(&mut Controller) -> Result<(), ControlError>;
-    let cases: [(&str, [bool; 3], Change, [usize; 3]); 5] = [
+    let cases: [(&str, [bool; 3], ChangeFn, [usize; 3]); 5] = [
         (
             "insert",
             [true, false, true],
@@ -225,7 +227,7 @@ fn lower_tasks_never_change_higher_accelerations_in_any_order() {
     for cfg in kinds(tasks([true; 3])) {
         let mut c = build(&model, cfg);
         // Each change with the number of levels above the first one it touches.
-        let changes: [(fn(&mut Controller) -> Result<(), ControlError>, usize); 4] = [
+        let changes: [(ChangeFn, usize); 4] = [
             (|c| c.swap(0, 1, 0.2), 0),    // [0 1 2 3] → [1 0 2 3]
             (|c| c.move_to(2, 0, 0.2), 0), // → [2 1 0 3]
             (|c| c.remove(1, 0.2), 1),     // → [2 0 3]
@@ -441,7 +443,7 @@ fn bad_changes_are_refused() {
         ControllerConfig::pseudo_inverse(tasks([true, false, true])),
     );
     let order = c.order().to_vec();
-    let bad: [(&str, fn(&mut Controller) -> Result<(), ControlError>); 9] = [
+    let bad: [(&str, ChangeFn); 9] = [
         ("insert an active task", |c| c.insert(0, 1, 0.1)),
         ("insert below the impedance", |c| c.insert(1, 3, 0.1)),
         ("level out of range", |c| c.insert(1, 7, 0.1)),

@@ -99,6 +99,7 @@ fn position_posture(tool: &str) -> ControllerConfig {
 /// `first`, then the configuration task (kp 10, kd 2√10) as a strict second level.
 fn above_posture(first: TaskKind) -> ControllerConfig {
     let task = |kind| TaskConfig {
+        active: true,
         name: String::new(),
         kind,
     };
