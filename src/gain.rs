@@ -78,7 +78,38 @@ impl GainError {
     }
 }
 
+/// A gain refused at the configuration path `field` (`kp[2]` for an entry of a list): one
+/// error type for every configuration that holds gains (the CLIK, the observer, the
+/// sensors).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {error}")]
+pub struct FieldGainError {
+    /// The path of the offending value.
+    pub field: String,
+    /// What is wrong with it.
+    pub error: GainError,
+}
+
 impl Gain {
+    /// [`Gain::diagonal`], its error naming the gain's configuration path `field`.
+    ///
+    /// ```
+    /// use nullspace::gain::{Gain, GainSign};
+    /// let e = Gain::Diagonal(vec![1.0, -1.0]).diagonal_at("ns.kn", 2, GainSign::NonNegative);
+    /// assert_eq!(e.unwrap_err().to_string(), "ns.kn[1]: must not be negative, got -1");
+    /// ```
+    pub fn diagonal_at(
+        &self,
+        field: &str,
+        n: usize,
+        sign: GainSign,
+    ) -> Result<DVector<f64>, FieldGainError> {
+        self.diagonal(n, sign).map_err(|error| FieldGainError {
+            field: error.field(field),
+            error,
+        })
+    }
+
     /// The diagonal as `n` validated entries.
     pub fn diagonal(&self, n: usize, sign: GainSign) -> Result<DVector<f64>, GainError> {
         let check = |index: Option<usize>, value: f64| {

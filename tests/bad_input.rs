@@ -1,4 +1,4 @@
-//! Every kind of bad input the README lists, through the `scene` command as a user meets it:
+//! Every kind of bad input docs/scenes.md lists, through the `scene` command as a user meets it:
 //! exit code 1 (never 101, a panic), one line on stderr naming the file and the field (link,
 //! joint or scene field), no panic message. The library-level messages are checked in
 //! `tests/urdf_errors.rs` and `tests/scenes.rs`; this file checks the whole path.
@@ -13,7 +13,7 @@ fn dir() -> PathBuf {
 }
 
 /// Runs `scene run FILE --no-record [extra]` and returns stderr, checking the exit code and
-/// the one line.
+/// the one line; `scene check FILE [extra]` must fail with the same line and exit code.
 fn fails(scene: &Path, extra: &[&str]) -> String {
     let out = Command::new(env!("CARGO_BIN_EXE_scene"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -28,7 +28,24 @@ fn fails(scene: &Path, extra: &[&str]) -> String {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
     assert!(err.starts_with("error: "), "{err}");
+    assert_eq!(
+        check(scene, &[&["--duration", "0.01"], extra].concat()),
+        (1, err.clone())
+    );
     err
+}
+
+/// Runs `scene check FILE [extra]`: its exit code and stderr.
+fn check(scene: &Path, extra: &[&str]) -> (i32, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_scene"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg("check")
+        .arg(scene)
+        .args(extra)
+        .output()
+        .expect("scene runs");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    (out.status.code().unwrap_or(-1), err)
 }
 
 /// The LWR scene of Case I with its text edited (`from` → `to`, which must occur) and the
@@ -324,7 +341,16 @@ fn every_scene_defect_is_one_line_naming_the_file_and_the_field() {
             "{err}"
         );
         assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert_eq!(
+            check(&good, &[&format!("--duration={bad}")]),
+            (1, err.into_owned())
+        );
     }
+    assert_eq!(
+        check(&good, &[]),
+        (0, String::new()),
+        "the good scene checks"
+    );
     let err = fails(&good, &["--set", "tasks.0.kp=-1"]);
     assert!(err.contains("tasks[0].kp"), "{err}");
     let err = fails(&good, &["--set", "tasks.9.kp=1"]);

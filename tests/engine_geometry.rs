@@ -120,7 +120,7 @@ fn recorded_obstacles_are_the_engine_colliders_while_they_move() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 2000 == 0 {
+        if k.is_multiple_of(2000) {
             let snap = sink.0.as_ref().expect("a snapshot at this step");
             assert_eq!(snap.t, k as f64 * scene.file.engine.dt);
             assert_recording_is_engine(&obstacles, snap, runner.sim());
@@ -153,7 +153,7 @@ fn ideal_contact_scene_draws_its_virtual_forearm() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 3000 == 0 {
+        if k.is_multiple_of(3000) {
             assert_recording_is_engine(&obstacles, sink.0.as_ref().unwrap(), runner.sim());
         }
     }
@@ -312,7 +312,7 @@ fn the_rrd_draws_the_engine_colliders() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 3000 == 0 {
+        if k.is_multiple_of(3000) {
             let t = sink.last.0.as_ref().unwrap().t;
             let sim = runner.sim();
             let mut parts = Vec::new();

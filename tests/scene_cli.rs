@@ -139,6 +139,45 @@ fn compare_writes_one_recording_with_a_prefix_per_run() {
     }
 }
 
+/// `scene check` on every scene of `scenes/`: each one builds its run (engine, controller,
+/// references) without a step, one `ok:` line per file, exit code 0; a missing file among them
+/// is one error line and exit code 1, the others still checked. (Each case of bad input is
+/// checked against `run` in `tests/bad_input.rs`.)
+#[test]
+fn check_builds_every_scene_without_running_it() {
+    let mut files: Vec<String> = std::fs::read_dir(common::repo("scenes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .map(|p| format!("scenes/{}", p.file_name().unwrap().to_string_lossy()))
+        .collect();
+    files.sort();
+    let args: Vec<&str> = std::iter::once("check")
+        .chain(files.iter().map(String::as_str))
+        .collect();
+    let out = scene(&args);
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(!stderr.contains("error"), "{stderr}");
+    let oks: Vec<&str> = stdout.lines().collect();
+    let expected: Vec<String> = files.iter().map(|f| format!("ok: {f}")).collect();
+    assert_eq!(oks, expected);
+    let out = scene(&["check", "scenes/nope.toml", "scenes/case1_dls.toml"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.trim().lines().count() == 1 && err.contains("scenes/nope.toml: cannot read scene"),
+        "{err}"
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "ok: scenes/case1_dls.toml\n"
+    );
+}
+
 #[test]
 fn bad_input_is_one_line_and_a_non_zero_exit() {
     let out = scene(&["run", "scenes/nope.toml", "--no-record"]);

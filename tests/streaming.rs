@@ -174,7 +174,7 @@ fn with_step<R>(k: usize, f: impl FnOnce(&StepRecord<'_>) -> R) -> R {
         ori_eps: Vector3::zeros(),
         tasks: &tasks,
         contact_force: Vector3::new(0.0, x, 0.0),
-        contact_active: k % 2 == 0,
+        contact_active: k.is_multiple_of(2),
         measured: None,
         extra: &[],
         limits: None,

@@ -305,8 +305,8 @@ fn bad_sweep_arguments_are_one_line_errors() {
 }
 
 #[test]
-fn every_figure_is_documented_in_the_readme_and_docs_sweeps() {
-    for file in ["README.md", "docs/sweeps.md"] {
+fn every_figure_is_documented_in_docs_command_and_docs_sweeps() {
+    for file in ["docs/command.md", "docs/sweeps.md"] {
         let text = std::fs::read_to_string(common::repo(file)).unwrap();
         for f in nullspace::sweep::FIGURES {
             assert!(

@@ -1,7 +1,7 @@
 //! `scene`: run the paper's scenes (and yours) and compare them.
 //!
 //! `scene` alone runs the default scene; `scene run FILE.toml`, `scene compare A.toml B.toml`,
-//! `scene list`. See the README for every flag.
+//! `scene list`. Every flag: docs/command.md.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -60,6 +60,15 @@ enum Command {
     Sweep(sweep_cmd::SweepArgs),
     /// Join the `summary.csv` files of the shards of one sweep.
     SweepMerge(sweep_cmd::MergeArgs),
+    /// Check scene files without running them: everything `run` checks before its first
+    /// step (the engine set-up included), with the same errors and exit code.
+    Check {
+        /// Scene files.
+        #[arg(num_args = 1.., required = true)]
+        scenes: Vec<PathBuf>,
+        #[command(flatten)]
+        run: RunArgs,
+    },
     /// List the scenes in `scenes/`.
     List {
         /// Folder to list.
@@ -402,6 +411,41 @@ fn report(
     }
 }
 
+/// `scene check`: loads each scene and builds its run as `run` would (the same `--set`,
+/// `--duration` and `--expect`), without a step; prints `ok: FILE` and the warnings the run
+/// would print, or the error `run` would stop with (`error: ...`, one line per bad file).
+/// Exit code 1 if one scene fails, else 0.
+fn check(paths: &[PathBuf], args: &RunArgs) -> ExitCode {
+    let mut code = ExitCode::SUCCESS;
+    for path in paths {
+        match check_one(path, args) {
+            Ok(warnings) => {
+                for w in warnings {
+                    eprintln!("{w}");
+                }
+                println!("ok: {}", path.display());
+            }
+            Err(e) => {
+                eprintln!("error: {e:#}");
+                code = ExitCode::from(1);
+            }
+        }
+    }
+    code
+}
+
+/// The checks of `scene check` on one file: its warning lines, as `run` prints them.
+fn check_one(path: &Path, args: &RunArgs) -> Result<Vec<String>> {
+    let scene = Scene::load(path, &args.set)?;
+    expectations(&args.expect, &[&scene])?;
+    let warnings = nullspace::scene::check(&scene, args.duration)?;
+    let urdf = scene.urdf.display();
+    Ok(warnings
+        .iter()
+        .map(|w| format!("warning: {urdf}: {w}"))
+        .collect())
+}
+
 fn list(dir: &Path) -> Result<()> {
     let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
         .with_context(|| format!("{}: cannot list", dir.display()))?
@@ -460,6 +504,7 @@ fn main() -> ExitCode {
         Some(Command::Compare { scenes, opts }) => run_scenes(&scenes, &opts, &stop),
         Some(Command::Sweep(args)) => sweep_cmd::sweep(&args, &stop),
         Some(Command::SweepMerge(args)) => sweep_cmd::merge(&args),
+        Some(Command::Check { scenes, run }) => Ok(check(&scenes, &run)),
         Some(Command::List { dir }) => list(&dir).map(|()| ExitCode::SUCCESS),
     };
     match result {

@@ -45,8 +45,7 @@ pub(crate) fn coordinate_axis(joint: &Joint) -> Option<(usize, f64)> {
     })
 }
 
-/// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.
-pub(crate) const PLANE: [(usize, usize); 3] = [(1, 2), (2, 0), (0, 1)];
+pub(crate) use super::permutation::PLANE;
 
 #[inline(always)]
 const fn plane<const K: usize>() -> (usize, usize) {

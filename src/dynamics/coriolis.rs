@@ -11,8 +11,9 @@
 
 use nalgebra::{DVector, Matrix3, Matrix6, Vector3, Vector6};
 
-use super::kinematics::{forward_kinematics, skew};
+use super::kinematics::forward_kinematics;
 use super::Data;
+use crate::model::skew;
 use crate::model::RobotModel;
 
 #[inline]

@@ -219,7 +219,7 @@ impl Data {
         let chain = KernelChain::new(model);
         for (i, j) in chain.joints.iter().enumerate() {
             let r0 = chain.r0[i + 1];
-            let ax = super::kinematics::skew(&j.axis.into_inner());
+            let ax = crate::model::skew(&j.axis.into_inner());
             joint_r0_a[i + 1] = r0 * ax;
             joint_r0_aa[i + 1] = r0 * ax * ax;
             (local_axis[i + 1], axis_sign[i + 1]) = LocalAxis::of(j);

@@ -7,12 +7,6 @@ use super::permutation::SignedPermutation;
 use super::Data;
 use crate::model::{BodyRates, Frame, Joint, JointKind, RobotModel};
 
-/// `[a]×`, the cross-product matrix.
-#[inline]
-pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
-}
-
 /// Local placements `li_r`, `li_p` of every body in its parent at `q` (n), and `li_cs` of the
 /// [`LocalAxis::Aligned`] joints. (The origin of a body on a revolute joint is constant:
 /// `li_p` holds it from [`Data::new`] on.)

@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::axis::PLANE;
+use super::permutation::PLANE;
 use crate::model::{Inertia, Joint, JointKind};
 
 /// The origin of a body in its parent, as far as the algorithms can exploit it.

@@ -5,6 +5,9 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+/// The plane `(k+1, k+2)` (mod 3) of a rotation about `e_k`, counter-clockwise.
+pub(crate) const PLANE: [(usize, usize); 3] = [(1, 2), (2, 0), (0, 1)];
+
 /// How far (entry-wise) a joint's fixed rotation may be from a signed permutation and still
 /// be read as one: the rounding of `π/2` and of the quaternion it is stored as leaves
 /// ≈ 2.2e-16 (`rpy = 1.5707963267948966`); a truncated `1.5708` (3.7e-6 off) is a real

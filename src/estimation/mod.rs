@@ -1,6 +1,8 @@
 //! Estimation of the external joint torque `τ_ext` of Eq. (11) from `q`, `q̇`, the applied
 //! `τ` and the model: the generalized-momentum residual observer ([`MomentumObserver`]).
 
+mod error;
 mod momentum_observer;
 
-pub use momentum_observer::{MomentumObserver, ObserverConfig, ObserverError};
+pub use error::ObserverError;
+pub use momentum_observer::{MomentumObserver, ObserverConfig};

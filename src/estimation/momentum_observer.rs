@@ -29,11 +29,11 @@
 use nalgebra::DVector;
 use serde::Deserialize;
 
+use super::ObserverError;
 use crate::dynamics::{coriolis_matrix, crba, gravity_torque, Data};
 use crate::gain::{Gain, GainSign};
 use crate::model::RobotModel;
 use crate::trajectory::error::{finite_list, ConfigError};
-use crate::trajectory::gain_diagonal as diagonal;
 
 /// Configuration: `[observer] gain = 50.0` (or one per joint), in 1/s.
 #[derive(Clone, Debug, Deserialize)]
@@ -41,21 +41,6 @@ use crate::trajectory::gain_diagonal as diagonal;
 pub struct ObserverConfig {
     /// `K_O` (diagonal, > 0, 1/s): the bandwidth of the estimate.
     pub gain: Gain,
-}
-
-/// A run-time failure of the observer (no panic in the per-step code).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum ObserverError {
-    #[error("observer: {what} has length {got}, the model has {expected} joints")]
-    Length {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
-    #[error("observer: step dt must be positive and finite, got {dt}")]
-    BadStep { dt: f64 },
-    #[error("observer: {what} is not finite")]
-    NotFinite { what: &'static str },
 }
 
 /// The momentum observer: state, gain and preallocated workspace (its own [`Data`]).
@@ -88,7 +73,9 @@ impl ObserverConfig {
         qd0: &DVector<f64>,
     ) -> Result<MomentumObserver, ConfigError> {
         let n = model.nv();
-        let gain = diagonal(&self.gain, &format!("{field}.gain"), n, GainSign::Positive)?;
+        let gain = self
+            .gain
+            .diagonal_at(&format!("{field}.gain"), n, GainSign::Positive)?;
         finite_list(&format!("{field}.q0"), q0.as_slice(), n)?;
         finite_list(&format!("{field}.qd0"), qd0.as_slice(), n)?;
         let mut obs = MomentumObserver::new(model, gain);

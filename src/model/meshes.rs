@@ -10,6 +10,15 @@ use nalgebra::{Isometry3, Matrix3, SymmetricEigen, Translation3, UnitQuaternion,
 
 use super::{Geometry, Inertia, MeshData, MeshPaths, MissingMeshes, ModelError, RobotModel};
 
+/// URDF pose → isometry (`rpy` is roll about x, then pitch about y, then yaw about z, fixed
+/// axes); the loader's too.
+pub(crate) fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
+        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
+    )
+}
+
 /// Loads the mesh of every collision shape of `model` (the URDF `robot` it was built from,
 /// `file` its name) as `paths` says; records `paths` in the model for the recording's
 /// visuals.
@@ -96,7 +105,7 @@ fn stand_in(model: &RobotModel, robot: &urdf_rs::Robot, link: &str) -> (Isometry
     let (Some(frame), Some(inr)) = (frame, inertial) else {
         return (Isometry3::identity(), Geometry::Sphere { radius: 0.05 });
     };
-    let x = super::urdf::pose(&inr.origin);
+    let x = pose(&inr.origin);
     let r = x.rotation.to_rotation_matrix();
     let i = &inr.inertia;
     let tensor = Matrix3::new(

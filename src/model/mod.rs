@@ -23,7 +23,7 @@ pub use mesh::MeshData;
 pub use mesh_path::{MeshPaths, MissingMeshes};
 pub use meshes::bounding_capsule;
 pub use perturb::{perturb_inertia, BodyFactors, InertialPerturbation, PerturbationError};
-pub(crate) use small::mul3;
+pub(crate) use small::{mul3, skew};
 
 use nalgebra::{Isometry3, Vector3};
 

@@ -4,6 +4,12 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+/// `[a]×`, the cross-product matrix.
+#[inline]
+pub(crate) fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
+}
+
 /// `a · b`, written out (the same operations, in the same order, as nalgebra's `dot` of two
 /// 3-vectors).
 #[inline(always)]

@@ -3,20 +3,14 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use nalgebra::{Isometry3, Matrix3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Unit, Vector3};
 
 use super::{
     validate_inertial, Body, Frame, Geometry, Inertia, InertiaDefect, Joint, JointDynamics,
     JointKind, JointLimits, MeshPaths, ModelError, RobotModel, Shape,
 };
 
-/// URDF pose → isometry (`rpy` is roll about x, then pitch about y, then yaw about z, fixed axes).
-pub(crate) fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p.xyz[0], p.xyz[1], p.xyz[2]),
-        UnitQuaternion::from_euler_angles(p.rpy[0], p.rpy[1], p.rpy[2]),
-    )
-}
+use super::meshes::pose;
 
 fn pose_finite(p: &urdf_rs::Pose) -> bool {
     p.xyz.iter().chain(p.rpy.iter()).all(|x| x.is_finite())

@@ -2,7 +2,7 @@
 //! and events (Rerun), and the summary.
 
 mod csv;
-mod limits;
+mod limit_figures;
 pub mod plot;
 pub mod rerun;
 mod safety;
@@ -13,7 +13,7 @@ pub use self::rerun::{
     Obstacle, RecordError, RecordTarget, Recorder, RunRecorder, RunSpec, SeriesLayout,
 };
 pub use csv::{write_csv, CsvWriter};
-pub use limits::LimitFigures;
+pub use limit_figures::LimitFigures;
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{joint_dynamics_line, summary_table, ObstacleClearance, Summary, SummaryBuilder};

@@ -242,6 +242,19 @@ impl Summary {
                 format!("{:.2} N·m", self.tau_msr_err_peak),
             ),
         ]);
+        self.figure_rows(&mut rows);
+        rows.extend([
+            ("wall time".into(), format!("{:.2} s", self.wall_time)),
+            (
+                "real-time factor".into(),
+                format!("{:.1}×", self.real_time_factor()),
+            ),
+        ]);
+        rows
+    }
+
+    /// The rows of the figures a run has or not: safety, joint dynamics, clearance, limits.
+    fn figure_rows(&self, rows: &mut Vec<(String, String)>) {
         rows.extend(self.safety.iter().flat_map(|s| s.rows()));
         if let Some(d) = &self.joint_dynamics {
             rows.push(("joint damping / friction".into(), d.clone()));
@@ -259,14 +272,6 @@ impl Summary {
         if let Some(l) = &self.limits {
             rows.extend(l.rows());
         }
-        rows.extend([
-            ("wall time".into(), format!("{:.2} s", self.wall_time)),
-            (
-                "real-time factor".into(),
-                format!("{:.1}×", self.real_time_factor()),
-            ),
-        ]);
-        rows
     }
 }
 

@@ -276,11 +276,6 @@ impl Trace {
         self.tasks
     }
 
-    /// Whether the trace has the columns of the controller's bounds.
-    pub fn has_limits(&self) -> bool {
-        self.limits
-    }
-
     /// Number of rows (control steps) recorded.
     pub fn len(&self) -> usize {
         self.values.len() / self.width()

@@ -5,35 +5,44 @@
 //! obstacles; [`Scene::load`] checks all of it before a run, and [`run`](fn@run) steps it (a
 //! [`Runner`] one step at a time).
 
+mod check;
 mod engine_check;
+mod events;
 mod file;
+mod interaction;
+mod load;
+mod loaded;
 mod models;
-mod obstacles;
+mod obstacle_specs;
 mod options;
 mod path;
 mod proximity;
+mod references;
 mod run;
-#[allow(clippy::module_inception)]
-mod scene;
+mod run_error;
+mod run_record;
+mod runner;
 mod schema;
-mod sensing;
+mod sensing_check;
+mod setup;
 mod sink;
 
+pub use check::check;
 pub use engine_check::setup_warnings;
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
-pub use obstacles::{
+pub use loaded::{ReferenceConfig, Scene};
+pub use obstacle_specs::{
     obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
 };
 pub use options::RunOptions;
 pub use path::{Keyframe, KeyframePath};
 pub use proximity::proximity_columns;
-pub use run::{
-    run, run_with, scene_engine, NoSink, RunError, RunOutcome, RunSink, Runner, RUNAWAY_FACTOR,
-    RUNAWAY_SPEED_UNLIMITED,
-};
-pub use scene::{ReferenceConfig, Scene};
+pub use run::{run, run_with};
+pub use run_error::{Cause, RunError};
+pub use runner::{RunOutcome, Runner};
 pub use schema::{
-    ContactModel, ContactSection, EngineSection, MsrSection, MsrSource, ObstacleBody,
-    ObstacleSection, PointSpec, RecordingSection, RobotSection, SceneFile,
+    ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection, PointSpec,
+    RecordingSection, RobotSection, SceneFile,
 };
-pub use sink::{run_spec, RecordSink};
+pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
+pub use sink::{run_spec, NoSink, RecordSink, RunSink};

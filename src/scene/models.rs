@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::schema::SceneFile;
 use super::SceneError;
-use crate::model::RobotModel;
+use crate::model::{MeshPaths, RobotModel};
 
 /// The plant's model and, when it differs, the controller's: `robot.urdf` (the controller's
 /// URDF) with `robot.model_error` applied, against `robot.plant_urdf` (default `robot.urdf`,
@@ -20,7 +20,7 @@ pub(super) fn scene_models(
     let robot = &scene.robot;
     let dir = scene_path.parent().unwrap_or(Path::new("."));
     let load = |path: &Path, field: &str| {
-        let meshes = super::scene::mesh_paths(scene, scene_path, path);
+        let meshes = mesh_paths(scene, scene_path, path);
         RobotModel::from_urdf_file_with_meshes(path, &robot.tip, &meshes)
             .map_err(|e| SceneError::field(file, field, e.with_sources()))
     };
@@ -60,4 +60,17 @@ fn check_same_chain(plant: &RobotModel, model: &RobotModel, file: &str) -> Resul
         ));
     }
     Ok(())
+}
+
+/// How the robot's mesh URIs are resolved: relative to the URDF, `package://` in the
+/// scene's `[robot] package_dirs` (relative to the scene file's folder), then in
+/// `ROS_PACKAGE_PATH`.
+fn mesh_paths(scene: &SceneFile, path: &Path, urdf: &Path) -> MeshPaths {
+    let scene_dir = path.parent().unwrap_or(Path::new("."));
+    let urdf_dir = urdf.parent().unwrap_or(Path::new("."));
+    let paths = scene.robot.package_dirs.iter().fold(
+        MeshPaths::new(urdf_dir).missing(scene.robot.missing_meshes),
+        |p, d| p.package_dir(scene_dir.join(d)),
+    );
+    paths.with_ros_package_path()
 }

@@ -11,7 +11,7 @@ use crate::control::{Controller, TaskKind};
 use crate::record::ObstacleClearance;
 use crate::sim::{LinkObstacleDistance, Proximity, SimWorld};
 
-use super::scene::Scene;
+use super::loaded::Scene;
 
 /// The pairs a scene measures: the avoidance task's, or every link with a collision shape
 /// against every obstacle for `[recording] clearance`.

@@ -7,7 +7,7 @@ use serde::Deserialize;
 
 use super::Keyframe;
 use crate::model::MissingMeshes;
-use crate::sim::MeshCollision;
+use crate::sim::EngineConfig;
 
 /// The top level of a scene file. Unknown fields are rejected everywhere.
 #[derive(Clone, Debug, Deserialize)]
@@ -19,9 +19,9 @@ pub struct SceneFile {
     pub duration: f64,
     /// The robot and its initial state.
     pub robot: RobotSection,
-    /// Engine parameters.
+    /// Engine parameters (`[engine]`: every field has its default).
     #[serde(default)]
-    pub engine: EngineSection,
+    pub engine: EngineConfig,
     /// Controller kind and options: `kind = "priority"` (with `inverse`, `singular`) or
     /// `"torque_level"`, plus `rank_tolerance` and `implicit_damping`.
     pub controller: toml::Table,
@@ -79,70 +79,6 @@ pub struct RobotSection {
     /// link without one is an error. Empty by default.
     #[serde(default)]
     pub no_collider: Vec<String>,
-}
-
-/// `[engine]`.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EngineSection {
-    /// Control and engine step (s); default 0.001.
-    #[serde(default = "default_dt")]
-    pub dt: f64,
-    /// Solver substeps per step; default 4.
-    #[serde(default = "default_substeps")]
-    pub substeps: usize,
-    /// Coulomb friction of the obstacle colliders; default 0.5.
-    #[serde(default = "default_friction")]
-    pub obstacle_friction: f64,
-    /// Collider of each collision mesh: `"convex_hull"` (default), `"decomposition"` or
-    /// `"trimesh"`.
-    #[serde(default)]
-    pub mesh_collision: MeshCollision,
-    /// Whether non-adjacent links collide with each other; default false.
-    #[serde(default)]
-    pub self_collision: bool,
-    /// Hard stops at the URDF position limits; default `true` (`false`: free joints).
-    #[serde(default = "default_true")]
-    pub joint_limits: bool,
-    /// Clamp the applied torque to the URDF efforts (the actuator's saturation); default
-    /// `true`.
-    #[serde(default = "default_true")]
-    pub clamp_torques: bool,
-    /// Relative motion (m) below which Rapier keeps a pair's contact points; default 0.005
-    /// ([`EngineConfig::contact_recycle_distance`](crate::sim::EngineConfig)).
-    #[serde(default = "default_recycle")]
-    pub contact_recycle_distance: f64,
-}
-
-impl Default for EngineSection {
-    fn default() -> Self {
-        Self {
-            dt: default_dt(),
-            substeps: default_substeps(),
-            obstacle_friction: default_friction(),
-            mesh_collision: MeshCollision::default(),
-            self_collision: false,
-            joint_limits: true,
-            clamp_torques: true,
-            contact_recycle_distance: default_recycle(),
-        }
-    }
-}
-
-fn default_dt() -> f64 {
-    1e-3
-}
-fn default_substeps() -> usize {
-    4
-}
-fn default_friction() -> f64 {
-    0.5
-}
-fn default_true() -> bool {
-    true
-}
-fn default_recycle() -> f64 {
-    crate::sim::CONTACT_RECYCLE_DISTANCE
 }
 
 /// Source of the interaction torque the controller is given.

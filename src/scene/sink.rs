@@ -1,9 +1,27 @@
-//! The sink of a recorded run: the run's snapshots and events into a [`RunRecorder`].
+//! What a run reports while it goes ([`RunSink`]), and the sink of a recorded run: the
+//! run's snapshots and events into a [`RunRecorder`].
 
-use super::{RunSink, Scene};
+use super::loaded::Scene;
 use crate::record::{
     Event, Obstacle, RecordError, RunRecorder, RunSpec, SeriesLayout, Snapshot, StepRecord, Trace,
 };
+
+/// What a run reports while it goes: the recorder and the progress bar.
+pub trait RunSink {
+    /// A 3-D snapshot at the recording rate, with the trace so far (empty when the run does
+    /// not keep it, [`RunOptions::keep_trace`](super::RunOptions::keep_trace): take the rows from [`RunSink::step`]).
+    fn snapshot(&mut self, _snapshot: &Snapshot, _trace: &Trace) {}
+    /// An event.
+    fn event(&mut self, _event: &Event) {}
+    /// Every control step (for live time series; decimate inside).
+    fn step(&mut self, _step: &StepRecord<'_>) {}
+    /// Progress: simulated time reached.
+    fn progress(&mut self, _t: f64) {}
+}
+
+/// A sink that ignores everything.
+pub struct NoSink;
+impl RunSink for NoSink {}
 
 /// What the recording of a `duration`-second run of `scene` under `prefix` holds: its
 /// robot, scene text, `obstacles` (from [`recorded_obstacles`](super::recorded_obstacles)), tasks and the time series of

@@ -85,14 +85,14 @@ fn per_joint(
     let Some(g) = g else {
         return Ok(DVector::zeros(n));
     };
-    g.diagonal(n, sign).map_err(|e| {
-        let message = match e {
+    g.diagonal_at(field, n, sign).map_err(|e| {
+        let message = match e.error {
             GainError::Length { expected, got } => {
                 format!("expected {expected} values (one per joint), got {got}")
             }
             ref e => e.to_string(),
         };
-        error(e.field(field), message)
+        error(e.field, message)
     })
 }
 

@@ -1,21 +1,44 @@
 //! Engine parameters.
 
 use nalgebra::Vector3;
+use serde::Deserialize;
 
-use super::{MeshCollision, SimError, CONTACT_RECYCLE_DISTANCE};
+use super::{MeshCollision, SimError};
 
-/// Parameters of the Rapier world.
+/// Default relative motion (m) of a collider pair below which Rapier keeps its contact
+/// points instead of recomputing them ("contact recycling";
+/// [`EngineConfig::contact_recycle_distance`]). Rapier's default, 5 cm, would let an
+/// obstacle sliding along a link press at points up to 5 cm stale; without recycling (or at
+/// 2 mm and below) a box resting on a link rocks with growing amplitude (Rapier's frozen
+/// lever arms are what keeps resting contacts stable). 5 mm keeps both right
+/// (`tests/engine_contact.rs`). A pair first updated short of touching keeps the features of
+/// that update until it has moved this far: see `docs/engine.md` (contact at first touch)
+/// for when a smaller value is right.
+pub const CONTACT_RECYCLE_DISTANCE: f64 = 0.005;
+
+/// Parameters of the Rapier world; a scene file's `[engine]` section (every field optional,
+/// unknown fields rejected; `gravity` is not read from the file but taken from the model).
 ///
 /// The defaults were chosen by measurement on the LWR (see `docs/engine.md`):
-/// `dt = 1 ms` (the control rate of the paper's study) and `substeps = 4`.
-#[derive(Clone, Debug, PartialEq)]
+/// `dt = 1 ms` (the control rate of the paper's study) and `substeps = 4`. They are written
+/// here only, in [`EngineConfig::default`].
+///
+/// ```
+/// use nullspace::sim::EngineConfig;
+/// let c: EngineConfig = toml::from_str("dt = 0.0005").unwrap();
+/// assert_eq!((c.dt, c.substeps), (0.0005, EngineConfig::default().substeps));
+/// ```
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EngineConfig {
     /// Step length (s), the control period; default `1e-3`.
     pub dt: f64,
     /// Solver substeps per step (Rapier's `num_solver_iterations`): the multibody is
     /// integrated with semi-implicit Euler at `dt / substeps`; default `4`.
     pub substeps: usize,
-    /// Gravity in the world (= robot base) frame (m/s²); default `[0, 0, −9.81]`.
+    /// Gravity in the world (= robot base) frame (m/s²); default `[0, 0, −9.81]`. Not a
+    /// field of the scene file: a scene runs with its model's.
+    #[serde(skip)]
     pub gravity: Vector3<f64>,
     /// Coulomb friction coefficient of the obstacle colliders; default `0.5` (Rapier's).
     pub obstacle_friction: f64,

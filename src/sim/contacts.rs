@@ -5,8 +5,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rapier3d_f64::prelude::{ColliderHandle, ContactData, ContactPair, PhysicsWorld};
 
 use super::convert::to_na;
-use super::obstacles::Obstacles;
-use super::soft::SoftContacts;
+use super::obstacle_set::Obstacles;
 use crate::dynamics::{point_jacobian, Data};
 use crate::model::{LinkPoint, RobotModel};
 
@@ -193,14 +192,6 @@ impl LinkContacts {
                     });
                 }
             }
-        }
-    }
-
-    /// Appends the soft-tissue patches of the step (their forces were not solver impulses).
-    pub(crate) fn extend_soft(&mut self, soft: &SoftContacts) {
-        self.dropped += soft.dropped;
-        for s in &soft.list {
-            self.push(s.contact);
         }
     }
 }

@@ -3,7 +3,7 @@
 
 use nalgebra::{DVector, Isometry3, Vector3};
 
-use super::obstacles::Obstacle;
+use super::obstacle_set::Obstacle;
 use super::shape::ObstacleShape;
 use crate::model::LinkPoint;
 

@@ -7,19 +7,25 @@
 //! |---|---|
 //! | `config.rs` | [`EngineConfig`]: step, substeps, gravity, hard stops, actuator saturation |
 //! | `stops.rs` | hard stops: which joints sit at a position limit, hits counted |
-//! | `world.rs` | [`SimWorld`]: building, state, torques, external forces, the step; the public API of the sets below |
+//! | `multibody.rs` | the robot's Rapier multibody built from the model: link bodies, colliders, joints, joint state |
+//! | `world.rs` | [`SimWorld`]: building, state, the step; the public API of the sets below |
+//! | `world_torques.rs` | [`SimWorld`]'s joint torques (clamp, joint damping and friction), link forces, the stages of its step that apply them |
+//! | `world_obstacles.rs` | [`SimWorld`]'s obstacles: adding, driving, reading back |
+//! | `world_contacts.rs` | [`SimWorld`]'s contact read-out and `τ_ext` |
+//! | `world_ideal.rs` | [`SimWorld`]'s ideal contact |
 //! | `groups.rs` | collision groups: the robot's links meet obstacles only |
 //! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
-//! | `obstacle.rs` | [`ObstacleSpec`], [`ObstacleMode`], [`Coupling`]: what an obstacle is |
-//! | `obstacles.rs` | the world's obstacles: bodies, colliders, drivers, coupling springs |
-//! | `soft.rs` | [`Compliance`], [`SoftPatch`]: soft-tissue contact, a penalty force on engine-detected manifolds |
+//! | `obstacle.rs` | [`ObstacleSpec`], [`ObstacleMode`], [`Coupling`], [`Compliance`]: what an obstacle is |
+//! | `obstacle_set.rs` | the world's set of obstacles: bodies, colliders, drivers, coupling springs |
+//! | `soft.rs` | [`SoftPatch`]: soft-tissue contact, a penalty force on engine-detected manifolds |
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
 //! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
 //! | `soft_min.rs` | [`DistanceGradient`]: the soft minimum of a link–obstacle distance, the avoidance row's continuous direction |
 //!
-//! Each set owns its fields and its handles; `world.rs` passes them Rapier's body and
-//! collider sets, so no file of the module imports [`SimWorld`] but `world.rs`.
+//! Each set owns its fields and its handles; [`SimWorld`] passes them Rapier's body and
+//! collider sets, so no file of the module imports [`SimWorld`] but its own `world*.rs`
+//! (the parts of its `impl`, one concern each).
 //!
 //! Rapier's own step allocates internally (its multibody LU factors); the code here does
 //! not allocate per step.
@@ -32,24 +38,29 @@ mod groups;
 mod ideal;
 mod joint;
 mod mesh_collider;
+mod multibody;
 mod obstacle;
-mod obstacles;
+mod obstacle_set;
 mod proximity;
 mod shape;
 mod soft;
 mod soft_min;
 mod stops;
 mod world;
+mod world_contacts;
+mod world_ideal;
+mod world_obstacles;
+mod world_torques;
 
-pub use config::EngineConfig;
+pub use config::{EngineConfig, CONTACT_RECYCLE_DISTANCE};
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
-pub use obstacle::{Coupling, ObstacleMode, ObstacleSpec};
+pub use obstacle::{Compliance, Coupling, ObstacleMode, ObstacleSpec};
 pub use proximity::{LinkObstacleDistance, Proximity};
 pub use shape::{ObstaclePart, ObstacleShape};
-pub use soft::{Compliance, SoftPatch};
+pub use soft::SoftPatch;
 pub use soft_min::{DistanceGradient, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};
 pub use stops::STOP_TOLERANCE;
-pub use world::{SimWorld, CONTACT_RECYCLE_DISTANCE};
+pub use world::SimWorld;

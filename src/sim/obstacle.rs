@@ -1,12 +1,39 @@
 //! What an obstacle is: its parts, density, initial pose and how it moves and meets the
 //! robot ([`ObstacleSpec`], [`ObstacleMode`], [`Coupling`]); the world holds them in
-//! [`Obstacles`](super::obstacles::Obstacles).
+//! [`Obstacles`](super::obstacle_set::Obstacles).
 
 use nalgebra::Isometry3;
 
 use super::shape::ObstaclePart;
-use super::soft::Compliance;
 use super::SimError;
+
+/// The compliance of an obstacle's surface: when set, its contacts with the robot are soft
+/// tissue, `F = max(0, k δ + c δ̇)` of the penetration `δ` (the model: `src/sim/soft.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Compliance {
+    /// Contact stiffness `k` (N/m), > 0; e.g. 25 000 for a chest (25 N/mm).
+    pub stiffness: f64,
+    /// Contact damping `c` (N·s/m), ≥ 0.
+    pub damping: f64,
+}
+
+impl Compliance {
+    /// Checks `k > 0` and `c ≥ 0`, finite.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let ok = self.stiffness.is_finite()
+            && self.stiffness > 0.0
+            && self.damping.is_finite()
+            && self.damping >= 0.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(SimError::Obstacle(format!(
+                "contact_stiffness must be > 0 and contact_damping >= 0, got {} and {}",
+                self.stiffness, self.damping
+            )))
+        }
+    }
+}
 
 /// The compliant coupling between an obstacle and its driver pose: a spring-damper pulling
 /// the obstacle's centre of mass to where the driver pose puts it, and a rotational one of

@@ -24,38 +24,9 @@ use nalgebra::Vector3;
 use rapier3d_f64::math::Pose;
 use rapier3d_f64::prelude::{ColliderHandle, ColliderSet, PhysicsWorld, RigidBodySet};
 
-use super::contacts::{robot_pairs, Bounded, LinkContact};
+use super::contacts::{robot_pairs, Bounded, LinkContact, LinkContacts};
 use super::convert::{to_glam, to_na};
-use super::obstacles::Obstacles;
-use super::SimError;
-
-/// The compliance of an obstacle's surface: when set, its contacts with the robot are soft
-/// tissue, `F = max(0, k δ + c δ̇)` of the penetration `δ` (the model: `src/sim/soft.rs`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Compliance {
-    /// Contact stiffness `k` (N/m), > 0; e.g. 25 000 for a chest (25 N/mm).
-    pub stiffness: f64,
-    /// Contact damping `c` (N·s/m), ≥ 0.
-    pub damping: f64,
-}
-
-impl Compliance {
-    /// Checks `k > 0` and `c ≥ 0`, finite.
-    pub fn validate(&self) -> Result<(), SimError> {
-        let ok = self.stiffness.is_finite()
-            && self.stiffness > 0.0
-            && self.damping.is_finite()
-            && self.damping >= 0.0;
-        if ok {
-            Ok(())
-        } else {
-            Err(SimError::Obstacle(format!(
-                "contact_stiffness must be > 0 and contact_damping >= 0, got {} and {}",
-                self.stiffness, self.damping
-            )))
-        }
-    }
-}
+use super::obstacle_set::Obstacles;
 
 /// One soft contact patch of the step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -117,6 +88,17 @@ fn contact_area(
 /// The soft contact patches of the step, computed before it and applied over it (at most
 /// [`MAX_CONTACTS`](super::MAX_CONTACTS); more are counted and left out).
 pub(crate) type SoftContacts = Bounded<SoftPatch>;
+
+impl SoftContacts {
+    /// Appends the soft-tissue patches of the step to the robot's contacts (their forces were
+    /// not solver impulses).
+    pub(crate) fn append_to(&self, contacts: &mut LinkContacts) {
+        contacts.dropped += self.dropped;
+        for s in &self.list {
+            contacts.push(s.contact);
+        }
+    }
+}
 
 /// What one manifold's geometry gives: patch centre, normal out of collider 1, penetration.
 fn patch_geometry(

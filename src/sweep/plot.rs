@@ -61,17 +61,10 @@ pub fn sweep_panels(
         let yc = col(y)?;
         let mut series = Vec::new();
         for l in &labels {
-            let mut points = Vec::new();
-            for r in ok.iter().filter(|r| label(r) == *l) {
-                let x = r[xc].parse::<f64>().map_err(|_| {
-                    SweepError::Plan(format!("--plot: {x_key} = {} is not a number", r[xc]))
-                })?;
-                points.push((x, r[yc].parse::<f64>().unwrap_or(f64::NAN)));
-            }
-            points.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let rows = ok.iter().filter(|r| label(r) == *l);
             series.push(SweepSeries {
                 label: l.clone(),
-                points,
+                points: points(rows, (x_key, xc), yc)?,
             });
         }
         panels.push(SweepPanel {
@@ -81,6 +74,24 @@ pub fn sweep_panels(
         });
     }
     Ok(panels)
+}
+
+/// The points `(x, y)` of `rows`, `x` from column `xc` (named `x_key`, which must hold
+/// numbers) and `y` from column `yc` (NaN where it does not parse), sorted by `x`.
+fn points<'a>(
+    rows: impl Iterator<Item = &'a &'a Vec<String>>,
+    (x_key, xc): (&str, usize),
+    yc: usize,
+) -> Result<Vec<(f64, f64)>, SweepError> {
+    let mut points = Vec::new();
+    for r in rows {
+        let x = r[xc].parse::<f64>().map_err(|_| {
+            SweepError::Plan(format!("--plot: {x_key} = {} is not a number", r[xc]))
+        })?;
+        points.push((x, r[yc].parse::<f64>().unwrap_or(f64::NAN)));
+    }
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(points)
 }
 
 /// Whether `values` are all positive and the largest is more than `ratio` times the

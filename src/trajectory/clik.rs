@@ -26,11 +26,11 @@ use nalgebra::{Cholesky, DMatrix, DVector, Matrix6, Rotation3, Vector3, Vector6}
 use serde::Deserialize;
 
 use super::error::{finite_list, non_negative, ClikError, ConfigError};
-use super::gain::{diagonal, Gain, GainSign};
 use super::integrator::{AccelerationLaw, Integration, Integrator, Step};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
 use crate::dynamics::{forward_kinematics, frame_kinematics, Data, FrameMotion};
+use crate::gain::{Gain, GainSign};
 use crate::model::{FrameId, RobotModel};
 
 /// The task the CLIK tracks with the tool frame.
@@ -233,6 +233,35 @@ impl ClikConfig {
         let n = model.nv();
         finite_list(&format!("{field}.q0"), q0.as_slice(), n)?;
         finite_list(&format!("{field}.posture"), &self.posture, n)?;
+        let (frame, task) = self.frame_and_task(field, model, q0)?;
+        let gains = self.gains(field, task.dim(), n)?;
+        let mu = non_negative(&format!("{field}.mu"), self.mu)?;
+        let posture = DVector::from_column_slice(&self.posture);
+        Clik::new(
+            model,
+            task,
+            frame,
+            posture,
+            gains,
+            mu,
+            self.integrator,
+            q0,
+            t0,
+        )
+        .map_err(|source| ConfigError::Clik {
+            field: field.to_string(),
+            source,
+        })
+    }
+
+    /// The task's frame and the task built from the tool pose at `q0` (for the fields left
+    /// out).
+    fn frame_and_task(
+        &self,
+        field: &str,
+        model: &RobotModel,
+        q0: &DVector<f64>,
+    ) -> Result<(FrameId, ClikTask), ConfigError> {
         let frame = match &self.frame {
             None => model.tip,
             Some(name) => model.frame_id(name).ok_or_else(|| ConfigError::Invalid {
@@ -257,37 +286,53 @@ impl ClikConfig {
                 orientation: orientation.build(&format!("{field}.task.orientation"), r0)?,
             },
         };
-        let m = task.dim();
+        Ok((frame, task))
+    }
+
+    /// The gains, validated: `kp`, `kd` on the task's `m` rows (of the 6), `kn`, `dn` on the
+    /// `n` joints.
+    fn gains(&self, field: &str, m: usize, n: usize) -> Result<ClikGains, ConfigError> {
         let task_gain = |name: &str, g: &Gain| -> Result<Vector6<f64>, ConfigError> {
-            let d = diagonal(g, &format!("{field}.{name}"), m, GainSign::NonNegative)?;
+            let d = g.diagonal_at(&format!("{field}.{name}"), m, GainSign::NonNegative)?;
             let mut v = Vector6::zeros();
             v.rows_mut(6 - m, m).copy_from(&d);
             Ok(v)
         };
-        let gains = ClikGains {
+        Ok(ClikGains {
             kp: task_gain("kp", &self.kp)?,
             kd: task_gain("kd", &self.kd)?,
-            kn: diagonal(&self.kn, &format!("{field}.kn"), n, GainSign::NonNegative)?,
-            dn: diagonal(&self.dn, &format!("{field}.dn"), n, GainSign::NonNegative)?,
-        };
-        let mu = non_negative(&format!("{field}.mu"), self.mu)?;
-        let posture = DVector::from_column_slice(&self.posture);
-        Clik::new(
-            model,
-            task,
-            frame,
-            posture,
-            gains,
-            mu,
-            self.integrator,
-            q0,
-            t0,
-        )
-        .map_err(|source| ConfigError::Clik {
-            field: field.to_string(),
-            source,
+            kn: self
+                .kn
+                .diagonal_at(&format!("{field}.kn"), n, GainSign::NonNegative)?,
+            dn: self
+                .dn
+                .diagonal_at(&format!("{field}.dn"), n, GainSign::NonNegative)?,
         })
     }
+}
+
+/// `q0`, `posture`, `kn` and `dn` have `n` entries each.
+fn check_lengths(
+    n: usize,
+    q0: &DVector<f64>,
+    posture: &DVector<f64>,
+    gains: &ClikGains,
+) -> Result<(), ClikError> {
+    for (what, got) in [
+        ("q0", q0.len()),
+        ("posture", posture.len()),
+        ("kn", gains.kn.len()),
+        ("dn", gains.dn.len()),
+    ] {
+        if got != n {
+            return Err(ClikError::Length {
+                what,
+                expected: n,
+                got,
+            });
+        }
+    }
+    Ok(())
 }
 
 impl Clik {
@@ -306,20 +351,7 @@ impl Clik {
         t0: f64,
     ) -> Result<Self, ClikError> {
         let n = model.nv();
-        for (what, got) in [
-            ("q0", q0.len()),
-            ("posture", posture.len()),
-            ("kn", gains.kn.len()),
-            ("dn", gains.dn.len()),
-        ] {
-            if got != n {
-                return Err(ClikError::Length {
-                    what,
-                    expected: n,
-                    got,
-                });
-            }
-        }
+        check_lengths(n, q0, &posture, &gains)?;
         let z = DVector::zeros(n);
         let mut clik = Self {
             law: Law {

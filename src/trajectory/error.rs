@@ -26,6 +26,9 @@ pub enum ConfigError {
         #[source]
         source: ClikError,
     },
+    /// A gain refused, naming its field.
+    #[error(transparent)]
+    Gain(#[from] crate::gain::FieldGainError),
     /// The momentum observer refused its initial state.
     #[error("{field}: {source}")]
     Observer {

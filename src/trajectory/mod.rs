@@ -11,17 +11,15 @@
 
 mod clik;
 pub(crate) mod error;
-mod gain;
 mod integrator;
 mod joint;
 mod orientation;
 mod point;
 mod time_law;
 
+pub use crate::gain::{Gain, GainSign};
 pub use clik::{Clik, ClikConfig, ClikGains, ClikTask, ClikTaskConfig, PoseError};
 pub use error::{ClikError, ConfigError};
-pub(crate) use gain::diagonal as gain_diagonal;
-pub use gain::{Gain, GainSign};
 pub use integrator::{Integrator, STEP_TOLERANCE};
 pub use joint::{JointTrajectory, JointTrajectoryConfig};
 pub use orientation::{

@@ -48,7 +48,7 @@ impl ToolPath {
     }
 
     pub(super) fn push(&mut self, (a, d): ([f32; 3], [f32; 3])) {
-        if self.rows % self.stride == 0 {
+        if self.rows.is_multiple_of(self.stride) {
             if self.actual.len() >= 2 * TOOL_PATH_VERTICES {
                 // Keep rows 0, 2s, 4s, …: the path of stride 2s.
                 let keep = |v: &mut Vec<[f32; 3]>| {
@@ -62,7 +62,7 @@ impl ToolPath {
                 keep(&mut self.desired);
                 self.stride *= 2;
             }
-            if self.rows % self.stride == 0 {
+            if self.rows.is_multiple_of(self.stride) {
                 self.actual.push(a);
                 self.desired.push(d);
             }

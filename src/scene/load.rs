@@ -1,83 +1,24 @@
-//! A scene loaded and checked: the model, the controller's configuration, the references,
-//! the obstacles. Everything a run needs, validated before the first step.
+//! Loading a scene: [`Scene::load`] reads the file, applies the overrides and checks every
+//! section, stage by stage, into a [`Scene`].
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use nalgebra::DVector;
 use toml::Value;
 
 use super::file::{apply_override, deserialize, read_toml};
+use super::loaded::{build_controller, positive, ReferenceConfig, Scene};
 use super::models::scene_models;
 use super::schema::{ContactModel, SceneFile};
-use super::sensing::check_sensing;
+use super::sensing_check::check_sensing;
 use super::{KeyframePath, SceneError};
 use crate::control::{
-    ControlError, ControlPeriod, Controller, ControllerConfig, ControllerKind, LimitsConfig,
-    TaskConfig, TaskKind,
+    ControlError, Controller, ControllerConfig, ControllerKind, LimitsConfig, TaskConfig, TaskKind,
 };
-use crate::model::{MeshPaths, RobotModel};
+use crate::model::RobotModel;
 use crate::trajectory::{
     JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
 };
-
-/// The reference of one task, by task kind.
-#[derive(Clone, Debug)]
-pub enum ReferenceConfig {
-    /// Position task: a point trajectory (default: hold the start position).
-    Point(PointTrajectoryConfig),
-    /// Orientation task (default: hold the start orientation).
-    Orientation(OrientationTrajectoryConfig),
-    /// Pose task: position and orientation.
-    Pose(PointTrajectoryConfig, OrientationTrajectoryConfig),
-    /// Joint-subset task: constant values, one per joint of the task (default: start values).
-    Joints(Option<Vec<f64>>),
-    /// Configuration or null-space impedance task: a joint trajectory (constant or CLIK).
-    Joint(JointTrajectoryConfig),
-    /// Null-space velocity task: `ξ = 0`.
-    Zero,
-    /// Avoidance task: no reference (its pairs' geometry comes from the engine each step).
-    None,
-}
-
-/// A scene ready to run.
-#[derive(Clone, Debug)]
-pub struct Scene {
-    /// Name (the file stem).
-    pub name: String,
-    /// The scene file.
-    pub path: PathBuf,
-    /// The file's text, with the `--set` overrides appended as comments.
-    pub text: String,
-    /// The parsed file (overrides applied).
-    pub file: SceneFile,
-    /// The URDF, resolved against the scene file's folder.
-    pub urdf: PathBuf,
-    /// The robot model: the plant the engine simulates.
-    pub model: RobotModel,
-    /// The controller's model when it is not [`Scene::model`] (`robot.model_error`,
-    /// `robot.plant_urdf`); see [`Scene::control_model`].
-    pub controller_model: Option<RobotModel>,
-    /// Initial state (n).
-    pub q0: DVector<f64>,
-    /// Initial velocity (n).
-    pub qd0: DVector<f64>,
-    /// The controller's configuration.
-    pub controller: ControllerConfig,
-    /// `[controller.limits]`: the joint bounds kept inside the solve, if any.
-    pub limits: Option<LimitsConfig>,
-    /// One reference per task.
-    pub references: Vec<ReferenceConfig>,
-    /// One driver path per obstacle.
-    pub paths: Vec<KeyframePath>,
-    /// The extra trace columns of the run (the avoidance task's distances and activations,
-    /// or `[recording] clearance`'s distances; empty for none), after the standard ones.
-    pub extra_columns: Vec<String>,
-}
-
-/// `x > 0` and finite (false for NaN).
-pub(crate) fn positive(x: f64) -> bool {
-    x > 0.0 && x.is_finite()
-}
 
 /// Keys of gain fields: finite and ≥ 0.
 const GAINS: [&str; 9] = [
@@ -293,7 +234,7 @@ impl Scene {
             .map_err(|e| controller_error(&file, e))?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
-        super::obstacles::check_soft_contact(&scene, &file)?;
+        super::obstacle_specs::check_soft_contact(&scene, &file)?;
         Ok(Scene {
             name,
             path: path.to_path_buf(),
@@ -318,50 +259,6 @@ impl Scene {
         self.extra_columns = super::proximity::proximity_columns(&self, controller);
         self
     }
-
-    /// The model the controller and the observer compute with: [`Scene::controller_model`]
-    /// when the scene has a model error or a plant URDF, else [`Scene::model`].
-    pub fn control_model(&self) -> &RobotModel {
-        self.controller_model.as_ref().unwrap_or(&self.model)
-    }
-
-    /// The columns of this scene's trace and CSV, with room for `steps` rows: the bounds'
-    /// `limits_active`, `task{k}_scale` with `[controller.limits]`, the measured `q_meas`,
-    /// `qd_meas` when the scene has `[sensing]`, then the [`Scene::extra_columns`] (an
-    /// avoidance task's distances).
-    pub fn trace_layout(&self, steps: usize) -> crate::record::Trace {
-        let (n, l) = (self.model.nv(), self.controller.tasks.len());
-        let t = crate::record::Trace::with_limits(n, l, steps, self.limits.is_some())
-            .with_extra(&self.extra_columns);
-        match self.file.sensing.is_some() {
-            true => t.with_measured(),
-            false => t,
-        }
-    }
-
-    /// The controller of this scene: its configuration, with its `[controller.limits]`, on
-    /// [`Scene::control_model`].
-    pub fn build_controller(&self) -> Result<Controller, ControlError> {
-        let (model, limits) = (self.control_model(), self.limits.as_ref());
-        build_controller(model, &self.controller, limits, &self.file.engine)
-    }
-}
-
-/// [`Controller::new`], or [`Controller::with_limits`] with the period and substeps of
-/// `[engine]` when the scene has limits.
-fn build_controller(
-    model: &RobotModel,
-    config: &ControllerConfig,
-    limits: Option<&LimitsConfig>,
-    engine: &super::schema::EngineSection,
-) -> Result<Controller, ControlError> {
-    match limits {
-        Some(l) => {
-            let period = ControlPeriod::new(engine.dt, engine.substeps)?;
-            Controller::with_limits(model, config.clone(), l, period)
-        }
-        None => Controller::new(model, config.clone()),
-    }
 }
 
 /// `[controller.limits]` (the controller is told the period and substeps of `[engine]`).
@@ -371,19 +268,6 @@ fn limits_config(scene: &SceneFile, file: &str) -> Result<Option<LimitsConfig>, 
     };
     let cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
     Ok(Some(cfg))
-}
-
-/// How the robot's mesh URIs are resolved: relative to the URDF, `package://` in the
-/// scene's `[robot] package_dirs` (relative to the scene file's folder), then in
-/// `ROS_PACKAGE_PATH`.
-pub(super) fn mesh_paths(scene: &SceneFile, path: &Path, urdf: &Path) -> MeshPaths {
-    let scene_dir = path.parent().unwrap_or(Path::new("."));
-    let urdf_dir = urdf.parent().unwrap_or(Path::new("."));
-    let paths = scene.robot.package_dirs.iter().fold(
-        MeshPaths::new(urdf_dir).missing(scene.robot.missing_meshes),
-        |p, d| p.package_dir(scene_dir.join(d)),
-    );
-    paths.with_ros_package_path()
 }
 
 /// The scene file's text (with the overrides appended as comments) and its parsed content

@@ -12,8 +12,7 @@ use rapier3d_f64::prelude::{
 
 use super::convert::{pose_to_glam, pose_to_na, to_glam, to_na};
 use super::groups::obstacle_groups;
-use super::obstacle::{ObstacleMode, ObstacleSpec};
-use super::soft::Compliance;
+use super::obstacle::{Compliance, ObstacleMode, ObstacleSpec};
 use super::SimError;
 
 /// An obstacle in the world.

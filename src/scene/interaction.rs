@@ -1,0 +1,75 @@
+//! The true interaction of a step: `τ_ext` and the total contact force on the robot, read
+//! from the engine by the scene's contact model.
+
+use nalgebra::{DVector, Vector3};
+
+use super::schema::ContactModel;
+use crate::sim::SimWorld;
+
+/// The contact of one step: the total force on the robot (N, world) and whether any acts.
+pub(super) struct Contact {
+    pub(super) force: Vector3<f64>,
+    pub(super) active: bool,
+}
+
+/// The joint torques a step reads and writes besides the controller's (n each).
+pub(super) struct Torques {
+    /// The true interaction torque of the last step.
+    pub(super) tau_ext: DVector<f64>,
+    /// `τ_ext` kept for the ideal sensor of the next step.
+    pub(super) tau_ext_prev: DVector<f64>,
+    /// What the controller is given as `τ_msr` this step.
+    pub(super) tau_msr: DVector<f64>,
+    /// The torque the engine applied at the last step, for the observer.
+    pub(super) tau_prev: DVector<f64>,
+}
+
+impl Torques {
+    /// All zero, for `n` joints.
+    pub(super) fn zeros(n: usize) -> Self {
+        Self {
+            tau_ext: DVector::zeros(n),
+            tau_ext_prev: DVector::zeros(n),
+            tau_msr: DVector::zeros(n),
+            tau_prev: DVector::zeros(n),
+        }
+    }
+}
+
+/// The true interaction of the step just taken under `model`: `τ_ext` (kept in
+/// `tau_ext_prev` for the ideal sensor of the next step, with the applied torque in
+/// `tau_prev` for the observer); returns the contact force.
+pub(super) fn true_interaction(
+    sim: &mut SimWorld,
+    model: ContactModel,
+    torques: &mut Torques,
+) -> Contact {
+    let tau_ext = &mut torques.tau_ext;
+    let contact = match model {
+        ContactModel::Ideal => {
+            let _ = sim.ideal_joint_torque(tau_ext);
+            let f = sim.ideal_contact().map_or(Vector3::zeros(), |c| c.force);
+            Contact {
+                force: f,
+                active: f.norm() > 0.0,
+            }
+        }
+        ContactModel::Engine => {
+            let _ = sim.contact_joint_torque(tau_ext);
+            Contact {
+                force: sim.total_contact_force(),
+                active: !sim.contacts().is_empty(),
+            }
+        }
+        ContactModel::None => {
+            tau_ext.fill(0.0);
+            Contact {
+                force: Vector3::zeros(),
+                active: false,
+            }
+        }
+    };
+    torques.tau_ext_prev.copy_from(&torques.tau_ext);
+    torques.tau_prev.copy_from(sim.applied_torques());
+    contact
+}
