@@ -486,7 +486,7 @@ fn long_functions_and_wide_structs() {
 /// whose files another change is rewriting.
 const LONG_LEFT: &[&str] = &[
     "src/dynamics/data.rs new",
-    "src/record/rerun.rs start",
+    "src/record/rerun/run.rs start",
     "src/record/rerun/robot.rs new",
 ];
 const WIDE_LEFT: &[&str] = &["src/dynamics/data.rs Data"];

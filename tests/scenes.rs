@@ -5,6 +5,7 @@ mod common;
 
 use std::sync::atomic::AtomicBool;
 
+use nullspace::control::TaskKind;
 use nullspace::record::Trace;
 use nullspace::scene::{run, NoSink, Scene};
 
@@ -47,8 +48,10 @@ fn every_scene_runs_and_stays_finite() {
         // equations): the controller reports NaN there, and only there.
         let undefined: Vec<usize> = (1..=trace.task_count())
             .filter(|k| {
-                let kind = s.file.tasks[k - 1].get("kind").and_then(|v| v.as_str());
-                matches!(kind, Some("null_space_impedance" | "avoidance"))
+                matches!(
+                    s.file.tasks[k - 1].kind,
+                    TaskKind::NullSpaceImpedance { .. } | TaskKind::Avoidance { .. }
+                )
             })
             .filter_map(|k| trace.column_index(&format!("task{k}_sigma")))
             .collect();

@@ -3,6 +3,7 @@
 
 use nalgebra::DVector;
 
+use super::trace::LimitStatus;
 use crate::model::RobotModel;
 
 /// The limit figures of one run (shown when the scene has `[controller.limits]` or a hard
@@ -42,14 +43,15 @@ impl Default for LimitFigures {
 
 impl LimitFigures {
     /// Adds one step: joint positions `q`, velocities `qd`, commanded torque `tau` (n each),
-    /// and whether the controller held a joint at a bound on it.
+    /// and the controller's bounds on it (whether it held a joint at a bound, whether the
+    /// bounds could all be met), if it has bounds.
     pub fn push(
         &mut self,
         model: &RobotModel,
         q: &DVector<f64>,
         qd: &DVector<f64>,
         tau: &DVector<f64>,
-        limited: bool,
+        bounds: Option<&LimitStatus>,
     ) {
         for (i, j) in model.joints.iter().enumerate() {
             let l = &j.limits;
@@ -62,7 +64,8 @@ impl LimitFigures {
                 self.torque_ratio_max = self.torque_ratio_max.max(tau[i].abs() / l.effort);
             }
         }
-        self.steps_limited += usize::from(limited);
+        self.steps_limited += usize::from(bounds.is_some_and(|b| b.active > 0));
+        self.steps_infeasible += usize::from(bounds.is_some_and(|b| b.infeasible));
     }
 
     /// The summary rows of these figures.

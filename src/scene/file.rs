@@ -136,7 +136,9 @@ pub fn deserialize<T: DeserializeOwned>(value: Value, file: &str) -> Result<T, S
         } else {
             path
         };
-        SceneError::field(file, field, one_line(&e.into_inner().to_string()))
+        // The message alone: the field path is named already (toml's display would add
+        // its own ``in `key` ``).
+        SceneError::field(file, field, one_line(e.into_inner().message()))
     })
 }
 

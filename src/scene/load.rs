@@ -12,9 +12,7 @@ use super::models::scene_models;
 use super::schema::{ContactModel, SceneFile};
 use super::sensing_check::check_sensing;
 use super::{KeyframePath, SceneError};
-use crate::control::{
-    ControlError, Controller, ControllerConfig, ControllerKind, LimitsConfig, TaskConfig, TaskKind,
-};
+use crate::control::{ControlError, Controller, ControllerConfig, TaskConfig, TaskKind};
 use crate::model::RobotModel;
 use crate::trajectory::{
     JointTrajectoryConfig, OrientationTrajectoryConfig, PointTrajectoryConfig,
@@ -76,34 +74,6 @@ fn vector(file: &str, field: &str, v: &[f64], n: usize) -> Result<DVector<f64>, 
         ));
     }
     Ok(DVector::from_column_slice(v))
-}
-
-/// The library numbers joints from 0, the scene file from 1 (as the paper): converts the
-/// joints of a joint task and the pivot of Eq. (41), checking they are in `1..=n`.
-fn zero_based(
-    mut task: TaskConfig,
-    n: usize,
-    file: &str,
-    field: &str,
-) -> Result<TaskConfig, SceneError> {
-    let (joints, key) = match &mut task.kind {
-        TaskKind::Joints { joints, .. } => (joints, "joints"),
-        TaskKind::NullSpaceImpedance {
-            pivot: Some(pivot), ..
-        } => (pivot, "pivot"),
-        _ => return Ok(task),
-    };
-    for j in joints.iter_mut() {
-        if *j == 0 || *j > n {
-            return Err(SceneError::field(
-                file,
-                format!("{field}.{key}"),
-                format!("joint {j} does not exist (joints are numbered 1..={n})"),
-            ));
-        }
-        *j -= 1;
-    }
-    Ok(task)
 }
 
 /// Whether `τ` adds `τ_msr` (Eq. 18) or not (Eq. 35): `controller.compensate_tau_msr`,
@@ -226,7 +196,7 @@ impl Scene {
         check_sensing(&scene, model.nv(), &file)?;
         let (tasks, references) = task_configs(&scene, &model, &urdf, &file)?;
         let controller = controller_config(&scene, tasks, &file)?;
-        let limits = limits_config(&scene, &file)?;
+        let limits = scene.controller.limits.clone();
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         let control_model = controller_model.as_ref().unwrap_or(&model);
@@ -259,15 +229,6 @@ impl Scene {
         self.extra_columns = super::proximity::proximity_columns(&self, controller);
         self
     }
-}
-
-/// `[controller.limits]` (the controller is told the period and substeps of `[engine]`).
-fn limits_config(scene: &SceneFile, file: &str) -> Result<Option<LimitsConfig>, SceneError> {
-    let Some(v) = scene.controller.get("limits") else {
-        return Ok(None);
-    };
-    let cfg: LimitsConfig = sub(v.clone(), file, "controller.limits")?;
-    Ok(Some(cfg))
 }
 
 /// The scene file's text (with the overrides appended as comments) and its parsed content
@@ -358,16 +319,14 @@ fn task_configs(
     }
     let mut tasks = Vec::with_capacity(scene.tasks.len());
     let mut references = Vec::with_capacity(scene.tasks.len());
-    for (k, table) in scene.tasks.iter().enumerate() {
+    for (k, section) in scene.tasks.iter().enumerate() {
         let field = format!("tasks[{k}]");
-        let mut table = table.clone();
-        let reference = table.remove("reference");
-        let mut task: TaskConfig = sub(Value::Table(table), file, &field)?;
+        let mut task = section.config(model.nv(), file, &field)?;
         avoidance_obstacles(&mut task.kind, scene, file, &field)?;
         check_task_frame(&task.kind, model, urdf, file, &field)?;
-        let r = task_reference(&task.kind, reference, file, &field)?;
-        tasks.push(zero_based(task, model.nv(), file, &field)?);
-        references.push(r);
+        let reference = section.reference.clone();
+        references.push(task_reference(&task.kind, reference, file, &field)?);
+        tasks.push(task);
     }
     Ok((tasks, references))
 }
@@ -526,51 +485,21 @@ fn joints_reference(
     Ok(ReferenceConfig::Joints(Some(j.q)))
 }
 
-/// The `[controller]` section: its own options (`rank_tolerance`, `implicit_damping`), then
-/// the kind, with the singular task converted from the scene's 1-based number (the paper's)
-/// to the controller's 0-based index.
+/// The `[controller]` section as the controller's configuration: the kind (the singular
+/// task converted from the file's 1-based number), the options, and the tasks.
 fn controller_config(
     scene: &SceneFile,
     tasks: Vec<TaskConfig>,
     file: &str,
 ) -> Result<ControllerConfig, SceneError> {
-    let mut ctl = scene.controller.clone();
-    ctl.remove("limits");
-    let rank_tolerance = match ctl.remove("rank_tolerance") {
-        Some(v) => sub::<f64>(v, file, "controller.rank_tolerance")?,
-        None => 1e-9,
-    };
-    let implicit = match ctl.remove("implicit_damping") {
-        Some(v) => sub::<bool>(v, file, "controller.implicit_damping")?,
-        None => false,
-    };
-    let compensate = match ctl.remove("compensate_tau_msr") {
-        Some(v) => Some(sub::<bool>(v, file, "controller.compensate_tau_msr")?),
-        None => None,
-    };
-    let compensate_tau_msr = compensate_tau_msr(&tasks, scene, compensate, file)?;
-    // The scene numbers tasks from 1, as the paper does; the controller from 0.
-    if let Some(Value::Table(singular)) = ctl.get_mut("singular") {
-        if let Some(task) = singular.get_mut("task") {
-            match task.as_integer() {
-                Some(k) if k >= 1 && (k as usize) <= tasks.len() => *task = Value::Integer(k - 1),
-                _ => {
-                    return Err(SceneError::field(
-                        file,
-                        "controller.singular.task",
-                        format!("must be a task number 1..={}", tasks.len()),
-                    ))
-                }
-            }
-        }
-    }
-    let kind: ControllerKind = sub(Value::Table(ctl), file, "controller")?;
+    let c = &scene.controller;
+    let compensate_tau_msr = compensate_tau_msr(&tasks, scene, c.compensate_tau_msr, file)?;
     Ok(ControllerConfig {
+        controller: c.kind(tasks.len(), file)?,
         tasks,
-        controller: kind,
-        rank_tolerance,
+        rank_tolerance: c.rank_tolerance,
         compensate_tau_msr,
-        implicit_damping_dt: implicit.then_some(scene.engine.dt),
+        implicit_damping_dt: c.implicit_damping.then_some(scene.engine.dt),
     })
 }
 

@@ -6,6 +6,7 @@
 //! [`Runner`] one step at a time).
 
 mod check;
+mod controller_section;
 mod engine_check;
 mod events;
 mod file;
@@ -28,6 +29,7 @@ mod setup;
 mod sink;
 
 pub use check::check;
+pub use controller_section::{ControllerChoice, ControllerSection, TaskSection};
 pub use engine_check::setup_warnings;
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
 pub use loaded::{ReferenceConfig, Scene};

@@ -350,11 +350,9 @@ impl<'s> Runner<'s> {
                 scales: &r.scales,
             }),
         };
-        let limited = record.limits.is_some_and(|l| l.active > 0);
-        let infeasible = record.limits.is_some_and(|l| l.infeasible);
-        self.rec.limits.steps_infeasible += usize::from(infeasible);
         let tau = &self.controller.output().tau;
-        self.rec.limits.push(model, &self.q, &self.qd, tau, limited);
+        let bounds = record.limits.as_ref();
+        self.rec.limits.push(model, &self.q, &self.qd, tau, bounds);
         self.rec.log.push(&record, sink);
     }
 

@@ -1,10 +1,12 @@
 //! The scene file: every section and field, with its default.
 //!
-//! Tasks and the controller section are passed on to the controller's own configuration
-//! types ([`crate::control`]); references to the trajectory types ([`crate::trajectory`]).
+//! Tasks and the controller section are the controller's own configuration types
+//! ([`crate::control`], in `controller_section.rs`); references the trajectory types
+//! ([`crate::trajectory`]).
 
 use serde::Deserialize;
 
+use super::controller_section::{ControllerSection, TaskSection};
 use super::Keyframe;
 use crate::model::MissingMeshes;
 use crate::sim::EngineConfig;
@@ -23,10 +25,11 @@ pub struct SceneFile {
     #[serde(default)]
     pub engine: EngineConfig,
     /// Controller kind and options: `kind = "priority"` (with `inverse`, `singular`) or
-    /// `"torque_level"`, plus `rank_tolerance` and `implicit_damping`.
-    pub controller: toml::Table,
+    /// `"torque_level"`, plus `rank_tolerance`, `implicit_damping`, `compensate_tau_msr` and
+    /// `[controller.limits]`.
+    pub controller: ControllerSection,
     /// Tasks in priority order: the controller's task fields plus a `reference` table.
-    pub tasks: Vec<toml::Table>,
+    pub tasks: Vec<TaskSection>,
     /// Where `τ_msr` comes from.
     #[serde(default)]
     pub tau_msr: MsrSection,
