@@ -389,7 +389,9 @@ fn avoidance(c: &mut Criterion) {
     let tau_msr = DVector::from_element(7, 0.3);
     let sim = avoidance_world(&model, &q);
     let mut ctl = Controller::new(&model, avoidance_config()).expect("config");
-    let pairs: Vec<(usize, usize)> = ctl.avoidance_pairs(1).expect("avoidance").collect();
+    let pairs: Vec<_> = (ctl.avoidance_pairs(1).expect("avoidance"))
+        .map(|(b, o)| (b, sim.obstacle_handle(o).expect("obstacle")))
+        .collect();
     assert_eq!(pairs.len(), 14);
     let mut prox = Proximity::new(&sim, &pairs).expect("proximity");
     prox.update(&sim).expect("distances");

@@ -70,7 +70,7 @@ fn press_step(
     data: &mut Data,
     st: &mut PressState,
     q0: &DVector<f64>,
-    o: usize,
+    o: ObstacleHandle,
     pressed: &Isometry3<f64>,
 ) {
     sim.read_state(&mut st.q, &mut st.qd).expect("read");
@@ -84,7 +84,7 @@ fn press_step(
 }
 
 /// Adds a coupled forearm and hand at `touching` (rigid, or soft with `compliance`) to `sim`
-/// and runs 1000 [`press_step`]s with its driver at `pressed`: the obstacle's index and the
+/// and runs 1000 [`press_step`]s with its driver at `pressed`: the obstacle's handle and the
 /// state, pressing.
 fn press_on(
     model: &RobotModel,
@@ -93,7 +93,7 @@ fn press_on(
     q0: &DVector<f64>,
     (touching, compliance): (Isometry3<f64>, Option<Compliance>),
     pressed: &Isometry3<f64>,
-) -> (usize, PressState) {
+) -> (ObstacleHandle, PressState) {
     let mode = ObstacleMode::Coupled(Coupling::default());
     let mut spec = ObstacleSpec::forearm_and_hand(touching, mode);
     spec.compliance = compliance;

@@ -20,8 +20,8 @@ use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::{Geometry, RobotModel};
 use nullspace::scene::{run, NoSink, Scene};
 use nullspace::sim::{
-    EngineConfig, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld, SOFT_MIN_SAMPLES,
-    SOFT_MIN_TEMPERATURE,
+    EngineConfig, ObstacleHandle, ObstacleMode, ObstacleShape, ObstacleSpec, Proximity, SimWorld,
+    SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE,
 };
 
 // ---------------------------------------------------------------- brute force geometry
@@ -162,6 +162,17 @@ fn random_pose(rng: &mut Rng, centre: Vector3<f64>, r: (f64, f64)) -> Isometry3<
 }
 
 /// A world with the LWR at `q` and the forearm-and-hand (capsule + box) at `pose`.
+/// The controller's avoidance pairs (body, obstacle number) with the obstacles' handles in
+/// `sim`.
+fn handles(
+    sim: &SimWorld,
+    pairs: impl Iterator<Item = (usize, usize)>,
+) -> Vec<(usize, ObstacleHandle)> {
+    pairs
+        .map(|(b, o)| (b, sim.obstacle_handle(o).unwrap()))
+        .collect()
+}
+
 fn world(model: &RobotModel, q: &DVector<f64>, spec: &ObstacleSpec) -> SimWorld {
     let mut sim = SimWorld::new(model, &EngineConfig::default()).unwrap();
     sim.add_obstacle(spec.clone()).unwrap();
@@ -184,7 +195,8 @@ fn distances_match_brute_force_for_every_shape_pair() {
         let pose = random_pose(&mut rng, data.o_p[near], (0.12, 0.3));
         let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
         let sim = world(&model, &q, &spec);
-        let pairs: Vec<(usize, usize)> = bodies.iter().map(|&b| (b, 0)).collect();
+        let ball = sim.obstacle_handle(0).unwrap();
+        let pairs: Vec<_> = bodies.iter().map(|&b| (b, ball)).collect();
         let mut prox = Proximity::new(&sim, &pairs).unwrap();
         prox.update(&sim).unwrap();
         let obstacle = parts(&spec, &pose);
@@ -277,7 +289,7 @@ fn the_row_jacobian_matches_finite_differences_of_the_soft_distance() {
         let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
         let mut sim = world(&model, &q, &spec);
         let mut c = Controller::new(&model, avoidance_config(10.0, 0.0)).unwrap();
-        let pairs: Vec<(usize, usize)> = c.avoidance_pairs(1).unwrap().collect();
+        let pairs = handles(&sim, c.avoidance_pairs(1).unwrap());
         let mut prox = Proximity::new(&sim, &pairs).unwrap();
         prox.update(&sim).unwrap();
         set_geometry(&mut c, &prox);
@@ -500,7 +512,7 @@ fn a_step_with_avoidance_allocates_nothing() {
     let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
     let sim = world(&model, &q, &spec);
     let mut c = Controller::new(&model, avoidance_config(0.5, 0.05)).unwrap();
-    let pairs: Vec<(usize, usize)> = c.avoidance_pairs(1).unwrap().collect();
+    let pairs = handles(&sim, c.avoidance_pairs(1).unwrap());
     let mut prox = Proximity::new(&sim, &pairs).unwrap();
     hold(&mut c, &model, &q);
     prox.update(&sim).unwrap();

@@ -280,8 +280,18 @@ fn ideal_contact_is_a_spring_at_the_point() {
 fn obstacle_input_is_checked() {
     let model = common::lwr();
     let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
-    assert!(sim.set_obstacle_driver(0, &Isometry3::identity()).is_err());
-    assert!(sim.obstacle_pose(3).is_err());
+    assert_eq!(sim.obstacle_handle(0), None, "no obstacle yet");
+    // The handle of another world's obstacle names none here (handles are not tied to
+    // their world, as Rapier's are not; an index past the obstacles is an error).
+    let mut other = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+    let at = Isometry3::translation(1.0, 0.0, 0.0);
+    let foreign = other
+        .add_obstacle(ObstacleSpec::forearm(at, ObstacleMode::Virtual))
+        .unwrap();
+    assert!(sim
+        .set_obstacle_driver(foreign, &Isometry3::identity())
+        .is_err());
+    assert!(sim.obstacle_pose(foreign).is_err());
     let o = sim
         .add_obstacle(ObstacleSpec::forearm_and_hand(
             Isometry3::translation(1.0, 0.0, 0.0),

@@ -86,8 +86,11 @@ fn assert_same(what: &str, shape: &ObstacleShape, pose: &Isometry3<f64>, c: &Col
 /// Every part of every recorded obstacle against the engine's collider of that part.
 fn assert_recording_is_engine(obstacles: &[Obstacle], snapshot: &Snapshot, sim: &SimWorld) {
     assert_eq!(snapshot.obstacles.len(), obstacles.len());
-    for (i, (o, frame)) in obstacles.iter().zip(&snapshot.obstacles).enumerate() {
-        let handles = sim.obstacle_colliders(i).unwrap();
+    for (h, (o, frame)) in sim
+        .obstacle_handles()
+        .zip(obstacles.iter().zip(&snapshot.obstacles))
+    {
+        let handles = sim.obstacle_colliders(h).unwrap();
         assert_eq!(
             handles.len(),
             o.parts.len(),
@@ -316,8 +319,8 @@ fn the_rrd_draws_the_engine_colliders() {
             let t = sink.last.0.as_ref().unwrap().t;
             let sim = runner.sim();
             let mut parts = Vec::new();
-            for (i, o) in obstacles.iter().enumerate() {
-                for (part, h) in o.parts.iter().zip(sim.obstacle_colliders(i).unwrap()) {
+            for (oh, o) in sim.obstacle_handles().zip(&obstacles) {
+                for (part, h) in o.parts.iter().zip(sim.obstacle_colliders(oh).unwrap()) {
                     let c = &sim.physics().colliders[*h];
                     parts.push((
                         format!("/{}", o.part_entity(part)),

@@ -16,7 +16,7 @@ use rapier3d_f64::parry::query;
 
 /// The deepest penetration between the colliders of obstacle `o` and the robot's colliders,
 /// by parry's contact query at the current poses (independent of the manifolds).
-fn penetration_by_query(sim: &SimWorld, o: usize) -> f64 {
+fn penetration_by_query(sim: &SimWorld, o: ObstacleHandle) -> f64 {
     let world = sim.physics();
     let mut deepest: f64 = 0.0;
     for &oh in sim.obstacle_colliders(o).unwrap() {
@@ -44,7 +44,7 @@ struct Setup(
     Data,
     DVector<f64>,
     Vector3<f64>,
-    usize,
+    ObstacleHandle,
 );
 
 fn forearm_on_link4(hand: bool, soft: Option<Compliance>) -> Setup {

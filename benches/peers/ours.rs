@@ -270,12 +270,13 @@ fn engine(urdf: &str, tool: &str, steps: usize, passes: usize) -> Res<()> {
 
     // Kernel `engine`: a computed-torque PD holds q0 (not timed), the engine step is.
     let (mut sim, pressed) = press_world(&model, &mut data, &q0, 0.01)?;
+    let forearm = sim.obstacle_handle(0).ok_or("no forearm")?;
     let mut pd_step = |sim: &mut SimWorld, data: &mut Data, timed: bool| -> Res<u128> {
         sim.read_state(&mut q, &mut qd)?;
         crba(&model, data, &q);
         nonlinear_effects(&model, data, &q, &qd);
         let tau = &data.m * ((&q0 - &q) * 400.0 - &qd * 40.0) + &data.nle;
-        sim.set_obstacle_driver(0, &pressed)?;
+        sim.set_obstacle_driver(forearm, &pressed)?;
         let t0 = Instant::now();
         sim.apply_joint_torques(&tau)?;
         sim.step()?;
@@ -307,6 +308,7 @@ fn engine(urdf: &str, tool: &str, steps: usize, passes: usize) -> Res<()> {
     // Link 4 yields to the press (the posture is a PD in the pose task's null space), and
     // the driver follows it 1 cm below touch (not timed), so that the contact lasts.
     let (mut sim, _) = press_world(&model, &mut data, &q0, 0.01)?;
+    let forearm = sim.obstacle_handle(0).ok_or("no forearm")?;
     let mut c = Controller::new(&model, pose_posture(tool))?;
     let pose = tool_pose(&model, &mut data, &q0);
     set_targets(&mut c, &pose, &q0)?;
@@ -314,7 +316,7 @@ fn engine(urdf: &str, tool: &str, steps: usize, passes: usize) -> Res<()> {
     let mut whole = |sim: &mut SimWorld| -> Res<u128> {
         let top = sim.link_pose(4)? * Point3::new(0.0, 0.0, 0.095);
         let driver = Translation3::new(top.x, top.y - 0.15, top.z + 0.065 + 0.03);
-        sim.set_obstacle_driver(0, &Isometry3::from_parts(driver, rot))?;
+        sim.set_obstacle_driver(forearm, &Isometry3::from_parts(driver, rot))?;
         let t0 = Instant::now();
         sim.read_state(&mut q, &mut qd)?;
         let out = c.step(&model, &q, &qd, &zero)?;

@@ -11,7 +11,7 @@ use super::sink::RunSink;
 use crate::control::Controller;
 use crate::record::TaskStatus;
 use crate::record::{EventKind, Exceeded, SafetyMonitor};
-use crate::sim::SimWorld;
+use crate::sim::{ObstacleHandle, SimWorld};
 
 /// What the events compare each step with: the state of the step before.
 pub(super) struct Events {
@@ -185,8 +185,9 @@ pub(super) fn safety_figures(
     rec: &mut Log,
     sink: &mut dyn RunSink,
 ) {
-    for i in 0..sim.num_obstacles() {
-        let (force, pressure) = obstacle_load(sim, i);
+    for h in sim.obstacle_handles() {
+        let i = h.index();
+        let (force, pressure) = obstacle_load(sim, h);
         let exceeded = monitor.push(i, (t, dt), force, pressure);
         for e in exceeded.into_iter().flatten() {
             let text = monitor
@@ -197,10 +198,10 @@ pub(super) fn safety_figures(
     }
 }
 
-/// Obstacle `i`'s total contact force on the robot (N) and the largest pressure of its soft
+/// Obstacle `h`'s total contact force on the robot (N) and the largest pressure of its soft
 /// patches (N/cm², [`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)), if any.
-fn obstacle_load(sim: &SimWorld, i: usize) -> (f64, Option<f64>) {
-    let of = |o: Option<usize>| o == Some(i);
+fn obstacle_load(sim: &SimWorld, h: ObstacleHandle) -> (f64, Option<f64>) {
+    let of = |o: Option<ObstacleHandle>| o == Some(h);
     let contacts = sim.contacts().iter().filter(|c| of(c.obstacle));
     let force = contacts.map(|c| c.force).sum::<Vector3<f64>>().norm();
     let pressure = sim

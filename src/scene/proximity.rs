@@ -113,12 +113,13 @@ impl ProximityStage {
         let Some(layout) = Layout::of(scene, controller) else {
             return Ok(None);
         };
-        let obstacle = |name: &str| scene.file.obstacles.iter().position(|o| o.name == name);
         let mut pairs = Vec::with_capacity(layout.pairs.len());
         for &(b, slot) in &layout.pairs {
             let name = &layout.names[slot];
-            let i = obstacle(name).ok_or_else(|| format!("no obstacle named '{name}'"))?;
-            pairs.push((b, i));
+            let h = sim
+                .obstacle_named(name)
+                .ok_or_else(|| format!("no obstacle named '{name}'"))?;
+            pairs.push((b, h));
         }
         let prox = Proximity::new(sim, &pairs).map_err(|e| format!("avoidance: {e}"))?;
         let o = layout.names.len();

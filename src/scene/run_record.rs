@@ -108,9 +108,10 @@ impl RunRecord {
             .bodies
             .extend((0..=data.nv()).map(|i| data.body_pose(i)));
         snapshot.obstacles.clear();
-        snapshot
-            .obstacles
-            .extend((0..sim.num_obstacles()).filter_map(|i| sim.obstacle_pose(i).ok()));
+        snapshot.obstacles.extend(
+            sim.obstacle_handles()
+                .filter_map(|h| sim.obstacle_pose(h).ok()),
+        );
         snapshot.contacts.clear();
         match contact {
             ContactModel::Ideal => snapshot.contacts.extend(

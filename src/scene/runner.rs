@@ -263,8 +263,8 @@ impl<'s> Runner<'s> {
 
     /// Moves every obstacle's driver to its path's pose at `t`.
     fn drive_obstacles(&mut self, t: f64) -> Result<(), RunError> {
-        for (i, path) in self.scene.paths.iter().enumerate() {
-            if let Err(e) = self.sim.set_obstacle_driver(i, &path.at(t).0) {
+        for (h, path) in self.sim.obstacle_handles().zip(&self.scene.paths) {
+            if let Err(e) = self.sim.set_obstacle_driver(h, &path.at(t).0) {
                 return Err(step_cause(self.scene, t, "", e));
             }
         }

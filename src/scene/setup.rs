@@ -39,7 +39,7 @@ pub(super) fn build_engine(scene: &Scene) -> Result<SimWorld, RunError> {
             .map_err(|e| setup_cause(scene, &format!("obstacle '{name}'"), e))?;
     }
     if file.contact.model == ContactModel::Ideal {
-        sim.set_ideal_contact(Some(ideal_contact(scene)?))
+        sim.set_ideal_contact(Some(ideal_contact(scene, &sim)?))
             .map_err(|e| setup_cause(scene, "contact", e))?;
     }
     sim.set_state(&scene.q0, &scene.qd0)
@@ -55,18 +55,15 @@ pub fn scene_engine(scene: &Scene) -> Result<SimWorld, RunError> {
     build_engine(scene)
 }
 
-/// The ideal contact of `scene`: its `contact.obstacle` (the first when unnamed) against
-/// `contact.point`, at the contact stiffness.
-pub(super) fn ideal_contact(scene: &Scene) -> Result<IdealContact, RunError> {
+/// The ideal contact of `scene` in `sim`: its `contact.obstacle` (the first when unnamed)
+/// against `contact.point`, at the contact stiffness.
+pub(super) fn ideal_contact(scene: &Scene, sim: &SimWorld) -> Result<IdealContact, RunError> {
     let (model, file) = (&scene.model, &scene.file);
     let obstacle = match &file.contact.obstacle {
-        Some(o) => file
-            .obstacles
-            .iter()
-            .position(|x| &x.name == o)
-            .unwrap_or(0),
-        None => 0,
-    };
+        Some(o) => sim.obstacle_named(o),
+        None => sim.obstacle_handles().next(),
+    }
+    .ok_or_else(|| setup_error(scene, "contact.obstacle: no such obstacle".into()))?;
     let frame = model
         .frame_id(&file.contact.point.frame)
         .ok_or_else(|| setup_error(scene, "contact.point.frame: unknown frame".into()))?;

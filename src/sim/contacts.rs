@@ -5,6 +5,7 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rapier3d_f64::prelude::{ColliderHandle, ContactData, ContactPair, PhysicsWorld};
 
 use super::convert::to_na;
+use super::obstacle_handle::ObstacleHandle;
 use super::obstacle_set::Obstacles;
 use crate::dynamics::{point_jacobian, Data};
 use crate::model::{LinkPoint, RobotModel};
@@ -39,8 +40,8 @@ pub struct LinkContact {
     pub collider: ColliderHandle,
     /// The other collider.
     pub other: ColliderHandle,
-    /// Index of the obstacle the other collider belongs to, if it is one.
-    pub obstacle: Option<usize>,
+    /// The obstacle the other collider belongs to, if it is one.
+    pub obstacle: Option<ObstacleHandle>,
 }
 
 /// Rotates `v` about the unit axis `d` by the angle `a` (Rodrigues; `v ⟂ d`).

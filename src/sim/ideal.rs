@@ -3,6 +3,7 @@
 
 use nalgebra::{DVector, Isometry3, Vector3};
 
+use super::obstacle_handle::ObstacleHandle;
 use super::obstacle_set::Obstacle;
 use super::shape::ObstacleShape;
 use crate::model::LinkPoint;
@@ -13,9 +14,8 @@ use crate::model::LinkPoint;
 /// ([`SimWorld::set_ideal_contact`](super::SimWorld::set_ideal_contact)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IdealContact {
-    /// Index of the obstacle (of [`ObstacleMode::Virtual`](super::ObstacleMode::Virtual)
-    /// normally).
-    pub obstacle: usize,
+    /// The obstacle (of [`ObstacleMode::Virtual`](super::ObstacleMode::Virtual) normally).
+    pub obstacle: ObstacleHandle,
     /// The robot point (e.g. the joint-4 origin: body 4, offset 0).
     pub point: LinkPoint,
     /// Contact stiffness `k` (N/m); the paper's 1000.

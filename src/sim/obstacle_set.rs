@@ -13,6 +13,7 @@ use rapier3d_f64::prelude::{
 use super::convert::{pose_to_glam, pose_to_na, to_glam, to_na};
 use super::groups::obstacle_groups;
 use super::obstacle::{Compliance, ObstacleMode, ObstacleSpec};
+use super::obstacle_handle::ObstacleHandle;
 use super::SimError;
 
 /// An obstacle in the world.
@@ -43,7 +44,7 @@ pub(crate) struct Obstacles {
     list: Vec<Obstacle>,
     /// The obstacle of each obstacle collider, filled as they are added (the contact
     /// readers look every robot–obstacle pair up each step).
-    by_collider: HashMap<ColliderHandle, usize>,
+    by_collider: HashMap<ColliderHandle, ObstacleHandle>,
 }
 
 impl Obstacles {
@@ -52,9 +53,14 @@ impl Obstacles {
         self.list.len()
     }
 
-    /// Obstacle `i`.
-    pub(crate) fn get(&self, i: usize) -> Result<&Obstacle, SimError> {
-        self.list.get(i).ok_or(SimError::NoSuchObstacle(i))
+    /// The handle of every obstacle, in the order they were added.
+    pub(crate) fn handles(&self) -> impl Iterator<Item = ObstacleHandle> + use<> {
+        (0..self.list.len()).map(ObstacleHandle)
+    }
+
+    /// Obstacle `h`.
+    pub(crate) fn get(&self, h: ObstacleHandle) -> Result<&Obstacle, SimError> {
+        self.list.get(h.0).ok_or(SimError::NoSuchObstacle(h.0))
     }
 
     /// Whether any obstacle has soft-tissue contact.
@@ -62,26 +68,26 @@ impl Obstacles {
         self.list.iter().any(|o| o.spec.compliance.is_some())
     }
 
-    /// The compliance of obstacle `i`, if it has soft-tissue contact.
-    pub(crate) fn compliance(&self, i: usize) -> Option<Compliance> {
-        self.list.get(i).and_then(|o| o.spec.compliance)
+    /// The compliance of obstacle `h`, if it has soft-tissue contact.
+    pub(crate) fn compliance(&self, h: ObstacleHandle) -> Option<Compliance> {
+        self.list.get(h.0).and_then(|o| o.spec.compliance)
     }
 
-    /// The index of the obstacle collider `h` belongs to, if any.
-    pub(crate) fn of_collider(&self, h: ColliderHandle) -> Option<usize> {
+    /// The obstacle collider `h` belongs to, if any.
+    pub(crate) fn of_collider(&self, h: ColliderHandle) -> Option<ObstacleHandle> {
         self.by_collider.get(&h).copied()
     }
 
     /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
     /// collider per part (of `friction`), placed relative to the body as the part is in the
-    /// obstacle frame; returns its index.
+    /// obstacle frame; returns its handle.
     pub(crate) fn add(
         &mut self,
         spec: ObstacleSpec,
         bodies: &mut RigidBodySet,
         colliders: &mut ColliderSet,
         friction: f64,
-    ) -> Result<usize, SimError> {
+    ) -> Result<ObstacleHandle, SimError> {
         spec.validate()?;
         let body = bodies.insert(obstacle_body(&spec));
         let groups = match spec.mode {
@@ -115,8 +121,9 @@ impl Obstacles {
             .max_element();
         let (k, c, k_rot, c_rot) = coupling_constants(&spec.mode, m, i_max);
         let driver = spec.pose;
-        let index = self.list.len();
-        self.by_collider.extend(handles.iter().map(|&h| (h, index)));
+        let handle = ObstacleHandle(self.list.len());
+        self.by_collider
+            .extend(handles.iter().map(|&h| (h, handle)));
         self.list.push(Obstacle {
             spec,
             body,
@@ -130,18 +137,21 @@ impl Obstacles {
             force: Vector3::zeros(),
             torque: Vector3::zeros(),
         });
-        Ok(index)
+        Ok(handle)
     }
 
-    /// Sets the driver pose of obstacle `i` for the next step; a virtual obstacle's body
+    /// Sets the driver pose of obstacle `h` for the next step; a virtual obstacle's body
     /// moves there exactly during the step.
     pub(crate) fn set_driver(
         &mut self,
-        i: usize,
+        h: ObstacleHandle,
         pose: &Isometry3<f64>,
         bodies: &mut RigidBodySet,
     ) -> Result<(), SimError> {
-        let o = self.list.get_mut(i).ok_or(SimError::NoSuchObstacle(i))?;
+        let o = self
+            .list
+            .get_mut(h.0)
+            .ok_or(SimError::NoSuchObstacle(h.0))?;
         o.driver_prev = o.driver;
         o.driver = *pose;
         if o.spec.mode == ObstacleMode::Virtual {

@@ -27,6 +27,7 @@ use rapier3d_f64::parry::shape::{Cuboid, Cylinder, Segment, Shape, SupportMap};
 use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
 
 use super::convert::to_na;
+use super::obstacle_handle::ObstacleHandle;
 use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};
 use super::world::SimWorld;
 use super::SimError;
@@ -44,8 +45,8 @@ const GJK_MARGIN: f64 = 1e3;
 pub struct LinkObstacleDistance {
     /// Body index of the link (1 = the first moving link).
     pub body: usize,
-    /// Obstacle index (0-based, the order of [`SimWorld::add_obstacle`]).
-    pub obstacle: usize,
+    /// The obstacle.
+    pub obstacle: ObstacleHandle,
     /// The obstacle's part nearest the link (0-based, the order of its spec's parts).
     pub part: usize,
     /// Signed distance (m): > 0 apart, < 0 penetrating.
@@ -168,9 +169,9 @@ struct Pair {
 /// let ball = ObstacleSpec::new("ball", ObstacleMode::Virtual)
 ///     .part(ObstaclePart::sphere("ball", 0.05))
 ///     .pose(Isometry3::translation(0.5, 0.0, 0.2));
-/// sim.add_obstacle(ball)?;
+/// let ball = sim.add_obstacle(ball)?;
 /// sim.set_state(&DVector::zeros(7), &DVector::zeros(7))?;
-/// let mut prox = Proximity::new(&sim, &[(1, 0), (4, 0)])?;
+/// let mut prox = Proximity::new(&sim, &[(1, ball), (4, ball)])?;
 /// prox.update(&sim)?;
 /// // Link 1 is the vertical capsule of radius 6.5 cm about the z axis, z from 0.162 to 0.262 m.
 /// let d = prox.pairs()[0].distance;
@@ -184,10 +185,10 @@ pub struct Proximity {
 }
 
 impl Proximity {
-    /// The queries of `pairs` (body index, obstacle index) in `sim`: every collider of the
+    /// The queries of `pairs` (body index, obstacle) in `sim`: every collider of the
     /// body against every part of the obstacle. Errors for a body without a collider, an
     /// unknown obstacle or a shape that is not a ball, capsule, box or cylinder.
-    pub fn new(sim: &SimWorld, pairs: &[(usize, usize)]) -> Result<Self, SimError> {
+    pub fn new(sim: &SimWorld, pairs: &[(usize, ObstacleHandle)]) -> Result<Self, SimError> {
         let colliders = &sim.physics().colliders;
         let shape = |h: ColliderHandle| {
             colliders
