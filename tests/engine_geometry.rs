@@ -86,8 +86,11 @@ fn assert_same(what: &str, shape: &ObstacleShape, pose: &Isometry3<f64>, c: &Col
 /// Every part of every recorded obstacle against the engine's collider of that part.
 fn assert_recording_is_engine(obstacles: &[Obstacle], snapshot: &Snapshot, sim: &SimWorld) {
     assert_eq!(snapshot.obstacles.len(), obstacles.len());
-    for (i, (o, frame)) in obstacles.iter().zip(&snapshot.obstacles).enumerate() {
-        let handles = sim.obstacle_colliders(i).unwrap();
+    for (h, (o, frame)) in sim
+        .obstacle_handles()
+        .zip(obstacles.iter().zip(&snapshot.obstacles))
+    {
+        let handles = sim.obstacle_colliders(h).unwrap();
         assert_eq!(
             handles.len(),
             o.parts.len(),
@@ -120,7 +123,7 @@ fn recorded_obstacles_are_the_engine_colliders_while_they_move() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 2000 == 0 {
+        if k.is_multiple_of(2000) {
             let snap = sink.0.as_ref().expect("a snapshot at this step");
             assert_eq!(snap.t, k as f64 * scene.file.engine.dt);
             assert_recording_is_engine(&obstacles, snap, runner.sim());
@@ -153,7 +156,7 @@ fn ideal_contact_scene_draws_its_virtual_forearm() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 3000 == 0 {
+        if k.is_multiple_of(3000) {
             assert_recording_is_engine(&obstacles, sink.0.as_ref().unwrap(), runner.sim());
         }
     }
@@ -312,12 +315,12 @@ fn the_rrd_draws_the_engine_colliders() {
     while !runner.is_done() {
         let k = runner.steps_taken();
         runner.step(&mut sink).unwrap();
-        if k % 3000 == 0 {
+        if k.is_multiple_of(3000) {
             let t = sink.last.0.as_ref().unwrap().t;
             let sim = runner.sim();
             let mut parts = Vec::new();
-            for (i, o) in obstacles.iter().enumerate() {
-                for (part, h) in o.parts.iter().zip(sim.obstacle_colliders(i).unwrap()) {
+            for (oh, o) in sim.obstacle_handles().zip(&obstacles) {
+                for (part, h) in o.parts.iter().zip(sim.obstacle_colliders(oh).unwrap()) {
                     let c = &sim.physics().colliders[*h];
                     parts.push((
                         format!("/{}", o.part_entity(part)),

@@ -5,8 +5,8 @@ use nalgebra::{DMatrix, DVector, Vector3};
 use rapier3d_f64::prelude::{ColliderHandle, ContactData, ContactPair, PhysicsWorld};
 
 use super::convert::to_na;
-use super::obstacles::Obstacles;
-use super::soft::SoftContacts;
+use super::obstacle_handle::ObstacleHandle;
+use super::obstacle_set::Obstacles;
 use crate::dynamics::{point_jacobian, Data};
 use crate::model::{LinkPoint, RobotModel};
 
@@ -40,8 +40,8 @@ pub struct LinkContact {
     pub collider: ColliderHandle,
     /// The other collider.
     pub other: ColliderHandle,
-    /// Index of the obstacle the other collider belongs to, if it is one.
-    pub obstacle: Option<usize>,
+    /// The obstacle the other collider belongs to, if it is one.
+    pub obstacle: Option<ObstacleHandle>,
 }
 
 /// Rotates `v` about the unit axis `d` by the angle `a` (Rodrigues; `v ⟂ d`).
@@ -193,14 +193,6 @@ impl LinkContacts {
                     });
                 }
             }
-        }
-    }
-
-    /// Appends the soft-tissue patches of the step (their forces were not solver impulses).
-    pub(crate) fn extend_soft(&mut self, soft: &SoftContacts) {
-        self.dropped += soft.dropped;
-        for s in &soft.list {
-            self.push(s.contact);
         }
     }
 }
