@@ -142,6 +142,14 @@ pub struct TaskSection {
     /// The reference of the task's kind; absent: hold where the robot starts.
     #[serde(default)]
     pub reference: Option<toml::Value>,
+    /// Whether the task is in the stack at the start (default true); an inactive task waits
+    /// for an `insert` event (`[[events]]`).
+    #[serde(default = "active_by_default")]
+    pub active: bool,
+}
+
+fn active_by_default() -> bool {
+    true
 }
 
 impl TaskSection {
@@ -152,6 +160,7 @@ impl TaskSection {
         let mut task = TaskConfig {
             name: self.name.clone(),
             kind: self.kind.clone(),
+            active: self.active,
         };
         let (joints, key) = match &mut task.kind {
             TaskKind::Joints { joints, .. } => (joints, "joints"),
