@@ -47,7 +47,16 @@ pub(crate) struct Transition {
     pub duration: f64,
 }
 
+/// A transition is over when its clock is within this share of its duration of the end (the
+/// clock adds the period each step, which does not sum to the duration exactly).
+pub(crate) const END_TOLERANCE: f64 = 1e-9;
+
 impl Transition {
+    /// Whether it has run its duration.
+    pub fn is_over(&self) -> bool {
+        self.elapsed + END_TOLERANCE * self.duration >= self.duration
+    }
+
     /// `S(t/T)`, the quintic smoothstep `x³(10 − 15x + 6x²)` (C², flat at both ends).
     pub fn progress(&self) -> f64 {
         smoothstep(self.elapsed / self.duration)

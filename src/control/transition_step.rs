@@ -5,7 +5,7 @@
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::priority::{self, StepInput};
-use super::stack::{smoothstep, Change, Stack};
+use super::stack::{smoothstep, Change, Stack, END_TOLERANCE};
 use super::task::{Shape, TaskData};
 use super::{torque_level, ControlError};
 
@@ -21,7 +21,7 @@ pub(crate) fn update_gains(cd: &mut ControllerData, stack: &mut Stack) {
             g.kp[i] = (1.0 - s) * change.from_kp[i] + s * change.to_kp[i];
             g.kd[i] = (1.0 - s) * change.from_kd[i] + s * change.to_kd[i];
         }
-        if elapsed >= duration {
+        if elapsed + END_TOLERANCE * duration >= duration {
             change.timing = None;
         }
     }
@@ -33,7 +33,7 @@ pub(crate) fn update_order(stack: &mut Stack) {
     let Some(tr) = stack.transition else {
         return;
     };
-    if tr.elapsed < tr.duration {
+    if !tr.is_over() {
         if let Change::Insert(k) | Change::Remove(k) = tr.change {
             stack.activation[k] = tr.weight();
         }
@@ -54,7 +54,8 @@ pub(crate) fn update_order(stack: &mut Stack) {
 /// Stage *resolve*: the hierarchy over the current order; during a transition first over
 /// the order `A`, then over `B` with every rising task asking its intermediate desired
 /// acceleration `w ẍ_c + (1 − w)(J q̈_A + J̇ q̇)` (an inserted or removed avoidance task
-/// fades its activations by `w` instead).
+/// fades its activations by `w` instead, an inserted or removed null-space impedance — the
+/// last level, with its own law — its share of `q̈`).
 pub(crate) fn resolve_stack(
     cm: &ControllerModel,
     cd: &mut ControllerData,
@@ -65,10 +66,14 @@ pub(crate) fn resolve_stack(
     if let Some(tr) = stack.transition {
         let w = tr.weight();
         let faded = match tr.change {
-            Change::Insert(k) | Change::Remove(k) if cm.tasks[k].shape() == Shape::Avoidance => {
-                fade(&mut cd.tasks[k], w);
-                Some(k)
-            }
+            Change::Insert(k) | Change::Remove(k) => match cm.tasks[k].shape() {
+                Shape::Avoidance => {
+                    fade(&mut cd.tasks[k], w);
+                    Some(k)
+                }
+                Shape::Impedance(_) => Some(k),
+                _ => None,
+            },
             _ => None,
         };
         resolve_order(cm, cd, &stack.before, x)?;
@@ -79,7 +84,19 @@ pub(crate) fn resolve_stack(
             }
         }
     }
-    resolve_order(cm, cd, &stack.order, x)
+    resolve_order(cm, cd, &stack.order, x)?;
+    // An impedance inserted or removed (the last level, its own law): its share faded by `w`.
+    if let Some(tr) = stack.transition {
+        if let Change::Insert(k) | Change::Remove(k) = tr.change {
+            if matches!(cm.tasks[k].shape(), Shape::Impedance(_)) {
+                let w = tr.weight();
+                let td = &mut cd.tasks[k];
+                cd.qdd.axpy(-(1.0 - w), &td.qdd, 1.0);
+                td.qdd *= w;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The hierarchy over `order`: the acceleration level (Eq. 14–17) or the torque level (47).

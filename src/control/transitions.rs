@@ -210,7 +210,9 @@ impl Controller {
 
     /// A change of `task` may start: it exists, the stack takes transitions, none is under
     /// way, the duration is valid.
-    fn can_change(&self, task: usize, duration: f64) -> Result<(), ControlError> {
+    fn can_change(&mut self, task: usize, duration: f64) -> Result<(), ControlError> {
+        // A transition that has run its duration ends before the next one starts.
+        super::transition_step::update_order(&mut self.stack);
         if task >= self.model.tasks.len() {
             return Err(ControlError::NoSuchTask(task));
         }

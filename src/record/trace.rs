@@ -100,6 +100,13 @@ pub enum EventKind {
     LimitExceeded(usize),
     /// What the model or the engine could not represent (at the start of the run).
     Warning,
+    /// A change of the task stack started (`[[events]]`).
+    TransitionStart,
+    /// A change of the task stack ended.
+    TransitionEnd,
+    /// The task stack's order now (`stack: 1 tool, 2 elbow (0.40), …`): the recording shows
+    /// it as its `stack` document.
+    Stack,
 }
 
 /// A timed event with its message.

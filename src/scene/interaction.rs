@@ -3,8 +3,52 @@
 
 use nalgebra::{DVector, Vector3};
 
-use super::schema::ContactModel;
+use super::schema::{ContactModel, MsrSource};
+use crate::estimation::{MomentumObserver, ObserverError};
+use crate::model::RobotModel;
+use crate::sensing::Sensors;
 use crate::sim::SimWorld;
+
+/// Where `τ_msr` comes from in a step: the scene's source, the sensors of `[sensing]` (with
+/// the true state's kinematics), the observer (with whether to update it: not at the first
+/// step).
+pub(super) type MsrInput<'a> = (
+    MsrSource,
+    &'a mut Option<(Sensors, crate::dynamics::Data)>,
+    Option<(&'a mut MomentumObserver, bool)>,
+);
+
+/// `τ_msr` of step `k` into `torques`: zero, the true `τ_ext` of step `k−1` (ideal sensor,
+/// through the joint-torque sensor of `[sensing]` when there is one), or the observer's
+/// residual after its update with the torque of step `k−1` at the measured `q_k, q̇_k`
+/// (`q`, `qd`: the true state).
+pub(super) fn measure_tau_msr(
+    (source, sensing, observer): MsrInput<'_>,
+    torques: &mut Torques,
+    (model, q, qd): (&RobotModel, &DVector<f64>, &DVector<f64>),
+    dt: f64,
+) -> Result<(), ObserverError> {
+    match source {
+        MsrSource::None => torques.tau_msr.fill(0.0),
+        MsrSource::Ideal => match sensing.as_mut() {
+            Some((sensors, _)) => {
+                sensors.measure_tau(&torques.tau_ext_prev);
+                torques.tau_msr.copy_from(sensors.tau_msr());
+            }
+            None => torques.tau_msr.copy_from(&torques.tau_ext_prev),
+        },
+        MsrSource::Observer => {
+            if let Some((obs, update)) = observer {
+                if update {
+                    let (q, qd) = super::setup::measured(sensing, q, qd);
+                    obs.update(model, q, qd, &torques.tau_prev, dt)?;
+                }
+                torques.tau_msr.copy_from(obs.residual());
+            }
+        }
+    }
+    Ok(())
+}
 
 /// The contact of one step: the total force on the robot (N, world) and whether any acts.
 pub(super) struct Contact {

@@ -200,8 +200,12 @@ impl Scene {
         // Build the controller once, so that every gain and task is checked here and an error
         // names its field in the file.
         let control_model = controller_model.as_ref().unwrap_or(&model);
-        let built = build_controller(control_model, &controller, limits.as_ref(), &scene.engine)
-            .map_err(|e| controller_error(&file, e))?;
+        let mut built =
+            build_controller(control_model, &controller, limits.as_ref(), &scene.engine)
+                .map_err(|e| controller_error(&file, e))?;
+        let built_first = built.clone();
+        let stack_events =
+            super::stack_events::stack_events(&scene, &controller, &mut built, &file)?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
         super::obstacle_specs::check_soft_contact(&scene, &file)?;
@@ -220,13 +224,18 @@ impl Scene {
             references,
             paths,
             extra_columns: Vec::new(),
+            stack_events,
         }
-        .with_extra_columns(&built))
+        .with_extra_columns(&built_first))
     }
 
     /// The scene with its [`Scene::extra_columns`] filled, from its controller as built.
     fn with_extra_columns(mut self, controller: &Controller) -> Self {
         self.extra_columns = super::proximity::proximity_columns(&self, controller);
+        if !self.stack_events.is_empty() {
+            let columns = super::stack_stage::stack_columns(self.controller.tasks.len());
+            self.extra_columns.extend(columns);
+        }
         self
     }
 }

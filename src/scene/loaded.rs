@@ -65,8 +65,11 @@ pub struct Scene {
     /// One driver path per obstacle.
     pub paths: Vec<KeyframePath>,
     /// The extra trace columns of the run (the avoidance task's distances and activations,
-    /// or `[recording] clearance`'s distances; empty for none), after the standard ones.
+    /// or `[recording] clearance`'s distances; with `[[events]]`, each task's level and
+    /// activation; empty for none), after the standard ones.
     pub extra_columns: Vec<String>,
+    /// The changes of the stack (`[[events]]`), resolved and checked, in time order.
+    pub stack_events: Vec<super::stack_events::StackEvent>,
 }
 
 /// `x > 0` and finite (false for NaN).
@@ -95,6 +98,16 @@ impl Scene {
         }
     }
 
+    /// Each task's label: its name, or `task k` (1-based) for an unnamed one.
+    pub fn task_labels(&self) -> Vec<String> {
+        let tasks = &self.controller.tasks;
+        let label = |(k, t): (usize, &crate::control::TaskConfig)| match t.name.as_str() {
+            "" => format!("task {}", k + 1),
+            name => name.to_string(),
+        };
+        tasks.iter().enumerate().map(label).collect()
+    }
+
     /// The controller of this scene: its configuration, with its `[controller.limits]`, on
     /// [`Scene::control_model`].
     pub fn build_controller(&self) -> Result<Controller, ControlError> {
@@ -116,6 +129,9 @@ pub(super) fn build_controller(
             let period = ControlPeriod::new(engine.dt, engine.substeps)?;
             Controller::with_limits(model, config.clone(), l, period)
         }
-        None => Controller::new(model, config.clone()),
+        None => {
+            let period = ControlPeriod::new(engine.dt, engine.substeps)?;
+            Controller::with_period(model, config.clone(), period)
+        }
     }
 }

@@ -27,6 +27,8 @@ mod schema;
 mod sensing_check;
 mod setup;
 mod sink;
+mod stack_events;
+mod stack_stage;
 
 pub use check::check;
 pub use controller_section::{ControllerChoice, ControllerSection, TaskSection};
@@ -48,3 +50,5 @@ pub use schema::{
 };
 pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};
+pub use stack_events::{Action, EventSection, StackChange, StackEvent};
+pub use stack_stage::stack_columns;

@@ -10,14 +10,14 @@ use std::time::Instant;
 use nalgebra::{DVector, Rotation3, Vector3};
 
 use super::events::{safety_figures, Events};
-use super::interaction::{true_interaction, Contact, Torques};
+use super::interaction::{measure_tau_msr, true_interaction, Contact, Torques};
 use super::loaded::Scene;
 use super::options::RunOptions;
 use super::proximity::ProximityStage;
 use super::references::References;
 use super::run_error::{setup_cause, setup_error, step_cause, step_error, RunError};
 use super::run_record::RunRecord;
-use super::schema::MsrSource;
+use super::stack_stage::StackStage;
 use super::setup::{
     build_engine, build_observer, build_sensing, commanded_torque, measured, run_steps, runaway,
     safety_monitor, singular_region, true_kinematics,
@@ -71,6 +71,8 @@ pub struct Runner<'s> {
     safety: Option<SafetyMonitor>,
     /// Link–obstacle distances, for the avoidance task and the record (when configured).
     proximity: Option<ProximityStage>,
+    /// The changes of the task stack (`[[events]]`), when the scene has some.
+    stack: Option<StackStage>,
     events: Events,
     rec: RunRecord,
 }
@@ -101,6 +103,8 @@ impl<'s> Runner<'s> {
         let sensing = build_sensing(scene)?;
         let proximity =
             ProximityStage::new(scene, &sim, &controller).map_err(|m| setup_error(scene, m))?;
+        let extra = proximity.as_ref().map_or(0, |p| p.values().len());
+        let stack = StackStage::new(&scene.stack_events, scene.task_labels(), extra);
         Ok(Self {
             scene,
             wall,
@@ -117,6 +121,7 @@ impl<'s> Runner<'s> {
             sensing,
             safety: safety_monitor(scene),
             proximity,
+            stack,
             events: Events::new(n, singular_region(scene)),
             rec: RunRecord::new(scene, steps, dt, options.keep_trace),
         })
@@ -175,7 +180,17 @@ impl<'s> Runner<'s> {
             .refs
             .set(t, &self.scene.model, &mut self.controller)
             .map_err(|cause| step_cause(self.scene, t, "", cause))?;
+        if let Some(stage) = self.stack.as_mut() {
+            let (c, log) = (&mut self.controller, &mut self.rec.log);
+            let started = stage.start((t, self.dt), c, log, sink);
+            started.map_err(|m| step_error(self.scene, t, m))?;
+        }
         self.control(t)?;
+        if let Some(stage) = self.stack.as_mut() {
+            let values = self.proximity.as_ref().map_or(&[][..], |p| p.values());
+            let (c, log) = (&self.controller, &mut self.rec.log);
+            stage.after((t, self.dt), c, values, log, sink);
+        }
         let saturated = self.engine_step(t)?;
         let contact = true_interaction(
             &mut self.sim,
@@ -221,33 +236,13 @@ impl<'s> Runner<'s> {
         }
     }
 
-    /// `τ_msr` of step `k`: zero, the true `τ_ext` of step `k−1` (ideal sensor, through the
-    /// joint-torque sensor of `[sensing]` when there is one), or the observer's residual
-    /// after its update with the torque of step `k−1` (and the measured `q_k, q̇_k`).
+    /// `τ_msr` of step `k` ([`measure_tau_msr`]).
     fn measure_tau_msr(&mut self, t: f64) -> Result<(), RunError> {
-        match self.scene.file.tau_msr.source {
-            MsrSource::None => self.torques.tau_msr.fill(0.0),
-            MsrSource::Ideal => match self.sensing.as_mut() {
-                Some((sensors, _)) => {
-                    sensors.measure_tau(&self.torques.tau_ext_prev);
-                    self.torques.tau_msr.copy_from(sensors.tau_msr());
-                }
-                None => self.torques.tau_msr.copy_from(&self.torques.tau_ext_prev),
-            },
-            MsrSource::Observer => {
-                if let Some(obs) = self.observer.as_mut() {
-                    if self.k > 0 {
-                        let (model, dt) = (self.scene.control_model(), self.dt);
-                        let (q, qd) = measured(&self.sensing, &self.q, &self.qd);
-                        if let Err(e) = obs.update(model, q, qd, &self.torques.tau_prev, dt) {
-                            return Err(step_cause(self.scene, t, "", e));
-                        }
-                    }
-                    self.torques.tau_msr.copy_from(obs.residual());
-                }
-            }
-        }
-        Ok(())
+        let (model, q, qd) = (self.scene.control_model(), &self.q, &self.qd);
+        let observer = self.observer.as_mut().map(|o| (o, self.k > 0));
+        let source = (self.scene.file.tau_msr.source, &mut self.sensing, observer);
+        measure_tau_msr(source, &mut self.torques, (model, q, qd), self.dt)
+            .map_err(|e| step_cause(self.scene, t, "", e))
     }
 
     /// The link–obstacle distances at `q_k` and the obstacles' poses after step `k−1`, into
@@ -343,7 +338,10 @@ impl<'s> Runner<'s> {
                 q: s.q(),
                 qd: s.qd(),
             }),
-            extra: self.proximity.as_ref().map_or(&[], |p| p.values()),
+            extra: match (&self.stack, &self.proximity) {
+                (Some(s), _) => s.row(),
+                (None, p) => p.as_ref().map_or(&[], |p| p.values()),
+            },
             limits: self.controller.limit_report().map(|r| LimitStatus {
                 active: r.active,
                 infeasible: !r.feasible,

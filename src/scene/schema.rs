@@ -46,6 +46,9 @@ pub struct SceneFile {
     /// controller measures the engine's exact state.
     #[serde(default)]
     pub sensing: Option<crate::sensing::SensorConfig>,
+    /// Changes of the task stack while the robot runs (`stack_events.rs`, issue 31).
+    #[serde(default)]
+    pub events: Vec<super::stack_events::EventSection>,
 }
 
 /// `[robot]`.

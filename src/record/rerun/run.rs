@@ -44,6 +44,9 @@ fn event_level(kind: &EventKind) -> &'static str {
         | EventKind::Warning => rerun::TextLogLevel::WARN,
         EventKind::Stopped => rerun::TextLogLevel::ERROR,
         EventKind::LimitExceeded(_) => rerun::TextLogLevel::WARN,
+        EventKind::TransitionStart | EventKind::TransitionEnd | EventKind::Stack => {
+            rerun::TextLogLevel::INFO
+        }
     }
 }
 
@@ -422,6 +425,18 @@ impl RunRecorder {
         if self.stream.is_none() {
             return Ok(());
         }
+        if e.kind == EventKind::Stack {
+            // The order as a document of its own, in time (not in the events log).
+            if let Some(stream) = self.stream.as_ref() {
+                let time = TimeColumn::new_duration_secs(TIMELINE, [e.t]);
+                let cols = rerun::TextDocument::update_fields()
+                    .with_text(stack_markdown(&e.text))
+                    .with_media_type(rerun::MediaType::markdown())
+                    .columns_of_unit_batches()?;
+                stream.send_columns(self.path("stack"), [time], cols)?;
+            }
+            return Ok(());
+        }
         self.events.push(LoggedEvent {
             t: e.t,
             text: format!("{}{}", self.event_prefix, e.text),
@@ -647,4 +662,16 @@ fn contact_arrows(origins: Vec<[f32; 3]>, vectors: Vec<[f32; 3]>) -> rerun::Arro
     rerun::Arrows3D::from_vectors(vectors)
         .with_origins(origins)
         .with_colors(std::iter::repeat_n(CONTACT, n))
+}
+
+/// The `stack: 1 tool, 2 elbow (0.40)` line of a [`EventKind::Stack`] event as a numbered
+/// markdown list, highest level first.
+pub fn stack_markdown(line: &str) -> String {
+    let items = line.strip_prefix("stack: ").unwrap_or(line);
+    let mut md = String::from("**Task stack** (level, task, activation while it changes)\n\n");
+    for item in items.split(", ") {
+        let (level, rest) = item.split_once(' ').unwrap_or(("", item));
+        md.push_str(&format!("{level}. {rest}\n"));
+    }
+    md
 }

@@ -36,7 +36,12 @@ pub fn series_path(column: &str) -> Option<String> {
     }
     if let Some(rest) = column.strip_prefix("task") {
         if let Some((k, what)) = rest.split_once('_') {
-            let what = if what == "err" { "task_err" } else { what };
+            let what = match what {
+                "err" => "task_err",
+                "level" => "task_level",
+                "activation" => "task_activation",
+                w => w,
+            };
             return Some(format!("plots/{what}/{k}"));
         }
     }
