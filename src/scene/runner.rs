@@ -17,12 +17,12 @@ use super::proximity::ProximityStage;
 use super::references::References;
 use super::run_error::{setup_cause, setup_error, step_cause, step_error, RunError};
 use super::run_record::RunRecord;
-use super::stack_stage::StackStage;
 use super::setup::{
     build_engine, build_observer, build_sensing, commanded_torque, measured, run_steps, runaway,
     safety_monitor, singular_region, true_kinematics,
 };
 use super::sink::RunSink;
+use super::stack_stage::StackStage;
 use crate::control::Controller;
 use crate::dynamics::Data;
 use crate::estimation::MomentumObserver;

@@ -121,7 +121,11 @@ pub struct StackEvent {
 
 impl StackEvent {
     /// Applies the change to `c`, over `duration` (or at once).
-    pub fn apply(&self, c: &mut Controller, duration: f64) -> Result<(), crate::control::ControlError> {
+    pub fn apply(
+        &self,
+        c: &mut Controller,
+        duration: f64,
+    ) -> Result<(), crate::control::ControlError> {
         match &self.change {
             StackChange::Insert { task, level } => c.insert(*task, *level, duration),
             StackChange::Remove { task } => c.remove(*task, duration),
@@ -169,10 +173,41 @@ pub fn stack_events(
     events.sort_by(|a, b| a.t.total_cmp(&b.t).then(a.index.cmp(&b.index)));
     check_overlaps(&events, file)?;
     for e in &events {
-        e.apply(check, 0.0)
-            .map_err(|err| event_error(file, e.index, e.t, "", err.to_string()))?;
+        let fail = |message: String| event_error(file, e.index, e.t, "", message);
+        precheck(e, check, &names).map_err(fail)?;
+        e.apply(check, 0.0).map_err(|err| fail(err.to_string()))?;
     }
     Ok(events)
+}
+
+/// What the scene can say in its own terms (task names, levels from 1) before the
+/// controller checks the change: the task's state and the level's range at that time.
+fn precheck(e: &StackEvent, c: &Controller, names: &[&str]) -> Result<(), String> {
+    let name = |k: usize| format!("{:?}", names[k]);
+    let levels = c.order().len();
+    let range = |level: usize, top: usize| match level < top {
+        true => Ok(()),
+        false => Err(format!(
+            "level {} is out of range: the stack then has levels 1 to {top}",
+            level + 1
+        )),
+    };
+    let active = |k: usize| c.level(k).is_some();
+    match e.change {
+        StackChange::Insert { task, .. } if active(task) => {
+            Err(format!("{} is already active", name(task)))
+        }
+        StackChange::Insert { level, .. } => range(level, levels + 1),
+        StackChange::Move { task, .. } | StackChange::Remove { task } if !active(task) => {
+            Err(format!("{} is not active", name(task)))
+        }
+        StackChange::Move { level, .. } => range(level, levels),
+        StackChange::Swap { a, b } => match [a, b].into_iter().find(|&k| !active(k)) {
+            Some(k) => Err(format!("{} is not active", name(k))),
+            None => Ok(()),
+        },
+        _ => Ok(()),
+    }
 }
 
 /// One event's fields, resolved.
@@ -186,13 +221,18 @@ fn resolve(
 ) -> Result<StackEvent, SceneError> {
     let fail = |field: &str, message: String| event_error(file, index, e.t, field, message);
     if !(e.t.is_finite() && e.t >= 0.0 && e.t < duration) {
-        return Err(fail("t", format!("must be within the run, 0 ≤ t < {duration} s")));
+        return Err(fail(
+            "t",
+            format!("must be within the run, 0 ≤ t < {duration} s"),
+        ));
     }
     if !(e.duration.is_finite() && e.duration >= 0.0) {
         return Err(fail("duration", "must be finite and ≥ 0".into()));
     }
     let task = |name: &Option<String>| -> Result<usize, SceneError> {
-        let name = name.as_deref().ok_or_else(|| fail("task", "missing".into()))?;
+        let name = name
+            .as_deref()
+            .ok_or_else(|| fail("task", "missing".into()))?;
         task_index(names, name).ok_or_else(|| fail("task", unknown(name, names)))
     };
     let level = || -> Result<usize, SceneError> {
@@ -223,8 +263,16 @@ fn resolve(
             }
             StackChange::Set {
                 task,
-                kp: e.kp.clone().or(kp).ok_or_else(|| fail("kp", "the task has no kp".into()))?,
-                kd: e.kd.clone().or(kd).ok_or_else(|| fail("kd", "the task has no kd".into()))?,
+                kp: e
+                    .kp
+                    .clone()
+                    .or(kp)
+                    .ok_or_else(|| fail("kp", "the task has no kp".into()))?,
+                kd: e
+                    .kd
+                    .clone()
+                    .or(kd)
+                    .ok_or_else(|| fail("kd", "the task has no kd".into()))?,
             }
         }
     };
@@ -244,7 +292,12 @@ fn swap(
 ) -> Result<StackChange, SceneError> {
     let pair = match e.tasks.as_deref() {
         Some([a, b]) => [a, b],
-        _ => return Err(fail("tasks", "a swap names two tasks: tasks = [\"a\", \"b\"]".into())),
+        _ => {
+            return Err(fail(
+                "tasks",
+                "a swap names two tasks: tasks = [\"a\", \"b\"]".into(),
+            ))
+        }
     };
     let [a, b] = pair.map(|n| task_index(names, n).ok_or_else(|| fail("tasks", unknown(n, names))));
     Ok(StackChange::Swap { a: a?, b: b? })
@@ -270,7 +323,11 @@ fn check_overlaps(events: &[StackEvent], file: &str) -> Result<(), SceneError> {
             if before.end() <= e.t {
                 continue;
             }
-            let shared = e.tasks().iter().flatten().any(|k| before.tasks().contains(&Some(*k)));
+            let shared = e
+                .tasks()
+                .iter()
+                .flatten()
+                .any(|k| before.tasks().contains(&Some(*k)));
             let what = match (shared, e.reorders() && before.reorders()) {
                 (true, _) => "changes a task that is still changing",
                 (false, true) => "changes the order while it is still changing",
@@ -294,7 +351,10 @@ fn task_index(names: &[&str], name: &str) -> Option<usize> {
 
 fn unknown(name: &str, names: &[&str]) -> String {
     let known: Vec<&str> = names.iter().copied().filter(|n| !n.is_empty()).collect();
-    format!("no task is named {name:?} (named tasks: {})", known.join(", "))
+    format!(
+        "no task is named {name:?} (named tasks: {})",
+        known.join(", ")
+    )
 }
 
 /// `events[i] (t = … s).field: message`.

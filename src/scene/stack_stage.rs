@@ -90,7 +90,11 @@ impl StackStage {
         sink: &mut dyn RunSink,
     ) {
         let mut ended = false;
-        while let Some(pos) = self.open.iter().position(|&i| self.events[i].end() <= t + 0.5 * dt) {
+        while let Some(pos) = self
+            .open
+            .iter()
+            .position(|&i| self.events[i].end() <= t + 0.5 * dt)
+        {
             let e = &self.events[self.open.swap_remove(pos)];
             let text = format!("{} done", self.describe(e));
             log.event(t, EventKind::TransitionEnd, text, sink);
