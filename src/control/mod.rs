@@ -59,6 +59,7 @@ pub use inverse::{variable_damping, Damping, GeneralizedInverse, InverseKind, In
 pub use limits::{ControlPeriod, LimitsConfig, DECELERATION_MAX, DECELERATION_SHARE};
 pub use nullspace::{MinimalBasis, StackAbove};
 pub use reference::{Reference, ReferenceBuffers, ReferenceShape};
+pub use stack::TransitionMethod;
 pub use svd::Svd;
 pub use task::{
     orientation_error, point_jacobian_derivative, AvoidanceData, PairGeometry, TaskData, TaskModel,

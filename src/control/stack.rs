@@ -25,6 +25,24 @@
 
 use nalgebra::DVector;
 
+/// How a transition blends the two orders.
+///
+/// ```
+/// use nullspace::control::TransitionMethod;
+/// assert_eq!(TransitionMethod::default(), TransitionMethod::IntermediateValues);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TransitionMethod {
+    /// The strict hierarchy of the new order with the rising tasks' intermediate desired
+    /// accelerations (Lee, Mansard, Park 2012; the module doc): every level stays strict.
+    #[default]
+    IntermediateValues,
+    /// The two orders' outputs blended, `q̈ = (1 − w) q̈_A + w q̈_B` (equivalently their
+    /// torques, `τ = M q̈ + h`): no level of either order is strict while it lasts. For
+    /// comparison.
+    Blend,
+}
+
 /// What a transition does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Change {
@@ -126,6 +144,8 @@ pub(crate) struct Stack {
     pub qdd_a: DVector<f64>,
     /// Scratch for placement checks (L).
     pub shapes: Vec<super::task::Shape>,
+    /// How transitions blend the two orders.
+    pub method: TransitionMethod,
 }
 
 impl Stack {
@@ -143,6 +163,7 @@ impl Stack {
             gains: rows.iter().map(|&m| GainChange::new(m)).collect(),
             qdd_a: DVector::zeros(n),
             shapes: Vec::with_capacity(l),
+            method: TransitionMethod::default(),
         }
     }
 

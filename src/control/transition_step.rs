@@ -5,7 +5,7 @@
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
 use super::priority::{self, StepInput};
-use super::stack::{smoothstep, Change, Stack, END_TOLERANCE};
+use super::stack::{smoothstep, Change, Stack, TransitionMethod, END_TOLERANCE};
 use super::task::{Shape, TaskData};
 use super::{torque_level, ControlError};
 
@@ -65,6 +65,13 @@ pub(crate) fn resolve_stack(
     clear_inactive(cd, stack);
     if let Some(tr) = stack.transition {
         let w = tr.weight();
+        resolve_order(cm, cd, &stack.before, x)?;
+        stack.qdd_a.copy_from(&cd.qdd);
+        if stack.method == TransitionMethod::Blend {
+            resolve_order(cm, cd, &stack.order, x)?;
+            blend(cm, cd, &stack.qdd_a, w);
+            return Ok(());
+        }
         let faded = match tr.change {
             Change::Insert(k) | Change::Remove(k) => match cm.tasks[k].shape() {
                 Shape::Avoidance => {
@@ -76,8 +83,6 @@ pub(crate) fn resolve_stack(
             },
             _ => None,
         };
-        resolve_order(cm, cd, &stack.before, x)?;
-        stack.qdd_a.copy_from(&cd.qdd);
         for k in 0..cm.tasks.len() {
             if stack.rising[k] && faded != Some(k) {
                 intermediate(&mut cd.tasks[k], w, &stack.qdd_a);
@@ -109,6 +114,15 @@ fn resolve_order(
     match cm.kind {
         Some(kind) => priority::resolve(cm, cd, kind, order, x),
         None => torque_level::resolve(cm, cd, order),
+    }
+}
+
+/// [`TransitionMethod::Blend`]: `q̈ = (1 − w) q̈_A + w q̈_B` (at the torque level also
+/// `Σ τ = M q̈`).
+fn blend(cm: &ControllerModel, cd: &mut ControllerData, qdd_a: &nalgebra::DVector<f64>, w: f64) {
+    cd.qdd.axpy(1.0 - w, qdd_a, w);
+    if cm.kind.is_none() {
+        cd.tau_sum.gemv(1.0, &cd.dynamics.m, &cd.qdd, 0.0);
     }
 }
 

@@ -171,6 +171,12 @@ impl Controller {
         self.stack.activation.get(task).copied().unwrap_or(0.0)
     }
 
+    /// How the next transitions blend the two orders (default: intermediate desired values;
+    /// [`TransitionMethod::Blend`] for comparison).
+    pub fn set_transition_method(&mut self, method: super::TransitionMethod) {
+        self.stack.method = method;
+    }
+
     /// Whether a transition of the order is under way.
     pub fn in_transition(&self) -> bool {
         self.stack.transition.is_some()
