@@ -500,6 +500,22 @@ fn runner_and_sim_world_are_short() {
     }
 }
 
+/// One name per concept: no `x.rs` beside a folder `x/` (a module is a file or a folder
+/// with its `mod.rs`, a binary of several files `src/bin/x/main.rs`).
+#[test]
+fn no_file_beside_a_folder_of_its_name() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let files = sources();
+    let beside: Vec<&String> = files
+        .iter()
+        .filter(|f| root.join(f.trim_end_matches(".rs")).is_dir())
+        .collect();
+    assert!(
+        beside.is_empty(),
+        "files beside a folder of their name: {beside:?}"
+    );
+}
+
 /// The script itself on small inputs.
 #[test]
 fn the_measures_work_on_known_inputs() {

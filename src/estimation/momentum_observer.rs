@@ -194,11 +194,6 @@ impl MomentumObserver {
         &self.r
     }
 
-    /// The generalized momentum `p = M q̇` at the last update (n).
-    pub fn momentum(&self) -> &DVector<f64> {
-        &self.p
-    }
-
     /// `K_O` (n).
     pub fn gain(&self) -> &DVector<f64> {
         &self.gain

@@ -48,7 +48,7 @@ impl<W: Write> CsvWriter<W> {
     }
 
     /// Writes the header of traces of `layout`'s columns (e.g. with the measured state,
-    /// [`Trace::with_measured`], or extra columns, [`Trace::with_columns`]) to `out`.
+    /// [`Trace::with_measured`], or extra columns, [`Trace::with_extra`]) to `out`.
     pub fn with_layout(mut out: W, layout: &Trace) -> std::io::Result<Self> {
         let row = layout.empty_like(1);
         writeln!(out, "{}", row.columns().join(","))?;

@@ -44,7 +44,7 @@ pub struct StepRecord<'a> {
     pub contact_active: bool,
     /// What the controller measured of `q`, `q̇` (imperfect sensing); `None` without sensing.
     pub measured: Option<Measured<'a>>,
-    /// Values of the trace's extra columns ([`Trace::with_columns`]; empty for none): the
+    /// Values of the trace's extra columns ([`Trace::with_extra`]; empty for none): the
     /// avoidance task's distances and activations when a scene has one.
     pub extra: &'a [f64],
     /// The controller's bounds, with `[controller.limits]` (else `None`).
@@ -235,14 +235,9 @@ impl Trace {
         }
     }
 
-    /// [`Trace::new`] with the extra columns `extra` after the standard ones (each step's
-    /// [`StepRecord::extra`] fills them, NaN where it has fewer values).
-    pub fn with_columns(n: usize, tasks: usize, steps: usize, extra: &[String]) -> Self {
-        Self::new(n, tasks, steps).with_extra(extra)
-    }
-
     /// This layout with the extra columns `extra` at the end of each row (room kept for as
-    /// many rows).
+    /// many rows; each step's [`StepRecord::extra`] fills them, NaN where it has fewer
+    /// values).
     pub fn with_extra(mut self, extra: &[String]) -> Self {
         let rows = self.capacity();
         self.columns.extend(extra.iter().cloned());

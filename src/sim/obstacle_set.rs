@@ -48,11 +48,6 @@ pub(crate) struct Obstacles {
 }
 
 impl Obstacles {
-    /// Number of obstacles.
-    pub(crate) fn len(&self) -> usize {
-        self.list.len()
-    }
-
     /// The handle of every obstacle, in the order they were added.
     pub(crate) fn handles(&self) -> impl Iterator<Item = ObstacleHandle> + use<> {
         (0..self.list.len()).map(ObstacleHandle)

@@ -39,11 +39,6 @@ impl SimWorld {
         &self.robot_colliders
     }
 
-    /// Number of obstacles.
-    pub fn num_obstacles(&self) -> usize {
-        self.obstacles.len()
-    }
-
     /// The handle of every obstacle, in the order they were added (the iterator does not
     /// borrow the world).
     pub fn obstacle_handles(&self) -> impl Iterator<Item = ObstacleHandle> + use<> {

@@ -164,7 +164,7 @@ pub struct RunSpec<'a> {
     /// Whether the trace holds the measured state (`Trace::with_measured`: a run with
     /// `[sensing]`), recorded as `plots/q_meas/i`, `plots/qd_meas/i`.
     pub measured: bool,
-    /// The trace's extra columns (as in `Trace::with_columns`; empty for none).
+    /// The trace's extra columns (as in `Trace::with_extra`; empty for none).
     pub extra_columns: &'a [String],
     /// Whether the trace has the columns of the controller's bounds
     /// ([`Trace::with_limits`]).

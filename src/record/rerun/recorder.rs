@@ -110,11 +110,6 @@ impl Recorder {
         &self.target
     }
 
-    /// Whether data goes to a viewer as it is logged (spawn, connect).
-    pub fn is_live(&self) -> bool {
-        matches!(self.target, RecordTarget::Spawn | RecordTarget::Connect(_))
-    }
-
     /// The shell command that opens the recording, for a file target.
     pub fn open_command(&self) -> Option<String> {
         match &self.target {

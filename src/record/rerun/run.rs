@@ -229,11 +229,6 @@ impl RunRecorder {
         })
     }
 
-    /// Whether anything is recorded.
-    pub fn is_enabled(&self) -> bool {
-        self.stream.is_some()
-    }
-
     /// Entity path of `rel` under this run's prefix.
     pub fn path(&self, rel: &str) -> String {
         entity(&self.prefix, rel)

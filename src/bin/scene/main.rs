@@ -21,7 +21,6 @@ use nullspace::sweep::{
     expect, job::run_ms, parallel, run_recorded, start_recording, Expectation, Job, Progress,
 };
 
-#[path = "scene/sweep_cmd.rs"]
 mod sweep_cmd;
 
 /// The scene `scene` runs when given no arguments.
