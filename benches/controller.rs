@@ -13,9 +13,11 @@
 //!   stop at 1 rad/s: the bounds alone cannot be met, the box rows are relaxed.
 //! - the worst case of the bounded step over 10⁵ random near-bound states (Case I and II):
 //!   median, p99, max printed, and the slowest state timed again alone.
-//! - `controller/case2_step_transition`: Case II while the tool's orientation is inserted
-//!   between the position and the impedance (issue 31; both orders resolved each step);
-//!   `controller/case2_step_orientation`: the same three tasks without a transition.
+//! - `controller/case2_step_transition`: Case II while its null-space impedance is inserted
+//!   below the tool (issue 31; both orders resolved each step);
+//!   `controller/case2_step_insert_orientation`: Case II while the tool's orientation is
+//!   inserted between the position and the impedance; `controller/case2_step_orientation`:
+//!   those three tasks without a transition.
 //! - `controller/dynamics_update`: the dynamics update alone (for reference).
 //! - `controller/case2_step_avoidance`: Case II with an avoidance task between position and
 //!   impedance (issue 19): two obstacles (the forearm-and-hand and a torso), every link with
@@ -341,9 +343,22 @@ fn bench(c: &mut Criterion) {
     group.bench_function("case2_step", |b| {
         step_in_turn(b, &mut c2, &model, &qs, &qd, &tau_msr)
     });
-    // Case II while a task is inserted between the tool and the impedance (issue 31): the
-    // orientation of the tool, over a transition long enough to last the whole benchmark
-    // (a transition's cost does not depend on how far it is: both orders are resolved).
+    // Case II in a transition (issue 31): its null-space impedance inserted below the tool
+    // (both orders resolved each step: the tool alone, then the tool and the impedance with
+    // the impedance's share faded), over a transition long enough to last the whole
+    // benchmark (the cost does not depend on how far it is).
+    let mut c2i_cfg = case2();
+    c2i_cfg.tasks[1].active = false;
+    let mut c2i = Controller::with_period(&model, c2i_cfg, PERIOD).expect("case II transition");
+    c2i.set_reference(0, Reference::position(p_d)).expect("ref");
+    c2i.set_reference(1, Reference::joints(q.as_slice()))
+        .expect("ref");
+    c2i.insert(1, 1, 1e9).expect("insert");
+    group.bench_function("case2_step_transition", |b| {
+        step_in_turn(b, &mut c2i, &model, &qs, &qd, &tau_msr)
+    });
+    // Case II while a third task, the tool's orientation, is inserted between the position
+    // and the impedance.
     let mut c2t_cfg = case2();
     let orientation = TaskConfig::orientation("tool").kp(60.0).kd(15.0).inactive();
     c2t_cfg.tasks.insert(1, orientation);
@@ -354,7 +369,7 @@ fn bench(c: &mut Criterion) {
     c2t.set_reference(2, Reference::joints(q.as_slice()))
         .expect("ref");
     c2t.insert(1, 1, 1e9).expect("insert");
-    group.bench_function("case2_step_transition", |b| {
+    group.bench_function("case2_step_insert_orientation", |b| {
         step_in_turn(b, &mut c2t, &model, &qs, &qd, &tau_msr)
     });
     // The same three tasks without a transition, for reference.

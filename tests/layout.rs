@@ -2,8 +2,7 @@
 //! `use super::…` lines, re-exports of a `mod.rs` followed to the file that defines the
 //! item), functions over 60 lines and structs over 20 fields. `cargo test --release --test
 //! layout -- --nocapture` prints all three; the test fails on a cycle, a long function or a
-//! wide struct outside `src/control/` (the hierarchy's own rewrite) that is not in the
-//! lists of what is left below.
+//! wide struct anywhere in `src/` that is not in the lists of what is left below.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -422,10 +421,6 @@ fn long_items(file: &str, keyword: &str, limit: usize) -> Vec<(String, usize)> {
     out
 }
 
-fn outside_control(s: &str) -> bool {
-    !s.starts_with("src/control/")
-}
-
 #[test]
 fn import_cycles_between_files() {
     let g = graph();
@@ -437,14 +432,7 @@ fn import_cycles_between_files() {
             println!("    {f} → {to:?}");
         }
     }
-    let ours: Vec<_> = found
-        .iter()
-        .filter(|c| c.iter().any(|f| outside_control(f)))
-        .collect();
-    assert!(
-        ours.is_empty(),
-        "import cycles outside src/control/: {ours:?}"
-    );
+    assert!(found.is_empty(), "import cycles: {found:?}");
 }
 
 #[test]
@@ -465,7 +453,6 @@ fn long_functions_and_wide_structs() {
         found
             .iter()
             .map(|(item, _)| item.clone())
-            .filter(|item| outside_control(item))
             .filter(|item| {
                 !left.iter().any(|l| {
                     item.starts_with(l.split(' ').next().unwrap())
@@ -480,7 +467,7 @@ fn long_functions_and_wide_structs() {
     assert!(wide_new.is_empty(), "structs over 20 fields: {wide_new:?}");
 }
 
-/// What is left over the limits outside `src/control/`, each with why: `Data::new` fills the
+/// What is left over the limits, each with why: `Data::new` fills the
 /// 44 documented arrays of the dynamics workspace (`Data`, MuJoCo's `mjData` shape: one
 /// struct of every array an algorithm writes), and the two functions of the recording,
 /// whose files another change is rewriting.

@@ -45,7 +45,8 @@ fn every_scene_runs_and_stays_finite() {
         assert_eq!(trace.len(), steps, "{name}");
         // σ of a null-space impedance task is undefined (its "Jacobian" is the projector
         // itself), and an avoidance task computes none (its rows are weighted, damped normal
-        // equations): the controller reports NaN there, and only there.
+        // equations): the controller reports NaN there, and only there — and for a task out
+        // of the stack (`[[events]]`: its level column is 0).
         let undefined: Vec<usize> = (1..=trace.task_count())
             .filter(|k| {
                 matches!(
@@ -55,10 +56,17 @@ fn every_scene_runs_and_stays_finite() {
             })
             .filter_map(|k| trace.column_index(&format!("task{k}_sigma")))
             .collect();
+        let inactive = |i: usize, c: usize| {
+            let name = &trace.columns()[c];
+            let level = name
+                .strip_suffix("_sigma")
+                .and_then(|task| trace.column_index(&format!("{task}_level")));
+            level.is_some_and(|l| trace.row(i)[l] == 0.0)
+        };
         for i in 0..trace.len() {
             for (c, x) in trace.row(i).iter().enumerate() {
                 assert!(
-                    x.is_finite() || undefined.contains(&c),
+                    x.is_finite() || undefined.contains(&c) || inactive(i, c),
                     "{name}: row {i}, {} = {x}",
                     trace.columns()[c]
                 );

@@ -168,3 +168,44 @@ fn bad_events_are_refused_at_load() {
         assert_eq!(e.lines().count(), 1, "{e}");
     }
 }
+
+/// What the user sees in the recording: each task's level and activation as series, the
+/// changes in the events log, and the `stack` document with the order over time (the
+/// elbow leading at one write).
+#[test]
+fn the_recording_shows_the_stack() {
+    let file = common::scratch("transitions").join("handover.rrd");
+    let out = common::scene_ok(&[
+        "run",
+        "scenes/handover.toml",
+        "--save",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let summary = common::read_rrd(&file);
+    let entities = summary["entities"].as_object().unwrap();
+    for e in [
+        "/plots/task_level",
+        "/plots/task_activation",
+        "/stack",
+        "/events",
+    ] {
+        assert!(
+            entities.contains_key(e),
+            "{e} missing: {:?}",
+            entities.keys()
+        );
+    }
+    let chunks = common::rrd::chunks(&file);
+    let texts: Vec<String> = chunks
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/stack")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "TextDocument:text"))
+        .collect();
+    assert!(texts.len() >= 5, "{texts:?}");
+    assert!(texts.iter().any(|t| t.contains("1. elbow")), "{texts:?}");
+    assert!(
+        texts[0].contains("1. tool") && !texts[0].contains("elbow"),
+        "{texts:?}"
+    );
+}

@@ -367,21 +367,7 @@ fn narrow(ld: &mut LimitsData, m: usize, tol: f64) -> Level {
 fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
     let n = ld.sub.p.len();
     let r2 = ld.sub.r - ld.sub.rank;
-    // Variables (v, s): rows c_jᵀ Z₂ | c_jᵀ ξ₁, bounds − c_jᵀ ξ₀; row 2n: s ∈ [0, 1].
-    for rr in 0..2 * n {
-        for j in 0..r2 {
-            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
-        }
-        ld.prob.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
-        ld.prob.at[(r2, rr)] = ld.prob.along[rr];
-        ld.prob.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
-        ld.prob.skip[rr] = false;
-    }
-    for j in 0..r2 {
-        ld.prob.at[(j, 2 * n)] = 0.0;
-    }
-    ld.prob.at[(r2, 2 * n)] = 1.0;
-    ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+    scale_problem(ld, r2);
     // s = 1: the QP in v alone, the s-row left out.
     if point_at_scale(ld, r2, 1.0) {
         return Some(1.0);
@@ -400,17 +386,36 @@ fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
         .ok()?;
     ld.pts.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
     ld.pts.start[r2] = ld.pts.start[r2].clamp(0.0, 1.0);
-    ld.lp.maximize_last(
-        d,
-        2 * n + 1,
-        &ld.prob.at,
-        &ld.prob.plo,
-        &ld.prob.phi,
-        &ld.pts.start,
-    );
-    // The point at the LP's scale by the QP in v (its rows met to the QP's tolerance); at
-    // the largest scale the set can be a single point that rounding empties: then a hair
-    // lower, down to the QP's own start.
+    let (at, lo, hi) = (&ld.prob.at, &ld.prob.plo, &ld.prob.phi);
+    ld.lp.maximize_last(d, 2 * n + 1, at, lo, hi, &ld.pts.start);
+    Some(certified_scale(ld, r2))
+}
+
+/// The problem in `(v, s)` of a level: rows `c_jᵀ Z₂ | c_jᵀ ξ₁`, shifts `c_jᵀ ξ₀`; row 2n is
+/// `s` itself (left out until `s` is free).
+fn scale_problem(ld: &mut LimitsData, r2: usize) {
+    let n = ld.sub.p.len();
+    for rr in 0..2 * n {
+        for j in 0..r2 {
+            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
+        }
+        ld.prob.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
+        ld.prob.at[(r2, rr)] = ld.prob.along[rr];
+        ld.prob.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
+        ld.prob.skip[rr] = false;
+    }
+    for j in 0..r2 {
+        ld.prob.at[(j, 2 * n)] = 0.0;
+    }
+    ld.prob.at[(r2, 2 * n)] = 1.0;
+    ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+}
+
+/// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's
+/// tolerance; at the largest scale the set can be a single point that rounding empties: then
+/// a hair lower, down to the QP's own start), certified — nothing fits [`SCALE_STEP`] above
+/// (an LP stopped early, or misled by rounding, is finished by bisection).
+fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     let s_qp = ld.pts.start[r2].clamp(0.0, 1.0);
     let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
     let mut low = s_qp;
@@ -421,8 +426,6 @@ fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
             break;
         }
     }
-    // Certified: nothing fits SCALE_STEP above (an LP stopped early, or misled by rounding,
-    // is finished by bisection between what fits and what does not).
     let high = (low + SCALE_STEP).min(1.0);
     if high > low && point_at_scale(ld, r2, high) {
         low = bisect(ld, r2, high, 1.0);
@@ -430,9 +433,9 @@ fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
     if !point_at_scale(ld, r2, low) {
         ld.qp.y.rows_mut(0, r2).copy_from(&ld.pts.start.rows(0, r2));
         feasible_point(ld, r2, s_qp);
-        return Some(s_qp);
+        return s_qp;
     }
-    Some(low)
+    low
 }
 
 /// The largest scale in `[low, high]` (`low` fits; `high` does not, or is 1) to

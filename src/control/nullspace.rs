@@ -143,6 +143,30 @@ impl ImplicitDamping {
     }
 }
 
+/// Scratch vectors of [`MinimalBasis`]: three of n, three of n − r.
+#[derive(Clone, Debug)]
+struct Scratch {
+    n1: DVector<f64>,
+    n2: DVector<f64>,
+    n3: DVector<f64>,
+    r1: DVector<f64>,
+    r2: DVector<f64>,
+    r3: DVector<f64>,
+}
+
+impl Scratch {
+    fn new(n: usize, nr: usize) -> Self {
+        Self {
+            n1: DVector::zeros(n),
+            n2: DVector::zeros(n),
+            n3: DVector::zeros(n),
+            r1: DVector::zeros(nr),
+            r2: DVector::zeros(nr),
+            r3: DVector::zeros(nr),
+        }
+    }
+}
+
 /// The minimal null-space basis `Z = [−J_m⁻¹ J_r; I]` (n×(n−r), rows permuted by the pivot)
 /// of the stacked Jacobian above, its derivative, and the law of Eq. (41).
 #[derive(Clone, Debug)]
@@ -167,12 +191,8 @@ pub struct MinimalBasis {
     mdot: DMatrix<f64>,
     /// `B_d` (n−r).
     bd: DVector<f64>,
-    n1: DVector<f64>,
-    n2: DVector<f64>,
-    n3: DVector<f64>,
-    r1: DVector<f64>,
-    r2: DVector<f64>,
-    r3: DVector<f64>,
+    /// Scratch vectors.
+    s: Scratch,
     /// `v = Z# q̇` (n−r) of the last step.
     pub v: DVector<f64>,
     /// `Ż# q̇` (n−r) of the last step.
@@ -221,12 +241,7 @@ impl MinimalBasis {
             lam: DMatrix::zeros(nr, nr),
             mdot: DMatrix::zeros(n, n),
             bd,
-            n1: DVector::zeros(n),
-            n2: DVector::zeros(n),
-            n3: DVector::zeros(n),
-            r1: DVector::zeros(nr),
-            r2: DVector::zeros(nr),
-            r3: DVector::zeros(nr),
+            s: Scratch::new(n, nr),
             v: DVector::zeros(nr),
             zsharp_dot_qd: DVector::zeros(nr),
         };
@@ -390,18 +405,18 @@ impl MinimalBasis {
 
     /// `out = Ż# y = Λ⁻¹ [Żᵀ M u + Zᵀ Ṁ u − (MZ)ᵀ Ż w]`, `w = Z# y`, `u = y − Z w`.
     fn zsharp_dot(&mut self, y: &DVector<f64>, m: &DMatrix<f64>, out: &mut DVector<f64>) {
-        let mut w = std::mem::take(&mut self.r3);
+        let mut w = std::mem::take(&mut self.s.r3);
         self.zsharp(y, &mut w);
-        self.n1.copy_from(y);
-        self.n1.gemv(-1.0, &self.z, &w, 1.0);
-        self.n2.gemv(1.0, m, &self.n1, 0.0);
-        self.n3.gemv(1.0, &self.mdot, &self.n1, 0.0);
-        out.gemv_tr(1.0, &self.zdot, &self.n2, 0.0);
-        out.gemv_tr(1.0, &self.z, &self.n3, 1.0);
-        self.n1.gemv(1.0, &self.zdot, &w, 0.0);
-        out.gemv_tr(-1.0, &self.mz, &self.n1, 1.0);
+        self.s.n1.copy_from(y);
+        self.s.n1.gemv(-1.0, &self.z, &w, 1.0);
+        self.s.n2.gemv(1.0, m, &self.s.n1, 0.0);
+        self.s.n3.gemv(1.0, &self.mdot, &self.s.n1, 0.0);
+        out.gemv_tr(1.0, &self.zdot, &self.s.n2, 0.0);
+        out.gemv_tr(1.0, &self.z, &self.s.n3, 1.0);
+        self.s.n1.gemv(1.0, &self.zdot, &w, 0.0);
+        out.gemv_tr(-1.0, &self.mz, &self.s.n1, 1.0);
         cholesky_solve(&self.lam, out);
-        self.r3 = w;
+        self.s.r3 = w;
     }
 
     /// Eq. (41): adds `Z (ẍ_2c − Ż# q̇)` to `qdd`, with
@@ -423,8 +438,8 @@ impl MinimalBasis {
         self.zsharp(qd, &mut v);
         self.v = v;
         // r1 = v̇_d = Z# q̈_d + Ż# q̇_d.
-        let mut r1 = std::mem::take(&mut self.r1);
-        let mut r2 = std::mem::take(&mut self.r2);
+        let mut r1 = std::mem::take(&mut self.s.r1);
+        let mut r2 = std::mem::take(&mut self.s.r2);
         self.zsharp_dot(&task.reference.v, m, &mut r1);
         self.zsharp(&task.reference.a, &mut r2);
         r1 += &r2;
@@ -437,9 +452,9 @@ impl MinimalBasis {
         // n1 = K_d q̃; r2 += Zᵀ K_d q̃; r2 ← Λ⁻¹ r2.
         for i in 0..q.len() {
             task.error[i] = task.reference.x[i] - q[i];
-            self.n1[i] = kd[i] * task.error[i];
+            self.s.n1[i] = kd[i] * task.error[i];
         }
-        r2.gemv_tr(1.0, &self.z, &self.n1, 1.0);
+        r2.gemv_tr(1.0, &self.z, &self.s.n1, 1.0);
         cholesky_solve(&self.lam, &mut r2);
         r1 += &r2;
         task.command.fill(0.0);
@@ -447,8 +462,8 @@ impl MinimalBasis {
         r1 -= &self.zsharp_dot_qd;
         task.qdd.gemv(1.0, &self.z, &r1, 0.0);
         *qdd += &task.qdd;
-        self.r1 = r1;
-        self.r2 = r2;
+        self.s.r1 = r1;
+        self.s.r2 = r2;
     }
 
     /// `Z# y` for tests and reports (allocates the output).

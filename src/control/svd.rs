@@ -76,34 +76,7 @@ impl Svd {
         let ws = self.w.as_mut_slice();
         for sweep in 0..MAX_SWEEPS {
             self.sweeps = sweep + 1;
-            let mut rotated = false;
-            for p in 0..k {
-                for q in (p + 1)..k {
-                    let (cp, cq) = two_columns(bs, r, p, q);
-                    let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
-                    for (x, y) in cp.iter().zip(cq.iter()) {
-                        alpha += x * x;
-                        beta += y * y;
-                        gamma += x * y;
-                    }
-                    if gamma == 0.0
-                        || alpha <= negligible
-                        || beta <= negligible
-                        || gamma.abs() <= orth_tol * (alpha * beta).sqrt()
-                    {
-                        continue;
-                    }
-                    rotated = true;
-                    let zeta = (beta - alpha) / (2.0 * gamma);
-                    let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
-                    let c = 1.0 / (1.0 + t * t).sqrt();
-                    let s = c * t;
-                    rotate(cp, cq, c, s);
-                    let (wp, wq) = two_columns(ws, k, p, q);
-                    rotate(wp, wq, c, s);
-                }
-            }
-            if !rotated {
+            if !jacobi_sweep((bs, ws), (r, k), (negligible, orth_tol)) {
                 converged = true;
                 break;
             }
@@ -227,6 +200,44 @@ fn rotate(x: &mut [f64], y: &mut [f64], c: f64, s: f64) {
         *a = c * u - s * v;
         *b = s * u + c * v;
     }
+}
+
+/// One sweep of one-sided Jacobi over the `k` columns (of `r` rows) of `bs`, the rotations
+/// accumulated in the columns of `ws` (k×k); columns below `negligible` (squared norm) or
+/// already orthogonal to `orth_tol` are left alone. Returns whether any pair was rotated.
+fn jacobi_sweep(
+    (bs, ws): (&mut [f64], &mut [f64]),
+    (r, k): (usize, usize),
+    (negligible, orth_tol): (f64, f64),
+) -> bool {
+    let mut rotated = false;
+    for p in 0..k {
+        for q in (p + 1)..k {
+            let (cp, cq) = two_columns(bs, r, p, q);
+            let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+            for (x, y) in cp.iter().zip(cq.iter()) {
+                alpha += x * x;
+                beta += y * y;
+                gamma += x * y;
+            }
+            if gamma == 0.0
+                || alpha <= negligible
+                || beta <= negligible
+                || gamma.abs() <= orth_tol * (alpha * beta).sqrt()
+            {
+                continue;
+            }
+            rotated = true;
+            let zeta = (beta - alpha) / (2.0 * gamma);
+            let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+            let c = 1.0 / (1.0 + t * t).sqrt();
+            let s = c * t;
+            rotate(cp, cq, c, s);
+            let (wp, wq) = two_columns(ws, k, p, q);
+            rotate(wp, wq, c, s);
+        }
+    }
+    rotated
 }
 
 #[cfg(test)]

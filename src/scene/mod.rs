@@ -8,6 +8,7 @@
 mod check;
 mod controller_section;
 mod engine_check;
+mod event_section;
 mod events;
 mod file;
 mod interaction;
@@ -33,6 +34,7 @@ mod stack_stage;
 pub use check::check;
 pub use controller_section::{ControllerChoice, ControllerSection, TaskSection};
 pub use engine_check::setup_warnings;
+pub use event_section::{Action, EventSection};
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
 pub use loaded::{ReferenceConfig, Scene};
 pub use obstacle_specs::{
@@ -50,5 +52,5 @@ pub use schema::{
 };
 pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};
-pub use stack_events::{Action, EventSection, StackChange, StackEvent};
+pub use stack_events::{StackChange, StackEvent};
 pub use stack_stage::stack_columns;

@@ -48,7 +48,7 @@ pub struct SceneFile {
     pub sensing: Option<crate::sensing::SensorConfig>,
     /// Changes of the task stack while the robot runs (`stack_events.rs`, issue 31).
     #[serde(default)]
-    pub events: Vec<super::stack_events::EventSection>,
+    pub events: Vec<super::event_section::EventSection>,
 }
 
 /// `[robot]`.

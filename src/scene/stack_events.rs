@@ -16,55 +16,10 @@
 //! order, to a controller built for the check: an insert of an active task, a remove of an
 //! inactive one, a level below the null-space impedance are refused there).
 
-use serde::Deserialize;
-
+use super::event_section::{Action, EventSection};
 use super::file::SceneError;
 use super::schema::SceneFile;
 use crate::control::{Controller, ControllerConfig, Gain};
-
-/// What an event does.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Action {
-    /// Insert the (inactive) `task` at `level`.
-    Insert,
-    /// Remove the (active) `task`.
-    Remove,
-    /// Exchange the levels of the two `tasks`.
-    Swap,
-    /// Move `task` to `level`.
-    Move,
-    /// Change `task`'s gains to `kp`, `kd`.
-    Set,
-}
-
-/// One `[[events]]` entry as the file writes it.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct EventSection {
-    /// When it starts (s, within the run).
-    pub t: f64,
-    /// What it does.
-    pub action: Action,
-    /// The task, by name (every action but `swap`).
-    #[serde(default)]
-    pub task: Option<String>,
-    /// The two tasks of a `swap`, by name.
-    #[serde(default)]
-    pub tasks: Option<Vec<String>>,
-    /// The level of an `insert` or `move`, from 1 (the highest).
-    #[serde(default)]
-    pub level: Option<usize>,
-    /// The transition's duration `T` (s, default 0: at once).
-    #[serde(default)]
-    pub duration: f64,
-    /// `set`: the new `K_P` (a number or one per row; default: unchanged).
-    #[serde(default)]
-    pub kp: Option<Gain>,
-    /// `set`: the new `K_D` (default: unchanged).
-    #[serde(default)]
-    pub kd: Option<Gain>,
-}
 
 /// A change of the stack, resolved: tasks and levels from 0.
 #[derive(Clone, Debug, PartialEq)]
@@ -220,15 +175,7 @@ fn resolve(
     file: &str,
 ) -> Result<StackEvent, SceneError> {
     let fail = |field: &str, message: String| event_error(file, index, e.t, field, message);
-    if !(e.t.is_finite() && e.t >= 0.0 && e.t < duration) {
-        return Err(fail(
-            "t",
-            format!("must be within the run, 0 ≤ t < {duration} s"),
-        ));
-    }
-    if !(e.duration.is_finite() && e.duration >= 0.0) {
-        return Err(fail("duration", "must be finite and ≥ 0".into()));
-    }
+    check_times(e, duration, &fail)?;
     let task = |name: &Option<String>| -> Result<usize, SceneError> {
         let name = name
             .as_deref()
@@ -255,32 +202,49 @@ fn resolve(
             level: level()?,
         },
         Action::Swap => swap(e, names, &fail)?,
-        Action::Set => {
-            let task = task(&e.task)?;
-            let (kp, kd) = gains(&controller.tasks[task].kind);
-            if e.kp.is_none() && e.kd.is_none() {
-                return Err(fail("kp", "a set event needs kp, kd or both".into()));
-            }
-            StackChange::Set {
-                task,
-                kp: e
-                    .kp
-                    .clone()
-                    .or(kp)
-                    .ok_or_else(|| fail("kp", "the task has no kp".into()))?,
-                kd: e
-                    .kd
-                    .clone()
-                    .or(kd)
-                    .ok_or_else(|| fail("kd", "the task has no kd".into()))?,
-            }
-        }
+        Action::Set => set_gains(e, task(&e.task)?, controller, &fail)?,
     };
     Ok(StackEvent {
         index,
         t: e.t,
         duration: e.duration,
         change,
+    })
+}
+
+/// The event's time within the run, its duration finite and ≥ 0.
+fn check_times(
+    e: &EventSection,
+    duration: f64,
+    fail: &dyn Fn(&str, String) -> SceneError,
+) -> Result<(), SceneError> {
+    if !(e.t.is_finite() && e.t >= 0.0 && e.t < duration) {
+        let message = format!("must be within the run, 0 ≤ t < {duration} s");
+        return Err(fail("t", message));
+    }
+    if !(e.duration.is_finite() && e.duration >= 0.0) {
+        return Err(fail("duration", "must be finite and ≥ 0".into()));
+    }
+    Ok(())
+}
+
+/// A `set`: the new gains, the one not given kept as configured.
+fn set_gains(
+    e: &EventSection,
+    task: usize,
+    controller: &ControllerConfig,
+    fail: &dyn Fn(&str, String) -> SceneError,
+) -> Result<StackChange, SceneError> {
+    if e.kp.is_none() && e.kd.is_none() {
+        return Err(fail("kp", "a set event needs kp, kd or both".into()));
+    }
+    let (kp, kd) = gains(&controller.tasks[task].kind);
+    let kp = e.kp.clone().or(kp);
+    let kd = e.kd.clone().or(kd);
+    Ok(StackChange::Set {
+        task,
+        kp: kp.ok_or_else(|| fail("kp", "the task has no kp".into()))?,
+        kd: kd.ok_or_else(|| fail("kd", "the task has no kd".into()))?,
     })
 }
 

@@ -3,7 +3,7 @@
 
 use super::joints::joint_rows;
 use super::kind::{Evaluation, Kind, Rows};
-use super::point::PdGains;
+use super::gains::PdGains;
 use crate::control::config::TaskKind;
 use crate::control::reference::ReferenceShape;
 use crate::control::ControlError;

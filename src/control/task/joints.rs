@@ -3,7 +3,7 @@
 //! one value per listed joint in the task's order.
 
 use super::kind::{Evaluation, Kind, Rows};
-use super::point::PdGains;
+use super::gains::PdGains;
 use crate::control::config::TaskKind;
 use crate::control::reference::ReferenceShape;
 use crate::control::ControlError;

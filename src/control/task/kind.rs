@@ -8,7 +8,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::point::PdGains;
+use super::gains::PdGains;
 use crate::control::config::{ImpedanceVariant, TaskKind};
 use crate::control::inverse::InverseKind;
 use crate::control::reference::{ReferenceBuffers, ReferenceShape};

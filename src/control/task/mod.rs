@@ -7,16 +7,18 @@
 //! [`TaskKind`](crate::control::TaskKind)). The hierarchy does not know the kinds: it
 //! resolves a task by its [`Shape`] (a PD level, Eq. 23's level, an impedance, avoidance).
 //!
-//! Module graph (no cycles): `kind` ← `point` ← the kinds ← this file's registry ← `model`.
+//! Module graph (no cycles): `gains` ← `kind` ← `point` ← the kinds ← this file's registry ←
+//! `model`.
 
+mod gains;
 mod kind;
 mod model;
 mod point;
 
+pub(crate) use gains::PdGains;
 pub(crate) use kind::{Evaluation, Kind, Placement, Rows, Shape};
 pub(crate) use model::evaluate;
 pub use model::{TaskData, TaskModel};
-pub(crate) use point::PdGains;
 pub use point::{orientation_error, point_jacobian_derivative};
 
 use crate::control::config::TaskKind;

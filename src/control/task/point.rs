@@ -1,53 +1,15 @@
 //! What the point tasks share (position, orientation, pose, and the avoidance rows): the
-//! rows of a point's Jacobian, its drift, the PD command of Eq. (21), the orientation error
-//! and `J̇` of a point.
+//! rows of a point's Jacobian, its drift and PD command (Eq. 21), the orientation error and
+//! `J̇` of a point.
 
-use nalgebra::{DMatrix, DVector, Quaternion, Rotation3, UnitQuaternion, Vector3, Vector6};
+use nalgebra::{DMatrix, Quaternion, Rotation3, UnitQuaternion, Vector3, Vector6};
 
 use super::kind::{Evaluation, Rows};
-use crate::control::config::gain_diagonal;
-use crate::control::{ControlError, Gain};
+use crate::control::ControlError;
 use crate::dynamics::{
     point_bias_acceleration, point_jacobian, point_position, point_velocity, Data,
 };
-use crate::gain::GainSign;
 use crate::model::{FrameId, LinkPoint, RobotModel};
-
-/// The gains `K_P`, `K_D` of Eq. (21) on `m` rows (m each), checked non-negative.
-#[derive(Clone, Debug)]
-pub(crate) struct PdGains {
-    /// `K_P` (m).
-    pub kp: DVector<f64>,
-    /// `K_D` (m).
-    pub kd: DVector<f64>,
-}
-
-impl PdGains {
-    /// No gains (a kind without Eq. 21).
-    pub fn none() -> Self {
-        Self {
-            kp: DVector::zeros(0),
-            kd: DVector::zeros(0),
-        }
-    }
-
-    /// `kp`, `kd` of task `index` as `m` diagonal entries; errors name `tasks[index].kp`/`.kd`.
-    pub fn new(kp: &Gain, kd: &Gain, m: usize, index: usize) -> Result<Self, ControlError> {
-        let field = |name: &str| format!("tasks[{index}].{name}");
-        Ok(Self {
-            kp: gain_diagonal(kp, m, &field("kp"), GainSign::NonNegative)?,
-            kd: gain_diagonal(kd, m, &field("kd"), GainSign::NonNegative)?,
-        })
-    }
-
-    /// `ẍ_c = ẍ_d + K_D (ẋ_d − ẋ) + K_P e`, Eq. (21), for the rows of `xdot`.
-    pub fn command(&self, rows: &mut Rows, xdot: &[f64]) {
-        let r = rows.reference;
-        for (i, &v) in xdot.iter().enumerate() {
-            rows.command[i] = r.a[i] + self.kd[i] * (r.v[i] - v) + self.kp[i] * rows.error[i];
-        }
-    }
-}
 
 /// The frame `name` of `model`, for task `index`.
 pub(crate) fn frame(model: &RobotModel, index: usize, name: &str) -> Result<FrameId, ControlError> {
@@ -74,8 +36,8 @@ pub(crate) fn evaluate_point(
     let b: Vector6<f64> = point_bias_acceleration(data, point);
     rows.bias.copy_from(&b.rows(first, m));
     let v: Vector6<f64> = point_velocity(data, point);
-    let gains = rows.gains;
-    gains.command(rows, &v.as_slice()[range]);
+    let (r, gains) = (rows.reference, rows.gains);
+    gains.command(r, (rows.error, rows.command), &v.as_slice()[range]);
     if ev.need_jdot {
         point_jacobian_derivative(model, data, point, ev.j6);
         rows.jdot.copy_from(&ev.j6.rows(first, m));

@@ -5,8 +5,9 @@
 use nalgebra::Vector3;
 
 use super::kind::{Evaluation, Kind, Rows};
+use super::gains::PdGains;
 use super::point::{
-    evaluate_point, frame, orientation_error, position_error, set_quaternion_error, PdGains,
+    evaluate_point, frame, orientation_error, position_error, set_quaternion_error,
 };
 use crate::control::config::TaskKind;
 use crate::control::reference::ReferenceShape;

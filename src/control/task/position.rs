@@ -5,7 +5,8 @@
 use nalgebra::Vector3;
 
 use super::kind::{Evaluation, Kind, Rows};
-use super::point::{evaluate_point, frame, position_error, PdGains};
+use super::gains::PdGains;
+use super::point::{evaluate_point, frame, position_error};
 use crate::control::config::TaskKind;
 use crate::control::reference::ReferenceShape;
 use crate::control::ControlError;
