@@ -480,16 +480,12 @@ fn long_functions_and_wide_structs() {
     assert!(wide_new.is_empty(), "structs over 20 fields: {wide_new:?}");
 }
 
-/// What is left over the limits outside `src/control/`, each with why: `Data::new` fills the
-/// 44 documented arrays of the dynamics workspace (`Data`, MuJoCo's `mjData` shape: one
-/// struct of every array an algorithm writes), and the two functions of the recording,
-/// whose files another change is rewriting.
-const LONG_LEFT: &[&str] = &[
-    "src/dynamics/data.rs new",
-    "src/record/rerun/run.rs start",
-    "src/record/rerun/robot.rs new",
-];
-const WIDE_LEFT: &[&str] = &["src/dynamics/data.rs Data"];
+/// What is left over the limits outside `src/control/`, each with why (none now: the
+/// dynamics workspace `Data` groups its model constants and intermediates in
+/// `KernelConstants` and `Workspace`, and the recording's `start` and `RobotFrames::new`
+/// are split into their stages).
+const LONG_LEFT: &[&str] = &[];
+const WIDE_LEFT: &[&str] = &[];
 
 /// The run loop's stepper and the engine's world stay short: each file at most 400 lines.
 #[test]

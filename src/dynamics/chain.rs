@@ -127,11 +127,11 @@ mod tests {
     fn the_pandas_joints_are_plane_rotations_in_kernel_frames() {
         let urdf = "robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf";
         let data = load(urdf, "panda_hand_tcp");
-        assert!(data.local_axis[1..]
+        assert!(data.consts.local_axis[1..]
             .iter()
             .all(|a| matches!(a, LocalAxis::Aligned(_))));
         let turned: Vec<usize> = (1..=7)
-            .filter(|&i| data.chain.to_body[i].is_some())
+            .filter(|&i| data.consts.chain.to_body[i].is_some())
             .collect();
         assert_eq!(turned, [2, 4, 6, 7]);
     }
@@ -143,11 +143,13 @@ mod tests {
     fn joints_below_turned_frames_keep_their_own() {
         let data = load("tests/fixtures/turned_arm.urdf", "tool");
         let aligned: Vec<bool> = (1..=6)
-            .map(|i| matches!(data.local_axis[i], LocalAxis::Aligned(_)))
+            .map(|i| matches!(data.consts.local_axis[i], LocalAxis::Aligned(_)))
             .collect();
         assert_eq!(aligned, [true, true, false, true, false, true]);
-        let turned: Vec<bool> = (1..=6).map(|i| data.chain.to_body[i].is_some()).collect();
+        let turned: Vec<bool> = (1..=6)
+            .map(|i| data.consts.chain.to_body[i].is_some())
+            .collect();
         assert_eq!(turned, [false, true, false, true, false, true]);
-        assert_ne!(data.chain.r0[3], nalgebra::Matrix3::identity());
+        assert_ne!(data.consts.chain.r0[3], nalgebra::Matrix3::identity());
     }
 }

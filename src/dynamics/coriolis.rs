@@ -57,8 +57,8 @@ pub fn coriolis_matrix<'a>(
     let n = model.nv();
     forward_kinematics(model, data, q);
     let z3 = Matrix3::zeros();
-    data.c_ic[n + 1] = Matrix6::zeros();
-    data.c_bc[n + 1] = Matrix6::zeros();
+    data.work.c_ic[n + 1] = Matrix6::zeros();
+    data.work.c_bc[n + 1] = Matrix6::zeros();
     let mut v = Vector6::zeros();
     for i in 1..=n {
         let joint = &model.joints[i - 1];
@@ -66,9 +66,9 @@ pub fn coriolis_matrix<'a>(
         let (s_w, s_v) = joint.spatial_axis(&z, &data.o_p[i]);
         let s = six(s_w, s_v);
         v += s * qd[i - 1];
-        data.cs[i] = s;
-        data.cv[i] = v;
-        data.cds[i] = cross_motion(&v, &s);
+        data.work.cs[i] = s;
+        data.work.cv[i] = v;
+        data.work.cds[i] = cross_motion(&v, &s);
     }
     for i in (1..=n).rev() {
         let y = model.bodies[i]
@@ -76,21 +76,21 @@ pub fn coriolis_matrix<'a>(
             .transformed_by(&data.o_r[i], &data.o_p[i]);
         let hx = skew(&y.h);
         let inertia = blocks(y.i_o, hx, -hx, Matrix3::identity() * y.mass);
-        let vi = data.cv[i];
+        let vi = data.work.cv[i];
         let (w, u) = (skew(&ang(&vi)), skew(&lin(&vi)));
         let vx = blocks(w, z3, u, w);
         let vxf = blocks(w, u, z3, w);
         let f = inertia * vi;
         let fbar = blocks(-skew(&ang(&f)), -skew(&lin(&f)), -skew(&lin(&f)), z3);
         let b = (vxf * inertia - inertia * vx + fbar) * 0.5;
-        data.c_ic[i] = data.c_ic[i + 1] + inertia;
-        data.c_bc[i] = data.c_bc[i + 1] + b;
+        data.work.c_ic[i] = data.work.c_ic[i + 1] + inertia;
+        data.work.c_bc[i] = data.work.c_bc[i + 1] + b;
     }
     for j in 1..=n {
-        let sj = data.cs[j];
+        let sj = data.work.cs[j];
         for k in 1..=n {
             let m = j.max(k);
-            let f = data.c_ic[m] * data.cds[k] + data.c_bc[m] * data.cs[k];
+            let f = data.work.c_ic[m] * data.work.cds[k] + data.work.c_bc[m] * data.work.cs[k];
             data.c[(j - 1, k - 1)] = sj.dot(&f);
         }
     }

@@ -3,6 +3,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::axis::{rotate_k, transform_inertia, LocalAxis, PLANE};
+use super::data::{KernelConstants, Workspace};
 use super::kinematics::update_local_with;
 use super::offset::{add_axis_cross, LocalOffset};
 use super::Data;
@@ -45,18 +46,26 @@ pub fn crba<'a>(model: &RobotModel, data: &'a mut Data, q: &DVector<f64>) -> &'a
     // li_r of the aligned joints is not needed: their rotations go by li_cs.
     update_local_with::<false>(model, data, q);
     let Data {
-        chain,
+        consts,
+        work,
         li_r,
         li_p,
-        li_cs,
-        local_axis,
-        coordinate_axis,
-        local_offset,
-        crba_f_n: f_n,
-        crba_f_f: f_f,
         m,
         ..
     } = data;
+    let KernelConstants {
+        chain,
+        local_axis,
+        coordinate_axis,
+        local_offset,
+        ..
+    } = consts;
+    let Workspace {
+        li_cs,
+        crba_f_n: f_n,
+        crba_f_f: f_f,
+        ..
+    } = work;
     let m = m.as_mut_slice();
     // I^c_i of the serial chain, carried from the tip.
     let mut ic = chain.inertias[n];

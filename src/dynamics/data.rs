@@ -40,6 +40,57 @@ use crate::model::RobotModel;
 pub struct Data {
     /// Number of degrees of freedom `n` (read it with [`Data::nv`]).
     nv: usize,
+    /// The model's constants in the kernel frames, in the forms the algorithms read
+    /// ([`KernelConstants`]; set by [`Data::new`], never written after).
+    pub(crate) consts: KernelConstants,
+    /// The algorithms' intermediates ([`Workspace`]).
+    pub(crate) work: Workspace,
+    // --- forward kinematics (after forward_kinematics) ---
+    /// Rotation of body `i`'s kernel frame in its parent's (nb × 3×3; the body's own frame
+    /// in its parent's unless a joint frame above is turned by a quarter turn, see
+    /// `chain.rs`), at the `q` of the last forward kinematics (CRBA and RNEA update only
+    /// those of joints off the coordinate axes).
+    pub li_r: Vec<Matrix3<f64>>,
+    /// Origin of body `i` in its parent's kernel frame (nb × 3), at the last `q`.
+    pub li_p: Vec<Vector3<f64>>,
+    /// Rotation of body `i` in the root frame (nb × 3×3).
+    pub o_r: Vec<Matrix3<f64>>,
+    /// Origin of body `i` in the root frame (nb × 3).
+    pub o_p: Vec<Vector3<f64>>,
+    /// Rotation of each frame in the root frame (nf × 3×3), indexed like `model.frames`.
+    pub of_r: Vec<Matrix3<f64>>,
+    /// Origin of each frame in the root frame (nf × 3).
+    pub of_p: Vec<Vector3<f64>>,
+    // --- kinematic derivatives (root frame, q̈ = 0), after forward_kinematics_derivatives ---
+    /// Angular velocity `ω_i` of body `i` (nb × 3).
+    pub ow: Vec<Vector3<f64>>,
+    /// Velocity of the origin of body `i` (nb × 3).
+    pub ov: Vec<Vector3<f64>>,
+    /// Angular bias acceleration `ω̇_i` at `q̈ = 0` (nb × 3).
+    pub odw: Vec<Vector3<f64>>,
+    /// Classical bias acceleration of the origin of body `i` at `q̈ = 0` (nb × 3).
+    pub odv: Vec<Vector3<f64>>,
+    // --- RNEA ---
+    /// Joint torques of the last [`rnea`](fn@super::rnea) (n).
+    pub tau: DVector<f64>,
+    /// `C(q, q̇) q̇ + g(q)` of the last [`nonlinear_effects`](super::nonlinear_effects) (n).
+    pub nle: DVector<f64>,
+    /// `g(q)` of the last [`gravity_torque`](super::gravity_torque) (n).
+    pub g: DVector<f64>,
+    // --- CRBA ---
+    /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled), Eq. (11).
+    pub m: DMatrix<f64>,
+    /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
+    pub m_chol: DMatrix<f64>,
+    // --- Coriolis matrix ---
+    /// Coriolis matrix `C(q, q̇)` (n×n) in Christoffel form: `Ṁ − 2C` skew-symmetric.
+    pub c: DMatrix<f64>,
+}
+
+/// The model's constants in the kernel frames, in the forms the algorithms read (part of a
+/// [`Data`]; sizes as there: `nb` bodies, `nf` frames, `n` joints).
+#[derive(Clone, Debug)]
+pub(crate) struct KernelConstants {
     /// The model's chain in the kernel frames (`chain.rs`): the joints and inertias that
     /// forward kinematics, RNEA and CRBA run on.
     pub(crate) chain: KernelChain,
@@ -69,37 +120,19 @@ pub struct Data {
     /// Which bodies' origins in their parent are zero or on a coordinate axis (closed-form
     /// moment and parallel-axis shifts) (nb).
     pub(crate) local_offset: Vec<LocalOffset>,
-    // --- forward kinematics ---
+}
+
+/// The intermediates of the algorithms (part of a [`Data`]; sizes as there), each written
+/// by the algorithm its section names and read by the ones after it.
+#[derive(Clone, Debug)]
+pub(crate) struct Workspace {
+    // --- forward kinematics workspace ---
     /// The `q` of the local placements `li_r`, `li_p`, `li_cs` (see [`LocalQ`]).
     pub(crate) local_q: LocalQ,
-    /// Rotation of body `i`'s kernel frame in its parent's (nb × 3×3; the body's own frame
-    /// in its parent's unless a joint frame above is turned by a quarter turn, see
-    /// `chain.rs`), at the `q` of the last forward kinematics (CRBA and RNEA update only
-    /// those of joints off the coordinate axes).
-    pub li_r: Vec<Matrix3<f64>>,
-    /// Origin of body `i` in its parent's kernel frame (nb × 3), at the last `q`.
-    pub li_p: Vec<Vector3<f64>>,
     /// `(cos θ, ±sin θ)` of each [`LocalAxis::Aligned`] joint (nb; the sign of its axis).
     pub(crate) li_cs: Vec<(f64, f64)>,
     /// Rotation of body `i`'s kernel frame in the root frame (nb × 3×3).
     pub(crate) ko_r: Vec<Matrix3<f64>>,
-    /// Rotation of body `i` in the root frame (nb × 3×3).
-    pub o_r: Vec<Matrix3<f64>>,
-    /// Origin of body `i` in the root frame (nb × 3).
-    pub o_p: Vec<Vector3<f64>>,
-    /// Rotation of each frame in the root frame (nf × 3×3), indexed like `model.frames`.
-    pub of_r: Vec<Matrix3<f64>>,
-    /// Origin of each frame in the root frame (nf × 3).
-    pub of_p: Vec<Vector3<f64>>,
-    // --- kinematic derivatives (root frame, q̈ = 0), after forward_kinematics_derivatives ---
-    /// Angular velocity `ω_i` of body `i` (nb × 3).
-    pub ow: Vec<Vector3<f64>>,
-    /// Velocity of the origin of body `i` (nb × 3).
-    pub ov: Vec<Vector3<f64>>,
-    /// Angular bias acceleration `ω̇_i` at `q̈ = 0` (nb × 3).
-    pub odw: Vec<Vector3<f64>>,
-    /// Classical bias acceleration of the origin of body `i` at `q̈ = 0` (nb × 3).
-    pub odv: Vec<Vector3<f64>>,
     // --- RNEA workspace (body frames, nb × 3 each) ---
     /// Angular velocity of body `i` in its own frame.
     pub(crate) v_w: Vec<Vector3<f64>>,
@@ -119,22 +152,12 @@ pub struct Data {
     pub(crate) f_n: Vec<Vector3<f64>>,
     /// Force transmitted through joint `i` (after the backward pass).
     pub(crate) f_f: Vec<Vector3<f64>>,
-    /// Joint torques of the last [`rnea`](fn@super::rnea) (n).
-    pub tau: DVector<f64>,
-    /// `C(q, q̇) q̇ + g(q)` of the last [`nonlinear_effects`](super::nonlinear_effects) (n).
-    pub nle: DVector<f64>,
-    /// `g(q)` of the last [`gravity_torque`](super::gravity_torque) (n).
-    pub g: DVector<f64>,
-    // --- CRBA ---
-    /// Joint-space inertia matrix `M(q)` (n×n, symmetric, both triangles filled), Eq. (11).
-    pub m: DMatrix<f64>,
+    // --- CRBA workspace ---
     /// Moments `n_k` of the forces `F_k = I^c_k S_k` of the columns of `M` being carried to
-    /// the root, each in the frame the sweep has reached (nb × 3; workspace).
+    /// the root, each in the frame the sweep has reached (nb × 3).
     pub(crate) crba_f_n: Vec<Vector3<f64>>,
-    /// Forces `f_k` of the same (nb × 3; workspace).
+    /// Forces `f_k` of the same (nb × 3).
     pub(crate) crba_f_f: Vec<Vector3<f64>>,
-    /// Lower Cholesky factor `L` of `M = L Lᵀ` (n×n) after [`factor_mass_matrix`](super::factor_mass_matrix).
-    pub m_chol: DMatrix<f64>,
     // --- Coriolis matrix workspace (root frame, spatial (angular; linear at the origin)) ---
     /// Motion subspace `S_i` of joint `i` (nb × 6).
     pub(crate) cs: Vec<Vector6<f64>>,
@@ -146,8 +169,6 @@ pub struct Data {
     pub(crate) c_ic: Vec<Matrix6<f64>>,
     /// Composite `Σ_{k≥i} B_k` ((nb + 1) × 6×6; entry nb is zero).
     pub(crate) c_bc: Vec<Matrix6<f64>>,
-    /// Coriolis matrix `C(q, q̇)` (n×n) in Christoffel form: `Ṁ − 2C` skew-symmetric.
-    pub c: DMatrix<f64>,
 }
 
 /// The configuration `q` (n) the local placements of a [`Data`] were evaluated at, so that
@@ -203,13 +224,10 @@ impl LocalQ {
     }
 }
 
-impl Data {
-    /// Allocates the workspace of `model`.
-    pub fn new(model: &RobotModel) -> Self {
-        let n = model.nv();
-        let nb = n + 1;
-        let nf = model.frames.len();
-        let z3 = vec![Vector3::zeros(); nb];
+impl KernelConstants {
+    /// The constants of `model`.
+    fn new(model: &RobotModel) -> Self {
+        let nb = model.nv() + 1;
         let mut joint_r0_a = vec![Matrix3::zeros(); nb];
         let mut joint_r0_aa = vec![Matrix3::zeros(); nb];
         let mut local_axis = vec![LocalAxis::General; nb];
@@ -226,9 +244,6 @@ impl Data {
             local_offset[i + 1] = LocalOffset::of(j);
             coordinate_axis[i + 1] = super::axis::coordinate_axis(j);
         }
-        let li_p0 = std::iter::once(Vector3::zeros())
-            .chain(chain.joints.iter().map(|j| j.placement.translation.vector))
-            .collect();
         let frame_r: Vec<Matrix3<f64>> = (model.frames.iter())
             .map(|f| *f.placement.rotation.to_rotation_matrix().matrix())
             .collect();
@@ -237,8 +252,12 @@ impl Data {
                 *r == Matrix3::identity() && f.placement.translation.vector == Vector3::zeros()
             })
             .collect();
+        let joint_axis = model
+            .joints
+            .iter()
+            .map(super::axis::coordinate_axis)
+            .collect();
         Self {
-            nv: n,
             chain,
             joint_r0_a,
             joint_r0_aa,
@@ -246,30 +265,25 @@ impl Data {
             frame_is_body,
             local_axis,
             axis_sign,
-            local_offset,
             coordinate_axis,
-            joint_axis: model
-                .joints
-                .iter()
-                .map(super::axis::coordinate_axis)
-                .collect(),
-            // The entries of an aligned joint's li_r off its plane are those of the identity.
-            li_r: vec![Matrix3::identity(); nb],
-            li_p: li_p0,
-            li_cs: vec![(1.0, 0.0); nb],
+            joint_axis,
+            local_offset,
+        }
+    }
+}
+
+impl Workspace {
+    /// The intermediates of a model of `n` joints, zero (the placements stale).
+    fn new(n: usize) -> Self {
+        let nb = n + 1;
+        let z3 = vec![Vector3::zeros(); nb];
+        Self {
             local_q: LocalQ {
                 q: DVector::zeros(n),
                 state: LocalState::Stale,
             },
+            li_cs: vec![(1.0, 0.0); nb],
             ko_r: vec![Matrix3::identity(); nb],
-            o_r: vec![Matrix3::identity(); nb],
-            o_p: z3.clone(),
-            of_r: vec![Matrix3::identity(); nf],
-            of_p: vec![Vector3::zeros(); nf],
-            ow: z3.clone(),
-            ov: z3.clone(),
-            odw: z3.clone(),
-            odv: z3.clone(),
             v_w: z3.clone(),
             v_v: z3.clone(),
             a_w: z3.clone(),
@@ -277,18 +291,54 @@ impl Data {
             motion_of_nle: false,
             f_n: z3.clone(),
             f_f: z3.clone(),
-            tau: DVector::zeros(n),
-            nle: DVector::zeros(n),
-            g: DVector::zeros(n),
-            m: DMatrix::zeros(n, n),
             crba_f_n: z3.clone(),
             crba_f_f: z3,
-            m_chol: DMatrix::zeros(n, n),
             cs: vec![Vector6::zeros(); nb],
             cds: vec![Vector6::zeros(); nb],
             cv: vec![Vector6::zeros(); nb],
             c_ic: vec![Matrix6::zeros(); nb + 1],
             c_bc: vec![Matrix6::zeros(); nb + 1],
+        }
+    }
+}
+
+impl Data {
+    /// Allocates the workspace of `model`.
+    pub fn new(model: &RobotModel) -> Self {
+        let n = model.nv();
+        let nb = n + 1;
+        let nf = model.frames.len();
+        let consts = KernelConstants::new(model);
+        let li_p = std::iter::once(Vector3::zeros())
+            .chain(
+                consts
+                    .chain
+                    .joints
+                    .iter()
+                    .map(|j| j.placement.translation.vector),
+            )
+            .collect();
+        let z3 = vec![Vector3::zeros(); nb];
+        Self {
+            nv: n,
+            consts,
+            work: Workspace::new(n),
+            // The entries of an aligned joint's li_r off its plane are those of the identity.
+            li_r: vec![Matrix3::identity(); nb],
+            li_p,
+            o_r: vec![Matrix3::identity(); nb],
+            o_p: z3.clone(),
+            of_r: vec![Matrix3::identity(); nf],
+            of_p: vec![Vector3::zeros(); nf],
+            ow: z3.clone(),
+            ov: z3.clone(),
+            odw: z3.clone(),
+            odv: z3,
+            tau: DVector::zeros(n),
+            nle: DVector::zeros(n),
+            g: DVector::zeros(n),
+            m: DMatrix::zeros(n, n),
+            m_chol: DMatrix::zeros(n, n),
             c: DMatrix::zeros(n, n),
         }
     }

@@ -21,7 +21,7 @@ pub fn point_jacobian(model: &RobotModel, data: &Data, point: &LinkPoint, j: &mu
     // Column by column over J's storage (column-major, 6 rows) and the bodies up to the
     // point's, sliced first (no bounds check, no view in the loop); zero past the body.
     let (joints, o_r, o_p) = (&model.joints[..b], &data.o_r[1..=b], &data.o_p[1..=b]);
-    let axes = &data.joint_axis[..b];
+    let axes = &data.consts.joint_axis[..b];
     for (k, col) in j.as_mut_slice().chunks_exact_mut(6).enumerate() {
         if k < b {
             let z = world_axis(&joints[k], axes[k], &o_r[k]);
@@ -98,14 +98,14 @@ pub fn point_bias_acceleration_from_nle(
     point: &LinkPoint,
 ) -> Vector6<f64> {
     debug_assert!(
-        data.motion_of_nle,
+        data.work.motion_of_nle,
         "the body motion is not that of nonlinear_effects"
     );
     let b = point.body;
     // The pass's frames are the kernel frames (`chain.rs`): `ko_r` takes them to the root.
-    let k = &data.ko_r[b];
-    let (w, dw) = (k * data.v_w[b], k * data.a_w[b]);
-    let (v_o, a_o) = (k * data.v_v[b], k * data.a_v[b]);
+    let k = &data.work.ko_r[b];
+    let (w, dw) = (k * data.work.v_w[b], k * data.work.a_w[b]);
+    let (v_o, a_o) = (k * data.work.v_v[b], k * data.work.a_v[b]);
     let r = data.o_r[b] * point.offset;
     let a = a_o + dw.cross(&r) + w.cross(&(v_o + w.cross(&r))) + model.gravity;
     Vector6::new(a.x, a.y, a.z, dw.x, dw.y, dw.z)
@@ -162,12 +162,12 @@ mod tests {
         let mut data = Data::new(&model);
         forward_kinematics(&model, &mut data, &q);
         nonlinear_effects(&model, &mut data, &q, &qd);
-        assert!(data.motion_of_nle);
+        assert!(data.work.motion_of_nle);
         crate::dynamics::rnea(&model, &mut data, &q, &qd, &qd);
-        assert!(!data.motion_of_nle, "rnea's motion");
+        assert!(!data.work.motion_of_nle, "rnea's motion");
         nonlinear_effects(&model, &mut data, &q, &qd);
         forward_kinematics(&model, &mut data, &q.add_scalar(0.1));
-        assert!(!data.motion_of_nle, "placements of another q");
+        assert!(!data.work.motion_of_nle, "placements of another q");
         let panicked =
             std::panic::catch_unwind(|| point_bias_acceleration_from_nle(&model, &data, &tool));
         assert!(panicked.is_err());

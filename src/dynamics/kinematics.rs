@@ -3,6 +3,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{compose, LocalAxis, PLANE};
+use super::data::{KernelConstants, Workspace};
 use super::permutation::SignedPermutation;
 use super::Data;
 use crate::model::{BodyRates, Frame, Joint, JointKind, RobotModel};
@@ -25,31 +26,31 @@ pub(crate) fn update_local_with<const ALIGNED_R: bool>(
     data: &mut Data,
     q: &DVector<f64>,
 ) {
-    if data.local_q.holds(q, ALIGNED_R) {
+    if data.work.local_q.holds(q, ALIGNED_R) {
         return;
     }
     local_placements::<ALIGNED_R>(model, data, q);
-    data.local_q.set(q, ALIGNED_R);
+    data.work.local_q.set(q, ALIGNED_R);
     // The body motion of the last nonlinear effects was that of another q.
-    data.motion_of_nle = false;
+    data.work.motion_of_nle = false;
 }
 
 /// The joint transforms of [`update_local_with`], always evaluated.
 #[inline]
 fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, q: &DVector<f64>) {
-    debug_assert_eq!(model.nv(), data.chain.joints.len());
-    for (k, joint) in data.chain.joints.iter().enumerate() {
+    debug_assert_eq!(model.nv(), data.consts.chain.joints.len());
+    for (k, joint) in data.consts.chain.joints.iter().enumerate() {
         let i = k + 1;
         // The joint transform `X_J(q)` from the precomputed forms in `data` (a three-way
         // `LocalAxis` costs the CRBA 6 % more instructions than this two-level match).
         match joint.kind {
             JointKind::Revolute => {
                 let (s, c) = q[k].sin_cos();
-                match data.local_axis[i] {
+                match data.consts.local_axis[i] {
                     LocalAxis::Aligned(a) => {
                         // A plane rotation by ±θ in (e_{a+1}, e_{a+2}).
-                        let s = s * data.axis_sign[i];
-                        data.li_cs[i] = (c, s);
+                        let s = s * data.consts.axis_sign[i];
+                        data.work.li_cs[i] = (c, s);
                         if ALIGNED_R {
                             let (u, v) = PLANE[a];
                             let r = &mut data.li_r[i];
@@ -61,16 +62,17 @@ fn local_placements<const ALIGNED_R: bool>(model: &RobotModel, data: &mut Data, 
                     }
                     // Rodrigues: R₀ R(a, θ) = R₀ + sin θ R₀[a]× + (1 − cos θ) R₀[a]×².
                     LocalAxis::General => {
-                        data.li_r[i] = data.chain.r0[i]
-                            + data.joint_r0_a[i] * s
-                            + data.joint_r0_aa[i] * (1.0 - c);
+                        data.li_r[i] = data.consts.chain.r0[i]
+                            + data.consts.joint_r0_a[i] * s
+                            + data.consts.joint_r0_aa[i] * (1.0 - c);
                     }
                 }
             }
             JointKind::Prismatic => {
                 let a = joint.axis.into_inner();
-                data.li_r[i] = data.chain.r0[i];
-                data.li_p[i] = joint.placement.translation.vector + data.chain.r0[i] * (a * q[k]);
+                data.li_r[i] = data.consts.chain.r0[i];
+                data.li_p[i] =
+                    joint.placement.translation.vector + data.consts.chain.r0[i] * (a * q[k]);
             }
         }
     }
@@ -92,16 +94,18 @@ pub fn forward_kinematics(model: &RobotModel, data: &mut Data, q: &DVector<f64>)
 #[inline]
 pub(crate) fn place_bodies(data: &mut Data, n: usize) {
     let Data {
-        chain,
-        local_axis,
+        consts,
+        work,
         li_r,
-        li_cs,
         li_p,
-        ko_r,
         o_r,
         o_p,
         ..
     } = data;
+    let KernelConstants {
+        chain, local_axis, ..
+    } = consts;
+    let Workspace { li_cs, ko_r, .. } = work;
     let (mut parent, mut origin) = (ko_r[0], o_p[0]);
     let (axes, li_r, li_cs, li_p) = (
         &local_axis[1..=n],
@@ -146,14 +150,18 @@ fn placement(
 #[inline]
 fn place_frames(model: &RobotModel, data: &mut Data) {
     let Data {
-        frame_r,
-        frame_is_body,
+        consts,
         o_r,
         o_p,
         of_r,
         of_p,
         ..
     } = data;
+    let KernelConstants {
+        frame_r,
+        frame_is_body,
+        ..
+    } = consts;
     let fixed = model
         .frames
         .iter()
@@ -171,8 +179,8 @@ pub(crate) fn place_frame(model: &RobotModel, data: &mut Data, f: usize) {
     let b = frame.body;
     (data.of_r[f], data.of_p[f]) = frame_placement(
         frame,
-        &data.frame_r[f],
-        data.frame_is_body[f],
+        &data.consts.frame_r[f],
+        data.consts.frame_is_body[f],
         (&data.o_r[b], &data.o_p[b]),
     );
 }
@@ -209,7 +217,7 @@ pub fn forward_kinematics_derivatives(model: &RobotModel, data: &mut Data, qd: &
 #[inline]
 pub(crate) fn carry_rates(model: &RobotModel, data: &mut Data, qd: &DVector<f64>, n: usize) {
     let (joints, qd) = (&model.joints[..n], &qd.as_slice()[..n]);
-    let axes = &data.joint_axis[..n];
+    let axes = &data.consts.joint_axis[..n];
     let (o_r, o_p) = (&data.o_r[..=n], &data.o_p[..=n]);
     let (ow, ov) = (&mut data.ow[..=n], &mut data.ov[..=n]);
     let (odw, odv) = (&mut data.odw[..=n], &mut data.odv[..=n]);
@@ -306,6 +314,6 @@ mod tests {
         (z1[0], z2[0]) = (0.0, -0.0);
         forward_kinematics(&model, &mut data, &z1);
         forward_kinematics(&model, &mut data, &z2);
-        assert_eq!(data.li_cs[1].1.to_bits(), (-0.0f64).to_bits());
+        assert_eq!(data.work.li_cs[1].1.to_bits(), (-0.0f64).to_bits());
     }
 }

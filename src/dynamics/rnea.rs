@@ -4,6 +4,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::axis::{rotate, LocalAxis};
+use super::data::{KernelConstants, Workspace};
 use super::kinematics::update_local_with;
 use super::Data;
 use crate::model::{Inertia, Joint, JointKind, RobotModel};
@@ -52,24 +53,19 @@ fn forward(
     with_gravity: bool,
 ) {
     let n = model.nv();
-    // Gravity as a fictitious upward acceleration of the root.
-    let root = Motion {
-        w: Vector3::zeros(),
-        v: Vector3::zeros(),
-        aw: Vector3::zeros(),
-        av: if with_gravity {
-            -model.gravity
-        } else {
-            Vector3::zeros()
-        },
-    };
-    (data.v_w[0], data.v_v[0], data.a_w[0], data.a_v[0]) = (root.w, root.v, root.aw, root.av);
+    let root = root_motion(model, with_gravity);
     let Data {
-        chain,
-        local_axis,
+        consts,
+        work,
         li_r,
-        li_cs,
         li_p,
+        ..
+    } = data;
+    let KernelConstants {
+        chain, local_axis, ..
+    } = consts;
+    let Workspace {
+        li_cs,
         v_w,
         v_v,
         a_w,
@@ -77,7 +73,8 @@ fn forward(
         f_n,
         f_f,
         ..
-    } = data;
+    } = work;
+    (v_w[0], v_v[0], a_w[0], a_v[0]) = (root.w, root.v, root.aw, root.av);
     // Every array sliced to the n moving bodies first: no bounds check in the loop.
     let (joints, inertias) = (&chain.joints[..n], &chain.inertias[1..=n]);
     let (axes, li_r, li_cs, li_p) = (
@@ -101,6 +98,22 @@ fn forward(
         (f_n[k], f_f[k]) = body_force(&inertias[k], &m);
         (v_w[k], v_v[k], a_w[k], a_v[k]) = (m.w, m.v, m.aw, m.av);
         parent = m;
+    }
+}
+
+/// The root's motion: at rest, with gravity (`with_gravity`) as a fictitious upward
+/// acceleration.
+#[inline]
+fn root_motion(model: &RobotModel, with_gravity: bool) -> Motion {
+    Motion {
+        w: Vector3::zeros(),
+        v: Vector3::zeros(),
+        aw: Vector3::zeros(),
+        av: if with_gravity {
+            -model.gravity
+        } else {
+            Vector3::zeros()
+        },
     }
 }
 
@@ -143,16 +156,19 @@ fn body_force(inertia: &Inertia, m: &Motion) -> (Vector3<f64>, Vector3<f64>) {
 fn backward(model: &RobotModel, data: &mut Data) {
     let n = model.nv();
     let Data {
-        chain,
-        local_axis,
+        consts,
+        work,
         li_r,
-        li_cs,
         li_p,
-        f_n,
-        f_f,
         tau,
         ..
     } = data;
+    let KernelConstants {
+        chain, local_axis, ..
+    } = consts;
+    let Workspace {
+        li_cs, f_n, f_f, ..
+    } = work;
     let joints = &chain.joints[..n];
     let (axes, li_r, li_cs, li_p) = (
         &local_axis[1..=n],
@@ -217,7 +233,7 @@ pub fn rnea<'a>(
     update_local_with::<false>(model, data, q);
     forward(model, data, Some(qd), Some(qdd), true);
     backward(model, data);
-    data.motion_of_nle = false;
+    data.work.motion_of_nle = false;
     &data.tau
 }
 
@@ -241,7 +257,7 @@ pub fn nonlinear_effects<'a>(
     forward(model, data, Some(qd), None, true);
     backward(model, data);
     data.nle.copy_from(&data.tau);
-    data.motion_of_nle = true;
+    data.work.motion_of_nle = true;
     &data.nle
 }
 
@@ -255,6 +271,6 @@ pub fn gravity_torque<'a>(
     forward(model, data, None, None, true);
     backward(model, data);
     data.g.copy_from(&data.tau);
-    data.motion_of_nle = false;
+    data.work.motion_of_nle = false;
     &data.g
 }

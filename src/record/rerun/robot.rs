@@ -44,56 +44,8 @@ impl RobotFrames {
             path: urdf.to_path_buf(),
             message,
         };
-        let robot_path = entity(prefix, "world/robot");
-        let frame_prefix = if prefix.is_empty() {
-            String::new()
-        } else {
-            format!("{prefix}/")
-        };
-        let robot = visual_robot(model, urdf).map_err(urdf_err)?;
-        let urdf_dir = urdf.parent().map(Path::to_path_buf);
-        let tree = UrdfTree::new(robot, urdf_dir, Some(EntityPath::from(robot_path.as_str())))
-            .map_err(|e| urdf_err(format!("{e:#}")))?
-            .with_frame_prefix(frame_prefix.clone())
-            .with_static_transform_entity(EntityPath::from(entity(
-                prefix,
-                "world/robot/tf_static",
-            )));
-        let frame_of = |name: &str| {
-            model
-                .frames
-                .iter()
-                .find(|f| f.name == name)
-                .map(|f| (f.body, f.placement))
-        };
-        let root = tree.root().name.clone();
-        let root_on = frame_of(&root)
-            .ok_or_else(|| urdf_err(format!("root link {root} not in the model")))?;
-        let world = format!("tf#/{}", entity(prefix, "world"));
-        let mut links = vec![Link {
-            name: "base".into(),
-            path: entity(prefix, "world/robot/joints/base"),
-            parent: world,
-            child: tree.apply_frame_prefix(&root),
-            parent_on: None,
-            child_on: root_on,
-        }];
-        for j in tree.joints() {
-            if j.joint_type == urdf_rs::JointType::Fixed {
-                continue; // The importer's static transform is exact.
-            }
-            let (Some(p), Some(c)) = (frame_of(&j.parent.link), frame_of(&j.child.link)) else {
-                continue; // A link the model dropped: left at the URDF's rest pose.
-            };
-            links.push(Link {
-                name: j.name.clone(),
-                path: entity(prefix, &format!("world/robot/joints/{}", j.name)),
-                parent: tree.apply_frame_prefix(&j.parent.link),
-                child: tree.apply_frame_prefix(&j.child.link),
-                parent_on: Some(p),
-                child_on: c,
-            });
-        }
+        let tree = imported_tree(model, urdf, prefix).map_err(urdf_err)?;
+        let links = animated_links(&tree, model, prefix).map_err(urdf_err)?;
         let root_path = entity(prefix, "world/robot");
         Ok(Self {
             tree,
@@ -282,4 +234,62 @@ fn tint_visual(
         return Ok(());
     }
     Ok(())
+}
+
+/// Rerun's URDF importer on the visual robot of `urdf`, its frames named `prefix/link`
+/// and its entities under `prefix/world/robot`.
+fn imported_tree(model: &RobotModel, urdf: &Path, prefix: &str) -> Result<UrdfTree, String> {
+    let robot_path = entity(prefix, "world/robot");
+    let frame_prefix = if prefix.is_empty() {
+        String::new()
+    } else {
+        format!("{prefix}/")
+    };
+    let robot = visual_robot(model, urdf)?;
+    let urdf_dir = urdf.parent().map(Path::to_path_buf);
+    let tree = UrdfTree::new(robot, urdf_dir, Some(EntityPath::from(robot_path.as_str())))
+        .map_err(|e| format!("{e:#}"))?
+        .with_frame_prefix(frame_prefix)
+        .with_static_transform_entity(EntityPath::from(entity(prefix, "world/robot/tf_static")));
+    Ok(tree)
+}
+
+/// The animated transforms of `tree`: the root link in the world, then every moving joint
+/// whose links the model kept, each with the bodies and placements of its frames in `model`.
+fn animated_links(tree: &UrdfTree, model: &RobotModel, prefix: &str) -> Result<Vec<Link>, String> {
+    let frame_of = |name: &str| {
+        model
+            .frames
+            .iter()
+            .find(|f| f.name == name)
+            .map(|f| (f.body, f.placement))
+    };
+    let root = tree.root().name.clone();
+    let root_on = frame_of(&root).ok_or_else(|| format!("root link {root} not in the model"))?;
+    let world = format!("tf#/{}", entity(prefix, "world"));
+    let mut links = vec![Link {
+        name: "base".into(),
+        path: entity(prefix, "world/robot/joints/base"),
+        parent: world,
+        child: tree.apply_frame_prefix(&root),
+        parent_on: None,
+        child_on: root_on,
+    }];
+    for j in tree.joints() {
+        if j.joint_type == urdf_rs::JointType::Fixed {
+            continue; // The importer's static transform is exact.
+        }
+        let (Some(p), Some(c)) = (frame_of(&j.parent.link), frame_of(&j.child.link)) else {
+            continue; // A link the model dropped: left at the URDF's rest pose.
+        };
+        links.push(Link {
+            name: j.name.clone(),
+            path: entity(prefix, &format!("world/robot/joints/{}", j.name)),
+            parent: tree.apply_frame_prefix(&j.parent.link),
+            child: tree.apply_frame_prefix(&j.child.link),
+            parent_on: Some(p),
+            child_on: c,
+        });
+    }
+    Ok(links)
 }

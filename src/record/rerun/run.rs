@@ -69,6 +69,26 @@ struct SnapshotBuffer {
 }
 
 impl SnapshotBuffer {
+    /// Room for the snapshots of one send of the run of `spec` (more is fine), `n_j`
+    /// animated transforms each.
+    fn for_sends(spec: &RunSpec<'_>, n_j: usize) -> Self {
+        let n_snap = spec.snapshots.min(1024);
+        let n_extra = n_snap * spec.extra_columns.len();
+        Self {
+            t: Vec::with_capacity(n_snap),
+            joints: Vec::with_capacity(n_snap * n_j),
+            obstacles: Vec::with_capacity(n_snap * spec.obstacles.len()),
+            contact_points: Vec::with_capacity(n_snap),
+            contact_arrows: Vec::with_capacity(n_snap),
+            contact_counts: Vec::with_capacity(n_snap),
+            clearance_strips: Vec::with_capacity(n_extra),
+            clearance_colors: Vec::with_capacity(n_extra),
+            clearance_radii: Vec::with_capacity(n_extra),
+            clearance_counts: Vec::with_capacity(n_snap),
+            tool: Vec::with_capacity(n_snap),
+        }
+    }
+
     /// Empties the buffer, keeping its capacity.
     fn clear(&mut self) {
         self.t.clear();
@@ -149,27 +169,8 @@ impl RunRecorder {
         style: Option<RunStyle>,
     ) -> Result<Self, RecordError> {
         let prefix = spec.prefix.trim_matches('/').to_string();
-        let path = |rel: &str| entity(&prefix, rel);
         let color = style.as_ref().map(|s| s.color);
-        let frames = RobotFrames::new(spec.model, spec.urdf, &prefix)?;
-        frames.log_static(&stream, color)?;
-        hulls::log_collision_hulls(&stream, spec.model, spec.mesh_collision, &prefix, |l| {
-            frames.frame_of(l)
-        })?;
-        if let Some(style) = &style {
-            log_run_place(&stream, &prefix, style)?;
-        }
-
-        let mut obstacle_paths = Vec::with_capacity(spec.obstacles.len());
-        for o in spec.obstacles {
-            let p = path(&o.entity());
-            log_obstacle_parts(&stream, &p, o)?;
-            obstacle_paths.push(p);
-        }
-
-        let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
-        stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
-
+        let (frames, obstacle_paths) = log_static_scene(&stream, spec, &prefix, style.as_ref())?;
         let layout = Trace::with_limits(spec.model.nv(), spec.tasks, 0, spec.limits)
             .with_extra(spec.extra_columns);
         let layout = match spec.measured {
@@ -178,31 +179,11 @@ impl RunRecorder {
         };
         let series = series::layout(&layout, &prefix, spec.series);
         series::log_styles(&stream, &series, &layout, &prefix, color)?;
-        let ee_columns = ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
-            .map(|c| layout.column_index(c))
-            .iter()
-            .copied()
-            .collect::<Option<Vec<_>>>()
-            .and_then(|v| <[usize; 6]>::try_from(v).ok());
+        let ee_columns = ee_columns(&layout);
         let tool_color = color.unwrap_or(TOOL_ACTUAL);
         log_tool_styles(&stream, &prefix, tool_color)?;
-
-        // Room for the snapshots of one send (more is fine).
-        let n_snap = spec.snapshots.min(1024);
         let n_j = frames.len();
-        let buffer = SnapshotBuffer {
-            t: Vec::with_capacity(n_snap),
-            joints: Vec::with_capacity(n_snap * n_j),
-            obstacles: Vec::with_capacity(n_snap * spec.obstacles.len()),
-            contact_points: Vec::with_capacity(n_snap),
-            contact_arrows: Vec::with_capacity(n_snap),
-            contact_counts: Vec::with_capacity(n_snap),
-            clearance_strips: Vec::with_capacity(n_snap * spec.extra_columns.len()),
-            clearance_colors: Vec::with_capacity(n_snap * spec.extra_columns.len()),
-            clearance_radii: Vec::with_capacity(n_snap * spec.extra_columns.len()),
-            clearance_counts: Vec::with_capacity(n_snap),
-            tool: Vec::with_capacity(n_snap),
-        };
+        let buffer = SnapshotBuffer::for_sends(spec, n_j);
         Ok(Self {
             stream: Some(stream),
             send_period,
@@ -533,6 +514,45 @@ impl RunRecorder {
         stream.send_columns(self.path("events"), [time], cols)?;
         Ok(())
     }
+}
+
+/// The static part of a run's recording under `prefix`: the robot (its frames, meshes and
+/// collision hulls), the run's place (with a `style`), the obstacles' parts and the scene
+/// text. Returns the robot's frames and each obstacle's entity path.
+fn log_static_scene(
+    stream: &RecordingStream,
+    spec: &RunSpec<'_>,
+    prefix: &str,
+    style: Option<&RunStyle>,
+) -> Result<(RobotFrames, Vec<String>), RecordError> {
+    let path = |rel: &str| entity(prefix, rel);
+    let frames = RobotFrames::new(spec.model, spec.urdf, prefix)?;
+    frames.log_static(stream, style.map(|s| s.color))?;
+    hulls::log_collision_hulls(stream, spec.model, spec.mesh_collision, prefix, |l| {
+        frames.frame_of(l)
+    })?;
+    if let Some(style) = style {
+        log_run_place(stream, prefix, style)?;
+    }
+    let mut obstacle_paths = Vec::with_capacity(spec.obstacles.len());
+    for o in spec.obstacles {
+        let p = path(&o.entity());
+        log_obstacle_parts(stream, &p, o)?;
+        obstacle_paths.push(p);
+    }
+    let md = format!("```toml\n{}\n```\n", spec.scene_text.trim_end());
+    stream.log_static(path("scene"), &rerun::TextDocument::from_markdown(md))?;
+    Ok((frames, obstacle_paths))
+}
+
+/// The columns of the tool's actual and desired position in `layout`, if it has them all.
+fn ee_columns(layout: &Trace) -> Option<[usize; 6]> {
+    ["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"]
+        .map(|c| layout.column_index(c))
+        .iter()
+        .copied()
+        .collect::<Option<Vec<_>>>()
+        .and_then(|v| <[usize; 6]>::try_from(v).ok())
 }
 
 impl Drop for RunRecorder {
