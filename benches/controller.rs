@@ -473,8 +473,10 @@ fn avoidance(c: &mut Criterion) {
     assert_eq!(pairs.len(), 14);
     let mut prox = Proximity::new(&sim, &pairs).expect("proximity");
     prox.update(&sim).expect("distances");
-    for (i, p) in prox.pairs().iter().enumerate() {
-        ctl.set_pair_geometry(1, i, p.geometry()).expect("geometry");
+    let ids: Vec<PairId> = ctl.pair_ids(1).expect("avoidance").collect();
+    for (id, p) in ids.into_iter().zip(prox.pairs()) {
+        ctl.set_pair_geometry(1, id, p.geometry())
+            .expect("geometry");
     }
     ctl.set_reference(0, Reference::position(Vector3::new(0.0, -0.39, 0.61)))
         .expect("ref");

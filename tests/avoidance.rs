@@ -14,7 +14,7 @@ use common::alloc::allocations;
 use common::{lwr, repo, Rng};
 use nalgebra::{DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use nullspace::control::{
-    Controller, ControllerConfig, ImpedanceVariant, PairGeometry, Reference, TaskConfig,
+    Controller, ControllerConfig, ImpedanceVariant, PairGeometry, PairId, Reference, TaskConfig,
 };
 use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::{Geometry, RobotModel};
@@ -264,8 +264,9 @@ fn avoidance_config(activation: f64, safety: f64) -> ControllerConfig {
 }
 
 fn set_geometry(c: &mut Controller, prox: &Proximity) {
-    for (i, p) in prox.pairs().iter().enumerate() {
-        c.set_pair_geometry(1, i, p.geometry()).unwrap();
+    let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
+    for (id, p) in ids.into_iter().zip(prox.pairs()) {
+        c.set_pair_geometry(1, id, p.geometry()).unwrap();
     }
 }
 
@@ -355,17 +356,12 @@ fn synthetic(
         couple: Vector3::zeros(),
         obstacle_velocity: v_obs,
     };
-    let rows = c.avoidance_pairs(1).unwrap().count();
-    for i in 0..rows {
-        let far = PairGeometry::FAR;
-        c.set_pair_geometry(1, i, far).unwrap();
+    let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
+    for id in ids {
+        c.set_pair_geometry(1, id, PairGeometry::FAR).unwrap();
     }
-    let row = c
-        .avoidance_pairs(1)
-        .unwrap()
-        .position(|(b, _)| b == 4)
-        .unwrap();
-    c.set_pair_geometry(1, row, g).unwrap();
+    let pair = c.pair_id(1, 4, 0).unwrap();
+    c.set_pair_geometry(1, pair, g).unwrap();
     n
 }
 

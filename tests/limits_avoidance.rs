@@ -67,7 +67,8 @@ fn prepare(c: &mut Controller, model: &RobotModel, x: &Case) {
     let mut data = Data::new(model);
     forward_kinematics(model, &mut data, &x.q);
     let rows: Vec<(usize, usize)> = c.avoidance_pairs(1).unwrap().collect();
-    for (i, (body, _)) in rows.iter().enumerate() {
+    let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
+    for (&id, (body, _)) in ids.iter().zip(&rows) {
         let g = if *body == 4 {
             PairGeometry {
                 distance: x.d,
@@ -79,7 +80,7 @@ fn prepare(c: &mut Controller, model: &RobotModel, x: &Case) {
         } else {
             PairGeometry::FAR
         };
-        c.set_pair_geometry(1, i, g).unwrap();
+        c.set_pair_geometry(1, id, g).unwrap();
     }
 }
 

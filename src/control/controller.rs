@@ -9,7 +9,7 @@ use super::controller_model::ControllerModel;
 use super::nullspace::MinimalBasis;
 use super::reference::Reference;
 use super::stack::Stack;
-use super::task::{evaluate, Evaluation, PairGeometry, TaskData, TaskModel};
+use super::task::{evaluate, Evaluation, PairGeometry, PairId, TaskData, TaskModel};
 use super::{priority, ControlError};
 use crate::dynamics::{
     coriolis_matrix, crba, factor_mass_matrix, forward_kinematics, forward_kinematics_derivatives,
@@ -146,15 +146,15 @@ impl Controller {
         self.data.tasks[k].set_reference(task, k, &reference)
     }
 
-    /// Sets the geometry of pair `pair` of avoidance task `k` for the next step (row
-    /// `pair` = link index · obstacles + obstacle index, see [`Controller::avoidance_pairs`]).
-    /// Allocates nothing.
+    /// Sets the geometry of `pair` of avoidance task `k` for the next step (a handle of
+    /// [`Controller::pair_ids`] or [`Controller::pair_id`]). Allocates nothing.
     pub fn set_pair_geometry(
         &mut self,
         k: usize,
-        pair: usize,
+        pair: PairId,
         geometry: PairGeometry,
     ) -> Result<(), ControlError> {
+        let pair = pair.0;
         let not_avoidance = || ControlError::Unsupported(format!("task {k} is not avoidance"));
         let ad = self
             .data
@@ -182,6 +182,22 @@ impl Controller {
     pub fn avoidance_pairs(&self, k: usize) -> Option<impl Iterator<Item = (usize, usize)> + '_> {
         let av = self.model.tasks.get(k)?.spec.avoidance()?;
         Some((0..av.pairs()).map(|i| av.pair(i)))
+    }
+
+    /// The handle of every pair of avoidance task `k`, in the order of
+    /// [`Controller::avoidance_pairs`], or `None` if task `k` is not avoidance.
+    pub fn pair_ids(&self, k: usize) -> Option<impl Iterator<Item = PairId> + '_> {
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        Some((0..av.pairs()).map(PairId))
+    }
+
+    /// The handle of the pair of `body` and obstacle `obstacle` (its index in the task's
+    /// [`obstacles`](Controller::avoidance_obstacles)) of avoidance task `k`, if it has one.
+    pub fn pair_id(&self, k: usize, body: usize, obstacle: usize) -> Option<PairId> {
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        (0..av.pairs())
+            .find(|&i| av.pair(i) == (body, obstacle))
+            .map(PairId)
     }
 
     /// The obstacle names of avoidance task `k`, or `None` if task `k` is not avoidance.

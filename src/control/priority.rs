@@ -46,7 +46,10 @@ pub(crate) fn resolve(
         };
         let spec = &cm.tasks[k].spec;
         match (cm.tasks[k].shape(), spec) {
-            (Shape::Impedance(_), Spec::Impedance(imp)) => impedance_level(cm, cd, lv, imp, x)?,
+            (Shape::Impedance(ImpedanceVariant::Eq41), Spec::Impedance(imp)) => {
+                minimal_impedance(cd, k, &imp.kd, cm.tol, x)?
+            }
+            (Shape::Impedance(_), Spec::Impedance(imp)) => projected_impedance(cm, cd, lv, imp, x)?,
             (Shape::Avoidance, Spec::Avoidance(av)) => avoidance_level::resolve(cd, lv, av)?,
             (Shape::NullSpaceVelocity, Spec::NullSpaceVelocity(t)) => {
                 null_space_velocity(cm, cd, k, t, x.qd)?;
@@ -57,20 +60,6 @@ pub(crate) fn resolve(
         posture_above |= cm.singular_of(k).is_some_and(|s| s.posture.is_some());
     }
     Ok(())
-}
-
-/// A null-space impedance: Eq. (41) in its minimal basis, else projected.
-fn impedance_level(
-    cm: &ControllerModel,
-    cd: &mut ControllerData,
-    lv: Level,
-    imp: &Impedance,
-    x: &StepInput,
-) -> Result<(), ControlError> {
-    match imp.variant {
-        ImpedanceVariant::Eq41 => minimal_impedance(cd, lv.task, &imp.kd, cm.tol, x),
-        _ => projected_impedance(cm, cd, lv, imp, x),
-    }
 }
 
 /// Eq. (41): `q̈_2c = Z (ẍ_2c − Ż# q̇)` from the stack above (no projector after it).

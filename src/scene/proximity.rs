@@ -7,7 +7,7 @@
 //! A scene without an avoidance task records the same distances when its `[recording]`
 //! sets `clearance` (its safety distance, m): the twin of an avoidance scene compares.
 
-use crate::control::{Controller, TaskKind};
+use crate::control::{Controller, PairId, TaskKind};
 use crate::record::ObstacleClearance;
 use crate::sim::{LinkObstacleDistance, Proximity, SimWorld};
 
@@ -21,6 +21,8 @@ struct Layout {
     task: Option<usize>,
     /// `(body, obstacle slot)` per pair, in the task's row order.
     pairs: Vec<(usize, usize)>,
+    /// The avoidance task's handle of each pair (empty without the task).
+    ids: Vec<PairId>,
     /// Obstacle names by slot.
     names: Vec<String>,
     /// The safety distance (m).
@@ -43,6 +45,7 @@ impl Layout {
             return Some(Self {
                 task: Some(k),
                 pairs: controller.avoidance_pairs(k)?.collect(),
+                ids: controller.pair_ids(k)?.collect(),
                 names: controller.avoidance_obstacles(k)?.to_vec(),
                 safety,
             });
@@ -62,6 +65,7 @@ impl Layout {
         Some(Self {
             task: None,
             pairs,
+            ids: Vec::new(),
             names,
             safety,
         })
@@ -141,9 +145,9 @@ impl ProximityStage {
         let Some(k) = self.layout.task else {
             return Ok(());
         };
-        for (i, p) in self.prox.pairs().iter().enumerate() {
+        for (&id, p) in self.layout.ids.iter().zip(self.prox.pairs()) {
             controller
-                .set_pair_geometry(k, i, p.geometry())
+                .set_pair_geometry(k, id, p.geometry())
                 .map_err(|e| format!("avoidance: {e}"))?;
         }
         Ok(())

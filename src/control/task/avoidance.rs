@@ -79,6 +79,28 @@ impl PairGeometry {
     };
 }
 
+/// A typed handle of one (link, obstacle) pair of an avoidance task, from
+/// [`Controller::pair_ids`](crate::control::Controller::pair_ids) or
+/// [`Controller::pair_id`](crate::control::Controller::pair_id), for
+/// [`Controller::set_pair_geometry`](crate::control::Controller::set_pair_geometry).
+///
+/// ```
+/// use nullspace::control::{Controller, ControllerConfig, TaskConfig, PairGeometry};
+/// use nullspace::model::RobotModel;
+///
+/// let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+/// let model = RobotModel::from_urdf_file(urdf, "tool")?;
+/// let mut c = Controller::new(&model, ControllerConfig::pseudo_inverse(vec![
+///     TaskConfig::position("tool").kp(100.0).kd(20.0),
+///     TaskConfig::avoidance(&["forearm"], 0.15, 0.05, 100.0, 20.0).links(&["link_4"]),
+/// ]))?;
+/// let pair = c.pair_id(1, 4, 0).expect("link 4 (body 4) and the forearm");
+/// c.set_pair_geometry(1, pair, PairGeometry::FAR)?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct PairId(pub(crate) usize);
+
 /// An avoidance task resolved against the model: its pairs and gains.
 #[derive(Clone, Debug)]
 pub(crate) struct Avoidance {

@@ -129,7 +129,7 @@ kinds! {
 }
 
 pub(crate) use avoidance::Avoidance;
-pub use avoidance::{AvoidanceData, PairGeometry, DEFAULT_AVOIDANCE_DAMPING};
+pub use avoidance::{AvoidanceData, PairGeometry, PairId, DEFAULT_AVOIDANCE_DAMPING};
 pub(crate) use impedance::Impedance;
 pub(crate) use null_space_velocity::NullSpaceVelocity;
 

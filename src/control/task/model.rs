@@ -159,7 +159,12 @@ impl TaskData {
 
     /// The rows a step writes, borrowed for a kind's evaluation.
     pub(crate) fn rows(&mut self) -> Rows<'_> {
-        Rows {
+        self.rows_and_kind().0
+    }
+
+    /// The rows and the kind's workspace, borrowed apart.
+    fn rows_and_kind(&mut self) -> (Rows<'_>, &mut KindData) {
+        let rows = Rows {
             reference: &self.reference,
             j: &mut self.j,
             jdot: &mut self.jdot,
@@ -168,7 +173,8 @@ impl TaskData {
             command: &mut self.command,
             quaternion_error: &mut self.quaternion_error,
             gains: &self.gains,
-        }
+        };
+        (rows, &mut self.kind)
     }
 }
 
@@ -180,27 +186,6 @@ pub(crate) fn evaluate(
     ev: &mut Evaluation,
 ) -> Result<(), ControlError> {
     ev.need_jdot = task.need_jdot;
-    let TaskData {
-        reference,
-        j,
-        jdot,
-        bias,
-        error,
-        command,
-        quaternion_error,
-        kind,
-        gains,
-        ..
-    } = td;
-    let rows = Rows {
-        reference,
-        j,
-        jdot,
-        bias,
-        error,
-        command,
-        quaternion_error,
-        gains,
-    };
+    let (rows, kind) = td.rows_and_kind();
     task.spec.evaluate(kind, rows, ev)
 }
