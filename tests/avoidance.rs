@@ -263,9 +263,10 @@ fn avoidance_config(activation: f64, safety: f64) -> ControllerConfig {
     ])
 }
 
-fn set_geometry(c: &mut Controller, prox: &Proximity) {
-    let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
-    for (id, p) in ids.into_iter().zip(prox.pairs()) {
+/// The geometry of every pair of the avoidance task (task 1) from `prox`, by the handles
+/// `ids` (of `Controller::pair_ids`, taken once: setting allocates nothing).
+fn set_geometry(c: &mut Controller, ids: &[PairId], prox: &Proximity) {
+    for (&id, p) in ids.iter().zip(prox.pairs()) {
         c.set_pair_geometry(1, id, p.geometry()).unwrap();
     }
 }
@@ -293,7 +294,8 @@ fn the_row_jacobian_matches_finite_differences_of_the_soft_distance() {
         let pairs = handles(&sim, c.avoidance_pairs(1).unwrap());
         let mut prox = Proximity::new(&sim, &pairs).unwrap();
         prox.update(&sim).unwrap();
-        set_geometry(&mut c, &prox);
+        let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
+        set_geometry(&mut c, &ids, &prox);
         hold(&mut c, &model, &q);
         c.step(&model, &q, &DVector::zeros(n), &DVector::zeros(n))
             .unwrap();
@@ -512,12 +514,13 @@ fn a_step_with_avoidance_allocates_nothing() {
     let mut prox = Proximity::new(&sim, &pairs).unwrap();
     hold(&mut c, &model, &q);
     prox.update(&sim).unwrap();
-    set_geometry(&mut c, &prox);
+    let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
+    set_geometry(&mut c, &ids, &prox);
     c.step(&model, &q, &qd, &zero).unwrap();
     let count = allocations(|| {
         for _ in 0..3 {
             prox.update(&sim).unwrap();
-            set_geometry(&mut c, &prox);
+            set_geometry(&mut c, &ids, &prox);
             std::hint::black_box(c.step(&model, &q, &qd, &zero).unwrap());
         }
     });
