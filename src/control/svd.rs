@@ -205,6 +205,7 @@ fn rotate(x: &mut [f64], y: &mut [f64], c: f64, s: f64) {
 /// One sweep of one-sided Jacobi over the `k` columns (of `r` rows) of `bs`, the rotations
 /// accumulated in the columns of `ws` (k×k); columns below `negligible` (squared norm) or
 /// already orthogonal to `orth_tol` are left alone. Returns whether any pair was rotated.
+#[inline(always)]
 fn jacobi_sweep(
     (bs, ws): (&mut [f64], &mut [f64]),
     (r, k): (usize, usize),
