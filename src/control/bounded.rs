@@ -418,17 +418,22 @@ fn scale_problem(ld: &mut LimitsData, r2: usize) {
 fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     let s_qp = ld.pts.start[r2].clamp(0.0, 1.0);
     let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
-    let mut low = s_qp;
+    // `point_at_scale` leaves `xi_ok` at the last scale it found a point for, so once one is
+    // found `low` is certified and `xi_ok` its point (no second QP at `low`).
+    let (mut low, mut found) = (s_qp, false);
     for back in [0.0, 1e-12, 1e-10, 1e-8] {
         let s = (s_lp - back * (1.0 + s_lp)).max(s_qp);
         if point_at_scale(ld, r2, s) {
-            low = s;
+            (low, found) = (s, true);
             break;
         }
     }
     let high = (low + SCALE_STEP).min(1.0);
     if high > low && point_at_scale(ld, r2, high) {
-        low = bisect(ld, r2, high, 1.0);
+        (low, found) = (bisect(ld, r2, high, 1.0), true);
+    }
+    if found {
+        return low;
     }
     if !point_at_scale(ld, r2, low) {
         ld.qp.y.rows_mut(0, r2).copy_from(&ld.pts.start.rows(0, r2));
