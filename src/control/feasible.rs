@@ -12,6 +12,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::linalg::cholesky_block;
+
 /// Relative tolerance on a bound (a bound is met within `FEASIBILITY_TOL · (1 + |bound|)`).
 pub const FEASIBILITY_TOL: f64 = 1e-11;
 
@@ -244,22 +246,7 @@ impl NearestFeasible {
                 self.gram[(i, j)] = g;
             }
         }
-        let g = &mut self.gram;
-        for j in 0..q {
-            let mut d = g[(j, j)];
-            for k in 0..j {
-                d -= g[(j, k)] * g[(j, k)];
-            }
-            let d = d.max(1e-300).sqrt();
-            g[(j, j)] = d;
-            for i in j + 1..q {
-                let mut s = g[(i, j)];
-                for k in 0..j {
-                    s -= g[(i, k)] * g[(j, k)];
-                }
-                g[(i, j)] = s / d;
-            }
-        }
+        cholesky_block(&mut self.gram, q);
     }
 }
 

@@ -148,6 +148,43 @@ pub fn gemm_tr(alpha: f64, a: &DMatrix<f64>, b: &DMatrix<f64>, beta: f64, c: &mu
     }
 }
 
+/// Cholesky of the SPD `q×q` top-left block (lower triangle read and written; pivots floored).
+pub fn cholesky_block(g: &mut DMatrix<f64>, q: usize) {
+    for j in 0..q {
+        let mut d = g[(j, j)];
+        for k in 0..j {
+            d -= g[(j, k)] * g[(j, k)];
+        }
+        let d = d.max(1e-300).sqrt();
+        g[(j, j)] = d;
+        for i in j + 1..q {
+            let mut s = g[(i, j)];
+            for k in 0..j {
+                s -= g[(i, k)] * g[(j, k)];
+            }
+            g[(i, j)] = s / d;
+        }
+    }
+}
+
+/// `x ← (L Lᵀ)⁻¹ x` (its first `q` entries) with the factor of [`cholesky_block`].
+pub fn cholesky_block_solve(l: &DMatrix<f64>, q: usize, x: &mut DVector<f64>) {
+    for i in 0..q {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[(i, k)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+    for i in (0..q).rev() {
+        let mut s = x[i];
+        for k in i + 1..q {
+            s -= l[(k, i)] * x[k];
+        }
+        x[i] = s / l[(i, i)];
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

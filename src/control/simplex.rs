@@ -16,7 +16,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::subspace::{cholesky_in_place, cholesky_solve_in_place};
+use super::linalg::{cholesky_block, cholesky_block_solve};
 
 /// A direction or multiplier below this (relative to the objective's norm 1) counts as 0.
 const ZERO: f64 = 1e-12;
@@ -192,9 +192,9 @@ impl Simplex {
                 self.gram[(a, b)] = sa * sb * g;
             }
         }
-        cholesky_in_place(&mut self.gram, q);
+        cholesky_block(&mut self.gram, q);
         self.lambda.copy_from(&self.w);
-        cholesky_solve_in_place(&self.gram, q, &mut self.lambda);
+        cholesky_block_solve(&self.gram, q, &mut self.lambda);
         let leave = (0..q)
             .filter(|&j| self.lambda[j] < -ZERO)
             .min_by_key(|&j| self.active[j].0);

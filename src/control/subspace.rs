@@ -11,6 +11,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::linalg::{cholesky_block, cholesky_block_solve};
+
 /// The current affine set and the buffers of one narrowing.
 #[derive(Clone, Debug)]
 pub(crate) struct Subspace {
@@ -207,9 +209,9 @@ impl Subspace {
                 w[a] = (0..m).map(|j| r1(&self.qr, a, j) * c[self.perm[j]]).sum();
             }
         }
-        cholesky_in_place(&mut self.gram, rho);
+        cholesky_block(&mut self.gram, rho);
         for w in &mut self.w {
-            cholesky_solve_in_place(&self.gram, rho, w);
+            cholesky_block_solve(&self.gram, rho, w);
         }
     }
 
@@ -230,43 +232,6 @@ impl Subspace {
                 }
             }
         }
-    }
-}
-
-/// Cholesky of the SPD `q×q` top-left block (lower triangle read and written; pivots floored).
-pub(super) fn cholesky_in_place(g: &mut DMatrix<f64>, q: usize) {
-    for j in 0..q {
-        let mut d = g[(j, j)];
-        for k in 0..j {
-            d -= g[(j, k)] * g[(j, k)];
-        }
-        let d = d.max(1e-300).sqrt();
-        g[(j, j)] = d;
-        for i in j + 1..q {
-            let mut s = g[(i, j)];
-            for k in 0..j {
-                s -= g[(i, k)] * g[(j, k)];
-            }
-            g[(i, j)] = s / d;
-        }
-    }
-}
-
-/// `x ← (L Lᵀ)⁻¹ x` with the factor of [`cholesky_in_place`].
-pub(super) fn cholesky_solve_in_place(l: &DMatrix<f64>, q: usize, x: &mut DVector<f64>) {
-    for i in 0..q {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[(i, k)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
-    }
-    for i in (0..q).rev() {
-        let mut s = x[i];
-        for k in i + 1..q {
-            s -= l[(k, i)] * x[k];
-        }
-        x[i] = s / l[(i, i)];
     }
 }
 
