@@ -112,6 +112,23 @@ impl Gain {
 
     /// The diagonal as `n` validated entries.
     pub fn diagonal(&self, n: usize, sign: GainSign) -> Result<DVector<f64>, GainError> {
+        let mut d = DVector::zeros(n);
+        self.fill_diagonal(&mut d, sign)?;
+        Ok(d)
+    }
+
+    /// The diagonal validated into `out` (its length is the gain's), allocating nothing:
+    /// what a running controller uses to change a gain.
+    ///
+    /// ```
+    /// use nalgebra::DVector;
+    /// use nullspace::gain::{Gain, GainSign};
+    /// let mut d = DVector::zeros(3);
+    /// Gain::Scalar(2.0).fill_diagonal(&mut d, GainSign::Positive).unwrap();
+    /// assert_eq!(d.as_slice(), &[2.0, 2.0, 2.0]);
+    /// assert!(Gain::Diagonal(vec![1.0]).fill_diagonal(&mut d, GainSign::Any).is_err());
+    /// ```
+    pub fn fill_diagonal(&self, out: &mut DVector<f64>, sign: GainSign) -> Result<(), GainError> {
         let check = |index: Option<usize>, value: f64| {
             if !value.is_finite() {
                 Err(GainError::NotFinite { index, value })
@@ -124,19 +141,20 @@ impl Gain {
             }
         };
         match self {
-            Gain::Scalar(v) => Ok(DVector::from_element(n, check(None, *v)?)),
-            Gain::Diagonal(values) if values.len() != n => Err(GainError::Length {
-                expected: n,
-                got: values.len(),
-            }),
+            Gain::Scalar(v) => out.fill(check(None, *v)?),
+            Gain::Diagonal(values) if values.len() != out.len() => {
+                return Err(GainError::Length {
+                    expected: out.len(),
+                    got: values.len(),
+                })
+            }
             Gain::Diagonal(values) => {
-                let mut d = DVector::zeros(n);
                 for (i, v) in values.iter().enumerate() {
-                    d[i] = check(Some(i), *v)?;
+                    out[i] = check(Some(i), *v)?;
                 }
-                Ok(d)
             }
         }
+        Ok(())
     }
 }
 

@@ -295,32 +295,17 @@ fn level_error(level: usize, levels: usize) -> ControlError {
     ))
 }
 
-/// `g` as the m values of `out` (a number, or one per row), finite and ≥ 0.
+/// `g` as the m values of `out` (a number, or one per row), finite and ≥ 0; errors name
+/// `tasks[task].name`, as the configuration's do.
 fn fill_gain(
     g: &Gain,
     out: &mut nalgebra::DVector<f64>,
     task: usize,
     name: &str,
 ) -> Result<(), ControlError> {
-    let field = || format!("tasks[{task}].{name}");
-    let bad = |message: String| ControlError::Field {
-        field: field(),
-        message,
-    };
-    match g {
-        Gain::Scalar(s) => out.fill(*s),
-        Gain::Diagonal(v) if v.len() == out.len() => out.copy_from_slice(v),
-        Gain::Diagonal(v) => {
-            return Err(bad(format!(
-                "expected {} values, got {}",
-                out.len(),
-                v.len()
-            )))
-        }
-    }
-    if out.iter().any(|x| !x.is_finite() || *x < 0.0) {
-        return Err(bad("must be finite and ≥ 0".into()));
-    }
-    let _ = GainSign::NonNegative;
-    Ok(())
+    g.fill_diagonal(out, GainSign::NonNegative)
+        .map_err(|source| ControlError::Gain {
+            field: source.field(&format!("tasks[{task}].{name}")),
+            source,
+        })
 }
