@@ -13,7 +13,9 @@
 //! 1. *bounds*: the viable acceleration box and the torque rows ([`Bounds`]); if no
 //!    acceleration meets them all, the box rows are widened by the least uniform amount `t`
 //!    that the torque rows allow (an LP: torque rows hard, then the least violation of the
-//!    box), and the step is reported infeasible ([`LimitReport::relaxation`](super::LimitReport));
+//!    box), and the step is reported infeasible ([`LimitReport::relaxation`](super::LimitReport)).
+//!    This check is a QP of its own, so it runs only when a level's QP at its full command
+//!    finds no point (any point found proves the rows feasible);
 //! 2. *levels*: from the highest, level `k` narrows the set of accelerations that keep the
 //!    levels above (`ξ = p + Z y`, [`Subspace`]) by its rows
 //!    `J_k q̈ + J̇_k q̇ = s_k ẍ_k^h` with the largest `s_k ∈ [0, 1]` for which some point of
@@ -64,23 +66,19 @@ pub(crate) fn enforce(
     }
     to_metric(cd, ld);
     ld.sub.reset();
-    if !project(ld) {
-        relax(ld, &cd.dynamics.m_chol);
-        // The nearest point to q̈_h of the widened rows (the LP's point if none is found).
-        ld.pts.xi_ok.copy_from(&ld.pts.xi);
-        if !project(ld) {
-            ld.pts.xi.copy_from(&ld.pts.xi_ok);
-        }
-    }
-    ld.pts.xi_ok.copy_from(&ld.pts.xi);
+    ld.bounds_checked = false;
     for &k in order {
         if cm.tasks[k].shape().is_held_under_bounds() {
             level(cm, cd, ld, k);
         }
     }
-    let projected = project(ld);
-    if !projected {
-        ld.pts.xi.copy_from(&ld.pts.xi_ok);
+    if !project(ld) {
+        if ld.bounds_checked {
+            ld.pts.xi.copy_from(&ld.pts.xi_ok);
+        } else {
+            // No level narrowed the set: this was the rows' own check, and it failed.
+            check_bounds(ld, &cd.dynamics.m_chol);
+        }
     }
     from_metric(cd, ld);
     mark_saturated(ld, &cd.dynamics.m, &cd.qdd);
@@ -222,6 +220,27 @@ fn point_on_set(ld: &mut LimitsData, r: usize) {
     }
 }
 
+/// Stage *bounds*' feasibility check, run only when needed: before the first QP that finds
+/// no point (a point found by any QP proves the rows feasible, so a step whose first level
+/// fits at its full command never solves it). `ld.sub` is still the whole space then (no
+/// level is fixed before a QP succeeds), so this is the nearest point to `ξ_h` meeting every
+/// row; if there is none, the rows are relaxed ([`relax`]) and `ld.pts.xi` is the nearest
+/// point of the widened rows (the LP's point if none is found). `ld.pts.xi_ok` becomes
+/// `ld.pts.xi`. Returns whether the rows were relaxed.
+fn check_bounds(ld: &mut LimitsData, l: &DMatrix<f64>) -> bool {
+    ld.bounds_checked = true;
+    let relaxed = !project(ld);
+    if relaxed {
+        relax(ld, l);
+        ld.pts.xi_ok.copy_from(&ld.pts.xi);
+        if !project(ld) {
+            ld.pts.xi.copy_from(&ld.pts.xi_ok);
+        }
+    }
+    ld.pts.xi_ok.copy_from(&ld.pts.xi);
+    relaxed
+}
+
 /// Stage *bounds*, when they cannot all be met: the least uniform widening `t` of the box
 /// rows that the torque rows allow, `max −t` s.t. `lo_i − t ≤ (box row i) ≤ hi_i + t`,
 /// torque rows hard (variables `(ξ, −t)`); the box is widened by it and `ld.pts.xi` is a point
@@ -328,7 +347,7 @@ fn level(cm: &ControllerModel, cd: &ControllerData, ld: &mut LimitsData, k: usiz
     if ld.weighted {
         solve_lower(&cd.dynamics.m_chol, &mut ld.level);
     }
-    ld.report.scales[k] = match narrow(ld, m, cm.tol) {
+    ld.report.scales[k] = match narrow(ld, m, cm.tol, &cd.dynamics.m_chol) {
         Level::Free => 1.0,
         Level::Held(s) => s,
         Level::GivenUp => 0.0,
@@ -347,13 +366,13 @@ enum Level {
 }
 
 /// Narrows the set by the level in `ld.level`, `ld.c0`, `ld.c1` (`m` rows, in `ξ`) at its
-/// largest feasible scale.
-fn narrow(ld: &mut LimitsData, m: usize, tol: f64) -> Level {
+/// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]).
+fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>) -> Level {
     ld.sub.split(&ld.level, m, &ld.c0, &ld.c1, tol);
     if ld.sub.rank == 0 {
         return Level::Free;
     }
-    match largest_scale(ld) {
+    match largest_scale(ld, l) {
         Some(s) => {
             ld.sub.fix(s);
             Level::Held(s)
@@ -364,13 +383,23 @@ fn narrow(ld: &mut LimitsData, m: usize, tol: f64) -> Level {
 
 /// The largest `s ∈ [0, 1]` with a point `ξ₀ + s ξ₁ + Z₂ v` meeting every row (`None`:
 /// none); `ld.pts.xi_ok` becomes that point.
-fn largest_scale(ld: &mut LimitsData) -> Option<f64> {
+fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
     let n = ld.sub.p.len();
     let r2 = ld.sub.r - ld.sub.rank;
     scale_problem(ld, r2);
     // s = 1: the QP in v alone, the s-row left out.
     if point_at_scale(ld, r2, 1.0) {
+        ld.bounds_checked = true;
         return Some(1.0);
+    }
+    if !ld.bounds_checked {
+        // The rows themselves may be infeasible: checked (and relaxed) now, and s = 1 tried
+        // again on the widened rows.
+        let relaxed = check_bounds(ld, l);
+        scale_problem(ld, r2);
+        if relaxed && point_at_scale(ld, r2, 1.0) {
+            return Some(1.0);
+        }
     }
     // s free in [0, 1]: a point of the set (QP), then max s from it (LP).
     ld.prob.skip[2 * n] = false;
@@ -534,7 +563,10 @@ mod tests {
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
-        assert_eq!(narrow(&mut ld, 1, 1e-9), Level::Held(1.0));
+        assert_eq!(
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            Level::Held(1.0)
+        );
         assert!(project(&mut ld));
         assert!(
             (ld.pts.xi[0] - 0.8).abs() < 1e-12 && (ld.pts.xi[1] - 0.2).abs() < 1e-12,
@@ -553,7 +585,7 @@ mod tests {
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
-        match narrow(&mut ld, 1, 1e-9) {
+        match narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)) {
             Level::Held(s) => assert!((s - 0.8).abs() < 1e-12, "{s}"),
             other => panic!("{other:?}"),
         }
@@ -567,6 +599,9 @@ mod tests {
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
-        assert_eq!(narrow(&mut ld, 1, 1e-9), Level::GivenUp);
+        assert_eq!(
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            Level::GivenUp
+        );
     }
 }

@@ -70,6 +70,9 @@ pub(crate) struct LimitsData {
     pub linv: DMatrix<f64>,
     /// Whether the metric is `M` (`#`, torque level) rather than the identity (`†`).
     pub weighted: bool,
+    /// Whether this step's rows are known to have a common point (a QP found one, or
+    /// `bounded::check_bounds` ran).
+    pub bounds_checked: bool,
 }
 
 /// One QP or LP problem of the bounded resolution (n joints, k = 3n + 1 rows).
@@ -162,6 +165,7 @@ impl LimitsData {
             },
             linv: DMatrix::zeros(n, n),
             weighted,
+            bounds_checked: false,
         }
     }
 }
