@@ -6,8 +6,8 @@ use nalgebra::DVector;
 use super::trace::LimitStatus;
 use crate::model::RobotModel;
 
-/// The limit figures of one run (shown when the scene has `[controller.limits]` or a hard
-/// stop was hit).
+/// The limit figures of one run (every run has them; the summary shows them when the scene
+/// has `[controller.limits]` or a hard stop was hit, [`LimitFigures::shown`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct LimitFigures {
     /// Smallest distance of any joint to its position limit over the run (rad or m; negative
@@ -25,6 +25,9 @@ pub struct LimitFigures {
     pub steps_limited: usize,
     /// Control steps on which the bounds could not all be met (the box rows relaxed).
     pub steps_infeasible: usize,
+    /// Whether the summary shows these figures (the scene has `[controller.limits]` or a
+    /// hard stop was hit); they are figures of every run all the same.
+    pub shown: bool,
 }
 
 impl Default for LimitFigures {
@@ -37,6 +40,7 @@ impl Default for LimitFigures {
             steps_clamped: 0,
             steps_limited: 0,
             steps_infeasible: 0,
+            shown: false,
         }
     }
 }

@@ -139,6 +139,9 @@ pub struct Summary {
     pub task_err_max: Vec<f64>,
     /// RMS of the error norm per task.
     pub task_err_rms: Vec<f64>,
+    /// Each task's name in the scene file (empty for an unnamed task; may be shorter than
+    /// the task list): what the summary labels the task by.
+    pub task_names: Vec<String>,
     /// Largest |τ_i| applied (N·m).
     pub tau_max: f64,
     /// Control steps on which at least one torque was clamped to its limit.
@@ -164,6 +167,9 @@ pub struct Summary {
     /// Per obstacle of an avoidance task (empty without one): the closest approach and the
     /// time spent closer than the safety distance.
     pub avoidance: Vec<ObstacleClearance>,
+    /// Time with some link closer than the safety distance to some obstacle of
+    /// [`Summary::avoidance`] (s; 0 without one).
+    pub clearance_time: f64,
     /// The limit figures, when the scene bounds the controller or a hard stop was hit.
     pub limits: Option<LimitFigures>,
 }
@@ -201,14 +207,33 @@ impl Summary {
         }
     }
 
-    fn rows(&self) -> Vec<(String, String)> {
+    /// Task `k`'s label in the summary (0-based `k`): `task "name"` by its name, so that a
+    /// comparison puts the same task of two scenes on one line whatever its position;
+    /// `task k` (1-based) when it has no name, `task "name" (k)` when two tasks share it.
+    pub fn task_label(&self, k: usize) -> String {
+        let name = self.task_names.get(k).map_or("", String::as_str);
+        let shared = self
+            .task_names
+            .iter()
+            .filter(|n| n.as_str() == name)
+            .count()
+            > 1;
+        match (name, shared) {
+            ("", _) => format!("task {}", k + 1),
+            (n, false) => format!("task \"{n}\""),
+            (n, true) => format!("task \"{n}\" ({})", k + 1),
+        }
+    }
+
+    /// The summary lines: (label, value).
+    pub fn rows(&self) -> Vec<(String, String)> {
         let mut rows = vec![(
             "simulated time".to_string(),
             format!("{:.3} s", self.sim_time),
         )];
         for k in 0..self.task_err_max.len() {
             rows.push((
-                format!("task {} error max / RMS", k + 1),
+                format!("{} error max / RMS", self.task_label(k)),
                 format!(
                     "{:.3e} / {:.3e}",
                     self.task_err_max[k], self.task_err_rms[k]
@@ -269,7 +294,7 @@ impl Summary {
                 format!("{:.3} s", c.time_below_safety),
             ));
         }
-        if let Some(l) = &self.limits {
+        if let Some(l) = self.limits.as_ref().filter(|l| l.shown) {
             rows.extend(l.rows());
         }
     }

@@ -29,6 +29,13 @@ struct Layout {
     safety: f64,
 }
 
+/// The obstacles whose clearance a run of `scene` (`controller` built from it) measures, by
+/// name: the avoidance task's, or every obstacle with `[recording] clearance`; empty when it
+/// measures none.
+pub(super) fn measured_obstacles(scene: &Scene, controller: &Controller) -> Vec<String> {
+    Layout::of(scene, controller).map_or_else(Vec::new, |l| l.names)
+}
+
 impl Layout {
     /// The layout of `scene` (`controller` built from it), `None` when it measures nothing.
     fn of(scene: &Scene, controller: &Controller) -> Option<Self> {
@@ -103,6 +110,8 @@ pub(crate) struct ProximityStage {
     min: Vec<f64>,
     /// Per obstacle slot: steps closer than `safety`.
     below: Vec<usize>,
+    /// Steps with some slot closer than `safety`.
+    below_any: usize,
     /// The extra trace values of the step ([`Layout::columns`]).
     values: Vec<f64>,
 }
@@ -133,6 +142,7 @@ impl ProximityStage {
             prox,
             min: vec![f64::INFINITY; o],
             below: vec![0; o],
+            below_any: 0,
             values: vec![f64::NAN; width],
         }))
     }
@@ -161,13 +171,16 @@ impl ProximityStage {
         for (p, &(_, slot)) in self.prox.pairs().iter().zip(&self.layout.pairs) {
             self.values[slot] = self.values[slot].min(p.distance);
         }
+        let mut any = false;
         for slot in 0..o {
             let d = self.values[slot];
             self.min[slot] = self.min[slot].min(d);
             if d < self.layout.safety {
                 self.below[slot] += 1;
+                any = true;
             }
         }
+        self.below_any += usize::from(any);
         let h = self
             .layout
             .task
@@ -198,6 +211,11 @@ impl ProximityStage {
             .iter()
             .enumerate()
             .map(move |(i, p)| (p, ad.map_or(0.0, |a| a.h[i])))
+    }
+
+    /// The time with some link closer than `safety` to some obstacle (`dt` per step).
+    pub fn time_below_any(&self, dt: f64) -> f64 {
+        self.below_any as f64 * dt
     }
 
     /// Per obstacle: the closest approach and the time closer than `safety` (`dt` per step).

@@ -66,7 +66,7 @@ impl RunRecord {
     /// The trace and the summary of the run of `scene` at its end: the summary
     /// accumulated row by row with the run's `(saturated steps, hard stops hit, wall time)`,
     /// the safety figures and clearances of its stages, the joint dynamics line and the
-    /// limit figures (with `[controller.limits]` or a stop hit).
+    /// limit figures (shown with `[controller.limits]` or a stop hit).
     pub(super) fn finish(
         self,
         scene: &Scene,
@@ -79,15 +79,21 @@ impl RunRecord {
             summary.safety = m.figures().to_vec();
         }
         summary.joint_dynamics = crate::record::joint_dynamics_line(&scene.model.joints);
+        summary.task_names = scene
+            .controller
+            .tasks
+            .iter()
+            .map(|t| t.name.clone())
+            .collect();
         if let Some(stage) = proximity {
             summary.avoidance = stage.clearance(dt);
+            summary.clearance_time = stage.time_below_any(dt);
         }
         let mut limits = self.limits;
         limits.stops_hit = stops_hit;
         limits.steps_clamped = saturated_steps;
-        if scene.limits.is_some() || limits.stops_hit > 0 {
-            summary.limits = Some(limits);
-        }
+        limits.shown = scene.limits.is_some() || limits.stops_hit > 0;
+        summary.limits = Some(limits);
         (self.log.trace, summary)
     }
 

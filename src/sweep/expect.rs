@@ -2,7 +2,7 @@
 //! named figures ([`super::FIGURES`]), `OP` one of `<`, `<=`, `>`, `>=`, `==`, `!=`, `VALUE`
 //! a number (`1e-4`).
 
-use super::figure::{figure, figure_names, is_figure_name};
+use super::figure::{figure, figure_names, figure_names_of, is_figure_name};
 use super::SweepError;
 use crate::record::Summary;
 
@@ -106,9 +106,9 @@ impl Expectation {
         let measured = figure(s, &self.figure).ok_or_else(|| SweepError::Expect {
             expr: self.text.clone(),
             message: format!(
-                "the run has no figure '{}' ({} tasks)",
+                "the run has no figure '{}' (its figures: {})",
                 self.figure,
-                s.task_err_max.len()
+                figure_names_of(s)
             ),
         })?;
         Ok((!self.op.holds(measured, self.value)).then_some(measured))

@@ -3,15 +3,15 @@
 
 use std::path::Path;
 
-use super::figure::FIGURES;
+use super::figure::doc_of;
 use super::table::{SummaryTable, ERROR};
 use super::SweepError;
 use crate::record::{plot_sweep, SweepPanel, SweepSeries};
 
-/// The y-axis description of figure `name`: with its unit from [`FIGURES`] (the task
-/// figures have the task's unit: the name alone).
+/// The y-axis description of figure `name`: with its unit from
+/// [`FIGURES`](super::FIGURES) (the task figures have the task's unit: the name alone).
 fn y_desc(name: &str) -> String {
-    match FIGURES.iter().find(|f| f.name == name) {
+    match doc_of(name).filter(|f| !f.name.starts_with("task<")) {
         Some(f) => format!("{name} ({})", f.unit),
         None => name.to_string(),
     }

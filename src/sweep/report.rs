@@ -25,17 +25,23 @@ pub fn sorted_rows(t: &SummaryTable, sort: Option<&str>) -> Result<Vec<usize>, S
         order.sort_by_key(|&i| run(i));
         return Ok(order);
     };
-    let col = t.column(name).ok_or_else(|| {
-        SweepError::Plan(format!(
-            "--sort {name}: no such figure in the table (figures: {})",
-            figure_names()
-        ))
-    })?;
     let err = t.column(ERROR);
+    let failed = |i: usize| err.is_some_and(|e| !t.rows[i][e].is_empty());
+    let Some(col) = t.column(name) else {
+        if (0..t.rows.len()).all(failed) {
+            // No run finished: nothing to sort by (the figure was checked before the runs).
+            order.sort_by_key(|&i| run(i));
+            return Ok(order);
+        }
+        return Err(SweepError::Figure {
+            flag: "--sort".into(),
+            name: name.to_string(),
+            message: format!("no such figure in the table (figures: {})", figure_names()),
+        });
+    };
     let key = |i: usize| {
-        let failed = err.is_some_and(|e| !t.rows[i][e].is_empty());
         let v = t.rows[i][col].parse::<f64>().ok().filter(|v| !v.is_nan());
-        match (failed, v) {
+        match (failed(i), v) {
             (false, Some(v)) => (0, v),
             _ => (1, 0.0),
         }
