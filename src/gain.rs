@@ -3,16 +3,102 @@
 //! and the observer's `K_O`.
 
 use nalgebra::DVector;
-use serde::Deserialize;
+use serde::de::{self, Deserialize, Deserializer, SeqAccess, Visitor};
 
 /// `kp = 100` (every axis) or `kp = [100, 100, 50]` (per axis).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-#[serde(untagged)]
+///
+/// Anything else is refused naming what a gain is and what it got:
+///
+/// ```
+/// use nullspace::gain::Gain;
+/// #[derive(serde::Deserialize)]
+/// struct T { kp: Gain }
+/// let t: T = toml::from_str("kp = [1, 2.5]").unwrap();
+/// assert_eq!(t.kp, Gain::Diagonal(vec![1.0, 2.5]));
+/// let e = toml::from_str::<T>("kp = \"abc\"").err().unwrap().to_string();
+/// assert!(e.contains("expected a number or one per axis or joint, got \"abc\""), "{e}");
+/// ```
+#[derive(Clone, Debug, PartialEq)]
 pub enum Gain {
     /// `g·I`.
     Scalar(f64),
     /// `diag(g)`.
     Diagonal(Vec<f64>),
+}
+
+/// What a gain is, for the errors of [`Gain`]'s deserialisation.
+const EXPECTED: &str = "a number or one per axis or joint";
+
+struct GainVisitor;
+
+impl<'de> Visitor<'de> for GainVisitor {
+    type Value = Gain;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(EXPECTED)
+    }
+
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Gain, E> {
+        Ok(Gain::Scalar(v))
+    }
+
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Gain, E> {
+        Ok(Gain::Scalar(v as f64))
+    }
+
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Gain, E> {
+        Ok(Gain::Scalar(v as f64))
+    }
+
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Gain, E> {
+        Err(E::custom(format!("expected {EXPECTED}, got \"{v}\"")))
+    }
+
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Gain, E> {
+        Err(E::custom(format!("expected {EXPECTED}, got {v}")))
+    }
+
+    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Gain, A::Error> {
+        let mut out = Vec::with_capacity(seq.size_hint().unwrap_or(0));
+        while let Some(v) = seq.next_element::<Number>()? {
+            out.push(v.0);
+        }
+        Ok(Gain::Diagonal(out))
+    }
+}
+
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_any(GainVisitor)
+    }
+}
+
+/// One entry of a per-axis gain: a number (an integer is taken as one).
+struct Number(f64);
+
+impl<'de> Deserialize<'de> for Number {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Number;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<Number, E> {
+                Ok(Number(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<Number, E> {
+                Ok(Number(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<Number, E> {
+                Ok(Number(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<Number, E> {
+                Err(E::custom(format!("expected a number, got \"{v}\"")))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl From<f64> for Gain {

@@ -357,6 +357,40 @@ fn every_scene_defect_is_one_line_naming_the_file_and_the_field() {
     assert!(err.contains("--set tasks.9.kp=1"), "{err}");
 }
 
+/// A value of the wrong type from `--set` names the field, what it takes and that it came
+/// from the command line (not serde's "did not match any variant of untagged enum").
+#[test]
+fn a_bad_value_from_set_names_the_field_the_type_and_the_command_line() {
+    let good = scene_with("set_typed", &[], None);
+    let err = fails(&good, &["--set", "tasks.0.kp=abc"]);
+    assert!(
+        err.contains(
+            "tasks[0].kp: expected a number or one per axis or joint, got \"abc\" \
+             (from --set tasks.0.kp=abc)"
+        ),
+        "{err}"
+    );
+    let err = fails(&good, &["--set", "tasks.0.kp=[1, \"x\", 3]"]);
+    assert!(
+        err.contains("tasks[0].kp") && err.contains("expected a number, got \"x\""),
+        "{err}"
+    );
+    let err = fails(&good, &["--set", "tasks.1.kdd=1"]);
+    assert!(
+        err.contains("tasks[1]")
+            && err.contains("kdd")
+            && err.contains("(from --set tasks.1.kdd=1)"),
+        "{err}"
+    );
+    // A field of the file itself is not said to come from the command line.
+    let bad = scene_with("file_typed", &[("kp = 100.0", "kp = \"abc\"")], None);
+    let err = fails(&bad, &["--set", "duration=1.0"]);
+    assert!(
+        err.contains("tasks[0].kp") && !err.contains("from --set"),
+        "{err}"
+    );
+}
+
 /// Side branches are not part of the chain: an unknown joint type there is still a malformed
 /// file, a known but unsupported one (floating, planar) is held fixed with a warning.
 #[test]

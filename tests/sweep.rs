@@ -116,21 +116,42 @@ fn three_shards_merged_are_the_unsharded_table() {
     assert_eq!(read(&whole).rows.len(), 5);
 }
 
+/// A combination that does not load, while each of its values does in another run, is a
+/// row with its error (the sweep goes on); a value no run loads with is an error before
+/// any run.
 #[test]
 fn a_failing_combination_is_a_row_with_its_error() {
     let dir = tmp("failing");
     let out = sweep(
         &dir,
-        "--vary controller.kind=priority,nonsense --duration 0.1",
+        "--vary tasks.2.joints=[3],[3,4] --vary tasks.2.reference.q=[0.4],[0.4,0.1] --duration 0.1",
     );
     assert_eq!(out.status.code(), Some(1), "{}", text(&out));
     let t = SummaryTable::read(&dir.join("summary.csv")).unwrap();
     let e = t.column("error").unwrap();
     let tool = t.column("tool_err_max").unwrap();
-    assert_eq!(t.rows.len(), 2);
-    assert!(t.rows[0][e].is_empty() && !t.rows[0][tool].is_empty());
-    assert!(t.rows[1][e].contains("controller.kind"), "{:?}", t.rows[1]);
-    assert!(text(&out).contains("1 of 2 runs failed"), "{}", text(&out));
+    assert_eq!(t.rows.len(), 4);
+    for (run, ok) in [(0, true), (1, false), (2, false), (3, true)] {
+        let r = &t.rows[run];
+        assert_eq!(r[e].is_empty(), ok, "{r:?}");
+        assert_eq!(!r[tool].is_empty(), ok, "{r:?}");
+        if !ok {
+            assert!(r[e].contains("tasks[2].reference.q"), "{r:?}");
+        }
+    }
+    assert!(text(&out).contains("2 of 4 runs failed"), "{}", text(&out));
+    let dir = tmp("failing_value");
+    let out = sweep(
+        &dir,
+        "--vary controller.kind=priority,nonsense --duration 0.1",
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", text(&out));
+    assert!(!dir.join("summary.csv").exists());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--vary controller.kind=nonsense (from the command line)"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -304,6 +325,104 @@ fn bad_sweep_arguments_are_one_line_errors() {
     }
 }
 
+/// Every `--vary` value, `--sort`, `--plot-y` and `--expect` is checked against the scene
+/// before the first run: one line naming the argument and saying it came from the command
+/// line, exit code 1, nothing run (no `summary.csv`).
+#[test]
+fn arguments_are_checked_against_the_scene_before_any_run() {
+    for (args, needles) in [
+        (
+            "--vary tasks.1.kdd=1,2",
+            &["--vary tasks.1.kdd=1", "(from the command line)", "kdd"][..],
+        ),
+        (
+            "--vary tasks.0.kp=50,abc",
+            &[
+                "--vary tasks.0.kp=abc",
+                "tasks[0].kp",
+                "expected a number or one per",
+            ][..],
+        ),
+        (
+            "--vary tasks.0.kp=50 --sort task9_err_max",
+            &[
+                "--sort task9_err_max (from the command line)",
+                "the scene has no such figure",
+            ][..],
+        ),
+        (
+            "--vary tasks.0.kp=50 --plot-y forearm.clearance_min --plot p.png",
+            &["--plot-y forearm.clearance_min", "task3_err_max"][..],
+        ),
+        (
+            "--vary tasks.0.kp=50 --expect clearance_min>0",
+            &[
+                "--expect \"clearance_min>0\"",
+                "the run has no figure 'clearance_min'",
+            ][..],
+        ),
+    ] {
+        let dir = tmp("checked");
+        let o = sweep(&dir, args);
+        assert_eq!(o.status.code(), Some(1), "{args}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{args}: {err}");
+        for n in needles {
+            assert!(err.contains(n), "{args}: '{n}' not in {err}");
+        }
+        assert!(!dir.join("summary.csv").exists(), "{args}: it ran");
+    }
+}
+
+/// The summary lines of an avoidance scene with bounds are figures of `summary.csv`, and
+/// `--expect` checks them.
+#[test]
+fn clearance_and_limit_figures_are_columns_and_expectations() {
+    let dir = tmp("clearance");
+    let o = scene(&[
+        "sweep",
+        "scenes/avoid_forearm.toml",
+        "--vary",
+        "tasks.1.safety=0.05,0.08",
+        "--duration",
+        "0.2",
+        "--sort",
+        "forearm.clearance_min",
+        "--expect",
+        "bound_steps == 0",
+        "--expect",
+        "clearance_min > 0.01",
+        "--out",
+        s(&dir),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = SummaryTable::read(&dir.join("summary.csv")).unwrap();
+    for c in [
+        "clearance_min",
+        "clearance_time",
+        "forearm.clearance_min",
+        "forearm.clearance_time",
+        "stops_hit",
+        "bound_steps",
+        "limit_distance_min",
+        "velocity_ratio_max",
+        "clamped_steps",
+    ] {
+        let i = t
+            .column(c)
+            .unwrap_or_else(|| panic!("{c} in {:?}", t.header));
+        assert!(t.rows.iter().all(|r| r[i].parse::<f64>().is_ok()), "{c}");
+    }
+    let (a, b) = (
+        t.column("clearance_min").unwrap(),
+        t.column("forearm.clearance_min").unwrap(),
+    );
+    assert!(
+        t.rows.iter().all(|r| r[a] == r[b]),
+        "one obstacle: the same figure"
+    );
+}
+
 #[test]
 fn every_figure_is_documented_in_docs_command_and_docs_sweeps() {
     for file in ["docs/command.md", "docs/sweeps.md"] {
@@ -314,6 +433,18 @@ fn every_figure_is_documented_in_docs_command_and_docs_sweeps() {
                 "{file} does not document {} ({})",
                 f.name,
                 f.meaning
+            );
+        }
+        // And no row of its figure table names a figure that does not exist.
+        let table = text
+            .split("| figure | meaning | unit |")
+            .nth(1)
+            .expect("a figure table");
+        for line in table.lines().skip(2).take_while(|l| l.starts_with('|')) {
+            let name = line.split('`').nth(1).unwrap_or("");
+            assert!(
+                nullspace::sweep::FIGURES.iter().any(|f| f.name == name),
+                "{file}: figure table row '{name}' is not a figure"
             );
         }
     }

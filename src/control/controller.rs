@@ -155,7 +155,9 @@ impl Controller {
         geometry: PairGeometry,
     ) -> Result<(), ControlError> {
         let pair = pair.0;
-        let not_avoidance = || ControlError::Unsupported(format!("task {k} is not avoidance"));
+        let not_avoidance = || {
+            ControlError::Unsupported(format!("{} is not avoidance", super::error::task_label(k)))
+        };
         let ad = self
             .data
             .tasks
@@ -163,7 +165,10 @@ impl Controller {
             .ok_or(ControlError::NoSuchTask(k))?;
         let ad = ad.kind.avoidance_mut().ok_or_else(not_avoidance)?;
         let slot = ad.geometry.get_mut(pair).ok_or_else(|| {
-            ControlError::BadParameter(format!("avoidance task {k} has no pair {pair}"))
+            ControlError::BadParameter(format!(
+                "avoidance {} has no pair {pair}",
+                super::error::task_label(k)
+            ))
         })?;
         let finite = geometry
             .link_point

@@ -154,7 +154,8 @@ fn check_placements(
     let fixed = tasks.iter().position(|t| t.shape().reads_jdot_above());
     if let (Some(k), true) = (fixed, order.len() < tasks.len()) {
         return Err(ControlError::Unsupported(format!(
-            "task {k}: a stack with Eq. (23) or (41) cannot have inactive tasks"
+            "{}: a stack with Eq. (23) or (41) cannot have inactive tasks",
+            super::error::task_label(k)
         )));
     }
     let shapes: Vec<Shape> = order.iter().map(|&k| tasks[k].shape()).collect();

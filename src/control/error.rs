@@ -1,6 +1,12 @@
 //! Errors of the controller: bad configuration (at [`Controller::new`](super::Controller::new))
 //! or a numerical failure in a step.
 
+/// Task `k` (0-based index) as the messages name it: its number from 1, as a scene file and
+/// the summaries count, with its index, `task 2 (tasks[1])`.
+pub(crate) fn task_label(k: usize) -> String {
+    format!("task {} (tasks[{k}])", k + 1)
+}
+
 /// What went wrong building or stepping a controller.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ControlError {
@@ -8,14 +14,14 @@ pub enum ControlError {
     #[error("the controller has no task")]
     NoTasks,
     /// A task names a frame the model does not have.
-    #[error("task {task}: unknown frame `{frame}`")]
+    #[error("tasks[{task}]: unknown frame `{frame}`")]
     UnknownFrame { task: usize, frame: String },
     /// A joint number outside `0..n` (the library counts joints from 0; a scene file
     /// counts from 1 and converts).
-    #[error("task {task}: joint {joint} is not in 0..{n}")]
+    #[error("tasks[{task}]: joint {joint} is not in 0..{n}")]
     BadJoint { task: usize, joint: usize, n: usize },
     /// A joint-subset task lists no joint.
-    #[error("task {task}: lists no joint")]
+    #[error("tasks[{task}]: lists no joint")]
     NoJoints { task: usize },
     /// A gain, inertia or reference vector has the wrong length.
     #[error("{what}: expected {expected} values, got {got}")]
@@ -42,14 +48,14 @@ pub enum ControlError {
     #[error("singular treatment task {task} must be a PD task of the list (0..{tasks})")]
     SingularTask { task: usize, tasks: usize },
     /// A reference of the wrong variant for its task.
-    #[error("task {task}: a {expected} task takes a {expected} reference, got {got}")]
+    #[error("tasks[{task}]: a {expected} task takes a {expected} reference, got {got}")]
     ReferenceKind {
         task: usize,
         expected: &'static str,
         got: &'static str,
     },
     /// A reference slice of the wrong length.
-    #[error("task {task} reference {what}: expected {expected} values, got {got}")]
+    #[error("tasks[{task}] reference {what}: expected {expected} values, got {got}")]
     ReferenceLength {
         task: usize,
         what: &'static str,
@@ -58,13 +64,13 @@ pub enum ControlError {
     },
     /// A task kind that must come last (null-space velocity, null-space impedance) is not last,
     /// or has no task above it.
-    #[error("task {task}: {reason}")]
+    #[error("tasks[{task}]: {reason}")]
     BadTaskOrder { task: usize, reason: String },
     /// The chosen controller kind cannot run this task list.
     #[error("unsupported combination: {0}")]
     Unsupported(String),
     /// No task with this index (tasks are numbered from 0).
-    #[error("no task {0}")]
+    #[error("no task tasks[{0}]")]
     NoSuchTask(usize),
     /// An input vector has the wrong length.
     #[error("{what}: expected length {expected}, got {got}")]

@@ -230,7 +230,8 @@ impl Controller {
             .position(|t| !takes_transitions(t.shape()))
         {
             return Err(ControlError::Unsupported(format!(
-                "task {k}: a stack with Eq. (23) or (41) cannot change while it runs"
+                "{}: a stack with Eq. (23) or (41) cannot change while it runs",
+                super::error::task_label(k)
             )));
         }
         match self.stack.transition {
@@ -285,7 +286,7 @@ fn check_duration(duration: f64, has_period: bool) -> Result<(), ControlError> {
 }
 
 fn change_error(task: usize, what: &str) -> ControlError {
-    ControlError::BadParameter(format!("task {task} {what}"))
+    ControlError::BadParameter(format!("{} {what}", super::error::task_label(task)))
 }
 
 fn level_error(level: usize, levels: usize) -> ControlError {

@@ -37,6 +37,40 @@ impl SceneError {
     }
 }
 
+impl SceneError {
+    /// The error, saying which `--set` override set its field when one did (the field
+    /// `tasks[0].kp` by `tasks.0.kp=…`, or a field under the override's key, or the table
+    /// holding it: an unknown key `tasks.0.kdd` is an error of `tasks[0]`).
+    pub fn from_overrides(self, overrides: &[String]) -> Self {
+        let Self::Field {
+            file,
+            field,
+            message,
+        } = self
+        else {
+            return self;
+        };
+        let path = field.replace('[', ".").replace(']', "");
+        let set = overrides.iter().find(|o| {
+            let key = o.split_once('=').map_or(o.as_str(), |(k, _)| k.trim());
+            let under = |a: &str, b: &str| a.strip_prefix(b).is_some_and(|r| r.starts_with('.'));
+            key == path || under(&path, key) || under(key, &path)
+        });
+        match set {
+            Some(o) => Self::Field {
+                file,
+                field,
+                message: format!("{message} (from --set {o})"),
+            },
+            None => Self::Field {
+                file,
+                field,
+                message,
+            },
+        }
+    }
+}
+
 /// Reads and parses a TOML file into a value tree.
 pub fn read_toml(path: &Path) -> Result<(String, Value), SceneError> {
     let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
@@ -129,6 +163,7 @@ pub fn apply_override(root: &mut Value, arg: &str) -> Result<(), SceneError> {
 
 /// Deserialises a value tree, naming the field at fault (`tasks[1].kp`) in the error.
 pub fn deserialize<T: DeserializeOwned>(value: Value, file: &str) -> Result<T, SceneError> {
+    let copy = value.clone();
     serde_path_to_error::deserialize(value).map_err(|e| {
         let path = e.path().to_string();
         let field = if path == "." {
@@ -138,8 +173,43 @@ pub fn deserialize<T: DeserializeOwned>(value: Value, file: &str) -> Result<T, S
         };
         // The message alone: the field path is named already (toml's display would add
         // its own ``in `key` ``).
-        SceneError::field(file, field, one_line(e.into_inner().message()))
+        let message = one_line(e.into_inner().message());
+        let field = refine_path(&copy, &field, &message).unwrap_or(field);
+        SceneError::field(file, field, message)
     })
+}
+
+/// The field under `path` a value error is about, when serde lost it: inside a flattened,
+/// internally tagged table (a task's `kind` fields) the path stops at the table
+/// (`tasks[0]`). A message `…, got X` names the value: the one key of that table whose value
+/// is `X` (or holds it, an array) is the field (`tasks[0].kp`).
+fn refine_path(root: &Value, path: &str, message: &str) -> Option<String> {
+    let got = message.rsplit_once(", got ")?.1.trim();
+    let mut node = root;
+    for part in path.split('.') {
+        let (name, index) = match part.split_once('[') {
+            Some((n, i)) => (n, i.trim_end_matches(']').parse::<usize>().ok()),
+            None => (part, None),
+        };
+        node = node.get(name)?;
+        if let Some(i) = index {
+            node = node.get(i)?;
+        }
+    }
+    let holds = |v: &Value| match v {
+        Value::Array(a) => a.iter().any(|x| x.to_string() == got),
+        v => v.to_string() == got,
+    };
+    let keys: Vec<&String> = node
+        .as_table()?
+        .iter()
+        .filter(|(_, v)| holds(v))
+        .map(|(k, _)| k)
+        .collect();
+    match keys[..] {
+        [k] => Some(format!("{path}.{k}")),
+        _ => None,
+    }
 }
 
 #[cfg(test)]

@@ -181,7 +181,14 @@ impl Scene {
     /// stage: the numbers, the engine and recording settings, the robot and its start
     /// state, the tasks and their references, the controller (built once), the obstacles'
     /// paths and the contact model.
+    ///
+    /// An error in a field an override set says so: `tasks[0].kp: expected a number or one
+    /// per axis or joint, got "abc" (from --set tasks.0.kp=abc)`.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, SceneError> {
+        Self::load_checked(path, overrides).map_err(|e| e.from_overrides(overrides))
+    }
+
+    fn load_checked(path: &Path, overrides: &[String]) -> Result<Self, SceneError> {
         let file = path.display().to_string();
         let (text, scene) = read_scene(path, overrides, &file)?;
         let name = path

@@ -41,7 +41,7 @@ pub use vary::Axis;
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
     /// A `--vary` argument is malformed.
-    #[error("--vary {arg}: {message}")]
+    #[error("--vary {arg} (from the command line): {message}")]
     Vary {
         /// The argument.
         arg: String,
@@ -52,13 +52,24 @@ pub enum SweepError {
     #[error("{0}")]
     Plan(String),
     /// A `--shard` argument is malformed.
-    #[error("--shard {0}: expected I/N with 1 ≤ I ≤ N")]
+    #[error("--shard {0} (from the command line): expected I/N with 1 ≤ I ≤ N")]
     Shard(String),
     /// An `--expect` expression is malformed or names a figure the run does not have.
-    #[error("--expect \"{expr}\": {message}")]
+    #[error("--expect \"{expr}\" (from the command line): {message}")]
     Expect {
         /// The expression.
         expr: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A figure given to `--sort` or `--plot-y` is unknown, or one the scene's runs do not
+    /// have.
+    #[error("{flag} {name} (from the command line): {message}")]
+    Figure {
+        /// The flag.
+        flag: String,
+        /// The figure's name as given.
+        name: String,
         /// What is wrong.
         message: String,
     },

@@ -67,6 +67,40 @@ impl Plan {
             .collect()
     }
 
+    /// Checks every varied value against `scene` before anything runs: the scene loads
+    /// with the fixed overrides `sets` and that value alone, or, when it does not (a value
+    /// valid only with another, `--zip --vary tasks.2.joints=[3],[3,4] --vary
+    /// tasks.2.reference.q=[0.4],[0.4,0.1]`), with the values of some run of the plan that
+    /// has it. A value with which no run loads (an unknown key, a value of the wrong type)
+    /// is the error, naming the `--vary` argument and the scene's field; a combination that
+    /// does not load while its values do elsewhere is a failed run, a row with its error.
+    pub fn check(&self, scene: &std::path::Path, sets: &[String]) -> Result<(), SweepError> {
+        let loads = |extra: &[String]| {
+            let with: Vec<String> = sets.iter().chain(extra).cloned().collect();
+            crate::scene::Scene::load(scene, &with).map(|_| ())
+        };
+        for (k, a) in self.axes.iter().enumerate() {
+            for i in 0..a.values.len() {
+                let Err(e) = loads(&[a.set(i)]) else {
+                    continue;
+                };
+                let mut runs = self.points.iter().filter(|p| p.at[k] == i);
+                if runs.any(|p| loads(&self.sets(p)).is_ok()) {
+                    continue;
+                }
+                // The argument is named first: not again as an override.
+                let e = e
+                    .to_string()
+                    .replace(&format!(" (from --set {})", a.set(i)), "");
+                return Err(SweepError::Vary {
+                    arg: a.set(i),
+                    message: e,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The values of `point`, one per axis (TOML text).
     pub fn values(&self, point: &Point) -> Vec<String> {
         self.axes

@@ -7,13 +7,18 @@ use std::sync::atomic::AtomicBool;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use nullspace::record::{RecordTarget, Recorder};
-use nullspace::scene::Scene;
+use nullspace::scene::{summary_shape, Scene};
 use nullspace::sweep::{
-    figure::is_figure_name, job::run_ms, merge as merge_tables, missing_runs, plot::write_plot,
-    print_table, report::sorted_rows, run_all, Axis, Combine, Expectation, Plan, Point, Row, Shard,
-    SummaryTable, SweepRun,
+    figure::{self, is_figure_name},
+    job::run_ms,
+    merge as merge_tables, missing_runs,
+    plot::write_plot,
+    print_table,
+    report::sorted_rows,
+    run_all, Axis, Combine, Expectation, Plan, Point, Row, Shard, SummaryTable, SweepRun,
 };
 
+use super::out::{out, outln};
 use super::{cores, expectation_code, expectations, progress_bar, RunArgs};
 
 /// `scene sweep`.
@@ -92,7 +97,7 @@ fn parse_record(arg: Option<&str>) -> Result<Record> {
         Some("all") => Ok(Record::All),
         Some(a) => match a.strip_prefix("best:").map(str::parse::<usize>) {
             Some(Ok(k)) if k > 0 => Ok(Record::Best(k)),
-            _ => bail!("--record {a}: expected best:K (K ≥ 1) or all"),
+            _ => bail!("--record {a} (from the command line): expected best:K (K ≥ 1) or all"),
         },
     }
 }
@@ -100,10 +105,24 @@ fn parse_record(arg: Option<&str>) -> Result<Record> {
 fn check_figure(flag: &str, name: &str) -> Result<()> {
     if !is_figure_name(name) {
         bail!(
-            "{flag} {name}: unknown figure (figures: {})",
+            "{flag} {name} (from the command line): unknown figure (figures: {})",
             nullspace::sweep::figure::figure_names()
         );
     }
+    Ok(())
+}
+
+/// Checks `--sort`, `--plot-y` and every `--vary` value against the scene `base` (loaded
+/// with the fixed `--set`), before anything runs.
+fn check_against(a: &SweepArgs, plan: &Plan, sort: &str, base: &Scene) -> Result<()> {
+    let shape = summary_shape(base);
+    let at = || format!("{}", base.path.display());
+    for (flag, name) in
+        std::iter::once(("--sort", sort)).chain(a.plot_y.iter().map(|y| ("--plot-y", y.as_str())))
+    {
+        figure::check_figure(flag, name, &shape).with_context(at)?;
+    }
+    plan.check(&a.scene, &a.run.set)?;
     Ok(())
 }
 
@@ -138,6 +157,7 @@ impl Setup {
         let shard = a.shard.as_deref().map(Shard::parse).transpose()?;
         let base = Scene::load(&a.scene, &a.run.set)?;
         let expectations = expectations(&a.run.expect, &[&base])?;
+        check_against(a, &plan, &sort, &base)?;
         let out = a.out.clone().unwrap_or_else(|| {
             let dir = Path::new("sweep").join(&base.name);
             match shard {
@@ -194,11 +214,11 @@ pub fn sweep(a: &SweepArgs, stop: &AtomicBool) -> Result<ExitCode> {
     let table = SummaryTable::of(&keys, &rows);
     let summary = s.out.join("summary.csv");
     table.write(&summary)?;
-    print!("{}", print_table(&table, Some(&s.sort))?);
-    println!("summary: {}", summary.display());
+    out!("{}", print_table(&table, Some(&s.sort))?);
+    outln!("summary: {}", summary.display());
     match s.record {
         Record::Best(k) => record_best(&run, &table, &s, k, jobs, stop)?,
-        Record::All => println!("recording: rerun {}", s.rrd.display()),
+        Record::All => outln!("recording: rerun {}", s.rrd.display()),
         Record::None => {}
     }
     if let Some(png) = &a.plot {
@@ -209,7 +229,7 @@ pub fn sweep(a: &SweepArgs, stop: &AtomicBool) -> Result<ExitCode> {
         };
         let title = format!("{}: sweep of {}", s.base.name, keys.join(", "));
         write_plot(png, &title, &table, &keys, &ys)?;
-        println!("figure: {}", png.display());
+        outln!("figure: {}", png.display());
     }
     Ok(exit_code(&rows, stop))
 }
@@ -287,7 +307,7 @@ fn record_best(
             r.error.as_deref().unwrap_or("")
         );
     }
-    println!(
+    outln!(
         "recording of the {} best by {}: rerun {}",
         best.len(),
         s.sort,
@@ -333,7 +353,7 @@ pub fn merge(a: &MergeArgs) -> Result<ExitCode> {
     merged
         .write(&path)
         .with_context(|| "sweep-merge".to_string())?;
-    print!("{}", print_table(&merged, a.sort.as_deref())?);
-    println!("summary: {} ({} runs)", path.display(), merged.rows.len());
+    out!("{}", print_table(&merged, a.sort.as_deref())?);
+    outln!("summary: {} ({} runs)", path.display(), merged.rows.len());
     Ok(ExitCode::SUCCESS)
 }

@@ -42,6 +42,7 @@ use super::kind::{Evaluation, Kind, Placement, Rows, Shape};
 use crate::control::config::{ImpedanceVariant, TaskKind};
 use crate::control::inverse::InverseKind;
 use crate::control::reference::ReferenceShape;
+use crate::control::error::task_label;
 use crate::control::ControlError;
 use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity};
 use crate::model::{LinkPoint, RobotModel};
@@ -295,7 +296,8 @@ impl Kind for Avoidance {
         let k = at.index;
         if at.inverse != Some(InverseKind::Pseudo) {
             return Err(ControlError::Unsupported(format!(
-                "task {k} (avoidance) needs the priority controller with inverse = \"pseudo\""
+                "{} (avoidance) needs the priority controller with inverse = \"pseudo\"",
+                task_label(k)
             )));
         }
         let projected = |s: &Shape| {
@@ -305,7 +307,8 @@ impl Kind for Avoidance {
             Some(i) => Err(ControlError::BadTaskOrder {
                 task: k + 1 + i,
                 reason: format!(
-                    "below the avoidance task {k} only a null-space impedance of Eq. (32) or (36) may follow"
+                    "below the avoidance {} only a null-space impedance of Eq. (32) or (36) may follow",
+                    task_label(k)
                 ),
             }),
             None => Ok(()),

@@ -63,7 +63,7 @@ macro_rules! kinds {
                         return kind.map(Spec::$variant);
                     }
                 )*
-                Err(ControlError::Unsupported(format!("task {index}: no kind registered")))
+                Err(ControlError::Unsupported(format!("tasks[{index}]: no kind registered")))
             }
 
             /// Rows `m` on `n` joints.
