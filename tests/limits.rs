@@ -771,3 +771,52 @@ fn limits_pull_holds_the_tool_while_the_joint_task_gives_way() {
         );
     }
 }
+
+/// A start outside the margin band (`limits_reach` with `margin = 0.55`: joints 4 and 6 start
+/// 0.027 rad beyond it): a warning at load and an event at t = 0, and the bounded solve
+/// brings each joint inside the band within 1 s, decelerating within the scene's
+/// acceleration bound (10 rad/s²), and keeps it there.
+#[test]
+fn a_start_outside_the_margin_band_is_a_warning_and_is_brought_inside() {
+    let margin = 0.55;
+    let path = common::repo("scenes/limits_reach.toml");
+    let set = [format!("controller.limits.margin={margin}")];
+    let s = Scene::load(&path, &set).expect("scene");
+    let warnings = nullspace::scene::check(&s, None).expect("checks");
+    for j in [4, 6] {
+        let w = format!("limits: joint {j} starts at q0");
+        assert!(
+            warnings.iter().any(|x| x.starts_with(&w)),
+            "{w}: {warnings:?}"
+        );
+    }
+    assert_eq!(warnings.len(), 2, "{warnings:?}");
+    let out = run_scene_with("limits_reach", &set);
+    let at_start: Vec<_> = out.trace.events.iter().filter(|e| e.t == 0.0).collect();
+    assert!(
+        at_start
+            .iter()
+            .any(|e| e.text.contains("joint 6 starts at q0")),
+        "{at_start:?}"
+    );
+    let dt = 1e-3;
+    for j in [4usize, 6] {
+        let l = &s.model.joints[j - 1].limits;
+        let (lo, hi) = (l.lower + margin, l.upper - margin);
+        let q = out.trace.column(&format!("q{j}")).expect("q column");
+        let qd = out.trace.column(&format!("qd{j}")).expect("qd column");
+        let inside = |x: f64| x >= lo - 1e-4 && x <= hi + 1e-4;
+        let first = q.iter().position(|&x| inside(x)).expect("comes inside");
+        assert!(
+            first as f64 * dt < 1.0,
+            "joint {j} inside after {first} steps"
+        );
+        let left = q[first..].iter().filter(|&&x| !inside(x)).count();
+        assert_eq!(left, 0, "joint {j} leaves the band again");
+        let decel = qd[..first + 50]
+            .windows(2)
+            .map(|w| ((w[1] - w[0]) / dt).abs())
+            .fold(0.0, f64::max);
+        assert!(decel <= 10.0 * 1.05, "joint {j}: |q̈| up to {decel} rad/s²");
+    }
+}

@@ -111,3 +111,31 @@ fn missing_argument() {
     let out = model(&["--urdf", "robots/lwr4.urdf"]);
     assert_clean_error(&out, "--tip");
 }
+
+/// Every frame's pose, not only the tip's; a tip inside the arm (`link_4`, 4 joint values)
+/// gives no warning about the links beyond it, which the user cut off by choosing the tip.
+#[test]
+fn prints_every_frame_and_no_warning_for_the_links_beyond_the_tip() {
+    let out = model(&[
+        "--urdf",
+        "robots/lwr4.urdf",
+        "--tip",
+        "link_4",
+        "--q=0.1,0.2,0.3,0.4",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.trim().is_empty(), "no warning: {err}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let frames = v["frames"].as_array().unwrap();
+    let names: Vec<&str> = frames.iter().filter_map(|f| f["name"].as_str()).collect();
+    for l in ["link_0", "link_1", "link_4", "link_7", "tool"] {
+        assert!(names.contains(&l), "{l} in {names:?}");
+    }
+    let tip = frames.iter().find(|f| f["name"] == "link_4").unwrap();
+    assert_eq!(tip["position"], v["tip_position"]);
+    assert_eq!(tip["rotation"], v["tip_rotation"]);
+    // Beyond the tip: on the tip's body, held at zero.
+    let tool = frames.iter().find(|f| f["name"] == "tool").unwrap();
+    assert_eq!(tool["body"], "link_4");
+}

@@ -57,7 +57,7 @@ fn run_writes_csv_recording_and_summary() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        stdout.contains("task 3 error max / RMS") && stdout.contains("real-time factor"),
+        stdout.contains("task \"joint 3\" error max / RMS") && stdout.contains("real-time factor"),
         "{stdout}"
     );
     assert!(
@@ -200,4 +200,113 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
         err.contains("tasks[0].kp") && !err.contains("panicked"),
         "{err}"
     );
+}
+
+/// `scene SUBCOMMAND | head`: every subcommand whose stdout is closed before it writes ends
+/// quietly, with the exit code of its work (0 here), no panic.
+#[test]
+fn a_closed_stdout_ends_every_subcommand_quietly() {
+    let out = tmp("pipe");
+    let sweep_dir = out.join("sweep");
+    let merged = out.join("merged");
+    let sweep_str = sweep_dir.display().to_string();
+    let merged_str = merged.display().to_string();
+    let run = ["--no-record", "--duration", "0.05"];
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["list"],
+        vec!["check", "scenes/case1_dls.toml"],
+        vec!["inspect", "scenes/avoid_forearm.toml"],
+        [&["run", "scenes/case1_dls.toml"][..], &run].concat(),
+        [
+            &[
+                "compare",
+                "scenes/case1_dls.toml",
+                "scenes/case1_posture.toml",
+            ][..],
+            &run,
+        ]
+        .concat(),
+        vec![
+            "sweep",
+            "scenes/case1_dls.toml",
+            "--vary",
+            "tasks.0.kp=50,100",
+            "--duration",
+            "0.05",
+            "--out",
+            &sweep_str,
+        ],
+        vec!["sweep-merge", &sweep_str, "--out", &merged_str],
+        vec!["--help"],
+    ];
+    for args in cases {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_scene"))
+            .args(&args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take()); // the reader is gone before the first line
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {err}");
+    }
+}
+
+/// `scene inspect`: every link frame, robot collider and obstacle part with its pose, and
+/// each obstacle's distance to each link, at t = 0.
+#[test]
+fn inspect_prints_the_geometry_at_the_start() {
+    let out = common::scene_ok(&["inspect", "scenes/avoid_forearm.toml"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    for needle in [
+        "link frames",
+        "robot colliders",
+        "obstacles (1)",
+        "forearm/",
+        "distances at t = 0",
+        "capsule radius",
+        "link_7",
+    ] {
+        assert!(text.contains(needle), "{needle}:\n{text}");
+    }
+    // One distance per link with a collider, numbers, for the forearm.
+    let block = text.split("distances at t = 0").nth(1).unwrap();
+    let numbers = block
+        .lines()
+        .filter(|l| l.starts_with("    "))
+        .filter_map(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        .count();
+    assert!(numbers >= 6, "{block}");
+}
+
+/// A comparison labels each task by its name: the avoidance of one scene and the impedance
+/// of the other are not on one line because both are task 2.
+#[test]
+fn compare_labels_tasks_by_name() {
+    let out = common::scene_ok(&[
+        "compare",
+        "scenes/avoid_forearm.toml",
+        "scenes/avoid_forearm_noavoid.toml",
+        "--no-record",
+        "--duration",
+        "0.05",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |label: &str| {
+        text.lines()
+            .find(|l| l.starts_with(label))
+            .unwrap_or_else(|| panic!("{label}:\n{text}"))
+            .to_string()
+    };
+    let avoid = line("task \"avoidance\" error max / RMS");
+    assert!(
+        avoid.contains('—'),
+        "the twin has no avoidance task: {avoid}"
+    );
+    let imp = line("task \"null-space impedance\" error max / RMS");
+    assert!(!imp.contains('—'), "{imp}");
+    assert!(!text.contains("task 2 error"), "{text}");
 }

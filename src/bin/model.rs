@@ -11,8 +11,9 @@ use nullspace::dynamics::*;
 use nullspace::model::RobotModel;
 use serde_json::json;
 
-/// Prints M, g, h = C q̇ + g, τ (RNEA at q̈), the tip pose, its Jacobian J (6×n, linear rows
-/// then angular, base frame) and J̇ q̇ as JSON.
+/// Prints M, g, h = C q̇ + g, τ (RNEA at q̈), the tip pose, every frame's pose (each link of
+/// the model, by name, with the body it is fixed on), the tip's Jacobian J (6×n, linear
+/// rows then angular, base frame) and J̇ q̇ as JSON.
 #[derive(Parser, Debug)]
 #[command(name = "model", version, about)]
 struct Args {
@@ -63,6 +64,40 @@ fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     m.row_iter().map(|r| r.iter().copied().collect()).collect()
 }
 
+/// A 3×3 rotation as nested rows.
+fn rotation_rows(r: &nalgebra::Matrix3<f64>) -> Vec<Vec<f64>> {
+    (0..3)
+        .map(|i| (0..3).map(|k| r[(i, k)]).collect())
+        .collect()
+}
+
+/// Every frame of `model` at the state of `data` (FK done): name, body, position, rotation.
+fn frames(model: &RobotModel, data: &Data) -> Vec<serde_json::Value> {
+    model
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(f, frame)| {
+            json!({
+                "name": frame.name,
+                "body": model.bodies[frame.body].name,
+                "position": data.of_p[f].as_slice(),
+                "rotation": rotation_rows(&data.of_r[f]),
+            })
+        })
+        .collect()
+}
+
+/// Writes `text` and a newline to stdout; a closed stdout (`model ... | head`) ends quietly.
+fn print_quietly(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{text}").and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e).context("stdout"),
+        _ => Ok(()),
+    }
+}
+
 fn run(args: Args) -> Result<()> {
     // One line with the causes (`with_sources`), whatever the URDF error.
     let model = RobotModel::from_urdf_file(&args.urdf, &args.tip)
@@ -93,12 +128,12 @@ fn run(args: Args) -> Result<()> {
         "h": h.as_slice(),
         "tau": tau.as_slice(),
         "tip_position": data.of_p[model.tip].as_slice(),
-        "tip_rotation": (0..3).map(|i| (0..3).map(|k| r[(i, k)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "tip_rotation": rotation_rows(&r),
+        "frames": frames(&model, &data),
         "J": rows(&j),
         "Jdot_qd": jdqd.as_slice(),
     });
-    println!("{}", serde_json::to_string_pretty(&out)?);
-    Ok(())
+    print_quietly(&serde_json::to_string_pretty(&out)?)
 }
 
 fn main() -> ExitCode {

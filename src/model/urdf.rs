@@ -301,9 +301,11 @@ impl<'a> Tree<'a> {
     fn fold(&self, root: usize, tip: &str, on_chain: &[bool]) -> Result<RobotModel, ModelError> {
         let mut model = empty_model(&self.robot.name, &self.robot.links[root].name);
         // (link, body, placement of the link frame in the body frame)
-        let mut stack = vec![(root, 0usize, Isometry3::identity())];
-        while let Some((li, body, t)) = stack.pop() {
+        // (link, body, placement, whether the link is beyond the tip)
+        let mut stack = vec![(root, 0usize, Isometry3::identity(), false)];
+        while let Some((li, body, t, beyond)) = stack.pop() {
             attach_link(&mut model, &self.robot.links[li], body, &t, self.file)?;
+            let beyond = beyond || self.robot.links[li].name == tip;
             // Children in reverse so that the first child is visited first.
             for &ji in self.children[li].iter().rev() {
                 let j = &self.robot.joints[ji];
@@ -312,13 +314,15 @@ impl<'a> Tree<'a> {
                 let moving = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
                 let next = if moving && on_chain[ci] {
                     start_body(&mut model, j, origin, self.file)?
-                } else if moving {
+                } else if moving && !beyond {
                     let chain = (self.robot.links[root].name.as_str(), tip);
                     lump_side_branch(&mut model, j, chain, body, origin)
                 } else {
+                    // Fixed, or beyond the tip: the links the user cut off by choosing the
+                    // tip are held at zero on the tip's body, without a warning.
                     merge_fixed(body, origin)
                 };
-                stack.push((ci, next.0, next.1));
+                stack.push((ci, next.0, next.1, beyond));
             }
         }
         Ok(model)

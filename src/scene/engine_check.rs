@@ -6,11 +6,13 @@ use super::Scene;
 use crate::sim::SimWorld;
 
 /// Every warning of a scene's robot: the model's (what the loader simplified or stood in
-/// for), then the engine's (what it could not represent), each one line naming its link.
+/// for), then the engine's (what it could not represent), each one line naming its link,
+/// then a start outside the bounds' margin band (one line per joint).
 pub fn setup_warnings(scene: &Scene, sim: &SimWorld) -> Vec<String> {
     let model = scene.model.warnings.iter().map(|w| format!("model: {w}"));
     let engine = sim.warnings().iter().map(|w| format!("engine: {w}"));
-    model.chain(engine).collect()
+    let band = super::start_band::start_band_warnings(scene);
+    model.chain(engine).chain(band).collect()
 }
 
 /// With `contact.model = "engine"`, every moving link must have a collider, unless the

@@ -11,6 +11,7 @@ mod engine_check;
 mod event_section;
 mod events;
 mod file;
+mod inspect;
 mod interaction;
 mod load;
 mod loaded;
@@ -30,12 +31,15 @@ mod setup;
 mod sink;
 mod stack_events;
 mod stack_stage;
+mod start_band;
+mod summary_shape;
 
 pub use check::check;
 pub use controller_section::{ControllerChoice, ControllerSection, TaskSection};
 pub use engine_check::setup_warnings;
 pub use event_section::{Action, EventSection};
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
+pub use inspect::inspect;
 pub use loaded::{ReferenceConfig, Scene};
 pub use obstacle_specs::{
     obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
@@ -54,3 +58,4 @@ pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};
 pub use stack_events::{StackChange, StackEvent};
 pub use stack_stage::stack_columns;
+pub use summary_shape::summary_shape;

@@ -16,12 +16,15 @@ use nullspace::record::rerun::{CompareView, COMPARISON};
 use nullspace::record::{
     plot_compare, plot_run, summary_table, RecordTarget, Recorder, Summary, Trace,
 };
-use nullspace::scene::{recorded_obstacles, run_spec, RunError, Scene};
+use nullspace::scene::{recorded_obstacles, run_spec, summary_shape, RunError, Scene};
 use nullspace::sweep::{
     expect, job::run_ms, parallel, run_recorded, start_recording, Expectation, Job, Progress,
 };
 
+mod out;
 mod sweep_cmd;
+
+use out::{out, outln};
 
 /// The scene `scene` runs when given no arguments.
 const DEFAULT_SCENE: &str = "scenes/case2_engine_msr.toml";
@@ -67,6 +70,16 @@ enum Command {
         scenes: Vec<PathBuf>,
         #[command(flatten)]
         run: RunArgs,
+    },
+    /// Print a scene's geometry at t = 0 without running it: every link frame, every robot
+    /// collider, every obstacle part (shape, sizes, world pose) and each obstacle's distance
+    /// to each link.
+    Inspect {
+        /// Scene file.
+        scene: PathBuf,
+        /// Override a scene field (as for `run`).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// List the scenes in `scenes/`.
     List {
@@ -216,13 +229,9 @@ pub(crate) fn progress_bar(total_ms: u64, message: String) -> Progress {
 pub(crate) fn expectations(texts: &[String], scenes: &[&Scene]) -> Result<Vec<Expectation>> {
     let list = expect::parse_all(texts)?;
     for s in scenes {
-        let probe = Summary {
-            task_err_max: vec![0.0; s.controller.tasks.len()],
-            task_err_rms: vec![0.0; s.controller.tasks.len()],
-            ..Default::default()
-        };
+        let shape = summary_shape(s);
         for e in &list {
-            e.check(&probe)
+            e.check(&shape)
                 .with_context(|| format!("{}", s.path.display()))?;
         }
     }
@@ -279,7 +288,7 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         } else {
             plot_run(&results[0].1, &results[0].0, dir)?;
         }
-        println!("figures written to {}", dir.display());
+        outln!("figures written to {}", dir.display());
     }
     report(&results, &recorder, &expectations, failure)
 }
@@ -388,9 +397,9 @@ fn report(
     failure: Option<RunError>,
 ) -> Result<ExitCode> {
     let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
-    print!("{}", summary_table(&summaries));
+    out!("{}", summary_table(&summaries));
     if let Some(cmd) = recorder.open_command() {
-        println!("recording: {cmd}");
+        outln!("recording: {cmd}");
     }
     let mut failed = Vec::new();
     for (n, _, s) in results {
@@ -422,7 +431,7 @@ fn check(paths: &[PathBuf], args: &RunArgs) -> ExitCode {
                 for w in warnings {
                     eprintln!("{w}");
                 }
-                println!("ok: {}", path.display());
+                outln!("ok: {}", path.display());
             }
             Err(e) => {
                 eprintln!("error: {e:#}");
@@ -443,6 +452,13 @@ fn check_one(path: &Path, args: &RunArgs) -> Result<Vec<String>> {
         .iter()
         .map(|w| format!("warning: {urdf}: {w}"))
         .collect())
+}
+
+/// `scene inspect`: the scene's geometry at t = 0.
+fn inspect(path: &Path, set: &[String]) -> Result<ExitCode> {
+    let scene = Scene::load(path, set)?;
+    out!("{}", nullspace::scene::inspect(&scene)?);
+    Ok(ExitCode::SUCCESS)
 }
 
 fn list(dir: &Path) -> Result<()> {
@@ -473,7 +489,7 @@ fn list(dir: &Path) -> Result<()> {
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();
-        println!("{name:width$}  {description}");
+        outln!("{name:width$}  {description}");
     }
     Ok(())
 }
@@ -504,6 +520,7 @@ fn main() -> ExitCode {
         Some(Command::Sweep(args)) => sweep_cmd::sweep(&args, &stop),
         Some(Command::SweepMerge(args)) => sweep_cmd::merge(&args),
         Some(Command::Check { scenes, run }) => Ok(check(&scenes, &run)),
+        Some(Command::Inspect { scene, set }) => inspect(&scene, &set),
         Some(Command::List { dir }) => list(&dir).map(|()| ExitCode::SUCCESS),
     };
     match result {
