@@ -426,3 +426,29 @@ fn a_side_branch_joint_of_an_unknown_type_is_an_error_of_a_known_type_a_warning(
         );
     }
 }
+
+/// Task numbers in scene errors count from 1, as the file and the summaries do (the field
+/// path keeps the array index): not "below the avoidance task 1" for the second task.
+#[test]
+fn scene_errors_number_tasks_from_1() {
+    let (code, err) = check(
+        &common::repo("scenes/avoid_forearm.toml"),
+        &[
+            "--set",
+            "tasks.2.variant=eq41",
+            "--set",
+            "controller.compensate_tau_msr=true",
+        ],
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("tasks[2]: below the avoidance task 2 (tasks[1]) only"),
+        "{err}"
+    );
+    let (code, err) = check(
+        &common::repo("scenes/avoid_forearm.toml"),
+        &["--set", "controller.inverse=dynamically_consistent"],
+    );
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("task 2 (tasks[1]) (avoidance) needs"), "{err}");
+}

@@ -43,9 +43,13 @@ impl RunSink for Both {
     }
 }
 
+/// The summary without its wall time and the parts a trace does not hold (the task names,
+/// the limit figures, which a run adds from the scene and its engine).
 fn without_wall_time(s: &Summary) -> Summary {
     Summary {
         wall_time: 0.0,
+        task_names: Vec::new(),
+        limits: None,
         ..s.clone()
     }
 }

@@ -209,15 +209,14 @@ fn side_branches_are_frozen_with_a_warning_and_lumped() {
 }
 
 #[test]
-fn a_tip_inside_the_chain_lumps_what_lies_beyond() {
+fn a_tip_inside_the_chain_lumps_what_lies_beyond_without_a_warning() {
     let text = std::fs::read_to_string(common::repo("robots/lwr4.urdf")).unwrap();
     let model = load(&text, "link_4").unwrap();
     assert_eq!(model.nv(), 4);
-    assert_eq!(
-        model.warnings.len(),
-        3,
-        "joints 5–7 frozen: {:?}",
-        model.warnings
-    );
+    // Joints 5–7 are frozen and their links lumped into link 4, without a warning: the tip
+    // says where the chain ends (a side branch still warns, above).
+    assert!(model.warnings.is_empty(), "{:?}", model.warnings);
     assert!((model.moving_mass() - 12.41591).abs() < 1e-4);
+    let tool = model.frame_id("tool").unwrap();
+    assert_eq!(model.frames[tool].body, model.frames[model.tip].body);
 }
