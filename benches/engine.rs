@@ -1,5 +1,6 @@
 //! One engine step of the LWR: `sim/engine_step_arm_1substep`, `sim/engine_step_arm_4substeps`
-//! (the arm alone, gravity-compensated), and `sim/engine_step_case2` (default settings, a
+//! (the arm alone, gravity-compensated), `sim/engine_step_damped_arm_4substeps` (the same on
+//! `tests/fixtures/damped_arm.urdf`: URDF damping and friction in the solver), and `sim/engine_step_case2` (default settings, a
 //! coupled forearm pressing on link 4 with engine-resolved contact, contacts and τ_ext read
 //! back: the Case II engine scene's per-step engine work), and `sim/engine_step_case2_soft`
 //! (the same with the forearm and hand as 25 N/mm soft tissue, issue 18).
@@ -132,6 +133,23 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // The same on the damped test arm (URDF damping on every joint, friction on 1-4): the
+    // per-step cost of the joints' implicit damping and friction constraints.
+    let damped_path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/damped_arm.urdf"
+    );
+    let damped = RobotModel::from_urdf_file(damped_path, "tool").expect("damped arm loads");
+    let mut damped_data = Data::new(&damped);
+    gravity_torque(&damped, &mut damped_data, &q0);
+    let damped_g = damped_data.g.clone();
+    let mut sim = arm_world(&damped, 4, &q0);
+    g_group.bench_function("engine_step_damped_arm_4substeps", |b| {
+        b.iter(|| {
+            sim.apply_joint_torques(&damped_g).expect("tau");
+            sim.step().expect("step");
+        })
+    });
 
     // Case II, engine contact: the forearm lies across link 4 and its driver is 1 cm lower;
     // rigid (Rapier's contact) and soft (a 25 N/mm penalty force, issue 18) in the same run.

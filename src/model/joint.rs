@@ -59,37 +59,37 @@ pub struct Joint {
     pub dynamics: JointDynamics,
 }
 
-/// A joint's URDF `<dynamics>`: viscous damping and Coulomb friction, acting in the engine.
+/// A joint's URDF `<dynamics>`: viscous damping and Coulomb friction, acting in the engine
+/// (inside Rapier's solver: the damping implicit, the friction a force-limited velocity
+/// constraint; `docs/engine.md`, joint damping and friction).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointDynamics {
     /// Viscous damping `d` (N·m·s/rad or N·s/m): a torque `−d q̇`.
     pub damping: f64,
-    /// Coulomb friction `f_c` (N·m or N): a torque `−f_c sign(q̇)`, smoothed as
-    /// `−f_c tanh(q̇ / v_s)` over [`JointDynamics::FRICTION_VELOCITY`].
+    /// Coulomb friction `f_c` (N·m or N): a torque `−f_c sign(q̇)` while the joint slides; at
+    /// rest, whatever torque in `[−f_c, f_c]` keeps it there.
     pub friction: f64,
 }
 
 impl JointDynamics {
-    /// `v_s` (rad/s or m/s): below it the Coulomb friction fades in linearly, so that an
-    /// explicit engine step does not chatter about `q̇ = 0`.
-    pub const FRICTION_VELOCITY: f64 = 0.01;
-
     /// Whether the joint loses nothing (no damping, no friction).
     pub fn is_none(&self) -> bool {
         self.damping == 0.0 && self.friction == 0.0
     }
 
-    /// The joint torque at velocity `qd`: `−d q̇ − f_c tanh(q̇ / v_s)`.
+    /// The torque on a joint sliding at `qd ≠ 0`: `−d q̇ − f_c sign(q̇)` (0 at `qd = 0`, where
+    /// the friction torque is anything in `[−f_c, f_c]`: the engine's constraint picks it).
     ///
     /// ```
     /// use nullspace::model::JointDynamics;
     /// let d = JointDynamics { damping: 0.5, friction: 2.0 };
     /// assert_eq!(d.torque(0.0), 0.0);
     /// assert!((d.torque(1.0) - (-0.5 - 2.0)).abs() < 1e-12);
-    /// assert!((d.torque(-1.0) - (0.5 + 2.0)).abs() < 1e-12);
+    /// assert!((d.torque(-1e-6) - (0.5e-6 + 2.0)).abs() < 1e-12);
     /// ```
     pub fn torque(&self, qd: f64) -> f64 {
-        -self.damping * qd - self.friction * (qd / Self::FRICTION_VELOCITY).tanh()
+        let sign = if qd == 0.0 { 0.0 } else { qd.signum() };
+        -self.damping * qd - self.friction * sign
     }
 }
 

@@ -9,7 +9,8 @@
 //! | `stops.rs` | hard stops: which joints sit at a position limit, hits counted |
 //! | `multibody.rs` | the robot's Rapier multibody built from the model: link bodies, colliders, joints, joint state |
 //! | `world.rs` | [`SimWorld`]: building, state, the step; the public API of the sets below |
-//! | `world_torques.rs` | [`SimWorld`]'s joint torques (clamp, joint damping and friction), link forces, the stages of its step that apply them |
+//! | `joint_losses.rs` | the URDF joint damping (implicit, exact for one joint: [`damping_diagonal`]) and Coulomb friction (a force-limited velocity constraint) inside Rapier's solver |
+//! | `world_torques.rs` | [`SimWorld`]'s joint torques (clamp), the joint damping's per-step update, link forces, the stages of its step that apply them |
 //! | `world_obstacles.rs` | [`SimWorld`]'s obstacles: adding, driving, reading back |
 //! | `world_contacts.rs` | [`SimWorld`]'s contact read-out and `τ_ext` |
 //! | `world_ideal.rs` | [`SimWorld`]'s ideal contact |
@@ -37,6 +38,7 @@ mod error;
 mod groups;
 mod ideal;
 mod joint;
+mod joint_losses;
 mod mesh_collider;
 mod multibody;
 mod obstacle;
@@ -57,6 +59,7 @@ pub use config::{EngineConfig, CONTACT_RECYCLE_DISTANCE};
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
+pub use joint_losses::{damping_diagonal, DAMPING_SERIES_BELOW};
 pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
 pub use obstacle::{Compliance, Coupling, ObstacleMode, ObstacleSpec};
 pub use obstacle_handle::ObstacleHandle;

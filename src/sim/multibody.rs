@@ -191,7 +191,7 @@ pub(super) fn insert_multibody_joints(
 
 /// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
 /// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
-/// joint) with joint damping and armature off, and self-contacts off unless
+/// joint), and self-contacts off unless
 /// `self_collision` (adjacent links never collide: their joints disable contacts).
 pub(super) fn multibody_indices(
     world: &mut PhysicsWorld,
@@ -221,8 +221,6 @@ pub(super) fn multibody_indices(
             mb.ndofs()
         )));
     }
-    mb.damping_mut().fill(0.0);
-    mb.armature_mut().fill(0.0);
     let mut dof = Vec::with_capacity(n);
     for id in &link_ids[1..] {
         let link = mb

@@ -7,6 +7,7 @@ use rapier3d_f64::prelude::{ColliderHandle, MultibodyJointHandle, PhysicsWorld, 
 use super::contacts::LinkContacts;
 use super::ideal::IdealContactModel;
 use super::joint::EngineJoint;
+use super::joint_losses::JointLosses;
 use super::multibody::{
     insert_link_bodies, insert_link_colliders, insert_multibody_joints, joint_state, multibody,
     multibody_indices, physics_world,
@@ -81,6 +82,8 @@ pub struct SimWorld {
     pub(super) buf: JointBuffers,
     /// The torques applied and their clamp.
     pub(super) torque: Actuation,
+    /// The joints' URDF damping and friction, inside Rapier's solver.
+    pub(super) losses: JointLosses,
     /// Which joints sit at a hard stop, and how often one was hit.
     pub(super) stops: JointStops,
     /// External forces accumulated on the bodies for the next step.
@@ -115,8 +118,6 @@ pub(super) struct JointBuffers {
 pub(super) struct Actuation {
     /// The clamped torque applied at the next step.
     pub(super) tau: DVector<f64>,
-    /// URDF joint damping and friction torque of the last step, at its start velocity.
-    pub(super) tau_dynamics: DVector<f64>,
     /// Which joints were saturated by the last `apply_joint_torques`.
     pub(super) saturated: Vec<bool>,
     /// Steps in which each joint's torque was clamped.
@@ -145,7 +146,8 @@ impl SimWorld {
     /// Builds the world: one rigid body per moving link with the URDF mass properties set
     /// exactly (colliders have zero density), collision shapes from the URDF collision
     /// geometry (loaded meshes as `config.mesh_collision` says, meshes the model did not
-    /// load skipped with a warning), multibody joints with zero damping, adjacent links
+    /// load skipped with a warning), multibody joints with the URDF `<dynamics>` as Rapier's
+    /// implicit damping and dry friction (`joint_losses.rs`), adjacent links
     /// never in contact, self-contacts off unless `config.self_collision`, sleeping
     /// disabled, contact points recomputed after `config.contact_recycle_distance` of
     /// relative motion (default 5 mm, [`CONTACT_RECYCLE_DISTANCE`]); with
@@ -165,6 +167,12 @@ impl SimWorld {
         let mb_handle = insert_multibody_joints(&mut world, model, &bodies, config.joint_limits)?;
         let (link_ids, dof) =
             multibody_indices(&mut world, mb_handle, &bodies, n, config.self_collision)?;
+        let h = config.dt / config.substeps as f64;
+        let (mb, _) = world
+            .multibody_joints
+            .get_mut(mb_handle)
+            .ok_or_else(|| SimError::Model("multibody missing".into()))?;
+        let losses = JointLosses::new(model, mb, &dof, h);
         let nb = n + 1;
         Ok(Self {
             world,
@@ -185,11 +193,11 @@ impl SimWorld {
             },
             torque: Actuation {
                 tau: DVector::zeros(n),
-                tau_dynamics: DVector::zeros(n),
                 saturated: vec![false; n],
                 saturated_steps_joint: vec![0; n],
                 saturated_steps: 0,
             },
+            losses,
             stops: JointStops::new(n, config.joint_limits),
             ext: LinkForces {
                 ext_force: vec![Vector3::zeros(); nb],
@@ -340,7 +348,9 @@ impl SimWorld {
     /// 4. `apply_soft_contacts`: the soft-tissue contact forces (`SoftContacts`) at the
     ///    step's start;
     /// 5. the obstacle couplings (spring-damper to each obstacle's driver);
-    /// 6. `joint_dynamics_torques`: URDF damping and friction at the step's start velocity;
+    /// 6. `update_joint_losses`: each damped joint's implicit-damping diagonal from its
+    ///    inertia at the step's start (the URDF damping and friction act inside Rapier's
+    ///    solver, `joint_losses.rs`);
     /// 7. `apply_joint_efforts`: `+τ·axis` on each child link, `−τ·axis` on its parent;
     /// 8. `apply_link_forces`: the accumulated link forces (then cleared);
     /// 9. Rapier's step;
@@ -354,7 +364,7 @@ impl SimWorld {
         self.apply_soft_contacts();
         self.obstacles
             .apply_couplings(&mut self.world.bodies, self.config.dt);
-        self.joint_dynamics_torques()?;
+        self.update_joint_losses()?;
         self.apply_joint_efforts();
         self.apply_link_forces();
         self.world.step();

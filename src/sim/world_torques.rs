@@ -1,11 +1,10 @@
 //! The joint-torque interface of a [`SimWorld`] (the clamp to the URDF efforts, the joint
-//! damping and friction, link forces) and the stages of its step that apply them.
+//! damping's per-step update, link forces) and the stages of its step that apply them.
 
 use nalgebra::{DVector, Isometry3, Vector3};
 
 use super::convert::{pose_to_na, to_glam, to_na};
 use super::joint::{Effort, EngineJoint};
-use super::multibody::multibody;
 use super::world::SimWorld;
 use super::SimError;
 
@@ -31,17 +30,19 @@ impl SimWorld {
         Ok(count)
     }
 
-    /// Fills `tau_dynamics` from the multibody's velocity (explicit: held over the step).
-    pub(super) fn joint_dynamics_torques(&mut self) -> Result<(), SimError> {
-        if self.model.joints.iter().all(|j| j.dynamics.is_none()) {
+    /// Each damped joint's implicit-damping diagonal at the step's start `q`
+    /// (`JointLosses::update`).
+    pub(super) fn update_joint_losses(&mut self) -> Result<(), SimError> {
+        if !self.losses.any_damped() {
             return Ok(());
         }
-        let mb = multibody(&self.world, self.mb_handle)?;
-        let v = mb.generalized_velocity();
-        for (k, joint) in self.model.joints.iter().enumerate() {
-            self.torque.tau_dynamics[k] = joint.dynamics.torque(v[self.dof[k]]);
-        }
-        Ok(())
+        let (mb, _) = self
+            .world
+            .multibody_joints
+            .get_mut(self.mb_handle)
+            .ok_or(SimError::Engine("multibody missing"))?;
+        let (model, data, q) = (&self.model, &mut self.data, &self.buf.q_start);
+        self.losses.update(model, data, q, mb, &self.dof)
     }
 
     /// The clamped torque applied at the next (or last) step (n).
@@ -120,15 +121,14 @@ impl SimWorld {
         }
     }
 
-    /// The clamped joint torque plus the URDF damping and friction of each joint, on its two
-    /// bodies: a torque `±τ·axis` (revolute), or equal and opposite forces at the joint
+    /// The clamped joint torque of each joint on its two bodies: a torque `±τ·axis` (revolute), or equal and opposite forces at the joint
     /// (prismatic: a pure joint force).
     pub(super) fn apply_joint_efforts(&mut self) {
         for (k, joint) in self.model.joints.iter().enumerate() {
             let (child, parent) = (self.bodies[k + 1], self.bodies[k]);
             let pose = *self.world.bodies[child].position();
             let axis = pose.rotation * to_glam(&joint.axis.into_inner());
-            let t = self.torque.tau[k] + self.torque.tau_dynamics[k];
+            let t = self.torque.tau[k];
             match EngineJoint::of(joint.kind).effort {
                 Effort::Torque => {
                     self.world.bodies[child].add_torque(axis * t, false);

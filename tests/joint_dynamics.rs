@@ -1,0 +1,330 @@
+//! The URDF joint damping and Coulomb friction in the engine (`src/sim/joint_losses.rs`)
+//! against their closed forms, and a robot with an industrial arm's `<dynamics>` and a light
+//! wrist running a Case II-like scene.
+//!
+//! - a joint of inertia `I` and damping `d` alone: `q̇(t) = q̇₀ e^(−d t/I)` for `d·dt/I` from
+//!   1e-3 to 100 (an explicit damping torque diverges above `d·h/I = 2`, `h` the substep);
+//! - one damped joint in the LWR's chain, the others free: `q̇(t) = e^(−M⁻¹ D t) q̇₀`;
+//! - Coulomb friction `f_c`: under a constant torque `τ` from rest the joint holds for
+//!   `|τ| < f_c` and slides at `q̈ = (τ − f_c)/I` above it (with damping:
+//!   `q̇ = (τ − f_c)/d · (1 − e^(−d t/I))`); a sliding joint left alone stops at
+//!   `t = I q̇₀/f_c` and stays (to the friction constraint's regularization: Rapier's joint
+//!   softness lets a held joint creep at nm/s).
+
+mod common;
+
+use std::sync::atomic::AtomicBool;
+
+use common::{lwr, repo};
+use nalgebra::{DVector, Vector3};
+use nullspace::dynamics::{crba, gravity_torque, Data};
+use nullspace::model::RobotModel;
+use nullspace::scene::{run, NoSink, Scene};
+use nullspace::sim::{damping_diagonal, EngineConfig, SimWorld, DAMPING_SERIES_BELOW};
+
+/// One revolute joint about the vertical axis (gravity has no moment about it) carrying a
+/// body of inertia `inertia` about the axis, centre of mass on the axis, with `<dynamics>`.
+fn one_joint(inertia: f64, damping: f64, friction: f64) -> RobotModel {
+    let urdf = format!(
+        r#"<?xml version="1.0"?>
+<robot name="one">
+  <link name="base"/>
+  <link name="wheel">
+    <inertial><origin xyz="0 0 0"/><mass value="1.0"/>
+      <inertia ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/>
+    </inertial>
+  </link>
+  <joint name="spin" type="continuous">
+    <parent link="base"/><child link="wheel"/>
+    <origin xyz="0 0 0.1"/><axis xyz="0 0 1"/>
+    <limit effort="1000" velocity="1000"/>
+    <dynamics damping="{damping}" friction="{friction}"/>
+  </joint>
+</robot>"#
+    );
+    RobotModel::from_urdf_str(&urdf, "wheel", "one.urdf").expect("one-joint URDF loads")
+}
+
+fn engine(dt: f64) -> EngineConfig {
+    EngineConfig {
+        dt,
+        joint_limits: false,
+        ..EngineConfig::default()
+    }
+}
+
+/// Steps `sim` under the constant torque `tau` and returns `q̇` after each step.
+fn velocities(sim: &mut SimWorld, tau: f64, steps: usize) -> Vec<(f64, f64)> {
+    let (mut q, mut qd) = (DVector::zeros(1), DVector::zeros(1));
+    let tau = DVector::from_element(1, tau);
+    (0..steps)
+        .map(|_| {
+            sim.apply_joint_torques(&tau).unwrap();
+            sim.step().unwrap();
+            sim.read_state(&mut q, &mut qd).unwrap();
+            (q[0], qd[0])
+        })
+        .collect()
+}
+
+/// The exact one-DoF substep `e^(−x) q̇ + (1 − e^(−x)) f/d`, `x = h d/I`.
+fn exact_substep(i: f64, d: f64, h: f64, qd: f64, f: f64) -> f64 {
+    let e = (-h * d / i).exp();
+    e * qd + (1.0 - e) * f / d
+}
+
+#[test]
+fn the_implicit_substep_with_the_damping_diagonal_is_the_exponential_one() {
+    let (i, h) = (1.3e-4, 2.5e-4);
+    for x in [1e-8, 1e-5, 9.9e-5, 1e-4, 1e-3, 0.1, 1.0, 10.0, 100.0, 700.0] {
+        let d = x * i / h;
+        let c = damping_diagonal(i, d, h);
+        assert!(c >= 0.0, "x = {x}: c = {c}");
+        for (qd, f) in [(1.0, 0.0), (-0.3, 0.02), (0.0, -5.0)] {
+            // Rapier's substep: (I + c) (q̇⁺ − q̇) = h (f − d q̇).
+            let next = qd + h * (f - d * qd) / (i + c);
+            let want = exact_substep(i, d, h, qd, f);
+            let scale = qd.abs().max((f / d).abs());
+            assert!(
+                (next - want).abs() <= 1e-9 * scale,
+                "x = {x}, qd = {qd}, f = {f}: {next} vs {want}"
+            );
+        }
+    }
+    // The series below DAMPING_SERIES_BELOW meets the closed form above it.
+    let d = DAMPING_SERIES_BELOW * i / h;
+    let (below, at) = (
+        damping_diagonal(i, d * (1.0 - 1e-9), h),
+        damping_diagonal(i, d, h),
+    );
+    assert!((below - at).abs() <= 1e-6 * at, "{below} vs {at}");
+    assert_eq!(damping_diagonal(i, 0.0, h), 0.0);
+}
+
+#[test]
+fn a_damped_joint_decays_exponentially_at_any_stiffness() {
+    let (inertia, dt, qd0) = (1.3e-4, 1e-3, 1.0);
+    for ratio in [1e-3, 1e-2, 0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 100.0] {
+        let d = ratio * inertia / dt;
+        let model = one_joint(inertia, d, 0.0);
+        let mut sim = SimWorld::new(&model, &engine(dt)).unwrap();
+        sim.set_state(&DVector::zeros(1), &DVector::from_element(1, qd0))
+            .unwrap();
+        // Ten time constants, at least 20 steps, at most 20000.
+        let steps = ((10.0 / ratio).ceil() as usize).clamp(20, 20_000);
+        let run = velocities(&mut sim, 0.0, steps);
+        let worst = run
+            .iter()
+            .enumerate()
+            .map(|(k, &(_, qd))| {
+                let t = (k + 1) as f64 * dt;
+                (qd - qd0 * (-d * t / inertia).exp()).abs() / qd0
+            })
+            .fold(0.0, f64::max);
+        println!("d·dt/I = {ratio:e}: worst |q̇/q̇₀ − e^(−d t/I)| = {worst:.2e} over {steps} steps");
+        // The issue asks for 1 %; the substep is the exact exponential (round-off).
+        assert!(worst < 1e-9, "d·dt/I = {ratio}: {worst}");
+        // The kinetic energy ½ I q̇² decays as e^(−2 d t/I), never grows.
+        assert!(run.windows(2).all(|w| w[1].1.abs() <= w[0].1.abs()));
+    }
+}
+
+#[test]
+fn a_damped_joint_under_torque_reaches_its_terminal_speed() {
+    // q̇(t) = τ/d (1 − e^(−d t/I)) from rest, for a mild and a stiff damping.
+    let (inertia, dt, tau) = (1.3e-4, 1e-3, 0.02);
+    for ratio in [0.1, 100.0] {
+        let d = ratio * inertia / dt;
+        let mut sim = SimWorld::new(&one_joint(inertia, d, 0.0), &engine(dt)).unwrap();
+        let run = velocities(&mut sim, tau, 200);
+        for (k, &(_, qd)) in run.iter().enumerate() {
+            let t = (k + 1) as f64 * dt;
+            let want = tau / d * (1.0 - (-d * t / inertia).exp());
+            assert!(
+                (qd - want).abs() < 1e-3 * tau / d,
+                "d·dt/I = {ratio}, t = {t}: {qd} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn one_damped_joint_of_a_chain_follows_the_matrix_exponential() {
+    // Joint 7 of the LWR (I ≈ 7e-5 about its axis) with damping 2, every other joint free,
+    // no gravity, a small start speed (Coriolis terms ∝ q̇² negligible, M(q) constant):
+    // q̇(t) = e^(−A t) q̇₀, A = M⁻¹ D rank one: e^(−A t) = 1 − (1 − e^(−λt))/λ · A, λ = d (M⁻¹)₇₇.
+    let mut model = lwr();
+    let (k, d) = (6, 2.0);
+    model.joints[k].dynamics.damping = d;
+    let n = model.nv();
+    let q0 = DVector::from_vec(vec![0.3, 0.5, -0.2, -1.2, 0.4, 0.8, 0.1]);
+    let mut qd0 = DVector::zeros(n);
+    qd0[k] = 1e-3;
+    qd0[3] = -5e-4;
+    let config = EngineConfig {
+        gravity: Vector3::zeros(),
+        ..engine(1e-3)
+    };
+    let mut sim = SimWorld::new(&model, &config).unwrap();
+    sim.set_state(&q0, &qd0).unwrap();
+    let mut data = Data::new(&model);
+    let m_inv = crba(&model, &mut data, &q0).clone().try_inverse().unwrap();
+    let lambda = d * m_inv[(k, k)];
+    let a_qd0 = m_inv.column(k) * (d * qd0[k]);
+    let (mut q, mut qd) = (DVector::zeros(n), DVector::zeros(n));
+    let zero = DVector::zeros(n);
+    let mut worst: f64 = 0.0;
+    for step in 1..=20 {
+        sim.apply_joint_torques(&zero).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        let t = step as f64 * 1e-3;
+        let want = &qd0 - &a_qd0 * ((1.0 - (-lambda * t).exp()) / lambda);
+        worst = worst.max((&qd - &want).amax() / qd0.amax());
+    }
+    println!(
+        "λ·dt = {:.1}: worst |q̇ − e^(−At) q̇₀| / |q̇₀| = {worst:.2e}",
+        lambda * 1e-3
+    );
+    assert!(
+        lambda * 1e-3 > 10.0,
+        "a stiff damping: λ dt = {}",
+        lambda * 1e-3
+    );
+    assert!(worst < 0.01, "{worst}");
+}
+
+#[test]
+fn a_joint_with_friction_holds_below_it_and_slides_above_it() {
+    let (inertia, dt, fc) = (0.01, 1e-3, 1.0);
+    let model = one_joint(inertia, 0.0, fc);
+    for tau in [0.0, 0.5, -0.99, 0.999] {
+        let mut sim = SimWorld::new(&model, &engine(dt)).unwrap();
+        let run = velocities(&mut sim, tau, 1000);
+        let (q, qd) = run[999];
+        println!("τ = {tau}: after 1 s q = {q:.1e} rad, q̇ = {qd:.1e} rad/s");
+        // The constraint's regularization (Rapier's joint softness, 1 MHz) lets it creep at
+        // a few nm/s: 5e-9 rad/s at τ = f_c/2.
+        assert!(
+            q.abs() < 1e-7 && qd.abs() < 1e-7,
+            "τ = {tau}: q {q}, q̇ {qd}"
+        );
+    }
+    // Above f_c: q̈ = (τ − f_c)/I against exactly f_c.
+    for tau in [1.5, -3.0, 1.01] {
+        let mut sim = SimWorld::new(&model, &engine(dt)).unwrap();
+        let run = velocities(&mut sim, tau, 1000);
+        let acc = (tau - fc * f64::signum(tau)) / inertia;
+        for (k, &(_, qd)) in run.iter().enumerate() {
+            let t = (k + 1) as f64 * dt;
+            assert!(
+                (qd - acc * t).abs() <= 1e-9 * acc.abs().max(1.0),
+                "τ = {tau}, t = {t}: q̇ {qd} vs {}",
+                acc * t
+            );
+        }
+        println!("τ = {tau}: q̈ = {:.6} rad/s² (expected {acc})", run[999].1);
+    }
+}
+
+#[test]
+fn friction_and_damping_together_slide_to_their_terminal_speed() {
+    // I q̈ = τ − f_c − d q̇: q̇ = (τ − f_c)/d (1 − e^(−d t/I)), stiff damping included.
+    let (inertia, dt, fc, tau) = (1.3e-4, 1e-3, 0.5, 0.8);
+    for ratio in [0.2, 50.0] {
+        let d = ratio * inertia / dt;
+        let mut sim = SimWorld::new(&one_joint(inertia, d, fc), &engine(dt)).unwrap();
+        let run = velocities(&mut sim, tau, 300);
+        for (k, &(_, qd)) in run.iter().enumerate() {
+            let t = (k + 1) as f64 * dt;
+            let want = (tau - fc) / d * (1.0 - (-d * t / inertia).exp());
+            assert!(
+                (qd - want).abs() < 1e-3 * (tau - fc) / d,
+                "d·dt/I = {ratio}, t = {t}: {qd} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_sliding_joint_with_friction_stops_and_stays() {
+    // Left alone at q̇₀ = 2 rad/s: q̈ = −f_c/I until t = I q̇₀/f_c = 20 ms, then rest.
+    let (inertia, dt, fc, qd0) = (0.01, 1e-3, 1.0, 2.0);
+    let mut sim = SimWorld::new(&one_joint(inertia, 0.0, fc), &engine(dt)).unwrap();
+    sim.set_state(&DVector::zeros(1), &DVector::from_element(1, qd0))
+        .unwrap();
+    let run = velocities(&mut sim, 0.0, 500);
+    for (k, &(_, qd)) in run.iter().enumerate() {
+        let t = (k + 1) as f64 * dt;
+        let want = (qd0 - fc / inertia * t).max(0.0);
+        assert!((qd - want).abs() < 1e-7, "t = {t}: q̇ {qd} vs {want}");
+    }
+    let stop = run[499].0;
+    assert!(
+        (stop - qd0 * qd0 * inertia / (2.0 * fc)).abs() < qd0 * dt,
+        "{stop}"
+    );
+    let creep = (run[499].0 - run[30].0).abs();
+    println!("stopped at {stop} rad, then moved {creep:.1e} rad in 0.47 s");
+    assert!(creep < 1e-8, "no creep after the stop: {creep}");
+}
+
+#[test]
+fn the_damped_arm_runs_the_avoidance_scene_without_diverging() {
+    // With the damping as an explicit torque (main 32bfbf0) this scene diverged at 7 ms.
+    let scene = Scene::load(&repo("tests/fixtures/damped_arm_avoid.toml"), &[]).unwrap();
+    let joints = &scene.model.joints;
+    assert_eq!(joints[0].dynamics.damping, 10.0);
+    assert_eq!(joints[0].dynamics.friction, 1.0);
+    assert_eq!(joints[6].dynamics.damping, 2.0);
+    let out = run(&scene, None, &mut NoSink, &AtomicBool::new(false)).unwrap();
+    assert!(out.stopped.is_none(), "{:?}", out.stopped);
+    let s = &out.summary;
+    println!(
+        "damped_arm_avoid: {} s, tool error max {:.3e} m, task errors max {:?}",
+        s.sim_time, s.ee_err_max, s.task_err_max
+    );
+    assert!(s.sim_time > 9.99, "10 s run: {}", s.sim_time);
+    // The controller's model has no joint damping or friction: on this arm they are a
+    // torque disturbance of up to ≈ 3 N·m on joints 1–4 that the tool task's PD rejects only
+    // to 4.85e-2 m on the line and 1.1e-2 m while held (the issue's 1e-4 m needs the
+    // controller to compensate them: not done here).
+    assert!(s.ee_err_max < 0.06, "tool error {}", s.ee_err_max);
+    let last = out.trace.row(out.trace.len() - 1);
+    for j in 1..=7 {
+        for c in [format!("q{j}"), format!("qd{j}")] {
+            let i = out.trace.column_index(&c).unwrap();
+            assert!(last[i].is_finite(), "{c} = {}", last[i]);
+        }
+    }
+}
+
+#[test]
+fn the_damping_update_adds_no_allocation_to_the_step() {
+    // Rapier's step allocates internally (its constraint buffers, docs/engine.md); the
+    // damped arm's step, with the per-step update of its damping diagonals, no more than the
+    // same arm's without <dynamics>, both held against gravity.
+    let damped = RobotModel::from_urdf_file(repo("tests/fixtures/damped_arm.urdf"), "tool")
+        .expect("damped arm loads");
+    let mut plain_arm = damped.clone();
+    for j in &mut plain_arm.joints {
+        j.dynamics = Default::default();
+    }
+    let count = |model: &RobotModel| {
+        let mut sim = SimWorld::new(model, &EngineConfig::default()).unwrap();
+        let q = DVector::from_element(7, 0.3);
+        sim.set_state(&q, &DVector::from_element(7, 0.01)).unwrap();
+        let mut data = Data::new(model);
+        gravity_torque(model, &mut data, &q);
+        sim.apply_joint_torques(&data.g).unwrap();
+        for _ in 0..3 {
+            sim.step().unwrap();
+        }
+        common::alloc::allocations(|| sim.step().unwrap())
+    };
+    let (plain, with_losses) = (count(&plain_arm), count(&damped));
+    println!(
+        "one step allocated {plain} (without <dynamics>) and {with_losses} (damped arm) times"
+    );
+    assert!(with_losses <= plain, "{with_losses} > {plain}");
+}
