@@ -15,9 +15,9 @@
 //!   slides against exactly `f_c` above it.
 
 use nalgebra::{DMatrix, DVector};
-use rapier3d_f64::prelude::Multibody;
+use rapier3d_f64::prelude::{Multibody, MultibodyJointHandle, PhysicsWorld};
 
-use super::SimError;
+use super::{EngineConfig, SimError};
 use crate::dynamics::{crba, factor_mass_matrix, Data};
 use crate::model::RobotModel;
 
@@ -62,6 +62,23 @@ pub(super) struct JointLosses {
 }
 
 impl JointLosses {
+    /// [`JointLosses::new`] on the multibody of `mb_handle` in `world`, for the substep of
+    /// `config`.
+    pub(super) fn in_world(
+        world: &mut PhysicsWorld,
+        mb_handle: MultibodyJointHandle,
+        model: &RobotModel,
+        dof: &[usize],
+        config: &EngineConfig,
+    ) -> Result<Self, SimError> {
+        let (mb, _) = world
+            .multibody_joints
+            .get_mut(mb_handle)
+            .ok_or_else(|| SimError::Model("multibody missing".into()))?;
+        let h = config.dt / config.substeps as f64;
+        Ok(Self::new(model, mb, dof, h))
+    }
+
     /// Sets the multibody's per-DoF damping and dry friction from the model's joints
     /// (`dof[k]`: joint `k`'s generalized coordinate) and armature to zero.
     pub(super) fn new(model: &RobotModel, mb: &mut Multibody, dof: &[usize], h: f64) -> Self {

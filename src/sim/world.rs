@@ -80,10 +80,8 @@ pub struct SimWorld {
     pub(super) dof: Vec<usize>,
     /// The joint state buffers.
     pub(super) buf: JointBuffers,
-    /// The torques applied and their clamp.
+    /// The torques applied and their clamp; the joints' damping and friction.
     pub(super) torque: Actuation,
-    /// The joints' URDF damping and friction, inside Rapier's solver.
-    pub(super) losses: JointLosses,
     /// Which joints sit at a hard stop, and how often one was hit.
     pub(super) stops: JointStops,
     /// External forces accumulated on the bodies for the next step.
@@ -114,7 +112,8 @@ pub(super) struct JointBuffers {
     pub(super) q_start: DVector<f64>,
 }
 
-/// The joint torques of a [`SimWorld`] and their clamp to the URDF efforts (n each).
+/// The joint torques of a [`SimWorld`] and their clamp to the URDF efforts (n each), and
+/// what the joints lose (their URDF damping and friction, inside Rapier's solver).
 pub(super) struct Actuation {
     /// The clamped torque applied at the next step.
     pub(super) tau: DVector<f64>,
@@ -124,6 +123,8 @@ pub(super) struct Actuation {
     pub(super) saturated_steps_joint: Vec<u64>,
     /// Steps in which any joint's torque was clamped.
     pub(super) saturated_steps: u64,
+    /// The joints' URDF damping and friction.
+    pub(super) losses: JointLosses,
 }
 
 /// External forces accumulated on the bodies of a [`SimWorld`] for the next step (n + 1).
@@ -167,12 +168,7 @@ impl SimWorld {
         let mb_handle = insert_multibody_joints(&mut world, model, &bodies, config.joint_limits)?;
         let (link_ids, dof) =
             multibody_indices(&mut world, mb_handle, &bodies, n, config.self_collision)?;
-        let h = config.dt / config.substeps as f64;
-        let (mb, _) = world
-            .multibody_joints
-            .get_mut(mb_handle)
-            .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-        let losses = JointLosses::new(model, mb, &dof, h);
+        let losses = JointLosses::in_world(&mut world, mb_handle, model, &dof, config)?;
         let nb = n + 1;
         Ok(Self {
             world,
@@ -196,8 +192,8 @@ impl SimWorld {
                 saturated: vec![false; n],
                 saturated_steps_joint: vec![0; n],
                 saturated_steps: 0,
+                losses,
             },
-            losses,
             stops: JointStops::new(n, config.joint_limits),
             ext: LinkForces {
                 ext_force: vec![Vector3::zeros(); nb],

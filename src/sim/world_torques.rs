@@ -33,7 +33,7 @@ impl SimWorld {
     /// Each damped joint's implicit-damping diagonal at the step's start `q`
     /// (`JointLosses::update`).
     pub(super) fn update_joint_losses(&mut self) -> Result<(), SimError> {
-        if !self.losses.any_damped() {
+        if !self.torque.losses.any_damped() {
             return Ok(());
         }
         let (mb, _) = self
@@ -42,7 +42,7 @@ impl SimWorld {
             .get_mut(self.mb_handle)
             .ok_or(SimError::Engine("multibody missing"))?;
         let (model, data, q) = (&self.model, &mut self.data, &self.buf.q_start);
-        self.losses.update(model, data, q, mb, &self.dof)
+        self.torque.losses.update(model, data, q, mb, &self.dof)
     }
 
     /// The clamped torque applied at the next (or last) step (n).
