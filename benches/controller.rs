@@ -25,6 +25,14 @@
 //!   case, the whole weighted resolution runs).
 //! - `sim/proximity_two_obstacles`: those 14 distance queries of `sim::Proximity` on the
 //!   engine's colliders (7 link bodies, 8 colliders, against 3 obstacle parts).
+//! - `sim/self_proximity_lwr_all`: the link–link distances of self-collision avoidance
+//!   (`sim::SelfProximity`) for every non-adjacent pair of the LWR's links with colliders
+//!   (21 pairs: what `self_collision = true` takes with the engine's stops off), at a folded
+//!   elbow; `sim/self_proximity_lwr_pruned`: the pairs `self_collision = true` keeps at an
+//!   activation distance of 0.1 m over the joint ranges.
+//! - `controller/case2_step_self_avoidance`: the tool position, self-collision avoidance of
+//!   those 21 pairs, every one active (activation distance 1.5 m), and the null-space
+//!   impedance: the controller's share of a self-collision step at its worst.
 //! - `controller/clik_step`: one step of the CLIK reference generator of the Case II
 //!   scenes (`scenes/case2_*.toml`, pose task along the line, dt = 1 ms, the default
 //!   integrator ABM4), from t = 5 s; `controller/clik_step_rk4`: the same with RK4.
@@ -42,7 +50,9 @@ const PERIOD: ControlPeriod = ControlPeriod {
     substeps: 4,
 };
 use nullspace::model::RobotModel;
-use nullspace::sim::{EngineConfig, ObstacleMode, ObstacleSpec, Proximity, SimWorld};
+use nullspace::sim::{
+    EngineConfig, ObstacleMode, ObstacleSpec, Proximity, SelfProximity, SimWorld,
+};
 
 fn lwr() -> RobotModel {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/lwr4.urdf");
@@ -553,5 +563,91 @@ fn step_in_turn(
     })
 }
 
-criterion_group!(benches, bench, avoidance);
+/// The LWR with its elbow folded (`q_4 = 2.2`, the engine's stops off), at rest.
+fn folded() -> DVector<f64> {
+    DVector::from_column_slice(&[0.0, 0.3, 0.0, 2.2, 0.0, 0.5, 0.0])
+}
+
+fn self_avoidance(c: &mut Criterion) {
+    let model = lwr();
+    let q = folded();
+    let cfg = EngineConfig {
+        self_collision: true,
+        joint_limits: false,
+        ..EngineConfig::default()
+    };
+    let mut sim = SimWorld::new(&model, &cfg).expect("world");
+    sim.set_state(&q, &DVector::zeros(7)).expect("state");
+    let all = self_collision_candidates(&model);
+    assert_eq!(all.len(), 21);
+    let pruned = self_collision_pairs(&model, 0.1);
+    let mut group = c.benchmark_group("sim");
+    for (name, pairs) in [
+        ("self_proximity_lwr_all", &all),
+        ("self_proximity_lwr_pruned", &pruned),
+    ] {
+        let mut prox = SelfProximity::new(&sim, pairs).expect("self proximity");
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                prox.update(black_box(&sim)).expect("distances");
+                black_box(prox.pairs()[0].distance);
+            })
+        });
+    }
+    group.finish();
+    eprintln!(
+        "self-collision pairs of the LWR: {} candidates, {} kept at 0.1 m over the joint ranges: {:?}",
+        all.len(),
+        pruned.len(),
+        pruned
+    );
+    let names: Vec<(String, String)> = all
+        .iter()
+        .map(|&(a, b)| (model.bodies[a].name.clone(), model.bodies[b].name.clone()))
+        .collect();
+    let refs: Vec<(&str, &str)> = names
+        .iter()
+        .map(|(a, b)| (a.as_str(), b.as_str()))
+        .collect();
+    let mut ctl = Controller::new(
+        &model,
+        ControllerConfig::pseudo_inverse(vec![
+            TaskConfig::position("tool").kp(100.0).kd(20.0),
+            TaskConfig::avoidance(&[], 1.5, 0.05, 100.0, 20.0).self_collision(&refs),
+            TaskConfig::null_space_impedance(ImpedanceVariant::Eq32, 8.0, 4.0).md(3.0),
+        ]),
+    )
+    .expect("config");
+    let mut prox = SelfProximity::new(&sim, &all).expect("self proximity");
+    prox.update(&sim).expect("distances");
+    let ids: Vec<PairId> = ctl.self_pair_ids(1).expect("avoidance").collect();
+    for (id, p) in ids.into_iter().zip(prox.pairs()) {
+        ctl.set_pair_geometry(1, id, p.geometry())
+            .expect("geometry");
+    }
+    let qd = DVector::from_column_slice(&[0.1, -0.2, 0.05, 0.3, -0.1, 0.2, 0.1]);
+    let tau_msr = DVector::from_element(7, 0.3);
+    let mut data = nullspace::dynamics::Data::new(&model);
+    nullspace::dynamics::forward_kinematics(&model, &mut data, &q);
+    let tool = model.frame_id("tool").expect("tool");
+    ctl.set_reference(0, Reference::position(data.of_p[tool]))
+        .expect("ref");
+    ctl.set_reference(2, Reference::joints(q.as_slice()))
+        .expect("ref");
+    ctl.step(&model, &q, &qd, &tau_msr).expect("step");
+    let active = ctl.task(1).and_then(|t| t.avoidance()).expect("data");
+    assert!(
+        active.h.iter().all(|&h| h > 0.0),
+        "every pair active: {}",
+        active.h
+    );
+    let mut group = c.benchmark_group("controller");
+    let qs = [q.clone(), q.add_scalar(0.01)];
+    group.bench_function("case2_step_self_avoidance", |b| {
+        step_in_turn(b, &mut ctl, &model, &qs, &qd, &tau_msr)
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, avoidance, self_avoidance);
 criterion_main!(benches);

@@ -357,6 +357,7 @@ fn synthetic(
         normal: n,
         couple: Vector3::zeros(),
         obstacle_velocity: v_obs,
+        ..PairGeometry::FAR
     };
     let ids: Vec<PairId> = c.pair_ids(1).unwrap().collect();
     for id in ids {

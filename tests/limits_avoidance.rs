@@ -76,6 +76,7 @@ fn prepare(c: &mut Controller, model: &RobotModel, x: &Case) {
                 normal: x.normal,
                 couple: Vector3::zeros(),
                 obstacle_velocity: 0.3 * x.normal,
+                ..PairGeometry::FAR
             }
         } else {
             PairGeometry::FAR

@@ -104,6 +104,8 @@ impl TaskConfig {
         Self::of(TaskKind::Avoidance {
             links: Vec::new(),
             obstacles: obstacles.iter().map(|s| s.to_string()).collect(),
+            self_collision: false,
+            pairs: Vec::new(),
             activation,
             safety,
             kp,
@@ -116,6 +118,31 @@ impl TaskConfig {
     pub fn links(mut self, names: &[&str]) -> Self {
         if let TaskKind::Avoidance { links, .. } = &mut self.kind {
             *links = names.iter().map(|s| s.to_string()).collect();
+        }
+        self
+    }
+
+    /// Self-collision avoidance of an avoidance task: every pair of non-adjacent links whose
+    /// colliders can meet (`pairs` empty), or these link pairs only.
+    ///
+    /// ```
+    /// use nullspace::control::{TaskConfig, TaskKind};
+    ///
+    /// let t = TaskConfig::avoidance(&[], 0.1, 0.04, 100.0, 20.0).self_collision(&[("link_2", "link_5")]);
+    /// assert!(matches!(t.kind, TaskKind::Avoidance { ref pairs, .. } if pairs[0] == ["link_2", "link_5"]));
+    /// ```
+    pub fn self_collision(mut self, names: &[(&str, &str)]) -> Self {
+        if let TaskKind::Avoidance {
+            self_collision,
+            pairs,
+            ..
+        } = &mut self.kind
+        {
+            *self_collision = names.is_empty();
+            *pairs = names
+                .iter()
+                .map(|(a, b)| [a.to_string(), b.to_string()])
+                .collect();
         }
         self
     }

@@ -119,6 +119,15 @@ pub enum TaskKind {
         /// [`Controller::set_pair_geometry`](super::Controller::set_pair_geometry)).
         #[serde(default)]
         obstacles: Vec<String>,
+        /// Self-collision avoidance: a row for every pair of non-adjacent links with
+        /// collision shapes whose colliders can come within `activation` of each other over
+        /// the joint ranges (`task/self_pairs.rs`; default false).
+        #[serde(default)]
+        self_collision: bool,
+        /// Self-collision avoidance for these link pairs only (URDF link names, two
+        /// different, non-adjacent links each); rows after `self_collision`'s, if both.
+        #[serde(default)]
+        pairs: Vec<[String; 2]>,
         /// `d_a` (m): a pair is inactive at or beyond this distance.
         activation: f64,
         /// `d_s` (m): the distance the task keeps.

@@ -169,6 +169,9 @@ impl Controller {
             .link_point
             .iter()
             .chain(geometry.normal.iter())
+            .chain(geometry.other_point.iter())
+            .chain(geometry.other_couple.iter())
+            .chain(geometry.couple.iter())
             .all(|x| x.is_finite());
         if geometry.distance.is_nan() || !finite {
             return Err(ControlError::NonFinite("avoidance pair geometry"));
@@ -181,21 +184,56 @@ impl Controller {
     /// task's `obstacles`), or `None` if task `k` is not avoidance.
     pub fn avoidance_pairs(&self, k: usize) -> Option<impl Iterator<Item = (usize, usize)> + '_> {
         let av = self.model.tasks.get(k)?.spec.avoidance()?;
-        Some((0..av.pairs()).map(|i| av.pair(i)))
+        Some((0..av.obstacle_pairs()).map(|i| av.pair(i)))
     }
 
-    /// The handle of every pair of avoidance task `k`, in the order of
+    /// The link pairs `(a, b)` (body indices, `a < b`) of the self-collision rows of
+    /// avoidance task `k`, or `None` if task `k` is not avoidance. With
+    /// `self_collision = true`, the pairs that can come within the activation distance over
+    /// the joint ranges (`control/task/self_pairs.rs`).
+    ///
+    /// ```
+    /// use nullspace::control::{Controller, ControllerConfig, TaskConfig};
+    /// use nullspace::model::RobotModel;
+    ///
+    /// let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/robots/lwr4.urdf");
+    /// let model = RobotModel::from_urdf_file(urdf, "tool")?;
+    /// let c = Controller::new(&model, ControllerConfig::pseudo_inverse(vec![
+    ///     TaskConfig::position("tool").kp(100.0).kd(20.0),
+    ///     TaskConfig::avoidance(&[], 0.1, 0.04, 100.0, 20.0).self_collision(&[("link_2", "link_5")]),
+    /// ]))?;
+    /// assert_eq!(c.avoidance_self_pairs(1).unwrap().collect::<Vec<_>>(), [(2, 5)]);
+    /// let pair = c.self_pair_ids(1).unwrap().next().unwrap();
+    /// # let _ = pair;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn avoidance_self_pairs(
+        &self,
+        k: usize,
+    ) -> Option<impl Iterator<Item = (usize, usize)> + '_> {
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        Some(av.self_pairs.iter().copied())
+    }
+
+    /// The handle of every self-collision pair of avoidance task `k`, in the order of
+    /// [`Controller::avoidance_self_pairs`], or `None` if task `k` is not avoidance.
+    pub fn self_pair_ids(&self, k: usize) -> Option<impl Iterator<Item = PairId> + '_> {
+        let av = self.model.tasks.get(k)?.spec.avoidance()?;
+        Some((av.obstacle_pairs()..av.pairs()).map(PairId))
+    }
+
+    /// The handle of every obstacle pair of avoidance task `k`, in the order of
     /// [`Controller::avoidance_pairs`], or `None` if task `k` is not avoidance.
     pub fn pair_ids(&self, k: usize) -> Option<impl Iterator<Item = PairId> + '_> {
         let av = self.model.tasks.get(k)?.spec.avoidance()?;
-        Some((0..av.pairs()).map(PairId))
+        Some((0..av.obstacle_pairs()).map(PairId))
     }
 
     /// The handle of the pair of `body` and obstacle `obstacle` (its index in the task's
     /// [`obstacles`](Controller::avoidance_obstacles)) of avoidance task `k`, if it has one.
     pub fn pair_id(&self, k: usize, body: usize, obstacle: usize) -> Option<PairId> {
         let av = self.model.tasks.get(k)?.spec.avoidance()?;
-        (0..av.pairs())
+        (0..av.obstacle_pairs())
             .find(|&i| av.pair(i) == (body, obstacle))
             .map(PairId)
     }

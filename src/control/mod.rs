@@ -62,6 +62,7 @@ pub use reference::{Reference, ReferenceBuffers, ReferenceShape};
 pub use stack::TransitionMethod;
 pub use svd::Svd;
 pub use task::{
-    orientation_error, point_jacobian_derivative, AvoidanceData, PairGeometry, PairId, TaskData,
-    TaskModel, DEFAULT_AVOIDANCE_DAMPING,
+    orientation_error, point_jacobian_derivative, self_collision_candidates, self_collision_pairs,
+    AvoidanceData, PairGeometry, PairId, TaskData, TaskModel, DEFAULT_AVOIDANCE_DAMPING,
+    PRUNE_BUDGET,
 };

@@ -12,6 +12,7 @@ mod mesh;
 mod mesh_path;
 mod meshes;
 mod perturb;
+mod segment;
 mod small;
 pub mod synthetic;
 mod urdf;
@@ -23,6 +24,7 @@ pub use mesh::MeshData;
 pub use mesh_path::{MeshPaths, MissingMeshes};
 pub use meshes::bounding_capsule;
 pub use perturb::{perturb_inertia, BodyFactors, InertialPerturbation, PerturbationError};
+pub(crate) use segment::segment_segment;
 pub(crate) use small::{mul3, skew};
 
 use nalgebra::{Isometry3, Vector3};

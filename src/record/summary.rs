@@ -164,6 +164,9 @@ pub struct Summary {
     /// Per obstacle of an avoidance task (empty without one): the closest approach and the
     /// time spent closer than the safety distance.
     pub avoidance: Vec<ObstacleClearance>,
+    /// The time two of the robot's links touched in the engine (s); `None` (no summary line)
+    /// unless the engine collides the robot with itself (`[engine] self_collision`).
+    pub self_contact_time: Option<f64>,
     /// The limit figures, when the scene bounds the controller or a hard stop was hit.
     pub limits: Option<LimitFigures>,
 }
@@ -268,6 +271,9 @@ impl Summary {
                 format!("{} time < {:.3} m", c.obstacle, c.safety),
                 format!("{:.3} s", c.time_below_safety),
             ));
+        }
+        if let Some(t) = self.self_contact_time {
+            rows.push(("self-contact duration".into(), format!("{t:.3} s")));
         }
         if let Some(l) = &self.limits {
             rows.extend(l.rows());

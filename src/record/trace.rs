@@ -79,6 +79,10 @@ pub enum EventKind {
     ContactStart,
     /// The last contact ended.
     ContactEnd,
+    /// Two of the robot's links began to touch in the engine (`[engine] self_collision`).
+    SelfContactStart,
+    /// The last link–link contact ended.
+    SelfContactEnd,
     /// Task `k` (1-based) entered its singular region (`σ < ε`).
     SingularEnter(usize),
     /// Task `k` left its singular region.

@@ -332,6 +332,7 @@ fn task_configs(
         let field = format!("tasks[{k}]");
         let mut task = section.config(model.nv(), file, &field)?;
         avoidance_obstacles(&mut task.kind, scene, file, &field)?;
+        self_pairs_without_stops(&mut task.kind, scene, model);
         check_task_frame(&task.kind, model, urdf, file, &field)?;
         let reference = section.reference.clone();
         references.push(task_reference(&task.kind, reference, file, &field)?);
@@ -340,22 +341,30 @@ fn task_configs(
     Ok((tasks, references))
 }
 
-/// An avoidance task's obstacles: every obstacle of the scene when it lists none, else
-/// names of the scene's obstacles.
+/// An avoidance task's obstacles: every obstacle of the scene when it lists none (none in a
+/// scene without obstacles, for self-collision avoidance alone), else names of the scene's
+/// obstacles.
 fn avoidance_obstacles(
     kind: &mut TaskKind,
     scene: &SceneFile,
     file: &str,
     field: &str,
 ) -> Result<(), SceneError> {
-    let TaskKind::Avoidance { obstacles, .. } = kind else {
+    let TaskKind::Avoidance {
+        obstacles,
+        self_collision,
+        pairs,
+        ..
+    } = kind
+    else {
         return Ok(());
     };
-    if scene.obstacles.is_empty() {
+    let self_pairs = *self_collision || !pairs.is_empty();
+    if scene.obstacles.is_empty() && !self_pairs {
         return Err(SceneError::field(
             file,
             format!("{field}.kind"),
-            "an avoidance task needs [[obstacles]] in the scene",
+            "an avoidance task needs [[obstacles]] in the scene, or self_collision = true or pairs",
         ));
     }
     if obstacles.is_empty() {
@@ -371,6 +380,30 @@ fn avoidance_obstacles(
         }
     }
     Ok(())
+}
+
+/// `self_collision = true` drops the pairs that cannot come within the activation distance
+/// over the URDF's joint ranges (`control/task/self_pairs.rs`): ranges the engine's stops
+/// enforce. With `[engine] joint_limits = false` nothing does, so the scene takes every
+/// non-adjacent pair of links with collision shapes instead (adjacency alone, conservative).
+fn self_pairs_without_stops(kind: &mut TaskKind, scene: &SceneFile, model: &RobotModel) {
+    let TaskKind::Avoidance {
+        self_collision,
+        pairs,
+        ..
+    } = kind
+    else {
+        return;
+    };
+    if !*self_collision || scene.engine.joint_limits || !pairs.is_empty() {
+        return;
+    }
+    *self_collision = false;
+    let name = |b: usize| model.bodies[b].name.clone();
+    *pairs = crate::control::self_collision_candidates(model)
+        .into_iter()
+        .map(|(a, b)| [name(a), name(b)])
+        .collect();
 }
 
 /// A position, pose or orientation task's frame must be a link of the URDF.

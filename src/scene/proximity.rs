@@ -1,21 +1,31 @@
 //! The run loop's proximity stage: the link–obstacle distances of the engine's colliders
-//! ([`Proximity`]) each step, passed to the scene's avoidance task (when it has one) and
+//! ([`Proximity`]) and the link–link distances of self-collision avoidance
+//! ([`SelfProximity`]) each step, passed to the scene's avoidance task (when it has one) and
 //! recorded: per obstacle its distance (trace column `dist_<obstacle>`, the smallest over
-//! the links), per pair of the task its activation (`act_<link>_<obstacle>`), and for the
-//! summary the closest approach and the time closer than the safety distance.
+//! the links), the smallest link–link distance (`dist_self`, with self-collision pairs), per
+//! pair of the task its activation (`act_<link>_<obstacle>`, `act_<link>_<link>`), and for
+//! the summary the closest approach and the time closer than the safety distance.
+//!
+//! With `[engine] self_collision = true` the stage also watches the engine's link–link
+//! contacts after each engine step: the column `self_contact` (1 while two of the robot's
+//! links touch, else 0), the summary line "self-contact duration" and an event when one
+//! starts and when the last one ends.
 //!
 //! A scene without an avoidance task records the same distances when its `[recording]`
 //! sets `clearance` (its safety distance, m): the twin of an avoidance scene compares.
 
 use crate::control::{Controller, PairId, TaskKind};
-use crate::record::ObstacleClearance;
-use crate::sim::{LinkObstacleDistance, Proximity, SimWorld};
+use crate::record::{ClearanceSegment, ObstacleClearance};
+use crate::sim::{Proximity, SelfProximity, SimWorld};
 
 use super::loaded::Scene;
 
+/// The name under which the summary and the plots show the link–link distances.
+pub const SELF_PAIRS: &str = "link–link";
+
 /// The pairs a scene measures: the avoidance task's, or every link with a collision shape
 /// against every obstacle for `[recording] clearance`.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Default)]
 struct Layout {
     /// The avoidance task (0-based), if the scene has one.
     task: Option<usize>,
@@ -27,11 +37,18 @@ struct Layout {
     names: Vec<String>,
     /// The safety distance (m).
     safety: f64,
+    /// The link pairs `(a, b)` of the task's self-collision rows, after its obstacle rows.
+    self_pairs: Vec<(usize, usize)>,
+    /// Their handles.
+    self_ids: Vec<PairId>,
+    /// Whether the engine collides the robot with itself (`[engine] self_collision`).
+    self_contact: bool,
 }
 
 impl Layout {
     /// The layout of `scene` (`controller` built from it), `None` when it measures nothing.
     fn of(scene: &Scene, controller: &Controller) -> Option<Self> {
+        let self_contact = scene.file.engine.self_collision;
         let avoid = scene
             .controller
             .tasks
@@ -48,9 +65,17 @@ impl Layout {
                 ids: controller.pair_ids(k)?.collect(),
                 names: controller.avoidance_obstacles(k)?.to_vec(),
                 safety,
+                self_pairs: controller.avoidance_self_pairs(k)?.collect(),
+                self_ids: controller.self_pair_ids(k)?.collect(),
+                self_contact,
             });
         }
-        let safety = scene.file.recording.clearance?;
+        let Some(safety) = scene.file.recording.clearance else {
+            return self_contact.then(|| Self {
+                self_contact,
+                ..Self::default()
+            });
+        };
         let model = &scene.model;
         let bodies =
             (1..model.bodies.len()).filter(|&b| model.collisions.iter().any(|s| s.body == b));
@@ -63,25 +88,38 @@ impl Layout {
         let o = names.len();
         let pairs = bodies.flat_map(|b| (0..o).map(move |i| (b, i))).collect();
         Some(Self {
-            task: None,
             pairs,
-            ids: Vec::new(),
             names,
             safety,
+            self_contact,
+            ..Self::default()
         })
     }
 
-    /// Column names: `dist_<obstacle>` per obstacle, then `act_<link>_<obstacle>` per pair
-    /// of an avoidance task.
+    /// Whether the layout has self-collision pairs (and the column `dist_self`).
+    fn has_self(&self) -> usize {
+        usize::from(!self.self_pairs.is_empty())
+    }
+
+    /// Column names: `dist_<obstacle>` per obstacle, `dist_self` with self-collision pairs,
+    /// then `act_<link>_<obstacle>` per pair and `act_<link>_<link>` per self pair of an
+    /// avoidance task, then `self_contact` when the engine collides the robot with itself.
     fn columns(&self, scene: &Scene) -> Vec<String> {
         let mut c: Vec<String> = self.names.iter().map(|n| format!("dist_{n}")).collect();
+        if self.has_self() == 1 {
+            c.push("dist_self".into());
+        }
+        let body = |b: usize| scene.model.bodies[b].name.as_str();
         if self.task.is_some() {
             for &(b, o) in &self.pairs {
-                c.push(format!(
-                    "act_{}_{}",
-                    scene.model.bodies[b].name, self.names[o]
-                ));
+                c.push(format!("act_{}_{}", body(b), self.names[o]));
             }
+            for &(a, b) in &self.self_pairs {
+                c.push(format!("act_{}_{}", body(a), body(b)));
+            }
+        }
+        if self.self_contact {
+            c.push("self_contact".into());
         }
         c
     }
@@ -95,14 +133,34 @@ pub fn proximity_columns(scene: &Scene, controller: &Controller) -> Vec<String> 
         .unwrap_or_default()
 }
 
+/// The engine's link–link contacts over a run.
+#[derive(Clone, Debug, Default)]
+struct SelfContacts {
+    /// Whether two links touched after the last engine step.
+    active: bool,
+    /// Steps with a link–link contact.
+    steps: usize,
+}
+
+/// A link–link contact that started or ended at an engine step: its text for the event.
+pub(crate) enum SelfContactChange {
+    /// Two links began to touch (`link_2–link_5, 12.3 N`).
+    Start(String),
+    /// The last link–link contact ended.
+    End,
+}
+
 /// The proximity stage of a run: the queries, the statistics, the row values.
 pub(crate) struct ProximityStage {
     layout: Layout,
     prox: Proximity,
-    /// Per obstacle slot: the smallest distance of the run (m).
+    self_prox: SelfProximity,
+    /// Per obstacle slot, then the link–link pairs: the smallest distance of the run (m).
     min: Vec<f64>,
-    /// Per obstacle slot: steps closer than `safety`.
+    /// Per obstacle slot, then the link–link pairs: steps closer than `safety`.
     below: Vec<usize>,
+    /// The engine's self-contacts.
+    contacts: SelfContacts,
     /// The extra trace values of the step ([`Layout::columns`]).
     values: Vec<f64>,
 }
@@ -126,13 +184,17 @@ impl ProximityStage {
             pairs.push((b, h));
         }
         let prox = Proximity::new(sim, &pairs).map_err(|e| format!("avoidance: {e}"))?;
-        let o = layout.names.len();
+        let self_prox = SelfProximity::new(sim, &layout.self_pairs)
+            .map_err(|e| format!("self-collision avoidance: {e}"))?;
+        let slots = layout.names.len() + layout.has_self();
         let width = layout.columns(scene).len();
         Ok(Some(Self {
             layout,
             prox,
-            min: vec![f64::INFINITY; o],
-            below: vec![0; o],
+            self_prox,
+            min: vec![f64::INFINITY; slots],
+            below: vec![0; slots],
+            contacts: SelfContacts::default(),
             values: vec![f64::NAN; width],
         }))
     }
@@ -142,6 +204,9 @@ impl ProximityStage {
         self.prox
             .update(sim)
             .map_err(|e| format!("proximity: {e}"))?;
+        self.self_prox
+            .update(sim)
+            .map_err(|e| format!("self proximity: {e}"))?;
         let Some(k) = self.layout.task else {
             return Ok(());
         };
@@ -150,6 +215,11 @@ impl ProximityStage {
                 .set_pair_geometry(k, id, p.geometry())
                 .map_err(|e| format!("avoidance: {e}"))?;
         }
+        for (&id, p) in self.layout.self_ids.iter().zip(self.self_prox.pairs()) {
+            controller
+                .set_pair_geometry(k, id, p.geometry())
+                .map_err(|e| format!("self-collision avoidance: {e}"))?;
+        }
         Ok(())
     }
 
@@ -157,11 +227,15 @@ impl ProximityStage {
     /// activations).
     pub fn record(&mut self, controller: &Controller) {
         let o = self.layout.names.len();
-        self.values[..o].fill(f64::INFINITY);
+        let slots = o + self.layout.has_self();
+        self.values[..slots].fill(f64::INFINITY);
         for (p, &(_, slot)) in self.prox.pairs().iter().zip(&self.layout.pairs) {
             self.values[slot] = self.values[slot].min(p.distance);
         }
-        for slot in 0..o {
+        for p in self.self_prox.pairs() {
+            self.values[o] = self.values[o].min(p.distance);
+        }
+        for slot in 0..slots {
             let d = self.values[slot];
             self.min[slot] = self.min[slot].min(d);
             if d < self.layout.safety {
@@ -174,7 +248,43 @@ impl ProximityStage {
             .and_then(|k| controller.task(k))
             .and_then(|t| t.avoidance());
         if let Some(ad) = h {
-            self.values[o..].copy_from_slice(ad.h.as_slice());
+            self.values[slots..slots + ad.h.len()].copy_from_slice(ad.h.as_slice());
+        }
+    }
+
+    /// After the engine's step: whether two of the robot's links touch (with
+    /// `[engine] self_collision`), into the row; the change to report, if any.
+    pub fn self_contact(&mut self, sim: &SimWorld) -> Option<SelfContactChange> {
+        if !self.layout.self_contact {
+            return None;
+        }
+        let robot = sim.robot_colliders();
+        let body_of = |h| robot.iter().find(|(c, _)| *c == h).map(|&(_, b)| b);
+        let mut first = None;
+        let mut force = 0.0;
+        for c in sim.contacts().iter().filter(|c| c.obstacle.is_none()) {
+            if let Some(other) = body_of(c.other) {
+                first = first.or(Some((c.body.min(other), c.body.max(other))));
+                force += c.force.norm();
+            }
+        }
+        let active = first.is_some();
+        if let Some(v) = self.values.last_mut() {
+            *v = f64::from(u8::from(active));
+        }
+        self.contacts.steps += usize::from(active);
+        let was = std::mem::replace(&mut self.contacts.active, active);
+        let name = |b: usize| sim.model().bodies[b].name.as_str();
+        match (was, first) {
+            // Each contact is reported on both links: half the sum is the pair's force.
+            (false, Some((a, b))) => Some(SelfContactChange::Start(format!(
+                "{}–{}, {:.1} N",
+                name(a),
+                name(b),
+                0.5 * force
+            ))),
+            (true, None) => Some(SelfContactChange::End),
+            _ => None,
         }
     }
 
@@ -183,32 +293,65 @@ impl ProximityStage {
         &self.values
     }
 
-    /// The pairs of the last update, with each pair's activation (0 without a task).
-    pub fn pairs<'a>(
+    /// The closest-point segments of the last update (link–obstacle pairs, then link–link
+    /// pairs from `b`'s point to `a`'s), with each pair's activation (0 without a task).
+    pub fn segments<'a>(
         &'a self,
         controller: &'a Controller,
-    ) -> impl Iterator<Item = (&'a LinkObstacleDistance, f64)> + 'a {
+    ) -> impl Iterator<Item = ClearanceSegment> + 'a {
         let ad = self
             .layout
             .task
             .and_then(|k| controller.task(k))
             .and_then(|t| t.avoidance());
-        self.prox
+        let h = move |i: usize| ad.map_or(0.0, |a| a.h[i]);
+        let first = self.prox.pairs().len();
+        let obstacles = self
+            .prox
             .pairs()
             .iter()
             .enumerate()
-            .map(move |(i, p)| (p, ad.map_or(0.0, |a| a.h[i])))
+            .map(move |(i, p)| ClearanceSegment {
+                link: p.link_point,
+                obstacle: p.obstacle_point,
+                distance: p.distance,
+                activation: h(i),
+            });
+        let links = self
+            .self_prox
+            .pairs()
+            .iter()
+            .enumerate()
+            .map(move |(i, p)| ClearanceSegment {
+                link: p.point_a,
+                obstacle: p.point_b,
+                distance: p.distance,
+                activation: h(first + i),
+            });
+        obstacles.chain(links)
     }
 
-    /// Per obstacle: the closest approach and the time closer than `safety` (`dt` per step).
+    /// Per obstacle, then for the link–link pairs ([`SELF_PAIRS`]): the closest approach and
+    /// the time closer than `safety` (`dt` per step).
     pub fn clearance(&self, dt: f64) -> Vec<ObstacleClearance> {
-        (0..self.layout.names.len())
-            .map(|s| ObstacleClearance {
-                obstacle: self.layout.names[s].clone(),
+        let names = self.layout.names.iter().map(String::as_str);
+        let names = names.chain((self.layout.has_self() == 1).then_some(SELF_PAIRS));
+        names
+            .enumerate()
+            .map(|(s, name)| ObstacleClearance {
+                obstacle: name.to_string(),
                 min_distance: self.min[s],
                 time_below_safety: self.below[s] as f64 * dt,
                 safety: self.layout.safety,
             })
             .collect()
+    }
+
+    /// The time two of the robot's links touched in the engine (s), `None` unless the engine
+    /// collides the robot with itself.
+    pub fn self_contact_time(&self, dt: f64) -> Option<f64> {
+        self.layout
+            .self_contact
+            .then(|| self.contacts.steps as f64 * dt)
     }
 }

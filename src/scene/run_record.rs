@@ -9,8 +9,8 @@ use super::sink::RunSink;
 use crate::control::Controller;
 use crate::dynamics::Data;
 use crate::record::{
-    ClearanceSegment, Event, EventKind, LimitFigures, SafetyMonitor, Snapshot, StepRecord, Summary,
-    SummaryBuilder, TaskStatus, Trace,
+    Event, EventKind, LimitFigures, SafetyMonitor, Snapshot, StepRecord, Summary, SummaryBuilder,
+    TaskStatus, Trace,
 };
 use crate::sim::SimWorld;
 
@@ -81,6 +81,7 @@ impl RunRecord {
         summary.joint_dynamics = crate::record::joint_dynamics_line(&scene.model.joints);
         if let Some(stage) = proximity {
             summary.avoidance = stage.clearance(dt);
+            summary.self_contact_time = stage.self_contact_time(dt);
         }
         let mut limits = self.limits;
         limits.stops_hit = stops_hit;
@@ -126,13 +127,7 @@ impl RunRecord {
         }
         snapshot.clearance.clear();
         if let Some((stage, controller)) = proximity {
-            let pairs = stage.pairs(controller).map(|(p, h)| ClearanceSegment {
-                link: p.link_point,
-                obstacle: p.obstacle_point,
-                distance: p.distance,
-                activation: h,
-            });
-            snapshot.clearance.extend(pairs);
+            snapshot.clearance.extend(stage.segments(controller));
         }
         sink.snapshot(snapshot, &self.log.trace);
         sink.progress(t);

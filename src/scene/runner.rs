@@ -13,7 +13,7 @@ use super::events::{safety_figures, Events};
 use super::interaction::{measure_tau_msr, true_interaction, Contact, Torques};
 use super::loaded::Scene;
 use super::options::RunOptions;
-use super::proximity::ProximityStage;
+use super::proximity::{ProximityStage, SelfContactChange};
 use super::references::References;
 use super::run_error::{setup_cause, setup_error, step_cause, step_error, RunError};
 use super::run_record::RunRecord;
@@ -197,6 +197,7 @@ impl<'s> Runner<'s> {
             self.scene.file.contact.model,
             &mut self.torques,
         );
+        self.watch_self_contact(t, sink);
         self.record_row(t, ee_d, &contact, sink);
         self.log_events(t, saturated, &contact, sink);
         if self.k.is_multiple_of(self.rec.snapshot_every) {
@@ -300,6 +301,31 @@ impl<'s> Runner<'s> {
             .apply_joint_torques(tau)
             .and_then(|saturated| self.sim.step().map(|()| saturated));
         stepped.map_err(|e| step_cause(self.scene, t, "", e))
+    }
+
+    /// With `[engine] self_collision`: whether two links touch after the engine's step, into
+    /// the row (and the stack stage's copy of it), an event when a self-contact starts or the
+    /// last one ends.
+    fn watch_self_contact(&mut self, t: f64, sink: &mut dyn RunSink) {
+        let Some(stage) = self.proximity.as_mut() else {
+            return;
+        };
+        let change = stage.self_contact(&self.sim);
+        if let Some(s) = self.stack.as_mut() {
+            s.copy_proximity(stage.values());
+        }
+        let log = &mut self.rec.log;
+        match change {
+            Some(SelfContactChange::Start(pair)) => {
+                let text = format!("self-contact starts ({pair})");
+                log.event(t, EventKind::SelfContactStart, text, sink);
+            }
+            Some(SelfContactChange::End) => {
+                let text = "self-contact ends".to_string();
+                log.event(t, EventKind::SelfContactEnd, text, sink);
+            }
+            None => {}
+        }
     }
 
     /// The trace row of step `k`, into the record (trace when kept, summary, sink).

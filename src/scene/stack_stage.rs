@@ -111,6 +111,13 @@ impl StackStage {
         }
     }
 
+    /// The proximity stage's `values` into the row again (after the engine's step, which
+    /// sets its `self_contact`).
+    pub fn copy_proximity(&mut self, values: &[f64]) {
+        let p = self.proximity.min(values.len());
+        self.row[..p].copy_from_slice(&values[..p]);
+    }
+
     /// The extra values of the last row.
     pub fn row(&self) -> &[f64] {
         &self.row

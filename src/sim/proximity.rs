@@ -32,6 +32,7 @@ use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_SAMPLES, SOFT_MIN_TEMP
 use super::world::SimWorld;
 use super::SimError;
 use crate::control::PairGeometry;
+use crate::model::segment_segment;
 
 /// Core distances below this (m) count as touching cores: the normal of the last step is
 /// kept (the closest points of overlapping cores are not defined).
@@ -75,13 +76,15 @@ impl LinkObstacleDistance {
             normal: self.gradient.normal,
             couple: self.gradient.couple,
             obstacle_velocity: self.obstacle_velocity,
+            other_point: self.gradient.other_point,
+            other_couple: self.gradient.other_couple,
         }
     }
 }
 
 /// The core of a convex collider: what remains after taking off its radius.
 #[derive(Clone, Copy, Debug)]
-enum Core {
+pub(super) enum Core {
     /// A segment (a ball is the segment `a = b`).
     Segment(Segment),
     /// A box.
@@ -113,15 +116,19 @@ impl Core {
 
 /// A collider as the distance query sees it: handle, core and radius.
 #[derive(Clone, Copy, Debug)]
-struct Rounded {
-    handle: ColliderHandle,
+pub(super) struct Rounded {
+    pub(super) handle: ColliderHandle,
     core: Core,
     radius: f64,
 }
 
 impl Rounded {
     /// The core and radius of collider `handle`'s shape, or an error naming it.
-    fn of(handle: ColliderHandle, shape: &dyn Shape, what: &str) -> Result<Self, SimError> {
+    pub(super) fn of(
+        handle: ColliderHandle,
+        shape: &dyn Shape,
+        what: &str,
+    ) -> Result<Self, SimError> {
         let (core, radius) = if let Some(b) = shape.as_ball() {
             (
                 Core::Segment(Segment::new(Vector::ZERO, Vector::ZERO)),
@@ -294,7 +301,7 @@ impl Proximity {
 /// The world pose of collider `h`: its parent body's pose (set by the engine's step, or by
 /// [`SimWorld::set_state`] for the links) times its placement on the body, so the query
 /// sees the state the controller reads even where the collider set is synchronised later.
-fn collider_pose(sim: &SimWorld, h: ColliderHandle) -> Result<Pose, SimError> {
+pub(super) fn collider_pose(sim: &SimWorld, h: ColliderHandle) -> Result<Pose, SimError> {
     let world = sim.physics();
     let c = world
         .colliders
@@ -312,17 +319,17 @@ fn collider_pose(sim: &SimWorld, h: ColliderHandle) -> Result<Pose, SimError> {
 
 /// The closest points of one link collider and one obstacle part.
 #[derive(Clone, Copy, Debug)]
-struct Closest {
-    part: usize,
-    distance: f64,
-    link_point: Vector3<f64>,
-    obstacle_point: Vector3<f64>,
-    normal: Vector3<f64>,
+pub(super) struct Closest {
+    pub(super) part: usize,
+    pub(super) distance: f64,
+    pub(super) link_point: Vector3<f64>,
+    pub(super) obstacle_point: Vector3<f64>,
+    pub(super) normal: Vector3<f64>,
 }
 
 /// Distance, surface points and normal (obstacle → link) of the link collider `l` at `pl`
 /// and the obstacle part `o` at `po`; `last_normal` when the cores touch.
-fn closest(
+pub(super) fn closest(
     pl: &Pose,
     l: &Rounded,
     po: &Pose,
@@ -375,7 +382,14 @@ fn closest(
 /// link's if both), each with the nearest point of the other core; the exact closest points
 /// `exact` alone when neither core is a segment (a cylinder against a box) or every sample
 /// lies inside the other core.
-fn soften(pl: &Pose, l: &Rounded, po: &Pose, o: &Rounded, exact: &Closest, soft: &mut SoftMin) {
+pub(super) fn soften(
+    pl: &Pose,
+    l: &Rounded,
+    po: &Pose,
+    o: &Rounded,
+    exact: &Closest,
+    soft: &mut SoftMin,
+) {
     let radii = l.radius + o.radius;
     let mut added = false;
     let mut add = |a: Vector, onto: &Pose, core: &Core, link_side: bool| {
@@ -385,13 +399,14 @@ fn soften(pl: &Pose, l: &Rounded, po: &Pose, o: &Rounded, exact: &Closest, soft:
         if inside || gap <= CORE_TOUCH {
             return;
         }
-        // Normal from the obstacle's core to the link's; the link's material point.
-        let (n, core_point) = if link_side {
-            ((a - q) / gap, a)
+        // Normal from the obstacle's core to the link's; both material points.
+        let (n, core_point, other_core) = if link_side {
+            ((a - q) / gap, a, q)
         } else {
-            ((q - a) / gap, q)
+            ((q - a) / gap, q, a)
         };
-        soft.add(gap - radii, core_point - l.radius * n, n);
+        let other = other_core + o.radius * n;
+        soft.add(gap - radii, core_point - l.radius * n, other, n);
         added = true;
     };
     match (&l.core, &o.core) {
@@ -413,7 +428,12 @@ fn soften(pl: &Pose, l: &Rounded, po: &Pose, o: &Rounded, exact: &Closest, soft:
         _ => {}
     }
     if !added {
-        soft.add(exact.distance, exact.link_point, exact.normal);
+        soft.add(
+            exact.distance,
+            exact.link_point,
+            exact.obstacle_point,
+            exact.normal,
+        );
     }
 }
 
@@ -506,44 +526,4 @@ fn gjk_cores(
         ),
         _ => (None, None),
     }
-}
-
-/// Closest points `(p, q)` of the segments `[a0, a1]` and `[b0, b1]` (either may be a
-/// point): Ericson, *Real-Time Collision Detection*, §5.1.9.
-pub(crate) fn segment_segment(
-    a0: Vector3<f64>,
-    a1: Vector3<f64>,
-    b0: Vector3<f64>,
-    b1: Vector3<f64>,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let (d1, d2, r) = (a1 - a0, b1 - b0, a0 - b0);
-    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
-    const EPS: f64 = 1e-18;
-    let (s, t) = if a <= EPS && e <= EPS {
-        (0.0, 0.0)
-    } else if a <= EPS {
-        (0.0, (f / e).clamp(0.0, 1.0))
-    } else {
-        let c = d1.dot(&r);
-        if e <= EPS {
-            ((-c / a).clamp(0.0, 1.0), 0.0)
-        } else {
-            let b = d1.dot(&d2);
-            let denom = a * e - b * b;
-            let s = if denom > EPS {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let t = (b * s + f) / e;
-            if t < 0.0 {
-                ((-c / a).clamp(0.0, 1.0), 0.0)
-            } else if t > 1.0 {
-                (((b - c) / a).clamp(0.0, 1.0), 1.0)
-            } else {
-                (s, t)
-            }
-        }
-    };
-    (a0 + d1 * s, b0 + d2 * t)
 }

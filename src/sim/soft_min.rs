@@ -23,7 +23,13 @@
 //! (`c = 0` when every `n_k` is the same, as against a flat face; at an exact tie of a
 //! segment parallel to a face, `p̄` is the midpoint of the set of closest points.) The
 //! distance the task compares with `d_s` and `d_a` stays the exact one; `d̃` only gives the
-//! direction. The accumulation is streaming (a running minimum rescales the sums, as a
+//! direction.
+//!
+//! A link–link pair (self-collision) carries a second material point `q_k` per candidate, on
+//! the other link, with `∇g_k = n_kᵀ (J_p(a, p_k) − J_p(b, q_k))`; summed the same way, the
+//! other link's side is `n̄ᵀ J_p(b, q̄) + c_bᵀ J_ω(b)`, `q̄ = Σ w_k q_k`,
+//! `c_b = Σ w_k (q_k − q̄) × n_k` ([`DistanceGradient::other_point`],
+//! [`DistanceGradient::other_couple`]). The accumulation is streaming (a running minimum rescales the sums, as a
 //! numerically stable softmax does): nothing is stored per candidate, nothing allocates.
 
 use nalgebra::Vector3;
@@ -47,16 +53,28 @@ pub struct DistanceGradient {
     pub normal: Vector3<f64>,
     /// `c = Σ w_k (p_k − p̄) × n_k` (world, m): the angular term of the gradient.
     pub couple: Vector3<f64>,
+    /// `q̄`: the weighted mean of the other side's material points (world, m): the
+    /// obstacle's, or for a link–link pair the other link's.
+    pub other_point: Vector3<f64>,
+    /// `c_b = Σ w_k (q_k − q̄) × n_k` (world, m): the other side's angular term.
+    pub other_couple: Vector3<f64>,
 }
 
 impl DistanceGradient {
-    /// A single candidate: the exact closest point and normal, no couple.
+    /// A single candidate: the exact closest point and normal, no couple; the other side's
+    /// point `point − distance · normal` (`point` itself at an infinite distance).
     pub fn exact(distance: f64, point: Vector3<f64>, normal: Vector3<f64>) -> Self {
+        let other_point = match distance.is_finite() {
+            true => point - distance * normal,
+            false => point,
+        };
         Self {
             distance,
             point,
             normal,
             couple: Vector3::zeros(),
+            other_point,
+            other_couple: Vector3::zeros(),
         }
     }
 }
@@ -75,6 +93,9 @@ pub(crate) struct SoftMin {
     point: Vector3<f64>,
     normal: Vector3<f64>,
     moment: Vector3<f64>,
+    /// `Σ w_k q_k`, `Σ w_k q_k × n_k`: the other side's points.
+    other: Vector3<f64>,
+    other_moment: Vector3<f64>,
 }
 
 impl SoftMin {
@@ -87,11 +108,14 @@ impl SoftMin {
             point: Vector3::zeros(),
             normal: Vector3::zeros(),
             moment: Vector3::zeros(),
+            other: Vector3::zeros(),
+            other_moment: Vector3::zeros(),
         }
     }
 
-    /// Adds the candidate at distance `g` with link point `p` and unit normal `n`.
-    pub fn add(&mut self, g: f64, p: Vector3<f64>, n: Vector3<f64>) {
+    /// Adds the candidate at distance `g` with link point `p`, the other side's point `q`
+    /// and unit normal `n` (from the other side towards the link).
+    pub fn add(&mut self, g: f64, p: Vector3<f64>, q: Vector3<f64>, n: Vector3<f64>) {
         if g < self.min {
             let scale = if self.sum > 0.0 {
                 (-(self.min - g) / self.eps).exp()
@@ -102,6 +126,8 @@ impl SoftMin {
             self.point *= scale;
             self.normal *= scale;
             self.moment *= scale;
+            self.other *= scale;
+            self.other_moment *= scale;
             self.min = g;
         }
         let w = (-(g - self.min) / self.eps).exp();
@@ -109,6 +135,8 @@ impl SoftMin {
         self.point += w * p;
         self.normal += w * n;
         self.moment += w * p.cross(&n);
+        self.other += w * q;
+        self.other_moment += w * q.cross(&n);
     }
 
     /// `d̃`, `p̄`, `n̄` and `c`; `None` before any candidate.
@@ -118,11 +146,14 @@ impl SoftMin {
         }
         let point = self.point / self.sum;
         let normal = self.normal / self.sum;
+        let other_point = self.other / self.sum;
         Some(DistanceGradient {
             distance: self.min - self.eps * self.sum.ln(),
             point,
             normal,
             couple: self.moment / self.sum - point.cross(&normal),
+            other_point,
+            other_couple: self.other_moment / self.sum - other_point.cross(&normal),
         })
     }
 }
@@ -135,13 +166,13 @@ mod tests {
     fn one_candidate_is_itself_and_a_tie_is_the_midpoint() {
         let n = Vector3::z();
         let mut s = SoftMin::new(0.002);
-        s.add(0.1, Vector3::new(1.0, 0.0, 0.0), n);
+        s.add(0.1, Vector3::new(1.0, 0.0, 0.0), Vector3::zeros(), n);
         let g = s.finish().unwrap();
         assert_eq!(g.distance, 0.1);
         assert!((g.point - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
         assert!(g.couple.norm() < 1e-15);
         // Two equal candidates with one normal: the midpoint, no couple, d̃ = g − ε ln 2.
-        s.add(0.1, Vector3::new(0.0, 1.0, 0.0), n);
+        s.add(0.1, Vector3::new(0.0, 1.0, 0.0), Vector3::zeros(), n);
         let g = s.finish().unwrap();
         assert!((g.point - Vector3::new(0.5, 0.5, 0.0)).norm() < 1e-15);
         assert!(g.couple.norm() < 1e-15);
@@ -162,7 +193,7 @@ mod tests {
         let run = |order: [usize; 3]| {
             let mut s = SoftMin::new(0.002);
             for i in order {
-                s.add(c[i].0, c[i].1, c[i].2);
+                s.add(c[i].0, c[i].1, c[i].1 - c[i].0 * c[i].2, c[i].2);
             }
             s.finish().unwrap()
         };

@@ -34,16 +34,25 @@
 //! at `h = 1` a row reaches `σ²/(σ² + λ²)` of its command (`σ` its projected Jacobian's
 //! singular value). The n×n form above costs one n×n Cholesky factor whatever the number of
 //! pairs.
+//!
+//! Self-collision (`self_collision = true` or `pairs`): a row per pair of links `(a, b)`,
+//! after the obstacle rows, with the same command, activation and damping. Its distance is
+//! the links' (`sim::SelfProximity`), its normal `n` points from `b` to `a`, and its
+//! Jacobian is the difference of the two closest points' Jacobians,
+//! `J_i = nᵀ J_p(a, p_a) + c_aᵀ J_ω(a) − nᵀ J_p(b, p_b) − c_bᵀ J_ω(b)` (the gradient of the
+//! soft minimum over both links' points, `soft_min.rs`), its drift the same difference of
+//! `J̇ q̇`, and `ḋ_i = J_i q̇` (both links move with `q`). Which pairs `self_collision = true`
+//! takes: `self_pairs.rs`.
 
 use nalgebra::{DMatrix, DVector, Vector3};
-
 
 use super::kind::{Evaluation, Kind, Placement, Rows, Shape};
 use crate::control::config::{ImpedanceVariant, TaskKind};
 use crate::control::inverse::InverseKind;
 use crate::control::reference::ReferenceShape;
 use crate::control::ControlError;
-use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity};
+use super::self_pairs::self_collision_pairs;
+use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity, Data};
 use crate::model::{LinkPoint, RobotModel};
 
 /// Damping `λ` (m) of the avoidance rows when the configuration gives none.
@@ -64,8 +73,13 @@ pub struct PairGeometry {
     /// Angular term `c` of the row, `J = nᵀ J_p(link_point) + cᵀ J_ω` (world, m): zero for
     /// the exact closest point ([`sim::DistanceGradient`](crate::sim::DistanceGradient)).
     pub couple: Vector3<f64>,
-    /// Velocity of the obstacle's closest point (world, m/s).
+    /// Velocity of the obstacle's closest point (world, m/s); unused by a link–link pair
+    /// (the other link's velocity is `J_p(b, p_b) q̇`).
     pub obstacle_velocity: Vector3<f64>,
+    /// A link–link pair only: the other link's closest point `p_b` (world, m).
+    pub other_point: Vector3<f64>,
+    /// A link–link pair only: the other link's angular term `c_b` (world, m).
+    pub other_couple: Vector3<f64>,
 }
 
 impl PairGeometry {
@@ -76,6 +90,8 @@ impl PairGeometry {
         normal: Vector3::new(0.0, 0.0, 1.0),
         couple: Vector3::new(0.0, 0.0, 0.0),
         obstacle_velocity: Vector3::new(0.0, 0.0, 0.0),
+        other_point: Vector3::new(0.0, 0.0, 0.0),
+        other_couple: Vector3::new(0.0, 0.0, 0.0),
     };
 }
 
@@ -108,6 +124,9 @@ pub(crate) struct Avoidance {
     pub links: Vec<usize>,
     /// Obstacle names (in the order of the configuration).
     pub obstacles: Vec<String>,
+    /// The link pairs `(a, b)` (body indices, `a < b`) of the self-collision rows, after
+    /// the obstacle rows.
+    pub self_pairs: Vec<(usize, usize)>,
     /// `d_a` (m): a pair is inactive at or beyond it.
     pub activation: f64,
     /// `d_s` (m): the distance the task keeps.
@@ -121,12 +140,13 @@ pub(crate) struct Avoidance {
 
 impl Avoidance {
     /// Checks the parameters and resolves link names (empty: every moving body with a
-    /// collision shape) for task `index`.
+    /// collision shape) and the self-collision pairs for task `index`.
     pub fn new(
         model: &RobotModel,
         index: usize,
         links: &[String],
         obstacles: &[String],
+        pairs: SelfPairs,
         gains: [f64; 5],
     ) -> Result<Self, ControlError> {
         let [activation, safety, kp, kd, damping] = gains;
@@ -148,12 +168,20 @@ impl Avoidance {
         if !(damping.is_finite() && damping > 0.0) {
             return Err(field("damping", "must be finite and > 0"));
         }
-        if obstacles.is_empty() {
-            return Err(field("obstacles", "needs at least one obstacle"));
+        let self_pairs = match pairs {
+            SelfPairs::Reachable => self_collision_pairs(model, activation),
+            SelfPairs::Listed(names) => listed_pairs(model, index, names)?,
+        };
+        if obstacles.is_empty() && self_pairs.is_empty() {
+            return Err(field(
+                "obstacles",
+                "needs at least one obstacle, or self_collision = true or pairs (with a pair that can meet)",
+            ));
         }
         Ok(Self {
             links: link_bodies(model, index, links)?,
             obstacles: obstacles.to_vec(),
+            self_pairs,
             activation,
             safety,
             kp,
@@ -162,12 +190,18 @@ impl Avoidance {
         })
     }
 
-    /// Pairs (rows `m`) = links × obstacles.
+    /// Rows `m`: the obstacle pairs (links × obstacles), then the link–link pairs.
     pub fn pairs(&self) -> usize {
+        self.obstacle_pairs() + self.self_pairs.len()
+    }
+
+    /// The rows of obstacle pairs: links × obstacles.
+    pub fn obstacle_pairs(&self) -> usize {
         self.links.len() * self.obstacles.len()
     }
 
-    /// `(body, obstacle)` of row `i` (row = link index · obstacles + obstacle index).
+    /// `(body, obstacle)` of obstacle row `i < obstacle_pairs()` (row = link index ·
+    /// obstacles + obstacle index).
     pub fn pair(&self, i: usize) -> (usize, usize) {
         let o = self.obstacles.len();
         (self.links[i / o], i % o)
@@ -179,6 +213,57 @@ impl Avoidance {
         let x = ((d - self.safety) / (self.activation - self.safety)).clamp(0.0, 1.0);
         1.0 - x * x * x * (10.0 + x * (-15.0 + 6.0 * x))
     }
+}
+
+/// The self-collision pairs an avoidance task asks for.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum SelfPairs<'a> {
+    /// `self_collision = true`: every pair that can come within the activation distance.
+    Reachable,
+    /// `pairs`: these (empty: none).
+    Listed(&'a [[String; 2]]),
+}
+
+/// Body pairs of `names` (URDF link names): two different, non-adjacent links with
+/// collision shapes each, no pair twice; lower body first.
+fn listed_pairs(
+    model: &RobotModel,
+    index: usize,
+    names: &[[String; 2]],
+) -> Result<Vec<(usize, usize)>, ControlError> {
+    let with_shape = |b: usize| model.collisions.iter().any(|s| s.body == b);
+    let mut pairs = Vec::with_capacity(names.len());
+    for (i, [a, b]) in names.iter().enumerate() {
+        let bad = |message: String| ControlError::Field {
+            field: format!("tasks[{index}].pairs[{i}]"),
+            message,
+        };
+        let body = |name: &String| {
+            model
+                .frame_id(name)
+                .map(|f| model.frames[f].body)
+                .filter(|&b| with_shape(b))
+                .ok_or_else(|| bad(format!("{name:?} is not a link with a collision shape")))
+        };
+        let (ba, bb) = (body(a)?, body(b)?);
+        let pair = (ba.min(bb), ba.max(bb));
+        if ba == bb {
+            return Err(bad(format!(
+                "{a:?} and {b:?} are one body: a link cannot collide with itself"
+            )));
+        }
+        if pair.1 == pair.0 + 1 {
+            return Err(bad(format!(
+                "{a:?} and {b:?} are adjacent (joined by joint {}): their colliders overlap at the joint",
+                pair.1
+            )));
+        }
+        if pairs.contains(&pair) {
+            return Err(bad(format!("the pair {a:?}, {b:?} is listed twice")));
+        }
+        pairs.push(pair);
+    }
+    Ok(pairs)
 }
 
 /// Body indices of `links` (names of URDF links); empty: every moving body with a collision
@@ -256,6 +341,8 @@ impl Kind for Avoidance {
         let TaskKind::Avoidance {
             links,
             obstacles,
+            self_collision,
+            pairs,
             activation,
             safety,
             kp,
@@ -267,11 +354,22 @@ impl Kind for Avoidance {
         };
         let damping = damping.unwrap_or(DEFAULT_AVOIDANCE_DAMPING);
         let gains = [*activation, *safety, *kp, *kd, damping];
-        Some(Self::new(model, index, links, obstacles, gains))
+        let pairs = match (*self_collision, pairs.is_empty()) {
+            (true, false) => {
+                return Some(Err(ControlError::Field {
+                    field: format!("tasks[{index}].pairs"),
+                    message: "give self_collision = true (every pair that can meet) or pairs, not both"
+                        .into(),
+                }))
+            }
+            (true, true) => SelfPairs::Reachable,
+            (false, _) => SelfPairs::Listed(pairs),
+        };
+        Some(Self::new(model, index, links, obstacles, pairs, gains))
     }
 
     fn rows(&self, _n: usize) -> usize {
-        self.links.len() * self.obstacles.len()
+        self.pairs()
     }
 
     fn reference(&self) -> ReferenceShape {
@@ -327,7 +425,7 @@ impl Kind for Avoidance {
 /// state in `data` (FK and its derivatives done). `j6` is a 6×n scratch.
 fn evaluate_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut Evaluation) {
     let (model, data, j6) = (ev.model, ev.data, &mut *ev.j6);
-    for i in 0..av.pairs() {
+    for i in 0..av.obstacle_pairs() {
         let (body, _) = av.pair(i);
         let g = &ad.geometry[i];
         ad.h[i] = av.activation(g.distance);
@@ -359,4 +457,53 @@ fn evaluate_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut E
         ad.distance_rate[i] = rate;
         rows.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
     }
+    let first = av.obstacle_pairs();
+    for (r, &(a, b)) in av.self_pairs.iter().enumerate() {
+        let i = first + r;
+        let g = &ad.geometry[i];
+        ad.h[i] = av.activation(g.distance);
+        rows.error[i] = (av.safety - g.distance).max(0.0);
+        rows.j.row_mut(i).fill(0.0);
+        rows.bias[i] = 0.0;
+        rows.command[i] = 0.0;
+        ad.distance_rate[i] = 0.0;
+        if ad.h[i] == 0.0 {
+            continue;
+        }
+        let n = g.normal;
+        let sides = [
+            (a, g.link_point, g.couple, 1.0),
+            (b, g.other_point, g.other_couple, -1.0),
+        ];
+        let mut rate = 0.0;
+        for (body, p, c, sign) in sides {
+            let point = link_point(data, body, &p);
+            point_jacobian(model, data, &point, j6);
+            for col in 0..j6.ncols() {
+                rows.j[(i, col)] += sign * project(j6, col, &n, &c);
+            }
+            let bias = point_bias_acceleration(data, &point);
+            rows.bias[i] += sign * (n.dot(&bias.fixed_rows::<3>(0)) + c.dot(&bias.fixed_rows::<3>(3)));
+            let v = point_velocity(data, &point);
+            rate += sign * (n.dot(&v.fixed_rows::<3>(0)) + c.dot(&v.fixed_rows::<3>(3)));
+        }
+        ad.distance_rate[i] = rate;
+        rows.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
+    }
+}
+
+/// The point of `body` at the world position `p` (the state in `data`).
+fn link_point(data: &Data, body: usize, p: &Vector3<f64>) -> LinkPoint {
+    let offset = data.o_r[body].transpose() * (p - data.o_p[body]);
+    LinkPoint { body, offset }
+}
+
+/// `nᵀ J_v + cᵀ J_ω` of column `col` of the 6×n point Jacobian `j6`.
+fn project(j6: &DMatrix<f64>, col: usize, n: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
+    n.x * j6[(0, col)]
+        + n.y * j6[(1, col)]
+        + n.z * j6[(2, col)]
+        + c.x * j6[(3, col)]
+        + c.y * j6[(4, col)]
+        + c.z * j6[(5, col)]
 }

@@ -14,6 +14,7 @@ mod gains;
 mod kind;
 mod model;
 mod point;
+mod self_pairs;
 
 pub(crate) use gains::PdGains;
 pub(crate) use kind::{Evaluation, Kind, Placement, Rows, Shape};
@@ -132,6 +133,7 @@ pub(crate) use avoidance::Avoidance;
 pub use avoidance::{AvoidanceData, PairGeometry, PairId, DEFAULT_AVOIDANCE_DAMPING};
 pub(crate) use impedance::Impedance;
 pub(crate) use null_space_velocity::NullSpaceVelocity;
+pub use self_pairs::{self_collision_candidates, self_collision_pairs, PRUNE_BUDGET};
 
 /// The parameters the resolution reads of the kinds whose level has its own law.
 impl Spec {

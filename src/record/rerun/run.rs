@@ -38,6 +38,7 @@ fn event_level(kind: &EventKind) -> &'static str {
         | EventKind::LimitEnter(_)
         | EventKind::LimitLeave(_) => rerun::TextLogLevel::INFO,
         EventKind::StopHit(_) | EventKind::BoundsInfeasible => rerun::TextLogLevel::WARN,
+        EventKind::SelfContactStart | EventKind::SelfContactEnd => rerun::TextLogLevel::WARN,
         EventKind::SingularEnter(_)
         | EventKind::SingularLeave(_)
         | EventKind::Saturation(_)

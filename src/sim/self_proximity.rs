@@ -1,0 +1,169 @@
+//! Distances between pairs of the robot's own links (self-collision avoidance), from the
+//! colliders the engine holds, as [`Proximity`](super::Proximity) computes them between a
+//! link and an obstacle: per pair the signed distance, the closest points on both links, the
+//! separation normal, and the soft minimum's gradient terms on both sides
+//! ([`DistanceGradient`], `soft_min.rs`). The cores, the closed forms and the sampling are
+//! `proximity.rs`'s, with the second link in the obstacle's place. Nothing allocates after
+//! [`SelfProximity::new`].
+
+use nalgebra::Vector3;
+
+use super::proximity::{closest, collider_pose, soften, Rounded};
+use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_TEMPERATURE};
+use super::world::SimWorld;
+use super::SimError;
+use crate::control::PairGeometry;
+
+/// The geometry of one link–link pair at the last [`SelfProximity::update`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkLinkDistance {
+    /// Body indices `(a, b)` of the two links, `a < b`.
+    pub bodies: (usize, usize),
+    /// Signed distance (m): > 0 apart, < 0 penetrating.
+    pub distance: f64,
+    /// Closest point on link `a`'s surface (world, m).
+    pub point_a: Vector3<f64>,
+    /// Closest point on link `b`'s surface (world, m).
+    pub point_b: Vector3<f64>,
+    /// Unit separation normal, from `b` towards `a` (world).
+    pub normal: Vector3<f64>,
+    /// The soft minimum of the distance and its gradient's terms on both links.
+    pub gradient: DistanceGradient,
+}
+
+impl LinkLinkDistance {
+    /// The pair as the avoidance task takes it
+    /// ([`Controller::set_pair_geometry`](crate::control::Controller::set_pair_geometry)
+    /// with a handle of [`Controller::self_pair_ids`](crate::control::Controller::self_pair_ids)):
+    /// the exact distance, the soft minimum's direction on both links.
+    pub fn geometry(&self) -> PairGeometry {
+        PairGeometry {
+            distance: self.distance,
+            link_point: self.gradient.point,
+            normal: self.gradient.normal,
+            couple: self.gradient.couple,
+            obstacle_velocity: Vector3::zeros(),
+            other_point: self.gradient.other_point,
+            other_couple: self.gradient.other_couple,
+        }
+    }
+}
+
+/// The colliders of one link–link pair.
+#[derive(Clone, Debug)]
+struct Pair {
+    a: Vec<Rounded>,
+    b: Vec<Rounded>,
+}
+
+/// The distance queries of a set of link–link pairs, their buffers allocated once.
+///
+/// # Examples
+///
+/// ```
+/// use nalgebra::DVector;
+/// use nullspace::model::RobotModel;
+/// use nullspace::sim::{EngineConfig, SelfProximity, SimWorld};
+///
+/// let model = RobotModel::from_urdf_file("robots/lwr4.urdf", "tool")?;
+/// let mut sim = SimWorld::new(&model, &EngineConfig::default())?;
+/// sim.set_state(&DVector::zeros(7), &DVector::zeros(7))?;
+/// let mut prox = SelfProximity::new(&sim, &[(1, 3)])?;
+/// prox.update(&sim)?;
+/// // Straight up: the segments of link 1's capsule (z 0.162..0.262 m) and link 3's (z 0.562..0.662 m),
+/// // both of radius 6.5 cm.
+/// let d = prox.pairs()[0].distance;
+/// assert!((d - (0.562 - 0.262 - 0.13)).abs() < 1e-9, "{d}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SelfProximity {
+    pairs: Vec<Pair>,
+    results: Vec<LinkLinkDistance>,
+}
+
+impl SelfProximity {
+    /// The queries of `pairs` (body indices `(a, b)`, `a ≠ b`) in `sim`: every collider of
+    /// `a` against every collider of `b`. Errors for a body without a collider or a shape that
+    /// is not a ball, capsule, box or cylinder.
+    pub fn new(sim: &SimWorld, pairs: &[(usize, usize)]) -> Result<Self, SimError> {
+        let colliders = &sim.physics().colliders;
+        let rounded = |body: usize| -> Result<Vec<Rounded>, SimError> {
+            let name = sim
+                .model()
+                .bodies
+                .get(body)
+                .map_or("?", |b| b.name.as_str());
+            let mut out = Vec::new();
+            for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
+                let shape = colliders
+                    .get(h)
+                    .map(|c| c.shape())
+                    .ok_or_else(|| SimError::Model("collider missing".into()))?;
+                out.push(Rounded::of(h, shape, name)?);
+            }
+            if out.is_empty() {
+                return Err(SimError::Model(format!("link {name} has no collider")));
+            }
+            Ok(out)
+        };
+        let mut built = Vec::with_capacity(pairs.len());
+        let mut results = Vec::with_capacity(pairs.len());
+        for &(a, b) in pairs {
+            if a == b {
+                return Err(SimError::Model(format!("self pair ({a}, {b}): one body")));
+            }
+            built.push(Pair {
+                a: rounded(a)?,
+                b: rounded(b)?,
+            });
+            results.push(LinkLinkDistance {
+                bodies: (a, b),
+                distance: f64::INFINITY,
+                point_a: Vector3::zeros(),
+                point_b: Vector3::zeros(),
+                normal: Vector3::z(),
+                gradient: DistanceGradient::exact(f64::INFINITY, Vector3::zeros(), Vector3::z()),
+            });
+        }
+        Ok(Self {
+            pairs: built,
+            results,
+        })
+    }
+
+    /// Recomputes every pair at the colliders' current positions.
+    pub fn update(&mut self, sim: &SimWorld) -> Result<(), SimError> {
+        for (pair, out) in self.pairs.iter().zip(self.results.iter_mut()) {
+            let mut best = None;
+            let mut soft = SoftMin::new(SOFT_MIN_TEMPERATURE);
+            for la in &pair.a {
+                let pa = collider_pose(sim, la.handle)?;
+                for lb in &pair.b {
+                    let pb = collider_pose(sim, lb.handle)?;
+                    let c = closest(&pa, la, &pb, lb, &out.normal, 0);
+                    soften(&pa, la, &pb, lb, &c, &mut soft);
+                    if best.is_none_or(|b: super::proximity::Closest| c.distance < b.distance) {
+                        best = Some(c);
+                    }
+                }
+            }
+            let Some(c) = best else { continue };
+            out.gradient = soft.finish().unwrap_or(DistanceGradient::exact(
+                c.distance,
+                c.link_point,
+                c.normal,
+            ));
+            out.distance = c.distance;
+            out.point_a = c.link_point;
+            out.point_b = c.obstacle_point;
+            out.normal = c.normal;
+        }
+        Ok(())
+    }
+
+    /// The pairs after the last update, in the order given to [`SelfProximity::new`].
+    pub fn pairs(&self) -> &[LinkLinkDistance] {
+        &self.results
+    }
+}
