@@ -106,15 +106,14 @@ fn a_link_link_row_is_the_gradient_of_the_pair_distance() {
         qp[k] += h;
         qm[k] -= h;
         let (dp, dm) = (soft_distances(&pairs, &qp), soft_distances(&pairs, &qm));
-        for i in 0..pairs.len() {
-            if pairs[i] == (0, 7) {
+        for (i, pair) in pairs.iter().enumerate() {
+            if *pair == (0, 7) {
                 continue;
             }
             let fd = (dp[i] - dm[i]) / (2.0 * h);
             assert!(
                 (fd - j[(i, k)]).abs() < 1e-5 * (1.0 + fd.abs()),
-                "pair {:?}, joint {}: J = {}, central difference {fd}",
-                pairs[i],
+                "pair {pair:?}, joint {}: J = {}, central difference {fd}",
                 k + 1,
                 j[(i, k)]
             );
@@ -402,7 +401,7 @@ fn a_step_with_self_collision_avoidance_allocates_nothing() {
     let mut c = controller(&names(&pairs), 10.0);
     let ids: Vec<_> = c.self_pair_ids(1).unwrap().collect();
     c.set_reference(2, Reference::joints(q.as_slice())).unwrap();
-    let mut step = |c: &mut Controller, prox: &mut SelfProximity| {
+    let step = |c: &mut Controller, prox: &mut SelfProximity| {
         prox.update(&sim).unwrap();
         for (id, p) in ids.iter().zip(prox.pairs()) {
             c.set_pair_geometry(1, *id, p.geometry()).unwrap();

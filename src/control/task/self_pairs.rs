@@ -16,7 +16,9 @@
 //!   the joints `a+1 ..= b` only, and is Lipschitz in them, `|d(q) − d(q')| ≤ Σ_j L_j
 //!   |q_j − q'_j|`, with `L_j` the largest distance of a point of `b`'s covers from joint
 //!   `j`'s axis, bounded by `Σ_{i>j} |p_i| + max |x_b|` (the joint offsets of the chain
-//!   below `j` and the covers' extent in `b`'s frame; 1 for a prismatic joint). A box of
+//!   below `j` and the covers' extent in `b`'s frame; 1 for a prismatic joint; 0 for the
+//!   first joint when `a`'s covers lie on its axis, and for the last when `b`'s lie on its
+//!   axis: turning it turns those covers into themselves). A box of
 //!   the joint ranges with centre `c` and half widths `w` keeps `d ≥ d(c) − Σ L_j w_j`.
 //!   Boxes are taken smallest bound first (best first): a centre closer than `d_a` keeps
 //!   the pair, a smallest bound beyond `d_a` drops it, else the box is halved along its
@@ -232,12 +234,34 @@ impl<'a> Search<'a> {
         }
     }
 
-    /// `L_j` of joints `a+1 ..= b` (index `k` = joint index `a + k`) for the covers of `b`.
+    /// Whether every cover of `body` lies on the axis of revolute joint index `j` (given in
+    /// `body`'s frame: the joint that moves `body + 1`, or the one that moves `body`):
+    /// then turning that joint turns the covers into themselves.
+    fn on_axis(&self, body: usize, j: usize) -> bool {
+        let joint = &self.model.joints[j];
+        if joint.kind != JointKind::Revolute {
+            return false;
+        }
+        let (point, dir) = if j == body {
+            let p = &joint.placement;
+            (p.translation.vector, p.rotation * joint.axis.into_inner())
+        } else {
+            (Vector3::zeros(), joint.axis.into_inner())
+        };
+        let on = |x: &Vector3<f64>| (x - point).cross(&dir).norm() < 1e-12;
+        self.covers[body].iter().all(|c| on(&c.a) && on(&c.b))
+    }
+
+    /// `L_j` of joints `a+1 ..= b` (index `k` = joint index `a + k`) for the covers of `b`;
+    /// 0 for the first joint when `a`'s covers lie on its axis and for the last when `b`'s
+    /// lie on its axis (turning it leaves the distance as it is).
     fn lipschitz(&self, a: usize, b: usize) -> Vec<f64> {
         let extent = self.covers[b].iter().map(Cover::extent).fold(0.0, f64::max);
         (a..b)
             .map(|j| match self.model.joints[j].kind {
                 JointKind::Prismatic => 1.0,
+                JointKind::Revolute if j == a && self.on_axis(a, j) => 0.0,
+                JointKind::Revolute if j + 1 == b && self.on_axis(b, j) => 0.0,
                 // Joint index j moves body j + 1; the offsets of bodies j + 2 ..= b.
                 JointKind::Revolute => {
                     let chain: f64 = (j + 1..b)
@@ -267,9 +291,9 @@ impl<'a> Search<'a> {
         let mut centre = vec![0.0; lo.len()];
         let mut push = |s: &mut Self, heap: &mut BinaryHeap<Cell>, lo: Vec<f64>, hi: Vec<f64>| {
             let mut slack = 0.0;
-            for k in 0..lo.len() {
-                centre[k] = 0.5 * (lo[k] + hi[k]);
-                slack += lip[k] * 0.5 * (hi[k] - lo[k]);
+            for (((c, l), h), lip) in centre.iter_mut().zip(&lo).zip(&hi).zip(&lip) {
+                *c = 0.5 * (l + h);
+                slack += lip * 0.5 * (h - l);
             }
             let d = s.distance(a, b, &centre);
             heap.push(Cell {
