@@ -28,8 +28,11 @@
 //! - `sim/self_proximity_lwr_all`: the link–link distances of self-collision avoidance
 //!   (`sim::SelfProximity`) for every non-adjacent pair of the LWR's links with colliders
 //!   (21 pairs: what `self_collision = true` takes with the engine's stops off), at a folded
-//!   elbow; `sim/self_proximity_lwr_pruned`: the pairs `self_collision = true` keeps at an
-//!   activation distance of 0.1 m over the joint ranges.
+//!   elbow, with the scene's cutoff at the activation distance (0.1 m: pairs whose
+//!   containing capsules are farther apart take those capsules' distance);
+//!   `sim/self_proximity_lwr_pruned`: the pairs `self_collision = true` keeps at 0.1 m over
+//!   the joint ranges, the same cutoff; `sim/self_proximity_lwr_all_exact`: all 21 pairs
+//!   queried exactly (no cutoff).
 //! - `controller/case2_step_self_avoidance`: the tool position, self-collision avoidance of
 //!   those 21 pairs, every one active (activation distance 1.5 m), and the null-space
 //!   impedance: the controller's share of a self-collision step at its worst.
@@ -582,11 +585,17 @@ fn self_avoidance(c: &mut Criterion) {
     assert_eq!(all.len(), 21);
     let pruned = self_collision_pairs(&model, 0.1);
     let mut group = c.benchmark_group("sim");
-    for (name, pairs) in [
-        ("self_proximity_lwr_all", &all),
-        ("self_proximity_lwr_pruned", &pruned),
+    for (name, pairs, cutoff) in [
+        ("self_proximity_lwr_all", &all, 0.1),
+        ("self_proximity_lwr_pruned", &pruned, 0.1),
+        ("self_proximity_lwr_all_exact", &all, f64::INFINITY),
     ] {
-        let mut prox = SelfProximity::new(&sim, pairs).expect("self proximity");
+        let mut prox = SelfProximity::new(&sim, pairs)
+            .expect("self proximity")
+            .with_cutoff(cutoff);
+        prox.update(&sim).expect("distances");
+        let near = prox.pairs().iter().filter(|p| p.exact).count();
+        eprintln!("{name}: {near} of {} pairs queried exactly", pairs.len());
         group.bench_function(name, |b| {
             b.iter(|| {
                 prox.update(black_box(&sim)).expect("distances");

@@ -418,3 +418,31 @@ fn a_step_with_self_collision_avoidance_allocates_nothing() {
     let ad = c.task(1).unwrap().avoidance().unwrap();
     assert!(ad.h.iter().all(|&h| h > 0.0), "every pair active: {}", ad.h);
 }
+
+/// With a cutoff, a pair whose covers are beyond it keeps their distance, at most its exact
+/// one and at least the cutoff; a pair within it is exactly as without a cutoff.
+#[test]
+fn a_cutoff_spares_only_pairs_beyond_it() {
+    let model = lwr();
+    let pairs = self_collision_candidates(&model);
+    let q = folded();
+    let sim = world(&q);
+    let mut exact = SelfProximity::new(&sim, &pairs).unwrap();
+    let mut cut = SelfProximity::new(&sim, &pairs).unwrap().with_cutoff(0.1);
+    exact.update(&sim).unwrap();
+    cut.update(&sim).unwrap();
+    let (mut near, mut far) = (0, 0);
+    for (e, c) in exact.pairs().iter().zip(cut.pairs()) {
+        if c.exact {
+            assert_eq!(e, c);
+            near += 1;
+        } else {
+            assert!(
+                c.distance >= 0.1 && c.distance <= e.distance + 1e-12,
+                "{c:?} {e:?}"
+            );
+            far += 1;
+        }
+    }
+    assert!(near > 0 && far > 0, "{near} near, {far} far");
+}

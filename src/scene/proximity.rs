@@ -37,6 +37,8 @@ struct Layout {
     names: Vec<String>,
     /// The safety distance (m).
     safety: f64,
+    /// The activation distance (m) of the avoidance task (0 without one).
+    activation: f64,
     /// The link pairs `(a, b)` of the task's self-collision rows, after its obstacle rows.
     self_pairs: Vec<(usize, usize)>,
     /// Their handles.
@@ -55,16 +57,19 @@ impl Layout {
             .iter()
             .enumerate()
             .find_map(|(k, t)| match t.kind {
-                TaskKind::Avoidance { safety, .. } => Some((k, safety)),
+                TaskKind::Avoidance {
+                    safety, activation, ..
+                } => Some((k, safety, activation)),
                 _ => None,
             });
-        if let Some((k, safety)) = avoid {
+        if let Some((k, safety, activation)) = avoid {
             return Some(Self {
                 task: Some(k),
                 pairs: controller.avoidance_pairs(k)?.collect(),
                 ids: controller.pair_ids(k)?.collect(),
                 names: controller.avoidance_obstacles(k)?.to_vec(),
                 safety,
+                activation,
                 self_pairs: controller.avoidance_self_pairs(k)?.collect(),
                 self_ids: controller.self_pair_ids(k)?.collect(),
                 self_contact,
@@ -184,8 +189,11 @@ impl ProximityStage {
             pairs.push((b, h));
         }
         let prox = Proximity::new(sim, &pairs).map_err(|e| format!("avoidance: {e}"))?;
+        // A link pair whose covers are beyond the activation distance is inactive: the
+        // covers' distance (a lower bound) spares the exact query.
         let self_prox = SelfProximity::new(sim, &layout.self_pairs)
-            .map_err(|e| format!("self-collision avoidance: {e}"))?;
+            .map_err(|e| format!("self-collision avoidance: {e}"))?
+            .with_cutoff(layout.activation);
         let slots = layout.names.len() + layout.has_self();
         let width = layout.columns(scene).len();
         Ok(Some(Self {

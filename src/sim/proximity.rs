@@ -123,6 +123,33 @@ pub(super) struct Rounded {
 }
 
 impl Rounded {
+    /// A capsule that contains the collider, in the collider's frame: segment ends and
+    /// radius (a box: its longest axis, with the other two's half diagonal; a cylinder: its
+    /// axis, parry's y, with its radius).
+    pub(super) fn cover(&self) -> (Vector, Vector, f64) {
+        match &self.core {
+            Core::Segment(s) => (s.a, s.b, self.radius),
+            Core::Cuboid(c) => {
+                let h = c.half_extents;
+                let k = if h.x >= h.y && h.x >= h.z {
+                    0
+                } else if h.y >= h.z {
+                    1
+                } else {
+                    2
+                };
+                let mut axis = Vector::ZERO;
+                axis[k] = h[k];
+                let rest = (h.length_squared() - h[k] * h[k]).max(0.0).sqrt();
+                (-axis, axis, rest + self.radius)
+            }
+            Core::Cylinder(y) => {
+                let axis = Vector::new(0.0, y.half_height, 0.0);
+                (-axis, axis, y.radius + self.radius)
+            }
+        }
+    }
+
     /// The core and radius of collider `handle`'s shape, or an error naming it.
     pub(super) fn of(
         handle: ColliderHandle,
