@@ -197,6 +197,9 @@ fn the_pairs_that_cannot_meet_are_dropped() {
     assert_eq!(c.avoidance_self_pairs(1).unwrap().collect::<Vec<_>>(), near);
 }
 
+/// Link pairs by name.
+type Pairs<'a> = &'a [(&'a str, &'a str)];
+
 /// Every error of the self-collision keys is one line naming its field.
 #[test]
 fn bad_self_collision_input_names_the_field() {
@@ -208,7 +211,7 @@ fn bad_self_collision_input_names_the_field() {
         ]);
         Controller::new(&model, cfg).err().map(|e| e.to_string())
     };
-    let cases: [(&[(&str, &str)], f64, &str); 6] = [
+    let cases: [(Pairs, f64, &str); 6] = [
         (
             &[("link_2", "link_9")],
             0.03,

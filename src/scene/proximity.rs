@@ -360,6 +360,6 @@ impl ProximityStage {
     pub fn self_contact_time(&self, dt: f64) -> Option<f64> {
         self.layout
             .self_contact
-            .then(|| self.contacts.steps as f64 * dt)
+            .then_some(self.contacts.steps as f64 * dt)
     }
 }
