@@ -2,6 +2,10 @@
 
 use super::{LimitFigures, StepRecord, Trace};
 
+/// The name of the link–link entry of [`Summary::avoidance`] (a self-collision avoidance
+/// task's pairs, after the obstacles).
+pub const SELF_PAIRS: &str = "link–link";
+
 /// The summary accumulated online, one step at a time, in constant memory: the run loop feeds
 /// it every step instead of keeping the trace. Gives exactly the numbers of [`Summary::of`]
 /// on the whole trace (the same operations in the same order).
@@ -170,6 +174,9 @@ pub struct Summary {
     /// Time with some link closer than the safety distance to some obstacle of
     /// [`Summary::avoidance`] (s; 0 without one).
     pub clearance_time: f64,
+    /// The time two of the robot's links touched in the engine (s); `None` (no summary line)
+    /// unless the engine collides the robot with itself (`[engine] self_collision`).
+    pub self_contact_time: Option<f64>,
     /// The limit figures, when the scene bounds the controller or a hard stop was hit.
     pub limits: Option<LimitFigures>,
 }
@@ -293,6 +300,9 @@ impl Summary {
                 format!("{} time < {:.3} m", c.obstacle, c.safety),
                 format!("{:.3} s", c.time_below_safety),
             ));
+        }
+        if let Some(t) = self.self_contact_time {
+            rows.push(("self-contact duration".into(), format!("{t:.3} s")));
         }
         if let Some(l) = self.limits.as_ref().filter(|l| l.shown) {
             rows.extend(l.rows());

@@ -43,6 +43,7 @@ pub fn summary_shape(scene: &Scene) -> Summary {
             .collect(),
         safety: safety_monitor(scene).map_or_else(Vec::new, |m| m.figures().to_vec()),
         avoidance,
+        self_contact_time: scene.file.engine.self_collision.then_some(0.0),
         limits: Some(LimitFigures {
             shown: scene.limits.is_some(),
             ..Default::default()

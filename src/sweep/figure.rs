@@ -36,7 +36,7 @@ pub struct FigureDoc {
 
 /// Every figure of a summary, in the order of `summary.csv`.
 #[rustfmt::skip]
-pub const FIGURES: [FigureDoc; 31] = [
+pub const FIGURES: [FigureDoc; 34] = [
     doc("sim_time", "simulated time", "s", "simulated time", |s, o| one(o, "sim_time", s.sim_time)),
     doc("task<k>_err_max", "task k error max (norm of e_k; the avoidance task's e_k: below)", "task's unit", "* error max / RMS", |s, o| per_task(o, "_err_max", &s.task_err_max)),
     doc("task<k>_err_rms", "task k error RMS", "task's unit", "* error max / RMS", |s, o| per_task(o, "_err_rms", &s.task_err_rms)),
@@ -58,6 +58,9 @@ pub const FIGURES: [FigureDoc; 31] = [
     doc("clearance_min", "smallest link–obstacle distance of the run, over the measured obstacles (avoidance task or [recording] clearance)", "m", "* min distance", clearance_min),
     doc("clearance_time", "time with some link closer than the safety distance to some obstacle", "s", "* time < * m", clearance_time),
     doc("<name>.clearance_min", "smallest distance between any measured link and the obstacle", "m", "* min distance", |s, o| per_clearance(s, o, "clearance_min", |c| c.min_distance)),
+    doc("self_clearance_min", "smallest distance between two links of a self-collision avoidance task's pairs", "m", "link–link min distance", |s, o| self_clearance(s, o, "self_clearance_min", |c| c.min_distance)),
+    doc("self_contact_time", "time two of the robot's links touched in the engine (with [engine] self_collision)", "s", "self-contact duration", |s, o| if let Some(t) = s.self_contact_time { one(o, "self_contact_time", t) }),
+    doc("self_clearance_time", "time with two such links closer than the safety distance", "s", "link–link time < * m", |s, o| self_clearance(s, o, "self_clearance_time", |c| c.time_below_safety)),
     doc("<name>.clearance_time", "time with some link closer than the safety distance to the obstacle", "s", "* time < * m", |s, o| per_clearance(s, o, "clearance_time", |c| c.time_below_safety)),
     doc("limit_distance_min", "smallest distance of a joint to its position limit (negative beyond it)", "m or rad", "min distance to a position limit", |s, o| limit(s, o, "limit_distance_min", |l| l.position_margin_min)),
     doc("velocity_ratio_max", "largest |q̇_i| / v_max,i", "×", "max |q̇|/limit", |s, o| limit(s, o, "velocity_ratio_max", |l| l.velocity_ratio_max)),
@@ -118,20 +121,37 @@ fn per_clearance(
     what: &str,
     f: fn(&crate::record::ObstacleClearance) -> f64,
 ) {
-    for c in &s.avoidance {
+    for c in obstacles(s) {
         out.push((format!("{}.{what}", c.obstacle), f(c)));
     }
 }
 
+/// The link–obstacle entries of [`Summary::avoidance`] (the link–link one left out).
+fn obstacles(s: &Summary) -> impl Iterator<Item = &crate::record::ObstacleClearance> {
+    s.avoidance.iter().filter(|c| c.obstacle != crate::record::SELF_PAIRS)
+}
+
+fn self_clearance(
+    s: &Summary,
+    out: &mut Vec<(String, f64)>,
+    name: &str,
+    f: fn(&crate::record::ObstacleClearance) -> f64,
+) {
+    let pairs = s.avoidance.iter().filter(|c| c.obstacle == crate::record::SELF_PAIRS);
+    for c in pairs {
+        one(out, name, f(c));
+    }
+}
+
 fn clearance_min(s: &Summary, out: &mut Vec<(String, f64)>) {
-    if !s.avoidance.is_empty() {
-        let min = s.avoidance.iter().map(|c| c.min_distance);
+    if obstacles(s).next().is_some() {
+        let min = obstacles(s).map(|c| c.min_distance);
         one(out, "clearance_min", min.fold(f64::INFINITY, f64::min));
     }
 }
 
 fn clearance_time(s: &Summary, out: &mut Vec<(String, f64)>) {
-    if !s.avoidance.is_empty() {
+    if obstacles(s).next().is_some() {
         one(out, "clearance_time", s.clearance_time);
     }
 }
@@ -300,8 +320,15 @@ mod tests {
                     time_below_safety: 1.5,
                     safety: 0.1,
                 },
+                ObstacleClearance {
+                    obstacle: crate::record::SELF_PAIRS.into(),
+                    min_distance: 0.01,
+                    time_below_safety: 0.25,
+                    safety: 0.03,
+                },
             ],
             clearance_time: 1.75,
+            self_contact_time: Some(0.125),
             limits: Some(LimitFigures {
                 stops_hit: 2,
                 shown: true,
@@ -324,6 +351,9 @@ mod tests {
         assert_eq!(figure(&s, "clearance_min"), Some(0.03));
         assert_eq!(figure(&s, "clearance_time"), Some(1.75));
         assert_eq!(figure(&s, "forearm.clearance_min"), Some(0.03));
+        assert_eq!(figure(&s, "self_clearance_min"), Some(0.01));
+        assert_eq!(figure(&s, "self_clearance_time"), Some(0.25));
+        assert_eq!(figure(&s, "self_contact_time"), Some(0.125));
         assert_eq!(figure(&s, "torso.clearance_time"), Some(0.5));
         assert_eq!(figure(&s, "torso.contact_peak"), Some(50.0));
         assert_eq!(figure(&s, "torso.force_ratio"), Some(0.5));
