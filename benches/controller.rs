@@ -40,112 +40,19 @@
 //!   scenes (`scenes/case2_*.toml`, pose task along the line, dt = 1 ms, the default
 //!   integrator ABM4), from t = 5 s; `controller/clik_step_rk4`: the same with RK4.
 
-use std::f64::consts::PI;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Vector3};
 use nullspace::control::*;
-
-/// The engine's period: 1 ms in 4 substeps (the scenes' default).
-const PERIOD: ControlPeriod = ControlPeriod {
-    dt: 1e-3,
-    substeps: 4,
-};
 use nullspace::model::RobotModel;
 use nullspace::sim::{
     EngineConfig, ObstacleMode, ObstacleSpec, Proximity, SelfProximity, SimWorld,
 };
 
-fn lwr() -> RobotModel {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/lwr4.urdf");
-    RobotModel::from_urdf_file(path, "tool").expect("LWR URDF loads")
-}
-
-fn q0() -> DVector<f64> {
-    DVector::from_column_slice(&[
-        PI / 2.0 - 0.4,
-        0.0,
-        0.4,
-        -PI / 2.0,
-        0.0,
-        PI / 2.0,
-        2.0 * PI / 3.0,
-    ])
-}
-
-fn task(kind: TaskKind) -> TaskConfig {
-    TaskConfig {
-        name: String::new(),
-        kind,
-        active: true,
-    }
-}
-
-fn case1() -> ControllerConfig {
-    ControllerConfig {
-        tasks: vec![
-            task(TaskKind::Position {
-                frame: "tool".into(),
-                offset: [0.0; 3],
-                kp: Gain::Scalar(100.0),
-                kd: Gain::Scalar(20.0),
-            }),
-            task(TaskKind::Orientation {
-                frame: "tool".into(),
-                kp: Gain::Scalar(100.0),
-                kd: Gain::Scalar(20.0),
-            }),
-            task(TaskKind::Joints {
-                joints: vec![2],
-                kp: Gain::Scalar(81.0),
-                kd: Gain::Scalar(18.0),
-            }),
-        ],
-        controller: ControllerKind::Priority {
-            inverse: InverseKind::Pseudo,
-            singular: SingularTreatment::Damped {
-                task: 2,
-                epsilon: 0.01,
-                lambda_max: 0.2,
-                b: Gain::Scalar(2.0),
-                k: 10.0,
-                stiffness: Gain::Scalar(2.0),
-                q_ds: Some(vec![PI / 4.0, -PI / 4.0, 0.0, PI / 2.0, 0.0, PI / 2.0, 0.0]),
-            },
-        },
-        rank_tolerance: 1e-9,
-        compensate_tau_msr: true,
-        implicit_damping_dt: None,
-    }
-}
-
-fn case2() -> ControllerConfig {
-    ControllerConfig {
-        tasks: vec![
-            task(TaskKind::Position {
-                frame: "tool".into(),
-                offset: [0.0; 3],
-                kp: Gain::Scalar(100.0),
-                kd: Gain::Scalar(20.0),
-            }),
-            task(TaskKind::NullSpaceImpedance {
-                variant: ImpedanceVariant::Eq32,
-                md: DesiredInertia::Diagonal(Gain::Scalar(3.0)),
-                bd: Gain::Scalar(8.0),
-                kd: Gain::Scalar(4.0),
-                pivot: None,
-            }),
-        ],
-        controller: ControllerKind::Priority {
-            inverse: InverseKind::Pseudo,
-            singular: SingularTreatment::None,
-        },
-        rank_tolerance: 1e-9,
-        compensate_tau_msr: true,
-        implicit_damping_dt: None,
-    }
-}
+#[path = "common/cases.rs"]
+mod cases;
+use cases::{case1, case2, lwr, q0, task, PERIOD};
 
 /// A random near-bound state (joints near their bounds and moving towards them, as in
 /// `worst_case`) where the bounds can be met, bind, and scale a task.
