@@ -16,7 +16,10 @@ pub use csv::{write_csv, CsvWriter};
 pub use limit_figures::LimitFigures;
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
-pub use summary::{joint_dynamics_line, summary_table, ObstacleClearance, Summary, SummaryBuilder};
+pub use summary::{
+    joint_dynamics_line, summary_table, ObstacleClearance, SeparationFigures, Summary,
+    SummaryBuilder,
+};
 pub use trace::{
     ClearanceSegment, Event, EventKind, LimitStatus, Measured, Snapshot, StepRecord, TaskStatus,
     Trace,

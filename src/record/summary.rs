@@ -166,6 +166,44 @@ pub struct Summary {
     pub avoidance: Vec<ObstacleClearance>,
     /// The limit figures, when the scene bounds the controller or a hard stop was hit.
     pub limits: Option<LimitFigures>,
+    /// Speed and separation monitoring's figures, with `[speed_separation]`.
+    pub speed_separation: Option<SeparationFigures>,
+}
+
+/// What speed and separation monitoring did over a run (`[speed_separation]`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SeparationFigures {
+    /// Time with the references stopped, scale `ṡ = 0` (s).
+    pub time_stopped: f64,
+    /// Number of stops.
+    pub stops: usize,
+    /// Smallest margin `separation − S_p` over the steps where the references moved
+    /// (`ṡ > 0`), m; +∞ when they never moved.
+    pub min_margin_moving: f64,
+    /// Smallest separation of the run (m).
+    pub min_separation: f64,
+}
+
+impl SeparationFigures {
+    /// The summary rows: `ssm time stopped`, `ssm stops`, `ssm smallest margin (moving)`,
+    /// `ssm smallest separation`.
+    pub fn rows(&self) -> Vec<(String, String)> {
+        vec![
+            (
+                "ssm time stopped".into(),
+                format!("{:.3} s", self.time_stopped),
+            ),
+            ("ssm stops".into(), format!("{}", self.stops)),
+            (
+                "ssm smallest margin separation − S_p (moving)".into(),
+                format!("{:+.4} m", self.min_margin_moving),
+            ),
+            (
+                "ssm smallest separation".into(),
+                format!("{:.4} m", self.min_separation),
+            ),
+        ]
+    }
 }
 
 /// How close the robot came to one obstacle of an avoidance task over a run.
@@ -271,6 +309,9 @@ impl Summary {
         }
         if let Some(l) = &self.limits {
             rows.extend(l.rows());
+        }
+        if let Some(f) = &self.speed_separation {
+            rows.extend(f.rows());
         }
     }
 }

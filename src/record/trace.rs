@@ -107,6 +107,9 @@ pub enum EventKind {
     /// The task stack's order now (`stack: 1 tool, 2 elbow (0.40), …`): the recording shows
     /// it as its `stack` document.
     Stack,
+    /// Speed and separation monitoring stopped the references, or resumed them
+    /// (`[speed_separation]`).
+    SpeedSeparation,
 }
 
 /// A timed event with its message.

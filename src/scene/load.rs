@@ -208,6 +208,8 @@ impl Scene {
             super::stack_events::stack_events(&scene, &controller, &mut built, &file)?;
         let paths = obstacle_paths(&scene, &file)?;
         check_contact(&scene, &model, &file)?;
+        let names: Vec<String> = scene.obstacles.iter().map(|o| o.name.clone()).collect();
+        super::speed_separation::check(scene.speed_separation.as_ref(), &names, &file)?;
         super::obstacle_specs::check_soft_contact(&scene, &file)?;
         Ok(Scene {
             name,
@@ -235,6 +237,10 @@ impl Scene {
         if !self.stack_events.is_empty() {
             let columns = super::stack_stage::stack_columns(self.controller.tasks.len());
             self.extra_columns.extend(columns);
+        }
+        if self.file.speed_separation.is_some() {
+            let ssm = super::speed_separation::SSM_COLUMNS.iter();
+            self.extra_columns.extend(ssm.map(|c| c.to_string()));
         }
         self
     }

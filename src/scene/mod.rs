@@ -17,6 +17,7 @@ mod loaded;
 mod models;
 mod obstacle_specs;
 mod options;
+mod outcome;
 mod path;
 mod proximity;
 mod references;
@@ -28,6 +29,8 @@ mod schema;
 mod sensing_check;
 mod setup;
 mod sink;
+mod speed_separation;
+mod ssm_stage;
 mod stack_events;
 mod stack_stage;
 
@@ -45,12 +48,14 @@ pub use path::{Keyframe, KeyframePath};
 pub use proximity::proximity_columns;
 pub use run::{run, run_with};
 pub use run_error::{Cause, RunError};
-pub use runner::{RunOutcome, Runner};
+pub use outcome::RunOutcome;
+pub use runner::Runner;
 pub use schema::{
     ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection, PointSpec,
     RecordingSection, RobotSection, SceneFile,
 };
 pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};
+pub use speed_separation::{SpeedSeparationSection, SSM_COLUMNS};
 pub use stack_events::{StackChange, StackEvent};
 pub use stack_stage::stack_columns;

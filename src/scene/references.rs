@@ -7,7 +7,9 @@ use super::loaded::{ReferenceConfig, Scene};
 use super::run_error::{setup_cause, Cause, RunError};
 use crate::control::{Controller, Reference as TaskReference, TaskKind};
 use crate::dynamics::Data;
-use crate::trajectory::{JointTrajectory, OrientationTrajectory, PointTrajectory};
+use crate::trajectory::{
+    JointTrajectory, OrientationTrajectory, PointTrajectory, Progress, ProgressSegment,
+};
 
 /// The built references of a run's tasks, and what the record compares the tool with.
 pub(super) struct References {
@@ -35,16 +37,19 @@ impl References {
     }
 
     /// Sets every task's reference at `t`; returns the desired tool position of the first
-    /// point reference.
+    /// point reference. With `progress` (speed and separation monitoring: the period that
+    /// led to `t` and the progress at `t`) every time-parameterized reference is evaluated
+    /// at its progress ([`Progress`]); without, at `t`.
     pub(super) fn set(
         &mut self,
         t: f64,
+        progress: Option<(ProgressSegment, Progress)>,
         model: &crate::model::RobotModel,
         controller: &mut Controller,
     ) -> Result<Option<Vector3<f64>>, Cause> {
         let mut ee_d = None;
         for (i, r) in self.refs.iter_mut().enumerate() {
-            r.apply(i, t, model, controller, &mut ee_d)?;
+            r.apply(i, (t, progress), model, controller, &mut ee_d)?;
         }
         Ok(ee_d)
     }
@@ -191,14 +196,22 @@ impl Reference {
     fn apply(
         &mut self,
         k: usize,
-        t: f64,
+        (t, progress): (f64, Option<(ProgressSegment, Progress)>),
         model: &crate::model::RobotModel,
         controller: &mut Controller,
         ee_d: &mut Option<Vector3<f64>>,
     ) -> Result<(), Cause> {
+        let point = |p: &PointTrajectory| match progress {
+            None => p.eval(t),
+            Some((_, now)) => now.point(p),
+        };
+        let orientation = |o: &OrientationTrajectory| match progress {
+            None => o.eval(t),
+            Some((_, now)) => now.orientation(o),
+        };
         let reference = match self {
             Reference::Point(p) => {
-                let s = p.eval(t);
+                let s = point(p);
                 ee_d.get_or_insert(s.x);
                 TaskReference::Position {
                     p: s.x,
@@ -207,7 +220,7 @@ impl Reference {
                 }
             }
             Reference::Orientation(o) => {
-                let s = o.eval(t);
+                let s = orientation(o);
                 TaskReference::Orientation {
                     q: UnitQuaternion::from_rotation_matrix(&s.r),
                     w: s.w,
@@ -215,7 +228,7 @@ impl Reference {
                 }
             }
             Reference::Pose(p, o) => {
-                let (a, b) = (p.eval(t), o.eval(t));
+                let (a, b) = (point(p), orientation(o));
                 ee_d.get_or_insert(a.x);
                 TaskReference::Pose {
                     p: a.x,
@@ -226,6 +239,9 @@ impl Reference {
             }
             Reference::Joints(q) => TaskReference::joints(q),
             Reference::Joint(j) => {
+                if let Some((segment, _)) = progress {
+                    j.set_progress(Some(segment));
+                }
                 j.advance_to(model, t)?;
                 TaskReference::Joints {
                     q: j.q().as_slice(),

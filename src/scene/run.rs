@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use super::loaded::Scene;
 use super::options::RunOptions;
 use super::run_error::RunError;
-use super::runner::{RunOutcome, Runner};
+use super::outcome::RunOutcome;
+use super::runner::Runner;
 use super::sink::RunSink;
 
 /// Runs `scene` for `duration` seconds (the scene's own when `None`), keeping the whole

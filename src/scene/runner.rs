@@ -13,6 +13,7 @@ use super::events::{safety_figures, Events};
 use super::interaction::{measure_tau_msr, true_interaction, Contact, Torques};
 use super::loaded::Scene;
 use super::options::RunOptions;
+use super::outcome::RunOutcome;
 use super::proximity::ProximityStage;
 use super::references::References;
 use super::run_error::{setup_cause, setup_error, step_cause, step_error, RunError};
@@ -22,28 +23,17 @@ use super::setup::{
     safety_monitor, singular_region, true_kinematics,
 };
 use super::sink::RunSink;
+use super::ssm_stage::{extra_row, SsmStage};
 use super::stack_stage::StackStage;
 use crate::control::Controller;
 use crate::dynamics::Data;
 use crate::estimation::MomentumObserver;
 use crate::record::{
-    Event, EventKind, LimitStatus, Measured, SafetyMonitor, StepRecord, Summary, TaskStatus, Trace,
+    Event, EventKind, LimitStatus, Measured, SafetyMonitor, StepRecord, TaskStatus, Trace,
 };
 use crate::sensing::Sensors;
 use crate::sim::SimWorld;
 use crate::trajectory::quaternion_error;
-
-/// The result of a run: its trace (complete, or up to where it stopped) and summary.
-#[derive(Debug)]
-pub struct RunOutcome {
-    /// Every control step recorded and the events; empty (no rows, no events) when the run
-    /// was told not to keep it ([`RunOptions::keep_trace`]).
-    pub trace: Trace,
-    /// The metrics.
-    pub summary: Summary,
-    /// Why the run stopped early, if it did.
-    pub stopped: Option<RunError>,
-}
 
 /// A run in progress, one control step at a time ([`Runner::step`], what [`run`](fn@super::run)
 /// loops over and the benchmark `sim/full_step_case2` times). It keeps the order of the
@@ -73,6 +63,8 @@ pub struct Runner<'s> {
     proximity: Option<ProximityStage>,
     /// The changes of the task stack (`[[events]]`), when the scene has some.
     stack: Option<StackStage>,
+    /// Speed and separation monitoring (`[speed_separation]`), when the scene has it.
+    ssm: Option<SsmStage>,
     events: Events,
     rec: RunRecord,
 }
@@ -105,6 +97,8 @@ impl<'s> Runner<'s> {
             ProximityStage::new(scene, &sim, &controller).map_err(|m| setup_error(scene, m))?;
         let extra = proximity.as_ref().map_or(0, |p| p.values().len());
         let stack = StackStage::new(&scene.stack_events, scene.task_labels(), extra);
+        let prior = stack.as_ref().map_or(extra, |s| s.row().len());
+        let ssm = SsmStage::new(scene, &sim, prior).map_err(|m| setup_error(scene, m))?;
         Ok(Self {
             scene,
             wall,
@@ -122,6 +116,7 @@ impl<'s> Runner<'s> {
             safety: safety_monitor(scene),
             proximity,
             stack,
+            ssm,
             events: Events::new(n, singular_region(scene)),
             rec: RunRecord::new(scene, steps, dt, options.keep_trace),
         })
@@ -176,9 +171,13 @@ impl<'s> Runner<'s> {
         self.measure_tau_msr(t)?;
         self.measure_distances(t)?;
         self.drive_obstacles(t)?;
+        // `[speed_separation]`: the separations, `S_p` and the references' progress.
+        let (sim, log, dt) = (&self.sim, &mut self.rec.log, self.dt);
+        let ssm = self.ssm.as_mut().map(|s| s.update(sim, (t, dt), log, sink));
+        let progress = ssm.transpose().map_err(|m| step_error(self.scene, t, m))?;
         let ee_d = self
             .refs
-            .set(t, &self.scene.model, &mut self.controller)
+            .set(t, progress, &self.scene.model, &mut self.controller)
             .map_err(|cause| step_cause(self.scene, t, "", cause))?;
         if let Some(stage) = self.stack.as_mut() {
             let (c, log) = (&mut self.controller, &mut self.rec.log);
@@ -338,10 +337,7 @@ impl<'s> Runner<'s> {
                 q: s.q(),
                 qd: s.qd(),
             }),
-            extra: match (&self.stack, &self.proximity) {
-                (Some(s), _) => s.row(),
-                (None, p) => p.as_ref().map_or(&[], |p| p.values()),
-            },
+            extra: extra_row(&self.stack, &self.proximity, &mut self.ssm),
             limits: self.controller.limit_report().map(|r| LimitStatus {
                 active: r.active,
                 infeasible: !r.feasible,
@@ -388,7 +384,8 @@ impl<'s> Runner<'s> {
             self.wall.elapsed().as_secs_f64(),
         );
         let stages = (self.safety.as_ref(), self.proximity.as_ref());
-        let (trace, summary) = self.rec.finish(self.scene, figures, stages, dt);
+        let (trace, mut summary) = self.rec.finish(self.scene, figures, stages, dt);
+        summary.speed_separation = self.ssm.as_ref().map(SsmStage::figures);
         RunOutcome {
             trace,
             summary,

@@ -49,6 +49,9 @@ pub struct SceneFile {
     /// Changes of the task stack while the robot runs (`stack_events.rs`, issue 31).
     #[serde(default)]
     pub events: Vec<super::event_section::EventSection>,
+    /// Speed and separation monitoring (`speed_separation.rs`, issue 34); absent: none.
+    #[serde(default)]
+    pub speed_separation: Option<super::speed_separation::SpeedSeparationSection>,
 }
 
 /// `[robot]`.

@@ -29,6 +29,7 @@ use super::error::{finite_list, non_negative, ClikError, ConfigError};
 use super::integrator::{AccelerationLaw, Integration, Integrator, Step};
 use super::orientation::{quaternion_error, OrientationTrajectory, OrientationTrajectoryConfig};
 use super::point::{PointTrajectory, PointTrajectoryConfig};
+use super::progress::{Progress, ProgressSegment};
 use crate::dynamics::{forward_kinematics, frame_kinematics, Data, FrameMotion};
 use crate::gain::{Gain, GainSign};
 use crate::model::{FrameId, RobotModel};
@@ -189,6 +190,9 @@ struct Law {
     posture: DVector<f64>,
     gains: ClikGains,
     mu2: f64,
+    /// The task's progress over the period being integrated (speed and separation
+    /// monitoring); `None`: the task is evaluated at `t`.
+    progress: Option<ProgressSegment>,
 }
 
 /// The task error of the CLIK state: position error `x_d − p` (m, zero for an orientation
@@ -360,6 +364,7 @@ impl Clik {
                 posture,
                 gains,
                 mu2: mu * mu,
+                progress: None,
             },
             integration: Integration::new(integrator, n),
             t: t0,
@@ -422,6 +427,13 @@ impl Clik {
         self.integration.kind()
     }
 
+    /// Evaluates the task at its progress `τ(t)` of `segment` from the next step on
+    /// (`None`: at `t`): [`Progress`] scales its velocity and acceleration, the state
+    /// integrates in `t`. The segment covers the period being integrated (from its start).
+    pub fn set_progress(&mut self, segment: Option<ProgressSegment>) {
+        self.law.progress = segment;
+    }
+
     /// Integrates to `t` in one step (`t > time()`; `t == time()` does nothing).
     pub fn advance_to(&mut self, model: &RobotModel, t: f64) -> Result<(), ClikError> {
         if t == self.t {
@@ -462,7 +474,10 @@ impl Clik {
             v: &mut self.qd,
             a: &self.qdd,
         };
-        let smooth = || !self.law.task.breaks_in(t, t + dt);
+        let smooth = || match &self.law.progress {
+            None => !self.law.task.breaks_in(t, t + dt),
+            Some(p) => !self.law.task.breaks_in(p.at(t).tau, p.at(t + dt).tau),
+        };
         self.integration.step(&mut law, smooth, step)?;
         self.t = t + dt;
         if !(self.q.iter().all(|x| x.is_finite()) && self.qd.iter().all(|x| x.is_finite())) {
@@ -514,7 +529,7 @@ fn acceleration(
 ) -> Result<PoseError, ClikError> {
     // J (into ws.j), J̇ q̇ and J q̇ (lin; ang) and the pose of the tool, in one sweep.
     let tool = frame_kinematics(model, &mut ws.data, law.frame, q, v, &mut ws.j);
-    let targets = task_targets(&law.task, t, &tool);
+    let targets = task_targets(&law.task, law.progress.map(|p| p.at(t)), t, &tool);
     let g = &law.gains;
     null_space_drive(law, q, v, &mut ws.z);
     for i in 0..6 {
@@ -557,10 +572,15 @@ struct TaskTargets {
     error: PoseError,
 }
 
-/// Stage *task targets*: the desired values of the task at `t` against the tool's pose and
-/// velocity.
+/// Stage *task targets*: the desired values of the task at `t` (at its progress, when
+/// scaled) against the tool's pose and velocity.
 #[inline(always)]
-fn task_targets(task: &ClikTask, t: f64, tool: &FrameMotion) -> TaskTargets {
+fn task_targets(
+    task: &ClikTask,
+    progress: Option<Progress>,
+    t: f64,
+    tool: &FrameMotion,
+) -> TaskTargets {
     let mut acc_d = Vector6::zeros();
     let mut vel_err = Vector6::zeros();
     let mut err = Vector6::zeros();
@@ -571,7 +591,10 @@ fn task_targets(task: &ClikTask, t: f64, tool: &FrameMotion) -> TaskTargets {
             position,
             orientation,
         } => {
-            let s = position.eval(t);
+            let s = match progress {
+                None => position.eval(t),
+                Some(p) => p.point(position),
+            };
             acc_d.fixed_rows_mut::<3>(0).copy_from(&s.ddx);
             vel_err
                 .fixed_rows_mut::<3>(0)
@@ -580,7 +603,10 @@ fn task_targets(task: &ClikTask, t: f64, tool: &FrameMotion) -> TaskTargets {
             orientation
         }
     };
-    let o = orientation.eval(t);
+    let o = match progress {
+        None => orientation.eval(t),
+        Some(p) => p.orientation(orientation),
+    };
     let (eta, eps) = quaternion_error(&o.r, &Rotation3::from_matrix_unchecked(tool.rotation));
     acc_d.fixed_rows_mut::<3>(3).copy_from(&o.dw);
     vel_err

@@ -34,6 +34,14 @@ impl JointTrajectory {
         }
     }
 
+    /// Evaluates a CLIK generator's task at its progress over the period being integrated
+    /// ([`Clik::set_progress`]); nothing for a constant `q_d`.
+    pub fn set_progress(&mut self, segment: Option<super::ProgressSegment>) {
+        if let JointTrajectory::Clik(c) = self {
+            c.set_progress(segment);
+        }
+    }
+
     /// The orientation trajectory a CLIK generator makes the tool follow (`None` for a
     /// constant `q_d`): for plotting the orientation error of a null-space reference.
     pub fn clik_orientation(&self) -> Option<OrientationTrajectory> {

@@ -3,6 +3,8 @@
 //! - [`TimeLaw`]: `s(t) ∈ [0, 1]`, `ṡ`, `s̈` (linear, cosine, quintic; delay and hold);
 //! - [`PointTrajectory`]: `x_d, ẋ_d, ẍ_d` of a point (constant, straight line);
 //! - [`OrientationTrajectory`]: `R_d, ω_d, ω̇_d` (constant, slerp) and [`quaternion_error`];
+//! - [`Progress`]: a reference evaluated at its own time `τ(t)`, `τ̇ = σ ∈ [0, 1]` (speed
+//!   and separation monitoring), with the jerk-limited [`ScaleLaw`] of `σ`;
 //! - [`JointTrajectory`]: `q_d, q̇_d, q̈_d` (constant, or the second-order [`Clik`] of the
 //!   paper's Case II, integrated once per control step).
 //!
@@ -15,6 +17,8 @@ mod integrator;
 mod joint;
 mod orientation;
 mod point;
+mod progress;
+mod scale_law;
 mod time_law;
 
 pub use crate::gain::{Gain, GainSign};
@@ -27,4 +31,6 @@ pub use orientation::{
     OrientationTrajectoryConfig, ROTATION_TOLERANCE,
 };
 pub use point::{PointSample, PointTrajectory, PointTrajectoryConfig};
+pub use progress::{Progress, ProgressSegment};
+pub use scale_law::{ScaleLaw, ScaleState};
 pub use time_law::{TimeLaw, TimeLawConfig, TimeLawSample, TimeLawShape};

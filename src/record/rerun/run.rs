@@ -36,7 +36,8 @@ fn event_level(kind: &EventKind) -> &'static str {
         EventKind::ContactStart
         | EventKind::ContactEnd
         | EventKind::LimitEnter(_)
-        | EventKind::LimitLeave(_) => rerun::TextLogLevel::INFO,
+        | EventKind::LimitLeave(_)
+        | EventKind::SpeedSeparation => rerun::TextLogLevel::INFO,
         EventKind::StopHit(_) | EventKind::BoundsInfeasible => rerun::TextLogLevel::WARN,
         EventKind::SingularEnter(_)
         | EventKind::SingularLeave(_)
