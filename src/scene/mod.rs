@@ -44,11 +44,11 @@ pub use obstacle_specs::{
     obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
 };
 pub use options::RunOptions;
+pub use outcome::RunOutcome;
 pub use path::{Keyframe, KeyframePath};
 pub use proximity::proximity_columns;
 pub use run::{run, run_with};
 pub use run_error::{Cause, RunError};
-pub use outcome::RunOutcome;
 pub use runner::Runner;
 pub use schema::{
     ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection, PointSpec,

@@ -5,8 +5,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::loaded::Scene;
 use super::options::RunOptions;
-use super::run_error::RunError;
 use super::outcome::RunOutcome;
+use super::run_error::RunError;
 use super::runner::Runner;
 use super::sink::RunSink;
 

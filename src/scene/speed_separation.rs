@@ -126,7 +126,10 @@ pub(super) fn check(
                 return Err(SceneError::field(
                     file,
                     format!("speed_separation.obstacles[{i}]"),
-                    format!("no obstacle named '{n}' (the scene has: {})", known.join(", ")),
+                    format!(
+                        "no obstacle named '{n}' (the scene has: {})",
+                        known.join(", ")
+                    ),
                 ));
             }
         }

@@ -78,7 +78,12 @@ impl SsmStage {
         let Some(section) = scene.file.speed_separation.clone() else {
             return Ok(None);
         };
-        let known: Vec<String> = scene.file.obstacles.iter().map(|o| o.name.clone()).collect();
+        let known: Vec<String> = scene
+            .file
+            .obstacles
+            .iter()
+            .map(|o| o.name.clone())
+            .collect();
         let names = monitored(&section, &known);
         let model = &scene.model;
         let bodies: Vec<usize> = (1..model.bodies.len())
@@ -200,7 +205,8 @@ impl SsmStage {
         let bodies = &sim.physics().bodies;
         for ((p, &slot), &h) in self.prox.pairs().iter().zip(&self.slots).zip(&self.links) {
             let v = bodies.get(h).map_or(Vector3::zeros(), |b| {
-                let at = rapier3d_f64::math::Vector::new(p.link_point.x, p.link_point.y, p.link_point.z);
+                let at =
+                    rapier3d_f64::math::Vector::new(p.link_point.x, p.link_point.y, p.link_point.z);
                 let v = b.velocity_at_point(at);
                 Vector3::new(v.x, v.y, v.z)
             });
@@ -235,14 +241,7 @@ impl SsmStage {
 
     /// The row values and statistics of the step at the scale it runs at; the stop, resume
     /// and margin events.
-    fn record(
-        &mut self,
-        t: f64,
-        dt: f64,
-        lim: Limiting,
-        log: &mut Log,
-        sink: &mut dyn RunSink,
-    ) {
+    fn record(&mut self, t: f64, dt: f64, lim: Limiting, log: &mut Log, sink: &mut dyn RunSink) {
         let scale = self.state.scale;
         let p = self.row.len() - 3;
         self.row[p] = lim.distance;
@@ -250,7 +249,9 @@ impl SsmStage {
         self.row[p + 2] = scale;
         let margin = lim.distance - lim.protective;
         let f = &mut self.figures;
-        f.min_separation = f.min_separation.min(self.distance.iter().fold(f64::INFINITY, |a, &b| a.min(b)));
+        f.min_separation = f
+            .min_separation
+            .min(self.distance.iter().fold(f64::INFINITY, |a, &b| a.min(b)));
         let name = &self.names[lim.slot];
         if scale > 0.0 {
             f.min_margin_moving = f.min_margin_moving.min(margin);

@@ -145,7 +145,11 @@ mod tests {
             assert!(((pc.dx - pa.dx) / (2.0 * h) - pm.ddx).norm() < 1e-7);
             let d = (pm.x - from).cross(&(to - from)).norm() / (to - from).norm();
             assert!(d < 1e-15, "off the line by {d}");
-            let (oa, om, oc) = (a.orientation(&slerp), m.orientation(&slerp), c.orientation(&slerp));
+            let (oa, om, oc) = (
+                a.orientation(&slerp),
+                m.orientation(&slerp),
+                c.orientation(&slerp),
+            );
             assert!(((oc.w - oa.w) / (2.0 * h) - om.dw).norm() < 1e-7);
             let rate = (oa.r.inverse() * oc.r).scaled_axis() / (2.0 * h);
             assert!((oa.r * rate - om.w).norm() < 1e-6);

@@ -8,12 +8,14 @@
 //! Each control period the law picks a constant jerk ([`ScaleLaw::step`]):
 //! - a goal `g ∈ [0, 1]` (the largest scale from which a stop fits in the time budget,
 //!   [`ScaleLaw::allowed`]) is tracked critically damped, `σ̈ = ω² (g − σ) + 2ω (ġ − σ̇)`
-//!   with `ω = 0.9 √J`, clamped to `|σ̈| ≤ J`, `|σ̇| ≤ A`;
+//!   with `ω = 0.9 √J`, clamped to `|σ̈| ≤ J`, `|σ̇| ≤ A` and to the rates that come to
+//!   rest at `σ = 0` and `σ = 1`;
 //! - if the state after that period could not stop within the budget left
 //!   ([`ScaleLaw::braking_time`]), the period brakes instead, on the time-optimal stop.
 //!
 //! A stop lands at `σ = 0`, `σ̇ = 0` (the last period's jerk is the one that lands there;
-//! `σ̇` is set to 0 at `σ = 0`).
+//! `σ̇` is set to 0 at `σ = 0`); the law comes to rest at `σ = 0` or 1 once within 1e-6 of it
+//! with `|σ̇| < 1e-3` (its goal there).
 
 /// Jerk-limited law of the scale `σ`, its state `(σ, σ̇)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +34,10 @@ pub struct ScaleState {
     /// `σ̇`.
     pub rate: f64,
 }
+
+/// Distance to an end (`σ = 0` or 1) and rate below which the law comes to rest there.
+const SNAP: f64 = 1e-6;
+const SNAP_RATE: f64 = 1e-3;
 
 /// Share of the stopping time spent in each jerk phase.
 const JERK_SHARE: f64 = 0.1;
@@ -114,37 +120,55 @@ impl ScaleLaw {
         }
     }
 
-    /// The jerk of the critically damped approach of `goal` (moving at `goal_rate`) from
+    /// The jerk of the critically damped approach of `goal` (falling at `goal_rate`) from
     /// `x`: `ω² (g − σ) + 2ω (ġ − σ̇)` with `ω = 0.9 √J` (a unit step starts at `0.81 J` and
-    /// peaks at `σ̇ ≈ 0.33 ω`, within `A`), clamped to `±J` and to the jerk that keeps
-    /// `|σ̇| ≤ A`.
+    /// peaks at `σ̇ ≈ 0.33 ω`, within `A`), `ġ` taken only when the goal falls (a rising goal
+    /// that stops is approached without overshoot). The rate it reaches stays within the
+    /// release to rest at both ends at half the jerk, `−√(J σ) ≤ σ̇ ≤ √(J (1 − σ))` (so
+    /// `σ̇ → 0` as `σ → 0` or `1`), and `|σ̇| ≤ A`; the jerk within `±J`.
     fn track(&self, x: ScaleState, (goal, goal_rate): (f64, f64), dt: f64) -> f64 {
         let (a, j) = (self.max_rate, self.max_jerk);
         let w = 0.9 * j.sqrt();
-        let g_rate = goal_rate.clamp(-a, a);
-        let u = w * w * (goal - x.scale) + 2.0 * w * (g_rate - x.rate);
-        u.clamp(-j, j).clamp((-a - x.rate) / dt, (a - x.rate) / dt)
+        let g_rate = goal_rate.clamp(-a, 0.0);
+        let u = (w * w * (goal - x.scale) + 2.0 * w * (g_rate - x.rate)).clamp(-j, j);
+        let next = Self::advance(x, u, dt);
+        let low = -(j * next.scale.max(0.0)).sqrt().min(a);
+        let high = (j * (1.0 - next.scale).max(0.0)).sqrt().min(a);
+        let rate = next.rate.clamp(low, high);
+        ((rate - x.rate) / dt).clamp(-j, j)
     }
 
     /// The jerk of one period of the time-optimal stop from `x`: `−J` until `σ̇` reaches the
-    /// stop's floor, `+J` once the rest of `σ` is the release's `σ̇²/(2J)`, the jerk that
-    /// lands on `σ = 0` in the period that gets there.
+    /// stop's floor, `+J` once the rest of `σ` is the release's `σ̇²/(2J)` (the period in
+    /// which that happens ends on it: `b = J (h/2 − √(h²/4 + 2(σ + σ̇ h/2)/J))` is its end
+    /// rate), the jerk that lands on `σ = 0` in the period that gets there.
     fn brake(&self, x: ScaleState, dt: f64) -> f64 {
         let j = self.max_jerk;
         if x.scale <= 0.0 {
             return 0.0;
         }
-        let floor = self.brake_floor(x);
-        let release = x.rate < 0.0 && x.scale <= x.rate * x.rate / (2.0 * j);
-        let mut jerk = if release {
+        let late = |y: ScaleState| y.rate < 0.0 && y.scale <= y.rate * y.rate / (2.0 * j);
+        let landing = -2.0 * (x.scale + x.rate * dt) / (dt * dt);
+        if late(x) && -x.rate <= j * dt {
+            // The release ends within this period.
+            return landing;
+        }
+        let mut jerk = if late(x) {
             j
         } else {
-            ((floor - x.rate) / dt).clamp(-j, j)
+            let floor = self.brake_floor(x);
+            let u = ((floor - x.rate) / dt).clamp(-j, j);
+            if late(Self::advance(x, u, dt)) {
+                let h = 0.5 * dt;
+                let b = j * (h - (h * h + 2.0 * (x.scale + x.rate * h) / j).sqrt());
+                ((b - x.rate) / dt).clamp(-j, j)
+            } else {
+                u
+            }
         };
         // Landing: the jerk that ends the period at σ = 0.
-        let next = Self::advance(x, jerk, dt);
-        if next.scale <= 0.0 {
-            jerk = -2.0 * (x.scale + x.rate * dt) / (dt * dt);
+        if Self::advance(x, jerk, dt).scale <= 0.0 {
+            jerk = landing;
         }
         jerk
     }
@@ -178,14 +202,18 @@ impl ScaleLaw {
         let ok = next.scale >= 0.0 && self.braking_time(next) <= budget;
         let jerk = if ok { tracked } else { self.brake(x, dt) };
         let mut next = Self::advance(x, jerk, dt);
-        if next.scale <= 0.0 {
+        // At rest at an end (to 1e-6, with |σ̇| < 1e-3): there exactly.
+        let resting = next.rate.abs() < SNAP_RATE;
+        // A landing ends on 0 to rounding.
+        let landed = next.scale <= 1e-12;
+        if landed || (goal == 0.0 && next.scale < SNAP && resting) {
             next = ScaleState {
                 scale: 0.0,
                 rate: 0.0,
             };
-        } else if next.scale > 1.0 {
+        } else if next.scale > 1.0 || (goal == 1.0 && 1.0 - next.scale < SNAP && resting) {
             next.scale = 1.0;
-            next.rate = next.rate.min(0.0);
+            next.rate = 0.0;
         }
         (jerk, next)
     }
@@ -215,13 +243,19 @@ mod tests {
                 while x.scale > 0.0 && t < 2.0 {
                     let (jerk, next) = law.step(x, (0.0, 0.0), -1.0, dt);
                     if next.scale > 0.0 {
-                        assert!(jerk.abs() <= law.max_jerk * (1.0 + 1e-12), "{jerk}");
+                        assert!(
+                            jerk.abs() <= law.max_jerk * (1.0 + 1e-12),
+                            "{jerk} at {x:?} from {x0:?}, t {t}"
+                        );
                         assert!(next.rate.abs() <= law.max_rate + 1e-9 + rate.abs());
                     }
                     x = next;
                     t += dt;
                 }
-                assert!((t - predicted).abs() < 2.5e-3, "({scale}, {rate}): {t} vs {predicted}");
+                assert!(
+                    (t - predicted).abs() < 2.5e-3,
+                    "({scale}, {rate}): {t} vs {predicted}"
+                );
             }
         }
     }
