@@ -112,7 +112,7 @@ fn the_approach_stops_before_the_protective_distance_and_resumes() {
     assert!(f.time_stopped > 2.0, "stopped {} s", f.time_stopped);
     assert!(f.min_margin_moving >= 0.0, "{f:?}");
     assert_eq!(f.stops, kinds("ssm: stopped"));
-    let table = nullspace::record::summary_table(&[out.summary.clone()]);
+    let table = nullspace::record::summary_table(std::slice::from_ref(&out.summary));
     assert!(table.contains("ssm time stopped") && table.contains("ssm smallest margin"));
 }
 

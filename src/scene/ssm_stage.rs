@@ -85,24 +85,7 @@ impl SsmStage {
             .map(|o| o.name.clone())
             .collect();
         let names = monitored(&section, &known);
-        let model = &scene.model;
-        let bodies: Vec<usize> = (1..model.bodies.len())
-            .filter(|&b| sim.link_colliders().iter().any(|&(_, lb)| lb == b))
-            .collect();
-        let (mut pairs, mut slots, mut links) = (Vec::new(), Vec::new(), Vec::new());
-        for (slot, name) in names.iter().enumerate() {
-            let h = sim
-                .obstacle_named(name)
-                .ok_or_else(|| format!("speed_separation: no obstacle named '{name}'"))?;
-            for &b in &bodies {
-                pairs.push((b, h));
-                slots.push(slot);
-                links.push(sim.body_handle(b).map_err(|e| e.to_string())?);
-            }
-        }
-        if pairs.is_empty() {
-            return Err("speed_separation: the robot has no link with a collider".into());
-        }
+        let (pairs, slots, links) = monitored_pairs(scene, sim, &names)?;
         let prox = Proximity::new(sim, &pairs).map_err(|e| format!("speed_separation: {e}"))?;
         let law = ScaleLaw::with_stopping_time(section.stopping_time);
         let o = names.len();
@@ -298,6 +281,37 @@ impl SsmStage {
     pub fn figures(&self) -> SeparationFigures {
         self.figures.clone()
     }
+}
+
+/// Every link with a collider against every monitored obstacle: the pairs, each pair's
+/// obstacle slot and link body handle.
+type Pairs = (
+    Vec<(usize, crate::sim::ObstacleHandle)>,
+    Vec<usize>,
+    Vec<rapier3d_f64::prelude::RigidBodyHandle>,
+);
+
+/// The distance pairs of the monitored obstacles `names` (every link with a collider).
+fn monitored_pairs(scene: &Scene, sim: &SimWorld, names: &[String]) -> Result<Pairs, String> {
+    let model = &scene.model;
+    let bodies: Vec<usize> = (1..model.bodies.len())
+        .filter(|&b| sim.link_colliders().iter().any(|&(_, lb)| lb == b))
+        .collect();
+    let (mut pairs, mut slots, mut links) = (Vec::new(), Vec::new(), Vec::new());
+    for (slot, name) in names.iter().enumerate() {
+        let h = sim
+            .obstacle_named(name)
+            .ok_or_else(|| format!("speed_separation: no obstacle named '{name}'"))?;
+        for &b in &bodies {
+            pairs.push((b, h));
+            slots.push(slot);
+            links.push(sim.body_handle(b).map_err(|e| e.to_string())?);
+        }
+    }
+    if pairs.is_empty() {
+        return Err("speed_separation: the robot has no link with a collider".into());
+    }
+    Ok((pairs, slots, links))
 }
 
 /// The extra trace values of a step: the stack stage's (which hold the proximity stage's),
