@@ -2,7 +2,9 @@
 //! most 1.1× the same step without): `ssm/full_step` times `Runner::step` of
 //! `scenes/ssm_approach.toml` while the person approaches and the references slow down
 //! (3.5 s to 5 s: the distance queries, `S_p`, the scale's law and the scaled references,
-//! the CLIK's included); `ssm/full_step_nossm` the same steps of its twin without the section.
+//! the CLIK's included); `ssm/full_step_nossm` the same steps of its twin without the section;
+//! `ssm/full_step_nossm_distances` the twin measuring the same link–person distances
+//! (`[recording] clearance`): what the section costs beyond its distance queries.
 //! No sink (the trace not kept), as `scene run --no-record` steps.
 
 use std::path::Path;
@@ -14,9 +16,9 @@ use nullspace::scene::{NoSink, RunOptions, Runner, Scene};
 /// The timed window (s).
 const WINDOW: (f64, f64) = (3.5, 5.0);
 
-fn load(name: &str) -> Scene {
+fn load(name: &str, overrides: &[String]) -> Scene {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("scenes/{name}.toml"));
-    Scene::load(&path, &[]).expect("scene loads")
+    Scene::load(&path, overrides).expect("scene loads")
 }
 
 /// A run of `scene` advanced to the window's start.
@@ -31,11 +33,13 @@ fn started(scene: &Scene) -> Runner<'_> {
 
 fn steps(c: &mut Criterion) {
     let mut g = c.benchmark_group("ssm");
-    for (bench, name) in [
-        ("full_step", "ssm_approach"),
-        ("full_step_nossm", "ssm_approach_nossm"),
+    let clearance = vec!["recording.clearance=0.66".to_string()];
+    for (bench, name, overrides) in [
+        ("full_step", "ssm_approach", vec![]),
+        ("full_step_nossm", "ssm_approach_nossm", vec![]),
+        ("full_step_nossm_distances", "ssm_approach_nossm", clearance),
     ] {
-        let scene = load(name);
+        let scene = load(name, &overrides);
         let mut run: Option<Runner<'_>> = None;
         g.bench_function(bench, |b| {
             b.iter_custom(|iters| {

@@ -201,14 +201,10 @@ impl Reference {
         controller: &mut Controller,
         ee_d: &mut Option<Vector3<f64>>,
     ) -> Result<(), Cause> {
-        let point = |p: &PointTrajectory| match progress {
-            None => p.eval(t),
-            Some((_, now)) => now.point(p),
-        };
-        let orientation = |o: &OrientationTrajectory| match progress {
-            None => o.eval(t),
-            Some((_, now)) => now.orientation(o),
-        };
+        let now = progress.map(|(_, now)| now);
+        let point = |p: &PointTrajectory| now.map_or_else(|| p.eval(t), |n| n.point(p));
+        let orientation =
+            |o: &OrientationTrajectory| now.map_or_else(|| o.eval(t), |n| n.orientation(o));
         let reference = match self {
             Reference::Point(p) => {
                 let s = point(p);
@@ -239,9 +235,7 @@ impl Reference {
             }
             Reference::Joints(q) => TaskReference::joints(q),
             Reference::Joint(j) => {
-                if let Some((segment, _)) = progress {
-                    j.set_progress(Some(segment));
-                }
+                j.set_progress(progress.map(|(segment, _)| segment));
                 j.advance_to(model, t)?;
                 TaskReference::Joints {
                     q: j.q().as_slice(),
