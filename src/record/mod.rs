@@ -17,7 +17,8 @@ pub use limit_figures::LimitFigures;
 pub use plot::{plot_compare, plot_run, plot_sweep, PlotError, SweepPanel, SweepSeries};
 pub use safety::{safety_markdown, Exceeded, ObstacleSafety, SafetyLimits, SafetyMonitor};
 pub use summary::{
-    joint_dynamics_line, summary_table, ObstacleClearance, Summary, SummaryBuilder, SELF_PAIRS,
+    joint_dynamics_line, summary_table, ObstacleClearance, SeparationFigures, Summary,
+    SummaryBuilder, SELF_PAIRS,
 };
 pub use trace::{
     ClearanceSegment, Event, EventKind, LimitStatus, Measured, Snapshot, StepRecord, TaskStatus,

@@ -18,6 +18,7 @@ mod loaded;
 mod models;
 mod obstacle_specs;
 mod options;
+mod outcome;
 mod path;
 mod proximity;
 mod references;
@@ -29,6 +30,8 @@ mod schema;
 mod sensing_check;
 mod setup;
 mod sink;
+mod speed_separation;
+mod ssm_stage;
 mod stack_events;
 mod stack_stage;
 mod start_band;
@@ -45,17 +48,19 @@ pub use obstacle_specs::{
     obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
 };
 pub use options::RunOptions;
+pub use outcome::RunOutcome;
 pub use path::{Keyframe, KeyframePath};
 pub use proximity::proximity_columns;
 pub use run::{run, run_with};
 pub use run_error::{Cause, RunError};
-pub use runner::{RunOutcome, Runner};
+pub use runner::Runner;
 pub use schema::{
     ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection, PointSpec,
     RecordingSection, RobotSection, SceneFile,
 };
 pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};
+pub use speed_separation::{SpeedSeparationSection, SSM_COLUMNS};
 pub use stack_events::{StackChange, StackEvent};
 pub use stack_stage::stack_columns;
 pub use summary_shape::summary_shape;

@@ -5,8 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::loaded::Scene;
 use super::options::RunOptions;
+use super::outcome::RunOutcome;
 use super::run_error::RunError;
-use super::runner::{RunOutcome, Runner};
+use super::runner::Runner;
 use super::sink::RunSink;
 
 /// Runs `scene` for `duration` seconds (the scene's own when `None`), keeping the whole
