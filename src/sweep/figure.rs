@@ -128,7 +128,9 @@ fn per_clearance(
 
 /// The link–obstacle entries of [`Summary::avoidance`] (the link–link one left out).
 fn obstacles(s: &Summary) -> impl Iterator<Item = &crate::record::ObstacleClearance> {
-    s.avoidance.iter().filter(|c| c.obstacle != crate::record::SELF_PAIRS)
+    s.avoidance
+        .iter()
+        .filter(|c| c.obstacle != crate::record::SELF_PAIRS)
 }
 
 fn self_clearance(
@@ -137,7 +139,10 @@ fn self_clearance(
     name: &str,
     f: fn(&crate::record::ObstacleClearance) -> f64,
 ) {
-    let pairs = s.avoidance.iter().filter(|c| c.obstacle == crate::record::SELF_PAIRS);
+    let pairs = s
+        .avoidance
+        .iter()
+        .filter(|c| c.obstacle == crate::record::SELF_PAIRS);
     for c in pairs {
         one(out, name, f(c));
     }
