@@ -47,12 +47,12 @@
 use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::kind::{Evaluation, Kind, Placement, Rows, Shape};
+use super::self_pairs::self_collision_pairs;
 use crate::control::config::{ImpedanceVariant, TaskKind};
+use crate::control::error::task_label;
 use crate::control::inverse::InverseKind;
 use crate::control::reference::ReferenceShape;
-use crate::control::error::task_label;
 use crate::control::ControlError;
-use super::self_pairs::self_collision_pairs;
 use crate::dynamics::{point_bias_acceleration, point_jacobian, point_velocity, Data};
 use crate::model::{LinkPoint, RobotModel};
 
@@ -334,11 +334,14 @@ impl AvoidanceData {
     }
 }
 
-
 impl Kind for Avoidance {
     type Data = Box<AvoidanceData>;
 
-    fn build(model: &RobotModel, index: usize, cfg: &TaskKind) -> Option<Result<Self, ControlError>> {
+    fn build(
+        model: &RobotModel,
+        index: usize,
+        cfg: &TaskKind,
+    ) -> Option<Result<Self, ControlError>> {
         let TaskKind::Avoidance {
             links,
             obstacles,
@@ -355,17 +358,17 @@ impl Kind for Avoidance {
         };
         let damping = damping.unwrap_or(DEFAULT_AVOIDANCE_DAMPING);
         let gains = [*activation, *safety, *kp, *kd, damping];
-        let pairs = match (*self_collision, pairs.is_empty()) {
-            (true, false) => {
-                return Some(Err(ControlError::Field {
+        let pairs =
+            match (*self_collision, pairs.is_empty()) {
+                (true, false) => return Some(Err(ControlError::Field {
                     field: format!("tasks[{index}].pairs"),
-                    message: "give self_collision = true (every pair that can meet) or pairs, not both"
-                        .into(),
-                }))
-            }
-            (true, true) => SelfPairs::Reachable,
-            (false, _) => SelfPairs::Listed(pairs),
-        };
+                    message:
+                        "give self_collision = true (every pair that can meet) or pairs, not both"
+                            .into(),
+                })),
+                (true, true) => SelfPairs::Reachable,
+                (false, _) => SelfPairs::Listed(pairs),
+            };
         Some(Self::new(model, index, links, obstacles, pairs, gains))
     }
 
@@ -398,9 +401,8 @@ impl Kind for Avoidance {
                 task_label(k)
             )));
         }
-        let projected = |s: &Shape| {
-            matches!(s, Shape::Impedance(v) if *v != ImpedanceVariant::Eq41)
-        };
+        let projected =
+            |s: &Shape| matches!(s, Shape::Impedance(v) if *v != ImpedanceVariant::Eq41);
         match at.shapes[k + 1..].iter().position(|s| !projected(s)) {
             Some(i) => Err(ControlError::BadTaskOrder {
                 task: k + 1 + i,
@@ -460,6 +462,13 @@ fn evaluate_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut E
         ad.distance_rate[i] = rate;
         rows.command[i] = av.kp * (av.safety - g.distance).max(0.0) - av.kd * rate.min(0.0);
     }
+    evaluate_self_pairs(av, ad, rows, ev);
+}
+
+/// The link–link rows, after the obstacle rows: each the difference of the two closest
+/// points' rows (the soft minimum on both sides).
+fn evaluate_self_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut Evaluation) {
+    let (model, data, j6) = (ev.model, ev.data, &mut *ev.j6);
     let first = av.obstacle_pairs();
     for (r, &(a, b)) in av.self_pairs.iter().enumerate() {
         let i = first + r;
@@ -486,7 +495,8 @@ fn evaluate_pairs(av: &Avoidance, ad: &mut AvoidanceData, rows: Rows, ev: &mut E
                 rows.j[(i, col)] += sign * project(j6, col, &n, &c);
             }
             let bias = point_bias_acceleration(data, &point);
-            rows.bias[i] += sign * (n.dot(&bias.fixed_rows::<3>(0)) + c.dot(&bias.fixed_rows::<3>(3)));
+            rows.bias[i] +=
+                sign * (n.dot(&bias.fixed_rows::<3>(0)) + c.dot(&bias.fixed_rows::<3>(3)));
             let v = point_velocity(data, &point);
             rate += sign * (n.dot(&v.fixed_rows::<3>(0)) + c.dot(&v.fixed_rows::<3>(3)));
         }
