@@ -52,7 +52,7 @@ use nullspace::sim::{
 
 #[path = "common/cases.rs"]
 mod cases;
-use cases::{case1, case2, lwr, q0, task, PERIOD};
+use cases::{case1, case2, lwr, q0, PERIOD};
 
 /// A random near-bound state (joints near their bounds and moving towards them, as in
 /// `worst_case`) where the bounds can be met, bind, and scale a task.

@@ -215,8 +215,7 @@ impl NearestFeasible {
         }
         self.z.copy_from(&self.np);
         let z = &mut self.z.as_mut_slice()[..n];
-        for j in 0..q {
-            let rj = r[j];
+        for (j, &rj) in r[..q].iter().enumerate() {
             let normal = &self.normals.as_slice()[j * ld..j * ld + n];
             for (zk, a) in z.iter_mut().zip(normal) {
                 *zk -= rj * a;
