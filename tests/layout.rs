@@ -477,7 +477,7 @@ const WIDE_LEFT: &[&str] = &[];
 /// The run loop's stepper and the engine's world stay short: each file at most 400 lines.
 #[test]
 fn runner_and_sim_world_are_short() {
-    for f in ["src/scene/runner.rs", "src/sim/world.rs"] {
+    for f in ["src/scene/runner/mod.rs", "src/sim/world.rs"] {
         let lines = read(f).lines().count();
         assert!(lines <= 400, "{f}: {lines} lines");
     }
