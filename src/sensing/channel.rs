@@ -1,7 +1,8 @@
 //! One measured signal: bias and white noise, quantization, first-order low-pass, delay.
 
 use nalgebra::DVector;
-use rand::Rng;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use super::DelayLine;
@@ -47,7 +48,9 @@ impl ChannelSpec {
 /// ```
 ///
 /// The low-pass is the exact discretisation of `τ_f ḟ = v − f`, `τ_f = 1/(2π f_c)`, for `v`
-/// held over each step.
+/// held over each step. Entry `i` draws its noise `w_k` from its own ChaCha8 stream,
+/// [`noise_stream`]`(seed, name, i)`: a channel's noise does not depend on any other channel's
+/// or joint's settings.
 #[derive(Clone, Debug)]
 pub struct Channel {
     /// Bias `b` (n).
@@ -64,11 +67,49 @@ pub struct Channel {
     started: bool,
     /// The delay of the filtered signal.
     delay: DelayLine,
+    /// One noise generator per entry (n).
+    rngs: Vec<ChaCha8Rng>,
+}
+
+/// The ChaCha8 stream number of entry `joint` (0-based) of the channel `name`: the 64-bit
+/// FNV-1a hash of the name's bytes followed by the joint index (8 bytes, little-endian).
+/// Stable across runs, platforms and builds.
+///
+/// ```
+/// use nullspace::sensing::stream_id;
+///
+/// assert_eq!(stream_id("q", 0), stream_id("q", 0));
+/// assert_ne!(stream_id("q", 0), stream_id("q", 1));
+/// assert_ne!(stream_id("q", 0), stream_id("qd", 0));
+/// ```
+pub fn stream_id(name: &str, joint: usize) -> u64 {
+    const OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+    const PRIME: u64 = 0x0000_0100_0000_01b3;
+    let bytes = name.bytes().chain((joint as u64).to_le_bytes());
+    bytes.fold(OFFSET, |h, b| (h ^ u64::from(b)).wrapping_mul(PRIME))
+}
+
+/// The noise generator of entry `joint` of channel `name` under the scene's `seed`: ChaCha8
+/// keyed by `seed` (`seed_from_u64`), on stream [`stream_id`]`(name, joint)`.
+///
+/// ```
+/// use rand::Rng;
+/// use nullspace::sensing::noise_stream;
+///
+/// let (mut a, mut b) = (noise_stream(7, "q", 2), noise_stream(7, "q", 2));
+/// assert_eq!(a.random::<u64>(), b.random::<u64>());
+/// assert_ne!(noise_stream(7, "q", 2).random::<u64>(), noise_stream(7, "qd", 2).random::<u64>());
+/// ```
+pub fn noise_stream(seed: u64, name: &str, joint: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(stream_id(name, joint));
+    rng
 }
 
 impl Channel {
-    /// The channel of `spec` at control step `dt` (s).
-    pub fn new(spec: &ChannelSpec, dt: f64) -> Self {
+    /// The channel `name` (its noise streams, [`noise_stream`]) of `spec` at control step
+    /// `dt` (s), noise seeded by `seed`.
+    pub fn new(spec: &ChannelSpec, dt: f64, seed: u64, name: &str) -> Self {
         let n = spec.sigma.len();
         let alpha = if spec.cutoff > 0.0 {
             1.0 - (-2.0 * std::f64::consts::PI * spec.cutoff * dt).exp()
@@ -83,6 +124,7 @@ impl Channel {
             filtered: DVector::zeros(n),
             started: false,
             delay: DelayLine::new(n, spec.delay),
+            rngs: (0..n).map(|i| noise_stream(seed, name, i)).collect(),
         }
     }
 
@@ -91,9 +133,14 @@ impl Channel {
         self.alpha
     }
 
-    /// Measures the true value `x` (n) into `y` (n), drawing the noise from `rng` (one draw
-    /// per entry with `σ_i > 0`, in entry order).
-    pub fn measure(&mut self, x: &DVector<f64>, rng: &mut impl Rng, y: &mut DVector<f64>) {
+    /// The filtered value `f_k` of the last measurement, before the delay (n).
+    pub fn undelayed(&self) -> &DVector<f64> {
+        &self.filtered
+    }
+
+    /// Measures the true value `x` (n) into `y` (n), each entry with `σ_i > 0` drawing one
+    /// value from its own stream.
+    pub fn measure(&mut self, x: &DVector<f64>, y: &mut DVector<f64>) {
         for i in 0..self.sigma.len() {
             // Each stage only when configured: an exact channel copies `x` bit for bit
             // (`x + 0.0` would turn −0 into +0; `f + 1·(u − f)` is not always `u`).
@@ -102,7 +149,7 @@ impl Channel {
                 u += self.bias[i];
             }
             if self.sigma[i] > 0.0 {
-                let w: f64 = rng.sample(StandardNormal);
+                let w: f64 = self.rngs[i].sample(StandardNormal);
                 u += self.sigma[i] * w;
             }
             if self.quantum > 0.0 {
@@ -123,20 +170,18 @@ impl Channel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
 
-    fn rng() -> ChaCha8Rng {
-        ChaCha8Rng::seed_from_u64(7)
+    fn channel(spec: &ChannelSpec, dt: f64) -> Channel {
+        Channel::new(spec, dt, 7, "x")
     }
 
     #[test]
     fn an_exact_channel_passes_the_value_through_bit_for_bit() {
-        let mut c = Channel::new(&ChannelSpec::exact(3), 1e-3);
+        let mut c = channel(&ChannelSpec::exact(3), 1e-3);
         let mut y = DVector::zeros(3);
         for x in [vec![0.1, -2.5e-7, 3.0], vec![-0.0, 1e300, -7.25]] {
             let x = DVector::from_vec(x);
-            c.measure(&x, &mut rng(), &mut y);
+            c.measure(&x, &mut y);
             let bits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&y), bits(&x));
         }
@@ -147,9 +192,9 @@ mod tests {
         let mut spec = ChannelSpec::exact(2);
         spec.bias = DVector::from_vec(vec![0.5, -0.25]);
         spec.quantum = 0.1;
-        let mut c = Channel::new(&spec, 1e-3);
+        let mut c = channel(&spec, 1e-3);
         let mut y = DVector::zeros(2);
-        c.measure(&DVector::from_vec(vec![1.04, 1.0]), &mut rng(), &mut y);
+        c.measure(&DVector::from_vec(vec![1.04, 1.0]), &mut y);
         assert!(
             (y[0] - 1.5).abs() < 1e-12 && (y[1] - 0.8).abs() < 1e-12,
             "{y}"
@@ -163,14 +208,14 @@ mod tests {
         let mut spec = ChannelSpec::exact(1);
         spec.cutoff = 10.0;
         let dt = 1e-3;
-        let mut c = Channel::new(&spec, dt);
+        let mut c = channel(&spec, dt);
         let tau_f = 1.0 / (2.0 * std::f64::consts::PI * 10.0);
         assert!((c.alpha() - (1.0 - (-dt / tau_f).exp())).abs() < 1e-15);
         let mut y = DVector::zeros(1);
-        c.measure(&DVector::zeros(1), &mut rng(), &mut y);
+        c.measure(&DVector::zeros(1), &mut y);
         let k = (tau_f / dt).round() as i32;
         for _ in 0..k {
-            c.measure(&DVector::from_element(1, 1.0), &mut rng(), &mut y);
+            c.measure(&DVector::from_element(1, 1.0), &mut y);
         }
         let expect = 1.0 - (1.0 - c.alpha()).powi(k);
         assert!((y[0] - expect).abs() < 1e-12);

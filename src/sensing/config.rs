@@ -16,6 +16,7 @@ use crate::gain::{Gain, GainError, GainSign};
 /// q_counts = 2097152   # encoder counts per revolution (2^21)
 /// qd_sigma = 2e-3      # rad/s
 /// qd_cutoff = 100      # Hz, first-order low-pass on q̇
+/// qd_source = "independent"  # or "encoder": q̇ from the difference of the measured q
 /// tau_sigma = 0.2      # N·m, joint-torque sensor noise (tau_msr.source = "ideal")
 /// tau_bias = 0.1       # N·m
 /// tau_cutoff = 200     # Hz
@@ -25,7 +26,8 @@ use crate::gain::{Gain, GainError, GainSign};
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SensorConfig {
-    /// Seed of the noise generator (ChaCha8); default 0.
+    /// Seed of the noise generators (ChaCha8, one stream per channel and joint:
+    /// [`noise_stream`](super::noise_stream)); default 0.
     #[serde(default)]
     pub seed: u64,
     /// White-noise standard deviation on `q` (rad, ≥ 0).
@@ -43,9 +45,13 @@ pub struct SensorConfig {
     /// Encoder counts per revolution: `q` is read in steps of `2π / q_counts`; 0: exact.
     #[serde(default)]
     pub q_counts: u64,
-    /// Cut-off frequency (Hz) of the first-order low-pass on `q̇`; 0: none.
+    /// Cut-off frequency (Hz) of the first-order low-pass on `q̇` (whatever its source); 0:
+    /// none.
     #[serde(default)]
     pub qd_cutoff: f64,
+    /// Where `q̇` comes from: its own sensor (default) or the encoder's position readings.
+    #[serde(default)]
+    pub qd_source: QdSource,
     /// Cut-off frequency (Hz) of the first-order low-pass on `τ_msr`; 0: none.
     #[serde(default)]
     pub tau_cutoff: f64,
@@ -56,6 +62,21 @@ pub struct SensorConfig {
     /// `τ` of `tau_delay` steps before.
     #[serde(default)]
     pub tau_delay: usize,
+}
+
+/// `sensing.qd_source`: what the measured `q̇` is made from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum QdSource {
+    /// `"independent"`: the true `q̇` with its own bias and noise (`qd_bias`, `qd_sigma`),
+    /// low-passed and delayed.
+    #[default]
+    Independent,
+    /// `"encoder"`: the backward difference of the `q` channel's reading (quantized by
+    /// `q_counts`, with `q`'s bias and noise) before its delay, `v_k = (q̃_k − q̃_{k−1})/dt`,
+    /// then the `q̇` channel's low-pass (`qd_cutoff`) and delay. `qd_sigma` and `qd_bias`
+    /// are refused (the velocity's errors are the encoder's).
+    Encoder,
 }
 
 /// A `[sensing]` value that cannot be used, naming its field (below `sensing.`).
@@ -123,6 +144,15 @@ impl SensorConfig {
             cutoff: 0.0,
             delay: self.delay,
         };
+        if self.qd_source == QdSource::Encoder {
+            for (field, value) in [("qd_sigma", &self.qd_sigma), ("qd_bias", &self.qd_bias)] {
+                if value.is_some() {
+                    let why = "not with qd_source = \"encoder\" (q̇ is the difference of the \
+                               measured q: its errors are q's)";
+                    return Err(error(field, why));
+                }
+            }
+        }
         let qd = ChannelSpec {
             bias: per_joint(&self.qd_bias, "qd_bias", n, GainSign::Any)?,
             sigma: per_joint(&self.qd_sigma, "qd_sigma", n, nonneg)?,
@@ -143,7 +173,14 @@ impl SensorConfig {
     /// The sensors of `n` joints at control step `dt` (s), validated, preallocated.
     pub fn build(&self, n: usize, dt: f64) -> Result<Sensors, SensingError> {
         let [q, qd, tau] = self.channels(n)?;
-        Ok(Sensors::new(self.seed, [&q, &qd, &tau], self.tau_delay, dt))
+        let channels = [&q, &qd, &tau];
+        Ok(Sensors::new(
+            self.seed,
+            channels,
+            self.qd_source,
+            self.tau_delay,
+            dt,
+        ))
     }
 }
 
@@ -176,5 +213,10 @@ mod tests {
         let e = parse("qd_cutoff = -1.0").channels(2).unwrap_err();
         assert_eq!(e.field, "qd_cutoff");
         assert!(toml::from_str::<SensorConfig>("q_noise = 1").is_err());
+        let e = parse("qd_source = \"encoder\"\nqd_bias = 0.1")
+            .channels(2)
+            .unwrap_err();
+        assert_eq!(e.field, "qd_bias");
+        assert!(toml::from_str::<SensorConfig>("qd_source = \"tacho\"").is_err());
     }
 }
