@@ -144,8 +144,9 @@ impl MomentumObserver {
         Ok(())
     }
 
-    /// One step: `q`, `q̇` sampled now, `tau` the torque applied over the step that ends now
-    /// (zero-order hold), `dt` the step length. Returns `r ≈ τ_ext` (n, Eq. (11) sign).
+    /// One step: `q`, `q̇` sampled now, `tau` the joint torque over the step that ends now
+    /// (zero-order hold; a scene run gives the commanded one, so the actuators' clamp and
+    /// delay enter the residual as external torque), `dt` the step length. Returns `r ≈ τ_ext` (n, Eq. (11) sign).
     /// Allocation-free.
     pub fn update(
         &mut self,

@@ -42,7 +42,8 @@ pub struct StepRecord<'a> {
     pub contact_force: Vector3<f64>,
     /// Whether any contact is active.
     pub contact_active: bool,
-    /// What the controller measured of `q`, `q̇` (imperfect sensing); `None` without sensing.
+    /// What the controller measured of `q`, `q̇` and the torque it commanded (a run with
+    /// `[sensing]` or an observer); `None` otherwise.
     pub measured: Option<Measured<'a>>,
     /// Values of the trace's extra columns ([`Trace::with_extra`]; empty for none): the
     /// avoidance task's distances and activations when a scene has one.
@@ -63,13 +64,17 @@ pub struct LimitStatus<'a> {
     pub scales: &'a [f64],
 }
 
-/// The joint state as the controller measured it (the sensors of `[sensing]`).
+/// The joint state as the controller measured it (the sensors of `[sensing]`) and the torque
+/// it commanded.
 #[derive(Clone, Copy, Debug)]
 pub struct Measured<'a> {
     /// Measured joint positions (n, rad).
     pub q: &'a DVector<f64>,
     /// Measured joint velocities (n, rad/s).
     pub qd: &'a DVector<f64>,
+    /// The controller's torque `τ_k` (n, N·m), before the torque delay and the actuator's
+    /// clamp (the `tau` columns are the applied torque): what the observer is given.
+    pub tau_cmd: &'a DVector<f64>,
 }
 
 /// What happened, as a text log entry.
@@ -163,7 +168,8 @@ pub struct Trace {
     tasks: usize,
     /// Whether the rows hold `limits_active`, `task{k}_scale` after the standard columns.
     limits: bool,
-    /// Whether the rows hold the measured `q_meas1..n, qd_meas1..n` (before the extra columns).
+    /// Whether the rows hold the measured `q_meas1..n, qd_meas1..n` and the commanded
+    /// `tau_cmd1..n` (before the extra columns).
     measured: bool,
     /// Number of extra columns at the end of each row.
     extra: usize,
@@ -215,9 +221,9 @@ impl Trace {
         }
     }
 
-    /// This layout with the measured state in each row: `q_meas1..n`, `qd_meas1..n` after the
-    /// standard columns, before the extra ones (the columns of a run with `[sensing]`; room
-    /// kept for as many rows).
+    /// This layout with the measured state and the commanded torque in each row: `q_meas1..n`,
+    /// `qd_meas1..n`, `tau_cmd1..n` after the standard columns, before the extra ones (the
+    /// columns of a run with `[sensing]` or an observer; room kept for as many rows).
     pub fn with_measured(mut self) -> Self {
         if self.measured {
             return self;
@@ -225,7 +231,7 @@ impl Trace {
         let rows = self.capacity();
         self.measured = true;
         let at = self.columns.len() - self.extra;
-        let names: Vec<String> = ["q_meas", "qd_meas"]
+        let names: Vec<String> = ["q_meas", "qd_meas", "tau_cmd"]
             .iter()
             .flat_map(|group| (1..=self.n).map(move |i| format!("{group}{i}")))
             .collect();
@@ -358,8 +364,9 @@ impl Trace {
                 Some(m) => {
                     v.extend(m.q.iter().take(self.n));
                     v.extend(m.qd.iter().take(self.n));
+                    v.extend(m.tau_cmd.iter().take(self.n));
                 }
-                None => v.extend(std::iter::repeat_n(f64::NAN, 2 * self.n)),
+                None => v.extend(std::iter::repeat_n(f64::NAN, 3 * self.n)),
             }
         }
         v.extend((0..self.extra).map(|i| s.extra.get(i).copied().unwrap_or(f64::NAN)));

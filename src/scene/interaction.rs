@@ -20,8 +20,9 @@ pub(super) type MsrInput<'a> = (
 
 /// `τ_msr` of step `k` into `torques`: zero, the true `τ_ext` of step `k−1` (ideal sensor,
 /// through the joint-torque sensor of `[sensing]` when there is one), or the observer's
-/// residual after its update with the torque of step `k−1` at the measured `q_k, q̇_k`
-/// (`q`, `qd`: the true state).
+/// residual after its update with the torque commanded at step `k−1` (the controller's
+/// `τ_{k−1}`, before the torque delay and the actuator's clamp: what a real observer knows)
+/// at the measured `q_k, q̇_k` (`q`, `qd`: the true state).
 pub(super) fn measure_tau_msr(
     (source, sensing, observer): MsrInput<'_>,
     torques: &mut Torques,
@@ -64,7 +65,9 @@ pub(super) struct Torques {
     pub(super) tau_ext_prev: DVector<f64>,
     /// What the controller is given as `τ_msr` this step.
     pub(super) tau_msr: DVector<f64>,
-    /// The torque the engine applied at the last step, for the observer.
+    /// The torque the controller commanded at the last step (before the torque delay and
+    /// the clamp), for the observer: a delay or a saturation appears to it as external
+    /// torque, as on a real robot.
     pub(super) tau_prev: DVector<f64>,
 }
 
@@ -81,12 +84,13 @@ impl Torques {
 }
 
 /// The true interaction of the step just taken under `model`: `τ_ext` (kept in
-/// `tau_ext_prev` for the ideal sensor of the next step, with the applied torque in
-/// `tau_prev` for the observer); returns the contact force.
+/// `tau_ext_prev` for the ideal sensor of the next step, with the controller's `commanded`
+/// torque of the step in `tau_prev` for the observer); returns the contact force.
 pub(super) fn true_interaction(
     sim: &mut SimWorld,
     model: ContactModel,
     torques: &mut Torques,
+    commanded: &DVector<f64>,
 ) -> Contact {
     let tau_ext = &mut torques.tau_ext;
     let contact = match model {
@@ -114,6 +118,6 @@ pub(super) fn true_interaction(
         }
     };
     torques.tau_ext_prev.copy_from(&torques.tau_ext);
-    torques.tau_prev.copy_from(sim.applied_torques());
+    torques.tau_prev.copy_from(commanded);
     contact
 }

@@ -86,16 +86,23 @@ impl Scene {
 
     /// The columns of this scene's trace and CSV, with room for `steps` rows: the bounds'
     /// `limits_active`, `task{k}_scale` with `[controller.limits]`, the measured `q_meas`,
-    /// `qd_meas` when the scene has `[sensing]`, then the [`Scene::extra_columns`] (an
-    /// avoidance task's distances).
+    /// `qd_meas` and the commanded `tau_cmd` when [`Scene::has_measured`], then the
+    /// [`Scene::extra_columns`] (an avoidance task's distances).
     pub fn trace_layout(&self, steps: usize) -> crate::record::Trace {
         let (n, l) = (self.model.nv(), self.controller.tasks.len());
         let t = crate::record::Trace::with_limits(n, l, steps, self.limits.is_some())
             .with_extra(&self.extra_columns);
-        match self.file.sensing.is_some() {
+        match self.has_measured() {
             true => t.with_measured(),
             false => t,
         }
+    }
+
+    /// Whether the trace records what the controller measured and commanded (`q_meas`,
+    /// `qd_meas`, `tau_cmd`): a scene with `[sensing]`, or whose `τ_msr` comes from the
+    /// observer (which is given the commanded torque, not the applied one).
+    pub fn has_measured(&self) -> bool {
+        self.file.sensing.is_some() || self.file.tau_msr.source == super::schema::MsrSource::Observer
     }
 
     /// Each task's label: its name, or `task k` (1-based) for an unnamed one.

@@ -39,7 +39,7 @@ pub fn run_spec<'a>(
         scene_text: &scene.text,
         obstacles,
         tasks: scene.controller.tasks.len(),
-        measured: scene.file.sensing.is_some(),
+        measured: scene.has_measured(),
         extra_columns: &scene.extra_columns,
         limits: scene.limits.is_some(),
         snapshots: (duration * scene.file.recording.rate_3d).ceil() as usize + 1,

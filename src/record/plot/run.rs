@@ -20,7 +20,8 @@ use crate::record::Trace;
 /// - `contact_force.png`: norm of the total contact force (N);
 /// - `singular_values.png`: smallest singular value `σ_k` of each projected Jacobian (log
 ///   scale) and the damping `λ_k` used, Eq. (31);
-/// - `measurement_errors.png` (a run with `[sensing]` only): `q_meas − q` (mrad) and
+/// - `measurement_errors.png` (a run with `[sensing]` or an observer; zero without
+///   `[sensing]`): `q_meas − q` (mrad) and
 ///   `q̇_meas − q̇` (rad/s) per joint.
 ///
 /// Intervals with an active contact are shaded in every figure. `title` (e.g. the scene

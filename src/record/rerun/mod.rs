@@ -161,8 +161,9 @@ pub struct RunSpec<'a> {
     pub obstacles: &'a [Obstacle],
     /// Number of tasks in the trace (as in `Trace::new`).
     pub tasks: usize,
-    /// Whether the trace holds the measured state (`Trace::with_measured`: a run with
-    /// `[sensing]`), recorded as `plots/q_meas/i`, `plots/qd_meas/i`.
+    /// Whether the trace holds the measured state and the commanded torque
+    /// (`Trace::with_measured`: a run with `[sensing]` or an observer), recorded as
+    /// `plots/q_meas/i`, `plots/qd_meas/i`, `plots/tau_cmd/i`.
     pub measured: bool,
     /// The trace's extra columns (as in `Trace::with_extra`; empty for none).
     pub extra_columns: &'a [String],

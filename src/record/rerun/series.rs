@@ -13,7 +13,7 @@ use crate::record::Trace;
 /// Entity path (without the run prefix) of a trace column, `None` for `t`.
 ///
 /// `q3 → plots/q/3`, `qd3 → plots/qd/3`, `tau3 → plots/tau/3`, `tau_ext3 → plots/tau_ext/3`,
-/// `tau_msr3 → plots/tau_msr/3`, `q_meas3 → plots/q_meas/3`, `qd_meas3 → plots/qd_meas/3`, `ee_x → plots/ee/x`, `ee_xd → plots/ee_d/x`,
+/// `tau_msr3 → plots/tau_msr/3`, `tau_cmd3 → plots/tau_cmd/3`, `q_meas3 → plots/q_meas/3`, `qd_meas3 → plots/qd_meas/3`, `ee_x → plots/ee/x`, `ee_xd → plots/ee_d/x`,
 /// `ori_eta → plots/ori_err/eta`, `ori_eps1 → plots/ori_err/eps1`, `task2_err →
 /// plots/task_err/2` (also `sigma`, `lambda`), `contact_fx → plots/contact_force/x`,
 /// `contact_active → plots/contact_active`, `dist_forearm → plots/distance/forearm`,
@@ -28,7 +28,9 @@ pub fn series_path(column: &str) -> Option<String> {
             .filter(|i| !i.is_empty() && i.bytes().all(|b| b.is_ascii_digit()))
             .map(|i| format!("plots/{group}/{i}"))
     };
-    if let Some(p) = ["tau_ext", "tau_msr", "tau", "qd_meas", "q_meas", "qd", "q"]
+    if let Some(p) = [
+        "tau_ext", "tau_msr", "tau_cmd", "tau", "qd_meas", "q_meas", "qd", "q",
+    ]
         .iter()
         .find_map(|g| indexed(g))
     {

@@ -2,7 +2,8 @@
 //! (the order of a step: [`Runner::step`]). With `[sensing]` ([`crate::sensing`]) the
 //! controller and the observer get the measured `q_k, q̇_k` (and `τ_msr` through the
 //! joint-torque sensor), the engine the torque of `tau_delay` steps before; the record keeps
-//! the true state and adds the measured one. With a model error the controller and the
+//! the true state and adds the measured one. The observer is given the commanded torque (the
+//! controller's, before the delay and the clamp), never the applied one. With a model error the controller and the
 //! observer compute with [`Scene::control_model`], the engine with [`Scene::model`].
 
 use std::time::Instant;
@@ -155,7 +156,7 @@ impl<'s> Runner<'s> {
 
     /// Step `k` at `t_k = k·dt`, as a list of named stages: read `q_k, q̇_k` from the engine
     /// and measure them (`[sensing]`); `τ_msr` (the ideal sensor's is the true `τ_ext` of
-    /// step `k−1`, the observer is updated with the torque of step `k−1`); the distances,
+    /// step `k−1`, the observer is updated with the torque commanded at step `k−1`); the distances,
     /// the obstacle drivers and the references at `t_k`; the controller's `τ_k`; the engine
     /// applies it (clamped) and steps; the true interaction of that step; the trace row;
     /// the events; the 3-D snapshot at the recording rate. An error is why the run stops at `t_k`; the step may be called
@@ -196,6 +197,7 @@ impl<'s> Runner<'s> {
             &mut self.sim,
             self.scene.file.contact.model,
             &mut self.torques,
+            &self.controller.output().tau,
         );
         self.watch_self_contact(t, sink);
         self.record_row(t, ee_d, &contact, sink);
@@ -360,9 +362,10 @@ impl<'s> Runner<'s> {
             tasks: &self.rec.statuses,
             contact_force: contact.force,
             contact_active: contact.active,
-            measured: self.sensing.as_ref().map(|(s, _)| Measured {
-                q: s.q(),
-                qd: s.qd(),
+            measured: self.scene.has_measured().then(|| {
+                let (q, qd) = measured(&self.sensing, &self.q, &self.qd);
+                let tau_cmd = &self.controller.output().tau;
+                Measured { q, qd, tau_cmd }
             }),
             extra: extra_row(&self.stack, &self.proximity, &mut self.ssm),
             limits: self.controller.limit_report().map(|r| LimitStatus {
