@@ -40,7 +40,11 @@ fn zero_sensing_settings_change_nothing() {
     let zero = simulate(&scene("case2_engine_msr", &["sensing.seed=5"]), 0.3);
     assert!(!plain.columns().iter().any(|c| c.contains("meas")));
     assert_eq!(&zero.columns()[..plain.width()], plain.columns());
-    assert_eq!(zero.width(), plain.width() + 14, "q_meas1..7, qd_meas1..7");
+    assert_eq!(
+        zero.width(),
+        plain.width() + 21,
+        "q_meas1..7, qd_meas1..7, tau_cmd1..7"
+    );
     for c in plain.columns() {
         assert_eq!(bits(&zero, c), bits(&plain, c), "column {c}");
     }
@@ -52,6 +56,11 @@ fn zero_sensing_settings_change_nothing() {
         assert_eq!(
             bits(&zero, &format!("qd_meas{i}")),
             bits(&plain, &format!("qd{i}"))
+        );
+        assert_eq!(
+            bits(&zero, &format!("tau_cmd{i}")),
+            bits(&plain, &format!("tau{i}")),
+            "nothing clamped, no delay: the commanded torque is the applied one"
         );
     }
 }
@@ -144,6 +153,140 @@ fn the_delay_shifts_the_measurement_by_exactly_its_steps() {
     for k in 0..10 {
         sensors.delay_torque(&tau(k));
         assert_eq!(sensors.torque(), &tau(k.saturating_sub(3)), "k = {k}");
+    }
+}
+
+/// `steps` measurements of the constant true `q`, `q̇`, `τ_ext` (3 joints) by the sensors of
+/// `text`: each channel's readings, step by step.
+fn readings(text: &str, steps: usize) -> [Vec<DVector<f64>>; 3] {
+    let mut sensors = toml::from_str::<SensorConfig>(text)
+        .unwrap()
+        .build(3, 1e-3)
+        .unwrap();
+    let q = DVector::from_vec(vec![0.3, -1.2, 2.0]);
+    let (qd, tau) = (DVector::from_vec(vec![0.5, 0.0, -0.5]), DVector::zeros(3));
+    let mut out = [Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..steps {
+        sensors.measure_state(&q, &qd);
+        sensors.measure_tau(&tau);
+        out[0].push(sensors.q().clone());
+        out[1].push(sensors.qd().clone());
+        out[2].push(sensors.tau_msr().clone());
+    }
+    out
+}
+
+/// One noise stream per channel and joint: changing `q_sigma` (here from one σ for every
+/// joint to another σ on joint 1, none on joint 2) leaves the `q̇` and `τ_msr` noise
+/// sequences identical bit for bit, and joint 3's `q` noise too (its σ is unchanged); the
+/// changed joints' `q` noise changes.
+#[test]
+fn changing_q_sigma_leaves_the_other_noise_sequences_identical() {
+    let rest = "seed = 4\nqd_sigma = 0.01\ntau_sigma = [0.5, 0.1, 2.0]";
+    let a = readings(&format!("{rest}\nq_sigma = 1e-4"), 500);
+    let b = readings(&format!("{rest}\nq_sigma = [3e-4, 0.0, 1e-4]"), 500);
+    let bits =
+        |v: &[DVector<f64>], i: usize| -> Vec<u64> { v.iter().map(|x| x[i].to_bits()).collect() };
+    for i in 0..3 {
+        assert_eq!(bits(&a[1], i), bits(&b[1], i), "q̇ noise of joint {}", i + 1);
+        assert_eq!(bits(&a[2], i), bits(&b[2], i), "τ noise of joint {}", i + 1);
+    }
+    assert_eq!(bits(&a[0], 2), bits(&b[0], 2), "q noise of joint 3");
+    assert_ne!(bits(&a[0], 0), bits(&b[0], 0));
+    assert!(b[0].iter().all(|q| q[1] == -1.2), "no q noise on joint 2");
+    // And the channels' streams differ from one another: q̇ and τ do not share their noise.
+    let (w_qd, w_tau): (Vec<f64>, Vec<f64>) = a[1]
+        .iter()
+        .zip(&a[2])
+        .map(|(qd, tau)| (qd[1] / 0.01, tau[1] / 0.1))
+        .unzip();
+    assert_ne!(w_qd, w_tau);
+}
+
+/// `qd_source = "encoder"`: `q̇` is the backward difference of the quantized `q`. At 2²⁰
+/// counts per turn and 1 kHz a slow ramp (2e-3 rad/s, a third of a count per step) reads as
+/// 0 or one quantum `2π/2²⁰/0.001 ≈ 6.0e-3` rad/s, averaging the true rate; with
+/// `qd_cutoff` the low-pass smooths the quantum away.
+#[test]
+fn the_encoder_velocity_shows_its_analytic_quantum() {
+    let (dt, rate) = (1e-3, 2e-3);
+    let quantum = std::f64::consts::TAU / (1u64 << 20) as f64 / dt;
+    assert!((quantum - 5.99e-3).abs() < 1e-5, "{quantum}");
+    let run = |extra: &str| -> Vec<f64> {
+        let text = format!("q_counts = 1048576\nqd_source = \"encoder\"\n{extra}");
+        let mut sensors = toml::from_str::<SensorConfig>(&text)
+            .unwrap()
+            .build(1, dt)
+            .unwrap();
+        (0..3000)
+            .map(|k| {
+                let q = DVector::from_element(1, 0.3 + rate * k as f64 * dt);
+                sensors.measure_state(&q, &DVector::from_element(1, rate));
+                sensors.qd()[0]
+            })
+            .collect()
+    };
+    let raw = run("");
+    assert_eq!(raw[0], 0.0, "no earlier reading");
+    let (mut zeros, mut quanta) = (0, 0);
+    for v in &raw[1..] {
+        if *v == 0.0 {
+            zeros += 1;
+        } else {
+            assert!((v - quantum).abs() < 1e-9 * quantum, "{v} is one quantum");
+            quanta += 1;
+        }
+    }
+    assert!(zeros > 0 && quanta > 0, "{zeros} zeros, {quanta} quanta");
+    let mean = raw[1..].iter().sum::<f64>() / (raw.len() - 1) as f64;
+    assert!(
+        (mean - rate).abs() < quantum / raw.len() as f64 * 2.0,
+        "{mean}"
+    );
+    let filtered = run("qd_cutoff = 5.0");
+    let jitter = |v: &[f64]| v.iter().map(|x| (x - rate).abs()).fold(0.0, f64::max);
+    assert!(jitter(&filtered[1000..]) < 0.2 * jitter(&raw[1000..]));
+    // q̇'s own settings are refused with the encoder.
+    let e = toml::from_str::<SensorConfig>("qd_source = \"encoder\"\nqd_sigma = 0.1")
+        .unwrap()
+        .build(1, dt)
+        .unwrap_err();
+    assert_eq!(e.field, "qd_sigma");
+}
+
+/// The observer is given the commanded torque: with `tau_delay = 2` the engine applies
+/// `τ_cmd` of two steps before (bit for bit, nothing clamps), and before the contact (an exact
+/// model, an exact state) the residual is the difference `τ_cmd − τ` through the observer's
+/// own first-order filter, `r_k = ((1 − ½K dt) r_{k−1} + K dt (τ_cmd − τ)_{k−1}) / (1 + ½K dt)`,
+/// up to the engine's departure from the model (4e-4 N·m on joint 2 in these 3 s without the
+/// delay). Given the applied torque, the residual would stay at that 4e-4 N·m while the
+/// delay's difference reaches 6e-3 N·m on joint 2.
+#[test]
+fn the_observer_sees_the_torque_delay_as_external_torque() {
+    let trace = simulate(
+        &scene("case2_engine_observer", &["sensing.tau_delay=2"]),
+        3.0,
+    );
+    let (k_o, dt) = (50.0, 1e-3);
+    for i in 1..=7 {
+        let (cmd, tau) = (
+            trace.column(&format!("tau_cmd{i}")).unwrap(),
+            trace.column(&format!("tau{i}")).unwrap(),
+        );
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&tau[2..]), bits(&cmd[..cmd.len() - 2]), "joint {i}");
+        let r = trace.column(&format!("tau_msr{i}")).unwrap();
+        let (mut expect, mut worst, mut peak) = (0.0, 0.0f64, 0.0f64);
+        for k in 1..r.len() {
+            let a = 0.5 * k_o * dt;
+            expect = ((1.0 - a) * expect + k_o * dt * (cmd[k - 1] - tau[k - 1])) / (1.0 + a);
+            worst = worst.max((r[k] - expect).abs());
+            peak = peak.max(expect.abs());
+        }
+        assert!(worst < 1e-3, "joint {i}: {worst} against {peak}");
+        if i == 2 {
+            assert!(peak > 4e-3, "joint {i}: the delay shows ({peak} N·m)");
+        }
     }
 }
 
@@ -306,8 +449,8 @@ fn bad_settings_name_their_field() {
 }
 
 /// `scene run --csv --save` of the real-sensor scene: the CSV ends with `q_meas1..7,
-/// qd_meas1..7` and the recording has their series (`plots/q_meas`, `plots/qd_meas`, one
-/// series per joint), one row per step as `plots/q`.
+/// qd_meas1..7, tau_cmd1..7` and the recording has their series (`plots/q_meas`,
+/// `plots/qd_meas`, `plots/tau_cmd`, one series per joint), one row per step as `plots/q`.
 #[test]
 fn the_csv_and_the_recording_hold_the_measured_series() {
     let dir = common::scratch("sensing");
@@ -324,15 +467,15 @@ fn the_csv_and_the_recording_hold_the_measured_series() {
     ]);
     let text = std::fs::read_to_string(&csv).unwrap();
     let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
-    let tail: Vec<String> = ["q_meas", "qd_meas"]
+    let tail: Vec<String> = ["q_meas", "qd_meas", "tau_cmd"]
         .iter()
         .flat_map(|g| (1..=7).map(move |i| format!("{g}{i}")))
         .collect();
-    assert_eq!(header[header.len() - 14..], tail[..]);
+    assert_eq!(header[header.len() - 21..], tail[..]);
     let summary = common::read_rrd(&rrd);
     let rows = |e: &str| summary["entities"][e]["rows"].as_u64().unwrap_or(0);
     assert!(rows("/plots/q") > 0);
-    for e in ["/plots/q_meas", "/plots/qd_meas"] {
+    for e in ["/plots/q_meas", "/plots/qd_meas", "/plots/tau_cmd"] {
         assert_eq!(rows(e), rows("/plots/q"), "{e}");
         let width = common::rrd::scalar_series(&rrd, e)
             .first()
@@ -341,14 +484,23 @@ fn the_csv_and_the_recording_hold_the_measured_series() {
     }
 }
 
-/// The sensors' per-step methods allocate nothing (every stage configured).
+/// The sensors' per-step methods allocate nothing (every stage configured, `q̇` measured on
+/// its own or from the encoder).
 #[test]
 fn the_sensors_allocate_nothing_per_step() {
-    let config: SensorConfig = toml::from_str(
-        "seed = 1\nq_sigma = 1e-4\nq_counts = 4096\nqd_sigma = 1e-2\nqd_cutoff = 50.0\n\
-         tau_sigma = 0.1\ntau_bias = 0.2\ntau_cutoff = 80.0\ndelay = 3\ntau_delay = 2",
-    )
-    .unwrap();
+    for source in [
+        "qd_sigma = 1e-2\nqd_source = \"independent\"",
+        "qd_source = \"encoder\"",
+    ] {
+        sensors_allocate_nothing(&format!(
+            "seed = 1\nq_sigma = 1e-4\nq_counts = 4096\n{source}\nqd_cutoff = 50.0\n\
+             tau_sigma = 0.1\ntau_bias = 0.2\ntau_cutoff = 80.0\ndelay = 3\ntau_delay = 2"
+        ));
+    }
+}
+
+fn sensors_allocate_nothing(text: &str) {
+    let config: SensorConfig = toml::from_str(text).unwrap();
     let mut sensors = config.build(7, 1e-3).unwrap();
     let (q, qd, tau) = (
         DVector::from_element(7, 0.3),

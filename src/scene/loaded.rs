@@ -102,7 +102,8 @@ impl Scene {
     /// `qd_meas`, `tau_cmd`): a scene with `[sensing]`, or whose `τ_msr` comes from the
     /// observer (which is given the commanded torque, not the applied one).
     pub fn has_measured(&self) -> bool {
-        self.file.sensing.is_some() || self.file.tau_msr.source == super::schema::MsrSource::Observer
+        self.file.sensing.is_some()
+            || self.file.tau_msr.source == super::schema::MsrSource::Observer
     }
 
     /// Each task's label: its name, or `task k` (1-based) for an unnamed one.

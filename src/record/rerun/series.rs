@@ -31,8 +31,8 @@ pub fn series_path(column: &str) -> Option<String> {
     if let Some(p) = [
         "tau_ext", "tau_msr", "tau_cmd", "tau", "qd_meas", "q_meas", "qd", "q",
     ]
-        .iter()
-        .find_map(|g| indexed(g))
+    .iter()
+    .find_map(|g| indexed(g))
     {
         return Some(p);
     }
