@@ -3,7 +3,7 @@
 use nalgebra::DVector;
 use serde::Deserialize;
 
-use super::{ChannelSpec, Sensors};
+use super::{ChannelSpec, QdSource, Sensors};
 use crate::gain::{Gain, GainError, GainSign};
 
 /// The scene's `[sensing]` section. Every field is off by default; per-joint values are one
@@ -62,21 +62,6 @@ pub struct SensorConfig {
     /// `τ` of `tau_delay` steps before.
     #[serde(default)]
     pub tau_delay: usize,
-}
-
-/// `sensing.qd_source`: what the measured `q̇` is made from.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum QdSource {
-    /// `"independent"`: the true `q̇` with its own bias and noise (`qd_bias`, `qd_sigma`),
-    /// low-passed and delayed.
-    #[default]
-    Independent,
-    /// `"encoder"`: the backward difference of the `q` channel's reading (quantized by
-    /// `q_counts`, with `q`'s bias and noise) before its delay, `v_k = (q̃_k − q̃_{k−1})/dt`,
-    /// then the `q̇` channel's low-pass (`qd_cutoff`) and delay. `qd_sigma` and `qd_bias`
-    /// are refused (the velocity's errors are the encoder's).
-    Encoder,
 }
 
 /// A `[sensing]` value that cannot be used, naming its field (below `sensing.`).

@@ -14,9 +14,11 @@
 mod channel;
 mod config;
 mod delay;
+mod qd_source;
 mod sensors;
 
 pub use channel::{noise_stream, stream_id, Channel, ChannelSpec};
-pub use config::{QdSource, SensingError, SensorConfig};
+pub use config::{SensingError, SensorConfig};
 pub use delay::DelayLine;
+pub use qd_source::QdSource;
 pub use sensors::Sensors;

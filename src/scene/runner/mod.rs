@@ -3,8 +3,9 @@
 //! controller and the observer get the measured `q_k, q̇_k` (and `τ_msr` through the
 //! joint-torque sensor), the engine the torque of `tau_delay` steps before; the record keeps
 //! the true state and adds the measured one. The observer is given the commanded torque (the
-//! controller's, before the delay and the clamp), never the applied one. With a model error the controller and the
-//! observer compute with [`Scene::control_model`], the engine with [`Scene::model`].
+//! controller's, before the delay and the clamp), never the applied one. With a model error
+//! the controller and the observer compute with [`Scene::control_model`], the engine with
+//! [`Scene::model`].
 
 use std::time::Instant;
 
@@ -156,8 +157,8 @@ impl<'s> Runner<'s> {
 
     /// Step `k` at `t_k = k·dt`, as a list of named stages: read `q_k, q̇_k` from the engine
     /// and measure them (`[sensing]`); `τ_msr` (the ideal sensor's is the true `τ_ext` of
-    /// step `k−1`, the observer is updated with the torque commanded at step `k−1`); the distances,
-    /// the obstacle drivers and the references at `t_k`; the controller's `τ_k`; the engine
+    /// step `k−1`, the observer is updated with the torque commanded at step `k−1`); the
+    /// distances, the obstacle drivers and the references at `t_k`; the controller's `τ_k`; the engine
     /// applies it (clamped) and steps; the true interaction of that step; the trace row;
     /// the events; the 3-D snapshot at the recording rate. An error is why the run stops at `t_k`; the step may be called
     /// past the run's duration (the trace grows beyond its reserve).
