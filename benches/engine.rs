@@ -164,10 +164,7 @@ fn bench(c: &mut Criterion) {
     let rot = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     let touching = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.04), rot);
     let pressed = Isometry3::from_parts(Translation3::new(top.x, top.y - 0.15, top.z + 0.03), rot);
-    let soft = Compliance {
-        stiffness: 25_000.0,
-        damping: 200.0,
-    };
+    let soft = Compliance::new(25_000.0, 200.0);
     for (name, compliance) in [
         ("engine_step_case2", None),
         ("engine_step_case2_soft", Some(soft)),

@@ -2,7 +2,7 @@
 //! geometry) and, derived from them, what the recording draws.
 
 use super::file::SceneError;
-use super::schema::{ContactModel, ObstacleBody, ObstacleSection, SceneFile};
+use super::schema::{ContactModel, ObstacleBody, ObstacleSection, SceneFile, SoftContactModel};
 use super::Scene;
 use crate::record::Obstacle;
 use crate::record::SafetyLimits;
@@ -45,9 +45,15 @@ pub fn obstacle_spec(
 
 /// The soft-tissue contact of an `[[obstacles]]` entry, if it sets `contact_stiffness`.
 pub fn compliance(section: &ObstacleSection) -> Option<Compliance> {
-    section.contact_stiffness.map(|stiffness| Compliance {
-        stiffness,
-        damping: section.contact_damping.unwrap_or(0.0),
+    section.contact_stiffness.map(|stiffness| {
+        let c = Compliance::new(stiffness, section.contact_damping.unwrap_or(0.0))
+            .friction(section.friction.unwrap_or(0.0));
+        match section.contact_model {
+            Some(SoftContactModel::HuntCrossley) => {
+                c.hunt_crossley(section.contact_exponent.unwrap_or(1.5))
+            }
+            Some(SoftContactModel::KelvinVoigt) | None => c,
+        }
     })
 }
 
@@ -81,6 +87,39 @@ pub fn recorded_obstacles(scene: &Scene) -> Vec<Obstacle> {
         .collect()
 }
 
+/// `contact_model`, `contact_exponent` and `friction` of obstacle `i`: each needs
+/// `contact_stiffness`, the exponent also Hunt–Crossley; exponent `> 0`, friction `≥ 0`.
+fn check_law(o: &ObstacleSection, i: usize, file: &str) -> Result<(), SceneError> {
+    let bad = |f: &str, m: String| Err(SceneError::field(file, format!("obstacles[{i}].{f}"), m));
+    let soft = o.contact_stiffness.is_some();
+    if o.contact_model.is_some() && !soft {
+        return bad("contact_model", "needs contact_stiffness".into());
+    }
+    if let Some(n) = o.contact_exponent {
+        if o.contact_model != Some(SoftContactModel::HuntCrossley) {
+            return bad(
+                "contact_exponent",
+                "needs contact_model = \"hunt_crossley\"".into(),
+            );
+        }
+        if !(n.is_finite() && n > 0.0) {
+            return bad("contact_exponent", format!("must be > 0, got {n}"));
+        }
+    }
+    if let Some(mu) = o.friction {
+        if !soft {
+            return bad(
+                "friction",
+                "needs contact_stiffness (rigid contact: engine.obstacle_friction)".into(),
+            );
+        }
+        if !(mu.is_finite() && mu >= 0.0) {
+            return bad("friction", format!("must be >= 0, got {mu}"));
+        }
+    }
+    Ok(())
+}
+
 /// The soft-contact and limit fields of every obstacle: `contact_stiffness > 0` with the
 /// engine's contact model, `contact_damping ≥ 0` only with a stiffness, limits `> 0`.
 pub fn check_soft_contact(scene: &SceneFile, file: &str) -> Result<(), SceneError> {
@@ -107,6 +146,7 @@ pub fn check_soft_contact(scene: &SceneFile, file: &str) -> Result<(), SceneErro
                 return bad("contact_damping", format!("must be >= 0 (N·s/m), got {c}"));
             }
         }
+        check_law(o, i, file)?;
         for (f, v) in [("max_force", o.max_force), ("max_pressure", o.max_pressure)] {
             if let Some(x) = v.filter(|x| !positive(*x)) {
                 return bad(f, format!("must be > 0, got {x}"));

@@ -211,6 +211,16 @@ pub enum ObstacleBody {
     Torso,
 }
 
+/// The normal-force law of an obstacle's soft contact (`contact_model`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SoftContactModel {
+    /// `F = max(0, k δ + c δ̇)`.
+    KelvinVoigt,
+    /// `F = max(0, k δⁿ (1 + c δ̇))`.
+    HuntCrossley,
+}
+
 /// `[[obstacles]]`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -225,14 +235,28 @@ pub struct ObstacleSection {
     /// last keyframe must equal the first. Default: none (hold at the last key).
     #[serde(default)]
     pub period: Option<f64>,
-    /// Soft-tissue contact stiffness `k` (N/m, > 0; engine contact only): when set, the
-    /// contact force is `max(0, k δ + c δ̇)` of the penetration `δ` (`docs/contact.md`).
-    /// Default: none (Rapier's rigid contact).
+    /// Soft-tissue contact stiffness `k` (> 0; engine contact only): when set, the contact
+    /// force is `contact_model`'s of the penetration `δ` (`docs/contact.md`); N/m for
+    /// Kelvin–Voigt, N/mⁿ for Hunt–Crossley. Default: none (Rapier's rigid contact).
     #[serde(default)]
     pub contact_stiffness: Option<f64>,
-    /// Soft-tissue contact damping `c` (N·s/m, ≥ 0; needs `contact_stiffness`); default 0.
+    /// Soft-tissue contact damping `c` (≥ 0; needs `contact_stiffness`): N·s/m for
+    /// Kelvin–Voigt, s/m for Hunt–Crossley; default 0.
     #[serde(default)]
     pub contact_damping: Option<f64>,
+    /// The soft contact's normal-force law (needs `contact_stiffness`): `"kelvin_voigt"`
+    /// (`max(0, k δ + c δ̇)`, the default) or `"hunt_crossley"` (`max(0, k δⁿ (1 + c δ̇))`).
+    #[serde(default)]
+    pub contact_model: Option<SoftContactModel>,
+    /// Hunt–Crossley's exponent `n` (> 0; needs `contact_model = "hunt_crossley"`);
+    /// default 1.5.
+    #[serde(default)]
+    pub contact_exponent: Option<f64>,
+    /// The soft contact's Coulomb friction coefficient `μ` (≥ 0; needs `contact_stiffness`),
+    /// regularized by a tangential spring that slips (`docs/contact.md`); default 0. Rigid
+    /// contact uses `engine.obstacle_friction`.
+    #[serde(default)]
+    pub friction: Option<f64>,
     /// Largest allowed contact force on this obstacle (N, > 0): the summary gives the peak's
     /// ratio to it and the recording an event when it is exceeded. Default: none.
     #[serde(default)]

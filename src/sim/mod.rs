@@ -62,7 +62,10 @@ pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
 pub use joint_losses::{damping_diagonal, DAMPING_SERIES_BELOW};
 pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
-pub use obstacle::{Compliance, Coupling, ObstacleMode, ObstacleSpec};
+pub use obstacle::{
+    hunt_crossley_restitution, Compliance, ContactLaw, Coupling, ObstacleMode, ObstacleSpec,
+    FRICTION_DAMPING, FRICTION_STIFFNESS,
+};
 pub use obstacle_handle::ObstacleHandle;
 pub use proximity::{LinkObstacleDistance, Proximity};
 pub use self_proximity::{LinkLinkDistance, SelfProximity};

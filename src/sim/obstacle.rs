@@ -7,32 +7,174 @@ use nalgebra::Isometry3;
 use super::shape::ObstaclePart;
 use super::SimError;
 
-/// The compliance of an obstacle's surface: when set, its contacts with the robot are soft
-/// tissue, `F = max(0, k δ + c δ̇)` of the penetration `δ` (the model: `src/sim/soft.rs`).
+/// The normal-force law of a soft contact ([`Compliance::law`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Compliance {
-    /// Contact stiffness `k` (N/m), > 0; e.g. 25 000 for a chest (25 N/mm).
-    pub stiffness: f64,
-    /// Contact damping `c` (N·s/m), ≥ 0.
-    pub damping: f64,
+pub enum ContactLaw {
+    /// The linear spring–damper `F = max(0, k δ + c δ̇)` (`k` in N/m, `c` in N·s/m): the
+    /// default; it jumps by `c δ̇` at first touch.
+    KelvinVoigt,
+    /// Hunt–Crossley, `F = max(0, k δⁿ (1 + c δ̇))` (`k` in N/mⁿ, `c` in s/m): starts from
+    /// zero at first touch; its coefficient of restitution depends on the impact speed only,
+    /// [`hunt_crossley_restitution`].
+    HuntCrossley {
+        /// The exponent `n` (> 0; 1.5 for Hertz's sphere on a plane, the default of a scene).
+        exponent: f64,
+    },
 }
 
+/// The compliance of an obstacle's surface: when set, its contacts with the robot are soft
+/// tissue, a normal force of the penetration `δ` by [`ContactLaw`] and, with `friction > 0`,
+/// a regularized Coulomb friction (the model: `src/sim/soft.rs`).
+///
+/// ```
+/// use nullspace::sim::{Compliance, ContactLaw};
+/// let hand = Compliance::new(75_000.0, 200.0).friction(0.5);
+/// assert_eq!((hand.law, hand.friction), (ContactLaw::KelvinVoigt, 0.5));
+/// assert!((hand.normal_force(1e-3, 0.0) - 75.0).abs() < 1e-12);
+/// let hc = Compliance::new(2e6, 0.5).hunt_crossley(1.5);
+/// assert_eq!(hc.normal_force(0.0, 1.0), 0.0); // no force at first touch
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Compliance {
+    /// Contact stiffness `k`, > 0: N/m for Kelvin–Voigt (e.g. 25 000 for a chest, 25 N/mm),
+    /// N/mⁿ for Hunt–Crossley.
+    pub stiffness: f64,
+    /// Contact damping `c`, ≥ 0: N·s/m for Kelvin–Voigt, s/m for Hunt–Crossley.
+    pub damping: f64,
+    /// The normal-force law; default [`ContactLaw::KelvinVoigt`].
+    pub law: ContactLaw,
+    /// Coulomb friction coefficient `μ` (≥ 0; default 0, no friction), regularized by a
+    /// tangential spring that slips ([`FRICTION_STIFFNESS`], [`FRICTION_DAMPING`]).
+    pub friction: f64,
+}
+
+/// Stiffness (N/m) of the tangential spring that regularizes soft-contact friction: a
+/// contact sticks while `‖k_t s + c_t ṡ‖ ≤ μ F_n` (`s` the tangential displacement since
+/// it stuck) and slips at `μ F_n` beyond; a static hold creeps by at most `μ F_n / k_t`
+/// (0.1 mm per newton of friction at 10 N/mm), then not at all.
+pub const FRICTION_STIFFNESS: f64 = 10_000.0;
+
+/// Damping (N·s/m) of the tangential spring of [`FRICTION_STIFFNESS`] (ζ ≈ 0.5 with 1 kg).
+pub const FRICTION_DAMPING: f64 = 100.0;
+
 impl Compliance {
-    /// Checks `k > 0` and `c ≥ 0`, finite.
+    /// Kelvin–Voigt contact of stiffness `k` (N/m) and damping `c` (N·s/m), no friction.
+    pub fn new(stiffness: f64, damping: f64) -> Self {
+        Self {
+            stiffness,
+            damping,
+            law: ContactLaw::KelvinVoigt,
+            friction: 0.0,
+        }
+    }
+
+    /// The same stiffness and damping numbers as Hunt–Crossley's `k` (N/mⁿ) and `c` (s/m)
+    /// with exponent `n`.
+    pub fn hunt_crossley(mut self, exponent: f64) -> Self {
+        self.law = ContactLaw::HuntCrossley { exponent };
+        self
+    }
+
+    /// Coulomb friction `μ` ([`Compliance::friction`]).
+    pub fn friction(mut self, mu: f64) -> Self {
+        self.friction = mu;
+        self
+    }
+
+    /// The normal force (N, ≥ 0) at penetration `δ` (m; none at `δ ≤ 0`) and approach rate
+    /// `δ̇` (m/s, > 0 pressing in).
+    pub fn normal_force(&self, delta: f64, rate: f64) -> f64 {
+        if delta <= 0.0 {
+            return 0.0;
+        }
+        let (k, c) = (self.stiffness, self.damping);
+        match self.law {
+            ContactLaw::KelvinVoigt => (k * delta + c * rate).max(0.0),
+            ContactLaw::HuntCrossley { exponent } => {
+                (k * delta.powf(exponent) * (1.0 + c * rate)).max(0.0)
+            }
+        }
+    }
+
+    /// The penetration (m) at which the elastic part alone is `f` (N): `f/k`, or `(f/k)^(1/n)`.
+    pub fn static_depth(&self, f: f64) -> f64 {
+        let x = (f / self.stiffness).max(0.0);
+        match self.law {
+            ContactLaw::KelvinVoigt => x,
+            ContactLaw::HuntCrossley { exponent } => x.powf(1.0 / exponent),
+        }
+    }
+
+    /// Checks `k > 0`, `c ≥ 0`, `μ ≥ 0` and a Hunt–Crossley exponent `> 0`, finite.
     pub fn validate(&self) -> Result<(), SimError> {
         let ok = self.stiffness.is_finite()
             && self.stiffness > 0.0
             && self.damping.is_finite()
             && self.damping >= 0.0;
-        if ok {
-            Ok(())
-        } else {
-            Err(SimError::Obstacle(format!(
+        if !ok {
+            return Err(SimError::Obstacle(format!(
                 "contact_stiffness must be > 0 and contact_damping >= 0, got {} and {}",
                 self.stiffness, self.damping
-            )))
+            )));
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return Err(SimError::Obstacle(format!(
+                "friction must be >= 0, got {}",
+                self.friction
+            )));
+        }
+        if let ContactLaw::HuntCrossley { exponent } = self.law {
+            if !(exponent.is_finite() && exponent > 0.0) {
+                return Err(SimError::Obstacle(format!(
+                    "contact_exponent must be > 0, got {exponent}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The coefficient of restitution `e` of a Hunt–Crossley contact `F = k δⁿ (1 + c δ̇)` hit
+/// at the normal speed `v` (m/s, > 0) by a constant reduced mass, no other force: the
+/// root in `(0, 1]` of the energy balance over the contact,
+///
+/// `c v − ln(1 + c v) = −c e v − ln(1 − c e v)`
+///
+/// (from `μ δ̇ dδ̇/dδ = −k δⁿ (1 + c δ̇)`: `(μ/c²)[c δ̇ − ln(1 + c δ̇)]` changes by
+/// `k δ^(n+1)/(n+1)`, back to zero at separation), which depends on `c v` only, not on `k`,
+/// `n` or the masses. For a small `c v`, `e ≈ 1 − (2/3) c v`.
+///
+/// ```
+/// use nullspace::sim::hunt_crossley_restitution;
+/// assert_eq!(hunt_crossley_restitution(0.0, 1.0), 1.0);
+/// let e = hunt_crossley_restitution(0.03, 1.0);
+/// assert!((e - (1.0 - 0.02)).abs() < 1e-3);
+/// ```
+pub fn hunt_crossley_restitution(c: f64, v: f64) -> f64 {
+    let a = c * v;
+    if a <= 0.0 {
+        return 1.0;
+    }
+    let lhs = a - (1.0 + a).ln();
+    // g(e) = −a e − ln(1 − a e) grows with e (from 0); the root by bisection.
+    let g = |e: f64| {
+        let x = a * e;
+        if x >= 1.0 {
+            f64::INFINITY
+        } else {
+            -x - (1.0 - x).ln()
+        }
+    };
+    let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid) < lhs {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
+    0.5 * (lo + hi)
 }
 
 /// The compliant coupling between an obstacle and its driver pose: a spring-damper pulling

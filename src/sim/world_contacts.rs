@@ -18,10 +18,11 @@ impl SimWorld {
     }
 
     /// The soft-tissue contact patches of the last step (obstacles with a
-    /// [`Compliance`](super::Compliance)): their force is computed at the step's start and
-    /// held over it; they are also in [`SimWorld::contacts`].
+    /// [`Compliance`](super::Compliance)), one per contact region (a link and an obstacle
+    /// part) in contact: their force is computed at the step's start as the mean over the
+    /// step's substeps and held over it; they are also in [`SimWorld::contacts`].
     pub fn soft_contacts(&self) -> &[SoftPatch] {
-        &self.soft.list
+        self.soft.list()
     }
 
     /// Contacts left out of [`SimWorld::contacts`] at the last step because more than

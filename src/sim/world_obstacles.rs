@@ -15,10 +15,35 @@ impl SimWorld {
     /// Adds an obstacle ([`ObstacleSpec::validate`]): a rigid body at `spec.pose` with one
     /// collider per part, placed relative to the body as the part is in the obstacle frame;
     /// returns its handle.
+    ///
+    /// Soft contact ([`ObstacleSpec::compliance`]) needs solid link colliders: an error when
+    /// a link's collider is a triangle mesh (`MeshCollision::Trimesh`, which has no inside).
     pub fn add_obstacle(&mut self, spec: ObstacleSpec) -> Result<ObstacleHandle, SimError> {
+        if spec.compliance.is_some() {
+            self.check_solid_links(&spec.name)?;
+        }
         let friction = self.config.obstacle_friction;
         let (bodies, colliders) = (&mut self.world.bodies, &mut self.world.colliders);
         self.obstacles.add(spec, bodies, colliders, friction)
+    }
+
+    /// An error naming the first link whose collider is a triangle mesh, for the soft
+    /// obstacle `name`.
+    fn check_solid_links(&self, name: &str) -> Result<(), SimError> {
+        let colliders = &self.world.colliders;
+        let mesh = self
+            .robot_colliders
+            .iter()
+            .find(|(h, _)| colliders[*h].shape().as_trimesh().is_some());
+        match mesh {
+            Some(&(_, body)) => Err(SimError::Obstacle(format!(
+                "{name}: soft contact needs solid link colliders, but link {:?} is a triangle \
+                 mesh (engine.mesh_collision = \"trimesh\"); use \"convex_hull\" or \
+                 \"decomposition\"",
+                self.model.bodies[body].name
+            ))),
+            None => Ok(()),
+        }
     }
 
     /// The Rapier colliders of obstacle `h`, one per part in the order of its spec's parts

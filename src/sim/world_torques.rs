@@ -5,6 +5,7 @@ use nalgebra::{DVector, Isometry3, Vector3};
 
 use super::convert::{pose_to_na, to_glam, to_na};
 use super::joint::{Effort, EngineJoint};
+use super::soft::StepTiming;
 use super::world::SimWorld;
 use super::SimError;
 
@@ -100,10 +101,14 @@ impl SimWorld {
     }
 
     /// The soft-tissue contact patches at the step's start and their forces on link and
-    /// obstacle, held over the step.
+    /// obstacle (the mean over the step's substeps, `soft.rs`), held over the step.
     pub(super) fn apply_soft_contacts(&mut self) {
+        let timing = StepTiming {
+            dt: self.config.dt,
+            substeps: self.config.substeps,
+        };
         self.soft
-            .compute(&self.world, &self.robot_colliders, &self.obstacles);
+            .compute(&self.world, &self.robot_colliders, &self.obstacles, timing);
         self.soft
             .apply(&mut self.world.bodies, &self.world.colliders);
     }
