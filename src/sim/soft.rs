@@ -367,8 +367,7 @@ impl SoftContacts {
                 self.regions[k].slip = Vector3::zeros();
                 continue;
             }
-            let (f_t, slip, slipping) =
-                friction(&carried, &v, &n, c.friction * f_n, timing.dt);
+            let (f_t, slip, slipping) = friction(&carried, &v, &n, c.friction * f_n, timing.dt);
             self.regions[k].slip = slip;
             let depth = r.deepest.max(0.0);
             let contact = LinkContact {
