@@ -90,6 +90,15 @@ fn bad_soft_contact_input_names_the_field() {
         ),
         ("obstacles.0.max_pressure=0.0", "obstacles[0].max_pressure"),
         ("contact.model=\"ideal\"", "obstacles[0].contact_stiffness"),
+        ("obstacles.0.friction=-0.5", "obstacles[0].friction"),
+        (
+            "obstacles.0.contact_exponent=1.5",
+            "obstacles[0].contact_exponent",
+        ),
+        (
+            "obstacles.0.contact_model=\"hertz\"",
+            "obstacles[0].contact_model",
+        ),
     ];
     for (set, field) in cases {
         let e = Scene::load(
