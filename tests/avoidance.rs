@@ -714,10 +714,11 @@ fn the_recording_shows_distances_activations_and_segments() {
     // One entity per group: `plots/distance` holds one series per obstacle (here one),
     // `plots/activation` one per pair, in the CSV's order (`act_link_1_forearm`, …).
     let dist = common::rrd::scalar_series(&file, "/plots/distance");
-    assert_eq!(dist.len(), 6000, "one distance per control step");
+    // One distance per control step, but for the rows inside runs of equal values.
+    assert!(dist.len() <= 6000 && dist.last().is_some_and(|r| (r.0 - 5.999).abs() < 1e-9));
     assert!(dist.iter().all(|(_, v)| v.len() == 1));
     let act = common::rrd::scalar_series(&file, "/plots/activation");
-    assert_eq!(act.len(), 6000, "one row of activations per control step");
+    assert!(act.len() <= 6000 && act.last().is_some_and(|r| (r.0 - 5.999).abs() < 1e-9));
     // The series are named after the CSV columns.
     let names: Vec<String> = common::rrd::chunks(&file)
         .iter()

@@ -345,17 +345,23 @@ fn the_rrd_draws_the_engine_colliders() {
         let frame_path = format!("/{}", o.entity());
         let tr = batches::<Translation3D>(&chunks, &frame_path, "Transform3D:translation");
         let qu = batches::<RotationQuat>(&chunks, &frame_path, "Transform3D:quaternion");
-        let frames: Vec<(f64, Isometry3<f64>)> = tr
+        let mut frames: Vec<(f64, Isometry3<f64>)> = tr
             .iter()
             .zip(&qu)
             .filter_map(|((t, a), (_, b))| Some((((*t)?), iso(&a[0], &b[0]))))
             .collect();
-        assert!(frames.len() > 100, "{frame_path}: a transform per snapshot");
+        frames.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert!(
+            frames.len() > 10,
+            "{frame_path}: the transforms of the snapshots"
+        );
         for (t, parts) in &engine {
+            // The latest transform at or before t (poses at rest are left out in between).
             let frame = frames
                 .iter()
-                .find(|(ft, _)| (ft - t).abs() < 1e-9)
-                .unwrap_or_else(|| panic!("{frame_path}: no transform at t = {t}"))
+                .rev()
+                .find(|(ft, _)| *ft <= t + 1e-9)
+                .unwrap_or_else(|| panic!("{frame_path}: no transform at or before t = {t}"))
                 .1;
             for (path, shape, collider) in parts.iter().filter(|p| p.0.starts_with(&frame_path)) {
                 let placement = iso(

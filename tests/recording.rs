@@ -23,6 +23,8 @@ const TASKS: usize = 2;
 /// What a synthetic run produced, to compare with the recording.
 struct Run {
     steps: usize,
+    /// Control steps per snapshot.
+    every: usize,
     snapshots: usize,
     contact_snapshots: usize,
     events: usize,
@@ -182,6 +184,7 @@ fn synthetic_run(
     rr.finish(&trace).expect("finish");
     Run {
         steps,
+        every,
         snapshots,
         contact_snapshots,
         events,
@@ -220,6 +223,17 @@ fn has_component(summary: &Value, path: &str, needle: &str) -> bool {
         })
 }
 
+/// A time-series or snapshot entity: at least one row, at most `max`, the last at `t_last`.
+fn assert_rows(s: &Value, e: &str, max: u64, t_last: f64) {
+    let n = rows(s, e);
+    assert!(n > 0 && n <= max, "{e}: {n} rows, at most {max}");
+    let t_max = entity(s, e)["t_max"].as_f64().unwrap_or(-1.0);
+    assert!(
+        (t_max - t_last).abs() < 1e-9,
+        "{e} ends at {t_max} s, not {t_last} s"
+    );
+}
+
 /// Every entity a run under `prefix` must hold, with its row count.
 fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     let p = |rel: &str| {
@@ -231,25 +245,29 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     };
     let steps = run.steps as u64;
     let snaps = run.snapshots as u64;
+    // Every entity ends with the run's last step (snapshot); runs of equal rows inside are
+    // left out (`record::rerun` constant runs), so at most one row per step (snapshot).
+    let t_last = (run.steps - 1) as f64 * 1e-3;
+    let t_snap = ((run.steps - 1) / run.every * run.every) as f64 * 1e-3;
     // Time series: every control step, on every series of the trace.
     let first = match run.series {
         SeriesLayout::PerColumn => {
             for group in ["q", "qd", "tau", "tau_ext", "tau_msr"] {
                 for i in 1..=model.nv() {
                     let e = p(&format!("plots/{group}/{i}"));
-                    assert_eq!(rows(s, &e), steps, "{e}");
+                    assert_rows(s, &e, steps, t_last);
                     assert!(has_component(s, &e, "Scalars:scalars"), "{e} holds Scalars");
                 }
             }
             for what in ["task_err", "sigma", "lambda"] {
                 for k in 1..=TASKS {
-                    assert_eq!(rows(s, &p(&format!("plots/{what}/{k}"))), steps);
+                    assert_rows(s, &p(&format!("plots/{what}/{k}")), steps, t_last);
                 }
             }
             for axis in ["x", "y", "z"] {
-                assert_eq!(rows(s, &p(&format!("plots/contact_force/{axis}"))), steps);
-                assert_eq!(rows(s, &p(&format!("plots/ee/{axis}"))), steps);
-                assert_eq!(rows(s, &p(&format!("plots/ee_d/{axis}"))), steps);
+                assert_rows(s, &p(&format!("plots/contact_force/{axis}")), steps, t_last);
+                assert_rows(s, &p(&format!("plots/ee/{axis}")), steps, t_last);
+                assert_rows(s, &p(&format!("plots/ee_d/{axis}")), steps, t_last);
             }
             p("plots/q/1")
         }
@@ -269,7 +287,7 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
                 "ori_err",
             ] {
                 let e = p(&format!("plots/{group}"));
-                assert_eq!(rows(s, &e), steps, "{e}");
+                assert_rows(s, &e, steps, t_last);
                 assert!(
                     has_component(s, &e, "SeriesLines:names"),
                     "{e} names its series"
@@ -284,7 +302,7 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
             p("plots/q")
         }
     };
-    assert_eq!(rows(s, &p("plots/contact_active")), steps);
+    assert_rows(s, &p("plots/contact_active"), steps, t_last);
     let t_max = entity(s, &first)["t_max"].as_f64().unwrap_or(-1.0);
     let expected = (run.steps - 1) as f64 * 1e-3;
     assert!(
@@ -295,7 +313,8 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     // 3-D: one transform per snapshot for the base and each of the 7 joints.
     for j in ["base", "joint_1", "joint_4", "joint_7"] {
         let e = p(&format!("world/robot/joints/{j}"));
-        assert_eq!(rows(s, &e), snaps, "{e}");
+        // The pose's rows, and the named frames' in chunks of their own (two rows per send).
+        assert_rows(s, &e, 2 * snaps, t_snap);
         assert!(
             has_component(s, &e, "Transform3D:child_frame"),
             "{e} names its frames"
@@ -331,7 +350,7 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
         ("table", &[("top", "Boxes3D"), ("knob", "Ellipsoids3D")][..]),
     ] {
         let e = p(&format!("world/obstacles/{o}"));
-        assert_eq!(rows(s, &e), snaps, "{e} placements");
+        assert_rows(s, &e, snaps, t_snap);
         for (part, archetype) in parts {
             let e = p(&format!("world/obstacles/{o}/{part}"));
             assert!(static_rows(s, &e) > 0, "{e} geometry");
@@ -346,8 +365,8 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
         &p("world/contacts/force"),
         "Arrows3D:vectors"
     ));
-    assert_eq!(rows(s, &p("world/tool/actual")), snaps);
-    assert_eq!(rows(s, &p("world/tool/desired")), snaps);
+    assert_rows(s, &p("world/tool/actual"), snaps, t_snap);
+    assert_rows(s, &p("world/tool/desired"), snaps, t_snap);
     assert!(static_rows(s, &p("world/tool_path/actual")) > 0);
     assert!(static_rows(s, &p("world/tool_path/desired")) > 0);
     assert_eq!(rows(s, &p("events")), run.events as u64);
@@ -724,6 +743,32 @@ fn recorded_series_hold_the_logged_values() {
         for (i, x) in v.iter().enumerate() {
             assert_eq!(*x, q(t_k, i), "q{} at row {k}", i + 1);
         }
+    }
+    // Runs of equal rows keep their two ends; the latest row at or before every step is
+    // the step's value.
+    let t_last = (run.steps - 1) as f64 * 1e-3;
+    for (e, value) in [
+        ("/plots/tau", vec![1.0; model.nv()]),
+        ("/plots/lambda", vec![0.0, f64::from(0.01f32)]),
+        ("/plots/contact_active", vec![0.0]),
+    ] {
+        let rows = common::rrd::scalar_series(&file, e);
+        let times: Vec<f64> = rows.iter().map(|r| r.0).collect();
+        assert_eq!(times, [0.0, t_last], "{e}: the ends of its one run");
+        for k in 0..run.steps {
+            let at = common::rrd::latest_at(&rows, k as f64 * 1e-3);
+            assert_eq!(at, Some(&value[..]), "{e} at step {k}");
+        }
+    }
+    let err = common::rrd::scalar_series(&file, "/plots/task_err");
+    for k in 0..run.steps {
+        let t = k as f64 * 1e-3;
+        let expected = [f64::from((0.01 * t) as f32), f64::from(0.1f32)];
+        assert_eq!(
+            common::rrd::latest_at(&err, t),
+            Some(&expected[..]),
+            "step {k}"
+        );
     }
     let q3 = common::rrd::scalar_series(&file, "/narrow/plots/q/3");
     assert_eq!(q3.len(), narrow.steps, "one row per step");

@@ -17,10 +17,22 @@ fn csv_rows(path: &std::path::Path) -> usize {
     lines.count()
 }
 
-fn rrd_plot_rows(path: &std::path::Path) -> u64 {
-    common::read_rrd(path)["entities"]["/plots/q"]["rows"]
-        .as_u64()
-        .unwrap_or(0)
+/// The time of the CSV's last row.
+fn csv_end(path: &std::path::Path) -> f64 {
+    let text = std::fs::read_to_string(path).expect("CSV written");
+    let last = text.lines().last().expect("a row");
+    last.split(',')
+        .next()
+        .and_then(|t| t.parse().ok())
+        .expect("t")
+}
+
+/// The time of the recording's last `plots/q` row (every entity ends with the run's last
+/// step; rows inside runs of equal values are left out, so their number is not the CSV's).
+fn rrd_plot_end(path: &std::path::Path) -> f64 {
+    common::read_rrd(path)["entities"]["/plots/q"]["t_max"]
+        .as_f64()
+        .unwrap_or(-1.0)
 }
 
 #[test]
@@ -55,7 +67,10 @@ fn a_diverging_run_stops_with_the_time_and_keeps_its_data() {
         (1..1000).contains(&rows),
         "{rows} rows before the divergence"
     );
-    assert_eq!(rrd_plot_rows(&rrd), rows as u64);
+    assert!(
+        (rrd_plot_end(&rrd) - csv_end(&csv)).abs() < 1e-9,
+        "recorded to the end"
+    );
 }
 
 #[test]
@@ -97,7 +112,10 @@ fn ctrl_c_flushes_the_csv_and_the_recording() {
     assert!(err.contains("interrupted at t = "), "{err}");
     let rows = csv_rows(&csv);
     assert!(rows > 0 && rows < 600_000, "{rows}");
-    assert_eq!(rrd_plot_rows(&rrd), rows as u64);
+    assert!(
+        (rrd_plot_end(&rrd) - csv_end(&csv)).abs() < 1e-9,
+        "recorded to the end"
+    );
 }
 
 /// Random references of the right layout for every task of `c` (unit quaternions where the

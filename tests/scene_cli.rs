@@ -87,8 +87,12 @@ fn run_writes_csv_recording_and_summary() {
     assert_eq!(lines.count(), 500);
     // The recording, read back.
     let s = read_back(&rrd);
-    assert_eq!(rows(&s, "/plots/q"), 500, "{s}");
-    assert_eq!(rows(&s, "/plots/task_err"), 500);
+    // At most one row per step (runs of equal rows are left out), to the last step.
+    for e in ["/plots/q", "/plots/task_err"] {
+        assert!((1..=500).contains(&rows(&s, e)), "{e}: {s}");
+        let t_max = s["entities"][e]["t_max"].as_f64().unwrap_or(-1.0);
+        assert!((t_max - 0.499).abs() < 1e-9, "{e} ends at {t_max}");
+    }
     assert!(
         rows(&s, "/world/contacts") > 0
             || s["entities"]
@@ -127,7 +131,10 @@ fn compare_writes_one_recording_with_a_prefix_per_run() {
     );
     let s = read_back(&rrd);
     for p in ["case2_ideal_msr", "case2_engine_msr"] {
-        assert_eq!(rows(&s, &format!("/{p}/plots/q")), 300, "{p}: {s}");
+        let q = format!("/{p}/plots/q");
+        assert!((1..=300).contains(&rows(&s, &q)), "{p}: {s}");
+        let t_max = s["entities"][&q]["t_max"].as_f64().unwrap_or(-1.0);
+        assert!((t_max - 0.299).abs() < 1e-9, "{p} ends at {t_max}");
         assert!(
             s["entities"]
                 .as_object()

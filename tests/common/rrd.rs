@@ -184,6 +184,15 @@ pub fn scalar_series(file: &Path, path: &str) -> Vec<(f64, Vec<f64>)> {
     rows
 }
 
+/// The row of `rows` (from [`scalar_series`]) a latest-at query at time `t` returns: the last
+/// at or before `t` (the recorder leaves out the rows inside runs of equal rows, so this is
+/// every step's value).
+#[allow(dead_code)] // not every test binary that includes this module reads series
+pub fn latest_at(rows: &[(f64, Vec<f64>)], t: f64) -> Option<&[f64]> {
+    let k = rows.partition_point(|r| r.0 <= t + 1e-12);
+    k.checked_sub(1).map(|k| rows[k].1.as_slice())
+}
+
 /// The strings of `component` in every row of a chunk, flattened.
 pub fn chunk_strings(chunk: &Chunk, component: &str) -> Vec<String> {
     chunk

@@ -19,6 +19,11 @@
 //!   `P/plots/<group>/<i>`, one entity per column ([`SeriesLayout::PerColumn`]).
 //! - `P/events`: text log; `P/scene`: the scene file as a text document.
 //!
+//! Rows inside a run of equal rows of an entity (a series that holds still, a joint or an
+//! obstacle at rest) are left out: the first and last of each run are sent, and every send
+//! ends with the entity's latest row (`constant_runs.rs`); what the viewer draws and what a
+//! latest-at query returns are the same.
+//!
 //! Writing is cheap: snapshots, trace rows and events are buffered and sent column-wise
 //! (`send_columns`, one chunk per entity): every [`CHUNK_ROWS`] control steps for a file
 //! ([`RunRecorder::with_chunk_rows`]),
@@ -38,6 +43,7 @@
 //! the writer is slower than the run.
 
 mod clearance;
+mod constant_runs;
 mod hulls;
 mod layout;
 mod obstacles;

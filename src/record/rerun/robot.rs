@@ -9,6 +9,7 @@ use ::rerun::log::TimeColumn;
 use ::rerun::{EntityPath, RecordingStream, TimePoint};
 use nalgebra::Isometry3;
 
+use super::constant_runs::PoseRuns;
 use super::{entity, iso_parts, RecordError, TIMELINE};
 use crate::model::{MissingMeshes, RobotModel};
 
@@ -145,25 +146,26 @@ impl RobotFrames {
     }
 
     /// Sends the buffered snapshots' transforms, one column per joint; `transforms` holds
-    /// `len()` entries per time in `t`.
-    pub fn send_joint_columns(
+    /// `len()` entries per time in `t`; `runs`, one per joint, leaves out the snapshots where
+    /// a component of the joint's transform does not change ([`PoseRuns`]).
+    pub(super) fn send_joint_columns(
         &self,
         stream: &RecordingStream,
         t: &[f64],
         transforms: &[([f32; 3], [f32; 4])],
+        runs: &mut [PoseRuns],
     ) -> Result<(), RecordError> {
         let n = self.links.len();
-        for (k, l) in self.links.iter().enumerate() {
-            let (tr, q): (Vec<_>, Vec<_>) = transforms.iter().skip(k).step_by(n).copied().unzip();
-            let rows = tr.len();
+        for ((k, l), runs) in self.links.iter().enumerate().zip(runs) {
+            let poses: Vec<_> = transforms.iter().skip(k).step_by(n).copied().collect();
+            let frames = runs.frames.kept(&poses, |_, _| {});
             let cols = ::rerun::Transform3D::update_fields()
-                .with_many_translation(tr)
-                .with_many_quaternion(q.into_iter().map(::rerun::Quaternion::from_xyzw))
-                .with_many_parent_frame(std::iter::repeat_n(l.parent.as_str(), rows))
-                .with_many_child_frame(std::iter::repeat_n(l.child.as_str(), rows))
+                .with_many_parent_frame(std::iter::repeat_n(l.parent.as_str(), frames.len()))
+                .with_many_child_frame(std::iter::repeat_n(l.child.as_str(), frames.len()))
                 .columns_of_unit_batches()?;
-            let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+            let time = TimeColumn::new_duration_secs(TIMELINE, frames.iter().map(|i| t[*i]));
             stream.send_columns(l.path.as_str(), [time], cols)?;
+            runs.send(stream, l.path.as_str(), t, &poses)?;
         }
         Ok(())
     }

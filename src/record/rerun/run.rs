@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use rerun::log::TimeColumn;
 use rerun::RecordingStream;
 
+use super::constant_runs::{ConstantRuns, PoseRuns};
 use super::obstacles::log_obstacle_parts;
 use super::tool_path::{tool_points, trace_tool_paths, ToolPath};
 use super::{
@@ -110,6 +111,25 @@ impl SnapshotBuffer {
     }
 }
 
+/// The [`ConstantRuns`] of the snapshot entities: one per animated joint, one per obstacle,
+/// the actual and the desired tool point.
+#[derive(Debug, Default)]
+struct SnapshotRuns {
+    joints: Vec<PoseRuns>,
+    obstacles: Vec<PoseRuns>,
+    tool: [ConstantRuns; 2],
+}
+
+impl SnapshotRuns {
+    fn new(joints: usize, obstacles: usize) -> Self {
+        Self {
+            joints: vec![PoseRuns::default(); joints],
+            obstacles: vec![PoseRuns::default(); obstacles],
+            tool: Default::default(),
+        }
+    }
+}
+
 /// The recording of one run; feed it snapshots and events, then [`RunRecorder::finish`] it.
 pub struct RunRecorder {
     stream: Option<RecordingStream>,
@@ -136,6 +156,8 @@ pub struct RunRecorder {
     last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
     scratch: Vec<([f32; 3], [f32; 4])>,
+    /// Snapshot rows left out where nothing moves, per entity ([`ConstantRuns`]).
+    snapshot_runs: SnapshotRuns,
     /// Colour of the actual tool point and path (the run's colour in a comparison).
     tool_color: [u8; 4],
     /// Put before each event's text: `[prefix] ` in a comparison, so the shared events log
@@ -162,6 +184,7 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::new(),
+            snapshot_runs: SnapshotRuns::default(),
             tool_color: TOOL_ACTUAL,
             event_prefix: String::new(),
         }
@@ -205,6 +228,7 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
+            snapshot_runs: SnapshotRuns::new(n_j, spec.obstacles.len()),
             tool_color,
             event_prefix: if prefix.is_empty() {
                 String::new()
@@ -368,9 +392,19 @@ impl RunRecorder {
     /// Sends what was buffered since the last send: rows (streamed, or of `trace` since the
     /// last send), snapshots, events.
     fn send_pending(&mut self, trace: Option<&Trace>) -> Result<(), RecordError> {
-        let Some(stream) = &self.stream else {
+        let Some(stream) = self.stream.take() else {
             return Ok(());
         };
+        let sent = self.send_pending_to(&stream, trace);
+        self.stream = Some(stream);
+        sent
+    }
+
+    fn send_pending_to(
+        &mut self,
+        stream: &RecordingStream,
+        trace: Option<&Trace>,
+    ) -> Result<(), RecordError> {
         if self.send_period.is_none() && self.sends > 0 {
             // Back-pressure for a file: the SDK writes on its own thread from an unbounded
             // queue; wait until the previous send is written (it usually is: it left one
@@ -380,12 +414,12 @@ impl RunRecorder {
         self.sends += 1;
         match (self.streamed.as_deref_mut(), trace) {
             (Some(st), _) => {
-                series::send(stream, &st.pending, 0, &self.series)?;
+                series::send(stream, &st.pending, 0, &mut self.series)?;
                 st.pending.clear();
             }
             (None, Some(trace)) => {
                 let from = self.rows_sent.min(trace.len());
-                series::send(stream, trace, from, &self.series)?;
+                series::send(stream, trace, from, &mut self.series)?;
                 self.rows_sent = trace.len();
             }
             (None, None) => {}
@@ -471,51 +505,56 @@ impl RunRecorder {
         Ok(())
     }
 
-    fn send_snapshots(&self, stream: &RecordingStream) -> Result<(), RecordError> {
+    fn send_snapshots(&mut self, stream: &RecordingStream) -> Result<(), RecordError> {
         let b = &self.buffer;
         if b.t.is_empty() {
             return Ok(());
         }
         let time = || TimeColumn::new_duration_secs(TIMELINE, b.t.iter().copied());
+        let runs = &mut self.snapshot_runs;
         if let Some(frames) = &self.frames {
-            frames.send_joint_columns(stream, &b.t, &b.joints)?;
+            frames.send_joint_columns(stream, &b.t, &b.joints, &mut runs.joints)?;
         }
         let n_o = self.obstacle_paths.len();
         for (k, p) in self.obstacle_paths.iter().enumerate() {
-            let (t, q): (Vec<_>, Vec<_>) = b.obstacles.iter().skip(k).step_by(n_o).copied().unzip();
-            let cols = rerun::Transform3D::update_fields()
-                .with_many_translation(t)
-                .with_many_quaternion(q.into_iter().map(rerun::Quaternion::from_xyzw))
-                .columns_of_unit_batches()?;
-            stream.send_columns(p.as_str(), [time()], cols)?;
+            let poses: Vec<_> = b.obstacles.iter().skip(k).step_by(n_o).copied().collect();
+            runs.obstacles[k].send(stream, p.as_str(), &b.t, &poses)?;
         }
         let counts = b.contact_counts.iter().copied();
         stream.send_columns(
-            self.path("world/contacts"),
+            entity(&self.prefix, "world/contacts"),
             [time()],
             contact_points(b.contact_points.clone()).columns(counts.clone())?,
         )?;
         stream.send_columns(
-            self.path("world/contacts/force"),
+            entity(&self.prefix, "world/contacts/force"),
             [time()],
             contact_arrows(b.contact_points.clone(), b.contact_arrows.clone()).columns(counts)?,
         )?;
         if !b.clearance_strips.is_empty() {
             let counts = b.clearance_counts.iter().copied();
             let s = clearance::strips(&b.clearance_strips, &b.clearance_colors, &b.clearance_radii);
-            stream.send_columns(self.path("world/clearance"), [time()], s.columns(counts)?)?;
+            stream.send_columns(
+                entity(&self.prefix, "world/clearance"),
+                [time()],
+                s.columns(counts)?,
+            )?;
         }
         let (a, d): (Vec<_>, Vec<_>) = b.tool.iter().copied().unzip();
-        stream.send_columns(
-            self.path("world/tool/actual"),
-            [time()],
-            rerun::Points3D::new(a).columns_of_unit_batches()?,
-        )?;
-        stream.send_columns(
-            self.path("world/tool/desired"),
-            [time()],
-            rerun::Points3D::new(d).columns_of_unit_batches()?,
-        )?;
+        let [runs_a, runs_d] = &mut runs.tool;
+        for (points, runs, rel) in [
+            (a, runs_a, "world/tool/actual"),
+            (d, runs_d, "world/tool/desired"),
+        ] {
+            let keep = runs.kept(&points, |p, v| v.extend_from_slice(p));
+            let time = TimeColumn::new_duration_secs(TIMELINE, keep.iter().map(|i| b.t[*i]));
+            let points = rerun::Points3D::new(keep.iter().map(|i| points[*i]));
+            stream.send_columns(
+                entity(&self.prefix, rel),
+                [time],
+                points.columns_of_unit_batches()?,
+            )?;
+        }
         Ok(())
     }
 
@@ -579,7 +618,7 @@ impl Drop for RunRecorder {
     fn drop(&mut self) {
         if let Some(stream) = self.stream.take() {
             if let Some(st) = &self.streamed {
-                let _ = series::send(&stream, &st.pending, 0, &self.series);
+                let _ = series::send(&stream, &st.pending, 0, &mut self.series);
             }
             let _ = self.send_snapshots(&stream);
             let _ = self.send_events(&stream);

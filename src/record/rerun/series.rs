@@ -7,6 +7,7 @@ use ::rerun::external::arrow::array::{ArrayRef, Float32Array};
 use ::rerun::log::TimeColumn;
 use ::rerun::{ComponentDescriptor, RecordingStream, SerializedComponentBatch};
 
+use super::constant_runs::ConstantRuns;
 use super::{entity, RecordError, TIMELINE};
 use crate::record::Trace;
 
@@ -94,6 +95,8 @@ pub(super) struct Series {
     pub columns: Vec<usize>,
     /// `Some`: one value computed from `columns` instead of the columns themselves.
     pub derived: Option<Derived>,
+    /// Rows left out of runs of equal rows, between sends ([`ConstantRuns`]).
+    pub runs: ConstantRuns,
 }
 
 /// A series computed from trace columns, recorded beside them (not a CSV column).
@@ -173,6 +176,7 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
                 path,
                 columns: vec![c],
                 derived: None,
+                runs: ConstantRuns::default(),
             }),
         }
     }
@@ -184,6 +188,7 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
                 path: entity(prefix, rel),
                 columns,
                 derived: Some(d),
+                runs: ConstantRuns::default(),
             });
         }
     }
@@ -244,20 +249,20 @@ pub(super) fn log_styles(
     Ok(())
 }
 
-/// Sends the rows `from..` of `trace` (one `send_columns` per entity, `f32` values).
+/// Sends the rows `from..` of `trace` (one `send_columns` per entity, `f32` values), each
+/// entity without the rows inside its runs of equal rows ([`ConstantRuns`]: every send ends
+/// with the entity's latest row).
 pub(super) fn send(
     stream: &RecordingStream,
     trace: &Trace,
     from: usize,
-    series: &[Series],
+    series: &mut [Series],
 ) -> Result<(), RecordError> {
     if from >= trace.len() {
         return Ok(());
     }
-    let rows = from..trace.len();
-    let n = rows.len();
+    let rows: Vec<&[f64]> = (from..trace.len()).map(|i| trace.row(i)).collect();
     let w = trace.width();
-    let t: Vec<f64> = rows.clone().map(|i| trace.row(i)[0]).collect();
     for s in series {
         if s.columns.iter().any(|c| *c >= w) {
             continue;
@@ -267,18 +272,23 @@ pub(super) fn send(
         } else {
             s.columns.len()
         };
-        let mut values: Vec<f32> = Vec::with_capacity(n * k);
-        for i in rows.clone() {
-            let r = trace.row(i);
-            match s.derived {
-                Some(d) => values.push(d.value(r, &s.columns) as f32),
-                None => values.extend(s.columns.iter().map(|c| r[*c] as f32)),
+        let (columns, derived) = (&s.columns, s.derived);
+        let keep = s.runs.kept(&rows, |r, v| match derived {
+            Some(d) => v.push(d.value(r, columns) as f32),
+            None => v.extend(columns.iter().map(|c| r[*c] as f32)),
+        });
+        let mut values: Vec<f32> = Vec::with_capacity(keep.len() * k);
+        for i in &keep {
+            let r = rows[*i];
+            match derived {
+                Some(d) => values.push(d.value(r, columns) as f32),
+                None => values.extend(columns.iter().map(|c| r[*c] as f32)),
             }
         }
-        let time = TimeColumn::new_duration_secs(TIMELINE, t.iter().copied());
+        let time = TimeColumn::new_duration_secs(TIMELINE, keep.iter().map(|i| rows[*i][0]));
         let array: ArrayRef = Arc::new(Float32Array::from(values));
         let column = SerializedComponentBatch::new(array, scalars_descriptor())
-            .partitioned(std::iter::repeat_n(k, n))?;
+            .partitioned(std::iter::repeat_n(k, keep.len()))?;
         stream.send_columns(s.path.as_str(), [time], [column])?;
     }
     Ok(())
