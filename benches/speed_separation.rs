@@ -6,11 +6,16 @@
 //! `ssm/full_step_nossm_distances` the twin measuring the same link–person distances
 //! (`[recording] clearance`): what the section costs beyond its distance queries.
 //! No sink (the trace not kept), as `scene run --no-record` steps.
+//!
+//! Instruction counts (load-independent): `SSM_WINDOW=full_step` (or another bench's name)
+//! runs that bench's window once, its steps in `window_steps`, instead of criterion:
+//! `SSM_WINDOW=full_step valgrind --tool=callgrind --toggle-collect='*window_steps*'
+//! target/release/deps/speed_separation-…` (docs/safety.md).
 
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{criterion_group, Criterion};
 use nullspace::scene::{NoSink, RunOptions, Runner, Scene};
 
 /// The timed window (s).
@@ -31,14 +36,30 @@ fn started(scene: &Scene) -> Runner<'_> {
     runner
 }
 
-fn steps(c: &mut Criterion) {
-    let mut g = c.benchmark_group("ssm");
+/// The benches: name, scene, overrides.
+fn cases() -> [(&'static str, &'static str, Vec<String>); 3] {
     let clearance = vec!["recording.clearance=0.66".to_string()];
-    for (bench, name, overrides) in [
+    [
         ("full_step", "ssm_approach", vec![]),
         ("full_step_nossm", "ssm_approach_nossm", vec![]),
         ("full_step_nossm_distances", "ssm_approach_nossm", clearance),
-    ] {
+    ]
+}
+
+/// The window's steps of `runner`, once (for callgrind's `--toggle-collect`): how many.
+#[inline(never)]
+fn window_steps(runner: &mut Runner<'_>) -> usize {
+    let mut n = 0;
+    while runner.time() < WINDOW.1 {
+        runner.step(&mut NoSink).expect("step");
+        n += 1;
+    }
+    n
+}
+
+fn steps(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ssm");
+    for (bench, name, overrides) in cases() {
         let scene = load(name, &overrides);
         let mut run: Option<Runner<'_>> = None;
         g.bench_function(bench, |b| {
@@ -68,4 +89,19 @@ fn steps(c: &mut Criterion) {
 }
 
 criterion_group!(benches, steps);
-criterion_main!(benches);
+
+fn main() {
+    if let Ok(which) = std::env::var("SSM_WINDOW") {
+        let Some((_, name, overrides)) = cases().into_iter().find(|c| c.0 == which) else {
+            eprintln!("SSM_WINDOW: no bench named '{which}'");
+            std::process::exit(2);
+        };
+        let scene = load(name, &overrides);
+        let mut runner = started(&scene);
+        let n = window_steps(&mut runner);
+        eprintln!("{which}: {n} steps of {name} from {} s", WINDOW.0);
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -14,9 +14,14 @@ use std::sync::atomic::AtomicBool;
 
 use common::alloc::allocations;
 use common::{repo, Rng};
-use nalgebra::Vector3;
+use nalgebra::{DVector, Isometry3, UnitQuaternion, Vector3};
+use nullspace::model::RobotModel;
 use nullspace::record::{EventKind, Trace};
 use nullspace::scene::{run, NoSink, RunOptions, RunOutcome, Runner, Scene};
+use nullspace::sim::{
+    EngineConfig, ObstacleApproach, ObstacleMode, ObstaclePart, ObstacleSpec, Proximity,
+    Separation, SimWorld,
+};
 
 fn load(path: &Path, overrides: &[&str]) -> Scene {
     let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
@@ -242,8 +247,10 @@ fn random_approaches_never_move_inside_the_protective_distance() {
 }
 
 /// The scaling allocates nothing: 400 steps of the approach (3.9 s to 4.3 s, the references
-/// slowing) allocate as many times with `[speed_separation]` as without (the run's other
-/// stages allocate 13 times a step in this scene, with or without it).
+/// slowing) allocate as many times with `[speed_separation]` as without; and the run's own
+/// stages allocate nothing either: what is left are Rapier's 6 a step inside
+/// `SimWorld::step` (3 in its island solver's set-up, 3 growing the list of modified bodies
+/// it takes each step; `callgrind --tree=caller`, docs/safety.md).
 #[test]
 fn the_scaling_allocates_nothing() {
     let mut counts = Vec::new();
@@ -265,6 +272,11 @@ fn the_scaling_allocates_nothing() {
         counts[0], counts[1]
     );
     assert_eq!(counts[1], counts[0], "the scaling allocates");
+    assert!(
+        counts[0] <= 6 * 400,
+        "{} allocations in 400 steps",
+        counts[0]
+    );
 }
 
 /// `scene check FILE` exit code and stderr.
@@ -349,4 +361,83 @@ fn bad_sections_are_one_line_errors() {
             "{to}: {err}"
         );
     }
+}
+
+/// The brute force of [`Separation`]: every pair's exact query ([`Proximity`]), per obstacle
+/// the smallest distance and the largest speed towards it, and the largest closest-point
+/// speed.
+fn every_pair(sim: &SimWorld, prox: &Proximity) -> (ObstacleApproach, f64) {
+    let mut a = ObstacleApproach {
+        distance: f64::INFINITY,
+        towards: 0.0,
+    };
+    let mut fastest: f64 = 0.0;
+    for p in prox.pairs() {
+        let h = sim.body_handle(p.body).unwrap();
+        let at = rapier3d_f64::math::Vector::new(p.link_point.x, p.link_point.y, p.link_point.z);
+        let v = sim.physics().bodies[h].velocity_at_point(at);
+        let v = Vector3::new(v.x, v.y, v.z);
+        a.distance = a.distance.min(p.distance);
+        a.towards = a.towards.max((-p.normal.dot(&v)).max(0.0));
+        fastest = fastest.max(v.norm());
+    }
+    (a, fastest)
+}
+
+/// [`Separation`] skips the exact query of a pair with a box or cylinder whose bounds show it
+/// cannot change the figures: the figures are bit for bit those of querying every pair, over
+/// random states and velocities of the LWR (its wrist's cylinders) against a torso, a box
+/// and a ball at random places, its own queries or the avoidance's shared; and it does skip.
+#[test]
+fn the_separation_figures_are_those_of_querying_every_pair() {
+    let model = RobotModel::from_urdf_file(repo("robots/lwr4.urdf"), "tool").unwrap();
+    let mut rng = Rng(3434);
+    let links: Vec<usize> = (1..=7).collect();
+    let mut queried = 0;
+    for k in 0..60 {
+        let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
+        let part = match k % 3 {
+            0 => ObstaclePart::capsule("torso", 0.15, 0.2),
+            1 => ObstaclePart::cuboid("box", 0.1, 0.2, 0.05),
+            _ => ObstaclePart::sphere("ball", 0.1),
+        };
+        let at = Vector3::new(
+            rng.range(-1.0, 1.0),
+            rng.range(-1.0, 1.0),
+            rng.range(0.0, 1.2),
+        );
+        let rot =
+            UnitQuaternion::from_euler_angles(rng.range(-3.0, 3.0), rng.range(-1.5, 1.5), 0.0);
+        let spec = ObstacleSpec::new("obstacle", ObstacleMode::Virtual)
+            .part(part)
+            .pose(Isometry3::from_parts(at.into(), rot));
+        let h = sim.add_obstacle(spec).unwrap();
+        let pairs: Vec<_> = links.iter().map(|&b| (b, h)).collect();
+        let mut prox = Proximity::new(&sim, &pairs).unwrap();
+        let mut own = Separation::new(&sim, &links, &[h]).unwrap();
+        let mut shared = Separation::new(&sim, &links, &[h]).unwrap();
+        shared.share(&prox);
+        let mut fastest: f64 = 0.0;
+        let mut q = DVector::from_fn(7, |_, _| rng.range(-2.0, 2.0));
+        for _ in 0..30 {
+            let qd = DVector::from_fn(7, |_, _| rng.range(-1.5, 1.5));
+            q += &qd * 0.02;
+            sim.set_state(&q, &qd).unwrap();
+            prox.update(&sim).unwrap();
+            own.update(&sim, None).unwrap();
+            shared.update(&sim, Some(&prox)).unwrap();
+            let (want, v) = every_pair(&sim, &prox);
+            fastest = fastest.max(v);
+            for sep in [&own, &shared] {
+                assert_eq!(sep.approach()[0], want, "case {k}");
+                assert_eq!(sep.speed_bound(), fastest, "case {k}");
+            }
+            assert_eq!(shared.queried(), 0);
+            queried += own.queried();
+        }
+    }
+    // Link 7's pair (its two cylinders) against the torso and the ball, every link's
+    // against the box: some are settled by their bounds.
+    assert!(queried < 7 * 60 * 30, "nothing skipped");
+    eprintln!("queried {queried} of {} pairs", 7 * 60 * 30);
 }

@@ -16,7 +16,7 @@
 
 use crate::control::{Controller, PairId, TaskKind};
 use crate::record::{ClearanceSegment, ObstacleClearance};
-use crate::sim::{Proximity, SelfProximity, SimWorld};
+use crate::sim::{ObstacleHandle, Proximity, SelfProximity, SimWorld};
 
 use super::loaded::Scene;
 
@@ -91,16 +91,9 @@ impl Layout {
                 ..Self::default()
             });
         };
-        let model = &scene.model;
-        let bodies =
-            (1..model.bodies.len()).filter(|&b| model.collisions.iter().any(|s| s.body == b));
-        let names: Vec<String> = scene
-            .file
-            .obstacles
-            .iter()
-            .map(|o| o.name.clone())
-            .collect();
+        let names = obstacle_names(scene);
         let o = names.len();
+        let bodies = link_bodies(scene).into_iter();
         let pairs = bodies.flat_map(|b| (0..o).map(move |i| (b, i))).collect();
         Some(Self {
             pairs,
@@ -138,6 +131,39 @@ impl Layout {
         }
         c
     }
+}
+
+/// The scene's obstacles' names, in the order of its `[[obstacles]]`.
+pub(super) fn obstacle_names(scene: &Scene) -> Vec<String> {
+    scene
+        .file
+        .obstacles
+        .iter()
+        .map(|o| o.name.clone())
+        .collect()
+}
+
+/// The robot's links with a collision shape (body indices, from 1): the links measured
+/// against every obstacle (`[recording] clearance`, `[speed_separation]`).
+pub(super) fn link_bodies(scene: &Scene) -> Vec<usize> {
+    let model = &scene.model;
+    (1..model.bodies.len())
+        .filter(|&b| model.collisions.iter().any(|s| s.body == b))
+        .collect()
+}
+
+/// The engine's handles of the obstacles `names`, or which one is unknown.
+pub(super) fn obstacle_handles(
+    sim: &SimWorld,
+    names: &[String],
+) -> Result<Vec<ObstacleHandle>, String> {
+    names
+        .iter()
+        .map(|name| {
+            sim.obstacle_named(name)
+                .ok_or_else(|| format!("no obstacle named '{name}'"))
+        })
+        .collect()
 }
 
 /// The extra trace columns of `scene` run by `controller` (empty when it measures no
@@ -193,14 +219,12 @@ impl ProximityStage {
         let Some(layout) = Layout::of(scene, controller) else {
             return Ok(None);
         };
-        let mut pairs = Vec::with_capacity(layout.pairs.len());
-        for &(b, slot) in &layout.pairs {
-            let name = &layout.names[slot];
-            let h = sim
-                .obstacle_named(name)
-                .ok_or_else(|| format!("no obstacle named '{name}'"))?;
-            pairs.push((b, h));
-        }
+        let handles = obstacle_handles(sim, &layout.names)?;
+        let pairs: Vec<_> = layout
+            .pairs
+            .iter()
+            .map(|&(b, slot)| (b, handles[slot]))
+            .collect();
         let prox = Proximity::new(sim, &pairs).map_err(|e| format!("avoidance: {e}"))?;
         // A link pair whose covers are beyond the activation distance is inactive: the
         // covers' distance (a lower bound) spares the exact query.
@@ -311,6 +335,11 @@ impl ProximityStage {
             (true, None) => Some(SelfContactChange::End),
             _ => None,
         }
+    }
+
+    /// The link–obstacle queries, at the last update.
+    pub fn queries(&self) -> &Proximity {
+        &self.prox
     }
 
     /// The extra trace values of the last step.

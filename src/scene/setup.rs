@@ -150,18 +150,18 @@ pub(super) fn runaway(
             ));
         }
         let v = j.limits.velocity;
-        let (limit, bound) = if v.is_finite() {
-            (
-                RUNAWAY_FACTOR * v,
-                format!("{RUNAWAY_FACTOR}× its limit {v:.2} rad/s"),
-            )
+        let limit = if v.is_finite() {
+            RUNAWAY_FACTOR * v
         } else {
-            (
-                RUNAWAY_SPEED_UNLIMITED,
-                format!("{RUNAWAY_SPEED_UNLIMITED} rad/s (it has no velocity limit)"),
-            )
+            RUNAWAY_SPEED_UNLIMITED
         };
         if qd[i].abs() > limit {
+            // The message only for the step that stops the run (no allocation otherwise).
+            let bound = if v.is_finite() {
+                format!("{RUNAWAY_FACTOR}× its limit {v:.2} rad/s")
+            } else {
+                format!("{RUNAWAY_SPEED_UNLIMITED} rad/s (it has no velocity limit)")
+            };
             return Some(format!(
                 "joint {} speed {:.1} rad/s exceeds {bound}",
                 i + 1,

@@ -13,16 +13,14 @@
 //! of the law is the largest scale whose stop from rest fits in `m̄/c − 2 dt − 20 ms`; after a
 //! stop it resumes once that goal is ≥ 0.05 (hysteresis).
 
-use nalgebra::Vector3;
-
-use super::proximity::ProximityStage;
+use super::proximity::{link_bodies, obstacle_handles, obstacle_names, ProximityStage};
 use super::run_record::Log;
 use super::sink::RunSink;
 use super::speed_separation::{monitored, SpeedSeparationSection};
 use super::stack_stage::StackStage;
 use super::Scene;
 use crate::record::{EventKind, SeparationFigures};
-use crate::sim::{Proximity, SimWorld};
+use crate::sim::{Proximity, Separation, SimWorld};
 use crate::trajectory::{Progress, ProgressSegment, ScaleLaw, ScaleState};
 
 /// The goal sits this much time (s) inside the stop's budget.
@@ -46,16 +44,9 @@ pub(crate) struct SsmStage {
     section: SpeedSeparationSection,
     law: ScaleLaw,
     names: Vec<String>,
-    /// The obstacle slot of each distance pair.
-    slots: Vec<usize>,
-    /// The link body handle of each pair (for the velocity of its closest point).
-    links: Vec<rapier3d_f64::prelude::RigidBodyHandle>,
-    prox: Proximity,
-    /// Per obstacle slot: the smallest distance and the largest speed towards it (m, m/s).
-    distance: Vec<f64>,
-    towards: Vec<f64>,
-    /// `v̄`: the largest speed of a closest point so far (m/s).
-    speed_bound: f64,
+    /// Per obstacle slot: the smallest distance and the largest speed of a closest point
+    /// towards it; `v̄`, the largest speed of a closest point so far.
+    sep: Separation,
     /// The scale's state at the current step, its `τ`, and the period that led to it.
     state: ScaleState,
     tau: f64,
@@ -73,22 +64,30 @@ pub(crate) struct SsmStage {
 
 impl SsmStage {
     /// The stage of `scene` on `sim` (`None` without `[speed_separation]`), after `prior`
-    /// other extra columns.
-    pub fn new(scene: &Scene, sim: &SimWorld, prior: usize) -> Result<Option<Self>, String> {
+    /// other extra columns; the pairs `proximity` measures are taken from it
+    /// ([`SsmStage::update`] must then be given its queries of the step).
+    pub fn new(
+        scene: &Scene,
+        sim: &SimWorld,
+        prior: usize,
+        proximity: Option<&ProximityStage>,
+    ) -> Result<Option<Self>, String> {
         let Some(section) = scene.file.speed_separation.clone() else {
             return Ok(None);
         };
-        let known: Vec<String> = scene
-            .file
-            .obstacles
-            .iter()
-            .map(|o| o.name.clone())
-            .collect();
-        let names = monitored(&section, &known);
-        let (pairs, slots, links) = monitored_pairs(scene, sim, &names)?;
-        let prox = Proximity::new(sim, &pairs).map_err(|e| format!("speed_separation: {e}"))?;
+        let names = monitored(&section, &obstacle_names(scene));
+        let links = link_bodies(scene);
+        if links.is_empty() {
+            return Err("speed_separation: the robot has no link with a collider".into());
+        }
+        let obstacles =
+            obstacle_handles(sim, &names).map_err(|e| format!("speed_separation: {e}"))?;
+        let mut sep = Separation::new(sim, &links, &obstacles)
+            .map_err(|e| format!("speed_separation: {e}"))?;
+        if let Some(p) = proximity {
+            sep.share(p.queries());
+        }
         let law = ScaleLaw::with_stopping_time(section.stopping_time);
-        let o = names.len();
         let start = ScaleState {
             scale: 1.0,
             rate: 0.0,
@@ -97,12 +96,7 @@ impl SsmStage {
             section,
             law,
             names,
-            slots,
-            links,
-            prox,
-            distance: vec![f64::INFINITY; o],
-            towards: vec![0.0; o],
-            speed_bound: 0.0,
+            sep,
             state: start,
             tau: 0.0,
             segment: segment(0.0, 0.0, start, 0.0),
@@ -119,24 +113,29 @@ impl SsmStage {
     }
 
     /// Step `k` at `t` (period `dt`): measures the distances and speeds at the engine's
-    /// state, records the margin of the scale the step runs at, logs stops and resumes, and
+    /// state (the shared pairs from `prox`, the proximity stage's queries of the step),
+    /// records the margin of the scale the step runs at, logs stops and resumes, and
     /// decides the next period's jerk. Returns the references' progress for this step: the
     /// period that led to it and the progress at `t`.
     pub fn update(
         &mut self,
-        sim: &SimWorld,
+        (sim, prox): (&SimWorld, Option<&Proximity>),
         (t, dt): (f64, f64),
         log: &mut Log,
         sink: &mut dyn RunSink,
     ) -> Result<(ProgressSegment, Progress), String> {
-        self.measure(sim)?;
+        self.sep
+            .update(sim, prox)
+            .map_err(|e| format!("speed_separation: {e}"))?;
         let limiting = self.limiting();
         let s = &self.section;
-        let closing = s.human_speed + self.speed_bound;
+        let speed_bound = self.sep.speed_bound();
+        let closing = s.human_speed + speed_bound;
         let bounded = self
-            .distance
+            .sep
+            .approach()
             .iter()
-            .map(|d| d - s.protective(self.speed_bound))
+            .map(|a| a.distance - s.protective(speed_bound))
             .fold(f64::INFINITY, f64::min);
         let budget = if closing > 0.0 {
             bounded / closing - 2.0 * dt
@@ -177,31 +176,6 @@ impl SsmStage {
         Ok((led_here, now))
     }
 
-    /// The distances, per obstacle the smallest and the largest speed of a link's closest
-    /// point towards it, and the bound `v̄`.
-    fn measure(&mut self, sim: &SimWorld) -> Result<(), String> {
-        self.prox
-            .update(sim)
-            .map_err(|e| format!("speed_separation: {e}"))?;
-        self.distance.fill(f64::INFINITY);
-        self.towards.fill(0.0);
-        let bodies = &sim.physics().bodies;
-        for ((p, &slot), &h) in self.prox.pairs().iter().zip(&self.slots).zip(&self.links) {
-            let v = bodies.get(h).map_or(Vector3::zeros(), |b| {
-                let at =
-                    rapier3d_f64::math::Vector::new(p.link_point.x, p.link_point.y, p.link_point.z);
-                let v = b.velocity_at_point(at);
-                Vector3::new(v.x, v.y, v.z)
-            });
-            // The normal points from the obstacle to the link: towards is −n·v.
-            let towards = (-p.normal.dot(&v)).max(0.0);
-            self.distance[slot] = self.distance[slot].min(p.distance);
-            self.towards[slot] = self.towards[slot].max(towards);
-            self.speed_bound = self.speed_bound.max(v.norm());
-        }
-        Ok(())
-    }
-
     /// The obstacle with the smallest margin `d − S_p` at the robot's speeds towards each.
     fn limiting(&self) -> Limiting {
         let mut best = Limiting {
@@ -209,8 +183,8 @@ impl SsmStage {
             distance: f64::INFINITY,
             protective: self.section.protective(0.0),
         };
-        for (slot, (&d, &v)) in self.distance.iter().zip(&self.towards).enumerate() {
-            let p = self.section.protective(v);
+        for (slot, a) in self.sep.approach().iter().enumerate() {
+            let (d, p) = (a.distance, self.section.protective(a.towards));
             if slot == 0 || d - p < best.distance - best.protective {
                 best = Limiting {
                     slot,
@@ -232,9 +206,12 @@ impl SsmStage {
         self.row[p + 2] = scale;
         let margin = lim.distance - lim.protective;
         let f = &mut self.figures;
-        f.min_separation = f
-            .min_separation
-            .min(self.distance.iter().fold(f64::INFINITY, |a, &b| a.min(b)));
+        f.min_separation = f.min_separation.min(
+            self.sep
+                .approach()
+                .iter()
+                .fold(f64::INFINITY, |a, b| a.min(b.distance)),
+        );
         let name = &self.names[lim.slot];
         if scale > 0.0 {
             f.min_margin_moving = f.min_margin_moving.min(margin);
@@ -281,37 +258,6 @@ impl SsmStage {
     pub fn figures(&self) -> SeparationFigures {
         self.figures.clone()
     }
-}
-
-/// Every link with a collider against every monitored obstacle: the pairs, each pair's
-/// obstacle slot and link body handle.
-type Pairs = (
-    Vec<(usize, crate::sim::ObstacleHandle)>,
-    Vec<usize>,
-    Vec<rapier3d_f64::prelude::RigidBodyHandle>,
-);
-
-/// The distance pairs of the monitored obstacles `names` (every link with a collider).
-fn monitored_pairs(scene: &Scene, sim: &SimWorld, names: &[String]) -> Result<Pairs, String> {
-    let model = &scene.model;
-    let bodies: Vec<usize> = (1..model.bodies.len())
-        .filter(|&b| sim.link_colliders().iter().any(|&(_, lb)| lb == b))
-        .collect();
-    let (mut pairs, mut slots, mut links) = (Vec::new(), Vec::new(), Vec::new());
-    for (slot, name) in names.iter().enumerate() {
-        let h = sim
-            .obstacle_named(name)
-            .ok_or_else(|| format!("speed_separation: no obstacle named '{name}'"))?;
-        for &b in &bodies {
-            pairs.push((b, h));
-            slots.push(slot);
-            links.push(sim.body_handle(b).map_err(|e| e.to_string())?);
-        }
-    }
-    if pairs.is_empty() {
-        return Err("speed_separation: the robot has no link with a collider".into());
-    }
-    Ok((pairs, slots, links))
 }
 
 /// The extra trace values of a step: the stack stage's (which hold the proximity stage's),

@@ -22,6 +22,7 @@
 //! | `contacts.rs` | [`LinkContact`]: contact forces on links read back, `τ_ext = −Σ J_cᵀ F` (Eq. 11) |
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
 //! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
+//! | `separation.rs` | [`Separation`]: per obstacle the smallest distance and the largest approach speed, for speed and separation monitoring (exact, far pairs settled by bounds) |
 //! | `soft_min.rs` | [`DistanceGradient`]: the soft minimum of a link–obstacle distance, the avoidance row's continuous direction |
 //!
 //! Each set owns its fields and its handles; [`SimWorld`] passes them Rapier's body and
@@ -46,6 +47,7 @@ mod obstacle_handle;
 mod obstacle_set;
 mod proximity;
 mod self_proximity;
+mod separation;
 mod shape;
 mod soft;
 mod soft_min;
@@ -66,6 +68,7 @@ pub use obstacle::{Compliance, Coupling, ObstacleMode, ObstacleSpec};
 pub use obstacle_handle::ObstacleHandle;
 pub use proximity::{LinkObstacleDistance, Proximity};
 pub use self_proximity::{LinkLinkDistance, SelfProximity};
+pub use separation::{ObstacleApproach, Separation};
 pub use shape::{ObstaclePart, ObstacleShape};
 pub use soft::SoftPatch;
 pub use soft_min::{DistanceGradient, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};

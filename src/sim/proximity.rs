@@ -150,6 +150,28 @@ impl Rounded {
         }
     }
 
+    /// Whether the core is a segment (a capsule or a ball): its distance to another
+    /// segment core is the closed form.
+    pub(super) fn is_segment(&self) -> bool {
+        matches!(self.core, Core::Segment(_))
+    }
+
+    /// How far (m) a point of the core can lie from the segment of [`Rounded::cover`]: 0 for
+    /// a capsule or ball (the core is that segment), the cover's radius for a box or cylinder.
+    pub(super) fn core_offset(&self) -> f64 {
+        if self.is_segment() {
+            0.0
+        } else {
+            self.cover().2
+        }
+    }
+
+    /// The point of the core at `pose` nearest to `x` (world); `x` itself inside it.
+    pub(super) fn nearest_core_point(&self, pose: &Pose, x: Vector) -> Vector {
+        let (q, _) = self.core.project(pose.inverse_transform_point(x));
+        pose.transform_point(q)
+    }
+
     /// The core and radius of collider `handle`'s shape, or an error naming it.
     pub(super) fn of(
         handle: ColliderHandle,
@@ -223,33 +245,10 @@ impl Proximity {
     /// body against every part of the obstacle. Errors for a body without a collider, an
     /// unknown obstacle or a shape that is not a ball, capsule, box or cylinder.
     pub fn new(sim: &SimWorld, pairs: &[(usize, ObstacleHandle)]) -> Result<Self, SimError> {
-        let colliders = &sim.physics().colliders;
-        let shape = |h: ColliderHandle| {
-            colliders
-                .get(h)
-                .map(|c| c.shape())
-                .ok_or_else(|| SimError::Model("collider missing".into()))
-        };
         let mut built = Vec::with_capacity(pairs.len());
         for &(body, obstacle) in pairs {
-            let name = &sim
-                .model()
-                .bodies
-                .get(body)
-                .map_or("?", |b| b.name.as_str());
-            let mut link = Vec::new();
-            for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
-                link.push(Rounded::of(h, shape(h)?, name)?);
-            }
-            if link.is_empty() {
-                return Err(SimError::Model(format!("link {name} has no collider")));
-            }
-            let spec = sim.obstacle_spec(obstacle)?;
-            let mut parts = Vec::new();
-            for (p, &h) in sim.obstacle_colliders(obstacle)?.iter().enumerate() {
-                let what = format!("{}/{}", spec.name, spec.parts[p].name);
-                parts.push((p, Rounded::of(h, shape(h)?, &what)?));
-            }
+            let link = link_colliders(sim, body)?;
+            let parts = obstacle_parts(sim, obstacle)?;
             let result = LinkObstacleDistance {
                 body,
                 obstacle,
@@ -323,6 +322,48 @@ impl Proximity {
     pub fn pairs(&self) -> &[LinkObstacleDistance] {
         &self.results
     }
+}
+
+/// The shape of collider `h` in `sim`.
+fn collider_shape(sim: &SimWorld, h: ColliderHandle) -> Result<&dyn Shape, SimError> {
+    let colliders = &sim.physics().colliders;
+    colliders
+        .get(h)
+        .map(|c| c.shape())
+        .ok_or_else(|| SimError::Model("collider missing".into()))
+}
+
+/// The colliders of link `body` (body index) as the distance queries see them; an error
+/// naming the link when it has none or one of another shape.
+pub(super) fn link_colliders(sim: &SimWorld, body: usize) -> Result<Vec<Rounded>, SimError> {
+    let name = sim
+        .model()
+        .bodies
+        .get(body)
+        .map_or("?", |b| b.name.as_str());
+    let mut out = Vec::new();
+    for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
+        out.push(Rounded::of(h, collider_shape(sim, h)?, name)?);
+    }
+    if out.is_empty() {
+        return Err(SimError::Model(format!("link {name} has no collider")));
+    }
+    Ok(out)
+}
+
+/// The parts of `obstacle` with their index (the order of its spec's parts) as the distance
+/// queries see them; an error naming the part of another shape.
+pub(super) fn obstacle_parts(
+    sim: &SimWorld,
+    obstacle: ObstacleHandle,
+) -> Result<Vec<(usize, Rounded)>, SimError> {
+    let spec = sim.obstacle_spec(obstacle)?;
+    let mut parts = Vec::new();
+    for (p, &h) in sim.obstacle_colliders(obstacle)?.iter().enumerate() {
+        let what = format!("{}/{}", spec.name, spec.parts[p].name);
+        parts.push((p, Rounded::of(h, collider_shape(sim, h)?, &what)?));
+    }
+    Ok(parts)
 }
 
 /// The world pose of collider `h`: its parent body's pose (set by the engine's step, or by

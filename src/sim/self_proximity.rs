@@ -16,7 +16,7 @@
 use nalgebra::Vector3;
 
 use super::convert::to_na;
-use super::proximity::{closest, collider_pose, soften, Rounded};
+use super::proximity::{closest, collider_pose, link_colliders, soften, Rounded};
 use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_TEMPERATURE};
 use super::world::SimWorld;
 use super::SimError;
@@ -109,26 +109,6 @@ impl SelfProximity {
     /// `a` against every collider of `b`. Errors for a body without a collider or a shape that
     /// is not a ball, capsule, box or cylinder.
     pub fn new(sim: &SimWorld, pairs: &[(usize, usize)]) -> Result<Self, SimError> {
-        let colliders = &sim.physics().colliders;
-        let rounded = |body: usize| -> Result<Vec<Rounded>, SimError> {
-            let name = sim
-                .model()
-                .bodies
-                .get(body)
-                .map_or("?", |b| b.name.as_str());
-            let mut out = Vec::new();
-            for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
-                let shape = colliders
-                    .get(h)
-                    .map(|c| c.shape())
-                    .ok_or_else(|| SimError::Model("collider missing".into()))?;
-                out.push(Rounded::of(h, shape, name)?);
-            }
-            if out.is_empty() {
-                return Err(SimError::Model(format!("link {name} has no collider")));
-            }
-            Ok(out)
-        };
         let mut built = Vec::with_capacity(pairs.len());
         let mut results = Vec::with_capacity(pairs.len());
         for &(a, b) in pairs {
@@ -136,8 +116,8 @@ impl SelfProximity {
                 return Err(SimError::Model(format!("self pair ({a}, {b}): one body")));
             }
             built.push(Pair {
-                a: rounded(a)?,
-                b: rounded(b)?,
+                a: link_colliders(sim, a)?,
+                b: link_colliders(sim, b)?,
             });
             results.push(LinkLinkDistance {
                 bodies: (a, b),

@@ -99,7 +99,8 @@ impl<'s> Runner<'s> {
         let extra = proximity.as_ref().map_or(0, |p| p.values().len());
         let stack = StackStage::new(&scene.stack_events, scene.task_labels(), extra);
         let prior = stack.as_ref().map_or(extra, |s| s.row().len());
-        let ssm = SsmStage::new(scene, &sim, prior).map_err(|m| setup_error(scene, m))?;
+        let ssm = SsmStage::new(scene, &sim, prior, proximity.as_ref())
+            .map_err(|m| setup_error(scene, m))?;
         Ok(Self {
             scene,
             wall,
@@ -173,8 +174,12 @@ impl<'s> Runner<'s> {
         self.measure_distances(t)?;
         self.drive_obstacles(t)?;
         // `[speed_separation]`: the separations, `S_p` and the references' progress.
+        let prox = self.proximity.as_ref().map(|p| p.queries());
         let (sim, log, dt) = (&self.sim, &mut self.rec.log, self.dt);
-        let ssm = self.ssm.as_mut().map(|s| s.update(sim, (t, dt), log, sink));
+        let ssm = self
+            .ssm
+            .as_mut()
+            .map(|s| s.update((sim, prox), (t, dt), log, sink));
         let progress = ssm.transpose().map_err(|m| step_error(self.scene, t, m))?;
         let ee_d = self
             .refs
