@@ -386,14 +386,15 @@ fn every_pair(sim: &SimWorld, prox: &Proximity) -> (ObstacleApproach, f64) {
 
 /// [`Separation`] skips the exact query of a pair with a box or cylinder whose bounds show it
 /// cannot change the figures: the figures are bit for bit those of querying every pair, over
-/// random states and velocities of the LWR (its wrist's cylinders) against a torso, a box
-/// and a ball at random places, its own queries or the avoidance's shared; and it does skip.
+/// random states and velocities of the LWR (its wrist's cylinders; random, then braking)
+/// against a torso, a box and a ball at random places, its own queries or the avoidance's
+/// shared; and it does skip.
 #[test]
 fn the_separation_figures_are_those_of_querying_every_pair() {
     let model = RobotModel::from_urdf_file(repo("robots/lwr4.urdf"), "tool").unwrap();
     let mut rng = Rng(3434);
     let links: Vec<usize> = (1..=7).collect();
-    let mut queried = 0;
+    let (mut queried, mut moving) = (0, 0);
     for k in 0..60 {
         let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
         let part = match k % 3 {
@@ -419,10 +420,19 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
         shared.share(&prox);
         let mut fastest: f64 = 0.0;
         let mut q = DVector::from_fn(7, |_, _| rng.range(-2.0, 2.0));
-        for _ in 0..30 {
-            let qd = DVector::from_fn(7, |_, _| rng.range(-1.5, 1.5));
+        let qd0 = DVector::from_fn(7, |_, _| rng.range(-1.5, 1.5));
+        for j in 0..30 {
+            // Random velocities, then a motion braking to rest (as the scale stops it).
+            let qd = if j < 10 {
+                DVector::from_fn(7, |_, _| rng.range(-1.5, 1.5))
+            } else {
+                &qd0 * (1.0 - j as f64 / 30.0)
+            };
             q += &qd * 0.02;
             sim.set_state(&q, &qd).unwrap();
+            // One engine step: the link bodies take the velocities of the state.
+            sim.apply_joint_torques(&DVector::zeros(7)).unwrap();
+            sim.step().unwrap();
             prox.update(&sim).unwrap();
             own.update(&sim, None).unwrap();
             shared.update(&sim, Some(&prox)).unwrap();
@@ -434,10 +444,12 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
             }
             assert_eq!(shared.queried(), 0);
             queried += own.queried();
+            moving += usize::from(v > 0.0);
         }
     }
     // Link 7's pair (its two cylinders) against the torso and the ball, every link's
-    // against the box: some are settled by their bounds.
+    // against the box: some are settled by their bounds (receding and slower than before).
     assert!(queried < 7 * 60 * 30, "nothing skipped");
+    assert!(moving > 0, "the links never moved");
     eprintln!("queried {queried} of {} pairs", 7 * 60 * 30);
 }
