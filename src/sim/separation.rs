@@ -361,8 +361,8 @@ mod tests {
     /// The cone's largest projection against sampled directions inside it.
     #[test]
     fn cone_max_bounds_every_direction_in_the_cone() {
-        let w0 = Vector3::new(0.3, -0.2, 0.5);
-        let spread = 0.2;
+        let w0: Vector3<f64> = Vector3::new(0.3, -0.2, 0.5);
+        let spread: f64 = 0.2;
         let half = (spread / w0.norm()).asin();
         let n0 = w0.normalize();
         let e1 = n0.cross(&Vector3::x()).normalize();
