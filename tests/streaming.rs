@@ -133,9 +133,21 @@ fn streaming_gives_the_csv_summary_and_recording_of_the_whole_trace() {
     assert_eq!(of_sink, of_trace);
     assert!(of_trace.contact_time > 0.5 && of_trace.task_err_max[0] > 0.0);
 
-    // Recording: the same entities, rows, components and time ranges.
+    // Recording: the same entities, components and time ranges; the same rows but for the
+    // ends of the sends (each send ends with every entity's latest row, and the two send at
+    // different steps: the streamed one when 2048 steps are pending, the other at the next
+    // snapshot after that).
     let (a, b) = (common::read_rrd(&file_a), common::read_rrd(&file_b));
-    assert_eq!(a["entities"], b["entities"]);
+    let (mut ea, mut eb) = (a["entities"].clone(), b["entities"].clone());
+    let sends = (steps / 2048 + 1) as u64;
+    for (path, x) in ea.as_object_mut().expect("entities") {
+        let y = eb[path.as_str()].as_object_mut().expect("in both");
+        let (ra, rb) = (x["rows"].as_u64().unwrap_or(0), y["rows"].as_u64().unwrap_or(0));
+        assert!(ra.abs_diff(rb) <= 2 * sends, "{path}: {ra} and {rb} rows");
+        x["rows"] = 0.into();
+        y["rows"] = 0.into();
+    }
+    assert_eq!(ea, eb);
     let task_rows = a["entities"]["/plots/task_err"]["rows"]
         .as_u64()
         .unwrap_or(0);
