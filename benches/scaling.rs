@@ -30,6 +30,7 @@ fn priority(tasks: Vec<TaskConfig>) -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
     }
 }
 

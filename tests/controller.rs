@@ -84,6 +84,7 @@ fn config(
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
     }
 }
 
@@ -553,6 +554,7 @@ fn case2(variant: ImpedanceVariant, inverse: InverseKind, dt: Option<f64>) -> Co
     };
     ControllerConfig {
         implicit_damping_dt: dt,
+        compensate_joint_losses: true,
         compensate_tau_msr: variant == ImpedanceVariant::Eq32,
         ..config(
             vec![position(100.0, 20.0), impedance(variant, md, bd, kd)],
@@ -843,6 +845,7 @@ fn bad_configurations_are_errors() {
         ),
         ControllerConfig {
             implicit_damping_dt: Some(1e-3),
+            compensate_joint_losses: true,
             ..config(vec![position(1.0, 1.0)], p, none.clone())
         },
     ] {

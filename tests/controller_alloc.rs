@@ -145,6 +145,7 @@ fn controller_step_allocates_nothing() {
             rank_tolerance: 1e-9,
             compensate_tau_msr: true,
             implicit_damping_dt: dt,
+            compensate_joint_losses: true,
         };
         let mut c = Controller::new(&model, cfg).unwrap();
         // The first step chooses the pivot of Eq. (41); count from the second.
@@ -205,6 +206,38 @@ fn bounded_step_allocates_nothing() {
         "the bounds bind: {r:?}"
     );
     assert_eq!(n, 0, "{n} allocations in 10 bounded steps");
+}
+
+/// The compensation of the joints' losses allocates nothing: the damped test arm (URDF
+/// damping and friction), bounded, some joints sliding, one at rest.
+#[test]
+fn joint_losses_step_allocates_nothing() {
+    let urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/damped_arm.urdf"
+    );
+    let model = nullspace::model::RobotModel::from_urdf_file(urdf, "tool").unwrap();
+    let cfg = ControllerConfig::pseudo_inverse(vec![
+        TaskConfig::position("tool").kp(100.0).kd(20.0),
+        TaskConfig::configuration().kp(10.0).kd(5.0),
+    ]);
+    let mut c = Controller::with_limits(&model, cfg, &LimitsConfig::all(), PERIOD).unwrap();
+    let q = DVector::from_column_slice(&[1.17, 0.0, 0.4, -1.57, 0.0, 1.57, 2.09]);
+    let qd = DVector::from_column_slice(&[0.1, -0.05, 0.0, 0.02, 0.0, 0.1, -0.1]);
+    let tau_msr = DVector::zeros(7);
+    c.set_reference(
+        0,
+        Reference::position(nalgebra::Vector3::new(0.0, -0.39, 0.61)),
+    )
+    .unwrap();
+    c.set_reference(1, Reference::joints(q.as_slice())).unwrap();
+    c.step(&model, &q, &qd, &tau_msr).unwrap();
+    let n = allocations(|| {
+        for _ in 0..10 {
+            c.step(&model, &q, &qd, &tau_msr).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 10 steps with joint losses");
 }
 
 /// No binding step allocates, whatever path the bounded resolution takes: 2000 random states

@@ -10,6 +10,10 @@
 //!   `q̇ = (τ − f_c)/d · (1 − e^(−d t/I))`); a sliding joint left alone stops at
 //!   `t = I q̇₀/f_c` and stays (to the friction constraint's regularization: Rapier's joint
 //!   softness lets a held joint creep at nm/s).
+//!
+//! And the controller's compensation of those losses (`src/control/joint_losses.rs`): a
+//! damped, rubbing joint tracks a trajectory as the same joint without `<dynamics>` does;
+//! the damped arm's scene holds the tool within 1e-4 m.
 
 mod common;
 
@@ -17,6 +21,7 @@ use std::sync::atomic::AtomicBool;
 
 use common::{lwr, repo};
 use nalgebra::{DVector, Vector3};
+use nullspace::control::{ControlPeriod, Controller, ControllerConfig, Reference, TaskConfig};
 use nullspace::dynamics::{crba, gravity_torque, Data};
 use nullspace::model::RobotModel;
 use nullspace::scene::{run, NoSink, Scene};
@@ -270,8 +275,9 @@ fn a_sliding_joint_with_friction_stops_and_stays() {
 }
 
 #[test]
-fn the_damped_arm_runs_the_avoidance_scene_without_diverging() {
-    // With the damping as an explicit torque (main 32bfbf0) this scene diverged at 7 ms.
+fn the_damped_arm_runs_the_avoidance_scene_with_the_tool_within_1e_4() {
+    // With the damping as an explicit torque (main 32bfbf0) this scene diverged at 7 ms;
+    // with the losses in the engine but not in the controller the tool was 4.85e-2 m off.
     let scene = Scene::load(&repo("tests/fixtures/damped_arm_avoid.toml"), &[]).unwrap();
     let joints = &scene.model.joints;
     assert_eq!(joints[0].dynamics.damping, 10.0);
@@ -285,17 +291,120 @@ fn the_damped_arm_runs_the_avoidance_scene_without_diverging() {
         s.sim_time, s.ee_err_max, s.task_err_max
     );
     assert!(s.sim_time > 9.99, "10 s run: {}", s.sim_time);
-    // The controller's model has no joint damping or friction: on this arm they are a
-    // torque disturbance of up to ≈ 3 N·m on joints 1–4 that the tool task's PD rejects only
-    // to 4.85e-2 m on the line and 1.1e-2 m while held (the issue's 1e-4 m needs the
-    // controller to compensate them: not done here).
-    assert!(s.ee_err_max < 0.06, "tool error {}", s.ee_err_max);
+    assert!(s.ee_err_max <= 1e-4, "tool error {}", s.ee_err_max);
     let last = out.trace.row(out.trace.len() - 1);
     for j in 1..=7 {
         for c in [format!("q{j}"), format!("qd{j}")] {
             let i = out.trace.column_index(&c).unwrap();
             assert!(last[i].is_finite(), "{c} = {}", last[i]);
         }
+    }
+}
+
+#[test]
+fn the_damped_arm_without_compensation_is_centimetres_off() {
+    // The switch: `compensate_joint_losses = false` leaves the losses to the tool task's PD.
+    let off = ["controller.compensate_joint_losses=false".to_string()];
+    let scene = Scene::load(&repo("tests/fixtures/damped_arm_avoid.toml"), &off).unwrap();
+    let out = run(&scene, Some(5.0), &mut NoSink, &AtomicBool::new(false)).unwrap();
+    assert!(out.stopped.is_none(), "{:?}", out.stopped);
+    println!(
+        "without compensation: tool error max {:.3e} m",
+        out.summary.ee_err_max
+    );
+    assert!(out.summary.ee_err_max > 1e-2, "{}", out.summary.ee_err_max);
+}
+
+/// The joint of [`one_joint`] driven by a controller (a `configuration` PD task, `kp`, `kd`)
+/// along `q_d = A sin(ω t)`, `q̇_d`, `q̈_d` for `steps` steps of `dt` (4 substeps); `(q, q̇)`
+/// after each step.
+fn tracked(
+    model: &RobotModel,
+    compensate: bool,
+    (kp, kd): (f64, f64),
+    steps: usize,
+) -> Vec<(f64, f64)> {
+    let (dt, amplitude, omega) = (1e-3, 0.5, 3.0);
+    let config = ControllerConfig::pseudo_inverse(vec![TaskConfig::configuration().kp(kp).kd(kd)])
+        .compensate_joint_losses(compensate);
+    let period = ControlPeriod::new(dt, 4).unwrap();
+    let mut c = Controller::with_period(model, config, period).unwrap();
+    let mut sim = SimWorld::new(model, &engine(dt)).unwrap();
+    let (mut q, mut qd) = (
+        DVector::zeros(1),
+        DVector::from_element(1, amplitude * omega),
+    );
+    sim.set_state(&q, &qd).unwrap();
+    let zero = DVector::zeros(1);
+    (0..steps)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let (s, co) = (omega * t).sin_cos();
+            let (qd_, vd, ad) = (
+                [amplitude * s],
+                [amplitude * omega * co],
+                [-amplitude * omega * omega * s],
+            );
+            let r = Reference::Joints {
+                q: &qd_,
+                v: Some(&vd),
+                a: Some(&ad),
+            };
+            c.set_reference(0, r).unwrap();
+            let tau = c.step(model, &q, &qd, &zero).unwrap().tau.clone();
+            sim.apply_joint_torques(&tau).unwrap();
+            sim.step().unwrap();
+            sim.read_state(&mut q, &mut qd).unwrap();
+            (q[0], qd[0])
+        })
+        .collect()
+}
+
+#[test]
+fn a_compensated_joint_tracks_as_the_same_joint_without_losses() {
+    // A light joint with strong damping (Δt d/I = 15 per period: the velocity forgets itself
+    // within a period), a heavier one with damping and Coulomb friction, one with friction
+    // only, along a sine through reversals. Feed-forward only (q̈_c = q̈_d, the same in every
+    // run): the compensation gives each period's end velocity of the lossless joint, to
+    // round-off (one torque per period cannot also give its position: inside the period the
+    // damped velocity is an exponential, not the lossless ramp, so q drifts by O(Δt² q̈) per
+    // period). With the PD: q follows the lossless joint's.
+    let steps = 2000;
+    for (inertia, d, fc) in [(1.3e-4, 2.0, 0.0), (0.05, 10.0, 1.0), (0.05, 0.0, 1.0)] {
+        let lossy = one_joint(inertia, d, fc);
+        let lossless = one_joint(inertia, 0.0, 0.0);
+        let gap = |a: &[(f64, f64)], b: &[(f64, f64)], pick: fn(&(f64, f64)) -> f64| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (pick(x) - pick(y)).abs())
+                .fold(0.0, f64::max)
+        };
+        let ff = (0.0, 0.0);
+        let free = tracked(&lossless, true, ff, steps);
+        let (on, off) = (
+            tracked(&lossy, true, ff, steps),
+            tracked(&lossy, false, ff, steps),
+        );
+        let (v_on, v_off) = (gap(&on, &free, |x| x.1), gap(&off, &free, |x| x.1));
+        let q_ff = gap(&on, &free, |x| x.0);
+        let pd = (100.0, 20.0);
+        let free = tracked(&lossless, true, pd, steps);
+        let (on, off) = (
+            tracked(&lossy, true, pd, steps),
+            tracked(&lossy, false, pd, steps),
+        );
+        let (q_on, q_off) = (gap(&on, &free, |x| x.0), gap(&off, &free, |x| x.0));
+        println!(
+            "I = {inertia}, d = {d}, f_c = {fc}: feed-forward max |q̇ − q̇_lossless| {v_on:.2e} \
+             rad/s compensated, {v_off:.2e} not (|q − q_lossless| {q_ff:.2e} rad); with the PD \
+             max |q − q_lossless| {q_on:.2e} rad compensated, {q_off:.2e} not"
+        );
+        assert!(v_on < 1e-9, "feed-forward velocity: {v_on}");
+        assert!(v_off > 1e-2, "without: {v_off}");
+        assert!(
+            q_on < 1e-4 && q_on < 1e-2 * q_off,
+            "with the PD: {q_on} vs {q_off}"
+        );
     }
 }
 

@@ -310,3 +310,75 @@ fn compare_labels_tasks_by_name() {
     assert!(!imp.contains('—'), "{imp}");
     assert!(!text.contains("task 2 error"), "{text}");
 }
+
+/// `scene run` prints the setup warnings (here the start outside the margin band of
+/// `[controller.limits]`) when it loads the scene, before the run starts — read while the
+/// run still goes — and not a second time after it.
+#[test]
+fn run_prints_setup_warnings_before_the_run() {
+    use std::io::{BufRead, BufReader};
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_scene"))
+        .args([
+            "run",
+            "scenes/limits_reach.toml",
+            "--set",
+            "controller.limits.margin=0.55",
+            "--duration",
+            "3600",
+            "--no-record",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("scene runs");
+    let stderr = child.stderr.take().expect("stderr piped");
+    let mut lines = BufReader::new(stderr).lines();
+    let first = lines.next().expect("a line").expect("utf-8");
+    let running = child.try_wait().expect("status").is_none();
+    child.kill().expect("kill");
+    let _ = child.wait();
+    assert!(
+        first.starts_with("warning: ") && first.contains("joint 4"),
+        "{first}"
+    );
+    assert!(running, "the warning came after the run ended: {first}");
+
+    // A short run prints each setup warning once.
+    let out = common::scene_ok(&[
+        "run",
+        "scenes/limits_reach.toml",
+        "--set",
+        "controller.limits.margin=0.55",
+        "--duration",
+        "0.01",
+        "--no-record",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let joint4 = err.lines().filter(|l| l.contains("joint 4")).count();
+    assert_eq!(joint4, 1, "{err}");
+}
+
+/// `scene inspect` measures the distances to mesh colliders (the Panda's links: convex
+/// hulls) with parry on the engine's colliders: a number for every link, and the two closest
+/// points printed are that distance apart.
+#[test]
+fn inspect_measures_mesh_links() {
+    let out = common::scene_ok(&["inspect", "scenes/panda_press.toml"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let block = text.split("distances at t = 0").nth(1).unwrap();
+    let rows: Vec<&str> = block.lines().filter(|l| l.starts_with("    ")).collect();
+    assert!(rows.len() >= 8, "{block}");
+    for row in &rows {
+        assert!(!row.contains('—'), "not measured: {row}");
+        let v: Vec<f64> = row
+            .replace(',', " ")
+            .split_whitespace()
+            .filter_map(|w| w.parse().ok())
+            .collect();
+        assert_eq!(v.len(), 7, "{row}");
+        let gap = ((v[1] - v[4]).powi(2) + (v[2] - v[5]).powi(2) + (v[3] - v[6]).powi(2)).sqrt();
+        assert!((gap - v[0].abs()).abs() < 2e-4, "{row}: points {gap} apart");
+    }
+    assert!(rows.iter().all(|r| r.contains("(mesh: parry)")), "{block}");
+}

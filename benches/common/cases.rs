@@ -78,6 +78,7 @@ pub fn case1() -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
     }
 }
 
@@ -106,5 +107,6 @@ pub fn case2() -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
     }
 }

@@ -118,6 +118,7 @@ fn above_posture(first: TaskKind) -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
     }
 }
 

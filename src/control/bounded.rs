@@ -102,7 +102,7 @@ fn holds(
     })
 }
 
-/// Stage *bounds*: `b = h (+ τ_msr)` and the rows of the step.
+/// Stage *bounds*: `b = h (+ D q̇ + F_c sign q̇) (+ τ_msr)` and the rows of the step.
 fn update_bounds(
     cm: &ControllerModel,
     lm: &LimitsModel,
@@ -111,6 +111,9 @@ fn update_bounds(
     x: &StepInput,
 ) {
     ld.bounds.b.copy_from(&cd.dynamics.nle);
+    if let Some(lm) = cm.losses.as_ref() {
+        super::joint_losses::add_rest_losses(lm, x.qd, &mut ld.bounds.b);
+    }
     if cm.compensate_tau_msr {
         ld.bounds.b += x.tau_msr;
     }

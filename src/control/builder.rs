@@ -211,7 +211,8 @@ impl TaskConfig {
 
 impl ControllerConfig {
     /// Acceleration-level priorities (Eq. 14–17) with inverse `inverse`, no singular
-    /// treatment, rank tolerance 1e-9, `τ_msr` added (Eq. 18), explicit damping.
+    /// treatment, rank tolerance 1e-9, `τ_msr` added (Eq. 18), explicit damping, the joints'
+    /// losses compensated.
     pub fn priority(inverse: InverseKind, tasks: Vec<TaskConfig>) -> Self {
         Self {
             tasks,
@@ -222,6 +223,7 @@ impl ControllerConfig {
             rank_tolerance: 1e-9,
             compensate_tau_msr: true,
             implicit_damping_dt: None,
+            compensate_joint_losses: true,
         }
     }
 
@@ -273,6 +275,13 @@ impl ControllerConfig {
     /// Eq. (18) (`true`: `τ` adds `τ_msr`) or Eq. (35) (`false`).
     pub fn compensate_tau_msr(mut self, on: bool) -> Self {
         self.compensate_tau_msr = on;
+        self
+    }
+
+    /// Whether `τ` adds the compensation of the joints' URDF damping and friction (default
+    /// true; see [`ControllerConfig::compensate_joint_losses`]).
+    pub fn compensate_joint_losses(mut self, on: bool) -> Self {
+        self.compensate_joint_losses = on;
         self
     }
 

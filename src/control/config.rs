@@ -239,6 +239,12 @@ pub struct ControllerConfig {
     /// `q̈_c = (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c,explicit` (see `docs/controller.md`).
     #[serde(default)]
     pub implicit_damping_dt: Option<f64>,
+    /// Add the torque that cancels the joints' URDF damping and Coulomb friction (the
+    /// model's [`JointDynamics`](crate::model::JointDynamics)) as the engine applies them,
+    /// outside the hierarchy like `n(q, q̇)` (default true; no effect on a model without
+    /// `<dynamics>`; see `docs/controller.md`, joint losses).
+    #[serde(default = "yes")]
+    pub compensate_joint_losses: bool,
 }
 
 fn default_tolerance() -> f64 {

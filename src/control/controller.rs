@@ -299,7 +299,7 @@ impl Controller {
         let x = priority::StepInput { q, qd, tau_msr };
         super::transition_step::resolve_stack(cm, cd, stack, &x)?;
         keep_bounds(cm, cd, &stack.order, &x)?;
-        joint_torque(cm, cd, tau_msr)?;
+        joint_torque(cm, cd, qd, tau_msr)?;
         write_reports(cd);
         super::transition_step::advance(cm, stack);
         Ok(&self.data.out)
@@ -388,10 +388,12 @@ fn evaluate_tasks(
     Ok(())
 }
 
-/// Eq. (18)/(35): `τ = M q̈_c + C q̇ + g (+ τ_msr)`; torque level Eq. (47): `Σ τ_k + C q̇ + g`.
+/// Eq. (18)/(35): `τ = M q̈_c + C q̇ + g (+ τ_msr)`; torque level Eq. (47): `Σ τ_k + C q̇ + g`;
+/// plus the joint losses' `τ_loss` (`joint_losses.rs`) when the model has them.
 fn joint_torque(
     cm: &ControllerModel,
     cd: &mut ControllerData,
+    qd: &DVector<f64>,
     tau_msr: &DVector<f64>,
 ) -> Result<(), ControlError> {
     let (data, out) = (&cd.dynamics, &mut cd.out);
@@ -402,6 +404,10 @@ fn joint_torque(
         out.tau.copy_from(&cd.tau_sum);
     }
     out.tau += &data.nle;
+    if let (Some(lm), Some(ld)) = (cm.losses.as_ref(), cd.losses.as_mut()) {
+        super::joint_losses::loss_torque(lm, ld, data, qd, &cd.qdd, cm.period);
+        out.tau += &ld.tau;
+    }
     if cm.compensate_tau_msr {
         out.tau += tau_msr;
     }

@@ -102,6 +102,8 @@ pub(crate) struct ControllerData {
     pub out: ControlOutput,
     /// Buffers of the bounded resolution, when the model has limits.
     pub limits: Option<super::bounded_data::LimitsData>,
+    /// `τ_loss` and its buffer, when the model compensates joint losses.
+    pub losses: Option<super::joint_losses::LossesData>,
 }
 
 impl ControllerData {
@@ -131,6 +133,10 @@ impl ControllerData {
                 .limits
                 .as_ref()
                 .map(|_| super::bounded_data::LimitsData::new(cm)),
+            losses: cm
+                .losses
+                .as_ref()
+                .map(|_| super::joint_losses::LossesData::new(n)),
         })
     }
 }

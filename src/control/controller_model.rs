@@ -60,6 +60,8 @@ pub(crate) struct ControllerModel {
     pub active: Vec<bool>,
     /// The control period, when known (transitions over time and the bounds need it).
     pub period: Option<super::limits::ControlPeriod>,
+    /// The joints' damping and friction `τ` compensates, if any and on.
+    pub losses: Option<super::joint_losses::LossesModel>,
 }
 
 impl ControllerModel {
@@ -88,6 +90,10 @@ impl ControllerModel {
             limits: None,
             active,
             period: None,
+            losses: config
+                .compensate_joint_losses
+                .then(|| super::joint_losses::LossesModel::new(model))
+                .flatten(),
         })
     }
 

@@ -33,6 +33,7 @@ mod controller_model;
 mod error;
 mod feasible;
 mod inverse;
+mod joint_losses;
 mod limits;
 mod linalg;
 mod nullspace;

@@ -61,7 +61,8 @@ pub struct Joint {
 
 /// A joint's URDF `<dynamics>`: viscous damping and Coulomb friction, acting in the engine
 /// (inside Rapier's solver: the damping implicit, the friction a force-limited velocity
-/// constraint; `docs/engine.md`, joint damping and friction).
+/// constraint; `docs/engine.md`, joint damping and friction) and compensated by the
+/// controller unless `compensate_joint_losses = false` (`docs/controller.md`, joint losses).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct JointDynamics {
     /// Viscous damping `d` (N·m·s/rad or N·s/m): a torque `−d q̇`.

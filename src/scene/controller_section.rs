@@ -60,10 +60,19 @@ pub struct ControllerSection {
     /// [`ControllerConfig::compensate_tau_msr`](crate::control::ControllerConfig).
     #[serde(default)]
     pub compensate_tau_msr: Option<bool>,
+    /// Whether `τ` compensates the joints' URDF damping and friction (default true; no
+    /// effect on a robot without `<dynamics>`; see
+    /// [`ControllerConfig::compensate_joint_losses`](crate::control::ControllerConfig)).
+    #[serde(default = "yes")]
+    pub compensate_joint_losses: bool,
     /// `[controller.limits]`: the joint bounds kept inside the solve; absent: the paper's
     /// controller.
     #[serde(default)]
     pub limits: Option<LimitsConfig>,
+}
+
+fn yes() -> bool {
+    true
 }
 
 fn default_rank_tolerance() -> f64 {

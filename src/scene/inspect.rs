@@ -4,14 +4,17 @@
 
 use std::fmt::Write;
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion};
+use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use super::loaded::Scene;
 use super::run_error::RunError;
 use super::setup::build_engine;
 use crate::dynamics::{forward_kinematics, Data};
 use crate::model::Geometry;
-use crate::sim::{ObstacleShape, Proximity, SimWorld};
+use crate::sim::{
+    collider_distance, ColliderDistance, ObstacleHandle, ObstacleShape, Proximity, SimError,
+    SimWorld,
+};
 
 /// The report of `scene` at `t = 0` (the start state `q0`, the obstacles at their initial
 /// poses, on the engine a run builds); an error is the one a run would stop with before its
@@ -164,20 +167,43 @@ fn distances(out: &mut String, sim: &SimWorld) {
         let _ = writeln!(out, "  {name}:");
         for &b in &bodies {
             let link = &model.bodies[b].name;
-            let text = match Proximity::new(sim, &[(b, h)]).and_then(|mut p| {
-                p.update(sim)?;
-                Ok(p.pairs()[0])
-            }) {
-                Ok(d) => {
-                    let (l, o) = (d.link_point, d.obstacle_point);
-                    format!(
-                        "{:8.4}  link point {:.4} {:.4} {:.4}, obstacle point {:.4} {:.4} {:.4}",
-                        d.distance, l.x, l.y, l.z, o.x, o.y, o.z
-                    )
-                }
+            let text = match link_obstacle_distance(sim, b, h) {
+                Ok((d, l, o, how)) => format!(
+                    "{d:8.4}  link point {:.4} {:.4} {:.4}, obstacle point {:.4} {:.4} {:.4}{how}",
+                    l.x, l.y, l.z, o.x, o.y, o.z
+                ),
                 Err(e) => format!("— ({e})"),
             };
             let _ = writeln!(out, "    {link:w$}  {text}");
         }
     }
+}
+
+/// The distance of link `body` to obstacle `h` and the closest points: the run's
+/// [`Proximity`] for primitive colliders; parry's query on the engine's colliders
+/// ([`collider_distance`], the smallest over the link's colliders and the obstacle's parts)
+/// when a shape is a mesh, marked `(mesh: parry)`.
+fn link_obstacle_distance(
+    sim: &SimWorld,
+    body: usize,
+    h: ObstacleHandle,
+) -> Result<(f64, Vector3<f64>, Vector3<f64>, &'static str), SimError> {
+    let primitive = Proximity::new(sim, &[(body, h)]).and_then(|mut p| {
+        p.update(sim)?;
+        Ok(p.pairs()[0])
+    });
+    if let Ok(d) = primitive {
+        return Ok((d.distance, d.link_point, d.obstacle_point, ""));
+    }
+    let mut best: Option<ColliderDistance> = None;
+    for &(l, _) in sim.link_colliders().iter().filter(|(_, lb)| *lb == body) {
+        for &o in sim.obstacle_colliders(h)? {
+            let d = collider_distance(sim, l, o)?;
+            if best.is_none_or(|b| d.distance < b.distance) {
+                best = Some(d);
+            }
+        }
+    }
+    let d = best.ok_or_else(|| SimError::Model("no collider pair".into()))?;
+    Ok((d.distance, d.point_a, d.point_b, "  (mesh: parry)"))
 }

@@ -555,6 +555,7 @@ fn controller_config(
         rank_tolerance: c.rank_tolerance,
         compensate_tau_msr,
         implicit_damping_dt: c.implicit_damping.then_some(scene.engine.dt),
+        compensate_joint_losses: c.compensate_joint_losses,
     })
 }
 

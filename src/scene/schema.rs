@@ -25,8 +25,8 @@ pub struct SceneFile {
     #[serde(default)]
     pub engine: EngineConfig,
     /// Controller kind and options: `kind = "priority"` (with `inverse`, `singular`) or
-    /// `"torque_level"`, plus `rank_tolerance`, `implicit_damping`, `compensate_tau_msr` and
-    /// `[controller.limits]`.
+    /// `"torque_level"`, plus `rank_tolerance`, `implicit_damping`, `compensate_tau_msr`,
+    /// `compensate_joint_losses` and `[controller.limits]`.
     pub controller: ControllerSection,
     /// Tasks in priority order: the controller's task fields plus a `reference` table.
     pub tasks: Vec<TaskSection>,

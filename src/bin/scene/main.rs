@@ -249,9 +249,10 @@ pub(crate) fn expectation_code(lines: &[String]) -> Option<ExitCode> {
 /// One finished run of `run` or `compare`: scene name, trace (for figures), summary.
 type Finished = (String, Trace, Summary);
 
-/// Loads the scenes, runs them in parallel (each with its own engine, into one recording,
-/// each under its own prefix when several), prints each run's warnings (its warning events),
-/// writes their CSVs and figures, reports; returns the exit code.
+/// Loads the scenes and prints their setup warnings, runs them in parallel (each with its
+/// own engine, into one recording, each under its own prefix when several), prints each
+/// run's other warnings (its warning events), writes their CSVs and figures, reports;
+/// returns the exit code.
 fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<ExitCode> {
     let scenes = paths
         .iter()
@@ -271,8 +272,9 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
     if scenes.len() > 1 {
         announce(&recorder, &scenes, opts)?;
     }
+    let setup = print_setup_warnings(&scenes, opts.run.duration);
     let jobs = jobs_of(&scenes, opts);
-    let (results, failure) = run_jobs(&jobs, opts, &recorder, &name, stop)?;
+    let (results, failure) = run_jobs(&jobs, &setup, opts, &recorder, &name, stop)?;
     if results.len() > 1 {
         let summaries: Vec<Summary> = results.iter().map(|(_, _, s)| s.clone()).collect();
         let table = summary_table(&summaries);
@@ -291,6 +293,38 @@ fn run_scenes(paths: &[PathBuf], opts: &Options, stop: &AtomicBool) -> Result<Ex
         outln!("figures written to {}", dir.display());
     }
     report(&results, &recorder, &expectations, failure)
+}
+
+/// The setup warnings of each scene ([`nullspace::scene::check`]: the model's, the engine's,
+/// the start state's), printed at load, before any run starts; a scene whose check fails
+/// has none here (its run stops with that error).
+fn print_setup_warnings(scenes: &[Scene], duration: Option<f64>) -> Vec<Vec<String>> {
+    scenes
+        .iter()
+        .map(|s| {
+            let warnings = nullspace::scene::check(s, duration).unwrap_or_default();
+            for w in &warnings {
+                eprintln!("warning: {}: {w}", s.urdf.display());
+            }
+            warnings
+        })
+        .collect()
+}
+
+/// `warnings` without one occurrence of each of `setup` (printed already).
+fn without_setup(warnings: &[String], setup: &[String]) -> Vec<String> {
+    let mut left: Vec<&String> = setup.iter().collect();
+    warnings
+        .iter()
+        .filter(|w| match left.iter().position(|s| s == w) {
+            Some(i) => {
+                left.swap_remove(i);
+                false
+            }
+            None => true,
+        })
+        .cloned()
+        .collect()
 }
 
 /// Each run's safety and clearance figures, when it has them, as the documents `safety` and
@@ -340,9 +374,11 @@ fn jobs_of<'a>(scenes: &'a [Scene], opts: &Options) -> Vec<Job<'a>> {
 }
 
 /// Runs `jobs` on `--jobs` threads with one progress bar; the finished runs in order, and
-/// why one stopped early (an interruption before any other error).
+/// why one stopped early (an interruption before any other error). Each run's warnings but
+/// its `setup` ones (printed at load) are printed after the runs.
 fn run_jobs(
     jobs: &[Job<'_>],
+    setup: &[Vec<String>],
     opts: &Options,
     recorder: &Recorder,
     name: &str,
@@ -366,9 +402,9 @@ fn run_jobs(
     progress.finish();
     let mut results = Vec::new();
     let mut failure: Option<RunError> = None;
-    for (job, outcome) in jobs.iter().zip(outcomes) {
+    for ((job, outcome), setup) in jobs.iter().zip(outcomes).zip(setup) {
         let out = outcome?;
-        for w in &out.warnings {
+        for w in &without_setup(&out.warnings, setup) {
             eprintln!("warning: {}: {w}", job.scene.urdf.display());
         }
         if let Some(e) = &out.recording_warning {
