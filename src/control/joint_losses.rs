@@ -46,11 +46,14 @@ pub(crate) struct LossesModel {
     pub damping: DVector<f64>,
     /// Coulomb friction `f_c` per joint (N·m).
     pub friction: DVector<f64>,
+    /// `v_ε` of the friction part (0: none).
+    pub friction_velocity: f64,
 }
 
 impl LossesModel {
-    /// The model's joint dynamics, or `None` when no joint has any.
-    pub fn new(model: &RobotModel) -> Option<Self> {
+    /// The model's joint dynamics, or `None` when no joint has any; `friction_velocity`:
+    /// `v_ε` of the friction part.
+    pub fn new(model: &RobotModel, friction_velocity: f64) -> Option<Self> {
         if model.joints.iter().all(|j| j.dynamics.is_none()) {
             return None;
         }
@@ -60,6 +63,7 @@ impl LossesModel {
         Some(Self {
             damping: of(|d| d.damping),
             friction: of(|d| d.friction),
+            friction_velocity: friction_velocity.max(0.0),
         })
     }
 }
@@ -105,7 +109,17 @@ pub(crate) fn loss_torque(
             None => joint.damping * qd[k] + joint.friction * sign(qd[k]),
             Some(p) => {
                 let inertia = 1.0 / inverse_diagonal(&data.m_chol, k, &mut ld.column);
-                Joint { inertia, ..joint }.period_force(qd[k], qdd[k], p) - inertia * qdd[k]
+                let joint = Joint { inertia, ..joint };
+                let (v0, a) = (qd[k], qdd[k]);
+                let f0 = joint.damping * v0
+                    + (inertia + damping_diagonal(inertia, joint.damping, p.dt)) * a;
+                let friction = joint.period_force(v0, a, p) - f0;
+                let speed = v0.abs().max((v0 + p.dt * a).abs());
+                let scale = match lm.friction_velocity {
+                    e if e > 0.0 => (speed / e).min(1.0),
+                    _ => 1.0,
+                };
+                f0 - inertia * a + scale * friction
             }
         };
     }

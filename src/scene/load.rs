@@ -556,6 +556,7 @@ fn controller_config(
         compensate_tau_msr,
         implicit_damping_dt: c.implicit_damping.then_some(scene.engine.dt),
         compensate_joint_losses: c.compensate_joint_losses,
+        friction_velocity: c.friction_velocity,
     })
 }
 
