@@ -368,7 +368,7 @@ fn inspect_measures_mesh_links() {
     let text = String::from_utf8_lossy(&out.stdout);
     let block = text.split("distances at t = 0").nth(1).unwrap();
     let rows: Vec<&str> = block.lines().filter(|l| l.starts_with("    ")).collect();
-    assert!(rows.len() >= 8, "{block}");
+    assert!(rows.len() >= 7, "{block}"); // panda_link1 … panda_link7
     for row in &rows {
         assert!(!row.contains('—'), "not measured: {row}");
         let v: Vec<f64> = row

@@ -21,10 +21,11 @@
 //!   bisection in `[F₀ − f_c, F₀ + f_c]` (`F₀` the damping-only force). Away from `q̇ = 0` this
 //!   is `F₀ + f_c sign(q̇)`; a joint commanded to stay at rest gets nothing (its friction holds
 //!   it); a command that crosses `q̇ = 0` within the period gets the force that crosses in the
-//!   engine too. No regularization parameter: the engine's own stick/slip rule is the model.
-//!   (A first version fed `f_c` times the mean sign of `q̇` along the commanded ramp: the
-//!   engine sticks at a crossing for the rest of the period, which left the damped arm's tool
-//!   1.4e-4 m off with 4 substeps, 5.6e-4 with 1, 3.2e-5 with 16.)
+//!   engine too: the engine's own stick/slip rule is the model. `friction_velocity` (`v_ε`,
+//!   default 0 = off) scales the friction part by `max(|q̇|, |q̇ + Δt q̈_c|)/v_ε` below `v_ε`.
+//!   (A first version fed `f_c` times the mean sign of `q̇` along the commanded ramp; on the
+//!   damped arm both give the same tool error, 1.84e-4 m: what is left is not the crossings,
+//!   see `docs/controller.md`, joint losses.)
 //!
 //! The model is one joint at a time (the rows of a chain are coupled through `M⁻¹` when one
 //! sticks). Without a control period (a controller from
