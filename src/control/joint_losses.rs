@@ -99,7 +99,7 @@ pub(crate) fn loss_torque(
     qdd: &DVector<f64>,
     period: Option<ControlPeriod>,
 ) {
-    for k in 0..qd.len() {
+    for (k, (&v0, &a)) in qd.iter().zip(qdd.iter()).enumerate() {
         let joint = Joint {
             damping: lm.damping[k],
             friction: lm.friction[k],
@@ -107,11 +107,10 @@ pub(crate) fn loss_torque(
         };
         ld.tau[k] = match period {
             _ if joint.damping == 0.0 && joint.friction == 0.0 => 0.0,
-            None => joint.damping * qd[k] + joint.friction * sign(qd[k]),
+            None => joint.damping * v0 + joint.friction * sign(v0),
             Some(p) => {
                 let inertia = 1.0 / inverse_diagonal(&data.m_chol, k, &mut ld.column);
                 let joint = Joint { inertia, ..joint };
-                let (v0, a) = (qd[k], qdd[k]);
                 let f0 = joint.damping * v0
                     + (inertia + damping_diagonal(inertia, joint.damping, p.dt)) * a;
                 let friction = joint.period_force(v0, a, p) - f0;
@@ -196,8 +195,13 @@ fn sign(x: f64) -> f64 {
 /// rows count in their offset `b` (`bounded.rs`; the rest, `c q̈_c` and the friction's change
 /// near `q̇ = 0`, is not bounded there). Allocates nothing.
 pub(crate) fn add_rest_losses(lm: &LossesModel, qd: &DVector<f64>, b: &mut DVector<f64>) {
-    for k in 0..qd.len() {
-        b[k] += lm.damping[k] * qd[k] + lm.friction[k] * sign(qd[k]);
+    for (((b, &v), &d), &fc) in b
+        .iter_mut()
+        .zip(qd.iter())
+        .zip(lm.damping.iter())
+        .zip(lm.friction.iter())
+    {
+        *b += d * v + fc * sign(v);
     }
 }
 

@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, UnitQuaternion};
 
 use super::loaded::Scene;
 use super::run_error::RunError;
@@ -168,10 +168,13 @@ fn distances(out: &mut String, sim: &SimWorld) {
         for &b in &bodies {
             let link = &model.bodies[b].name;
             let text = match link_obstacle_distance(sim, b, h) {
-                Ok((d, l, o, how)) => format!(
-                    "{d:8.4}  link point {:.4} {:.4} {:.4}, obstacle point {:.4} {:.4} {:.4}{how}",
-                    l.x, l.y, l.z, o.x, o.y, o.z
-                ),
+                Ok((c, how)) => {
+                    let (d, l, o) = (c.distance, c.point_a, c.point_b);
+                    format!(
+                        "{d:8.4}  link point {:.4} {:.4} {:.4}, obstacle point {:.4} {:.4} {:.4}{how}",
+                        l.x, l.y, l.z, o.x, o.y, o.z
+                    )
+                }
                 Err(e) => format!("— ({e})"),
             };
             let _ = writeln!(out, "    {link:w$}  {text}");
@@ -187,13 +190,18 @@ fn link_obstacle_distance(
     sim: &SimWorld,
     body: usize,
     h: ObstacleHandle,
-) -> Result<(f64, Vector3<f64>, Vector3<f64>, &'static str), SimError> {
+) -> Result<(ColliderDistance, &'static str), SimError> {
     let primitive = Proximity::new(sim, &[(body, h)]).and_then(|mut p| {
         p.update(sim)?;
         Ok(p.pairs()[0])
     });
     if let Ok(d) = primitive {
-        return Ok((d.distance, d.link_point, d.obstacle_point, ""));
+        let d = ColliderDistance {
+            distance: d.distance,
+            point_a: d.link_point,
+            point_b: d.obstacle_point,
+        };
+        return Ok((d, ""));
     }
     let mut best: Option<ColliderDistance> = None;
     for &(l, _) in sim.link_colliders().iter().filter(|(_, lb)| *lb == body) {
@@ -205,5 +213,5 @@ fn link_obstacle_distance(
         }
     }
     let d = best.ok_or_else(|| SimError::Model("no collider pair".into()))?;
-    Ok((d.distance, d.point_a, d.point_b, "  (mesh: parry)"))
+    Ok((d, "  (mesh: parry)"))
 }
