@@ -78,6 +78,8 @@ pub fn case1() -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
+        friction_velocity: 0.0,
     }
 }
 
@@ -106,5 +108,7 @@ pub fn case2() -> ControllerConfig {
         rank_tolerance: 1e-9,
         compensate_tau_msr: true,
         implicit_damping_dt: None,
+        compensate_joint_losses: true,
+        friction_velocity: 0.0,
     }
 }

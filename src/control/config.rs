@@ -239,6 +239,17 @@ pub struct ControllerConfig {
     /// `q̈_c = (I + dt N M_d⁻¹ B_d)⁻¹ q̈_c,explicit` (see `docs/controller.md`).
     #[serde(default)]
     pub implicit_damping_dt: Option<f64>,
+    /// Add the torque that cancels the joints' URDF damping and Coulomb friction (the
+    /// model's [`JointDynamics`](crate::model::JointDynamics)) as the engine applies them,
+    /// outside the hierarchy like `n(q, q̇)` (default true; no effect on a model without
+    /// `<dynamics>`; see `docs/controller.md`, joint losses).
+    #[serde(default = "yes")]
+    pub compensate_joint_losses: bool,
+    /// `v_ε` (rad/s or m/s) of the friction compensation: below it (the larger of `|q̇|` and
+    /// the commanded `|q̇ + Δt q̈_c|`) the friction part is scaled by `max(|q̇|, |q̇ + Δt q̈_c|)/v_ε`
+    /// (default 0: never scaled).
+    #[serde(default)]
+    pub friction_velocity: f64,
 }
 
 fn default_tolerance() -> f64 {
