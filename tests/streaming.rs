@@ -142,7 +142,10 @@ fn streaming_gives_the_csv_summary_and_recording_of_the_whole_trace() {
     let sends = (steps / 2048 + 1) as u64;
     for (path, x) in ea.as_object_mut().expect("entities") {
         let y = eb[path.as_str()].as_object_mut().expect("in both");
-        let (ra, rb) = (x["rows"].as_u64().unwrap_or(0), y["rows"].as_u64().unwrap_or(0));
+        let (ra, rb) = (
+            x["rows"].as_u64().unwrap_or(0),
+            y["rows"].as_u64().unwrap_or(0),
+        );
         assert!(ra.abs_diff(rb) <= 2 * sends, "{path}: {ra} and {rb} rows");
         x["rows"] = 0.into();
         y["rows"] = 0.into();
