@@ -32,7 +32,12 @@ const GAINS: [&str; 9] = [
 ];
 
 /// Rejects NaN and infinite numbers anywhere, and negative gains, naming the field.
-fn check_numbers(v: &Value, path: &str, key: &str, file: &str) -> Result<(), SceneError> {
+pub(super) fn check_numbers(
+    v: &Value,
+    path: &str,
+    key: &str,
+    file: &str,
+) -> Result<(), SceneError> {
     match v {
         Value::Float(x) if !x.is_finite() => Err(SceneError::field(
             file,
@@ -111,7 +116,7 @@ fn compensate_tau_msr(
 
 /// A controller configuration error as a field of the scene file (tasks counted from 0, as
 /// in every other field path).
-fn controller_error(file: &str, e: ControlError) -> SceneError {
+pub(super) fn controller_error(file: &str, e: ControlError) -> SceneError {
     match e {
         ControlError::Field { field, message } if field.starts_with("tasks[") => {
             SceneError::field(file, field, message)
@@ -330,7 +335,7 @@ fn start_state(
 
 /// Every `[[tasks]]` entry: the task's configuration and its reference (its `reference`
 /// key, checked against the task's kind).
-fn task_configs(
+pub(super) fn task_configs(
     scene: &SceneFile,
     model: &RobotModel,
     urdf: &Path,
@@ -542,7 +547,7 @@ fn joints_reference(
 
 /// The `[controller]` section as the controller's configuration: the kind (the singular
 /// task converted from the file's 1-based number), the options, and the tasks.
-fn controller_config(
+pub(super) fn controller_config(
     scene: &SceneFile,
     tasks: Vec<TaskConfig>,
     file: &str,

@@ -7,6 +7,7 @@
 
 mod check;
 mod controller_section;
+mod controller_toml;
 mod engine_check;
 mod event_section;
 mod events;
@@ -39,6 +40,7 @@ mod summary_shape;
 
 pub use check::check;
 pub use controller_section::{ControllerChoice, ControllerSection, TaskSection};
+pub use controller_toml::{controller_from_toml, CONTROLLER_TABLES};
 pub use engine_check::setup_warnings;
 pub use event_section::{Action, EventSection};
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};

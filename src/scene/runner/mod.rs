@@ -68,6 +68,9 @@ pub struct Runner<'s> {
     ssm: Option<SsmStage>,
     events: Events,
     rec: RunRecord,
+    /// The caller's torque (n), applied instead of the controller's while the flag is set
+    /// ([`Runner::step_with_torque`]).
+    external: (bool, DVector<f64>),
 }
 
 impl<'s> Runner<'s> {
@@ -120,6 +123,7 @@ impl<'s> Runner<'s> {
             ssm,
             events: Events::new(n, singular_region(scene)),
             rec: RunRecord::new(scene, steps, dt, options.keep_trace),
+            external: (false, DVector::zeros(n)),
         })
     }
 
@@ -151,6 +155,41 @@ impl<'s> Runner<'s> {
     /// The engine.
     pub fn sim(&self) -> &SimWorld {
         &self.sim
+    }
+
+    /// The true interaction torque `τ_ext` (n) of the last step (zero before the first).
+    pub fn tau_ext(&self) -> &DVector<f64> {
+        &self.torques.tau_ext
+    }
+
+    /// The `τ_msr` (n) the scene's source gave the last step (zero before the first).
+    pub fn tau_msr(&self) -> &DVector<f64> {
+        &self.torques.tau_msr
+    }
+
+    /// [`Runner::step`] with the caller's joint torque `tau` (n) applied instead of the
+    /// controller's: your own controller in the scene. Every other stage runs as in
+    /// [`Runner::step`] (the obstacles on their paths, the contacts, the record, the events;
+    /// the scene's controller still computes its task errors for the record and summary).
+    /// The engine clamps `tau` to the robot's limits, as it clamps the controller's.
+    pub fn step_with_torque(
+        &mut self,
+        tau: &[f64],
+        sink: &mut dyn RunSink,
+    ) -> Result<(), RunError> {
+        let n = self.q.len();
+        if tau.len() != n {
+            let message = format!(
+                "tau: expected {n} values (one per joint), got {}",
+                tau.len()
+            );
+            return Err(step_error(self.scene, self.time(), message));
+        }
+        self.external.1.copy_from_slice(tau);
+        self.external.0 = true;
+        let stepped = self.step(sink);
+        self.external.0 = false;
+        stepped
     }
 
     /// Step `k` at `t_k = k·dt`, as a list of named stages: read `q_k, q̇_k` from the engine
@@ -291,7 +330,7 @@ impl<'s> Runner<'s> {
     /// Applies `τ_k` (clamped; `τ_{k−d}` with a torque delay of `[sensing]`) and steps the
     /// engine; returns the number of saturated joints.
     fn engine_step(&mut self, t: f64) -> Result<usize, RunError> {
-        let mut tau = &self.controller.output().tau;
+        let mut tau = own_or_external(&self.external, &self.controller);
         if let Some((sensors, _)) = self.sensing.as_mut() {
             sensors.delay_torque(tau);
             tau = sensors.torque();
@@ -371,7 +410,7 @@ impl<'s> Runner<'s> {
                 scales: &r.scales,
             }),
         };
-        let tau = &self.controller.output().tau;
+        let tau = own_or_external(&self.external, &self.controller);
         let bounds = record.limits.as_ref();
         self.rec.limits.push(model, &self.q, &self.qd, tau, bounds);
         self.rec.log.push(&record, sink);
@@ -384,12 +423,27 @@ impl<'s> Runner<'s> {
         events.contact(t, contact, rec, sink);
         events.singular(t, &self.rec.statuses, rec, sink);
         let applied = self.sim.applied_torques();
-        let commanded = commanded_torque(&self.sensing, &self.controller);
+        let commanded = match &self.sensing {
+            Some(_) => commanded_torque(&self.sensing, &self.controller),
+            None => own_or_external(&self.external, &self.controller),
+        };
         events.saturation(t, (saturated, applied, commanded), rec, sink);
         if let Some(monitor) = self.safety.as_mut() {
             safety_figures(monitor, &self.sim, (t, self.dt), rec, sink);
         }
         events.stops(t, &self.sim, rec, sink);
         events.bounds(t, &self.controller, rec, sink);
+    }
+}
+
+/// The torque the step commands: the caller's ([`Runner::step_with_torque`]) or the
+/// controller's.
+fn own_or_external<'a>(
+    (on, external): &'a (bool, DVector<f64>),
+    c: &'a Controller,
+) -> &'a DVector<f64> {
+    match on {
+        true => external,
+        false => &c.output().tau,
     }
 }
