@@ -1,0 +1,188 @@
+//! `Run`: what a run gives back (its trace as numpy columns, its summary's figures, its
+//! events), and `Recording`: one Rerun recording shared by several runs.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use nullspace::record::{summary_table, RecordTarget, Recorder, Summary, Trace};
+use nullspace::sweep::figures;
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+use crate::errors::RunError;
+
+/// The result of a run: ``trace`` (the CSV's columns), ``summary`` (the named figures of
+/// docs/sweeps.md), ``events``, ``warnings``, and ``stopped`` (why it ended early, or
+/// ``None``).
+#[pyclass(module = "nullspace", name = "Run", frozen)]
+pub struct Run {
+    name: String,
+    pub(crate) trace: Trace,
+    pub(crate) summary: Summary,
+    stopped: Option<String>,
+    warnings: Vec<String>,
+}
+
+impl Run {
+    pub(crate) fn new(
+        name: String,
+        trace: Trace,
+        summary: Summary,
+        stopped: Option<String>,
+        warnings: Vec<String>,
+    ) -> Self {
+        Self {
+            name,
+            trace,
+            summary,
+            stopped,
+            warnings,
+        }
+    }
+}
+
+/// `trace`'s columns as a dict of numpy arrays, in the CSV's order.
+pub(crate) fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let rows = trace.len();
+    for (c, name) in trace.columns().iter().enumerate() {
+        let column: Vec<f64> = (0..rows).map(|i| trace.row(i)[c]).collect();
+        d.set_item(name, PyArray1::from_vec(py, column))?;
+    }
+    Ok(d)
+}
+
+/// `summary`'s figures as a dict (name → value), in the order of `summary.csv`.
+pub(crate) fn summary_dict<'py>(py: Python<'py>, s: &Summary) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, value) in figures(s) {
+        d.set_item(name, value)?;
+    }
+    Ok(d)
+}
+
+/// The event kind's name: `ContactStart`, `Saturation`, …
+fn kind_name(kind: &nullspace::record::EventKind) -> String {
+    let text = format!("{kind:?}");
+    text.split('(').next().unwrap_or_default().to_string()
+}
+
+#[pymethods]
+impl Run {
+    /// The scene's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    /// Every column of the run's CSV as a numpy array (``t``, ``q1`` … , ``task1_err`` …).
+    #[getter]
+    fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        trace_dict(py, &self.trace)
+    }
+
+    /// The summary's figures by name (``tool_err_max``, ``task1_err_max``, ``tau_max``,
+    /// …: the names of ``summary.csv`` and ``--expect``, docs/sweeps.md).
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        summary_dict(py, &self.summary)
+    }
+
+    /// The summary table ``scene run`` prints.
+    #[getter]
+    fn summary_table(&self) -> String {
+        summary_table(std::slice::from_ref(&self.summary))
+    }
+
+    /// The events in time order: ``(t, kind, text)``.
+    #[getter]
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let items: Vec<(f64, String, String)> = self
+            .trace
+            .events
+            .iter()
+            .map(|e| (e.t, kind_name(&e.kind), e.text.clone()))
+            .collect();
+        PyList::new(py, items)
+    }
+
+    /// The warnings of the run (the model's and the engine's), as ``scene`` prints them.
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        self.warnings.clone()
+    }
+
+    /// Why the run stopped before its end (the CLI's message), or ``None``.
+    #[getter]
+    fn stopped(&self) -> Option<String> {
+        self.stopped.clone()
+    }
+
+    /// The trace as a ``pandas.DataFrame`` (pandas is an optional dependency).
+    fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let pandas = py.import("pandas")?;
+        pandas.call_method1("DataFrame", (trace_dict(py, &self.trace)?,))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Run('{}', steps={}, stopped={:?})",
+            self.name,
+            self.trace.len(),
+            self.stopped
+        )
+    }
+}
+
+/// A Rerun recording (``.rrd`` file) that several runs write into, each under its own
+/// prefix: ``scene.run(recording=rec, prefix="ours")`` and
+/// ``scene.simulation(recording=rec, prefix="mine")``; ``close()`` writes it.
+#[pyclass(module = "nullspace", name = "Recording", frozen)]
+pub struct Recording {
+    pub(crate) recorder: Arc<Recorder>,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl Recording {
+    /// A recording to the file ``path`` (its folder is created), titled ``app``.
+    #[new]
+    #[pyo3(signature = (path, app="nullspace/python"))]
+    fn new(path: PathBuf, app: &str) -> PyResult<Self> {
+        let recorder = Recorder::new(RecordTarget::File(path.clone()), app)
+            .map_err(|e| RunError::new_err(crate::errors::line(&e)))?;
+        Ok(Self {
+            recorder: Arc::new(recorder),
+            path,
+        })
+    }
+
+    /// The file.
+    #[getter]
+    fn path(&self) -> PathBuf {
+        self.path.clone()
+    }
+
+    /// Writes what was recorded (the layout, every run so far) to the file.
+    fn close(&self) -> PyResult<()> {
+        self.recorder
+            .flush()
+            .map_err(|e| RunError::new_err(crate::errors::line(&e)))
+    }
+}
+
+/// The recorder of a run: `recording`'s, or a new one to `save` (none: nothing recorded).
+pub(crate) fn recorder_for(
+    recording: Option<&Recording>,
+    save: Option<PathBuf>,
+    app: &str,
+) -> PyResult<Arc<Recorder>> {
+    if let Some(r) = recording {
+        return Ok(r.recorder.clone());
+    }
+    let target = save.map_or(RecordTarget::None, RecordTarget::File);
+    let recorder =
+        Recorder::new(target, app).map_err(|e| RunError::new_err(crate::errors::line(&e)))?;
+    Ok(Arc::new(recorder))
+}

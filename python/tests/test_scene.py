@@ -1,0 +1,78 @@
+"""Scene.load / run from Python is `scene run`: the same CSV byte for byte, the trace's
+columns, the summary's figure names."""
+
+import subprocess
+
+import numpy as np
+import pytest
+
+import nullspace
+from conftest import CASE2, ROOT
+
+SCENES = ["case2_engine_msr", "case1_dls", "avoid_forearm", "handover"]
+
+
+@pytest.mark.parametrize("name", SCENES)
+def test_csv_is_the_cli_csv_byte_for_byte(scene_bin, tmp_path, name):
+    path = ROOT / "scenes" / f"{name}.toml"
+    cli, ours = tmp_path / "cli.csv", tmp_path / "python.csv"
+    subprocess.run(
+        [scene_bin, "run", str(path), "--no-record", "--csv", str(cli), "--duration", "1.5"],
+        cwd=ROOT, check=True, capture_output=True,
+    )
+    run = nullspace.Scene.load(str(path)).run(csv=str(ours), duration=1.5)
+    assert ours.read_bytes() == cli.read_bytes()
+    # The trace holds the CSV's columns, in order, with its values.
+    header = cli.read_text().splitlines()[0].split(",")
+    assert list(run.trace) == header
+    table = np.loadtxt(cli, delimiter=",", skiprows=1)
+    for i, column in enumerate(header):
+        assert np.array_equal(run.trace[column], table[:, i]) or np.allclose(
+            run.trace[column], table[:, i], rtol=1e-15, atol=0, equal_nan=True
+        ), column
+
+
+def test_overrides_and_summary(tmp_path):
+    scene = nullspace.Scene.load(str(CASE2), set={"tasks.0.kp": 50, "controller.inverse": "pseudo"})
+    assert scene.overrides == ["tasks.0.kp=50", "controller.inverse=pseudo"]
+    assert scene.name == "case2_engine_msr" and scene.dt == 0.001
+    run = scene.run(duration=0.2)
+    s = run.summary
+    for name in ["sim_time", "task1_err_max", "task2_err_rms", "tool_err_max", "tau_max",
+                 "contact_time", "wall_time", "real_time_factor"]:
+        assert name in s, name
+    assert s["sim_time"] == pytest.approx(0.2)
+    assert len(run.trace["t"]) == 200
+    assert run.stopped is None
+    assert "tool position error max" in run.summary_table
+    assert isinstance(run.events, list)
+
+
+def test_to_pandas():
+    pd = pytest.importorskip("pandas")
+    run = nullspace.Scene.load(str(CASE2)).run(duration=0.05)
+    df = run.to_pandas()
+    assert isinstance(df, pd.DataFrame) and list(df.columns) == list(run.trace)
+
+
+def test_recording_is_written(tmp_path):
+    rrd = tmp_path / "run.rrd"
+    nullspace.Scene.load(str(CASE2)).run(save=str(rrd), duration=0.1)
+    assert rrd.stat().st_size > 0
+
+
+def test_sweep_rows():
+    rows = nullspace.sweep(str(CASE2), vary={"tasks.0.kp": [50, 100]}, duration=0.1, jobs=2)
+    assert [r["run"] for r in rows] == [0, 1]
+    assert [r["tasks.0.kp"] for r in rows] == [50, 100]
+    assert all(r["error"] is None for r in rows)
+    assert rows[0]["tool_err_max"] != rows[1]["tool_err_max"]
+
+
+def test_compare_one_recording(tmp_path):
+    rrd = tmp_path / "cmp.rrd"
+    other = ROOT / "scenes" / "case2_engine_nomsr.toml"
+    runs = nullspace.compare([str(CASE2), str(other)], save=str(rrd), duration=0.1)
+    assert [r.name for r in runs] == ["case2_engine_msr", "case2_engine_nomsr"]
+    assert rrd.stat().st_size > 0
+    assert "case2_engine_nomsr" in nullspace.summary_table_of(runs)
