@@ -57,7 +57,7 @@ def controller_step(repeat, n=20000):
 
 def sim_step(repeat, n=3000):
     scene = nullspace.Scene.load(str(CASE2))
-    tau = scene.model.gravity_torque(scene.q0)
+    tau = scene.model.gravity(scene.q0)
 
     def python():
         sim = scene.simulation(duration=n * scene.dt)

@@ -48,7 +48,7 @@ class CartesianPD:
         force = self.kp * (x_d - x) + self.kd * (v_d - j @ qd)
         null = np.eye(m.nv) - np.linalg.pinv(j) @ j
         posture = null @ (self.kq * (self.q0 - q) - self.dq * qd)
-        return j.T @ force + m.gravity_torque(q) + posture
+        return j.T @ force + m.gravity(q) + posture
 
 
 def main():

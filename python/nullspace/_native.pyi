@@ -62,7 +62,7 @@ class RobotModel:
     def effort_limits(self) -> Vector:
         """Effort limits (nv; inf where none)."""
     @property
-    def gravity(self) -> Vector:
+    def gravity_vector(self) -> Vector:
         """Gravity in the root frame (3)."""
     def rnea(self, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> Vector:
         """Inverse dynamics τ = M a + C v + g (nv)."""
@@ -70,7 +70,7 @@ class RobotModel:
         """The joint-space inertia matrix M(q) (nv × nv)."""
     def nonlinear_effects(self, q: ArrayLike, v: ArrayLike) -> Vector:
         """C(q, v) v + g(q) (nv)."""
-    def gravity_torque(self, q: ArrayLike) -> Vector:
+    def gravity(self, q: ArrayLike) -> Vector:
         """g(q) (nv)."""
     def frame_pose(self, q: ArrayLike, frame: str) -> Matrix:
         """The frame's placement in the root frame (4 × 4 homogeneous)."""

@@ -158,7 +158,7 @@ impl RobotModel {
 
     /// Gravity in the root frame (3, m/s²).
     #[getter]
-    fn gravity<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+    fn gravity_vector<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         vec_out(py, self.model.gravity.as_slice())
     }
 
@@ -200,7 +200,7 @@ impl RobotModel {
     }
 
     /// The gravity torque ``g(q)`` (nv).
-    fn gravity_torque<'py>(
+    fn gravity<'py>(
         &mut self,
         py: Python<'py>,
         q: &Bound<'py, PyAny>,

@@ -46,7 +46,7 @@ impl RunSink for Sink {
 /// >>> sim = scene.simulation(save="mine.rrd")
 /// >>> while not sim.done:
 /// ...     s = sim.state()
-/// ...     sim.step(kp * (q_d - s["q"]) - kd * s["qd"] + model.gravity_torque(s["q"]))
+/// ...     sim.step(kp * (q_d - s["q"]) - kd * s["qd"] + model.gravity(s["q"]))
 /// >>> run = sim.finish()
 #[pyclass(module = "nullspace", name = "Simulation")]
 pub struct Simulation {

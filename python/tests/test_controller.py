@@ -64,7 +64,7 @@ def test_step_is_the_pd_law(model):
     c.set_reference(2, joints=Q)
     tau = c.step(Q, np.zeros(7))
     # At rest on both references, τ is the gravity torque (q̈_c = 0).
-    assert np.allclose(tau, model.gravity_torque(Q), atol=1e-9)
+    assert np.allclose(tau, model.gravity(Q), atol=1e-9)
     assert np.allclose(c.task_errors[[0, 2]], 0.0, atol=1e-12)
     assert len(c.reports()) == 3 and c.limit_report is None
     # τ_msr is added (Eq. 18).

@@ -44,14 +44,14 @@ def close(a, b):
 
 def test_rnea_crba_nle_gravity(robots):
     ours, model, data, _, _ = robots
-    assert np.allclose(ours.gravity, model.gravity.linear)
+    assert np.allclose(ours.gravity_vector, model.gravity.linear)
     for q, v, a in states(ours):
         close(ours.rnea(q, v, a), pin.rnea(model, data, q, v, a))
         m = pin.crba(model, data, q)
         m = np.triu(m) + np.triu(m, 1).T
         close(ours.crba(q), m)
         close(ours.nonlinear_effects(q, v), pin.nonLinearEffects(model, data, q, v))
-        close(ours.gravity_torque(q), pin.computeGeneralizedGravity(model, data, q))
+        close(ours.gravity(q), pin.computeGeneralizedGravity(model, data, q))
 
 
 def test_frame_pose_jacobian_bias(robots):
@@ -76,4 +76,4 @@ def test_model_facts():
     assert m.crba(np.zeros(7)).shape == (7, 7)
     assert m.frame_jacobian(np.zeros(7), "tool").shape == (6, 7)
     # Sequences work as well as arrays.
-    assert np.allclose(m.gravity_torque([0.0] * 7), m.gravity_torque(np.zeros(7)))
+    assert np.allclose(m.gravity([0.0] * 7), m.gravity(np.zeros(7)))

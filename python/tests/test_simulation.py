@@ -25,7 +25,7 @@ def test_python_pd_holds_the_pose_while_the_forearm_presses(tmp_path):
         q, qd = s["q"], s["qd"]
         worst = max(worst, float(np.max(np.abs(q - q_d))))
         contacts += bool(s["contacts"])
-        sim.step(kp * (q_d - q) - kd * qd + model.gravity_torque(q))
+        sim.step(kp * (q_d - q) - kd * qd + model.gravity(q))
     run = sim.finish()
     assert run.stopped is None
     assert len(run.trace["t"]) == 19000
@@ -64,7 +64,7 @@ def test_one_recording_for_two_controllers(tmp_path):
     sim = scene.simulation(duration=0.05, recording=rec, prefix="python")
     model = scene.model
     while not sim.done:
-        sim.step(model.gravity_torque(sim.q))
+        sim.step(model.gravity(sim.q))
     sim.finish()
     rec.close()
     assert (tmp_path / "both.rrd").stat().st_size > 0
