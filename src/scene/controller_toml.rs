@@ -71,6 +71,7 @@ pub fn controller_from_toml(
     let robot = toml::toml! { urdf = "" tip = "" q0 = [] };
     table.insert("robot".into(), Value::Table(robot));
     table.insert("duration".into(), Value::Float(1.0));
+    table.insert("description".into(), Value::String(String::new()));
     let scene: SceneFile = deserialize(Value::Table(table), file)?;
     let (tasks, _references) = task_configs(&scene, model, Path::new(&model.name), file)?;
     let config = controller_config(&scene, tasks, file)?;
