@@ -46,7 +46,8 @@ impl RunSink for Sink {
 /// >>> sim = scene.simulation(save="mine.rrd")
 /// >>> while not sim.done:
 /// ...     s = sim.state()
-/// ...     sim.step(kp * (q_d - s["q"]) - kd * s["qd"] + model.gravity(s["q"]))
+/// ...     qdd = kp * (q_d - s["q"]) - kd * s["qd"]
+/// ...     sim.step(model.crba(s["q"]) @ qdd + model.nonlinear_effects(s["q"], s["qd"]))
 /// >>> run = sim.finish()
 #[pyclass(module = "nullspace", name = "Simulation")]
 pub struct Simulation {

@@ -38,7 +38,9 @@ def test_missing_scene_file(scene_bin, tmp_path):
     missing = str(tmp_path / "none.toml")
     with pytest.raises(nullspace.SceneError) as e:
         nullspace.Scene.load(missing)
-    assert str(e.value) == cli_error(scene_bin, "run", missing, "--no-record")
+    # The CLI (anyhow's `{:#}`) says the I/O cause twice; ours says it once (error_chain).
+    assert cli_error(scene_bin, "run", missing, "--no-record").startswith(str(e.value))
+    assert str(e.value).endswith("No such file or directory (os error 2)")
 
 
 def test_model_error(scene_bin, tmp_path):

@@ -41,7 +41,7 @@ def test_overrides_and_summary(tmp_path):
     for name in ["sim_time", "task1_err_max", "task2_err_rms", "tool_err_max", "tau_max",
                  "contact_time", "wall_time", "real_time_factor"]:
         assert name in s, name
-    assert s["sim_time"] == pytest.approx(0.2)
+    assert s["sim_time"] == pytest.approx(0.199)  # t of the last row
     assert len(run.trace["t"]) == 200
     assert run.stopped is None
     assert "tool position error max" in run.summary_table

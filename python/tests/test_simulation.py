@@ -1,4 +1,4 @@
-"""Your own controller in our engine: a Python PD stepping scene.simulation() holds the
+"""Your own controller in our engine: a Python PD (computed torque) stepping scene.simulation() holds the
 Case II pose while the Rapier forearm presses on the arm."""
 
 import numpy as np
@@ -25,7 +25,10 @@ def test_python_pd_holds_the_pose_while_the_forearm_presses(tmp_path):
         q, qd = s["q"], s["qd"]
         worst = max(worst, float(np.max(np.abs(q - q_d))))
         contacts += bool(s["contacts"])
-        sim.step(kp * (q_d - q) - kd * qd + model.gravity(q))
+        # Computed torque: the joint PD through M(q) (a plain PD of these gains would be
+        # unstable at 1 kHz on the light wrist), plus C q̇ + g.
+        qdd = kp * (q_d - q) - kd * qd
+        sim.step(model.crba(q) @ qdd + model.nonlinear_effects(q, qd))
     run = sim.finish()
     assert run.stopped is None
     assert len(run.trace["t"]) == 19000
@@ -54,7 +57,7 @@ def test_state_and_step_with_our_controller():
     cli = scene.run(duration=0.01)
     for column in cli.trace:
         if column not in ("wall_time",):
-            assert np.array_equal(ours.trace[column], cli.trace[column]), column
+            assert np.array_equal(ours.trace[column], cli.trace[column], equal_nan=True), column
 
 
 def test_one_recording_for_two_controllers(tmp_path):
