@@ -67,7 +67,7 @@ def test_control_error():
     c = nullspace.Controller(
         m,
         {
-            "controller": {"kind": "priority"},
+            "controller": {"kind": "priority", "inverse": "pseudo"},
             "tasks": [{"kind": "position", "frame": "tool", "kp": 100.0, "kd": 20.0}],
         },
     )
@@ -85,7 +85,7 @@ def test_control_error():
 def test_controller_config_error_names_the_field():
     m = nullspace.RobotModel.from_urdf(str(LWR), "tool")
     config = {
-        "controller": {"kind": "priority"},
+        "controller": {"kind": "priority", "inverse": "pseudo"},
         "tasks": [{"kind": "position", "frame": "tool", "kp": -1.0, "kd": 20.0}],
     }
     with pytest.raises(nullspace.SceneError) as e:
