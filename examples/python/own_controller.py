@@ -2,8 +2,8 @@
 
 Case II (scenes/case2_engine_msr.toml): the tool moves along a line for 10 s, then a Rapier
 forearm presses on the arm's link 4 (10–18.5 s). Ours is the scene's controller (position
-task + null-space impedance with τ_msr, Eq. 32); yours is a Cartesian PD in Python
-(τ = Jᵀ(K_p e − K_d ẋ) + g, with a joint PD towards q0 projected into the null space), written
+task + null-space impedance with τ_msr, Eq. 32); yours is a resolved-acceleration Cartesian
+PD in Python (a joint PD towards q0 in the null space, τ = M q̈ + C q̇ + g, no τ_msr), written
 with nullspace.RobotModel's dynamics, stepping scene.simulation().
 
     python examples/python/own_controller.py [--duration 20] [--save recordings/own_controller.rrd]
@@ -34,9 +34,10 @@ def line(t):
 
 
 class CartesianPD:
-    """τ = Jᵀ(K_p (x_d − x) + K_d (ẋ_d − ẋ)) + g(q) + N (K_q (q0 − q) − D_q q̇)."""
+    """Resolved acceleration: q̈ = J⁺(ẍ_d + K_d(ẋ_d − ẋ) + K_p(x_d − x) − J̇q̇) + N(K_q(q0 − q) − D_q q̇),
+    τ = M q̈ + C q̇ + g, without τ_ext information (no sensor)."""
 
-    def __init__(self, model, q0, kp=600.0, kd=60.0, kq=10.0, dq=4.0):
+    def __init__(self, model, q0, kp=100.0, kd=20.0, kq=16.0, dq=8.0):
         self.model, self.q0 = model, np.asarray(q0)
         self.kp, self.kd, self.kq, self.dq = kp, kd, kq, dq
 
@@ -44,11 +45,13 @@ class CartesianPD:
         m = self.model
         x = m.frame_pose(q, "tool")[:3, 3]
         j = m.frame_jacobian(q, "tool")[:3]
+        jdqd = m.frame_bias_acceleration(q, qd, "tool")[:3]
         x_d, v_d = line(t)
-        force = self.kp * (x_d - x) + self.kd * (v_d - j @ qd)
-        null = np.eye(m.nv) - np.linalg.pinv(j) @ j
-        posture = null @ (self.kq * (self.q0 - q) - self.dq * qd)
-        return j.T @ force + m.gravity(q) + posture
+        j_pinv = np.linalg.pinv(j)
+        xdd = self.kp * (x_d - x) + self.kd * (v_d - j @ qd) - jdqd
+        null = np.eye(m.nv) - j_pinv @ j
+        qdd = j_pinv @ xdd + null @ (self.kq * (self.q0 - q) - self.dq * qd)
+        return m.crba(q) @ qdd + m.nonlinear_effects(q, qd)
 
 
 def main():
