@@ -393,9 +393,7 @@ impl Controller {
         py.detach(|| {
             let start = std::time::Instant::now();
             for _ in 0..n {
-                if let Err(e) = inner.step(model, q, qd, tau_msr) {
-                    return Err(e);
-                }
+                inner.step(model, q, qd, tau_msr)?;
             }
             Ok(start.elapsed().as_secs_f64() / n.max(1) as f64)
         })
