@@ -33,6 +33,7 @@ pub const CONTROLLER_TABLES: [&str; 3] = ["controller", "tasks", "engine"];
 /// let text = r#"
 ///     [controller]
 ///     kind = "priority"
+///     inverse = "pseudo"
 ///     [[tasks]]
 ///     kind = "position"
 ///     frame = "tool"
@@ -99,7 +100,7 @@ mod tests {
         let v = parse(
             "[controller]\nkind = \"priority\"\n[[tasks]]\nkind = \"position\"\nframe = \"tool\"\nkp = -1.0\nkd = 2.0\n",
         );
-        let e = controller_from_toml(&lwr(), v, "cfg").err().expect("fails");
+        let e = controller_from_toml(&lwr(), v, "cfg").expect_err("fails");
         assert_eq!(
             e.to_string(),
             "cfg: tasks[0].kp: must not be negative, got -1"
@@ -109,7 +110,7 @@ mod tests {
     #[test]
     fn an_unknown_table_is_an_error() {
         let v = parse("[controller]\nkind = \"priority\"\ntasks = []\n[robot]\n");
-        let e = controller_from_toml(&lwr(), v, "cfg").err().expect("fails");
+        let e = controller_from_toml(&lwr(), v, "cfg").expect_err("fails");
         assert!(
             e.to_string().starts_with("cfg: robot: expected only"),
             "{e}"
@@ -119,7 +120,7 @@ mod tests {
     #[test]
     fn the_scene_vocabulary_builds_the_scene_controller() {
         let v = parse(
-            "[controller]\nkind = \"priority\"\n[[tasks]]\nkind = \"position\"\nframe = \"tool\"\nkp = 100.0\nkd = 20.0\n[[tasks]]\nkind = \"configuration\"\nkp = 10.0\nkd = 5.0\n",
+            "[controller]\nkind = \"priority\"\ninverse = \"pseudo\"\n[[tasks]]\nkind = \"position\"\nframe = \"tool\"\nkp = 100.0\nkd = 20.0\n[[tasks]]\nkind = \"configuration\"\nkp = 10.0\nkd = 5.0\n",
         );
         let (c, config) = controller_from_toml(&lwr(), v, "cfg").expect("builds");
         assert_eq!(c.task_count(), 2);
