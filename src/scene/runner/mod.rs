@@ -36,7 +36,11 @@ use crate::sensing::Sensors;
 use crate::sim::SimWorld;
 use crate::trajectory::quaternion_error;
 
+mod access;
+mod external;
 mod finish;
+
+use external::own_or_external;
 
 /// A run in progress, one control step at a time ([`Runner::step`], what [`run`](fn@super::run)
 /// loops over and the benchmark `sim/full_step_case2` times). It keeps the order of the
@@ -128,71 +132,6 @@ impl<'s> Runner<'s> {
             rec: RunRecord::new(scene, steps, dt, options.keep_trace),
             external: (false, DVector::zeros(n)),
         })
-    }
-
-    /// Control steps of the whole run.
-    pub fn total_steps(&self) -> usize {
-        self.steps
-    }
-
-    /// Control steps taken.
-    pub fn steps_taken(&self) -> usize {
-        self.k
-    }
-
-    /// Whether every step of the run was taken.
-    pub fn is_done(&self) -> bool {
-        self.k >= self.steps
-    }
-
-    /// Simulated time of the next step, `t_k = k·dt` (s).
-    pub fn time(&self) -> f64 {
-        self.k as f64 * self.dt
-    }
-
-    /// The trace so far (empty when the run keeps none).
-    pub fn trace(&self) -> &Trace {
-        &self.rec.log.trace
-    }
-
-    /// The engine.
-    pub fn sim(&self) -> &SimWorld {
-        &self.sim
-    }
-
-    /// The true interaction torque `τ_ext` (n) of the last step (zero before the first).
-    pub fn tau_ext(&self) -> &DVector<f64> {
-        &self.torques.tau_ext
-    }
-
-    /// The `τ_msr` (n) the scene's source gave the last step (zero before the first).
-    pub fn tau_msr(&self) -> &DVector<f64> {
-        &self.torques.tau_msr
-    }
-
-    /// [`Runner::step`] with the caller's joint torque `tau` (n) applied instead of the
-    /// controller's: your own controller in the scene. Every other stage runs as in
-    /// [`Runner::step`] (the obstacles on their paths, the contacts, the record, the events;
-    /// the scene's controller still computes its task errors for the record and summary).
-    /// The engine clamps `tau` to the robot's limits, as it clamps the controller's.
-    pub fn step_with_torque(
-        &mut self,
-        tau: &[f64],
-        sink: &mut dyn RunSink,
-    ) -> Result<(), RunError> {
-        let n = self.q.len();
-        if tau.len() != n {
-            let message = format!(
-                "tau: expected {n} values (one per joint), got {}",
-                tau.len()
-            );
-            return Err(step_error(self.scene, self.time(), message));
-        }
-        self.external.1.copy_from_slice(tau);
-        self.external.0 = true;
-        let stepped = self.step(sink);
-        self.external.0 = false;
-        stepped
     }
 
     /// Step `k` at `t_k = k·dt`, as a list of named stages: read `q_k, q̇_k` from the engine
@@ -442,17 +381,5 @@ impl<'s> Runner<'s> {
         }
         events.stops(t, &self.sim, rec, sink);
         events.bounds(t, &self.controller, rec, sink);
-    }
-}
-
-/// The torque the step commands: the caller's ([`Runner::step_with_torque`]) or the
-/// controller's.
-fn own_or_external<'a>(
-    (on, external): &'a (bool, DVector<f64>),
-    c: &'a Controller,
-) -> &'a DVector<f64> {
-    match on {
-        true => external,
-        false => &c.output().tau,
     }
 }
