@@ -29,9 +29,7 @@ use super::stack_stage::StackStage;
 use crate::control::Controller;
 use crate::dynamics::Data;
 use crate::estimation::MomentumObserver;
-use crate::record::{
-    EventKind, LimitStatus, Measured, SafetyMonitor, StepRecord, TaskStatus, Trace,
-};
+use crate::record::{EventKind, LimitStatus, Measured, SafetyMonitor, StepRecord, TaskStatus};
 use crate::sensing::Sensors;
 use crate::sim::SimWorld;
 use crate::trajectory::quaternion_error;
