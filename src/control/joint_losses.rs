@@ -33,12 +33,12 @@
 //! `d q̇ + f_c sign(q̇)`. The compensation is on whenever the model has a joint with
 //! `<dynamics>` and `compensate_joint_losses` is true (the default).
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 
 use super::limits::ControlPeriod;
 use crate::dynamics::Data;
 use crate::model::RobotModel;
-use crate::sim::damping_diagonal;
+use crate::sim::{damping_diagonal, inverse_diagonal};
 
 /// The losses of the model's joints the controller compensates (n each).
 #[derive(Clone, Debug)]
@@ -203,22 +203,6 @@ pub(crate) fn add_rest_losses(lm: &LossesModel, qd: &DVector<f64>, b: &mut DVect
     {
         *b += d * v + fc * sign(v);
     }
-}
-
-/// `(M⁻¹)_kk = ‖L⁻¹ e_k‖²` from the Cholesky factor `l` (`M = L Lᵀ`, lower): a forward
-/// substitution from row `k` (`L⁻¹ e_k` is zero above it) into `y`.
-fn inverse_diagonal(l: &DMatrix<f64>, k: usize, y: &mut DVector<f64>) -> f64 {
-    y[k] = 1.0 / l[(k, k)];
-    let mut sum = y[k] * y[k];
-    for i in (k + 1)..l.nrows() {
-        let mut s = 0.0;
-        for j in k..i {
-            s -= l[(i, j)] * y[j];
-        }
-        y[i] = s / l[(i, i)];
-        sum += y[i] * y[i];
-    }
-    sum
 }
 
 #[cfg(test)]

@@ -129,8 +129,9 @@ impl JointLosses {
 }
 
 /// `(M⁻¹)_kk = ‖L⁻¹ e_k‖²` from the Cholesky factor `l` (`M = L Lᵀ`, lower): a forward
-/// substitution from row `k` (`L⁻¹ e_k` is zero above it) into `y`.
-fn inverse_diagonal(l: &DMatrix<f64>, k: usize, y: &mut DVector<f64>) -> f64 {
+/// substitution from row `k` (`L⁻¹ e_k` is zero above it) into `y`. The joint inertia the
+/// engine's damping sees is its inverse (also the controller's, `control::joint_losses`).
+pub(crate) fn inverse_diagonal(l: &DMatrix<f64>, k: usize, y: &mut DVector<f64>) -> f64 {
     y[k] = 1.0 / l[(k, k)];
     let mut sum = y[k] * y[k];
     for i in (k + 1)..l.nrows() {

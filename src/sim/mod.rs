@@ -63,6 +63,7 @@ pub use config::{EngineConfig, CONTACT_RECYCLE_DISTANCE};
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};
+pub(crate) use joint_losses::inverse_diagonal;
 pub use joint_losses::{damping_diagonal, DAMPING_SERIES_BELOW};
 pub use mesh_collider::{collider_triangles, MeshCollision, Triangles};
 pub use obstacle::{
