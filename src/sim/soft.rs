@@ -340,57 +340,63 @@ impl SoftContacts {
             return;
         }
         self.gather(world, robot_colliders, obstacles);
-        let (bodies, colliders) = (&world.bodies, &world.colliders);
         for k in 0..self.regions.len() {
             let r = self.regions[k];
-            let Some(c) = obstacles.compliance(r.obstacle) else {
-                continue;
-            };
             if r.deepest == f64::NEG_INFINITY {
                 continue;
             }
-            let (p, n) = r.centre();
-            // The link's velocity relative to the obstacle at p; δ̇ = its part along n.
-            let v = velocity_at(bodies, colliders, r.collider, &p)
-                - velocity_at(bodies, colliders, r.other, &p);
-            let rate = v.dot(&n);
-            let prev = self
-                .previous
-                .iter()
-                .find(|q| q.body == r.body && q.other == r.other);
-            let accel = prev.map_or(0.0, |q| (rate - q.rate) / timing.dt);
-            let f_n = substep_mean_force(&c, (r.deepest, rate, accel), timing);
-            let carried = prev.map_or(Vector3::zeros(), |q| q.slip);
-            self.regions[k].rate = rate;
-            if f_n <= 0.0 {
-                // Separating or not yet touching: not contact; the friction spring resets.
-                self.regions[k].slip = Vector3::zeros();
-                continue;
+            if let Some(c) = obstacles.compliance(r.obstacle) {
+                self.resolve(k, &c, world, timing);
             }
-            let (f_t, slip, slipping) = friction(&carried, &v, &n, c.friction * f_n, timing.dt);
-            self.regions[k].slip = slip;
-            let depth = r.deepest.max(0.0);
-            let contact = LinkContact {
-                body: r.body,
-                point: p,
-                lever: p - com_of(bodies, colliders, r.collider),
-                force: -n * f_n + f_t,
-                normal: n,
-                collider: r.collider,
-                other: r.other,
-                obstacle: Some(r.obstacle),
-            };
-            self.patches.push(SoftPatch {
-                contact,
-                penetration: r.deepest,
-                rate,
-                normal_force: f_n,
-                friction_force: f_t,
-                slipping,
-                area: contact_area(colliders, r.pair, depth),
-                load_area: contact_area(colliders, r.pair, depth.max(c.static_depth(f_n))),
-            });
         }
+    }
+
+    /// The force of region `k` (touching, of compliance `c`): the law's normal force over the
+    /// step, the friction spring; a patch if it pushes (separating regions are not contact).
+    fn resolve(&mut self, k: usize, c: &Compliance, world: &PhysicsWorld, timing: StepTiming) {
+        let (bodies, colliders) = (&world.bodies, &world.colliders);
+        let r = self.regions[k];
+        let (p, n) = r.centre();
+        // The link's velocity relative to the obstacle at p; δ̇ = its part along n.
+        let v = velocity_at(bodies, colliders, r.collider, &p)
+            - velocity_at(bodies, colliders, r.other, &p);
+        let rate = v.dot(&n);
+        let prev = self
+            .previous
+            .iter()
+            .find(|q| q.body == r.body && q.other == r.other);
+        let accel = prev.map_or(0.0, |q| (rate - q.rate) / timing.dt);
+        let f_n = substep_mean_force(c, (r.deepest, rate, accel), timing);
+        let carried = prev.map_or(Vector3::zeros(), |q| q.slip);
+        self.regions[k].rate = rate;
+        if f_n <= 0.0 {
+            // Separating or not yet touching: not contact; the friction spring resets.
+            self.regions[k].slip = Vector3::zeros();
+            return;
+        }
+        let (f_t, slip, slipping) = friction(&carried, &v, &n, c.friction * f_n, timing.dt);
+        self.regions[k].slip = slip;
+        let depth = r.deepest.max(0.0);
+        let contact = LinkContact {
+            body: r.body,
+            point: p,
+            lever: p - com_of(bodies, colliders, r.collider),
+            force: -n * f_n + f_t,
+            normal: n,
+            collider: r.collider,
+            other: r.other,
+            obstacle: Some(r.obstacle),
+        };
+        self.patches.push(SoftPatch {
+            contact,
+            penetration: r.deepest,
+            rate,
+            normal_force: f_n,
+            friction_force: f_t,
+            slipping,
+            area: contact_area(colliders, r.pair, depth),
+            load_area: contact_area(colliders, r.pair, depth.max(c.static_depth(f_n))),
+        });
     }
 
     /// Adds each patch's force to the link (`F`) and the obstacle (`−F`) for the step.
