@@ -274,19 +274,17 @@ pub(super) fn send(
         } else {
             s.columns.len()
         };
-        let (columns, derived) = (&s.columns, s.derived);
-        let keep = s.runs.kept(&rows, |r, v| match derived {
-            Some(d) => v.push(d.value(r, columns) as f32),
-            None => v.extend(columns.iter().map(|c| r[*c] as f32)),
-        });
-        let mut values: Vec<f32> = Vec::with_capacity(keep.len() * k);
-        for i in &keep {
-            let r = rows[*i];
-            match derived {
-                Some(d) => values.push(d.value(r, columns) as f32),
-                None => values.extend(columns.iter().map(|c| r[*c] as f32)),
+        // Every row's f32 values once; the runs pick the rows to send from them.
+        let mut all: Vec<f32> = Vec::with_capacity(rows.len() * k);
+        for r in &rows {
+            match s.derived {
+                Some(d) => all.push(d.value(r, &s.columns) as f32),
+                None => all.extend(s.columns.iter().map(|c| r[*c] as f32)),
             }
         }
+        let row_values: Vec<&[f32]> = all.chunks(k).collect();
+        let keep = s.runs.kept(&row_values, |r, v| v.extend_from_slice(r));
+        let values: Vec<f32> = keep.iter().flat_map(|i| row_values[*i]).copied().collect();
         let time = TimeColumn::new_duration_secs(TIMELINE, keep.iter().map(|i| rows[*i][0]));
         let array: ArrayRef = Arc::new(Float32Array::from(values));
         let column = SerializedComponentBatch::new(array, scalars_descriptor())
