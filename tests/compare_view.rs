@@ -97,8 +97,6 @@ fn every_view_overlays_one_quantity_of_every_run_and_names_existing_entities() {
     };
     expect_both("3-D", "world");
     expect_both("events", "events");
-    expect_both("tool position error (m)", "plots/tool_err");
-    expect_both("orientation error (rad)", "plots/ori_angle");
     // A view of one series of a group shows the group's entity of every run, and only that
     // series of it (`SeriesLines:visible_series` overrides).
     let picks = common::rrd::blueprint_series_picks(&file);
@@ -115,6 +113,9 @@ fn every_view_overlays_one_quantity_of_every_run_and_names_existing_entities() {
             assert_eq!(got, [&mask], "view {name:?} shows series {i} of {entity}");
         }
     };
+    // The derived errors are the last series of the tool's and the orientation's groups.
+    expect_series("tool position error (m)", "plots/ee", 6, 7);
+    expect_series("orientation error (rad)", "plots/ori_err", 4, 5);
     for k in 1..=2 {
         expect_series(&format!("task {k} error"), "plots/task_err", k - 1, 2);
     }
@@ -194,8 +195,8 @@ fn each_run_has_one_colour_in_every_view() {
                 );
             };
             for (rel, count) in [
-                ("plots/tool_err", 1),
-                ("plots/ori_angle", 1),
+                ("plots/ee", 7),
+                ("plots/ori_err", 5),
                 ("plots/task_err", 2),
                 ("plots/tau", 7),
                 ("plots/tau_ext", 7),

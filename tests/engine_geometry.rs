@@ -343,26 +343,37 @@ fn the_rrd_draws_the_engine_colliders() {
     let chunks = chunks(&file);
     for o in &obstacles {
         let frame_path = format!("/{}", o.entity());
+        // Translation and rotation go in rows of their own (each left out while constant):
+        // the pose at t is the latest of each at or before t.
+        let latest = |rows: &[(f64, usize)], t: f64| {
+            rows.iter()
+                .rev()
+                .find(|(rt, _)| *rt <= t + 1e-9)
+                .map(|(_, i)| *i)
+                .unwrap_or_else(|| panic!("{frame_path}: no transform at or before t = {t}"))
+        };
         let tr = batches::<Translation3D>(&chunks, &frame_path, "Transform3D:translation");
         let qu = batches::<RotationQuat>(&chunks, &frame_path, "Transform3D:quaternion");
-        let mut frames: Vec<(f64, Isometry3<f64>)> = tr
-            .iter()
-            .zip(&qu)
-            .filter_map(|((t, a), (_, b))| Some((((*t)?), iso(&a[0], &b[0]))))
-            .collect();
-        frames.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let timed = |times: Vec<Option<f64>>| {
+            let mut rows: Vec<(f64, usize)> = times
+                .into_iter()
+                .enumerate()
+                .filter_map(|(i, t)| Some((t?, i)))
+                .collect();
+            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+            rows
+        };
+        let tr_rows = timed(tr.iter().map(|(t, _)| *t).collect());
+        let qu_rows = timed(qu.iter().map(|(t, _)| *t).collect());
         assert!(
-            frames.len() > 10,
+            tr_rows.len() > 10,
             "{frame_path}: the transforms of the snapshots"
         );
         for (t, parts) in &engine {
-            // The latest transform at or before t (poses at rest are left out in between).
-            let frame = frames
-                .iter()
-                .rev()
-                .find(|(ft, _)| *ft <= t + 1e-9)
-                .unwrap_or_else(|| panic!("{frame_path}: no transform at or before t = {t}"))
-                .1;
+            let frame = iso(
+                &tr[latest(&tr_rows, *t)].1[0],
+                &qu[latest(&qu_rows, *t)].1[0],
+            );
             for (path, shape, collider) in parts.iter().filter(|p| p.0.starts_with(&frame_path)) {
                 let placement = iso(
                     &static_batch::<Translation3D>(&chunks, path, "Transform3D:translation")[0],

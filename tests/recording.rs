@@ -267,7 +267,7 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
             for axis in ["x", "y", "z"] {
                 assert_rows(s, &p(&format!("plots/contact_force/{axis}")), steps, t_last);
                 assert_rows(s, &p(&format!("plots/ee/{axis}")), steps, t_last);
-                assert_rows(s, &p(&format!("plots/ee_d/{axis}")), steps, t_last);
+                assert_rows(s, &p(&format!("plots/ee/{axis}d")), steps, t_last);
             }
             p("plots/q/1")
         }
@@ -283,7 +283,6 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
                 "lambda",
                 "contact_force",
                 "ee",
-                "ee_d",
                 "ori_err",
             ] {
                 let e = p(&format!("plots/{group}"));
@@ -561,7 +560,7 @@ fn series_paths_follow_the_design() {
         ("tau_ext4", Some("plots/tau_ext/4")),
         ("tau_msr2", Some("plots/tau_msr/2")),
         ("ee_y", Some("plots/ee/y")),
-        ("ee_zd", Some("plots/ee_d/z")),
+        ("ee_zd", Some("plots/ee/zd")),
         ("ori_eta", Some("plots/ori_err/eta")),
         ("ori_eps2", Some("plots/ori_err/eps2")),
         ("task2_err", Some("plots/task_err/2")),
@@ -577,7 +576,7 @@ fn series_paths_follow_the_design() {
     for (col, group) in [
         ("q3", "plots/q"),
         ("tau_msr2", "plots/tau_msr"),
-        ("ee_zd", "plots/ee_d"),
+        ("ee_zd", "plots/ee"),
         ("ori_eps2", "plots/ori_err"),
         ("task3_lambda", "plots/lambda"),
         ("contact_fz", "plots/contact_force"),

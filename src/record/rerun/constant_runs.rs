@@ -64,19 +64,21 @@ impl ConstantRuns {
     }
 }
 
-/// The [`ConstantRuns`] of a `Transform3D` entity: of its pose (translation and rotation:
-/// a joint that does not move, an obstacle at rest) and of its named frames (which never
-/// change: sent in chunks of their own, the first and last row of each send). A partial
-/// update (`Transform3D::update_fields`) leaves the other components as they are.
+/// The [`ConstantRuns`] of a `Transform3D` entity: of its translation and of its rotation
+/// apart (a joint's translation never changes while its rotation does; an obstacle at rest
+/// keeps both), and of its named frames (which never change). Each goes in chunks of its
+/// own, a constant one with the first and last row of each send. A partial update
+/// (`Transform3D::update_fields`) leaves the other components as they are.
 #[derive(Clone, Debug, Default)]
 pub(super) struct PoseRuns {
-    pub pose: ConstantRuns,
+    pub translation: ConstantRuns,
+    pub rotation: ConstantRuns,
     pub frames: ConstantRuns,
 }
 
 impl PoseRuns {
-    /// Sends the translations and quaternions of `poses` (at times `t`) to `path`, without
-    /// the rows inside runs of equal poses.
+    /// Sends the translations and quaternions of `poses` (at times `t`) to `path`, each
+    /// without the rows inside its runs of equal values.
     pub fn send(
         &mut self,
         stream: &::rerun::RecordingStream,
@@ -84,22 +86,24 @@ impl PoseRuns {
         t: &[f64],
         poses: &[([f32; 3], [f32; 4])],
     ) -> Result<(), super::RecordError> {
-        let keep = self.pose.kept(poses, |p, v| {
-            v.extend_from_slice(&p.0);
-            v.extend_from_slice(&p.1);
-        });
+        let time = |keep: &[usize]| {
+            ::rerun::log::TimeColumn::new_duration_secs(super::TIMELINE, keep.iter().map(|i| t[*i]))
+        };
+        let keep = self
+            .translation
+            .kept(poses, |p, v| v.extend_from_slice(&p.0));
         let cols = ::rerun::Transform3D::update_fields()
             .with_many_translation(keep.iter().map(|i| poses[*i].0))
+            .columns_of_unit_batches()?;
+        stream.send_columns(path, [time(&keep)], cols)?;
+        let keep = self.rotation.kept(poses, |p, v| v.extend_from_slice(&p.1));
+        let cols = ::rerun::Transform3D::update_fields()
             .with_many_quaternion(
                 keep.iter()
                     .map(|i| ::rerun::Quaternion::from_xyzw(poses[*i].1)),
             )
             .columns_of_unit_batches()?;
-        let time = ::rerun::log::TimeColumn::new_duration_secs(
-            super::TIMELINE,
-            keep.iter().map(|i| t[*i]),
-        );
-        stream.send_columns(path, [time], cols)?;
+        stream.send_columns(path, [time(&keep)], cols)?;
         Ok(())
     }
 }

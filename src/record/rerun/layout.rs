@@ -36,12 +36,11 @@ const MAIN: [(&str, &str); 6] = [
 ];
 
 /// `(title, group)` of the other time-series views of one run, one tab each.
-const MORE: [(&str, &str); 7] = [
+const MORE: [(&str, &str); 6] = [
     ("q̇ (rad/s)", "qd"),
     ("τ_msr (N·m)", "tau_msr"),
     ("λ", "lambda"),
     ("tool (m)", "ee"),
-    ("desired tool (m)", "ee_d"),
     ("orientation error", "ori_err"),
     ("contact active", "contact_active"),
 ];
@@ -124,9 +123,18 @@ fn contents(runs: &[RunView], rel: &str) -> Vec<String> {
 }
 
 fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
-    TimeSeriesView::new(title)
-        .with_contents(contents(runs, &format!("plots/{group}")))
-        .into()
+    let view = TimeSeriesView::new(title).with_contents(contents(runs, &format!("plots/{group}")));
+    // The tool position view (actual and desired) leaves out the tool error, the last
+    // series of `plots/ee` (its own view, [`tool_error`]).
+    match runs.first() {
+        Some(run) if group == "ee" && run.series == SeriesLayout::PerGroup => {
+            let path = format!("/{}", entity(&run.prefix, "plots/ee"));
+            let mask: Vec<bool> = (0..EE_SERIES).map(|i| i + 1 < EE_SERIES).collect();
+            view.with_override(path.as_str(), visible_series(&mask))
+                .into()
+        }
+        _ => view.into(),
+    }
 }
 
 /// The 3-D view of every run's world, without the engine's collision hulls (hidden by
@@ -180,6 +188,9 @@ fn single_root(runs: &[RunView]) -> ContainerLike {
         .with_grid_columns(2);
     let mut tabs: Vec<ContainerLike> = vec![main.into()];
     tabs.extend(MORE.map(|(t, g)| series_view(runs, t, g)));
+    if let Some(run) = runs.first() {
+        tabs.push(overlay(runs, "tool position error (m)", &tool_error(run)));
+    }
     Horizontal::new([left.into(), Tabs::new(tabs).into()])
         .with_column_shares([1.0, 1.0])
         .into()
@@ -261,9 +272,16 @@ fn overlay(runs: &[RunView], title: &str, pick: &Pick) -> ContainerLike {
 /// but reads an overriding visualizer's input as `f64` unless it is mapped (headless
 /// screenshots with 0.36.3: an empty plot without the mapping, the series with it).
 fn only_series(i: usize, count: usize) -> Visualizer {
+    let mask: Vec<bool> = (0..count).map(|j| j == i).collect();
+    visible_series(&mask)
+}
+
+/// The line visualizer of a wide entity showing the series where `mask` is true (see
+/// [`only_series`]).
+fn visible_series(mask: &[bool]) -> Visualizer {
     let scalars = ::rerun::Scalars::descriptor_scalars().component;
     ::rerun::SeriesLines::new()
-        .with_visible_series((0..count).map(|j| j == i))
+        .with_visible_series(mask.iter().copied())
         .visualizer()
         .with_mappings([VisualizerComponentMapping::new_source_component(
             scalars.as_str(),
@@ -305,20 +323,43 @@ fn overlay_grid(
 /// Tool position error, orientation error and each task's error.
 fn errors_tab(runs: &[RunView]) -> ContainerLike {
     let tasks = runs.iter().map(|r| r.tasks).max().unwrap_or(0);
+    let Some(first) = runs.first() else {
+        return overlay_grid(runs, "errors", Vec::new());
+    };
     let mut views = vec![
-        (
-            "tool position error (m)".to_string(),
-            Pick::entity("plots/tool_err"),
-        ),
+        ("tool position error (m)".to_string(), tool_error(first)),
         (
             "orientation error (rad)".to_string(),
-            Pick::entity("plots/ori_angle"),
+            derived(first, "plots/ori_angle", "plots/ori_err", ORI_ERR_SERIES),
         ),
     ];
     views.extend(picks(runs, "task_err", tasks, |k| {
         format!("task {k} error")
     }));
     overlay_grid(runs, "errors", views)
+}
+
+/// Series of `plots/ee`: the actual and desired tool positions `ee_x..z`, `ee_xd..zd` and
+/// the tool error `tool_err`.
+const EE_SERIES: usize = 7;
+/// Series of `plots/ori_err` with the rotation angle: `ori_eta`, `ori_eps1..3`, `ori_angle`.
+const ORI_ERR_SERIES: usize = 5;
+
+/// The tool position error `‖x − x_d‖` of `run`.
+fn tool_error(run: &RunView) -> Pick {
+    derived(run, "plots/tool_err", "plots/ee", EE_SERIES)
+}
+
+/// A derived series of `run`: its own entity `own` ([`SeriesLayout::PerColumn`]) or the last
+/// of the `count` series of `group`.
+fn derived(run: &RunView, own: &str, group: &str, count: usize) -> Pick {
+    match run.series {
+        SeriesLayout::PerColumn => Pick::entity(own),
+        SeriesLayout::PerGroup => Pick {
+            rel: group.to_string(),
+            series: Some((count - 1, count)),
+        },
+    }
 }
 
 /// `(title, pick)` of series `1..=count` of `group`, as the first run lays it out.

@@ -140,7 +140,11 @@ impl RobotFrames {
                     bodies.len()
                 ));
             };
-            out.push(iso_parts(&(p.inverse() * c)));
+            let (mut translation, rotation) = iso_parts(&(p.inverse() * c));
+            for x in &mut translation {
+                *x = without_round_off(*x);
+            }
+            out.push((translation, rotation));
         }
         Ok(())
     }
@@ -168,6 +172,18 @@ impl RobotFrames {
             runs.send(stream, l.path.as_str(), t, &poses)?;
         }
         Ok(())
+    }
+}
+
+/// `x`, or 0 where it is the round-off of `p⁻¹ · c` in a component the URDF's joint
+/// origin has 0: such components come out as ±1.4e-17 … 5.6e-17 m from snapshot to snapshot
+/// (the LWR's joints 3 to 7), which an `f32` keeps, so the constant translation of a joint
+/// would change at every snapshot in the recording. 1e-12 m is far below any joint offset.
+fn without_round_off(x: f32) -> f32 {
+    if x.abs() < 1e-12 {
+        0.0
+    } else {
+        x
     }
 }
 

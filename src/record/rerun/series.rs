@@ -1,5 +1,7 @@
-//! Time series under `plots/`: one `Scalars` entity per trace column (or per group), and
-//! the derived tool position and orientation errors (`plots/tool_err`, `plots/ori_angle`).
+//! Time series under `plots/`: one `Scalars` entity per group of trace columns (or per
+//! column), and the derived tool position and orientation errors — the series `tool_err` of
+//! `plots/ee` and `ori_angle` of `plots/ori_err` (their own entities `plots/tool_err`,
+//! `plots/ori_angle` in [`SeriesLayout::PerColumn`]).
 
 use std::sync::Arc;
 
@@ -14,7 +16,7 @@ use crate::record::Trace;
 /// Entity path (without the run prefix) of a trace column, `None` for `t`.
 ///
 /// `q3 → plots/q/3`, `qd3 → plots/qd/3`, `tau3 → plots/tau/3`, `tau_ext3 → plots/tau_ext/3`,
-/// `tau_msr3 → plots/tau_msr/3`, `tau_cmd3 → plots/tau_cmd/3`, `q_meas3 → plots/q_meas/3`, `qd_meas3 → plots/qd_meas/3`, `ee_x → plots/ee/x`, `ee_xd → plots/ee_d/x`,
+/// `tau_msr3 → plots/tau_msr/3`, `tau_cmd3 → plots/tau_cmd/3`, `q_meas3 → plots/q_meas/3`, `qd_meas3 → plots/qd_meas/3`, `ee_x → plots/ee/x`, `ee_xd → plots/ee/xd`,
 /// `ori_eta → plots/ori_err/eta`, `ori_eps1 → plots/ori_err/eps1`, `task2_err →
 /// plots/task_err/2` (also `sigma`, `lambda`), `contact_fx → plots/contact_force/x`,
 /// `contact_active → plots/contact_active`, `dist_forearm → plots/distance/forearm`,
@@ -49,10 +51,7 @@ pub fn series_path(column: &str) -> Option<String> {
         }
     }
     if let Some(axis) = column.strip_prefix("ee_") {
-        return Some(match axis.strip_suffix('d') {
-            Some(a) => format!("plots/ee_d/{a}"),
-            None => format!("plots/ee/{axis}"),
-        });
+        return Some(format!("plots/ee/{axis}"));
     }
     if let Some(part) = column.strip_prefix("ori_") {
         return Some(format!("plots/ori_err/{part}"));
@@ -93,12 +92,44 @@ pub enum SeriesLayout {
 pub(super) struct Series {
     /// Entity path (with the run prefix).
     pub path: String,
-    /// Trace column indices, one series each (for a [`Derived`] series: its inputs).
+    /// Trace column indices, one series each, first.
     pub columns: Vec<usize>,
-    /// `Some`: one value computed from `columns` instead of the columns themselves.
-    pub derived: Option<Derived>,
+    /// Series computed from trace columns, after the columns' series: each with the trace
+    /// column indices of its inputs ([`Derived::spec`]).
+    pub derived: Vec<(Derived, Vec<usize>)>,
     /// Rows left out of runs of equal rows, between sends ([`ConstantRuns`]).
     pub runs: ConstantRuns,
+}
+
+impl Series {
+    /// Values per row: one per column and one per derived series.
+    fn width(&self) -> usize {
+        self.columns.len() + self.derived.len()
+    }
+
+    /// The series' names: the columns' names, then the derived series' names.
+    fn names<'t>(&'t self, trace: &'t Trace) -> impl Iterator<Item = &'t str> + 't {
+        let columns = self.columns.iter().map(|c| trace.columns()[*c].as_str());
+        columns.chain(self.derived.iter().map(|(d, _)| d.spec().name))
+    }
+
+    /// Appends the `f32` values of trace row `r` to `out`.
+    fn push_row(&self, r: &[f64], out: &mut Vec<f32>) {
+        out.extend(self.columns.iter().map(|c| r[*c] as f32));
+        out.extend(self.derived.iter().map(|(d, c)| d.value(r, c) as f32));
+    }
+}
+
+/// Where a [`Derived`] series is recorded and what it reads.
+pub(super) struct DerivedSpec {
+    /// Its own entity (without the run prefix) in [`SeriesLayout::PerColumn`].
+    pub own: &'static str,
+    /// The group entity it joins in [`SeriesLayout::PerGroup`], as its last series.
+    pub group: &'static str,
+    /// Series name.
+    pub name: &'static str,
+    /// Input trace columns.
+    pub inputs: &'static [&'static str],
 }
 
 /// A series computed from trace columns, recorded beside them (not a CSV column).
@@ -112,19 +143,21 @@ pub(super) enum Derived {
 }
 
 impl Derived {
-    /// Entity path (without the run prefix), name and input columns.
-    fn spec(self) -> (&'static str, &'static str, &'static [&'static str]) {
+    /// Where it is recorded, its name and its inputs.
+    pub(super) fn spec(self) -> DerivedSpec {
         match self {
-            Self::ToolError => (
-                "plots/tool_err",
-                "tool_err",
-                &["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"],
-            ),
-            Self::OrientationAngle => (
-                "plots/ori_angle",
-                "ori_angle",
-                &["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"],
-            ),
+            Self::ToolError => DerivedSpec {
+                own: "plots/tool_err",
+                group: "plots/ee",
+                name: "tool_err",
+                inputs: &["ee_x", "ee_y", "ee_z", "ee_xd", "ee_yd", "ee_zd"],
+            },
+            Self::OrientationAngle => DerivedSpec {
+                own: "plots/ori_angle",
+                group: "plots/ori_err",
+                name: "ori_angle",
+                inputs: &["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"],
+            },
         }
     }
 
@@ -177,21 +210,30 @@ pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Ser
             None => out.push(Series {
                 path,
                 columns: vec![c],
-                derived: None,
+                derived: Vec::new(),
                 runs: ConstantRuns::default(),
             }),
         }
     }
     for d in [Derived::ToolError, Derived::OrientationAngle] {
-        let (rel, _, inputs) = d.spec();
-        let columns: Option<Vec<usize>> = inputs.iter().map(|c| trace.column_index(c)).collect();
-        if let Some(columns) = columns {
-            out.push(Series {
-                path: entity(prefix, rel),
-                columns,
-                derived: Some(d),
+        let spec = d.spec();
+        let inputs: Option<Vec<usize>> =
+            spec.inputs.iter().map(|c| trace.column_index(c)).collect();
+        let Some(inputs) = inputs else {
+            continue;
+        };
+        let path = match kind {
+            SeriesLayout::PerColumn => entity(prefix, spec.own),
+            SeriesLayout::PerGroup => entity(prefix, spec.group),
+        };
+        match out.iter_mut().find(|s| s.path == path) {
+            Some(s) => s.derived.push((d, inputs)),
+            None => out.push(Series {
+                path,
+                columns: Vec::new(),
+                derived: vec![(d, inputs)],
                 runs: ConstantRuns::default(),
-            });
+            }),
         }
     }
     out
@@ -227,14 +269,7 @@ pub(super) fn log_styles(
     color: Option<[u8; 4]>,
 ) -> Result<(), RecordError> {
     for s in series {
-        let columns: Vec<&str> = match s.derived {
-            Some(d) => vec![d.spec().1],
-            None => s
-                .columns
-                .iter()
-                .map(|c| trace.columns()[*c].as_str())
-                .collect(),
-        };
+        let columns: Vec<&str> = s.names(trace).collect();
         let names = columns.iter().map(|col| {
             if prefix.is_empty() {
                 col.to_string()
@@ -266,21 +301,15 @@ pub(super) fn send(
     let rows: Vec<&[f64]> = (from..trace.len()).map(|i| trace.row(i)).collect();
     let w = trace.width();
     for s in series {
-        if s.columns.iter().any(|c| *c >= w) {
+        let inputs = s.derived.iter().flat_map(|(_, c)| c);
+        if s.columns.iter().chain(inputs).any(|c| *c >= w) {
             continue;
         }
-        let k = if s.derived.is_some() {
-            1
-        } else {
-            s.columns.len()
-        };
+        let k = s.width();
         // Every row's f32 values once; the runs pick the rows to send from them.
         let mut all: Vec<f32> = Vec::with_capacity(rows.len() * k);
         for r in &rows {
-            match s.derived {
-                Some(d) => all.push(d.value(r, &s.columns) as f32),
-                None => all.extend(s.columns.iter().map(|c| r[*c] as f32)),
-            }
+            s.push_row(r, &mut all);
         }
         let row_values: Vec<&[f32]> = all.chunks(k).collect();
         let keep = s.runs.kept(&row_values, |r, v| v.extend_from_slice(r));
