@@ -194,6 +194,12 @@ fn bad_input_is_one_line_and_a_non_zero_exit() {
         err.contains("scenes/nope.toml: cannot read scene") && err.trim().lines().count() == 1,
         "{err}"
     );
+    // The I/O cause once, not twice (the error's message does not repeat its source).
+    let cause = std::fs::read(common::repo("scenes/nope.toml")).expect_err("no such file");
+    assert_eq!(
+        err.trim(),
+        format!("error: scenes/nope.toml: cannot read scene: {cause}"),
+    );
     let out = scene(&[
         "run",
         "scenes/case1_dls.toml",

@@ -38,8 +38,8 @@ def test_missing_scene_file(scene_bin, tmp_path):
     missing = str(tmp_path / "none.toml")
     with pytest.raises(nullspace.SceneError) as e:
         nullspace.Scene.load(missing)
-    # The CLI (anyhow's `{:#}`) says the I/O cause twice; ours says it once (error_chain).
-    assert cli_error(scene_bin, "run", missing, "--no-record").startswith(str(e.value))
+    # The CLI's line (anyhow's `{:#}`) and ours (error_chain) say the I/O cause once.
+    assert cli_error(scene_bin, "run", missing, "--no-record") == str(e.value)
     assert str(e.value).endswith("No such file or directory (os error 2)")
 
 

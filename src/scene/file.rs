@@ -9,7 +9,9 @@ use toml::Value;
 /// Why a scene file cannot be used. Every message is one line naming the file and the field.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
-    #[error("{path}: cannot read scene: {source}")]
+    /// The file cannot be read. The cause is the error's `source` only (not repeated in this
+    /// message): `anyhow`'s `{:#}` and [`error_chain`](fn@crate::error_chain) append it once.
+    #[error("{}: cannot read scene", path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,
