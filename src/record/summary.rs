@@ -381,9 +381,22 @@ pub fn joint_dynamics_line(joints: &[crate::model::Joint]) -> Option<String> {
     (!parts.is_empty()).then(|| parts.join("; "))
 }
 
-/// The summaries side by side as a plain-text table, one column per run.
+/// The summaries side by side as a plain-text table, one column per run. The limit figures
+/// are figures of every run: when one run shows them, every run that has them does (a `—`
+/// reads as "no figure").
 pub fn summary_table(runs: &[Summary]) -> String {
-    let tables: Vec<Vec<(String, String)>> = runs.iter().map(Summary::rows).collect();
+    let limits = runs.iter().any(|r| r.limits.as_ref().is_some_and(|l| l.shown));
+    let tables: Vec<Vec<(String, String)>> = runs
+        .iter()
+        .map(|r| match (limits, &r.limits) {
+            (true, Some(l)) if !l.shown => {
+                let mut r = r.clone();
+                r.limits = Some(LimitFigures { shown: true, ..l.clone() });
+                r.rows()
+            }
+            _ => r.rows(),
+        })
+        .collect();
     let mut labels: Vec<String> = Vec::new();
     for t in &tables {
         for (l, _) in t {
@@ -439,4 +452,32 @@ pub fn summary_table(runs: &[Summary]) -> String {
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_limit_figures_of_every_run_when_one_shows_them() {
+        let run = |name: &str, stops_hit, shown| Summary {
+            name: name.into(),
+            limits: Some(LimitFigures {
+                stops_hit,
+                shown,
+                ..LimitFigures::default()
+            }),
+            ..Summary::default()
+        };
+        let line = |table: &str| {
+            let l = table.lines().find(|l| l.starts_with("hard stops hit"));
+            l.map(|l| l.split_whitespace().skip(3).collect::<Vec<_>>().join(" "))
+        };
+        let both = summary_table(&[run("ours", 0, false), run("python", 1, true)]);
+        assert_eq!(line(&both).as_deref(), Some("0 1"), "{both}");
+        let alone = summary_table(&[run("ours", 0, false)]);
+        assert_eq!(line(&alone), None, "{alone}");
+        let neither = summary_table(&[run("a", 0, false), run("b", 0, false)]);
+        assert_eq!(line(&neither), None, "{neither}");
+    }
 }
