@@ -212,6 +212,11 @@ class Run:
     def name(self) -> str:
         """The scene's name."""
     @property
+    def label(self) -> str:
+        """The run's column title in a summary table: its prefix, or the scene's name."""
+    @label.setter
+    def label(self, label: str) -> None: ...
+    @property
     def trace(self) -> Dict[str, Vector]:
         """Every CSV column as a numpy array."""
     @property

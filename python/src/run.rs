@@ -2,7 +2,7 @@
 //! events), and `Recording`: one Rerun recording shared by several runs.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use nullspace::record::{summary_table, RecordTarget, Recorder, Summary, Trace};
 use nullspace::sweep::figures;
@@ -13,11 +13,13 @@ use pyo3::types::{PyDict, PyList};
 use crate::errors::RunError;
 
 /// The result of a run: ``trace`` (the CSV's columns), ``summary`` (the named figures of
-/// docs/sweeps.md), ``events``, ``warnings``, and ``stopped`` (why it ended early, or
-/// ``None``).
+/// docs/sweeps.md), ``events``, ``warnings``, ``stopped`` (why it ended early, or
+/// ``None``), and ``label``, its column's title in ``summary_table_of``.
 #[pyclass(module = "nullspace", name = "Run", frozen)]
 pub struct Run {
     name: String,
+    /// The column title of the run in a summary table (settable from Python).
+    label: Mutex<String>,
     pub(crate) trace: Trace,
     pub(crate) summary: Summary,
     stopped: Option<String>,
@@ -25,20 +27,43 @@ pub struct Run {
 }
 
 impl Run {
+    /// The run of the scene `name` recorded under `prefix`: labelled by its prefix, or by the
+    /// scene's name at the root (as `scene compare` titles its columns: by the run's prefix,
+    /// which is the scene's name there).
     pub(crate) fn new(
         name: String,
+        prefix: &str,
         trace: Trace,
         summary: Summary,
         stopped: Option<String>,
         warnings: Vec<String>,
     ) -> Self {
+        let label = match prefix.is_empty() {
+            true => name.clone(),
+            false => prefix.to_string(),
+        };
         Self {
             name,
+            label: Mutex::new(label),
             trace,
             summary,
             stopped,
             warnings,
         }
+    }
+}
+
+impl Run {
+    /// The label's text.
+    fn label_text(&self) -> String {
+        self.label.lock().map_or_else(|_| self.name.clone(), |l| l.clone())
+    }
+
+    /// The summary, named by the run's label (the title of its column in a table).
+    pub(crate) fn labelled_summary(&self) -> Summary {
+        let mut s = self.summary.clone();
+        s.name = self.label_text();
+        s
     }
 }
 
@@ -76,6 +101,21 @@ impl Run {
         self.name.clone()
     }
 
+    /// The run's title in a summary table (``summary_table``, ``summary_table_of``): the
+    /// ``prefix`` it was recorded under, or the scene's name (as ``scene compare`` titles
+    /// its columns). Settable: ``run.label = "kp 50"``.
+    #[getter]
+    fn label(&self) -> String {
+        self.label_text()
+    }
+
+    #[setter]
+    fn set_label(&self, label: String) {
+        if let Ok(mut l) = self.label.lock() {
+            *l = label;
+        }
+    }
+
     /// Every column of the run's CSV as a numpy array (``t``, ``q1`` … , ``task1_err`` …).
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -89,10 +129,10 @@ impl Run {
         summary_dict(py, &self.summary)
     }
 
-    /// The summary table ``scene run`` prints.
+    /// The summary table ``scene run`` prints (titled by ``label``).
     #[getter]
     fn summary_table(&self) -> String {
-        summary_table(std::slice::from_ref(&self.summary))
+        summary_table(std::slice::from_ref(&self.labelled_summary()))
     }
 
     /// The events in time order: ``(t, kind, text)``.
@@ -127,8 +167,9 @@ impl Run {
 
     fn __repr__(&self) -> String {
         format!(
-            "Run('{}', steps={}, stopped={:?})",
+            "Run('{}', label='{}', steps={}, stopped={:?})",
             self.name,
+            self.label_text(),
             self.trace.len(),
             self.stopped
         )

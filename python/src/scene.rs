@@ -48,7 +48,13 @@ pub(crate) fn warn_all(py: Python<'_>, scene: &Inner, warnings: &[String]) -> Py
 
 /// The `Run` of a finished job; raises `RunError` (with the run as its `run` attribute)
 /// when it stopped early, `KeyboardInterrupt` when interrupted (the record written first).
-fn finish(py: Python<'_>, scene: &Inner, out: JobOutcome, signal: Option<PyErr>) -> PyResult<Run> {
+fn finish(
+    py: Python<'_>,
+    scene: &Inner,
+    prefix: &str,
+    out: JobOutcome,
+    signal: Option<PyErr>,
+) -> PyResult<Run> {
     warn_all(py, scene, &out.warnings)?;
     if let Some(e) = &out.recording_warning {
         let text = format!(
@@ -62,6 +68,7 @@ fn finish(py: Python<'_>, scene: &Inner, out: JobOutcome, signal: Option<PyErr>)
     let stopped = out.stopped.as_ref().map(|e| errors::line(e));
     let run = Run::new(
         scene.name.clone(),
+        prefix,
         out.trace,
         out.summary,
         stopped,
@@ -208,7 +215,7 @@ impl Scene {
                 .flush()
                 .map_err(|e| RunError::new_err(errors::line(&e)))?;
         }
-        finish(py, scene, out, signal)
+        finish(py, scene, prefix, out, signal)
     }
 
     /// The scene's engine, obstacles and recorder, stepped by you: ``sim.state()``,
@@ -419,13 +426,14 @@ pub(crate) fn compare(
         let stopped = out.stopped.as_ref().map(|e| errors::line(e));
         runs.push(Run::new(
             scene.name.clone(),
+            &scene.name,
             out.trace,
             out.summary,
             stopped,
             out.warnings,
         ));
     }
-    let summaries: Vec<Summary> = runs.iter().map(|r| r.summary.clone()).collect();
+    let summaries: Vec<Summary> = runs.iter().map(Run::labelled_summary).collect();
     let table = summary_table(&summaries);
     recorder
         .document(COMPARISON, &format!("```text\n{table}```\n"))
@@ -441,9 +449,10 @@ pub(crate) fn compare(
     Ok(runs)
 }
 
-/// The summary table of ``runs`` side by side, as ``scene compare`` prints it.
+/// The summary table of ``runs`` side by side, as ``scene compare`` prints it, each column
+/// titled by its run's ``label``.
 #[pyfunction]
 pub(crate) fn summary_table_of(runs: Vec<PyRef<'_, Run>>) -> String {
-    let summaries: Vec<Summary> = runs.iter().map(|r| r.summary.clone()).collect();
+    let summaries: Vec<Summary> = runs.iter().map(|r| r.labelled_summary()).collect();
     summary_table(&summaries)
 }

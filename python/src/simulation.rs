@@ -57,6 +57,8 @@ pub struct Simulation {
     stopped: Option<LibRunError>,
     recorder: Arc<Recorder>,
     owns_recorder: bool,
+    /// The prefix of the run in the recording (its `Run`'s label when not empty).
+    prefix: String,
     q: DVector<f64>,
     qd: DVector<f64>,
     tau: DVector<f64>,
@@ -96,6 +98,7 @@ impl Simulation {
             stopped: None,
             recorder,
             owns_recorder,
+            prefix: prefix.to_string(),
             q: DVector::zeros(n),
             qd: DVector::zeros(n),
             tau: DVector::zeros(n),
@@ -250,6 +253,7 @@ impl Simulation {
         crate::scene::warn_all(py, &self.scene, &out.warnings)?;
         Ok(Run::new(
             self.scene.name.clone(),
+            &self.prefix,
             out.trace,
             out.summary,
             stopped,

@@ -74,5 +74,27 @@ def test_compare_one_recording(tmp_path):
     other = ROOT / "scenes" / "case2_engine_nomsr.toml"
     runs = nullspace.compare([str(CASE2), str(other)], save=str(rrd), duration=0.1)
     assert [r.name for r in runs] == ["case2_engine_msr", "case2_engine_nomsr"]
+    assert [r.label for r in runs] == [r.name for r in runs]
     assert rrd.stat().st_size > 0
     assert "case2_engine_nomsr" in nullspace.summary_table_of(runs)
+
+
+def test_run_labels_title_the_summary_columns(tmp_path):
+    # As `scene compare` titles its columns: by the run's name in the recording (its prefix,
+    # else the scene's name); settable.
+    scene = nullspace.Scene.load(str(CASE2))
+    rec = nullspace.Recording(str(tmp_path / "two.rrd"))
+    ours = scene.run(duration=0.05, recording=rec, prefix="ours")
+    sim = scene.simulation(duration=0.05, recording=rec, prefix="python")
+    while not sim.done:
+        sim.step()
+    mine = sim.finish()
+    rec.close()
+    assert (ours.label, mine.label) == ("ours", "python")
+    assert scene.run(duration=0.05).label == "case2_engine_msr"
+    header = nullspace.summary_table_of([ours, mine]).splitlines()[0].split()
+    assert header == ["ours", "python"]
+    mine.label = "python PD"
+    assert "python PD" in nullspace.summary_table_of([ours, mine]).splitlines()[0]
+    assert mine.summary_table.splitlines()[0].strip() == "python PD"
+    assert mine.name == "case2_engine_msr"
