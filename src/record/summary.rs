@@ -385,13 +385,18 @@ pub fn joint_dynamics_line(joints: &[crate::model::Joint]) -> Option<String> {
 /// are figures of every run: when one run shows them, every run that has them does (a `—`
 /// reads as "no figure").
 pub fn summary_table(runs: &[Summary]) -> String {
-    let limits = runs.iter().any(|r| r.limits.as_ref().is_some_and(|l| l.shown));
+    let limits = runs
+        .iter()
+        .any(|r| r.limits.as_ref().is_some_and(|l| l.shown));
     let tables: Vec<Vec<(String, String)>> = runs
         .iter()
         .map(|r| match (limits, &r.limits) {
             (true, Some(l)) if !l.shown => {
                 let mut r = r.clone();
-                r.limits = Some(LimitFigures { shown: true, ..l.clone() });
+                r.limits = Some(LimitFigures {
+                    shown: true,
+                    ..l.clone()
+                });
                 r.rows()
             }
             _ => r.rows(),
