@@ -1,16 +1,28 @@
 """The cost of calling nullspace from Python (docs/python.md § Speed).
 
-    python scripts/bench_python.py [--repeat 5]
+    python scripts/bench_python.py [--repeat 7] [--only step|sim|run]
 
-Times, on this machine, each best of --repeat:
+Times, on this machine, --repeat times each (median, and the spread min–max):
 - Controller.step(q, qd) from Python against the same step in a Rust loop (Controller._step_loop:
   the same build, no call, no conversion): the difference is what Python adds;
 - Simulation.step(tau) from Python against the same engine step in a Rust loop;
-- Scene.run against the CLI's `scene run --no-record` (real-time factor of each).
+- Scene.run against the CLI's `scene run`, like for like: the same scene, no recording, no
+  CSV, at two durations (SHORT and LONG simulated seconds), the two sides interleaved. Two
+  figures of each side's real-time factor:
+  * "difference": (LONG − SHORT) / (wall(LONG) − wall(SHORT)), the wall time of the whole
+    call (Python: `scene.run(...)`; CLI: the process), so that what both do once (process
+    start, loading and checking the scene, Python's thread and return) cancels and only
+    the cost per simulated second is left;
+  * "own clock": the run's own real-time factor of its LONG run (the summary's
+    `real_time_factor`: simulated time over the runner's wall time, from the runner's start
+    to its end), Python's `run.summary`, the CLI's printed `real-time factor` line.
+  The ratio Python / CLI is taken per repeat (its median and spread are given).
 """
 
 import argparse
 import os
+import re
+import statistics
 import subprocess
 import time
 from pathlib import Path
@@ -33,8 +45,15 @@ CONFIG = {
 }
 
 
-def best(f, repeat):
-    return min(f() for _ in range(repeat))
+def stats(values):
+    """(median, min, max) of `values`."""
+    return statistics.median(values), min(values), max(values)
+
+
+def spread(values, scale=1.0, fmt="{:.2f}"):
+    """`median (min–max)` of `values` × `scale`."""
+    m, lo, hi = (v * scale for v in stats(values))
+    return f"{fmt.format(m)} ({fmt.format(lo)}–{fmt.format(hi)})"
 
 
 def controller_step(repeat, n=20000):
@@ -52,7 +71,8 @@ def controller_step(repeat, n=20000):
         return (time.perf_counter() - t) / n
 
     python()
-    return best(python, repeat), best(lambda: c._step_loop(Q, qd, n), repeat)
+    pairs = [(python(), c._step_loop(Q, qd, n)) for _ in range(repeat)]
+    return [p for p, _ in pairs], [r for _, r in pairs]
 
 
 def sim_step(repeat, n=3000):
@@ -70,41 +90,66 @@ def sim_step(repeat, n=3000):
         sim = scene.simulation(duration=n * scene.dt)
         return sim._step_loop(tau, n)
 
-    return best(python, repeat), best(rust, repeat)
+    pairs = [(python(), rust()) for _ in range(repeat)]
+    return [p for p, _ in pairs], [r for _, r in pairs]
 
 
-def scene_run(repeat, duration=10.0):
+SHORT, LONG = 2.0, 12.0
+
+
+def scene_run(repeat):
+    """Per repeat: (Python's, the CLI's) real-time factor by difference and by own clock."""
     scene = nullspace.Scene.load(str(CASE2))
     target = os.environ.get("CARGO_TARGET_DIR", str(ROOT / "target"))
     cli = os.environ.get("NULLSPACE_SCENE_BIN", str(Path(target) / "release" / "scene"))
 
-    def python():
+    def python(duration):
         t = time.perf_counter()
-        scene.run(duration=duration)
-        return time.perf_counter() - t
+        run = scene.run(duration=duration)
+        return time.perf_counter() - t, run.summary["real_time_factor"]
 
-    def command():
+    def command(duration):
         t = time.perf_counter()
-        subprocess.run([cli, "run", str(CASE2), "--no-record", "--duration", str(duration)],
-                       check=True, capture_output=True)
-        return time.perf_counter() - t
+        out = subprocess.run([cli, "run", str(CASE2), "--no-record", "--duration", str(duration)],
+                             check=True, capture_output=True, text=True).stdout
+        wall = time.perf_counter() - t
+        factor = re.search(r"^real-time factor\s+([0-9.]+)×", out, re.M)
+        return wall, float(factor.group(1))
 
-    return duration / best(python, repeat), duration / best(command, repeat)
+    python(SHORT), command(SHORT)  # warm the caches
+    rows = []
+    for _ in range(repeat):
+        (p_short, _), (c_short, _) = python(SHORT), command(SHORT)
+        (p_long, p_own), (c_long, c_own) = python(LONG), command(LONG)
+        p_diff = (LONG - SHORT) / (p_long - p_short)
+        c_diff = (LONG - SHORT) / (c_long - c_short)
+        rows.append((p_diff, c_diff, p_own, c_own))
+    return rows
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--repeat", type=int, default=5)
+    p.add_argument("--repeat", type=int, default=7)
+    p.add_argument("--only", choices=["step", "sim", "run"])
     args = p.parse_args()
-    py, rs = controller_step(args.repeat)
-    print(f"Controller.step: Python {py * 1e6:.2f} µs, Rust loop {rs * 1e6:.2f} µs, "
-          f"Python adds {(py - rs) * 1e6:.2f} µs")
-    py, rs = sim_step(args.repeat)
-    print(f"Simulation.step: Python {py * 1e6:.2f} µs, Rust loop {rs * 1e6:.2f} µs, "
-          f"Python adds {(py - rs) * 1e6:.2f} µs")
-    py, cli = scene_run(args.repeat)
-    print(f"Scene.run: {py:.2f}× real time; scene run --no-record: {cli:.2f}× "
-          f"(Python / CLI = {py / cli:.3f})")
+    us = dict(scale=1e6)
+    if args.only in (None, "step"):
+        py, rs = controller_step(args.repeat)
+        print(f"Controller.step: Python {spread(py, **us)} µs, Rust loop {spread(rs, **us)} µs, "
+              f"Python adds {spread([a - b for a, b in zip(py, rs)], **us)} µs")
+    if args.only in (None, "sim"):
+        py, rs = sim_step(args.repeat)
+        print(f"Simulation.step: Python {spread(py, **us)} µs, Rust loop {spread(rs, **us)} µs, "
+              f"Python adds {spread([a - b for a, b in zip(py, rs)], **us)} µs")
+    if args.only in (None, "run"):
+        rows = scene_run(args.repeat)
+        f3 = dict(fmt="{:.3f}")
+        for name, i in [("difference", 0), ("own clock", 2)]:
+            py, cli = [r[i] for r in rows], [r[i + 1] for r in rows]
+            ratio = [a / b for a, b in zip(py, cli)]
+            print(f"Scene.run ({name}, {SHORT:g} s and {LONG:g} s of case2_engine_msr, "
+                  f"--repeat {args.repeat}): Python {spread(py)}× real time, "
+                  f"CLI {spread(cli)}×, Python / CLI {spread(ratio, **f3)}")
 
 
 if __name__ == "__main__":

@@ -218,7 +218,7 @@ class Run:
     def label(self, label: str) -> None: ...
     @property
     def trace(self) -> Dict[str, Vector]:
-        """Every CSV column as a numpy array."""
+        """Every CSV column as a numpy array (read-only, made once on the first access)."""
     @property
     def summary(self) -> Dict[str, float]:
         """The summary's named figures."""

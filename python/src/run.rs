@@ -8,7 +8,8 @@ use nullspace::record::{summary_table, RecordTarget, Recorder, Summary, Trace};
 use nullspace::sweep::figures;
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{IntoPyDict, PyDict, PyList};
 
 use crate::errors::RunError;
 
@@ -21,6 +22,8 @@ pub struct Run {
     /// The column title of the run in a summary table (settable from Python).
     label: Mutex<String>,
     pub(crate) trace: Trace,
+    /// The trace's columns as read-only numpy arrays, made on the first access of `trace`.
+    columns: PyOnceLock<Vec<Py<PyArray1<f64>>>>,
     pub(crate) summary: Summary,
     stopped: Option<String>,
     warnings: Vec<String>,
@@ -46,6 +49,7 @@ impl Run {
             name,
             label: Mutex::new(label),
             trace,
+            columns: PyOnceLock::new(),
             summary,
             stopped,
             warnings,
@@ -56,7 +60,9 @@ impl Run {
 impl Run {
     /// The label's text.
     fn label_text(&self) -> String {
-        self.label.lock().map_or_else(|_| self.name.clone(), |l| l.clone())
+        self.label
+            .lock()
+            .map_or_else(|_| self.name.clone(), |l| l.clone())
     }
 
     /// The summary, named by the run's label (the title of its column in a table).
@@ -67,15 +73,26 @@ impl Run {
     }
 }
 
-/// `trace`'s columns as a dict of numpy arrays, in the CSV's order.
-pub(crate) fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
+/// `trace`'s columns as read-only numpy arrays, in the CSV's order (the rows read once).
+fn trace_columns(py: Python<'_>, trace: &Trace) -> PyResult<Vec<Py<PyArray1<f64>>>> {
     let rows = trace.len();
-    for (c, name) in trace.columns().iter().enumerate() {
-        let column: Vec<f64> = (0..rows).map(|i| trace.row(i)[c]).collect();
-        d.set_item(name, PyArray1::from_vec(py, column))?;
+    let mut columns: Vec<Vec<f64>> = (0..trace.width())
+        .map(|_| Vec::with_capacity(rows))
+        .collect();
+    for i in 0..rows {
+        for (column, x) in columns.iter_mut().zip(trace.row(i)) {
+            column.push(*x);
+        }
     }
-    Ok(d)
+    let read_only = [("write", false)].into_py_dict(py)?;
+    columns
+        .into_iter()
+        .map(|c| {
+            let a = PyArray1::from_vec(py, c);
+            a.call_method("setflags", (), Some(&read_only))?;
+            Ok(a.unbind())
+        })
+        .collect()
 }
 
 /// `summary`'s figures as a dict (name → value), in the order of `summary.csv`.
@@ -117,9 +134,18 @@ impl Run {
     }
 
     /// Every column of the run's CSV as a numpy array (``t``, ``q1`` … , ``task1_err`` …).
+    /// The arrays are made once, on the first access, and are read-only (copy one to change
+    /// it); each access gives a new dict of them.
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        trace_dict(py, &self.trace)
+        let columns = self
+            .columns
+            .get_or_try_init(py, || trace_columns(py, &self.trace))?;
+        let d = PyDict::new(py);
+        for (name, column) in self.trace.columns().iter().zip(columns) {
+            d.set_item(name, column.bind(py))?;
+        }
+        Ok(d)
     }
 
     /// The summary's figures by name (``tool_err_max``, ``task1_err_max``, ``tau_max``,
@@ -162,7 +188,7 @@ impl Run {
     /// The trace as a ``pandas.DataFrame`` (pandas is an optional dependency).
     fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pandas = py.import("pandas")?;
-        pandas.call_method1("DataFrame", (trace_dict(py, &self.trace)?,))
+        pandas.call_method1("DataFrame", (self.trace(py)?,))
     }
 
     fn __repr__(&self) -> String {

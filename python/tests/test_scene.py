@@ -98,3 +98,14 @@ def test_run_labels_title_the_summary_columns(tmp_path):
     assert "python PD" in nullspace.summary_table_of([ours, mine]).splitlines()[0]
     assert mine.summary_table.splitlines()[0].strip() == "python PD"
     assert mine.name == "case2_engine_msr"
+
+
+def test_trace_columns_are_made_once_and_read_only():
+    run = nullspace.Scene.load(str(CASE2)).run(duration=0.05)
+    t = run.trace["t"]
+    assert run.trace["t"] is t and len(t) == 50
+    with pytest.raises(ValueError):
+        t[0] = 1.0
+    d = run.trace
+    d.pop("t")
+    assert "t" in run.trace  # each access, a new dict of the same arrays
