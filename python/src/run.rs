@@ -2,39 +2,54 @@
 //! events), and `Recording`: one Rerun recording shared by several runs.
 
 use std::path::PathBuf;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use nullspace::record::{summary_table, RecordTarget, Recorder, Summary, Trace};
 use nullspace::sweep::figures;
 use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList};
+use pyo3::sync::PyOnceLock;
+use pyo3::types::{IntoPyDict, PyDict, PyList};
 
 use crate::errors::RunError;
 
 /// The result of a run: ``trace`` (the CSV's columns), ``summary`` (the named figures of
-/// docs/sweeps.md), ``events``, ``warnings``, and ``stopped`` (why it ended early, or
-/// ``None``).
+/// docs/sweeps.md), ``events``, ``warnings``, ``stopped`` (why it ended early, or
+/// ``None``), and ``label``, its column's title in ``summary_table_of``.
 #[pyclass(module = "nullspace", name = "Run", frozen)]
 pub struct Run {
     name: String,
+    /// The column title of the run in a summary table (settable from Python).
+    label: Mutex<String>,
     pub(crate) trace: Trace,
+    /// The trace's columns as read-only numpy arrays, made on the first access of `trace`.
+    columns: PyOnceLock<Vec<Py<PyArray1<f64>>>>,
     pub(crate) summary: Summary,
     stopped: Option<String>,
     warnings: Vec<String>,
 }
 
 impl Run {
+    /// The run of the scene `name` recorded under `prefix`: labelled by its prefix, or by the
+    /// scene's name at the root (as `scene compare` titles its columns: by the run's prefix,
+    /// which is the scene's name there).
     pub(crate) fn new(
         name: String,
+        prefix: &str,
         trace: Trace,
         summary: Summary,
         stopped: Option<String>,
         warnings: Vec<String>,
     ) -> Self {
+        let label = match prefix.is_empty() {
+            true => name.clone(),
+            false => prefix.to_string(),
+        };
         Self {
             name,
+            label: Mutex::new(label),
             trace,
+            columns: PyOnceLock::new(),
             summary,
             stopped,
             warnings,
@@ -42,15 +57,42 @@ impl Run {
     }
 }
 
-/// `trace`'s columns as a dict of numpy arrays, in the CSV's order.
-pub(crate) fn trace_dict<'py>(py: Python<'py>, trace: &Trace) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let rows = trace.len();
-    for (c, name) in trace.columns().iter().enumerate() {
-        let column: Vec<f64> = (0..rows).map(|i| trace.row(i)[c]).collect();
-        d.set_item(name, PyArray1::from_vec(py, column))?;
+impl Run {
+    /// The label's text.
+    fn label_text(&self) -> String {
+        self.label
+            .lock()
+            .map_or_else(|_| self.name.clone(), |l| l.clone())
     }
-    Ok(d)
+
+    /// The summary, named by the run's label (the title of its column in a table).
+    pub(crate) fn labelled_summary(&self) -> Summary {
+        let mut s = self.summary.clone();
+        s.name = self.label_text();
+        s
+    }
+}
+
+/// `trace`'s columns as read-only numpy arrays, in the CSV's order (the rows read once).
+fn trace_columns(py: Python<'_>, trace: &Trace) -> PyResult<Vec<Py<PyArray1<f64>>>> {
+    let rows = trace.len();
+    let mut columns: Vec<Vec<f64>> = (0..trace.width())
+        .map(|_| Vec::with_capacity(rows))
+        .collect();
+    for i in 0..rows {
+        for (column, x) in columns.iter_mut().zip(trace.row(i)) {
+            column.push(*x);
+        }
+    }
+    let read_only = [("write", false)].into_py_dict(py)?;
+    columns
+        .into_iter()
+        .map(|c| {
+            let a = PyArray1::from_vec(py, c);
+            a.call_method("setflags", (), Some(&read_only))?;
+            Ok(a.unbind())
+        })
+        .collect()
 }
 
 /// `summary`'s figures as a dict (name → value), in the order of `summary.csv`.
@@ -76,10 +118,34 @@ impl Run {
         self.name.clone()
     }
 
+    /// The run's title in a summary table (``summary_table``, ``summary_table_of``): the
+    /// ``prefix`` it was recorded under, or the scene's name (as ``scene compare`` titles
+    /// its columns). Settable: ``run.label = "kp 50"``.
+    #[getter]
+    fn label(&self) -> String {
+        self.label_text()
+    }
+
+    #[setter]
+    fn set_label(&self, label: String) {
+        if let Ok(mut l) = self.label.lock() {
+            *l = label;
+        }
+    }
+
     /// Every column of the run's CSV as a numpy array (``t``, ``q1`` … , ``task1_err`` …).
+    /// The arrays are made once, on the first access, and are read-only (copy one to change
+    /// it); each access gives a new dict of them.
     #[getter]
     fn trace<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        trace_dict(py, &self.trace)
+        let columns = self
+            .columns
+            .get_or_try_init(py, || trace_columns(py, &self.trace))?;
+        let d = PyDict::new(py);
+        for (name, column) in self.trace.columns().iter().zip(columns) {
+            d.set_item(name, column.bind(py))?;
+        }
+        Ok(d)
     }
 
     /// The summary's figures by name (``tool_err_max``, ``task1_err_max``, ``tau_max``,
@@ -89,10 +155,10 @@ impl Run {
         summary_dict(py, &self.summary)
     }
 
-    /// The summary table ``scene run`` prints.
+    /// The summary table ``scene run`` prints (titled by ``label``).
     #[getter]
     fn summary_table(&self) -> String {
-        summary_table(std::slice::from_ref(&self.summary))
+        summary_table(std::slice::from_ref(&self.labelled_summary()))
     }
 
     /// The events in time order: ``(t, kind, text)``.
@@ -122,13 +188,14 @@ impl Run {
     /// The trace as a ``pandas.DataFrame`` (pandas is an optional dependency).
     fn to_pandas<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         let pandas = py.import("pandas")?;
-        pandas.call_method1("DataFrame", (trace_dict(py, &self.trace)?,))
+        pandas.call_method1("DataFrame", (self.trace(py)?,))
     }
 
     fn __repr__(&self) -> String {
         format!(
-            "Run('{}', steps={}, stopped={:?})",
+            "Run('{}', label='{}', steps={}, stopped={:?})",
             self.name,
+            self.label_text(),
             self.trace.len(),
             self.stopped
         )
