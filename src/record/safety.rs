@@ -7,6 +7,12 @@
 //! static-equivalent depth, [`SoftPatch::load_area`](crate::sim::SoftPatch::load_area)
 //! ([`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)); a rigid contact has no area (its
 //! penetration is the solver's tolerance, not tissue), so no pressure.
+//!
+//! Beside each obstacle's figures, one entry per body region of its parts
+//! ([`BodyRegion`]): the force and pressure of the contacts on the parts of that region
+//! only, against the region's ISO/TS 15066 quasi-static limits.
+
+use crate::sim::BodyRegion;
 
 /// The limits the user gives for one obstacle (a body region).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -20,8 +26,11 @@ pub struct SafetyLimits {
 /// The safety figures of one obstacle over a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ObstacleSafety {
-    /// Obstacle name.
+    /// Obstacle name; for a region's entry `<obstacle>/<region>`.
     pub name: String,
+    /// The body region of a region's entry (its limits are the region's); `None` for an
+    /// obstacle's own entry.
+    pub region: Option<BodyRegion>,
     /// Its limits.
     pub limits: SafetyLimits,
     /// Peak of the obstacle's total contact force on the robot, `‖Σ F‖` (N).
@@ -52,8 +61,34 @@ impl ObstacleSafety {
             .map(|(m, p)| p / m)
     }
 
-    /// The summary lines of this obstacle: (label, value).
+    /// The summary line of a region's entry: (label, value), e.g. `("arm/hand: ISO/TS
+    /// 15066", "peak 37.0 N of 140 N allowed (0.26×), 12.00 N/cm² of 190 N/cm²")`.
+    fn region_row(&self, region: BodyRegion) -> (String, String) {
+        let pressure = self.peak_pressure.map_or(String::new(), |p| {
+            format!(", {p:.2} N/cm² of {} N/cm²", region.max_pressure())
+        });
+        let over = self.force_exceeded + self.pressure_exceeded;
+        let exceeded = match over {
+            0 => String::new(),
+            n => format!(", exceeded {n} time(s)"),
+        };
+        let value = match self.peak_force > 0.0 {
+            true => format!(
+                "peak {:.1} N of {} N allowed ({:.2}×){pressure}{exceeded}",
+                self.peak_force,
+                region.max_force(),
+                self.peak_force / region.max_force()
+            ),
+            false => format!("no contact ({} N allowed)", region.max_force()),
+        };
+        (format!("{}: ISO/TS 15066", self.name), value)
+    }
+
+    /// The summary lines of this obstacle (or region): (label, value).
     pub fn rows(&self) -> Vec<(String, String)> {
+        if let Some(region) = self.region {
+            return vec![self.region_row(region)];
+        }
         let ratio = |r: Option<f64>| r.map_or(String::new(), |r| format!(" ({:.2}× limit)", r));
         let n = &self.name;
         let pressure = self
@@ -97,6 +132,8 @@ pub enum Exceeded {
 #[derive(Clone, Debug, Default)]
 pub struct SafetyMonitor {
     figures: Vec<ObstacleSafety>,
+    /// Per region entry (after the obstacles' in `figures`): its obstacle's index.
+    region_of: Vec<usize>,
     over_force: Vec<bool>,
     over_pressure: Vec<bool>,
 }
@@ -115,9 +152,47 @@ impl SafetyMonitor {
         let n = figures.len();
         Self {
             figures,
+            region_of: Vec::new(),
             over_force: vec![false; n],
             over_pressure: vec![false; n],
         }
+    }
+
+    /// Adds an entry per `(obstacle index, obstacle name, region)`, after the obstacles',
+    /// with the region's ISO/TS 15066 limits ([`BodyRegion::max_force`],
+    /// [`BodyRegion::max_pressure`]).
+    pub fn with_regions(
+        mut self,
+        regions: impl IntoIterator<Item = (usize, String, BodyRegion)>,
+    ) -> Self {
+        for (i, name, region) in regions {
+            self.figures.push(ObstacleSafety {
+                name: format!("{name}/{}", region.name()),
+                region: Some(region),
+                limits: SafetyLimits {
+                    max_force: Some(region.max_force()),
+                    max_pressure: Some(region.max_pressure()),
+                },
+                ..Default::default()
+            });
+            self.region_of.push(i);
+            self.over_force.push(false);
+            self.over_pressure.push(false);
+        }
+        self
+    }
+
+    /// The number of region entries ([`SafetyMonitor::with_regions`]).
+    pub fn region_count(&self) -> usize {
+        self.region_of.len()
+    }
+
+    /// Region entry `j`: (its index into [`SafetyMonitor::figures`], its obstacle's index,
+    /// the region).
+    pub fn region(&self, j: usize) -> Option<(usize, usize, BodyRegion)> {
+        let k = self.figures.len() - self.region_of.len() + j;
+        let i = *self.region_of.get(j)?;
+        Some((k, i, self.figures.get(k)?.region?))
     }
 
     /// Adds step `t` (length `dt`) of obstacle `i`: its total force magnitude (N) and its

@@ -11,7 +11,8 @@ use super::sink::RunSink;
 use crate::control::Controller;
 use crate::record::TaskStatus;
 use crate::record::{EventKind, Exceeded, SafetyMonitor};
-use crate::sim::{ObstacleHandle, SimWorld};
+use crate::sim::{BodyRegion, ObstacleHandle, SimWorld};
+use rapier3d_f64::prelude::ColliderHandle;
 
 /// What the events compare each step with: the state of the step before.
 pub(super) struct Events {
@@ -187,27 +188,71 @@ pub(super) fn safety_figures(
 ) {
     for h in sim.obstacle_handles() {
         let i = h.index();
-        let (force, pressure) = obstacle_load(sim, h);
+        let (force, pressure) = obstacle_load(sim, h, None);
         let exceeded = monitor.push(i, (t, dt), force, pressure);
-        for e in exceeded.into_iter().flatten() {
-            let text = monitor
-                .get(i)
-                .map_or_else(String::new, |s| limit_text(s, e));
-            rec.event(t, EventKind::LimitExceeded(i), text, sink);
-        }
+        limit_events(monitor, (i, i), exceeded, (t, rec, sink));
+    }
+    for j in 0..monitor.region_count() {
+        let Some((k, i, region)) = monitor.region(j) else {
+            continue;
+        };
+        let Some(h) = sim.obstacle_handle(i) else {
+            continue;
+        };
+        let (force, pressure) = obstacle_load(sim, h, Some(region));
+        let exceeded = monitor.push(k, (t, dt), force, pressure);
+        limit_events(monitor, (k, i), exceeded, (t, rec, sink));
     }
 }
 
+/// An event for each limit of entry `k` (of obstacle `i`) newly exceeded.
+fn limit_events(
+    monitor: &SafetyMonitor,
+    (k, i): (usize, usize),
+    exceeded: [Option<Exceeded>; 2],
+    (t, rec, sink): (f64, &mut Log, &mut dyn RunSink),
+) {
+    for e in exceeded.into_iter().flatten() {
+        let text = monitor
+            .get(k)
+            .map_or_else(String::new, |s| limit_text(s, e));
+        rec.event(t, EventKind::LimitExceeded(i), text, sink);
+    }
+}
+
+/// Whether collider `c` is a part of obstacle `h` standing for `region` (any part of it
+/// for `None`).
+fn in_region(
+    sim: &SimWorld,
+    h: ObstacleHandle,
+    c: ColliderHandle,
+    region: Option<BodyRegion>,
+) -> bool {
+    let Some(region) = region else {
+        return true;
+    };
+    let (Ok(colliders), Ok(spec)) = (sim.obstacle_colliders(h), sim.obstacle_spec(h)) else {
+        return false;
+    };
+    (colliders.iter().zip(&spec.parts)).any(|(&pc, p)| pc == c && p.region == Some(region))
+}
+
 /// Obstacle `h`'s total contact force on the robot (N) and the largest pressure of its soft
-/// patches (N/cm², [`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)), if any.
-fn obstacle_load(sim: &SimWorld, h: ObstacleHandle) -> (f64, Option<f64>) {
-    let of = |o: Option<ObstacleHandle>| o == Some(h);
-    let contacts = sim.contacts().iter().filter(|c| of(c.obstacle));
+/// patches (N/cm², [`SoftPatch::pressure`](crate::sim::SoftPatch::pressure)), if any: of
+/// all its parts, or of those standing for `region`.
+fn obstacle_load(
+    sim: &SimWorld,
+    h: ObstacleHandle,
+    region: Option<BodyRegion>,
+) -> (f64, Option<f64>) {
+    let of =
+        |c: &crate::sim::LinkContact| c.obstacle == Some(h) && in_region(sim, h, c.other, region);
+    let contacts = sim.contacts().iter().filter(|c| of(c));
     let force = contacts.map(|c| c.force).sum::<Vector3<f64>>().norm();
     let pressure = sim
         .soft_contacts()
         .iter()
-        .filter(|p| of(p.contact.obstacle))
+        .filter(|p| of(&p.contact))
         .filter_map(|p| p.pressure())
         .reduce(f64::max);
     (force, pressure)

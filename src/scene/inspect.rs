@@ -125,6 +125,14 @@ fn shape_text(s: &ObstacleShape) -> String {
         ObstacleShape::Box { half_extents: h } => {
             format!("box half extents {:.4} × {:.4} × {:.4}", h.x, h.y, h.z)
         }
+        ObstacleShape::Hull {
+            vertices,
+            triangles,
+        } => format!(
+            "convex hull of a mesh: {} vertices, {} triangles",
+            vertices.len(),
+            triangles.len()
+        ),
     }
 }
 
@@ -139,10 +147,12 @@ fn obstacle_parts(out: &mut String, sim: &SimWorld) {
         for part in &spec.parts {
             let _ = writeln!(
                 out,
-                "    {}/{}: {}\n      at {}",
+                "    {}/{}: {}{}\n      at {}",
                 spec.name,
                 part.name,
                 shape_text(&part.shape),
+                part.region
+                    .map_or(String::new(), |r| format!(", region {}", r.name())),
                 pose_text(&(pose * part.placement))
             );
         }

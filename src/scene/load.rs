@@ -223,6 +223,7 @@ impl Scene {
         let names: Vec<String> = scene.obstacles.iter().map(|o| o.name.clone()).collect();
         super::speed_separation::check(scene.speed_separation.as_ref(), &names, &file)?;
         super::obstacle_specs::check_soft_contact(&scene, &file)?;
+        let obstacles = super::obstacle_parts::obstacle_bodies(&scene, dir, &file)?;
         Ok(Scene {
             name,
             path: path.to_path_buf(),
@@ -237,6 +238,7 @@ impl Scene {
             limits,
             references,
             paths,
+            obstacles,
             extra_columns: Vec::new(),
             stack_events,
         }

@@ -64,6 +64,9 @@ pub struct Scene {
     pub references: Vec<ReferenceConfig>,
     /// One driver path per obstacle.
     pub paths: Vec<KeyframePath>,
+    /// The body of each obstacle (preset or parts, mass, soft contact), its frame at the
+    /// world origin; [`obstacle_specs`](super::obstacle_specs::obstacle_specs) places them.
+    pub obstacles: Vec<crate::sim::ObstacleSpec>,
     /// The extra trace columns of the run (the avoidance task's distances and activations,
     /// or `[recording] clearance`'s distances; with `[[events]]`, each task's level and
     /// activation; empty for none), after the standard ones.

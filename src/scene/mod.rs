@@ -17,6 +17,7 @@ mod interaction;
 mod load;
 mod loaded;
 mod models;
+mod obstacle_parts;
 mod obstacle_specs;
 mod options;
 mod outcome;
@@ -46,9 +47,8 @@ pub use event_section::{Action, EventSection};
 pub use file::{apply_override, deserialize, parse_toml, read_toml, SceneError};
 pub use inspect::inspect;
 pub use loaded::{ReferenceConfig, Scene};
-pub use obstacle_specs::{
-    obstacle_mode, obstacle_spec, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR,
-};
+pub use obstacle_parts::{obstacle_bodies, preset};
+pub use obstacle_specs::{obstacle_mode, obstacle_specs, recorded_obstacles, OBSTACLE_COLOR};
 pub use options::RunOptions;
 pub use outcome::RunOutcome;
 pub use path::{Keyframe, KeyframePath};
@@ -57,8 +57,8 @@ pub use run::{run, run_with};
 pub use run_error::{Cause, RunError};
 pub use runner::Runner;
 pub use schema::{
-    ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection, PointSpec,
-    RecordingSection, RobotSection, SceneFile,
+    ContactModel, ContactSection, MsrSection, MsrSource, ObstacleBody, ObstacleSection,
+    PartSection, PartShape, PointSpec, RecordingSection, RobotSection, SceneFile,
 };
 pub use setup::{scene_engine, RUNAWAY_FACTOR, RUNAWAY_SPEED_UNLIMITED};
 pub use sink::{run_spec, NoSink, RecordSink, RunSink};

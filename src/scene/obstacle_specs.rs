@@ -2,7 +2,7 @@
 //! geometry) and, derived from them, what the recording draws.
 
 use super::file::SceneError;
-use super::schema::{ContactModel, ObstacleBody, ObstacleSection, SceneFile, SoftContactModel};
+use super::schema::{ContactModel, ObstacleSection, SceneFile, SoftContactModel};
 use super::Scene;
 use crate::record::Obstacle;
 use crate::record::SafetyLimits;
@@ -21,25 +21,6 @@ pub fn obstacle_mode(file: &SceneFile) -> ObstacleMode {
             gravity: false,
         }),
         ContactModel::Ideal | ContactModel::None => ObstacleMode::Virtual,
-    }
-}
-
-/// The spec of one `[[obstacles]]` entry, named as the scene names it, at the start of its
-/// driver path.
-pub fn obstacle_spec(
-    section: &ObstacleSection,
-    pose: nalgebra::Isometry3<f64>,
-    mode: ObstacleMode,
-) -> ObstacleSpec {
-    let spec = match section.body {
-        ObstacleBody::Forearm => ObstacleSpec::forearm(pose, mode),
-        ObstacleBody::ForearmAndHand => ObstacleSpec::forearm_and_hand(pose, mode),
-        ObstacleBody::Torso => ObstacleSpec::torso(pose, mode),
-    };
-    ObstacleSpec {
-        name: section.name.clone(),
-        compliance: compliance(section),
-        ..spec
     }
 }
 
@@ -65,16 +46,11 @@ pub fn safety_limits(section: &ObstacleSection) -> SafetyLimits {
     }
 }
 
-/// The engine's specs of the obstacles of `scene`, in the order of the scene file, each at
-/// the start (`t = 0`) of its driver path.
+/// The engine's specs of the obstacles of `scene` ([`Scene::obstacles`]), in the order of
+/// the scene file, each at the start (`t = 0`) of its driver path.
 pub fn obstacle_specs(scene: &Scene) -> Vec<ObstacleSpec> {
-    let mode = obstacle_mode(&scene.file);
-    scene
-        .file
-        .obstacles
-        .iter()
-        .zip(&scene.paths)
-        .map(|(o, path)| obstacle_spec(o, path.at(0.0).0, mode))
+    (scene.obstacles.iter().zip(&scene.paths))
+        .map(|(o, path)| o.clone().pose(path.at(0.0).0))
         .collect()
 }
 

@@ -207,8 +207,68 @@ pub enum ObstacleBody {
     Forearm,
     /// The forearm with a 9 × 2.5 × 9 cm hand beyond the wrist.
     ForearmAndHand,
-    /// A torso: capsule of radius 15 cm, 40 cm cylinder.
+    /// A torso: capsule of radius 15 cm, 40 cm cylinder (region `chest`).
     Torso,
+    /// A hand (region `hand`): a 8.5 × 3 × 18.9 cm box from the wrist along +z, 0.45 kg.
+    Hand,
+    /// An upper arm (region `upper_arm`): a capsule of radius 5 cm, 32.6 cm from the elbow
+    /// along −z, 2.1 kg.
+    UpperArm,
+    /// A chest (region `chest`): a box 22 cm deep (x), 32 cm broad, 30 cm high, 16.2 kg.
+    Chest,
+    /// A head (region `head`): a sphere of radius 10 cm, 6.1 kg.
+    Head,
+}
+
+/// The shape of a user-made obstacle part (`parts[i].shape`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PartShape {
+    /// `radius` and `length` (the cylinder between the caps' centres, ≥ 0) along the
+    /// part's z axis.
+    Capsule,
+    /// `radius`.
+    Sphere,
+    /// `size = [x, y, z]`, the full side lengths.
+    Box,
+    /// `file` (relative to the scene file), scaled by `scale`, used as its convex hull.
+    Mesh,
+}
+
+/// One part of an obstacle of the user's own shape (`[[obstacles]] parts = [...]`).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartSection {
+    /// Name of the part (unique in its obstacle; default `part<i>`).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// Its shape.
+    pub shape: PartShape,
+    /// Radius of a capsule or sphere (m, > 0).
+    #[serde(default)]
+    pub radius: Option<f64>,
+    /// Length of a capsule's cylinder (m, ≥ 0).
+    #[serde(default)]
+    pub length: Option<f64>,
+    /// Side lengths of a box (m, > 0).
+    #[serde(default)]
+    pub size: Option<[f64; 3]>,
+    /// A mesh file (STL, OBJ, DAE), relative to the scene file.
+    #[serde(default)]
+    pub file: Option<String>,
+    /// Scale of a mesh's coordinates (> 0; e.g. 0.001 for millimetres); default 1.
+    #[serde(default)]
+    pub scale: Option<f64>,
+    /// Position of the part's frame in the obstacle frame (m); default the origin.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Roll, pitch, yaw of the part's frame in the obstacle frame (rad); default 0.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// The body region it stands for (`hand`, `forearm`, `upper_arm`, `chest`, `head`):
+    /// its contacts are compared with the region's ISO/TS 15066 limits. Default: none.
+    #[serde(default)]
+    pub region: Option<String>,
 }
 
 /// The normal-force law of an obstacle's soft contact (`contact_model`).
@@ -227,8 +287,16 @@ pub enum SoftContactModel {
 pub struct ObstacleSection {
     /// Name, for recording and `contact.obstacle`.
     pub name: String,
-    /// The body.
-    pub body: ObstacleBody,
+    /// The body: a preset. Exactly one of `body` and `parts`.
+    #[serde(default)]
+    pub body: Option<ObstacleBody>,
+    /// The body as the user's own parts, in the obstacle frame (the one `path` moves).
+    #[serde(default)]
+    pub parts: Option<Vec<PartSection>>,
+    /// Mass (kg, > 0): needed with `parts`, optional with a preset (which has its own); the
+    /// parts' density is uniform, the inertia that of their shapes.
+    #[serde(default)]
+    pub mass: Option<f64>,
     /// Keyframes of the driver (the obstacle frame's desired pose).
     pub path: Vec<Keyframe>,
     /// Repeat the keyframes every `period` seconds (s), from the first key's time on; the

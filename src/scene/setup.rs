@@ -6,7 +6,7 @@ use nalgebra::{DVector, Vector3};
 use super::loaded::{positive, Scene};
 use super::obstacle_specs::{obstacle_specs, safety_limits};
 use super::run_error::{setup_cause, setup_error, RunError};
-use super::schema::{ContactModel, MsrSource};
+use super::schema::{ContactModel, MsrSource, ObstacleBody, ObstacleSection};
 use crate::control::{Controller, ControllerKind, SingularTreatment};
 use crate::dynamics::Data;
 use crate::estimation::{MomentumObserver, ObserverConfig};
@@ -121,9 +121,25 @@ pub(super) fn singular_region(scene: &Scene) -> Option<(usize, f64)> {
 pub(super) fn safety_monitor(scene: &Scene) -> Option<SafetyMonitor> {
     let obstacles = &scene.file.obstacles;
     let any = obstacles.iter().any(|o| {
-        o.contact_stiffness.is_some() || o.max_force.is_some() || o.max_pressure.is_some()
+        o.contact_stiffness.is_some()
+            || o.max_force.is_some()
+            || o.max_pressure.is_some()
+            || new_style_body(o)
     });
-    any.then(|| SafetyMonitor::new(obstacles.iter().map(|o| (o.name.clone(), safety_limits(o)))))
+    let regions = (scene.obstacles.iter().enumerate())
+        .flat_map(|(i, s)| s.regions().into_iter().map(move |r| (i, s.name.clone(), r)));
+    any.then(|| {
+        SafetyMonitor::new(obstacles.iter().map(|o| (o.name.clone(), safety_limits(o))))
+            .with_regions(regions)
+    })
+}
+
+/// Whether obstacle `o` is of the user's own parts or a body-region preset (`hand`,
+/// `upper_arm`, `chest`, `head`): its safety figures are always given. The older presets'
+/// scenes keep their summaries (figures only with soft contact or a limit).
+fn new_style_body(o: &ObstacleSection) -> bool {
+    use ObstacleBody::{Chest, Hand, Head, UpperArm};
+    o.parts.is_some() || matches!(o.body, Some(Hand | UpperArm | Chest | Head))
 }
 
 /// A joint is "running away" above this multiple of its URDF velocity limit.

@@ -63,7 +63,7 @@ impl IdealContactModel {
 }
 
 /// The deepest penetration of the world point `p` into a capsule or sphere part of `o`
-/// (placed at its driver pose), with the outward normal there; boxes are not parts of an
+/// (placed at its driver pose), with the outward normal there; boxes and hulls are not parts of an
 /// ideal contact's obstacle. The state of the contact at `p` for stiffness `k`.
 pub(crate) fn ideal_force(o: &Obstacle, p: &Vector3<f64>, k: f64) -> IdealContactState {
     let mut best = (f64::NEG_INFINITY, Vector3::zeros());
@@ -75,7 +75,7 @@ pub(crate) fn ideal_force(o: &Obstacle, p: &Vector3<f64>, k: f64) -> IdealContac
                 half_length,
             } => capsule_penetration(&pose, half_length, radius, p),
             ObstacleShape::Sphere { radius } => capsule_penetration(&pose, 0.0, radius, p),
-            ObstacleShape::Box { .. } => continue,
+            ObstacleShape::Box { .. } | ObstacleShape::Hull { .. } => continue,
         };
         if pen > best.0 {
             best = (pen, n);

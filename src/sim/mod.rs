@@ -16,6 +16,8 @@
 //! | `world_ideal.rs` | [`SimWorld`]'s ideal contact |
 //! | `groups.rs` | collision groups: the robot's links meet obstacles only |
 //! | `shape.rs` | [`ObstaclePart`], [`ObstacleShape`]: the one definition of obstacle geometry |
+//! | `body_presets.rs` | [`ObstacleSpec`]'s hand, upper arm, chest and head: the body regions, sized from anthropometric tables |
+//! | `region.rs` | [`BodyRegion`]: the body regions of ISO/TS 15066 and their contact limits |
 //! | `obstacle.rs` | [`ObstacleSpec`], [`ObstacleMode`], [`Coupling`], [`Compliance`]: what an obstacle is |
 //! | `obstacle_set.rs` | the world's set of obstacles: bodies, colliders, drivers, coupling springs |
 //! | `soft.rs` | [`SoftPatch`]: soft-tissue contact, a penalty force on engine-detected manifolds |
@@ -32,6 +34,7 @@
 //! Rapier's own step allocates internally (its multibody LU factors); the code here does
 //! not allocate per step.
 
+mod body_presets;
 mod config;
 mod contacts;
 mod convert;
@@ -46,6 +49,7 @@ mod obstacle;
 mod obstacle_handle;
 mod obstacle_set;
 mod proximity;
+mod region;
 mod self_proximity;
 mod separation;
 mod shape;
@@ -59,6 +63,7 @@ mod world_ideal;
 mod world_obstacles;
 mod world_torques;
 
+pub use body_presets::{REFERENCE_BODY_HEIGHT, REFERENCE_BODY_MASS};
 pub use config::{EngineConfig, CONTACT_RECYCLE_DISTANCE};
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
@@ -72,9 +77,10 @@ pub use obstacle::{
 };
 pub use obstacle_handle::ObstacleHandle;
 pub use proximity::{LinkObstacleDistance, Proximity};
+pub use region::BodyRegion;
 pub use self_proximity::{LinkLinkDistance, SelfProximity};
 pub use separation::{ObstacleApproach, Separation};
-pub use shape::{ObstaclePart, ObstacleShape};
+pub use shape::{mass_com_inertia, ObstaclePart, ObstacleShape};
 pub use shape_distance::{collider_distance, ColliderDistance};
 pub use soft::SoftPatch;
 pub use soft_min::{DistanceGradient, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};

@@ -3,7 +3,9 @@
 //! [`Obstacles`](super::obstacle_set::Obstacles).
 
 use nalgebra::Isometry3;
+use rapier3d_f64::prelude::MassProperties;
 
+use super::region::BodyRegion;
 use super::shape::ObstaclePart;
 use super::SimError;
 
@@ -279,13 +281,54 @@ impl ObstacleSpec {
         self
     }
 
+    /// Sets the density so that the obstacle's mass is `mass` (kg): `mass / V`, `V` the
+    /// summed volume of its parts (overlapping parts count twice). Add the parts first.
+    /// A zero volume leaves a non-finite density, which [`ObstacleSpec::validate`] refuses.
+    ///
+    /// ```
+    /// use nullspace::sim::{ObstacleMode, ObstaclePart, ObstacleSpec};
+    /// let ball = ObstacleSpec::new("ball", ObstacleMode::Free)
+    ///     .part(ObstaclePart::sphere("ball", 0.1))
+    ///     .mass(2.0);
+    /// assert!((ball.mass_properties().mass() - 2.0).abs() < 1e-12);
+    /// ```
+    pub fn mass(mut self, mass: f64) -> Self {
+        let volume: f64 = self
+            .parts
+            .iter()
+            .map(|p| p.mass_properties(1.0).mass())
+            .sum();
+        self.density = mass / volume;
+        self
+    }
+
+    /// The mass properties of the obstacle in its frame: parry's of every part at
+    /// [`ObstacleSpec::density`], combined (what the engine gives its body).
+    pub fn mass_properties(&self) -> MassProperties {
+        self.parts
+            .iter()
+            .map(|p| p.mass_properties(self.density))
+            .sum()
+    }
+
+    /// The distinct body regions of its parts, in the order of the parts.
+    pub fn regions(&self) -> Vec<BodyRegion> {
+        let mut out: Vec<BodyRegion> = Vec::new();
+        for r in self.parts.iter().filter_map(|p| p.region) {
+            if !out.contains(&r) {
+                out.push(r);
+            }
+        }
+        out
+    }
+
     /// Sets the initial pose of the obstacle frame in the world.
     pub fn pose(mut self, pose: Isometry3<f64>) -> Self {
         self.pose = pose;
         self
     }
 
-    /// A human forearm, named `forearm`, with its one part `forearm`: a capsule of radius
+    /// A human forearm (region [`BodyRegion::Forearm`]), named `forearm`, with its one part `forearm`: a capsule of radius
     /// 4 cm along z, its segment from `z = −0.26` to `z = −0.04` so that its surface ends at
     /// the wrist `z = 0` (the obstacle frame's origin; 30 cm with the caps); density
     /// 1000 kg/m³ (1.37 kg).
@@ -293,7 +336,8 @@ impl ObstacleSpec {
         Self::new("forearm", mode)
             .part(
                 ObstaclePart::capsule("forearm", 0.04, 0.11)
-                    .at(Isometry3::translation(0.0, 0.0, -0.15)),
+                    .at(Isometry3::translation(0.0, 0.0, -0.15))
+                    .region(BodyRegion::Forearm),
             )
             .pose(pose)
     }
@@ -303,15 +347,16 @@ impl ObstacleSpec {
     pub fn forearm_and_hand(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
         Self::forearm(pose, mode).part(
             ObstaclePart::cuboid("hand", 0.045, 0.0125, 0.045)
-                .at(Isometry3::translation(0.0, 0.0, 0.045)),
+                .at(Isometry3::translation(0.0, 0.0, 0.045))
+                .region(BodyRegion::Hand),
         )
     }
 
-    /// A human torso, named `torso`, with its one part `torso`: a capsule of radius 15 cm
+    /// A human torso (region [`BodyRegion::Chest`]), named `torso`, with its one part `torso`: a capsule of radius 15 cm
     /// and cylinder length 40 cm along z, centred on the obstacle frame.
     pub fn torso(pose: Isometry3<f64>, mode: ObstacleMode) -> Self {
         Self::new("torso", mode)
-            .part(ObstaclePart::capsule("torso", 0.15, 0.2))
+            .part(ObstaclePart::capsule("torso", 0.15, 0.2).region(BodyRegion::Chest))
             .pose(pose)
     }
 

@@ -3,13 +3,16 @@
 //! ([`SimWorld::add_obstacle`](super::SimWorld::add_obstacle)) and the recording draws it
 //! ([`record::Obstacle::from_spec`](crate::record::Obstacle::from_spec)).
 
-use nalgebra::{Isometry3, Vector3};
-use rapier3d_f64::prelude::ColliderBuilder;
+use std::sync::Arc;
 
-use super::convert::pose_to_glam;
+use nalgebra::{Isometry3, Matrix3, Point3, Vector3};
+use rapier3d_f64::prelude::{ColliderBuilder, MassProperties};
+
+use super::convert::{pose_to_glam, to_glam, to_na};
+use super::region::BodyRegion;
 
 /// Shape of one part of an obstacle, in the part's frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ObstacleShape {
     /// Capsule along the local z axis: the segment `z ∈ [−half_length, half_length]`
     /// swept by a ball of `radius` (m).
@@ -29,6 +32,14 @@ pub enum ObstacleShape {
         /// Half side lengths (m).
         half_extents: Vector3<f64>,
     },
+    /// A convex polyhedron: the convex hull of a mesh file's vertices (a scene's
+    /// `shape = "mesh"`; concave meshes are filled in), as its triangles.
+    Hull {
+        /// The hull's vertices (m, in the part's frame).
+        vertices: Arc<[Point3<f64>]>,
+        /// The hull's faces as indices into `vertices`, outward.
+        triangles: Arc<[[u32; 3]]>,
+    },
 }
 
 impl ObstacleShape {
@@ -42,6 +53,10 @@ impl ObstacleShape {
             } => pos(radius) && half_length.is_finite() && half_length >= 0.0,
             ObstacleShape::Sphere { radius } => pos(radius),
             ObstacleShape::Box { half_extents: e } => e.iter().all(|&x| pos(x)),
+            ObstacleShape::Hull { ref vertices, .. } => {
+                vertices.len() >= 4
+                    && ColliderBuilder::convex_hull(&hull_points(vertices)).is_some()
+            }
         }
     }
 
@@ -54,8 +69,37 @@ impl ObstacleShape {
             } => ColliderBuilder::capsule_z(half_length, radius),
             ObstacleShape::Sphere { radius } => ColliderBuilder::ball(radius),
             ObstacleShape::Box { half_extents: e } => ColliderBuilder::cuboid(e.x, e.y, e.z),
+            // A hull of a hull's vertices is the hull itself; valid shapes only
+            // (`is_valid`), else an empty ball.
+            ObstacleShape::Hull { ref vertices, .. } => {
+                ColliderBuilder::convex_hull(&hull_points(vertices))
+                    .unwrap_or_else(|| ColliderBuilder::ball(0.0))
+            }
         }
     }
+
+    /// The mass properties of this shape at `density` (kg/m³), about the part's frame:
+    /// parry's, the ones the engine gives the collider.
+    pub fn mass_properties(&self, density: f64) -> MassProperties {
+        self.collider().density(density).build().mass_properties()
+    }
+}
+
+/// The vertices of a hull as the engine's points.
+fn hull_points(vertices: &[Point3<f64>]) -> Vec<rapier3d_f64::math::Vector> {
+    vertices.iter().map(|p| to_glam(&p.coords)).collect()
+}
+
+/// Mass (kg), centre of mass (m) and inertia about it (kg·m², in the frame's axes) of
+/// `props`, in nalgebra's types.
+pub fn mass_com_inertia(props: &MassProperties) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    let m = props.reconstruct_inertia_matrix();
+    let cols = [m.x_axis, m.y_axis, m.z_axis].map(to_na);
+    (
+        props.mass(),
+        to_na(props.local_com),
+        Matrix3::from_columns(&cols),
+    )
 }
 
 /// A named shape placed in the obstacle's frame: one collider of the engine, one entity
@@ -80,6 +124,9 @@ pub struct ObstaclePart {
     pub shape: ObstacleShape,
     /// Its placement in the obstacle frame.
     pub placement: Isometry3<f64>,
+    /// The body region it stands for, if any: its contacts are compared with the region's
+    /// ISO/TS 15066 limits in the safety figures ([`BodyRegion`]).
+    pub region: Option<BodyRegion>,
 }
 
 impl ObstaclePart {
@@ -89,6 +136,7 @@ impl ObstaclePart {
             name: name.into(),
             shape,
             placement: Isometry3::identity(),
+            region: None,
         }
     }
 
@@ -122,6 +170,20 @@ impl ObstaclePart {
     pub fn at(mut self, placement: Isometry3<f64>) -> Self {
         self.placement = placement;
         self
+    }
+
+    /// The same part standing for the body region `region`.
+    pub fn region(mut self, region: BodyRegion) -> Self {
+        self.region = Some(region);
+        self
+    }
+
+    /// The mass properties of this part at `density` (kg/m³) in the obstacle frame
+    /// ([`ObstacleShape::mass_properties`] moved by the placement).
+    pub fn mass_properties(&self, density: f64) -> MassProperties {
+        self.shape
+            .mass_properties(density)
+            .transform_by(&pose_to_glam(&self.placement))
     }
 
     /// The part's pose in the world when the obstacle frame is at `obstacle_pose`.

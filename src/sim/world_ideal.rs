@@ -17,11 +17,12 @@ impl SimWorld {
     pub fn set_ideal_contact(&mut self, ideal: Option<IdealContact>) -> Result<(), SimError> {
         if let Some(ic) = &ideal {
             let o = self.obstacles.get(ic.obstacle)?;
-            if o.spec
-                .parts
-                .iter()
-                .any(|p| matches!(p.shape, ObstacleShape::Box { .. }))
-            {
+            if o.spec.parts.iter().any(|p| {
+                !matches!(
+                    p.shape,
+                    ObstacleShape::Capsule { .. } | ObstacleShape::Sphere { .. }
+                )
+            }) {
                 return Err(SimError::Obstacle(
                     "the ideal contact needs capsule or sphere parts".into(),
                 ));

@@ -93,6 +93,19 @@ fn log_shape(
                 .with_colors([color])
                 .with_fill_mode(fill),
         )?,
+        ObstacleShape::Hull {
+            ref vertices,
+            ref triangles,
+        } => stream.log_static(
+            path,
+            &rerun::Mesh3D::new(
+                vertices
+                    .iter()
+                    .map(|p| [p.x as f32, p.y as f32, p.z as f32]),
+            )
+            .with_triangle_indices(triangles.iter().map(|t| rerun::TriangleIndices::from(*t)))
+            .with_albedo_factor(color),
+        )?,
     }
     Ok(())
 }
