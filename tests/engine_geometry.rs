@@ -80,6 +80,19 @@ fn assert_same(what: &str, shape: &ObstacleShape, pose: &Isometry3<f64>, c: &Col
                 close(pose * p, engine * p);
             }
         }
+        ObstacleShape::Hull { ref vertices, .. } => {
+            let hull = s
+                .as_convex_polyhedron()
+                .unwrap_or_else(|| panic!("{what}: not a convex polyhedron"));
+            assert_eq!(hull.points().len(), vertices.len(), "{what}: vertices");
+            for v in vertices.iter() {
+                let near = hull.points().iter().any(|p| {
+                    let p = Point3::new(p.x, p.y, p.z);
+                    (pose * v - engine * p).norm() < 1e-9
+                });
+                assert!(near, "{what}: drawn vertex {v} does not collide");
+            }
+        }
     }
 }
 
@@ -290,6 +303,9 @@ fn surface(shape: &ObstacleShape, pose: &Isometry3<f64>) -> (Vec<Point3<f64>>, V
                 .collect(),
             vec![e.x, e.y, e.z],
         ),
+        ObstacleShape::Hull { ref vertices, .. } => {
+            (vertices.iter().map(|v| pose * v).collect(), Vec::new())
+        }
     }
 }
 
@@ -324,7 +340,7 @@ fn the_rrd_draws_the_engine_colliders() {
                     let c = &sim.physics().colliders[*h];
                     parts.push((
                         format!("/{}", o.part_entity(part)),
-                        part.shape,
+                        part.shape.clone(),
                         collider_pose(c),
                     ));
                 }

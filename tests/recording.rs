@@ -35,6 +35,19 @@ fn scene_text() -> &'static str {
     "name = \"synthetic\"\n[controller]\nkind = \"dynamic\"\n"
 }
 
+/// A mesh part's shape: the convex hull of a box mesh (what a scene's `shape = "mesh"` is).
+fn cup_hull() -> nullspace::sim::ObstacleShape {
+    let stl = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/meshes/box_binary.stl");
+    let mesh = nullspace::model::MeshData::load(stl, &nalgebra::Vector3::repeat(0.5)).unwrap();
+    let (v, t) =
+        nullspace::sim::collider_triangles(&mesh, nullspace::sim::MeshCollision::ConvexHull)
+            .unwrap();
+    nullspace::sim::ObstacleShape::Hull {
+        vertices: v.into(),
+        triangles: t.into(),
+    }
+}
+
 fn obstacles() -> Vec<Obstacle> {
     vec![
         Obstacle {
@@ -47,6 +60,7 @@ fn obstacles() -> Vec<Obstacle> {
             parts: vec![
                 ObstaclePart::cuboid("top", 0.4, 0.3, 0.02),
                 ObstaclePart::sphere("knob", 0.05).at(Isometry3::translation(0.3, 0.2, 0.05)),
+                ObstaclePart::new("cup", cup_hull()).at(Isometry3::translation(-0.2, 0.1, 0.05)),
             ],
             color: [120, 90, 60, 255],
         },
@@ -347,7 +361,10 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     assert_eq!(visuals, 9, "visual geometries of the LWR");
     for (o, parts) in [
         ("human", &[("arm", "Capsules3D")][..]),
-        ("table", &[("top", "Boxes3D"), ("knob", "Ellipsoids3D")][..]),
+        (
+            "table",
+            &[("top", "Boxes3D"), ("knob", "Ellipsoids3D"), ("cup", "Mesh3D")][..],
+        ),
     ] {
         let e = p(&format!("world/obstacles/{o}"));
         assert_rows(s, &e, snaps, t_snap);
