@@ -37,7 +37,7 @@ fn every_scene_runs_and_stays_finite() {
         .map(|e| e.path().file_stem().unwrap().to_string_lossy().into_owned())
         .collect();
     names.sort();
-    assert_eq!(names.len(), 37, "{names:?}");
+    assert_eq!(names.len(), 38, "{names:?}");
     for name in names {
         let s = scene(&name, &[]);
         let trace = simulate(&s, Some(0.5));
