@@ -54,6 +54,7 @@ fn sdf_part(s: &ObstacleShape, p: &Vector3<f64>) -> f64 {
             let q = p.abs() - e;
             q.sup(&Vector3::zeros()).norm() + q.max().min(0.0)
         }
+        ObstacleShape::Hull { .. } => unreachable!("the avoidance scenes have no mesh part"),
     }
 }
 
@@ -138,7 +139,7 @@ fn link_shapes<'m>(
 fn parts(spec: &ObstacleSpec, pose: &Isometry3<f64>) -> Vec<(Isometry3<f64>, ObstacleShape)> {
     spec.parts
         .iter()
-        .map(|p| (p.world_pose(pose), p.shape))
+        .map(|p| (p.world_pose(pose), p.shape.clone()))
         .collect()
 }
 

@@ -37,7 +37,10 @@ fn scene_text() -> &'static str {
 
 /// A mesh part's shape: the convex hull of a box mesh (what a scene's `shape = "mesh"` is).
 fn cup_hull() -> nullspace::sim::ObstacleShape {
-    let stl = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/meshes/box_binary.stl");
+    let stl = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/meshes/box_binary.stl"
+    );
     let mesh = nullspace::model::MeshData::load(stl, &nalgebra::Vector3::repeat(0.5)).unwrap();
     let (v, t) =
         nullspace::sim::collider_triangles(&mesh, nullspace::sim::MeshCollision::ConvexHull)
@@ -363,7 +366,11 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
         ("human", &[("arm", "Capsules3D")][..]),
         (
             "table",
-            &[("top", "Boxes3D"), ("knob", "Ellipsoids3D"), ("cup", "Mesh3D")][..],
+            &[
+                ("top", "Boxes3D"),
+                ("knob", "Ellipsoids3D"),
+                ("cup", "Mesh3D"),
+            ][..],
         ),
     ] {
         let e = p(&format!("world/obstacles/{o}"));
