@@ -5,4 +5,4 @@ mod error;
 mod momentum_observer;
 
 pub use error::ObserverError;
-pub use momentum_observer::{MomentumObserver, ObserverConfig};
+pub use momentum_observer::{MomentumObserver, ObserverConfig, STICK_VELOCITY};

@@ -25,6 +25,22 @@
 //! so `r_k = ((1 − ½K_O dt) r_{k−1} + K_O dt τ̄_ext)/(1 + ½K_O dt)`, `τ̄_ext` the step average
 //! of `τ_ext` up to the O(dt²) error of the trapezoid on `β`: stable for every `K_O dt > 0`,
 //! and the discrete pole `(1 − ½K_O dt)/(1 + ½K_O dt)` matches `e^{−K_O dt}` to O((K_O dt)³).
+//!
+//! **Joint losses.** A model whose joints have URDF `<dynamics damping friction>` loses
+//! `τ_loss` in the joints besides Eq. (11) (the engine applies them, `sim/joint_losses.rs`):
+//! `M q̈ + C q̇ + g + τ_loss + τ_ext = τ`, so the observer integrates `τ − τ̄_loss` instead of
+//! `τ`, with `τ̄_loss` the step average of the engine's law on the measured motion, per joint:
+//!
+//! - damping `d`: `d (q_k − q_{k−1})/dt`, the exact average of `d q̇` over the step whatever
+//!   the velocity's course within it;
+//! - Coulomb friction `f_c`: `f_c sign(q̇)` when the joint slides through the step (`q̇` of the
+//!   same sign at both ends, each beyond [`STICK_VELOCITY`]); otherwise the joint sticks or
+//!   reverses within the step and its friction is whatever the rest of the torque needs,
+//!   within `±f_c`: the step's unexplained torque `τ + β̄ − (p_k − p_{k−1})/dt − damping`
+//!   clamped to `[−f_c, f_c]`. An external torque on a sticking joint smaller than what its
+//!   friction can hold is not observable (it moves nothing) and is not reported.
+//!
+//! Without `<dynamics>` the update is the one above, bit for bit.
 
 use nalgebra::DVector;
 use serde::Deserialize;
@@ -34,6 +50,11 @@ use crate::dynamics::{coriolis_matrix, crba, gravity_torque, Data};
 use crate::gain::{Gain, GainSign};
 use crate::model::RobotModel;
 use crate::trajectory::error::{finite_list, ConfigError};
+
+/// The speed (rad/s or m/s) at or below which the observer takes a joint with Coulomb
+/// friction as sticking (module docs): above the engine's creep of a held joint (its friction
+/// row's softness, ≈ 1e-8 rad/s, `docs/engine.md`), below any commanded motion.
+pub const STICK_VELOCITY: f64 = 1e-6;
 
 /// Configuration: `[observer] gain = 50.0` (or one per joint), in 1/s.
 #[derive(Clone, Debug, Deserialize)]
@@ -60,6 +81,13 @@ pub struct MomentumObserver {
     beta_new: DVector<f64>,
     /// The residual `r ≈ τ_ext` (n).
     r: DVector<f64>,
+    /// The joints' URDF damping `d` and Coulomb friction `f_c` (n each).
+    damping: DVector<f64>,
+    friction: DVector<f64>,
+    /// `q`, `q̇` and `p` at the last update (n each).
+    q_prev: DVector<f64>,
+    qd_prev: DVector<f64>,
+    p_prev: DVector<f64>,
     data: Data,
 }
 
@@ -108,6 +136,9 @@ impl MomentumObserver {
     pub fn new(model: &RobotModel, gain: DVector<f64>) -> Self {
         let n = model.nv();
         let z = DVector::zeros(n);
+        let of = |f: fn(&crate::model::JointDynamics) -> f64| {
+            DVector::from_iterator(n, model.joints.iter().map(|j| f(&j.dynamics)))
+        };
         Self {
             gain,
             p0: z.clone(),
@@ -115,6 +146,11 @@ impl MomentumObserver {
             sigma: z.clone(),
             beta: z.clone(),
             beta_new: z.clone(),
+            damping: of(|d| d.damping),
+            friction: of(|d| d.friction),
+            q_prev: z.clone(),
+            qd_prev: z.clone(),
+            p_prev: z.clone(),
             r: z,
             data: Data::new(model),
         }
@@ -139,6 +175,8 @@ impl MomentumObserver {
         }
         momentum_and_beta(model, &mut self.data, q0, qd0, &mut self.p0, &mut self.beta);
         self.p.copy_from(&self.p0);
+        self.q_prev.copy_from(q0);
+        self.qd_prev.copy_from(qd0);
         self.sigma.fill(0.0);
         self.r.fill(0.0);
         Ok(())
@@ -170,6 +208,7 @@ impl MomentumObserver {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(ObserverError::BadStep { dt });
         }
+        self.p_prev.copy_from(&self.p);
         momentum_and_beta(
             model,
             &mut self.data,
@@ -180,14 +219,38 @@ impl MomentumObserver {
         );
         for i in 0..n {
             let k = self.gain[i];
+            let tau = tau[i] - self.loss(i, q, qd, tau[i], dt);
             let s = self.sigma[i]
-                + dt * (tau[i] + 0.5 * (self.beta[i] + self.beta_new[i]) - 0.5 * self.r[i]);
+                + dt * (tau + 0.5 * (self.beta[i] + self.beta_new[i]) - 0.5 * self.r[i]);
             let r = k * (s - (self.p[i] - self.p0[i])) / (1.0 + 0.5 * k * dt);
             self.sigma[i] = s - 0.5 * dt * r;
             self.r[i] = r;
         }
         self.beta.copy_from(&self.beta_new);
+        self.q_prev.copy_from(q);
+        self.qd_prev.copy_from(qd);
         Ok(&self.r)
+    }
+
+    /// `τ̄_loss` of joint `i` over the step that ends at `(q, q̇)` under `tau_i` (module docs);
+    /// exactly 0 for a joint without `<dynamics>`. Reads `p`, `β` of both ends.
+    fn loss(&self, i: usize, q: &DVector<f64>, qd: &DVector<f64>, tau_i: f64, dt: f64) -> f64 {
+        let (d, fc) = (self.damping[i], self.friction[i]);
+        if d == 0.0 && fc == 0.0 {
+            return 0.0;
+        }
+        let damping = d * (q[i] - self.q_prev[i]) / dt;
+        let (v0, v1) = (self.qd_prev[i], qd[i]);
+        if fc == 0.0 {
+            damping
+        } else if v0 * v1 > 0.0 && v0.abs() > STICK_VELOCITY && v1.abs() > STICK_VELOCITY {
+            damping + fc * v1.signum()
+        } else {
+            let unexplained = tau_i + 0.5 * (self.beta[i] + self.beta_new[i])
+                - (self.p[i] - self.p_prev[i]) / dt
+                - damping;
+            damping + unexplained.clamp(-fc, fc)
+        }
     }
 
     /// The current estimate `r ≈ τ_ext` (n).
