@@ -31,7 +31,6 @@ fn priority(tasks: Vec<TaskConfig>) -> ControllerConfig {
         compensate_tau_msr: true,
         implicit_damping_dt: None,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
     }
 }
 

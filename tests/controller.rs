@@ -85,7 +85,6 @@ fn config(
         compensate_tau_msr: true,
         implicit_damping_dt: None,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
     }
 }
 
@@ -556,7 +555,6 @@ fn case2(variant: ImpedanceVariant, inverse: InverseKind, dt: Option<f64>) -> Co
     ControllerConfig {
         implicit_damping_dt: dt,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
         compensate_tau_msr: variant == ImpedanceVariant::Eq32,
         ..config(
             vec![position(100.0, 20.0), impedance(variant, md, bd, kd)],
@@ -848,7 +846,6 @@ fn bad_configurations_are_errors() {
         ControllerConfig {
             implicit_damping_dt: Some(1e-3),
             compensate_joint_losses: true,
-            friction_velocity: 0.0,
             ..config(vec![position(1.0, 1.0)], p, none.clone())
         },
     ] {

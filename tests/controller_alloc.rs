@@ -146,7 +146,6 @@ fn controller_step_allocates_nothing() {
             compensate_tau_msr: true,
             implicit_damping_dt: dt,
             compensate_joint_losses: true,
-            friction_velocity: 0.0,
         };
         let mut c = Controller::new(&model, cfg).unwrap();
         // The first step chooses the pivot of Eq. (41); count from the second.

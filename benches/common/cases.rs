@@ -79,7 +79,6 @@ pub fn case1() -> ControllerConfig {
         compensate_tau_msr: true,
         implicit_damping_dt: None,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
     }
 }
 
@@ -109,6 +108,5 @@ pub fn case2() -> ControllerConfig {
         compensate_tau_msr: true,
         implicit_damping_dt: None,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
     }
 }

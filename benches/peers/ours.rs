@@ -119,7 +119,6 @@ fn above_posture(first: TaskKind) -> ControllerConfig {
         compensate_tau_msr: true,
         implicit_damping_dt: None,
         compensate_joint_losses: true,
-        friction_velocity: 0.0,
     }
 }
 

@@ -224,7 +224,6 @@ impl ControllerConfig {
             compensate_tau_msr: true,
             implicit_damping_dt: None,
             compensate_joint_losses: true,
-            friction_velocity: 0.0,
         }
     }
 

@@ -245,11 +245,6 @@ pub struct ControllerConfig {
     /// `<dynamics>`; see `docs/controller.md`, joint losses).
     #[serde(default = "yes")]
     pub compensate_joint_losses: bool,
-    /// `v_ε` (rad/s or m/s) of the friction compensation: below it (the larger of `|q̇|` and
-    /// the commanded `|q̇ + Δt q̈_c|`) the friction part is scaled by `max(|q̇|, |q̇ + Δt q̈_c|)/v_ε`
-    /// (default 0: never scaled).
-    #[serde(default)]
-    pub friction_velocity: f64,
 }
 
 fn default_tolerance() -> f64 {

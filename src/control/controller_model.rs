@@ -92,7 +92,7 @@ impl ControllerModel {
             period: None,
             losses: config
                 .compensate_joint_losses
-                .then(|| super::joint_losses::LossesModel::new(model, config.friction_velocity))
+                .then(|| super::joint_losses::LossesModel::new(model))
                 .flatten(),
         })
     }

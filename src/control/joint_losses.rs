@@ -21,14 +21,15 @@
 //!   bisection in `[F₀ − f_c, F₀ + f_c]` (`F₀` the damping-only force). Away from `q̇ = 0` this
 //!   is `F₀ + f_c sign(q̇)`; a joint commanded to stay at rest gets nothing (its friction holds
 //!   it); a command that crosses `q̇ = 0` within the period gets the force that crosses in the
-//!   engine too: the engine's own stick/slip rule is the model. `friction_velocity` (`v_ε`,
-//!   default 0 = off) scales the friction part by `max(|q̇|, |q̇ + Δt q̈_c|)/v_ε` below `v_ε`.
-//!   (A first version fed `f_c` times the mean sign of `q̇` along the commanded ramp; on the
-//!   damped arm both give the same tool error, 1.84e-4 m: what is left is not the crossings,
-//!   see `docs/controller.md`, joint losses.)
+//!   engine too: the engine's own stick/slip rule is the model.
 //!
-//! The model is one joint at a time (the rows of a chain are coupled through `M⁻¹` when one
-//! sticks). Without a control period (a controller from
+//! The model is one joint at a time. On a chain the friction rows are coupled through `M⁻¹`,
+//! but when every joint the compensation drives slides against its full `f_c` the engine's
+//! coupled friction problem is linear and its solution cancels `f_c sign(q̇)` joint by joint,
+//! and a joint commanded to stay at rest gets no friction torque to hold: the per-joint force
+//! is then the coupled problem's solution too, provided the engine solves that problem
+//! (Rapier's one sweep per pass did not, vendor patch 0006; `docs/controller.md`, joint losses).
+//! Without a control period (a controller from
 //! [`Controller::new`](super::Controller::new)) it is the continuous-time
 //! `d q̇ + f_c sign(q̇)`. The compensation is on whenever the model has a joint with
 //! `<dynamics>` and `compensate_joint_losses` is true (the default).
@@ -47,14 +48,11 @@ pub(crate) struct LossesModel {
     pub damping: DVector<f64>,
     /// Coulomb friction `f_c` per joint (N·m).
     pub friction: DVector<f64>,
-    /// `v_ε` of the friction part (0: none).
-    pub friction_velocity: f64,
 }
 
 impl LossesModel {
-    /// The model's joint dynamics, or `None` when no joint has any; `friction_velocity`:
-    /// `v_ε` of the friction part.
-    pub fn new(model: &RobotModel, friction_velocity: f64) -> Option<Self> {
+    /// The model's joint dynamics, or `None` when no joint has any.
+    pub fn new(model: &RobotModel) -> Option<Self> {
         if model.joints.iter().all(|j| j.dynamics.is_none()) {
             return None;
         }
@@ -64,7 +62,6 @@ impl LossesModel {
         Some(Self {
             damping: of(|d| d.damping),
             friction: of(|d| d.friction),
-            friction_velocity: friction_velocity.max(0.0),
         })
     }
 }
@@ -111,15 +108,7 @@ pub(crate) fn loss_torque(
             Some(p) => {
                 let inertia = 1.0 / inverse_diagonal(&data.m_chol, k, &mut ld.column);
                 let joint = Joint { inertia, ..joint };
-                let f0 = joint.damping * v0
-                    + (inertia + damping_diagonal(inertia, joint.damping, p.dt)) * a;
-                let friction = joint.period_force(v0, a, p) - f0;
-                let speed = v0.abs().max((v0 + p.dt * a).abs());
-                let scale = match lm.friction_velocity {
-                    e if e > 0.0 => (speed / e).min(1.0),
-                    _ => 1.0,
-                };
-                f0 - inertia * a + scale * friction
+                joint.period_force(v0, a, p) - inertia * a
             }
         };
     }

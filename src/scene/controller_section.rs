@@ -65,10 +65,6 @@ pub struct ControllerSection {
     /// [`ControllerConfig::compensate_joint_losses`](crate::control::ControllerConfig)).
     #[serde(default = "yes")]
     pub compensate_joint_losses: bool,
-    /// `v_ε` (rad/s) below which the friction compensation is scaled down (default 0: never;
-    /// see [`ControllerConfig::friction_velocity`](crate::control::ControllerConfig)).
-    #[serde(default)]
-    pub friction_velocity: f64,
     /// `[controller.limits]`: the joint bounds kept inside the solve; absent: the paper's
     /// controller.
     #[serde(default)]

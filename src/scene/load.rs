@@ -561,7 +561,6 @@ pub(super) fn controller_config(
         compensate_tau_msr,
         implicit_damping_dt: c.implicit_damping.then_some(scene.engine.dt),
         compensate_joint_losses: c.compensate_joint_losses,
-        friction_velocity: c.friction_velocity,
     })
 }
 
