@@ -13,8 +13,10 @@
 //!
 //! And the controller's compensation of those losses (`src/control/joint_losses.rs`): a
 //! damped, rubbing joint tracks a trajectory as the same joint without `<dynamics>` does;
-//! the damped arm's scene keeps the tool within 2.5e-4 m (1.84e-4 m; the issue's 1e-4 m is not
-//! met, `docs/controller.md`, joint losses).
+//! the damped arm's scene keeps the tool within the issue's 1e-4 m (2.84e-5 m). The friction
+//! rows of a chain are coupled through `M⁻¹`: torques below every joint's friction hold the
+//! whole arm (the engine sweeps the rows to convergence, vendor patch 0006). The momentum
+//! observer's model has the same losses: no external torque reported on the damped arm.
 
 mod common;
 
@@ -24,6 +26,7 @@ use common::{lwr, repo};
 use nalgebra::{DVector, Vector3};
 use nullspace::control::{ControlPeriod, Controller, ControllerConfig, Reference, TaskConfig};
 use nullspace::dynamics::{crba, gravity_torque, Data};
+use nullspace::estimation::MomentumObserver;
 use nullspace::model::RobotModel;
 use nullspace::scene::{run, NoSink, Scene};
 use nullspace::sim::{damping_diagonal, EngineConfig, SimWorld, DAMPING_SERIES_BELOW};
@@ -275,6 +278,145 @@ fn a_sliding_joint_with_friction_stops_and_stays() {
     assert!(creep < 1e-8, "no creep after the stop: {creep}");
 }
 
+/// The damped arm's scene start (`tests/fixtures/damped_arm_avoid.toml`): `q₂ = 0`, so the
+/// axes of joints 1 and 3 are collinear and their friction rows nearly dependent.
+fn damped_arm_start() -> (RobotModel, DVector<f64>) {
+    let model = RobotModel::from_urdf_file(repo("tests/fixtures/damped_arm.urdf"), "tool")
+        .expect("damped arm loads");
+    let half_pi = std::f64::consts::FRAC_PI_2;
+    let q0 = DVector::from_vec(vec![
+        1.1707963267948966,
+        0.0,
+        0.4,
+        -half_pi,
+        0.0,
+        half_pi,
+        2.0943951023931953,
+    ]);
+    (model, q0)
+}
+
+/// The largest `|q − q0|` (rad) and `|q̇|` (rad/s) of the damped arm over `steps` steps from
+/// rest at `q0` under `g(q) + extra` (the gravity torque at each step's start).
+fn held_drift(
+    model: &RobotModel,
+    q0: &DVector<f64>,
+    extra: &DVector<f64>,
+    steps: usize,
+) -> (f64, f64) {
+    let mut sim = SimWorld::new(model, &EngineConfig::default()).unwrap();
+    let n = model.nv();
+    sim.set_state(q0, &DVector::zeros(n)).unwrap();
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(n));
+    let mut data = Data::new(model);
+    let (mut dq, mut dqd): (f64, f64) = (0.0, 0.0);
+    for _ in 0..steps {
+        gravity_torque(model, &mut data, &q);
+        sim.apply_joint_torques(&(&data.g + extra)).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        dq = dq.max((&q - q0).amax());
+        dqd = dqd.max(qd.amax());
+    }
+    (dq, dqd)
+}
+
+#[test]
+fn torques_below_every_joints_friction_hold_the_whole_arm() {
+    // Coulomb friction is a coupled problem on a chain: the rows of joints 1 and 3 (collinear
+    // axes at q₂ = 0) act on each other through M⁻¹. Under g(q) plus torques below f_c on the
+    // rubbing joints (none on the wrist, which has no friction) the exact solution is rest:
+    // every friction impulse cancels its joint's torque. One projected Gauss–Seidel sweep per
+    // pass (Rapier's release) leaves the coupled rows unconverged (`(M⁻¹)₁₃/√((M⁻¹)₁₁(M⁻¹)₃₃)`
+    // = −0.98 here: a sweep reduces the error by only ≈ 0.97) and the arm drifts, 1.4e-3 rad
+    // and 1.4e-3 rad/s within 1 s; with the rows swept to convergence (vendor patch 0006) it
+    // holds to the rows' softness (6e-9 rad, 6e-9 rad/s; g alone: 5e-16).
+    let (model, q0) = damped_arm_start();
+    let mut data = Data::new(&model);
+    let m_inv = crba(&model, &mut data, &q0).clone().try_inverse().unwrap();
+    let coupling = m_inv[(0, 2)] / (m_inv[(0, 0)] * m_inv[(2, 2)]).sqrt();
+    println!("rows 1 and 3: (M⁻¹)₁₃ / √((M⁻¹)₁₁ (M⁻¹)₃₃) = {coupling:.4}");
+    let (base_q, base_qd) = held_drift(&model, &q0, &DVector::zeros(7), 1000);
+    let extra = DVector::from_vec(vec![0.9, 0.0, -0.9, 0.5, 0.0, 0.0, 0.0]);
+    let (dq, dqd) = held_drift(&model, &q0, &extra, 1000);
+    println!(
+        "held 1 s: g only |Δq| {base_q:.2e} rad, |q̇| {base_qd:.2e} rad/s; g + sub-friction \
+         torques |Δq| {dq:.2e} rad, |q̇| {dqd:.2e} rad/s"
+    );
+    assert!(dq < 1e-6 && dqd < 1e-6, "drift {dq} rad, {dqd} rad/s");
+}
+
+/// The largest `|r|` (N·m) of a momentum observer (gain 50/s) on `model` after the first
+/// 0.1 s, the damped arm run in the engine from rest at `q0` for 2 s under `g(q) + extra(t)`.
+fn observed_residual(
+    engine_model: &RobotModel,
+    observer_model: &RobotModel,
+    q0: &DVector<f64>,
+    extra: &dyn Fn(f64) -> DVector<f64>,
+) -> f64 {
+    let n = engine_model.nv();
+    let mut sim = SimWorld::new(engine_model, &EngineConfig::default()).unwrap();
+    sim.set_state(q0, &DVector::zeros(n)).unwrap();
+    let mut obs = MomentumObserver::new(observer_model, DVector::from_element(n, 50.0));
+    let (mut q, mut qd) = (q0.clone(), DVector::zeros(n));
+    obs.reset(observer_model, &q, &qd).unwrap();
+    let mut data = Data::new(engine_model);
+    let mut worst: f64 = 0.0;
+    for step in 0..2000 {
+        let t = step as f64 * 1e-3;
+        gravity_torque(engine_model, &mut data, &q);
+        let tau = &data.g + extra(t);
+        sim.apply_joint_torques(&tau).unwrap();
+        sim.step().unwrap();
+        sim.read_state(&mut q, &mut qd).unwrap();
+        let r = obs.update(observer_model, &q, &qd, &tau, 1e-3).unwrap();
+        if t >= 0.1 {
+            worst = worst.max(r.amax());
+        }
+    }
+    worst
+}
+
+#[test]
+fn the_observer_reports_no_external_torque_on_the_damped_arm() {
+    // The momentum observer's model has the URDF's damping and friction: on the damped arm
+    // without contact its estimate stays near 0, held (sub-friction torques) and moving
+    // (torques above the friction, reversing: the joints slide, stop and turn). Without
+    // the losses in its model it reports them (about f_c = 1 N·m) as external torque.
+    let (model, q0) = damped_arm_start();
+    let mut lossless = model.clone();
+    for j in &mut lossless.joints {
+        j.dynamics = Default::default();
+    }
+    let held = |_: f64| DVector::from_vec(vec![0.9, 0.0, -0.9, 0.5, 0.0, 0.0, 0.0]);
+    let moving = |t: f64| {
+        let s = (std::f64::consts::TAU * t).sin();
+        let c = (std::f64::consts::TAU * 1.5 * t).cos();
+        DVector::from_vec(vec![
+            3.0 * s,
+            4.0 * c,
+            -2.0 * s,
+            2.5 * c,
+            0.02 * s,
+            0.02 * c,
+            0.01 * s,
+        ])
+    };
+    for (name, extra) in [
+        ("held", &held as &dyn Fn(f64) -> DVector<f64>),
+        ("moving", &moving),
+    ] {
+        let with = observed_residual(&model, &model, &q0, extra);
+        let without = observed_residual(&model, &lossless, &q0, extra);
+        println!("{name}: max |r| {with:.3e} N·m (losses in the model), {without:.3e} (without)");
+        assert!(with < 0.05, "{name}: |r| {with}");
+        assert!(
+            without > 0.5,
+            "{name}: the losses are visible without them: {without}"
+        );
+    }
+}
+
 #[test]
 fn the_damped_arm_runs_the_avoidance_scene_with_its_losses_compensated() {
     // With the damping as an explicit torque (main 32bfbf0) this scene diverged at 7 ms;
@@ -292,30 +434,16 @@ fn the_damped_arm_runs_the_avoidance_scene_with_its_losses_compensated() {
         s.sim_time, s.ee_err_max, s.task_err_max
     );
     assert!(s.sim_time > 9.99, "10 s run: {}", s.sim_time);
-    // The issue's 1e-4 m is not met: 1.84e-4 m (the friction at rest, below).
-    assert!(s.ee_err_max <= 2.5e-4, "tool error {}", s.ee_err_max);
+    // The issue's 1e-4 m: 2.84e-5 m (1.84e-4 m with Rapier's unconverged friction rows,
+    // `torques_below_every_joints_friction_hold_the_whole_arm`; the arm without `<dynamics>`:
+    // 1.58e-5 m).
+    assert!(s.ee_err_max <= 1e-4, "tool error {}", s.ee_err_max);
     let last = out.trace.row(out.trace.len() - 1);
     for j in 1..=7 {
         for c in [format!("q{j}"), format!("qd{j}")] {
             let i = out.trace.column_index(&c).unwrap();
             assert!(last[i].is_finite(), "{c} = {}", last[i]);
         }
-    }
-}
-
-#[test]
-fn the_damped_arm_with_a_friction_velocity() {
-    // `controller.friction_velocity` scales the friction part down near rest; printed.
-    for v in ["1e-4", "1e-3", "1e-2"] {
-        let set = [format!("controller.friction_velocity={v}")];
-        let scene = Scene::load(&repo("tests/fixtures/damped_arm_avoid.toml"), &set).unwrap();
-        let out = run(&scene, None, &mut NoSink, &AtomicBool::new(false)).unwrap();
-        assert!(out.stopped.is_none(), "{:?}", out.stopped);
-        println!(
-            "friction_velocity {v}: tool error max {:.3e} m",
-            out.summary.ee_err_max
-        );
-        assert!(out.summary.ee_err_max < 1e-2, "{}", out.summary.ee_err_max);
     }
 }
 
