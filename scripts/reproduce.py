@@ -31,12 +31,23 @@ CASE2 = [
     "case2_engine_observer",
     "case2_engine_nomsr",
 ]
+# The soft-tissue twins of the engine scenes (docs/contact.md § Soft-tissue contact), and the
+# same with friction μ = 0.5 on the soft forearm (`--set obstacles.0.friction=0.5`, the rigid
+# contact's `engine.obstacle_friction`), as NAME_mu05.
+SOFT = ["case2_engine_msr_soft", "case2_engine_observer_soft", "case2_engine_nomsr_soft"]
+# Columns of docs/contact.md's soft table, in its order.
+SOFT_TABLE = [
+    "case2_engine_msr", "case2_engine_msr_soft", "case2_engine_msr_soft_mu05", "case2_ideal_msr",
+    "case2_engine_observer", "case2_engine_observer_soft", "case2_engine_observer_soft_mu05",
+    "case2_engine_nomsr", "case2_engine_nomsr_soft", "case2_engine_nomsr_soft_mu05",
+]
 # `scene compare` runs whose overlays docs/reproduction.md and docs/contact.md show.
 COMPARE = {
     "compare_case1": ["case1_dls", "case1_damped", "case1_posture"],
     "compare_contact_models": ["case2_ideal_msr", "case2_engine_msr", "case2_ideal_nomsr", "case2_engine_nomsr"],
     "compare_tau_msr_ideal": ["case2_ideal_msr", "case2_ideal_observer", "case2_ideal_nomsr"],
     "compare_tau_msr_engine": ["case2_engine_msr", "case2_engine_observer", "case2_engine_nomsr"],
+    "compare_soft_case2": ["case2_engine_msr", "case2_engine_msr_soft", "case2_ideal_msr"],
 }
 EPSILON = 0.01  # ε of Eq. (31) in the Case I scenes
 N = 7
@@ -193,6 +204,44 @@ def case2(out):
     print()
 
 
+def soft(out):
+    """docs/contact.md's table of the rigid, soft (with and without friction) and ideal runs."""
+    print("## Soft-tissue contact (docs/contact.md)\n")
+    names = [n for n in SOFT_TABLE if os.path.exists(os.path.join(out, n + ".csv"))]
+    print("| measure | " + " | ".join(n.replace("case2_", "") for n in names) + " |")
+    print("|---|" + "---|" * len(names))
+    rows = {}
+    for name in names:
+        d = load(os.path.join(out, name + ".csv"))
+        t = d["t"]
+        i0, i1 = contact_interval(d)
+        during = list(range(i0, i1 + 1))
+        hold = window(d, 12.5, 16.0)
+        settled = [i for i in during if t[i] >= t[i0] + 0.05]
+        e = [pos_err(d, i) for i in range(len(t))]
+        fmag = [math.sqrt(d["contact_fx"][i] ** 2 + d["contact_fy"][i] ** 2 + d["contact_fz"][i] ** 2) for i in range(len(t))]
+        ext = [[d[f"tau_ext{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
+        msr = [[d[f"tau_msr{j}"][i] for j in range(1, N + 1)] for i in range(len(t))]
+        at14 = window(d, 14.0, 14.0005)[0]
+        rows[name] = {
+            "contact (s)": f"{t[i0]:.2f}–{t[i1]:.2f}",
+            "contact force peak (N)": f"{max(fmag):.1f}",
+            "contact force peak after 50 ms (N)": f"{max(fmag[i] for i in settled):.1f}",
+            "contact force mean, hold (N)": f"{sum(fmag[i] for i in hold) / len(hold):.1f}",
+            "peak ‖τ_ext‖∞ (N·m)": f"{max(max(abs(x) for x in r) for r in ext):.2f}",
+            "τ_ext at 14 s, joints 1–4 (N·m)": " / ".join(f"{ext[at14][j]:.2f}" for j in range(4)),
+            "null-space deflection ‖q_d − q‖ max (rad)": f"{max(d['task2_err'][i] for i in during):.3f}",
+            "main-task error max during contact (m)": f"{max(e[i] for i in during):.1e}",
+            "main-task error max, hold (m)": f"{max(e[i] for i in hold):.1e}",
+            "max ‖τ_ext − τ_msr‖∞ / max ‖τ_ext‖∞, hold (N·m)":
+                f"{max(max(abs(a - b) for a, b in zip(ext[i], msr[i])) for i in hold):.2g} / "
+                f"{max(max(abs(x) for x in ext[i]) for i in hold):.2f}",
+        }
+    for key in rows[names[0]]:
+        print(f"| {key} | " + " | ".join(rows[n][key] for n in names) + " |")
+    print()
+
+
 OBSERVER_GAINS = [20.0, 50.0, 200.0, 500.0]
 
 
@@ -236,6 +285,12 @@ def main():
                    "--csv", os.path.join(a.out, name + ".csv"), "--plot", os.path.join(a.out, name)]
             print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        for name, extra in [(n, []) for n in SOFT] + [(n + "_mu05", ["--set", "obstacles.0.friction=0.5"]) for n in SOFT]:
+            scene = name.removesuffix("_mu05")
+            cmd = [a.scene, "run", os.path.join(ROOT, "scenes", scene + ".toml"), "--no-record",
+                   "--csv", os.path.join(a.out, name + ".csv"), *extra]
+            print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
+            subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
         for model in ["ideal", "engine"]:
             gains = ",".join(str(g) for g in OBSERVER_GAINS)
             cmd = [a.scene, "sweep", os.path.join(ROOT, "scenes", f"case2_{model}_observer.toml"),
@@ -249,6 +304,7 @@ def main():
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
     case1(a.out)
     case2(a.out)
+    soft(a.out)
     observer_sweep(a.out)
 
 
