@@ -19,7 +19,10 @@
 # `--profile-time`, and prints the calls of FN (a demangled symbol, e.g.
 # nullspace::sim::world::SimWorld::step) and its inclusive instructions in each
 # (scripts/callgrind_per_call.py), then their differences' ratio: the instructions per call in
-# the timed loop alone (the set-up, the same in both runs, cancels).
+# the timed loop alone (the set-up, the same in both runs but for a few instructions, cancels).
+# With CALLER=REGEX one run, counting only FN's calls from functions matching it (for the arm
+# benches, whose closure, inlined into criterion's `Bencher::iter`, calls SimWorld::step
+# itself: CALLER='Bencher').
 #
 # The soft-contact and joint-loss comparisons of docs/contact.md and docs/engine.md:
 #   scripts/bench_ab.sh build 3ae5669 /tmp/engine-3ae5669   # before the soft contact of issue 33
@@ -123,6 +126,16 @@ EOF
 count() {
   local bin=$1 regex=$2 fn=$3 t1=${PROFILE:-2} t out line
   local -a calls ir
+  if [ -n "${CALLER:-}" ]; then  # only FN's calls from functions matching $CALLER: one run
+    # of criterion's shortest measurement (10 samples), not --profile-time (a few iterations)
+    out=$(mktemp /tmp/callgrind.XXXXXX)
+    CRITERION_HOME=${CRITERION_HOME:-/tmp/bench-ab}/count valgrind --tool=callgrind \
+      --callgrind-out-file="$out" "$bin" --bench --warm-up-time 0.01 --measurement-time 0.01 \
+      --sample-size 10 --noplot "$regex" >/dev/null 2>&1   # at least 55 timed iterations
+    echo "$bin $regex $fn from $CALLER: $(python3 "$here/callgrind_per_call.py" "$out" "$fn" "$CALLER")"
+    [ -n "${KEEP:-}" ] && echo "kept $out" || rm -f "$out"
+    return
+  fi
   # Two runs, of t1 and 3 t1 seconds: the set-up before the timed loop (the benchmarks' own
   # steps to reach their state, the other benchmarks' set-up) is the same in both, so the
   # differences of calls and instructions are the timed loop's alone.
