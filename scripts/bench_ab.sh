@@ -37,6 +37,10 @@
 #       '^sim/engine_step_(damped_)?arm_4substeps$'   # A = B: the damped arm against the arm
 #   scripts/bench_ab.sh count /tmp/engine-head '^sim/engine_step_case2_soft$' \
 #       nullspace::sim::world::SimWorld::step
+#   CALLER=Bencher scripts/bench_ab.sh count /tmp/engine-044840a \
+#       '^sim/engine_step_arm_4substeps$' nullspace::sim::world::SimWorld::step
+#   CALLER=Bencher scripts/bench_ab.sh count /tmp/engine-head '^sim/engine_step_case2$' \
+#       engine::press_step   # the whole iteration of a press bench
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 
@@ -147,6 +151,11 @@ count() {
     calls+=("$(echo "$line" | cut -d' ' -f1)"); ir+=("$(echo "$line" | cut -d' ' -f3)")
     rm -f "$out"
   done
+  if [ "${calls[1]}" -le "${calls[0]}" ]; then
+    echo "$bin $regex: both runs made ${calls[0]} / ${calls[1]} calls of $fn (valgrind on a" \
+      "loaded machine: few iterations); raise PROFILE or use CALLER" >&2
+    return 1
+  fi
   echo "$bin $regex $fn: ${calls[0]} / ${calls[1]} calls, ${ir[0]} / ${ir[1]} Ir;" \
     "the timed loop: $(( (ir[1] - ir[0]) / (calls[1] - calls[0]) )) Ir per call"
 }
@@ -155,5 +164,5 @@ case ${1:-} in
   build) build "$2" "$3" ;;
   time) time_ab "$2" "$3" "$4" "$5" ;;
   count) count "$2" "$3" "$4" ;;
-  *) sed -n '2,30p' "$0"; exit 2 ;;
+  *) sed -n '2,40p' "$0"; exit 2 ;;
 esac
