@@ -66,14 +66,14 @@ impl BodyRegion {
     /// The maximum permissible quasi-static contact pressure (N/cm²) of ISO/TS 15066:2016
     /// Table A.2, the smallest of the region's listed locations: back of the hand 190
     /// (non-dominant), forearm muscle and arm nerve 180, deltoid muscle 190, sternum 120,
-    /// middle of the forehead 130.
+    /// temple 110 (the middle of the forehead: 130).
     pub fn max_pressure(self) -> f64 {
         match self {
             BodyRegion::Hand => 190.0,
             BodyRegion::Forearm => 180.0,
             BodyRegion::UpperArm => 190.0,
             BodyRegion::Chest => 120.0,
-            BodyRegion::Head => 130.0,
+            BodyRegion::Head => 110.0,
         }
     }
 }
