@@ -385,16 +385,19 @@ fn every_pair(sim: &SimWorld, prox: &Proximity) -> (ObstacleApproach, f64) {
 }
 
 /// [`Separation`] skips the exact query of a pair with a box or cylinder whose bounds show it
-/// cannot change the figures: the figures are bit for bit those of querying every pair, over
-/// random states and velocities of the LWR (its wrist's cylinders; random, then braking)
-/// against a torso, a box and a ball at random places, its own queries or the avoidance's
-/// shared; and it does skip.
+/// cannot change the figures, and finds a segment's closest point to a cylinder by the root
+/// of the distance's slope (`slope_search.rs`): its figures are within 1e-12 (m, m/s) of
+/// querying every pair with [`Proximity`]'s golden-section search (an independent method),
+/// and bit for bit those when it takes the avoidance's shared queries, over random states
+/// and velocities of the LWR (its wrist's cylinders; random, then braking) against a torso,
+/// a box and a ball at random places; and it does skip.
 #[test]
 fn the_separation_figures_are_those_of_querying_every_pair() {
     let model = RobotModel::from_urdf_file(repo("robots/lwr4.urdf"), "tool").unwrap();
     let mut rng = Rng(3434);
     let links: Vec<usize> = (1..=7).collect();
     let (mut queried, mut moving) = (0, 0);
+    let mut worst: f64 = 0.0;
     for k in 0..60 {
         let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
         let part = match k % 3 {
@@ -438,9 +441,19 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
             shared.update(&sim, Some(&prox)).unwrap();
             let (want, v) = every_pair(&sim, &prox);
             fastest = fastest.max(v);
-            for sep in [&own, &shared] {
-                assert_eq!(sep.approach()[0], want, "case {k}");
-                assert_eq!(sep.speed_bound(), fastest, "case {k}");
+            assert_eq!(shared.approach()[0], want, "case {k}");
+            assert_eq!(shared.speed_bound(), fastest, "case {k}");
+            let got = own.approach()[0];
+            for (what, a, b) in [
+                ("distance", got.distance, want.distance),
+                ("towards", got.towards, want.towards),
+                ("v̄", own.speed_bound(), fastest),
+            ] {
+                assert!(
+                    (a - b).abs() <= 1e-12,
+                    "case {k} step {j}: {what} {a} vs {b}"
+                );
+                worst = worst.max((a - b).abs());
             }
             assert_eq!(shared.queried(), 0);
             queried += own.queried();
@@ -451,5 +464,8 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
     // against the box: some are settled by their bounds (receding and slower than before).
     assert!(queried < 7 * 60 * 30, "nothing skipped");
     assert!(moving > 0, "the links never moved");
-    eprintln!("queried {queried} of {} pairs", 7 * 60 * 30);
+    eprintln!(
+        "queried {queried} of {} pairs; largest difference from the brute force {worst:e}",
+        7 * 60 * 30
+    );
 }

@@ -50,6 +50,7 @@ mod self_proximity;
 mod separation;
 mod shape;
 mod shape_distance;
+mod slope_search;
 mod soft;
 mod soft_min;
 mod stops;

@@ -95,7 +95,7 @@ pub(super) enum Core {
 
 impl Core {
     /// The projection of `x` (core frame) on the core and whether `x` is inside it.
-    fn project(&self, x: Vector) -> (Vector, bool) {
+    pub(super) fn project(&self, x: Vector) -> (Vector, bool) {
         let p = match self {
             Core::Segment(s) => s.project_local_point(x, true),
             Core::Cuboid(b) => b.project_local_point(x, true),
@@ -395,6 +395,11 @@ pub(super) struct Closest {
     pub(super) normal: Vector3<f64>,
 }
 
+/// The closest points (world) of a segment (world ends) and a box or cylinder core at a
+/// pose; `None` when they overlap.
+pub(super) type SegmentConvex =
+    fn(Vector, Vector, &Pose, &Core) -> (Option<Vector3<f64>>, Option<Vector3<f64>>);
+
 /// Distance, surface points and normal (obstacle → link) of the link collider `l` at `pl`
 /// and the obstacle part `o` at `po`; `last_normal` when the cores touch.
 pub(super) fn closest(
@@ -404,6 +409,19 @@ pub(super) fn closest(
     o: &Rounded,
     last_normal: &Vector3<f64>,
     part: usize,
+) -> Closest {
+    closest_with(pl, l, po, o, last_normal, part, segment_convex)
+}
+
+/// [`closest`] with `segment_convex` for a segment against a cylinder.
+pub(super) fn closest_with(
+    pl: &Pose,
+    l: &Rounded,
+    po: &Pose,
+    o: &Rounded,
+    last_normal: &Vector3<f64>,
+    part: usize,
+    segment_convex: SegmentConvex,
 ) -> Closest {
     let (cl, co) = match (&l.core, &o.core) {
         (Core::Segment(a), Core::Segment(b)) => {

@@ -2,11 +2,14 @@
 //! the smallest signed distance of the robot's links to it and the largest speed of a link's
 //! closest point towards it; over the run, the largest speed of any closest point (`v̄`).
 //!
-//! The closest points are [`Proximity`](super::Proximity)'s (the same cores, closed forms
-//! and searches, `proximity.rs`), without its soft minimum. A pair whose colliders and
-//! obstacle parts are all capsules or balls takes the closed form. Any other pair (a box or
-//! cylinder: GJK or a golden-section search, 50 to 100 times the closed form's cost) first
-//! takes three bounds from the capsules that contain its colliders ([`Rounded::cover`]):
+//! The closest points are those of [`Proximity`](super::Proximity) (the same cores, closed
+//! forms and GJK, `proximity.rs`), without its soft minimum; a segment against a cylinder
+//! takes the root of the distance's slope along the segment (`slope_search.rs`, about 8
+//! point projections) instead of its golden-section search (57): the same points to about
+//! 1e-13 m. A pair whose colliders and obstacle parts are all capsules or balls takes the
+//! closed form. Any other pair (a box or cylinder: GJK or the search, each several times the
+//! closed form's cost) first takes three bounds from the capsules that contain its colliders
+//! ([`Rounded::cover`]):
 //!
 //! - its distance is at least the covers' distance;
 //! - its closest point moves at most `max(|v(a)|, |v(b)|) + |ω| r` fast (`a`, `b` the cover
@@ -32,7 +35,10 @@ use rapier3d_f64::prelude::RigidBodyHandle;
 
 use super::convert::{to_glam, to_na};
 use super::obstacle_handle::ObstacleHandle;
-use super::proximity::{closest, collider_pose, link_colliders, obstacle_parts, Closest, Rounded};
+use super::proximity::{
+    closest_with, collider_pose, link_colliders, obstacle_parts, Closest, Rounded,
+};
+use super::slope_search::segment_convex_slope;
 use super::world::SimWorld;
 use super::{Proximity, SimError};
 use crate::model::segment_segment;
@@ -266,14 +272,14 @@ impl Separation {
 }
 
 /// The exact closest points of `pair`: [`Proximity::update`](super::Proximity::update)'s,
-/// without the soft minimum.
+/// without the soft minimum, a segment against a cylinder by the slope's root.
 fn query(sim: &SimWorld, pair: &Pair) -> Result<Closest, SimError> {
     let mut best: Option<Closest> = None;
     for l in &pair.link {
         let pl = collider_pose(sim, l.handle)?;
         for (part, o) in &pair.parts {
             let po = collider_pose(sim, o.handle)?;
-            let c = closest(&pl, l, &po, o, &pair.normal, *part);
+            let c = closest_with(&pl, l, &po, o, &pair.normal, *part, segment_convex_slope);
             if best.is_none_or(|b| c.distance < b.distance) {
                 best = Some(c);
             }
