@@ -386,8 +386,8 @@ fn every_pair(sim: &SimWorld, prox: &Proximity) -> (ObstacleApproach, f64) {
 
 /// [`Separation`] skips the exact query of a pair with a box or cylinder whose bounds show it
 /// cannot change the figures, and finds a segment's closest point to a cylinder by the root
-/// of the distance's slope (`slope_search.rs`): its figures are within 1e-12 (m, m/s) of
-/// querying every pair with [`Proximity`]'s golden-section search (an independent method),
+/// of the distance's slope (`slope_search.rs`): its figures are within 1e-12 m and 1e-6 m/s
+/// of querying every pair with [`Proximity`]'s golden-section search (an independent method),
 /// and bit for bit those when it takes the avoidance's shared queries, over random states
 /// and velocities of the LWR (its wrist's cylinders; random, then braking) against a torso,
 /// a box and a ball at random places; and it does skip.
@@ -397,7 +397,7 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
     let mut rng = Rng(3434);
     let links: Vec<usize> = (1..=7).collect();
     let (mut queried, mut moving) = (0, 0);
-    let mut worst: f64 = 0.0;
+    let mut worst = [0.0_f64; 2];
     for k in 0..60 {
         let mut sim = SimWorld::new(&model, &EngineConfig::default()).unwrap();
         let part = match k % 3 {
@@ -444,16 +444,17 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
             assert_eq!(shared.approach()[0], want, "case {k}");
             assert_eq!(shared.speed_bound(), fastest, "case {k}");
             let got = own.approach()[0];
-            for (what, a, b) in [
-                ("distance", got.distance, want.distance),
-                ("towards", got.towards, want.towards),
-                ("v̄", own.speed_bound(), fastest),
+            // The golden-section search compares distances, flat at the minimum: it finds the
+            // closest point only to about √(ε d / d″) of the segment (1e-8, and far less
+            // where the segment runs nearly along a cylinder's side, d″ small), the speeds
+            // to 1e-9 and beyond; the slope's root to about ε / d″.
+            for (what, a, b, tol, w) in [
+                ("distance", got.distance, want.distance, 1e-12, 0),
+                ("towards", got.towards, want.towards, 1e-6, 1),
+                ("v̄", own.speed_bound(), fastest, 1e-6, 1),
             ] {
-                assert!(
-                    (a - b).abs() <= 1e-12,
-                    "case {k} step {j}: {what} {a} vs {b}"
-                );
-                worst = worst.max((a - b).abs());
+                assert!((a - b).abs() <= tol, "case {k} step {j}: {what} {a} vs {b}");
+                worst[w] = worst[w].max((a - b).abs());
             }
             assert_eq!(shared.queried(), 0);
             queried += own.queried();
@@ -465,7 +466,10 @@ fn the_separation_figures_are_those_of_querying_every_pair() {
     assert!(queried < 7 * 60 * 30, "nothing skipped");
     assert!(moving > 0, "the links never moved");
     eprintln!(
-        "queried {queried} of {} pairs; largest difference from the brute force {worst:e}",
-        7 * 60 * 30
+        "queried {queried} of {} pairs; largest difference from the brute force: \
+         distance {:e} m, speeds {:e} m/s",
+        7 * 60 * 30,
+        worst[0],
+        worst[1]
     );
 }

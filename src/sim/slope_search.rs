@@ -10,8 +10,9 @@
 //! `t = 0` when `f′(0) ≥ 0`, `t = 1` when `f′(1) ≤ 0`, else the root of `f′` in between,
 //! which Brent's method (*Algorithms for Minimization without Derivatives*, 1973, ch. 4:
 //! bisection, secant and inverse quadratic steps, the bracket kept) finds to 1e-12 of the
-//! segment in about 8 projections, where the golden-section search takes 57 (and a
-//! hard-to-predict branch each).
+//! segment, started between the cylinder's cap planes where the root lies (`f′` is smooth
+//! between them): about 8 projections in all, where the golden-section search takes 57
+//! (and a hard-to-predict branch each).
 
 use rapier3d_f64::math::{Pose, Vector};
 
@@ -52,7 +53,8 @@ pub(super) fn segment_convex_slope(
         match (slope(0.0), slope(1.0)) {
             (Some(s0), _) if s0 >= 0.0 => Some(0.0),
             (_, Some(s1)) if s1 <= 0.0 => Some(1.0),
-            (Some(s0), Some(s1)) => brent_root(slope, (0.0, s0), (1.0, s1)),
+            (Some(s0), Some(s1)) => smooth_bracket(&slope, (l0, along), c, (s0, s1))
+                .and_then(|(a, b)| brent_root(&slope, a, b)),
             _ => None,
         }
     };
@@ -69,7 +71,44 @@ pub(super) fn segment_convex_slope(
     )
 }
 
-/// The root of the non-decreasing `f` between `(a, f(a) < 0)` and `(b, f(b) > 0)` to
+/// A bracket `((a, f′(a) < 0), (b, f′(b) ≥ 0))` of the slope's root inside `[0, 1]` (the
+/// slopes at the ends `s`) with no cap plane of a cylinder `c` between `a` and `b`: `f′` is
+/// smooth between (the side's distance, the cap's), so Brent's interpolation converges fast
+/// even where the segment runs nearly along the side (`f′` almost 0 over the side's span,
+/// steep beyond its kinks at the caps: 17 projections instead of 6 there). `None` when a
+/// point is inside the core.
+fn smooth_bracket(
+    slope: &impl Fn(f64) -> Option<f64>,
+    (l0, along): (Vector, Vector),
+    c: &Core,
+    (s0, s1): (f64, f64),
+) -> Option<((f64, f64), (f64, f64))> {
+    let (mut a, mut b) = ((0.0, s0), (1.0, s1));
+    let Core::Cylinder(y) = c else {
+        return Some((a, b));
+    };
+    if along.y == 0.0 {
+        return Some((a, b));
+    }
+    // The parameters where the segment crosses the caps' planes (parry's y = ±half height).
+    let (t1, t2) = (
+        (y.half_height - l0.y) / along.y,
+        (-y.half_height - l0.y) / along.y,
+    );
+    for t in [t1.min(t2), t1.max(t2)] {
+        if t > 0.0 && t < 1.0 {
+            let st = slope(t)?;
+            if st >= 0.0 {
+                b = (t, st);
+                break;
+            }
+            a = (t, st);
+        }
+    }
+    Some((a, b))
+}
+
+/// The root of the non-decreasing `f` between `(a, f(a) < 0)` and `(b, f(b) ≥ 0)` to
 /// [`TOLERANCE`], by Brent's method (the form of *Numerical Recipes*' `zbrent`); `None` as
 /// soon as `f` is (`None`: the point inside the core).
 fn brent_root(
@@ -173,8 +212,13 @@ mod tests {
             (Vector::new(0.3, 0.0, 0.3), Vector::new(0.35, 0.1, 0.9)),
             (Vector::new(0.4, -0.5, 0.0), Vector::new(0.4, -0.5, 0.0)),
         ];
+        // Nearly along the cylinder's side (its axis is the pose's y).
+        let along = (
+            pose.transform_point(Vector::new(0.1, -0.3, 0.0)),
+            pose.transform_point(Vector::new(0.1 + 1e-4, 0.3, 2e-5)),
+        );
         for core in [&cyl, &cube] {
-            for &(a0, a1) in &ends {
+            for &(a0, a1) in ends.iter().chain([&along]) {
                 let (Some(p), Some(q)) = segment_convex_slope(a0, a1, &pose, core) else {
                     panic!("{a0:?}–{a1:?} overlaps");
                 };
