@@ -11,8 +11,8 @@
 //! which Brent's method (*Algorithms for Minimization without Derivatives*, 1973, ch. 4:
 //! bisection, secant and inverse quadratic steps, the bracket kept) finds to 1e-12 of the
 //! segment, started between the cylinder's cap planes where the root lies (`f′` is smooth
-//! between them): about 8 projections in all, where the golden-section search takes 57
-//! (and a hard-to-predict branch each).
+//! between them): in `scenes/ssm_approach.toml` 494 instructions a call (callgrind), where
+//! the golden-section search takes 2578 (61 projections, a hard-to-predict branch each).
 
 use rapier3d_f64::math::{Pose, Vector};
 
@@ -75,8 +75,8 @@ pub(super) fn segment_convex_slope(
 /// slopes at the ends `s`) with no cap plane of a cylinder `c` between `a` and `b`: `f′` is
 /// smooth between (the side's distance, the cap's), so Brent's interpolation converges fast
 /// even where the segment runs nearly along the side (`f′` almost 0 over the side's span,
-/// steep beyond its kinks at the caps: 17 projections instead of 6 there). `None` when a
-/// point is inside the core.
+/// steep beyond its kinks at the caps: 18 projections a call in `ssm_approach` without this
+/// bracket). `None` when a point is inside the core.
 fn smooth_bracket(
     slope: &impl Fn(f64) -> Option<f64>,
     (l0, along): (Vector, Vector),
