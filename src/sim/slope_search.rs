@@ -219,10 +219,6 @@ mod tests {
         );
         for core in [&cyl, &cube] {
             for &(a0, a1) in ends.iter().chain([&along]) {
-                let (Some(p), Some(q)) = segment_convex_slope(a0, a1, &pose, core) else {
-                    panic!("{a0:?}–{a1:?} overlaps");
-                };
-                let found = (p - q).norm();
                 let mut best = f64::INFINITY;
                 for k in 0..=20_000 {
                     let x = a0 + (a1 - a0) * (k as f64 / 20_000.0);
@@ -234,6 +230,12 @@ mod tests {
                     };
                     best = best.min(gap);
                 }
+                let (Some(p), Some(q)) = segment_convex_slope(a0, a1, &pose, core) else {
+                    // Overlapping: some sample lies inside.
+                    assert_eq!(best, 0.0, "{a0:?}–{a1:?}: no overlap");
+                    continue;
+                };
+                let found = (p - q).norm();
                 assert!(found <= best + 1e-12, "{found} > sampled {best}");
                 assert!(best - found < 1e-6, "{found} ≪ sampled {best}");
                 let (y, _) = core.project(pose.inverse_transform_point(to_glam(&q)));
