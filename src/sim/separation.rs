@@ -4,9 +4,10 @@
 //!
 //! The closest points are those of [`Proximity`](super::Proximity) (the same cores, closed
 //! forms and GJK, `proximity.rs`), without its soft minimum; a segment against a cylinder
-//! takes the root of the distance's slope along the segment (`slope_search.rs`, about 8
-//! point projections) instead of its golden-section search (57): the same points to about
-//! 1e-13 m. A pair whose colliders and obstacle parts are all capsules or balls takes the
+//! takes the root of the distance's slope along the segment (`slope_search.rs`: 494
+//! instructions a call in `ssm_approach`, the golden-section search's 2578) instead: the
+//! same distances to 1e-13 m, the closest points to about `ε/d″` of the segment where the
+//! golden-section search resolves `√(ε d/d″)` (its speeds 1e-8 m/s apart). A pair whose colliders and obstacle parts are all capsules or balls takes the
 //! closed form. Any other pair (a box or cylinder: GJK or the search, each several times the
 //! closed form's cost) first takes three bounds from the capsules that contain its colliders
 //! ([`Rounded::cover`]):
