@@ -54,7 +54,7 @@ pub(super) fn segment_convex_slope(
             (Some(s0), _) if s0 >= 0.0 => Some(0.0),
             (_, Some(s1)) if s1 <= 0.0 => Some(1.0),
             (Some(s0), Some(s1)) => smooth_bracket(&slope, (l0, along), c, (s0, s1))
-                .and_then(|(a, b)| brent_root(&slope, a, b)),
+                .and_then(|(a, b)| brent_root(slope, a, b)),
             _ => None,
         }
     };
