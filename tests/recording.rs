@@ -329,8 +329,9 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
     // 3-D: one transform per snapshot for the base and each of the 7 joints.
     for j in ["base", "joint_1", "joint_4", "joint_7"] {
         let e = p(&format!("world/robot/joints/{j}"));
-        // The pose's rows, and the named frames' in chunks of their own (two rows per send).
-        assert_rows(s, &e, 2 * snaps, t_snap);
+        // The translation's, the rotation's and the named frames' rows, each in chunks of
+        // its own: each at most one row per snapshot.
+        assert_rows(s, &e, 3 * snaps, t_snap);
         assert!(
             has_component(s, &e, "Transform3D:child_frame"),
             "{e} names its frames"
@@ -373,7 +374,8 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
         ),
     ] {
         let e = p(&format!("world/obstacles/{o}"));
-        assert_rows(s, &e, snaps, t_snap);
+        // The translation's and the rotation's rows: each at most one per snapshot.
+        assert_rows(s, &e, 2 * snaps, t_snap);
         for (part, archetype) in parts {
             let e = p(&format!("world/obstacles/{o}/{part}"));
             assert!(static_rows(s, &e) > 0, "{e} geometry");

@@ -385,37 +385,8 @@ pub fn joint_dynamics_line(joints: &[crate::model::Joint]) -> Option<String> {
 /// are figures of every run: when one run shows them, every run that has them does (a `—`
 /// reads as "no figure").
 pub fn summary_table(runs: &[Summary]) -> String {
-    let limits = runs
-        .iter()
-        .any(|r| r.limits.as_ref().is_some_and(|l| l.shown));
-    let tables: Vec<Vec<(String, String)>> = runs
-        .iter()
-        .map(|r| match (limits, &r.limits) {
-            (true, Some(l)) if !l.shown => {
-                let mut r = r.clone();
-                r.limits = Some(LimitFigures {
-                    shown: true,
-                    ..l.clone()
-                });
-                r.rows()
-            }
-            _ => r.rows(),
-        })
-        .collect();
-    let mut labels: Vec<String> = Vec::new();
-    for t in &tables {
-        for (l, _) in t {
-            if !labels.contains(l) {
-                labels.push(l.clone());
-            }
-        }
-    }
-    let lw = labels
-        .iter()
-        .map(|l| l.chars().count())
-        .max()
-        .unwrap_or(0)
-        .max(6);
+    let tables = table_rows(runs);
+    let labels = row_labels(&tables);
     let cells: Vec<Vec<String>> = tables
         .iter()
         .map(|t| {
@@ -429,9 +400,53 @@ pub fn summary_table(runs: &[Summary]) -> String {
                 .collect()
         })
         .collect();
+    layout_table(runs, &labels, &cells)
+}
+
+/// Each run's `(label, value)` rows, the limit figures shown in every run when one shows them.
+fn table_rows(runs: &[Summary]) -> Vec<Vec<(String, String)>> {
+    let limits = runs
+        .iter()
+        .any(|r| r.limits.as_ref().is_some_and(|l| l.shown));
+    runs.iter()
+        .map(|r| match (limits, &r.limits) {
+            (true, Some(l)) if !l.shown => {
+                let mut r = r.clone();
+                r.limits = Some(LimitFigures {
+                    shown: true,
+                    ..l.clone()
+                });
+                r.rows()
+            }
+            _ => r.rows(),
+        })
+        .collect()
+}
+
+/// Every label of the runs' rows, in the order they first appear.
+fn row_labels(tables: &[Vec<(String, String)>]) -> Vec<String> {
+    let mut labels: Vec<String> = Vec::new();
+    for t in tables {
+        for (l, _) in t {
+            if !labels.contains(l) {
+                labels.push(l.clone());
+            }
+        }
+    }
+    labels
+}
+
+/// The table's text: a header of run names, then one line per label, columns padded.
+fn layout_table(runs: &[Summary], labels: &[String], cells: &[Vec<String>]) -> String {
+    let lw = labels
+        .iter()
+        .map(|l| l.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(6);
     let widths: Vec<usize> = runs
         .iter()
-        .zip(&cells)
+        .zip(cells)
         .map(|(r, c)| {
             c.iter()
                 .map(|s| s.chars().count())
