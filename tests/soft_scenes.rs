@@ -137,3 +137,41 @@ fn recording_holds_the_safety_figures() {
     let s = common::read_rrd(&rrd);
     assert!(!s["entities"]["/safety"].is_null(), "no /safety document");
 }
+
+/// The soft-contact warnings of a run: its `Warning` events that say a contact chatters.
+fn chatter_warnings(out: &RunOutcome) -> Vec<String> {
+    out.trace
+        .events
+        .iter()
+        .filter(|e| e.kind == EventKind::Warning && e.text.contains("chatters"))
+        .map(|e| e.text.clone())
+        .collect()
+}
+
+/// A soft contact that chatters (the 0.45-kg hand at 75 N/mm with 200 N·s/m at dt = 1 ms:
+/// in contact every other step, `sim::SoftChatter`) is a warning naming the obstacle, the
+/// link and its damping number, once; the scene's own damping (50 N·s/m) and the forearm
+/// scenes' 200 N·s/m on the heavier forearm give none.
+#[test]
+fn a_chattering_soft_contact_is_a_warning() {
+    let out = outcome("hand_press", &["obstacles.0.contact_damping=200.0"], 13.0);
+    let w = chatter_warnings(&out);
+    eprintln!("{w:?}");
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(
+        w[0].contains("soft contact of hand on ") && w[0].contains("c·dt/m = "),
+        "{}",
+        w[0]
+    );
+    let number: f64 = w[0]
+        .split("c·dt/m = ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .expect("a damping number");
+    assert!(number > 1.0, "{number}");
+    assert!(chatter_warnings(&outcome("hand_press", &[], 13.0)).is_empty());
+    let forearm = outcome("case2_engine_msr_soft", &[], 17.0);
+    assert!(!forearm.summary.safety.is_empty());
+    assert!(chatter_warnings(&forearm).is_empty());
+}

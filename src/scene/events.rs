@@ -125,6 +125,41 @@ impl Events {
         self.was_saturated = saturated > 0;
     }
 
+    /// A soft contact region found chattering ([`SoftChatter`](crate::sim::SoftChatter)):
+    /// a warning naming the obstacle, the link, the damping number and what to change.
+    pub(super) fn soft_chatter(
+        &mut self,
+        t: f64,
+        sim: &SimWorld,
+        rec: &mut Log,
+        sink: &mut dyn RunSink,
+    ) {
+        for c in sim.soft_chatter() {
+            let obstacle = sim
+                .obstacle_spec(c.obstacle)
+                .map_or("?", |s| s.name.as_str());
+            let link = sim
+                .model()
+                .bodies
+                .get(c.body)
+                .map_or("?", |b| b.name.as_str());
+            let mass = match c.effective_mass {
+                Some(m) => format!(
+                    "c·dt/m = {:.2} with its effective mass {m:.3} kg at the contact",
+                    c.damping_number
+                ),
+                None => "a kinematic obstacle: the link's effective mass counts".into(),
+            };
+            let text = format!(
+                "soft contact of {obstacle} on {link} chatters at dt = {} ms: in and out of \
+                 contact every step or two ({mass}; the damping force, held over a step, \
+                 reverses the approach above about 1): lower its contact_damping or [engine] dt",
+                sim.config().dt * 1e3
+            );
+            rec.event(t, EventKind::Warning, text, sink);
+        }
+    }
+
     /// A joint arriving at a hard stop of the engine.
     pub(super) fn stops(&mut self, t: f64, sim: &SimWorld, rec: &mut Log, sink: &mut dyn RunSink) {
         for i in 0..self.was_at_stop.len() {

@@ -25,6 +25,7 @@
 //! | `ideal.rs` | [`IdealContact`]: the paper's spring contact |
 //! | `proximity.rs` | [`Proximity`]: link–obstacle distances, closest points and normals for avoidance |
 //! | `separation.rs` | [`Separation`]: per obstacle the smallest distance and the largest approach speed, for speed and separation monitoring (exact, far pairs settled by bounds) |
+//! | `soft_chatter.rs` | [`SoftChatter`]: a soft contact region that leaves and touches again every step or two (the step too long for its body) |
 //! | `soft_min.rs` | [`DistanceGradient`]: the soft minimum of a link–obstacle distance, the avoidance row's continuous direction |
 //!
 //! Each set owns its fields and its handles; [`SimWorld`] passes them Rapier's body and
@@ -56,6 +57,7 @@ mod shape;
 mod shape_distance;
 mod slope_search;
 mod soft;
+mod soft_chatter;
 mod soft_min;
 mod stops;
 mod world;
@@ -84,6 +86,7 @@ pub use separation::{ObstacleApproach, Separation};
 pub use shape::{mass_com_inertia, ObstaclePart, ObstacleShape};
 pub use shape_distance::{collider_distance, ColliderDistance};
 pub use soft::SoftPatch;
+pub use soft_chatter::{SoftChatter, CHATTER_GAP, CHATTER_RETURNS, CHATTER_WINDOW};
 pub use soft_min::{DistanceGradient, SOFT_MIN_SAMPLES, SOFT_MIN_TEMPERATURE};
 pub use stops::STOP_TOLERANCE;
 pub use world::SimWorld;

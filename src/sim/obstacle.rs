@@ -98,6 +98,24 @@ impl Compliance {
         }
     }
 
+    /// The law's damping slope `∂F/∂δ̇` (N·s/m) at penetration `δ` (m): Kelvin–Voigt's `c`,
+    /// Hunt–Crossley's `k δⁿ c`.
+    ///
+    /// ```
+    /// use nullspace::sim::Compliance;
+    /// assert_eq!(Compliance::new(40_000.0, 200.0).damping_slope(1e-3), 200.0);
+    /// let hc = Compliance::new(1e6, 0.5).hunt_crossley(1.5);
+    /// assert!((hc.damping_slope(1e-2) - 1e6 * 1e-3 * 0.5).abs() < 1e-9);
+    /// ```
+    pub fn damping_slope(&self, delta: f64) -> f64 {
+        match self.law {
+            ContactLaw::KelvinVoigt => self.damping,
+            ContactLaw::HuntCrossley { exponent } => {
+                self.stiffness * delta.max(0.0).powf(exponent) * self.damping
+            }
+        }
+    }
+
     /// The penetration (m) at which the elastic part alone is `f` (N): `f/k`, or `(f/k)^(1/n)`.
     pub fn static_depth(&self, f: f64) -> f64 {
         let x = (f / self.stiffness).max(0.0);

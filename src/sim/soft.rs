@@ -40,7 +40,10 @@
 //! (no adhesion). `k` and `c` are the obstacle's [`Compliance`] (the user's numbers, e.g. the
 //! effective spring constants of ISO/TS 15066 per body region). The force is explicit over
 //! the step: stable while `√(k/μ)·dt ≪ 2` for the pair's reduced mass `μ` (0.16 for a 1.6-kg
-//! forearm at 40 N/mm and 1 ms).
+//! forearm at 40 N/mm and 1 ms) and while its damping does not reverse the approach within a
+//! step, `c·dt/μ ≲ 1`, `μ` the effective mass at the contact with the rotation it causes; a
+//! region that goes in and out of contact every step or two instead is reported
+//! ([`SoftChatter`], `soft_chatter.rs`) and the run warns.
 //!
 //! Rapier's own contact softness (`IntegrationParameters::contact_softness`) is not used:
 //! it softens the position correction (the bias) while the velocity constraint stays rigid,
@@ -57,6 +60,7 @@ use super::convert::{to_glam, to_na};
 use super::obstacle::{Compliance, FRICTION_DAMPING, FRICTION_STIFFNESS};
 use super::obstacle_handle::ObstacleHandle;
 use super::obstacle_set::Obstacles;
+use super::soft_chatter::{Returns, SoftChatter};
 
 /// One soft contact patch of the step: the force of one contact region.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -149,6 +153,8 @@ struct Region {
     rate: f64,
     /// The friction spring's displacement `s` (m, world) at the next step's start.
     slip: Vector3<f64>,
+    /// The region's returns to contact (`soft_chatter.rs`).
+    returns: Returns,
 }
 
 impl Region {
@@ -167,6 +173,7 @@ impl Region {
             wnormal: Vector3::zeros(),
             rate: 0.0,
             slip: Vector3::zeros(),
+            returns: Returns::default(),
         }
     }
 
@@ -193,6 +200,8 @@ pub(crate) struct SoftContacts {
     regions: Vec<Region>,
     /// The regions of the last step.
     previous: Vec<Region>,
+    /// The regions found chattering at this step ([`SoftChatter`]).
+    pub(crate) chatter: Bounded<SoftChatter>,
 }
 
 impl Default for SoftContacts {
@@ -201,6 +210,7 @@ impl Default for SoftContacts {
             patches: Bounded::default(),
             regions: Vec::with_capacity(MAX_CONTACTS),
             previous: Vec::with_capacity(MAX_CONTACTS),
+            chatter: Bounded::default(),
         }
     }
 }
@@ -334,6 +344,7 @@ impl SoftContacts {
         timing: StepTiming,
     ) {
         self.patches.clear();
+        self.chatter.clear();
         std::mem::swap(&mut self.regions, &mut self.previous);
         self.regions.clear();
         if !obstacles.any_compliant() {
@@ -368,7 +379,15 @@ impl SoftContacts {
         let accel = prev.map_or(0.0, |q| (rate - q.rate) / timing.dt);
         let f_n = substep_mean_force(c, (r.deepest, rate, accel), timing);
         let carried = prev.map_or(Vector3::zeros(), |q| q.slip);
+        let (returns, chatters) = prev
+            .map_or(Returns::default(), |q| q.returns)
+            .step(f_n > 0.0);
         self.regions[k].rate = rate;
+        self.regions[k].returns = returns;
+        if chatters {
+            self.chatter
+                .push(chatter(&r, c, (p, n, f_n), world, timing.dt));
+        }
         if f_n <= 0.0 {
             // Separating or not yet touching: not contact; the friction spring resets.
             self.regions[k].slip = Vector3::zeros();
@@ -410,6 +429,37 @@ impl SoftContacts {
                 }
             }
         }
+    }
+}
+
+/// The report of region `r` found chattering ([`SoftChatter`]): the obstacle's effective
+/// mass along `n` at `p`, `1/m = 1/M + (r × n)ᵀ I⁻¹ (r × n)` (`r` from its centre of mass),
+/// and `c·dt/m` with the law's damping slope at the static-equivalent depth of its force `f`.
+fn chatter(
+    r: &Region,
+    c: &Compliance,
+    (p, n, f): (Vector3<f64>, Vector3<f64>, f64),
+    world: &PhysicsWorld,
+    dt: f64,
+) -> SoftChatter {
+    let body = world.colliders[r.other]
+        .parent()
+        .map(|b| &world.bodies[b])
+        .filter(|b| b.is_dynamic());
+    let effective_mass = body.map(|b| {
+        let props = b.mass_properties();
+        let lever = p - to_na(props.world_com);
+        let rn = to_glam(&lever.cross(&n));
+        let inv_inertia = props.local_mprops.world_inv_inertia(b.rotation());
+        let w = props.local_mprops.inv_mass + rn.dot(inv_inertia * rn);
+        1.0 / w
+    });
+    let depth = r.deepest.max(c.static_depth(f));
+    SoftChatter {
+        body: r.body,
+        obstacle: r.obstacle,
+        effective_mass,
+        damping_number: effective_mass.map_or(0.0, |m| c.damping_slope(depth) * dt / m),
     }
 }
 

@@ -5,6 +5,7 @@ use nalgebra::{DVector, Vector3};
 
 use super::contacts::{add_point_torque, LinkContact};
 use super::soft::SoftPatch;
+use super::soft_chatter::SoftChatter;
 use super::world::SimWorld;
 use super::SimError;
 use crate::dynamics::forward_kinematics;
@@ -23,6 +24,13 @@ impl SimWorld {
     /// step's substeps and held over it; they are also in [`SimWorld::contacts`].
     pub fn soft_contacts(&self) -> &[SoftPatch] {
         self.soft.list()
+    }
+
+    /// The soft contact regions found chattering at the last step ([`SoftChatter`]: each
+    /// reported once, when its returns to contact reach
+    /// [`CHATTER_RETURNS`](super::CHATTER_RETURNS)); empty at most steps.
+    pub fn soft_chatter(&self) -> &[SoftChatter] {
+        &self.soft.chatter.list
     }
 
     /// Contacts left out of [`SimWorld::contacts`] at the last step because more than

@@ -378,6 +378,7 @@ impl<'s> Runner<'s> {
             safety_figures(monitor, &self.sim, (t, self.dt), rec, sink);
         }
         events.stops(t, &self.sim, rec, sink);
+        events.soft_chatter(t, &self.sim, rec, sink);
         events.bounds(t, &self.controller, rec, sink);
     }
 }
