@@ -378,21 +378,40 @@ impl YAxis {
 }
 
 /// A tick label on an axis spanning `span`: short, no trailing zeros, exponent form for very
-/// large or small values, "0" for rounding noise around zero.
+/// large or small values, "0" for rounding noise around zero; with the digits that tell
+/// apart two ticks `span / 50` apart (plotters puts at most about 20 on an axis), so that an
+/// axis over a narrow range (2.4e-5 to 2.6e-5 m) does not repeat one label.
+///
+/// ```text
+/// tick(2.42e-5, 2.2e-6) = "2.42e-5"   tick(0.035, 0.04) = "0.035"   tick(20.0, 100.0) = "20"
+/// ```
 pub(super) fn tick(v: f64, span: f64) -> String {
     let a = v.abs();
     if a < 1e-9 * span || a < 1e-300 {
         return "0".into();
     }
+    let step = (span / 50.0).max(1e-300);
+    let trim = |s: &str| -> String {
+        match s.contains('.') {
+            true => s.trim_end_matches('0').trim_end_matches('.').into(),
+            false => s.into(),
+        }
+    };
     if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.1e}");
+        // Mantissa decimals d resolve the step: 10^(⌊log₁₀ a⌋ − d) ≤ step.
+        let decimals = (a.log10().floor() - step.log10()).ceil().clamp(1.0, 6.0) as usize;
+        let s = format!("{v:.decimals$e}");
+        return match s.split_once('e') {
+            Some((m, e)) => format!("{}e{e}", trim(m)),
+            None => s,
+        };
     }
-    let s = format!("{v:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
+    let decimals = (-step.log10()).ceil().clamp(0.0, 9.0) as usize;
+    let s = trim(&format!("{v:.decimals$}"));
     if s == "-0" {
         "0".into()
     } else {
-        s.into()
+        s
     }
 }
 
@@ -471,4 +490,32 @@ pub(super) fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) -> Result<(), P
     writer.write_image_data(rgb).map_err(encode)?;
     writer.finish().map_err(encode)?;
     std::fs::write(path, &bytes).map_err(io)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick;
+
+    /// Ticks a fiftieth of the span apart have distinct labels, in both forms; round values
+    /// stay short.
+    #[test]
+    fn ticks_tell_neighbours_apart() {
+        for (lo, span) in [
+            (2.4e-5, 2.2e-6),
+            (0.035, 0.04),
+            (0.0, 100.0),
+            (1234.5, 0.02),
+        ] {
+            let labels: Vec<String> = (0..=50)
+                .map(|i| tick(lo + span * i as f64 / 50.0, span))
+                .collect();
+            for w in labels.windows(2) {
+                assert_ne!(w[0], w[1], "{labels:?}");
+            }
+        }
+        assert_eq!(tick(2.42e-5, 2.2e-6), "2.42e-5");
+        assert_eq!(tick(20.0, 100.0), "20");
+        assert_eq!(tick(0.035, 0.04), "0.035");
+        assert_eq!(tick(1e-15, 1.0), "0");
+    }
 }
