@@ -18,9 +18,11 @@ from conftest import CASE2, ROOT
 # A run far longer than the test (one simulated hour, about two minutes of wall time):
 # only the interruption ends it.
 LONG = 3600.0
-# From SIGINT to the process's exit (Python checks for signals every 50 ms; the run stops
-# at its next step, then writes the CSV and the recording).
-BOUND = 15.0
+# From SIGINT to the process's exit: a hang detector, not a speed check (Python checks for
+# signals every 50 ms; the run stops at its next step, then writes the CSV and the
+# recording: 0.1–0.5 s measured with eight busy processes on the 2 cores). A 15-s bound
+# once failed in CI on a fresh machine while three cargo builds ran beside it.
+BOUND = 120.0
 
 RUN = textwrap.dedent(
     """
