@@ -3,27 +3,47 @@
 //! surfaces, the separation normal and the velocity of the obstacle's closest point.
 //!
 //! Every collider is split into a core and a radius (a capsule is its segment and radius,
-//! a ball its centre and radius, a box or cylinder itself with radius 0), as Flacco et al.
-//! (ICRA 2012) and every capsule-based avoidance do: the distance of two shapes is the
-//! distance of their cores minus both radii, and the normal is the direction between the
-//! cores' closest points. Segment/point pairs (every capsule and ball pair) use the closed
+//! a ball its centre and radius, a box, cylinder or convex hull itself with radius 0), as
+//! Flacco et al. (ICRA 2012) and every capsule-based avoidance do: the distance of two shapes
+//! is the distance of their cores minus both radii, and the normal is the direction between
+//! the cores' closest points. Segment/point pairs (every capsule and ball pair) use the closed
 //! form of the closest points of two segments (Ericson, *Real-Time Collision Detection*,
-//! §5.1.9); a segment or point against a box runs parry's GJK on the two cores (exact on a
-//! polytope); against a cylinder, a golden-section search along the segment with parry's
-//! exact point projection (GJK stops about 1e-5 m short on a curved side); a cylinder
-//! against a box runs GJK (to about 1e-5 m). Nothing allocates after [`Proximity::new`].
+//! §5.1.9); a segment or point against a box or hull, and a box or hull against a box or
+//! hull, run parry's GJK on the two cores (exact on polytopes: it ends on their closest
+//! features, within rounding: below 1e-10 m in the tests); against a cylinder, a golden-section
+//! search along the segment with parry's exact point projection (GJK stops about 1e-5 m short
+//! on a curved side); a cylinder against a box or hull runs GJK (to about 1e-5 m). Nothing
+//! allocates after [`Proximity::new`]: GJK's simplex is on the stack, a hull's point
+//! projection is parry's GJK against the point (no EPA: the cores' projections are solid).
+//!
+//! A convex hull is the collider's own `ConvexPolyhedron` (a mesh part of a scene, a mesh
+//! link's `mesh_collision = "convex_hull"`), shared, not copied; a compound (a link's
+//! `mesh_collision = "decomposition"`) gives one core per convex part, at its placement. A
+//! triangle mesh (`"trimesh"`) is hollow, so has no inside and no signed distance: refused at
+//! setup with one line naming the link. Where two cores overlap (a hull or box sunk into
+//! another, or into a capsule's axis) the distance is `−(r₁ + r₂)` (0 for two hulls), the
+//! normal the last step's: an upper bound of the penetration depth, as parry's EPA would
+//! give it (EPA grows buffers, so it would allocate in the step). A hull's per-query cost is
+//! its support map, a pass over its vertices per GJK iteration (docs/avoidance.md has the
+//! figures).
 //!
 //! Besides the exact distance, each pair carries the soft minimum of its distance over
 //! points sampled along the segment cores of every (link collider, obstacle part) pair
 //! ([`DistanceGradient`], `soft_min.rs`): the avoidance row's direction, continuous where the
-//! exact closest point jumps.
+//! exact closest point jumps. A pair without a segment core (a box or hull against a box,
+//! hull or cylinder) adds its exact closest points alone.
+
+use std::any::Any;
+use std::sync::Arc;
 
 use nalgebra::Vector3;
 use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::parry::query::details::closest_points_support_map_support_map_with_params;
 use rapier3d_f64::parry::query::gjk::{GJKResult, VoronoiSimplex};
 use rapier3d_f64::parry::query::PointQuery;
-use rapier3d_f64::parry::shape::{Cuboid, Cylinder, Segment, Shape, SupportMap};
+use rapier3d_f64::parry::shape::{
+    ConvexPolyhedron, Cuboid, Cylinder, Segment, Shape, SharedShape, SupportMap,
+};
 use rapier3d_f64::prelude::{ColliderHandle, RigidBodyHandle};
 
 use super::convert::to_na;
@@ -83,7 +103,7 @@ impl LinkObstacleDistance {
 }
 
 /// The core of a convex collider: what remains after taking off its radius.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(super) enum Core {
     /// A segment (a ball is the segment `a = b`).
     Segment(Segment),
@@ -91,15 +111,21 @@ pub(super) enum Core {
     Cuboid(Cuboid),
     /// A cylinder.
     Cylinder(Cylinder),
+    /// A convex polyhedron (a mesh's convex hull, or one part of a convex decomposition):
+    /// the collider's own shape, shared (cloning it copies a pointer).
+    Hull(Arc<ConvexPolyhedron>),
 }
 
 impl Core {
-    /// The projection of `x` (core frame) on the core and whether `x` is inside it.
+    /// The projection of `x` (core frame) on the core and whether `x` is inside it. (A
+    /// hull's is parry's GJK on its support map with a simplex on the stack: exact on a
+    /// polytope, no allocation.)
     pub(super) fn project(&self, x: Vector) -> (Vector, bool) {
         let p = match self {
             Core::Segment(s) => s.project_local_point(x, true),
             Core::Cuboid(b) => b.project_local_point(x, true),
             Core::Cylinder(y) => y.project_local_point(x, true),
+            Core::Hull(h) => h.project_local_point(x, true),
         };
         (p.point, p.is_inside)
     }
@@ -110,44 +136,71 @@ impl Core {
             Core::Segment(s) => s,
             Core::Cuboid(b) => b,
             Core::Cylinder(y) => y,
+            Core::Hull(h) => &**h,
+        }
+    }
+
+    /// Whether the core is a polytope (a segment, point, box or hull): GJK on two of them
+    /// ends on the exact closest points.
+    fn is_polytope(&self) -> bool {
+        !matches!(self, Core::Cylinder(_))
+    }
+
+    /// A capsule that contains the core, radius `radius` added (module doc of `cover`).
+    fn cover(&self, radius: f64) -> (Vector, Vector, f64) {
+        // The longest axis of the box `centre ± h` through its centre, with the other two's
+        // half diagonal: every point of the box is within it of the segment.
+        let along_longest = |centre: Vector, h: Vector| {
+            let k = if h.x >= h.y && h.x >= h.z {
+                0
+            } else if h.y >= h.z {
+                1
+            } else {
+                2
+            };
+            let mut axis = Vector::ZERO;
+            axis[k] = h[k];
+            let rest = (h.length_squared() - h[k] * h[k]).max(0.0).sqrt();
+            (centre - axis, centre + axis, rest + radius)
+        };
+        match self {
+            Core::Segment(s) => (s.a, s.b, radius),
+            Core::Cuboid(c) => along_longest(Vector::ZERO, c.half_extents),
+            Core::Cylinder(y) => {
+                let axis = Vector::new(0.0, y.half_height, 0.0);
+                (-axis, axis, y.radius + radius)
+            }
+            // The hull lies in its local AABB: that box's cover.
+            Core::Hull(h) => {
+                let aabb = h.compute_local_aabb();
+                along_longest(aabb.center(), aabb.half_extents())
+            }
         }
     }
 }
 
-/// A collider as the distance query sees it: handle, core and radius.
-#[derive(Clone, Copy, Debug)]
+/// A collider as the distance query sees it: handle, core and radius. A compound collider
+/// (a mesh's convex decomposition) gives one per part, each with its placement in the
+/// collider.
+#[derive(Clone, Debug)]
 pub(super) struct Rounded {
     pub(super) handle: ColliderHandle,
+    /// The core's placement in the collider's frame (identity but for a compound's parts).
+    local: Pose,
     core: Core,
     radius: f64,
+    /// [`Rounded::cover`], computed once (a hull's takes a pass over its vertices).
+    cover: (Vector, Vector, f64),
 }
 
 impl Rounded {
-    /// A capsule that contains the collider, in the collider's frame: segment ends and
-    /// radius (a box: its longest axis, with the other two's half diagonal; a cylinder: its
-    /// axis, parry's y, with its radius).
+    /// A capsule that contains the collider, in the core's frame ([`Rounded::pose`]):
+    /// segment ends and radius. A box: its longest axis, with the other two's half
+    /// diagonal; a cylinder: its axis, parry's y, with its radius; a hull: the cover of its
+    /// local axis-aligned bounding box, so its radius is at most the hull's half diagonal of
+    /// the two shorter sides of that box (the box's corners lie on the cover).
     pub(super) fn cover(&self) -> (Vector, Vector, f64) {
-        match &self.core {
-            Core::Segment(s) => (s.a, s.b, self.radius),
-            Core::Cuboid(c) => {
-                let h = c.half_extents;
-                let k = if h.x >= h.y && h.x >= h.z {
-                    0
-                } else if h.y >= h.z {
-                    1
-                } else {
-                    2
-                };
-                let mut axis = Vector::ZERO;
-                axis[k] = h[k];
-                let rest = (h.length_squared() - h[k] * h[k]).max(0.0).sqrt();
-                (-axis, axis, rest + self.radius)
-            }
-            Core::Cylinder(y) => {
-                let axis = Vector::new(0.0, y.half_height, 0.0);
-                (-axis, axis, y.radius + self.radius)
-            }
-        }
+        self.cover
     }
 
     /// Whether the core is a segment (a capsule or a ball): its distance to another
@@ -157,12 +210,13 @@ impl Rounded {
     }
 
     /// How far (m) a point of the core can lie from the segment of [`Rounded::cover`]: 0 for
-    /// a capsule or ball (the core is that segment), the cover's radius for a box or cylinder.
+    /// a capsule or ball (the core is that segment), the cover's radius for a box, cylinder
+    /// or hull.
     pub(super) fn core_offset(&self) -> f64 {
         if self.is_segment() {
             0.0
         } else {
-            self.cover().2
+            self.cover.2
         }
     }
 
@@ -172,12 +226,23 @@ impl Rounded {
         pose.transform_point(q)
     }
 
-    /// The core and radius of collider `handle`'s shape, or an error naming it.
-    pub(super) fn of(
+    /// The world pose of the core: its collider's ([`collider_pose`]) times its placement in
+    /// the collider.
+    pub(super) fn pose(&self, sim: &SimWorld) -> Result<Pose, SimError> {
+        Ok(collider_pose(sim, self.handle)? * self.local)
+    }
+
+    /// The cores and radii of collider `handle`'s shape, pushed onto `out`, or a one-line
+    /// message naming it (`what`): a ball, capsule, box, cylinder, convex polyhedron, or a
+    /// compound of those (a convex decomposition). A triangle mesh is hollow, so has no
+    /// inside and no signed distance: refused, pointing at the convex hull or decomposition.
+    pub(super) fn push(
+        out: &mut Vec<Self>,
         handle: ColliderHandle,
-        shape: &dyn Shape,
+        shape: &SharedShape,
+        local: Pose,
         what: &str,
-    ) -> Result<Self, SimError> {
+    ) -> Result<(), String> {
         let (core, radius) = if let Some(b) = shape.as_ball() {
             (
                 Core::Segment(Segment::new(Vector::ZERO, Vector::ZERO)),
@@ -189,17 +254,43 @@ impl Rounded {
             (Core::Cuboid(*c), 0.0)
         } else if let Some(c) = shape.as_cylinder() {
             (Core::Cylinder(*c), 0.0)
+        } else if let Some(hull) = convex_polyhedron(shape) {
+            (Core::Hull(hull), 0.0)
+        } else if let Some(compound) = shape.as_compound() {
+            for (pose, part) in compound.shapes() {
+                Self::push(out, handle, part, local * *pose, what)?;
+            }
+            return Ok(());
+        } else if shape.as_trimesh().is_some() {
+            return Err(format!(
+                "{what}: a triangle-mesh collider is hollow (no inside, so no signed distance): \
+                 use its convex hull or convex decomposition ([engine] mesh_collision = \
+                 \"convex_hull\" or \"decomposition\")"
+            ));
         } else {
-            return Err(SimError::Obstacle(format!(
-                "{what}: distances need a ball, capsule, box or cylinder collider"
-            )));
+            return Err(format!(
+                "{what}: distances need a ball, capsule, box, cylinder or convex-mesh collider \
+                 (a {:?})",
+                shape.shape_type()
+            ));
         };
-        Ok(Self {
+        let cover = core.cover(radius);
+        out.push(Self {
             handle,
+            local,
             core,
             radius,
-        })
+            cover,
+        });
+        Ok(())
     }
+}
+
+/// The convex polyhedron of `shape`, sharing its storage; `None` for another shape.
+fn convex_polyhedron(shape: &SharedShape) -> Option<Arc<ConvexPolyhedron>> {
+    shape.as_convex_polyhedron()?;
+    let any: Arc<dyn Any + Send + Sync> = shape.0.clone();
+    any.downcast::<ConvexPolyhedron>().ok()
 }
 
 /// The colliders of one (link, obstacle) pair and its result.
@@ -243,7 +334,7 @@ pub struct Proximity {
 impl Proximity {
     /// The queries of `pairs` (body index, obstacle) in `sim`: every collider of the
     /// body against every part of the obstacle. Errors for a body without a collider, an
-    /// unknown obstacle or a shape that is not a ball, capsule, box or cylinder.
+    /// unknown obstacle or a triangle-mesh collider (hollow: no signed distance).
     pub fn new(sim: &SimWorld, pairs: &[(usize, ObstacleHandle)]) -> Result<Self, SimError> {
         let mut built = Vec::with_capacity(pairs.len());
         for &(body, obstacle) in pairs {
@@ -282,9 +373,9 @@ impl Proximity {
             let mut best: Option<Closest> = None;
             let mut soft = SoftMin::new(SOFT_MIN_TEMPERATURE);
             for l in &pair.link {
-                let pl = collider_pose(sim, l.handle)?;
+                let pl = l.pose(sim)?;
                 for (part, o) in &pair.obstacle {
-                    let po = collider_pose(sim, o.handle)?;
+                    let po = o.pose(sim)?;
                     let c = closest(&pl, l, &po, o, &pair.result.normal, *part);
                     soften(&pl, l, &po, o, &c, &mut soft);
                     if best.is_none_or(|b| c.distance < b.distance) {
@@ -325,11 +416,11 @@ impl Proximity {
 }
 
 /// The shape of collider `h` in `sim`.
-fn collider_shape(sim: &SimWorld, h: ColliderHandle) -> Result<&dyn Shape, SimError> {
+fn collider_shape(sim: &SimWorld, h: ColliderHandle) -> Result<&SharedShape, SimError> {
     let colliders = &sim.physics().colliders;
     colliders
         .get(h)
-        .map(|c| c.shape())
+        .map(|c| c.shared_shape())
         .ok_or_else(|| SimError::Model("collider missing".into()))
 }
 
@@ -343,7 +434,9 @@ pub(super) fn link_colliders(sim: &SimWorld, body: usize) -> Result<Vec<Rounded>
         .map_or("?", |b| b.name.as_str());
     let mut out = Vec::new();
     for &(h, _) in sim.link_colliders().iter().filter(|(_, b)| *b == body) {
-        out.push(Rounded::of(h, collider_shape(sim, h)?, name)?);
+        let what = format!("link {name}");
+        Rounded::push(&mut out, h, collider_shape(sim, h)?, Pose::IDENTITY, &what)
+            .map_err(SimError::Model)?;
     }
     if out.is_empty() {
         return Err(SimError::Model(format!("link {name} has no collider")));
@@ -361,7 +454,16 @@ pub(super) fn obstacle_parts(
     let mut parts = Vec::new();
     for (p, &h) in sim.obstacle_colliders(obstacle)?.iter().enumerate() {
         let what = format!("{}/{}", spec.name, spec.parts[p].name);
-        parts.push((p, Rounded::of(h, collider_shape(sim, h)?, &what)?));
+        let mut cores = Vec::new();
+        Rounded::push(
+            &mut cores,
+            h,
+            collider_shape(sim, h)?,
+            Pose::IDENTITY,
+            &what,
+        )
+        .map_err(SimError::Obstacle)?;
+        parts.extend(cores.into_iter().map(|c| (p, c)));
     }
     Ok(parts)
 }
@@ -430,8 +532,8 @@ pub(super) fn closest_with(
             let (p, q) = segment_segment(to_na(a0), to_na(a1), to_na(b0), to_na(b1));
             (Some(p), Some(q))
         }
-        // GJK terminates exactly on a polytope (a box against a segment or point).
-        (Core::Segment(_), Core::Cuboid(_)) | (Core::Cuboid(_), Core::Segment(_)) => {
+        // GJK terminates exactly on a polytope (a box or hull against a segment or point).
+        (Core::Segment(_), c) | (c, Core::Segment(_)) if c.is_polytope() => {
             gjk_cores(pl, &l.core, po, &o.core)
         }
         (Core::Segment(a), _) => {
@@ -611,5 +713,407 @@ fn gjk_cores(
             Some(to_na(pl.transform_point(b))),
         ),
         _ => (None, None),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! Hull cores against parry's exact queries (the oracle, as `shape_distance.rs` calls
+    //! them) and against brute force over the polytopes' features.
+
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use rapier3d_f64::parry::query::{self, ClosestPoints};
+    use rapier3d_f64::parry::shape::{Ball, FeatureId, Triangle};
+
+    /// GJK on two polytopes ends on their closest features; what it leaves is rounding
+    /// (measured below 1e-12 m here, asserted at 1e-9 m).
+    const TOL: f64 = 1e-9;
+
+    /// A hull of 14 points on a rough ellipsoid about an off-origin centre (its AABB is not
+    /// centred on the frame: the cover must follow it).
+    fn hull_shape(rng: &mut ChaCha8Rng) -> SharedShape {
+        let points: Vec<Vector> = (0..14)
+            .map(|_| {
+                let d = Vector::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize();
+                let s = rng.random_range(0.8..1.0);
+                Vector::new(0.01, -0.02, 0.005) + Vector::new(0.08, 0.05, 0.03) * d * s
+            })
+            .collect();
+        SharedShape::convex_hull(&points).unwrap()
+    }
+
+    fn rounded(shape: &SharedShape) -> Rounded {
+        let mut out = Vec::new();
+        Rounded::push(
+            &mut out,
+            ColliderHandle::invalid(),
+            shape,
+            Pose::IDENTITY,
+            "t",
+        )
+        .unwrap();
+        assert_eq!(out.len(), 1);
+        out.pop().unwrap()
+    }
+
+    /// The core as a parry shape of its own (a ball's: a ball of radius 0).
+    fn core_shape(r: &Rounded) -> SharedShape {
+        match &r.core {
+            Core::Segment(s) if s.a == s.b => SharedShape::new(Ball::new(0.0)),
+            Core::Segment(s) => SharedShape::new(*s),
+            Core::Cuboid(c) => SharedShape::new(*c),
+            Core::Cylinder(c) => SharedShape::new(*c),
+            Core::Hull(h) => SharedShape::new((**h).clone()),
+        }
+    }
+
+    /// The core's vertices, edges and triangles (world, at `pose`).
+    type Features = (Vec<Vector>, Vec<(Vector, Vector)>, Vec<Triangle>);
+
+    fn features(r: &Rounded, pose: &Pose) -> Features {
+        let hull = match &r.core {
+            Core::Segment(s) => {
+                let (a, b) = (pose.transform_point(s.a), pose.transform_point(s.b));
+                return (vec![a, b], vec![(a, b)], vec![]);
+            }
+            Core::Cuboid(c) => {
+                let h = c.half_extents;
+                let corners: Vec<Vector> = (0..8)
+                    .map(|k| {
+                        let s = |bit: usize| if k & bit == 0 { -1.0 } else { 1.0 };
+                        Vector::new(s(1) * h.x, s(2) * h.y, s(4) * h.z)
+                    })
+                    .collect();
+                ConvexPolyhedron::from_convex_hull(&corners).unwrap()
+            }
+            Core::Hull(h) => (**h).clone(),
+            Core::Cylinder(_) => unreachable!("not a polytope"),
+        };
+        let at = |p: Vector| pose.transform_point(p);
+        let verts: Vec<Vector> = hull.points().iter().map(|&p| at(p)).collect();
+        let edges = hull
+            .edges()
+            .iter()
+            .map(|e| (verts[e.vertices[0] as usize], verts[e.vertices[1] as usize]))
+            .collect();
+        let (v, t) = hull.to_trimesh();
+        let tris = t
+            .iter()
+            .map(|f| {
+                Triangle::new(
+                    at(v[f[0] as usize]),
+                    at(v[f[1] as usize]),
+                    at(v[f[2] as usize]),
+                )
+            })
+            .collect();
+        (verts, edges, tris)
+    }
+
+    /// The distance of two disjoint polytopes by brute force: every vertex against every
+    /// triangle of the other (closed-form projection), every edge against every edge
+    /// (closed form of two segments).
+    fn brute_force(a: &Features, b: &Features) -> f64 {
+        let mut best = f64::INFINITY;
+        for (verts, tris) in [(&a.0, &b.2), (&b.0, &a.2)] {
+            for &v in verts {
+                for t in tris {
+                    let p = t.project_local_point(v, true).point;
+                    best = best.min((p - v).length());
+                }
+            }
+        }
+        for &(a0, a1) in &a.1 {
+            for &(b0, b1) in &b.1 {
+                let (p, q) = segment_segment(to_na(a0), to_na(a1), to_na(b0), to_na(b1));
+                best = best.min((p - q).norm());
+            }
+        }
+        best
+    }
+
+    fn random_pose(rng: &mut ChaCha8Rng, reach: f64) -> Pose {
+        let t = Vector::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let axis = Vector::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        Pose::new(t * reach, axis * 3.0)
+    }
+
+    /// What the samples reached.
+    #[derive(Default, Debug)]
+    struct Reached {
+        apart: usize,
+        touching: usize,
+        rounded_penetration: usize,
+        cores_overlap: usize,
+        /// The hull's closest feature: vertex, edge, face.
+        hull_feature: [usize; 3],
+    }
+
+    /// `samples` random poses of `link` against `obstacle`, each checked against parry on
+    /// the cores (and on the whole shapes) and brute force; a quarter of them moved along
+    /// the normal to a target distance in [−2 r, 1e-3] m (near touching and penetrating).
+    fn check_pair(
+        rng: &mut ChaCha8Rng,
+        link: &SharedShape,
+        obstacle: &SharedShape,
+        samples: usize,
+    ) -> Reached {
+        let (l, o) = (rounded(link), rounded(obstacle));
+        let (cl, co) = (core_shape(&l), core_shape(&o));
+        let radii = l.radius + o.radius;
+        let mut reached = Reached::default();
+        let mut worst: f64 = 0.0;
+        for k in 0..samples {
+            let pl = random_pose(rng, 0.05);
+            let mut po = random_pose(rng, 0.2);
+            if k % 4 == 0 {
+                // Move the obstacle along the normal to a target signed distance.
+                let d0 = query::distance(&pl, &*cl, &po, &*co).unwrap().distance;
+                if d0 > 0.0 {
+                    if let ClosestPoints::WithinMargin(p, q) =
+                        query::closest_points(&pl, &*cl, &po, &*co, 2.0 * d0 + 1e-9).unwrap()
+                    {
+                        let n = (p - q).normalize();
+                        let target = match k % 16 {
+                            0 => rng.random_range(1e-7..1e-4),
+                            4 => -rng.random_range(0.0..1.0) * l.radius.max(o.radius),
+                            8 => rng.random_range(1e-4..1e-3),
+                            _ => -rng.random_range(0.0..0.02) - radii,
+                        } + radii;
+                        po.translation += n * (d0 - target);
+                    }
+                }
+            }
+            let c = closest(&pl, &l, &po, &o, &Vector3::z(), 0);
+            let core_d = query::distance(&pl, &*cl, &po, &*co).unwrap().distance;
+            if core_d > 0.0 {
+                let ClosestPoints::WithinMargin(p, q) =
+                    query::closest_points(&pl, &*cl, &po, &*co, 2.0 * core_d + 1e-9).unwrap()
+                else {
+                    panic!("no closest points at {core_d}");
+                };
+                // Parry's, rounded by the radii.
+                let n = to_na((p - q) / core_d);
+                let (p, q) = (to_na(p) - l.radius * n, to_na(q) + o.radius * n);
+                let want = core_d - radii;
+                let mut err = (c.distance - want).abs();
+                // Touching cores (within `CORE_TOUCH`) keep the normal given: points and
+                // normal are compared beyond.
+                if core_d > 10.0 * CORE_TOUCH {
+                    err = err
+                        .max((c.link_point - p).norm())
+                        .max((c.obstacle_point - q).norm())
+                        .max((c.normal - n).norm());
+                }
+                worst = worst.max(err);
+                assert!(
+                    err < TOL,
+                    "sample {k}: {:?} against parry {want} {p:?} {q:?}",
+                    c
+                );
+                let brute = brute_force(&features(&l, &pl), &features(&o, &po));
+                assert!(
+                    (core_d - brute).abs() < TOL,
+                    "sample {k}: cores {core_d} against brute force {brute}"
+                );
+                // The whole shapes: parry's distance apart, its contact's depth when the
+                // rounded shapes penetrate. Exact for a ball (a point projection) and for
+                // radius 0; on a capsule parry runs GJK or EPA on its curved support map,
+                // which stops short from above (GJK's points lie on the shapes, EPA's
+                // polytope inside their difference): parry's above ours, by at most 5e-5 m
+                // apart (1.3e-5 m seen), 3e-3 m penetrating (2.1e-4 m seen; 1.9 mm where the
+                // capsule's axis is inside the hull).
+                let curved = [&l.core, &o.core]
+                    .iter()
+                    .any(|c| matches!(c, Core::Segment(s) if s.a != s.b));
+                let whole_tol = match (curved, want > 0.0) {
+                    (false, _) => TOL,
+                    (true, true) => 5e-5,
+                    (true, false) => 3e-3,
+                };
+                let whole = if want > 0.0 {
+                    query::distance(&pl, &**link, &po, &**obstacle)
+                        .unwrap()
+                        .distance
+                } else {
+                    query::contact(&pl, &**link, &po, &**obstacle, 0.0)
+                        .unwrap()
+                        .map_or(f64::NAN, |c| c.dist)
+                };
+                assert!(
+                    whole - want < whole_tol && want - whole < TOL,
+                    "sample {k}: whole shapes {whole} against {want}"
+                );
+                if want > 1e-3 {
+                    reached.apart += 1;
+                } else if want >= 0.0 {
+                    reached.touching += 1;
+                } else {
+                    reached.rounded_penetration += 1;
+                }
+                // The hull's feature nearest the other core (on the obstacle side if both).
+                let (hull, other, ph) = match (&o.core, &l.core) {
+                    (Core::Hull(h), _) => (h, c.link_point + l.radius * c.normal, &po),
+                    (_, Core::Hull(h)) => (h, c.obstacle_point - o.radius * c.normal, &pl),
+                    _ => unreachable!(),
+                };
+                let x = ph.inverse_transform_point(super::super::convert::to_glam(&other));
+                match hull.project_local_point_and_get_feature(x).1 {
+                    FeatureId::Vertex(_) => reached.hull_feature[0] += 1,
+                    FeatureId::Edge(_) => reached.hull_feature[1] += 1,
+                    FeatureId::Face(_) => reached.hull_feature[2] += 1,
+                    FeatureId::Unknown => {}
+                }
+            } else {
+                // Overlapping or exactly touching cores: no closest points; the distance is
+                // −(r_l + r_o), the upper bound of parry's depth, the normal the one given.
+                let depth = query::contact(&pl, &**link, &po, &**obstacle, 1e-9)
+                    .unwrap()
+                    .map(|c| c.dist)
+                    .unwrap_or(f64::NAN);
+                assert_eq!(c.distance, -radii);
+                let curved = [&l.core, &o.core]
+                    .iter()
+                    .any(|c| matches!(c, Core::Segment(s) if s.a != s.b));
+                assert!(
+                    curved || depth <= -radii + 1e-6,
+                    "sample {k}: depth {depth}"
+                );
+                assert_eq!(c.normal, Vector3::z());
+                reached.cores_overlap += 1;
+            }
+        }
+        eprintln!("largest deviation from parry {worst:e} m; {reached:?}");
+        reached
+    }
+
+    fn assert_reached(r: &Reached, rounded: bool) {
+        assert!(r.apart > 100 && r.touching > 20, "{r:?}");
+        assert!(r.cores_overlap > 20, "{r:?}");
+        assert!(!rounded || r.rounded_penetration > 20, "{r:?}");
+        assert!(r.hull_feature.iter().all(|&n| n > 10), "{r:?}");
+    }
+
+    #[test]
+    fn hull_against_ball_and_capsule_matches_parry() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let hull = hull_shape(&mut rng);
+        let ball = SharedShape::ball(0.03);
+        let capsule = SharedShape::capsule(
+            Vector::new(0.0, 0.0, -0.06),
+            Vector::new(0.0, 0.0, 0.06),
+            0.025,
+        );
+        for other in [&ball, &capsule] {
+            // Both sides: the hull as the link and as the obstacle.
+            assert_reached(&check_pair(&mut rng, &hull, other, 2000), true);
+            assert_reached(&check_pair(&mut rng, other, &hull, 2000), true);
+        }
+    }
+
+    #[test]
+    fn hull_against_box_and_hull_matches_parry() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let hull = hull_shape(&mut rng);
+        let other = hull_shape(&mut rng);
+        let cuboid = SharedShape::cuboid(0.06, 0.03, 0.02);
+        assert_reached(&check_pair(&mut rng, &hull, &cuboid, 2000), false);
+        assert_reached(&check_pair(&mut rng, &cuboid, &hull, 2000), false);
+        assert_reached(&check_pair(&mut rng, &hull, &other, 2000), false);
+    }
+
+    /// The cover of a hull contains it: every vertex within its radius of its segment.
+    #[test]
+    fn a_hull_lies_in_its_cover() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let shape = hull_shape(&mut rng);
+            let r = rounded(&shape);
+            let Core::Hull(h) = &r.core else { panic!() };
+            let (a, b, radius) = r.cover();
+            let aabb = h.compute_local_aabb();
+            let e = aabb.half_extents();
+            let mut sorted = [e.x, e.y, e.z];
+            sorted.sort_by(f64::total_cmp);
+            assert!((radius - (sorted[0].powi(2) + sorted[1].powi(2)).sqrt()).abs() < 1e-15);
+            for &p in h.points() {
+                let s = Segment::new(a, b).project_local_point(p, true).point;
+                assert!((p - s).length() <= radius + 1e-15);
+            }
+        }
+    }
+
+    /// A compound of two hulls (a convex decomposition) is its parts, each at its
+    /// placement: the distance is parry's on the compound.
+    #[test]
+    fn a_compound_is_its_parts() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let parts = vec![
+            (
+                Pose::new(Vector::new(0.1, 0.0, 0.0), Vector::new(0.0, 0.0, 0.4)),
+                hull_shape(&mut rng),
+            ),
+            (
+                Pose::new(Vector::new(-0.1, 0.02, 0.0), Vector::ZERO),
+                hull_shape(&mut rng),
+            ),
+        ];
+        let compound = SharedShape::compound(parts);
+        let mut cores = Vec::new();
+        let local = Pose::new(Vector::new(0.0, 0.0, 0.01), Vector::ZERO);
+        Rounded::push(&mut cores, ColliderHandle::invalid(), &compound, local, "c").unwrap();
+        assert_eq!(cores.len(), 2);
+        let ball = SharedShape::ball(0.02);
+        let o = rounded(&ball);
+        for _ in 0..200 {
+            let (pl, po) = (random_pose(&mut rng, 0.05), random_pose(&mut rng, 0.4));
+            let d = cores
+                .iter()
+                .map(|l| closest(&(pl * l.local), l, &po, &o, &Vector3::z(), 0).distance)
+                .fold(f64::INFINITY, f64::min);
+            let want = query::distance(&(pl * local), &*compound, &po, &*ball)
+                .unwrap()
+                .distance;
+            if want > 0.0 {
+                assert!((d - want).abs() < TOL, "{d} against {want}");
+            }
+        }
+    }
+
+    /// A triangle mesh is refused in one line that says why and what to use instead.
+    #[test]
+    fn a_triangle_mesh_is_refused() {
+        let v = vec![Vector::ZERO, Vector::X, Vector::Y, Vector::Z];
+        let t = vec![[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]];
+        let mesh = SharedShape::trimesh(v, t).unwrap();
+        let e = Rounded::push(
+            &mut Vec::new(),
+            ColliderHandle::invalid(),
+            &mesh,
+            Pose::IDENTITY,
+            "link panda_link3",
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("link panda_link3") && e.contains("hollow"),
+            "{e}"
+        );
+        assert!(e.contains("mesh_collision = \"convex_hull\""), "{e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
     }
 }

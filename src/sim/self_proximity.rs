@@ -16,7 +16,7 @@
 use nalgebra::Vector3;
 
 use super::convert::to_na;
-use super::proximity::{closest, collider_pose, link_colliders, soften, Rounded};
+use super::proximity::{closest, link_colliders, soften, Rounded};
 use super::soft_min::{DistanceGradient, SoftMin, SOFT_MIN_TEMPERATURE};
 use super::world::SimWorld;
 use super::SimError;
@@ -107,7 +107,7 @@ pub struct SelfProximity {
 impl SelfProximity {
     /// The queries of `pairs` (body indices `(a, b)`, `a ≠ b`) in `sim`: every collider of
     /// `a` against every collider of `b`. Errors for a body without a collider or a shape that
-    /// is not a ball, capsule, box or cylinder.
+    /// is a triangle mesh (hollow: no signed distance).
     pub fn new(sim: &SimWorld, pairs: &[(usize, usize)]) -> Result<Self, SimError> {
         let mut built = Vec::with_capacity(pairs.len());
         let mut results = Vec::with_capacity(pairs.len());
@@ -170,11 +170,11 @@ impl SelfProximity {
             normal: Vector3::z(),
         };
         for la in &pair.a {
-            let pa = collider_pose(sim, la.handle)?;
+            let pa = la.pose(sim)?;
             let (a0, a1, ra) = la.cover();
             let (a0, a1) = (to_na(pa.transform_point(a0)), to_na(pa.transform_point(a1)));
             for lb in &pair.b {
-                let pb = collider_pose(sim, lb.handle)?;
+                let pb = lb.pose(sim)?;
                 let (b0, b1, rb) = lb.cover();
                 let (b0, b1) = (to_na(pb.transform_point(b0)), to_na(pb.transform_point(b1)));
                 let (p, q) = segment_segment(a0, a1, b0, b1);
@@ -215,9 +215,9 @@ impl SelfProximity {
             let mut best = None;
             let mut soft = SoftMin::new(SOFT_MIN_TEMPERATURE);
             for la in &pair.a {
-                let pa = collider_pose(sim, la.handle)?;
+                let pa = la.pose(sim)?;
                 for lb in &pair.b {
-                    let pb = collider_pose(sim, lb.handle)?;
+                    let pb = lb.pose(sim)?;
                     let c = closest(&pa, la, &pb, lb, &out.normal, 0);
                     soften(&pa, la, &pb, lb, &c, &mut soft);
                     if best.is_none_or(|b: super::proximity::Closest| c.distance < b.distance) {

@@ -8,7 +8,7 @@
 //! instructions a call in `ssm_approach`, the golden-section search's 2578) instead: the
 //! same distances to 1e-13 m, the closest points to about `ε/d″` of the segment where the
 //! golden-section search resolves `√(ε d/d″)` (its speeds 1e-8 m/s apart). A pair whose colliders and obstacle parts are all capsules or balls takes the
-//! closed form. Any other pair (a box or cylinder: GJK or the search, each several times the
+//! closed form. Any other pair (a box, cylinder or hull: GJK or the search, each several times the
 //! closed form's cost) first takes three bounds from the capsules that contain its colliders
 //! ([`Rounded::cover`]):
 //!
@@ -24,8 +24,8 @@
 //!
 //! When none of the three could change its obstacle's smallest distance, largest speed
 //! towards or `v̄` (by more than 1e-9), the exact query is skipped: the figures are those of
-//! querying every pair. (A pair with a box or cylinder against a box or cylinder, GJK to
-//! about 1e-5 m, is always queried.) Nothing allocates after [`Separation::new`].
+//! querying every pair. (A pair with a box, cylinder or hull against a box, cylinder or hull,
+//! GJK, is always queried.) Nothing allocates after [`Separation::new`].
 //!
 //! With the same pairs measured for avoidance ([`Separation::share`]), those pairs take the
 //! step's [`Proximity`](super::Proximity) results instead of querying again.
@@ -36,9 +36,7 @@ use rapier3d_f64::prelude::RigidBodyHandle;
 
 use super::convert::{to_glam, to_na};
 use super::obstacle_handle::ObstacleHandle;
-use super::proximity::{
-    closest_with, collider_pose, link_colliders, obstacle_parts, Closest, Rounded,
-};
+use super::proximity::{closest_with, link_colliders, obstacle_parts, Closest, Rounded};
 use super::slope_search::segment_convex_slope;
 use super::world::SimWorld;
 use super::{Proximity, SimError};
@@ -63,9 +61,9 @@ pub struct ObstacleApproach {
 enum Source {
     /// The closed form (capsules and balls only): always queried.
     Closed,
-    /// A box or cylinder: bounds first, queried only when they do not settle it.
+    /// A box, cylinder or hull: bounds first, queried only when they do not settle it.
     Bounded,
-    /// A box or cylinder against a box or cylinder (GJK's accuracy): always queried.
+    /// A box, cylinder or hull against a box, cylinder or hull (GJK): always queried.
     Always,
     /// The result of this index of the shared [`Proximity`].
     Shared(usize),
@@ -124,7 +122,7 @@ pub struct Separation {
 impl Separation {
     /// The figures of `links` (body indices, each with a collider) against `obstacles` (one
     /// slot each, in that order). Errors for a link without a collider, an unknown obstacle
-    /// or a shape that is not a ball, capsule, box or cylinder.
+    /// or a triangle-mesh collider (hollow: no signed distance).
     pub fn new(
         sim: &SimWorld,
         links: &[usize],
@@ -277,9 +275,9 @@ impl Separation {
 fn query(sim: &SimWorld, pair: &Pair) -> Result<Closest, SimError> {
     let mut best: Option<Closest> = None;
     for l in &pair.link {
-        let pl = collider_pose(sim, l.handle)?;
+        let pl = l.pose(sim)?;
         for (part, o) in &pair.parts {
-            let po = collider_pose(sim, o.handle)?;
+            let po = o.pose(sim)?;
             let c = closest_with(&pl, l, &po, o, &pair.normal, *part, segment_convex_slope);
             if best.is_none_or(|b| c.distance < b.distance) {
                 best = Some(c);
@@ -314,7 +312,7 @@ fn bounds(sim: &SimWorld, pair: &Pair) -> Result<Bounds, SimError> {
         towards: f64::NEG_INFINITY,
     };
     for l in &pair.link {
-        let pl = collider_pose(sim, l.handle)?;
+        let pl = l.pose(sim)?;
         let (a, b, r) = l.cover();
         let (a, b) = (pl.transform_point(a), pl.transform_point(b));
         let (va, vb) = (vel(a), vel(b));
@@ -323,7 +321,7 @@ fn bounds(sim: &SimWorld, pair: &Pair) -> Result<Bounds, SimError> {
         let offset = l.core_offset();
         let (mid, rho) = ((a + b) * 0.5, 0.5 * (b - a).length() + offset);
         for (_, o) in &pair.parts {
-            let po = collider_pose(sim, o.handle)?;
+            let po = o.pose(sim)?;
             out.distance = out.distance.min(cover_distance((a, b, r), &po, o));
             let w0 = to_na(mid - o.nearest_core_point(&po, mid));
             let towards = cone_max(-va, &w0, 2.0 * rho).max(cone_max(-vb, &w0, 2.0 * rho));
