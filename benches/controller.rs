@@ -25,6 +25,11 @@
 //!   case, the whole weighted resolution runs).
 //! - `sim/proximity_two_obstacles`: those 14 distance queries of `sim::Proximity` on the
 //!   engine's colliders (7 link bodies, 8 colliders, against 3 obstacle parts).
+//! - `sim/proximity_box_part`, `sim/proximity_hull_part`: the 7 distance queries of the
+//!   LWR's link bodies (8 colliders: capsules, cylinders, a ball) against one obstacle part
+//!   at the same pose, a box (0.1 × 0.06 × 0.3 m) or a convex hull (the Panda's `link4`
+//!   collision mesh); `sim/proximity_panda_hull_part`: the Panda's 7 link hulls against that
+//!   hull (hull–hull GJK only).
 //! - `sim/self_proximity_lwr_all`: the link–link distances of self-collision avoidance
 //!   (`sim::SelfProximity`) for every non-adjacent pair of the LWR's links with colliders
 //!   (21 pairs: what `self_collision = true` takes with the engine's stops off), at a folded
@@ -45,9 +50,10 @@ use std::hint::black_box;
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{DVector, Isometry3, Vector3};
 use nullspace::control::*;
-use nullspace::model::RobotModel;
+use nullspace::model::{MeshData, RobotModel};
 use nullspace::sim::{
-    EngineConfig, ObstacleMode, ObstacleSpec, Proximity, SelfProximity, SimWorld,
+    collider_triangles, EngineConfig, MeshCollision, ObstacleMode, ObstaclePart, ObstacleShape,
+    ObstacleSpec, Proximity, SelfProximity, SimWorld,
 };
 
 #[path = "common/cases.rs"]
@@ -565,5 +571,73 @@ fn self_avoidance(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, avoidance, self_avoidance);
+/// The LWR's (or the Panda's) links against one obstacle of `part` at a pose among them.
+fn one_part_world(model: &RobotModel, q: &DVector<f64>, part: ObstaclePart) -> SimWorld {
+    let mut sim = SimWorld::new(model, &EngineConfig::default()).expect("world");
+    let spec = ObstacleSpec::new("part", ObstacleMode::Virtual)
+        .part(part)
+        .pose(Isometry3::translation(0.3, 0.1, 0.6));
+    sim.add_obstacle(spec).expect("obstacle");
+    sim.set_state(q, &DVector::zeros(model.nv()))
+        .expect("state");
+    sim
+}
+
+/// The convex hull of the Panda's `link4` collision mesh.
+fn link4_hull() -> ObstaclePart {
+    let stl = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/robots/panda/example-robot-data/robots/panda_description/meshes/collision/link4.stl"
+    );
+    let mesh = MeshData::load(stl, &Vector3::repeat(1.0)).expect("mesh");
+    let (vertices, triangles) = collider_triangles(&mesh, MeshCollision::ConvexHull).expect("hull");
+    ObstaclePart::new(
+        "hull",
+        ObstacleShape::Hull {
+            vertices: vertices.into(),
+            triangles: triangles.into(),
+        },
+    )
+}
+
+fn hull_parts(c: &mut Criterion) {
+    let lwr = lwr();
+    let panda_urdf = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/robots/panda/example-robot-data/robots/panda_description/urdf/panda.urdf"
+    );
+    let paths =
+        nullspace::model::MeshPaths::new(std::path::Path::new(panda_urdf).parent().expect("dir"))
+            .package_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/panda"));
+    let panda = RobotModel::from_urdf_file_with_meshes(panda_urdf, "panda_hand_tcp", &paths)
+        .expect("Panda");
+    let ready = DVector::from_vec(vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]);
+    let cases = [
+        (
+            "proximity_box_part",
+            &lwr,
+            q0(),
+            ObstaclePart::cuboid("box", 0.05, 0.03, 0.15),
+        ),
+        ("proximity_hull_part", &lwr, q0(), link4_hull()),
+        ("proximity_panda_hull_part", &panda, ready, link4_hull()),
+    ];
+    let mut group = c.benchmark_group("sim");
+    for (name, model, q, part) in cases {
+        let sim = one_part_world(model, &q, part);
+        let h = sim.obstacle_handle(0).expect("obstacle");
+        let pairs: Vec<_> = (1..=model.nv()).map(|b| (b, h)).collect();
+        let mut prox = Proximity::new(&sim, &pairs).expect("proximity");
+        prox.update(&sim).expect("distances");
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                prox.update(black_box(&sim)).expect("distances");
+                black_box(prox.pairs()[0].distance);
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, avoidance, self_avoidance, hull_parts);
 criterion_main!(benches);
