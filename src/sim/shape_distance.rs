@@ -1,8 +1,8 @@
 //! The signed distance of two of the engine's colliders of any shape — the convex hulls and
 //! triangle meshes of mesh links included — by parry's query dispatcher on the colliders
 //! Rapier holds. For looking at a scene (`scene inspect`), not for the control loop:
-//! [`Proximity`](super::Proximity) is the allocation-free, primitive-only distance a run
-//! uses.
+//! [`Proximity`](super::Proximity) is the allocation-free distance a run uses (primitives and
+//! convex hulls; no triangle meshes).
 
 use nalgebra::Vector3;
 use rapier3d_f64::parry::query::{self, ClosestPoints};
