@@ -864,6 +864,28 @@ mod tests {
         hull_feature: [usize; 3],
     }
 
+    /// One sample of [`check_pair`]: the shapes, their rounded forms and cores, at poses.
+    struct Sample<'a> {
+        k: usize,
+        shapes: (&'a SharedShape, &'a SharedShape),
+        rounded: (&'a Rounded, &'a Rounded),
+        cores: (&'a SharedShape, &'a SharedShape),
+        poses: (Pose, Pose),
+    }
+
+    impl Sample<'_> {
+        fn radii(&self) -> f64 {
+            self.rounded.0.radius + self.rounded.1.radius
+        }
+
+        /// Whether a core is a segment of nonzero length (a capsule: curved for parry).
+        fn curved(&self) -> bool {
+            [&self.rounded.0.core, &self.rounded.1.core]
+                .iter()
+                .any(|c| matches!(c, Core::Segment(s) if s.a != s.b))
+        }
+    }
+
     /// `samples` random poses of `link` against `obstacle`, each checked against parry on
     /// the cores (and on the whole shapes) and brute force; a quarter of them moved along
     /// the normal to a target distance in [−2 r, 1e-3] m (near touching and penetrating).
@@ -875,131 +897,163 @@ mod tests {
     ) -> Reached {
         let (l, o) = (rounded(link), rounded(obstacle));
         let (cl, co) = (core_shape(&l), core_shape(&o));
-        let radii = l.radius + o.radius;
         let mut reached = Reached::default();
         let mut worst: f64 = 0.0;
         for k in 0..samples {
             let pl = random_pose(rng, 0.05);
             let mut po = random_pose(rng, 0.2);
+            let mut s = Sample {
+                k,
+                shapes: (link, obstacle),
+                rounded: (&l, &o),
+                cores: (&cl, &co),
+                poses: (pl, po),
+            };
             if k % 4 == 0 {
-                // Move the obstacle along the normal to a target signed distance.
-                let d0 = query::distance(&pl, &*cl, &po, &*co).unwrap().distance;
-                if d0 > 0.0 {
-                    if let ClosestPoints::WithinMargin(p, q) =
-                        query::closest_points(&pl, &*cl, &po, &*co, 2.0 * d0 + 1e-9).unwrap()
-                    {
-                        let n = (p - q).normalize();
-                        let target = match k % 16 {
-                            0 => rng.random_range(1e-7..1e-4),
-                            4 => -rng.random_range(0.0..1.0) * l.radius.max(o.radius),
-                            8 => rng.random_range(1e-4..1e-3),
-                            _ => -rng.random_range(0.0..0.02) - radii,
-                        } + radii;
-                        po.translation += n * (d0 - target);
-                    }
-                }
+                move_to_target(rng, &s, &mut po);
+                s.poses.1 = po;
             }
             let c = closest(&pl, &l, &po, &o, &Vector3::z(), 0);
             let core_d = query::distance(&pl, &*cl, &po, &*co).unwrap().distance;
             if core_d > 0.0 {
-                let ClosestPoints::WithinMargin(p, q) =
-                    query::closest_points(&pl, &*cl, &po, &*co, 2.0 * core_d + 1e-9).unwrap()
-                else {
-                    panic!("no closest points at {core_d}");
-                };
-                // Parry's, rounded by the radii.
-                let n = to_na((p - q) / core_d);
-                let (p, q) = (to_na(p) - l.radius * n, to_na(q) + o.radius * n);
-                let want = core_d - radii;
-                let mut err = (c.distance - want).abs();
-                // Touching cores (within `CORE_TOUCH`) keep the normal given: points and
-                // normal are compared beyond.
-                if core_d > 10.0 * CORE_TOUCH {
-                    err = err
-                        .max((c.link_point - p).norm())
-                        .max((c.obstacle_point - q).norm())
-                        .max((c.normal - n).norm());
-                }
-                worst = worst.max(err);
-                assert!(
-                    err < TOL,
-                    "sample {k}: {:?} against parry {want} {p:?} {q:?}",
-                    c
-                );
-                let brute = brute_force(&features(&l, &pl), &features(&o, &po));
-                assert!(
-                    (core_d - brute).abs() < TOL,
-                    "sample {k}: cores {core_d} against brute force {brute}"
-                );
-                // The whole shapes: parry's distance apart, its contact's depth when the
-                // rounded shapes penetrate. Exact for a ball (a point projection) and for
-                // radius 0; on a capsule parry runs GJK or EPA on its curved support map,
-                // which stops short from above (GJK's points lie on the shapes, EPA's
-                // polytope inside their difference): parry's above ours, by at most 5e-5 m
-                // apart (1.3e-5 m seen), 3e-3 m penetrating (2.1e-4 m seen; 1.9 mm where the
-                // capsule's axis is inside the hull).
-                let curved = [&l.core, &o.core]
-                    .iter()
-                    .any(|c| matches!(c, Core::Segment(s) if s.a != s.b));
-                let whole_tol = match (curved, want > 0.0) {
-                    (false, _) => TOL,
-                    (true, true) => 5e-5,
-                    (true, false) => 3e-3,
-                };
-                let whole = if want > 0.0 {
-                    query::distance(&pl, &**link, &po, &**obstacle)
-                        .unwrap()
-                        .distance
-                } else {
-                    query::contact(&pl, &**link, &po, &**obstacle, 0.0)
-                        .unwrap()
-                        .map_or(f64::NAN, |c| c.dist)
-                };
-                assert!(
-                    whole - want < whole_tol && want - whole < TOL,
-                    "sample {k}: whole shapes {whole} against {want}"
-                );
-                if want > 1e-3 {
-                    reached.apart += 1;
-                } else if want >= 0.0 {
-                    reached.touching += 1;
-                } else {
-                    reached.rounded_penetration += 1;
-                }
-                // The hull's feature nearest the other core (on the obstacle side if both).
-                let (hull, other, ph) = match (&o.core, &l.core) {
-                    (Core::Hull(h), _) => (h, c.link_point + l.radius * c.normal, &po),
-                    (_, Core::Hull(h)) => (h, c.obstacle_point - o.radius * c.normal, &pl),
-                    _ => unreachable!(),
-                };
-                let x = ph.inverse_transform_point(super::super::convert::to_glam(&other));
-                match hull.project_local_point_and_get_feature(x).1 {
-                    FeatureId::Vertex(_) => reached.hull_feature[0] += 1,
-                    FeatureId::Edge(_) => reached.hull_feature[1] += 1,
-                    FeatureId::Face(_) => reached.hull_feature[2] += 1,
-                    FeatureId::Unknown => {}
-                }
+                worst = worst.max(check_apart(&s, &c, core_d));
+                count_apart(&s, &c, &mut reached);
             } else {
-                // Overlapping or exactly touching cores: no closest points; the distance is
-                // −(r_l + r_o), the upper bound of parry's depth, the normal the one given.
-                let depth = query::contact(&pl, &**link, &po, &**obstacle, 1e-9)
-                    .unwrap()
-                    .map(|c| c.dist)
-                    .unwrap_or(f64::NAN);
-                assert_eq!(c.distance, -radii);
-                let curved = [&l.core, &o.core]
-                    .iter()
-                    .any(|c| matches!(c, Core::Segment(s) if s.a != s.b));
-                assert!(
-                    curved || depth <= -radii + 1e-6,
-                    "sample {k}: depth {depth}"
-                );
-                assert_eq!(c.normal, Vector3::z());
+                check_overlap(&s, &c);
                 reached.cores_overlap += 1;
             }
         }
         eprintln!("largest deviation from parry {worst:e} m; {reached:?}");
         reached
+    }
+
+    /// Moves the obstacle along the cores' normal to a target signed distance (near
+    /// touching, or penetrating the radii or the cores).
+    fn move_to_target(rng: &mut ChaCha8Rng, s: &Sample, po: &mut Pose) {
+        let (pl, (cl, co)) = (&s.poses.0, s.cores);
+        let d0 = query::distance(pl, &**cl, po, &**co).unwrap().distance;
+        if d0 <= 0.0 {
+            return;
+        }
+        if let ClosestPoints::WithinMargin(p, q) =
+            query::closest_points(pl, &**cl, po, &**co, 2.0 * d0 + 1e-9).unwrap()
+        {
+            let n = (p - q).normalize();
+            let r = s.rounded.0.radius.max(s.rounded.1.radius);
+            let target = match s.k % 16 {
+                0 => rng.random_range(1e-7..1e-4),
+                4 => -rng.random_range(0.0..1.0) * r,
+                8 => rng.random_range(1e-4..1e-3),
+                _ => -rng.random_range(0.0..0.02) - s.radii(),
+            } + s.radii();
+            po.translation += n * (d0 - target);
+        }
+    }
+
+    /// Cores apart: ours against parry's closest points on the cores (rounded by the
+    /// radii), the brute force over the features, and parry on the whole shapes; the
+    /// deviation from parry.
+    fn check_apart(s: &Sample, c: &Closest, core_d: f64) -> f64 {
+        let ((pl, po), (cl, co), (l, o), k) = (&s.poses, s.cores, s.rounded, s.k);
+        let ClosestPoints::WithinMargin(p, q) =
+            query::closest_points(pl, &**cl, po, &**co, 2.0 * core_d + 1e-9).unwrap()
+        else {
+            panic!("no closest points at {core_d}");
+        };
+        let n = to_na((p - q) / core_d);
+        let (p, q) = (to_na(p) - l.radius * n, to_na(q) + o.radius * n);
+        let want = core_d - s.radii();
+        let mut err = (c.distance - want).abs();
+        // Touching cores (within `CORE_TOUCH`) keep the normal given: points and normal are
+        // compared beyond.
+        if core_d > 10.0 * CORE_TOUCH {
+            err = err
+                .max((c.link_point - p).norm())
+                .max((c.obstacle_point - q).norm())
+                .max((c.normal - n).norm());
+        }
+        assert!(
+            err < TOL,
+            "sample {k}: {c:?} against parry {want} {p:?} {q:?}"
+        );
+        let brute = brute_force(&features(l, pl), &features(o, po));
+        assert!(
+            (core_d - brute).abs() < TOL,
+            "sample {k}: cores {core_d} against brute force {brute}"
+        );
+        check_whole(s, want);
+        err
+    }
+
+    /// The whole shapes: parry's distance apart, its contact's depth when the rounded shapes
+    /// penetrate. Exact for a ball (a point projection) and for radius 0; on a capsule parry
+    /// runs GJK or EPA on its curved support map, which stops short from above (GJK's points
+    /// lie on the shapes, EPA's polytope inside their difference): parry's above ours, by at
+    /// most 5e-5 m apart (1.3e-5 m seen), 3e-3 m penetrating (2.1e-4 m seen; 1.9 mm where the
+    /// capsule's axis is inside the hull).
+    fn check_whole(s: &Sample, want: f64) {
+        let ((pl, po), (link, obstacle)) = (&s.poses, s.shapes);
+        let whole_tol = match (s.curved(), want > 0.0) {
+            (false, _) => TOL,
+            (true, true) => 5e-5,
+            (true, false) => 3e-3,
+        };
+        let whole = if want > 0.0 {
+            query::distance(pl, &**link, po, &**obstacle)
+                .unwrap()
+                .distance
+        } else {
+            query::contact(pl, &**link, po, &**obstacle, 0.0)
+                .unwrap()
+                .map_or(f64::NAN, |c| c.dist)
+        };
+        assert!(
+            whole - want < whole_tol && want - whole < TOL,
+            "sample {}: whole shapes {whole} against {want}",
+            s.k
+        );
+    }
+
+    /// Counts what an apart sample reached: its distance class and the hull's feature
+    /// nearest the other core (on the obstacle side if both are hulls).
+    fn count_apart(s: &Sample, c: &Closest, reached: &mut Reached) {
+        let ((pl, po), (l, o)) = (&s.poses, s.rounded);
+        if c.distance > 1e-3 {
+            reached.apart += 1;
+        } else if c.distance >= 0.0 {
+            reached.touching += 1;
+        } else {
+            reached.rounded_penetration += 1;
+        }
+        let (hull, other, ph) = match (&o.core, &l.core) {
+            (Core::Hull(h), _) => (h, c.link_point + l.radius * c.normal, po),
+            (_, Core::Hull(h)) => (h, c.obstacle_point - o.radius * c.normal, pl),
+            _ => unreachable!(),
+        };
+        let x = ph.inverse_transform_point(super::super::convert::to_glam(&other));
+        match hull.project_local_point_and_get_feature(x).1 {
+            FeatureId::Vertex(_) => reached.hull_feature[0] += 1,
+            FeatureId::Edge(_) => reached.hull_feature[1] += 1,
+            FeatureId::Face(_) => reached.hull_feature[2] += 1,
+            FeatureId::Unknown => {}
+        }
+    }
+
+    /// Overlapping or exactly touching cores: no closest points; the distance is
+    /// −(r_l + r_o), the upper bound of parry's depth, the normal the one given.
+    fn check_overlap(s: &Sample, c: &Closest) {
+        let ((pl, po), (link, obstacle)) = (&s.poses, s.shapes);
+        let depth = query::contact(pl, &**link, po, &**obstacle, 1e-9)
+            .unwrap()
+            .map(|c| c.dist)
+            .unwrap_or(f64::NAN);
+        assert_eq!(c.distance, -s.radii());
+        assert!(
+            s.curved() || depth <= -s.radii() + 1e-6,
+            "sample {}: depth {depth}",
+            s.k
+        );
+        assert_eq!(c.normal, Vector3::z());
     }
 
     fn assert_reached(r: &Reached, rounded: bool) {
