@@ -373,8 +373,9 @@ fn run_prints_setup_warnings_before_the_run() {
 }
 
 /// `scene inspect` measures the distances to mesh colliders (the Panda's links: convex
-/// hulls) with parry on the engine's colliders: a number for every link, and the two closest
-/// points printed are that distance apart.
+/// hulls) as a run does, with the run's `Proximity` (hull cores; no `(mesh: parry)` mark,
+/// which is left for shapes only parry measures): a number for every link, and the two
+/// closest points printed are that distance apart.
 #[test]
 fn inspect_measures_mesh_links() {
     let out = common::scene_ok(&["inspect", "scenes/panda_press.toml"]);
@@ -393,5 +394,5 @@ fn inspect_measures_mesh_links() {
         let gap = ((v[1] - v[4]).powi(2) + (v[2] - v[5]).powi(2) + (v[3] - v[6]).powi(2)).sqrt();
         assert!((gap - v[0].abs()).abs() < 2e-4, "{row}: points {gap} apart");
     }
-    assert!(rows.iter().all(|r| r.contains("(mesh: parry)")), "{block}");
+    assert!(rows.iter().all(|r| !r.contains("(mesh: parry)")), "{block}");
 }

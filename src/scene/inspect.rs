@@ -193,9 +193,10 @@ fn distances(out: &mut String, sim: &SimWorld) {
 }
 
 /// The distance of link `body` to obstacle `h` and the closest points: the run's
-/// [`Proximity`] for primitive colliders; parry's query on the engine's colliders
-/// ([`collider_distance`], the smallest over the link's colliders and the obstacle's parts)
-/// when a shape is a mesh, marked `(mesh: parry)`.
+/// [`Proximity`] for primitive and convex-hull colliders; parry's query on the engine's
+/// colliders ([`collider_distance`], the smallest over the link's colliders and the
+/// obstacle's parts) for the shapes `Proximity` refuses (a triangle mesh), marked
+/// `(mesh: parry)`.
 fn link_obstacle_distance(
     sim: &SimWorld,
     body: usize,
