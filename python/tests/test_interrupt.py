@@ -20,8 +20,7 @@ from conftest import CASE2, ROOT
 LONG = 3600.0
 # From SIGINT to the process's exit: a hang detector, not a speed check (Python checks for
 # signals every 50 ms; the run stops at its next step, then writes the CSV and the
-# recording: 0.1–0.5 s measured with eight busy processes on the 2 cores). A 15-s bound
-# once failed in CI on a fresh machine while three cargo builds ran beside it.
+# recording: 0.1–0.5 s measured with eight busy processes on the 2 cores).
 BOUND = 120.0
 
 RUN = textwrap.dedent(
@@ -56,8 +55,12 @@ SWEEP = textwrap.dedent(
 def interrupt(args, started, timeout=120.0):
     """Starts `python -c args`, waits until `started()` (the run is under way), sends SIGINT;
     returns (exit status, stdout, stderr, seconds from SIGINT to exit)."""
+    # SIGINT at its default in the child, as under a terminal: a shell without job control
+    # starts background jobs with SIGINT ignored, the child inherits that, and Python then
+    # installs no KeyboardInterrupt handler (a CI launched with `… &` did; the run finished).
     p = subprocess.Popen([sys.executable, "-c", *args], cwd=ROOT, text=True,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         assert p.stdout.readline().strip() == "loaded"
         deadline = time.monotonic() + timeout
