@@ -12,7 +12,7 @@ use nullspace::record::{Obstacle, RecordTarget, Recorder, Snapshot, Trace};
 use nullspace::scene::{recorded_obstacles, run_spec, RecordSink, RunSink, Runner, Scene};
 use nullspace::sim::{ObstacleShape, SimWorld};
 use rapier3d_f64::prelude::Collider;
-use rerun::components::{HalfSize3D, Length, Radius, RotationQuat, Translation3D};
+use rerun::components::{HalfSize3D, Length, Radius, Translation3D};
 use rerun::log::Chunk;
 
 /// Keeps the last snapshot.
@@ -239,15 +239,6 @@ fn static_batch<C: rerun::Component>(
 }
 
 /// A recorded transform (translation, quaternion) as an isometry.
-fn iso(t: &Translation3D, q: &RotationQuat) -> Isometry3<f64> {
-    let [x, y, z] = t.0 .0;
-    let [qx, qy, qz, qw] = q.0 .0;
-    Isometry3::from_parts(
-        Translation3::new(x as f64, y as f64, z as f64),
-        UnitQuaternion::new_normalize(Quaternion::new(qw as f64, qx as f64, qy as f64, qz as f64)),
-    )
-}
-
 /// The shape recorded at a part's entity, read back in its own frame.
 fn recorded_shape(chunks: &[(bool, Chunk)], path: &str) -> ObstacleShape {
     let f = |x: f32| x as f64;
@@ -357,46 +348,18 @@ fn the_rrd_draws_the_engine_colliders() {
     drop(recorder);
 
     let chunks = chunks(&file);
+    // Where the viewer draws each part: its own transform resolution (`re_tf`), which takes
+    // a transform from one row, not each component's latest value.
+    let viewer = common::viewer::ViewerPoses::open(&file);
     for o in &obstacles {
         let frame_path = format!("/{}", o.entity());
-        // Translation and rotation go in rows of their own (each left out while constant):
-        // the pose at t is the latest of each at or before t.
-        let latest = |rows: &[(f64, usize)], t: f64| {
-            rows.iter()
-                .rev()
-                .find(|(rt, _)| *rt <= t + 1e-9)
-                .map(|(_, i)| *i)
-                .unwrap_or_else(|| panic!("{frame_path}: no transform at or before t = {t}"))
-        };
-        let tr = batches::<Translation3D>(&chunks, &frame_path, "Transform3D:translation");
-        let qu = batches::<RotationQuat>(&chunks, &frame_path, "Transform3D:quaternion");
-        let timed = |times: Vec<Option<f64>>| {
-            let mut rows: Vec<(f64, usize)> = times
-                .into_iter()
-                .enumerate()
-                .filter_map(|(i, t)| Some((t?, i)))
-                .collect();
-            rows.sort_by(|a, b| a.0.total_cmp(&b.0));
-            rows
-        };
-        let tr_rows = timed(tr.iter().map(|(t, _)| *t).collect());
-        let qu_rows = timed(qu.iter().map(|(t, _)| *t).collect());
-        assert!(
-            tr_rows.len() > 10,
-            "{frame_path}: the transforms of the snapshots"
-        );
         for (t, parts) in &engine {
-            let frame = iso(
-                &tr[latest(&tr_rows, *t)].1[0],
-                &qu[latest(&qu_rows, *t)].1[0],
-            );
             for (path, shape, collider) in parts.iter().filter(|p| p.0.starts_with(&frame_path)) {
-                let placement = iso(
-                    &static_batch::<Translation3D>(&chunks, path, "Transform3D:translation")[0],
-                    &static_batch::<RotationQuat>(&chunks, path, "Transform3D:quaternion")[0],
-                );
+                let pose = viewer
+                    .entity(path, *t)
+                    .unwrap_or_else(|| panic!("{path}: the viewer has no pose at t = {t}"));
                 let drawn = recorded_shape(&chunks, path);
-                let (pd, sd) = surface(&drawn, &(frame * placement));
+                let (pd, sd) = surface(&drawn, &pose.isometry());
                 let (pe, se) = surface(shape, collider);
                 assert_eq!(
                     std::mem::discriminant(&drawn),

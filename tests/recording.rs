@@ -535,7 +535,8 @@ fn joint_transforms_from_body_placements_match_the_urdf_importer() {
         frames
             .joint_transforms(&bodies, &mut out)
             .expect("transforms");
-        for (name, (t, r)) in names.iter().zip(&out) {
+        for (name, pose) in names.iter().zip(&out) {
+            let (t, r) = (pose.translation, pose.quaternion);
             let (et, er) = if name == "base" {
                 let q = base.rotation.quaternion();
                 (
@@ -574,6 +575,67 @@ fn joint_transforms_from_body_placements_match_the_urdf_importer() {
     }
     println!("largest difference from the importer: {worst:e}");
     assert!(worst < 2e-6, "largest difference {worst}");
+}
+
+/// The pose the viewer draws (its own transform resolution, `re_tf`) of every URDF link
+/// and every obstacle, at each snapshot and between snapshots, against the run's.
+#[test]
+fn the_viewer_draws_each_link_and_obstacle_where_the_run_had_it() {
+    let model = common::lwr();
+    let file = out_dir().join("viewer_poses.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    let (steps, every) = (1500, 10);
+    synthetic_run(&rec, "", &model, steps, every, SeriesLayout::default());
+    rec.flush().expect("flush");
+    drop(rec);
+    let viewer = common::viewer::ViewerPoses::open(&file);
+    let links: Vec<&nullspace::model::Frame> = model
+        .frames
+        .iter()
+        .filter(|f| f.name.starts_with("link_"))
+        .collect();
+    assert_eq!(links.len(), model.nv() + 1, "link_0 … link_7");
+    let mut data = Data::new(&model);
+    let mut worst: f64 = 0.0;
+    let mut check =
+        |what: &str, got: Option<common::viewer::Pose>, want: &Isometry3<f64>, t: f64| {
+            let got = got.unwrap_or_else(|| panic!("the viewer has no pose of {what} at {t} s"));
+            let dt = (got.translation - want.translation.vector).amax();
+            let dr = (got.matrix - want.rotation.to_rotation_matrix().matrix()).amax();
+            assert!(
+                dt < 2e-5 && dr < 2e-5,
+                "{what} at {t} s: the viewer draws it {dt:e} m, {dr:e} off the run's pose"
+            );
+            worst = worst.max(dt).max(dr);
+        };
+    for k in (0..steps).step_by(every) {
+        let ts = k as f64 * 1e-3;
+        let q = DVector::from_fn(model.nv(), |i, _| 0.5 * (ts + i as f64).sin());
+        forward_kinematics(&model, &mut data, &q);
+        // At the snapshot and half-way to the next one (the viewer holds the last pose).
+        for t in [ts, ts + 0.5e-3 * every as f64] {
+            for f in &links {
+                let want = data.body_pose(f.body) * f.placement;
+                check(&f.name, viewer.frame(&f.name, t), &want, t);
+            }
+            let human = Isometry3::translation(0.6, 0.0, 0.3 + 0.1 * ts);
+            check(
+                "human",
+                viewer.entity("world/obstacles/human", t),
+                &human,
+                t,
+            );
+            let table = Isometry3::translation(0.5, 0.0, 0.0);
+            check(
+                "table",
+                viewer.entity("world/obstacles/table", t),
+                &table,
+                t,
+            );
+        }
+    }
+    println!("largest difference from the run's poses: {worst:e}");
 }
 
 #[test]

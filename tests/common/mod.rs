@@ -5,6 +5,7 @@ pub mod alloc;
 pub mod plant;
 pub mod press;
 pub mod rrd;
+pub mod viewer;
 
 use nalgebra::DVector;
 use nullspace::model::RobotModel;

@@ -27,7 +27,7 @@ use serde_json::{json, Value};
 const SIM_TIME: &str = "sim_time";
 
 /// Every message of a recording, decoded, in file order.
-fn messages(file: &Path) -> Vec<LogMsg> {
+pub fn messages(file: &Path) -> Vec<LogMsg> {
     let f = std::fs::File::open(file)
         .unwrap_or_else(|e| panic!("{}: cannot open the recording: {e}", file.display()));
     DecoderApp::decode_eager(BufReader::new(f))

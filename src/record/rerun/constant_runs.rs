@@ -64,21 +64,20 @@ impl ConstantRuns {
     }
 }
 
-/// The [`ConstantRuns`] of a `Transform3D` entity: of its translation and of its rotation
-/// apart (a joint's translation never changes while its rotation does; an obstacle at rest
-/// keeps both), and of its named frames (which never change). Each goes in chunks of its
-/// own, a constant one with the first and last row of each send. A partial update
-/// (`Transform3D::update_fields`) leaves the other components as they are.
+/// The [`ConstantRuns`] of a `Transform3D` entity, over its whole rows: the viewer resolves a
+/// transform from one row, the latest that holds any of its components, and takes what that
+/// row lacks as unset (Rerun's `re_tf`: a row with only a rotation has no translation, a row
+/// without a `child_frame` belongs to the entity's own frame). So every row sent carries the
+/// translation and the rotation; a row is left out only inside a run of rows equal in both
+/// (an obstacle at rest). A joint's rows are [`super::joint_pose::JointRows`].
 #[derive(Clone, Debug, Default)]
 pub(super) struct PoseRuns {
-    pub translation: ConstantRuns,
-    pub rotation: ConstantRuns,
-    pub frames: ConstantRuns,
+    pub rows: ConstantRuns,
 }
 
 impl PoseRuns {
-    /// Sends the translations and quaternions of `poses` (at times `t`) to `path`, each
-    /// without the rows inside its runs of equal values.
+    /// Sends the poses (translation, quaternion `xyzw`) at times `t` to `path`, without the
+    /// rows inside runs of equal poses.
     pub fn send(
         &mut self,
         stream: &::rerun::RecordingStream,
@@ -86,24 +85,21 @@ impl PoseRuns {
         t: &[f64],
         poses: &[([f32; 3], [f32; 4])],
     ) -> Result<(), super::RecordError> {
-        let time = |keep: &[usize]| {
-            ::rerun::log::TimeColumn::new_duration_secs(super::TIMELINE, keep.iter().map(|i| t[*i]))
-        };
-        let keep = self
-            .translation
-            .kept(poses, |p, v| v.extend_from_slice(&p.0));
-        let cols = ::rerun::Transform3D::update_fields()
+        let keep = self.rows.kept(poses, |p, v| {
+            v.extend_from_slice(&p.0);
+            v.extend_from_slice(&p.1);
+        });
+        let time = ::rerun::log::TimeColumn::new_duration_secs(
+            super::TIMELINE,
+            keep.iter().map(|i| t[*i]),
+        );
+        let transform = ::rerun::Transform3D::update_fields()
             .with_many_translation(keep.iter().map(|i| poses[*i].0))
-            .columns_of_unit_batches()?;
-        stream.send_columns(path, [time(&keep)], cols)?;
-        let keep = self.rotation.kept(poses, |p, v| v.extend_from_slice(&p.1));
-        let cols = ::rerun::Transform3D::update_fields()
             .with_many_quaternion(
                 keep.iter()
                     .map(|i| ::rerun::Quaternion::from_xyzw(poses[*i].1)),
-            )
-            .columns_of_unit_batches()?;
-        stream.send_columns(path, [time(&keep)], cols)?;
+            );
+        stream.send_columns(path, [time], transform.columns_of_unit_batches()?)?;
         Ok(())
     }
 }

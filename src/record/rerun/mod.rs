@@ -45,6 +45,7 @@
 mod clearance;
 mod constant_runs;
 mod hulls;
+mod joint_pose;
 mod layout;
 mod obstacles;
 mod recorder;
@@ -62,6 +63,7 @@ use thiserror::Error;
 use crate::model::RobotModel;
 
 pub use clearance::clearance_markdown;
+pub use joint_pose::{JointPose, Revolute};
 pub use layout::{blueprint, run_color, CompareView, RunView, COMPARISON};
 pub use obstacles::Obstacle;
 pub use recorder::Recorder;

@@ -5,12 +5,11 @@
 use std::path::Path;
 
 use ::rerun::external::re_importer::UrdfTree;
-use ::rerun::log::TimeColumn;
 use ::rerun::{EntityPath, RecordingStream, TimePoint};
-use nalgebra::Isometry3;
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use super::constant_runs::PoseRuns;
-use super::{entity, iso_parts, RecordError, TIMELINE};
+use super::joint_pose::{JointPose, JointRows, Revolute};
+use super::{entity, RecordError};
 use crate::model::{MissingMeshes, RobotModel};
 
 /// One animated transform: `parent` frame → `child` frame.
@@ -28,6 +27,8 @@ struct Link {
     parent_on: Option<(usize, Isometry3<f64>)>,
     /// Body and placement in it of the child link frame.
     child_on: (usize, Isometry3<f64>),
+    /// A revolute joint's axis and origin rotation (its rows then hold its angle).
+    revolute: Option<Revolute>,
 }
 
 /// How our model's bodies map onto the named transform frames of the imported URDF.
@@ -120,12 +121,12 @@ impl RobotFrames {
         Ok(())
     }
 
-    /// The transforms of one snapshot, appended to `out` (translation, quaternion xyzw), from
-    /// the body placements (`n + 1`, world frame).
+    /// The transforms of one snapshot, appended to `out`, from the body placements (`n + 1`,
+    /// world frame).
     pub fn joint_transforms(
         &self,
         bodies: &[Isometry3<f64>],
-        out: &mut Vec<([f32; 3], [f32; 4])>,
+        out: &mut Vec<JointPose>,
     ) -> Result<(), String> {
         let place = |(b, x): (usize, Isometry3<f64>)| bodies.get(b).map(|xb| xb * x);
         for l in &self.links {
@@ -140,39 +141,56 @@ impl RobotFrames {
                     bodies.len()
                 ));
             };
-            let (mut translation, rotation) = iso_parts(&(p.inverse() * c));
-            for x in &mut translation {
+            let mut pose = JointPose::of(&(p.inverse() * c), l.revolute.as_ref());
+            for x in &mut pose.translation {
                 *x = without_round_off(*x);
             }
-            out.push((translation, rotation));
+            out.push(pose);
         }
         Ok(())
     }
 
-    /// Sends the buffered snapshots' transforms, one column per joint; `transforms` holds
-    /// `len()` entries per time in `t`; `runs`, one per joint, leaves out the snapshots where
-    /// a component of the joint's transform does not change ([`PoseRuns`]).
+    /// One [`JointRows`] per animated transform, in the order of [`Self::joint_transforms`].
+    pub(super) fn joint_rows(&self) -> Vec<JointRows> {
+        self.links
+            .iter()
+            .map(|l| JointRows {
+                parent: l.parent.clone(),
+                child: l.child.clone(),
+                revolute: l.revolute,
+                runs: Default::default(),
+            })
+            .collect()
+    }
+
+    /// Sends the buffered snapshots' transforms, one `send_columns` per joint
+    /// (`P/world/robot/joints/<joint>`); `transforms` holds `len()` entries per time in `t`.
     pub(super) fn send_joint_columns(
         &self,
         stream: &RecordingStream,
         t: &[f64],
-        transforms: &[([f32; 3], [f32; 4])],
-        runs: &mut [PoseRuns],
+        transforms: &[JointPose],
+        rows: &mut [JointRows],
     ) -> Result<(), RecordError> {
         let n = self.links.len();
-        for ((k, l), runs) in self.links.iter().enumerate().zip(runs) {
+        for ((k, l), rows) in self.links.iter().enumerate().zip(rows) {
             let poses: Vec<_> = transforms.iter().skip(k).step_by(n).copied().collect();
-            let frames = runs.frames.kept(&poses, |_, _| {});
-            let cols = ::rerun::Transform3D::update_fields()
-                .with_many_parent_frame(std::iter::repeat_n(l.parent.as_str(), frames.len()))
-                .with_many_child_frame(std::iter::repeat_n(l.child.as_str(), frames.len()))
-                .columns_of_unit_batches()?;
-            let time = TimeColumn::new_duration_secs(TIMELINE, frames.iter().map(|i| t[*i]));
-            stream.send_columns(l.path.as_str(), [time], cols)?;
-            runs.send(stream, l.path.as_str(), t, &poses)?;
+            rows.send(stream, l.path.as_str(), t, &poses)?;
         }
         Ok(())
     }
+}
+
+/// The [`Revolute`] split of a revolute or continuous URDF joint.
+fn revolute_of(j: &urdf_rs::Joint) -> Option<Revolute> {
+    use urdf_rs::JointType::{Continuous, Revolute as Rev};
+    if !matches!(j.joint_type, Rev | Continuous) {
+        return None;
+    }
+    let [r, p, y] = *j.origin.rpy;
+    let [ax, ay, az] = *j.axis.xyz;
+    let axis = Vector3::new(ax, ay, az);
+    (axis.norm() > 0.0).then(|| Revolute::new(UnitQuaternion::from_euler_angles(r, p, y), axis))
 }
 
 /// `x`, or 0 where it is the round-off of `p⁻¹ · c` in a component the URDF's joint
@@ -292,6 +310,7 @@ fn animated_links(tree: &UrdfTree, model: &RobotModel, prefix: &str) -> Result<V
         child: tree.apply_frame_prefix(&root),
         parent_on: None,
         child_on: root_on,
+        revolute: None,
     }];
     for j in tree.joints() {
         if j.joint_type == urdf_rs::JointType::Fixed {
@@ -307,6 +326,7 @@ fn animated_links(tree: &UrdfTree, model: &RobotModel, prefix: &str) -> Result<V
             child: tree.apply_frame_prefix(&j.child.link),
             parent_on: Some(p),
             child_on: c,
+            revolute: revolute_of(j),
         });
     }
     Ok(links)

@@ -7,6 +7,7 @@ use rerun::log::TimeColumn;
 use rerun::RecordingStream;
 
 use super::constant_runs::{ConstantRuns, PoseRuns};
+use super::joint_pose::{JointPose, JointRows};
 use super::obstacles::log_obstacle_parts;
 use super::tool_path::{tool_points, trace_tool_paths, ToolPath};
 use super::{
@@ -57,8 +58,8 @@ fn event_level(kind: &EventKind) -> &'static str {
 #[derive(Default)]
 struct SnapshotBuffer {
     t: Vec<f64>,
-    /// Per snapshot, one transform per animated joint (translation, quaternion xyzw).
-    joints: Vec<([f32; 3], [f32; 4])>,
+    /// Per snapshot, one transform per animated joint.
+    joints: Vec<JointPose>,
     /// Per snapshot, one placement per obstacle.
     obstacles: Vec<([f32; 3], [f32; 4])>,
     /// Contact points and force-arrow vectors, flat; `contact_counts` per snapshot.
@@ -115,15 +116,15 @@ impl SnapshotBuffer {
 /// the actual and the desired tool point.
 #[derive(Debug, Default)]
 struct SnapshotRuns {
-    joints: Vec<PoseRuns>,
+    joints: Vec<JointRows>,
     obstacles: Vec<PoseRuns>,
     tool: [ConstantRuns; 2],
 }
 
 impl SnapshotRuns {
-    fn new(joints: usize, obstacles: usize) -> Self {
+    fn new(joints: Vec<JointRows>, obstacles: usize) -> Self {
         Self {
-            joints: vec![PoseRuns::default(); joints],
+            joints,
             obstacles: vec![PoseRuns::default(); obstacles],
             tool: Default::default(),
         }
@@ -155,7 +156,7 @@ pub struct RunRecorder {
     /// When buffered data was last sent.
     last_send: Instant,
     /// Scratch for one snapshot's joint transforms.
-    scratch: Vec<([f32; 3], [f32; 4])>,
+    scratch: Vec<JointPose>,
     /// Snapshot rows left out where nothing moves, per entity ([`ConstantRuns`]).
     snapshot_runs: SnapshotRuns,
     /// Colour of the actual tool point and path (the run's colour in a comparison).
@@ -212,6 +213,7 @@ impl RunRecorder {
         log_tool_styles(&stream, &prefix, tool_color)?;
         let n_j = frames.len();
         let buffer = SnapshotBuffer::for_sends(spec, n_j);
+        let snapshot_runs = SnapshotRuns::new(frames.joint_rows(), spec.obstacles.len());
         Ok(Self {
             stream: Some(stream),
             send_period,
@@ -228,7 +230,7 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
-            snapshot_runs: SnapshotRuns::new(n_j, spec.obstacles.len()),
+            snapshot_runs,
             tool_color,
             event_prefix: if prefix.is_empty() {
                 String::new()
