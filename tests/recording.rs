@@ -585,18 +585,46 @@ fn the_viewer_draws_each_link_and_obstacle_where_the_run_had_it() {
     let file = out_dir().join("viewer_poses.rrd");
     let _ = std::fs::remove_file(&file);
     let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
-    let (steps, every) = (1500, 10);
-    synthetic_run(&rec, "", &model, steps, every, SeriesLayout::default());
+    synthetic_run(&rec, "", &model, 1500, 10, SeriesLayout::default());
     rec.flush().expect("flush");
     drop(rec);
-    let viewer = common::viewer::ViewerPoses::open(&file);
+    check_viewer_poses(&file, "", &model, 1500, 10);
+}
+
+/// The same for two runs under their prefixes in one recording (`scene compare`).
+#[test]
+fn the_viewer_draws_each_run_of_a_comparison_where_it_was() {
+    let model = common::lwr();
+    let file = out_dir().join("viewer_compare.rrd");
+    let _ = std::fs::remove_file(&file);
+    let rec = Recorder::new(RecordTarget::File(file.clone()), "nullspace_test").expect("recorder");
+    synthetic_run(&rec, "ideal", &model, 600, 10, SeriesLayout::default());
+    synthetic_run(&rec, "engine", &model, 500, 20, SeriesLayout::default());
+    rec.flush().expect("flush");
+    drop(rec);
+    check_viewer_poses(&file, "ideal", &model, 600, 10);
+    check_viewer_poses(&file, "engine", &model, 500, 20);
+}
+
+/// Checks the viewer's poses of the links and obstacles of [`synthetic_run`] under `prefix`.
+fn check_viewer_poses(file: &Path, prefix: &str, model: &RobotModel, steps: usize, every: usize) {
+    let viewer = common::viewer::ViewerPoses::open(file);
+    let frames =
+        RobotFrames::new(model, &common::repo("robots/lwr4.urdf"), prefix).expect("frames");
     let links: Vec<&nullspace::model::Frame> = model
         .frames
         .iter()
         .filter(|f| f.name.starts_with("link_"))
         .collect();
     assert_eq!(links.len(), model.nv() + 1, "link_0 … link_7");
-    let mut data = Data::new(&model);
+    let p = |rel: &str| {
+        if prefix.is_empty() {
+            rel.to_string()
+        } else {
+            format!("{prefix}/{rel}")
+        }
+    };
+    let mut data = Data::new(model);
     let mut worst: f64 = 0.0;
     let mut check =
         |what: &str, got: Option<common::viewer::Pose>, want: &Isometry3<f64>, t: f64| {
@@ -612,30 +640,39 @@ fn the_viewer_draws_each_link_and_obstacle_where_the_run_had_it() {
     for k in (0..steps).step_by(every) {
         let ts = k as f64 * 1e-3;
         let q = DVector::from_fn(model.nv(), |i, _| 0.5 * (ts + i as f64).sin());
-        forward_kinematics(&model, &mut data, &q);
+        forward_kinematics(model, &mut data, &q);
         // At the snapshot and half-way to the next one (the viewer holds the last pose).
         for t in [ts, ts + 0.5e-3 * every as f64] {
+            // A comparison's second run stands beside the first: its `P/world` is offset.
+            let world = viewer
+                .entity(&p("world"), t)
+                .map_or(Isometry3::identity(), |w| w.isometry());
             for f in &links {
-                let want = data.body_pose(f.body) * f.placement;
-                check(&f.name, viewer.frame(&f.name, t), &want, t);
+                let want = world * data.body_pose(f.body) * f.placement;
+                check(
+                    &f.name,
+                    viewer.frame(&frames.frame_of(&f.name), t),
+                    &want,
+                    t,
+                );
             }
-            let human = Isometry3::translation(0.6, 0.0, 0.3 + 0.1 * ts);
+            let human = world * Isometry3::translation(0.6, 0.0, 0.3 + 0.1 * ts);
             check(
                 "human",
-                viewer.entity("world/obstacles/human", t),
+                viewer.entity(&p("world/obstacles/human"), t),
                 &human,
                 t,
             );
-            let table = Isometry3::translation(0.5, 0.0, 0.0);
+            let table = world * Isometry3::translation(0.5, 0.0, 0.0);
             check(
                 "table",
-                viewer.entity("world/obstacles/table", t),
+                viewer.entity(&p("world/obstacles/table"), t),
                 &table,
                 t,
             );
         }
     }
-    println!("largest difference from the run's poses: {worst:e}");
+    println!("{prefix}: largest difference from the run's poses: {worst:e}");
 }
 
 #[test]
