@@ -188,14 +188,17 @@ fn project(ld: &mut LimitsData) -> bool {
     ld.pts.xi.copy_from(&ld.pts.xi_h);
     ld.pts.xi -= &ld.sub.p;
     for j in 0..r {
-        ld.pts.yref[j] = (0..n).map(|i| ld.sub.z[(i, j)] * ld.pts.xi[i]).sum();
+        ld.pts.yref[j] = dot(column(&ld.sub.z, j), ld.pts.xi.as_slice());
     }
     point_on_set(ld, r);
+    let lda = ld.prob.at.nrows();
     for rr in 0..2 * n {
-        for j in 0..r {
-            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z[(i, j)]).sum();
+        let c = column(&ld.rows, rr);
+        let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r];
+        for (j, a) in at.iter_mut().enumerate() {
+            *a = dot(c, column(&ld.sub.z, j));
         }
-        let v: f64 = (0..n).map(|i| ld.rows[(i, rr)] * ld.pts.xi[i]).sum();
+        let v = dot(c, ld.pts.xi.as_slice());
         ld.prob.plo[rr] = ld.lo[rr] - v;
         ld.prob.phi[rr] = ld.hi[rr] - v;
         ld.prob.skip[rr] = false;
@@ -427,13 +430,16 @@ fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
 /// `s` itself (left out until `s` is free).
 fn scale_problem(ld: &mut LimitsData, r2: usize) {
     let n = ld.sub.p.len();
+    let lda = ld.prob.at.nrows();
     for rr in 0..2 * n {
-        for j in 0..r2 {
-            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
+        let c = column(&ld.rows, rr);
+        let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r2 + 1];
+        for (j, a) in at[..r2].iter_mut().enumerate() {
+            *a = dot(c, column(&ld.sub.z2, j));
         }
-        ld.prob.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
-        ld.prob.at[(r2, rr)] = ld.prob.along[rr];
-        ld.prob.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
+        ld.prob.along[rr] = dot(c, ld.sub.xi1.as_slice());
+        at[r2] = ld.prob.along[rr];
+        ld.prob.shift[rr] = dot(c, ld.sub.xi0.as_slice());
         ld.prob.skip[rr] = false;
     }
     for j in 0..r2 {
@@ -441,6 +447,18 @@ fn scale_problem(ld: &mut LimitsData, r2: usize) {
     }
     ld.prob.at[(r2, 2 * n)] = 1.0;
     ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+}
+
+/// The first `nrows` entries of column `j` of `m` (contiguous: column-major storage).
+fn column(m: &DMatrix<f64>, j: usize) -> &[f64] {
+    let rows = m.nrows();
+    &m.as_slice()[j * rows..(j + 1) * rows]
+}
+
+/// `Σ aᵢ bᵢ` in index order, as `Iterator::sum` (from −0): the sums the resolution has
+/// always formed, on slices.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's

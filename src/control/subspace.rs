@@ -43,6 +43,8 @@ pub(crate) struct Subspace {
     c: [DVector<f64>; 2],
     w: [DVector<f64>; 2],
     gram: DMatrix<f64>,
+    /// Scratch: a column of `Z Q` (n).
+    zq: DVector<f64>,
 }
 
 impl Subspace {
@@ -65,6 +67,7 @@ impl Subspace {
             c: [DVector::zeros(m), DVector::zeros(m)],
             w: [DVector::zeros(m), DVector::zeros(m)],
             gram: DMatrix::zeros(m, m),
+            zq: DVector::zeros(n),
         }
     }
 
@@ -86,17 +89,21 @@ impl Subspace {
         c1: &DVector<f64>,
         tol: f64,
     ) {
-        let r = self.r;
-        // (A Z)ᵀ (r×m) and the right-hand sides relative to p: c − A p.
+        let (r, n) = (self.r, self.n);
+        // (A Z)ᵀ (r×m) and the right-hand sides relative to p: c − A p. On column slices
+        // (each column of `at`, `Z`, `qr` contiguous): the same sums in the same order.
+        let (lda, ldq) = (at.nrows(), self.qr.nrows());
+        let (zs, qr) = (self.z.as_slice(), self.qr.as_mut_slice());
         for i in 0..m {
+            let a = &at.as_slice()[i * lda..i * lda + n];
             for j in 0..r {
                 let mut s = 0.0;
-                for k in 0..self.n {
-                    s += at[(k, i)] * self.z[(k, j)];
+                for (x, y) in a.iter().zip(&zs[j * n..j * n + n]) {
+                    s += x * y;
                 }
-                self.qr[(j, i)] = s;
+                qr[j + i * ldq] = s;
             }
-            let ap: f64 = (0..self.n).map(|k| at[(k, i)] * self.p[k]).sum();
+            let ap: f64 = a.iter().zip(self.p.iter()).map(|(x, y)| x * y).sum();
             self.c[0][i] = c0[i] - ap;
             self.c[1][i] = c1[i];
         }
@@ -111,11 +118,7 @@ impl Subspace {
         self.p.copy_from(&self.xi0);
         self.p.axpy(s, &self.xi1, 1.0);
         let r2 = self.r - self.rank;
-        for j in 0..r2 {
-            for i in 0..self.n {
-                self.z[(i, j)] = self.z2[(i, j)];
-            }
-        }
+        self.z.columns_mut(0, r2).copy_from(&self.z2.columns(0, r2));
         self.r = r2;
     }
 
@@ -124,9 +127,14 @@ impl Subspace {
         self.perm.clear();
         self.perm.extend(0..m);
         let steps = r.min(m);
+        let ld = self.qr.nrows();
         for k in 0..steps {
+            let qr = self.qr.as_slice();
             let (piv, best) = (k..m).fold((k, -1.0), |(pi, pb), j| {
-                let v = (k..r).map(|i| self.qr[(i, j)].powi(2)).sum::<f64>();
+                let v = qr[k + j * ld..r + j * ld]
+                    .iter()
+                    .map(|x| x.powi(2))
+                    .sum::<f64>();
                 if v > pb {
                     (j, v)
                 } else {
@@ -147,45 +155,55 @@ impl Subspace {
     /// reflection to the columns right of it; the vector (`v_k = 1`) is kept below the
     /// diagonal, its scalar in `tau`.
     fn householder(&mut self, k: usize, r: usize, m: usize) {
-        let alpha = self.qr[(k, k)];
-        let norm = (k..r).map(|i| self.qr[(i, k)].powi(2)).sum::<f64>().sqrt();
+        let ld = self.qr.nrows();
+        let (head, rest) = self.qr.as_mut_slice().split_at_mut((k + 1) * ld);
+        let col = &mut head[k * ld..k * ld + r];
+        let alpha = col[k];
+        let norm = col[k..r].iter().map(|x| x.powi(2)).sum::<f64>().sqrt();
         let beta = if alpha >= 0.0 { -norm } else { norm };
         let v0 = alpha - beta;
-        for i in k + 1..r {
-            self.qr[(i, k)] /= v0;
+        for x in &mut col[k + 1..r] {
+            *x /= v0;
         }
-        self.tau[k] = (beta - alpha) / beta;
-        self.qr[(k, k)] = beta;
+        let tau = (beta - alpha) / beta;
+        self.tau[k] = tau;
+        col[k] = beta;
+        let v = &col[k + 1..r];
         for j in k + 1..m {
-            let mut s = self.qr[(k, j)];
-            for i in k + 1..r {
-                s += self.qr[(i, k)] * self.qr[(i, j)];
+            let cj = &mut rest[(j - k - 1) * ld..(j - k - 1) * ld + r];
+            let mut s = cj[k];
+            for (vi, x) in v.iter().zip(&cj[k + 1..r]) {
+                s += vi * x;
             }
-            s *= self.tau[k];
-            self.qr[(k, j)] -= s;
-            for i in k + 1..r {
-                self.qr[(i, j)] -= s * self.qr[(i, k)];
+            s *= tau;
+            cj[k] -= s;
+            for (vi, x) in v.iter().zip(&mut cj[k + 1..r]) {
+                *x -= s * vi;
             }
         }
     }
 
     /// `Q = H₀ H₁ ⋯ H_{ρ−1}` (r×r) from the stored reflections.
     fn form_q(&mut self, r: usize) {
+        let (ld, ldr) = (self.q.nrows(), self.qr.nrows());
+        let (q, qr) = (self.q.as_mut_slice(), self.qr.as_slice());
         for j in 0..r {
             for i in 0..r {
-                self.q[(i, j)] = if i == j { 1.0 } else { 0.0 };
+                q[i + j * ld] = if i == j { 1.0 } else { 0.0 };
             }
         }
         for k in (0..self.rank).rev() {
+            let (v, tau) = (&qr[k + 1 + k * ldr..r + k * ldr], self.tau[k]);
             for j in 0..r {
-                let mut s = self.q[(k, j)];
-                for i in k + 1..r {
-                    s += self.qr[(i, k)] * self.q[(i, j)];
+                let qj = &mut q[j * ld..j * ld + r];
+                let mut s = qj[k];
+                for (vi, x) in v.iter().zip(&qj[k + 1..r]) {
+                    s += vi * x;
                 }
-                s *= self.tau[k];
-                self.q[(k, j)] -= s;
-                for i in k + 1..r {
-                    self.q[(i, j)] -= s * self.qr[(i, k)];
+                s *= tau;
+                qj[k] -= s;
+                for (vi, x) in v.iter().zip(&mut qj[k + 1..r]) {
+                    *x -= s * vi;
                 }
             }
         }
@@ -196,17 +214,16 @@ impl Subspace {
     fn solve_range(&mut self, m: usize) {
         let rho = self.rank;
         // R₁ (ρ×m, upper trapezoidal in the permuted columns): R₁[i][j] = qr[(i, j)], j ≥ i.
-        let r1 = |qr: &DMatrix<f64>, i: usize, j: usize| if j >= i { qr[(i, j)] } else { 0.0 };
+        let (qr, ld) = (self.qr.as_slice(), self.qr.nrows());
+        let r1 = |i: usize, j: usize| if j >= i { qr[i + j * ld] } else { 0.0 };
         for a in 0..rho {
             for b in 0..=a {
-                self.gram[(a, b)] = (0..m)
-                    .map(|j| r1(&self.qr, a, j) * r1(&self.qr, b, j))
-                    .sum();
+                self.gram[(a, b)] = (0..m).map(|j| r1(a, j) * r1(b, j)).sum();
             }
         }
         for (c, w) in self.c.iter().zip(self.w.iter_mut()) {
             for a in 0..rho {
-                w[a] = (0..m).map(|j| r1(&self.qr, a, j) * c[self.perm[j]]).sum();
+                w[a] = (0..m).map(|j| r1(a, j) * c[self.perm[j]]).sum();
             }
         }
         cholesky_block(&mut self.gram, rho);
@@ -220,16 +237,28 @@ impl Subspace {
         let (n, rho) = (self.n, self.rank);
         self.xi0.copy_from(&self.p);
         self.xi1.fill(0.0);
+        let (ldz, ldq, ld2) = (self.z.nrows(), self.q.nrows(), self.z2.nrows());
+        let (z, zq) = (self.z.as_slice(), &mut self.zq.as_mut_slice()[..n]);
+        let (xi0, xi1) = (self.xi0.as_mut_slice(), self.xi1.as_mut_slice());
         for j in 0..r {
-            // Column j of Z Q: in the range of (A Z)ᵀ for j < ρ, the rest Z₂ beyond.
-            for i in 0..n {
-                let zq: f64 = (0..r).map(|k| self.z[(i, k)] * self.q[(k, j)]).sum();
-                if j < rho {
-                    self.xi0[i] += zq * self.w[0][j];
-                    self.xi1[i] += zq * self.w[1][j];
-                } else {
-                    self.z2[(i, j - rho)] = zq;
+            // Column j of Z Q, each entry the sum over k in order from −0 (as `Iterator::sum`),
+            // accumulated a column of Z at a time: in the range of (A Z)ᵀ for j < ρ, the rest
+            // Z₂ beyond.
+            zq.fill(-0.0);
+            for (k, &qkj) in self.q.as_slice()[j * ldq..j * ldq + r].iter().enumerate() {
+                for (acc, &zik) in zq.iter_mut().zip(&z[k * ldz..k * ldz + n]) {
+                    *acc += zik * qkj;
                 }
+            }
+            if j < rho {
+                let (w0, w1) = (self.w[0][j], self.w[1][j]);
+                for ((x0, x1), &v) in xi0.iter_mut().zip(xi1.iter_mut()).zip(zq.iter()) {
+                    *x0 += v * w0;
+                    *x1 += v * w1;
+                }
+            } else {
+                let c = j - rho;
+                self.z2.as_mut_slice()[c * ld2..c * ld2 + n].copy_from_slice(zq);
             }
         }
     }
