@@ -73,7 +73,7 @@ impl NearestFeasible {
             w: DVector::zeros(n),
             z: DVector::zeros(n),
             np: DVector::zeros(n),
-            inv_norm: Vec::with_capacity(2 * n),
+            inv_norm: Vec::with_capacity(3 * n + 1),
             scale: DVector::zeros(0),
             scaled: false,
         }
@@ -96,16 +96,22 @@ impl NearestFeasible {
         self.y.fill(0.0);
         self.active.clear();
         self.u.clear();
-        self.inv_norm.clear();
-        // Skipped rows are never read: their entry stays 0.
-        let norms = at.column_iter().zip(skip).map(|(a, &skipped)| {
-            if skipped {
+        // Skipped rows are never read: their entry stays 0. (Written in place: `extend`
+        // from the column iterator cost more than the norms.)
+        self.inv_norm.resize(at.ncols(), 0.0);
+        let rows = at.nrows();
+        for ((x, a), &skipped) in self
+            .inv_norm
+            .iter_mut()
+            .zip(at.as_slice().chunks_exact(rows))
+            .zip(skip)
+        {
+            *x = if skipped {
                 0.0
             } else {
-                1.0 / a.rows(0, d).norm().max(1e-300)
-            }
-        });
-        self.inv_norm.extend(norms);
+                1.0 / norm_as_nalgebra(&a[..d]).max(1e-300)
+            };
+        }
         let limit = 20 * at.ncols() + 20;
         for _ in 0..limit {
             let scale = self.scaled.then_some(&self.scale);
@@ -263,6 +269,29 @@ impl NearestFeasible {
     }
 }
 
+/// `‖a‖` summed as nalgebra's `norm` sums a dynamic column (`dotc`: eight partial sums
+/// over each block of eight entries, combined pairwise, then the rest in order), so that the
+/// value is the one `a.rows(0, d).norm()` gave, bit for bit, without the view.
+fn norm_as_nalgebra(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let mut blocks = a.chunks_exact(8);
+    for b in blocks.by_ref() {
+        for (s, x) in acc.iter_mut().zip(b) {
+            *s += x * x;
+        }
+    }
+    let mut res = 0.0;
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for x in blocks.remainder() {
+        res += x * x;
+    }
+    let outer: f64 = 0.0;
+    (outer + res).sqrt()
+}
+
 /// The most violated bound of `y` beyond [`FEASIBILITY_TOL`], measured in distance
 /// (`inv_norm[r] = 1/‖a_r‖`): row and side.
 fn most_violated(
@@ -310,6 +339,30 @@ mod tests {
         s.solve(3, &a.transpose(), &lo, &hi, &[false; 3]).unwrap();
         assert!((s.y.clone() - DVector::from_vec(vec![1.0, -1.0, 0.0])).amax() < 1e-12);
         assert_eq!(s.active.len(), 2);
+    }
+
+    /// The norm of the rows is nalgebra's, bit for bit, at every length (the blocks of
+    /// eight and the rest), for values of every size.
+    #[test]
+    fn the_row_norm_is_nalgebras_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        for len in 0..40 {
+            for _ in 0..50 {
+                let v = DVector::from_fn(len, |_, _| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    u * 10f64.powi((seed % 9) as i32 - 4)
+                });
+                let m = DMatrix::from_column_slice(len, 1, v.as_slice());
+                assert_eq!(
+                    norm_as_nalgebra(v.as_slice()).to_bits(),
+                    m.column(0).rows(0, len).norm().to_bits(),
+                    "length {len}: {v}"
+                );
+            }
+        }
     }
 
     /// Two parallel bounds that exclude each other are reported infeasible.
