@@ -192,13 +192,14 @@ fn project(ld: &mut LimitsData) -> bool {
     }
     point_on_set(ld, r);
     let lda = ld.prob.at.nrows();
+    let unit = !ld.weighted && all_finite(&ld.sub.z, r) && all_finite_vec(&ld.pts.xi);
     for rr in 0..2 * n {
-        let c = column(&ld.rows, rr);
+        let (c, unit) = (column(&ld.rows, rr), unit && rr < n);
         let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r];
         for (j, a) in at.iter_mut().enumerate() {
-            *a = dot(c, column(&ld.sub.z, j));
+            *a = row_dot(c, column(&ld.sub.z, j), unit, rr);
         }
-        let v = dot(c, ld.pts.xi.as_slice());
+        let v = row_dot(c, ld.pts.xi.as_slice(), unit, rr);
         ld.prob.plo[rr] = ld.lo[rr] - v;
         ld.prob.phi[rr] = ld.hi[rr] - v;
         ld.prob.skip[rr] = false;
@@ -431,15 +432,19 @@ fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
 fn scale_problem(ld: &mut LimitsData, r2: usize) {
     let n = ld.sub.p.len();
     let lda = ld.prob.at.nrows();
+    let unit = !ld.weighted
+        && all_finite(&ld.sub.z2, r2)
+        && all_finite_vec(&ld.sub.xi0)
+        && all_finite_vec(&ld.sub.xi1);
     for rr in 0..2 * n {
-        let c = column(&ld.rows, rr);
+        let (c, unit) = (column(&ld.rows, rr), unit && rr < n);
         let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r2 + 1];
         for (j, a) in at[..r2].iter_mut().enumerate() {
-            *a = dot(c, column(&ld.sub.z2, j));
+            *a = row_dot(c, column(&ld.sub.z2, j), unit, rr);
         }
-        ld.prob.along[rr] = dot(c, ld.sub.xi1.as_slice());
+        ld.prob.along[rr] = row_dot(c, ld.sub.xi1.as_slice(), unit, rr);
         at[r2] = ld.prob.along[rr];
-        ld.prob.shift[rr] = dot(c, ld.sub.xi0.as_slice());
+        ld.prob.shift[rr] = row_dot(c, ld.sub.xi0.as_slice(), unit, rr);
         ld.prob.skip[rr] = false;
     }
     for j in 0..r2 {
@@ -459,6 +464,31 @@ fn column(m: &DMatrix<f64>, j: usize) -> &[f64] {
 /// always formed, on slices.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// [`dot`]`(c, z)` bit for bit; with `unit` (`c` is `e_i`, the `†` metric's box row `i`,
+/// and every entry of `z` finite) `z_i` when it is not 0: each other term `0 · z_k` is a
+/// zero, so the sum before `i` is ±0, which adding the nonzero `z_i` leaves `z_i` exactly,
+/// and the zeros after it leave it unchanged. (A zero `z_i` takes [`dot`]: the sign of the
+/// sum then depends on the others.)
+#[inline]
+fn row_dot(c: &[f64], z: &[f64], unit: bool, i: usize) -> f64 {
+    if unit && z[i] != 0.0 {
+        return z[i];
+    }
+    dot(c, z)
+}
+
+/// Whether the first `cols` columns of `m` are finite.
+fn all_finite(m: &DMatrix<f64>, cols: usize) -> bool {
+    m.as_slice()[..cols * m.nrows()]
+        .iter()
+        .all(|x| x.is_finite())
+}
+
+/// Whether every entry of `v` is finite.
+fn all_finite_vec(v: &DVector<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 /// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's
