@@ -158,8 +158,8 @@ impl NearestFeasible {
             if !t.is_finite() {
                 return Err(Infeasible::Empty);
             }
-            for j in 0..q {
-                self.u[j] -= t * self.r[j];
+            for (u, r) in self.u[..q].iter_mut().zip(self.r.iter()) {
+                *u -= t * r;
             }
             up += t;
             if t2.is_finite() {
@@ -181,9 +181,9 @@ impl NearestFeasible {
     fn partial_step(&self, q: usize) -> (f64, Option<usize>) {
         let mut t1 = f64::INFINITY;
         let mut drop = None;
-        for j in 0..q {
-            if self.r[j] > 1e-14 {
-                let t = self.u[j] / self.r[j];
+        for (j, (&u, &r)) in self.u[..q].iter().zip(self.r.iter()).enumerate() {
+            if r > 1e-14 {
+                let t = u / r;
                 if t < t1 {
                     t1 = t;
                     drop = Some(j);
@@ -307,17 +307,21 @@ fn most_violated(
     let mut worst_v = 0.0;
     // Plain slices (each column of `at` is contiguous): the same sums in the same order as
     // nalgebra's column iterators, at a third of the instructions.
+    // The bounds, scales and norms as slices too (no two-level index per row and side).
     let (rows, entries, y) = (at.nrows(), at.as_slice(), &y.as_slice()[..d]);
-    for r in 0..at.ncols() {
+    let k = at.ncols();
+    let (lo, hi, inv_norm) = (&lo.as_slice()[..k], &hi.as_slice()[..k], &inv_norm[..k]);
+    let scale = scale.map(|s| &s.as_slice()[..k]);
+    for (r, a) in entries.chunks_exact(rows).enumerate() {
         if skip[r] {
             continue;
         }
-        let a = &entries[r * rows..r * rows + d];
-        let v: f64 = a.iter().zip(y).map(|(a, y)| a * y).sum();
-        for (viol, upper, b) in [(lo[r] - v, false, lo[r]), (v - hi[r], true, hi[r])] {
+        let v: f64 = a[..d].iter().zip(y).map(|(a, y)| a * y).sum();
+        let (l, h, w) = (lo[r], hi[r], inv_norm[r]);
+        for (viol, upper, b) in [(l - v, false, l), (v - h, true, h)] {
             let size = scale.map_or(b.abs(), |s| s[r]);
-            if viol > FEASIBILITY_TOL * (1.0 + size) && viol * inv_norm[r] > worst_v {
-                worst_v = viol * inv_norm[r];
+            if viol > FEASIBILITY_TOL * (1.0 + size) && viol * w > worst_v {
+                worst_v = viol * w;
                 worst = Some((r, upper));
             }
         }
