@@ -603,6 +603,34 @@ mod tests {
         ld
     }
 
+    /// A `†` box row's shortcut gives the full sum's bits: for `e_i` against columns with
+    /// zeros of both signs, negative entries and an entry `i` of either sign or zero (the
+    /// full sum's sign of zero then depends on the other terms, and the shortcut defers).
+    #[test]
+    fn a_unit_rows_product_is_the_full_sums_bits() {
+        let values = [0.0, -0.0, 1.5, -2.25, 1e-300, -7.0e10];
+        let n = 4;
+        for code in 0..values.len().pow(n as u32) {
+            let mut c = code;
+            let z: Vec<f64> = (0..n)
+                .map(|_| {
+                    let v = values[c % values.len()];
+                    c /= values.len();
+                    v
+                })
+                .collect();
+            for i in 0..n {
+                let mut e = vec![0.0; n];
+                e[i] = 1.0;
+                assert_eq!(
+                    row_dot(&e, &z, true, i).to_bits(),
+                    dot(&e, &z).to_bits(),
+                    "e_{i} · {z:?}"
+                );
+            }
+        }
+    }
+
     /// Issue 30's hand-worked case: `x = q₁ + q₂`, `J = [1 1]`, `J̇ = 0`, `ẍ_c = 1`,
     /// `q̈₁ ∈ [0.5, 10]`, `q̈₂ ∈ [−10, 0.2]`. The hierarchy's `J†ẍ = (0.5, 0.5)` breaks
     /// `q̈₂ ≤ 0.2`; `(0.8, 0.2)` meets every row with `ẍ = 1`, so the task is not scaled, and
