@@ -45,6 +45,9 @@ pub(crate) struct Subspace {
     gram: DMatrix<f64>,
     /// Scratch: a column of `Z Q` (n).
     zq: DVector<f64>,
+    /// Whether `Z` is the identity (from [`Subspace::reset`] to the first [`Subspace::fix`]):
+    /// its products are then the other factor's entries ([`Subspace::split`]).
+    identity: bool,
 }
 
 impl Subspace {
@@ -68,6 +71,7 @@ impl Subspace {
             w: [DVector::zeros(m), DVector::zeros(m)],
             gram: DMatrix::zeros(m, m),
             zq: DVector::zeros(n),
+            identity: true,
         }
     }
 
@@ -76,6 +80,7 @@ impl Subspace {
         self.p.fill(0.0);
         self.z.fill_with_identity();
         self.r = self.n;
+        self.identity = true;
     }
 
     /// Splits the set by the level `A ξ = c₀ + s c₁` (`at = Aᵀ`, n×m_max: the level's rows as
@@ -96,12 +101,20 @@ impl Subspace {
         let (zs, qr) = (self.z.as_slice(), self.qr.as_mut_slice());
         for i in 0..m {
             let a = &at.as_slice()[i * lda..i * lda + n];
+            // With Z = I and `a` finite, the terms besides `a_j · 1` are zeros: the sum (from
+            // +0) is `a_j` exactly when that is not 0 (else the sign of the zero depends on
+            // the others: summed).
+            let unit = self.identity && a.iter().all(|x| x.is_finite());
             for j in 0..r {
-                let mut s = 0.0;
-                for (x, y) in a.iter().zip(&zs[j * n..j * n + n]) {
-                    s += x * y;
-                }
-                qr[j + i * ldq] = s;
+                qr[j + i * ldq] = if unit && a[j] != 0.0 {
+                    a[j]
+                } else {
+                    let mut s = 0.0;
+                    for (x, y) in a.iter().zip(&zs[j * n..j * n + n]) {
+                        s += x * y;
+                    }
+                    s
+                };
             }
             let ap: f64 = a.iter().zip(self.p.iter()).map(|(x, y)| x * y).sum();
             self.c[0][i] = c0[i] - ap;
@@ -120,6 +133,7 @@ impl Subspace {
         let r2 = self.r - self.rank;
         self.z.columns_mut(0, r2).copy_from(&self.z2.columns(0, r2));
         self.r = r2;
+        self.identity = false;
     }
 
     /// Householder QR with column pivoting of `qr` (r×m) in place; returns the rank.
@@ -244,10 +258,17 @@ impl Subspace {
             // Column j of Z Q, each entry the sum over k in order from −0 (as `Iterator::sum`),
             // accumulated a column of Z at a time: in the range of (A Z)ᵀ for j < ρ, the rest
             // Z₂ beyond.
-            zq.fill(-0.0);
-            for (k, &qkj) in self.q.as_slice()[j * ldq..j * ldq + r].iter().enumerate() {
-                for (acc, &zik) in zq.iter_mut().zip(&z[k * ldz..k * ldz + n]) {
-                    *acc += zik * qkj;
+            let qj = &self.q.as_slice()[j * ldq..j * ldq + r];
+            if self.identity && qj.iter().all(|x| x.is_finite()) && qj.iter().all(|x| *x != 0.0) {
+                // Z = I (r = n): each sum's other terms are zeros, the nonzero `q_ij` is the
+                // sum exactly (as in `split`'s `A Z`).
+                zq.copy_from_slice(qj);
+            } else {
+                zq.fill(-0.0);
+                for (k, &qkj) in qj.iter().enumerate() {
+                    for (acc, &zik) in zq.iter_mut().zip(&z[k * ldz..k * ldz + n]) {
+                        *acc += zik * qkj;
+                    }
                 }
             }
             if j < rho {
