@@ -289,6 +289,33 @@ impl Subspace {
 mod tests {
     use super::*;
 
+    /// The first level's shortcut (`Z = I`: `A Z` and `Z Q` read off) gives the bits of the
+    /// full products, exact zeros and negative entries in the rows included.
+    #[test]
+    fn the_identity_shortcut_keeps_the_bits() {
+        let a = DMatrix::from_row_slice(
+            3,
+            5,
+            &[
+                1.0, -2.0, 0.0, -0.5, 3.0, 0.0, 0.25, -1.0, 2.0, 0.0, -0.0, 1.5, 0.5, -3.0, 1.0,
+            ],
+        );
+        let c0 = DVector::from_vec(vec![0.3, -1.0, 2.0]);
+        let c1 = DVector::from_vec(vec![1.0, 0.5, -0.25]);
+        let mut fast = Subspace::new(5, 3);
+        fast.split(&a.transpose(), 3, &c0, &c1, 1e-12);
+        let mut full = Subspace::new(5, 3);
+        full.identity = false;
+        full.split(&a.transpose(), 3, &c0, &c1, 1e-12);
+        let bits = |m: &DMatrix<f64>| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let vbits = |v: &DVector<f64>| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(fast.rank, full.rank);
+        assert_eq!(bits(&fast.qr), bits(&full.qr));
+        assert_eq!(bits(&fast.z2), bits(&full.z2));
+        assert_eq!(vbits(&fast.xi0), vbits(&full.xi0));
+        assert_eq!(vbits(&fast.xi1), vbits(&full.xi1));
+    }
+
     /// Splitting `R⁴` by two independent rows: `A ξ = c₀ + s c₁` on the whole family, `Z₂`
     /// orthonormal and in the null space of `A`; then a level dependent on the first one
     /// (rank 0 left in its rows) leaves the set as it was.
