@@ -22,8 +22,9 @@
 //! own cost is printed and not subtracted) after 2000 untimed steps; the references, the
 //! push and the engine are not timed. Printed per case: the steps, how many had a bound
 //! active (`LimitReport::active > 0` or a task scaled) and how many found the bounds
-//! infeasible, then p50, p90, p99, p99.9 and the max of the step's time (µs), and the step
-//! and state of the max.
+//! infeasible, a hash of every `τ` (a change of the solve that keeps its results keeps it),
+//! then p50, p90, p99, p99.9, the max and the mean of the step's time (µs) over all steps
+//! and over those with a bound active, and the step and state of the max.
 //!
 //! ```text
 //! cargo bench --bench controller_worst                       # both cases, 10⁵ steps each
@@ -164,7 +165,10 @@ impl Plant {
 
 /// What the timed steps gave.
 struct Figures {
+    /// Each timed step's time (ns).
     times: Vec<f64>,
+    /// The times of the steps with a bound active.
+    bound: Vec<f64>,
     active: usize,
     infeasible: usize,
     /// FNV-1a of the bits of every timed step's `τ`: a change of the solve that keeps its
@@ -186,6 +190,7 @@ fn run(model: &RobotModel, case: u8, steps: usize) -> Res<Figures> {
     let mut plant = Plant::new(model, &q0)?;
     let mut f = Figures {
         times: Vec::with_capacity(steps),
+        bound: Vec::with_capacity(steps),
         active: 0,
         infeasible: 0,
         hash: 0xcbf2_9ce4_8422_2325,
@@ -201,7 +206,11 @@ fn run(model: &RobotModel, case: u8, steps: usize) -> Res<Figures> {
         tau.copy_from(&out.tau);
         if k >= WARM_UP {
             let r = c.limit_report().ok_or("no limit report")?;
-            f.active += usize::from(r.active > 0 || r.scales.iter().any(|s| *s < 1.0));
+            let active = r.active > 0 || r.scales.iter().any(|s| *s < 1.0);
+            f.active += usize::from(active);
+            if active {
+                f.bound.push(ns);
+            }
             f.infeasible += usize::from(!r.feasible);
             for x in tau.iter() {
                 f.hash = (f.hash ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3);
@@ -228,10 +237,27 @@ fn clock_cost() -> f64 {
     v[v.len() / 2]
 }
 
+/// p50, p90, p99, p99.9 and the max of `times` (ns), in µs, sorting them.
+fn percentiles(times: &mut [f64]) -> String {
+    if times.is_empty() {
+        return "none".into();
+    }
+    times.sort_by(f64::total_cmp);
+    let n = times.len();
+    let at = |p: f64| times[((n - 1) as f64 * p).round() as usize] * 1e-3;
+    format!(
+        "p50 {:.2}  p90 {:.2}  p99 {:.2}  p99.9 {:.2}  max {:.2}  (mean {:.2})",
+        at(0.5),
+        at(0.9),
+        at(0.99),
+        at(0.999),
+        at(1.0),
+        times.iter().sum::<f64>() / n as f64 * 1e-3
+    )
+}
+
 fn report(case: u8, mut f: Figures) {
     let n = f.times.len();
-    f.times.sort_by(f64::total_cmp);
-    let at = |p: f64| f.times[((n - 1) as f64 * p).round() as usize] * 1e-3;
     println!(
         "case {case}: {n} consecutive steps, a bound active in {} ({:.1} %), infeasible in {}, τ hash {:016x}",
         f.active,
@@ -240,17 +266,17 @@ fn report(case: u8, mut f: Figures) {
         f.hash
     );
     println!(
-        "case {case}: step µs  p50 {:.2}  p90 {:.2}  p99 {:.2}  p99.9 {:.2}  max {:.2}  (mean {:.2})",
-        at(0.5),
-        at(0.9),
-        at(0.99),
-        at(0.999),
-        f.slowest.0 * 1e-3,
-        f.times.iter().sum::<f64>() / n as f64 * 1e-3
+        "case {case}: step µs, all steps     {}",
+        percentiles(&mut f.times)
     );
-    let (_, k, q, qd) = &f.slowest;
     println!(
-        "case {case}: the max at step {k} (t = {:.3} s), q = {:?}, q̇ = {:?}",
+        "case {case}: step µs, a bound active {}",
+        percentiles(&mut f.bound)
+    );
+    let (ns, k, q, qd) = &f.slowest;
+    println!(
+        "case {case}: the max ({:.2} µs) at step {k} (t = {:.3} s), q = {:?}, q̇ = {:?}",
+        ns * 1e-3,
         *k as f64 * cases::PERIOD.dt,
         q.as_slice(),
         qd.as_slice()
