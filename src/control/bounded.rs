@@ -188,14 +188,18 @@ fn project(ld: &mut LimitsData) -> bool {
     ld.pts.xi.copy_from(&ld.pts.xi_h);
     ld.pts.xi -= &ld.sub.p;
     for j in 0..r {
-        ld.pts.yref[j] = (0..n).map(|i| ld.sub.z[(i, j)] * ld.pts.xi[i]).sum();
+        ld.pts.yref[j] = dot(column(&ld.sub.z, j), ld.pts.xi.as_slice());
     }
     point_on_set(ld, r);
+    let lda = ld.prob.at.nrows();
+    let unit = !ld.weighted && all_finite(&ld.sub.z, r) && all_finite_vec(&ld.pts.xi);
     for rr in 0..2 * n {
-        for j in 0..r {
-            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z[(i, j)]).sum();
+        let (c, unit) = (column(&ld.rows, rr), unit && rr < n);
+        let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r];
+        for (j, a) in at.iter_mut().enumerate() {
+            *a = row_dot(c, column(&ld.sub.z, j), unit, rr);
         }
-        let v: f64 = (0..n).map(|i| ld.rows[(i, rr)] * ld.pts.xi[i]).sum();
+        let v = row_dot(c, ld.pts.xi.as_slice(), unit, rr);
         ld.prob.plo[rr] = ld.lo[rr] - v;
         ld.prob.phi[rr] = ld.hi[rr] - v;
         ld.prob.skip[rr] = false;
@@ -427,13 +431,20 @@ fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
 /// `s` itself (left out until `s` is free).
 fn scale_problem(ld: &mut LimitsData, r2: usize) {
     let n = ld.sub.p.len();
+    let lda = ld.prob.at.nrows();
+    let unit = !ld.weighted
+        && all_finite(&ld.sub.z2, r2)
+        && all_finite_vec(&ld.sub.xi0)
+        && all_finite_vec(&ld.sub.xi1);
     for rr in 0..2 * n {
-        for j in 0..r2 {
-            ld.prob.at[(j, rr)] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.z2[(i, j)]).sum();
+        let (c, unit) = (column(&ld.rows, rr), unit && rr < n);
+        let at = &mut ld.prob.at.as_mut_slice()[rr * lda..rr * lda + r2 + 1];
+        for (j, a) in at[..r2].iter_mut().enumerate() {
+            *a = row_dot(c, column(&ld.sub.z2, j), unit, rr);
         }
-        ld.prob.along[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi1[i]).sum();
-        ld.prob.at[(r2, rr)] = ld.prob.along[rr];
-        ld.prob.shift[rr] = (0..n).map(|i| ld.rows[(i, rr)] * ld.sub.xi0[i]).sum();
+        ld.prob.along[rr] = row_dot(c, ld.sub.xi1.as_slice(), unit, rr);
+        at[r2] = ld.prob.along[rr];
+        ld.prob.shift[rr] = row_dot(c, ld.sub.xi0.as_slice(), unit, rr);
         ld.prob.skip[rr] = false;
     }
     for j in 0..r2 {
@@ -441,6 +452,43 @@ fn scale_problem(ld: &mut LimitsData, r2: usize) {
     }
     ld.prob.at[(r2, 2 * n)] = 1.0;
     ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+}
+
+/// The first `nrows` entries of column `j` of `m` (contiguous: column-major storage).
+fn column(m: &DMatrix<f64>, j: usize) -> &[f64] {
+    let rows = m.nrows();
+    &m.as_slice()[j * rows..(j + 1) * rows]
+}
+
+/// `Σ aᵢ bᵢ` in index order, as `Iterator::sum` (from −0): the sums the resolution has
+/// always formed, on slices.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// [`dot`]`(c, z)` bit for bit; with `unit` (`c` is `e_i`, the `†` metric's box row `i`,
+/// and every entry of `z` finite) `z_i` when it is not 0: each other term `0 · z_k` is a
+/// zero, so the sum before `i` is ±0, which adding the nonzero `z_i` leaves `z_i` exactly,
+/// and the zeros after it leave it unchanged. (A zero `z_i` takes [`dot`]: the sign of the
+/// sum then depends on the others.)
+#[inline]
+fn row_dot(c: &[f64], z: &[f64], unit: bool, i: usize) -> f64 {
+    if unit && z[i] != 0.0 {
+        return z[i];
+    }
+    dot(c, z)
+}
+
+/// Whether the first `cols` columns of `m` are finite.
+fn all_finite(m: &DMatrix<f64>, cols: usize) -> bool {
+    m.as_slice()[..cols * m.nrows()]
+        .iter()
+        .all(|x| x.is_finite())
+}
+
+/// Whether every entry of `v` is finite.
+fn all_finite_vec(v: &DVector<f64>) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 /// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's
@@ -553,6 +601,34 @@ mod tests {
         ld.pts.xi_h.copy_from_slice(&qdd_h);
         ld.sub.reset();
         ld
+    }
+
+    /// A `†` box row's shortcut gives the full sum's bits: for `e_i` against columns with
+    /// zeros of both signs, negative entries and an entry `i` of either sign or zero (the
+    /// full sum's sign of zero then depends on the other terms, and the shortcut defers).
+    #[test]
+    fn a_unit_rows_product_is_the_full_sums_bits() {
+        let values = [0.0, -0.0, 1.5, -2.25, 1e-300, -7.0e10];
+        let n = 4;
+        for code in 0..values.len().pow(n as u32) {
+            let mut c = code;
+            let z: Vec<f64> = (0..n)
+                .map(|_| {
+                    let v = values[c % values.len()];
+                    c /= values.len();
+                    v
+                })
+                .collect();
+            for i in 0..n {
+                let mut e = vec![0.0; n];
+                e[i] = 1.0;
+                assert_eq!(
+                    row_dot(&e, &z, true, i).to_bits(),
+                    dot(&e, &z).to_bits(),
+                    "e_{i} · {z:?}"
+                );
+            }
+        }
     }
 
     /// Issue 30's hand-worked case: `x = q₁ + q₂`, `J = [1 1]`, `J̇ = 0`, `ẍ_c = 1`,

@@ -73,7 +73,7 @@ impl NearestFeasible {
             w: DVector::zeros(n),
             z: DVector::zeros(n),
             np: DVector::zeros(n),
-            inv_norm: Vec::with_capacity(2 * n),
+            inv_norm: Vec::with_capacity(3 * n + 1),
             scale: DVector::zeros(0),
             scaled: false,
         }
@@ -96,16 +96,22 @@ impl NearestFeasible {
         self.y.fill(0.0);
         self.active.clear();
         self.u.clear();
-        self.inv_norm.clear();
-        // Skipped rows are never read: their entry stays 0.
-        let norms = at.column_iter().zip(skip).map(|(a, &skipped)| {
-            if skipped {
+        // Skipped rows are never read: their entry stays 0. (Written in place: `extend`
+        // from the column iterator cost more than the norms.)
+        self.inv_norm.resize(at.ncols(), 0.0);
+        let rows = at.nrows();
+        for ((x, a), &skipped) in self
+            .inv_norm
+            .iter_mut()
+            .zip(at.as_slice().chunks_exact(rows))
+            .zip(skip)
+        {
+            *x = if skipped {
                 0.0
             } else {
-                1.0 / a.rows(0, d).norm().max(1e-300)
-            }
-        });
-        self.inv_norm.extend(norms);
+                1.0 / norm_as_nalgebra(&a[..d]).max(1e-300)
+            };
+        }
         let limit = 20 * at.ncols() + 20;
         for _ in 0..limit {
             let scale = self.scaled.then_some(&self.scale);
@@ -152,8 +158,8 @@ impl NearestFeasible {
             if !t.is_finite() {
                 return Err(Infeasible::Empty);
             }
-            for j in 0..q {
-                self.u[j] -= t * self.r[j];
+            for (u, r) in self.u[..q].iter_mut().zip(self.r.iter()) {
+                *u -= t * r;
             }
             up += t;
             if t2.is_finite() {
@@ -175,9 +181,9 @@ impl NearestFeasible {
     fn partial_step(&self, q: usize) -> (f64, Option<usize>) {
         let mut t1 = f64::INFINITY;
         let mut drop = None;
-        for j in 0..q {
-            if self.r[j] > 1e-14 {
-                let t = self.u[j] / self.r[j];
+        for (j, (&u, &r)) in self.u[..q].iter().zip(self.r.iter()).enumerate() {
+            if r > 1e-14 {
+                let t = u / r;
                 if t < t1 {
                     t1 = t;
                     drop = Some(j);
@@ -263,6 +269,29 @@ impl NearestFeasible {
     }
 }
 
+/// `‖a‖` summed as nalgebra's `norm` sums a dynamic column (`dotc`: eight partial sums
+/// over each block of eight entries, combined pairwise, then the rest in order), so that the
+/// value is the one `a.rows(0, d).norm()` gave, bit for bit, without the view.
+fn norm_as_nalgebra(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 8];
+    let mut blocks = a.chunks_exact(8);
+    for b in blocks.by_ref() {
+        for (s, x) in acc.iter_mut().zip(b) {
+            *s += x * x;
+        }
+    }
+    let mut res = 0.0;
+    res += acc[0] + acc[4];
+    res += acc[1] + acc[5];
+    res += acc[2] + acc[6];
+    res += acc[3] + acc[7];
+    for x in blocks.remainder() {
+        res += x * x;
+    }
+    let outer: f64 = 0.0;
+    (outer + res).sqrt()
+}
+
 /// The most violated bound of `y` beyond [`FEASIBILITY_TOL`], measured in distance
 /// (`inv_norm[r] = 1/‖a_r‖`): row and side.
 fn most_violated(
@@ -278,17 +307,21 @@ fn most_violated(
     let mut worst_v = 0.0;
     // Plain slices (each column of `at` is contiguous): the same sums in the same order as
     // nalgebra's column iterators, at a third of the instructions.
+    // The bounds, scales and norms as slices too (no two-level index per row and side).
     let (rows, entries, y) = (at.nrows(), at.as_slice(), &y.as_slice()[..d]);
-    for r in 0..at.ncols() {
+    let k = at.ncols();
+    let (lo, hi, inv_norm) = (&lo.as_slice()[..k], &hi.as_slice()[..k], &inv_norm[..k]);
+    let scale = scale.map(|s| &s.as_slice()[..k]);
+    for (r, a) in entries.chunks_exact(rows).enumerate() {
         if skip[r] {
             continue;
         }
-        let a = &entries[r * rows..r * rows + d];
-        let v: f64 = a.iter().zip(y).map(|(a, y)| a * y).sum();
-        for (viol, upper, b) in [(lo[r] - v, false, lo[r]), (v - hi[r], true, hi[r])] {
+        let v: f64 = a[..d].iter().zip(y).map(|(a, y)| a * y).sum();
+        let (l, h, w) = (lo[r], hi[r], inv_norm[r]);
+        for (viol, upper, b) in [(l - v, false, l), (v - h, true, h)] {
             let size = scale.map_or(b.abs(), |s| s[r]);
-            if viol > FEASIBILITY_TOL * (1.0 + size) && viol * inv_norm[r] > worst_v {
-                worst_v = viol * inv_norm[r];
+            if viol > FEASIBILITY_TOL * (1.0 + size) && viol * w > worst_v {
+                worst_v = viol * w;
                 worst = Some((r, upper));
             }
         }
@@ -310,6 +343,30 @@ mod tests {
         s.solve(3, &a.transpose(), &lo, &hi, &[false; 3]).unwrap();
         assert!((s.y.clone() - DVector::from_vec(vec![1.0, -1.0, 0.0])).amax() < 1e-12);
         assert_eq!(s.active.len(), 2);
+    }
+
+    /// The norm of the rows is nalgebra's, bit for bit, at every length (the blocks of
+    /// eight and the rest), for values of every size.
+    #[test]
+    fn the_row_norm_is_nalgebras_bit_for_bit() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        for len in 0..40 {
+            for _ in 0..50 {
+                let v = DVector::from_fn(len, |_, _| {
+                    seed ^= seed << 13;
+                    seed ^= seed >> 7;
+                    seed ^= seed << 17;
+                    let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                    u * 10f64.powi((seed % 9) as i32 - 4)
+                });
+                let m = DMatrix::from_column_slice(len, 1, v.as_slice());
+                assert_eq!(
+                    norm_as_nalgebra(v.as_slice()).to_bits(),
+                    m.column(0).rows(0, len).norm().to_bits(),
+                    "length {len}: {v}"
+                );
+            }
+        }
     }
 
     /// Two parallel bounds that exclude each other are reported infeasible.
