@@ -52,16 +52,9 @@ type Res<T> = Result<T, Box<dyn std::error::Error>>;
 /// Untimed steps before the timed ones.
 const WARM_UP: usize = 2000;
 
-/// Nanoseconds of this thread's CPU time.
-fn thread_ns() -> f64 {
-    let mut t = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: `t` is a valid timespec to write; the clock id is a constant.
-    unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut t) };
-    t.tv_sec as f64 * 1e9 + t.tv_nsec as f64
-}
+#[path = "common/clock.rs"]
+mod clock;
+use clock::thread_ns;
 
 /// `x_i + σ(t) (x_f − x_i)` back and forth, `σ = ½ (1 − cos(π t / T))` (`T` each way), with
 /// its velocity and acceleration.
