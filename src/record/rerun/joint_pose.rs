@@ -8,12 +8,10 @@
 //! transform from one row, the latest holding any of its components, and takes what that row
 //! lacks as unset (`re_tf`; tests/common/viewer.rs checks the recording with it).
 
-use ::rerun::log::TimeColumn;
-use ::rerun::{Angle, Quaternion, RecordingStream, RotationAxisAngle, Transform3D};
+use ::rerun::{Angle, Quaternion, RotationAxisAngle, Transform3D};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use super::constant_runs::ConstantRuns;
-use super::{iso_parts, RecordError, TIMELINE};
+use super::iso_parts;
 
 /// One joint's transform at a snapshot, in `f32`.
 ///
@@ -50,7 +48,7 @@ impl JointPose {
 
     /// The values whose change makes a new row: translation and angle, or translation and
     /// quaternion.
-    fn values(&self, out: &mut Vec<f32>) {
+    pub(super) fn values(&self, out: &mut Vec<f32>) {
         out.extend_from_slice(&self.translation);
         match self.angle {
             Some(a) => out.push(a),
@@ -98,51 +96,37 @@ impl Revolute {
     }
 }
 
-/// One joint's entity: its named frames, its kind, and its rows left out so far.
-#[derive(Clone, Debug)]
-pub(super) struct JointRows {
-    pub parent: String,
-    pub child: String,
-    pub revolute: Option<Revolute>,
-    pub runs: ConstantRuns,
-}
-
-impl JointRows {
-    /// Sends `poses` (times `t`) to `path`, without the rows inside runs of equal poses.
-    pub fn send(
-        &mut self,
-        stream: &RecordingStream,
-        path: &str,
-        t: &[f64],
-        poses: &[JointPose],
-    ) -> Result<(), RecordError> {
-        let keep = self.runs.kept(poses, |p, v| p.values(v));
-        let n = keep.len();
-        let time = TimeColumn::new_duration_secs(TIMELINE, keep.iter().map(|i| t[*i]));
-        let fields = Transform3D::update_fields()
-            .with_many_parent_frame(std::iter::repeat_n(self.parent.as_str(), n))
-            .with_many_child_frame(std::iter::repeat_n(self.child.as_str(), n))
-            .with_many_translation(keep.iter().map(|i| poses[*i].translation));
-        let fields = match &self.revolute {
-            Some(r) => {
-                let axis = [r.axis.x as f32, r.axis.y as f32, r.axis.z as f32];
-                let o = r.origin.quaternion();
-                let origin = [o.i as f32, o.j as f32, o.k as f32, o.w as f32];
-                let turn = |i: &usize| {
-                    let a = poses[*i].angle.unwrap_or(0.0);
-                    RotationAxisAngle::new(axis, Angle::from_radians(a))
-                };
-                fields
-                    .with_many_rotation_axis_angle(keep.iter().map(turn))
-                    .with_many_quaternion(std::iter::repeat_n(Quaternion::from_xyzw(origin), n))
-            }
-            None => fields.with_many_quaternion(
-                keep.iter()
-                    .map(|i| Quaternion::from_xyzw(poses[*i].quaternion)),
-            ),
-        };
-        stream.send_columns(path, [time], fields.columns_of_unit_batches()?)?;
-        Ok(())
+/// The `Transform3D` of the rows `keep` of one joint's `poses`: its named frames
+/// `(parent, child)` and translation in every row, then `R(axis, θ)` and the origin's
+/// rotation for a revolute joint, its quaternion for any other.
+pub(super) fn joint_rows(
+    (parent, child): (&str, &str),
+    revolute: Option<&Revolute>,
+    poses: &[JointPose],
+    keep: &[usize],
+) -> Transform3D {
+    let n = keep.len();
+    let fields = Transform3D::update_fields()
+        .with_many_parent_frame(std::iter::repeat_n(parent, n))
+        .with_many_child_frame(std::iter::repeat_n(child, n))
+        .with_many_translation(keep.iter().map(|i| poses[*i].translation));
+    match revolute {
+        Some(r) => {
+            let axis = [r.axis.x as f32, r.axis.y as f32, r.axis.z as f32];
+            let o = r.origin.quaternion();
+            let origin = [o.i as f32, o.j as f32, o.k as f32, o.w as f32];
+            let turn = |i: &usize| {
+                let a = poses[*i].angle.unwrap_or(0.0);
+                RotationAxisAngle::new(axis, Angle::from_radians(a))
+            };
+            fields
+                .with_many_rotation_axis_angle(keep.iter().map(turn))
+                .with_many_quaternion(std::iter::repeat_n(Quaternion::from_xyzw(origin), n))
+        }
+        None => fields.with_many_quaternion(
+            keep.iter()
+                .map(|i| Quaternion::from_xyzw(poses[*i].quaternion)),
+        ),
     }
 }
 

@@ -5,11 +5,13 @@
 use std::path::Path;
 
 use ::rerun::external::re_importer::UrdfTree;
+use ::rerun::log::TimeColumn;
 use ::rerun::{EntityPath, RecordingStream, TimePoint};
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
-use super::joint_pose::{JointPose, JointRows, Revolute};
-use super::{entity, RecordError};
+use super::constant_runs::ConstantRuns;
+use super::joint_pose::{joint_rows, JointPose, Revolute};
+use super::{entity, RecordError, TIMELINE};
 use crate::model::{MissingMeshes, RobotModel};
 
 /// One animated transform: `parent` frame → `child` frame.
@@ -150,32 +152,24 @@ impl RobotFrames {
         Ok(())
     }
 
-    /// One [`JointRows`] per animated transform, in the order of [`Self::joint_transforms`].
-    pub(super) fn joint_rows(&self) -> Vec<JointRows> {
-        self.links
-            .iter()
-            .map(|l| JointRows {
-                parent: l.parent.clone(),
-                child: l.child.clone(),
-                revolute: l.revolute,
-                runs: Default::default(),
-            })
-            .collect()
-    }
-
     /// Sends the buffered snapshots' transforms, one `send_columns` per joint
-    /// (`P/world/robot/joints/<joint>`); `transforms` holds `len()` entries per time in `t`.
+    /// (`P/world/robot/joints/<joint>`); `transforms` holds `len()` entries per time in `t`;
+    /// `runs`, one per joint, leaves out the snapshots inside runs of equal transforms.
     pub(super) fn send_joint_columns(
         &self,
         stream: &RecordingStream,
         t: &[f64],
         transforms: &[JointPose],
-        rows: &mut [JointRows],
+        runs: &mut [ConstantRuns],
     ) -> Result<(), RecordError> {
         let n = self.links.len();
-        for ((k, l), rows) in self.links.iter().enumerate().zip(rows) {
+        for ((k, l), runs) in self.links.iter().enumerate().zip(runs) {
             let poses: Vec<_> = transforms.iter().skip(k).step_by(n).copied().collect();
-            rows.send(stream, l.path.as_str(), t, &poses)?;
+            let keep = runs.kept(&poses, |p, v| p.values(v));
+            let time = TimeColumn::new_duration_secs(TIMELINE, keep.iter().map(|i| t[*i]));
+            let frames = (l.parent.as_str(), l.child.as_str());
+            let rows = joint_rows(frames, l.revolute.as_ref(), &poses, &keep);
+            stream.send_columns(l.path.as_str(), [time], rows.columns_of_unit_batches()?)?;
         }
         Ok(())
     }

@@ -7,7 +7,7 @@ use rerun::log::TimeColumn;
 use rerun::RecordingStream;
 
 use super::constant_runs::{ConstantRuns, PoseRuns};
-use super::joint_pose::{JointPose, JointRows};
+use super::joint_pose::JointPose;
 use super::obstacles::log_obstacle_parts;
 use super::tool_path::{tool_points, trace_tool_paths, ToolPath};
 use super::{
@@ -116,15 +116,15 @@ impl SnapshotBuffer {
 /// the actual and the desired tool point.
 #[derive(Debug, Default)]
 struct SnapshotRuns {
-    joints: Vec<JointRows>,
+    joints: Vec<ConstantRuns>,
     obstacles: Vec<PoseRuns>,
     tool: [ConstantRuns; 2],
 }
 
 impl SnapshotRuns {
-    fn new(joints: Vec<JointRows>, obstacles: usize) -> Self {
+    fn new(joints: usize, obstacles: usize) -> Self {
         Self {
-            joints,
+            joints: vec![ConstantRuns::default(); joints],
             obstacles: vec![PoseRuns::default(); obstacles],
             tool: Default::default(),
         }
@@ -213,7 +213,6 @@ impl RunRecorder {
         log_tool_styles(&stream, &prefix, tool_color)?;
         let n_j = frames.len();
         let buffer = SnapshotBuffer::for_sends(spec, n_j);
-        let snapshot_runs = SnapshotRuns::new(frames.joint_rows(), spec.obstacles.len());
         Ok(Self {
             stream: Some(stream),
             send_period,
@@ -230,7 +229,7 @@ impl RunRecorder {
             sends: 0,
             last_send: Instant::now(),
             scratch: Vec::with_capacity(n_j),
-            snapshot_runs,
+            snapshot_runs: SnapshotRuns::new(n_j, spec.obstacles.len()),
             tool_color,
             event_prefix: if prefix.is_empty() {
                 String::new()
