@@ -12,7 +12,7 @@ use std::sync::atomic::AtomicBool;
 
 use common::alloc::allocations;
 use common::{lwr, repo, Rng};
-use nalgebra::{DVector, Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Isometry3, Point3, Vector3};
 use nullspace::control::{
     Controller, ControllerConfig, ImpedanceVariant, PairGeometry, PairId, Reference, TaskConfig,
 };
@@ -150,18 +150,6 @@ fn sdf_obstacle(parts: &[(Isometry3<f64>, ObstacleShape)], w: &Vector3<f64>) -> 
         .fold(f64::INFINITY, f64::min)
 }
 
-fn random_pose(rng: &mut Rng, centre: Vector3<f64>, r: (f64, f64)) -> Isometry3<f64> {
-    let dir = Vector3::new(
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-    );
-    let p = centre + dir.normalize() * rng.range(r.0, r.1);
-    let axis = rng.vector(3, 1.0);
-    let rot = UnitQuaternion::from_scaled_axis(Vector3::new(axis[0], axis[1], axis[2]) * 3.0);
-    Isometry3::from_parts(Translation3::from(p), rot)
-}
-
 /// A world with the LWR at `q` and the forearm-and-hand (capsule + box) at `pose`.
 /// The controller's avoidance pairs (body, obstacle number) with the obstacles' handles in
 /// `sim`.
@@ -193,7 +181,7 @@ fn distances_match_brute_force_for_every_shape_pair() {
         let q = rng.config(&model);
         forward_kinematics(&model, &mut data, &q);
         let near = bodies[(rng.uniform() * 7.0) as usize % 7];
-        let pose = random_pose(&mut rng, data.o_p[near], (0.12, 0.3));
+        let pose = rng.pose_around(data.o_p[near], (0.12, 0.3));
         let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
         let sim = world(&model, &q, &spec);
         let ball = sim.obstacle_handle(0).unwrap();
@@ -288,7 +276,7 @@ fn the_row_jacobian_matches_finite_differences_of_the_soft_distance() {
     for _case in 0..12 {
         let q = rng.config(&model);
         forward_kinematics(&model, &mut data, &q);
-        let pose = random_pose(&mut rng, data.o_p[4], (0.15, 0.3));
+        let pose = rng.pose_around(data.o_p[4], (0.15, 0.3));
         let spec = ObstacleSpec::forearm_and_hand(pose, ObstacleMode::Virtual);
         let mut sim = world(&model, &q, &spec);
         let mut c = Controller::new(&model, avoidance_config(10.0, 0.0)).unwrap();

@@ -10,7 +10,7 @@ use std::sync::atomic::AtomicBool;
 
 use common::alloc::allocations;
 use common::{panda, panda_ready, repo, Rng};
-use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Isometry3, Vector3};
 use nullspace::dynamics::{forward_kinematics, Data};
 use nullspace::model::MeshData;
 use nullspace::scene::{run, NoSink, Scene};
@@ -46,24 +46,6 @@ fn hull_and_box(pose: Isometry3<f64>) -> ObstacleSpec {
         .pose(pose)
 }
 
-fn random_pose(rng: &mut Rng, centre: Vector3<f64>, r: (f64, f64)) -> Isometry3<f64> {
-    let dir = Vector3::new(
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-    );
-    let p = centre + dir.normalize() * rng.range(r.0, r.1);
-    let axis = Vector3::new(
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-        rng.range(-1.0, 1.0),
-    );
-    Isometry3::from_parts(
-        Translation3::from(p),
-        UnitQuaternion::from_scaled_axis(axis * 3.0),
-    )
-}
-
 /// The oracle: the smallest signed distance (`collider_distance`) of body `b`'s colliders to
 /// obstacle `h`'s, and its points.
 fn oracle(sim: &SimWorld, b: usize, h: ObstacleHandle) -> nullspace::sim::ColliderDistance {
@@ -96,7 +78,7 @@ fn panda_hull_links_match_parry() {
         let b = bodies[(rng.uniform() * bodies.len() as f64) as usize % bodies.len()];
         forward_kinematics(&model, &mut data, &q);
         let centre = data.o_p[b];
-        let spec = hull_and_box(random_pose(&mut rng, centre, (0.0, 0.25)));
+        let spec = hull_and_box(rng.pose_around(centre, (0.0, 0.25)));
         let h = sim.add_obstacle(spec).unwrap();
         let pairs: Vec<_> = bodies.iter().map(|&b| (b, h)).collect();
         let mut prox = Proximity::new(&sim, &pairs).unwrap();
@@ -190,11 +172,7 @@ fn panda_decomposition_links_match_parry() {
     sim.set_state(&panda_ready(), &DVector::zeros(model.nv()))
         .unwrap();
     let mut rng = Rng(47);
-    let spec = hull_and_box(random_pose(
-        &mut rng,
-        Vector3::new(0.3, 0.0, 0.5),
-        (0.0, 0.05),
-    ));
+    let spec = hull_and_box(rng.pose_around(Vector3::new(0.3, 0.0, 0.5), (0.0, 0.05)));
     let h = sim.add_obstacle(spec).unwrap();
     let bodies: Vec<usize> = (1..=model.nv()).collect();
     let pairs: Vec<_> = bodies.iter().map(|&b| (b, h)).collect();

@@ -7,7 +7,7 @@ pub mod press;
 pub mod rrd;
 pub mod viewer;
 
-use nalgebra::DVector;
+use nalgebra::{DVector, Isometry3, Translation3, UnitQuaternion, Vector3};
 use nullspace::model::RobotModel;
 use std::f64::consts::PI;
 
@@ -85,6 +85,26 @@ impl Rng {
     /// Uniform in `[lo, hi]`.
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
+    }
+
+    /// A pose at a distance in `r` from `centre` in a uniformly drawn direction (normalized
+    /// from the cube `[-1, 1]³`), turned by a rotation vector from `[-3, 3]³`.
+    pub fn pose_around(&mut self, centre: Vector3<f64>, r: (f64, f64)) -> Isometry3<f64> {
+        let dir = Vector3::new(
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+        );
+        let p = centre + dir.normalize() * self.range(r.0, r.1);
+        let axis = Vector3::new(
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+            self.range(-1.0, 1.0),
+        );
+        Isometry3::from_parts(
+            Translation3::from(p),
+            UnitQuaternion::from_scaled_axis(axis * 3.0),
+        )
     }
 
     /// A vector of `n` values uniform in `[-a, a]`.
