@@ -65,11 +65,14 @@ impl Svd {
         }
         self.w.fill_with_identity();
         let (r, k) = self.b.shape();
-        // Columns below ε‖A‖_F are numerically zero: rotating them only stirs rounding
-        // noise (and may never settle), so they are left alone; the result keeps its
-        // absolute accuracy of about ε‖A‖.
+        // Columns below r ε ‖A‖_F are numerically zero: the rounding of the r-long sums and
+        // rotations that made them is of that size, so rotating them only stirs noise (and
+        // may never settle); they are left alone, and the result keeps an absolute accuracy
+        // of about r ε ‖A‖. (At ε ‖A‖_F the noise columns of a projected Jacobian below a
+        // 6-row task, `N = I − J⁺J` of rank 1, were rotated for 5.8 sweeps on average; at
+        // r ε ‖A‖_F, 2.4: the test `a_structurally_rank_deficient_matrix_converges_fast`.)
         let frob2 = self.b.norm_squared();
-        let negligible = f64::EPSILON * f64::EPSILON * frob2;
+        let negligible = (r as f64 * f64::EPSILON).powi(2) * frob2;
         let orth_tol = (r as f64).sqrt() * f64::EPSILON;
         let mut converged = false;
         let bs = self.b.as_mut_slice();
@@ -317,6 +320,40 @@ mod tests {
         let tiny = DMatrix::from_fn(3, 7, |i, j| 1e-300 * ((i + j) as f64).cos());
         let mut svd = Svd::new(3, 7);
         svd.compute(&tiny).unwrap();
+    }
+
+    /// A random 6×7 Jacobian `J` and the projected identity below it, `N = I − J⁺J` (rank
+    /// 1, its other six singular values rounding noise): `N`'s SVD keeps the one direction
+    /// exactly and settles in few sweeps (5.8 on average when columns counted as zero only
+    /// below ε ‖A‖_F; 2.4 at r ε ‖A‖_F).
+    #[test]
+    fn a_structurally_rank_deficient_matrix_converges_fast() {
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut sj, mut sn) = (Svd::new(6, 7), Svd::new(7, 7));
+        let (mut pinv, mut npinv) = (DMatrix::zeros(7, 6), DMatrix::zeros(7, 7));
+        let mut sweeps = 0;
+        let count = 500;
+        for _ in 0..count {
+            let j = DMatrix::from_fn(6, 7, |_, _| next());
+            sj.compute(&j).unwrap();
+            sj.filtered_inverse(&mut pinv, |s| 1.0 / s);
+            let n = DMatrix::<f64>::identity(7, 7) - &pinv * &j;
+            sn.compute(&n).unwrap();
+            sweeps += sn.sweeps;
+            assert_eq!(sn.rank(1e-9), 1);
+            assert!((sn.sigma_max() - 1.0).abs() < 1e-13, "{}", sn.sigma_max());
+            // A projector's pseudo-inverse is itself.
+            sn.filtered_inverse(&mut npinv, |s| if s > 1e-9 { 1.0 / s } else { 0.0 });
+            assert!((&npinv - &n).amax() < 1e-13, "{}", (&npinv - &n).amax());
+        }
+        let mean = sweeps as f64 / count as f64;
+        assert!(mean < 3.0, "{mean} sweeps on average");
     }
 
     #[test]
