@@ -41,7 +41,8 @@
 # TaskActuationBounds (the URDF efforts).
 #
 # Environment: ROUNDS (default 6), PASSES (10), N (1000 states per set), STEPS (2000),
-# SEED (1), PEERS_VENV, CARGO_TARGET_DIR.
+# SEED (1), PEERS_VENV, CARGO_TARGET_DIR; PEERS_OUT (a folder: the harnesses' outputs are
+# kept there, and `peers.py report PEERS_OUT TSID_V MUJOCO_V` prints the tables again).
 set -euo pipefail
 
 ROUNDS=${ROUNDS:-6}
@@ -113,8 +114,14 @@ for line in sys.stdin:
 [ -x "$OURS" ] || { echo "cargo bench --bench vs_peers --no-run failed" >&2; exit 1; }
 
 # --- inputs ---
-OUT=$(mktemp -d)
-trap 'rm -rf "$OUT"' EXIT
+if [ -n "${PEERS_OUT:-}" ]; then
+  OUT=$PEERS_OUT
+  mkdir -p "$OUT"
+  rm -f "$OUT"/*.[0-9]*
+else
+  OUT=$(mktemp -d)
+  trap 'rm -rf "$OUT"' EXIT
+fi
 "$PY" benches/peers/peers.py states "$URDF" "$N" "$SEED" "$OUT/states"
 "$PY" benches/peers/peers.py mjcf "$URDF" "$OUT/press.xml" 2>"$OUT/mjcf.err" ||
   { cat "$OUT/mjcf.err" >&2; exit 1; }

@@ -12,7 +12,8 @@
 //!   the `free` states and `bounds_binding` on the `near` states; the references before each
 //!   call (not timed): the tool pose at the state's target `t` and `t`. Prints per pass
 //!   `<kernel> <ns> …`, once `active <kernel> <calls with a bound active> <calls>`,
-//!   `infeasible <kernel> <calls>` and `check gravity_<i> <g…>` (RNEA at q̇ = q̈ = 0, the
+//!   `mask <kernel> <0|1 per call>` (the same, call by call, in the order of the timed
+//!   samples), `infeasible <kernel> <calls>` and `check gravity_<i> <g…>` (RNEA at q̇ = q̈ = 0, the
 //!   first five `free` states, for the script's comparison with TSID's τ at rest). Fails if
 //!   a τ is not finite or if our τ at rest (references at the state) is not gravity (1e-9).
 //! - `vs_peers engine URDF TOOL_FRAME STEPS PASSES`: the arm at q0 = (0, π/2, 0, …) held by a
@@ -207,6 +208,7 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
         for (name, set, c) in kernels.iter_mut() {
             let mut line = String::from(*name);
             let (mut active, mut infeasible, mut calls) = (0, 0, 0);
+            let mut mask = String::new();
             for (s, pose) in states.iter().zip(&poses).filter(|(s, _)| s.set == *set) {
                 set_targets(c, pose, &s.t)?;
                 let t0 = Instant::now();
@@ -219,7 +221,9 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
                     }
                     calls += 1;
                     if let Some(r) = c.limit_report() {
-                        active += usize::from(r.active > 0 || r.scales.iter().any(|s| *s < 1.0));
+                        let bound = r.active > 0 || r.scales.iter().any(|s| *s < 1.0);
+                        active += usize::from(bound);
+                        mask.push(if bound { '1' } else { '0' });
                         infeasible += usize::from(!r.feasible);
                     }
                 } else {
@@ -228,6 +232,9 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
             }
             if pass == 0 {
                 println!("active {name} {active} {calls}\ninfeasible {name} {infeasible}");
+                if !mask.is_empty() {
+                    println!("mask {name} {mask}");
+                }
             } else {
                 println!("{line}");
             }

@@ -200,7 +200,7 @@ def parse(paths):
             w = line.split()
             if not w:
                 continue
-            if w[0] in ("check", "active", "status", "infeasible", "contacts", "version"):
+            if w[0] in ("check", "active", "status", "infeasible", "contacts", "version", "mask"):
                 other.append(w)
             else:
                 times.setdefault(w[0], {}).setdefault(i, []).extend(float(x) for x in w[1:])
@@ -212,6 +212,13 @@ def stats(per_process):
     xs = sorted(x for p in per_process.values() for x in p)
     p99 = xs[min(len(xs) - 1, int(0.99 * len(xs)))]
     return statistics.median(xs), p99, min(statistics.median(p) for p in per_process.values())
+
+
+def where(per_process, mask):
+    """The samples of each process at the calls `mask` marks: a process's samples are its
+    passes one after another, each pass one call per state of the set in the mask's order."""
+    n = len(mask)
+    return {p: [x for j, x in enumerate(xs) if mask[j % n]] for p, xs in per_process.items()}
 
 
 def report(d, versions):
@@ -269,6 +276,19 @@ def report(d, versions):
         if int(o_infeasible[ours][0]):
             note += f"; ours infeasible (torque rows kept) in {o_infeasible[ours][0]}"
         row(label, ours_t[ours], tsid_t[peer], note)
+    # The binding rows again, over the states where both controllers had a bound active:
+    # the comparison of two bounded solves that both do their bounded work.
+    t_mask, o_mask = first(tsid_o, "mask"), first(ours_o, "mask")
+    both_rows = [
+        ("+ bounds, a bound active in both (`near` states)", "bounds_binding", "bounds_binding"),
+        ("+ bounds, a bound active in both: TSID TaskJointBounds + actuation", "bounds_binding", "jbounds_binding"),
+    ]
+    for label, ours, peer in both_rows:
+        both = [a == "1" and b == "1" for a, b in zip(t_mask[peer][0], o_mask[ours][0])]
+        if not any(both):
+            print(f"| {label} | — | — | — | — | no state of {len(both)} |")
+            continue
+        row(label, where(ours_t[ours], both), where(tsid_t[peer], both), f"{sum(both)} of {len(both)} states")
     print()
     print(f"Engine, the same URDF, a capsule pressing on link 4 ({versions['mujoco']}; ours: Rapier, 4 substeps of 0.25 ms per 1-ms step)")
     print()

@@ -21,8 +21,9 @@
 //
 // Prints, per pass and kernel, `<kernel> <ns> <ns> …` (wall-clock ns of each call,
 // steady_clock, as the Rust twin reads it); `active <kernel> <calls with a bound active>
-// <calls>` (a level-0 inequality held at its bound, to 1e-7 relative); `status <kernel>
-// <calls not optimal>`; and `check gravity_<i> <τ…>`: τ at rest (q̇ = 0, references at the
+// <calls>` (a level-0 inequality held at its bound, to 1e-7 relative) and `mask <kernel>
+// <0|1 per call>` (the same, call by call, in the order of the timed samples); `status
+// <kernel> <calls not optimal>`; and `check gravity_<i> <τ…>`: τ at rest (q̇ = 0, references at the
 // current state) at the first five `free` states, which the script compares with our RNEA
 // gravity. With TSID_DEBUG set, the first bound found active at each state goes to stderr.
 #include <chrono>
@@ -252,6 +253,7 @@ int main(int argc, char** argv) {
       line.precision(6);
       line << kernels[k].name;
       int active = 0, calls = 0, bad = 0;
+      std::string mask;
       for (const auto& s : states) {
         if (s.set != kernels[k].set) continue;
         const VectorXd* tau = nullptr;
@@ -267,13 +269,16 @@ int main(int argc, char** argv) {
             f.last_q = s.q;
             f.last_v = s.v;
             const VectorXd x = sol.x;
-            if (f.bound_active(x)) ++active;
+            const bool a = f.bound_active(x);
+            active += a;
+            mask += a ? '1' : '0';
           }
         }
       }
       if (p == 0) {
         std::cout << "active " << kernels[k].name << " " << active << " " << calls << "\n";
         std::cout << "status " << kernels[k].name << " " << bad << "\n";
+        if (!mask.empty()) std::cout << "mask " << kernels[k].name << " " << mask << "\n";
       } else {
         std::cout << line.str() << "\n";
       }
