@@ -485,6 +485,65 @@ fn compare_adds_the_limits_figure_when_a_run_has_limits() {
     assert!(!names(&none).contains(&"compare_limits.png".to_string()));
 }
 
+/// `scene run --plot` of a run with `[controller.limits]` adds `limits.png` (joints held and
+/// infeasible steps, task scales) after the other figures; a run without bounds has none.
+#[test]
+fn a_run_with_limits_adds_the_limits_figure() {
+    let steps = 2_001;
+    let mut bounded = Trace::with_limits(N, 2, steps, true);
+    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
+    for s in 0..steps {
+        let t = s as f64 * 1e-3;
+        let held = if t > 0.5 { 2 } else { 0 };
+        let scales = [1.0, if held > 0 { 0.3 } else { 1.0 }];
+        trace_step(&mut bounded, t, &q, &status, held, &scales);
+    }
+    let paths = plot_run(&bounded, "bounded", &out_dir("run_limits")).unwrap();
+    let written = names(&paths);
+    assert_eq!(written.last().map(String::as_str), Some("limits.png"));
+    let img = read_png(paths.last().unwrap());
+    assert!(img.colored() > 1000, "{} coloured pixels", img.colored());
+    let plain = synthetic(2, 1.0, false);
+    let none = plot_run(&plain, "plain", &out_dir("run_no_limits")).unwrap();
+    assert!(!names(&none).contains(&"limits.png".to_string()));
+}
+
+/// One-sample spikes of `limits_active` (0 → 1 → 0 within a pixel column, as
+/// `case2_engine_msr_limits` has at 13.4 s) are drawn inside their panel: no pixel of the
+/// series' colour in the title band above the panels or in the lower panel (the task
+/// scales, in other colours). Plotters' mitred wide paths drew thin lines of it across both.
+#[test]
+fn a_spike_stays_inside_its_panel() {
+    let steps = 25_001;
+    let mut trace = Trace::with_limits(N, 2, steps, true);
+    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
+    for s in 0..steps {
+        let t = s as f64 * 1e-3;
+        let spike = [13_400, 14_500, 14_650, 14_700].contains(&s) || (14_800..16_000).contains(&s);
+        trace_step(&mut trace, t, &q, &status, usize::from(spike), &[1.0, 1.0]);
+    }
+    let paths = plot_run(&trace, "spikes", &out_dir("run_spikes")).unwrap();
+    let img = read_png(paths.last().unwrap());
+    let blue = [31, 119, 180];
+    let near_in_rows = |rows: std::ops::Range<u32>| {
+        let w = img.w as usize;
+        img.rgb[rows.start as usize * w..rows.end as usize * w]
+            .iter()
+            .filter(|p| p.iter().zip(blue).all(|(a, b)| a.abs_diff(b) <= 40))
+            .count()
+    };
+    assert!(
+        near_in_rows(img.h / 5..img.h / 2) > 100,
+        "the series is drawn"
+    );
+    assert_eq!(near_in_rows(0..30), 0, "in the title band");
+    assert_eq!(
+        near_in_rows(img.h * 11 / 20..img.h),
+        0,
+        "in the lower panel"
+    );
+}
+
 fn trace_step(
     trace: &mut Trace,
     t: f64,

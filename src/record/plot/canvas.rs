@@ -102,12 +102,33 @@ impl DrawingBackend for Canvas<'_> {
         self.bitmap.draw_rect(upper_left, bottom_right, style, fill)
     }
 
+    /// A wide path as one polygon per segment and a disc at each joint. Plotters strokes a
+    /// wide path as a single polygon whose edges meet at mitres; where the path turns back
+    /// on itself (a one-sample spike, 0 → 1 → 0 within a pixel column) the inner mitre
+    /// lies far along the segments, and the figure showed thin lines of the series' colour
+    /// across the panels and the title where the data had none (docs/img/
+    /// limits_case2_compare_limits.png before session 16; `tests/plot.rs`,
+    /// `a_spike_stays_inside_its_panel`). Segments alone have no mitres.
     fn draw_path<S: BackendStyle, I: IntoIterator<Item = BackendCoord>>(
         &mut self,
         path: I,
         style: &S,
     ) -> Result {
-        self.bitmap.draw_path(path, style)
+        let width = style.stroke_width();
+        if width <= 1 {
+            return self.bitmap.draw_path(path, style);
+        }
+        let mut prev: Option<BackendCoord> = None;
+        for p in path {
+            match prev {
+                Some(a) if a == p => continue,
+                Some(a) => self.bitmap.draw_path([a, p], style)?,
+                None => {}
+            }
+            self.bitmap.draw_circle(p, width / 2, style, true)?;
+            prev = Some(p);
+        }
+        Ok(())
     }
 
     fn draw_circle<S: BackendStyle>(

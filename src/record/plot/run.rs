@@ -22,7 +22,10 @@ use crate::record::Trace;
 ///   scale) and the damping `λ_k` used, Eq. (31);
 /// - `measurement_errors.png` (a run with `[sensing]` or an observer; zero without
 ///   `[sensing]`): `q_meas − q` (mrad) and
-///   `q̇_meas − q̇` (rad/s) per joint.
+///   `q̇_meas − q̇` (rad/s) per joint;
+/// - `limits.png` (a run with `[controller.limits]`): the joints held at a bound
+///   (`limits_active`) and the steps whose bounds were infeasible (`limits_infeasible`, 0/1)
+///   above, each task's scale (`task{k}_scale`, 1 = unscaled) below.
 ///
 /// Intervals with an active contact are shaded in every figure. `title` (e.g. the scene
 /// name) heads each figure.
@@ -45,10 +48,15 @@ pub fn plot_run(trace: &Trace, title: &str, dir: &Path) -> Result<Vec<PathBuf>, 
         true => Some(run.measurement_errors()?),
         false => None,
     };
+    let limits = match trace.column_index("limits_active") {
+        Some(_) => Some(run.limits()?),
+        None => None,
+    };
     create_dir(dir)?;
     figures
         .iter()
         .chain(measured.as_ref())
+        .chain(limits.as_ref())
         .map(|f| f.write(dir))
         .collect()
 }
@@ -201,6 +209,29 @@ impl<'a> RunFigures<'a> {
             f.legend
                 .push(Entry::line(format!("joint {i}"), color(i - 1)));
         }
+        Ok(f)
+    }
+
+    /// The controller's bounds: joints held at a bound and infeasible steps above, each
+    /// task's scale below (`[controller.limits]`, docs/limits.md).
+    fn limits(&self) -> Result<Figure, PlotError> {
+        let t = &self.t;
+        let mut f = self.figure("limits.png", "bounds held and task scales");
+        let mut held = Panel::new("joints at a bound (–)");
+        held.lines
+            .push(Line::new(t, &self.col("limits_active")?, color(0), false));
+        held.lines
+            .push(Line::new(t, &self.col("limits_infeasible")?, BLACK, true));
+        f.legend.push(Entry::line("joints held", color(0)));
+        f.legend.push(Entry::dashed("infeasible", BLACK));
+        let mut scales = Panel::new("task scale (–)");
+        for k in 1..=self.trace.task_count() {
+            let c = color(k);
+            let s = self.col(&format!("task{k}_scale"))?;
+            scales.lines.push(Line::new(t, &s, c, false));
+            f.legend.push(Entry::line(format!("task {k} scale"), c));
+        }
+        f.panels.extend([held, scales]);
         Ok(f)
     }
 
