@@ -248,6 +248,16 @@ fn jacobi_sweep(
 mod tests {
     use super::*;
 
+    /// Uniform draws in [−1, 1) from a seeded LCG.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
     fn sorted(v: &DVector<f64>) -> Vec<f64> {
         let mut s: Vec<f64> = v.iter().copied().collect();
         s.sort_by(|a, b| b.total_cmp(a));
@@ -256,13 +266,7 @@ mod tests {
 
     #[test]
     fn matches_nalgebra_and_builds_the_pseudo_inverse() {
-        let mut seed = 1u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(1);
         for &(m, n) in &[(3, 7), (6, 7), (7, 7), (7, 3), (1, 5), (6, 6)] {
             let a = DMatrix::from_fn(m, n, |_, _| next());
             let mut svd = Svd::new(m, n);
@@ -328,13 +332,7 @@ mod tests {
     /// below ε ‖A‖_F; 2.4 at r ε ‖A‖_F).
     #[test]
     fn a_structurally_rank_deficient_matrix_converges_fast() {
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = uniform(7);
         let (mut sj, mut sn) = (Svd::new(6, 7), Svd::new(7, 7));
         let (mut pinv, mut npinv) = (DMatrix::zeros(7, 6), DMatrix::zeros(7, 7));
         let mut sweeps = 0;
