@@ -38,6 +38,7 @@ use nalgebra::{DMatrix, DVector};
 use super::bounded_data::{LimitsData, BOUND_TOL, SCALE_STEP};
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
+use super::feasible::FEASIBILITY_TOL;
 use super::limits::LimitsModel;
 use super::linalg::{solve_lower, solve_lower_transpose};
 use super::priority::StepInput;
@@ -148,7 +149,13 @@ fn to_metric(cd: &ControllerData, ld: &mut LimitsData) {
             }
         }
         ld.pts.xi_h.gemv_tr(1.0, &data.m_chol, &cd.qdd, 0.0);
+        let l2: f64 = (0..n)
+            .flat_map(|i| (0..=i).map(move |j| (i, j)))
+            .map(|(i, j)| data.m_chol[(i, j)].powi(2))
+            .sum();
+        ld.l_size = l2.sqrt();
     } else {
+        ld.l_size = 1.0;
         for i in 0..n {
             for j in 0..n {
                 ld.rows[(j, n + i)] = data.m[(i, j)];
@@ -509,7 +516,7 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
         }
     }
     let high = (low + SCALE_STEP).min(1.0);
-    if high > low && point_at_scale(ld, r2, high) {
+    if high > low && !lp_certifies(ld, r2, high) && point_at_scale(ld, r2, high) {
         (low, found) = (bisect(ld, r2, high, 1.0), true);
     }
     if found {
@@ -521,6 +528,40 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
         return s_qp;
     }
     low
+}
+
+/// Whether the scale LP's multipliers prove that no point fits at scale `high`: the
+/// [`Simplex::dual_bound`](super::simplex::Simplex::dual_bound) over the level's rows in
+/// `(v, s)`, each widened by the QP's tolerance ([`FEASIBILITY_TOL`]), lies below `high`.
+/// Every point of the set has `‖(v, s)‖∞ ≤ ‖ξ‖ + ‖ξ₀‖ + ‖ξ₁‖ + 1` (`ξ = ξ₀ + s ξ₁ + Z₂ v`,
+/// `Z₂` orthonormal, `s ≤ 1`), and `‖ξ‖` is bounded by the box ([`box_radius`]). This
+/// replaces the QP at `high` that certified the LP's scale; when it does not prove it, that
+/// QP runs as before.
+fn lp_certifies(ld: &mut LimitsData, r2: usize, high: f64) -> bool {
+    let n = ld.sub.p.len();
+    let u_max = box_radius(ld) + ld.sub.xi0.norm() + ld.sub.xi1.norm() + 1.0;
+    let (lo, hi, shift, scale) = (&ld.lo, &ld.hi, &ld.prob.shift, &ld.qp.scale);
+    let side = |r: usize, upper: bool| {
+        if r == 2 * n {
+            return if upper { 1.0 } else { 0.0 };
+        }
+        let eps = FEASIBILITY_TOL * (1.0 + scale[r]);
+        if upper {
+            hi[r] - shift[r] + eps
+        } else {
+            lo[r] - shift[r] - eps
+        }
+    };
+    ld.lp.dual_bound(r2 + 1, &ld.prob.at, side, u_max) < high
+}
+
+/// A bound on `‖ξ‖₂` over the box rows (widened by a hair for their tolerance): every
+/// `|q̈_i| ≤ B`, so `‖q̈‖₂ ≤ √n B`, and `ξ = Lᵀ q̈` has `‖ξ‖₂ ≤ ‖L‖_F √n B` (`ξ = q̈` for `†`).
+fn box_radius(ld: &LimitsData) -> f64 {
+    let n = ld.sub.p.len();
+    let b = (0..n).fold(0.0_f64, |b, i| b.max(ld.lo[i].abs()).max(ld.hi[i].abs()));
+    let b = b * (1.0 + 1e-9) + 1e-9;
+    ld.l_size * (n as f64).sqrt() * b
 }
 
 /// The largest scale in `[low, high]` (`low` fits; `high` does not, or is 1) to

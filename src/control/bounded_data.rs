@@ -70,6 +70,8 @@ pub(crate) struct LimitsData {
     pub linv: DMatrix<f64>,
     /// Whether the metric is `M` (`#`, torque level) rather than the identity (`†`).
     pub weighted: bool,
+    /// `‖L‖_F` of the metric's factor (1 for `†`): `‖ξ‖ ≤ ‖L‖_F ‖q̈‖`.
+    pub l_size: f64,
     /// Whether this step's rows are known to have a common point (a QP found one, or
     /// `bounded::check_bounds` ran).
     pub bounds_checked: bool,
@@ -165,6 +167,7 @@ impl LimitsData {
             },
             linv: DMatrix::zeros(n, n),
             weighted,
+            l_size: 1.0,
             bounds_checked: false,
         }
     }

@@ -88,6 +88,56 @@ impl Simplex {
         }
     }
 
+    /// After an optimal [`Simplex::maximize_last`] over the rows `at` (its first `d`
+    /// entries): an upper bound on `u_{d−1}` over every point `u` with `‖u‖∞ ≤ u_max` whose
+    /// rows meet `side(r, upper)` (the bound of row `r` on that side, widened by whatever
+    /// tolerance the caller counts as met). Weak duality with the final multipliers: with
+    /// `e_{d−1} = Σ λ_j σ_j a_j + ρ` (`σ = +1` upper, `−1` lower, `λ_j` clamped at 0 and the
+    /// rest counted in `ρ`), every such `u` has
+    /// `u_{d−1} ≤ Σ λ_j σ_j side_j + ‖ρ‖₁ u_max`; the rounding of that sum and of `ρ` is
+    /// added. `∞` if the last solve was not optimal or an active side is infinite.
+    ///
+    /// ```ignore
+    /// lp.maximize_last(d, k, &at, &lo, &hi, &start);
+    /// let top = lp.dual_bound(d, &at, |r, up| if up { hi[r] } else { lo[r] }, 10.0);
+    /// // no feasible point has u[d - 1] > top
+    /// ```
+    pub fn dual_bound(
+        &mut self,
+        d: usize,
+        at: &DMatrix<f64>,
+        side: impl Fn(usize, bool) -> f64,
+        u_max: f64,
+    ) -> f64 {
+        if !self.optimal {
+            return f64::INFINITY;
+        }
+        // ρ in the scratch `p` (not needed after the solve).
+        self.p.fill(0.0);
+        self.p[d - 1] = 1.0;
+        let (mut bound, mut size, mut weight) = (0.0, 0.0, 0.0);
+        for (j, &(r, upper)) in self.active.iter().enumerate() {
+            let l = self.lambda[j].max(0.0);
+            if l == 0.0 {
+                continue;
+            }
+            let (sigma, b) = (if upper { 1.0 } else { -1.0 }, side(r, upper));
+            if !b.is_finite() {
+                return f64::INFINITY;
+            }
+            bound += l * sigma * b;
+            size += (l * b).abs();
+            for i in 0..d {
+                self.p[i] -= l * sigma * at[(i, r)];
+                weight += (l * at[(i, r)]).abs();
+            }
+        }
+        let residual: f64 = self.p.rows(0, d).iter().map(|x| x.abs()).sum();
+        // Each term of the sums is rounded at most a few times (d ≤ 8 terms): 1e-13 of
+        // their sizes covers it.
+        bound + (residual + 1e-13 * (1.0 + weight)) * u_max + 1e-13 * size
+    }
+
     /// Modified Gram–Schmidt of the active normals `σ a_r` into `basis`.
     fn orthonormal_active(&mut self, d: usize, at: &DMatrix<f64>) {
         for (j, &(r, _)) in self.active.iter().enumerate() {
@@ -227,6 +277,27 @@ mod tests {
             "{}",
             s.u
         );
+    }
+
+    /// The dual bound is the optimum (to rounding) where the LP is optimal, lies above every
+    /// point meeting the rows within their widened sides, and is `∞` after a stop short of
+    /// the optimum.
+    #[test]
+    fn the_dual_bound_certifies_the_optimum() {
+        let at = DMatrix::from_column_slice(2, 3, &[1.0, 1.0, -1.0, 1.0, 1.0, 0.0]);
+        let lo = DVector::from_vec(vec![f64::NEG_INFINITY, f64::NEG_INFINITY, -1.0]);
+        let hi = DVector::from_vec(vec![1.0, 0.5, 1.0]);
+        let mut s = Simplex::new(2);
+        s.maximize_last(2, 3, &at, &lo, &hi, &DVector::zeros(2));
+        let side = |r: usize, up: bool| if up { hi[r] } else { lo[r] };
+        let top = s.dual_bound(2, &at, side, 10.0);
+        assert!(top >= 0.75 && top < 0.75 + 1e-11, "{top}");
+        // Widened by 0.1 on every side: both rows still bind, at 0.85.
+        let wide = |r: usize, up: bool| if up { hi[r] + 0.1 } else { lo[r] - 0.1 };
+        let top = s.dual_bound(2, &at, wide, 10.0);
+        assert!((top - 0.85).abs() < 1e-11, "{top}");
+        s.optimal = false;
+        assert_eq!(s.dual_bound(2, &at, side, 10.0), f64::INFINITY);
     }
 
     /// A row that is active at the start but does not bind the optimum is released.
