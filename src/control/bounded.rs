@@ -63,17 +63,22 @@ pub(crate) fn enforce(
         &cd.qdd,
         &mut ld.pts.mx,
     ) {
+        ld.scaled_before.fill(false);
         return Ok(false);
     }
     to_metric(cd, ld);
     ld.sub.reset();
     ld.bounds_checked = false;
+    ld.projected = false;
     for &k in order {
         if cm.tasks[k].shape().is_held_under_bounds() {
             level(cm, cd, ld, k);
         }
     }
-    if !project(ld) {
+    if ld.projected {
+        // The last QP that found a point was the projection onto the final set.
+        ld.pts.xi.copy_from(&ld.pts.xi_ok);
+    } else if !project(ld) {
         if ld.bounds_checked {
             ld.pts.xi.copy_from(&ld.pts.xi_ok);
         } else {
@@ -244,10 +249,12 @@ fn point_on_set(ld: &mut LimitsData, r: usize) {
 fn check_bounds(ld: &mut LimitsData, l: &DMatrix<f64>) -> bool {
     ld.bounds_checked = true;
     let relaxed = !project(ld);
+    ld.projected = !relaxed;
     if relaxed {
         relax(ld, l);
         ld.pts.xi_ok.copy_from(&ld.pts.xi);
-        if !project(ld) {
+        ld.projected = project(ld);
+        if !ld.projected {
             ld.pts.xi.copy_from(&ld.pts.xi_ok);
         }
     }
@@ -361,11 +368,13 @@ fn level(cm: &ControllerModel, cd: &ControllerData, ld: &mut LimitsData, k: usiz
     if ld.weighted {
         solve_lower(&cd.dynamics.m_chol, &mut ld.level);
     }
-    ld.report.scales[k] = match narrow(ld, m, cm.tol, &cd.dynamics.m_chol) {
+    let scaled_before = ld.scaled_before[k];
+    ld.report.scales[k] = match narrow(ld, m, cm.tol, &cd.dynamics.m_chol, scaled_before) {
         Level::Free => 1.0,
         Level::Held(s) => s,
         Level::GivenUp => 0.0,
     };
+    ld.scaled_before[k] = ld.report.scales[k] < 1.0;
 }
 
 /// What a level became.
@@ -380,13 +389,20 @@ enum Level {
 }
 
 /// Narrows the set by the level in `ld.level`, `ld.c0`, `ld.c1` (`m` rows, in `ξ`) at its
-/// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]).
-fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>) -> Level {
+/// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]; `scaled_before`:
+/// [`largest_scale`]).
+fn narrow(
+    ld: &mut LimitsData,
+    m: usize,
+    tol: f64,
+    l: &DMatrix<f64>,
+    scaled_before: bool,
+) -> Level {
     ld.sub.split(&ld.level, m, &ld.c0, &ld.c1, tol);
     if ld.sub.rank == 0 {
         return Level::Free;
     }
-    match largest_scale(ld, l) {
+    match largest_scale(ld, l, scaled_before) {
         Some(s) => {
             ld.sub.fix(s);
             Level::Held(s)
@@ -395,27 +411,56 @@ fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>) -> Level {
     }
 }
 
-/// The largest `s ∈ [0, 1]` with a point `ξ₀ + s ξ₁ + Z₂ v` meeting every row (`None`:
-/// none); `ld.pts.xi_ok` becomes that point.
-fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
-    let n = ld.sub.p.len();
+/// The largest `s ∈ [0, 1]` with a point `o + s ξ₁ + Z₂ v` meeting every row (`None`:
+/// none); `ld.pts.xi_ok` becomes that point. `scaled_before` (the level was scaled or given
+/// up at the last step) orders the work: `s` free first (a QP, then the LP), which decides
+/// both `s = 1` and a smaller scale, instead of a QP at `s = 1` that would fail first. Either
+/// order gives the same verdicts: `s = 1` is returned only for a point found at `s = 1`, and
+/// a smaller scale only when certified ([`certified_scale`], whose bisection ends at 1 when
+/// `s = 1` fits).
+fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>, scaled_before: bool) -> Option<f64> {
     let r2 = ld.sub.r - ld.sub.rank;
     scale_problem(ld, r2);
-    // s = 1: the QP in v alone, the s-row left out.
-    if point_at_scale(ld, r2, 1.0) {
-        ld.bounds_checked = true;
-        return Some(1.0);
-    }
-    if !ld.bounds_checked {
-        // The rows themselves may be infeasible: checked (and relaxed) now, and s = 1 tried
-        // again on the widened rows.
-        let relaxed = check_bounds(ld, l);
+    if scaled_before {
+        if free_point(ld, r2) {
+            ld.bounds_checked = true;
+            return Some(scale_from_point(ld, r2, true));
+        }
+        // No s fits, if the rows themselves can be met; else they are relaxed and the
+        // usual order runs on the widened rows.
+        if ld.bounds_checked || !check_bounds(ld, l) {
+            return None;
+        }
         scale_problem(ld, r2);
-        if relaxed && point_at_scale(ld, r2, 1.0) {
+        if point_at_scale(ld, r2, 1.0) {
             return Some(1.0);
         }
+    } else {
+        // s = 1: the QP in v alone, the s-row left out.
+        if point_at_scale(ld, r2, 1.0) {
+            ld.bounds_checked = true;
+            return Some(1.0);
+        }
+        if !ld.bounds_checked {
+            // The rows themselves may be infeasible: checked (and relaxed) now, and s = 1
+            // tried again on the widened rows.
+            let relaxed = check_bounds(ld, l);
+            scale_problem(ld, r2);
+            if relaxed && point_at_scale(ld, r2, 1.0) {
+                return Some(1.0);
+            }
+        }
     }
-    // s free in [0, 1]: a point of the set (QP), then max s from it (LP).
+    if !free_point(ld, r2) {
+        return None;
+    }
+    Some(scale_from_point(ld, r2, false))
+}
+
+/// The QP in `(v, s)` with `s` free in `[0, 1]`: whether the level's set has a point at some
+/// scale; `ld.pts.start` becomes it (`s` clamped to `[0, 1]`).
+fn free_point(ld: &mut LimitsData, r2: usize) -> bool {
+    let n = ld.sub.p.len();
     ld.prob.skip[2 * n] = false;
     for rr in 0..2 * n {
         ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr];
@@ -424,14 +469,27 @@ fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
     ld.prob.plo[2 * n] = 0.0;
     ld.prob.phi[2 * n] = 1.0;
     let d = r2 + 1;
-    ld.qp
-        .solve(d, &ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip)
-        .ok()?;
+    let (at, lo, hi, skip) = (&ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip);
+    if ld.qp.solve(d, at, lo, hi, skip).is_err() {
+        return false;
+    }
     ld.pts.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
     ld.pts.start[r2] = ld.pts.start[r2].clamp(0.0, 1.0);
+    true
+}
+
+/// `max s` by the LP from [`free_point`]'s point, then certified ([`certified_scale`]).
+/// `may_fit` (`s = 1` not tried yet): an LP answer within [`SCALE_STEP`] of 1 tries the QP
+/// at `s = 1` first.
+fn scale_from_point(ld: &mut LimitsData, r2: usize, may_fit: bool) -> f64 {
+    let n = ld.sub.p.len();
     let (at, lo, hi) = (&ld.prob.at, &ld.prob.plo, &ld.prob.phi);
-    ld.lp.maximize_last(d, 2 * n + 1, at, lo, hi, &ld.pts.start);
-    Some(certified_scale(ld, r2))
+    ld.lp
+        .maximize_last(r2 + 1, 2 * n + 1, at, lo, hi, &ld.pts.start);
+    if may_fit && ld.lp.u[r2] >= 1.0 - SCALE_STEP && point_at_scale(ld, r2, 1.0) {
+        return 1.0;
+    }
+    certified_scale(ld, r2)
 }
 
 /// The problem in `(v, s)` of a level: rows `c_jᵀ Z₂ | c_jᵀ ξ₁`, shifts `c_jᵀ ξ₀`; row 2n is
@@ -459,6 +517,28 @@ fn scale_problem(ld: &mut LimitsData, r2: usize) {
     }
     ld.prob.at[(r2, 2 * n)] = 1.0;
     ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+    nearest_origin(ld, r2);
+}
+
+/// The origin of the QPs at a given scale ([`point_at_scale`]): `o = ξ₀ + Z₂ v_h` with
+/// `v_h = Z₂ᵀ (ξ_h − ξ₀)` (`ld.pts.vref`), the point of the level's set nearest to `ξ_h` at
+/// every scale (`ξ₁` is orthogonal to `Z₂`); the rows' values there are
+/// `shift_h = shift + (c_jᵀ Z₂) v_h`. A QP nearest to `o` in `v` is then the projection of
+/// `ξ_h` onto the set at its scale: [`project`]'s problem once the level is fixed there.
+/// (The QP with `s` free and the LP keep the origin `ξ₀`: they only look for a point.)
+fn nearest_origin(ld: &mut LimitsData, r2: usize) {
+    let n = ld.sub.p.len();
+    let (xi0, z2) = (&ld.sub.xi0, &ld.sub.z2);
+    ld.pts.xi.copy_from(&ld.pts.xi_h);
+    ld.pts.xi -= xi0;
+    for j in 0..r2 {
+        ld.pts.vref[j] = dot(column(z2, j), ld.pts.xi.as_slice());
+    }
+    let lda = ld.prob.at.nrows();
+    for rr in 0..2 * n {
+        let at = &ld.prob.at.as_slice()[rr * lda..rr * lda + r2];
+        ld.prob.shift_h[rr] = ld.prob.shift[rr] + dot(at, &ld.pts.vref.as_slice()[..r2]);
+    }
 }
 
 /// The first `nrows` entries of column `j` of `m` (contiguous: column-major storage).
@@ -524,7 +604,8 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     }
     if !point_at_scale(ld, r2, low) {
         ld.qp.y.rows_mut(0, r2).copy_from(&ld.pts.start.rows(0, r2));
-        feasible_point(ld, r2, s_qp);
+        feasible_point(ld, r2, s_qp, false);
+        ld.projected = false;
         return s_qp;
     }
     low
@@ -587,8 +668,8 @@ fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
     let n = ld.sub.p.len();
     ld.prob.skip[2 * n] = true;
     for rr in 0..2 * n {
-        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
-        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
+        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift_h[rr] - s * ld.prob.along[rr];
+        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift_h[rr] - s * ld.prob.along[rr];
     }
     if ld
         .qp
@@ -597,12 +678,19 @@ fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
     {
         return false;
     }
-    feasible_point(ld, r2, s);
+    feasible_point(ld, r2, s, true);
+    ld.projected = true;
     true
 }
 
-/// `ld.pts.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`.
-fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64) {
+/// `ld.pts.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`, plus
+/// `v_h` when `nearest` (the QP's origin was [`nearest_origin`]'s).
+fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64, nearest: bool) {
+    if nearest {
+        for j in 0..r2 {
+            ld.qp.y[j] += ld.pts.vref[j];
+        }
+    }
     ld.pts.xi_ok.copy_from(&ld.sub.xi0);
     ld.pts.xi_ok.axpy(s, &ld.sub.xi1, 1.0);
     for j in 0..r2 {
@@ -684,7 +772,7 @@ mod tests {
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
         assert_eq!(
-            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false),
             Level::Held(1.0)
         );
         assert!(project(&mut ld));
@@ -705,7 +793,7 @@ mod tests {
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
-        match narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)) {
+        match narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false) {
             Level::Held(s) => assert!((s - 0.8).abs() < 1e-12, "{s}"),
             other => panic!("{other:?}"),
         }
@@ -720,7 +808,7 @@ mod tests {
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
         assert_eq!(
-            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false),
             Level::GivenUp
         );
     }

@@ -75,6 +75,12 @@ pub(crate) struct LimitsData {
     /// Whether this step's rows are known to have a common point (a QP found one, or
     /// `bounded::check_bounds` ran).
     pub bounds_checked: bool,
+    /// Whether `pts.xi_ok` is the point of the current set nearest to `ξ_h` meeting every row
+    /// (the last QP that found one was at the scale the last level was fixed at).
+    pub projected: bool,
+    /// Per task: whether its level was scaled or given up at the last step that resolved
+    /// the levels (`bounded::largest_scale` then tries `s` free first).
+    pub scaled_before: Vec<bool>,
 }
 
 /// One QP or LP problem of the bounded resolution (n joints, k = 3n + 1 rows).
@@ -90,6 +96,8 @@ pub(crate) struct Problem {
     pub skip: Vec<bool>,
     /// The rows' values at the problem's origin (k).
     pub shift: DVector<f64>,
+    /// The rows' values at the QPs' origin of a given scale, `bounded::nearest_origin` (2n).
+    pub shift_h: DVector<f64>,
     /// The rows' values along `ξ₁` (2n).
     pub along: DVector<f64>,
 }
@@ -109,6 +117,8 @@ pub(crate) struct Points {
     pub start: DVector<f64>,
     /// Scratch: a reference (n).
     pub yref: DVector<f64>,
+    /// `v_h` of a level's problem (n, first `r2` used: `bounded::nearest_origin`).
+    pub vref: DVector<f64>,
 }
 
 impl LimitsData {
@@ -143,6 +153,7 @@ impl LimitsData {
                 phi: DVector::zeros(k),
                 skip: vec![false; k],
                 shift: DVector::zeros(k),
+                shift_h: DVector::zeros(2 * n),
                 along: DVector::zeros(2 * n),
             },
             qp: {
@@ -164,11 +175,14 @@ impl LimitsData {
                 mx: DVector::zeros(n),
                 start: DVector::zeros(n + 1),
                 yref: DVector::zeros(n),
+                vref: DVector::zeros(n),
             },
             linv: DMatrix::zeros(n, n),
             weighted,
             l_size: 1.0,
             bounds_checked: false,
+            projected: false,
+            scaled_before: vec![false; l],
         }
     }
 }
