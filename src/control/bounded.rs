@@ -580,24 +580,31 @@ fn all_finite_vec(v: &DVector<f64>) -> bool {
 
 /// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's
 /// tolerance; at the largest scale the set can be a single point that rounding empties: then
-/// a hair lower, down to the QP's own start), certified — nothing fits [`SCALE_STEP`] above
-/// (an LP stopped early, or misled by rounding, is finished by bisection).
+/// a hair lower, and, if the LP overshot, lower by tenfold steps down to the QP's own start),
+/// certified — nothing fits [`SCALE_STEP`] above: by the LP's multipliers
+/// ([`lp_certifies`]), by a QP that fails there, or (an LP stopped early, or misled by
+/// rounding) by a search above it ([`search_up`]). The scales that fit are an interval
+/// holding the start's, so a scale above it that fails bounds every scale that fits.
 fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     let s_qp = ld.pts.start[r2].clamp(0.0, 1.0);
     let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
     // `point_at_scale` leaves `xi_ok` at the last scale it found a point for, so once one is
     // found `low` is certified and `xi_ok` its point (no second QP at `low`).
-    let (mut low, mut found) = (s_qp, false);
-    for back in [0.0, 1e-12, 1e-10, 1e-8] {
+    let (mut low, mut found, mut top) = (s_qp, false, 1.0);
+    for back in [0.0, 1e-12, 1e-10, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2] {
         let s = (s_lp - back * (1.0 + s_lp)).max(s_qp);
+        if s == s_qp {
+            break;
+        }
         if point_at_scale(ld, r2, s) {
             (low, found) = (s, true);
             break;
         }
+        top = s;
     }
     let high = (low + SCALE_STEP).min(1.0);
-    if high > low && !lp_certifies(ld, r2, high) && point_at_scale(ld, r2, high) {
-        (low, found) = (bisect(ld, r2, high, 1.0), true);
+    if high > low && high < top && !lp_certifies(ld, r2, high) && point_at_scale(ld, r2, high) {
+        (low, found) = (search_up(ld, r2, high, top), true);
     }
     if found {
         return low;
@@ -611,6 +618,36 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     low
 }
 
+/// The largest scale in `[low, top]` (`low` fits; `top` does not, or is 1) to
+/// [`SCALE_STEP`]: the LP's bound caps `top`, steps of tenfold length above `low` bracket
+/// the answer, and bisection finishes it.
+fn search_up(ld: &mut LimitsData, r2: usize, mut low: f64, mut top: f64) -> f64 {
+    // Whether `top` may fit (1, not tried yet).
+    let mut open = top == 1.0;
+    let bound = lp_bound(ld, r2);
+    if bound < top {
+        // Nothing fits above the bound: the first probe is the bound itself.
+        if point_at_scale(ld, r2, bound) {
+            low = bound;
+        }
+        (top, open) = (bound, false);
+    }
+    let mut step = 10.0 * SCALE_STEP;
+    while low + step * (1.0 + low) < top {
+        let s = low + step * (1.0 + low);
+        if !point_at_scale(ld, r2, s) {
+            (top, open) = (s, false);
+            break;
+        }
+        low = s;
+        step *= 10.0;
+    }
+    if open && point_at_scale(ld, r2, top) {
+        return top;
+    }
+    bisect(ld, r2, low, top)
+}
+
 /// Whether the scale LP's multipliers prove that no point fits at scale `high`: the
 /// [`Simplex::dual_bound`](super::simplex::Simplex::dual_bound) over the level's rows in
 /// `(v, s)`, each widened by the QP's tolerance ([`FEASIBILITY_TOL`]), lies below `high`.
@@ -619,6 +656,12 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
 /// replaces the QP at `high` that certified the LP's scale; when it does not prove it, that
 /// QP runs as before.
 fn lp_certifies(ld: &mut LimitsData, r2: usize, high: f64) -> bool {
+    lp_bound(ld, r2) < high
+}
+
+/// The bound of [`lp_certifies`]: no point of the level's set fits above it (`∞` when the
+/// LP was not optimal).
+fn lp_bound(ld: &mut LimitsData, r2: usize) -> f64 {
     let n = ld.sub.p.len();
     let u_max = box_radius(ld) + ld.sub.xi0.norm() + ld.sub.xi1.norm() + 1.0;
     let (lo, hi, shift, scale) = (&ld.lo, &ld.hi, &ld.prob.shift, &ld.qp.scale);
@@ -633,7 +676,7 @@ fn lp_certifies(ld: &mut LimitsData, r2: usize, high: f64) -> bool {
             lo[r] - shift[r] - eps
         }
     };
-    ld.lp.dual_bound(r2 + 1, &ld.prob.at, side, u_max) < high
+    ld.lp.dual_bound(r2 + 1, &ld.prob.at, side, u_max)
 }
 
 /// A bound on `‖ξ‖₂` over the box rows (widened by a hair for their tolerance): every
@@ -645,12 +688,9 @@ fn box_radius(ld: &LimitsData) -> f64 {
     ld.l_size * (n as f64).sqrt() * b
 }
 
-/// The largest scale in `[low, high]` (`low` fits; `high` does not, or is 1) to
-/// [`SCALE_STEP`], by bisection with the QP in `v`.
+/// The largest scale in `[low, high]` (`low` fits, `high` does not) to [`SCALE_STEP`], by
+/// bisection with the QP in `v`.
 fn bisect(ld: &mut LimitsData, r2: usize, mut low: f64, mut high: f64) -> f64 {
-    if point_at_scale(ld, r2, high) {
-        return high;
-    }
     while high - low > 0.1 * SCALE_STEP {
         let mid = 0.5 * (low + high);
         if point_at_scale(ld, r2, mid) {
