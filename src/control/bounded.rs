@@ -391,13 +391,7 @@ enum Level {
 /// Narrows the set by the level in `ld.level`, `ld.c0`, `ld.c1` (`m` rows, in `ξ`) at its
 /// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]; `scaled_before`:
 /// [`largest_scale`]).
-fn narrow(
-    ld: &mut LimitsData,
-    m: usize,
-    tol: f64,
-    l: &DMatrix<f64>,
-    scaled_before: bool,
-) -> Level {
+fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>, scaled_before: bool) -> Level {
     ld.sub.split(&ld.level, m, &ld.c0, &ld.c1, tol);
     if ld.sub.rank == 0 {
         return Level::Free;
@@ -770,6 +764,95 @@ mod tests {
         ld.pts.xi_h.copy_from_slice(&qdd_h);
         ld.sub.reset();
         ld
+    }
+
+    /// A random problem of [`the_order_and_the_projection_shortcut_keep_the_answers`]:
+    /// `n = 4` joints, box rows `I` and four dense rows with intervals around a point of the
+    /// box, `†` metric, one level of two rows whose command often does not fit.
+    fn sampled(seed: &mut u64) -> LimitsData {
+        let mut next = || {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            (*seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 4;
+        let mut ld = LimitsData::sized(n, 1, 2, false);
+        ld.rows.fill(0.0);
+        let mut inside = DVector::zeros(n);
+        for i in 0..n {
+            ld.rows[(i, i)] = 1.0;
+            ld.lo[i] = -3.0 + 4.0 * next();
+            ld.hi[i] = ld.lo[i] + 0.2 + 4.0 * next();
+            inside[i] = ld.lo[i] + (ld.hi[i] - ld.lo[i]) * next();
+        }
+        for r in n..2 * n {
+            let mut v = 0.0;
+            for j in 0..n {
+                ld.rows[(j, r)] = 2.0 * next() - 1.0;
+                v += ld.rows[(j, r)] * inside[j];
+            }
+            ld.lo[r] = v - 0.1 - 2.0 * next();
+            ld.hi[r] = v + 0.1 + 2.0 * next();
+        }
+        for r in 0..2 * n {
+            ld.qp.scale[r] = ld.lo[r].abs().min(ld.hi[r].abs());
+        }
+        ld.qp.scale[2 * n] = 1.0;
+        for i in 0..2 {
+            for j in 0..n {
+                ld.level[(j, i)] = 2.0 * next() - 1.0;
+            }
+            ld.c0[i] = next() - 0.5;
+            ld.c1[i] = 8.0 * next() - 4.0;
+        }
+        for i in 0..n {
+            ld.pts.xi_h[i] = 6.0 * next() - 3.0;
+        }
+        ld.sub.reset();
+        ld
+    }
+
+    /// The shortcuts that change which QPs run keep the answers, on 4000 sampled problems:
+    /// a level tried with `s` free first (`scaled_before`) gets the scale (to 1e-6, both
+    /// certified to [`SCALE_STEP`]) and the verdict the order `s = 1` first gives; and where
+    /// the last QP's point is taken as the projection (`projected`), it is [`project`]'s
+    /// point to 1e-8. Both orders scale the level in a good share of the samples, so the LP,
+    /// its certificate and the search run.
+    #[test]
+    fn the_order_and_the_projection_shortcut_keep_the_answers() {
+        let (mut seed, mut scaled, mut fits, mut projected) = (0x9e37_79b9_7f4a_7c15_u64, 0, 0, 0);
+        let l = DMatrix::identity(4, 4);
+        for _ in 0..4000 {
+            let start = seed;
+            let mut a = sampled(&mut seed);
+            let mut b = sampled(&mut start.clone());
+            let (va, vb) = (
+                narrow(&mut a, 2, 1e-9, &l, false),
+                narrow(&mut b, 2, 1e-9, &l, true),
+            );
+            match (va, vb) {
+                (Level::Held(x), Level::Held(y)) => {
+                    assert!((x - y).abs() <= 1e-6, "{x} / {y}");
+                    scaled += usize::from(x < 1.0);
+                    fits += usize::from(x == 1.0);
+                }
+                _ => assert_eq!(va, vb),
+            }
+            for ld in [&mut a, &mut b] {
+                if ld.projected && ld.bounds_checked {
+                    let shortcut = ld.pts.xi_ok.clone();
+                    assert!(project(ld), "the projection finds no point");
+                    let gap = (&ld.pts.xi - &shortcut).amax();
+                    assert!(gap <= 1e-8 * (1.0 + shortcut.amax()), "{gap}");
+                    projected += 1;
+                }
+            }
+        }
+        assert!(
+            scaled > 1000 && fits > 200 && projected > 4000,
+            "{scaled} {fits} {projected}"
+        );
     }
 
     /// A `†` box row's shortcut gives the full sum's bits: for `e_i` against columns with

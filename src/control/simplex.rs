@@ -291,7 +291,7 @@ mod tests {
         s.maximize_last(2, 3, &at, &lo, &hi, &DVector::zeros(2));
         let side = |r: usize, up: bool| if up { hi[r] } else { lo[r] };
         let top = s.dual_bound(2, &at, side, 10.0);
-        assert!(top >= 0.75 && top < 0.75 + 1e-11, "{top}");
+        assert!((0.75..0.75 + 1e-11).contains(&top), "{top}");
         // Widened by 0.1 on every side: both rows still bind, at 0.85.
         let wide = |r: usize, up: bool| if up { hi[r] + 0.1 } else { lo[r] - 0.1 };
         let top = s.dual_bound(2, &at, wide, 10.0);
