@@ -38,6 +38,7 @@ use nalgebra::{DMatrix, DVector};
 use super::bounded_data::{LimitsData, BOUND_TOL, SCALE_STEP};
 use super::controller_data::ControllerData;
 use super::controller_model::ControllerModel;
+use super::feasible::FEASIBILITY_TOL;
 use super::limits::LimitsModel;
 use super::linalg::{solve_lower, solve_lower_transpose};
 use super::priority::StepInput;
@@ -62,17 +63,22 @@ pub(crate) fn enforce(
         &cd.qdd,
         &mut ld.pts.mx,
     ) {
+        ld.scaled_before.fill(false);
         return Ok(false);
     }
     to_metric(cd, ld);
     ld.sub.reset();
     ld.bounds_checked = false;
+    ld.projected = false;
     for &k in order {
         if cm.tasks[k].shape().is_held_under_bounds() {
             level(cm, cd, ld, k);
         }
     }
-    if !project(ld) {
+    if ld.projected {
+        // The last QP that found a point was the projection onto the final set.
+        ld.pts.xi.copy_from(&ld.pts.xi_ok);
+    } else if !project(ld) {
         if ld.bounds_checked {
             ld.pts.xi.copy_from(&ld.pts.xi_ok);
         } else {
@@ -148,7 +154,13 @@ fn to_metric(cd: &ControllerData, ld: &mut LimitsData) {
             }
         }
         ld.pts.xi_h.gemv_tr(1.0, &data.m_chol, &cd.qdd, 0.0);
+        let l2: f64 = (0..n)
+            .flat_map(|i| (0..=i).map(move |j| (i, j)))
+            .map(|(i, j)| data.m_chol[(i, j)].powi(2))
+            .sum();
+        ld.l_size = l2.sqrt();
     } else {
+        ld.l_size = 1.0;
         for i in 0..n {
             for j in 0..n {
                 ld.rows[(j, n + i)] = data.m[(i, j)];
@@ -237,10 +249,12 @@ fn point_on_set(ld: &mut LimitsData, r: usize) {
 fn check_bounds(ld: &mut LimitsData, l: &DMatrix<f64>) -> bool {
     ld.bounds_checked = true;
     let relaxed = !project(ld);
+    ld.projected = !relaxed;
     if relaxed {
         relax(ld, l);
         ld.pts.xi_ok.copy_from(&ld.pts.xi);
-        if !project(ld) {
+        ld.projected = project(ld);
+        if !ld.projected {
             ld.pts.xi.copy_from(&ld.pts.xi_ok);
         }
     }
@@ -354,11 +368,13 @@ fn level(cm: &ControllerModel, cd: &ControllerData, ld: &mut LimitsData, k: usiz
     if ld.weighted {
         solve_lower(&cd.dynamics.m_chol, &mut ld.level);
     }
-    ld.report.scales[k] = match narrow(ld, m, cm.tol, &cd.dynamics.m_chol) {
+    let scaled_before = ld.scaled_before[k];
+    ld.report.scales[k] = match narrow(ld, m, cm.tol, &cd.dynamics.m_chol, scaled_before) {
         Level::Free => 1.0,
         Level::Held(s) => s,
         Level::GivenUp => 0.0,
     };
+    ld.scaled_before[k] = ld.report.scales[k] < 1.0;
 }
 
 /// What a level became.
@@ -373,13 +389,14 @@ enum Level {
 }
 
 /// Narrows the set by the level in `ld.level`, `ld.c0`, `ld.c1` (`m` rows, in `ξ`) at its
-/// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]).
-fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>) -> Level {
+/// largest feasible scale (`l`: the metric's factor, for [`check_bounds`]; `scaled_before`:
+/// [`largest_scale`]).
+fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>, scaled_before: bool) -> Level {
     ld.sub.split(&ld.level, m, &ld.c0, &ld.c1, tol);
     if ld.sub.rank == 0 {
         return Level::Free;
     }
-    match largest_scale(ld, l) {
+    match largest_scale(ld, l, scaled_before) {
         Some(s) => {
             ld.sub.fix(s);
             Level::Held(s)
@@ -388,27 +405,56 @@ fn narrow(ld: &mut LimitsData, m: usize, tol: f64, l: &DMatrix<f64>) -> Level {
     }
 }
 
-/// The largest `s ∈ [0, 1]` with a point `ξ₀ + s ξ₁ + Z₂ v` meeting every row (`None`:
-/// none); `ld.pts.xi_ok` becomes that point.
-fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
-    let n = ld.sub.p.len();
+/// The largest `s ∈ [0, 1]` with a point `o + s ξ₁ + Z₂ v` meeting every row (`None`:
+/// none); `ld.pts.xi_ok` becomes that point. `scaled_before` (the level was scaled or given
+/// up at the last step) orders the work: `s` free first (a QP, then the LP), which decides
+/// both `s = 1` and a smaller scale, instead of a QP at `s = 1` that would fail first. Either
+/// order gives the same verdicts: `s = 1` is returned only for a point found at `s = 1`, and
+/// a smaller scale only when certified ([`certified_scale`], whose bisection ends at 1 when
+/// `s = 1` fits).
+fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>, scaled_before: bool) -> Option<f64> {
     let r2 = ld.sub.r - ld.sub.rank;
     scale_problem(ld, r2);
-    // s = 1: the QP in v alone, the s-row left out.
-    if point_at_scale(ld, r2, 1.0) {
-        ld.bounds_checked = true;
-        return Some(1.0);
-    }
-    if !ld.bounds_checked {
-        // The rows themselves may be infeasible: checked (and relaxed) now, and s = 1 tried
-        // again on the widened rows.
-        let relaxed = check_bounds(ld, l);
+    if scaled_before {
+        if free_point(ld, r2) {
+            ld.bounds_checked = true;
+            return Some(scale_from_point(ld, r2, true));
+        }
+        // No s fits, if the rows themselves can be met; else they are relaxed and the
+        // usual order runs on the widened rows.
+        if ld.bounds_checked || !check_bounds(ld, l) {
+            return None;
+        }
         scale_problem(ld, r2);
-        if relaxed && point_at_scale(ld, r2, 1.0) {
+        if point_at_scale(ld, r2, 1.0) {
             return Some(1.0);
         }
+    } else {
+        // s = 1: the QP in v alone, the s-row left out.
+        if point_at_scale(ld, r2, 1.0) {
+            ld.bounds_checked = true;
+            return Some(1.0);
+        }
+        if !ld.bounds_checked {
+            // The rows themselves may be infeasible: checked (and relaxed) now, and s = 1
+            // tried again on the widened rows.
+            let relaxed = check_bounds(ld, l);
+            scale_problem(ld, r2);
+            if relaxed && point_at_scale(ld, r2, 1.0) {
+                return Some(1.0);
+            }
+        }
     }
-    // s free in [0, 1]: a point of the set (QP), then max s from it (LP).
+    if !free_point(ld, r2) {
+        return None;
+    }
+    Some(scale_from_point(ld, r2, false))
+}
+
+/// The QP in `(v, s)` with `s` free in `[0, 1]`: whether the level's set has a point at some
+/// scale; `ld.pts.start` becomes it (`s` clamped to `[0, 1]`).
+fn free_point(ld: &mut LimitsData, r2: usize) -> bool {
+    let n = ld.sub.p.len();
     ld.prob.skip[2 * n] = false;
     for rr in 0..2 * n {
         ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr];
@@ -417,14 +463,27 @@ fn largest_scale(ld: &mut LimitsData, l: &DMatrix<f64>) -> Option<f64> {
     ld.prob.plo[2 * n] = 0.0;
     ld.prob.phi[2 * n] = 1.0;
     let d = r2 + 1;
-    ld.qp
-        .solve(d, &ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip)
-        .ok()?;
+    let (at, lo, hi, skip) = (&ld.prob.at, &ld.prob.plo, &ld.prob.phi, &ld.prob.skip);
+    if ld.qp.solve(d, at, lo, hi, skip).is_err() {
+        return false;
+    }
     ld.pts.start.rows_mut(0, d).copy_from(&ld.qp.y.rows(0, d));
     ld.pts.start[r2] = ld.pts.start[r2].clamp(0.0, 1.0);
+    true
+}
+
+/// `max s` by the LP from [`free_point`]'s point, then certified ([`certified_scale`]).
+/// `may_fit` (`s = 1` not tried yet): an LP answer within [`SCALE_STEP`] of 1 tries the QP
+/// at `s = 1` first.
+fn scale_from_point(ld: &mut LimitsData, r2: usize, may_fit: bool) -> f64 {
+    let n = ld.sub.p.len();
     let (at, lo, hi) = (&ld.prob.at, &ld.prob.plo, &ld.prob.phi);
-    ld.lp.maximize_last(d, 2 * n + 1, at, lo, hi, &ld.pts.start);
-    Some(certified_scale(ld, r2))
+    ld.lp
+        .maximize_last(r2 + 1, 2 * n + 1, at, lo, hi, &ld.pts.start);
+    if may_fit && ld.lp.u[r2] >= 1.0 - SCALE_STEP && point_at_scale(ld, r2, 1.0) {
+        return 1.0;
+    }
+    certified_scale(ld, r2)
 }
 
 /// The problem in `(v, s)` of a level: rows `c_jᵀ Z₂ | c_jᵀ ξ₁`, shifts `c_jᵀ ξ₀`; row 2n is
@@ -452,6 +511,28 @@ fn scale_problem(ld: &mut LimitsData, r2: usize) {
     }
     ld.prob.at[(r2, 2 * n)] = 1.0;
     ld.prob.skip[2 * n + 1..].iter_mut().for_each(|s| *s = true);
+    nearest_origin(ld, r2);
+}
+
+/// The origin of the QPs at a given scale ([`point_at_scale`]): `o = ξ₀ + Z₂ v_h` with
+/// `v_h = Z₂ᵀ (ξ_h − ξ₀)` (`ld.pts.vref`), the point of the level's set nearest to `ξ_h` at
+/// every scale (`ξ₁` is orthogonal to `Z₂`); the rows' values there are
+/// `shift_h = shift + (c_jᵀ Z₂) v_h`. A QP nearest to `o` in `v` is then the projection of
+/// `ξ_h` onto the set at its scale: [`project`]'s problem once the level is fixed there.
+/// (The QP with `s` free and the LP keep the origin `ξ₀`: they only look for a point.)
+fn nearest_origin(ld: &mut LimitsData, r2: usize) {
+    let n = ld.sub.p.len();
+    let (xi0, z2) = (&ld.sub.xi0, &ld.sub.z2);
+    ld.pts.xi.copy_from(&ld.pts.xi_h);
+    ld.pts.xi -= xi0;
+    for j in 0..r2 {
+        ld.pts.vref[j] = dot(column(z2, j), ld.pts.xi.as_slice());
+    }
+    let lda = ld.prob.at.nrows();
+    for rr in 0..2 * n {
+        let at = &ld.prob.at.as_slice()[rr * lda..rr * lda + r2];
+        ld.prob.shift_h[rr] = ld.prob.shift[rr] + dot(at, &ld.pts.vref.as_slice()[..r2]);
+    }
 }
 
 /// The first `nrows` entries of column `j` of `m` (contiguous: column-major storage).
@@ -493,42 +574,117 @@ fn all_finite_vec(v: &DVector<f64>) -> bool {
 
 /// From the LP's scale: the point at it by the QP in `v` (its rows met to the QP's
 /// tolerance; at the largest scale the set can be a single point that rounding empties: then
-/// a hair lower, down to the QP's own start), certified — nothing fits [`SCALE_STEP`] above
-/// (an LP stopped early, or misled by rounding, is finished by bisection).
+/// a hair lower, and, if the LP overshot, lower by tenfold steps down to the QP's own start),
+/// certified — nothing fits [`SCALE_STEP`] above: by the LP's multipliers
+/// ([`lp_certifies`]), by a QP that fails there, or (an LP stopped early, or misled by
+/// rounding) by a search above it ([`search_up`]). The scales that fit are an interval
+/// holding the start's, so a scale above it that fails bounds every scale that fits.
 fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
     let s_qp = ld.pts.start[r2].clamp(0.0, 1.0);
     let s_lp = ld.lp.u[r2].clamp(s_qp, 1.0);
     // `point_at_scale` leaves `xi_ok` at the last scale it found a point for, so once one is
     // found `low` is certified and `xi_ok` its point (no second QP at `low`).
-    let (mut low, mut found) = (s_qp, false);
-    for back in [0.0, 1e-12, 1e-10, 1e-8] {
+    let (mut low, mut found, mut top) = (s_qp, false, 1.0);
+    for back in [0.0, 1e-12, 1e-10, 1e-8, 1e-7, 1e-6, 1e-5, 1e-4, 1e-3, 1e-2] {
         let s = (s_lp - back * (1.0 + s_lp)).max(s_qp);
+        if s == s_qp {
+            break;
+        }
         if point_at_scale(ld, r2, s) {
             (low, found) = (s, true);
             break;
         }
+        top = s;
     }
     let high = (low + SCALE_STEP).min(1.0);
-    if high > low && point_at_scale(ld, r2, high) {
-        (low, found) = (bisect(ld, r2, high, 1.0), true);
+    if high > low && high < top && !lp_certifies(ld, r2, high) && point_at_scale(ld, r2, high) {
+        (low, found) = (search_up(ld, r2, high, top), true);
     }
     if found {
         return low;
     }
     if !point_at_scale(ld, r2, low) {
         ld.qp.y.rows_mut(0, r2).copy_from(&ld.pts.start.rows(0, r2));
-        feasible_point(ld, r2, s_qp);
+        feasible_point(ld, r2, s_qp, false);
+        ld.projected = false;
         return s_qp;
     }
     low
 }
 
-/// The largest scale in `[low, high]` (`low` fits; `high` does not, or is 1) to
-/// [`SCALE_STEP`], by bisection with the QP in `v`.
-fn bisect(ld: &mut LimitsData, r2: usize, mut low: f64, mut high: f64) -> f64 {
-    if point_at_scale(ld, r2, high) {
-        return high;
+/// The largest scale in `[low, top]` (`low` fits; `top` does not, or is 1) to
+/// [`SCALE_STEP`]: the LP's bound caps `top`, steps of tenfold length above `low` bracket
+/// the answer, and bisection finishes it.
+fn search_up(ld: &mut LimitsData, r2: usize, mut low: f64, mut top: f64) -> f64 {
+    // Whether `top` may fit (1, not tried yet).
+    let mut open = top == 1.0;
+    let bound = lp_bound(ld, r2);
+    if bound < top {
+        // Nothing fits above the bound: the first probe is the bound itself.
+        if point_at_scale(ld, r2, bound) {
+            low = bound;
+        }
+        (top, open) = (bound, false);
     }
+    let mut step = 10.0 * SCALE_STEP;
+    while low + step * (1.0 + low) < top {
+        let s = low + step * (1.0 + low);
+        if !point_at_scale(ld, r2, s) {
+            (top, open) = (s, false);
+            break;
+        }
+        low = s;
+        step *= 10.0;
+    }
+    if open && point_at_scale(ld, r2, top) {
+        return top;
+    }
+    bisect(ld, r2, low, top)
+}
+
+/// Whether the scale LP's multipliers prove that no point fits at scale `high`: the
+/// [`Simplex::dual_bound`](super::simplex::Simplex::dual_bound) over the level's rows in
+/// `(v, s)`, each widened by the QP's tolerance ([`FEASIBILITY_TOL`]), lies below `high`.
+/// Every point of the set has `‖(v, s)‖∞ ≤ ‖ξ‖ + ‖ξ₀‖ + ‖ξ₁‖ + 1` (`ξ = ξ₀ + s ξ₁ + Z₂ v`,
+/// `Z₂` orthonormal, `s ≤ 1`), and `‖ξ‖` is bounded by the box ([`box_radius`]). This
+/// replaces the QP at `high` that certified the LP's scale; when it does not prove it, that
+/// QP runs as before.
+fn lp_certifies(ld: &mut LimitsData, r2: usize, high: f64) -> bool {
+    lp_bound(ld, r2) < high
+}
+
+/// The bound of [`lp_certifies`]: no point of the level's set fits above it (`∞` when the
+/// LP was not optimal).
+fn lp_bound(ld: &mut LimitsData, r2: usize) -> f64 {
+    let n = ld.sub.p.len();
+    let u_max = box_radius(ld) + ld.sub.xi0.norm() + ld.sub.xi1.norm() + 1.0;
+    let (lo, hi, shift, scale) = (&ld.lo, &ld.hi, &ld.prob.shift, &ld.qp.scale);
+    let side = |r: usize, upper: bool| {
+        if r == 2 * n {
+            return if upper { 1.0 } else { 0.0 };
+        }
+        let eps = FEASIBILITY_TOL * (1.0 + scale[r]);
+        if upper {
+            hi[r] - shift[r] + eps
+        } else {
+            lo[r] - shift[r] - eps
+        }
+    };
+    ld.lp.dual_bound(r2 + 1, &ld.prob.at, side, u_max)
+}
+
+/// A bound on `‖ξ‖₂` over the box rows (widened by a hair for their tolerance): every
+/// `|q̈_i| ≤ B`, so `‖q̈‖₂ ≤ √n B`, and `ξ = Lᵀ q̈` has `‖ξ‖₂ ≤ ‖L‖_F √n B` (`ξ = q̈` for `†`).
+fn box_radius(ld: &LimitsData) -> f64 {
+    let n = ld.sub.p.len();
+    let b = (0..n).fold(0.0_f64, |b, i| b.max(ld.lo[i].abs()).max(ld.hi[i].abs()));
+    let b = b * (1.0 + 1e-9) + 1e-9;
+    ld.l_size * (n as f64).sqrt() * b
+}
+
+/// The largest scale in `[low, high]` (`low` fits, `high` does not) to [`SCALE_STEP`], by
+/// bisection with the QP in `v`.
+fn bisect(ld: &mut LimitsData, r2: usize, mut low: f64, mut high: f64) -> f64 {
     while high - low > 0.1 * SCALE_STEP {
         let mid = 0.5 * (low + high);
         if point_at_scale(ld, r2, mid) {
@@ -546,8 +702,8 @@ fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
     let n = ld.sub.p.len();
     ld.prob.skip[2 * n] = true;
     for rr in 0..2 * n {
-        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
-        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift[rr] - s * ld.prob.along[rr];
+        ld.prob.plo[rr] = ld.lo[rr] - ld.prob.shift_h[rr] - s * ld.prob.along[rr];
+        ld.prob.phi[rr] = ld.hi[rr] - ld.prob.shift_h[rr] - s * ld.prob.along[rr];
     }
     if ld
         .qp
@@ -556,12 +712,19 @@ fn point_at_scale(ld: &mut LimitsData, r2: usize, s: f64) -> bool {
     {
         return false;
     }
-    feasible_point(ld, r2, s);
+    feasible_point(ld, r2, s, true);
+    ld.projected = true;
     true
 }
 
-/// `ld.pts.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`.
-fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64) {
+/// `ld.pts.xi_ok = ξ₀ + s ξ₁ + Z₂ v` with `v` the first `r2` entries of the QP's `y`, plus
+/// `v_h` when `nearest` (the QP's origin was [`nearest_origin`]'s).
+fn feasible_point(ld: &mut LimitsData, r2: usize, s: f64, nearest: bool) {
+    if nearest {
+        for j in 0..r2 {
+            ld.qp.y[j] += ld.pts.vref[j];
+        }
+    }
     ld.pts.xi_ok.copy_from(&ld.sub.xi0);
     ld.pts.xi_ok.axpy(s, &ld.sub.xi1, 1.0);
     for j in 0..r2 {
@@ -601,6 +764,95 @@ mod tests {
         ld.pts.xi_h.copy_from_slice(&qdd_h);
         ld.sub.reset();
         ld
+    }
+
+    /// A random problem of [`the_order_and_the_projection_shortcut_keep_the_answers`]:
+    /// `n = 4` joints, box rows `I` and four dense rows with intervals around a point of the
+    /// box, `†` metric, one level of two rows whose command often does not fit.
+    fn sampled(seed: &mut u64) -> LimitsData {
+        let mut next = || {
+            *seed ^= *seed << 13;
+            *seed ^= *seed >> 7;
+            *seed ^= *seed << 17;
+            (*seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let n = 4;
+        let mut ld = LimitsData::sized(n, 1, 2, false);
+        ld.rows.fill(0.0);
+        let mut inside = DVector::zeros(n);
+        for i in 0..n {
+            ld.rows[(i, i)] = 1.0;
+            ld.lo[i] = -3.0 + 4.0 * next();
+            ld.hi[i] = ld.lo[i] + 0.2 + 4.0 * next();
+            inside[i] = ld.lo[i] + (ld.hi[i] - ld.lo[i]) * next();
+        }
+        for r in n..2 * n {
+            let mut v = 0.0;
+            for j in 0..n {
+                ld.rows[(j, r)] = 2.0 * next() - 1.0;
+                v += ld.rows[(j, r)] * inside[j];
+            }
+            ld.lo[r] = v - 0.1 - 2.0 * next();
+            ld.hi[r] = v + 0.1 + 2.0 * next();
+        }
+        for r in 0..2 * n {
+            ld.qp.scale[r] = ld.lo[r].abs().min(ld.hi[r].abs());
+        }
+        ld.qp.scale[2 * n] = 1.0;
+        for i in 0..2 {
+            for j in 0..n {
+                ld.level[(j, i)] = 2.0 * next() - 1.0;
+            }
+            ld.c0[i] = next() - 0.5;
+            ld.c1[i] = 8.0 * next() - 4.0;
+        }
+        for i in 0..n {
+            ld.pts.xi_h[i] = 6.0 * next() - 3.0;
+        }
+        ld.sub.reset();
+        ld
+    }
+
+    /// The shortcuts that change which QPs run keep the answers, on 4000 sampled problems:
+    /// a level tried with `s` free first (`scaled_before`) gets the scale (to 1e-6, both
+    /// certified to [`SCALE_STEP`]) and the verdict the order `s = 1` first gives; and where
+    /// the last QP's point is taken as the projection (`projected`), it is [`project`]'s
+    /// point to 1e-8. Both orders scale the level in a good share of the samples, so the LP,
+    /// its certificate and the search run.
+    #[test]
+    fn the_order_and_the_projection_shortcut_keep_the_answers() {
+        let (mut seed, mut scaled, mut fits, mut projected) = (0x9e37_79b9_7f4a_7c15_u64, 0, 0, 0);
+        let l = DMatrix::identity(4, 4);
+        for _ in 0..4000 {
+            let start = seed;
+            let mut a = sampled(&mut seed);
+            let mut b = sampled(&mut start.clone());
+            let (va, vb) = (
+                narrow(&mut a, 2, 1e-9, &l, false),
+                narrow(&mut b, 2, 1e-9, &l, true),
+            );
+            match (va, vb) {
+                (Level::Held(x), Level::Held(y)) => {
+                    assert!((x - y).abs() <= 1e-6, "{x} / {y}");
+                    scaled += usize::from(x < 1.0);
+                    fits += usize::from(x == 1.0);
+                }
+                _ => assert_eq!(va, vb),
+            }
+            for ld in [&mut a, &mut b] {
+                if ld.projected && ld.bounds_checked {
+                    let shortcut = ld.pts.xi_ok.clone();
+                    assert!(project(ld), "the projection finds no point");
+                    let gap = (&ld.pts.xi - &shortcut).amax();
+                    assert!(gap <= 1e-8 * (1.0 + shortcut.amax()), "{gap}");
+                    projected += 1;
+                }
+            }
+        }
+        assert!(
+            scaled > 1000 && fits > 200 && projected > 4000,
+            "{scaled} {fits} {projected}"
+        );
     }
 
     /// A `†` box row's shortcut gives the full sum's bits: for `e_i` against columns with
@@ -643,7 +895,7 @@ mod tests {
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
         assert_eq!(
-            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false),
             Level::Held(1.0)
         );
         assert!(project(&mut ld));
@@ -664,7 +916,7 @@ mod tests {
         ld.level.column_mut(0).copy_from_slice(&[1.0, 1.0]);
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
-        match narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)) {
+        match narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false) {
             Level::Held(s) => assert!((s - 0.8).abs() < 1e-12, "{s}"),
             other => panic!("{other:?}"),
         }
@@ -679,7 +931,7 @@ mod tests {
         ld.c0[0] = 0.0;
         ld.c1[0] = 1.0;
         assert_eq!(
-            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2)),
+            narrow(&mut ld, 1, 1e-9, &DMatrix::identity(2, 2), false),
             Level::GivenUp
         );
     }
