@@ -576,7 +576,7 @@ fn all_finite_vec(v: &DVector<f64>) -> bool {
 /// tolerance; at the largest scale the set can be a single point that rounding empties: then
 /// a hair lower, and, if the LP overshot, lower by tenfold steps down to the QP's own start),
 /// certified — nothing fits [`SCALE_STEP`] above: by the LP's multipliers
-/// ([`lp_certifies`]), by a QP that fails there, or (an LP stopped early, or misled by
+/// ([`lp_bound`]), by a QP that fails there, or (an LP stopped early, or misled by
 /// rounding) by a search above it ([`search_up`]). The scales that fit are an interval
 /// holding the start's, so a scale above it that fails bounds every scale that fits.
 fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
@@ -597,8 +597,13 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
         top = s;
     }
     let high = (low + SCALE_STEP).min(1.0);
-    if high > low && high < top && !lp_certifies(ld, r2, high) && point_at_scale(ld, r2, high) {
-        (low, found) = (search_up(ld, r2, high, top), true);
+    if high > low && high < top {
+        // Computed once: the QPs below do not change what it reads.
+        let bound = lp_bound(ld, r2);
+        let certified = bound < high;
+        if !certified && point_at_scale(ld, r2, high) {
+            (low, found) = (search_up(ld, r2, high, top, bound), true);
+        }
     }
     if found {
         return low;
@@ -613,12 +618,11 @@ fn certified_scale(ld: &mut LimitsData, r2: usize) -> f64 {
 }
 
 /// The largest scale in `[low, top]` (`low` fits; `top` does not, or is 1) to
-/// [`SCALE_STEP`]: the LP's bound caps `top`, steps of tenfold length above `low` bracket
-/// the answer, and bisection finishes it.
-fn search_up(ld: &mut LimitsData, r2: usize, mut low: f64, mut top: f64) -> f64 {
+/// [`SCALE_STEP`]: the LP's bound (`bound`, [`lp_bound`]) caps `top`, steps of tenfold
+/// length above `low` bracket the answer, and bisection finishes it.
+fn search_up(ld: &mut LimitsData, r2: usize, mut low: f64, mut top: f64, bound: f64) -> f64 {
     // Whether `top` may fit (1, not tried yet).
     let mut open = top == 1.0;
-    let bound = lp_bound(ld, r2);
     if bound < top {
         // Nothing fits above the bound: the first probe is the bound itself.
         if point_at_scale(ld, r2, bound) {
@@ -642,19 +646,13 @@ fn search_up(ld: &mut LimitsData, r2: usize, mut low: f64, mut top: f64) -> f64 
     bisect(ld, r2, low, top)
 }
 
-/// Whether the scale LP's multipliers prove that no point fits at scale `high`: the
-/// [`Simplex::dual_bound`](super::simplex::Simplex::dual_bound) over the level's rows in
-/// `(v, s)`, each widened by the QP's tolerance ([`FEASIBILITY_TOL`]), lies below `high`.
-/// Every point of the set has `‖(v, s)‖∞ ≤ ‖ξ‖ + ‖ξ₀‖ + ‖ξ₁‖ + 1` (`ξ = ξ₀ + s ξ₁ + Z₂ v`,
-/// `Z₂` orthonormal, `s ≤ 1`), and `‖ξ‖` is bounded by the box ([`box_radius`]). This
-/// replaces the QP at `high` that certified the LP's scale; when it does not prove it, that
-/// QP runs as before.
-fn lp_certifies(ld: &mut LimitsData, r2: usize, high: f64) -> bool {
-    lp_bound(ld, r2) < high
-}
-
-/// The bound of [`lp_certifies`]: no point of the level's set fits above it (`∞` when the
-/// LP was not optimal).
+/// A scale no point of the level's set fits above (`∞` when the LP was not optimal): the
+/// [`Simplex::dual_bound`](super::simplex::Simplex::dual_bound) of the scale LP's
+/// multipliers over the level's rows in `(v, s)`, each widened by the QP's tolerance
+/// ([`FEASIBILITY_TOL`]). Every point of the set has `‖(v, s)‖∞ ≤ ‖ξ‖ + ‖ξ₀‖ + ‖ξ₁‖ + 1`
+/// (`ξ = ξ₀ + s ξ₁ + Z₂ v`, `Z₂` orthonormal, `s ≤ 1`), and `‖ξ‖` is bounded by the box
+/// ([`box_radius`]). Below `SCALE_STEP` above the LP's scale it certifies that scale in
+/// place of a QP there; when it does not, that QP runs as before.
 fn lp_bound(ld: &mut LimitsData, r2: usize) -> f64 {
     let n = ld.sub.p.len();
     let u_max = box_radius(ld) + ld.sub.xi0.norm() + ld.sub.xi1.norm() + 1.0;
