@@ -1,7 +1,8 @@
 //! The viewer layout of a comparison (`scene compare`), read back from the recording: the
 //! blueprint comes ahead of the runs' data (a viewer that meets the data first builds its
 //! automatic layout), every view overlays the same quantity from every run, every query
-//! names entities the recording holds, and each run has one colour in every view.
+//! names entities the recording holds, and each run has one colour in every view; and the
+//! single-run layout's views of the tool's entity.
 
 mod common;
 
@@ -113,9 +114,9 @@ fn every_view_overlays_one_quantity_of_every_run_and_names_existing_entities() {
             assert_eq!(got, [&mask], "view {name:?} shows series {i} of {entity}");
         }
     };
-    // The derived errors are the last series of the tool's and the orientation's groups.
-    expect_series("tool position error (m)", "plots/ee", 6, 7);
-    expect_series("orientation error (rad)", "plots/ori_err", 4, 5);
+    // The derived errors are the last two series of the tool's entity.
+    expect_series("tool position error (m)", "plots/ee", 10, 12);
+    expect_series("orientation error (rad)", "plots/ee", 11, 12);
     for k in 1..=2 {
         expect_series(&format!("task {k} error"), "plots/task_err", k - 1, 2);
     }
@@ -195,8 +196,7 @@ fn each_run_has_one_colour_in_every_view() {
                 );
             };
             for (rel, count) in [
-                ("plots/ee", 7),
-                ("plots/ori_err", 5),
+                ("plots/ee", 12),
                 ("plots/task_err", 2),
                 ("plots/tau", 7),
                 ("plots/tau_ext", 7),
@@ -226,4 +226,48 @@ fn each_run_has_one_colour_in_every_view() {
             }
         }
     }
+}
+
+/// The single-run layout's two tool tabs each show their part of the tool's entity
+/// `plots/ee`: the positions (`ee_x..zd`), and the orientation error with its angle
+/// (`ori_eta`, `ori_eps1..3`, `ori_angle`); the tool error tab its series `tool_err`.
+#[test]
+fn the_single_run_layout_shows_each_part_of_the_tool_entity() {
+    let rrd = common::scratch("compare_view").join("single.rrd");
+    let _ = std::fs::remove_file(&rrd);
+    let out = Command::new(env!("CARGO_BIN_EXE_scene"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["run", "scenes/case2_engine_msr.toml", "--duration", "0.1"])
+        .args(["--save", rrd.to_str().unwrap()])
+        .output()
+        .expect("scene runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let picks = common::rrd::blueprint_series_picks(&rrd);
+    let mask = |shown: &[usize]| -> Vec<bool> { (0..12).map(|i| shown.contains(&i)).collect() };
+    for (view, shown) in [
+        ("tool (m)", &[0, 1, 2, 3, 4, 5][..]),
+        ("orientation error", &[6, 7, 8, 9, 11][..]),
+        ("tool position error (m)", &[10][..]),
+    ] {
+        let got: Vec<&Vec<bool>> = picks
+            .iter()
+            .filter(|(v, e, _)| v == view && e == "/plots/ee")
+            .map(|(_, _, m)| m)
+            .collect();
+        assert_eq!(got, [&mask(shown)], "view {view:?}");
+    }
+    let names: Vec<String> = common::rrd::chunks(&rrd)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
+        .collect();
+    assert_eq!(
+        names[6..10],
+        ["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"]
+    );
+    assert_eq!(names[10..], ["tool_err", "ori_angle"]);
 }

@@ -300,7 +300,6 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
                 "lambda",
                 "contact_force",
                 "ee",
-                "ori_err",
             ] {
                 let e = p(&format!("plots/{group}"));
                 assert_rows(s, &e, steps, t_last);
@@ -315,6 +314,8 @@ fn check_run(s: &Value, prefix: &str, model: &RobotModel, run: &Run) {
                     .count()
             });
             assert_eq!(stray, 0, "no per-column entities in the wide layout");
+            let ori = s["entities"].get(format!("/{}", p("plots/ori_err")));
+            assert!(ori.is_none(), "the orientation error is in plots/ee");
             p("plots/q")
         }
     };
@@ -702,7 +703,7 @@ fn series_paths_follow_the_design() {
         ("q3", "plots/q"),
         ("tau_msr2", "plots/tau_msr"),
         ("ee_zd", "plots/ee"),
-        ("ori_eps2", "plots/ori_err"),
+        ("ori_eps2", "plots/ee"),
         ("task3_lambda", "plots/lambda"),
         ("contact_fz", "plots/contact_force"),
         ("contact_active", "plots/contact_active"),
@@ -894,6 +895,30 @@ fn recorded_series_hold_the_logged_values() {
             "step {k}"
         );
     }
+    // The tool's entity holds its position, the desired one, the orientation error and the
+    // two derived errors, in the order the layout's views pick them by index.
+    let names: Vec<String> = common::rrd::chunks(&file)
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
+        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
+        .collect();
+    let tool = [
+        "ee_x",
+        "ee_y",
+        "ee_z",
+        "ee_xd",
+        "ee_yd",
+        "ee_zd",
+        "ori_eta",
+        "ori_eps1",
+        "ori_eps2",
+        "ori_eps3",
+        "tool_err",
+        "ori_angle",
+    ];
+    assert_eq!(names, tool);
+    let ee = common::rrd::scalar_series(&file, "/plots/ee");
+    assert!(!ee.is_empty() && ee.iter().all(|(_, v)| v.len() == tool.len()));
     let q3 = common::rrd::scalar_series(&file, "/narrow/plots/q/3");
     assert_eq!(q3.len(), narrow.steps, "one row per step");
     for (k, (_, v)) in q3.iter().enumerate() {

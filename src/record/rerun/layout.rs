@@ -20,6 +20,7 @@ use ::rerun::blueprint::{
 };
 use ::rerun::RecordingStream;
 
+use super::series::TOOL;
 use super::{entity, RecordError, SeriesLayout};
 
 /// Entity (root level) of the comparison table of a multi-run recording.
@@ -123,17 +124,25 @@ fn contents(runs: &[RunView], rel: &str) -> Vec<String> {
 }
 
 fn series_view(runs: &[RunView], title: &str, group: &str) -> ContainerLike {
-    let view = TimeSeriesView::new(title).with_contents(contents(runs, &format!("plots/{group}")));
-    // The tool position view (actual and desired) leaves out the tool error, the last
-    // series of `plots/ee` (its own view, [`tool_error`]).
-    match runs.first() {
-        Some(run) if group == "ee" && run.series == SeriesLayout::PerGroup => {
-            let path = format!("/{}", entity(&run.prefix, "plots/ee"));
-            let mask: Vec<bool> = (0..EE_SERIES).map(|i| i + 1 < EE_SERIES).collect();
+    // The tool's two views each show part of `plots/ee` in the wide layout: the actual and
+    // desired positions, and the orientation error with its angle (the tool position error
+    // has a view of its own, [`tool_error`]).
+    let tool_part = match group {
+        "ee" => Some(&EE_POSITION[..]),
+        "ori_err" => Some(&EE_ORIENTATION[..]),
+        _ => None,
+    };
+    match (runs.first(), tool_part) {
+        (Some(run), Some(part)) if run.series == SeriesLayout::PerGroup => {
+            let view = TimeSeriesView::new(title).with_contents(contents(runs, TOOL));
+            let path = format!("/{}", entity(&run.prefix, TOOL));
+            let mask: Vec<bool> = (0..EE_SERIES).map(|i| part.contains(&i)).collect();
             view.with_override(path.as_str(), visible_series(&mask))
                 .into()
         }
-        _ => view.into(),
+        _ => TimeSeriesView::new(title)
+            .with_contents(contents(runs, &format!("plots/{group}")))
+            .into(),
     }
 }
 
@@ -330,7 +339,7 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
         ("tool position error (m)".to_string(), tool_error(first)),
         (
             "orientation error (rad)".to_string(),
-            derived(first, "plots/ori_angle", "plots/ori_err", ORI_ERR_SERIES),
+            derived(first, "plots/ori_angle", ORI_ANGLE),
         ),
     ];
     views.extend(picks(runs, "task_err", tasks, |k| {
@@ -339,25 +348,33 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
     overlay_grid(runs, "errors", views)
 }
 
-/// Series of `plots/ee`: the actual and desired tool positions `ee_x..z`, `ee_xd..zd` and
-/// the tool error `tool_err`.
-const EE_SERIES: usize = 7;
-/// Series of `plots/ori_err` with the rotation angle: `ori_eta`, `ori_eps1..3`, `ori_angle`.
-const ORI_ERR_SERIES: usize = 5;
+/// Series of the tool's entity `plots/ee` in the wide layout: the actual and desired tool
+/// positions `ee_x..z`, `ee_xd..zd`, the orientation error `ori_eta`, `ori_eps1..3` (the
+/// trace's column order), then the derived tool error `tool_err` and rotation angle
+/// `ori_angle` (`series::layout`: columns first, then the derived series).
+const EE_SERIES: usize = 12;
+/// The tool position view's series of `plots/ee`: `ee_x..z`, `ee_xd..zd`.
+const EE_POSITION: [usize; 6] = [0, 1, 2, 3, 4, 5];
+/// The orientation error view's series of `plots/ee`: `ori_eta`, `ori_eps1..3`, `ori_angle`.
+const EE_ORIENTATION: [usize; 5] = [6, 7, 8, 9, ORI_ANGLE];
+/// `tool_err` in `plots/ee`.
+const TOOL_ERR: usize = 10;
+/// `ori_angle` in `plots/ee`.
+const ORI_ANGLE: usize = 11;
 
 /// The tool position error `‖x − x_d‖` of `run`.
 fn tool_error(run: &RunView) -> Pick {
-    derived(run, "plots/tool_err", "plots/ee", EE_SERIES)
+    derived(run, "plots/tool_err", TOOL_ERR)
 }
 
-/// A derived series of `run`: its own entity `own` ([`SeriesLayout::PerColumn`]) or the last
-/// of the `count` series of `group`.
-fn derived(run: &RunView, own: &str, group: &str, count: usize) -> Pick {
+/// A derived series of `run`: its own entity `own` ([`SeriesLayout::PerColumn`]) or series
+/// `i` of the tool's entity.
+fn derived(run: &RunView, own: &str, i: usize) -> Pick {
     match run.series {
         SeriesLayout::PerColumn => Pick::entity(own),
         SeriesLayout::PerGroup => Pick {
-            rel: group.to_string(),
-            series: Some((count - 1, count)),
+            rel: TOOL.to_string(),
+            series: Some((i, EE_SERIES)),
         },
     }
 }

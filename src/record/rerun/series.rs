@@ -1,7 +1,9 @@
 //! Time series under `plots/`: one `Scalars` entity per group of trace columns (or per
-//! column), and the derived tool position and orientation errors — the series `tool_err` of
-//! `plots/ee` and `ori_angle` of `plots/ori_err` (their own entities `plots/tool_err`,
-//! `plots/ori_angle` in [`SeriesLayout::PerColumn`]).
+//! column), and the derived tool position and orientation errors. The tool's entity
+//! `plots/ee` holds its position, the desired position, the orientation error and both
+//! derived errors (`ee_x..z`, `ee_xd..zd`, `ori_eta`, `ori_eps1..3`, `tool_err`,
+//! `ori_angle`); in [`SeriesLayout::PerColumn`] each is its own entity (`plots/ee/x`,
+//! `plots/ori_err/eta`, `plots/tool_err`, `plots/ori_angle`, …).
 
 use std::sync::Arc;
 
@@ -76,7 +78,8 @@ pub fn series_path(column: &str) -> Option<String> {
 pub enum SeriesLayout {
     /// One wide entity per group, one named series per column: `plots/q` holding `q1..qn`,
     /// `plots/task_err` holding `task1_err..taskL_err`, `plots/contact_force` holding
-    /// `contact_fx..fz`, … (the entity of a column is [`group_of`] its [`series_path`]).
+    /// `contact_fx..fz`, `plots/ee` holding the tool's position and orientation error, …
+    /// (the entity of a column is [`group_of`] its [`series_path`]).
     /// The default, and the paths of the recording interface: one row id, time and list
     /// offset per group and step instead of per column (docs/recording.md, "Why one entity
     /// per quantity"; `case2_engine_msr` records 10.0 MB instead of 28.8 MB).
@@ -135,9 +138,9 @@ pub(super) struct DerivedSpec {
 /// A series computed from trace columns, recorded beside them (not a CSV column).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Derived {
-    /// `plots/tool_err`: tool position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
+    /// `plots/tool_err` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): tool position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
     ToolError,
-    /// `plots/ori_angle`: rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
+    /// `plots/ori_angle` (the last series of `plots/ee` in [`SeriesLayout::PerGroup`]): rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
     /// from `ori_eta, ori_eps1..3`.
     OrientationAngle,
 }
@@ -154,7 +157,7 @@ impl Derived {
             },
             Self::OrientationAngle => DerivedSpec {
                 own: "plots/ori_angle",
-                group: "plots/ori_err",
+                group: TOOL,
                 name: "ori_angle",
                 inputs: &["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"],
             },
@@ -178,7 +181,8 @@ impl Derived {
 
 /// The group of a series path, the entity of [`SeriesLayout::PerGroup`]:
 /// `plots/q/3 → plots/q`, `plots/contact_force/x → plots/contact_force`;
-/// `plots/contact_active` is its own.
+/// `plots/contact_active` is its own; the tool's orientation error joins the tool's
+/// position, `plots/ori_err/eta → plots/ee`.
 ///
 /// ```
 /// use nullspace::record::rerun::{group_of, series_path};
@@ -186,13 +190,24 @@ impl Derived {
 /// let p = series_path("tau_ext4").unwrap();
 /// assert_eq!(group_of(&p), "plots/tau_ext");
 /// assert_eq!(group_of("plots/contact_active"), "plots/contact_active");
+/// assert_eq!(group_of(&series_path("ori_eps2").unwrap()), "plots/ee");
 /// ```
 pub fn group_of(path: &str) -> &str {
     match path.rsplit_once('/') {
+        Some((ORI_ERR, _)) => TOOL,
         Some((group, _)) if group.contains('/') => group,
         _ => path,
     }
 }
+
+/// The tool's entity in [`SeriesLayout::PerGroup`]: its position, the desired position, the
+/// orientation error and the two derived errors (docs/recording.md, "Rows where nothing
+/// changes": a quantity that changes every step pays 14 bytes a row for its row id, time
+/// and list offset, so the tool's orientation error shares the tool position's rows).
+pub(super) const TOOL: &str = "plots/ee";
+/// The group of the orientation error's series paths (`plots/ori_err/eta`, …), its own
+/// entity only in [`SeriesLayout::PerColumn`].
+const ORI_ERR: &str = "plots/ori_err";
 
 /// The `Scalars` entities of a trace with this layout of columns.
 pub(super) fn layout(trace: &Trace, prefix: &str, kind: SeriesLayout) -> Vec<Series> {
