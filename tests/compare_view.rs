@@ -114,9 +114,9 @@ fn every_view_overlays_one_quantity_of_every_run_and_names_existing_entities() {
             assert_eq!(got, [&mask], "view {name:?} shows series {i} of {entity}");
         }
     };
-    // The derived errors are the last two series of the tool's entity.
-    expect_series("tool position error (m)", "plots/ee", 10, 12);
-    expect_series("orientation error (rad)", "plots/ee", 11, 12);
+    // The derived errors are the first two series of the tool's entity.
+    expect_series("tool position error (m)", "plots/ee", 0, 12);
+    expect_series("orientation error (rad)", "plots/ee", 1, 12);
     for k in 1..=2 {
         expect_series(&format!("task {k} error"), "plots/task_err", k - 1, 2);
     }
@@ -249,9 +249,9 @@ fn the_single_run_layout_shows_each_part_of_the_tool_entity() {
     let picks = common::rrd::blueprint_series_picks(&rrd);
     let mask = |shown: &[usize]| -> Vec<bool> { (0..12).map(|i| shown.contains(&i)).collect() };
     for (view, shown) in [
-        ("tool (m)", &[0, 1, 2, 3, 4, 5][..]),
-        ("orientation error", &[6, 7, 8, 9, 11][..]),
-        ("tool position error (m)", &[10][..]),
+        ("tool (m)", &[2, 3, 4, 5, 6, 7][..]),
+        ("orientation error", &[1, 8, 9, 10, 11][..]),
+        ("tool position error (m)", &[0][..]),
     ] {
         let got: Vec<&Vec<bool>> = picks
             .iter()
@@ -265,9 +265,6 @@ fn the_single_run_layout_shows_each_part_of_the_tool_entity() {
         .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
         .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
         .collect();
-    assert_eq!(
-        names[6..10],
-        ["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"]
-    );
-    assert_eq!(names[10..], ["tool_err", "ori_angle"]);
+    assert_eq!(names[8..], ["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"]);
+    assert_eq!(names[..2], ["tool_err", "ori_angle"]);
 }

@@ -895,14 +895,16 @@ fn recorded_series_hold_the_logged_values() {
             "step {k}"
         );
     }
-    // The tool's entity holds its position, the desired one, the orientation error and the
-    // two derived errors, in the order the layout's views pick them by index.
+    // The tool's entity holds the two derived errors, its position, the desired one and the
+    // orientation error, in the order the layout's views pick them by index.
     let names: Vec<String> = common::rrd::chunks(&file)
         .iter()
         .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
         .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
         .collect();
     let tool = [
+        "tool_err",
+        "ori_angle",
         "ee_x",
         "ee_y",
         "ee_z",
@@ -913,12 +915,30 @@ fn recorded_series_hold_the_logged_values() {
         "ori_eps1",
         "ori_eps2",
         "ori_eps3",
-        "tool_err",
-        "ori_angle",
     ];
     assert_eq!(names, tool);
+    // Every series entity is drawn point by point: no zoom-dependent aggregation, which
+    // draws a drop after a run of equal rows (left out but its ends) as a diagonal from the
+    // run's first row.
+    let chunks = common::rrd::chunks(&file);
+    for e in [
+        "/plots/q",
+        "/plots/ee",
+        "/plots/contact_force",
+        "/narrow/plots/q/3",
+    ] {
+        let policy = common::rrd::static_u8(&chunks, e, "SeriesLines:aggregation_policy");
+        assert_eq!(policy, Some(vec![1]), "{e}: AggregationPolicy::Off");
+    }
     let ee = common::rrd::scalar_series(&file, "/plots/ee");
     assert!(!ee.is_empty() && ee.iter().all(|(_, v)| v.len() == tool.len()));
+    // The synthetic run's desired tool point is 1 cm above the actual one, its orientation
+    // error zero (η = 1): each value under its name.
+    for (t, v) in &ee {
+        assert!((v[0] - 0.01).abs() < 1e-6, "tool_err at {t}: {}", v[0]);
+        assert_eq!((v[1], v[8]), (0.0, 1.0), "ori_angle, ori_eta at {t}");
+        assert!((v[7] - v[4] - 0.01).abs() < 1e-6, "ee_zd − ee_z at {t}");
+    }
     let q3 = common::rrd::scalar_series(&file, "/narrow/plots/q/3");
     assert_eq!(q3.len(), narrow.steps, "one row per step");
     for (k, (_, v)) in q3.iter().enumerate() {

@@ -215,6 +215,20 @@ pub fn static_u32(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Opti
         .last()
 }
 
+/// The value of the static `u8` component (e.g. `SeriesLines:aggregation_policy`) of entity
+/// `path` among `chunks`: the last static write of it, as [`static_u32`].
+pub fn static_u8(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Option<Vec<u8>> {
+    chunks
+        .iter()
+        .filter(|(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
+        .filter_map(|(_, c)| {
+            c.iter_slices::<u8>(component.to_string().try_into().expect("component name"))
+                .last()
+                .map(|v| v.to_vec())
+        })
+        .last()
+}
+
 /// The views of a recording's blueprint: `(display name, contents queries)`, in no
 /// particular order.
 pub fn blueprint_views(file: &Path) -> Vec<(String, Vec<String>)> {

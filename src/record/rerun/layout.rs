@@ -348,19 +348,20 @@ fn errors_tab(runs: &[RunView]) -> ContainerLike {
     overlay_grid(runs, "errors", views)
 }
 
-/// Series of the tool's entity `plots/ee` in the wide layout: the actual and desired tool
-/// positions `ee_x..z`, `ee_xd..zd`, the orientation error `ori_eta`, `ori_eps1..3` (the
-/// trace's column order), then the derived tool error `tool_err` and rotation angle
-/// `ori_angle` (`series::layout`: columns first, then the derived series).
+/// Series of the tool's entity `plots/ee` in the wide layout: the derived tool error
+/// `tool_err` and rotation angle `ori_angle` first (`series::layout`: a view that shows one
+/// of them finds it at the top of the legend, which lists every series of the entity), then
+/// the actual and desired tool positions `ee_x..z`, `ee_xd..zd` and the orientation error
+/// `ori_eta`, `ori_eps1..3` (the trace's column order).
 const EE_SERIES: usize = 12;
-/// The tool position view's series of `plots/ee`: `ee_x..z`, `ee_xd..zd`.
-const EE_POSITION: [usize; 6] = [0, 1, 2, 3, 4, 5];
-/// The orientation error view's series of `plots/ee`: `ori_eta`, `ori_eps1..3`, `ori_angle`.
-const EE_ORIENTATION: [usize; 5] = [6, 7, 8, 9, ORI_ANGLE];
 /// `tool_err` in `plots/ee`.
-const TOOL_ERR: usize = 10;
+const TOOL_ERR: usize = 0;
 /// `ori_angle` in `plots/ee`.
-const ORI_ANGLE: usize = 11;
+const ORI_ANGLE: usize = 1;
+/// The tool position view's series of `plots/ee`: `ee_x..z`, `ee_xd..zd`.
+const EE_POSITION: [usize; 6] = [2, 3, 4, 5, 6, 7];
+/// The orientation error view's series of `plots/ee`: `ori_angle`, `ori_eta`, `ori_eps1..3`.
+const EE_ORIENTATION: [usize; 5] = [ORI_ANGLE, 8, 9, 10, 11];
 
 /// The tool position error `‖x − x_d‖` of `run`.
 fn tool_error(run: &RunView) -> Pick {

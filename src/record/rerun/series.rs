@@ -1,12 +1,13 @@
 //! Time series under `plots/`: one `Scalars` entity per group of trace columns (or per
 //! column), and the derived tool position and orientation errors. The tool's entity
-//! `plots/ee` holds its position, the desired position, the orientation error and both
-//! derived errors (`ee_x..z`, `ee_xd..zd`, `ori_eta`, `ori_eps1..3`, `tool_err`,
-//! `ori_angle`); in [`SeriesLayout::PerColumn`] each is its own entity (`plots/ee/x`,
+//! `plots/ee` holds both derived errors, its position, the desired position and the
+//! orientation error (`tool_err`, `ori_angle`, `ee_x..z`, `ee_xd..zd`, `ori_eta`,
+//! `ori_eps1..3`); in [`SeriesLayout::PerColumn`] each is its own entity (`plots/ee/x`,
 //! `plots/ori_err/eta`, `plots/tool_err`, `plots/ori_angle`, …).
 
 use std::sync::Arc;
 
+use ::rerun::components::AggregationPolicy;
 use ::rerun::external::arrow::array::{ArrayRef, Float32Array};
 use ::rerun::log::TimeColumn;
 use ::rerun::{ComponentDescriptor, RecordingStream, SerializedComponentBatch};
@@ -95,10 +96,11 @@ pub enum SeriesLayout {
 pub(super) struct Series {
     /// Entity path (with the run prefix).
     pub path: String,
-    /// Trace column indices, one series each, first.
+    /// Trace column indices, one series each, after the derived series.
     pub columns: Vec<usize>,
-    /// Series computed from trace columns, after the columns' series: each with the trace
-    /// column indices of its inputs ([`Derived::spec`]).
+    /// Series computed from trace columns, first (a view that shows one of them finds it
+    /// at the top of its legend, which lists every series of the entity): each with the
+    /// trace column indices of its inputs ([`Derived::spec`]).
     pub derived: Vec<(Derived, Vec<usize>)>,
     /// Rows left out of runs of equal rows, between sends ([`ConstantRuns`]).
     pub runs: ConstantRuns,
@@ -110,16 +112,17 @@ impl Series {
         self.columns.len() + self.derived.len()
     }
 
-    /// The series' names: the columns' names, then the derived series' names.
+    /// The series' names: the derived series' names, then the columns' names.
     fn names<'t>(&'t self, trace: &'t Trace) -> impl Iterator<Item = &'t str> + 't {
         let columns = self.columns.iter().map(|c| trace.columns()[*c].as_str());
-        columns.chain(self.derived.iter().map(|(d, _)| d.spec().name))
+        let derived = self.derived.iter().map(|(d, _)| d.spec().name);
+        derived.chain(columns)
     }
 
-    /// Appends the `f32` values of trace row `r` to `out`.
+    /// Appends the `f32` values of trace row `r` to `out`, in the order of [`Series::names`].
     fn push_row(&self, r: &[f64], out: &mut Vec<f32>) {
-        out.extend(self.columns.iter().map(|c| r[*c] as f32));
         out.extend(self.derived.iter().map(|(d, c)| d.value(r, c) as f32));
+        out.extend(self.columns.iter().map(|c| r[*c] as f32));
     }
 }
 
@@ -140,7 +143,7 @@ pub(super) struct DerivedSpec {
 pub(super) enum Derived {
     /// `plots/tool_err` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): tool position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
     ToolError,
-    /// `plots/ori_angle` (the last series of `plots/ee` in [`SeriesLayout::PerGroup`]): rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
+    /// `plots/ori_angle` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
     /// from `ori_eta, ori_eps1..3`.
     OrientationAngle,
 }
@@ -200,8 +203,8 @@ pub fn group_of(path: &str) -> &str {
     }
 }
 
-/// The tool's entity in [`SeriesLayout::PerGroup`]: its position, the desired position, the
-/// orientation error and the two derived errors (docs/recording.md, "Rows where nothing
+/// The tool's entity in [`SeriesLayout::PerGroup`]: the two derived errors, its position, the
+/// desired position and the orientation error (docs/recording.md, "Rows where nothing
 /// changes": a quantity that changes every step pays 14 bytes a row for its row id, time
 /// and list offset, so the tool's orientation error shares the tool position's rows).
 pub(super) const TOOL: &str = "plots/ee";
@@ -292,7 +295,9 @@ pub(super) fn log_styles(
                 format!("{prefix}: {col}")
             }
         });
-        let mut style = ::rerun::SeriesLines::new().with_names(names);
+        let mut style = ::rerun::SeriesLines::new()
+            .with_names(names)
+            .with_aggregation_policy(AggregationPolicy::Off);
         if let Some(c) = color {
             style = style.with_colors(std::iter::repeat_n(c, columns.len()));
         }
