@@ -16,17 +16,25 @@ const RUNS: [&str; 2] = ["case2_ideal_msr", "case2_engine_msr"];
 
 /// `scene compare` of the two Case II scenes for 0.3 s, with `extra` flags; the recording.
 fn compare(name: &str, extra: &[&str]) -> PathBuf {
+    let cases = [
+        "scenes/case2_ideal_msr.toml",
+        "scenes/case2_engine_msr.toml",
+    ];
+    let args: Vec<&str> = ["compare", cases[0], cases[1], "--duration", "0.3"]
+        .into_iter()
+        .chain(extra.iter().copied())
+        .collect();
+    scene(name, &args)
+}
+
+/// `scene ARGS --save <scratch>/name`; the recording.
+fn scene(name: &str, args: &[&str]) -> PathBuf {
     let rrd = common::scratch("compare_view").join(name);
     let _ = std::fs::remove_file(&rrd);
     let out = Command::new(env!("CARGO_BIN_EXE_scene"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "compare",
-            "scenes/case2_ideal_msr.toml",
-            "scenes/case2_engine_msr.toml",
-        ])
-        .args(["--duration", "0.3", "--save", rrd.to_str().unwrap()])
-        .args(extra)
+        .args(args)
+        .args(["--save", rrd.to_str().unwrap()])
         .output()
         .expect("scene runs");
     assert!(
@@ -233,19 +241,8 @@ fn each_run_has_one_colour_in_every_view() {
 /// (`ori_eta`, `ori_eps1..3`, `ori_angle`); the tool error tab its series `tool_err`.
 #[test]
 fn the_single_run_layout_shows_each_part_of_the_tool_entity() {
-    let rrd = common::scratch("compare_view").join("single.rrd");
-    let _ = std::fs::remove_file(&rrd);
-    let out = Command::new(env!("CARGO_BIN_EXE_scene"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["run", "scenes/case2_engine_msr.toml", "--duration", "0.1"])
-        .args(["--save", rrd.to_str().unwrap()])
-        .output()
-        .expect("scene runs");
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let args = ["run", "scenes/case2_engine_msr.toml", "--duration", "0.1"];
+    let rrd = scene("single.rrd", &args);
     let picks = common::rrd::blueprint_series_picks(&rrd);
     let mask = |shown: &[usize]| -> Vec<bool> { (0..12).map(|i| shown.contains(&i)).collect() };
     for (view, shown) in [

@@ -204,29 +204,28 @@ pub fn chunk_strings(chunk: &Chunk, component: &str) -> Vec<String> {
 /// The value of the static `u32` component (e.g. a colour, `Points3D:colors`) of entity
 /// `path` among `chunks` (of [`chunks`]) that a viewer shows: the last static write of it.
 pub fn static_u32(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Option<Vec<u32>> {
-    chunks
-        .iter()
-        .filter(|(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
-        .filter_map(|(_, c)| {
-            c.iter_slices::<u32>(component.to_string().try_into().expect("component name"))
-                .last()
-                .map(|v| v.to_vec())
-        })
-        .last()
+    let id = || component.to_string().try_into().expect("component name");
+    let rows = static_chunks(chunks, path).filter_map(|c| c.iter_slices::<u32>(id()).last());
+    rows.last().map(|v| v.to_vec())
 }
 
 /// The value of the static `u8` component (e.g. `SeriesLines:aggregation_policy`) of entity
-/// `path` among `chunks`: the last static write of it, as [`static_u32`].
+/// `path` among `chunks`, as [`static_u32`].
 pub fn static_u8(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Option<Vec<u8>> {
+    let id = || component.to_string().try_into().expect("component name");
+    let rows = static_chunks(chunks, path).filter_map(|c| c.iter_slices::<u8>(id()).last());
+    rows.last().map(|v| v.to_vec())
+}
+
+/// The static recording chunks of entity `path`, in file order.
+fn static_chunks<'c>(
+    chunks: &'c [(bool, Chunk)],
+    path: &'c str,
+) -> impl Iterator<Item = &'c Chunk> {
     chunks
         .iter()
-        .filter(|(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
-        .filter_map(|(_, c)| {
-            c.iter_slices::<u8>(component.to_string().try_into().expect("component name"))
-                .last()
-                .map(|v| v.to_vec())
-        })
-        .last()
+        .filter(move |(bp, c)| !bp && c.is_static() && c.entity_path().to_string() == path)
+        .map(|(_, c)| c)
 }
 
 /// The views of a recording's blueprint: `(display name, contents queries)`, in no
