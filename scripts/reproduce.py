@@ -5,6 +5,12 @@ docs/reproduction.md and docs/contact.md.
     cargo build --release --bin scene
     python3 scripts/reproduce.py                 # runs every scene, writes out/reproduction/
     python3 scripts/reproduce.py --no-run        # only re-reads the CSVs already there
+    python3 scripts/reproduce.py --check         # and compares the docs' tables with them
+
+`--check` finds every table row of docs/*.md whose first cell is the label of a row printed
+here (and has as many cells) and compares their numbers, each to the digits the document
+prints; it lists the rows that differ and exits with 1 if any does (0 rows found is an
+error too).
 
 Each scene is run with `scene run SCENE --no-record --csv OUT/NAME.csv --plot OUT/NAME/`,
 the overlays with `scene compare A B ... --no-record --plot OUT/compare_*/`, the observer
@@ -272,11 +278,63 @@ def observer_sweep(out):
     print()
 
 
+NUMBER = None  # compiled on first use
+
+
+def numbers(cell):
+    """The numbers of a table cell, each with half a unit of its last printed digit."""
+    import re
+    global NUMBER
+    NUMBER = NUMBER or re.compile(r"-?\d+(?:\.(\d+))?(?:e([-+]?\d+))?")
+    cell = cell.replace("−", "-").replace("**", "")
+    cell = re.sub(r"\(.*?\)", "", cell)
+    out = []
+    for m in NUMBER.finditer(cell):
+        decimals = len(m.group(1) or "")
+        exponent = int(m.group(2) or 0)
+        out.append((float(m.group(0)), 0.5 * 10.0 ** (exponent - decimals)))
+    return out
+
+
+def same_cell(doc, now):
+    d, n = numbers(doc), numbers(now)
+    return len(d) == len(n) and all(
+        abs(x - y) <= max(ex, ey) * (1 + 1e-9) for (x, ex), (y, ey) in zip(d, n))
+
+
+def check_docs(printed):
+    """Compares the docs' table rows that carry a printed row's label (see the module doc)."""
+    import glob
+    rows = {}
+    for line in printed.splitlines():
+        if line.startswith("| ") and not line.startswith("|---"):
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            rows.setdefault(cells[0], []).append(cells[1:])
+    checked, wrong = 0, []
+    for path in sorted(glob.glob(os.path.join(ROOT, "docs", "*.md"))):
+        for k, line in enumerate(open(path, encoding="utf-8"), 1):
+            if not line.startswith("| "):
+                continue
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            label = cells[0].replace("**", "")
+            candidates = [r for r in rows.get(label, []) if len(r) == len(cells) - 1]
+            if label in ("measure", "K_O (1/s)") or not candidates:
+                continue
+            checked += 1
+            if not any(all(same_cell(d, n) for d, n in zip(cells[1:], r)) for r in candidates):
+                wrong.append(f"{os.path.relpath(path, ROOT)}:{k}: {label}\n  docs: {cells[1:]}\n  now:  {candidates[0]}")
+    print(f"checked {checked} table rows of docs/*.md against the numbers above", file=sys.stderr)
+    for w in wrong:
+        print(w, file=sys.stderr)
+    return checked > 0 and not wrong
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scene", default=os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")), "release", "scene"))
     p.add_argument("--out", default=os.path.join(ROOT, "out", "reproduction"))
     p.add_argument("--no-run", action="store_true", help="only read the CSVs already in --out")
+    p.add_argument("--check", action="store_true", help="compare the docs' tables with the numbers")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     if not a.no_run:
@@ -302,10 +360,17 @@ def main():
                    "--no-record", "--plot", os.path.join(a.out, folder)]
             print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    case1(a.out)
-    case2(a.out)
-    soft(a.out)
-    observer_sweep(a.out)
+    import contextlib
+    import io
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        case1(a.out)
+        case2(a.out)
+        soft(a.out)
+        observer_sweep(a.out)
+    print(printed.getvalue(), end="")
+    if a.check and not check_docs(printed.getvalue()):
+        sys.exit(1)
 
 
 if __name__ == "__main__":
