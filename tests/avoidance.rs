@@ -709,11 +709,7 @@ fn the_recording_shows_distances_activations_and_segments() {
     let act = common::rrd::scalar_series(&file, "/plots/activation");
     assert!(act.len() <= 6000 && act.last().is_some_and(|r| (r.0 - 5.999).abs() < 1e-9));
     // The series are named after the CSV columns.
-    let names: Vec<String> = common::rrd::chunks(&file)
-        .iter()
-        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/activation")
-        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
-        .collect();
+    let names = common::rrd::series_names(&common::rrd::chunks(&file), "/plots/activation");
     assert_eq!(act.first().map(|(_, v)| v.len()), Some(names.len()));
     for link in ["link_1", "link_4", "link_7"] {
         let name = format!("act_{link}_forearm");

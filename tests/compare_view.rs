@@ -257,11 +257,7 @@ fn the_single_run_layout_shows_each_part_of_the_tool_entity() {
             .collect();
         assert_eq!(got, [&mask(shown)], "view {view:?}");
     }
-    let names: Vec<String> = common::rrd::chunks(&rrd)
-        .iter()
-        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
-        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
-        .collect();
+    let names = common::rrd::series_names(&common::rrd::chunks(&rrd), "/plots/ee");
     assert_eq!(names[8..], ["ori_eta", "ori_eps1", "ori_eps2", "ori_eps3"]);
     assert_eq!(names[..2], ["tool_err", "ori_angle"]);
 }

@@ -897,11 +897,8 @@ fn recorded_series_hold_the_logged_values() {
     }
     // The tool's entity holds the two derived errors, its position, the desired one and the
     // orientation error, in the order the layout's views pick them by index.
-    let names: Vec<String> = common::rrd::chunks(&file)
-        .iter()
-        .filter(|(bp, c)| !bp && c.entity_path().to_string() == "/plots/ee")
-        .flat_map(|(_, c)| common::rrd::chunk_strings(c, "SeriesLines:names"))
-        .collect();
+    let chunks = common::rrd::chunks(&file);
+    let names = common::rrd::series_names(&chunks, "/plots/ee");
     let tool = [
         "tool_err",
         "ori_angle",
@@ -920,7 +917,6 @@ fn recorded_series_hold_the_logged_values() {
     // Every series entity is drawn point by point: no zoom-dependent aggregation, which
     // draws a drop after a run of equal rows (left out but its ends) as a diagonal from the
     // run's first row.
-    let chunks = common::rrd::chunks(&file);
     for e in [
         "/plots/q",
         "/plots/ee",

@@ -201,6 +201,15 @@ pub fn chunk_strings(chunk: &Chunk, component: &str) -> Vec<String> {
         .collect()
 }
 
+/// The names of entity `path`'s series (`SeriesLines:names`), in its chunks' order.
+pub fn series_names(chunks: &[(bool, Chunk)], path: &str) -> Vec<String> {
+    chunks
+        .iter()
+        .filter(|(bp, c)| !bp && c.entity_path().to_string() == path)
+        .flat_map(|(_, c)| chunk_strings(c, "SeriesLines:names"))
+        .collect()
+}
+
 /// The value of the static `u32` component (e.g. a colour, `Points3D:colors`) of entity
 /// `path` among `chunks` (of [`chunks`]) that a viewer shows: the last static write of it.
 pub fn static_u32(chunks: &[(bool, Chunk)], path: &str, component: &str) -> Option<Vec<u32>> {
