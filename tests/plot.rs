@@ -456,22 +456,15 @@ fn extreme_values_do_not_panic() {
 #[test]
 fn compare_adds_the_limits_figure_when_a_run_has_limits() {
     let plain = synthetic(2, 1.0, false);
-    let steps = 2_001;
-    let mut bounded = Trace::with_limits(N, 2, steps, true);
-    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
-    for s in 0..steps {
-        let t = s as f64 * 1e-3;
+    let bounded = bounded_trace(2_001, |_, t| {
         let held = usize::from(t > 0.5);
-        let scales = [
-            1.0,
-            if held == 1 {
-                0.5 + 0.4 * (9.0 * t).sin()
-            } else {
-                1.0
-            },
-        ];
-        trace_step(&mut bounded, t, &q, &status, held, &scales);
-    }
+        let scale = if held == 1 {
+            0.5 + 0.4 * (9.0 * t).sin()
+        } else {
+            1.0
+        };
+        (held, [1.0, scale])
+    });
     let dir = out_dir("compare_limits");
     let paths = plot_compare(&[("bounded", &bounded), ("plain", &plain)], &dir).unwrap();
     let written = names(&paths);
@@ -489,15 +482,10 @@ fn compare_adds_the_limits_figure_when_a_run_has_limits() {
 /// infeasible steps, task scales) after the other figures; a run without bounds has none.
 #[test]
 fn a_run_with_limits_adds_the_limits_figure() {
-    let steps = 2_001;
-    let mut bounded = Trace::with_limits(N, 2, steps, true);
-    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
-    for s in 0..steps {
-        let t = s as f64 * 1e-3;
+    let bounded = bounded_trace(2_001, |_, t| {
         let held = if t > 0.5 { 2 } else { 0 };
-        let scales = [1.0, if held > 0 { 0.3 } else { 1.0 }];
-        trace_step(&mut bounded, t, &q, &status, held, &scales);
-    }
+        (held, [1.0, if held > 0 { 0.3 } else { 1.0 }])
+    });
     let paths = plot_run(&bounded, "bounded", &out_dir("run_limits")).unwrap();
     let written = names(&paths);
     assert_eq!(written.last().map(String::as_str), Some("limits.png"));
@@ -514,14 +502,10 @@ fn a_run_with_limits_adds_the_limits_figure() {
 /// scales, in other colours). Plotters' mitred wide paths drew thin lines of it across both.
 #[test]
 fn a_spike_stays_inside_its_panel() {
-    let steps = 25_001;
-    let mut trace = Trace::with_limits(N, 2, steps, true);
-    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
-    for s in 0..steps {
-        let t = s as f64 * 1e-3;
+    let trace = bounded_trace(25_001, |s, _| {
         let spike = [13_400, 14_500, 14_650, 14_700].contains(&s) || (14_800..16_000).contains(&s);
-        trace_step(&mut trace, t, &q, &status, usize::from(spike), &[1.0, 1.0]);
-    }
+        (usize::from(spike), [1.0, 1.0])
+    });
     let paths = plot_run(&trace, "spikes", &out_dir("run_spikes")).unwrap();
     let img = read_png(paths.last().unwrap());
     let blue = [31, 119, 180];
@@ -542,6 +526,19 @@ fn a_spike_stays_inside_its_panel() {
         0,
         "in the lower panel"
     );
+}
+
+/// A trace of two tasks with the bounds' columns, `steps` rows at 1 ms: row `s` at `t` has
+/// `step(s, t) = (joints held, the tasks' scales)`.
+fn bounded_trace(steps: usize, step: impl Fn(usize, f64) -> (usize, [f64; 2])) -> Trace {
+    let mut trace = Trace::with_limits(N, 2, steps, true);
+    let (q, status) = (DVector::zeros(N), vec![TaskStatus::default(); 2]);
+    for s in 0..steps {
+        let t = s as f64 * 1e-3;
+        let (held, scales) = step(s, t);
+        trace_step(&mut trace, t, &q, &status, held, &scales);
+    }
+    trace
 }
 
 fn trace_step(
