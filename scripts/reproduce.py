@@ -21,9 +21,13 @@ standard library only.
 """
 
 import argparse
+import contextlib
 import csv
+import glob
+import io
 import math
 import os
+import re
 import subprocess
 import sys
 
@@ -278,14 +282,12 @@ def observer_sweep(out):
     print()
 
 
-NUMBER = None  # compiled on first use
+# A number as a document prints it: its decimals and exponent give its precision.
+NUMBER = re.compile(r"-?\d+(?:\.(\d+))?(?:e([-+]?\d+))?")
 
 
 def numbers(cell):
     """The numbers of a table cell, each with half a unit of its last printed digit."""
-    import re
-    global NUMBER
-    NUMBER = NUMBER or re.compile(r"-?\d+(?:\.(\d+))?(?:e([-+]?\d+))?")
     cell = cell.replace("−", "-").replace("**", "")
     cell = re.sub(r"\(.*?\)", "", cell)
     out = []
@@ -304,7 +306,6 @@ def same_cell(doc, now):
 
 def check_docs(printed):
     """Compares the docs' table rows that carry a printed row's label (see the module doc)."""
-    import glob
     rows = {}
     for line in printed.splitlines():
         if line.startswith("| ") and not line.startswith("|---"):
@@ -360,8 +361,6 @@ def main():
                    "--no-record", "--plot", os.path.join(a.out, folder)]
             print("$", " ".join(os.path.relpath(c, ROOT) if c.startswith(ROOT) else c for c in cmd), file=sys.stderr)
             subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    import contextlib
-    import io
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         case1(a.out)

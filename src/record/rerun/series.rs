@@ -141,10 +141,11 @@ pub(super) struct DerivedSpec {
 /// A series computed from trace columns, recorded beside them (not a CSV column).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(super) enum Derived {
-    /// `plots/tool_err` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): tool position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
+    /// `plots/tool_err` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): tool
+    /// position error `‖x − x_d‖` (m) from `ee_x..z`, `ee_xd..zd`.
     ToolError,
-    /// `plots/ori_angle` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): rotation angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad)
-    /// from `ori_eta, ori_eps1..3`.
+    /// `plots/ori_angle` (a series of `plots/ee` in [`SeriesLayout::PerGroup`]): rotation
+    /// angle of the orientation error `2·atan2(‖ε‖, |η|)` (rad) from `ori_eta, ori_eps1..3`.
     OrientationAngle,
 }
 
