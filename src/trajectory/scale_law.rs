@@ -206,7 +206,11 @@ impl ScaleLaw {
         let resting = next.rate.abs() < SNAP_RATE;
         // A landing ends on 0 to rounding.
         let landed = next.scale <= 1e-12;
-        if landed || (goal == 0.0 && next.scale < SNAP && resting) {
+        // A stop (the goal is 0, or the law brakes) ends within 1e-6 of σ = 0 whatever its
+        // rate: below about `J dt³` the landing jerk of one period can overshoot, and the
+        // state then bounces about a tiny σ with σ̇ alternating in sign, never resting.
+        let stopping = goal == 0.0 || !ok;
+        if landed || (stopping && next.scale < SNAP) {
             next = ScaleState {
                 scale: 0.0,
                 rate: 0.0,
@@ -222,6 +226,24 @@ impl ScaleLaw {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A stop from a tiny scale ends at `σ = 0`, at rest, in one period: the discrete landing
+    /// once bounced about `σ ≈ 3e-8` with `σ̇ = ±2.7e-3` from `σ = 1.39e-6` at rest (the state
+    /// a scene's stop reached), creeping on inside the protective distance.
+    #[test]
+    fn a_stop_from_a_tiny_scale_lands_at_rest() {
+        let law = ScaleLaw::with_stopping_time(0.3);
+        for &scale in &[1.3866509826385003e-6, 9.9e-7, 3e-8, 1e-10] {
+            for &rate in &[0.0, 2.7e-3, -2.7e-3] {
+                // No time left: the law brakes (with time left it tracks the goal down).
+                for &budget in &[-0.5, 0.0] {
+                    let x = ScaleState { scale, rate };
+                    let (_, next) = law.step(x, (0.0, 0.0), budget, 1e-3);
+                    assert_eq!((next.scale, next.rate), (0.0, 0.0), "{x:?} {budget}");
+                }
+            }
+        }
+    }
 
     /// The braking time is what stepping the stop takes, from states across the range
     /// (to two periods), and the stop keeps |σ̇| ≤ A, |σ̈| ≤ J (to the landing period).
