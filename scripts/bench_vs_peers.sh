@@ -42,7 +42,9 @@
 #
 # Environment: ROUNDS (default 6), PASSES (10), N (1000 states per set), STEPS (2000),
 # SEED (1), PEERS_VENV, CARGO_TARGET_DIR; PEERS_OUT (a folder: the harnesses' outputs are
-# kept there, and `peers.py report PEERS_OUT TSID_V MUJOCO_V` prints the tables again).
+# kept there, and `peers.py report PEERS_OUT TSID_V MUJOCO_V` prints the tables again);
+# PEERS_CORIOLIS (implicit | explicit: our engine's `[engine] coriolis`, default the engine's
+# default, implicit).
 set -euo pipefail
 
 ROUNDS=${ROUNDS:-6}

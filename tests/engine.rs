@@ -9,9 +9,19 @@ use nullspace::model::{LinkPoint, RobotModel};
 use nullspace::sim::*;
 
 fn world(model: &RobotModel, dt: f64, substeps: usize) -> SimWorld {
+    world_with(model, dt, substeps, CoriolisIntegration::default())
+}
+
+fn world_with(
+    model: &RobotModel,
+    dt: f64,
+    substeps: usize,
+    coriolis: CoriolisIntegration,
+) -> SimWorld {
     let cfg = EngineConfig {
         dt,
         substeps,
+        coriolis,
         ..EngineConfig::default()
     };
     SimWorld::new(model, &cfg).expect("world builds")
@@ -82,8 +92,11 @@ fn branched_fixture_matches_the_model() {
         }
     }
     let e = one_step_error(&model, 1e-4, 1, 3);
-    eprintln!("branched fixture: relative one-step acceleration error at 0.1 ms {e:.2e}");
+    let e_explicit = one_step_error_with(&model, 1e-4, 1, CoriolisIntegration::Explicit, 3);
+    eprintln!("branched fixture: relative one-step acceleration error at 0.1 ms {e:.2e} (explicit Coriolis {e_explicit:.2e})");
+    // Measured: 5.4e-5 (implicit, the default), 1.5e-15 (explicit).
     assert!(e < 1e-4, "{e:e}");
+    assert!(e_explicit < 1e-12, "{e_explicit:e}");
 }
 
 #[test]
@@ -135,7 +148,18 @@ fn torques_are_clamped_to_the_effort_limits() {
 
 /// Mean acceleration of one engine step, `(q̇_{k+1} − q̇_k)/dt`, against `M⁻¹(τ − h)`.
 fn one_step_error(model: &RobotModel, dt: f64, substeps: usize, seed: u64) -> f64 {
-    let mut sim = world(model, dt, substeps);
+    one_step_error_with(model, dt, substeps, CoriolisIntegration::default(), seed)
+}
+
+/// [`one_step_error`] with the Coriolis forces integrated as `coriolis`.
+fn one_step_error_with(
+    model: &RobotModel,
+    dt: f64,
+    substeps: usize,
+    coriolis: CoriolisIntegration,
+    seed: u64,
+) -> f64 {
+    let mut sim = world_with(model, dt, substeps, coriolis);
     let mut data = Data::new(model);
     let mut rng = Rng(seed);
     let mut worst: f64 = 0.0;
@@ -159,12 +183,16 @@ fn one_step_error(model: &RobotModel, dt: f64, substeps: usize, seed: u64) -> f6
     worst
 }
 
-/// (a) One engine step realises our model's forward dynamics to first order in dt.
+/// (a) One engine step realises our model's forward dynamics: to first order in dt with the
+/// default implicit Coriolis forces, exactly with one substep and explicit ones.
 ///
-/// Rapier integrates each substep with semi-implicit Euler and treats the Coriolis and
-/// gyroscopic terms semi-implicitly (their velocity derivative times dt enters the mass
-/// matrix), so the step's mean acceleration differs from `M⁻¹(τ − h)` at the start state by
-/// O(dt): the relative error must shrink linearly with dt.
+/// With [`CoriolisIntegration::Implicit`] (the default, Rapier's own) the velocity
+/// derivative of the Coriolis and gyroscopic terms times dt enters the mass matrix, so the
+/// step's mean acceleration differs from `M⁻¹(τ − h)` at the start state by O(dt): the
+/// relative error must shrink linearly with dt. With [`CoriolisIntegration::Explicit`] a
+/// substep solves `M q̈ = τ − h` at its start state, our model's forward dynamics: one
+/// substep's mean acceleration equals `M⁻¹(τ − h)` to rounding at every dt (later substeps
+/// start from moved states, so with 4 substeps the mean differs by O(dt)).
 #[test]
 fn engine_acceleration_matches_model() {
     let model = common::lwr();
@@ -181,6 +209,16 @@ fn engine_acceleration_matches_model() {
         e4 < 0.2 * e3 && e5 < 0.2 * e4,
         "not first order: {e3:e} {e4:e} {e5:e}"
     );
+
+    let explicit =
+        |dt, substeps| one_step_error_with(&model, dt, substeps, CoriolisIntegration::Explicit, 11);
+    let (x3, x5, x3s) = (explicit(1e-3, 1), explicit(1e-5, 1), explicit(1e-3, 4));
+    eprintln!(
+        "explicit Coriolis: dt=1e-3 {x3:.2e}, 1e-5 {x5:.2e}; dt=1e-3 with 4 substeps {x3s:.2e}"
+    );
+    // Measured: 2.1e-15 (1 ms), 2.4e-15 (10 µs), 7.8e-5 (1 ms, 4 substeps).
+    assert!(x3 < 1e-12 && x5 < 1e-12, "one substep: {x3:e} {x5:e}");
+    assert!(x3s < 5e-4, "dt = 1 ms, 4 substeps: {x3s:e}");
 }
 
 /// The consistency tests of the engine against the model, on the Panda (meshes as convex
@@ -215,7 +253,8 @@ fn panda_engine_matches_the_model() {
     let e3s = one_step_error(&model, 1e-3, 4, 11);
     eprintln!("Panda relative one-step acceleration error: dt=1e-3 {e3:.2e}, 1e-4 {e4:.2e}; 4 substeps {e3s:.2e}");
     // Measured: 2.0e-3 (1 ms), 2.0e-4 (0.1 ms), 1.8e-3 (1 ms, 4 substeps): the light wrist
-    // links turn faster than the LWR's, so the O(dt) term is larger.
+    // links turn faster than the LWR's, so the O(dt) term is larger. (With explicit Coriolis
+    // forces 3.1e-4, 3.1e-5, 1.2e-3: the joint damping, implicit in the engine, is left.)
     assert!(e3 < 5e-3 && e3s < 5e-3, "dt = 1 ms: {e3:e} {e3s:e}");
     assert!(e4 < 0.2 * e3, "not first order: {e3:e} {e4:e}");
     let worst = gravity_hold_drift(&model, &common::panda_ready());

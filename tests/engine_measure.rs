@@ -26,11 +26,19 @@ fn energy_drift_of_a_passive_swing() {
     let model = common::lwr();
     let mut data = Data::new(&model);
     let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
-    for dt in [1e-3, 5e-4] {
-        for substeps in [1, 2, 4, 8] {
+    let modes = [CoriolisIntegration::Explicit, CoriolisIntegration::Implicit];
+    for (coriolis, dt, substeps) in modes
+        .into_iter()
+        .flat_map(|c| [1e-3, 5e-4].map(|dt| (c, dt)))
+        .flat_map(|(c, dt)| [1, 2, 4, 8].map(|s| (c, dt, s)))
+    {
+        {
             let cfg = EngineConfig {
                 dt,
                 substeps,
+                coriolis,
+                // The swing passes the URDF stops: with hard stops its energy goes into them.
+                joint_limits: false,
                 ..EngineConfig::default()
             };
             let mut sim = SimWorld::new(&model, &cfg).unwrap();
@@ -52,11 +60,42 @@ fn energy_drift_of_a_passive_swing() {
             }
             let e5 = energy(&model, &mut data, &q, &qd) - e0;
             println!(
-                "dt {dt:e} substeps {substeps}: E(5 s) − E0 = {e5:+.4e} J, max |ΔE| = {worst:.4e} J, max gain {gain:.2e} J \
+                "{coriolis:?} dt {dt:e} substeps {substeps}: E(5 s) − E0 = {e5:+.4e} J, max |ΔE| = {worst:.4e} J, max gain {gain:.2e} J \
                  (swing energy E0 − V_min = {:.3} J)",
                 e0 - emin
             );
         }
+    }
+}
+
+/// The same swing for 60 s at 1 ms in 4 substeps: `E(t) − E0` every 5 s, for both Coriolis
+/// integrations (the explicit one gains energy until it diverges).
+#[test]
+#[ignore]
+fn energy_of_a_minute_of_passive_swing() {
+    let model = common::lwr();
+    let mut data = Data::new(&model);
+    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    for coriolis in [CoriolisIntegration::Implicit, CoriolisIntegration::Explicit] {
+        let cfg = EngineConfig {
+            coriolis,
+            joint_limits: false,
+            ..EngineConfig::default()
+        };
+        let mut sim = SimWorld::new(&model, &cfg).unwrap();
+        sim.set_state(&q0, &DVector::zeros(7)).unwrap();
+        let (mut q, mut qd) = (q0.clone(), DVector::zeros(7));
+        let e0 = energy(&model, &mut data, &q, &qd);
+        let mut line = format!("{coriolis:?}, 4 substeps, E(t) − E0 every 5 s (J):");
+        for k in 1..=60_000 {
+            sim.apply_joint_torques(&DVector::zeros(7)).unwrap();
+            sim.step().unwrap();
+            sim.read_state(&mut q, &mut qd).unwrap();
+            if k % 5000 == 0 {
+                line += &format!(" {:+.2}", energy(&model, &mut data, &q, &qd) - e0);
+            }
+        }
+        println!("{line}");
     }
 }
 

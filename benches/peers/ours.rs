@@ -243,6 +243,18 @@ fn controller(urdf: &str, tool: &str, states: &str, passes: usize) -> Res<()> {
     Ok(())
 }
 
+/// The engine's defaults, with `PEERS_CORIOLIS` (`implicit` | `explicit`, the scene files'
+/// `[engine] coriolis`) when set.
+fn engine_config() -> Res<EngineConfig> {
+    let mut config = EngineConfig::default();
+    if let Ok(v) = std::env::var("PEERS_CORIOLIS") {
+        config.coriolis = toml::Value::String(v.clone())
+            .try_into()
+            .map_err(|_| format!("PEERS_CORIOLIS={v}: expected implicit or explicit"))?;
+    }
+    Ok(config)
+}
+
 /// The arm at `q0` with the forearm capsule pressing on link 4; returns the world and the
 /// obstacle's driver pose 1 cm below touch.
 fn press_world(
@@ -251,7 +263,7 @@ fn press_world(
     q0: &DVector<f64>,
     depth: f64,
 ) -> Res<(SimWorld, Isometry3<f64>)> {
-    let mut sim = SimWorld::new(model, &EngineConfig::default())?;
+    let mut sim = SimWorld::new(model, &engine_config()?)?;
     sim.set_state(q0, &DVector::zeros(q0.len()))?;
     forward_kinematics(model, data, q0);
     let top = point_position(

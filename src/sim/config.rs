@@ -60,6 +60,41 @@ pub struct EngineConfig {
     /// touch on a mesh hull, `docs/engine.md`); at 2 mm and below a box resting on a link
     /// rocks.
     pub contact_recycle_distance: f64,
+    /// How each substep integrates the robot's Coriolis and gyroscopic forces; default
+    /// [`CoriolisIntegration::Implicit`].
+    pub coriolis: CoriolisIntegration,
+}
+
+/// How the engine's substeps integrate the robot's Coriolis and gyroscopic forces `h(q, q̇)`
+/// (`Multibody::set_implicit_coriolis` of the vendored Rapier); a scene file's
+/// `[engine] coriolis`.
+///
+/// The default is Rapier's own, by measurement (`docs/engine.md`, "Coriolis forces"): the
+/// velocity-implicit form adds `dt ∂h/∂q̇` to the mass matrix, which damps the motion (a
+/// passive swing of the LWR loses a tenth of its energy in 5 s at 4 substeps) but keeps it
+/// stable. The explicit form integrates our model's equations `M q̈ = τ − h` exactly at each
+/// substep (one substep's acceleration equals the model's to rounding) and costs about a
+/// quarter less per engine step, but it gains energy: the same passive swing gains 7 J of its
+/// 49 J in 5 s and diverges within a minute. It suits a controlled arm (every scene in
+/// `scenes/` passes its tests with it), not a passive one.
+///
+/// ```
+/// use nullspace::sim::{CoriolisIntegration, EngineConfig};
+/// let c: EngineConfig = toml::from_str(r#"coriolis = "explicit""#).unwrap();
+/// assert_eq!(c.coriolis, CoriolisIntegration::Explicit);
+/// assert_eq!(EngineConfig::default().coriolis, CoriolisIntegration::Implicit);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoriolisIntegration {
+    /// `M q̈ = τ − h(q, q̇)`, `h` at the substep's start (semi-implicit Euler, as MuJoCo's
+    /// `Euler` integrator): our model's forward dynamics exactly, but energy-gaining on a
+    /// passive arm.
+    Explicit,
+    /// `(M + dt ∂h/∂q̇) q̈ = τ − h(q, q̇)` (Rapier's own), with Rapier's fallback to the plain
+    /// mass matrix when the linearized solve adds energy: the default.
+    #[default]
+    Implicit,
 }
 
 impl Default for EngineConfig {
@@ -74,6 +109,7 @@ impl Default for EngineConfig {
             joint_limits: true,
             clamp_torques: true,
             contact_recycle_distance: CONTACT_RECYCLE_DISTANCE,
+            coriolis: CoriolisIntegration::Implicit,
         }
     }
 }

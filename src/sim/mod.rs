@@ -67,7 +67,7 @@ mod world_obstacles;
 mod world_torques;
 
 pub use body_presets::{REFERENCE_BODY_HEIGHT, REFERENCE_BODY_MASS};
-pub use config::{EngineConfig, CONTACT_RECYCLE_DISTANCE};
+pub use config::{CoriolisIntegration, EngineConfig, CONTACT_RECYCLE_DISTANCE};
 pub use contacts::{LinkContact, MAX_CONTACTS};
 pub use error::SimError;
 pub use ideal::{IdealContact, IdealContactState};

@@ -11,7 +11,7 @@ use super::convert::{pose_to_glam, quat_to_glam, to_glam};
 use super::groups::robot_groups;
 use super::joint::EngineJoint;
 use super::mesh_collider::{mesh_collider, MeshCollision};
-use super::{EngineConfig, SimError};
+use super::{CoriolisIntegration, EngineConfig, SimError};
 use crate::dynamics::Data;
 use crate::model::{Geometry, RobotModel};
 
@@ -191,14 +191,14 @@ pub(super) fn insert_multibody_joints(
 
 /// The multibody's link id of every body (`n + 1`) and generalized-coordinate index of
 /// every joint (`n`), after its first forward kinematics (which turns the root into a fixed
-/// joint), and self-contacts off unless
-/// `self_collision` (adjacent links never collide: their joints disable contacts).
+/// joint), self-contacts off unless `config.self_collision` (adjacent links never collide:
+/// their joints disable contacts), and the Coriolis forces integrated as `config.coriolis`.
 pub(super) fn multibody_indices(
     world: &mut PhysicsWorld,
     mb_handle: MultibodyJointHandle,
     bodies: &[RigidBodyHandle],
     n: usize,
-    self_collision: bool,
+    config: &EngineConfig,
 ) -> Result<(Vec<usize>, Vec<usize>), SimError> {
     let mut link_ids = Vec::with_capacity(n + 1);
     for h in bodies {
@@ -212,7 +212,8 @@ pub(super) fn multibody_indices(
         .multibody_joints
         .get_mut(mb_handle)
         .ok_or_else(|| SimError::Model("multibody missing".into()))?;
-    mb.set_self_contacts_enabled(self_collision);
+    mb.set_self_contacts_enabled(config.self_collision);
+    mb.set_implicit_coriolis(config.coriolis == CoriolisIntegration::Implicit);
     mb.forward_kinematics(&world.bodies, true);
     mb.update_rigid_bodies(&mut world.bodies, true);
     if mb.ndofs() != n {

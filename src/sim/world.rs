@@ -166,8 +166,7 @@ impl SimWorld {
         let (robot_colliders, warnings) =
             insert_link_colliders(&mut world, model, &bodies, config)?;
         let mb_handle = insert_multibody_joints(&mut world, model, &bodies, config.joint_limits)?;
-        let (link_ids, dof) =
-            multibody_indices(&mut world, mb_handle, &bodies, n, config.self_collision)?;
+        let (link_ids, dof) = multibody_indices(&mut world, mb_handle, &bodies, n, config)?;
         let losses = JointLosses::in_world(&mut world, mb_handle, model, &dof, config)?;
         let nb = n + 1;
         Ok(Self {
