@@ -127,6 +127,20 @@ fn bad_input_is_an_error() {
     assert!(SimWorld::new(&model, &bad).is_err());
 }
 
+/// A step whose state comes out non-finite (here: velocities of 1e200 rad/s, whose explicit
+/// Coriolis forces overflow; the implicit path's energy guard zeroes such accelerations) is
+/// an error naming the state, not a NaN state read back silently.
+#[test]
+fn a_diverged_step_is_an_error() {
+    let model = common::lwr();
+    let mut sim = world_with(&model, 1e-3, 4, CoriolisIntegration::Explicit);
+    let q = common::Rng(5).config(&model);
+    sim.set_state(&q, &DVector::from_element(7, 1e200)).unwrap();
+    let err = sim.step().expect_err("a non-finite state");
+    assert!(matches!(err, SimError::NotFinite(_)), "{err}");
+    assert!(err.to_string().contains("state"), "{err}");
+}
+
 #[test]
 fn torques_are_clamped_to_the_effort_limits() {
     let model = common::lwr();

@@ -326,6 +326,18 @@ impl SimWorld {
         joint_state(mb, &self.link_ids, &self.dof, &self.model, q, qd)
     }
 
+    /// Reads the engine's `q`, `q̇` after a step into the state buffers; they are finite, else
+    /// [`SimError::NotFinite`]: e.g. an explicit-Coriolis passive swing that diverged
+    /// (`docs/engine.md`).
+    fn check_state(&mut self) -> Result<(), SimError> {
+        self.read_state_buffers()?;
+        let (q, qd) = (&self.buf.q, &self.buf.qd);
+        if q.iter().chain(qd.iter()).any(|x| !x.is_finite()) {
+            return Err(SimError::NotFinite("the engine's state after the step"));
+        }
+        Ok(())
+    }
+
     /// Reads the engine's `q`, `q̇` into the state buffers `self.buf.q`, `self.buf.qd` (what the
     /// step's stages compute with).
     pub(super) fn read_state_buffers(&mut self) -> Result<(), SimError> {
@@ -351,7 +363,9 @@ impl SimWorld {
     /// 9. Rapier's step;
     /// 10. `reset_forces`: every force of the step cleared;
     /// 11. `read_contacts`: the contacts on the links ([`SimWorld::contacts`]);
-    /// 12. `update_stops`: which joints sit at a hard stop; the clock advances.
+    /// 12. `check_state`: the engine's `q`, `q̇` into the state buffers, finite (a diverged
+    ///     simulation is an error, [`SimError::NotFinite`], not a NaN state);
+    /// 13. `update_stops`: which joints sit at a hard stop; the clock advances.
     pub fn step(&mut self) -> Result<(), SimError> {
         self.count_saturation();
         self.apply_ideal_contact()?;
@@ -365,7 +379,8 @@ impl SimWorld {
         self.world.step();
         self.reset_forces();
         self.read_contacts();
-        self.update_stops()?;
+        self.check_state()?;
+        self.update_stops();
         self.clock.time += self.config.dt;
         self.clock.steps += 1;
         Ok(())

@@ -185,13 +185,11 @@ impl SimWorld {
         self.soft.append_to(&mut self.contacts);
     }
 
-    /// Which joints sit at a hard stop after the step (reads `q` into the state buffer).
-    pub(super) fn update_stops(&mut self) -> Result<(), SimError> {
-        if !self.stops.enabled {
-            return Ok(());
+    /// Which joints sit at a hard stop after the step (from `q` in the state buffer, which
+    /// `check_state` has just read).
+    pub(super) fn update_stops(&mut self) {
+        if self.stops.enabled {
+            self.stops.update(&self.model, self.buf.q.as_slice());
         }
-        self.read_state_buffers()?;
-        self.stops.update(&self.model, self.buf.q.as_slice());
-        Ok(())
     }
 }
