@@ -251,6 +251,11 @@ fn every_scene_defect_is_one_line_naming_the_file_and_the_field() {
         ("zero_dt", &[("dt = 0.001", "dt = 0.0")], "engine.dt"),
         ("negative_dt", &[("dt = 0.001", "dt = -0.001")], "engine.dt"),
         (
+            "unknown_coriolis",
+            &[("substeps = 4", "substeps = 4\ncoriolis = \"fast\"")],
+            "engine.coriolis",
+        ),
+        (
             "zero_duration",
             &[("duration = 25.0", "duration = 0.0")],
             "duration",
