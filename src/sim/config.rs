@@ -73,8 +73,8 @@ pub struct EngineConfig {
 /// velocity-implicit form adds `dt ∂h/∂q̇` to the mass matrix, which damps the motion (a
 /// passive swing of the LWR loses a tenth of its energy in 5 s at 4 substeps) but keeps it
 /// stable. The explicit form integrates our model's equations `M q̈ = τ − h` exactly at each
-/// substep (one substep's acceleration equals the model's to rounding) and costs about a
-/// quarter less per engine step, but it gains energy: the same passive swing gains 7 J of its
+/// substep (one substep's acceleration equals the model's to rounding) and runs about a
+/// quarter fewer instructions per engine step, but it gains energy: the same passive swing gains 7 J of its
 /// 49 J in 5 s and diverges within a minute. It suits a controlled arm (every scene in
 /// `scenes/` passes its tests with it), not a passive one.
 ///

@@ -366,6 +366,9 @@ impl SimWorld {
     /// 12. `check_state`: the engine's `q`, `q̇` into the state buffers, finite (a diverged
     ///     simulation is an error, [`SimError::NotFinite`], not a NaN state);
     /// 13. `update_stops`: which joints sit at a hard stop; the clock advances.
+    ///
+    /// After a `check_state` error the world has stepped but the clock and the stops have
+    /// not: the world is not meant to be stepped further.
     pub fn step(&mut self) -> Result<(), SimError> {
         self.count_saturation();
         self.apply_ideal_contact()?;

@@ -15,7 +15,8 @@
 //!
 //! A stop lands at `σ = 0`, `σ̇ = 0` (the last period's jerk is the one that lands there;
 //! `σ̇` is set to 0 at `σ = 0`); the law comes to rest at `σ = 0` or 1 once within 1e-6 of it
-//! with `|σ̇| < 1e-3` (its goal there).
+//! with `|σ̇| < 1e-3` (its goal there), and a stop (the goal 0, or a braking period) ends at
+//! rest within 1e-6 of `σ = 0` whatever its rate.
 
 /// Jerk-limited law of the scale `σ`, its state `(σ, σ̇)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -202,7 +203,7 @@ impl ScaleLaw {
         let ok = next.scale >= 0.0 && self.braking_time(next) <= budget;
         let jerk = if ok { tracked } else { self.brake(x, dt) };
         let mut next = Self::advance(x, jerk, dt);
-        // At rest at an end (to 1e-6, with |σ̇| < 1e-3): there exactly.
+        // At rest at the upper end (to 1e-6, with |σ̇| < 1e-3): there exactly.
         let resting = next.rate.abs() < SNAP_RATE;
         // A landing ends on 0 to rounding.
         let landed = next.scale <= 1e-12;
@@ -235,11 +236,12 @@ mod tests {
         let law = ScaleLaw::with_stopping_time(0.3);
         for &scale in &[1.3866509826385003e-6, 9.9e-7, 3e-8, 1e-10] {
             for &rate in &[0.0, 2.7e-3, -2.7e-3] {
-                // No time left: the law brakes (with time left it tracks the goal down).
-                for &budget in &[-0.5, 0.0] {
+                // No time left: the law brakes (with time left it tracks the goal down),
+                // towards a goal of 0 or, braking all the same, of 0.5.
+                for (budget, goal) in [(-0.5, 0.0), (0.0, 0.0), (-0.5, 0.5), (0.0, 0.5)] {
                     let x = ScaleState { scale, rate };
-                    let (_, next) = law.step(x, (0.0, 0.0), budget, 1e-3);
-                    assert_eq!((next.scale, next.rate), (0.0, 0.0), "{x:?} {budget}");
+                    let (_, next) = law.step(x, (goal, 0.0), budget, 1e-3);
+                    assert_eq!((next.scale, next.rate), (0.0, 0.0), "{x:?} {budget} {goal}");
                 }
             }
         }
