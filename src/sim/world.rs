@@ -330,12 +330,10 @@ impl SimWorld {
     /// [`SimError::NotFinite`]: e.g. an explicit-Coriolis passive swing that diverged
     /// (`docs/engine.md`).
     fn check_state(&mut self) -> Result<(), SimError> {
+        const STATE: &str = "the engine's state after the step";
         self.read_state_buffers()?;
-        let (q, qd) = (&self.buf.q, &self.buf.qd);
-        if q.iter().chain(qd.iter()).any(|x| !x.is_finite()) {
-            return Err(SimError::NotFinite("the engine's state after the step"));
-        }
-        Ok(())
+        self.check_len(STATE, &self.buf.q)?;
+        self.check_len(STATE, &self.buf.qd)
     }
 
     /// Reads the engine's `q`, `q̇` into the state buffers `self.buf.q`, `self.buf.qd` (what the
