@@ -20,13 +20,18 @@ fn energy(
     kinetic_energy(data, qd) + potential_energy(model, data)
 }
 
+/// The start of the passive swing (and of the step timing): at rest, gravity does the rest.
+fn swing_q0() -> DVector<f64> {
+    DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2])
+}
+
 /// `E(5 s) − E0` of the passive swing for both Coriolis integrations, dt and substeps.
 #[test]
 #[ignore]
 fn energy_drift_of_a_passive_swing() {
     let model = common::lwr();
     let mut data = Data::new(&model);
-    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    let q0 = swing_q0();
     let modes = [CoriolisIntegration::Explicit, CoriolisIntegration::Implicit];
     for (coriolis, dt, substeps) in modes
         .into_iter()
@@ -87,7 +92,7 @@ fn swing_world(
 fn energy_of_a_minute_of_passive_swing() {
     let model = common::lwr();
     let mut data = Data::new(&model);
-    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    let q0 = swing_q0();
     let runs = [
         (CoriolisIntegration::Implicit, 4),
         (CoriolisIntegration::Explicit, 4),
@@ -117,7 +122,7 @@ fn energy_of_a_minute_of_passive_swing() {
 #[ignore]
 fn engine_step_time() {
     let model = common::lwr();
-    let q0 = DVector::from_vec(vec![0.3, 1.2, -0.4, -0.8, 0.5, 1.0, 0.2]);
+    let q0 = swing_q0();
     for substeps in [1, 4] {
         for obstacles in [false, true] {
             let cfg = EngineConfig {
